@@ -1,0 +1,23 @@
+cmake_minimum_required(VERSION 3.20)
+project(flexjoint VERSION 0.1.0 LANGUAGES C)
+
+# The firmware core is C99 with no allocation and no I/O; see firmware/README.md.
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+
+option(FJ_BUILD_TESTS "Build the C unit tests (ctest)" ON)
+option(FJ_BUILD_PYTHON_LIB "Build the shared library that the Python package loads" ON)
+
+# Warning set of all C code (STYLE.md): every warning is an error.
+set(FJ_WARNINGS
+  -Wall -Wextra -Werror -pedantic -Wconversion -Wsign-conversion -Wdouble-promotion
+  -Wswitch-enum -Wfloat-equal -Wcast-align -Wshadow -Wstrict-prototypes -Wmissing-prototypes)
+
+add_subdirectory(firmware)
+add_subdirectory(firmware/protocol)
+
+if(FJ_BUILD_TESTS AND NOT CMAKE_CROSSCOMPILING)
+  enable_testing()
+  add_subdirectory(tests/c)
+endif()

@@ -1,0 +1,251 @@
+"""ctypes binding of the C99 firmware core (firmware/core), built as ``libflexjoint_core.so``.
+
+The Python side never mirrors the C configuration structs: parameters go through the core's own
+table (``fj_params.h``) by name, and internal signals come back through ``fj_signals.h``. So a
+parameter or signal added in C appears here without any Python change.
+
+The library is the one ``pip install -e .`` built into ``flexjoint/_native``; the environment
+variable ``FLEXJOINT_CORE_LIB`` points at another build (e.g. one with sanitizers).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import importlib.resources
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+LIB_NAME = "libflexjoint_core.so"
+
+FJ_PARAM_FLOAT, FJ_PARAM_UINT, FJ_PARAM_BOOL, FJ_PARAM_ENUM = 0, 1, 2, 3
+FJ_PARAM_MIN_OPEN, FJ_PARAM_MAX_OPEN = 1, 2
+
+
+class CoreError(ValueError):
+    """A status other than FJ_OK from the C core, with a message naming the parameter."""
+
+    def __init__(self, message: str, status: int) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+class _ParamInfo(ctypes.Structure):
+    _fields_ = [
+        ("name", ctypes.c_char_p),
+        ("offset", ctypes.c_size_t),
+        ("type", ctypes.c_int),
+        ("min", ctypes.c_float),
+        ("max", ctypes.c_float),
+        ("flags", ctypes.c_uint32),
+        ("unit", ctypes.c_char_p),
+        ("choices", ctypes.c_char_p),
+        ("doc", ctypes.c_char_p),
+    ]
+
+
+class _SignalInfo(ctypes.Structure):
+    _fields_ = [("name", ctypes.c_char_p), ("offset", ctypes.c_size_t), ("unit", ctypes.c_char_p)]
+
+
+class SensorSample(ctypes.Structure):
+    """fj_sensor_sample_t."""
+
+    _fields_ = [
+        ("link_counts", ctypes.c_int32),
+        ("motor_counts", ctypes.c_int32),
+        ("current_code", ctypes.c_uint16),
+    ]
+
+
+@dataclass(frozen=True)
+class ParamInfo:
+    """One entry of the core's parameter table."""
+
+    index: int
+    name: str
+    type: int
+    min: float
+    max: float
+    flags: int
+    unit: str
+    choices: tuple[str, ...]
+    doc: str
+
+    def describe_range(self) -> str:
+        if self.type == FJ_PARAM_BOOL:
+            return "true or false"
+        if self.type == FJ_PARAM_ENUM:
+            return "one of " + ", ".join(self.choices)
+        lo = "(" if self.flags & FJ_PARAM_MIN_OPEN else "["
+        hi = ")" if self.flags & FJ_PARAM_MAX_OPEN else "]"
+        kind = "a whole number in " if self.type == FJ_PARAM_UINT else ""
+        return f"{kind}{lo}{self.min:g}, {self.max:g}{hi}" + (f" {self.unit}" if self.unit else "")
+
+
+def library_path() -> Path:
+    override = os.environ.get("FLEXJOINT_CORE_LIB")
+    if override:
+        return Path(override)
+    return Path(str(importlib.resources.files("flexjoint") / "_native" / LIB_NAME))
+
+
+@functools.cache
+def lib() -> ctypes.CDLL:
+    """Loads the core once and declares every function's signature."""
+    path = library_path()
+    if not path.exists():
+        raise FileNotFoundError(
+            f"the C core {path} is not built: run `pip install -e .` (or set FLEXJOINT_CORE_LIB)"
+        )
+    so = ctypes.CDLL(str(path))
+    c_p, u32, f32 = ctypes.c_void_p, ctypes.c_uint32, ctypes.c_float
+    decl = {
+        "fj_status_str": (ctypes.c_char_p, [ctypes.c_int]),
+        "fj_param_count": (u32, []),
+        "fj_param_info": (ctypes.POINTER(_ParamInfo), [u32]),
+        "fj_param_set": (ctypes.c_int, [c_p, u32, f32]),
+        "fj_param_get": (ctypes.c_int, [c_p, u32, ctypes.POINTER(f32)]),
+        "fj_config_default": (None, [c_p]),
+        "fj_config_check": (ctypes.c_int, [c_p, ctypes.POINTER(u32)]),
+        "fj_loop_init": (ctypes.c_int, [c_p, c_p]),
+        "fj_loop_step": (ctypes.c_int, [c_p, ctypes.POINTER(SensorSample), ctypes.POINTER(f32)]),
+        "fj_signal_count": (u32, []),
+        "fj_signal_info": (ctypes.POINTER(_SignalInfo), [u32]),
+        "fj_signals_read": (u32, [c_p, ctypes.POINTER(f32), u32]),
+        "fj_loop_sizes": (None, [ctypes.POINTER(ctypes.c_size_t), ctypes.POINTER(ctypes.c_size_t)]),
+    }
+    for name, (restype, argtypes) in decl.items():
+        fn = getattr(so, name)
+        fn.restype = restype
+        fn.argtypes = argtypes
+    return so
+
+
+def status_str(status: int) -> str:
+    return lib().fj_status_str(status).decode()
+
+
+@functools.cache
+def params() -> dict[str, ParamInfo]:
+    """The core's parameter table, by name, in index order."""
+    so = lib()
+    table: dict[str, ParamInfo] = {}
+    for i in range(so.fj_param_count()):
+        e = so.fj_param_info(i).contents
+        choices = tuple(c for c in e.choices.decode().split(",") if c)
+        info = ParamInfo(i, e.name.decode(), e.type, e.min, e.max, e.flags, e.unit.decode(), choices, e.doc.decode())
+        table[info.name] = info
+    return table
+
+
+@functools.cache
+def signal_names() -> tuple[str, ...]:
+    so = lib()
+    return tuple(so.fj_signal_info(i).contents.name.decode() for i in range(so.fj_signal_count()))
+
+
+def _sizes() -> tuple[int, int]:
+    cfg, loop = ctypes.c_size_t(), ctypes.c_size_t()
+    lib().fj_loop_sizes(ctypes.byref(cfg), ctypes.byref(loop))
+    return cfg.value, loop.value
+
+
+def to_wire(info: ParamInfo, value: object) -> float:
+    """A user value (number, bool, or enum name) as the float the core's table takes."""
+    if info.type == FJ_PARAM_ENUM and isinstance(value, str):
+        if value not in info.choices:
+            raise CoreError(f"{info.name} = {value!r}: must be {info.describe_range()}", 3)
+        return float(info.choices.index(value))
+    if info.type == FJ_PARAM_BOOL and isinstance(value, str):
+        if value.lower() not in ("true", "false", "1", "0", "on", "off"):
+            raise CoreError(f"{info.name} = {value!r}: must be true or false", 3)
+        return 1.0 if value.lower() in ("true", "1", "on") else 0.0
+    if isinstance(value, bool):
+        return 1.0 if value else 0.0
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise CoreError(f"{info.name} = {value!r}: must be a number in {info.describe_range()}", 3) from None
+
+
+def from_wire(info: ParamInfo, value: float) -> object:
+    """The inverse of :func:`to_wire`: enum names, bools, ints and floats as a user writes them."""
+    if info.type == FJ_PARAM_ENUM:
+        return info.choices[int(value)]
+    if info.type == FJ_PARAM_BOOL:
+        return value != 0.0
+    if info.type == FJ_PARAM_UINT:
+        return int(value)
+    return value
+
+
+class Config:
+    """An fj_config_t owned by Python, starting from the core's defaults (paper, Section IV)."""
+
+    def __init__(self, settings: Mapping[str, object] | None = None) -> None:
+        cfg_size, _ = _sizes()
+        self._buf = ctypes.create_string_buffer(cfg_size)
+        lib().fj_config_default(self._buf)
+        for name, value in (settings or {}).items():
+            self.set(name, value)
+
+    def set(self, name: str, value: object) -> None:
+        table = params()
+        if name not in table:
+            raise CoreError(f"unknown parameter {name!r}", 5)
+        info = table[name]
+        wire = to_wire(info, value)
+        st = lib().fj_param_set(self._buf, info.index, wire)
+        if st != 0:
+            raise CoreError(f"{name} = {value!r}: {status_str(st)}; must be {info.describe_range()}", st)
+
+    def get(self, name: str) -> float:
+        out = ctypes.c_float()
+        st = lib().fj_param_get(self._buf, params()[name].index, ctypes.byref(out))
+        if st != 0:
+            raise CoreError(f"{name}: {status_str(st)}", st)
+        return out.value
+
+    def check(self) -> None:
+        """fj_config_check: raises CoreError naming the culprit parameter."""
+        bad = ctypes.c_uint32()
+        st = lib().fj_config_check(self._buf, ctypes.byref(bad))
+        if st != 0:
+            info = list(params().values())[bad.value]
+            raise CoreError(f"{info.name} = {self.get(info.name):g}: {status_str(st)}", st)
+
+
+class Loop:
+    """One drive's control loop (fj_loop_t): raw sensors in, volts out, once per period."""
+
+    def __init__(self, config: Config) -> None:
+        config.check()
+        _, loop_size = _sizes()
+        self._buf = ctypes.create_string_buffer(loop_size)
+        st = lib().fj_loop_init(self._buf, config._buf)
+        if st != 0:
+            raise CoreError(f"fj_loop_init: {status_str(st)}", st)
+        self._sample = SensorSample()
+        self._u = ctypes.c_float()
+        self._signals = np.zeros(len(signal_names()), dtype=np.float32)
+        self._signals_ptr = self._signals.ctypes.data_as(ctypes.POINTER(ctypes.c_float))
+        self._step = lib().fj_loop_step
+        self._read = lib().fj_signals_read
+        self.status = 0
+
+    def step(self, link_counts: int, motor_counts: int, current_code: int) -> float:
+        """One sample; returns the voltage (0.0 on any error, with ``self.status`` set)."""
+        s = self._sample
+        s.link_counts, s.motor_counts, s.current_code = link_counts, motor_counts, current_code
+        self.status = self._step(self._buf, ctypes.byref(s), ctypes.byref(self._u))
+        return self._u.value
+
+    def signals(self) -> np.ndarray:
+        """The signals of the last step (names: ``signal_names()``); a view, overwritten by the next call."""
+        self._read(self._buf, self._signals_ptr, len(self._signals))
+        return self._signals

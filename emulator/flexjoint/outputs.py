@@ -1,0 +1,150 @@
+"""What a run leaves in its output folder (documented in docs/outputs.md).
+
+``summary.json``, ``timeseries.npz`` (every series of the run, float arrays keyed by name,
+``t`` in seconds), ``scenario.toml`` (the complete, resolved scenario, rerunnable as it is) and the
+figures of the paper's Figs. 4-10. A folder is written in full or not at all: everything goes to a
+temporary sibling folder first, which then replaces the target.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .scenario import Scenario  # noqa: E402
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def _clean(value: object) -> object:
+    """JSON has no NaN: non-finite numbers become null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_clean(v) for v in value]
+    return value
+
+
+def write_json(path: Path, data: dict[str, object]) -> None:
+    path.write_text(json.dumps(_clean(data), indent=2, default=_json_default) + "\n")
+
+
+def scenario_toml(scenario: Scenario) -> str:
+    """The resolved scenario as TOML, grouped by section."""
+    sections: dict[str, list[str]] = {}
+    for key in sorted(scenario.values):
+        section, _, name = key.rpartition(".")
+        sections.setdefault(section, []).append(f"{name} = {_toml_value(scenario.values[key])}")
+    return "".join(f"[{s}]\n" + "\n".join(lines) + "\n\n" for s, lines in sections.items())
+
+
+def _toml_value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], summary: dict[str, object],
+              extra: Callable[[Path], None] | None = None) -> None:
+    """Writes a run's folder atomically (see the module docstring)."""
+    out_dir = out_dir.resolve()
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        np.savez(tmp / "timeseries.npz", **series)
+        (tmp / "scenario.toml").write_text(scenario_toml(scenario))
+        figures = plot_run(tmp, series, summary)
+        summary = dict(summary, figures=figures)
+        if extra is not None:
+            extra(tmp)
+        write_json(tmp / "summary.json", summary)
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _save(fig: plt.Figure, path: Path) -> str:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path.name
+
+
+def plot_run(folder: Path, s: dict[str, np.ndarray], summary: dict[str, object]) -> list[str]:
+    """The paper's Figs. 4-10 for one run; returns the file names."""
+    t = s["t"]
+    title = f"{summary['scenario']}: {summary['verdict']}"
+    names = []
+
+    fig, (ax, ae) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    ax.plot(t, s["truth.q1"], label="y = q1 (true)")
+    ax.plot(t, s["drive.y_r"], "--", label="y_r")
+    ax.set_ylabel("rad")
+    ax.legend(loc="upper right")
+    ax.set_title("Fig. 4: tracking\n" + title, fontsize=9)
+    ae.plot(t, s["truth.q1"] - s["drive.y_r"], color="C3")
+    w0, w1 = summary["window_s"]  # type: ignore[misc]
+    ae.axvspan(w0, w1, color="0.9", zorder=0, label="scored window")
+    ae.set_ylabel("error, rad")
+    ae.set_xlabel("t, s")
+    ae.legend(loc="upper right")
+    names.append(_save(fig, folder / "fig4_tracking.png"))
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for ax, key, meas, label in zip(axes, ("q1", "q1_dot", "q2"), ("x1", "x2", "x3"), ("x1 = q1, rad", "x2 = q1', rad/s", "x3 = q2, rad")):
+        ax.plot(t, s[f"truth.{key}"], label="true")
+        ax.plot(t, s[f"drive.{meas}"], lw=0.7, alpha=0.8, label="drive's estimate")
+        ax.set_ylabel(label)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0].set_title("Fig. 5: states x1, x2, x3", fontsize=9)
+    axes[-1].set_xlabel("t, s")
+    names.append(_save(fig, folder / "fig5_states_x1_x3.png"))
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for ax, key, meas, label in zip(axes, ("q2_dot", "i"), ("x4", "x5"), ("x4 = q2', rad/s", "x5 = i, A")):
+        ax.plot(t, s[f"truth.{key}"], label="true")
+        ax.plot(t, s[f"drive.{meas}"], lw=0.7, alpha=0.8, label="drive's measurement")
+        ax.set_ylabel(label)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0].set_title("Fig. 6: states x4, x5", fontsize=9)
+    axes[-1].set_xlabel("t, s")
+    names.append(_save(fig, folder / "fig6_states_x4_x5.png"))
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, s["truth.u_applied"], lw=0.7)
+    ax.set_ylabel("u(v), V")
+    ax.set_xlabel("t, s")
+    ax.set_title(f"Fig. 7: applied voltage (saturated {100 * float(summary['saturated_fraction']):.1f} % of periods)", fontsize=9)  # type: ignore[arg-type]
+    names.append(_save(fig, folder / "fig7_voltage.png"))
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
+    for ax, j in zip(axes, (2, 4, 5)):
+        ax.plot(t, s[f"drive.theta{j}_norm"])
+        ax.set_ylabel(f"|theta{j}|")
+    axes[0].set_title("Figs. 8-10: norms of the adaptive parameters", fontsize=9)
+    axes[-1].set_xlabel("t, s")
+    names.append(_save(fig, folder / "fig8_10_theta_norms.png"))
+    return names

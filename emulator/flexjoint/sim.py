@@ -1,0 +1,147 @@
+"""In-process closed loop: the C core against the plant model, in lockstep.
+
+Per control period k (t_k = k Ts): the sensors sample the true state, the drive (the C core,
+``fj_loop_step``) turns the raw readings into a voltage, the power stage saturates it at its supply
+and holds it (zero-order hold) while the plant integrates to t_{k+1}. The emulator owns time: the
+drive only counts periods.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from tqdm import tqdm
+
+from . import core
+from .plant import Plant, flat_input, sine_derivatives
+from .scenario import Scenario
+from .sensors import Actuator, Sensors
+
+TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
+
+
+@dataclass
+class SimResult:
+    """Time series of one run (``series``) and its summary (``summary``)."""
+
+    scenario: Scenario
+    series: dict[str, np.ndarray]
+    summary: dict[str, object] = field(default_factory=dict)
+
+
+def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
+    """Runs the scenario to its end (or to the first drive error, which stops the motor).
+
+    ``progress``: show a progress bar (None: only on a terminal).
+    """
+    config = scenario.drive_config()
+    loop = core.Loop(config)
+    plant = Plant(scenario.plant_params(), x0=scenario["plant.x0"], substep_s=float(scenario["plant.substep_s"]))  # type: ignore[arg-type]
+    sensors = Sensors(scenario.sensor_params())
+    actuator = Actuator(float(scenario["actuator.supply_v"]))  # type: ignore[arg-type]
+    rate = scenario.rate_hz
+    Ts = 1.0 / rate
+    n = int(round(scenario.duration_s * rate))
+    names = core.signal_names()
+    drive = np.zeros((n, len(names)), dtype=np.float32)
+    truth = np.zeros((n, 5), dtype=np.float64)
+    applied = np.zeros(n, dtype=np.float64)
+    status = np.zeros(n, dtype=np.int32)
+
+    wall0 = time.perf_counter()
+    steps = 0
+    with tqdm(total=n, desc=f"sim {scenario.name}", unit="step", unit_scale=True, disable=None if progress is None else not progress,
+              mininterval=0.5, leave=False) as bar:
+        for k in range(n):
+            x = plant.state
+            raw = sensors.sample(x)
+            u = loop.step(raw.link_counts, raw.motor_counts, raw.current_code)
+            status[k] = loop.status
+            drive[k] = loop.signals()
+            truth[k] = x
+            applied[k] = actuator.apply(u)
+            steps = k + 1
+            if loop.status != 0:
+                break  # a drive fault: the output is 0 V and the run ends here
+            plant.advance(applied[k], Ts)
+            if k % 1000 == 999:
+                bar.update(1000)
+    wall = time.perf_counter() - wall0
+
+    series: dict[str, np.ndarray] = {"t": np.arange(steps) * Ts}
+    for j, name in enumerate(names):
+        series[f"drive.{name}"] = drive[:steps, j]
+    for j, name in enumerate(TRUTH_NAMES):
+        series[f"truth.{name}"] = truth[:steps, j]
+    series["truth.u_applied"] = applied[:steps]
+    series["drive.status"] = status[:steps]
+    result = SimResult(scenario, series)
+    result.summary = summarize(scenario, series, wall_s=wall, saturated_fraction=actuator.saturated_fraction)
+    return result
+
+
+def required_voltage(scenario: Scenario) -> dict[str, float]:
+    """What exact tracking of the (unsaturated) reference would need on the true arm (NOTES.md physics check)."""
+    start, end = scenario.window_s
+    t = np.linspace(start, end, 4001)
+    y = sine_derivatives(t, *(float(scenario[f"reference.{k}"]) for k in ("amplitude", "omega", "phase", "offset")))  # type: ignore[arg-type]
+    need = flat_input(scenario.plant_params(), y)
+    return {"peak_voltage_v": float(np.max(np.abs(need["u"]))), "peak_current_a": float(np.max(np.abs(need["i"])))}
+
+
+def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, saturated_fraction: float) -> dict[str, object]:
+    start, end = scenario.window_s
+    t = s["t"]
+    e = s["truth.q1"] - s["drive.y_r"].astype(np.float64)
+    in_window = (t >= start - 1e-9) & (t <= end + 1e-9)
+    completed = len(t) == int(round(scenario.duration_s * scenario.rate_hz))
+    finite = all(np.all(np.isfinite(v)) for v in s.values())
+    drive_errors = int(np.count_nonzero(s["drive.status"]))
+    u_N = float(scenario["controller.u_N"])  # type: ignore[arg-type]
+    u = s["truth.u_applied"]
+    saturated = np.abs(s["drive.u"]) >= u_N * (1.0 - 1e-6)
+    need = required_voltage(scenario)
+    rms = float(np.sqrt(np.mean(e[in_window] ** 2))) if completed and np.any(in_window) else math.nan
+    max_err = float(np.max(np.abs(e[in_window]))) if completed and np.any(in_window) else math.nan
+    theta = {f"theta{j}": float(s[f"drive.theta{j}_norm"][-1]) for j in (2, 4, 5)}
+    supply = float(scenario["actuator.supply_v"])  # type: ignore[arg-type]
+    feasible = need["peak_voltage_v"] <= supply
+    tracks = completed and finite and rms <= 0.05 * max(abs(float(scenario["reference.amplitude"])), 1e-9)  # type: ignore[arg-type]
+    if tracks:
+        verdict = f"tracks: RMS error {rms:.4f} rad over [{start:g}, {end:g}] s"
+    elif not feasible:
+        verdict = (f"does not track (RMS error {rms:.3f} rad): exact tracking needs {need['peak_voltage_v']:.0f} V peak "
+                   f"on this arm, the supply gives {supply:g} V")
+    else:
+        verdict = f"does not track (RMS error {rms:.3f} rad) although {need['peak_voltage_v']:.2f} V peak would suffice"
+    sat_end = float(t[saturated][-1]) if np.any(saturated) else 0.0
+    return {
+        "scenario": scenario.name,
+        "description": scenario["scenario.description"],
+        "duration_s": scenario.duration_s,
+        "completed": completed,
+        "simulated_s": float(len(t) / scenario.rate_hz),
+        "control_rate_hz": scenario.rate_hz,
+        "window_s": [start, end],
+        "rms_error_rad": rms,
+        "max_error_rad": max_err,
+        "saturated_fraction": float(np.mean(saturated)) if len(t) else 0.0,
+        "saturated_fraction_in_window": float(np.mean(saturated[in_window])) if np.any(in_window) else 0.0,
+        "actuator_saturated_fraction": saturated_fraction,
+        "last_saturated_s": sat_end,
+        "max_abs_voltage_v": float(np.max(np.abs(u))) if len(u) else 0.0,
+        "max_abs_voltage_in_window_v": float(np.max(np.abs(u[in_window]))) if np.any(in_window) else 0.0,
+        "bounded": bool(completed and finite and drive_errors == 0),
+        "drive_errors": drive_errors,
+        "first_drive_error": core.status_str(int(s["drive.status"][np.flatnonzero(s["drive.status"])[0]])) if drive_errors else None,
+        "max_abs_state": {name: float(np.max(np.abs(s[f"truth.{name}"]))) for name in ("q1", "q1_dot", "q2", "q2_dot", "i")},
+        "theta_norms": theta,
+        "tracking_needs": need,
+        "tracks": bool(tracks),
+        "verdict": verdict,
+        "wall_time_s": wall_s,
+        "realtime_factor": float(len(t) / scenario.rate_hz / wall_s) if wall_s > 0 else math.inf,
+    }

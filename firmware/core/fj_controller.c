@@ -1,0 +1,287 @@
+#include "fj_controller.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+void fj_controller_params_default(fj_controller_params_t *p)
+{
+    if (p == NULL) {
+        return;
+    }
+    /* Section IV: eqs. (62)-(74). */
+    p->c1 = 100.0F;
+    p->c2 = 13.0F;
+    p->c3 = 100.0F;
+    p->c4 = 10.0F;
+    p->c5 = 10.0F;
+    p->eta2 = 2.0F;
+    p->eta4 = 1.0F;
+    p->eta5 = 1.0F;
+    p->sigma2 = 50.0F;
+    p->sigma4 = 50.0F;
+    p->sigma5 = 50.0F;
+    p->omega = 200.0F;
+    p->zeta = 0.9F;
+    p->lpf_omega = 1.0F;
+    p->u_N = 10.0F;
+    p->discretisation = (uint32_t)FJ_DISC_EULER;
+    p->scaling = false;
+    p->fls = true;
+    p->lambda_comp = true;
+}
+
+static bool positive(float x) { return isfinite(x) && (x > 0.0F); }
+
+typedef struct {
+    const char *name;
+    float value;
+} named_value_t;
+
+fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const fj_chain_gains_t *g,
+                                const char **field)
+{
+    const char *unused = NULL;
+    const char **bad = (field != NULL) ? field : &unused;
+    *bad = NULL;
+    if ((p == NULL) || (g == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    const named_value_t positives[] = {
+        {"c1", p->c1}, {"c2", p->c2}, {"c3", p->c3}, {"c4", p->c4}, {"c5", p->c5},
+        {"eta2", p->eta2}, {"eta4", p->eta4}, {"eta5", p->eta5},
+        {"sigma2", p->sigma2}, {"sigma4", p->sigma4}, {"sigma5", p->sigma5},
+        {"omega", p->omega}, {"zeta", p->zeta}, {"lpf_omega", p->lpf_omega}, {"u_N", p->u_N},
+        {"Ts", Ts}, {"g2", g->g2}, {"g4", g->g4}, {"g5", g->g5},
+    };
+    for (size_t i = 0U; i < sizeof positives / sizeof positives[0]; i++) {
+        if (!positive(positives[i].value)) {
+            *bad = positives[i].name;
+            return isfinite(positives[i].value) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+        }
+    }
+    if (p->zeta > 1.0F) {
+        *bad = "zeta";
+        return FJ_ERR_RANGE;
+    }
+    if (p->discretisation > (uint32_t)FJ_DISC_TUSTIN) {
+        *bad = "discretisation";
+        return FJ_ERR_RANGE;
+    }
+    /* Forward Euler of y' = -k y + ... is stable only for k Ts < 2: r_i (24-56), theta_j (33-57). */
+    const named_value_t rates[] = {
+        {"c1", p->c1}, {"c2", p->c2}, {"c3", p->c3}, {"c4", p->c4}, {"c5", p->c5},
+        {"sigma2", p->sigma2}, {"sigma4", p->sigma4}, {"sigma5", p->sigma5},
+    };
+    for (size_t i = 0U; i < sizeof rates / sizeof rates[0]; i++) {
+        if (rates[i].value * Ts >= 2.0F) {
+            *bad = rates[i].name;
+            return FJ_ERR_UNSTABLE;
+        }
+    }
+    fj_filter2_coef_t scratch; /* the filters' own design checks (Euler: omega Ts < 2 zeta) */
+    fj_status_t st = fj_filter2_design(&scratch, p->omega, p->zeta, Ts, (fj_disc_t)p->discretisation);
+    if (st != FJ_OK) {
+        *bad = "omega";
+        return st;
+    }
+    st = fj_filter2_design(&scratch, p->lpf_omega, FJ_BUTTERWORTH_ZETA, Ts, (fj_disc_t)p->discretisation);
+    if (st != FJ_OK) {
+        *bad = "lpf_omega";
+        return st;
+    }
+    if ((Ts >= 2.0F) || (p->scaling && !positive(p->u_N * g->g2 * g->g4 * g->g5))) {
+        *bad = (Ts >= 2.0F) ? "Ts" : "g5"; /* lambda's own rate is 1; u_N G must be a float */
+        return FJ_ERR_RANGE;
+    }
+    return FJ_OK;
+}
+
+fj_status_t fj_controller_init(fj_controller_t *c, const fj_controller_params_t *p, float Ts,
+                               const fj_chain_gains_t *gains)
+{
+    if ((c == NULL) || (p == NULL) || (gains == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    memset(c, 0, sizeof *c); /* theta, r, lambda and filter states start at 0 (NOTES.md item 4) */
+    fj_status_t st = fj_controller_check(p, Ts, gains, NULL);
+    if (st != FJ_OK) {
+        return st;
+    }
+    const fj_disc_t disc = (fj_disc_t)p->discretisation;
+    st = fj_filter2_design(&c->cf_coef, p->omega, p->zeta, Ts, disc);
+    if (st != FJ_OK) {
+        return st;
+    }
+    st = fj_filter2_design(&c->lpf_coef, p->lpf_omega, FJ_BUTTERWORTH_ZETA, Ts, disc);
+    if (st != FJ_OK) {
+        return st;
+    }
+    c->p = *p;
+    c->Ts = Ts;
+    if (p->scaling) {
+        c->g = *gains;
+    } else {
+        c->g.g2 = 1.0F;
+        c->g.g4 = 1.0F;
+        c->g.g5 = 1.0F;
+    }
+    c->G = c->g.g2 * c->g.g4 * c->g.g5;
+    c->v_max = p->u_N * c->G;
+    c->ready = true;
+    return FJ_OK;
+}
+
+static float sat(float v, float v_max) /* (5) */
+{
+    return (v > v_max) ? v_max : ((v < -v_max) ? -v_max : v);
+}
+
+static float tau(float v, float v_max) /* (6) */
+{
+    return v_max * tanhf(v / v_max);
+}
+
+static bool all_finite(const float *a, size_t n)
+{
+    for (size_t i = 0U; i < n; i++) {
+        if (!isfinite(a[i])) {
+            return false;
+        }
+    }
+    return true;
+}
+
+fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, const float x[5], float *u)
+{
+    if (u == NULL) {
+        return FJ_ERR_NULL;
+    }
+    *u = 0.0F;
+    if ((c == NULL) || (x == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    if (!c->ready) {
+        return FJ_ERR_NOT_READY;
+    }
+    if (!isfinite(y_r) || !isfinite(y_r_dot) || !all_finite(x, 5U)) {
+        return FJ_ERR_NOT_FINITE;
+    }
+    const fj_controller_params_t *p = &c->p;
+    fj_controller_signals_t s;
+    /* Filters advance on copies so that a failed step leaves every state as it was. */
+    fj_filter2_t cf[4];
+    memcpy(cf, c->cf, sizeof cf);
+    fj_filter2_t lpf_x3 = c->lpf_x3;
+    fj_filter2_t lpf_x5 = c->lpf_x5;
+    fj_filter2_t lpf_u = c->lpf_u;
+    float phi2[FJ_FLS_RULES] = {0};
+    float phi4[FJ_FLS_RULES] = {0};
+    float phi5[FJ_FLS_RULES] = {0};
+    float fls2 = 0.0F;
+    float fls4 = 0.0F;
+    float fls5 = 0.0F;
+    float lpf_rate; /* the LPFs' derivative outputs are not used */
+
+    /* Unit-gain coordinates (NOTES.md): z = (x1, x2, g2 x3, g2 x4, g2 g4 x5). */
+    s.z[0] = x[0];
+    s.z[1] = x[1];
+    s.z[2] = c->g.g2 * x[2];
+    s.z[3] = c->g.g2 * x[3];
+    s.z[4] = c->g.g2 * c->g.g4 * x[4];
+    memcpy(s.r, c->r, sizeof s.r);
+    s.lambda = c->lambda;
+    s.theta_norm[0] = fj_fuzzy_norm(c->theta2);
+    s.theta_norm[1] = fj_fuzzy_norm(c->theta4);
+    s.theta_norm[2] = fj_fuzzy_norm(c->theta5);
+
+    /* Step 1 */
+    s.lam[0] = s.z[0] - y_r;                                     /* (16) */
+    s.ve[0] = s.lam[0] - s.r[0];                                 /* (17) */
+    s.alpha[0] = -p->c1 * s.lam[0] + y_r_dot;                    /* (23) */
+    fj_filter2_step(&cf[0], &c->cf_coef, s.alpha[0], true, &s.xc[0], &s.xc_dot[0]); /* (18-19) */
+    /* Step 2 */
+    s.lam[1] = s.z[1] - s.xc[0];
+    s.ve[1] = s.lam[1] - s.r[1];
+    fj_filter2_step(&lpf_x3, &c->lpf_coef, s.z[2], false, &s.x3f, &lpf_rate);
+    if (p->fls) {
+        const float in2[3] = {s.z[0], s.z[1], s.x3f};
+        fj_fuzzy_basis(in2, 3U, phi2);
+        fls2 = fj_fuzzy_dot(c->theta2, phi2);
+    }
+    s.alpha[1] = -p->c2 * s.lam[1] - fls2 - 0.5F * s.ve[1] - s.ve[0] + s.xc_dot[0]; /* (31) */
+    fj_filter2_step(&cf[1], &c->cf_coef, s.alpha[1], true, &s.xc[1], &s.xc_dot[1]);
+    /* Step 3 */
+    s.lam[2] = s.z[2] - s.xc[1];
+    s.ve[2] = s.lam[2] - s.r[2];
+    s.alpha[2] = -p->c3 * s.lam[2] - s.ve[1] + s.xc_dot[1];     /* (38) */
+    fj_filter2_step(&cf[2], &c->cf_coef, s.alpha[2], true, &s.xc[2], &s.xc_dot[2]);
+    /* Step 4 */
+    s.lam[3] = s.z[3] - s.xc[2];
+    s.ve[3] = s.lam[3] - s.r[3];
+    fj_filter2_step(&lpf_x5, &c->lpf_coef, s.z[4], false, &s.x5f, &lpf_rate);
+    if (p->fls) {
+        const float in4[5] = {s.z[0], s.z[1], s.z[2], s.z[3], s.x5f};
+        fj_fuzzy_basis(in4, 5U, phi4);
+        fls4 = fj_fuzzy_dot(c->theta4, phi4);
+    }
+    s.alpha[3] = -p->c4 * s.lam[3] - s.ve[2] - 0.5F * s.ve[3] - fls4 + s.xc_dot[2]; /* (46) */
+    fj_filter2_step(&cf[3], &c->cf_coef, s.alpha[3], true, &s.xc[3], &s.xc_dot[3]);
+    /* Step 5 */
+    s.lam[4] = s.z[4] - s.xc[3] - s.lambda;                      /* (16) */
+    s.ve[4] = s.lam[4] - s.r[4];
+    fj_filter2_step(&lpf_u, &c->lpf_coef, c->w_prev, false, &s.uf, &lpf_rate);
+    if (p->fls) {
+        const float in5[6] = {s.z[0], s.z[1], s.z[2], s.z[3], s.z[4], s.uf};
+        fj_fuzzy_basis(in5, 6U, phi5);
+        fls5 = fj_fuzzy_dot(c->theta5, phi5);
+    }
+    s.v = -p->c5 * s.lam[4] - s.ve[3] - fls5 - s.ve[4] - s.lambda + s.xc_dot[3]; /* (55) */
+    s.w = sat(s.v, c->v_max);                                    /* (5) */
+    s.u = s.w / c->G;
+
+    /* Derivatives of the states, all from this step's values. */
+    const float r_dot[5] = {
+        -p->c1 * s.r[0] + s.r[1] + (s.xc[0] - s.alpha[0]),        /* (24) */
+        -p->c2 * s.r[1] + s.r[2] + (s.xc[1] - s.alpha[1]),        /* (32) */
+        -p->c3 * s.r[2] + s.r[3] + (s.xc[2] - s.alpha[2]),        /* (39) */
+        -p->c4 * s.r[3] + s.r[4] + (s.xc[3] - s.alpha[3]),        /* (47) */
+        -p->c5 * s.r[4],                                          /* (56) */
+    };
+    const float lambda_dot = p->lambda_comp ? (-s.lambda + (tau(s.v, c->v_max) - s.v)) : 0.0F;
+    const float Ts = c->Ts;
+    float r_next[5];
+    for (size_t i = 0U; i < 5U; i++) {
+        r_next[i] = s.r[i] + Ts * r_dot[i];
+    }
+    float theta2[FJ_FLS_RULES];
+    float theta4[FJ_FLS_RULES];
+    float theta5[FJ_FLS_RULES];
+    for (size_t l = 0U; l < FJ_FLS_RULES; l++) { /* (33, 48, 57); phi = 0 and theta = 0 when FLS off */
+        theta2[l] = c->theta2[l] + Ts * (p->eta2 * s.ve[1] * phi2[l] - p->sigma2 * c->theta2[l]);
+        theta4[l] = c->theta4[l] + Ts * (p->eta4 * s.ve[3] * phi4[l] - p->sigma4 * c->theta4[l]);
+        theta5[l] = c->theta5[l] + Ts * (p->eta5 * s.ve[4] * phi5[l] - p->sigma5 * c->theta5[l]);
+    }
+    const float lambda_next = s.lambda + Ts * lambda_dot;
+
+    if (!isfinite(s.v) || !isfinite(s.u) || !all_finite(r_next, 5U) || !isfinite(lambda_next) ||
+        !all_finite(theta2, FJ_FLS_RULES) || !all_finite(theta4, FJ_FLS_RULES) ||
+        !all_finite(theta5, FJ_FLS_RULES)) {
+        return FJ_ERR_NUMERIC;
+    }
+    /* Commit. */
+    memcpy(c->cf, cf, sizeof cf);
+    c->lpf_x3 = lpf_x3;
+    c->lpf_x5 = lpf_x5;
+    c->lpf_u = lpf_u;
+    memcpy(c->r, r_next, sizeof r_next);
+    memcpy(c->theta2, theta2, sizeof theta2);
+    memcpy(c->theta4, theta4, sizeof theta4);
+    memcpy(c->theta5, theta5, sizeof theta5);
+    c->lambda = lambda_next;
+    c->w_prev = s.w;
+    c->steps++;
+    c->sig = s;
+    *u = s.u;
+    return FJ_OK;
+}

@@ -1,0 +1,193 @@
+#include "fj_loop.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "fj_params.h"
+
+#define FJ_TWO_PI 6.28318531F
+
+void fj_config_default(fj_config_t *cfg)
+{
+    if (cfg == NULL) {
+        return;
+    }
+    memset(cfg, 0, sizeof *cfg);
+    cfg->rate_hz = 1000.0F;
+    fj_controller_params_default(&cfg->controller);
+    /* Section IV: J1 = J2 = 40, Kt = 10, K = 30, L = 300, N = 1 (used only with scaling on). */
+    cfg->nominal.K = 30.0F;
+    cfg->nominal.J1 = 40.0F;
+    cfg->nominal.N = 1.0F;
+    cfg->nominal.Kt = 10.0F;
+    cfg->nominal.J2 = 40.0F;
+    cfg->nominal.L = 300.0F;
+    fj_reference_params_default(&cfg->reference);
+    cfg->sensors.encoder_cpr_link = 4096U;
+    cfg->sensors.encoder_cpr_motor = 4096U;
+    cfg->sensors.adc_bits = 12U;
+    cfg->sensors.adc_range_a = 5.0F;
+    cfg->estimator.omega_link = 1000.0F;
+    cfg->estimator.omega_motor = 1000.0F;
+    cfg->estimator.method = (uint32_t)FJ_VEL_BACKWARD_EULER;
+}
+
+static fj_chain_gains_t chain_gains(const fj_nominal_t *n)
+{
+    fj_chain_gains_t g;
+    g.g2 = n->K / (n->J1 * n->N);
+    g.g4 = n->Kt / n->J2;
+    g.g5 = 1.0F / n->L;
+    return g;
+}
+
+/* Index of a parameter whose name is known to be in the table. */
+static uint32_t param_index(const char *name)
+{
+    uint32_t index = 0U;
+    (void)fj_param_find(name, &index);
+    return index;
+}
+
+/* Maps a field named by fj_controller_check() to the parameter a user would change. */
+static uint32_t controller_field_index(const char *field)
+{
+    static const char prefix[] = "controller.";
+    char name[40];
+    if ((field == NULL) || (strcmp(field, "Ts") == 0)) {
+        return param_index("control.rate_hz");
+    }
+    if (field[0] == 'g') { /* g2, g4, g5 come from the nominal plant */
+        return param_index((field[1] == '2') ? "nominal.K" : ((field[1] == '4') ? "nominal.Kt" : "nominal.L"));
+    }
+    const size_t len = strlen(field);
+    if (len + sizeof prefix > sizeof name) {
+        return param_index("control.rate_hz");
+    }
+    memcpy(name, prefix, sizeof prefix - 1U);
+    memcpy(name + sizeof prefix - 1U, field, len + 1U);
+    return param_index(name);
+}
+
+fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
+{
+    uint32_t unused = 0U;
+    uint32_t *bad = (bad_index != NULL) ? bad_index : &unused;
+    *bad = 0U;
+    if (cfg == NULL) {
+        return FJ_ERR_NULL;
+    }
+    for (uint32_t i = 0U; i < fj_param_count(); i++) {
+        float value = 0.0F;
+        (void)fj_param_get(cfg, i, &value);
+        const fj_status_t st = fj_param_validate(i, value);
+        if (st != FJ_OK) {
+            *bad = i;
+            return st;
+        }
+    }
+    const float Ts = 1.0F / cfg->rate_hz;
+    const fj_chain_gains_t g = chain_gains(&cfg->nominal);
+    const char *field = NULL;
+    fj_status_t st = fj_controller_check(&cfg->controller, Ts, &g, &field);
+    if (st != FJ_OK) {
+        *bad = controller_field_index(field);
+        return st;
+    }
+    fj_velocity_t scratch;
+    st = fj_velocity_init(&scratch, cfg->estimator.omega_link, Ts, cfg->estimator.method);
+    if (st != FJ_OK) {
+        *bad = param_index("estimator.omega_link");
+        return st;
+    }
+    st = fj_velocity_init(&scratch, cfg->estimator.omega_motor, Ts, cfg->estimator.method);
+    if (st != FJ_OK) {
+        *bad = param_index("estimator.omega_motor");
+        return st;
+    }
+    return FJ_OK;
+}
+
+fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
+{
+    if ((loop == NULL) || (cfg == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    memset(loop, 0, sizeof *loop);
+    fj_status_t st = fj_config_check(cfg, NULL);
+    if (st != FJ_OK) {
+        loop->last_status = st;
+        return st;
+    }
+    loop->cfg = *cfg;
+    const float Ts = 1.0F / cfg->rate_hz;
+    const fj_chain_gains_t g = chain_gains(&cfg->nominal);
+    st = fj_controller_init(&loop->ctrl, &cfg->controller, Ts, &g);
+    if (st == FJ_OK) {
+        st = fj_reference_init(&loop->ref, &cfg->reference);
+    }
+    if (st == FJ_OK) {
+        st = fj_velocity_init(&loop->vel_link, cfg->estimator.omega_link, Ts, cfg->estimator.method);
+    }
+    if (st == FJ_OK) {
+        st = fj_velocity_init(&loop->vel_motor, cfg->estimator.omega_motor, Ts, cfg->estimator.method);
+    }
+    loop->rad_per_count_link = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_link;
+    loop->rad_per_count_motor = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_motor;
+    loop->adc_zero = (float)(1UL << (cfg->sensors.adc_bits - 1U));
+    loop->amps_per_code = 2.0F * cfg->sensors.adc_range_a / (float)(1UL << cfg->sensors.adc_bits);
+    loop->last_status = st;
+    loop->ready = (st == FJ_OK);
+    return st;
+}
+
+fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *u)
+{
+    if (u == NULL) {
+        return FJ_ERR_NULL;
+    }
+    *u = 0.0F;
+    if ((loop == NULL) || (raw == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    if (!loop->ready) {
+        return FJ_ERR_NOT_READY;
+    }
+    if ((uint32_t)raw->current_code >= (1UL << loop->cfg.sensors.adc_bits)) {
+        loop->u = 0.0F;
+        loop->last_status = FJ_ERR_RANGE;
+        return FJ_ERR_RANGE;
+    }
+    const float Ts = loop->ctrl.Ts;
+    loop->t = (float)loop->k * Ts;
+    /* Encoders count edges: the angle is the centre of the current count interval. */
+    loop->x[0] = ((float)raw->link_counts + 0.5F) * loop->rad_per_count_link;
+    loop->x[2] = ((float)raw->motor_counts + 0.5F) * loop->rad_per_count_motor;
+    if (loop->k > 0U) {
+        /* Increments from integer counts are exact; int64 cannot overflow for any two int32. */
+        const int64_t d_link = (int64_t)raw->link_counts - (int64_t)loop->prev_link_counts;
+        const int64_t d_motor = (int64_t)raw->motor_counts - (int64_t)loop->prev_motor_counts;
+        loop->x[1] = fj_velocity_step(&loop->vel_link, (float)d_link * loop->rad_per_count_link);
+        loop->x[3] = fj_velocity_step(&loop->vel_motor, (float)d_motor * loop->rad_per_count_motor);
+    }
+    loop->prev_link_counts = raw->link_counts;
+    loop->prev_motor_counts = raw->motor_counts;
+    loop->x[4] = ((float)raw->current_code - loop->adc_zero) * loop->amps_per_code;
+    fj_reference_eval(&loop->ref, loop->t, loop->x[0], &loop->y_r, &loop->y_r_dot);
+    const fj_status_t st = fj_controller_step(&loop->ctrl, loop->y_r, loop->y_r_dot, loop->x, u);
+    loop->u = *u;
+    loop->last_status = st;
+    loop->k++;
+    return st;
+}
+
+void fj_loop_sizes(size_t *config_size, size_t *loop_size)
+{
+    if (config_size != NULL) {
+        *config_size = sizeof(fj_config_t);
+    }
+    if (loop_size != NULL) {
+        *loop_size = sizeof(fj_loop_t);
+    }
+}

@@ -1,0 +1,105 @@
+/**
+ * fj_loop: one drive's control loop, from raw sensor readings to the armature voltage.
+ *
+ * Per sample: decode the encoders and the current ADC, estimate both shaft speeds (fj_velocity),
+ * evaluate the reference (fj_reference), run the law (fj_controller). Time is the loop's own
+ * sample counter k (t = k Ts): the loop is called exactly once per period, by a timer on hardware
+ * or by the emulator's sync frames in lockstep runs. No I/O, no allocation.
+ *
+ * fj_config_t gathers every parameter of one drive; fj_params.h lists them by name and index.
+ */
+#ifndef FJ_LOOP_H
+#define FJ_LOOP_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "fj_controller.h"
+#include "fj_reference.h"
+#include "fj_status.h"
+#include "fj_velocity.h"
+
+/** The drive's belief about the plant (NOTES.md, nominal-gain scaling); not the arm's truth. */
+typedef struct {
+    float K;   /**< joint stiffness, N m/rad */
+    float J1;  /**< link inertia, kg m^2 */
+    float N;   /**< gear ratio */
+    float Kt;  /**< torque constant, N m/A */
+    float J2;  /**< motor inertia, kg m^2 */
+    float L;   /**< armature inductance, H */
+} fj_nominal_t;
+
+/** How raw readings map to SI units. */
+typedef struct {
+    uint32_t encoder_cpr_link;   /**< counts per revolution of the link encoder */
+    uint32_t encoder_cpr_motor;  /**< counts per revolution of the motor-shaft encoder */
+    uint32_t adc_bits;           /**< current ADC resolution; code 2^(bits-1) is 0 A */
+    float adc_range_a;           /**< current ADC full scale is +/- this, A */
+} fj_sensor_params_t;
+
+typedef struct {
+    float omega_link;   /**< link speed estimator bandwidth, rad/s */
+    float omega_motor;  /**< motor speed estimator bandwidth, rad/s */
+    uint32_t method;    /**< fj_velocity_method_t, both estimators */
+} fj_estimator_params_t;
+
+typedef struct {
+    float rate_hz;                      /**< control rate; Ts = 1 / rate_hz */
+    fj_controller_params_t controller;
+    fj_nominal_t nominal;
+    fj_reference_params_t reference;
+    fj_sensor_params_t sensors;
+    fj_estimator_params_t estimator;
+} fj_config_t;
+
+/** One sample of raw sensor readings. */
+typedef struct {
+    int32_t link_counts;    /**< multi-turn link encoder count */
+    int32_t motor_counts;   /**< multi-turn motor encoder count */
+    uint16_t current_code;  /**< current ADC code */
+} fj_sensor_sample_t;
+
+typedef struct {
+    fj_config_t cfg;
+    fj_controller_t ctrl;
+    fj_reference_t ref;
+    fj_velocity_t vel_link;
+    fj_velocity_t vel_motor;
+    float rad_per_count_link;
+    float rad_per_count_motor;
+    float amps_per_code;
+    float adc_zero;
+    int32_t prev_link_counts;
+    int32_t prev_motor_counts;
+    uint32_t k;          /**< samples done */
+    float t;             /**< time of the last sample, s */
+    float x[5];          /**< last measured state (q1, q1', q2, q2', i) */
+    float y_r, y_r_dot;  /**< last reference */
+    float u;             /**< last voltage */
+    fj_status_t last_status;
+    bool ready;
+} fj_loop_t;
+
+/** Paper defaults (Section IV) at 1 kHz, with the sensors of the issue (4096-count encoders,
+ *  12-bit +/-5 A ADC) and a 1000 rad/s dirty derivative. */
+void fj_config_default(fj_config_t *cfg);
+
+/**
+ * Checks every parameter and the combinations (stability of Euler updates at this rate).
+ * On failure *bad_index (if not NULL) is the fj_params.h index of the culprit.
+ */
+fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index);
+
+/** Checks (fj_config_check) and starts a loop at k = 0. On error the loop outputs 0 V. */
+fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg);
+
+/**
+ * One sample. *u is the voltage to apply until the next sample; it is 0 on any error
+ * (an ADC code beyond its bits: FJ_ERR_RANGE; controller errors: see fj_controller_step).
+ */
+fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *u);
+
+/** sizeof(fj_config_t) and sizeof(fj_loop_t), for hosts that allocate them from another language. */
+void fj_loop_sizes(size_t *config_size, size_t *loop_size);
+
+#endif /* FJ_LOOP_H */

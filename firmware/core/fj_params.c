@@ -1,0 +1,150 @@
+#include "fj_params.h"
+
+#include <math.h>
+#include <stdbool.h>
+#include <string.h>
+
+#define CFG(member) offsetof(fj_config_t, member)
+#define POS FJ_PARAM_MIN_OPEN
+#define BIG 1.0e9F
+
+/* The order is the wire index of the CAN parameter service: append only, never reorder. */
+static const fj_param_info_t params[] = {
+    {"control.rate_hz", CFG(rate_hz), FJ_PARAM_FLOAT, 10.0F, 100000.0F, 0U, "Hz", "", "control rate; Ts = 1 / rate_hz"},
+    {"controller.c1", CFG(controller.c1), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "1/s", "", "gain of step 1 (23), r1 (24)"},
+    {"controller.c2", CFG(controller.c2), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "1/s", "", "gain of step 2 (31), r2 (32)"},
+    {"controller.c3", CFG(controller.c3), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "1/s", "", "gain of step 3 (38), r3 (39)"},
+    {"controller.c4", CFG(controller.c4), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "1/s", "", "gain of step 4 (46), r4 (47)"},
+    {"controller.c5", CFG(controller.c5), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "1/s", "", "gain of step 5 (55), r5 (56)"},
+    {"controller.eta2", CFG(controller.eta2), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "", "", "adaptation gain of theta2 (33)"},
+    {"controller.eta4", CFG(controller.eta4), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "", "", "adaptation gain of theta4 (48)"},
+    {"controller.eta5", CFG(controller.eta5), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "", "", "adaptation gain of theta5 (57)"},
+    {"controller.sigma2", CFG(controller.sigma2), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "1/s", "", "sigma-modification of theta2 (33)"},
+    {"controller.sigma4", CFG(controller.sigma4), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "1/s", "", "sigma-modification of theta4 (48)"},
+    {"controller.sigma5", CFG(controller.sigma5), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "1/s", "", "sigma-modification of theta5 (57)"},
+    {"controller.omega", CFG(controller.omega), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "rad/s", "", "command-filter bandwidth (18-19)"},
+    {"controller.zeta", CFG(controller.zeta), FJ_PARAM_FLOAT, 0.0F, 1.0F, POS, "", "", "command-filter damping (18-19)"},
+    {"controller.lpf_omega", CFG(controller.lpf_omega), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "rad/s", "", "Butterworth cut-off for x3f, x5f, uf (4)"},
+    {"controller.u_N", CFG(controller.u_N), FJ_PARAM_FLOAT, 0.0F, 1000.0F, POS, "V", "", "actuator saturation (5)"},
+    {"controller.discretisation", CFG(controller.discretisation), FJ_PARAM_ENUM, 0.0F, 2.0F, 0U, "", "euler,zoh,tustin", "discretisation of the command filters and LPFs"},
+    {"controller.scaling", CFG(controller.scaling), FJ_PARAM_BOOL, 0.0F, 1.0F, 0U, "", "", "nominal-gain scaling (NOTES.md); 0 = paper's literal form"},
+    {"controller.fls", CFG(controller.fls), FJ_PARAM_BOOL, 0.0F, 1.0F, 0U, "", "", "fuzzy approximators theta^T phi on (ablation: 0)"},
+    {"controller.lambda_comp", CFG(controller.lambda_comp), FJ_PARAM_BOOL, 0.0F, 1.0F, 0U, "", "", "saturation compensation lambda on (baseline: 0)"},
+    {"nominal.K", CFG(nominal.K), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "N m/rad", "", "drive's belief: joint stiffness"},
+    {"nominal.J1", CFG(nominal.J1), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "kg m^2", "", "drive's belief: link inertia"},
+    {"nominal.N", CFG(nominal.N), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "", "", "drive's belief: gear ratio"},
+    {"nominal.Kt", CFG(nominal.Kt), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "N m/A", "", "drive's belief: torque constant"},
+    {"nominal.J2", CFG(nominal.J2), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "kg m^2", "", "drive's belief: motor inertia"},
+    {"nominal.L", CFG(nominal.L), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "H", "", "drive's belief: armature inductance"},
+    {"reference.amplitude", CFG(reference.amplitude), FJ_PARAM_FLOAT, -100.0F, 100.0F, 0U, "rad", "", "y_r = offset + amplitude sin(omega t + phase)"},
+    {"reference.omega", CFG(reference.omega), FJ_PARAM_FLOAT, 0.0F, 10000.0F, 0U, "rad/s", "", "reference angular frequency"},
+    {"reference.phase", CFG(reference.phase), FJ_PARAM_FLOAT, -1000.0F, 1000.0F, 0U, "rad", "", "reference phase (Section IV: -1)"},
+    {"reference.offset", CFG(reference.offset), FJ_PARAM_FLOAT, -100.0F, 100.0F, 0U, "rad", "", "reference offset"},
+    {"reference.blend_s", CFG(reference.blend_s), FJ_PARAM_FLOAT, 0.0F, 3600.0F, 0U, "s", "", "start-up blend from the measured angle; 0 = paper's step"},
+    {"sensors.encoder_cpr_link", CFG(sensors.encoder_cpr_link), FJ_PARAM_UINT, 1.0F, 16777216.0F, 0U, "counts/rev", "", "link encoder resolution"},
+    {"sensors.encoder_cpr_motor", CFG(sensors.encoder_cpr_motor), FJ_PARAM_UINT, 1.0F, 16777216.0F, 0U, "counts/rev", "", "motor encoder resolution"},
+    {"sensors.adc_bits", CFG(sensors.adc_bits), FJ_PARAM_UINT, 2.0F, 16.0F, 0U, "bit", "", "current ADC resolution"},
+    {"sensors.adc_range_a", CFG(sensors.adc_range_a), FJ_PARAM_FLOAT, 0.0F, 10000.0F, POS, "A", "", "current ADC full scale +/-"},
+    {"estimator.omega_link", CFG(estimator.omega_link), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "rad/s", "", "bandwidth of the link speed estimator (x2)"},
+    {"estimator.omega_motor", CFG(estimator.omega_motor), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "rad/s", "", "bandwidth of the motor speed estimator (x4)"},
+    {"estimator.method", CFG(estimator.method), FJ_PARAM_ENUM, 0.0F, 2.0F, 0U, "", "backward_euler,tustin,tracking_loop", "speed estimator: dirty derivative (2 discretisations) or tracking loop"},
+};
+
+#define PARAM_COUNT ((uint32_t)(sizeof params / sizeof params[0]))
+
+uint32_t fj_param_count(void) { return PARAM_COUNT; }
+
+const fj_param_info_t *fj_param_info(uint32_t index)
+{
+    return (index < PARAM_COUNT) ? &params[index] : NULL;
+}
+
+fj_status_t fj_param_find(const char *name, uint32_t *index)
+{
+    if ((name == NULL) || (index == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    for (uint32_t i = 0U; i < PARAM_COUNT; i++) {
+        if (strcmp(params[i].name, name) == 0) {
+            *index = i;
+            return FJ_OK;
+        }
+    }
+    return FJ_ERR_UNKNOWN_PARAM;
+}
+
+fj_status_t fj_param_validate(uint32_t index, float value)
+{
+    if (index >= PARAM_COUNT) {
+        return FJ_ERR_UNKNOWN_PARAM;
+    }
+    const fj_param_info_t *info = &params[index];
+    if (!isfinite(value)) {
+        return FJ_ERR_NOT_FINITE;
+    }
+    if ((info->type != FJ_PARAM_FLOAT) && (floorf(value) < value)) {
+        return FJ_ERR_NOT_INTEGER;
+    }
+    const bool low = ((info->flags & FJ_PARAM_MIN_OPEN) != 0U) ? (value <= info->min) : (value < info->min);
+    const bool high = ((info->flags & FJ_PARAM_MAX_OPEN) != 0U) ? (value >= info->max) : (value > info->max);
+    return (low || high) ? FJ_ERR_RANGE : FJ_OK;
+}
+
+fj_status_t fj_param_set(fj_config_t *cfg, uint32_t index, float value)
+{
+    if (cfg == NULL) {
+        return FJ_ERR_NULL;
+    }
+    const fj_status_t st = fj_param_validate(index, value);
+    if (st != FJ_OK) {
+        return st;
+    }
+    unsigned char *field = (unsigned char *)cfg + params[index].offset;
+    switch (params[index].type) {
+    case FJ_PARAM_FLOAT:
+        memcpy(field, &value, sizeof value);
+        break;
+    case FJ_PARAM_UINT:
+    case FJ_PARAM_ENUM: {
+        const uint32_t u = (uint32_t)value;
+        memcpy(field, &u, sizeof u);
+        break;
+    }
+    case FJ_PARAM_BOOL: {
+        const bool b = value > 0.5F;
+        memcpy(field, &b, sizeof b);
+        break;
+    }
+    }
+    return FJ_OK;
+}
+
+fj_status_t fj_param_get(const fj_config_t *cfg, uint32_t index, float *value)
+{
+    if ((cfg == NULL) || (value == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    if (index >= PARAM_COUNT) {
+        return FJ_ERR_UNKNOWN_PARAM;
+    }
+    const unsigned char *field = (const unsigned char *)cfg + params[index].offset;
+    switch (params[index].type) {
+    case FJ_PARAM_FLOAT:
+        memcpy(value, field, sizeof *value);
+        break;
+    case FJ_PARAM_UINT:
+    case FJ_PARAM_ENUM: {
+        uint32_t u;
+        memcpy(&u, field, sizeof u);
+        *value = (float)u;
+        break;
+    }
+    case FJ_PARAM_BOOL: {
+        bool b;
+        memcpy(&b, field, sizeof b);
+        *value = b ? 1.0F : 0.0F;
+        break;
+    }
+    }
+    return FJ_OK;
+}

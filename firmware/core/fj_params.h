@@ -1,0 +1,59 @@
+/**
+ * fj_params: every parameter of a drive (fj_config_t) by name and by index.
+ *
+ * One table serves the CAN parameter service (read/write by index), the command line
+ * (`--set controller.c1=40`) and the Python bench. Values travel as float; integer, boolean and
+ * enumerated parameters must then be whole numbers. Each entry carries its valid range, unit and
+ * a one-line description, so a host can print a full, self-describing parameter list.
+ */
+#ifndef FJ_PARAMS_H
+#define FJ_PARAMS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "fj_loop.h"
+#include "fj_status.h"
+
+typedef enum {
+    FJ_PARAM_FLOAT = 0,
+    FJ_PARAM_UINT = 1,
+    FJ_PARAM_BOOL = 2,
+    FJ_PARAM_ENUM = 3
+} fj_param_type_t;
+
+/** Range flags. */
+#define FJ_PARAM_MIN_OPEN 1U /**< value must be > min (else >= min) */
+#define FJ_PARAM_MAX_OPEN 2U /**< value must be < max (else <= max) */
+
+typedef struct {
+    const char *name;        /**< "section.field", e.g. "controller.c1" */
+    size_t offset;           /**< offsetof(fj_config_t, ...) */
+    fj_param_type_t type;
+    float min;
+    float max;
+    uint32_t flags;          /**< FJ_PARAM_MIN_OPEN | FJ_PARAM_MAX_OPEN */
+    const char *unit;        /**< "" when dimensionless */
+    const char *choices;     /**< FJ_PARAM_ENUM: comma-separated names of 0, 1, ...; else "" */
+    const char *doc;         /**< one line, with the paper's equation number where there is one */
+} fj_param_info_t;
+
+/** Number of parameters. */
+uint32_t fj_param_count(void);
+
+/** Entry at index, or NULL when index >= fj_param_count(). */
+const fj_param_info_t *fj_param_info(uint32_t index);
+
+/** Index of the parameter with this exact name, or FJ_ERR_UNKNOWN_PARAM. */
+fj_status_t fj_param_find(const char *name, uint32_t *index);
+
+/** Checks a value against the entry's type and range without storing it. */
+fj_status_t fj_param_validate(uint32_t index, float value);
+
+/** Validates and stores; on error the configuration is unchanged. */
+fj_status_t fj_param_set(fj_config_t *cfg, uint32_t index, float value);
+
+/** Reads a parameter as float. */
+fj_status_t fj_param_get(const fj_config_t *cfg, uint32_t index, float *value);
+
+#endif /* FJ_PARAMS_H */

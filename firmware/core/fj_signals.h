@@ -1,0 +1,30 @@
+/**
+ * fj_signals: the loop's internal signals by name and index, for telemetry and logs.
+ *
+ * Every entry is one float of fj_loop_t after the last fj_loop_step(); names follow
+ * docs/controller.md (lam1 = lambda_1 of eq. 16, v1 = v_1 of eq. 17, lambda = the saturation
+ * auxiliary, v = the law's output (55), w = sat(v), u = volts).
+ */
+#ifndef FJ_SIGNALS_H
+#define FJ_SIGNALS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "fj_loop.h"
+
+typedef struct {
+    const char *name;
+    size_t offset;    /**< offsetof(fj_loop_t, ...), a float */
+    const char *unit;
+} fj_signal_info_t;
+
+uint32_t fj_signal_count(void);
+
+/** Entry at index, or NULL when index >= fj_signal_count(). */
+const fj_signal_info_t *fj_signal_info(uint32_t index);
+
+/** Copies the first n signals (n <= fj_signal_count()) into out; returns how many were written. */
+uint32_t fj_signals_read(const fj_loop_t *loop, float *out, uint32_t n);
+
+#endif /* FJ_SIGNALS_H */

@@ -1,0 +1,1 @@
+# The CAN protocol codec library (fj_protocol) is defined here.

@@ -1,0 +1,1 @@
+# Protocol tests are added here (owned by the protocol work).

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# All tests: the C unit tests (CMake preset "dev", ctest) and the Python tests (pytest), which
+# load the C core that `pip install -e .` builds (rebuilt here so it is never stale).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+[ -x .venv/bin/python ] || tools/setup.sh
+
+echo "== C unit tests (ctest)"
+cmake --preset dev >/dev/null
+cmake --build --preset dev
+ctest --preset dev
+
+echo "== Python tests (pytest)"
+.venv/bin/python -m pip install -q --no-deps --no-build-isolation -e .
+.venv/bin/python -m pytest "$@"
