@@ -3,6 +3,7 @@ set(FJ_CORE_SOURCES
   core/fj_filter2.c
   core/fj_fuzzy.c
   core/fj_controller.c
+  core/fj_pid.c
   core/fj_velocity.c
   core/fj_reference.c
   core/fj_params.c

@@ -51,6 +51,17 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return EXIT_OK if result.summary["bounded"] else EXIT_FAILED
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from . import compare
+
+    results = compare.run(args.scenario, args.overrides, progress=False if args.no_progress else None)
+    out = Path(args.out) if args.out else Path("out") / f"compare-{Path(args.scenario).stem}"
+    compare.write(out, args.scenario, results)
+    print(compare.table(results))
+    print(f"wrote {out}/compare.md, compare.json, compare.png")
+    return EXIT_OK
+
+
 def cmd_params(args: argparse.Namespace) -> int:
     scenario = load(args.scenario, args.overrides) if args.scenario else None
     for name, info in core.params().items():
@@ -69,6 +80,13 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_args(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/SCENARIO); replaced as a whole")
     p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser("compare", help="the paper's law vs. no saturation compensation, FLS off and a cascaded PID",
+                       description="Runs SCENARIO four times (the paper's law; lambda off; FLS off; the cascaded PID "
+                                   "baseline) and writes a table (compare.md, compare.json) and a figure (compare.png).")
+    _scenario_args(p)
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/compare-SCENARIO)")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("params", help="list the drive's parameters (index, range, meaning)",
                        description="Lists the C core's parameter table: the index used on CAN, the name used by --set, "

@@ -15,7 +15,17 @@ void fj_config_default(fj_config_t *cfg)
     }
     memset(cfg, 0, sizeof *cfg);
     cfg->rate_hz = 1000.0F;
+    cfg->law = (uint32_t)FJ_LAW_BACKSTEPPING;
     fj_controller_params_default(&cfg->controller);
+    /* A conservative PID: the scenarios carry gains tuned for their arm (tools/tune_pid.py). */
+    cfg->pid.kp_link = 1.0F;
+    cfg->pid.ki_link = 0.0F;
+    cfg->pid.kd_link = 0.0F;
+    cfg->pid.kp_motor = 1.0F;
+    cfg->pid.kd_motor = 0.0F;
+    cfg->pid.kp_current = 1.0F;
+    cfg->pid.ki_current = 0.0F;
+    cfg->pid.i_max = 1.0F;
     /* Section IV: J1 = J2 = 40, Kt = 10, K = 30, L = 300, N = 1 (used only with scaling on). */
     cfg->nominal.K = 30.0F;
     cfg->nominal.J1 = 40.0F;
@@ -40,6 +50,22 @@ static fj_chain_gains_t chain_gains(const fj_nominal_t *n)
     g.g4 = n->Kt / n->J2;
     g.g5 = 1.0F / n->L;
     return g;
+}
+
+static fj_pid_params_t pid_params_of(const fj_config_t *cfg)
+{
+    fj_pid_params_t p;
+    p.kp_link = cfg->pid.kp_link;
+    p.ki_link = cfg->pid.ki_link;
+    p.kd_link = cfg->pid.kd_link;
+    p.kp_motor = cfg->pid.kp_motor;
+    p.kd_motor = cfg->pid.kd_motor;
+    p.kp_current = cfg->pid.kp_current;
+    p.ki_current = cfg->pid.ki_current;
+    p.i_max = cfg->pid.i_max;
+    p.N = cfg->nominal.N;
+    p.u_N = cfg->controller.u_N;
+    return p;
 }
 
 /* Index of a parameter whose name is known to be in the table. */
@@ -95,6 +121,13 @@ fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
         *bad = controller_field_index(field);
         return st;
     }
+    fj_pid_t pid_scratch;
+    const fj_pid_params_t pid_params = pid_params_of(cfg);
+    st = fj_pid_init(&pid_scratch, &pid_params, Ts);
+    if (st != FJ_OK) {
+        *bad = param_index("pid.kp_link"); /* the table's ranges already caught a single bad gain */
+        return st;
+    }
     fj_velocity_t scratch;
     st = fj_velocity_init(&scratch, cfg->estimator.omega_link, Ts, cfg->estimator.method);
     if (st != FJ_OK) {
@@ -124,6 +157,10 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
     const float Ts = 1.0F / cfg->rate_hz;
     const fj_chain_gains_t g = chain_gains(&cfg->nominal);
     st = fj_controller_init(&loop->ctrl, &cfg->controller, Ts, &g);
+    if (st == FJ_OK) {
+        const fj_pid_params_t pid_params = pid_params_of(cfg);
+        st = fj_pid_init(&loop->pid, &pid_params, Ts);
+    }
     if (st == FJ_OK) {
         st = fj_reference_init(&loop->ref, &cfg->reference);
     }
@@ -175,7 +212,9 @@ fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *
     loop->prev_motor_counts = raw->motor_counts;
     loop->x[4] = ((float)raw->current_code - loop->adc_zero) * loop->amps_per_code;
     fj_reference_eval(&loop->ref, loop->t, loop->x[0], &loop->y_r, &loop->y_r_dot);
-    const fj_status_t st = fj_controller_step(&loop->ctrl, loop->y_r, loop->y_r_dot, loop->x, u);
+    const fj_status_t st = (loop->cfg.law == (uint32_t)FJ_LAW_PID)
+                               ? fj_pid_step(&loop->pid, loop->y_r, loop->y_r_dot, loop->x, u)
+                               : fj_controller_step(&loop->ctrl, loop->y_r, loop->y_r_dot, loop->x, u);
     loop->u = *u;
     loop->last_status = st;
     loop->k++;

@@ -15,6 +15,7 @@
 #include <stdint.h>
 
 #include "fj_controller.h"
+#include "fj_pid.h"
 #include "fj_reference.h"
 #include "fj_status.h"
 #include "fj_velocity.h"
@@ -43,9 +44,25 @@ typedef struct {
     uint32_t method;    /**< fj_velocity_method_t, both estimators */
 } fj_estimator_params_t;
 
+/** Which law drives the motor. */
+typedef enum {
+    FJ_LAW_BACKSTEPPING = 0,  /**< the paper's law (fj_controller) */
+    FJ_LAW_PID = 1            /**< the cascaded PID baseline (fj_pid) */
+} fj_law_t;
+
+/** Gains of the PID baseline (fj_pid.h); N and u_N come from nominal.N and controller.u_N. */
+typedef struct {
+    float kp_link, ki_link, kd_link;
+    float kp_motor, kd_motor;
+    float kp_current, ki_current;
+    float i_max;
+} fj_pid_gains_t;
+
 typedef struct {
     float rate_hz;                      /**< control rate; Ts = 1 / rate_hz */
+    uint32_t law;                       /**< fj_law_t */
     fj_controller_params_t controller;
+    fj_pid_gains_t pid;
     fj_nominal_t nominal;
     fj_reference_params_t reference;
     fj_sensor_params_t sensors;
@@ -62,6 +79,7 @@ typedef struct {
 typedef struct {
     fj_config_t cfg;
     fj_controller_t ctrl;
+    fj_pid_t pid;
     fj_reference_t ref;
     fj_velocity_t vel_link;
     fj_velocity_t vel_motor;
