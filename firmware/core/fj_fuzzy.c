@@ -8,6 +8,10 @@ void fj_fuzzy_basis(const float *z, size_t n, float phi[FJ_FLS_RULES])
     for (size_t i = 0U; i < n; i++) {
         sum_z += z[i];
     }
+    /* Once |S| exceeds ~1e2 the basis is one-hot to float precision, so clamping S changes no
+     * result; it keeps c_l S finite for any finite inputs, even when their sum overflows. */
+    const float s_limit = 1.0e30F;
+    sum_z = (sum_z > s_limit) ? s_limit : ((sum_z < -s_limit) ? -s_limit : sum_z);
     const float n_half = 0.5F * (float)n;
     float s[FJ_FLS_RULES];
     float s_max = -INFINITY;
