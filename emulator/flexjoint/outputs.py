@@ -93,6 +93,19 @@ def _save(fig: plt.Figure, path: Path) -> str:
     return path.name
 
 
+def _states_figure(path: Path, s: dict[str, np.ndarray], title: str, rows: list[tuple[str, str, str]]) -> str:
+    """One panel per state: the true value and what the drive measured or estimated."""
+    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharex=True)
+    for ax, (truth, drive, label) in zip(axes, rows):
+        ax.plot(s["t"], s[f"truth.{truth}"], label="true")
+        ax.plot(s["t"], s[f"drive.{drive}"], lw=0.7, alpha=0.8, label="drive")
+        ax.set_ylabel(label)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0].set_title(title, fontsize=9)
+    axes[-1].set_xlabel("t, s")
+    return _save(fig, path)
+
+
 def plot_run(folder: Path, s: dict[str, np.ndarray], summary: dict[str, object]) -> list[str]:
     """The paper's Figs. 4-10 for one run; returns the file names."""
     t = s["t"]
@@ -113,25 +126,10 @@ def plot_run(folder: Path, s: dict[str, np.ndarray], summary: dict[str, object])
     ae.legend(loc="upper right")
     names.append(_save(fig, folder / "fig4_tracking.png"))
 
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    for ax, key, meas, label in zip(axes, ("q1", "q1_dot", "q2"), ("x1", "x2", "x3"), ("x1 = q1, rad", "x2 = q1', rad/s", "x3 = q2, rad")):
-        ax.plot(t, s[f"truth.{key}"], label="true")
-        ax.plot(t, s[f"drive.{meas}"], lw=0.7, alpha=0.8, label="drive's estimate")
-        ax.set_ylabel(label)
-        ax.legend(loc="upper right", fontsize=8)
-    axes[0].set_title("Fig. 5: states x1, x2, x3", fontsize=9)
-    axes[-1].set_xlabel("t, s")
-    names.append(_save(fig, folder / "fig5_states_x1_x3.png"))
-
-    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
-    for ax, key, meas, label in zip(axes, ("q2_dot", "i"), ("x4", "x5"), ("x4 = q2', rad/s", "x5 = i, A")):
-        ax.plot(t, s[f"truth.{key}"], label="true")
-        ax.plot(t, s[f"drive.{meas}"], lw=0.7, alpha=0.8, label="drive's measurement")
-        ax.set_ylabel(label)
-        ax.legend(loc="upper right", fontsize=8)
-    axes[0].set_title("Fig. 6: states x4, x5", fontsize=9)
-    axes[-1].set_xlabel("t, s")
-    names.append(_save(fig, folder / "fig6_states_x4_x5.png"))
+    names.append(_states_figure(folder / "fig5_states_x1_x3.png", s, "Fig. 5: states x1, x2, x3",
+                                [("q1", "x1", "x1 = q1, rad"), ("q1_dot", "x2", "x2 = q1', rad/s"), ("q2", "x3", "x3 = q2, rad")]))
+    names.append(_states_figure(folder / "fig6_states_x4_x5.png", s, "Fig. 6: states x4, x5",
+                                [("q2_dot", "x4", "x4 = q2', rad/s"), ("i", "x5", "x5 = i, A")]))
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
     ax.plot(t, s["truth.u_applied"], lw=0.7)
