@@ -1,0 +1,71 @@
+/* fj_unwrap: multi-turn counts from wrapping low bits; see fj_unwrap.h. */
+#include "fj_unwrap.h"
+
+#include <stddef.h>
+
+static uint8_t clamp_bits(uint8_t bits)
+{
+    if (bits < 2u) {
+        return 2u;
+    }
+    return (bits > 32u) ? 32u : bits;
+}
+
+static uint32_t mask_of(uint8_t bits)
+{
+    return (bits >= 32u) ? 0xFFFFFFFFu : ((1u << bits) - 1u);
+}
+
+/* Two's complement bits -> int32 without implementation-defined conversion. */
+static int32_t to_i32(uint32_t v)
+{
+    if (v <= 0x7FFFFFFFu) {
+        return (int32_t)v;
+    }
+    return (int32_t)(v - 0x80000000u) - (int32_t)0x40000000 - (int32_t)0x40000000;
+}
+
+int32_t fj_sign_extend(uint32_t raw, uint8_t bits)
+{
+    const uint8_t b = clamp_bits(bits);
+    const uint32_t m = mask_of(b);
+    uint32_t v = raw & m;
+    if ((b < 32u) && ((v & (1u << (b - 1u))) != 0u)) {
+        v |= ~m;
+    }
+    return to_i32(v);
+}
+
+void fj_unwrap_init(fj_unwrap_t *u, uint8_t bits)
+{
+    if (u == NULL) {
+        return;
+    }
+    u->bits = clamp_bits(bits);
+    u->mask = mask_of(u->bits);
+    u->value = 0u;
+    u->last_raw = 0u;
+    u->started = false;
+}
+
+int32_t fj_unwrap_update(fj_unwrap_t *u, int32_t raw)
+{
+    if (u == NULL) {
+        return 0;
+    }
+    const uint32_t r = (uint32_t)raw & u->mask;
+    if (!u->started) {
+        u->started = true;
+        u->value = (uint32_t)fj_sign_extend(r, u->bits);
+    } else {
+        const int32_t delta = fj_sign_extend((r - u->last_raw) & u->mask, u->bits);
+        u->value += (uint32_t)delta; /* modulo 2^32 */
+    }
+    u->last_raw = r;
+    return to_i32(u->value);
+}
+
+int32_t fj_unwrap_value(const fj_unwrap_t *u)
+{
+    return (u == NULL) ? 0 : to_i32(u->value);
+}

@@ -1,0 +1,381 @@
+/* Frame codec: every vector of protocol/vectors/frames.json, malformed frames, random frames,
+ * the sender and the receive pipeline with its counts. */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "fj_proto.h"
+#include "fj_proto_test.h"
+#include "fj_vectors_frames.h"
+
+/* Floats compare by bit pattern (NaN == NaN, -0 != +0): the wire carries bits. */
+static bool same_f(float a, float b)
+{
+    uint32_t x, y;
+    memcpy(&x, &a, sizeof x);
+    memcpy(&y, &b, sizeof y);
+    return x == y;
+}
+
+static bool msg_equal(const fj_proto_msg_t *a, const fj_proto_msg_t *b)
+{
+    if ((a->node != b->node) || (a->cmd != b->cmd)) {
+        return false;
+    }
+    switch (a->cmd) {
+    case FJ_CMD_SYNC: {
+        const fj_proto_sync_t *x = &a->u.sync, *y = &b->u.sync;
+        return x->e2e_counter == y->e2e_counter && x->time_us == y->time_us && x->step == y->step;
+    }
+    case FJ_CMD_STATE_REQUEST: {
+        const fj_proto_state_request_t *x = &a->u.state_request, *y = &b->u.state_request;
+        return x->e2e_counter == y->e2e_counter && x->request == y->request && x->seq == y->seq;
+    }
+    case FJ_CMD_SENSOR: {
+        const fj_proto_sensor_t *x = &a->u.sensor, *y = &b->u.sensor;
+        return x->e2e_counter == y->e2e_counter && x->current_code == y->current_code &&
+               x->link_counts == y->link_counts && x->motor_counts == y->motor_counts;
+    }
+    case FJ_CMD_VOLTAGE_CMD: {
+        const fj_proto_voltage_cmd_t *x = &a->u.voltage_cmd, *y = &b->u.voltage_cmd;
+        return x->e2e_counter == y->e2e_counter && x->active == y->active &&
+               same_f(x->voltage, y->voltage) && x->step == y->step &&
+               x->sensor_counter == y->sensor_counter;
+    }
+    case FJ_CMD_HEARTBEAT: {
+        const fj_proto_heartbeat_t *x = &a->u.heartbeat, *y = &b->u.heartbeat;
+        return x->e2e_counter == y->e2e_counter && x->state == y->state &&
+               x->errors == y->errors && x->seq_echo == y->seq_echo &&
+               x->frames_rejected == y->frames_rejected && x->e2e_errors == y->e2e_errors &&
+               x->deadline_misses == y->deadline_misses;
+    }
+    case FJ_CMD_SENSOR_AUX:
+        return a->u.sensor_aux.e2e_counter == b->u.sensor_aux.e2e_counter &&
+               same_f(a->u.sensor_aux.bus_voltage, b->u.sensor_aux.bus_voltage);
+    case FJ_CMD_REFERENCE: {
+        const fj_proto_reference_t *x = &a->u.reference, *y = &b->u.reference;
+        return x->e2e_counter == y->e2e_counter && x->field == y->field && x->kind == y->kind &&
+               same_f(x->amplitude, y->amplitude) && same_f(x->omega, y->omega) &&
+               same_f(x->phase, y->phase) && same_f(x->offset, y->offset) &&
+               same_f(x->blend_s, y->blend_s);
+    }
+    case FJ_CMD_PARAM_REQUEST: {
+        const fj_proto_param_request_t *x = &a->u.param_request, *y = &b->u.param_request;
+        return x->e2e_counter == y->e2e_counter && x->op == y->op &&
+               x->value_type == y->value_type && x->index == y->index &&
+               same_f(x->value_float, y->value_float) && x->value_int == y->value_int;
+    }
+    case FJ_CMD_PARAM_RESPONSE: {
+        const fj_proto_param_response_t *x = &a->u.param_response, *y = &b->u.param_response;
+        return x->e2e_counter == y->e2e_counter && x->op == y->op &&
+               x->value_type == y->value_type && x->index == y->index &&
+               same_f(x->value_float, y->value_float) && x->value_int == y->value_int &&
+               x->status == y->status;
+    }
+    case FJ_CMD_TELEMETRY: {
+        const fj_proto_telemetry_t *x = &a->u.telemetry, *y = &b->u.telemetry;
+        return x->e2e_counter == y->e2e_counter && x->page == y->page && x->step == y->step &&
+               same_f(x->tracking_error, y->tracking_error) && same_f(x->y_ref, y->y_ref) &&
+               same_f(x->v, y->v) && same_f(x->lambda, y->lambda) &&
+               same_f(x->theta2_norm, y->theta2_norm) &&
+               same_f(x->theta4_norm, y->theta4_norm) &&
+               same_f(x->theta5_norm, y->theta5_norm) && x->period_us == y->period_us &&
+               x->compute_us == y->compute_us && x->latency_us == y->latency_us &&
+               x->jitter_us == y->jitter_us && x->deadline_misses == y->deadline_misses;
+    }
+    default:
+        return false;
+    }
+}
+
+static fj_can_frame_t frame_of(const fjv_frame_t *v)
+{
+    fj_can_frame_t f;
+    memset(&f, 0, sizeof f);
+    f.id = v->id;
+    f.dlc = v->dlc;
+    memcpy(f.data, v->data, sizeof f.data);
+    return f;
+}
+
+/* The decoder output sits between two guard areas that must stay untouched. */
+typedef struct {
+    uint8_t before[32];
+    fj_proto_msg_t msg;
+    uint8_t after[32];
+} guarded_t;
+
+static void guard_init(guarded_t *g)
+{
+    memset(g, 0xA5, sizeof *g);
+}
+
+static bool guard_intact(const guarded_t *g)
+{
+    for (size_t i = 0; i < sizeof g->before; ++i) {
+        if (g->before[i] != 0xA5u || g->after[i] != 0xA5u) {
+            return false;
+        }
+    }
+    return true;
+}
+
+static bool msg_untouched(const guarded_t *g)
+{
+    const uint8_t *p = (const uint8_t *)&g->msg;
+    for (size_t i = 0; i < sizeof g->msg; ++i) {
+        if (p[i] != 0xA5u) {
+            return false;
+        }
+    }
+    return true;
+}
+
+static void test_vectors(void)
+{
+    unsigned n_ok = 0, n_rej = 0, n_enc = 0;
+    for (size_t i = 0; i < FJV_FRAME_COUNT; ++i) {
+        const fjv_frame_t *v = &fjv_frames[i];
+        const fj_can_frame_t want = frame_of(v);
+        fj_can_frame_t f;
+        guarded_t g;
+        guard_init(&g);
+        fj_proto_result_t r;
+        switch (v->expect) {
+        case FJV_OK:
+            n_ok++;
+            memset(&f, 0, sizeof f);
+            r = fj_proto_encode(&v->msg, &f);
+            CHECK_MSG(r == FJ_PROTO_OK, "%s: encode %s", v->name, fj_proto_result_name(r));
+            CHECK_MSG(f.id == want.id && f.dlc == 8u && memcmp(f.data, want.data, 8) == 0,
+                      "%s: encoded bytes differ", v->name);
+            r = fj_proto_decode(&want, v->node, &g.msg);
+            CHECK_MSG(r == FJ_PROTO_OK, "%s: decode %s", v->name, fj_proto_result_name(r));
+            CHECK_MSG(msg_equal(&g.msg, &v->decoded), "%s: decoded values differ", v->name);
+            CHECK_MSG(guard_intact(&g), "%s: decoder wrote outside its output", v->name);
+            /* decode -> encode gives the same bytes back */
+            r = fj_proto_encode(&g.msg, &f);
+            CHECK_MSG(r == FJ_PROTO_OK && memcmp(f.data, want.data, 8) == 0,
+                      "%s: re-encode differs", v->name);
+            break;
+        case FJV_DECODE_OK_E2E_FAILS: {
+            r = fj_proto_decode(&want, v->node, &g.msg);
+            CHECK_MSG(r == FJ_PROTO_OK && msg_equal(&g.msg, &v->decoded), "%s", v->name);
+            fj_proto_rx_t rx;
+            fj_e2e_status_t st = FJ_E2E_OK;
+            fj_proto_rx_init(&rx, v->node, 1);
+            r = fj_proto_receive(&rx, &want, &g.msg, &st);
+            CHECK_MSG(r == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_CRC, "%s: receive", v->name);
+            break;
+        }
+        case FJV_REJECT: {
+            n_rej++;
+            r = fj_proto_decode(&want, v->node, &g.msg);
+            CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name,
+                      fj_proto_result_name(r), fj_proto_result_name(v->error));
+            CHECK_MSG(msg_untouched(&g) && guard_intact(&g), "%s: output written", v->name);
+            /* the receive pipeline reports the same code (the CRC of these is valid) */
+            fj_proto_rx_t rx;
+            fj_proto_rx_init(&rx, v->node, 1);
+            r = fj_proto_receive(&rx, &want, &g.msg, NULL);
+            CHECK_MSG(r == v->error, "%s: receive got %s", v->name, fj_proto_result_name(r));
+            CHECK_MSG(rx.count[v->error] == 1u && rx.count[FJ_PROTO_OK] == 0u,
+                      "%s: not counted", v->name);
+            CHECK_MSG(msg_untouched(&g), "%s: receive wrote its output", v->name);
+            break;
+        }
+        case FJV_ENCODE_REJECT: {
+            n_enc++;
+            memset(&f, 0x5A, sizeof f);
+            const fj_can_frame_t before = f;
+            r = fj_proto_encode(&v->msg, &f);
+            CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name,
+                      fj_proto_result_name(r), fj_proto_result_name(v->error));
+            CHECK_MSG(memcmp(&f, &before, sizeof f) == 0, "%s: frame written", v->name);
+            break;
+        }
+        default:
+            CHECK_MSG(false, "%s: unknown expectation", v->name);
+            break;
+        }
+    }
+    CHECK(n_ok >= 60u && n_rej >= 40u && n_enc >= 15u);
+}
+
+static uint32_t lcg(uint32_t *s)
+{
+    *s = *s * 1664525u + 1013904223u;
+    return *s >> 8u;
+}
+
+/* Random garbage on every ID: the decoder never crashes, never writes outside its output, and
+ * whatever it accepts re-encodes to the very same bytes (no information is silently dropped). */
+static void test_random_frames(void)
+{
+    uint32_t seed = 1u;
+    unsigned accepted = 0, roundtrip_bad = 0, guard_bad = 0;
+    for (unsigned i = 0; i < 200000u; ++i) {
+        fj_can_frame_t f;
+        f.id = (i % 4u == 0u) ? (lcg(&seed) & 0x7FFu) : (0x20u | (lcg(&seed) % 12u));
+        f.dlc = (i % 16u == 0u) ? (uint8_t)(lcg(&seed) % 16u) : 8u;
+        for (size_t k = 0; k < 8; ++k) {
+            f.data[k] = (uint8_t)lcg(&seed);
+        }
+        if (i % 3u == 0u) { /* sparse payloads hit valid layouts more often */
+            for (size_t k = 2; k < 8; ++k) {
+                f.data[k] = (k % 2u == 0u) ? 0u : f.data[k];
+            }
+            f.data[1] &= 0x3Fu;
+        }
+        guarded_t g;
+        guard_init(&g);
+        if (fj_proto_decode(&f, FJ_PROTO_NODE_ANY, &g.msg) == FJ_PROTO_OK) {
+            accepted++;
+            fj_can_frame_t again;
+            if (fj_proto_encode(&g.msg, &again) != FJ_PROTO_OK ||
+                memcmp(again.data + 1, f.data + 1, 7) != 0 || again.id != f.id) {
+                roundtrip_bad++;
+            }
+        } else if (!msg_untouched(&g)) {
+            guard_bad++;
+        }
+        if (!guard_intact(&g)) {
+            guard_bad++;
+        }
+    }
+    CHECK(accepted > 1000u);
+    CHECK_EQ_INT(roundtrip_bad, 0);
+    CHECK_EQ_INT(guard_bad, 0);
+}
+
+static void test_malformed_by_hand(void)
+{
+    fj_proto_msg_t m = {.node = 1, .cmd = FJ_CMD_VOLTAGE_CMD};
+    m.u.voltage_cmd.active = true;
+    m.u.voltage_cmd.voltage = 5.0f;
+    fj_can_frame_t f;
+    CHECK(fj_proto_encode(&m, &f) == FJ_PROTO_OK);
+    fj_proto_msg_t out;
+    for (unsigned dlc = 0; dlc < 16u; ++dlc) {
+        fj_can_frame_t g = f;
+        g.dlc = (uint8_t)dlc;
+        CHECK_EQ_INT(fj_proto_decode(&g, 1, &out), dlc == 8u ? FJ_PROTO_OK : FJ_PROTO_ERR_DLC);
+    }
+    for (unsigned cmd = 0; cmd < 32u; ++cmd) {
+        fj_can_frame_t g = f;
+        g.id = FJ_PROTO_CAN_ID(1u, cmd);
+        const fj_proto_result_t r = fj_proto_classify(&g, 1, NULL);
+        CHECK_EQ_INT(r, cmd < FJ_PROTO_CMD_COUNT ? FJ_PROTO_OK : FJ_PROTO_ERR_CMD);
+    }
+    for (unsigned node = 0; node < 64u; ++node) {
+        fj_can_frame_t g = f;
+        g.id = FJ_PROTO_CAN_ID(node, FJ_CMD_VOLTAGE_CMD);
+        CHECK_EQ_INT(fj_proto_classify(&g, 5, NULL),
+                     node == 5u ? FJ_PROTO_OK : FJ_PROTO_ERR_NODE);
+        CHECK_EQ_INT(fj_proto_classify(&g, FJ_PROTO_NODE_ANY, NULL),
+                     node == 0u ? FJ_PROTO_ERR_NODE : FJ_PROTO_OK);
+    }
+    fj_can_frame_t g = f;
+    g.id |= 0x20000000u; /* SocketCAN error flag */
+    CHECK_EQ_INT(fj_proto_decode(&g, 1, &out), FJ_PROTO_ERR_ID);
+    CHECK_EQ_INT(fj_proto_decode(NULL, 1, &out), FJ_PROTO_ERR_NULL);
+    CHECK_EQ_INT(fj_proto_decode(&f, 1, NULL), FJ_PROTO_ERR_NULL);
+    CHECK_EQ_INT(fj_proto_encode(NULL, &f), FJ_PROTO_ERR_NULL);
+    CHECK_EQ_INT(fj_proto_encode(&m, NULL), FJ_PROTO_ERR_NULL);
+    CHECK_EQ_INT(fj_proto_receive(NULL, &f, &out, NULL), FJ_PROTO_ERR_NULL);
+    fj_proto_msg_t bad = m;
+    bad.cmd = (fj_proto_cmd_t)10;
+    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_CMD);
+    bad = m;
+    bad.u.voltage_cmd.sensor_counter = 16;
+    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
+    bad = m;
+    bad.u.voltage_cmd.voltage = 24.0004f; /* would round to 24.000 V, but is above the DBC max */
+    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
+    bad.u.voltage_cmd.voltage = 23.9996f; /* rounds to 24.000 V */
+    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_OK);
+    CHECK(fj_proto_decode(&f, 1, &out) == FJ_PROTO_OK && same_f(out.u.voltage_cmd.voltage, 24.0f));
+    bad = m;
+    bad.u.voltage_cmd.voltage = 1e30f;
+    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
+    bad.cmd = FJ_CMD_PARAM_RESPONSE;
+    memset(&bad.u, 0, sizeof bad.u);
+    bad.u.param_response.value_type = FJ_PARAM_FLOAT32;
+    bad.u.param_response.status = FJ_PARAM_STATUS_READ_ONLY; /* status needs value_type ERROR */
+    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
+    CHECK(fabsf(fj_proto_adc_to_amps(4095) - 4.99755859375f) < 1e-6f);
+    CHECK(fabsf(fj_proto_adc_to_amps(0) + 5.0f) < 1e-6f);
+    CHECK(fj_proto_adc_to_amps(2048) >= 0.0f && fj_proto_adc_to_amps(2048) <= 0.0f);
+    CHECK(strcmp(fj_proto_cmd_name(FJ_CMD_VOLTAGE_CMD), "VoltageCmd") == 0);
+    CHECK(strcmp(fj_proto_cmd_name((fj_proto_cmd_t)31), "?") == 0);
+    CHECK(strcmp(fj_proto_result_name(FJ_PROTO_ERR_RESERVED), "ERR_RESERVED") == 0);
+}
+
+/* Sender counters, receive pipeline statuses and counts, as the drive would run them. */
+static void test_sender_receiver(void)
+{
+    fj_proto_tx_t tx;
+    fj_proto_rx_t rx;
+    fj_proto_tx_init(&tx, 7);
+    fj_proto_rx_init(&rx, 7, 2);
+    fj_proto_msg_t m = {.node = 0, .cmd = FJ_CMD_SENSOR}; /* node comes from tx */
+    m.u.sensor.current_code = 2048;
+    fj_can_frame_t f, prev;
+    fj_proto_msg_t out;
+    fj_e2e_status_t st;
+    for (unsigned i = 0; i < 40u; ++i) {
+        m.u.sensor.link_counts = (int32_t)i;
+        CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
+        CHECK_EQ_INT(f.id, FJ_PROTO_CAN_ID(7u, FJ_CMD_SENSOR));
+        CHECK_EQ_INT(f.data[1] & 0x0Fu, i % 16u);
+        if (i == 20u || i == 21u) {
+            continue; /* two frames lost: a jump of 3, beyond max_delta 2 */
+        }
+        const fj_proto_result_t r = fj_proto_receive(&rx, &f, &out, &st);
+        if (i == 0u) {
+            CHECK(r == FJ_PROTO_OK && st == FJ_E2E_INITIAL);
+        } else if (i == 22u) {
+            CHECK(r == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_SEQUENCE); /* jump of 3 > 2 */
+        } else {
+            CHECK(r == FJ_PROTO_OK && st == FJ_E2E_OK && out.u.sensor.link_counts == (int32_t)i);
+        }
+        prev = f;
+    }
+    CHECK(fj_proto_receive(&rx, &prev, &out, &st) == FJ_PROTO_ERR_E2E && st == FJ_E2E_REPEATED);
+    prev.data[3] ^= 1u;
+    CHECK(fj_proto_receive(&rx, &prev, &out, &st) == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_CRC);
+    /* a lost frame inside the window, then the counts */
+    CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
+    CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
+    CHECK(fj_proto_receive(&rx, &f, &out, &st) == FJ_PROTO_OK && st == FJ_E2E_OK_SOME_LOST);
+    CHECK_EQ_INT(rx.e2e_lost, 1);
+    CHECK_EQ_INT(rx.e2e_repeated, 1);
+    CHECK_EQ_INT(rx.e2e_wrong_crc, 1);
+    CHECK_EQ_INT(rx.e2e_wrong_sequence, 1);
+    CHECK_EQ_INT(rx.count[FJ_PROTO_OK], 38); /* 0..19, 23..39, 41 */
+    CHECK_EQ_INT(rx.count[FJ_PROTO_ERR_E2E], 3);
+    /* a frame for another node is counted, not checked */
+    fj_proto_tx_t other;
+    fj_proto_tx_init(&other, 8);
+    CHECK(fj_proto_tx_encode(&other, &m, &f) == FJ_PROTO_OK);
+    CHECK(fj_proto_receive(&rx, &f, &out, &st) == FJ_PROTO_ERR_NODE && st == FJ_E2E_NO_NEW_DATA);
+    CHECK_EQ_INT(rx.count[FJ_PROTO_ERR_NODE], 1);
+    /* failed encodes do not consume a counter */
+    fj_proto_msg_t bad = {.cmd = FJ_CMD_HEARTBEAT};
+    bad.u.heartbeat.state = 9;
+    const uint8_t c0 = tx.tx[FJ_CMD_HEARTBEAT].counter;
+    CHECK(fj_proto_tx_encode(&tx, &bad, &f) == FJ_PROTO_ERR_RANGE);
+    CHECK_EQ_INT(tx.tx[FJ_CMD_HEARTBEAT].counter, c0);
+    fj_proto_tx_t bad_node;
+    fj_proto_tx_init(&bad_node, 0);
+    CHECK(fj_proto_tx_encode(&bad_node, &m, &f) == FJ_PROTO_ERR_NODE);
+}
+
+int main(void)
+{
+    test_vectors();
+    test_random_frames();
+    test_malformed_by_hand();
+    test_sender_receiver();
+    return FJ_TEST_DONE();
+}
