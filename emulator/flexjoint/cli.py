@@ -95,10 +95,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
                    help="override a setting of --scenario")
     p.set_defaults(func=cmd_params)
+
+    # Listed for --help; main() hands its arguments to flexjoint.busload unparsed.
+    sub.add_parser("busload", help="worst-case CAN bus load of the frame set (flexjoint busload --help)", add_help=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["busload"]:
+        from . import busload
+
+        return busload.main(argv[1:])
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
