@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference_controller import ReferenceController
+from reference_controller import DEFAULTS, ReferenceController
 
 from flexjoint import scenario, sim
 
@@ -18,7 +18,7 @@ RMS_TOL_V = 1.0e-4
 
 
 def _replay(run: sim.SimResult, key: str = "u") -> np.ndarray:
-    settings = {k: v for k, v in run.scenario.values.items() if k.split(".")[0] in ("control", "controller", "nominal")}
+    settings = {k: v for k, v in run.scenario.values.items() if k in DEFAULTS}  # the law's own parameters
     ref = ReferenceController(settings)
     s = run.series
     x = np.stack([s[f"drive.x{i}"] for i in range(1, 6)], axis=1).astype(float)
