@@ -238,7 +238,7 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     }
     s.v = -p->c5 * s.lam[4] - s.ve[3] - fls5 - s.ve[4] - s.lambda + s.xc_dot[3]; /* (55) */
     s.w = sat(s.v, c->v_max);                                    /* (5) */
-    s.u = s.w / c->G;
+    s.u = sat(s.w / c->G, p->u_N); /* the division may round a hair above u_N: clamp again */
 
     /* Derivatives of the states, all from this step's values. */
     const float r_dot[5] = {

@@ -34,8 +34,8 @@ fj_status_t fj_velocity_init(fj_velocity_t *est, float omega_v, float T, uint32_
         est->b = 2.0F * omega_v / (2.0F + wT);
         return FJ_OK;
     case FJ_VEL_TRACKING_LOOP:
-        if (wT >= 1.0F) {
-            return FJ_ERR_RANGE; /* the correction 1 - 2 wT would overshoot */
+        if (wT >= FJ_VEL_TRACKING_LOOP_MAX_WT) {
+            return FJ_ERR_RANGE; /* Jury: the error dynamics are stable only for (wT)^2 + 4 wT < 4 */
         }
         est->a = T;
         est->b = T * omega_v * omega_v;

@@ -14,7 +14,9 @@
  *   w_k = w_{k-1} + T omega_v^2 e_k,  then e_k <- (1 - 2 omega_v T) e_k   (p += T 2 omega_v e)
  * i.e. a critically damped type-2 loop with bandwidth omega_v: no lag on a ramp, and its speed
  * estimate is a second-order (not first-order) low-pass of the derivative, so encoder
- * quantisation reaches the controller much attenuated. Needs omega_v T < 1.
+ * quantisation reaches the controller much attenuated. Its error dynamics have the characteristic
+ * polynomial z^2 - (2 - 2x - x^2) z + (1 - 2x), x = omega_v T, stable (Jury) only for
+ * x < 2 (sqrt 2 - 1) = 0.828; init rejects x >= FJ_VEL_TRACKING_LOOP_MAX_WT.
  * Only the residual is stored, never the absolute angle, so precision does not decay with turns.
  */
 #ifndef FJ_VELOCITY_H
@@ -39,7 +41,10 @@ typedef struct {
     float w;  /**< current estimate, rad/s */
 } fj_velocity_t;
 
-/** omega_v > 0 rad/s, T > 0 s; Tustin needs omega_v T < 2, the tracking loop omega_v T < 1
+/** Largest omega_v T the tracking loop accepts, just under 2 (sqrt 2 - 1). */
+#define FJ_VEL_TRACKING_LOOP_MAX_WT 0.828F
+
+/** omega_v > 0 rad/s, T > 0 s; Tustin needs omega_v T < 2, the tracking loop omega_v T < 0.828
  *  (else FJ_ERR_RANGE). Starts at 0. */
 fj_status_t fj_velocity_init(fj_velocity_t *est, float omega_v, float T, uint32_t method);
 
