@@ -13,3 +13,6 @@ ctest --preset dev
 echo "== Python tests (pytest)"
 .venv/bin/python -m pip install -q --no-deps --no-build-isolation -e .
 .venv/bin/python -m pytest "$@"
+
+echo "== branch coverage of firmware/core (gate)"
+tools/coverage.sh

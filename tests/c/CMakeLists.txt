@@ -7,4 +7,15 @@ function(fj_add_test name)
   add_test(NAME ${name} COMMAND ${name})
 endfunction()
 
+# Black-box tests of firmware/core (tools/coverage.sh measures their branch coverage).
+fj_add_test(test_status)
+fj_add_test(test_filter2)
+fj_add_test(test_fuzzy)
+fj_add_test(test_velocity)
+fj_add_test(test_reference)
+fj_add_test(test_params)
+fj_add_test(test_controller)
+fj_add_test(test_loop)
+fj_add_test(test_signals)
+
 add_subdirectory(protocol)

@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# Line and branch coverage of firmware/core by the C unit tests (tests/c), with a gate on branches.
+#
+#   tools/coverage.sh                    # build preset "coverage", run ctest, report, gate
+#   FJ_BRANCH_THRESHOLD=90 tools/coverage.sh
+#   FJ_COVERAGE_ALLOW_TEST_FAILURES=1 tools/coverage.sh   # gate on coverage only
+#
+# Exit status: 0 if every test passed and branch coverage of firmware/core is at least the
+# threshold; 1 if a test failed (unless allowed); 2 if the build failed; 4 if coverage is below.
+#
+# The threshold is what the tests achieve: 355 of 370 branches (95.9 %). The 15 branches not taken
+# are unreachable through the public API; each is listed, with the reason, at the top of the test
+# file of its module (tests/c/test_controller.c, test_filter2.c, test_loop.c, test_params.c).
+set -u
+cd "$(dirname "$0")/.."
+
+THRESHOLD="${FJ_BRANCH_THRESHOLD:-95.9}"
+BUILD_DIR=build/coverage
+
+# gcovr: on PATH, else as a module of some Python, else install it with pip.
+GCOVR=()
+if command -v gcovr >/dev/null 2>&1; then
+  GCOVR=(gcovr)
+else
+  for py in .venv/bin/python python3; do
+    if command -v "$py" >/dev/null 2>&1 && "$py" -m gcovr --version >/dev/null 2>&1; then
+      GCOVR=("$py" -m gcovr)
+      break
+    fi
+  done
+  if [ "${#GCOVR[@]}" -eq 0 ]; then
+    PIP_PY=python3
+    [ -x .venv/bin/python ] && PIP_PY=.venv/bin/python
+    echo "coverage: installing gcovr with $PIP_PY -m pip"
+    "$PIP_PY" -m pip install -q gcovr || { echo "coverage: cannot install gcovr (pip install gcovr, or apt-get install gcovr)"; exit 2; }
+    GCOVR=("$PIP_PY" -m gcovr)
+  fi
+fi
+
+# The preset's interpreter must have cantools (firmware/protocol generates its codec at configure
+# time). If the preset's .venv is not set up yet, use a python3 on PATH that has it.
+EXTRA=()
+if ! { [ -x .venv/bin/python ] && .venv/bin/python -c 'import cantools' >/dev/null 2>&1; }; then
+  for py in python3 python; do
+    if command -v "$py" >/dev/null 2>&1 && "$py" -c 'import cantools' >/dev/null 2>&1; then
+      EXTRA=("-DFJ_PYTHON=$(command -v "$py")")
+      break
+    fi
+  done
+fi
+
+echo "== configure and build (preset coverage)"
+cmake --preset coverage "${EXTRA[@]}" >/dev/null || { echo "coverage: configure failed"; exit 2; }
+cmake --build --preset coverage || { echo "coverage: build failed"; exit 2; }
+
+echo "== tests (ctest --preset coverage)"
+find "$BUILD_DIR" -name '*.gcda' -delete # counts of earlier runs would inflate the result
+ctest --preset coverage
+TESTS_RC=$?
+
+echo "== coverage of firmware/core"
+"${GCOVR[@]}" --root . --filter 'firmware/core/' \
+  --txt-metric line --txt-metric branch --print-summary \
+  --fail-under-branch "$THRESHOLD" \
+  "$BUILD_DIR/firmware"
+GCOVR_RC=$?
+
+if [ "$GCOVR_RC" -ne 0 ]; then
+  if [ "$GCOVR_RC" -eq 4 ]; then
+    echo "coverage: FAIL, branch coverage of firmware/core is below ${THRESHOLD} %"
+    exit 4
+  fi
+  echo "coverage: gcovr failed (status $GCOVR_RC)"
+  exit 2
+fi
+echo "coverage: branch coverage of firmware/core >= ${THRESHOLD} %"
+if [ "$TESTS_RC" -ne 0 ]; then
+  if [ "${FJ_COVERAGE_ALLOW_TEST_FAILURES:-0}" = "1" ]; then
+    echo "coverage: some tests failed (allowed by FJ_COVERAGE_ALLOW_TEST_FAILURES=1)"
+  else
+    echo "coverage: FAIL, some tests failed (see above)"
+    exit 1
+  fi
+fi
+exit 0
