@@ -191,11 +191,6 @@ fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *
     if (!loop->ready) {
         return FJ_ERR_NOT_READY;
     }
-    if ((uint32_t)raw->current_code >= (1UL << loop->cfg.sensors.adc_bits)) {
-        loop->u = 0.0F;
-        loop->last_status = FJ_ERR_RANGE;
-        return FJ_ERR_RANGE;
-    }
     const float Ts = loop->ctrl.Ts;
     loop->t = (float)loop->k * Ts;
     /* Encoders count edges: the angle is the centre of the current count interval. */
@@ -210,11 +205,15 @@ fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *
     }
     loop->prev_link_counts = raw->link_counts;
     loop->prev_motor_counts = raw->motor_counts;
-    loop->x[4] = ((float)raw->current_code - loop->adc_zero) * loop->amps_per_code;
     fj_reference_eval(&loop->ref, loop->t, loop->x[0], &loop->y_r, &loop->y_r_dot);
-    const fj_status_t st = (loop->cfg.law == (uint32_t)FJ_LAW_PID)
-                               ? fj_pid_step(&loop->pid, loop->y_r, loop->y_r_dot, loop->x, u)
-                               : fj_controller_step(&loop->ctrl, loop->y_r, loop->y_r_dot, loop->x, u);
+    fj_status_t st = FJ_ERR_RANGE;
+    if ((uint32_t)raw->current_code < (1UL << loop->cfg.sensors.adc_bits)) {
+        loop->x[4] = ((float)raw->current_code - loop->adc_zero) * loop->amps_per_code;
+        st = (loop->cfg.law == (uint32_t)FJ_LAW_PID)
+                 ? fj_pid_step(&loop->pid, loop->y_r, loop->y_r_dot, loop->x, u)
+                 : fj_controller_step(&loop->ctrl, loop->y_r, loop->y_r_dot, loop->x, u);
+    }
+    /* A bad ADC code gives 0 V for this period only; time and the speed estimates still advance. */
     loop->u = *u;
     loop->last_status = st;
     loop->k++;

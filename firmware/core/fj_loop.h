@@ -113,7 +113,8 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg);
 
 /**
  * One sample. *u is the voltage to apply until the next sample; it is 0 on any error
- * (an ADC code beyond its bits: FJ_ERR_RANGE; controller errors: see fj_controller_step).
+ * (an ADC code beyond its bits: FJ_ERR_RANGE for this period, while time and the speed
+ * estimates still advance; controller errors: see fj_controller_step).
  */
 fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *u);
 

@@ -491,6 +491,184 @@ static float rnd(void)
     return (float)(lcg_state >> 8) / 8388608.0F - 1.0F;
 }
 
+/* |a - b| small relative to the magnitude of the terms that made b. */
+static bool near_rel(double a, double b, double scale) { return fabs(a - b) <= 1e-5 * scale + 1e-12; }
+
+static void test_filtered_fls_inputs(void)
+{
+    /* x3f = LPF(z3), x5f = LPF(z5), uf = LPF(w_{k-1}) (docs/controller.md), Butterworth at
+     * lpf_omega, LPFs starting at rest. With ZOH the filter is exact for inputs held over each
+     * sample, so for constant z3, z5 the outputs are the continuous step response y(t) of
+     * w^2/(s^2 + sqrt2 w s + w^2) at t = k Ts, and uf - fed 0 at k = 0, then the constant saturated
+     * w - is w y((k - 1) Ts): one sample late. */
+    fj_controller_params_t p;
+    fj_controller_params_default(&p);
+    p.discretisation = (uint32_t)FJ_DISC_ZOH;
+    p.lpf_omega = 20.0F;
+    p.u_N = 2.0F;
+    p.fls = false;
+    fj_controller_t c;
+    FJ_CHECK(fj_controller_init(&c, &p, 0.001F, &unit_gains) == FJ_OK);
+    const float x[5] = {0.0F, 0.0F, 0.5F, 0.0F, 0.25F};
+    const double w = 20.0;
+    const double zs = 1.0 / sqrt(2.0);
+    const double wd = w * sqrt(1.0 - zs * zs);
+    bool ok3 = true;
+    bool ok5 = true;
+    bool oku = true;
+    bool w_const = true;
+    for (int k = 0; k < 400; k++) {
+        float u = 0.0F;
+        FJ_CHECK(fj_controller_step(&c, 0.0F, 0.0F, x, &u) == FJ_OK);
+        const double t = 0.001 * (double)k;
+        const double y = 1.0 - exp(-zs * w * t) * (cos(wd * t) + zs * w / wd * sin(wd * t));
+        const double t1 = 0.001 * (double)(k - 1);
+        const double y1 = (k == 0) ? 0.0 : 1.0 - exp(-zs * w * t1) * (cos(wd * t1) + zs * w / wd * sin(wd * t1));
+        ok3 = ok3 && (fabs((double)c.sig.x3f - 0.5 * y) <= 1e-5);
+        ok5 = ok5 && (fabs((double)c.sig.x5f - 0.25 * y) <= 1e-5);
+        oku = oku && (fabs((double)c.sig.uf - (-2.0) * y1) <= 4e-5);
+        w_const = w_const && (fabs((double)c.sig.w + 2.0) <= 0.0); /* v stays deeply negative */
+    }
+    FJ_CHECK(w_const);
+    FJ_CHECK(ok3);
+    FJ_CHECK(ok5);
+    FJ_CHECK(oku);
+}
+
+static void test_state_updates_follow_docs(void)
+{
+    /* Over a run with varied inputs, every state moves by forward Euler with the derivatives of
+     * docs/controller.md evaluated on this step's reported signals:
+     *   r_i' = -c_i r_i + r_{i+1} + (x_{i+1,c} - alpha_i),  lambda' = -lambda + tau(v) - v,
+     *   theta_j' = eta_j v_j phi_j - sigma_j theta_j,
+     * with phi_j the textbook product-of-Gaussians basis (in double) of the documented inputs
+     * (z1, z2, x3f), (z1..z4, x5f), (z1..z5, uf). Distinct gains so that no two are confused. */
+    fj_controller_params_t p;
+    fj_controller_params_default(&p);
+    p.c1 = 30.0F;
+    p.c2 = 13.0F;
+    p.c3 = 20.0F;
+    p.c4 = 10.0F;
+    p.c5 = 7.0F;
+    p.eta2 = 2.0F;
+    p.eta4 = 3.0F;
+    p.eta5 = 0.5F;
+    p.sigma2 = 50.0F;
+    p.sigma4 = 20.0F;
+    p.sigma5 = 35.0F;
+    p.lpf_omega = 30.0F;
+    p.u_N = 2.0F;
+    const double cg[5] = {30.0, 13.0, 20.0, 10.0, 7.0};
+    const double Ts = 0.001;
+    for (uint32_t d = 0U; d <= 2U; d++) {
+        p.discretisation = d;
+        fj_controller_t c;
+        FJ_CHECK(fj_controller_init(&c, &p, 0.001F, &unit_gains) == FJ_OK);
+        bool r_ok = true;
+        bool lambda_ok = true;
+        bool theta_ok = true;
+        bool law_ok = true;
+        bool r_moved[4] = {false, false, false, false};
+        for (int k = 0; k < 400; k++) {
+            const float t = 0.001F * (float)k;
+            const float x[5] = {0.01F * rnd() + 0.3F * sinf(2.0F * t), 0.1F * rnd(), 0.2F * rnd(), 0.2F * rnd(),
+                                0.3F * rnd()};
+            float th_before[3][FJ_FLS_RULES];
+            memcpy(th_before[0], c.theta2, sizeof th_before[0]);
+            memcpy(th_before[1], c.theta4, sizeof th_before[1]);
+            memcpy(th_before[2], c.theta5, sizeof th_before[2]);
+            float u = 0.0F;
+            const float y_r = 0.3F * sinf(t);
+            const float y_r_dot = 0.6F * cosf(2.0F * t);
+            FJ_CHECK(fj_controller_step(&c, y_r, y_r_dot, x, &u) == FJ_OK);
+            const fj_controller_signals_t *s = &c.sig;
+            for (int i = 0; i < 4; i++) {
+                const double ri = (double)s->r[i];
+                const double d_r = -cg[i] * ri + (double)s->r[i + 1] + ((double)s->xc[i] - (double)s->alpha[i]);
+                const double scale = fabs(ri) + Ts * (cg[i] * fabs(ri) + fabs((double)s->r[i + 1]) +
+                                                      fabs((double)s->xc[i]) + fabs((double)s->alpha[i]));
+                r_ok = r_ok && (fabs((double)c.r[i] - (ri + Ts * d_r)) <= 1e-6 * scale + 1e-15);
+                r_moved[i] = r_moved[i] || (fabs((double)c.r[i]) > 1e-9);
+            }
+            const double v = (double)s->v;
+            const double vm = 2.0;
+            const double lam = (double)s->lambda;
+            const double lam_next = lam + Ts * (-lam + vm * tanh(v / vm) - v);
+            lambda_ok = lambda_ok && (fabs((double)c.lambda - lam_next) <= 1e-6 * (fabs(lam) + Ts * fabs(v)) + 1e-12);
+            const double in2[3] = {(double)s->z[0], (double)s->z[1], (double)s->x3f};
+            const double in4[5] = {(double)s->z[0], (double)s->z[1], (double)s->z[2], (double)s->z[3], (double)s->x5f};
+            const double in5[6] = {(double)s->z[0], (double)s->z[1], (double)s->z[2],
+                                   (double)s->z[3], (double)s->z[4], (double)s->uf};
+            double phi[3][5];
+            textbook_basis(in2, 3, phi[0]);
+            textbook_basis(in4, 5, phi[1]);
+            textbook_basis(in5, 6, phi[2]);
+            const double eta[3] = {2.0, 3.0, 0.5};
+            const double sigma[3] = {50.0, 20.0, 35.0};
+            const double vj[3] = {(double)s->ve[1], (double)s->ve[3], (double)s->ve[4]};
+            const float *after[3] = {c.theta2, c.theta4, c.theta5};
+            /* The law itself, with theta(k) (the weights used in this step): */
+            double fls[3] = {0.0, 0.0, 0.0};
+            for (int j = 0; j < 3; j++) {
+                for (int l = 0; l < 5; l++) {
+                    fls[j] += (double)th_before[j][l] * phi[j][l];
+                }
+            }
+            double lamd[5];
+            double ved[5];
+            double al[4];
+            double xc[4];
+            double xcd[4];
+            for (int i = 0; i < 5; i++) {
+                lamd[i] = (double)s->lam[i];
+                ved[i] = (double)s->ve[i];
+                law_ok = law_ok && near_rel(ved[i], lamd[i] - (double)s->r[i], fabs(lamd[i]) + fabs((double)s->r[i])); /* (17) */
+                law_ok = law_ok && near_rel((double)s->z[i], (double)x[i], fabs((double)x[i]));
+            }
+            for (int i = 0; i < 4; i++) {
+                al[i] = (double)s->alpha[i];
+                xc[i] = (double)s->xc[i];
+                xcd[i] = (double)s->xc_dot[i];
+            }
+            const double *L = lamd;
+            /* (16) */
+            law_ok = law_ok && near_rel(L[0], (double)x[0] - (double)y_r, fabs((double)x[0]) + fabs((double)y_r));
+            for (int i = 1; i < 4; i++) {
+                law_ok = law_ok && near_rel(L[i], (double)s->z[i] - xc[i - 1], fabs((double)s->z[i]) + fabs(xc[i - 1]));
+            }
+            law_ok = law_ok && near_rel(L[4], (double)s->z[4] - xc[3] - lam, fabs((double)s->z[4]) + fabs(xc[3]) + fabs(lam));
+            /* (23), (31), (38), (46), (55) */
+            const double a1 = -cg[0] * L[0] + (double)y_r_dot;
+            const double a2 = -cg[1] * L[1] - fls[0] - 0.5 * ved[1] - ved[0] + xcd[0];
+            const double a3 = -cg[2] * L[2] - ved[1] + xcd[1];
+            const double a4 = -cg[3] * L[3] - ved[2] - 0.5 * ved[3] - fls[1] + xcd[2];
+            const double vv = -cg[4] * L[4] - ved[3] - fls[2] - ved[4] - lam + xcd[3];
+            law_ok = law_ok && near_rel(al[0], a1, cg[0] * fabs(L[0]) + fabs((double)y_r_dot));
+            law_ok = law_ok && near_rel(al[1], a2, cg[1] * fabs(L[1]) + fabs(fls[0]) + fabs(ved[1]) + fabs(ved[0]) + fabs(xcd[0]));
+            law_ok = law_ok && near_rel(al[2], a3, cg[2] * fabs(L[2]) + fabs(ved[1]) + fabs(xcd[1]));
+            law_ok = law_ok && near_rel(al[3], a4, cg[3] * fabs(L[3]) + fabs(ved[2]) + fabs(ved[3]) + fabs(fls[1]) + fabs(xcd[2]));
+            law_ok = law_ok && near_rel(v, vv, cg[4] * fabs(L[4]) + fabs(ved[3]) + fabs(fls[2]) + fabs(ved[4]) + fabs(lam) + fabs(xcd[3]));
+            /* (5): w = sat(v), u = w (no scaling). */
+            law_ok = law_ok && near_rel((double)s->w, fmin(fmax(v, -vm), vm), vm) && near_rel((double)u, (double)s->w, vm);
+            for (int j = 0; j < 3; j++) {
+                for (int l = 0; l < 5; l++) {
+                    const double th = (double)th_before[j][l];
+                    const double want = th + Ts * (eta[j] * vj[j] * phi[j][l] - sigma[j] * th);
+                    const double tol = 1e-5 * (fabs(th) + Ts * eta[j] * fabs(vj[j])) + 1e-15;
+                    theta_ok = theta_ok && (fabs((double)after[j][l] - want) <= tol);
+                }
+            }
+        }
+        FJ_CHECK(r_ok);
+        FJ_CHECK(lambda_ok);
+        FJ_CHECK(theta_ok);
+        FJ_CHECK(law_ok);
+        for (int i = 0; i < 4; i++) {
+            FJ_CHECK(r_moved[i]); /* each r_i was exercised */
+        }
+    }
+}
+
 static void test_r5_stays_zero(void)
 {
     fj_controller_params_t p;
@@ -906,6 +1084,8 @@ int main(void)
     FJ_RUN(test_first_step_by_hand);
     FJ_RUN(test_first_step_with_fls);
     FJ_RUN(test_sigma_modification);
+    FJ_RUN(test_filtered_fls_inputs);
+    FJ_RUN(test_state_updates_follow_docs);
     FJ_RUN(test_r5_stays_zero);
     FJ_RUN(test_saturation);
     FJ_RUN(test_saturation_bound_with_scaling_is_exact);

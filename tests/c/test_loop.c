@@ -266,8 +266,7 @@ static void test_decoding(void)
     s.current_code = 1024U;
     FJ_CHECK(fj_loop_step(&loop, &s, &u) == FJ_OK);
     FJ_CHECK_NEAR(loop.x[4], -2.5, 1e-6);
-    /* Beyond 12 bits: FJ_ERR_RANGE, 0 V, and the loop reports it. */
-    const uint32_t k_before = loop.k;
+    /* Beyond 12 bits: FJ_ERR_RANGE, 0 V, and the loop reports it (its clock: see the next test). */
     s.current_code = 4096U;
     u = 3.0F;
     FJ_CHECK(fj_loop_step(&loop, &s, &u) == FJ_ERR_RANGE);
@@ -276,12 +275,38 @@ static void test_decoding(void)
     FJ_CHECK(loop.last_status == FJ_ERR_RANGE);
     s.current_code = 65535U;
     FJ_CHECK(fj_loop_step(&loop, &s, &u) == FJ_ERR_RANGE);
-    FJ_CHECK(loop.k == k_before);
+    FJ_CHECK_NEAR(u, 0.0, 0.0);
     /* A good sample afterwards works again. */
     s.current_code = 2048U;
     FJ_CHECK(fj_loop_step(&loop, &s, &u) == FJ_OK);
     FJ_CHECK(loop.last_status == FJ_OK);
     FJ_CHECK_NEAR(loop.x[4], 0.0, 0.0);
+}
+
+static void test_adc_error_keeps_time_and_speed(void)
+{
+    /* The loop "is called exactly once per period" and t = k Ts is its clock (fj_loop.h). A sample
+     * whose current code is out of range gives FJ_ERR_RANGE and 0 V, but the period still passed and
+     * the encoders were read. So, on a constant-speed ramp of 10 counts per sample with a bad ADC
+     * code at sample 50, sample 51 must still be at t = 51 Ts with the reference sin(51 Ts - 1), and
+     * the speed estimate must stay at the true 15.34 rad/s.
+     * BUG (see report): the rejected sample does not advance k nor consume the encoder counts, so
+     * the clock lags one period for the rest of the run and the next increment (20 counts, two
+     * periods) is taken as one period: x2 jumps to 23.0 rad/s (+50 %). */
+    fj_config_t cfg;
+    fj_loop_t loop;
+    fj_config_default(&cfg);
+    FJ_CHECK(fj_loop_init(&loop, &cfg) == FJ_OK);
+    float u = 0.0F;
+    for (int32_t k = 0; k <= 51; k++) {
+        const fj_sensor_sample_t s = sample(10 * k, -3 * k, (uint16_t)((k == 50) ? 5000 : 2048));
+        const fj_status_t st = fj_loop_step(&loop, &s, &u);
+        FJ_CHECK(st == ((k == 50) ? FJ_ERR_RANGE : FJ_OK));
+    }
+    FJ_CHECK_NEAR(loop.t, 0.051, 1e-7);
+    FJ_CHECK_NEAR(loop.y_r, sin(0.051 - 1.0), 2e-6);
+    FJ_CHECK_NEAR(loop.x[1], 15.339807879, 0.01 * 15.34);
+    FJ_CHECK_NEAR(loop.x[3], -4.601942364, 0.01 * 4.60);
 }
 
 static void test_other_sensor_resolutions(void)
@@ -425,21 +450,38 @@ static void test_pid_law_in_the_loop(void)
     FJ_CHECK_NEAR(u, -1.0, 1e-6);
     FJ_CHECK_NEAR(loop.pid.i_ref, -1.0, 0.0);
     FJ_CHECK(loop.ctrl.steps == 0U); /* the backstepping law did not run */
-    /* Against a separate fj_pid fed the loop's decoded state, with N and u_N from the config. */
+    /* Against a separate fj_pid fed the loop's decoded state: gains from pid.*, N from nominal.N and
+     * u_N from controller.u_N (non-default values, so that a wrong wiring shows). */
+    fj_config_default(&cfg);
+    cfg.law = (uint32_t)FJ_LAW_PID;
+    cfg.pid.kp_link = 2.0F;
+    cfg.pid.ki_link = 10.0F;
+    cfg.pid.kd_link = 0.5F;
+    cfg.pid.kp_motor = 3.0F;
+    cfg.pid.kd_motor = 0.2F;
+    cfg.pid.kp_current = 4.0F;
+    cfg.pid.ki_current = 100.0F;
+    cfg.pid.i_max = 5.0F;
+    cfg.nominal.N = 2.0F;
+    cfg.controller.u_N = 3.0F;
+    FJ_CHECK(fj_loop_init(&loop, &cfg) == FJ_OK);
     fj_pid_t pid;
-    const fj_pid_params_t pp = {1.0F, 0.0F, 0.0F, 1.0F, 0.0F, 1.0F, 0.0F, 1.0F, 1.0F, 10.0F};
+    const fj_pid_params_t pp = {2.0F, 10.0F, 0.5F, 3.0F, 0.2F, 4.0F, 100.0F, 5.0F, 2.0F, 3.0F};
     FJ_CHECK(fj_pid_init(&pid, &pp, 0.001F) == FJ_OK);
     float u_ref = 0.0F;
-    FJ_CHECK(fj_pid_step(&pid, loop.y_r, loop.y_r_dot, loop.x, &u_ref) == FJ_OK);
-    FJ_CHECK(same_bytes(&u, &u_ref, sizeof u));
     bool same = true;
-    for (int32_t k = 1; k < 200; k++) {
-        s = sample(3 * k, 2 * k, (uint16_t)(2000 + k));
+    bool clipped = false;
+    bool free_run = false;
+    for (int32_t k = 0; k < 200; k++) {
+        s = sample((k < 100) ? -600 + k : 2000, -1100 + 5 * k, (uint16_t)(2000 + k)); /* a jump at k = 100 */
         FJ_CHECK(fj_loop_step(&loop, &s, &u) == FJ_OK);
         FJ_CHECK(fj_pid_step(&pid, loop.y_r, loop.y_r_dot, loop.x, &u_ref) == FJ_OK);
         same = same && same_bytes(&u, &u_ref, sizeof u);
+        clipped = clipped || (fabsf(u) >= 3.0F);
+        free_run = free_run || (fabsf(u) < 3.0F);
     }
     FJ_CHECK(same);
+    FJ_CHECK(clipped && free_run); /* both regimes were exercised */
 }
 
 static void test_sizes(void)
@@ -586,6 +628,7 @@ int main(void)
     FJ_RUN(test_init_errors_and_not_ready);
     FJ_RUN(test_null_arguments);
     FJ_RUN(test_decoding);
+    FJ_RUN(test_adc_error_keeps_time_and_speed);
     FJ_RUN(test_other_sensor_resolutions);
     FJ_RUN(test_speed_from_counts);
     FJ_RUN(test_int32_extremes);
