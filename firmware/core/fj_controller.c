@@ -54,7 +54,9 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
         {"omega", p->omega}, {"zeta", p->zeta}, {"lpf_omega", p->lpf_omega}, {"u_N", p->u_N},
         {"Ts", Ts}, {"g2", g->g2}, {"g4", g->g4}, {"g5", g->g5},
     };
-    for (size_t i = 0U; i < sizeof positives / sizeof positives[0]; i++) {
+    /* The chain gains (the last three) matter only with scaling on. */
+    const size_t checked = (sizeof positives / sizeof positives[0]) - (p->scaling ? 0U : 3U);
+    for (size_t i = 0U; i < checked; i++) {
         if (!positive(positives[i].value)) {
             *bad = positives[i].name;
             return isfinite(positives[i].value) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;

@@ -1070,6 +1070,22 @@ static void test_closed_loop_integrator_chain(void)
     }
 }
 
+static void test_chain_gains_checked_only_with_scaling(void)
+{
+    /* fj_config_default: the nominal plant is used only with scaling on, so only then may a
+     * degenerate chain gain be rejected. */
+    fj_controller_params_t p;
+    fj_controller_params_default(&p);
+    const fj_chain_gains_t zero_g2 = {0.0F, 1.0F, 1.0F};
+    const char *field = NULL;
+    p.scaling = false;
+    FJ_CHECK(fj_controller_check(&p, 0.001F, &zero_g2, &field) == FJ_OK);
+    FJ_CHECK(field == NULL);
+    p.scaling = true;
+    FJ_CHECK(fj_controller_check(&p, 0.001F, &zero_g2, &field) == FJ_ERR_RANGE);
+    FJ_CHECK((field != NULL) && (strcmp(field, "g2") == 0));
+}
+
 int main(void)
 {
     FJ_RUN(test_defaults_are_section_iv);
@@ -1096,5 +1112,6 @@ int main(void)
     FJ_RUN(test_non_finite_inputs);
     FJ_RUN(test_numeric_faults);
     FJ_RUN(test_closed_loop_integrator_chain);
+    FJ_RUN(test_chain_gains_checked_only_with_scaling);
     return fj_test_finish();
 }
