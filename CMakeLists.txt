@@ -16,6 +16,9 @@ set(FJ_WARNINGS
 
 add_subdirectory(firmware)
 add_subdirectory(firmware/protocol)
+if(TARGET fj_protocol)
+  add_subdirectory(firmware/drive)
+endif()
 
 if(FJ_BUILD_TESTS AND NOT CMAKE_CROSSCOMPILING)
   enable_testing()

@@ -1,20 +1,21 @@
 #!/usr/bin/env bash
-# Line and branch coverage of firmware/core by the C unit tests (tests/c), with a gate on branches.
+# Line and branch coverage of firmware/core and firmware/drive by the C unit tests (tests/c), with a gate on branches.
 #
 #   tools/coverage.sh                    # build preset "coverage", run ctest, report, gate
 #   FJ_BRANCH_THRESHOLD=90 tools/coverage.sh
 #   FJ_COVERAGE_ALLOW_TEST_FAILURES=1 tools/coverage.sh   # gate on coverage only
 #
-# Exit status: 0 if every test passed and branch coverage of firmware/core is at least the
+# Exit status: 0 if every test passed and branch coverage of firmware/core and firmware/drive is at least the
 # threshold; 1 if a test failed (unless allowed); 2 if the build failed; 4 if coverage is below.
 #
-# The threshold is what the tests achieve: 355 of 370 branches (95.9 %). The 15 branches not taken
-# are unreachable through the public API; each is listed, with the reason, at the top of the test
-# file of its module (tests/c/test_controller.c, test_filter2.c, test_loop.c, test_params.c).
+# The threshold is what the tests achieve: 519 of 549 branches (94.5 %) of firmware/core and
+# firmware/drive. The branches not taken are unreachable through the public API; each is listed,
+# with the reason, at the top of the test file of its module (tests/c/test_controller.c,
+# test_filter2.c, test_loop.c, test_params.c, drive/test_drive.c).
 set -u
 cd "$(dirname "$0")/.."
 
-THRESHOLD="${FJ_BRANCH_THRESHOLD:-95.9}"
+THRESHOLD="${FJ_BRANCH_THRESHOLD:-94.5}"
 BUILD_DIR=build/coverage
 
 # gcovr: on PATH, else as a module of some Python, else install it with pip.
@@ -58,8 +59,8 @@ find "$BUILD_DIR" -name '*.gcda' -delete # counts of earlier runs would inflate 
 ctest --preset coverage
 TESTS_RC=$?
 
-echo "== coverage of firmware/core"
-"${GCOVR[@]}" --root . --filter 'firmware/core/' \
+echo "== coverage of firmware/core and firmware/drive"
+"${GCOVR[@]}" --root . --filter 'firmware/(core|drive)/' \
   --txt-metric line --txt-metric branch --print-summary \
   --fail-under-branch "$THRESHOLD" \
   "$BUILD_DIR/firmware"
@@ -67,13 +68,13 @@ GCOVR_RC=$?
 
 if [ "$GCOVR_RC" -ne 0 ]; then
   if [ "$GCOVR_RC" -eq 4 ]; then
-    echo "coverage: FAIL, branch coverage of firmware/core is below ${THRESHOLD} %"
+    echo "coverage: FAIL, branch coverage of firmware/core and firmware/drive is below ${THRESHOLD} %"
     exit 4
   fi
   echo "coverage: gcovr failed (status $GCOVR_RC)"
   exit 2
 fi
-echo "coverage: branch coverage of firmware/core >= ${THRESHOLD} %"
+echo "coverage: branch coverage of firmware/core and firmware/drive >= ${THRESHOLD} %"
 if [ "$TESTS_RC" -ne 0 ]; then
   if [ "${FJ_COVERAGE_ALLOW_TEST_FAILURES:-0}" = "1" ]; then
     echo "coverage: some tests failed (allowed by FJ_COVERAGE_ALLOW_TEST_FAILURES=1)"

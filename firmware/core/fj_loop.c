@@ -41,6 +41,10 @@ void fj_config_default(fj_config_t *cfg)
     cfg->estimator.omega_link = 1000.0F;
     cfg->estimator.omega_motor = 1000.0F;
     cfg->estimator.method = (uint32_t)FJ_VEL_BACKWARD_EULER;
+    cfg->drive.node = 1U;
+    cfg->drive.sensor_timeout_periods = 3U;
+    cfg->drive.heartbeat_hz = 10.0F;
+    cfg->drive.telemetry_divider = 4U;
 }
 
 static fj_chain_gains_t chain_gains(const fj_nominal_t *n)

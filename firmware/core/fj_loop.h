@@ -58,6 +58,14 @@ typedef struct {
     float i_max;
 } fj_pid_gains_t;
 
+/** The drive around the loop (firmware/drive/fj_drive.h): bus node, watchdog, reporting. */
+typedef struct {
+    uint32_t node;                    /**< CAN node id, 1 .. 63 */
+    uint32_t sensor_timeout_periods;  /**< periods without a valid new Sensor frame before Fault */
+    float heartbeat_hz;               /**< Heartbeat rate (also sent on every state change) */
+    uint32_t telemetry_divider;       /**< one Telemetry frame every this many periods; 0 = off */
+} fj_drive_params_t;
+
 typedef struct {
     float rate_hz;                      /**< control rate; Ts = 1 / rate_hz */
     uint32_t law;                       /**< fj_law_t */
@@ -67,6 +75,7 @@ typedef struct {
     fj_reference_params_t reference;
     fj_sensor_params_t sensors;
     fj_estimator_params_t estimator;
+    fj_drive_params_t drive;
 } fj_config_t;
 
 /** One sample of raw sensor readings. */

@@ -57,6 +57,10 @@ static const fj_param_info_t params[] = {
     {"estimator.omega_link", CFG(estimator.omega_link), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "rad/s", "", "bandwidth of the link speed estimator (x2)"},
     {"estimator.omega_motor", CFG(estimator.omega_motor), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "rad/s", "", "bandwidth of the motor speed estimator (x4)"},
     {"estimator.method", CFG(estimator.method), FJ_PARAM_ENUM, 0.0F, 2.0F, 0U, "", "backward_euler,tustin,tracking_loop", "speed estimator: dirty derivative (2 discretisations) or tracking loop"},
+    {"drive.node", CFG(drive.node), FJ_PARAM_UINT, 1.0F, 63.0F, 0U, "", "", "CAN node id (IDs are node << 5 | cmd)"},
+    {"drive.sensor_timeout_periods", CFG(drive.sensor_timeout_periods), FJ_PARAM_UINT, 1.0F, 1000.0F, 0U, "periods", "", "watchdog: periods without valid new sensor data before Fault"},
+    {"drive.heartbeat_hz", CFG(drive.heartbeat_hz), FJ_PARAM_FLOAT, 0.0F, 1000.0F, POS, "Hz", "", "Heartbeat rate (and on every state change)"},
+    {"drive.telemetry_divider", CFG(drive.telemetry_divider), FJ_PARAM_UINT, 0.0F, 100000.0F, 0U, "periods", "", "one Telemetry frame every N periods while Enabled; 0 = off"},
 };
 
 #define PARAM_COUNT ((uint32_t)(sizeof params / sizeof params[0]))

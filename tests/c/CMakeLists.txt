@@ -19,3 +19,6 @@ fj_add_test(test_loop)
 fj_add_test(test_signals)
 
 add_subdirectory(protocol)
+if(TARGET fj_drive)
+  add_subdirectory(drive)
+endif()

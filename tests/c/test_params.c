@@ -77,6 +77,10 @@ static const expected_t expected[] = {
     {"estimator.omega_link", &cfg_buf.estimator.omega_link, FJ_PARAM_FLOAT},
     {"estimator.omega_motor", &cfg_buf.estimator.omega_motor, FJ_PARAM_FLOAT},
     {"estimator.method", &cfg_buf.estimator.method, FJ_PARAM_ENUM},
+    {"drive.node", &cfg_buf.drive.node, FJ_PARAM_UINT},
+    {"drive.sensor_timeout_periods", &cfg_buf.drive.sensor_timeout_periods, FJ_PARAM_UINT},
+    {"drive.heartbeat_hz", &cfg_buf.drive.heartbeat_hz, FJ_PARAM_FLOAT},
+    {"drive.telemetry_divider", &cfg_buf.drive.telemetry_divider, FJ_PARAM_UINT},
 };
 #define N_EXPECTED ((uint32_t)(sizeof expected / sizeof expected[0]))
 

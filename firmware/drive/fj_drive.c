@@ -1,0 +1,391 @@
+#include "fj_drive.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "fj_params.h"
+
+/* E2E: a jump of up to this many alive-counter steps is "some frames lost", not a new sequence. */
+#define FJ_DRIVE_E2E_MAX_DELTA 3U
+
+/* The largest voltage a VoltageCmd frame carries (protocol/flexjoint.dbc, VoltageCmd.voltage). */
+#define FJ_DRIVE_VOLTAGE_MAX 24.0F
+
+/* fj_config_check plus what the bus adds: the voltage limit must fit the VoltageCmd frame. */
+static fj_status_t drive_check(const fj_config_t *cfg, uint32_t *bad_index)
+{
+    const fj_status_t st = fj_config_check(cfg, bad_index);
+    if ((st == FJ_OK) && (cfg->controller.u_N > FJ_DRIVE_VOLTAGE_MAX)) {
+        if (bad_index != NULL) {
+            (void)fj_param_find("controller.u_N", bad_index);
+        }
+        return FJ_ERR_RANGE;
+    }
+    return st;
+}
+
+static uint8_t saturate_u8(uint32_t n) { return (n > 255U) ? 255U : (uint8_t)n; }
+
+static void enter(fj_drive_t *d, fj_proto_state_t state)
+{
+    if (state != FJ_STATE_ENABLED) {
+        d->voltage = 0.0F;
+    }
+    if (state != d->state) {
+        d->heartbeat_due = true;
+    }
+    d->state = state;
+}
+
+static void fault(fj_drive_t *d, uint16_t bits)
+{
+    d->errors = (uint16_t)(d->errors | bits);
+    enter(d, FJ_STATE_FAULT);
+}
+
+static void stage_current_reference(fj_drive_t *d)
+{
+    const fj_reference_params_t *r = &d->cfg.reference;
+    d->staged_reference.kind = (uint8_t)FJ_REF_KIND_SINE;
+    d->staged_reference.amplitude = r->amplitude;
+    d->staged_reference.omega = r->omega;
+    d->staged_reference.phase = r->phase;
+    d->staged_reference.offset = r->offset;
+    d->staged_reference.blend_s = r->blend_s;
+}
+
+fj_status_t fj_drive_init(fj_drive_t *drive, const fj_config_t *cfg, uint32_t *bad_index)
+{
+    if ((drive == NULL) || (cfg == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    memset(drive, 0, sizeof *drive);
+    const fj_status_t st = drive_check(cfg, bad_index);
+    if (st != FJ_OK) {
+        return st;
+    }
+    drive->cfg = *cfg;
+    const uint8_t node = (uint8_t)cfg->drive.node;
+    fj_proto_rx_init(&drive->rx, node, FJ_DRIVE_E2E_MAX_DELTA);
+    fj_proto_tx_init(&drive->tx, node);
+    fj_unwrap_init(&drive->unwrap_link, FJ_PROTO_COUNT_BITS);
+    fj_unwrap_init(&drive->unwrap_motor, FJ_PROTO_COUNT_BITS);
+    const float divider = floorf(cfg->rate_hz / cfg->drive.heartbeat_hz + 0.5F);
+    drive->heartbeat_divider = (divider < 1.0F) ? 1U : (uint32_t)divider;
+    drive->state = FJ_STATE_DISABLED;
+    drive->heartbeat_due = true; /* announce ourselves */
+    stage_current_reference(drive);
+    return FJ_OK;
+}
+
+static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *req)
+{
+    const fj_proto_state_t s = d->state;
+    bool refused = false;
+    switch ((fj_proto_request_t)req->request) {
+    case FJ_REQ_NONE:
+        break;
+    case FJ_REQ_DISABLE:
+        refused = (s == FJ_STATE_FAULT); /* only a fault reset leaves FAULT */
+        if (!refused) {
+            enter(d, FJ_STATE_DISABLED);
+        }
+        break;
+    case FJ_REQ_READY:
+        if (s == FJ_STATE_DISABLED) {
+            if (drive_check(&d->cfg, NULL) == FJ_OK) {
+                enter(d, FJ_STATE_READY);
+            } else {
+                fault(d, FJ_PROTO_FAULT_CONFIG);
+            }
+        } else if (s == FJ_STATE_ENABLED) {
+            enter(d, FJ_STATE_READY);
+        } else {
+            refused = (s == FJ_STATE_FAULT);
+        }
+        break;
+    case FJ_REQ_ENABLE:
+        if (s == FJ_STATE_READY) {
+            if (fj_loop_init(&d->loop, &d->cfg) == FJ_OK) {
+                d->periods_without_sensor = 0U;
+                d->voltage = 0.0F;
+                enter(d, FJ_STATE_ENABLED);
+            } else {
+                fault(d, FJ_PROTO_FAULT_CONFIG);
+            }
+        } else {
+            refused = (s != FJ_STATE_ENABLED); /* DISABLED must pass READY; FAULT must be reset */
+        }
+        break;
+    case FJ_REQ_FAULT_RESET:
+        if (s == FJ_STATE_FAULT) {
+            d->errors = 0U;
+            enter(d, FJ_STATE_DISABLED);
+        }
+        break;
+    }
+    if (refused) {
+        d->requests_refused++;
+    }
+    d->seq_echo = req->seq;
+    d->heartbeat_due = true; /* the host orders this Heartbeat against its request by seq_echo */
+}
+
+static uint8_t param_status(fj_status_t st)
+{
+    switch (st) {
+    case FJ_OK: return (uint8_t)FJ_PARAM_STATUS_OK;
+    case FJ_ERR_UNKNOWN_PARAM: return (uint8_t)FJ_PARAM_STATUS_UNKNOWN_INDEX;
+    case FJ_ERR_RANGE: return (uint8_t)FJ_PARAM_STATUS_OUT_OF_RANGE;
+    case FJ_ERR_NOT_FINITE: return (uint8_t)FJ_PARAM_STATUS_NOT_FINITE;
+    case FJ_ERR_NOT_INTEGER: return (uint8_t)FJ_PARAM_STATUS_NOT_INTEGER;
+    case FJ_ERR_NULL:
+    case FJ_ERR_UNSTABLE:
+    case FJ_ERR_NUMERIC:
+    case FJ_ERR_NOT_READY:
+        break;
+    }
+    return (uint8_t)FJ_PARAM_STATUS_FAILED;
+}
+
+static void handle_param_request(fj_drive_t *d, const fj_proto_param_request_t *req)
+{
+    fj_proto_param_response_t *r = &d->response;
+    memset(r, 0, sizeof *r);
+    r->op = req->op;
+    r->index = req->index;
+    d->response_pending = true;
+    const fj_param_info_t *info = fj_param_info(req->index);
+    uint8_t status = (uint8_t)FJ_PARAM_STATUS_OK;
+    if (info == NULL) {
+        status = (uint8_t)FJ_PARAM_STATUS_UNKNOWN_INDEX;
+    } else if (req->op == (uint8_t)FJ_PARAM_OP_WRITE) {
+        if (d->state == FJ_STATE_ENABLED) {
+            status = (uint8_t)FJ_PARAM_STATUS_REFUSED_STATE;
+        } else {
+            const float value = (req->value_type == (uint8_t)FJ_PARAM_INT32) ? (float)req->value_int : req->value_float;
+            status = param_status(fj_param_set(&d->cfg, req->index, value));
+        }
+    }
+    if (status != (uint8_t)FJ_PARAM_STATUS_OK) {
+        r->value_type = (uint8_t)FJ_PARAM_ERROR;
+        r->status = status;
+        d->requests_refused++;
+        return;
+    }
+    float value = 0.0F;
+    (void)fj_param_get(&d->cfg, req->index, &value); /* index checked above */
+    if (info->type == FJ_PARAM_FLOAT) {
+        r->value_type = (uint8_t)FJ_PARAM_FLOAT32;
+        r->value_float = value;
+    } else {
+        r->value_type = (uint8_t)FJ_PARAM_INT32;
+        r->value_int = (int32_t)value;
+    }
+}
+
+static void handle_reference(fj_drive_t *d, const fj_proto_reference_t *ref)
+{
+    fj_proto_reference_t *s = &d->staged_reference;
+    switch ((fj_proto_ref_field_t)ref->field) {
+    case FJ_REF_FIELD_AMPLITUDE: s->amplitude = ref->amplitude; return;
+    case FJ_REF_FIELD_OMEGA: s->omega = ref->omega; return;
+    case FJ_REF_FIELD_PHASE: s->phase = ref->phase; return;
+    case FJ_REF_FIELD_OFFSET: s->offset = ref->offset; return;
+    case FJ_REF_FIELD_BLEND: s->blend_s = ref->blend_s; return;
+    case FJ_REF_FIELD_COMMIT: break;
+    }
+    if (d->state == FJ_STATE_ENABLED) {
+        d->requests_refused++; /* the trajectory changes only between runs */
+        return;
+    }
+    static const char *const names[5] = {"reference.amplitude", "reference.omega", "reference.phase",
+                                         "reference.offset", "reference.blend_s"};
+    const float values[5] = {(ref->kind == (uint8_t)FJ_REF_KIND_CONSTANT) ? 0.0F : s->amplitude, s->omega,
+                             s->phase, s->offset, s->blend_s};
+    uint32_t index[5];
+    for (size_t i = 0U; i < 5U; i++) { /* all or nothing */
+        if ((fj_param_find(names[i], &index[i]) != FJ_OK) || (fj_param_validate(index[i], values[i]) != FJ_OK)) {
+            d->requests_refused++;
+            return;
+        }
+    }
+    for (size_t i = 0U; i < 5U; i++) {
+        (void)fj_param_set(&d->cfg, index[i], values[i]);
+    }
+    stage_current_reference(d);
+}
+
+void fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
+{
+    if ((drive == NULL) || (frame == NULL)) {
+        return;
+    }
+    fj_proto_msg_t msg;
+    const fj_proto_result_t result = fj_proto_receive(&drive->rx, frame, &msg, NULL);
+    if (result != FJ_PROTO_OK) {
+        drive->frames_rejected++;
+        fj_proto_cmd_t cmd;
+        if ((result == FJ_PROTO_ERR_E2E) && (fj_proto_classify(frame, drive->rx.node, &cmd) == FJ_PROTO_OK) &&
+            (cmd == FJ_CMD_SENSOR)) {
+            drive->sensor_e2e_failed = true;
+        }
+        return;
+    }
+    switch (msg.cmd) {
+    case FJ_CMD_SYNC:
+        drive->sync_step = msg.u.sync.step;
+        break;
+    case FJ_CMD_STATE_REQUEST:
+        handle_state_request(drive, &msg.u.state_request);
+        break;
+    case FJ_CMD_SENSOR:
+        drive->sensor.link_counts = fj_unwrap_update(&drive->unwrap_link, msg.u.sensor.link_counts);
+        drive->sensor.motor_counts = fj_unwrap_update(&drive->unwrap_motor, msg.u.sensor.motor_counts);
+        drive->sensor.current_code = msg.u.sensor.current_code;
+        drive->sensor_counter = msg.u.sensor.e2e_counter;
+        drive->sensor_new = true;
+        drive->sensor_e2e_failed = false;
+        break;
+    case FJ_CMD_SENSOR_AUX:
+        break; /* bus voltage: not used by the law (the supply limit is controller.u_N) */
+    case FJ_CMD_REFERENCE:
+        handle_reference(drive, &msg.u.reference);
+        break;
+    case FJ_CMD_PARAM_REQUEST:
+        handle_param_request(drive, &msg.u.param_request);
+        break;
+    case FJ_CMD_VOLTAGE_CMD:
+    case FJ_CMD_HEARTBEAT:
+    case FJ_CMD_PARAM_RESPONSE:
+    case FJ_CMD_TELEMETRY:
+        drive->frames_rejected++; /* frames this node sends: another device claims our node id */
+        break;
+    }
+}
+
+static void control_period(fj_drive_t *d)
+{
+    if (d->state != FJ_STATE_ENABLED) {
+        return;
+    }
+    if (!d->sensor_new) {
+        d->periods_without_sensor++;
+        if (d->periods_without_sensor >= d->cfg.drive.sensor_timeout_periods) {
+            fault(d, (uint16_t)(FJ_PROTO_FAULT_SENSOR_TIMEOUT | (d->sensor_e2e_failed ? FJ_PROTO_FAULT_SENSOR_E2E : 0U)));
+        }
+        return; /* until then the last voltage is held */
+    }
+    d->periods_without_sensor = 0U;
+    float u = 0.0F;
+    d->last_loop_status = fj_loop_step(&d->loop, &d->sensor, &u);
+    if (d->last_loop_status != FJ_OK) {
+        const bool numeric = (d->last_loop_status == FJ_ERR_NUMERIC) || (d->last_loop_status == FJ_ERR_NOT_FINITE);
+        fault(d, numeric ? FJ_PROTO_FAULT_NUMERIC : FJ_PROTO_FAULT_CONFIG); /* else: data the config cannot read */
+        return;
+    }
+    d->voltage = u;
+}
+
+static bool emit(fj_drive_t *d, fj_proto_cmd_t cmd, fj_proto_msg_t *msg, fj_can_frame_t *out, size_t cap, size_t *n)
+{
+    if (*n >= cap) {
+        return false;
+    }
+    msg->node = d->tx.node;
+    msg->cmd = cmd;
+    if (fj_proto_tx_encode(&d->tx, msg, &out[*n]) != FJ_PROTO_OK) {
+        return false;
+    }
+    (*n)++;
+    return true;
+}
+
+static void telemetry_values(const fj_drive_t *d, fj_proto_telemetry_t *t)
+{
+    const fj_controller_signals_t *s = &d->loop.ctrl.sig;
+    t->step = (uint16_t)(d->loop.k & 0xFFFFU);
+    switch ((fj_proto_telem_page_t)t->page) {
+    case FJ_TELEM_TRACKING_ERROR: t->tracking_error = d->loop.x[0] - d->loop.y_r; break;
+    case FJ_TELEM_Y_REF: t->y_ref = d->loop.y_r; break;
+    case FJ_TELEM_V: t->v = s->v; break;
+    case FJ_TELEM_LAMBDA: t->lambda = s->lambda; break;
+    case FJ_TELEM_THETA2_NORM: t->theta2_norm = s->theta_norm[0]; break;
+    case FJ_TELEM_THETA4_NORM: t->theta4_norm = s->theta_norm[1]; break;
+    case FJ_TELEM_THETA5_NORM: t->theta5_norm = s->theta_norm[2]; break;
+    case FJ_TELEM_TIMING_A:  /* timing pages belong to the port, which knows the clock */
+    case FJ_TELEM_TIMING_B:
+    case FJ_TELEM_DEADLINES:
+        break;
+    }
+}
+
+size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
+{
+    if ((drive == NULL) || (out == NULL)) {
+        return 0U;
+    }
+    size_t n = 0U;
+    control_period(drive);
+    drive->sensor_new = false;
+    drive->ticks++;
+
+    fj_proto_msg_t msg;
+    memset(&msg, 0, sizeof msg);
+    msg.u.voltage_cmd.active = (drive->state == FJ_STATE_ENABLED);
+    msg.u.voltage_cmd.voltage = fj_drive_voltage(drive);
+    msg.u.voltage_cmd.step = drive->sync_step;
+    msg.u.voltage_cmd.sensor_counter = drive->sensor_counter;
+    if (!emit(drive, FJ_CMD_VOLTAGE_CMD, &msg, out, cap, &n)) {
+        fault(drive, FJ_PROTO_FAULT_CAN_TX); /* the port gave no room for the one frame that must go */
+    }
+    if (drive->heartbeat_due || ((drive->ticks % drive->heartbeat_divider) == 0U)) {
+        memset(&msg, 0, sizeof msg);
+        msg.u.heartbeat.state = (uint8_t)drive->state;
+        msg.u.heartbeat.errors = drive->errors;
+        msg.u.heartbeat.seq_echo = drive->seq_echo;
+        msg.u.heartbeat.frames_rejected = saturate_u8(drive->frames_rejected);
+        msg.u.heartbeat.e2e_errors = saturate_u8(drive->rx.e2e_wrong_crc + drive->rx.e2e_repeated +
+                                                 drive->rx.e2e_wrong_sequence);
+        if (emit(drive, FJ_CMD_HEARTBEAT, &msg, out, cap, &n)) {
+            drive->heartbeat_due = false;
+        }
+    }
+    if (drive->response_pending) {
+        memset(&msg, 0, sizeof msg);
+        msg.u.param_response = drive->response;
+        if (emit(drive, FJ_CMD_PARAM_RESPONSE, &msg, out, cap, &n)) {
+            drive->response_pending = false;
+        }
+    }
+    const uint32_t divider = drive->cfg.drive.telemetry_divider;
+    if ((drive->state == FJ_STATE_ENABLED) && (divider > 0U) && ((drive->ticks % divider) == 0U)) {
+        memset(&msg, 0, sizeof msg);
+        msg.u.telemetry.page = drive->telemetry_page;
+        telemetry_values(drive, &msg.u.telemetry);
+        (void)emit(drive, FJ_CMD_TELEMETRY, &msg, out, cap, &n); /* best effort: not control-critical */
+        drive->telemetry_page = (uint8_t)((drive->telemetry_page + 1U) % ((uint32_t)FJ_TELEM_THETA5_NORM + 1U));
+    }
+    return n;
+}
+
+float fj_drive_voltage(const fj_drive_t *drive)
+{
+    if ((drive == NULL) || (drive->state != FJ_STATE_ENABLED)) {
+        return 0.0F;
+    }
+    return drive->voltage;
+}
+
+bool fj_drive_invariants_hold(const fj_drive_t *drive)
+{
+    if (drive == NULL) {
+        return false;
+    }
+    const float v = drive->voltage;
+    const bool state_valid = (uint32_t)drive->state <= (uint32_t)FJ_STATE_FAULT;
+    const bool finite_and_bounded = isfinite(v) && (fabsf(v) <= drive->cfg.controller.u_N);
+    const bool zero_unless_enabled = (drive->state == FJ_STATE_ENABLED) || !(fabsf(v) > 0.0F);
+    const bool fault_has_reason = (drive->state != FJ_STATE_FAULT) || (drive->errors != 0U);
+    return state_valid && finite_and_bounded && zero_unless_enabled && fault_has_reason;
+}

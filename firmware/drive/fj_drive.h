@@ -1,0 +1,95 @@
+/**
+ * fj_drive: the drive's state machine around the control loop, speaking the CAN protocol.
+ *
+ * CiA 402-inspired, with four states (Heartbeat.state):
+ *
+ *     DISABLED --READY--> READY --ENABLE--> ENABLED
+ *        ^                  |  <--READY--     |
+ *        +----DISABLE-------+----DISABLE------+
+ *     any fault (watchdog, numeric, invalid configuration) --> FAULT (latched)
+ *     FAULT --FAULT_RESET--> DISABLED          (never FAULT -> ENABLED directly)
+ *
+ * - The output voltage is exactly 0 unless ENABLED.
+ * - READY checks the whole configuration (fj_config_check, and u_N within the VoltageCmd frame's
+ *   +/-24 V); ENABLE starts a fresh loop (all
+ *   controller states at 0, k = 0), so every enable starts the law as the paper does.
+ * - State requests are events: each StateRequest frame is acted on once. A repeated frame (same
+ *   alive counter) fails E2E and does nothing, so a fault reset is edge-triggered.
+ * - Parameter writes (ParamRequest, by fj_params.h index) are refused while ENABLED; reads are
+ *   always answered. Reference frames stage fields; COMMIT applies them (refused while ENABLED).
+ * - Watchdog: no valid new Sensor frame for drive.sensor_timeout_periods periods while ENABLED
+ *   latches FJ_PROTO_FAULT_SENSOR_TIMEOUT (plus FJ_PROTO_FAULT_SENSOR_E2E if the last Sensor
+ *   frame failed its E2E check). In between, the last voltage is held.
+ * - Every frame that is rejected (wrong DLC, node, command, E2E, range) is counted and changes
+ *   nothing else; the voltage stays as it was.
+ *
+ * The API is reactive (libcanard style): the port hands received frames to fj_drive_receive(),
+ * calls fj_drive_tick() once per control period (from its timer, or for each Sync frame in
+ * lockstep) and transmits the frames it returns, then applies fj_drive_voltage(). No I/O, no
+ * allocation, no time source: periods are the clock.
+ */
+#ifndef FJ_DRIVE_H
+#define FJ_DRIVE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "fj_loop.h"
+#include "fj_proto.h"
+#include "fj_unwrap.h"
+
+/** Frames one tick may emit at most: VoltageCmd, Heartbeat, ParamResponse, Telemetry. */
+#define FJ_DRIVE_MAX_TX 4U
+
+typedef struct {
+    fj_config_t cfg;            /**< the live parameter set (ParamRequest writes it) */
+    fj_loop_t loop;
+    fj_proto_rx_t rx;
+    fj_proto_tx_t tx;
+    fj_proto_state_t state;
+    uint16_t errors;            /**< latched FJ_PROTO_FAULT_* bits, cleared by FAULT_RESET */
+    uint8_t seq_echo;           /**< seq of the last accepted StateRequest */
+    bool heartbeat_due;         /**< a state change asks for an immediate Heartbeat */
+    fj_unwrap_t unwrap_link;
+    fj_unwrap_t unwrap_motor;
+    fj_sensor_sample_t sensor;  /**< latest valid sensor data, multi-turn counts */
+    uint8_t sensor_counter;     /**< its E2E alive counter, echoed in VoltageCmd */
+    bool sensor_new;            /**< valid data arrived since the last tick */
+    bool sensor_e2e_failed;     /**< the last Sensor frame failed E2E */
+    uint32_t periods_without_sensor;
+    uint16_t sync_step;         /**< step of the last Sync frame (echoed in VoltageCmd) */
+    uint32_t ticks;             /**< periods since init */
+    uint32_t heartbeat_divider; /**< periods per Heartbeat */
+    float voltage;              /**< what the power stage applies, V */
+    bool response_pending;
+    fj_proto_param_response_t response;
+    fj_proto_reference_t staged_reference; /**< Reference fields waiting for COMMIT */
+    uint8_t telemetry_page;
+    uint32_t frames_rejected;   /**< all rejections, any reason */
+    uint32_t requests_refused;  /**< well-formed requests not allowed in the current state */
+    fj_status_t last_loop_status;
+} fj_drive_t;
+
+/**
+ * Starts a drive in DISABLED with a copy of cfg (checked: an invalid set is refused with its
+ * status and the culprit index in *bad_index, if not NULL). The node is cfg->drive.node.
+ */
+fj_status_t fj_drive_init(fj_drive_t *drive, const fj_config_t *cfg, uint32_t *bad_index);
+
+/** Hands one received frame to the drive. Never fails: bad frames are counted and ignored. */
+void fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame);
+
+/**
+ * One control period. Writes up to FJ_DRIVE_MAX_TX frames to send into out (cap entries) and
+ * returns how many; VoltageCmd is always first.
+ */
+size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap);
+
+/** The voltage the power stage must apply now: exactly 0 unless ENABLED, finite, |u| <= u_N. */
+float fj_drive_voltage(const fj_drive_t *drive);
+
+/** Self-check (o1heap style): state valid, voltage 0 unless ENABLED, finite and within u_N. */
+bool fj_drive_invariants_hold(const fj_drive_t *drive);
+
+#endif /* FJ_DRIVE_H */

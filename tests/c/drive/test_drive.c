@@ -1,0 +1,682 @@
+/* Black-box tests of fj_drive: everything goes in and out as CAN frames, as on the bus.
+ *
+ * Branches of fj_drive.c not taken, and why they cannot be reached through the API:
+ * - the implicit defaults of switches over fj_proto_request_t, fj_proto_ref_field_t,
+ *   fj_proto_cmd_t and fj_proto_telem_page_t: the decoder rejects values outside the enumerations,
+ *   and the drive rotates telemetry pages 0..6 only;
+ * - param_status() for NULL / UNSTABLE / NUMERIC / NOT_READY / NOT_FINITE: fj_param_set returns
+ *   none of them for a decoded frame (the decoder rejects non-finite floats);
+ * - the reference commit's validation failure: the DBC ranges of Reference fields lie inside the
+ *   parameter table's ranges;
+ * - an encode failure of a message the drive built itself (all fields in range by construction),
+ *   and a full transmit buffer for the ParamResponse (the test harness always gives room for it);
+ * - FJ_ERR_NOT_FINITE from the loop: the drive feeds it only decoded, finite sensor data. */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "fj_drive.h"
+#include "fj_params.h"
+#include "fj_test.h"
+
+#define NODE 1U
+
+/* The other side of the bus: a host (state requests, parameters, reference) and the plant. */
+static fj_proto_tx_t host;
+static fj_proto_tx_t plant;
+static fj_proto_rx_t monitor; /* decodes what the drive sends */
+static fj_drive_t drive;
+static fj_can_frame_t sent[FJ_DRIVE_MAX_TX];
+static size_t n_sent;
+
+/* Exact equality of floats, bit for bit (0 V must be exactly 0 V; a held voltage exactly held). */
+static bool same_float(float a, float b) { return memcmp(&a, &b, sizeof a) == 0; }
+
+static fj_config_t lab_config(void)
+{
+    fj_config_t cfg;
+    fj_config_default(&cfg);
+    cfg.controller.c1 = 33.0F; /* gains P1 with nominal-gain scaling (NOTES.md) */
+    cfg.controller.c2 = 600.0F;
+    cfg.controller.c3 = 620.0F;
+    cfg.controller.c4 = 60.0F;
+    cfg.controller.c5 = 10.0F;
+    cfg.controller.omega = 270.0F;
+    cfg.controller.u_N = 12.0F;
+    cfg.controller.scaling = true;
+    cfg.nominal.K = 1.5F;
+    cfg.nominal.J1 = 4e-3F;
+    cfg.nominal.N = 70.0F;
+    cfg.nominal.Kt = 0.03F;
+    cfg.nominal.J2 = 2e-6F;
+    cfg.nominal.L = 1e-3F;
+    return cfg;
+}
+
+static void start(const fj_config_t *cfg)
+{
+    FJ_CHECK(fj_drive_init(&drive, cfg, NULL) == FJ_OK);
+    fj_proto_tx_init(&host, NODE);
+    fj_proto_tx_init(&plant, NODE);
+    fj_proto_rx_init(&monitor, NODE, 15U);
+}
+
+static void send(fj_proto_tx_t *tx, fj_proto_msg_t *msg)
+{
+    fj_can_frame_t f;
+    msg->node = (uint8_t)NODE;
+    FJ_CHECK(fj_proto_tx_encode(tx, msg, &f) == FJ_PROTO_OK);
+    fj_drive_receive(&drive, &f);
+    FJ_CHECK(fj_drive_invariants_hold(&drive));
+}
+
+static fj_can_frame_t request_frame(fj_proto_request_t req, uint8_t seq)
+{
+    fj_proto_msg_t m;
+    memset(&m, 0, sizeof m);
+    m.node = (uint8_t)NODE;
+    m.cmd = FJ_CMD_STATE_REQUEST;
+    m.u.state_request.request = (uint8_t)req;
+    m.u.state_request.seq = seq;
+    fj_can_frame_t f;
+    FJ_CHECK(fj_proto_tx_encode(&host, &m, &f) == FJ_PROTO_OK);
+    return f;
+}
+
+static void request(fj_proto_request_t req, uint8_t seq)
+{
+    const fj_can_frame_t f = request_frame(req, seq);
+    fj_drive_receive(&drive, &f);
+    FJ_CHECK(fj_drive_invariants_hold(&drive));
+}
+
+static void sensor(int32_t link, int32_t motor, uint16_t code)
+{
+    fj_proto_msg_t m;
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_SENSOR;
+    m.u.sensor.link_counts = link;
+    m.u.sensor.motor_counts = motor;
+    m.u.sensor.current_code = code;
+    send(&plant, &m);
+}
+
+static void tick(void)
+{
+    n_sent = fj_drive_tick(&drive, sent, FJ_DRIVE_MAX_TX);
+    FJ_CHECK(fj_drive_invariants_hold(&drive));
+}
+
+/* The first frame of the last tick, decoded, must be the VoltageCmd. */
+static fj_proto_voltage_cmd_t last_voltage_cmd(void)
+{
+    fj_proto_msg_t m;
+    memset(&m, 0, sizeof m);
+    FJ_CHECK(n_sent >= 1U);
+    FJ_CHECK(fj_proto_decode(&sent[0], (uint8_t)NODE, &m) == FJ_PROTO_OK);
+    FJ_CHECK(m.cmd == FJ_CMD_VOLTAGE_CMD);
+    return m.u.voltage_cmd;
+}
+
+static bool find_sent(fj_proto_cmd_t cmd, fj_proto_msg_t *out)
+{
+    for (size_t i = 0U; i < n_sent; i++) {
+        if ((fj_proto_decode(&sent[i], (uint8_t)NODE, out) == FJ_PROTO_OK) && (out->cmd == cmd)) {
+            return true;
+        }
+    }
+    return false;
+}
+
+static void enable(void)
+{
+    request(FJ_REQ_READY, 1U);
+    request(FJ_REQ_ENABLE, 2U);
+    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+}
+
+/* A lab arm held at an angle away from the sine's start: the law must push. */
+static void run_enabled(int periods)
+{
+    for (int k = 0; k < periods; k++) {
+        sensor(20, 0, 2048U);
+        tick();
+    }
+}
+
+static void test_init_rejects_an_invalid_configuration(void)
+{
+    fj_config_t cfg = lab_config();
+    cfg.rate_hz = 20.0F; /* c2 Ts = 30: the Euler updates would be unstable */
+    uint32_t bad = 0U;
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &bad) == FJ_ERR_UNSTABLE);
+    FJ_CHECK(strcmp(fj_param_info(bad)->name, "controller.c2") == 0);
+    FJ_CHECK(fj_drive_init(NULL, &cfg, NULL) == FJ_ERR_NULL);
+    FJ_CHECK(!fj_drive_invariants_hold(NULL));
+    FJ_CHECK(same_float(fj_drive_voltage(NULL), 0.0F));
+}
+
+static void test_starts_disabled_and_announces_itself(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    tick();
+    fj_proto_msg_t hb;
+    FJ_CHECK(find_sent(FJ_CMD_HEARTBEAT, &hb));
+    FJ_CHECK(hb.u.heartbeat.state == (uint8_t)FJ_STATE_DISABLED);
+    FJ_CHECK(hb.u.heartbeat.errors == 0U);
+    const fj_proto_voltage_cmd_t vc = last_voltage_cmd();
+    FJ_CHECK(!vc.active);
+    FJ_CHECK(same_float(vc.voltage, 0.0F));
+}
+
+static void test_normal_transitions(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    request(FJ_REQ_READY, 1U);
+    FJ_CHECK(drive.state == FJ_STATE_READY);
+    request(FJ_REQ_READY, 2U); /* already there: no change */
+    FJ_CHECK(drive.state == FJ_STATE_READY);
+    request(FJ_REQ_ENABLE, 3U);
+    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    request(FJ_REQ_ENABLE, 4U);
+    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    run_enabled(50);
+    FJ_CHECK(fabsf(fj_drive_voltage(&drive)) > 0.1F);
+    request(FJ_REQ_READY, 5U); /* ENABLED -> READY stops the motor */
+    FJ_CHECK(drive.state == FJ_STATE_READY);
+    FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
+    request(FJ_REQ_ENABLE, 6U);
+    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    FJ_CHECK(drive.loop.k == 0U); /* every enable starts a fresh loop */
+    request(FJ_REQ_DISABLE, 7U);
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    request(FJ_REQ_DISABLE, 8U);
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    request(FJ_REQ_NONE, 9U);
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    request(FJ_REQ_FAULT_RESET, 10U); /* not in FAULT: nothing to reset */
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_CHECK(drive.requests_refused == 0U);
+    FJ_CHECK(drive.seq_echo == 10U);
+    request(FJ_REQ_READY, 11U);
+    request(FJ_REQ_DISABLE, 12U); /* READY -> DISABLED */
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+}
+
+static void test_enable_only_from_ready(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    request(FJ_REQ_ENABLE, 1U);
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_CHECK(drive.requests_refused == 1U);
+    FJ_CHECK(drive.seq_echo == 1U); /* processed, refused: the Heartbeat tells the host */
+}
+
+static void enter_fault_by_watchdog(void)
+{
+    enable();
+    run_enabled(5);
+    for (uint32_t k = 0U; k < drive.cfg.drive.sensor_timeout_periods; k++) {
+        tick();
+    }
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+}
+
+static void test_fault_is_latched_and_left_only_by_reset(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    enter_fault_by_watchdog();
+    request(FJ_REQ_ENABLE, 10U);
+    FJ_CHECK(drive.state == FJ_STATE_FAULT); /* never FAULT -> ENABLED */
+    request(FJ_REQ_READY, 11U);
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    request(FJ_REQ_DISABLE, 12U);
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.requests_refused == 3U);
+    sensor(0, 0, 2048U); /* sensors come back: still latched */
+    tick();
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK((drive.errors & FJ_PROTO_FAULT_SENSOR_TIMEOUT) != 0U);
+    const fj_can_frame_t reset = request_frame(FJ_REQ_FAULT_RESET, 13U);
+    fj_drive_receive(&drive, &reset);
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED); /* reset leads to DISABLED, not back to ENABLED */
+    FJ_CHECK(drive.errors == 0U);
+    /* Edge-triggered: the same frame again (same alive counter) is a repetition, not a new reset. */
+    enter_fault_by_watchdog();
+    const uint32_t rejected = drive.frames_rejected;
+    fj_drive_receive(&drive, &reset);
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.frames_rejected == rejected + 1U);
+}
+
+static void test_watchdog_faults_with_zero_volts_in_time(void)
+{
+    fj_config_t cfg = lab_config();
+    cfg.drive.sensor_timeout_periods = 3U;
+    start(&cfg);
+    enable();
+    run_enabled(30);
+    const float held = fj_drive_voltage(&drive);
+    FJ_CHECK(fabsf(held) > 0.0F);
+    tick(); /* 1 and 2 periods without data: the last voltage is held */
+    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    FJ_CHECK(same_float(fj_drive_voltage(&drive), held));
+    tick();
+    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    tick(); /* the third: FAULT, 0 V, in this very period's VoltageCmd */
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_SENSOR_TIMEOUT);
+    const fj_proto_voltage_cmd_t vc = last_voltage_cmd();
+    FJ_CHECK(!vc.active);
+    FJ_CHECK(same_float(vc.voltage, 0.0F));
+    fj_proto_msg_t hb;
+    FJ_CHECK(find_sent(FJ_CMD_HEARTBEAT, &hb)); /* a state change is announced at once */
+    FJ_CHECK(hb.u.heartbeat.state == (uint8_t)FJ_STATE_FAULT);
+    FJ_CHECK(hb.u.heartbeat.errors == FJ_PROTO_FAULT_SENSOR_TIMEOUT);
+}
+
+static void test_corrupted_sensor_frames_count_as_no_data(void)
+{
+    fj_config_t cfg = lab_config();
+    cfg.drive.sensor_timeout_periods = 2U;
+    start(&cfg);
+    enable();
+    run_enabled(10);
+    const float held = fj_drive_voltage(&drive);
+    for (int k = 0; k < 2; k++) {
+        fj_proto_msg_t m;
+        memset(&m, 0, sizeof m);
+        m.node = (uint8_t)NODE;
+        m.cmd = FJ_CMD_SENSOR;
+        m.u.sensor.current_code = 4000U;
+        fj_can_frame_t f;
+        FJ_CHECK(fj_proto_tx_encode(&plant, &m, &f) == FJ_PROTO_OK);
+        f.data[3] ^= 0x10U; /* one bit flipped on the wire */
+        fj_drive_receive(&drive, &f);
+        FJ_CHECK(same_float(fj_drive_voltage(&drive), held)); /* nothing changed */
+        tick();
+    }
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == (FJ_PROTO_FAULT_SENSOR_TIMEOUT | FJ_PROTO_FAULT_SENSOR_E2E));
+    FJ_CHECK(drive.rx.e2e_wrong_crc == 2U);
+}
+
+static void test_malformed_frames_are_counted_and_change_nothing(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    enable();
+    run_enabled(10);
+    const float u = fj_drive_voltage(&drive);
+    const fj_can_frame_t good = request_frame(FJ_REQ_DISABLE, 99U);
+    fj_can_frame_t bad[6];
+    for (size_t i = 0U; i < 6U; i++) {
+        bad[i] = good;
+    }
+    bad[0].dlc = 7U;                                  /* wrong DLC */
+    bad[1].id = FJ_PROTO_CAN_ID(2U, FJ_CMD_STATE_REQUEST); /* another node's frame */
+    bad[2].id = FJ_PROTO_CAN_ID(NODE, 17U);           /* unknown command */
+    bad[3].data[0] ^= 0xFFU;                          /* wrong CRC */
+    bad[4].id |= 0x80000000U;                         /* extended-frame flag */
+    bad[5].id = FJ_PROTO_CAN_ID(NODE, FJ_CMD_VOLTAGE_CMD); /* our own command, from someone else */
+    for (size_t i = 0U; i < 6U; i++) {
+        fj_drive_receive(&drive, &bad[i]);
+        FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+        FJ_CHECK(same_float(fj_drive_voltage(&drive), u));
+        FJ_CHECK(fj_drive_invariants_hold(&drive));
+    }
+    FJ_CHECK(drive.frames_rejected == 6U);
+    fj_drive_receive(&drive, NULL);
+    FJ_CHECK(fj_drive_tick(&drive, NULL, 4U) == 0U);
+    FJ_CHECK(fj_drive_tick(NULL, sent, 4U) == 0U);
+    fj_drive_receive(&drive, &good); /* the intact frame still works afterwards */
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+}
+
+static fj_proto_param_response_t param(fj_proto_param_op_t op, const char *name, uint16_t raw_index,
+                                       fj_proto_value_type_t type, float f, int32_t i)
+{
+    uint32_t index = raw_index;
+    if (name != NULL) {
+        FJ_CHECK(fj_param_find(name, &index) == FJ_OK);
+    }
+    fj_proto_msg_t m;
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_PARAM_REQUEST;
+    m.u.param_request.op = (uint8_t)op;
+    m.u.param_request.index = (uint16_t)index;
+    m.u.param_request.value_type = (uint8_t)type;
+    m.u.param_request.value_float = f;
+    m.u.param_request.value_int = i;
+    send(&host, &m);
+    tick();
+    fj_proto_msg_t r;
+    memset(&r, 0, sizeof r);
+    FJ_CHECK(find_sent(FJ_CMD_PARAM_RESPONSE, &r));
+    FJ_CHECK(r.u.param_response.index == (uint16_t)index);
+    return r.u.param_response;
+}
+
+static void test_parameter_service(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    fj_proto_param_response_t r = param(FJ_PARAM_OP_READ, "controller.c1", 0U, FJ_PARAM_FLOAT32, 0.0F, 0);
+    FJ_CHECK(r.value_type == (uint8_t)FJ_PARAM_FLOAT32);
+    FJ_CHECK_NEAR(r.value_float, 33.0, 0.0);
+    r = param(FJ_PARAM_OP_READ, "sensors.encoder_cpr_link", 0U, FJ_PARAM_FLOAT32, 0.0F, 0);
+    FJ_CHECK(r.value_type == (uint8_t)FJ_PARAM_INT32);
+    FJ_CHECK(r.value_int == 4096);
+    r = param(FJ_PARAM_OP_WRITE, "controller.c1", 0U, FJ_PARAM_FLOAT32, 40.0F, 0);
+    FJ_CHECK(r.value_type == (uint8_t)FJ_PARAM_FLOAT32);
+    FJ_CHECK_NEAR(drive.cfg.controller.c1, 40.0, 0.0);
+    r = param(FJ_PARAM_OP_WRITE, "drive.telemetry_divider", 0U, FJ_PARAM_INT32, 0.0F, 8);
+    FJ_CHECK(r.value_int == 8);
+    FJ_CHECK(drive.cfg.drive.telemetry_divider == 8U);
+    r = param(FJ_PARAM_OP_WRITE, "controller.c1", 0U, FJ_PARAM_FLOAT32, -1.0F, 0);
+    FJ_CHECK(r.value_type == (uint8_t)FJ_PARAM_ERROR);
+    FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_OUT_OF_RANGE);
+    r = param(FJ_PARAM_OP_WRITE, "drive.node", 0U, FJ_PARAM_FLOAT32, 1.5F, 0);
+    FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_NOT_INTEGER);
+    r = param(FJ_PARAM_OP_READ, NULL, 999U, FJ_PARAM_FLOAT32, 0.0F, 0);
+    FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_UNKNOWN_INDEX);
+    enable();
+    r = param(FJ_PARAM_OP_WRITE, "controller.c1", 0U, FJ_PARAM_FLOAT32, 50.0F, 0);
+    FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_REFUSED_STATE);
+    FJ_CHECK_NEAR(drive.cfg.controller.c1, 40.0, 0.0);
+    r = param(FJ_PARAM_OP_READ, "controller.c1", 0U, FJ_PARAM_FLOAT32, 0.0F, 0); /* reads still work */
+    FJ_CHECK_NEAR(r.value_float, 40.0, 0.0);
+}
+
+static void test_invalid_combination_faults_at_ready_or_enable(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    /* Each value is in range, the combination is not: c2 Ts = 3 at 200 Hz. */
+    (void)param(FJ_PARAM_OP_WRITE, "control.rate_hz", 0U, FJ_PARAM_FLOAT32, 200.0F, 0);
+    request(FJ_REQ_READY, 1U);
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+    request(FJ_REQ_FAULT_RESET, 2U);
+    (void)param(FJ_PARAM_OP_WRITE, "control.rate_hz", 0U, FJ_PARAM_FLOAT32, 1000.0F, 0);
+    request(FJ_REQ_READY, 3U);
+    FJ_CHECK(drive.state == FJ_STATE_READY);
+    (void)param(FJ_PARAM_OP_WRITE, "control.rate_hz", 0U, FJ_PARAM_FLOAT32, 200.0F, 0); /* allowed in READY */
+    request(FJ_REQ_ENABLE, 4U);
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+}
+
+static void test_sensor_data_the_config_cannot_read_faults(void)
+{
+    fj_config_t cfg = lab_config();
+    cfg.sensors.adc_bits = 10U; /* the plant sends 12-bit codes */
+    start(&cfg);
+    enable();
+    sensor(0, 0, 2048U);
+    tick();
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+}
+
+static void test_numeric_fault_latches(void)
+{
+    /* Every value is in range, but a drive that believes J1 = 1e-37 has g2 = 2e35 (and, with
+     * Kt = 1e-30, a finite G): a turned motor shaft then drives the law's signals past FLT_MAX. */
+    fj_config_t cfg = lab_config();
+    cfg.nominal.J1 = 1.0e-37F;
+    cfg.nominal.Kt = 1.0e-30F;
+    start(&cfg);
+    enable();
+    for (int k = 0; (k < 50) && (drive.state == FJ_STATE_ENABLED); k++) {
+        sensor(0, ((k % 2) == 0) ? 250000 : -250000, 4000U);
+        tick();
+    }
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_NUMERIC);
+    FJ_CHECK(drive.last_loop_status == FJ_ERR_NUMERIC);
+    FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
+}
+
+static void send_reference(fj_proto_ref_field_t field, float value, fj_proto_ref_kind_t kind)
+{
+    fj_proto_msg_t m;
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_REFERENCE;
+    m.u.reference.field = (uint8_t)field;
+    m.u.reference.kind = (uint8_t)kind;
+    m.u.reference.amplitude = (field == FJ_REF_FIELD_AMPLITUDE) ? value : 0.0F;
+    m.u.reference.omega = (field == FJ_REF_FIELD_OMEGA) ? value : 0.0F;
+    m.u.reference.phase = (field == FJ_REF_FIELD_PHASE) ? value : 0.0F;
+    m.u.reference.offset = (field == FJ_REF_FIELD_OFFSET) ? value : 0.0F;
+    m.u.reference.blend_s = (field == FJ_REF_FIELD_BLEND) ? value : 0.0F;
+    send(&host, &m);
+}
+
+static void test_reference_is_staged_then_committed(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    send_reference(FJ_REF_FIELD_AMPLITUDE, 0.5F, FJ_REF_KIND_SINE);
+    send_reference(FJ_REF_FIELD_OMEGA, 2.0F, FJ_REF_KIND_SINE);
+    send_reference(FJ_REF_FIELD_PHASE, 0.25F, FJ_REF_KIND_SINE);
+    send_reference(FJ_REF_FIELD_OFFSET, 0.1F, FJ_REF_KIND_SINE);
+    send_reference(FJ_REF_FIELD_BLEND, 1.0F, FJ_REF_KIND_SINE);
+    FJ_CHECK_NEAR(drive.cfg.reference.amplitude, 1.0, 0.0); /* staged only */
+    send_reference(FJ_REF_FIELD_COMMIT, 0.0F, FJ_REF_KIND_SINE);
+    FJ_CHECK_NEAR(drive.cfg.reference.amplitude, 0.5, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.reference.omega, 2.0, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.reference.phase, 0.25, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.reference.offset, 0.1, 1e-7);
+    FJ_CHECK_NEAR(drive.cfg.reference.blend_s, 1.0, 0.0);
+    send_reference(FJ_REF_FIELD_COMMIT, 0.0F, FJ_REF_KIND_CONSTANT); /* hold the offset */
+    FJ_CHECK_NEAR(drive.cfg.reference.amplitude, 0.0, 0.0);
+    enable();
+    send_reference(FJ_REF_FIELD_AMPLITUDE, 0.7F, FJ_REF_KIND_SINE);
+    send_reference(FJ_REF_FIELD_COMMIT, 0.0F, FJ_REF_KIND_SINE);
+    FJ_CHECK_NEAR(drive.cfg.reference.amplitude, 0.0, 0.0); /* not while moving */
+    FJ_CHECK(drive.requests_refused == 1U);
+}
+
+static void test_heartbeat_rate_and_telemetry(void)
+{
+    fj_config_t cfg = lab_config();
+    cfg.drive.heartbeat_hz = 10.0F; /* every 100 periods at 1 kHz */
+    cfg.drive.telemetry_divider = 4U;
+    start(&cfg);
+    tick(); /* the announcement */
+    int heartbeats = 0;
+    for (int k = 0; k < 1000; k++) {
+        tick();
+        fj_proto_msg_t m;
+        heartbeats += find_sent(FJ_CMD_HEARTBEAT, &m) ? 1 : 0;
+        FJ_CHECK(!find_sent(FJ_CMD_TELEMETRY, &m)); /* none unless ENABLED */
+    }
+    FJ_CHECK(heartbeats == 10);
+    enable();
+    int telemetry = 0;
+    for (int k = 0; k < 400; k++) {
+        sensor(0, 0, 2048U);
+        tick();
+        fj_proto_msg_t m;
+        if (find_sent(FJ_CMD_TELEMETRY, &m)) {
+            telemetry++;
+            FJ_CHECK(m.u.telemetry.page <= (uint8_t)FJ_TELEM_THETA5_NORM);
+        }
+    }
+    FJ_CHECK(telemetry == 100);
+}
+
+static void test_random_frames_never_break_the_invariants(void)
+{
+    /* A bounded storm of arbitrary frames on our node, between valid sensor frames. */
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    enable();
+    uint32_t lcg = 12345U;
+    for (int k = 0; k < 20000; k++) {
+        fj_can_frame_t f;
+        lcg = lcg * 1664525U + 1013904223U;
+        f.id = FJ_PROTO_CAN_ID(NODE, (lcg >> 8) % 12U);
+        f.dlc = (uint8_t)(((lcg >> 20) % 10U == 0U) ? (lcg >> 24) % 9U : 8U);
+        for (size_t i = 0U; i < 8U; i++) {
+            lcg = lcg * 1664525U + 1013904223U;
+            f.data[i] = (uint8_t)(lcg >> 24);
+        }
+        fj_drive_receive(&drive, &f);
+        if ((k % 4) == 0) {
+            sensor(k % 3000, 70 * (k % 3000), 2048U);
+            tick();
+        }
+        FJ_CHECK(fj_drive_invariants_hold(&drive));
+        FJ_CHECK(fabsf(fj_drive_voltage(&drive)) <= cfg.controller.u_N);
+    }
+    FJ_CHECK(drive.frames_rejected > 15000U); /* almost all random frames fail their CRC */
+}
+
+static void test_voltage_limit_must_fit_the_frame(void)
+{
+    fj_config_t cfg = lab_config();
+    cfg.controller.u_N = 30.0F; /* a valid law, but VoltageCmd carries +/-24 V */
+    uint32_t bad = 0U;
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &bad) == FJ_ERR_RANGE);
+    FJ_CHECK(strcmp(fj_param_info(bad)->name, "controller.u_N") == 0);
+    FJ_CHECK(fj_drive_init(&drive, NULL, NULL) == FJ_ERR_NULL);
+    cfg = lab_config();
+    start(&cfg); /* the same limit written later is caught at READY */
+    (void)param(FJ_PARAM_OP_WRITE, "controller.u_N", 0U, FJ_PARAM_FLOAT32, 30.0F, 0);
+    request(FJ_REQ_READY, 1U);
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+}
+
+static void test_transmit_room(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    n_sent = fj_drive_tick(&drive, sent, 1U); /* room for the VoltageCmd only */
+    FJ_CHECK(n_sent == 1U);
+    FJ_CHECK(drive.heartbeat_due); /* the announcement waits for the next tick */
+    tick();
+    fj_proto_msg_t hb;
+    FJ_CHECK(find_sent(FJ_CMD_HEARTBEAT, &hb));
+    FJ_CHECK(!drive.heartbeat_due);
+    n_sent = fj_drive_tick(&drive, sent, 0U); /* no room at all: the drive must not run blind */
+    FJ_CHECK(n_sent == 0U);
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CAN_TX);
+}
+
+static void test_heartbeat_faster_than_the_loop_is_every_period(void)
+{
+    fj_config_t cfg = lab_config();
+    cfg.drive.heartbeat_hz = 1000.0F;
+    cfg.rate_hz = 400.0F;
+    cfg.controller.c2 = 300.0F; /* keep c Ts < 2 at 400 Hz */
+    cfg.controller.c3 = 300.0F;
+    cfg.controller.omega = 200.0F;
+    start(&cfg);
+    FJ_CHECK(drive.heartbeat_divider == 1U);
+    for (int k = 0; k < 5; k++) {
+        tick();
+        fj_proto_msg_t hb;
+        FJ_CHECK(find_sent(FJ_CMD_HEARTBEAT, &hb));
+    }
+}
+
+static void test_other_frames(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    fj_proto_msg_t m;
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_SYNC;
+    m.u.sync.step = 4321U;
+    m.u.sync.time_us = 4321000U;
+    send(&plant, &m);
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_SENSOR_AUX;
+    m.u.sensor_aux.bus_voltage = 12.0F;
+    send(&plant, &m);
+    tick();
+    FJ_CHECK(last_voltage_cmd().step == 4321U); /* lockstep: the answer names its step */
+    FJ_CHECK(drive.frames_rejected == 0U);
+    fj_can_frame_t f;
+    memset(&m, 0, sizeof m);
+    m.node = (uint8_t)NODE;
+    m.cmd = FJ_CMD_SYNC;
+    FJ_CHECK(fj_proto_tx_encode(&plant, &m, &f) == FJ_PROTO_OK);
+    f.data[0] ^= 1U; /* a corrupted Sync is not a Sensor frame: no sensor E2E flag */
+    fj_drive_receive(&drive, &f);
+    FJ_CHECK(!drive.sensor_e2e_failed);
+    f.id = FJ_PROTO_CAN_ID(NODE, 31U);
+    fj_drive_receive(&drive, &f);
+    FJ_CHECK(drive.frames_rejected == 2U);
+    fj_drive_receive(NULL, &f); /* ignored, no crash */
+}
+
+static void test_telemetry_off(void)
+{
+    fj_config_t cfg = lab_config();
+    cfg.drive.telemetry_divider = 0U;
+    start(&cfg);
+    enable();
+    for (int k = 0; k < 20; k++) {
+        sensor(0, 0, 2048U);
+        tick();
+        fj_proto_msg_t m;
+        FJ_CHECK(!find_sent(FJ_CMD_TELEMETRY, &m));
+    }
+}
+
+static void test_invariants_detect_corruption(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    FJ_CHECK(fj_drive_invariants_hold(&drive));
+    fj_drive_t bad = drive;
+    bad.voltage = 1.0F; /* a voltage while DISABLED */
+    FJ_CHECK(!fj_drive_invariants_hold(&bad));
+    bad = drive;
+    bad.state = FJ_STATE_ENABLED;
+    bad.voltage = NAN;
+    FJ_CHECK(!fj_drive_invariants_hold(&bad));
+    bad.voltage = 100.0F; /* beyond u_N */
+    FJ_CHECK(!fj_drive_invariants_hold(&bad));
+    bad = drive;
+    bad.state = FJ_STATE_FAULT; /* a fault without a reason */
+    FJ_CHECK(!fj_drive_invariants_hold(&bad));
+    bad.state = (fj_proto_state_t)7;
+    FJ_CHECK(!fj_drive_invariants_hold(&bad));
+}
+
+int main(void)
+{
+    FJ_RUN(test_init_rejects_an_invalid_configuration);
+    FJ_RUN(test_starts_disabled_and_announces_itself);
+    FJ_RUN(test_normal_transitions);
+    FJ_RUN(test_enable_only_from_ready);
+    FJ_RUN(test_fault_is_latched_and_left_only_by_reset);
+    FJ_RUN(test_watchdog_faults_with_zero_volts_in_time);
+    FJ_RUN(test_corrupted_sensor_frames_count_as_no_data);
+    FJ_RUN(test_malformed_frames_are_counted_and_change_nothing);
+    FJ_RUN(test_parameter_service);
+    FJ_RUN(test_invalid_combination_faults_at_ready_or_enable);
+    FJ_RUN(test_sensor_data_the_config_cannot_read_faults);
+    FJ_RUN(test_numeric_fault_latches);
+    FJ_RUN(test_reference_is_staged_then_committed);
+    FJ_RUN(test_heartbeat_rate_and_telemetry);
+    FJ_RUN(test_random_frames_never_break_the_invariants);
+    FJ_RUN(test_voltage_limit_must_fit_the_frame);
+    FJ_RUN(test_transmit_room);
+    FJ_RUN(test_heartbeat_faster_than_the_loop_is_every_period);
+    FJ_RUN(test_other_frames);
+    FJ_RUN(test_invariants_detect_corruption);
+    FJ_RUN(test_telemetry_off);
+    return fj_test_finish();
+}
