@@ -313,9 +313,16 @@ static void telemetry_values(const fj_drive_t *d, fj_proto_telemetry_t *t)
     case FJ_TELEM_THETA2_NORM: t->theta2_norm = s->theta_norm[0]; break;
     case FJ_TELEM_THETA4_NORM: t->theta4_norm = s->theta_norm[1]; break;
     case FJ_TELEM_THETA5_NORM: t->theta5_norm = s->theta_norm[2]; break;
-    case FJ_TELEM_TIMING_A:  /* timing pages belong to the port, which knows the clock */
+    case FJ_TELEM_TIMING_A: /* timing pages: what the port measured (fj_drive_set_timing) */
+        t->period_us = d->timing.period_us;
+        t->compute_us = d->timing.compute_us;
+        break;
     case FJ_TELEM_TIMING_B:
+        t->latency_us = d->timing.latency_us;
+        t->jitter_us = d->timing.jitter_us;
+        break;
     case FJ_TELEM_DEADLINES:
+        t->deadline_misses = d->timing.deadline_misses;
         break;
     }
 }
@@ -347,6 +354,7 @@ size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
         msg.u.heartbeat.frames_rejected = saturate_u8(drive->frames_rejected);
         msg.u.heartbeat.e2e_errors = saturate_u8(drive->rx.e2e_wrong_crc + drive->rx.e2e_repeated +
                                                  drive->rx.e2e_wrong_sequence);
+        msg.u.heartbeat.deadline_misses = saturate_u8(drive->timing.deadline_misses);
         if (emit(drive, FJ_CMD_HEARTBEAT, &msg, out, cap, &n)) {
             drive->heartbeat_due = false;
         }
@@ -364,9 +372,29 @@ size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
         msg.u.telemetry.page = drive->telemetry_page;
         telemetry_values(drive, &msg.u.telemetry);
         (void)emit(drive, FJ_CMD_TELEMETRY, &msg, out, cap, &n); /* best effort: not control-critical */
-        drive->telemetry_page = (uint8_t)((drive->telemetry_page + 1U) % ((uint32_t)FJ_TELEM_THETA5_NORM + 1U));
+        const uint32_t pages = drive->timing_valid ? FJ_TELEM_PAGE_COUNT : ((uint32_t)FJ_TELEM_THETA5_NORM + 1U);
+        drive->telemetry_page = (uint8_t)((drive->telemetry_page + 1U) % pages);
     }
     return n;
+}
+
+void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing)
+{
+    if ((drive != NULL) && (timing != NULL)) {
+        drive->timing = *timing;
+        drive->timing_valid = true;
+    }
+}
+
+void fj_drive_shutdown(fj_drive_t *drive)
+{
+    if ((drive != NULL) && (drive->state != FJ_STATE_FAULT)) {
+        enter(drive, FJ_STATE_DISABLED);
+    }
+    if (drive != NULL) {
+        drive->voltage = 0.0F;
+        drive->heartbeat_due = true;
+    }
 }
 
 float fj_drive_voltage(const fj_drive_t *drive)

@@ -42,6 +42,13 @@
 /** Frames one tick may emit at most: VoltageCmd, Heartbeat, ParamResponse, Telemetry. */
 #define FJ_DRIVE_MAX_TX 4U
 
+/** Loop timing that only the port can measure, reported on Telemetry pages 7..9. */
+typedef struct {
+    uint16_t period_us, compute_us;  /**< last period and its compute time */
+    uint16_t latency_us, jitter_us;  /**< sensor-to-command latency, wake-up lateness */
+    uint32_t deadline_misses;        /**< since start */
+} fj_drive_timing_t;
+
 typedef struct {
     fj_config_t cfg;            /**< the live parameter set (ParamRequest writes it) */
     fj_loop_t loop;
@@ -66,6 +73,8 @@ typedef struct {
     fj_proto_param_response_t response;
     fj_proto_reference_t staged_reference; /**< Reference fields waiting for COMMIT */
     uint8_t telemetry_page;
+    fj_drive_timing_t timing;   /**< from fj_drive_set_timing() */
+    bool timing_valid;          /**< the port reports timing: pages 7..9 join the rotation */
     uint32_t frames_rejected;   /**< all rejections, any reason */
     uint32_t requests_refused;  /**< well-formed requests not allowed in the current state */
     fj_status_t last_loop_status;
@@ -85,6 +94,13 @@ void fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame);
  * returns how many; VoltageCmd is always first.
  */
 size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap);
+
+/** The port reports its loop timing (Telemetry pages 7..9 from then on; Heartbeat counts misses). */
+void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing);
+
+/** Orderly stop (Ctrl-C, SIGTERM): DISABLED, 0 V, and a Heartbeat due on the next tick. A FAULT
+ *  stays latched. */
+void fj_drive_shutdown(fj_drive_t *drive);
 
 /** The voltage the power stage must apply now: exactly 0 unless ENABLED, finite, |u| <= u_N. */
 float fj_drive_voltage(const fj_drive_t *drive);

@@ -3,7 +3,7 @@
  * Branches of fj_drive.c not taken, and why they cannot be reached through the API:
  * - the implicit defaults of switches over fj_proto_request_t, fj_proto_ref_field_t,
  *   fj_proto_cmd_t and fj_proto_telem_page_t: the decoder rejects values outside the enumerations,
- *   and the drive rotates telemetry pages 0..6 only;
+ *   and telemetry pages never leave 0..9;
  * - param_status() for NULL / UNSTABLE / NUMERIC / NOT_READY / NOT_FINITE: fj_param_set returns
  *   none of them for a decoded frame (the decoder rejects non-finite floats);
  * - the reference commit's validation failure: the DBC ranges of Reference fields lie inside the
@@ -655,6 +655,50 @@ static void test_invariants_detect_corruption(void)
     FJ_CHECK(!fj_drive_invariants_hold(&bad));
 }
 
+static void test_timing_pages_and_shutdown(void)
+{
+    fj_config_t cfg = lab_config();
+    cfg.drive.telemetry_divider = 1U;
+    start(&cfg);
+    enable();
+    const fj_drive_timing_t timing = {1000U, 42U, 130U, 7U, 3U};
+    fj_drive_set_timing(&drive, &timing);
+    bool seen[FJ_TELEM_PAGE_COUNT] = {false};
+    for (int k = 0; k < 20; k++) {
+        sensor(0, 0, 2048U);
+        tick();
+        fj_proto_msg_t m;
+        FJ_CHECK(find_sent(FJ_CMD_TELEMETRY, &m));
+        seen[m.u.telemetry.page] = true;
+        if (m.u.telemetry.page == (uint8_t)FJ_TELEM_TIMING_A) {
+            FJ_CHECK((m.u.telemetry.period_us == 1000U) && (m.u.telemetry.compute_us == 42U));
+        }
+        if (m.u.telemetry.page == (uint8_t)FJ_TELEM_TIMING_B) {
+            FJ_CHECK((m.u.telemetry.latency_us == 130U) && (m.u.telemetry.jitter_us == 7U));
+        }
+        if (m.u.telemetry.page == (uint8_t)FJ_TELEM_DEADLINES) {
+            FJ_CHECK(m.u.telemetry.deadline_misses == 3U);
+        }
+    }
+    for (size_t p = 0U; p < FJ_TELEM_PAGE_COUNT; p++) {
+        FJ_CHECK(seen[p]);
+    }
+    FJ_CHECK(fabsf(fj_drive_voltage(&drive)) > 0.0F);
+    fj_drive_shutdown(&drive);
+    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    tick();
+    FJ_CHECK(same_float(last_voltage_cmd().voltage, 0.0F));
+    fj_proto_msg_t hb;
+    FJ_CHECK(find_sent(FJ_CMD_HEARTBEAT, &hb));
+    FJ_CHECK(hb.u.heartbeat.state == (uint8_t)FJ_STATE_DISABLED);
+    FJ_CHECK(hb.u.heartbeat.deadline_misses == 3U);
+    enter_fault_by_watchdog();
+    fj_drive_shutdown(&drive); /* a fault stays latched through a shutdown */
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    fj_drive_shutdown(NULL);
+    fj_drive_set_timing(NULL, &timing);
+}
+
 int main(void)
 {
     FJ_RUN(test_init_rejects_an_invalid_configuration);
@@ -678,5 +722,6 @@ int main(void)
     FJ_RUN(test_other_frames);
     FJ_RUN(test_invariants_detect_corruption);
     FJ_RUN(test_telemetry_off);
+    FJ_RUN(test_timing_pages_and_shutdown);
     return fj_test_finish();
 }
