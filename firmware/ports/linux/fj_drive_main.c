@@ -1,0 +1,583 @@
+/*
+ * fj-drive: the flexjoint drive on Linux SocketCAN (the HIL/SIL executable).
+ *
+ * This file is the Linux port of the drive's HAL: a raw CAN socket with kernel filters for the
+ * node's IDs, the monotonic clock, and signals. Everything else (state machine, watchdog,
+ * parameter service, the law) is firmware/drive and firmware/core, exactly as on an MCU.
+ *
+ * Three ways to clock the control loop:
+ *   --realtime (default) sensor-synchronous: a period runs as soon as a Sensor frame arrives (as a
+ *                        drive runs its loop from the ADC interrupt), with an absolute-deadline
+ *                        fallback (clock_nanosleep on CLOCK_MONOTONIC) so that a silent bus still
+ *                        ticks and trips the watchdog;
+ *   --free-running       a fixed-rate loop on absolute deadlines only;
+ *   --lockstep           one period per Sync frame: the emulator owns time.
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <inttypes.h>
+#include <linux/can.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
+#include <poll.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/ioctl.h>
+#include <sys/prctl.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "fj_drive.h"
+#include "fj_params.h"
+
+typedef enum { CLOCK_REALTIME_SYNC, CLOCK_FREE_RUNNING, CLOCK_LOCKSTEP } loop_clock_t;
+
+typedef struct {
+    const char *iface;
+    loop_clock_t clock;
+    double duration_s;      /* 0: until SIGINT/SIGTERM */
+    const char *stats_path; /* JSON statistics at exit, or NULL */
+    bool verbose;
+} options_t;
+
+static volatile sig_atomic_t stop_requested;
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    stop_requested = 1;
+}
+
+static uint64_t now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * 1000000000ULL + (uint64_t)ts.tv_nsec;
+}
+
+/* ---- statistics: histograms with 1 us bins, no allocation ---- */
+
+#define HIST_BINS 20000U /* 0 .. 20 ms */
+
+typedef struct {
+    uint32_t bins[HIST_BINS];
+    uint64_t count;
+    uint32_t max_us;
+} histogram_t;
+
+static void hist_add(histogram_t *h, uint64_t ns)
+{
+    const uint64_t us = ns / 1000U;
+    h->bins[(us < HIST_BINS) ? us : (HIST_BINS - 1U)]++;
+    h->count++;
+    if (us > h->max_us) {
+        h->max_us = (us > UINT32_MAX) ? UINT32_MAX : (uint32_t)us;
+    }
+}
+
+static uint32_t hist_percentile(const histogram_t *h, double p)
+{
+    if (h->count == 0U) {
+        return 0U;
+    }
+    const uint64_t rank = (uint64_t)(p * (double)(h->count - 1U));
+    uint64_t seen = 0U;
+    for (uint32_t i = 0U; i < HIST_BINS; i++) {
+        seen += h->bins[i];
+        if (seen > rank) {
+            return i;
+        }
+    }
+    return HIST_BINS - 1U;
+}
+
+typedef struct {
+    histogram_t latency;  /* sensor frame received -> VoltageCmd sent */
+    histogram_t compute;  /* tick computation */
+    histogram_t period;   /* between ticks */
+    histogram_t lateness; /* wake-up after the deadline (free-running / fallback) */
+    uint64_t ticks, deadline_misses, sensor_ticks, fallback_ticks;
+    uint64_t frames_rx, frames_tx, tx_errors;
+} stats_t;
+
+static stats_t stats;
+
+static void print_hist(FILE *f, const char *name, const histogram_t *h, bool last)
+{
+    fprintf(f, "  \"%s\": {\"count\": %" PRIu64 ", \"p50\": %" PRIu32 ", \"p99\": %" PRIu32 ", \"max\": %" PRIu32 "}%s\n",
+            name, h->count, hist_percentile(h, 0.5), hist_percentile(h, 0.99), h->max_us, last ? "" : ",");
+}
+
+static void write_stats(FILE *f, const fj_drive_t *d)
+{
+    fprintf(f, "{\n  \"ticks\": %" PRIu64 ", \"sensor_ticks\": %" PRIu64 ", \"fallback_ticks\": %" PRIu64 ",\n",
+            stats.ticks, stats.sensor_ticks, stats.fallback_ticks);
+    fprintf(f, "  \"deadline_misses\": %" PRIu64 ", \"frames_rx\": %" PRIu64 ", \"frames_tx\": %" PRIu64
+               ", \"tx_errors\": %" PRIu64 ",\n", stats.deadline_misses, stats.frames_rx, stats.frames_tx, stats.tx_errors);
+    fprintf(f, "  \"frames_rejected\": %" PRIu32 ", \"requests_refused\": %" PRIu32 ", \"state\": %d, \"errors\": %u,\n",
+            d->frames_rejected, d->requests_refused, (int)d->state, (unsigned)d->errors);
+    fprintf(f, "  \"units\": \"us\",\n");
+    print_hist(f, "latency_us", &stats.latency, false);
+    print_hist(f, "compute_us", &stats.compute, false);
+    print_hist(f, "period_us", &stats.period, false);
+    print_hist(f, "lateness_us", &stats.lateness, true);
+    fprintf(f, "}\n");
+}
+
+/* ---- configuration: --set NAME=VALUE and --config FILE (TOML sections and key = value) ---- */
+
+static int set_param(fj_config_t *cfg, const char *name, const char *text, bool must_exist)
+{
+    uint32_t index = 0U;
+    if (fj_param_find(name, &index) != FJ_OK) {
+        if (!must_exist) {
+            return 0;
+        }
+        fprintf(stderr, "fj-drive: unknown parameter '%s' (fj-drive --list-params)\n", name);
+        return -1;
+    }
+    const fj_param_info_t *info = fj_param_info(index);
+    char value_text[64];
+    size_t len = strlen(text);
+    if ((len >= 2U) && (text[0] == '"') && (text[len - 1U] == '"')) { /* a quoted enum name */
+        text++;
+        len -= 2U;
+    }
+    if (len >= sizeof value_text) {
+        fprintf(stderr, "fj-drive: %s: value too long\n", name);
+        return -1;
+    }
+    memcpy(value_text, text, len);
+    value_text[len] = '\0';
+    float value = 0.0F;
+    if ((strcmp(value_text, "true") == 0) || (strcmp(value_text, "false") == 0)) {
+        value = (value_text[0] == 't') ? 1.0F : 0.0F;
+    } else {
+        char *end = NULL;
+        value = strtof(value_text, &end);
+        if ((end == value_text) || (*end != '\0')) { /* not a number: an enum name? */
+            int choice = -1;
+            const char *c = info->choices;
+            for (int i = 0; (c != NULL) && (*c != '\0'); i++) {
+                const char *comma = strchr(c, ',');
+                const size_t n = (comma != NULL) ? (size_t)(comma - c) : strlen(c);
+                if ((n == strlen(value_text)) && (strncmp(c, value_text, n) == 0)) {
+                    choice = i;
+                }
+                c = (comma != NULL) ? (comma + 1) : (c + n);
+            }
+            if (choice < 0) {
+                fprintf(stderr, "fj-drive: %s = %s: not a number%s%s\n", name, value_text,
+                        (info->choices[0] != '\0') ? "; choices: " : "", info->choices);
+                return -1;
+            }
+            value = (float)choice;
+        }
+    }
+    const fj_status_t st = fj_param_set(cfg, index, value);
+    if (st != FJ_OK) {
+        fprintf(stderr, "fj-drive: %s = %s: %s (range [%g, %g] %s)\n", name, value_text, fj_status_str(st),
+                (double)info->min, (double)info->max, info->unit);
+        return -1;
+    }
+    return 0;
+}
+
+static char *trim(char *s)
+{
+    while ((*s == ' ') || (*s == '\t')) {
+        s++;
+    }
+    char *e = s + strlen(s);
+    while ((e > s) && ((e[-1] == ' ') || (e[-1] == '\t') || (e[-1] == '\n') || (e[-1] == '\r'))) {
+        *--e = '\0';
+    }
+    return s;
+}
+
+/* Reads the drive's parameters from a TOML file such as a run's scenario.toml: keys the drive's
+ * parameter table knows are applied; other sections (plant, actuator, scenario, the emulator's
+ * sensor noise) belong to other programs and are skipped. */
+static int load_config(fj_config_t *cfg, const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (f == NULL) {
+        fprintf(stderr, "fj-drive: cannot read %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    char line[512];
+    char section[64] = "";
+    int line_no = 0;
+    int rc = 0;
+    while ((rc == 0) && (fgets(line, sizeof line, f) != NULL)) {
+        line_no++;
+        char *hash = strchr(line, '#');
+        if ((hash != NULL) && (strchr(line, '"') == NULL || hash < strchr(line, '"'))) {
+            *hash = '\0';
+        }
+        char *s = trim(line);
+        if (*s == '\0') {
+            continue;
+        }
+        if (*s == '[') {
+            char *close = strchr(s, ']');
+            if ((close == NULL) || ((size_t)(close - s - 1) >= sizeof section)) {
+                fprintf(stderr, "fj-drive: %s:%d: bad section header\n", path, line_no);
+                rc = -1;
+                break;
+            }
+            *close = '\0';
+            snprintf(section, sizeof section, "%s", trim(s + 1));
+            continue;
+        }
+        char *eq = strchr(s, '=');
+        if (eq == NULL) {
+            fprintf(stderr, "fj-drive: %s:%d: expected key = value\n", path, line_no);
+            rc = -1;
+            break;
+        }
+        *eq = '\0';
+        char name[160];
+        snprintf(name, sizeof name, "%s%s%s", section, (section[0] != '\0') ? "." : "", trim(s));
+        const char *value = trim(eq + 1);
+        if (value[0] == '[') {
+            continue; /* lists (plant.x0) are never drive parameters */
+        }
+        rc = set_param(cfg, name, value, false);
+    }
+    fclose(f);
+    return rc;
+}
+
+/* ---- CAN ---- */
+
+static int open_can(const char *iface, uint8_t node)
+{
+    const int s = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    if (s < 0) {
+        fprintf(stderr, "fj-drive: socket(PF_CAN): %s (no SocketCAN here? tools/vcan-run runs in a UML guest)\n",
+                strerror(errno));
+        return -1;
+    }
+    struct ifreq ifr;
+    memset(&ifr, 0, sizeof ifr);
+    snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", iface);
+    if (ioctl(s, SIOCGIFINDEX, &ifr) < 0) {
+        fprintf(stderr, "fj-drive: no CAN interface %s: %s\n", iface, strerror(errno));
+        close(s);
+        return -1;
+    }
+    /* Kernel filter: standard data frames of this node only (ID = node << 5 | cmd). */
+    struct can_filter filter;
+    filter.can_id = (canid_t)node << FJ_PROTO_NODE_SHIFT;
+    filter.can_mask = (canid_t)(0x7E0U | CAN_EFF_FLAG | CAN_RTR_FLAG);
+    setsockopt(s, SOL_CAN_RAW, CAN_RAW_FILTER, &filter, sizeof filter);
+    struct sockaddr_can addr;
+    memset(&addr, 0, sizeof addr);
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = ifr.ifr_ifindex;
+    if (bind(s, (struct sockaddr *)&addr, sizeof addr) < 0) {
+        fprintf(stderr, "fj-drive: bind %s: %s\n", iface, strerror(errno));
+        close(s);
+        return -1;
+    }
+    return s;
+}
+
+static void send_frames(int s, const fj_can_frame_t *frames, size_t n)
+{
+    for (size_t i = 0U; i < n; i++) {
+        struct can_frame f;
+        memset(&f, 0, sizeof f);
+        f.can_id = frames[i].id;
+        f.can_dlc = frames[i].dlc;
+        memcpy(f.data, frames[i].data, 8U);
+        if (write(s, &f, sizeof f) == (ssize_t)sizeof f) {
+            stats.frames_tx++;
+        } else {
+            stats.tx_errors++;
+        }
+    }
+}
+
+typedef struct {
+    bool sensor;
+    bool sync;
+    uint64_t sensor_rx_ns;
+} rx_result_t;
+
+/* Hands every pending frame to the drive (non-blocking). */
+static rx_result_t drain(int s, fj_drive_t *d)
+{
+    rx_result_t r = {false, false, 0U};
+    for (;;) {
+        struct can_frame f;
+        const ssize_t n = recv(s, &f, sizeof f, MSG_DONTWAIT);
+        if (n != (ssize_t)sizeof f) {
+            return r;
+        }
+        stats.frames_rx++;
+        fj_can_frame_t frame;
+        frame.id = f.can_id;
+        frame.dlc = f.can_dlc;
+        memset(frame.data, 0, sizeof frame.data);
+        memcpy(frame.data, f.data, (f.can_dlc <= 8U) ? f.can_dlc : 8U);
+        const uint32_t sensors_before = d->rx.count[FJ_PROTO_OK];
+        const bool sensor_new_before = d->sensor_new;
+        fj_drive_receive(d, &frame);
+        const bool accepted = d->rx.count[FJ_PROTO_OK] != sensors_before;
+        const uint32_t cmd = frame.id & FJ_PROTO_CMD_MASK;
+        if (accepted && (cmd == (uint32_t)FJ_CMD_SENSOR) && !sensor_new_before) {
+            r.sensor = true;
+            r.sensor_rx_ns = now_ns();
+        }
+        r.sync = r.sync || (accepted && (cmd == (uint32_t)FJ_CMD_SYNC));
+    }
+}
+
+static void tick(int s, fj_drive_t *d, uint64_t sensor_rx_ns, uint64_t *last_tick_ns)
+{
+    const uint64_t t0 = now_ns();
+    fj_can_frame_t out[FJ_DRIVE_MAX_TX];
+    const size_t n = fj_drive_tick(d, out, FJ_DRIVE_MAX_TX);
+    send_frames(s, out, n);
+    const uint64_t t1 = now_ns();
+    hist_add(&stats.compute, t1 - t0);
+    if (sensor_rx_ns != 0U) {
+        hist_add(&stats.latency, t1 - sensor_rx_ns);
+    }
+    if (*last_tick_ns != 0U) {
+        hist_add(&stats.period, t0 - *last_tick_ns);
+    }
+    *last_tick_ns = t0;
+    stats.ticks++;
+    fj_drive_timing_t timing;
+    timing.period_us = (uint16_t)((hist_percentile(&stats.period, 0.5) > 65535U) ? 65535U : hist_percentile(&stats.period, 0.5));
+    timing.compute_us = (uint16_t)(((t1 - t0) / 1000U > 65535U) ? 65535U : (t1 - t0) / 1000U);
+    timing.latency_us = (uint16_t)((sensor_rx_ns != 0U) ? (((t1 - sensor_rx_ns) / 1000U > 65535U) ? 65535U : (t1 - sensor_rx_ns) / 1000U) : 0U);
+    timing.jitter_us = (uint16_t)((stats.lateness.max_us > 65535U) ? 65535U : stats.lateness.max_us);
+    timing.deadline_misses = (uint32_t)((stats.deadline_misses > UINT32_MAX) ? UINT32_MAX : stats.deadline_misses);
+    fj_drive_set_timing(d, &timing);
+}
+
+static void add_ns(struct timespec *t, uint64_t ns)
+{
+    uint64_t total = (uint64_t)t->tv_nsec + ns;
+    t->tv_sec += (time_t)(total / 1000000000ULL);
+    t->tv_nsec = (long)(total % 1000000000ULL);
+}
+
+static uint64_t ts_ns(const struct timespec *t) { return (uint64_t)t->tv_sec * 1000000000ULL + (uint64_t)t->tv_nsec; }
+
+static void run(int s, fj_drive_t *d, const options_t *o)
+{
+    const uint64_t period_ns = (uint64_t)(1.0e9 / (double)d->cfg.rate_hz + 0.5);
+    const uint64_t start = now_ns();
+    const uint64_t end = (o->duration_s > 0.0) ? start + (uint64_t)(o->duration_s * 1e9) : UINT64_MAX;
+    uint64_t last_tick = 0U;
+    struct timespec deadline;
+    clock_gettime(CLOCK_MONOTONIC, &deadline);
+    add_ns(&deadline, period_ns);
+    struct pollfd pfd = {s, POLLIN, 0};
+    while (!stop_requested && (now_ns() < end)) {
+        if (o->clock == CLOCK_LOCKSTEP) {
+            if (poll(&pfd, 1, 100) > 0) {
+                const rx_result_t r = drain(s, d);
+                if (r.sync) { /* the emulator's step: sensors for it came just before */
+                    tick(s, d, (r.sensor || d->sensor_new) ? now_ns() : 0U, &last_tick);
+                }
+            }
+            continue;
+        }
+        /* Wait until the deadline, waking early for frames in the sensor-synchronous mode. */
+        const uint64_t dl = ts_ns(&deadline);
+        uint64_t now = now_ns();
+        bool sensor_tick = false;
+        uint64_t sensor_rx = 0U;
+        while (!stop_requested && (now < dl)) {
+            if (o->clock == CLOCK_FREE_RUNNING) {
+                clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, NULL);
+            } else {
+                const int timeout_ms = (int)((dl - now) / 1000000U);
+                if (poll(&pfd, 1, timeout_ms) > 0) {
+                    const rx_result_t r = drain(s, d);
+                    if (r.sensor) {
+                        sensor_tick = true;
+                        sensor_rx = r.sensor_rx_ns;
+                        break;
+                    }
+                } else if (timeout_ms == 0) {
+                    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, NULL);
+                }
+            }
+            now = now_ns();
+        }
+        if (stop_requested) {
+            break;
+        }
+        if (o->clock == CLOCK_FREE_RUNNING) {
+            const rx_result_t r = drain(s, d);
+            sensor_rx = r.sensor ? r.sensor_rx_ns : 0U;
+        }
+        now = now_ns();
+        if (!sensor_tick) {
+            const uint64_t late = (now > dl) ? (now - dl) : 0U;
+            hist_add(&stats.lateness, late);
+            if (late > period_ns) {
+                stats.deadline_misses += late / period_ns;
+            }
+            stats.fallback_ticks += (o->clock == CLOCK_REALTIME_SYNC) ? 1U : 0U;
+        } else {
+            stats.sensor_ticks++;
+        }
+        tick(s, d, sensor_rx, &last_tick);
+        /* Next deadline: one period on (free-running), or 1.5 periods after this tick when
+         * sensor-synchronous, so that the fallback fires only when a Sensor frame is missing. */
+        if (o->clock == CLOCK_FREE_RUNNING || !sensor_tick) {
+            add_ns(&deadline, period_ns);
+            if (ts_ns(&deadline) < now) { /* overrun: re-anchor instead of bursting */
+                clock_gettime(CLOCK_MONOTONIC, &deadline);
+                add_ns(&deadline, period_ns);
+            }
+        } else {
+            clock_gettime(CLOCK_MONOTONIC, &deadline);
+            add_ns(&deadline, period_ns + period_ns / 2U);
+        }
+    }
+}
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: fj-drive [options]\n"
+            "The flexjoint drive on a SocketCAN interface: the firmware's state machine, watchdog,\n"
+            "parameter service and control law, exchanging Sensor/VoltageCmd/Heartbeat frames\n"
+            "(protocol/README.md). It starts DISABLED; a host enables it with StateRequest frames.\n\n"
+            "  --can IFACE        CAN interface (default vcan0)\n"
+            "  --node N           node id 1..63 (same as --set drive.node=N; default 1)\n"
+            "  --realtime         (default) run a period on each Sensor frame, with a fallback\n"
+            "                     deadline of 1.5 periods so a silent bus still trips the watchdog\n"
+            "  --free-running     run periods on absolute deadlines only (clock_nanosleep)\n"
+            "  --lockstep         run one period per Sync frame (the emulator owns time)\n"
+            "  --config FILE      drive parameters from a TOML file, e.g. a run's scenario.toml\n"
+            "                     (sections other than the drive's are skipped)\n"
+            "  --set NAME=VALUE   one parameter (after --config), e.g. --set controller.c1=40\n"
+            "  --duration S       stop after S seconds (default: run until SIGINT/SIGTERM)\n"
+            "  --stats FILE       write loop statistics (JSON) at exit; '-' for stdout\n"
+            "  --list-params      print every parameter (index, name, range, meaning) and exit\n"
+            "  --help             this text\n\n"
+            "SIGINT/SIGTERM: 0 V, a final VoltageCmd and Heartbeat, statistics, exit 0.\n"
+            "Exit codes: 0 ok, 2 bad arguments or parameters, 3 CAN interface unavailable.\n");
+}
+
+static void list_params(void)
+{
+    for (uint32_t i = 0U; i < fj_param_count(); i++) {
+        const fj_param_info_t *p = fj_param_info(i);
+        printf("%3" PRIu32 "  %-32s [%g, %g] %s%s%s  %s\n", i, p->name, (double)p->min, (double)p->max, p->unit,
+               (p->choices[0] != '\0') ? " choices: " : "", p->choices, p->doc);
+    }
+}
+
+int main(int argc, char **argv)
+{
+    options_t o = {"vcan0", CLOCK_REALTIME_SYNC, 0.0, NULL, false};
+    fj_config_t cfg;
+    fj_config_default(&cfg);
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const bool has_value = (i + 1) < argc;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            usage(stdout);
+            return 0;
+        } else if (strcmp(a, "--list-params") == 0) {
+            list_params();
+            return 0;
+        } else if (strcmp(a, "--realtime") == 0) {
+            o.clock = CLOCK_REALTIME_SYNC;
+        } else if (strcmp(a, "--free-running") == 0) {
+            o.clock = CLOCK_FREE_RUNNING;
+        } else if (strcmp(a, "--lockstep") == 0) {
+            o.clock = CLOCK_LOCKSTEP;
+        } else if (strcmp(a, "--can") == 0 && has_value) {
+            o.iface = argv[++i];
+        } else if (strcmp(a, "--node") == 0 && has_value) {
+            if (set_param(&cfg, "drive.node", argv[++i], true) != 0) {
+                return 2;
+            }
+        } else if (strcmp(a, "--config") == 0 && has_value) {
+            if (load_config(&cfg, argv[++i]) != 0) {
+                return 2;
+            }
+        } else if (strcmp(a, "--set") == 0 && has_value) {
+            char buf[256];
+            snprintf(buf, sizeof buf, "%s", argv[++i]);
+            char *eq = strchr(buf, '=');
+            if (eq == NULL) {
+                fprintf(stderr, "fj-drive: --set expects NAME=VALUE (got %s)\n", buf);
+                return 2;
+            }
+            *eq = '\0';
+            if (set_param(&cfg, trim(buf), trim(eq + 1), true) != 0) {
+                return 2;
+            }
+        } else if (strcmp(a, "--duration") == 0 && has_value) {
+            o.duration_s = strtod(argv[++i], NULL);
+        } else if (strcmp(a, "--stats") == 0 && has_value) {
+            o.stats_path = argv[++i];
+        } else {
+            fprintf(stderr, "fj-drive: unknown or incomplete option '%s' (fj-drive --help)\n", a);
+            return 2;
+        }
+    }
+    static fj_drive_t drive; /* about 3 KiB: static, not on the stack */
+    uint32_t bad = 0U;
+    const fj_status_t st = fj_drive_init(&drive, &cfg, &bad);
+    if (st != FJ_OK) {
+        float v = 0.0F;
+        (void)fj_param_get(&cfg, bad, &v);
+        fprintf(stderr, "fj-drive: %s = %g: %s\n", fj_param_info(bad)->name, (double)v, fj_status_str(st));
+        return 2;
+    }
+    const int s = open_can(o.iface, (uint8_t)cfg.drive.node);
+    if (s < 0) {
+        return 3;
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = 50;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+        fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n", strerror(errno));
+    }
+    fprintf(stderr, "fj-drive: node %" PRIu32 " on %s, %g Hz, %s\n", cfg.drive.node, o.iface, (double)cfg.rate_hz,
+            (o.clock == CLOCK_LOCKSTEP) ? "lockstep" : ((o.clock == CLOCK_FREE_RUNNING) ? "free-running" : "realtime"));
+    run(s, &drive, &o);
+    /* Orderly stop: 0 V, a last VoltageCmd and Heartbeat. */
+    fj_drive_shutdown(&drive);
+    fj_can_frame_t out[FJ_DRIVE_MAX_TX];
+    const size_t n = fj_drive_tick(&drive, out, FJ_DRIVE_MAX_TX);
+    send_frames(s, out, n);
+    close(s);
+    if (o.stats_path != NULL) {
+        FILE *f = (strcmp(o.stats_path, "-") == 0) ? stdout : fopen(o.stats_path, "w");
+        if (f != NULL) {
+            write_stats(f, &drive);
+            if (f != stdout) {
+                fclose(f);
+            }
+        }
+    }
+    return 0;
+}
