@@ -327,6 +327,46 @@ static void telemetry_values(const fj_drive_t *d, fj_proto_telemetry_t *t)
     }
 }
 
+static void emit_heartbeat(fj_drive_t *d, fj_can_frame_t *out, size_t cap, size_t *n)
+{
+    fj_proto_msg_t msg;
+    memset(&msg, 0, sizeof msg);
+    msg.u.heartbeat.state = (uint8_t)d->state;
+    msg.u.heartbeat.errors = d->errors;
+    msg.u.heartbeat.seq_echo = d->seq_echo;
+    msg.u.heartbeat.frames_rejected = saturate_u8(d->frames_rejected);
+    msg.u.heartbeat.e2e_errors = saturate_u8(d->rx.e2e_wrong_crc + d->rx.e2e_repeated + d->rx.e2e_wrong_sequence);
+    msg.u.heartbeat.deadline_misses = saturate_u8(d->timing.deadline_misses);
+    if (emit(d, FJ_CMD_HEARTBEAT, &msg, out, cap, n)) {
+        d->heartbeat_due = false;
+    }
+}
+
+static void emit_response(fj_drive_t *d, fj_can_frame_t *out, size_t cap, size_t *n)
+{
+    fj_proto_msg_t msg;
+    memset(&msg, 0, sizeof msg);
+    msg.u.param_response = d->response;
+    if (emit(d, FJ_CMD_PARAM_RESPONSE, &msg, out, cap, n)) {
+        d->response_pending = false;
+    }
+}
+
+size_t fj_drive_poll(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
+{
+    if ((drive == NULL) || (out == NULL)) {
+        return 0U;
+    }
+    size_t n = 0U;
+    if (drive->heartbeat_due) {
+        emit_heartbeat(drive, out, cap, &n);
+    }
+    if (drive->response_pending) {
+        emit_response(drive, out, cap, &n);
+    }
+    return n;
+}
+
 size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
 {
     if ((drive == NULL) || (out == NULL)) {
@@ -336,44 +376,31 @@ size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
     control_period(drive);
     drive->sensor_new = false;
     drive->ticks++;
-
-    fj_proto_msg_t msg;
-    memset(&msg, 0, sizeof msg);
-    msg.u.voltage_cmd.active = (drive->state == FJ_STATE_ENABLED);
-    msg.u.voltage_cmd.voltage = fj_drive_voltage(drive);
-    msg.u.voltage_cmd.step = drive->sync_step;
-    msg.u.voltage_cmd.sensor_counter = drive->sensor_counter;
-    if (!emit(drive, FJ_CMD_VOLTAGE_CMD, &msg, out, cap, &n)) {
-        fault(drive, FJ_PROTO_FAULT_CAN_TX); /* the port gave no room for the one frame that must go */
-    }
+    const size_t room = (cap > 0U) ? (cap - 1U) : 0U; /* the last slot is the VoltageCmd's */
     if (drive->heartbeat_due || ((drive->ticks % drive->heartbeat_divider) == 0U)) {
-        memset(&msg, 0, sizeof msg);
-        msg.u.heartbeat.state = (uint8_t)drive->state;
-        msg.u.heartbeat.errors = drive->errors;
-        msg.u.heartbeat.seq_echo = drive->seq_echo;
-        msg.u.heartbeat.frames_rejected = saturate_u8(drive->frames_rejected);
-        msg.u.heartbeat.e2e_errors = saturate_u8(drive->rx.e2e_wrong_crc + drive->rx.e2e_repeated +
-                                                 drive->rx.e2e_wrong_sequence);
-        msg.u.heartbeat.deadline_misses = saturate_u8(drive->timing.deadline_misses);
-        if (emit(drive, FJ_CMD_HEARTBEAT, &msg, out, cap, &n)) {
-            drive->heartbeat_due = false;
-        }
+        emit_heartbeat(drive, out, room, &n);
     }
     if (drive->response_pending) {
-        memset(&msg, 0, sizeof msg);
-        msg.u.param_response = drive->response;
-        if (emit(drive, FJ_CMD_PARAM_RESPONSE, &msg, out, cap, &n)) {
-            drive->response_pending = false;
-        }
+        emit_response(drive, out, room, &n);
     }
     const uint32_t divider = drive->cfg.drive.telemetry_divider;
     if ((drive->state == FJ_STATE_ENABLED) && (divider > 0U) && ((drive->ticks % divider) == 0U)) {
+        fj_proto_msg_t msg;
         memset(&msg, 0, sizeof msg);
         msg.u.telemetry.page = drive->telemetry_page;
         telemetry_values(drive, &msg.u.telemetry);
-        (void)emit(drive, FJ_CMD_TELEMETRY, &msg, out, cap, &n); /* best effort: not control-critical */
+        (void)emit(drive, FJ_CMD_TELEMETRY, &msg, out, room, &n); /* best effort: not control-critical */
         const uint32_t pages = drive->timing_valid ? FJ_TELEM_PAGE_COUNT : ((uint32_t)FJ_TELEM_THETA5_NORM + 1U);
         drive->telemetry_page = (uint8_t)((drive->telemetry_page + 1U) % pages);
+    }
+    fj_proto_msg_t vc;
+    memset(&vc, 0, sizeof vc);
+    vc.u.voltage_cmd.active = (drive->state == FJ_STATE_ENABLED);
+    vc.u.voltage_cmd.voltage = fj_drive_voltage(drive);
+    vc.u.voltage_cmd.step = drive->sync_step;
+    vc.u.voltage_cmd.sensor_counter = drive->sensor_counter;
+    if (!emit(drive, FJ_CMD_VOLTAGE_CMD, &vc, out, cap, &n)) {
+        fault(drive, FJ_PROTO_FAULT_CAN_TX); /* the port gave no room for the one frame that must go */
     }
     return n;
 }

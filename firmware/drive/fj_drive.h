@@ -39,7 +39,7 @@
 #include "fj_proto.h"
 #include "fj_unwrap.h"
 
-/** Frames one tick may emit at most: VoltageCmd, Heartbeat, ParamResponse, Telemetry. */
+/** Frames one tick may emit at most: Heartbeat, ParamResponse, Telemetry, VoltageCmd. */
 #define FJ_DRIVE_MAX_TX 4U
 
 /** Loop timing that only the port can measure, reported on Telemetry pages 7..9. */
@@ -91,9 +91,18 @@ void fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame);
 
 /**
  * One control period. Writes up to FJ_DRIVE_MAX_TX frames to send into out (cap entries) and
- * returns how many; VoltageCmd is always first.
+ * returns how many. VoltageCmd is always the last: it closes the period's burst, so a lockstep
+ * peer that has it has every frame of that period (on a real bus its lower ID still wins
+ * arbitration). A slot for it is always kept.
  */
 size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap);
+
+/**
+ * Frames that are due outside the control period: a Heartbeat after a state change or a
+ * StateRequest, a ParamResponse. Call it after fj_drive_receive() (lockstep peers wait for these
+ * between periods); fj_drive_tick() sends what is still due otherwise.
+ */
+size_t fj_drive_poll(fj_drive_t *drive, fj_can_frame_t *out, size_t cap);
 
 /** The port reports its loop timing (Telemetry pages 7..9 from then on; Heartbeat counts misses). */
 void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing);

@@ -312,7 +312,7 @@ typedef struct {
     uint64_t sensor_rx_ns;
 } rx_result_t;
 
-/* Hands every pending frame to the drive (non-blocking). */
+/* Hands every pending frame to the drive (non-blocking), then sends what that made due. */
 static rx_result_t drain(int s, fj_drive_t *d)
 {
     rx_result_t r = {false, false, 0U};
@@ -320,6 +320,8 @@ static rx_result_t drain(int s, fj_drive_t *d)
         struct can_frame f;
         const ssize_t n = recv(s, &f, sizeof f, MSG_DONTWAIT);
         if (n != (ssize_t)sizeof f) {
+            fj_can_frame_t out[FJ_DRIVE_MAX_TX]; /* answers due between periods (Heartbeat, ParamResponse) */
+            send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));
             return r;
         }
         stats.frames_rx++;

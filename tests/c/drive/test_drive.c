@@ -107,13 +107,13 @@ static void tick(void)
     FJ_CHECK(fj_drive_invariants_hold(&drive));
 }
 
-/* The first frame of the last tick, decoded, must be the VoltageCmd. */
+/* The last frame of a tick, decoded, must be the VoltageCmd (it closes the period's burst). */
 static fj_proto_voltage_cmd_t last_voltage_cmd(void)
 {
     fj_proto_msg_t m;
     memset(&m, 0, sizeof m);
     FJ_CHECK(n_sent >= 1U);
-    FJ_CHECK(fj_proto_decode(&sent[0], (uint8_t)NODE, &m) == FJ_PROTO_OK);
+    FJ_CHECK(fj_proto_decode(&sent[(n_sent >= 1U) ? (n_sent - 1U) : 0U], (uint8_t)NODE, &m) == FJ_PROTO_OK);
     FJ_CHECK(m.cmd == FJ_CMD_VOLTAGE_CMD);
     return m.u.voltage_cmd;
 }
@@ -699,6 +699,30 @@ static void test_timing_pages_and_shutdown(void)
     fj_drive_set_timing(NULL, &timing);
 }
 
+static void test_poll_answers_between_periods(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    FJ_CHECK(fj_drive_poll(&drive, sent, FJ_DRIVE_MAX_TX) == 1U); /* the boot announcement */
+    FJ_CHECK(fj_drive_poll(&drive, sent, FJ_DRIVE_MAX_TX) == 0U); /* nothing more is due */
+    request(FJ_REQ_READY, 5U);
+    n_sent = fj_drive_poll(&drive, sent, FJ_DRIVE_MAX_TX);
+    fj_proto_msg_t m;
+    FJ_CHECK(find_sent(FJ_CMD_HEARTBEAT, &m));
+    FJ_CHECK((m.u.heartbeat.state == (uint8_t)FJ_STATE_READY) && (m.u.heartbeat.seq_echo == 5U));
+    fj_proto_msg_t q;
+    memset(&q, 0, sizeof q);
+    q.cmd = FJ_CMD_PARAM_REQUEST;
+    q.u.param_request.op = (uint8_t)FJ_PARAM_OP_READ;
+    send(&host, &q);
+    n_sent = fj_drive_poll(&drive, sent, FJ_DRIVE_MAX_TX);
+    FJ_CHECK(n_sent == 1U);
+    FJ_CHECK(find_sent(FJ_CMD_PARAM_RESPONSE, &m));
+    FJ_CHECK(fj_drive_poll(NULL, sent, 4U) == 0U);
+    FJ_CHECK(fj_drive_poll(&drive, NULL, 4U) == 0U);
+    FJ_CHECK(drive.loop.k == 0U); /* polling never runs a control period */
+}
+
 int main(void)
 {
     FJ_RUN(test_init_rejects_an_invalid_configuration);
@@ -723,5 +747,6 @@ int main(void)
     FJ_RUN(test_invariants_detect_corruption);
     FJ_RUN(test_telemetry_off);
     FJ_RUN(test_timing_pages_and_shutdown);
+    FJ_RUN(test_poll_answers_between_periods);
     return fj_test_finish();
 }
