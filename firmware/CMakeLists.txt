@@ -10,8 +10,8 @@ set(FJ_CORE_SOURCES
   core/fj_loop.c
   core/fj_signals.c)
 
-# Compiled once, linked both as the firmware's static library and as the shared library
-# that the Python bench loads (emulator/flexjoint/core.py).
+# Compiled once, linked both as the firmware's static library and into the shared library
+# that the Python bench loads (firmware/ports/python).
 add_library(fj_core_objects OBJECT ${FJ_CORE_SOURCES})
 target_include_directories(fj_core_objects PUBLIC core)
 target_compile_options(fj_core_objects PRIVATE ${FJ_WARNINGS})
@@ -21,15 +21,4 @@ add_library(fj_core STATIC $<TARGET_OBJECTS:fj_core_objects>)
 target_include_directories(fj_core PUBLIC core)
 if(FJ_LIBM)
   target_link_libraries(fj_core PUBLIC ${FJ_LIBM})
-endif()
-
-if(FJ_BUILD_PYTHON_LIB AND NOT CMAKE_CROSSCOMPILING)
-  set_target_properties(fj_core_objects PROPERTIES POSITION_INDEPENDENT_CODE ON)
-  add_library(flexjoint_core SHARED $<TARGET_OBJECTS:fj_core_objects>)
-  if(FJ_LIBM)
-    target_link_libraries(flexjoint_core PRIVATE ${FJ_LIBM})
-  endif()
-  if(SKBUILD)
-    install(TARGETS flexjoint_core LIBRARY DESTINATION flexjoint/_native)
-  endif()
 endif()

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from . import core
+from .emulator import EmulatorError
 from .scenario import ScenarioError, builtin_names, load
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -51,6 +52,36 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return EXIT_OK if result.summary["bounded"] else EXIT_FAILED
 
 
+def _bus_run(args: argparse.Namespace, start_drive: bool) -> int:
+    import os
+
+    from . import hil
+
+    scenario = load(args.scenario, args.overrides)  # validated before anything starts
+    if not hil.can_available(args.can):
+        if os.environ.get(hil.INSIDE_ENV) or args.can != "vcan0":
+            print(f"flexjoint: error: no CAN interface {args.can}", file=sys.stderr)
+            return EXIT_FAILED
+        return hil.reexec_with_vcan(sys.argv[1:] if args.argv is None else args.argv,
+                                    timeout_s=120.0 + 20.0 * scenario.duration_s)
+    out = Path(args.out) if args.out else Path("out") / f"{args.command}-{scenario.name}"
+    summary = hil.run(scenario, out, lockstep=args.lockstep, iface=args.can,
+                      progress=False if args.no_progress else None, start_drive=start_drive)
+    _print_summary(summary)
+    for key in ("mode", "latency_us", "deadline_misses", "command_timeouts", "late_commands", "bus_load"):
+        print(f"  {key:<16} {summary[key]}")
+    print(f"  wrote {out}/summary.json, candump.log, timeseries.npz and figures")
+    return EXIT_OK if summary["bounded"] else EXIT_FAILED
+
+
+def cmd_hil(args: argparse.Namespace) -> int:
+    return _bus_run(args, start_drive=True)
+
+
+def cmd_emulate(args: argparse.Namespace) -> int:
+    return _bus_run(args, start_drive=False)
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from . import compare
 
@@ -81,6 +112,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/SCENARIO); replaced as a whole")
     p.set_defaults(func=cmd_sim)
 
+    for name, func, text in (
+        ("hil", cmd_hil, "the main job: fj-drive (the firmware, Linux port) and the emulator over SocketCAN"),
+        ("emulate", cmd_emulate, "the emulator alone on a CAN bus, against a drive already there (fj-drive, a board)"),
+    ):
+        p = sub.add_parser(name, help=text, description=text + ". Without a usable vcan0 here, the command reruns "
+                           "itself inside a User-Mode Linux guest that has one (docs/vcan.md).")
+        _scenario_args(p)
+        p.add_argument("--can", default="vcan0", metavar="IFACE", help="SocketCAN interface (default vcan0)")
+        clock = p.add_mutually_exclusive_group()
+        clock.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
+                           help="(default) the emulator owns time: one step per Sync frame, deterministic logs")
+        clock.add_argument("--realtime", dest="lockstep", action="store_false",
+                           help="paced by the monotonic clock at the control rate; misses and latency counted")
+        p.add_argument("--out", metavar="DIR", help=f"output folder (default: out/{name}-SCENARIO)")
+        p.set_defaults(func=func, argv=None)
+
     p = sub.add_parser("compare", help="the paper's law vs. no saturation compensation, FLS off and a cascaded PID",
                        description="Runs SCENARIO four times (the paper's law; lambda off; FLS off; the cascaded PID "
                                    "baseline) and writes a table (compare.md, compare.json) and a figure (compare.png).")
@@ -96,8 +143,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a setting of --scenario")
     p.set_defaults(func=cmd_params)
 
-    # Listed for --help; main() hands its arguments to flexjoint.busload unparsed.
+    # Listed for --help; main() hands their arguments on unparsed.
     sub.add_parser("busload", help="worst-case CAN bus load of the frame set (flexjoint busload --help)", add_help=False)
+    sub.add_parser("vcan-run", help="run a command with a vcan0 (native or in a UML guest; flexjoint vcan-run --help)",
+                   add_help=False)
     return parser
 
 
@@ -107,10 +156,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         from . import busload
 
         return busload.main(argv[1:])
+    if argv[:1] == ["vcan-run"]:
+        from . import vcan_run
+
+        return vcan_run.main(argv[1:])
     args = build_parser().parse_args(argv)
+    if hasattr(args, "argv"):
+        args.argv = argv
     try:
         return int(args.func(args))
-    except (ScenarioError, core.CoreError) as err:
+    except (ScenarioError, core.CoreError, EmulatorError) as err:
         print(f"flexjoint: error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

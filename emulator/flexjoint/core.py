@@ -62,6 +62,12 @@ class SensorSample(ctypes.Structure):
     ]
 
 
+class CanFrame(ctypes.Structure):
+    """fj_can_frame_t."""
+
+    _fields_ = [("id", ctypes.c_uint32), ("dlc", ctypes.c_uint8), ("data", ctypes.c_uint8 * 8)]
+
+
 @dataclass(frozen=True)
 class ParamInfo:
     """One entry of the core's parameter table."""
@@ -119,6 +125,17 @@ def lib() -> ctypes.CDLL:
         "fj_signals_read": (u32, [c_p, ctypes.POINTER(f32), u32]),
         "fj_loop_sizes": (None, [ctypes.POINTER(ctypes.c_size_t), ctypes.POINTER(ctypes.c_size_t)]),
     }
+    if hasattr(so, "fj_drive_init"):  # built with the CAN protocol (needs cantools at build time)
+        frame_p = ctypes.POINTER(CanFrame)
+        decl.update({
+            "fj_drive_size": (ctypes.c_size_t, []),
+            "fj_drive_init": (ctypes.c_int, [c_p, c_p, ctypes.POINTER(u32)]),
+            "fj_drive_receive": (None, [c_p, frame_p]),
+            "fj_drive_tick": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
+            "fj_drive_poll": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
+            "fj_drive_voltage": (f32, [c_p]),
+            "fj_drive_invariants_hold": (ctypes.c_bool, [c_p]),
+        })
     for name, (restype, argtypes) in decl.items():
         fn = getattr(so, name)
         fn.restype = restype
@@ -249,3 +266,47 @@ class Loop:
         """The signals of the last step (names: ``signal_names()``); a view, overwritten by the next call."""
         self._read(self._buf, self._signals_ptr, len(self._signals))
         return self._signals
+
+
+class Drive:
+    """The drive's firmware (fj_drive: state machine, watchdog, parameter service, the law) in
+    process: CAN frames in, CAN frames out, exactly as fj-drive runs it on SocketCAN."""
+
+    MAX_TX = 4
+
+    def __init__(self, config: Config) -> None:
+        so = lib()
+        if not hasattr(so, "fj_drive_init"):
+            raise CoreError(f"{library_path()} was built without the CAN protocol (cantools missing at build time)", 8)
+        self._buf = ctypes.create_string_buffer(so.fj_drive_size())
+        bad = ctypes.c_uint32()
+        st = so.fj_drive_init(self._buf, config._buf, ctypes.byref(bad))
+        if st != 0:
+            info = list(params().values())[bad.value]
+            raise CoreError(f"{info.name} = {config.get(info.name):g}: {status_str(st)}", st)
+        self._out = (CanFrame * self.MAX_TX)()
+        self._frame = CanFrame()
+
+    def receive(self, can_id: int, data: bytes) -> None:
+        f = self._frame
+        f.id, f.dlc = can_id, len(data)
+        f.data[:] = list(data[:8]) + [0] * (8 - min(len(data), 8))
+        lib().fj_drive_receive(self._buf, ctypes.byref(f))
+
+    def _frames(self, n: int) -> list[tuple[int, bytes]]:
+        return [(self._out[i].id, bytes(self._out[i].data[: self._out[i].dlc])) for i in range(n)]
+
+    def tick(self) -> list[tuple[int, bytes]]:
+        """One control period; the frames to send (VoltageCmd last)."""
+        return self._frames(lib().fj_drive_tick(self._buf, self._out, self.MAX_TX))
+
+    def poll(self) -> list[tuple[int, bytes]]:
+        """Frames due between periods (Heartbeat after a request, ParamResponse)."""
+        return self._frames(lib().fj_drive_poll(self._buf, self._out, self.MAX_TX))
+
+    @property
+    def voltage(self) -> float:
+        return float(lib().fj_drive_voltage(self._buf))
+
+    def invariants_hold(self) -> bool:
+        return bool(lib().fj_drive_invariants_hold(self._buf))

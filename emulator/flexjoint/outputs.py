@@ -98,7 +98,8 @@ def _states_figure(path: Path, s: dict[str, np.ndarray], title: str, rows: list[
     fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharex=True)
     for ax, (truth, drive, label) in zip(axes, rows):
         ax.plot(s["t"], s[f"truth.{truth}"], label="true")
-        ax.plot(s["t"], s[f"drive.{drive}"], lw=0.7, alpha=0.8, label="drive")
+        if f"drive.{drive}" in s:  # runs over CAN see the drive only through its frames
+            ax.plot(s["t"], s[f"drive.{drive}"], lw=0.7, alpha=0.8, label="drive")
         ax.set_ylabel(label)
         ax.legend(loc="upper right", fontsize=8)
     axes[0].set_title(title, fontsize=9)

@@ -41,7 +41,7 @@ __all__ = [
     "Cmd", "ErrorCode", "E2EStatus", "ProtocolError", "DecodeError", "EncodeError",
     "find_dbc", "can_id", "split_id", "crc8_sae_j1850", "e2e_crc", "e2e_protect",
     "E2ESender", "E2EReceiver", "sign_extend", "Unwrapper", "Frame", "Codec", "Sender",
-    "Received", "Receiver", "adc_to_amps",
+    "Received", "Receiver", "adc_to_amps", "VOLTAGE_LSB_V", "voltage_on_wire",
 ]
 
 NODE_DEFAULT = 1
@@ -297,6 +297,29 @@ class Unwrapper:
             self._value = (self._value + sign_extend(r - self._last, self.bits)) & 0xFFFFFFFF
         self._last = r
         return self.value
+
+
+VOLTAGE_LSB_V = 0.001
+"""VoltageCmd.voltage resolution (DBC scale)."""
+
+
+def voltage_on_wire(u: float) -> float:
+    """The voltage a receiver decodes from a VoltageCmd the C drive encoded for ``u``.
+
+    Twin of ``enc_voltage_cmd`` in ``fj_proto.c``: the drive's float32 ``u`` times 1000 in float32,
+    rounded to the nearest millivolt with ties away from zero, then scaled back as the decoder does.
+    In-process runs (``flexjoint sim``) apply exactly what a run over CAN applies.
+    """
+    import numpy as np  # noqa: PLC0415 (numpy only where this is used)
+
+    x = np.float32(u) * np.float32(1000.0)
+    i = int(x)  # truncates toward zero, as the C cast
+    frac = float(np.float32(x - np.float32(i)))
+    if frac >= 0.5:
+        i += 1
+    elif frac <= -0.5:
+        i -= 1
+    return i * VOLTAGE_LSB_V
 
 
 def adc_to_amps(code: int) -> float:
@@ -564,6 +587,10 @@ class Sender:
         data = self.codec.encode(cmd, {**signals, "e2e_counter": tx.counter}, node=self.node)
         tx.next()
         return can_id(self.node, cmd), data
+
+    def last_counter(self, cmd: int) -> int:
+        """The alive counter of the last frame sent for ``cmd`` (receivers echo it)."""
+        return (self._tx[Cmd(cmd)].counter - 1) % 16
 
     def message(self, cmd: int, signals: Mapping[str, Any], timestamp: float = 0.0) -> Any:
         """A ``can.Message`` (python-can) of :meth:`encode`."""

@@ -7,7 +7,8 @@ and ``--set name=value`` overrides any of them. Who owns which names:
   ``nominal.*``, ``reference.*``, ``estimator.*`` and the sensor scalings ``sensors.encoder_cpr_*``,
   ``sensors.adc_bits``, ``sensors.adc_range_a`` (read by both sides, so they always agree);
 * the emulator: ``plant.*`` (the true arm: ``plant.preset`` fills the fields it does not set),
-  ``actuator.supply_v`` and the other ``sensors.*`` (noise, offsets, seed);
+  ``actuator.supply_v``, the other ``sensors.*`` (noise, offsets, seed) and ``faults.*`` (fault
+  injection on the bus, ``faults.py``);
 * the run: ``scenario.duration_s``, ``scenario.window_start_s``, ``scenario.window_end_s``.
 
 ``nominal.*`` (the drive's belief, used by the nominal-gain scaling) defaults to the preset's values,
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import core
+from .faults import FaultParams, fault_keys
 from .plant import PRESETS, PlantParams
 from .sensors import SensorParams
 
@@ -119,7 +121,7 @@ def known_keys() -> set[str]:
     keys = set(RUN_KEYS) | set(EMULATOR_KEYS) | set(core.params())
     keys |= {f"plant.{f.name}" for f in dataclasses.fields(PlantParams)}
     keys |= {f"sensors.{f.name}" for f in dataclasses.fields(SensorParams)}
-    return keys
+    return keys | fault_keys()
 
 
 def load(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
@@ -152,6 +154,8 @@ def load(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
         values.setdefault(f"nominal.{field}", getattr(preset, field))
     for f in dataclasses.fields(SensorParams):
         values.setdefault(f"sensors.{f.name}", f.default)
+    for f in dataclasses.fields(FaultParams):
+        values.setdefault(f"faults.{f.name}", f.default)
     values.setdefault("scenario.description", "")
     defaults = core.Config()
     for key, info in core.params().items():
@@ -190,6 +194,7 @@ def _validate(s: Scenario) -> None:
     try:
         s.plant_params()
         s.sensor_params()
+        FaultParams(**{f.name: s[f"faults.{f.name}"] for f in dataclasses.fields(FaultParams)}).validate()
     except (TypeError, ValueError) as err:
         raise ScenarioError(str(err)) from None
     s.drive_config()

@@ -1,9 +1,11 @@
 """In-process closed loop: the C core against the plant model, in lockstep.
 
 Per control period k (t_k = k Ts): the sensors sample the true state, the drive (the C core,
-``fj_loop_step``) turns the raw readings into a voltage, the power stage saturates it at its supply
-and holds it (zero-order hold) while the plant integrates to t_{k+1}. The emulator owns time: the
-drive only counts periods.
+``fj_loop_step``) turns the raw readings into a voltage, which is rounded to the VoltageCmd
+frame's 1 mV exactly as a run over CAN rounds it (``protocol.voltage_on_wire``); the power stage
+saturates it at its supply and holds it (zero-order hold) while the plant integrates to t_{k+1}.
+The emulator owns time: the drive only counts periods. So ``flexjoint hil --lockstep`` over vcan
+reproduces this trajectory bit for bit.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from . import core
+from .protocol import voltage_on_wire
 from .plant import Plant, flat_input, sine_derivatives
 from .scenario import Scenario
 from .sensors import Actuator, Sensors
@@ -62,7 +65,7 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
             status[k] = loop.status
             drive[k] = loop.signals()
             truth[k] = x
-            applied[k] = actuator.apply(u)
+            applied[k] = actuator.apply(voltage_on_wire(u))
             steps = k + 1
             if loop.status != 0:
                 break  # a drive fault: the output is 0 V and the run ends here

@@ -405,6 +405,13 @@ size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
     return n;
 }
 
+void fj_drive_fault(fj_drive_t *drive, uint16_t bits)
+{
+    if ((drive != NULL) && (bits != 0U)) {
+        fault(drive, bits);
+    }
+}
+
 void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing)
 {
     if ((drive != NULL) && (timing != NULL)) {
@@ -444,3 +451,5 @@ bool fj_drive_invariants_hold(const fj_drive_t *drive)
     const bool fault_has_reason = (drive->state != FJ_STATE_FAULT) || (drive->errors != 0U);
     return state_valid && finite_and_bounded && zero_unless_enabled && fault_has_reason;
 }
+
+size_t fj_drive_size(void) { return sizeof(fj_drive_t); }

@@ -104,6 +104,10 @@ size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap);
  */
 size_t fj_drive_poll(fj_drive_t *drive, fj_can_frame_t *out, size_t cap);
 
+/** A fault only the port can see (FJ_PROTO_FAULT_SYNC_TIMEOUT, _DEADLINE, _CAN_TX, ...): latched
+ *  like the drive's own, 0 V at once. bits = 0 is ignored. */
+void fj_drive_fault(fj_drive_t *drive, uint16_t bits);
+
 /** The port reports its loop timing (Telemetry pages 7..9 from then on; Heartbeat counts misses). */
 void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing);
 
@@ -113,6 +117,9 @@ void fj_drive_shutdown(fj_drive_t *drive);
 
 /** The voltage the power stage must apply now: exactly 0 unless ENABLED, finite, |u| <= u_N. */
 float fj_drive_voltage(const fj_drive_t *drive);
+
+/** sizeof(fj_drive_t), for hosts that allocate it from another language. */
+size_t fj_drive_size(void);
 
 /** Self-check (o1heap style): state valid, voltage 0 unless ENABLED, finite and within u_N. */
 bool fj_drive_invariants_hold(const fj_drive_t *drive);

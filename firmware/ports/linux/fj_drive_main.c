@@ -43,7 +43,7 @@ typedef struct {
     loop_clock_t clock;
     double duration_s;      /* 0: until SIGINT/SIGTERM */
     const char *stats_path; /* JSON statistics at exit, or NULL */
-    bool verbose;
+    uint64_t sync_timeout_ns; /* lockstep: no Sync for this long while ENABLED -> FAULT */
 } options_t;
 
 static volatile sig_atomic_t stop_requested;
@@ -395,6 +395,12 @@ static void run(int s, fj_drive_t *d, const options_t *o)
                     tick(s, d, (r.sensor || d->sensor_new) ? now_ns() : 0U, &last_tick);
                 }
             }
+            /* While ENABLED, time comes only from Sync frames: a silent emulator is a fault too. */
+            if ((d->state == FJ_STATE_ENABLED) && (last_tick != 0U) && (now_ns() - last_tick > o->sync_timeout_ns)) {
+                fj_drive_fault(d, FJ_PROTO_FAULT_SYNC_TIMEOUT);
+                fj_can_frame_t out[FJ_DRIVE_MAX_TX];
+                send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));
+            }
             continue;
         }
         /* Wait until the deadline, waking early for frames in the sensor-synchronous mode. */
@@ -467,6 +473,8 @@ static void usage(FILE *f)
             "                     deadline of 1.5 periods so a silent bus still trips the watchdog\n"
             "  --free-running     run periods on absolute deadlines only (clock_nanosleep)\n"
             "  --lockstep         run one period per Sync frame (the emulator owns time)\n"
+            "  --sync-timeout S   lockstep: no Sync for S seconds while ENABLED latches\n"
+            "                     SYNC_TIMEOUT (default 2)\n"
             "  --config FILE      drive parameters from a TOML file, e.g. a run's scenario.toml\n"
             "                     (sections other than the drive's are skipped)\n"
             "  --set NAME=VALUE   one parameter (after --config), e.g. --set controller.c1=40\n"
@@ -489,7 +497,7 @@ static void list_params(void)
 
 int main(int argc, char **argv)
 {
-    options_t o = {"vcan0", CLOCK_REALTIME_SYNC, 0.0, NULL, false};
+    options_t o = {"vcan0", CLOCK_REALTIME_SYNC, 0.0, NULL, 2000000000ULL};
     fj_config_t cfg;
     fj_config_default(&cfg);
     for (int i = 1; i < argc; i++) {
@@ -531,6 +539,8 @@ int main(int argc, char **argv)
             }
         } else if (strcmp(a, "--duration") == 0 && has_value) {
             o.duration_s = strtod(argv[++i], NULL);
+        } else if (strcmp(a, "--sync-timeout") == 0 && has_value) {
+            o.sync_timeout_ns = (uint64_t)(strtod(argv[++i], NULL) * 1e9);
         } else if (strcmp(a, "--stats") == 0 && has_value) {
             o.stats_path = argv[++i];
         } else {

@@ -697,6 +697,15 @@ static void test_timing_pages_and_shutdown(void)
     FJ_CHECK(drive.state == FJ_STATE_FAULT);
     fj_drive_shutdown(NULL);
     fj_drive_set_timing(NULL, &timing);
+    request(FJ_REQ_FAULT_RESET, 40U);
+    enable();
+    fj_drive_fault(&drive, 0U); /* no bits: nothing happens */
+    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    fj_drive_fault(&drive, FJ_PROTO_FAULT_SYNC_TIMEOUT); /* seen by the port */
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_SYNC_TIMEOUT);
+    FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
+    fj_drive_fault(NULL, 1U);
 }
 
 static void test_poll_answers_between_periods(void)

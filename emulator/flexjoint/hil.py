@@ -1,0 +1,152 @@
+"""``flexjoint hil``: the main job. The firmware (``fj-drive``) as its own process on SocketCAN,
+the emulator on the same bus, closed loop, logged and scored.
+
+Steps: build ``fj-drive`` if needed; make sure a CAN bus exists (native vcan, or re-run this very
+command inside a User-Mode Linux guest with ``vcan0``, ``flexjoint.vcan_run``); start the drive with
+the scenario's parameters; enable it through the protocol; run the scenario; disable; stop the
+drive (SIGTERM: 0 V, a last Heartbeat, loop statistics); write the run folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from . import outputs
+from .busload import frame_bits_exact
+from .emulator import Emulator, EmulatorError
+from .scenario import Scenario
+from .sim import summarize
+
+INSIDE_ENV = "FLEXJOINT_HIL_INSIDE"  # set when this command already runs where the bus is
+BITRATE = 1_000_000
+
+
+def repo_root() -> Path | None:
+    root = Path(__file__).resolve().parents[2]
+    return root if (root / "CMakeLists.txt").exists() and (root / "firmware").is_dir() else None
+
+
+def drive_binary(build: bool = True) -> Path:
+    """``fj-drive``: $FLEXJOINT_DRIVE, else the repository's dev build (built here when missing)."""
+    override = os.environ.get("FLEXJOINT_DRIVE")
+    if override:
+        return Path(override)
+    root = repo_root()
+    if root is None:
+        raise EmulatorError("fj-drive not found: set FLEXJOINT_DRIVE to its path (no source tree here to build it)")
+    exe = root / "build" / "dev" / "firmware" / "ports" / "linux" / "fj-drive"
+    if build:
+        for cmd in (["cmake", "--preset", "dev"], ["cmake", "--build", "--preset", "dev", "--target", "fj-drive"]):
+            done = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
+            if done.returncode != 0:
+                raise EmulatorError(f"building fj-drive failed ({' '.join(cmd)}):\n{done.stdout}{done.stderr}")
+    if not exe.exists():
+        raise EmulatorError(f"fj-drive was not built at {exe}")
+    return exe
+
+
+def can_available(iface: str) -> bool:
+    """True when a raw CAN socket can bind to iface here."""
+    try:
+        with socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW) as s:  # type: ignore[attr-defined]
+            s.bind((iface,))
+        return True
+    except (AttributeError, OSError):
+        return False
+
+
+def reexec_with_vcan(argv: list[str], timeout_s: float) -> int:
+    """Runs ``flexjoint ARGV`` again where vcan0 exists (tools/vcan-run); returns its exit code."""
+    from . import vcan_run
+
+    os.environ[INSIDE_ENV] = "1"
+    print("flexjoint: no CAN interface here; running inside a User-Mode Linux guest with vcan0", file=sys.stderr)
+    return vcan_run.main(["--timeout", f"{timeout_s:g}", "--", sys.executable, "-m", "flexjoint", *argv])
+
+
+def bus_load(log_lines: list[str], duration_s: float) -> dict[str, float]:
+    """Bits on the wire (with the stuff bits of each frame) over the run, as a share of 1 Mbit/s."""
+    bits = 0
+    for line in log_lines:
+        ident, _, data = line.split()[-1].partition("#")
+        bits += frame_bits_exact(int(ident, 16), bytes.fromhex(data))
+    return {"bits": bits, "bitrate": BITRATE, "fraction": bits / duration_s / BITRATE if duration_s > 0 else 0.0}
+
+
+def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
+        progress: bool | None = None, start_drive: bool = True) -> dict[str, object]:
+    """One closed-loop run over CAN; with ``start_drive`` False the drive is already on the bus
+    (``flexjoint emulate``: a flashed board, or an fj-drive started by hand)."""
+    import can
+
+    exe = drive_binary() if start_drive else None
+    with tempfile.TemporaryDirectory(prefix="flexjoint-hil-") as tmp:
+        config = Path(tmp) / "scenario.toml"
+        config.write_text(outputs.scenario_toml(scenario))
+        stats_path = Path(tmp) / "drive_stats.json"
+        drive_log = Path(tmp) / "fj-drive.log"
+        drive = None
+        if exe is not None:
+            with drive_log.open("w") as log_file:
+                drive = subprocess.Popen([str(exe), "--config", str(config), "--can", iface,
+                                          "--lockstep" if lockstep else "--realtime", "--stats", str(stats_path)],
+                                         stdout=log_file, stderr=subprocess.STDOUT)
+        bus = can.Bus(interface="socketcan", channel=iface)
+        emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep)
+        wall = 0.0
+        try:
+            if drive is not None:
+                time.sleep(0.2)  # the drive opens its socket
+                if drive.poll() is not None:
+                    raise EmulatorError(f"fj-drive exited at start ({drive.returncode}):\n{drive_log.read_text()}")
+            emulator.enable()
+            t0 = time.monotonic()
+            series = emulator.run(progress=progress)
+            wall = time.monotonic() - t0
+            emulator.disable()
+        finally:
+            if drive is not None:
+                drive.send_signal(signal.SIGTERM)
+                try:
+                    drive.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    drive.kill()
+            bus.shutdown()
+        drive_stats = json.loads(stats_path.read_text()) if stats_path.exists() else {}
+        drive_output = drive_log.read_text() if drive_log.exists() else ""
+
+    summary = summarize(scenario, series, wall_s=wall, saturated_fraction=emulator.actuator.saturated_fraction)
+    report = emulator.report()
+    summary.update({
+        "mode": report["mode"],
+        "latency_us": drive_stats.get("latency_us", {}),
+        "deadline_misses": {"drive": drive_stats.get("deadline_misses"), "emulator": report["emulator_deadline_misses"]},
+        "frames": report["frames"] | {"drive_rx": drive_stats.get("frames_rx"), "drive_tx": drive_stats.get("frames_tx"),
+                                      "drive_rejected": drive_stats.get("frames_rejected")},
+        "bus_load": bus_load(emulator.log.lines, float(series["t"][-1] + emulator.Ts) if len(series["t"]) else 0.0),
+        "command_timeouts": report["command_timeouts"],
+        "late_commands": report["late_commands"],
+        "stale_commands": report["stale_commands"],
+        "round_trip_us": report["round_trip_us"],
+        "emulator_lateness_us": report["emulator_lateness_us"],
+        "drive_final_state": report["drive_state"],
+        "drive_errors_bits": report["drive_errors"],
+        "faults_injected": len(report["faults_injected"]),  # type: ignore[arg-type]
+        "drive_stats": drive_stats,
+    })
+
+    def extra(folder: Path) -> None:
+        emulator.log.write(folder / "candump.log")
+        (folder / "fj-drive.log").write_text(drive_output)
+        outputs.write_json(folder / "faults.json", {"injected": report["faults_injected"]})
+
+    outputs.write_run(out_dir, scenario, series, summary, extra=extra)
+    return summary

@@ -1,0 +1,56 @@
+"""``SimBus``: a python-can bus whose other end is the drive's firmware, in process.
+
+The idea of Tinymovr's ``SimBus`` ("a controller in silico"): the emulator talks to
+``SimBus`` exactly as it talks to ``fj-drive`` over vcan, so one emulator serves both. Frames
+sent on it go straight into the C drive (``fj_drive_receive``); a Sync frame runs one control
+period (``fj_drive_tick``, as ``fj-drive --lockstep`` does); what the drive sends comes back
+from ``recv``. Lockstep only: there is no clock on this bus.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+import can
+
+from . import core
+from .protocol import CMD_MASK, Cmd
+
+CAN_EFF_FLAG = 0x80000000
+CAN_RTR_FLAG = 0x40000000
+
+
+class SimBus(can.BusABC):
+    def __init__(self, config: core.Config, channel: str = "sim", **kwargs: Any) -> None:
+        super().__init__(channel=channel, **kwargs)
+        self.channel_info = f"in-process fj_drive on {channel}"
+        self.drive = core.Drive(config)
+        self._pending: deque[can.Message] = deque()
+        self._deliver(self.drive.poll())  # the boot Heartbeat
+
+    def _deliver(self, frames: list[tuple[int, bytes]]) -> None:
+        for can_id, data in frames:
+            self._pending.append(can.Message(arbitration_id=can_id, data=data, is_extended_id=False,
+                                             channel=self.channel_info))
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        can_id = msg.arbitration_id
+        if msg.is_extended_id:
+            can_id |= CAN_EFF_FLAG
+        if msg.is_remote_frame:
+            can_id |= CAN_RTR_FLAG
+        self.drive.receive(can_id, bytes(msg.data))
+        self._deliver(self.drive.poll())
+        if not msg.is_extended_id and (msg.arbitration_id & CMD_MASK) == Cmd.SYNC:
+            self._deliver(self.drive.tick())
+
+    def pending(self) -> int:
+        """Frames the drive sent that were not read yet."""
+        return len(self._pending)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        return (self._pending.popleft() if self._pending else None), False
+
+    def shutdown(self) -> None:
+        super().shutdown()
