@@ -108,6 +108,7 @@ static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *
         if (s == FJ_STATE_READY) {
             if (fj_loop_init(&d->loop, &d->cfg) == FJ_OK) {
                 d->periods_without_sensor = 0U;
+                d->watchdog_armed = false;
                 d->voltage = 0.0F;
                 enter(d, FJ_STATE_ENABLED);
             } else {
@@ -270,6 +271,9 @@ static void control_period(fj_drive_t *d)
         return;
     }
     if (!d->sensor_new) {
+        if (!d->watchdog_armed) {
+            return; /* enabled, waiting for the first sample: 0 V, nothing to watch yet */
+        }
         d->periods_without_sensor++;
         if (d->periods_without_sensor >= d->cfg.drive.sensor_timeout_periods) {
             fault(d, (uint16_t)(FJ_PROTO_FAULT_SENSOR_TIMEOUT | (d->sensor_e2e_failed ? FJ_PROTO_FAULT_SENSOR_E2E : 0U)));
@@ -277,6 +281,7 @@ static void control_period(fj_drive_t *d)
         return; /* until then the last voltage is held */
     }
     d->periods_without_sensor = 0U;
+    d->watchdog_armed = true;
     float u = 0.0F;
     d->last_loop_status = fj_loop_step(&d->loop, &d->sensor, &u);
     if (d->last_loop_status != FJ_OK) {

@@ -19,7 +19,8 @@
  *   always answered. Reference frames stage fields; COMMIT applies them (refused while ENABLED).
  * - Watchdog: no valid new Sensor frame for drive.sensor_timeout_periods periods while ENABLED
  *   latches FJ_PROTO_FAULT_SENSOR_TIMEOUT (plus FJ_PROTO_FAULT_SENSOR_E2E if the last Sensor
- *   frame failed its E2E check). In between, the last voltage is held.
+ *   frame failed its E2E check). In between, the last voltage is held. It arms at the first
+ *   Sensor frame after ENABLE: until then no period runs the law and the voltage stays 0 V.
  * - Every frame that is rejected (wrong DLC, node, command, E2E, range) is counted and changes
  *   nothing else; the voltage stays as it was.
  *
@@ -65,6 +66,7 @@ typedef struct {
     bool sensor_new;            /**< valid data arrived since the last tick */
     bool sensor_e2e_failed;     /**< the last Sensor frame failed E2E */
     uint32_t periods_without_sensor;
+    bool watchdog_armed;        /**< a Sensor frame arrived since ENABLE */
     uint16_t sync_step;         /**< step of the last Sync frame (echoed in VoltageCmd) */
     uint32_t ticks;             /**< periods since init */
     uint32_t heartbeat_divider; /**< periods per Heartbeat */

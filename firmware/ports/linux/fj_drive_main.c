@@ -343,7 +343,9 @@ static rx_result_t drain(int s, fj_drive_t *d)
     }
 }
 
-static void tick(int s, fj_drive_t *d, uint64_t sensor_rx_ns, uint64_t *last_tick_ns)
+/* One control period. report_timing: send the wall-clock statistics as Telemetry (not in
+ * lockstep, where the emulator owns time and the frame log must not depend on the host's speed). */
+static void tick(int s, fj_drive_t *d, uint64_t sensor_rx_ns, uint64_t *last_tick_ns, bool report_timing)
 {
     const uint64_t t0 = now_ns();
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
@@ -359,6 +361,9 @@ static void tick(int s, fj_drive_t *d, uint64_t sensor_rx_ns, uint64_t *last_tic
     }
     *last_tick_ns = t0;
     stats.ticks++;
+    if (!report_timing) {
+        return;
+    }
     fj_drive_timing_t timing;
     timing.period_us = (uint16_t)((hist_percentile(&stats.period, 0.5) > 65535U) ? 65535U : hist_percentile(&stats.period, 0.5));
     timing.compute_us = (uint16_t)(((t1 - t0) / 1000U > 65535U) ? 65535U : (t1 - t0) / 1000U);
@@ -392,7 +397,7 @@ static void run(int s, fj_drive_t *d, const options_t *o)
             if (poll(&pfd, 1, 100) > 0) {
                 const rx_result_t r = drain(s, d);
                 if (r.sync) { /* the emulator's step: sensors for it came just before */
-                    tick(s, d, (r.sensor || d->sensor_new) ? now_ns() : 0U, &last_tick);
+                    tick(s, d, (r.sensor || d->sensor_new) ? now_ns() : 0U, &last_tick, false);
                 }
             }
             /* While ENABLED, time comes only from Sync frames: a silent emulator is a fault too. */
@@ -444,7 +449,7 @@ static void run(int s, fj_drive_t *d, const options_t *o)
         } else {
             stats.sensor_ticks++;
         }
-        tick(s, d, sensor_rx, &last_tick);
+        tick(s, d, sensor_rx, &last_tick, true);
         /* Next deadline: one period on (free-running), or 1.5 periods after this tick when
          * sensor-synchronous, so that the fallback fires only when a Sensor frame is missing. */
         if (o->clock == CLOCK_FREE_RUNNING || !sensor_tick) {

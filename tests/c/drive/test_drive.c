@@ -732,6 +732,25 @@ static void test_poll_answers_between_periods(void)
     FJ_CHECK(drive.loop.k == 0U); /* polling never runs a control period */
 }
 
+static void test_watchdog_arms_at_the_first_sample(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    enable();
+    for (int k = 0; k < 50; k++) { /* enabled, no sensor yet: no fault, and 0 V */
+        tick();
+        FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+        FJ_CHECK(same_float(last_voltage_cmd().voltage, 0.0F));
+    }
+    FJ_CHECK(drive.loop.k == 0U);
+    run_enabled(1);
+    FJ_CHECK(drive.loop.k == 1U); /* the law starts with the first sample */
+    for (uint32_t k = 0U; k < cfg.drive.sensor_timeout_periods; k++) {
+        tick();
+    }
+    FJ_CHECK(drive.state == FJ_STATE_FAULT); /* armed now */
+}
+
 int main(void)
 {
     FJ_RUN(test_init_rejects_an_invalid_configuration);
@@ -757,5 +776,6 @@ int main(void)
     FJ_RUN(test_telemetry_off);
     FJ_RUN(test_timing_pages_and_shutdown);
     FJ_RUN(test_poll_answers_between_periods);
+    FJ_RUN(test_watchdog_arms_at_the_first_sample);
     return fj_test_finish();
 }

@@ -1,0 +1,117 @@
+"""The emulator as a CAN node (issue 4), on SimBus: the C drive in process, no kernel needed.
+
+The same Emulator runs over vcan in test_hil.py; here its logic is checked fast and exactly.
+"""
+
+from __future__ import annotations
+
+import can
+import numpy as np
+import pytest
+
+from flexjoint import emulator as em
+from flexjoint import protocol as proto
+from flexjoint import scenario, sim
+from flexjoint.simbus import SimBus
+
+SHORT = ["scenario.duration_s=2", "scenario.window_start_s=1", "scenario.window_end_s=2"]
+
+
+def run_on_simbus(overrides: list[str], prepare=None) -> tuple[em.Emulator, dict[str, np.ndarray]]:
+    sc = scenario.load("lab", SHORT + overrides)
+    bus = SimBus(sc.drive_config())
+    try:
+        e = em.Emulator(sc, bus, iface="sim", lockstep=True, command_timeout_s=0.05)
+        e.enable()
+        if prepare is not None:
+            prepare(e, bus)
+        return e, e.run(progress=False)
+    finally:
+        bus.shutdown()
+
+
+def test_lockstep_over_the_protocol_equals_the_in_process_loop() -> None:
+    e, series = run_on_simbus([])
+    reference = sim.run(scenario.load("lab", SHORT), progress=False).series
+    for key in ("truth.q1", "truth.q1_dot", "truth.q2", "truth.q2_dot", "truth.i", "truth.u_applied"):
+        assert np.array_equal(series[key], reference[key]), key
+    assert e.counters.command_timeouts == 0 and sum(e.counters.rejected.values()) == 0
+    assert e.drive_state == 2  # still ENABLED
+
+
+def test_lockstep_logs_are_byte_identical_run_to_run() -> None:
+    first, _ = run_on_simbus([])
+    second, _ = run_on_simbus([])
+    assert len(first.log.lines) > 4000
+    assert first.log.lines == second.log.lines
+    assert first.log.lines[0].startswith("(0000000000.000000) sim 021#")  # candump -L format
+
+
+FAULT_CASES = [
+    ("faults.loss_rate=0.05", "loss"),
+    ("faults.delay_periods=2", "delay"),
+    ("faults.corrupt_rate=0.05", "corrupt"),
+    ("faults.bad_crc_rate=0.05", "bad_crc"),
+    ("faults.duplicate_rate=0.05", "duplicate"),
+    ("faults.replay_rate=0.05", "replay"),
+    ("faults.glitch_rate=0.01", "glitch"),
+    ("faults.stuck_at_s=0.5 faults.stuck_for_s=0.2", "stuck_start"),
+    ("faults.silence_at_s=0.5 faults.silence_for_s=0.002", "silence_start"),
+    ("faults.babble_at_s=0.5 faults.babble_for_s=0.01", "babble_start"),
+]
+
+
+@pytest.mark.parametrize("settings, logged", FAULT_CASES)
+def test_every_fault_class_is_injected_and_logged_with_its_time(settings: str, logged: str) -> None:
+    e, series = run_on_simbus(settings.split())
+    events = [f for f in e.faults.log if f["fault"] == logged]
+    assert events, f"{logged} not in the fault log"
+    assert all(0.0 <= f["t"] <= 2.0 for f in events)
+    assert len(series["t"]) == 2000  # the run went on: bad input never crashes anything
+
+
+def test_drive_sees_the_corruption_the_emulator_injects() -> None:
+    e, _ = run_on_simbus(["faults.bad_crc_rate=0.2", "faults.seed=3"])
+    injected = sum(1 for f in e.faults.log if f["fault"] == "bad_crc")
+    assert injected > 300
+    assert e.counters.command_timeouts == 0  # the drive holds its voltage over single bad frames
+
+
+def test_lockstep_silence_stops_time_and_is_reported() -> None:
+    """In lockstep, time is the emulator's Sync frames: when it falls silent no period runs on the
+    drive (fj-drive's own SYNC_TIMEOUT watchdog catches that over vcan, test_hil.py), and the
+    emulator reports each step without an answer and gives up after a few."""
+    e, series = run_on_simbus(["faults.silence_at_s=1.0", "faults.silence_for_s=0.5"])
+    assert e.counters.command_timeouts == e.max_consecutive_timeouts
+    assert len(series["t"]) == 1000 + e.max_consecutive_timeouts
+    assert series["drive.status"][-1] == 1
+    assert np.all(series["truth.u_applied"][1000:] == 0.0)  # no command, no voltage
+
+
+def test_bad_input_is_counted_and_never_crashes() -> None:
+    def inject(e: em.Emulator, bus: SimBus) -> None:
+        codec = proto.Codec()
+        good = codec.encode(proto.Cmd.VOLTAGE_CMD, {"e2e_counter": 15, "active": 1, "voltage": 20.0,
+                                                     "step": 0, "sensor_counter": 0})
+        bad_crc = bytes([good[0] ^ 0xFF]) + good[1:]
+        for can_id, data in ((proto.can_id(1, proto.Cmd.VOLTAGE_CMD), bad_crc),   # wrong CRC
+                             (proto.can_id(1, 17), bytes(8)),                      # unknown command
+                             (proto.can_id(1, proto.Cmd.VOLTAGE_CMD), bytes(5)),   # wrong DLC
+                             (proto.can_id(1, proto.Cmd.VOLTAGE_CMD), good)):      # 20 V > u_N = 12 V
+            bus._pending.append(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
+
+    e, series = run_on_simbus([], prepare=inject)
+    assert e.counters.rejected == {"WRONG_CRC": 1, "CMD": 1, "DLC": 1, "VOLTAGE_OUT_OF_RANGE": 1}
+    assert np.max(np.abs(series["truth.u_applied"])) <= 12.0
+    assert e.counters.command_timeouts == 0
+
+
+def test_a_drive_that_refuses_is_reported() -> None:
+    sc = scenario.load("lab", SHORT)
+    bus = SimBus(sc.drive_config())
+    try:
+        e = em.Emulator(sc, bus, iface="sim")
+        with pytest.raises(em.EmulatorError, match="expected ENABLED"):
+            e.request(3, expect=2)  # ENABLE from DISABLED is refused by the state machine
+    finally:
+        bus.shutdown()
