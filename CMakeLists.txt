@@ -26,7 +26,11 @@ if(FJ_BUILD_PYTHON_LIB AND NOT CMAKE_CROSSCOMPILING)
   add_subdirectory(firmware/ports/python)
 endif()
 
-if(FJ_BUILD_TESTS AND NOT CMAKE_CROSSCOMPILING)
+# The QEMU Cortex-M4F target (cross builds) and its benchmark, which host builds compile too.
+add_subdirectory(firmware/ports/qemu-mps2)
+
+# On a cross build the tests run under QEMU (tests/c/cross.cmake).
+if(FJ_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests/c)
 endif()

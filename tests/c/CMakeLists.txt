@@ -1,4 +1,8 @@
 # C unit tests of the firmware core. Each test is a small executable using fj_test.h.
+if(CMAKE_CROSSCOMPILING)
+  include(cross.cmake) # cortex-m4f: the same tests, run under QEMU
+endif()
+
 function(fj_add_test name)
   add_executable(${name} ${name}.c)
   target_link_libraries(${name} PRIVATE fj_core)

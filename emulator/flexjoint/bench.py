@@ -1,0 +1,551 @@
+"""``flexjoint bench``: the firmware's budget on Cortex-M4F, measured by commands anyone can rerun.
+
+    flexjoint bench                 # build (presets cortex-m4f and release), measure, report
+    flexjoint bench --no-build      # measure the existing builds
+    flexjoint bench --json out.json # the figures as JSON too
+
+Everything runs the benchmark ``firmware/ports/qemu-mps2/bench.c`` (the ``lab`` scenario's drive
+settings on a synthetic integer sensor sequence), once built for Cortex-M4F and run under QEMU
+(machine mps2-an386, semihosting) and once built for the host:
+
+* flash and RAM: ``arm-none-eabi-size`` of ``libfj_core.a`` (the core's own code and data), of
+  ``fj_size_core.elf`` minus ``fj_size_empty.elf`` (the core as a drive links it, with the libm
+  and libgcc functions it pulls in) and of the QEMU image; ``sizeof(fj_loop_t)`` on Cortex-M4F
+  (one drive's whole state) and the stack one step uses;
+* instructions per step on Cortex-M4F: the TCG plugin ``tools/qemu-insn-count`` counts every
+  executed instruction of each ``fj_controller_step`` call (entry to return address: the law
+  with its three FLSs, filters, adaptive laws and saturation) and of each ``fj_loop_step`` call
+  (raw sensors to volts: the law plus encoder and ADC decoding, speed estimators, reference),
+  and profiles the latter by function;
+* host: nanoseconds per ``fj_loop_step`` (best of several runs, processor time) and callgrind's
+  instruction counts of both functions;
+* ARM against host: the float32 bits of every signal after every step. With the C libraries'
+  ``expf``/``sinf``/``cosf``/``tanhf`` (glibc, picolibc) they may differ in the last bit, so the
+  check there is a stated bound on ``u``; with ``bench_libm.c`` on both (``fj_bench_portable``)
+  the bits must be identical.
+
+Exit status: 0 when every bound holds, 1 when one does not, 2 when a tool or build fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import re
+import shlex
+import shutil
+import struct
+import subprocess
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+__all__ = ["BOUNDS", "BenchError", "source_root", "missing_tools", "measure", "verdicts", "report", "main"]
+
+BOUNDS = {
+    "controller_step_insns": 2500,   # issue 7: the law's step on Cortex-M4F, worst step of the run
+    "core_flash_bytes": 16 * 1024,   # issue 7: the core's flash (libfj_core.a, text + data)
+    "ram_per_drive_bytes": 2 * 1024, # issue 7: sizeof(fj_loop_t) + the core's static RAM
+    "u_diff_v": 1e-3,                # ARM vs host with the C libraries' libm: |u_arm - u_host|
+}
+"""The acceptance bounds. ``u_diff_v``: 1 mV is a sixth of one step of a 12-bit PWM over +/-12 V."""
+
+ARM_PRESET, HOST_PRESET = "cortex-m4f", "release"
+DEFAULT_STEPS = 5000
+REQUIRED_TOOLS = ("arm-none-eabi-gcc", "qemu-system-arm")
+OTHER_TOOLS = ("cmake", "ninja", "cc", "arm-none-eabi-size", "arm-none-eabi-nm", "arm-none-eabi-objdump")
+PORT = "firmware/ports/qemu-mps2"
+PLUGIN_SRC = "tools/qemu-insn-count/insn_count.c"
+PLUGIN = "build/qemu-insn-count/libinsn_count.so"
+LOG_DIR = "build/bench"
+HOST_REPEAT = 20
+FNV_OFFSET, FNV_PRIME = 2166136261, 16777619
+# Undefined symbols that would mean double arithmetic in the core: AEABI/libgcc double helpers, or
+# a libm function called without its f suffix.
+_DOUBLE_HELPER = re.compile(r"^__aeabi_(d[a-z0-9]+|f2d|i2d|ui2d|l2d|ul2d)$|^__\w*df\d?$")
+_DOUBLE_LIBM = frozenset(
+    "sin cos tan asin acos atan atan2 sinh cosh tanh exp exp2 expm1 log log10 log1p log2 pow sqrt "
+    "cbrt hypot fabs floor ceil round trunc fmod ldexp frexp modf fmin fmax".split())
+
+
+class BenchError(RuntimeError):
+    """A tool is missing or a build or run failed; the message names the command."""
+
+
+def source_root() -> Path:
+    """The checkout this package runs from (``flexjoint bench`` needs the sources, not a wheel)."""
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "CMakePresets.json").exists() or not (root / PORT / "bench.c").exists():
+        raise BenchError(f"flexjoint bench runs from a source checkout (no {PORT}/bench.c under {root}); "
+                         "install with `pip install -e .`")
+    return root
+
+
+def missing_tools(tools: Sequence[str] = REQUIRED_TOOLS) -> list[str]:
+    return [t for t in tools if shutil.which(t) is None]
+
+
+class _Runner:
+    """Runs commands from the checkout's root and keeps them, as a shell would take them."""
+
+    def __init__(self, root: Path, log: Callable[[str], None]) -> None:
+        self.root = root
+        self.log = log
+        self.commands: list[str] = []
+
+    def run(self, cmd: Sequence[str], *, check: bool = True, quiet: bool = False) -> subprocess.CompletedProcess[str]:
+        line = shlex.join(cmd)
+        if line not in self.commands:
+            self.commands.append(line)
+        if not quiet:
+            self.log(f"$ {line}")
+        proc = subprocess.run(list(cmd), cwd=self.root, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True, check=False)
+        if check and proc.returncode != 0:
+            tail = "\n".join(proc.stdout.splitlines()[-25:])
+            raise BenchError(f"`{line}` failed with exit status {proc.returncode}:\n{tail}")
+        return proc
+
+
+# --------------------------------------------------------------------------------------------------
+# builds
+
+
+def _build(r: _Runner) -> None:
+    r.run(["cmake", "--preset", ARM_PRESET])
+    r.run(["cmake", "--build", "--preset", ARM_PRESET, "--target", "fj_core", "fj_bench", "fj_bench_portable",
+           "fj_size_core", "fj_size_empty"])
+    r.run(["cmake", "--preset", HOST_PRESET])
+    r.run(["cmake", "--build", "--preset", HOST_PRESET, "--target", "fj_bench", "fj_bench_portable"])
+    (r.root / PLUGIN).parent.mkdir(parents=True, exist_ok=True)
+    r.run(["cc", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-o", PLUGIN, PLUGIN_SRC])
+
+
+def _arm_dir() -> str:
+    return f"build/{ARM_PRESET}"
+
+
+def _arm_elf(name: str) -> str:
+    return f"{_arm_dir()}/{PORT}/{name}.elf"
+
+
+def _host_exe(name: str) -> str:
+    return f"build/{HOST_PRESET}/{PORT}/{name}"
+
+
+# --------------------------------------------------------------------------------------------------
+# running the bench
+
+
+def _qemu(elf: str, args: Sequence[str], plugin_args: str | None = None, log_file: str | None = None) -> list[str]:
+    semi = ",".join(["enable=on", "target=native", "arg=fj_bench", *(f"arg={a}" for a in args)])
+    cmd = ["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-semihosting-config", semi]
+    if plugin_args is not None:
+        cmd += ["-plugin", f"{PLUGIN},{plugin_args}", "-d", "plugin", "-D", str(log_file)]
+    return cmd + ["-kernel", elf]
+
+
+def _parse_bench(text: str) -> dict[str, object]:
+    """The bench's "key value" lines; ``sig`` lines into ``signals``, ``trace`` lines into ``trace``."""
+    out: dict[str, object] = {}
+    signals: dict[str, int] = {}
+    trace: list[list[int]] = []
+    for line in text.splitlines():
+        parts = line.split()
+        if len(parts) >= 3 and parts[0] == "trace":
+            trace.append([int(p, 16) for p in parts[2:]])
+        elif len(parts) == 3 and parts[0] == "sig":
+            signals[parts[1]] = int(parts[2], 16)
+        elif len(parts) == 2:
+            out[parts[0]] = parts[1]
+    if "u_hash" not in out:
+        raise BenchError("the bench printed no result:\n" + "\n".join(text.splitlines()[-15:]))
+    out["signals"] = signals
+    out["trace"] = trace
+    return out
+
+
+def _run_bench(r: _Runner, arm: bool, name: str, args: Sequence[str]) -> dict[str, object]:
+    cmd = _qemu(_arm_elf(name), args) if arm else [_host_exe(name), *args]
+    proc = r.run(cmd, check=False)
+    res = _parse_bench(proc.stdout)
+    res["exit_status"] = proc.returncode
+    return res
+
+
+_COMPARED = ("config_hash", "errors", "saturated_steps", "u_hash", "signals_hash")
+
+
+def _same_bits(a: dict[str, object], b: dict[str, object]) -> bool:
+    return all(a.get(k) == b.get(k) for k in _COMPARED) and a["signals"] == b["signals"]
+
+
+def _f32(bits: int) -> float:
+    return float(struct.unpack("<f", struct.pack("<I", bits))[0])
+
+
+def _lab_config_hash() -> str | None:
+    """FNV-1a of every parameter of the lab scenario's configuration, as bench.c computes it."""
+    try:
+        from . import core, scenario
+
+        cfg = scenario.load("lab").drive_config()
+        h = FNV_OFFSET
+        for name in core.params():
+            word = struct.unpack("<I", struct.pack("<f", cfg.get(name)))[0]
+            h = ((h ^ word) * FNV_PRIME) & 0xFFFFFFFF
+        return f"0x{h:08x}"
+    except (FileNotFoundError, OSError):  # the Python package's C core is not built
+        return None
+
+
+# --------------------------------------------------------------------------------------------------
+# sizes
+
+
+def _size_rows(r: _Runner, args: Sequence[str]) -> list[tuple[int, int, int, str]]:
+    proc = r.run(["arm-none-eabi-size", *args], quiet=True)
+    rows = []
+    for line in proc.stdout.splitlines()[1:]:
+        p = line.split(None, 5)
+        if len(p) == 6 and p[0].isdigit():
+            rows.append((int(p[0]), int(p[1]), int(p[2]), p[5]))
+    return rows
+
+
+def _sizes(r: _Runner) -> dict[str, object]:
+    lib = f"{_arm_dir()}/firmware/libfj_core.a"
+    rows = _size_rows(r, ["-t", lib])
+    objects = {Path(n.split(" ")[0]).name.removesuffix(".c.obj"): t + d for t, d, _, n in rows if "(TOTALS)" not in n}
+    text, data, bss, _ = next(row for row in rows if "(TOTALS)" in row[3])
+    images = {Path(n).stem: (t, d, b) for t, d, b, n in
+              _size_rows(r, [_arm_elf("fj_size_core"), _arm_elf("fj_size_empty"), _arm_elf("fj_bench")])}
+    core_img, empty_img = images["fj_size_core"], images["fj_size_empty"]
+    undefined = {line.split()[-1] for line in r.run(["arm-none-eabi-nm", "-u", lib], quiet=True).stdout.splitlines()
+                 if line.strip().startswith("U ")}
+    doubles = sorted(s for s in undefined if _DOUBLE_HELPER.match(s) or s in _DOUBLE_LIBM)
+    linked = _linked_extras(r)
+    return {
+        "core_flash_bytes": text + data,
+        "core_static_ram_bytes": data + bss,
+        "core_objects_flash_bytes": dict(sorted(objects.items(), key=lambda kv: -kv[1])),
+        "linked_core_flash_bytes": (core_img[0] + core_img[1]) - (empty_img[0] + empty_img[1]),
+        "linked_core_ram_bytes": (core_img[1] + core_img[2]) - (empty_img[1] + empty_img[2]),
+        "linked_extras_bytes": linked,
+        "qemu_image": dict(zip(("text", "data", "bss"), images["fj_bench"])),
+        "double_symbols": doubles,
+    }
+
+
+def _linked_extras(r: _Runner) -> dict[str, int]:
+    """The largest functions and tables fj_size_core.elf has beyond fj_size_empty.elf, not in fj_core."""
+    def symbols(elf: str) -> dict[int, tuple[str, int]]:
+        out = r.run(["arm-none-eabi-nm", "-S", "--size-sort", elf], quiet=True).stdout
+        by_addr: dict[int, tuple[str, int]] = {}
+        for line in out.splitlines():
+            p = line.split()
+            if len(p) == 4 and p[2] in "TtRrDd":
+                by_addr.setdefault(int(p[0], 16), (p[3], int(p[1], 16)))  # one name per address
+        return by_addr
+
+    core_syms = symbols(_arm_elf("fj_size_core"))
+    empty_names = {name for name, _ in symbols(_arm_elf("fj_size_empty")).values()}
+    lib_out = r.run(["arm-none-eabi-nm", "--defined-only", f"{_arm_dir()}/firmware/libfj_core.a"], quiet=True).stdout
+    lib_names = {line.split()[-1] for line in lib_out.splitlines() if len(line.split()) == 3}
+    extras = {name: size for name, size in core_syms.values()
+              if name not in empty_names and name not in lib_names and name not in ("cfg", "loop")}
+    return dict(sorted(extras.items(), key=lambda kv: -kv[1])[:8])
+
+
+# --------------------------------------------------------------------------------------------------
+# instruction counts
+
+
+def _symbol(r: _Runner, elf: str, name: str) -> int:
+    for line in r.run(["arm-none-eabi-nm", elf], quiet=True).stdout.splitlines():
+        p = line.split()
+        if len(p) == 3 and p[2] == name:
+            return int(p[0], 16) & ~1
+    raise BenchError(f"{elf} has no symbol {name}")
+
+
+def _call_return_address(r: _Runner, elf: str, caller: str, callee: str) -> int:
+    """Address after the one ``bl callee`` in ``caller`` (Thumb-2 BL is 4 bytes)."""
+    out = r.run(["arm-none-eabi-objdump", "-d", "--no-show-raw-insn", elf], quiet=True).stdout
+    inside, calls = False, []
+    for line in out.splitlines():
+        if re.match(r"^[0-9a-f]+ <", line):
+            inside = line.endswith(f"<{caller}>:")
+            continue
+        m = re.match(rf"^\s*([0-9a-f]+):\s+bl\s+[0-9a-f]+ <{re.escape(callee)}>", line)
+        if inside and m:
+            calls.append(int(m.group(1), 16) + 4)
+    if len(calls) != 1:
+        raise BenchError(f"expected one `bl {callee}` in {caller} of {elf}, found {len(calls)}")
+    return calls[0]
+
+
+def _stats(values: Sequence[int]) -> dict[str, float]:
+    return {"mean": sum(values) / len(values), "min": min(values), "max": max(values), "first": values[0],
+            "n": len(values)}
+
+
+def _windows(log: Path) -> tuple[list[int], dict[str, int]]:
+    windows, profile = [], {}
+    for line in log.read_text().splitlines():
+        p = line.split()
+        if p[:2] == ["insn-count", "window"]:
+            windows.append(int(p[2]))
+        elif p[:2] == ["insn-count", "symbol"]:
+            profile[p[2]] = int(p[3])
+    return windows, profile
+
+
+def _count_insns(r: _Runner, steps: int) -> dict[str, object]:
+    elf = _arm_elf("fj_bench")
+    logs = r.root / LOG_DIR
+    logs.mkdir(parents=True, exist_ok=True)
+    mark = _symbol(r, elf, "fj_bench_mark")
+    entry = _symbol(r, elf, "fj_controller_step")
+    ret = _call_return_address(r, elf, "fj_loop_step", "fj_controller_step")
+    args = [f"steps={steps}"]
+
+    loop_log = f"{LOG_DIR}/insn-loop-step.log"
+    r.run(_qemu(elf, args, f"mark=0x{mark:x},profile=1", loop_log))
+    windows, profile = _windows(r.root / loop_log)
+    if len(windows) != steps + 1:
+        raise BenchError(f"{loop_log}: {len(windows)} windows, expected {steps + 1}")
+    empty = windows[0]  # two marks in a row: what the bracketing costs
+    loop_step = [w - empty for w in windows[1:]]
+
+    ctrl_log = f"{LOG_DIR}/insn-controller-step.log"
+    out = _parse_bench(r.run(_qemu(elf, args, f"open=0x{entry:x},close=0x{ret:x}", ctrl_log)).stdout)
+    ctrl, _ = _windows(r.root / ctrl_log)
+    if len(ctrl) != steps:
+        raise BenchError(f"{ctrl_log}: {len(ctrl)} windows, expected {steps}")
+    for name in ("run", "run.constprop.0", "run.constprop.1", "fj_bench_mark"):
+        profile.pop(name, None)  # the bracketing, not the step
+    per_step = {k: v / steps for k, v in sorted(profile.items(), key=lambda kv: -kv[1])}
+    return {"controller_step_insns": _stats(ctrl), "loop_step_insns": _stats(loop_step),
+            "bracket_insns": empty, "profile_insns_per_step": per_step,
+            "stack_bytes": int(str(out["stack_bytes"]))}
+
+
+# --------------------------------------------------------------------------------------------------
+# host
+
+
+def _host_timing(r: _Runner, steps: int) -> dict[str, object]:
+    out = _parse_bench(r.run([_host_exe("fj_bench"), f"steps={steps}", "time=1", f"repeat={HOST_REPEAT}"]).stdout)
+    res: dict[str, object] = {"ns_per_loop_step": float(str(out["host_ns_per_step"])), "machine": platform.machine()}
+    if shutil.which("valgrind") is None:
+        res["callgrind"] = "skipped: valgrind is not installed"
+        return res
+    for fn in ("fj_loop_step", "fj_controller_step"):
+        proc = r.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={LOG_DIR}/callgrind.{fn}.out",
+                      f"--toggle-collect={fn}", _host_exe("fj_bench"), f"steps={steps}"])
+        m = re.search(r"Collected\s*:\s*(\d+)", proc.stdout)
+        if m is None:
+            raise BenchError("callgrind printed no 'Collected' count")
+        res[f"callgrind_{fn}_insns"] = int(m.group(1)) / steps
+    return res
+
+
+# --------------------------------------------------------------------------------------------------
+# ARM against host
+
+
+def _compare(r: _Runner, steps: int) -> dict[str, object]:
+    trace = [f"steps={steps}", "trace=1"]
+    arm, host = _run_bench(r, True, "fj_bench", trace), _run_bench(r, False, "fj_bench", trace)
+    arm_p = _run_bench(r, True, "fj_bench_portable", [f"steps={steps}"])
+    host_p = _run_bench(r, False, "fj_bench_portable", [f"steps={steps}"])
+    res: dict[str, object] = {
+        "exit_status": {"arm": arm["exit_status"], "host": host["exit_status"],
+                        "arm_portable": arm_p["exit_status"], "host_portable": host_p["exit_status"]},
+        "errors": {"arm": int(str(arm["errors"])), "host": int(str(host["errors"]))},
+        "config_hash": {"arm": arm["config_hash"], "host": host["config_hash"], "lab_scenario": _lab_config_hash()},
+        "sizeof_fj_loop_t": {"arm": int(str(arm["sizeof_fj_loop_t"])), "host": int(str(host["sizeof_fj_loop_t"]))},
+        "saturated_steps": int(str(arm["saturated_steps"])),
+        "portable_identical": _same_bits(arm_p, host_p),
+        "system_identical": _same_bits(arm, host),
+    }
+    ua = [row[0] for row in arm["trace"]]  # type: ignore[index, union-attr]
+    uh = [row[0] for row in host["trace"]]  # type: ignore[index, union-attr]
+    if len(ua) != steps or len(uh) != steps:
+        raise BenchError(f"trace: {len(ua)} (ARM) and {len(uh)} (host) steps, expected {steps}")
+    diffs = [abs(_f32(a) - _f32(h)) for a, h in zip(ua, uh)]
+    res["u_max_abs_diff_v"] = max(diffs)
+    res["u_steps_differing"] = sum(a != h for a, h in zip(ua, uh))
+    res["first_difference"] = None if res["system_identical"] else _first_difference(r, arm, host, ua, uh)
+    return res
+
+
+def _first_difference(r: _Runner, arm: dict[str, object], host: dict[str, object],
+                      ua: Sequence[int], uh: Sequence[int]) -> dict[str, object]:
+    """The first step where any signal differs, and the first signal (in fj_signals.h order) there."""
+    step = next((k for k, (a, h) in enumerate(zip(ua, uh)) if a != h), len(ua) - 1)
+    args = [f"steps={step + 1}", "trace=2"]
+    a_rows = _run_bench(r, True, "fj_bench", args)["trace"]
+    h_rows = _run_bench(r, False, "fj_bench", args)["trace"]
+    names = ["u", *arm["signals"]]  # type: ignore[list-item]
+    for k, (ra, rh) in enumerate(zip(a_rows, h_rows)):  # type: ignore[call-overload]
+        for i, (va, vh) in enumerate(zip(ra, rh)):
+            if i > 0 and va != vh:
+                return {"step": k, "signal": names[i], "arm": f"0x{va:08x}", "host": f"0x{vh:08x}",
+                        "arm_value": _f32(va), "host_value": _f32(vh)}
+    return {"step": step, "signal": "u"}
+
+
+# --------------------------------------------------------------------------------------------------
+
+
+def measure(root: Path | None = None, steps: int = DEFAULT_STEPS, build: bool = True,
+            log: Callable[[str], None] = lambda s: None) -> dict[str, object]:
+    """Builds (unless ``build`` is false), runs every measurement, returns the figures."""
+    root = source_root() if root is None else root
+    missing = missing_tools(REQUIRED_TOOLS + OTHER_TOOLS)
+    if missing:
+        raise BenchError(f"missing tools: {', '.join(missing)} (Debian: gcc-arm-none-eabi picolibc-arm-none-eabi "
+                         "qemu-system-arm cmake ninja-build build-essential)")
+    if steps < 1:
+        raise BenchError("--steps must be at least 1")
+    r = _Runner(root, log)
+    if build:
+        _build(r)
+    for path in (_arm_elf("fj_bench"), _host_exe("fj_bench"), PLUGIN):
+        if not (root / path).exists():
+            raise BenchError(f"{path} is not built (run without --no-build)")
+    figures: dict[str, object] = {"scenario": "lab", "steps": steps}
+    figures["sizes"] = _sizes(r)
+    figures["arm"] = _count_insns(r, steps)
+    figures["compare"] = _compare(r, steps)
+    figures["host"] = _host_timing(r, steps)
+    figures["bounds"] = dict(BOUNDS)
+    figures["commands"] = list(r.commands)
+    figures["verdicts"] = [{"name": n, "ok": ok, "text": t} for n, ok, t in verdicts(figures)]
+    return figures
+
+
+def verdicts(f: dict[str, object]) -> list[tuple[str, bool, str]]:
+    """(name, holds, explanation) for every acceptance check."""
+    s, a, c = f["sizes"], f["arm"], f["compare"]
+    assert isinstance(s, dict) and isinstance(a, dict) and isinstance(c, dict)
+    ctrl_max = a["controller_step_insns"]["max"]
+    ram = c["sizeof_fj_loop_t"]["arm"] + s["core_static_ram_bytes"]
+    cfg = c["config_hash"]
+    out = [
+        ("controller_step_insns", ctrl_max <= BOUNDS["controller_step_insns"],
+         f"fj_controller_step, worst of {f['steps']} steps: {ctrl_max} <= {BOUNDS['controller_step_insns']} instructions"),
+        ("core_flash_bytes", s["core_flash_bytes"] <= BOUNDS["core_flash_bytes"],
+         f"libfj_core.a text + data: {s['core_flash_bytes']} <= {BOUNDS['core_flash_bytes']} B"),
+        ("ram_per_drive_bytes", ram <= BOUNDS["ram_per_drive_bytes"],
+         f"sizeof(fj_loop_t) + static RAM of the core: {ram} <= {BOUNDS['ram_per_drive_bytes']} B"),
+        ("no_double", not s["double_symbols"],
+         "no double helper or double libm call in libfj_core.a" if not s["double_symbols"]
+         else f"libfj_core.a calls {', '.join(s['double_symbols'])}"),
+        ("bench_ok", c["errors"] == {"arm": 0, "host": 0} and set(c["exit_status"].values()) == {0},
+         f"every step FJ_OK on both machines (exit status {c['exit_status']})"),
+        ("lab_configuration", cfg["arm"] == cfg["host"] and cfg["lab_scenario"] in (None, cfg["arm"]),
+         f"bench configuration = lab scenario: {cfg['arm']} (ARM), {cfg['host']} (host), "
+         f"{cfg['lab_scenario'] or 'not checked: the Python core is not built'} (scenarios/lab.toml)"),
+        ("portable_identical", bool(c["portable_identical"]),
+         "fj_bench_portable (same elementary functions on both): every signal after every step has the "
+         "same float32 bits on Cortex-M4F and the host" if c["portable_identical"] else
+         "fj_bench_portable: Cortex-M4F and host DIFFER although both use bench_libm.c"),
+        ("u_diff_v", c["u_max_abs_diff_v"] <= BOUNDS["u_diff_v"],
+         f"fj_bench (picolibc vs {'glibc' if sys.platform.startswith('linux') else 'host libm'}): "
+         f"max |u_arm - u_host| = {c['u_max_abs_diff_v']:.3g} V <= {BOUNDS['u_diff_v']:g} V"),
+    ]
+    return out
+
+
+def report(f: dict[str, object]) -> str:
+    s, a, c, h = f["sizes"], f["arm"], f["compare"], f["host"]
+    assert isinstance(s, dict) and isinstance(a, dict) and isinstance(c, dict) and isinstance(h, dict)
+    lines = [f"flexjoint bench: scenario lab, {f['steps']} steps of fj_loop_step, Cortex-M4F (QEMU mps2-an386, "
+             f"preset {ARM_PRESET}) and host ({h['machine']}, preset {HOST_PRESET})", "",
+             "commands (from the checkout's root; logs in build/bench/)"]
+    lines += [f"  {cmd}" for cmd in f["commands"]]  # type: ignore[union-attr]
+
+    def st(x: dict[str, float]) -> str:
+        return f"mean {x['mean']:.0f}, min {x['min']}, max {x['max']}, first step {x['first']}"
+
+    objs = ", ".join(f"{k} {v}" for k, v in list(s["core_objects_flash_bytes"].items())[:4])
+    extras = ", ".join(f"{k} {v}" for k, v in list(s["linked_extras_bytes"].items())[:6])
+    img = s["qemu_image"]
+    prof = ", ".join(f"{k} {v:.0f}" for k, v in list(a["profile_insns_per_step"].items())[:8])
+    lines += [
+        "", "flash and RAM (arm-none-eabi-size)",
+        f"  core, libfj_core.a          {s['core_flash_bytes']} B flash (text + data), {s['core_static_ram_bytes']} B "
+        f"static RAM; largest: {objs}",
+        f"  core as a drive links it    {s['linked_core_flash_bytes']} B flash, {s['linked_core_ram_bytes']} B RAM "
+        "(fj_size_core.elf - fj_size_empty.elf: one fj_loop_t and fj_config_t, with libm and libgcc)",
+        f"    beyond fj_core            {extras}",
+        f"  one drive instance          sizeof(fj_loop_t) = {c['sizeof_fj_loop_t']['arm']} B on Cortex-M4F "
+        f"({c['sizeof_fj_loop_t']['host']} B on the host); stack of a step {a['stack_bytes']} B",
+        f"  QEMU image fj_bench.elf     text {img['text']}, data {img['data']}, bss {img['bss']} B",
+        f"  double in the core          {', '.join(s['double_symbols']) or 'none'}",
+        "", "instructions per step on Cortex-M4F (tools/qemu-insn-count, exact counts)",
+        f"  fj_controller_step (the law, 3 FLSs, filters, adaptive laws, saturation)  {st(a['controller_step_insns'])}",
+        f"  fj_loop_step (+ decoding, speed estimators, reference)                     {st(a['loop_step_insns'])}",
+        f"  fj_loop_step by function (self, per step): {prof}",
+        "", f"host ({h['machine']})",
+        f"  fj_loop_step                {h['ns_per_loop_step']:.0f} ns (best of {HOST_REPEAT} runs, processor time)",
+    ]
+    if "callgrind_fj_loop_step_insns" in h:
+        lines.append(f"  callgrind instructions      fj_loop_step {h['callgrind_fj_loop_step_insns']:.0f}, "
+                     f"fj_controller_step {h['callgrind_fj_controller_step_insns']:.0f} per step")
+    else:
+        lines.append(f"  callgrind                   {h['callgrind']}")
+    fd = c["first_difference"]
+    lines += ["", "Cortex-M4F against host (float32 bits of every signal after every step)"]
+    if c["system_identical"]:
+        lines.append("  C libraries' libm           identical")
+    else:
+        lines.append(f"  C libraries' libm           differ: first at step {fd['step']} in {fd['signal']} "
+                     f"({fd.get('arm')} on ARM, {fd.get('host')} on the host); u differs in "
+                     f"{c['u_steps_differing']} of {f['steps']} steps, max |du| = {c['u_max_abs_diff_v']:.3g} V")
+    lines.append(f"  bench_libm.c on both        {'identical' if c['portable_identical'] else 'DIFFER'}")
+    lines += ["", "acceptance"]
+    for name, ok, text in verdicts(f):
+        lines.append(f"  {'ok  ' if ok else 'FAIL'}  {text}")
+    return "\n".join(lines)
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="flexjoint bench",
+        description="Builds the Cortex-M4F firmware (preset cortex-m4f) and the host benchmark (preset release), "
+                    "runs firmware/ports/qemu-mps2/bench.c under QEMU and on the host, and prints flash, RAM, "
+                    "instructions per step, host time per step and the ARM-vs-host comparison, each with the "
+                    "command that produced it.",
+        epilog="Needs arm-none-eabi-gcc, picolibc, qemu-system-arm, cmake, ninja, a host C compiler; valgrind "
+               "for the callgrind figures.")
+    ap.add_argument("--steps", type=int, default=DEFAULT_STEPS,
+                    help=f"controller steps per run (default {DEFAULT_STEPS}, 5 s of the lab scenario)")
+    ap.add_argument("--no-build", action="store_true", help="use the existing builds instead of building first")
+    ap.add_argument("--json", metavar="FILE", help="also write every figure to FILE as JSON")
+    ap.add_argument("--quiet", action="store_true", help="do not echo the commands while they run")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``flexjoint bench``: 0 when every bound holds, 1 when one fails, 2 when a tool or build fails."""
+    args = _parser().parse_args(argv)
+    try:
+        fig = measure(steps=args.steps, build=not args.no_build,
+                      log=(lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True)))
+    except BenchError as err:
+        print(f"flexjoint bench: {err}", file=sys.stderr)
+        return 2
+    print(report(fig))
+    if args.json:
+        Path(args.json).write_text(json.dumps(fig, indent=1) + "\n")
+        print(f"wrote {args.json}")
+    return 0 if all(v["ok"] for v in fig["verdicts"]) else 1  # type: ignore[index, union-attr]
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,355 @@
+/*
+ * bench.c: the controller benchmark, one program for the host and for Cortex-M4F under QEMU.
+ *
+ * It configures one drive with the `lab` scenario's settings (emulator/flexjoint/scenarios/lab.toml:
+ * the paper's law with gains P1, nominal-gain scaling, 1 kHz, 4096-count encoders, 12-bit ADC)
+ * and runs fj_loop_step() on a synthetic sensor sequence made with integer arithmetic only, so
+ * that both machines feed the core the very same bits. It prints, one "key value" per line:
+ *
+ *   config_hash   FNV-1a of every parameter (fj_param_get, float32 bits, index order): equals the
+ *                 hash of the lab scenario's configuration (tests/python/test_bench.py checks)
+ *   u_hash        FNV-1a of the float32 bits of u, every step
+ *   signals_hash  FNV-1a of every fj_signals.h signal, every step
+ *   sig NAME BITS every signal after the last step
+ *   stack_bytes   Cortex-M only: the deepest stack use of the steps (below the loop's own frame)
+ *
+ * and exits 0 only if every step returned FJ_OK. Each fj_loop_step() call is bracketed by calls of
+ * fj_bench_mark(), where the instruction-counting QEMU plugin (tools/qemu-insn-count) opens and
+ * closes a counting window; one empty window (two marks in a row) comes first and measures what
+ * the bracketing itself costs. `flexjoint bench` (emulator/flexjoint/bench.py) runs all of it.
+ *
+ * Arguments are "key=value" words; other words are skipped, since picolibc's semihosting start-up
+ * passes "program-name" first, then QEMU's arg= words (`flexjoint bench` makes fj_bench the first):
+ *   steps=N    steps per run (default 5000, 5 s of the lab run)
+ *   repeat=R   timed runs before the reported one, each from fj_loop_init (default 5)
+ *   time=1     print host_ns_per_step, the best run's processor time per step (clock()); the
+ *              timed runs skip the signal hashing, so they time the step, the input generator
+ *              (about 20 integer operations) and the u hash only
+ *   trace=1    print "trace K U" after every step, u's float32 bits in hex; trace=2 adds every
+ *              signal (how `flexjoint bench` finds where and by how much two machines differ)
+ */
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "fj_loop.h"
+#include "fj_params.h"
+#include "fj_signals.h"
+
+#define BENCH_DEFAULT_STEPS 5000UL
+#define BENCH_MAX_SIGNALS 64U
+#define FNV_OFFSET 2166136261UL
+#define FNV_PRIME 16777619UL
+
+/* The lab scenario's drive settings: what lab.toml sets, and nominal.* from the "lab" plant preset
+ * (emulator/flexjoint/plant.py); everything else keeps fj_config_default(). Enumerations are
+ * their indices in fj_params.c ("euler" = 0, "backward_euler" = 0, "backstepping" = 0). */
+typedef struct {
+    const char *name;
+    float value;
+} bench_setting_t;
+
+static const bench_setting_t lab_settings[] = {
+    {"control.rate_hz", 1000.0F},
+    {"control.law", 0.0F},
+    {"controller.c1", 33.0F},
+    {"controller.c2", 600.0F},
+    {"controller.c3", 620.0F},
+    {"controller.c4", 60.0F},
+    {"controller.c5", 10.0F},
+    {"controller.omega", 270.0F},
+    {"controller.zeta", 0.9F},
+    {"controller.u_N", 12.0F},
+    {"controller.scaling", 1.0F},
+    {"controller.discretisation", 0.0F},
+    {"reference.amplitude", 1.0F},
+    {"reference.omega", 1.0F},
+    {"reference.phase", -1.0F},
+    {"reference.blend_s", 0.0F},
+    {"estimator.omega_link", 1000.0F},
+    {"estimator.omega_motor", 1000.0F},
+    {"estimator.method", 0.0F},
+    {"sensors.encoder_cpr_link", 4096.0F},
+    {"sensors.encoder_cpr_motor", 4096.0F},
+    {"sensors.adc_bits", 12.0F},
+    {"sensors.adc_range_a", 5.0F},
+    {"pid.kp_link", 0.1079F},
+    {"pid.ki_link", 8.024F},
+    {"pid.kd_link", 0.02395F},
+    {"pid.kp_motor", 28.02F},
+    {"pid.kd_motor", 0.2615F},
+    {"pid.kp_current", 0.4534F},
+    {"pid.ki_current", 701.0F},
+    {"pid.i_max", 4.0F},
+    {"nominal.K", 1.5F},
+    {"nominal.J1", 4e-3F},
+    {"nominal.N", 70.0F},
+    {"nominal.Kt", 0.03F},
+    {"nominal.J2", 2e-6F},
+    {"nominal.L", 1e-3F},
+};
+
+/* The counting plugin watches this function's first instruction; it must stay a real call. */
+void fj_bench_mark(void);
+__attribute__((noinline)) void fj_bench_mark(void)
+{
+    __asm__ volatile("" ::: "memory");
+}
+
+static uint32_t fnv_word(uint32_t h, uint32_t w)
+{
+    return (uint32_t)((h ^ w) * FNV_PRIME);
+}
+
+static uint32_t float_bits(float f)
+{
+    uint32_t w;
+    memcpy(&w, &f, sizeof w);
+    return w;
+}
+
+static uint32_t config_hash(const fj_config_t *cfg)
+{
+    uint32_t h = (uint32_t)FNV_OFFSET;
+    for (uint32_t i = 0U; i < fj_param_count(); i++) {
+        float value = 0.0F;
+        (void)fj_param_get(cfg, i, &value);
+        h = fnv_word(h, float_bits(value));
+    }
+    return h;
+}
+
+static int configure(fj_config_t *cfg)
+{
+    fj_config_default(cfg);
+    for (size_t i = 0U; i < sizeof lab_settings / sizeof lab_settings[0]; i++) {
+        uint32_t index = 0U;
+        if ((fj_param_find(lab_settings[i].name, &index) != FJ_OK) ||
+            (fj_param_set(cfg, index, lab_settings[i].value) != FJ_OK)) {
+            printf("error bad setting %s\n", lab_settings[i].name);
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/*
+ * The synthetic sensor sequence: the link swings like the reference sin(t - 1) with 640 counts
+ * (0.98 rad) amplitude from a Minsky integer oscillator (Q16 counts, about 1.007 rad/s); the motor
+ * follows N = 70 times the link plus a twist; the current code moves around mid-scale with the
+ * swing. A xorshift32 adds count jitter to the motor encoder and the ADC.
+ */
+typedef struct {
+    int32_t s;     /**< ~ 640 sin(t - 1), Q16 counts */
+    int32_t c;     /**< ~ 640 cos(t - 1), Q16 counts */
+    uint32_t rng;  /**< xorshift32 state */
+} bench_input_t;
+
+static void input_init(bench_input_t *in)
+{
+    in->s = -35293851; /* round(640 * 65536 * sin(-1)) */
+    in->c = 22661921;  /* round(640 * 65536 * cos(-1)) */
+    in->rng = 0x2545F491UL;
+}
+
+static uint32_t xorshift32(uint32_t *state)
+{
+    uint32_t x = *state;
+    x ^= x << 13;
+    x ^= x >> 17;
+    x ^= x << 5;
+    *state = x;
+    return x;
+}
+
+static fj_sensor_sample_t input_next(bench_input_t *in)
+{
+    fj_sensor_sample_t raw;
+    const int32_t link = in->s / 65536;
+    const int32_t swing_c = in->c / 65536;
+    const uint32_t r = xorshift32(&in->rng);
+    const int32_t motor_jitter = (int32_t)(r & 3U) - 1;          /* -1 .. 2 counts */
+    const int32_t adc_jitter = (int32_t)((r >> 8) & 7U) - 3;     /* -3 .. 4 codes */
+    raw.link_counts = link;
+    raw.motor_counts = 70 * (link + 24 + swing_c / 32) + motor_jitter;
+    raw.current_code = (uint16_t)(2048 + swing_c / 2 + adc_jitter); /* 1725 .. 2372 */
+    /* Minsky's circle: s' = s + e c, c' = c - e s' with e = 66 / 65536 per step. */
+    in->s += (int32_t)(((int64_t)in->c * 66) / 65536);
+    in->c -= (int32_t)(((int64_t)in->s * 66) / 65536);
+    return raw;
+}
+
+typedef struct {
+    uint32_t u_hash;
+    uint32_t signals_hash;
+    uint32_t errors;
+    uint32_t saturated;
+    fj_status_t first_error;
+    uint32_t stack_bytes; /**< Cortex-M only: deepest stack use below run()'s frame */
+} bench_result_t;
+
+#if defined(__arm__)
+/*
+ * Stack use on Cortex-M: before the steps, paint the 4 KiB below run()'s stack pointer; after them,
+ * the lowest word no longer painted marks the deepest call (fj_loop_step, the deepest callee of
+ * the loop, or fj_signals_read). Nothing else runs on this stack: semihosting has no interrupts.
+ */
+#define BENCH_STACK_WINDOW 4096U
+#define BENCH_STACK_PAINT 0xA5A5A5A5UL
+
+static uintptr_t stack_pointer(void)
+{
+    uintptr_t sp;
+    __asm__ volatile("mov %0, sp" : "=r"(sp));
+    return sp;
+}
+
+static void stack_paint(uintptr_t sp)
+{
+    volatile uint32_t *p = (volatile uint32_t *)(sp - BENCH_STACK_WINDOW);
+    for (uint32_t i = 0U; i < (BENCH_STACK_WINDOW - 64U) / 4U; i++) { /* 64 B for this call */
+        p[i] = (uint32_t)BENCH_STACK_PAINT;
+    }
+}
+
+static uint32_t stack_used(uintptr_t sp)
+{
+    const volatile uint32_t *p = (const volatile uint32_t *)(sp - BENCH_STACK_WINDOW);
+    uint32_t i = 0U;
+    while ((i < BENCH_STACK_WINDOW / 4U) && (p[i] == (uint32_t)BENCH_STACK_PAINT)) {
+        i++;
+    }
+    return BENCH_STACK_WINDOW - 4U * i; /* BENCH_STACK_WINDOW: the whole window was used */
+}
+#endif
+
+/* One run of `steps` steps from fj_loop_init(); the loop ends in *loop for the final report.
+ * Without `signals`, signals_hash is not computed (timed runs measure the steps, not the hash). */
+static int run(fj_loop_t *loop, const fj_config_t *cfg, unsigned long steps, int signals_on,
+               int trace, bench_result_t *res)
+{
+    float signals[BENCH_MAX_SIGNALS];
+    const uint32_t n_signals = fj_signal_count();
+    bench_input_t in;
+    memset(res, 0, sizeof *res);
+    res->u_hash = (uint32_t)FNV_OFFSET;
+    res->signals_hash = (uint32_t)FNV_OFFSET;
+    res->first_error = FJ_OK;
+    if ((n_signals > BENCH_MAX_SIGNALS) || (fj_loop_init(loop, cfg) != FJ_OK)) {
+        return 1;
+    }
+    const float u_max = cfg->controller.u_N;
+    input_init(&in);
+#if defined(__arm__)
+    const uintptr_t sp = stack_pointer();
+    if (trace == 0) {
+        stack_paint(sp);
+    }
+#endif
+    fj_bench_mark(); /* the empty window: the cost of the bracketing alone */
+    fj_bench_mark();
+    for (unsigned long k = 0UL; k < steps; k++) {
+        const fj_sensor_sample_t raw = input_next(&in);
+        float u = 0.0F;
+        fj_bench_mark();
+        const fj_status_t st = fj_loop_step(loop, &raw, &u);
+        fj_bench_mark();
+        if (st != FJ_OK) {
+            if (res->errors == 0U) {
+                res->first_error = st;
+            }
+            res->errors++;
+        }
+        if ((u >= u_max) || (u <= -u_max)) {
+            res->saturated++;
+        }
+        res->u_hash = fnv_word(res->u_hash, float_bits(u));
+        if (signals_on != 0) {
+            const uint32_t n = fj_signals_read(loop, signals, n_signals);
+            for (uint32_t i = 0U; i < n; i++) {
+                res->signals_hash = fnv_word(res->signals_hash, float_bits(signals[i]));
+            }
+            if (trace != 0) {
+                printf("trace %lu %08lx", k, (unsigned long)float_bits(u));
+                for (uint32_t i = 0U; (trace > 1) && (i < n); i++) {
+                    printf(" %08lx", (unsigned long)float_bits(signals[i]));
+                }
+                printf("\n");
+            }
+        }
+    }
+#if defined(__arm__)
+    res->stack_bytes = (trace == 0) ? stack_used(sp) : 0U;
+#endif
+    return 0;
+}
+
+static unsigned long arg_value(int argc, char **argv, const char *key, unsigned long fallback)
+{
+    const size_t len = strlen(key);
+    for (int i = 1; i < argc; i++) {
+        if ((strncmp(argv[i], key, len) == 0) && (argv[i][len] == '=')) {
+            return strtoul(argv[i] + len + 1U, NULL, 10);
+        }
+    }
+    return fallback;
+}
+
+int main(int argc, char **argv)
+{
+    static fj_config_t cfg;
+    static fj_loop_t loop;
+    static float signals[BENCH_MAX_SIGNALS];
+    bench_result_t res;
+    const unsigned long steps = arg_value(argc, argv, "steps", BENCH_DEFAULT_STEPS);
+    const unsigned long repeat = arg_value(argc, argv, "repeat", 5UL);
+    const unsigned long timed = arg_value(argc, argv, "time", 0UL);
+    const unsigned long trace = arg_value(argc, argv, "trace", 0UL);
+    double best_s = -1.0;
+
+    if (configure(&cfg) != 0) {
+        return 1;
+    }
+    for (unsigned long r = 0UL; (timed != 0UL) && (r < repeat); r++) {
+        const clock_t t0 = clock();
+        (void)run(&loop, &cfg, steps, 0, 0, &res);
+        const double s = (double)(clock() - t0) / (double)CLOCKS_PER_SEC;
+        best_s = ((best_s < 0.0) || (s < best_s)) ? s : best_s;
+    }
+    /* The reported run, every signal hashed (and traced if asked). */
+    if (run(&loop, &cfg, steps, 1, (trace > 2UL) ? 2 : (int)trace, &res) != 0) {
+        printf("error fj_loop_init: %s\n", fj_status_str(loop.last_status));
+        return 1;
+    }
+    printf("fj_bench scenario=lab steps=%lu\n", steps);
+#ifdef FJ_BENCH_PORTABLE_LIBM
+    printf("libm portable\n"); /* bench_libm.c, linked with --wrap */
+#else
+    printf("libm system\n");
+#endif
+    printf("config_hash 0x%08lx\n", (unsigned long)config_hash(&cfg));
+    printf("sizeof_fj_loop_t %lu\n", (unsigned long)sizeof(fj_loop_t));
+    printf("sizeof_fj_config_t %lu\n", (unsigned long)sizeof(fj_config_t));
+    printf("errors %lu\n", (unsigned long)res.errors);
+    if (res.errors > 0U) {
+        printf("first_error %s\n", fj_status_str(res.first_error));
+    }
+    printf("saturated_steps %lu\n", (unsigned long)res.saturated);
+#if defined(__arm__)
+    if (trace == 0UL) {
+        printf("stack_bytes %lu\n", (unsigned long)res.stack_bytes);
+    }
+#endif
+    printf("u_hash 0x%08lx\n", (unsigned long)res.u_hash);
+    printf("signals_hash 0x%08lx\n", (unsigned long)res.signals_hash);
+    const uint32_t n = fj_signals_read(&loop, signals, BENCH_MAX_SIGNALS);
+    for (uint32_t i = 0U; i < n; i++) {
+        printf("sig %s 0x%08lx\n", fj_signal_info(i)->name, (unsigned long)float_bits(signals[i]));
+    }
+    if (timed != 0UL) {
+        printf("host_ns_per_step %.1f\n", best_s * 1e9 / (double)steps);
+    }
+    return (res.errors == 0U) ? 0 : 1;
+}

@@ -1,0 +1,84 @@
+"""The firmware's budget on Cortex-M4F (issue 7), measured by `flexjoint bench` (flexjoint.bench).
+
+One module-scoped run builds the presets cortex-m4f and release, runs the benchmark under QEMU and
+on the host, and every test checks one acceptance bound on its figures. The tests are skipped only
+when the cross compiler or QEMU is missing; CI installs both.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from flexjoint import bench
+
+_missing = bench.missing_tools()
+pytestmark = pytest.mark.skipif(
+    bool(_missing),
+    reason=f"flexjoint bench needs {' and '.join(_missing)} "
+           "(Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm)")
+
+
+@pytest.fixture(scope="module")
+def figures() -> dict[str, object]:
+    return bench.measure(steps=bench.DEFAULT_STEPS)
+
+
+def test_controller_step_within_2500_instructions(figures) -> None:
+    ctrl = figures["arm"]["controller_step_insns"]
+    assert ctrl["n"] == figures["steps"]
+    assert 500 < ctrl["min"] <= ctrl["mean"] <= ctrl["max"]  # the law really ran
+    assert ctrl["max"] <= bench.BOUNDS["controller_step_insns"], bench.report(figures)
+    # fj_loop_step holds the law: it costs more, by the decoding, estimators and reference
+    assert figures["arm"]["loop_step_insns"]["min"] > ctrl["min"]
+
+
+def test_core_within_16_kib_of_flash(figures) -> None:
+    sizes = figures["sizes"]
+    assert sum(sizes["core_objects_flash_bytes"].values()) == sizes["core_flash_bytes"]
+    assert sizes["core_flash_bytes"] <= bench.BOUNDS["core_flash_bytes"], bench.report(figures)
+
+
+def test_one_drive_within_2_kib_of_ram(figures) -> None:
+    assert figures["sizes"]["core_static_ram_bytes"] == 0  # the caller owns every byte of state
+    loop_bytes = figures["compare"]["sizeof_fj_loop_t"]["arm"]
+    assert loop_bytes + figures["sizes"]["core_static_ram_bytes"] <= bench.BOUNDS["ram_per_drive_bytes"]
+    assert 0 < figures["arm"]["stack_bytes"] < 4096
+
+
+def test_no_double_in_the_core(figures) -> None:
+    assert figures["sizes"]["double_symbols"] == []
+
+
+def test_bench_runs_the_lab_scenario_without_errors(figures) -> None:
+    cmp = figures["compare"]
+    assert cmp["config_hash"]["lab_scenario"] is not None, "the Python package's C core is not built"
+    assert cmp["config_hash"]["arm"] == cmp["config_hash"]["host"] == cmp["config_hash"]["lab_scenario"]
+    assert cmp["errors"] == {"arm": 0, "host": 0}
+    assert set(cmp["exit_status"].values()) == {0}
+
+
+def test_arm_equals_host_bit_for_bit_with_the_same_elementary_functions(figures) -> None:
+    assert figures["compare"]["portable_identical"] is True
+
+
+def test_arm_and_host_c_libraries_agree_within_the_stated_bound(figures) -> None:
+    cmp = figures["compare"]
+    assert cmp["u_max_abs_diff_v"] <= bench.BOUNDS["u_diff_v"], cmp["first_difference"]
+    if not cmp["system_identical"]:
+        assert cmp["first_difference"]["signal"]  # the report names where the two first part
+
+
+def test_every_verdict_holds_and_the_figures_serialise(figures) -> None:
+    failed = [v["text"] for v in figures["verdicts"] if not v["ok"]]
+    assert failed == []
+    assert json.loads(json.dumps(figures))["steps"] == figures["steps"]
+    text = bench.report(figures)
+    assert "cmake --preset cortex-m4f" in text and "qemu-system-arm" in text
+
+
+def test_main_reports_and_exits_zero(capsys: pytest.CaptureFixture[str], figures) -> None:
+    assert bench.main(["--no-build", "--quiet", "--steps", "200"]) == 0  # the builds of the fixture
+    out = capsys.readouterr().out
+    assert "instructions per step on Cortex-M4F" in out and "acceptance" in out
