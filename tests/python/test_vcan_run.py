@@ -1,0 +1,152 @@
+"""tools/vcan-run: a real vcan0 (native, or a booted User-Mode Linux guest here), exit codes,
+separate stdout/stderr, timeout without stray processes, cwd and environment, LCM over udpm."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+TOOL = ROOT / "tools" / "vcan-run"
+
+
+def _native_can() -> bool:
+    try:
+        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
+        return True
+    except (OSError, AttributeError):
+        return False
+
+
+HAVE_BUS = _native_can() or shutil.which("linux") is not None
+pytestmark = [
+    pytest.mark.vcan,
+    pytest.mark.skipif(not HAVE_BUS and not os.environ.get("CI"),
+                       reason="neither native vcan nor User-Mode Linux (apt-get install user-mode-linux)"),
+]
+
+
+def run(*args: str, cwd: Path | None = None, env: dict[str, str] | None = None,
+        timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(TOOL), *args], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=timeout, stdin=subprocess.DEVNULL)
+
+
+def _python_with(module: str) -> str | None:
+    for py in (sys.executable, shutil.which("python3")):
+        if py and subprocess.run([py, "-c", f"import {module}"], capture_output=True).returncode == 0:
+            return py
+    return None
+
+
+def test_help_explains_every_flag() -> None:
+    r = run("--help")
+    assert r.returncode == 0
+    for flag in ("--timeout", "--mem", "--env", "--native", "--uml", "124", "125"):
+        assert flag in r.stdout
+
+
+def test_usage_error_is_a_runner_failure() -> None:
+    r = run("--timeout", "0", "--", "true")
+    assert r.returncode == 125 and "--timeout" in r.stderr
+
+
+@pytest.mark.skipif(_native_can(), reason="this kernel has SocketCAN")
+def test_native_refused_without_socketcan() -> None:
+    r = run("--native", "--", "true")
+    assert r.returncode == 125
+    assert "SocketCAN" in r.stderr
+
+
+def test_candump_sees_cansend() -> None:
+    r = run("--", "sh", "-c", "candump -n 1 vcan0 & sleep 0.3; cansend vcan0 123#DEADBEEF; wait")
+    assert r.returncode == 0, r.stderr
+    assert "123   [4]  DE AD BE EF" in r.stdout
+
+
+def test_python_can_round_trip() -> None:
+    code = ("import can\n"
+            "with can.Bus(interface='socketcan', channel='vcan0') as a, "
+            "can.Bus(interface='socketcan', channel='vcan0') as b:\n"
+            "    a.send(can.Message(arbitration_id=0x321, data=b'\\x01\\x02', is_extended_id=False))\n"
+            "    m = b.recv(5.0)\n"
+            "    print(hex(m.arbitration_id), m.data.hex())\n")
+    r = run("--", sys.executable, "-c", code)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "0x321 0102\n"
+
+
+def test_exit_code_and_separate_ordered_streams() -> None:
+    r = run("--", "sh", "-c", "echo out1; echo err1 >&2; seq 1 100000; echo err2 >&2; exit 7")
+    assert r.returncode == 7
+    assert r.stdout == "out1\n" + "".join(f"{i}\n" for i in range(1, 100001))
+    assert r.stderr == "err1\nerr2\n"  # nothing of the runner's or the guest's console
+
+
+def test_working_directory_and_environment(tmp_path: Path) -> None:
+    work = tmp_path / "dir with space"
+    work.mkdir()
+    env = {**os.environ, "FLEXJOINT_PROBE": "a b'c $HOME", "EXTRA_PROBE": "x",
+           "NOT_PASSED_PROBE": "y"}
+    code = "import os, json; print(json.dumps({'cwd': os.getcwd(), 'env': dict(os.environ)}))"
+    r = run("--env", "EXTRA_PROBE", "--", sys.executable, "-c", code, cwd=work, env=env)
+    assert r.returncode == 0, r.stderr
+    seen = json.loads(r.stdout)
+    assert seen["cwd"] == str(work)
+    assert seen["env"]["FLEXJOINT_PROBE"] == "a b'c $HOME"
+    assert seen["env"]["EXTRA_PROBE"] == "x"
+    assert "NOT_PASSED_PROBE" not in seen["env"]
+    assert seen["env"]["PATH"].startswith(os.environ["PATH"])
+    for name in ("HOME", "VIRTUAL_ENV", "PYTHONPATH"):
+        assert seen["env"].get(name) == os.environ.get(name)
+
+
+def test_timeout_gives_124_and_leaves_no_process(tmp_path: Path) -> None:
+    env = {**os.environ, "TMPDIR": str(tmp_path)}  # the guest's files, hence its command line
+    start = time.monotonic()
+    r = run("--timeout", "5", "--", "sleep", "60", env=env)
+    elapsed = time.monotonic() - start
+    assert r.returncode == 124 and "timed out" in r.stderr
+    assert elapsed < 15
+    stray = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if str(tmp_path).encode() in cmdline.read_bytes():
+                stray.append(cmdline.parent.name)
+        except OSError:
+            pass
+    assert stray == []
+    assert list(tmp_path.iterdir()) == []  # its run directory is gone too
+
+
+def test_lcm_udpm_multicast_on_loopback() -> None:
+    py = _python_with("lcm")
+    if py is None:
+        pytest.skip("no python with the lcm package (pip install lcm)")
+    code = ("import lcm\n"
+            "url = 'udpm://239.255.76.67:7667?ttl=0'\n"
+            "sub, pub = lcm.LCM(url), lcm.LCM(url)\n"
+            "got = []\n"
+            "sub.subscribe('FJ_PROBE', lambda ch, data: got.append(data))\n"
+            "pub.publish('FJ_PROBE', b'hello')\n"
+            "sub.handle_timeout(3000)\n"
+            "print(got)\n")
+    r = run("--", str(py), "-c", code)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "[b'hello']\n"
+
+
+def test_guest_dying_without_status_is_a_runner_failure() -> None:
+    if _native_can():
+        pytest.skip("native mode: no guest to lose")
+    r = run("--", "poweroff", "-f")
+    assert r.returncode == 125
+    assert "without reporting" in r.stderr
