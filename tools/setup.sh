@@ -4,7 +4,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-APT_PACKAGES=(build-essential cmake ninja-build python3-venv python3-dev)
+APT_PACKAGES=(
+  build-essential cmake ninja-build python3-venv python3-dev   # host build, the Python bench
+  gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm     # Cortex-M4F build, tests under QEMU
+  valgrind                                                     # callgrind counts (flexjoint bench)
+  user-mode-linux kmod iproute2 can-utils                      # vcan0 in a UML guest (docs/vcan.md)
+  libglib2.0-0                                                 # lcm's runtime
+)
 
 as_root() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
 

@@ -145,6 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     # Listed for --help; main() hands their arguments on unparsed.
     sub.add_parser("busload", help="worst-case CAN bus load of the frame set (flexjoint busload --help)", add_help=False)
+    sub.add_parser("bench", help="flash, RAM and instructions per step on Cortex-M4F (QEMU), host ns and "
+                   "callgrind per step, ARM vs host results (flexjoint bench --help)", add_help=False)
     sub.add_parser("vcan-run", help="run a command with a vcan0 (native or in a UML guest; flexjoint vcan-run --help)",
                    add_help=False)
     return parser
@@ -156,6 +158,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from . import busload
 
         return busload.main(argv[1:])
+    if argv[:1] == ["bench"]:
+        from . import bench
+
+        return bench.main(argv[1:])
     if argv[:1] == ["vcan-run"]:
         from . import vcan_run
 

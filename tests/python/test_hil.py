@@ -1,0 +1,73 @@
+"""The closed loop over real SocketCAN (issues 4 and 5): fj-drive and the emulator on vcan0.
+
+Where this kernel has no vcan, everything runs inside a User-Mode Linux guest (tools/vcan-run);
+each test boots one (about 2 s).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexjoint import scenario, sim
+
+pytestmark = pytest.mark.vcan
+
+ROOT = Path(__file__).resolve().parents[2]
+SHORT = ["--set", "scenario.duration_s=2", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=2"]
+
+
+def flexjoint(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "flexjoint", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout, env=os.environ | {"PYTHONUNBUFFERED": "1"})
+
+
+def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
+    runs = []
+    for name in ("a", "b"):
+        done = flexjoint("hil", "lab", "--lockstep", "--no-progress", "--out", str(tmp_path / name), *SHORT)
+        assert done.returncode == 0, done.stderr[-3000:]
+        runs.append(tmp_path / name)
+    log_a, log_b = ((r / "candump.log").read_bytes() for r in runs)
+    assert len(log_a.splitlines()) > 4000
+    assert log_a == log_b  # byte-identical frame logs, whatever the machine's speed
+    series = np.load(runs[0] / "timeseries.npz")
+    reference = sim.run(scenario.load("lab", [s for s in SHORT if s != "--set"]), progress=False).series
+    for key in ("truth.q1", "truth.q2", "truth.i", "truth.u_applied"):
+        assert np.array_equal(series[key], reference[key]), key  # the same trajectory, bit for bit
+    summary = json.loads((runs[0] / "summary.json").read_text())
+    assert summary["bounded"] and summary["command_timeouts"] == 0
+    assert summary["frames"]["rejected"] == 0 and summary["frames"]["drive_rejected"] == 0
+    assert 0.0 < summary["bus_load"]["fraction"] < 0.5
+    print(f"lockstep over vcan: {summary['realtime_factor']:.2f}x real time")
+
+
+def test_hil_realtime_runs_and_reports_its_timing(tmp_path: Path) -> None:
+    done = flexjoint("hil", "lab", "--realtime", "--no-progress", "--out", str(tmp_path), *SHORT)
+    assert done.returncode in (0, 1), done.stderr[-3000:]  # 1: ran, but not bounded (reported below)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("p50", "p99", "max"):
+        assert s["latency_us"][key] >= 0 and s["emulator_lateness_us"][key] == s["emulator_lateness_us"][key]
+    assert s["deadline_misses"]["drive"] is not None and s["deadline_misses"]["emulator"] >= 0
+    assert s["mode"] == "realtime" and s["completed"]
+    print(f"realtime over vcan: RMS {s['rms_error_rad']:.4f} rad, drive latency {s['latency_us']}, "
+          f"emulator lateness {s['emulator_lateness_us']}, misses {s['deadline_misses']}, "
+          f"late commands {s['late_commands']}")
+
+
+def test_a_killed_emulator_faults_the_drive_within_5_periods() -> None:
+    done = subprocess.run([str(ROOT / "tools" / "vcan-run"), "--timeout", "120", "--", sys.executable,
+                           str(ROOT / "tests" / "python" / "hil_checks.py"), "killed_emulator"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr[-3000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    print(result)
+    assert result["state_before"] == 2 and result["active_before"]  # ENABLED and driving when it stopped
+    assert result["periods_to_fault"] is not None and 2 <= result["periods_to_fault"] <= 5
+    assert result["voltage_at_fault"] == 0.0
