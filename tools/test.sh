@@ -10,6 +10,11 @@ cmake --preset dev >/dev/null
 cmake --build --preset dev
 ctest --preset dev
 
+echo "== the same C tests on Cortex-M4F under QEMU (ctest, preset cortex-m4f)"
+cmake --preset cortex-m4f >/dev/null
+cmake --build --preset cortex-m4f
+ctest --preset cortex-m4f
+
 echo "== Python tests (pytest)"
 .venv/bin/python -m pip install -q --no-deps --no-build-isolation -e .
 .venv/bin/python -m pytest "$@"
