@@ -33,8 +33,9 @@ def _print_summary(summary: dict[str, object]) -> None:
         ("tracking needs", f"{summary['tracking_needs']['peak_voltage_v']:.3g} V peak on the true arm"),  # type: ignore[index]
         ("bounded", summary["bounded"]),
         ("theta norms", ", ".join(f"{k} {v:.4g}" for k, v in summary["theta_norms"].items())),  # type: ignore[union-attr]
-        ("speed", f"{summary['realtime_factor']:.1f}x real time ({summary['wall_time_s']:.2f} s wall)"),
     ]
+    if "realtime_factor" in summary:  # a run, not a report from a log
+        rows.append(("speed", f"{summary['realtime_factor']:.1f}x real time ({summary['wall_time_s']:.2f} s wall)"))
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"  {key:<{width}}  {value}")
@@ -48,7 +49,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     result = sim.run(scenario, progress=False if args.no_progress else None)
     outputs.write_run(out, scenario, result.series, result.summary)
     _print_summary(result.summary)
-    print(f"  wrote {out}/summary.json, timeseries.npz, scenario.toml and figures")
+    print(f"  wrote {out}/summary.json, timeseries.npz, run.lcm, scenario.toml and figures")
     return EXIT_OK if result.summary["bounded"] else EXIT_FAILED
 
 
@@ -66,11 +67,11 @@ def _bus_run(args: argparse.Namespace, start_drive: bool) -> int:
                                     timeout_s=120.0 + 20.0 * scenario.duration_s)
     out = Path(args.out) if args.out else Path("out") / f"{args.command}-{scenario.name}"
     summary = hil.run(scenario, out, lockstep=args.lockstep, iface=args.can,
-                      progress=False if args.no_progress else None, start_drive=start_drive)
+                      progress=False if args.no_progress else None, start_drive=start_drive, lcm_url=args.lcm)
     _print_summary(summary)
     for key in ("mode", "latency_us", "deadline_misses", "command_timeouts", "late_commands", "bus_load"):
         print(f"  {key:<16} {summary[key]}")
-    print(f"  wrote {out}/summary.json, candump.log, timeseries.npz and figures")
+    print(f"  wrote {out}/summary.json, candump.log, run.lcm, timeseries.npz and figures")
     return EXIT_OK if summary["bounded"] else EXIT_FAILED
 
 
@@ -80,6 +81,46 @@ def cmd_hil(args: argparse.Namespace) -> int:
 
 def cmd_emulate(args: argparse.Namespace) -> int:
     return _bus_run(args, start_drive=False)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from . import report
+
+    summary = report.from_log(Path(args.log), Path(args.out) if args.out else None)
+    _print_summary(summary)
+    print(f"  log: {summary['log_messages']}, missing ticks {summary['missing_ticks']}")
+    return EXIT_OK
+
+
+def cmd_monitor(args: argparse.Namespace) -> int:
+    import time
+
+    from .lcmlog import Monitor
+
+    mon = Monitor(args.url)
+    end = time.monotonic() + args.duration if args.duration else float("inf")
+    tty = sys.stdout.isatty()
+    last_print = 0.0
+    while time.monotonic() < end and (not args.count or mon.received < args.count):
+        mon.spin(0.1)
+        if time.monotonic() - last_print >= 0.2:
+            print(("\r" if tty else "") + mon.line(), end="" if tty else "\n", flush=True)
+            last_print = time.monotonic()
+    print(("\n" if tty else "") + f"received {mon.received} ticks, lost {mon.lost}")
+    return EXIT_OK
+
+
+def cmd_lcm_spy(args: argparse.Namespace) -> int:
+    import os
+
+    from .lcmlog import java_types_jar, lcm_jar
+
+    classpath = f"{lcm_jar()}{os.pathsep}{java_types_jar()}"
+    if args.print_classpath:
+        print(classpath)
+        return EXIT_OK
+    os.execvp("java", ["java", "-cp", classpath, "lcm.spy.Spy", f"--lcm-url={args.url}"])
+    return EXIT_FAILED  # not reached
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -126,7 +167,32 @@ def build_parser() -> argparse.ArgumentParser:
         clock.add_argument("--realtime", dest="lockstep", action="store_false",
                            help="paced by the monotonic clock at the control rate; misses and latency counted")
         p.add_argument("--out", metavar="DIR", help=f"output folder (default: out/{name}-SCENARIO)")
+        p.add_argument("--lcm", metavar="URL", nargs="?", const="udpm://239.255.76.67:7667?ttl=0", default=None,
+                       help="also publish every tick and frame live on LCM (default URL udpm://239.255.76.67:7667?ttl=0; "
+                            "watch with flexjoint monitor or lcm-spy); the run's run.lcm log is written either way")
         p.set_defaults(func=func, argv=None)
+
+    p = sub.add_parser("report", help="the summary and figures of a run from its LCM log alone",
+                       description="Reads an LCM event log (a run's run.lcm, or one recorded by lcm-logger) and computes "
+                                   "the summary.json fields and the paper's figures from it.")
+    p.add_argument("log", help="LCM event log")
+    p.add_argument("--out", metavar="DIR", help="write summary.json and figures there (default: print only)")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("lcm-spy", help="lcm-spy with the flexjoint types decoded (builds their jar once)",
+                       description="Builds the Java jar of protocol/lcm/flexjoint.lcm (lcm-gen -j, javac) and starts "
+                                   "lcm-spy with it on the classpath.")
+    p.add_argument("--url", default="udpm://239.255.76.67:7667?ttl=0", help="LCM URL (default: udpm on loopback, ttl 0)")
+    p.add_argument("--print-classpath", action="store_true", help="only build the jar and print the classpath")
+    p.set_defaults(func=cmd_lcm_spy)
+
+    p = sub.add_parser("monitor", help="live terminal view of a running loop over LCM",
+                       description="Subscribes to FJ_TICK and FJ_HEARTBEAT and shows time, tracking error, voltage, "
+                                   "drive state and lost ticks (from gaps in the tick counter).")
+    p.add_argument("--url", default="udpm://239.255.76.67:7667?ttl=0", help="LCM URL (default: udpm on loopback, ttl 0)")
+    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument("--count", type=int, default=0, help="stop after this many ticks")
+    p.set_defaults(func=cmd_monitor)
 
     p = sub.add_parser("compare", help="the paper's law vs. no saturation compensation, FLS off and a cascaded PID",
                        description="Runs SCENARIO four times (the paper's law; lambda off; FLS off; the cascaded PID "

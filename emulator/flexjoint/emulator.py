@@ -45,18 +45,23 @@ class EmulatorError(RuntimeError):
 
 
 class FrameLog:
-    """All frames seen by the emulator, in candump log format (``candump -L``):
-    ``(seconds.micro) IFACE ID#DATA``, one per line, in the order they were sent or received."""
+    """All frames seen by the emulator, in order: ``(t, can_id, data, tx)``. ``lines`` gives them in
+    candump log format (``candump -L``): ``(seconds.micro) IFACE ID#DATA``."""
 
     def __init__(self, iface: str) -> None:
         self.iface = iface
-        self.lines: list[str] = []
+        self.frames: list[tuple[float, int, bytes, bool]] = []
 
-    def add(self, t: float, can_id: int, data: bytes) -> None:
-        self.lines.append(f"({t:017.6f}) {self.iface} {can_id:03X}#{data.hex().upper()}")
+    def add(self, t: float, can_id: int, data: bytes, tx: bool) -> None:
+        self.frames.append((t, can_id, data, tx))
+
+    @property
+    def lines(self) -> list[str]:
+        return [f"({t:017.6f}) {self.iface} {i:03X}#{d.hex().upper()}" for t, i, d, _ in self.frames]
 
     def write(self, path: Path) -> None:
-        path.write_text("\n".join(self.lines) + ("\n" if self.lines else ""))
+        lines = self.lines
+        path.write_text("\n".join(lines) + ("\n" if lines else ""))
 
 
 @dataclass
@@ -89,7 +94,7 @@ class Emulator:
 
     def __init__(self, scenario: Scenario, bus: Any, iface: str = "vcan0", lockstep: bool = True,
                  command_timeout_s: float = 1.0, max_consecutive_timeouts: int = 5,
-                 faults: FaultInjector | None = None) -> None:
+                 faults: FaultInjector | None = None, publisher: Any = None) -> None:
         self.scenario = scenario
         self.bus = bus
         self.lockstep = lockstep
@@ -99,6 +104,7 @@ class Emulator:
         self.log = FrameLog(iface)
         self.counters = Counters()
         self.faults = faults if faults is not None else FaultInjector.from_scenario(scenario)
+        self.publisher = publisher  # lcmlog.Publisher: live ticks and frames for monitors
         self.command_timeout_s = command_timeout_s
         self.max_consecutive_timeouts = max_consecutive_timeouts
         self.plant = Plant(scenario.plant_params(), x0=scenario["plant.x0"],  # type: ignore[arg-type]
@@ -128,7 +134,9 @@ class Emulator:
         import can  # noqa: PLC0415
 
         self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
-        self.log.add(self._now(), can_id, data)
+        self.log.add(self._now(), can_id, data, True)
+        if self.publisher is not None:
+            self.publisher.frame(self._now(), can_id, data, True)
         self.counters.frames_sent += 1
 
     def _has_pending(self) -> bool:
@@ -143,7 +151,9 @@ class Emulator:
         if msg is None:
             return None
         self.counters.frames_received += 1
-        self.log.add(self._now(), msg.arbitration_id, bytes(msg.data))
+        self.log.add(self._now(), msg.arbitration_id, bytes(msg.data), False)
+        if self.publisher is not None:
+            self.publisher.frame(self._now(), msg.arbitration_id, bytes(msg.data), False)
         got = self.receiver.receive_message(msg)
         if got.frame is None:
             reason = got.status.name if got.result == proto.ErrorCode.E2E else got.result.name
@@ -202,40 +212,48 @@ class Emulator:
         consecutive_timeouts = 0
         u = 0.0
         t_start = time.monotonic()
+        self.interrupted = False
         with tqdm(total=n, desc=f"{'lockstep' if self.lockstep else 'realtime'} {self.scenario.name}",
                   unit="step", unit_scale=True, disable=None if progress is None else not progress,
                   mininterval=0.5, leave=False) as bar:
-            for k in range(n):
-                deadline = t_start + k * self.Ts
-                if not self.lockstep:
-                    late = self._wait_until(deadline)
-                    if late > self.Ts:  # overrun: re-anchor the schedule instead of bursting
-                        t_start += late
-                        deadline += late
-                self._clock = k * self.Ts
-                truth[k] = self.plant.state
-                self._send_sensors(k)
-                if self.lockstep:
-                    got = self._await_command(k)
-                    if got is None:
-                        consecutive_timeouts += 1
-                        self.counters.command_timeouts += 1
-                        u = 0.0  # the power stage's own watchdog: no command, no voltage
+            try:
+                for k in range(n):
+                    deadline = t_start + k * self.Ts
+                    if not self.lockstep:
+                        late = self._wait_until(deadline)
+                        if late > self.Ts:  # overrun: re-anchor the schedule instead of bursting
+                            t_start += late
+                            deadline += late
+                    self._clock = k * self.Ts
+                    truth[k] = self.plant.state
+                    self._send_sensors(k)
+                    if self.lockstep:
+                        got = self._await_command(k)
+                        if got is None:
+                            consecutive_timeouts += 1
+                            self.counters.command_timeouts += 1
+                            u = 0.0  # the power stage's own watchdog: no command, no voltage
+                        else:
+                            consecutive_timeouts = 0
+                            u = got
+                        applied[k] = self.actuator.apply(u)
+                        self.plant.advance(applied[k], self.Ts)
                     else:
-                        consecutive_timeouts = 0
-                        u = got
-                    applied[k] = self.actuator.apply(u)
-                    self.plant.advance(applied[k], self.Ts)
-                else:
-                    u, applied[k] = self._realtime_period(k, deadline, u)
-                commanded[k] = u
-                status[k] = 1 if (self.drive_state == 3 or consecutive_timeouts > 0) else 0
-                theta[k] = (self.theta[2], self.theta[4], self.theta[5])
-                steps = k + 1
-                if consecutive_timeouts >= self.max_consecutive_timeouts:
-                    break
-                if k % 1000 == 999:
-                    bar.update(1000)
+                        u, applied[k] = self._realtime_period(k, deadline, u)
+                    commanded[k] = u
+                    status[k] = 1 if (self.drive_state == 3 or consecutive_timeouts > 0) else 0
+                    theta[k] = (self.theta[2], self.theta[4], self.theta[5])
+                    if self.publisher is not None:
+                        t_k = k * self.Ts
+                        self.publisher.tick(k, t_k, float(reference(self.scenario, np.array(t_k))), tuple(truth[k]),
+                                            u, applied[k], tuple(theta[k]), self.drive_state, int(status[k]))
+                    steps = k + 1
+                    if consecutive_timeouts >= self.max_consecutive_timeouts:
+                        break
+                    if k % 1000 == 999:
+                        bar.update(1000)
+            except KeyboardInterrupt:  # Ctrl-C: keep what ran; outputs and the LCM log are written
+                self.interrupted = True
         s: dict[str, np.ndarray] = {"t": np.arange(steps) * self.Ts}
         for j, name in enumerate(TRUTH_NAMES):
             s[f"truth.{name}"] = truth[:steps, j]

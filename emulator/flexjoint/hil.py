@@ -72,17 +72,14 @@ def reexec_with_vcan(argv: list[str], timeout_s: float) -> int:
     return vcan_run.main(["--timeout", f"{timeout_s:g}", "--", sys.executable, "-m", "flexjoint", *argv])
 
 
-def bus_load(log_lines: list[str], duration_s: float) -> dict[str, float]:
+def bus_load(frames: list[tuple[float, int, bytes, bool]], duration_s: float) -> dict[str, float]:
     """Bits on the wire (with the stuff bits of each frame) over the run, as a share of 1 Mbit/s."""
-    bits = 0
-    for line in log_lines:
-        ident, _, data = line.split()[-1].partition("#")
-        bits += frame_bits_exact(int(ident, 16), bytes.fromhex(data))
+    bits = sum(frame_bits_exact(can_id, data) for _, can_id, data, _ in frames)
     return {"bits": bits, "bitrate": BITRATE, "fraction": bits / duration_s / BITRATE if duration_s > 0 else 0.0}
 
 
 def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
-        progress: bool | None = None, start_drive: bool = True) -> dict[str, object]:
+        progress: bool | None = None, start_drive: bool = True, lcm_url: str | None = None) -> dict[str, object]:
     """One closed-loop run over CAN; with ``start_drive`` False the drive is already on the bus
     (``flexjoint emulate``: a flashed board, or an fj-drive started by hand)."""
     import can
@@ -100,7 +97,12 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
                                           "--lockstep" if lockstep else "--realtime", "--stats", str(stats_path)],
                                          stdout=log_file, stderr=subprocess.STDOUT)
         bus = can.Bus(interface="socketcan", channel=iface)
-        emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep)
+        publisher = None
+        if lcm_url:
+            from .lcmlog import Publisher  # noqa: PLC0415
+
+            publisher = Publisher(lcm_url)
+        emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher)
         wall = 0.0
         try:
             if drive is not None:
@@ -131,7 +133,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         "deadline_misses": {"drive": drive_stats.get("deadline_misses"), "emulator": report["emulator_deadline_misses"]},
         "frames": report["frames"] | {"drive_rx": drive_stats.get("frames_rx"), "drive_tx": drive_stats.get("frames_tx"),
                                       "drive_rejected": drive_stats.get("frames_rejected")},
-        "bus_load": bus_load(emulator.log.lines, float(series["t"][-1] + emulator.Ts) if len(series["t"]) else 0.0),
+        "bus_load": bus_load(emulator.log.frames, float(series["t"][-1] + emulator.Ts) if len(series["t"]) else 0.0),
         "command_timeouts": report["command_timeouts"],
         "late_commands": report["late_commands"],
         "stale_commands": report["stale_commands"],
@@ -140,6 +142,8 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         "drive_final_state": report["drive_state"],
         "drive_errors_bits": report["drive_errors"],
         "faults_injected": len(report["faults_injected"]),  # type: ignore[arg-type]
+        "lcm_published": publisher.sent if publisher is not None else 0,
+        "interrupted": emulator.interrupted,
         "drive_stats": drive_stats,
     })
 
@@ -148,5 +152,6 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         (folder / "fj-drive.log").write_text(drive_output)
         outputs.write_json(folder / "faults.json", {"injected": report["faults_injected"]})
 
-    outputs.write_run(out_dir, scenario, series, summary, extra=extra)
+    outputs.write_run(out_dir, scenario, series, summary, extra=extra, frames=emulator.log.frames,
+                      faults=report["faults_injected"])  # type: ignore[arg-type]
     return summary

@@ -1,7 +1,8 @@
 """What a run leaves in its output folder (documented in docs/outputs.md).
 
 ``summary.json``, ``timeseries.npz`` (every series of the run, float arrays keyed by name,
-``t`` in seconds), ``scenario.toml`` (the complete, resolved scenario, rerunnable as it is) and the
+``t`` in seconds), ``scenario.toml`` (the complete, resolved scenario, rerunnable as it is),
+``run.lcm`` (an LCM event log of the run: lcm-logplayer, lcm-spy, ``flexjoint report``) and the
 figures of the paper's Figs. 4-10. A folder is written in full or not at all: everything goes to a
 temporary sibling folder first, which then replaces the target.
 """
@@ -65,14 +66,20 @@ def _toml_value(value: object) -> str:
 
 
 def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], summary: dict[str, object],
-              extra: Callable[[Path], None] | None = None) -> None:
+              extra: Callable[[Path], None] | None = None,
+              frames: list[tuple[float, int, bytes, bool]] | None = None,
+              faults: list[dict[str, object]] | None = None) -> None:
     """Writes a run's folder atomically (see the module docstring)."""
+    from . import lcmlog
+
     out_dir = out_dir.resolve()
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
     try:
         np.savez(tmp / "timeseries.npz", **series)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario))
+        summary = dict(summary, lcm_log=lcmlog.write_log(tmp / "run.lcm", scenario.name, scenario_toml(scenario),
+                                                         series, frames, faults))
         figures = plot_run(tmp, series, summary)
         summary = dict(summary, figures=figures)
         if extra is not None:

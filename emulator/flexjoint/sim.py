@@ -56,22 +56,26 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
 
     wall0 = time.perf_counter()
     steps = 0
+    interrupted = False
     with tqdm(total=n, desc=f"sim {scenario.name}", unit="step", unit_scale=True, disable=None if progress is None else not progress,
               mininterval=0.5, leave=False) as bar:
-        for k in range(n):
-            x = plant.state
-            raw = sensors.sample(x)
-            u = loop.step(raw.link_counts, raw.motor_counts, raw.current_code)
-            status[k] = loop.status
-            drive[k] = loop.signals()
-            truth[k] = x
-            applied[k] = actuator.apply(voltage_on_wire(u))
-            steps = k + 1
-            if loop.status != 0:
-                break  # a drive fault: the output is 0 V and the run ends here
-            plant.advance(applied[k], Ts)
-            if k % 1000 == 999:
-                bar.update(1000)
+        try:
+            for k in range(n):
+                x = plant.state
+                raw = sensors.sample(x)
+                u = loop.step(raw.link_counts, raw.motor_counts, raw.current_code)
+                status[k] = loop.status
+                drive[k] = loop.signals()
+                truth[k] = x
+                applied[k] = actuator.apply(voltage_on_wire(u))
+                steps = k + 1
+                if loop.status != 0:
+                    break  # a drive fault: the output is 0 V and the run ends here
+                plant.advance(applied[k], Ts)
+                if k % 1000 == 999:
+                    bar.update(1000)
+        except KeyboardInterrupt:  # Ctrl-C: keep what ran; the outputs (and the LCM log) are written
+            interrupted = True
     wall = time.perf_counter() - wall0
 
     series: dict[str, np.ndarray] = {"t": np.arange(steps) * Ts}
@@ -83,6 +87,7 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
     series["drive.status"] = status[:steps]
     result = SimResult(scenario, series)
     result.summary = summarize(scenario, series, wall_s=wall, saturated_fraction=actuator.saturated_fraction)
+    result.summary["interrupted"] = interrupted
     return result
 
 

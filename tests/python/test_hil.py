@@ -46,6 +46,14 @@ def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
     assert summary["frames"]["rejected"] == 0 and summary["frames"]["drive_rejected"] == 0
     assert 0.0 < summary["bus_load"]["fraction"] < 0.5
     print(f"lockstep over vcan: {summary['realtime_factor']:.2f}x real time")
+    # The run's LCM log alone gives the same summary (issue 6), with every frame and Heartbeat in it.
+    from flexjoint import report
+    again = json.loads(json.dumps(report.from_log(runs[0] / "run.lcm")))
+    for key in ("rms_error_rad", "max_error_rad", "saturated_fraction", "max_abs_voltage_v", "bounded", "theta_norms"):
+        assert again[key] == summary[key], key
+    assert again["missing_ticks"] == 0
+    assert again["log_messages"]["FJ_CAN"] == len(log_a.splitlines())
+    assert again["log_messages"]["FJ_HEARTBEAT"] >= 20  # 10 Hz over 2 s
 
 
 def test_hil_realtime_runs_and_reports_its_timing(tmp_path: Path) -> None:

@@ -1,0 +1,34 @@
+"""``flexjoint report``: a run's summary and figures computed from its LCM event log alone."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import lcmlog, outputs, scenario
+from .sim import summarize
+
+
+def from_log(log: Path, out_dir: Path | None = None) -> dict[str, object]:
+    name, toml_text, series, counts = lcmlog.read_log(log)
+    if not toml_text:
+        raise scenario.ScenarioError(f"{log}: no {lcmlog.CH_SCENARIO} message: not a flexjoint run log")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "scenario.toml"
+        path.write_text(toml_text)
+        sc = dataclasses.replace(scenario.load(str(path)), name=name)
+    supply = float(sc["actuator.supply_v"])  # type: ignore[arg-type]
+    applied = series["truth.u_applied"]
+    saturated = float(np.mean(np.abs(applied) >= supply)) if len(applied) else 0.0
+    summary = summarize(sc, series, wall_s=math.nan, saturated_fraction=saturated)
+    summary.pop("wall_time_s")
+    summary.pop("realtime_factor")
+    summary["log_messages"] = counts
+    summary["missing_ticks"] = lcmlog.gaps(series["step"])
+    if out_dir is not None:
+        outputs.write_run(out_dir, sc, series, summary)
+    return summary
