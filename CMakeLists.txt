@@ -25,6 +25,9 @@ endif()
 if(FJ_BUILD_PYTHON_LIB AND NOT CMAKE_CROSSCOMPILING)
   add_subdirectory(firmware/ports/python)
 endif()
+if(NOT CMAKE_CROSSCOMPILING AND FJ_PYTHON)
+  add_subdirectory(protocol/lcm)
+endif()
 
 # The QEMU Cortex-M4F target (cross builds) and its benchmark, which host builds compile too.
 add_subdirectory(firmware/ports/qemu-mps2)

@@ -51,6 +51,16 @@ def test_java_types_build_and_decode_what_python_encodes(tmp_path: Path) -> None
     assert done.stdout.split() == ["42", "0.25", "0.5", "1.5", "2"]
 
 
+def test_python_decodes_what_the_generated_c_types_encode(tmp_path: Path) -> None:
+    """C, Python and Java all come from one .lcm file; here C encodes (tests/c/lcm) and Python decodes."""
+    exe = ROOT / "build" / "dev" / "tests" / "c" / "lcm" / "test_lcm_types"
+    for cmd in (["cmake", "--preset", "dev"], ["cmake", "--build", "--preset", "dev", "--target", "test_lcm_types"]):
+        subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+    subprocess.run([str(exe), str(tmp_path / "tick.bin")], check=True, capture_output=True)
+    m = lcmlog.types().tick_t.decode((tmp_path / "tick.bin").read_bytes())
+    assert (m.step, m.t, m.x_true[0], m.u_applied, m.drive_state, m.latency_us) == (42, 0.25, 0.5, 1.5, 2, 61.0)
+
+
 def test_cli_rejects_a_log_that_is_not_a_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     log = lcm.EventLog(str(tmp_path / "other.lcm"), "w", overwrite=True)
     log.write_event(0, "OTHER", b"x")
