@@ -31,6 +31,7 @@ endif()
 
 # The QEMU Cortex-M4F target (cross builds) and its benchmark, which host builds compile too.
 add_subdirectory(firmware/ports/qemu-mps2)
+add_subdirectory(firmware/ports/stm32g4)
 
 # On a cross build the tests run under QEMU (tests/c/cross.cmake).
 if(FJ_BUILD_TESTS)

@@ -410,6 +410,15 @@ size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
     return n;
 }
 
+void fj_drive_set_sample(fj_drive_t *drive, const fj_sensor_sample_t *sample)
+{
+    if ((drive != NULL) && (sample != NULL)) {
+        drive->sensor = *sample;
+        drive->sensor_new = true;
+        drive->sensor_e2e_failed = false;
+    }
+}
+
 void fj_drive_fault(fj_drive_t *drive, uint16_t bits)
 {
     if ((drive != NULL) && (bits != 0U)) {

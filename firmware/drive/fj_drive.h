@@ -106,6 +106,14 @@ size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap);
  */
 size_t fj_drive_poll(fj_drive_t *drive, fj_can_frame_t *out, size_t cap);
 
+/** Hands the drive one sample of the port's own sensors for the next fj_drive_tick() (drive mode on
+ *  a board: encoders and ADC on the MCU): the same effect as an accepted Sensor frame with these
+ *  readings (new data for the watchdog), used as given (already multi-turn, no unwrapping); the
+ *  E2E state and sensor_counter are unchanged. NULL arguments are ignored. A port using it ignores
+ *  Sensor frames from the bus. */
+void fj_drive_set_sample(fj_drive_t *drive, const fj_sensor_sample_t *sample);
+#define FJ_HAVE_DRIVE_SET_SAMPLE 1
+
 /** A fault only the port can see (FJ_PROTO_FAULT_SYNC_TIMEOUT, _DEADLINE, _CAN_TX, ...): latched
  *  like the drive's own, 0 V at once. bits = 0 is ignored. */
 void fj_drive_fault(fj_drive_t *drive, uint16_t bits);

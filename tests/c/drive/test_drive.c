@@ -751,6 +751,28 @@ static void test_watchdog_arms_at_the_first_sample(void)
     FJ_CHECK(drive.state == FJ_STATE_FAULT); /* armed now */
 }
 
+static void test_board_samples_drive_the_loop(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    enable();
+    const fj_sensor_sample_t sample = {20, 1400, 2048U}; /* multi-turn counts, as a board reads them */
+    for (int k = 0; k < 10; k++) {
+        fj_drive_set_sample(&drive, &sample);
+        tick();
+    }
+    FJ_CHECK(drive.loop.k == 10U); /* every sample ran one period of the law */
+    FJ_CHECK(drive.sensor.motor_counts == 1400);
+    FJ_CHECK(fabsf(fj_drive_voltage(&drive)) > 0.0F);
+    FJ_CHECK(drive.rx.count[FJ_PROTO_OK] == 2U); /* only the two state requests came over the bus */
+    fj_drive_set_sample(NULL, &sample);
+    fj_drive_set_sample(&drive, NULL);
+    for (uint32_t k = 0U; k < cfg.drive.sensor_timeout_periods; k++) {
+        tick(); /* samples stop: the same watchdog */
+    }
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+}
+
 int main(void)
 {
     FJ_RUN(test_init_rejects_an_invalid_configuration);
@@ -777,5 +799,6 @@ int main(void)
     FJ_RUN(test_timing_pages_and_shutdown);
     FJ_RUN(test_poll_answers_between_periods);
     FJ_RUN(test_watchdog_arms_at_the_first_sample);
+    FJ_RUN(test_board_samples_drive_the_loop);
     return fj_test_finish();
 }

@@ -1,0 +1,294 @@
+/*
+ * fj-drive-stm32g4: the flexjoint drive on an STM32G474 (NUCLEO-G474RE and a CAN transceiver).
+ *
+ * Like firmware/ports/linux/fj_drive_main.c, this file is only the drive's HAL: FDCAN1 instead
+ * of a SocketCAN socket, SysTick and TIM6 instead of the monotonic clock. The state machine, the
+ * watchdog, the parameter service and the law are firmware/drive and firmware/core, unchanged.
+ *
+ * Two sensor sources, chosen when building (FJ_STM32G4_DRIVE_MODE; CMake builds both images):
+ *
+ *   HIL mode (0: fj-drive-stm32g4.elf): sensors and voltage over CAN, exactly as fj-drive. Sensor
+ *     frames come from the plant emulator (`flexjoint emulate SCENARIO --can can0`), VoltageCmd
+ *     goes back; nothing drives a motor. The loop is clocked as fj-drive clocks it:
+ *       - realtime (fj-drive --realtime): a period runs as soon as a new Sensor frame is received,
+ *         and TIM6 runs one 1.5 periods after the last one if none comes (then every period), so
+ *         a silent bus still ticks and trips the drive's watchdog;
+ *       - lockstep (fj-drive --lockstep), chosen by the bus: once Sync frames arrive, one period
+ *         per Sync frame and none from TIM6; no Sync for FJ_G4_SYNC_TIMEOUT_MS ends it (while
+ *         ENABLED with the SYNC_TIMEOUT fault, as fj-drive's --sync-timeout). The first Sync of a
+ *         lockstep run comes right after a Sensor frame that already ran a realtime period, so
+ *         that step is answered twice; the emulator counts the first answer as stale.
+ *
+ *   drive mode (1: fj-drive-stm32g4-drive.elf): the board's own sensors and power stage. TIM6
+ *     runs every period: encoders (TIM2, TIM3) and the current ADC are sampled, the drive runs
+ *     its period, and fj_drive_voltage() goes to the PWM (TIM1), which is switched off unless the
+ *     drive is ENABLED. CAN still carries the state machine, parameters and telemetry; Sensor
+ *     frames from the bus are ignored. The samples reach the drive through
+ *     fj_drive_set_sample() where firmware/drive provides it (FJ_HAVE_DRIVE_SET_SAMPLE), else as
+ *     Sensor frames from this node to itself through the protocol codec (E2E, 20-bit counts).
+ *
+ * Every handler that touches the drive runs at one priority (fj_g4_board.h); main() sleeps.
+ */
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "fj_drive.h"
+#include "fj_params.h"
+
+#include "fj_g4_board.h"
+#include "fj_g4_can.h"
+#include "fj_g4_config.h"
+#include "fj_g4_regs.h"
+
+#ifndef FJ_STM32G4_DRIVE_MODE
+#define FJ_STM32G4_DRIVE_MODE 0
+#endif
+
+#define FJ_G4_SYNC_TIMEOUT_MS 2000U
+
+typedef struct {
+    uint32_t period_us;      /* 1 / control.rate_hz */
+    uint32_t last_tick_us;
+    bool ticked;
+    bool lockstep;           /* HIL: Sync frames clock the loop */
+    uint32_t last_sync_ms;
+    uint32_t lateness_max_us; /* timer-driven periods: interrupt entry after the period's end */
+    uint32_t deadline_misses;
+#if FJ_STM32G4_DRIVE_MODE && !defined(FJ_HAVE_DRIVE_SET_SAMPLE)
+    fj_proto_tx_t loopback;  /* the board's samples as Sensor frames to this very node */
+#endif
+} port_t;
+
+static fj_drive_t drive; /* about 3 KiB, in .bss */
+static port_t port;
+
+static uint16_t saturate_u16(uint32_t v) { return (v > 65535U) ? 65535U : (uint16_t)v; }
+
+static uint32_t period_of(const fj_config_t *cfg) { return (uint32_t)(1.0e6F / cfg->rate_hz + 0.5F); }
+
+/* TIM6: every period in drive mode; in HIL mode a fallback up to 1.5 periods long. */
+static void timer_program(void)
+{
+    port.period_us = period_of(&drive.cfg);
+    const uint32_t longest = FJ_STM32G4_DRIVE_MODE ? port.period_us : port.period_us + port.period_us / 2U;
+    fj_g4_timer_init(longest);
+}
+
+static void send_frames(const fj_can_frame_t *frames, size_t n)
+{
+    for (size_t i = 0U; i < n; i++) {
+        if (!fj_g4_can_send(&frames[i]) && (drive.state == FJ_STATE_ENABLED)) {
+            fj_drive_fault(&drive, FJ_PROTO_FAULT_CAN_TX); /* the bus cannot take our frames */
+        }
+    }
+}
+
+static void send_due_frames(void)
+{
+    fj_can_frame_t out[FJ_DRIVE_MAX_TX];
+    send_frames(out, fj_drive_poll(&drive, out, FJ_DRIVE_MAX_TX));
+}
+
+static void show_state(void)
+{
+    const uint32_t ms = fj_g4_millis();
+    switch (drive.state) {
+    case FJ_STATE_ENABLED: fj_g4_led_set(true); break;
+    case FJ_STATE_FAULT: fj_g4_led_set(((ms / 125U) & 1U) != 0U); break;
+    case FJ_STATE_DISABLED:
+    case FJ_STATE_READY: fj_g4_led_set(((ms / 500U) & 1U) != 0U); break;
+    }
+}
+
+#if FJ_STM32G4_DRIVE_MODE
+static void feed_board_sample(void)
+{
+    fj_sensor_sample_t s;
+    fj_g4_encoders_read(&s.link_counts, &s.motor_counts);
+    s.current_code = fj_g4_adc_read();
+#ifdef FJ_HAVE_DRIVE_SET_SAMPLE
+    fj_drive_set_sample(&drive, &s);
+#else
+    fj_proto_msg_t msg;
+    memset(&msg, 0, sizeof msg);
+    msg.node = port.loopback.node;
+    msg.cmd = FJ_CMD_SENSOR;
+    msg.u.sensor.current_code = s.current_code;
+    msg.u.sensor.link_counts = s.link_counts;
+    msg.u.sensor.motor_counts = s.motor_counts;
+    fj_can_frame_t frame;
+    if (fj_proto_tx_encode(&port.loopback, &msg, &frame) == FJ_PROTO_OK) {
+        fj_drive_receive(&drive, &frame);
+    } /* else (an ADC code beyond 12 bits): no new sample, and the drive's watchdog decides */
+#endif
+}
+#endif
+
+/* One control period. sensor_rx_us: when the Sensor frame it answers arrived (0: no such frame). */
+static void control_period(uint32_t sensor_rx_us)
+{
+    const uint32_t t0 = fj_g4_micros();
+#if FJ_STM32G4_DRIVE_MODE
+    feed_board_sample();
+#endif
+    fj_can_frame_t out[FJ_DRIVE_MAX_TX];
+    const size_t n = fj_drive_tick(&drive, out, FJ_DRIVE_MAX_TX);
+#if FJ_STM32G4_DRIVE_MODE
+    fj_g4_pwm_apply(fj_drive_voltage(&drive), FJ_STM32G4_VBUS_V, drive.state == FJ_STATE_ENABLED);
+#endif
+    send_frames(out, n);
+    const uint32_t t1 = fj_g4_micros();
+    if (!port.lockstep) { /* as fj-drive: no wall-clock telemetry when the emulator owns time */
+        fj_drive_timing_t timing;
+        timing.period_us = port.ticked ? saturate_u16(t0 - port.last_tick_us) : 0U;
+        timing.compute_us = saturate_u16(t1 - t0);
+        timing.latency_us = (sensor_rx_us != 0U) ? saturate_u16(t1 - sensor_rx_us) : 0U;
+        timing.jitter_us = saturate_u16(port.lateness_max_us);
+        timing.deadline_misses = port.deadline_misses;
+        fj_drive_set_timing(&drive, &timing);
+    }
+    port.last_tick_us = t0;
+    port.ticked = true;
+    show_state();
+    if ((drive.state != FJ_STATE_ENABLED) && (period_of(&drive.cfg) != port.period_us)) {
+        timer_program(); /* control.rate_hz was written over CAN (refused while ENABLED) */
+    }
+}
+
+static void note_lateness(uint32_t late_us)
+{
+    port.lateness_max_us = (late_us > port.lateness_max_us) ? late_us : port.lateness_max_us;
+    if (late_us > port.period_us) {
+        port.deadline_misses += late_us / port.period_us;
+    }
+}
+
+void fj_g4_isr_fdcan1_it0(void)
+{
+    const uint32_t bus_off_before = fj_g4_can_stats()->bus_off;
+    (void)fj_g4_can_service();
+    if ((fj_g4_can_stats()->bus_off != bus_off_before) && (drive.state == FJ_STATE_ENABLED)) {
+        fj_drive_fault(&drive, FJ_PROTO_FAULT_CAN_TX);
+    }
+    bool sensor = false;
+    bool sync = false;
+    uint32_t sensor_rx_us = 0U;
+    fj_can_frame_t frame;
+    while (fj_g4_can_receive(&frame)) {
+        const uint32_t cmd = frame.id & FJ_PROTO_CMD_MASK;
+        if (FJ_STM32G4_DRIVE_MODE && (cmd == (uint32_t)FJ_CMD_SENSOR)) {
+            continue; /* drive mode: the board's own sensors are the only ones */
+        }
+        const uint32_t accepted_before = drive.rx.count[FJ_PROTO_OK];
+        const bool sensor_new_before = drive.sensor_new;
+        fj_drive_receive(&drive, &frame);
+        const bool accepted = drive.rx.count[FJ_PROTO_OK] != accepted_before;
+        if (accepted && (cmd == (uint32_t)FJ_CMD_SENSOR) && !sensor_new_before) {
+            sensor = true;
+            sensor_rx_us = fj_g4_micros();
+        }
+        sync = sync || (accepted && (cmd == (uint32_t)FJ_CMD_SYNC));
+    }
+    send_due_frames(); /* answers due between periods (Heartbeat, ParamResponse) */
+    if (!FJ_STM32G4_DRIVE_MODE) {
+        if (sync) { /* the emulator's step: its Sensor frame came just before */
+            port.lockstep = true;
+            port.last_sync_ms = fj_g4_millis();
+            control_period((sensor || drive.sensor_new) ? fj_g4_micros() : 0U);
+        } else if (sensor && !port.lockstep) {
+            control_period(sensor_rx_us);
+            fj_g4_timer_restart(port.period_us + port.period_us / 2U);
+        }
+    }
+    fj_g4_can_pump(); /* a finished transmission (TC) frees a Tx FIFO element */
+}
+
+void fj_g4_isr_tim6_dac(void)
+{
+    const uint32_t late_us = fj_g4_timer_elapsed_us();
+    if (!fj_g4_timer_ack()) {
+        return; /* the DAC's underrun shares this vector; no DAC is used */
+    }
+    if (FJ_STM32G4_DRIVE_MODE) {
+        note_lateness(late_us);
+        control_period(0U);
+        if (fj_g4_timer_ack()) {
+            port.deadline_misses++; /* the period took longer than a period: that one is skipped */
+        }
+        return;
+    }
+    if (port.lockstep) { /* time is the emulator's; only watch that it keeps coming */
+        if ((fj_g4_millis() - port.last_sync_ms) > FJ_G4_SYNC_TIMEOUT_MS) {
+            port.lockstep = false;
+            if (drive.state == FJ_STATE_ENABLED) {
+                fj_drive_fault(&drive, FJ_PROTO_FAULT_SYNC_TIMEOUT);
+                send_due_frames();
+            }
+        }
+        return;
+    }
+    note_lateness(late_us);
+    control_period(0U); /* no new Sensor frame for 1.5 periods (or one since the last fallback) */
+    fj_g4_timer_set_period(port.period_us);
+}
+
+/* The compiled-in settings (fj_g4_config.h) over the defaults; *bad_index: the culprit. */
+static fj_status_t load_config(fj_config_t *cfg, uint32_t *bad_index)
+{
+    fj_config_default(cfg);
+    for (uint32_t i = 0U; i < fj_g4_settings_count; i++) {
+        uint32_t index = 0U;
+        fj_status_t st = fj_param_find(fj_g4_settings[i].name, &index);
+        if (st == FJ_OK) {
+            st = fj_param_set(cfg, index, fj_g4_settings[i].value);
+        }
+        if (st != FJ_OK) {
+            *bad_index = index;
+            return st;
+        }
+    }
+    return FJ_OK;
+}
+
+int main(void)
+{
+    fj_g4_clock_init();
+    fj_g4_systick_init();
+    fj_g4_led_init();
+
+    static fj_config_t cfg; /* static: no 1 KiB on the stack */
+    uint32_t bad_index = 0U;
+    fj_status_t st = load_config(&cfg, &bad_index);
+    if (st == FJ_OK) {
+        st = fj_drive_init(&drive, &cfg, &bad_index);
+    }
+    if (st != FJ_OK) {
+        /* Built-in settings that do not hold: run with the defaults and a latched CONFIG fault,
+         * so that the host sees why in the first Heartbeat (a debugger: st and bad_index). */
+        fj_config_default(&cfg);
+        if (fj_drive_init(&drive, &cfg, NULL) != FJ_OK) {
+            for (;;) {
+                fj_g4_led_set(((fj_g4_millis() / 50U) & 1U) != 0U);
+            }
+        }
+        fj_drive_fault(&drive, FJ_PROTO_FAULT_CONFIG);
+    }
+
+#if FJ_STM32G4_DRIVE_MODE
+    fj_g4_pwm_init(); /* outputs off until ENABLED */
+    fj_g4_encoders_init();
+    fj_g4_adc_init();
+#ifndef FJ_HAVE_DRIVE_SET_SAMPLE
+    fj_proto_tx_init(&port.loopback, (uint8_t)drive.cfg.drive.node);
+#endif
+#endif
+    fj_g4_can_init((uint8_t)drive.cfg.drive.node);
+    timer_program();
+    fj_g4_irq_enable(G4_IRQ_FDCAN1_IT0, FJ_G4_PRIO_CONTROL);
+    fj_g4_irq_enable(G4_IRQ_TIM6_DAC, FJ_G4_PRIO_CONTROL);
+    for (;;) {
+        __asm__ volatile("wfi");
+    }
+}

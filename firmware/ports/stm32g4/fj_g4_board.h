@@ -1,0 +1,103 @@
+/**
+ * fj_g4_board: the STM32G474 (NUCLEO-G474RE) below the drive: clock, time base, the control-loop
+ * timer, and the drive-mode hooks (encoders, current ADC, PWM). Register-level (fj_g4_regs.h).
+ *
+ * Clock: HSI16 (or an HSE crystal, FJ_STM32G4_HSE_HZ) -> PLL (/M to 4 MHz, x85, /2) = 170 MHz
+ * SYSCLK = HCLK = PCLK1 = PCLK2, range 1 boost mode, 4 flash wait states. Timers run at 170 MHz.
+ *
+ * Pins (NUCLEO-G474RE):
+ *   PA5            LD2, on while ENABLED, blinking otherwise (slow: alive, fast: FAULT)
+ *   PA11/PA12 AF9  FDCAN1 RX/TX (fj_g4_can.h)
+ *   PA0/PA1 AF1    TIM2 CH1/CH2: motor-shaft encoder A/B (32-bit counter)       drive mode only
+ *   PB4/PB5 AF2    TIM3 CH1/CH2: link encoder A/B (16-bit, extended to 32 bits)  drive mode only
+ *   PC0            ADC1_IN6: current-sense amplifier output                     drive mode only
+ *   PA8/PB13 AF6   TIM1 CH1/CH1N: half-bridge A high/low gate                  drive mode only
+ *   PA9/PB14 AF6   TIM1 CH2/CH2N: half-bridge B high/low gate                  drive mode only
+ *
+ * Interrupt priorities: SysTick 0 (it must preempt everything for fj_g4_micros), FDCAN1 line 0 and
+ * TIM6 both FJ_G4_PRIO_CONTROL, so that the drive (fj_drive_t) is only ever touched by one
+ * handler at a time and needs no locking. main() only sleeps.
+ */
+#ifndef FJ_G4_BOARD_H
+#define FJ_G4_BOARD_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#define FJ_G4_SYSCLK_HZ 170000000UL
+#define FJ_G4_PRIO_CONTROL 2U
+
+/** HSI16 (0, default) or an HSE crystal of this many Hz (a multiple of 4 MHz: 8, 12, 16, 24 MHz). */
+#ifndef FJ_STM32G4_HSE_HZ
+#define FJ_STM32G4_HSE_HZ 0
+#endif
+
+/** Drive mode: the power stage's supply, V; duty = u / FJ_STM32G4_VBUS_V (no bus-voltage ADC). */
+#ifndef FJ_STM32G4_VBUS_V
+#define FJ_STM32G4_VBUS_V 12.0F
+#endif
+
+/** 170 MHz from the PLL (see above). Call first, before any peripheral. */
+void fj_g4_clock_init(void);
+
+/** SysTick at 1 kHz (priority 0): fj_g4_millis() and, from its counter, fj_g4_micros(). */
+void fj_g4_systick_init(void);
+uint32_t fj_g4_millis(void);
+uint32_t fj_g4_micros(void); /**< wraps every 71.6 minutes; subtract as uint32_t */
+void fj_g4_delay_us(uint32_t us);
+
+/** NVIC: priority (0 .. 15, 0 = most urgent) and enable; clear a pending request. */
+void fj_g4_irq_enable(uint32_t irq, uint32_t priority);
+void fj_g4_irq_clear_pending(uint32_t irq);
+
+/** A pin to alternate function af (high speed, push-pull); port: G4_GPIOA .. G4_GPIOC. */
+void fj_g4_gpio_af(uint32_t port, uint32_t pin, uint32_t af);
+
+void fj_g4_led_init(void);
+void fj_g4_led_set(bool on);
+
+/**
+ * TIM6, the control-loop timer: 1 us ticks (n us when max_period_us exceeds n x 65.5 ms), update
+ * interrupt (TIM6_DAC) when a period ends. max_period_us: the longest period it will be given.
+ */
+void fj_g4_timer_init(uint32_t max_period_us);
+/** Starts a new period of period_us now (counter to 0, a pending update discarded). */
+void fj_g4_timer_restart(uint32_t period_us);
+/** The length of the periods after the current one (call from the update interrupt). */
+void fj_g4_timer_set_period(uint32_t period_us);
+/** Clears the update flag; true if it was set. */
+bool fj_g4_timer_ack(void);
+/** Microseconds since the last update event (at ISR entry: the interrupt's lateness). */
+uint32_t fj_g4_timer_elapsed_us(void);
+
+/* ---- drive-mode hooks ---- */
+
+/** TIM2 and TIM3 in encoder mode 3 (x4: counts per revolution = 4 x lines), inputs filtered. */
+void fj_g4_encoders_init(void);
+/** Multi-turn counts since start: link (TIM3, software-extended), motor (TIM2). */
+void fj_g4_encoders_read(int32_t *link_counts, int32_t *motor_counts);
+
+/** ADC1 single conversions of IN6 (PC0), 12 bits, 24.5 cycles sampling. */
+void fj_g4_adc_init(void);
+/** One blocking conversion (about 1 us); 0xFFFF after a timeout (beyond 12 bits: the drive
+ *  treats it as unreadable data and faults). */
+uint16_t fj_g4_adc_read(void);
+
+/** TIM1, centre-aligned 20 kHz, complementary outputs with 500 ns dead time, outputs off. */
+void fj_g4_pwm_init(void);
+/** An H-bridge of two half-bridges: A = (1 + u/vbus)/2, B = (1 - u/vbus)/2; enable = false (or a
+ *  non-finite u) switches every gate off (MOE = 0, OSSI: idle level low). */
+void fj_g4_pwm_apply(float volts, float vbus, bool enable);
+/** All gates off at once (fault handlers). */
+void fj_g4_pwm_kill(void);
+
+/* ---- interrupt handlers, placed by the vector table (fj_g4_startup.c) ---- */
+void fj_g4_isr_reset(void);
+void fj_g4_isr_default(void);
+void fj_g4_isr_systick(void);
+void fj_g4_isr_fdcan1_it0(void); /* fj_drive_stm32g4.c */
+void fj_g4_isr_tim6_dac(void);   /* fj_drive_stm32g4.c */
+
+int main(void);
+
+#endif /* FJ_G4_BOARD_H */

@@ -1,0 +1,153 @@
+"""The STM32G474 port (firmware/ports/stm32g4, issue 7 item 2): the images build and are what a
+flash tool and the chip will read.
+
+The port cannot run here (no board, and QEMU has no STM32G4 model), so this checks its build: the
+preset stm32g4 configures and builds both images (warnings are errors); .elf, .bin and .hex exist
+and agree; the vector table starts with an initial stack pointer inside SRAM and a Thumb reset
+vector inside flash, and its SysTick, FDCAN1_IT0 and TIM6_DAC entries are the port's handlers; no
+double-precision helper is linked; the images fit the STM32G474RE (512 KiB flash, 128 KiB SRAM).
+Skipped only when arm-none-eabi-gcc is missing (CI installs it).
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import struct
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+OUT = ROOT / "build" / "stm32g4" / "firmware" / "ports" / "stm32g4"
+IMAGES = ("fj-drive-stm32g4", "fj-drive-stm32g4-drive")  # HIL mode, drive mode
+FLASH_ORIGIN, FLASH_SIZE = 0x08000000, 512 * 1024
+SRAM_ORIGIN, SRAM_SIZE = 0x20000000, 128 * 1024
+VECTOR_WORDS = 16 + 102  # ARMv7-M system exceptions, then the STM32G474's 102 interrupts
+IRQ_FDCAN1_IT0, IRQ_TIM6_DAC = 21, 54
+DRIVE_MODE_HOOKS = ("fj_g4_encoders_read", "fj_g4_adc_read", "fj_g4_pwm_apply")
+# Double precision in a linked image: the AEABI helpers (libgcc's generic names, __adddf3,
+# __truncdfsf2, __floatsidf, ..., as well) and the C library's double functions.
+DOUBLE_HELPER = re.compile(r"^__aeabi_(d[a-z0-9]+|f2d|i2d|ui2d|l2d|ul2d)$"
+                           r"|^__(add|sub|mul|div|neg|extend|trunc|fix|float|eq|ne|lt|le|gt|ge|unord|cmp)\w*df\w*$")
+DOUBLE_LIBM = {"sin", "cos", "tan", "exp", "expm1", "log", "pow", "sqrt", "tanh", "floor", "ceil", "fabs", "atan2"}
+
+pytestmark = pytest.mark.skipif(
+    shutil.which("arm-none-eabi-gcc") is None,
+    reason="the STM32G4 build needs arm-none-eabi-gcc (Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi)")
+
+
+@pytest.fixture(scope="module")
+def built() -> None:
+    for cmd in (["cmake", "--preset", "stm32g4"], ["cmake", "--build", "--preset", "stm32g4"]):
+        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        assert done.returncode == 0, f"{' '.join(cmd)} failed:\n{done.stdout}\n{done.stderr}"
+
+
+def symbols(elf: Path) -> dict[str, int]:
+    text = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True).stdout
+    table: dict[str, int] = {}
+    for line in text.splitlines():
+        parts = line.split()
+        if len(parts) == 3:
+            table[parts[2]] = int(parts[0], 16)
+    return table
+
+
+def sections(elf: Path) -> dict[str, tuple[int, int]]:
+    """name -> (size, address) of the loaded sections, from arm-none-eabi-size -A."""
+    text = subprocess.run(["arm-none-eabi-size", "-A", "-d", str(elf)], capture_output=True, text=True,
+                          check=True).stdout
+    found: dict[str, tuple[int, int]] = {}
+    for line in text.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[1].isdigit() and parts[2].isdigit() and int(parts[2]) != 0:
+            found[parts[0]] = (int(parts[1]), int(parts[2]))
+    return found
+
+
+def ihex_bytes(path: Path) -> dict[int, int]:
+    """address -> byte of an Intel HEX file, every record's checksum checked."""
+    memory: dict[int, int] = {}
+    base = 0
+    for line in path.read_text().split():
+        assert line.startswith(":"), line
+        record = bytes.fromhex(line[1:])
+        assert sum(record) % 256 == 0, f"bad checksum: {line}"
+        count, offset, kind, data = record[0], int.from_bytes(record[1:3], "big"), record[3], record[4:-1]
+        assert len(data) == count
+        if kind == 0:
+            memory.update({base + offset + i: b for i, b in enumerate(data)})
+        elif kind == 4:
+            base = int.from_bytes(data, "big") << 16
+        elif kind == 1:
+            break
+    return memory
+
+
+@pytest.mark.parametrize("image", IMAGES)
+def test_elf_bin_and_hex_exist_and_agree(built, image: str) -> None:
+    elf, binary, hexfile = (OUT / f"{image}{ext}" for ext in (".elf", ".bin", ".hex"))
+    for f in (elf, binary, hexfile):
+        assert f.is_file() and f.stat().st_size > 0, f
+    image_bytes = binary.read_bytes()
+    memory = ihex_bytes(hexfile)
+    assert min(memory) == FLASH_ORIGIN
+    assert bytes(memory.get(FLASH_ORIGIN + i, 0) for i in range(len(image_bytes))) == image_bytes
+    assert elf.read_bytes()[:4] == b"\x7fELF"
+
+
+@pytest.mark.parametrize("image", IMAGES)
+def test_vector_table(built, image: str) -> None:
+    words = struct.unpack(f"<{VECTOR_WORDS}I", (OUT / f"{image}.bin").read_bytes()[:4 * VECTOR_WORDS])
+    sp, reset = words[0], words[1]
+    assert SRAM_ORIGIN < sp <= SRAM_ORIGIN + SRAM_SIZE and sp % 8 == 0, hex(sp)
+    assert reset & 1 == 1, "the reset vector must be a Thumb address (odd)"
+    assert FLASH_ORIGIN <= reset < FLASH_ORIGIN + FLASH_SIZE, hex(reset)
+    sym = symbols(OUT / f"{image}.elf")
+    assert reset == sym["fj_g4_isr_reset"] | 1
+    assert words[15] == sym["fj_g4_isr_systick"] | 1
+    assert words[16 + IRQ_FDCAN1_IT0] == sym["fj_g4_isr_fdcan1_it0"] | 1
+    assert words[16 + IRQ_TIM6_DAC] == sym["fj_g4_isr_tim6_dac"] | 1
+    for n, vector in enumerate(words[2:], start=2):
+        if n in (7, 8, 9, 10, 13):  # reserved
+            assert vector == 0
+        else:
+            assert vector & 1 and FLASH_ORIGIN <= vector < FLASH_ORIGIN + FLASH_SIZE, (n, hex(vector))
+
+
+@pytest.mark.parametrize("image", IMAGES)
+def test_no_double_precision_helper_is_linked(built, image: str) -> None:
+    doubles = sorted(s for s in symbols(OUT / f"{image}.elf") if DOUBLE_HELPER.match(s) or s in DOUBLE_LIBM)
+    assert doubles == []
+
+
+@pytest.mark.parametrize("image", IMAGES)
+def test_images_fit_the_stm32g474re(built, image: str) -> None:
+    found = sections(OUT / f"{image}.elf")
+    in_sram = {n: s for n, (s, a) in found.items() if SRAM_ORIGIN <= a < SRAM_ORIGIN + SRAM_SIZE}
+    flash_bytes = (OUT / f"{image}.bin").stat().st_size  # vectors, code, constants and .data's image
+    ram_bytes = sum(in_sram.values())  # stack, .data, .bss
+    assert found[".vectors"][1] == FLASH_ORIGIN
+    assert flash_bytes <= FLASH_SIZE and ram_bytes <= SRAM_SIZE, (flash_bytes, ram_bytes)
+    for name, (size, address) in found.items():
+        region = (SRAM_ORIGIN, SRAM_SIZE) if address >= SRAM_ORIGIN else (FLASH_ORIGIN, FLASH_SIZE)
+        assert region[0] <= address and address + size <= region[0] + region[1], name
+    assert in_sram[".stack"] >= 4096  # the control period needs under 4 KiB (flexjoint bench)
+
+
+def test_only_the_drive_mode_image_drives_a_motor(built) -> None:
+    hil, drive = (symbols(OUT / f"{image}.elf") for image in IMAGES)
+    assert all(hook in drive for hook in DRIVE_MODE_HOOKS)
+    assert not any(hook in hil for hook in DRIVE_MODE_HOOKS)  # HIL: no PWM, encoders or ADC at all
+
+
+def test_the_lab_parameters_are_compiled_in(built) -> None:
+    from flexjoint import scenario
+
+    generated = (OUT / "fj_g4_config.c").read_text()  # gen_config.py, FJ_STM32G4_SCENARIO=lab
+    assert "scenario lab" in generated
+    lab = scenario.load("lab")
+    for name in ("controller.c1", "controller.u_N", "nominal.Kt", "drive.sensor_timeout_periods"):
+        assert f'{{"{name}", {float(lab[name])!r}F}},' in generated, name
