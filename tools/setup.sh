@@ -8,7 +8,8 @@ APT_PACKAGES=(
   build-essential cmake ninja-build python3-venv python3-dev   # host build, the Python bench
   gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm     # Cortex-M4F build, tests under QEMU
   valgrind                                                     # callgrind counts (flexjoint bench)
-  user-mode-linux kmod iproute2 can-utils                      # vcan0 in a UML guest (docs/vcan.md)
+  user-mode-linux kmod iproute2 can-utils util-linux           # vcan0 in a UML guest (docs/vcan.md)
+  clang clang-tidy cppcheck libclang-rt-14-dev                 # fuzzers, sanitizers, static analysis (docs/safety.md)
   libglib2.0-0                                                 # lcm's runtime
 )
 

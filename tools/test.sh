@@ -19,5 +19,10 @@ echo "== Python tests (pytest)"
 .venv/bin/python -m pip install -q --no-deps --no-build-isolation -e .
 .venv/bin/python -m pytest "$@"
 
-echo "== branch coverage of firmware/core (gate)"
+echo "== branch coverage of firmware/core and firmware/drive (gate)"
 tools/coverage.sh
+
+echo "== static analysis, sanitizers, fuzzers (docs/safety.md)"
+tools/lint.sh
+tools/sanitize.sh
+tools/fuzz.sh "${FJ_FUZZ_SECONDS:-20}"

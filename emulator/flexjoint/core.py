@@ -130,7 +130,7 @@ def lib() -> ctypes.CDLL:
         decl.update({
             "fj_drive_size": (ctypes.c_size_t, []),
             "fj_drive_init": (ctypes.c_int, [c_p, c_p, ctypes.POINTER(u32)]),
-            "fj_drive_receive": (None, [c_p, frame_p]),
+            "fj_drive_receive": (ctypes.c_bool, [c_p, frame_p]),
             "fj_drive_tick": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
             "fj_drive_poll": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
             "fj_drive_voltage": (f32, [c_p]),
@@ -287,11 +287,12 @@ class Drive:
         self._out = (CanFrame * self.MAX_TX)()
         self._frame = CanFrame()
 
-    def receive(self, can_id: int, data: bytes) -> None:
+    def receive(self, can_id: int, data: bytes) -> bool:
+        """Hands one frame to the drive; True when it was accepted."""
         f = self._frame
         f.id, f.dlc = can_id, len(data)
         f.data[:] = list(data[:8]) + [0] * (8 - min(len(data), 8))
-        lib().fj_drive_receive(self._buf, ctypes.byref(f))
+        return bool(lib().fj_drive_receive(self._buf, ctypes.byref(f)))
 
     def _frames(self, n: int) -> list[tuple[int, bytes]]:
         return [(self._out[i].id, bytes(self._out[i].data[: self._out[i].dlc])) for i in range(n)]

@@ -2,8 +2,8 @@
 
 The idea of Tinymovr's ``SimBus`` ("a controller in silico"): the emulator talks to
 ``SimBus`` exactly as it talks to ``fj-drive`` over vcan, so one emulator serves both. Frames
-sent on it go straight into the C drive (``fj_drive_receive``); a Sync frame runs one control
-period (``fj_drive_tick``, as ``fj-drive --lockstep`` does); what the drive sends comes back
+sent on it go straight into the C drive (``fj_drive_receive``); a Sync frame the drive accepted runs
+one control period (``fj_drive_tick``, as ``fj-drive --lockstep`` does); what the drive sends comes back
 from ``recv``. Lockstep only: there is no clock on this bus.
 """
 
@@ -40,9 +40,9 @@ class SimBus(can.BusABC):
             can_id |= CAN_EFF_FLAG
         if msg.is_remote_frame:
             can_id |= CAN_RTR_FLAG
-        self.drive.receive(can_id, bytes(msg.data))
+        accepted = self.drive.receive(can_id, bytes(msg.data))
         self._deliver(self.drive.poll())
-        if not msg.is_extended_id and (msg.arbitration_id & CMD_MASK) == Cmd.SYNC:
+        if accepted and (msg.arbitration_id & CMD_MASK) == Cmd.SYNC:  # as fj-drive --lockstep does
             self._deliver(self.drive.tick())
 
     def pending(self) -> int:

@@ -59,6 +59,11 @@ fj_status_t fj_pid_step(fj_pid_t *pid, float y_r, float y_r_dot, const float x[5
     const float i_ref = clamp(i_unclipped, p->i_max);
     const float e_i = i_ref - x[4];
     const float u_unclipped = p->kp_current * e_i + p->ki_current * pid->int_current;
+    /* Finite inputs can still overflow (x2 / N with a tiny N, 0 * inf, a diverged integrator):
+     * a non-finite intermediate is a numeric fault, 0 V, the states left as they were. */
+    if (!isfinite(i_unclipped) || !isfinite(u_unclipped)) {
+        return FJ_ERR_NUMERIC;
+    }
     const float out = clamp(u_unclipped, p->u_N);
     /* Anti-windup: an integrator moves only while the loop it feeds is not clipped. */
     if (fabsf(i_unclipped) <= p->i_max) {

@@ -68,10 +68,10 @@ uint32_t fj_signals_read(const fj_loop_t *loop, float *out, uint32_t n)
     if ((loop == NULL) || (out == NULL)) {
         return 0U;
     }
-    const uint32_t count = (n < SIGNAL_COUNT) ? n : SIGNAL_COUNT;
-    for (uint32_t i = 0U; i < count; i++) {
+    uint32_t i = 0U;
+    for (; (i < n) && (i < SIGNAL_COUNT); i++) {
         const float *value = (const float *)(const void *)((const unsigned char *)loop + signals[i].offset);
         out[i] = *value;
     }
-    return count;
+    return i;
 }

@@ -71,7 +71,8 @@ fj_status_t fj_drive_init(fj_drive_t *drive, const fj_config_t *cfg, uint32_t *b
     fj_unwrap_init(&drive->unwrap_link, FJ_PROTO_COUNT_BITS);
     fj_unwrap_init(&drive->unwrap_motor, FJ_PROTO_COUNT_BITS);
     const float divider = floorf(cfg->rate_hz / cfg->drive.heartbeat_hz + 0.5F);
-    drive->heartbeat_divider = (divider < 1.0F) ? 1U : (uint32_t)divider;
+    /* heartbeat_hz may be tiny (range (0, 1000]): the quotient may exceed uint32 or be inf. */
+    drive->heartbeat_divider = (divider < 1.0F) ? 1U : ((divider < 4294967040.0F) ? (uint32_t)divider : 4294967040U);
     drive->state = FJ_STATE_DISABLED;
     drive->heartbeat_due = true; /* announce ourselves */
     stage_current_reference(drive);
@@ -106,7 +107,8 @@ static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *
         break;
     case FJ_REQ_ENABLE:
         if (s == FJ_STATE_READY) {
-            if (fj_loop_init(&d->loop, &d->cfg) == FJ_OK) {
+            /* READY accepts parameter writes: check the whole set again, u_N's frame limit included. */
+            if ((drive_check(&d->cfg, NULL) == FJ_OK) && (fj_loop_init(&d->loop, &d->cfg) == FJ_OK)) {
                 d->periods_without_sensor = 0U;
                 d->watchdog_armed = false;
                 d->voltage = 0.0F;
@@ -163,6 +165,8 @@ static void handle_param_request(fj_drive_t *d, const fj_proto_param_request_t *
     } else if (req->op == (uint8_t)FJ_PARAM_OP_WRITE) {
         if (d->state == FJ_STATE_ENABLED) {
             status = (uint8_t)FJ_PARAM_STATUS_REFUSED_STATE;
+        } else if (info->offset == offsetof(fj_config_t, drive.node)) {
+            status = (uint8_t)FJ_PARAM_STATUS_READ_ONLY; /* the node is fixed at fj_drive_init */
         } else {
             const float value = (req->value_type == (uint8_t)FJ_PARAM_INT32) ? (float)req->value_int : req->value_float;
             status = param_status(fj_param_set(&d->cfg, req->index, value));
@@ -217,10 +221,10 @@ static void handle_reference(fj_drive_t *d, const fj_proto_reference_t *ref)
     stage_current_reference(d);
 }
 
-void fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
+bool fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
 {
     if ((drive == NULL) || (frame == NULL)) {
-        return;
+        return false;
     }
     fj_proto_msg_t msg;
     const fj_proto_result_t result = fj_proto_receive(&drive->rx, frame, &msg, NULL);
@@ -231,7 +235,7 @@ void fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
             (cmd == FJ_CMD_SENSOR)) {
             drive->sensor_e2e_failed = true;
         }
-        return;
+        return false;
     }
     switch (msg.cmd) {
     case FJ_CMD_SYNC:
@@ -261,8 +265,9 @@ void fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
     case FJ_CMD_PARAM_RESPONSE:
     case FJ_CMD_TELEMETRY:
         drive->frames_rejected++; /* frames this node sends: another device claims our node id */
-        break;
+        return false;
     }
+    return true;
 }
 
 static void control_period(fj_drive_t *d)
@@ -287,6 +292,10 @@ static void control_period(fj_drive_t *d)
     if (d->last_loop_status != FJ_OK) {
         const bool numeric = (d->last_loop_status == FJ_ERR_NUMERIC) || (d->last_loop_status == FJ_ERR_NOT_FINITE);
         fault(d, numeric ? FJ_PROTO_FAULT_NUMERIC : FJ_PROTO_FAULT_CONFIG); /* else: data the config cannot read */
+        return;
+    }
+    if (!isfinite(u) || (fabsf(u) > d->cfg.controller.u_N)) { /* whatever the law: never apply it */
+        fault(d, FJ_PROTO_FAULT_NUMERIC);
         return;
     }
     d->voltage = u;

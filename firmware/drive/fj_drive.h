@@ -88,8 +88,9 @@ typedef struct {
  */
 fj_status_t fj_drive_init(fj_drive_t *drive, const fj_config_t *cfg, uint32_t *bad_index);
 
-/** Hands one received frame to the drive. Never fails: bad frames are counted and ignored. */
-void fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame);
+/** Hands one received frame to the drive. Bad frames are counted and ignored; returns whether the
+ *  frame was accepted (a port in lockstep runs a period only for an accepted Sync). */
+bool fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame);
 
 /**
  * One control period. Writes up to FJ_DRIVE_MAX_TX frames to send into out (cap entries) and

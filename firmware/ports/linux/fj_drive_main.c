@@ -330,10 +330,8 @@ static rx_result_t drain(int s, fj_drive_t *d)
         frame.dlc = f.can_dlc;
         memset(frame.data, 0, sizeof frame.data);
         memcpy(frame.data, f.data, (f.can_dlc <= 8U) ? f.can_dlc : 8U);
-        const uint32_t sensors_before = d->rx.count[FJ_PROTO_OK];
         const bool sensor_new_before = d->sensor_new;
-        fj_drive_receive(d, &frame);
-        const bool accepted = d->rx.count[FJ_PROTO_OK] != sensors_before;
+        const bool accepted = fj_drive_receive(d, &frame);
         const uint32_t cmd = frame.id & FJ_PROTO_CMD_MASK;
         if (accepted && (cmd == (uint32_t)FJ_CMD_SENSOR) && !sensor_new_before) {
             r.sensor = true;

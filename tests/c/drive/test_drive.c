@@ -10,7 +10,9 @@
  *   parameter table's ranges;
  * - an encode failure of a message the drive built itself (all fields in range by construction),
  *   and a full transmit buffer for the ParamResponse (the test harness always gives room for it);
- * - FJ_ERR_NOT_FINITE from the loop: the drive feeds it only decoded, finite sensor data. */
+ * - FJ_ERR_NOT_FINITE from the loop: the drive feeds it only decoded, finite sensor data;
+ * - the last-line guard on the loop's voltage (non-finite or beyond u_N with FJ_OK): fj_loop_step
+ *   and both laws already return FJ_ERR_NUMERIC or a clamped voltage; the guard stays for safety. */
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
@@ -325,7 +327,7 @@ static void test_malformed_frames_are_counted_and_change_nothing(void)
     bad[4].id |= 0x80000000U;                         /* extended-frame flag */
     bad[5].id = FJ_PROTO_CAN_ID(NODE, FJ_CMD_VOLTAGE_CMD); /* our own command, from someone else */
     for (size_t i = 0U; i < 6U; i++) {
-        fj_drive_receive(&drive, &bad[i]);
+        FJ_CHECK(!fj_drive_receive(&drive, &bad[i]));
         FJ_CHECK(drive.state == FJ_STATE_ENABLED);
         FJ_CHECK(same_float(fj_drive_voltage(&drive), u));
         FJ_CHECK(fj_drive_invariants_hold(&drive));
@@ -334,7 +336,7 @@ static void test_malformed_frames_are_counted_and_change_nothing(void)
     fj_drive_receive(&drive, NULL);
     FJ_CHECK(fj_drive_tick(&drive, NULL, 4U) == 0U);
     FJ_CHECK(fj_drive_tick(NULL, sent, 4U) == 0U);
-    fj_drive_receive(&drive, &good); /* the intact frame still works afterwards */
+    FJ_CHECK(fj_drive_receive(&drive, &good)); /* the intact frame still works afterwards */
     FJ_CHECK(drive.state == FJ_STATE_DISABLED);
 }
 
@@ -381,8 +383,11 @@ static void test_parameter_service(void)
     r = param(FJ_PARAM_OP_WRITE, "controller.c1", 0U, FJ_PARAM_FLOAT32, -1.0F, 0);
     FJ_CHECK(r.value_type == (uint8_t)FJ_PARAM_ERROR);
     FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_OUT_OF_RANGE);
-    r = param(FJ_PARAM_OP_WRITE, "drive.node", 0U, FJ_PARAM_FLOAT32, 1.5F, 0);
+    r = param(FJ_PARAM_OP_WRITE, "drive.sensor_timeout_periods", 0U, FJ_PARAM_FLOAT32, 1.5F, 0);
     FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_NOT_INTEGER);
+    r = param(FJ_PARAM_OP_WRITE, "drive.node", 0U, FJ_PARAM_INT32, 0.0F, 5);
+    FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_READ_ONLY); /* fixed at fj_drive_init */
+    FJ_CHECK(drive.cfg.drive.node == NODE);
     r = param(FJ_PARAM_OP_READ, NULL, 999U, FJ_PARAM_FLOAT32, 0.0F, 0);
     FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_UNKNOWN_INDEX);
     enable();
@@ -773,6 +778,46 @@ static void test_board_samples_drive_the_loop(void)
     FJ_CHECK(drive.state == FJ_STATE_FAULT);
 }
 
+static void test_found_by_the_fuzzers(void)
+{
+    /* A vanishing heartbeat rate makes the divider infinite: it is capped, never cast as infinity. */
+    fj_config_t cfg = lab_config();
+    cfg.drive.heartbeat_hz = 1.0e-30F;
+    start(&cfg);
+    FJ_CHECK(drive.heartbeat_divider == 4294967040U);
+    /* u_N beyond what a VoltageCmd carries, written while READY, is caught at ENABLE. */
+    cfg = lab_config();
+    start(&cfg);
+    request(FJ_REQ_READY, 1U);
+    (void)param(FJ_PARAM_OP_WRITE, "controller.u_N", 0U, FJ_PARAM_FLOAT32, 30.0F, 0);
+    request(FJ_REQ_ENABLE, 2U);
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+    /* The PID baseline with a gear ratio so small that q2/N overflows: a NUMERIC fault at 0 V,
+     * not a NaN voltage. */
+    cfg = lab_config();
+    cfg.law = (uint32_t)FJ_LAW_PID;
+    cfg.nominal.N = 1.0e-37F;
+    cfg.controller.scaling = false; /* the law is not running; its chain gains would overflow too */
+    start(&cfg);
+    enable();
+    sensor(0, 400000, 2048U);
+    tick();
+    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_NUMERIC);
+    FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
+    /* The PID's own guard when only the current loop overflows (its gains taken directly). */
+    fj_pid_t pid;
+    const fj_pid_params_t pp = {0.0F, 0.0F, 0.0F, 0.0F, 0.0F, 3.0e38F, 0.0F, 1.0F, 1.0F, 12.0F};
+    FJ_CHECK(fj_pid_init(&pid, &pp, 0.001F) == FJ_OK);
+    const float x[5] = {0.0F, 0.0F, 0.0F, 0.0F, -10.0F};
+    float u = 1.0F;
+    FJ_CHECK(fj_pid_step(&pid, 0.0F, 0.0F, x, &u) == FJ_ERR_NUMERIC);
+    FJ_CHECK(same_float(u, 0.0F));
+    fj_drive_set_timing(&drive, NULL); /* ignored */
+    FJ_CHECK(!drive.timing_valid);
+}
+
 int main(void)
 {
     FJ_RUN(test_init_rejects_an_invalid_configuration);
@@ -800,5 +845,6 @@ int main(void)
     FJ_RUN(test_poll_answers_between_periods);
     FJ_RUN(test_watchdog_arms_at_the_first_sample);
     FJ_RUN(test_board_samples_drive_the_loop);
+    FJ_RUN(test_found_by_the_fuzzers);
     return fj_test_finish();
 }

@@ -1,0 +1,525 @@
+"""Fault matrix (issue 8): every fault the bench can inject, the drive's reaction, checked.
+
+Each fault runs the ``lab`` scenario for 1 s in lockstep on SimBus (the real C drive in process,
+emulator/flexjoint/simbus.py), so every run is deterministic. A test per fault asserts the expected
+reaction (keep going, degrade, or Fault with 0 V within N periods) and that the voltage the drive
+commands is finite and within +/-u_N in every period, with ``fj_drive_invariants_hold`` true after
+every period. ``test_fault_matrix_doc_is_current`` renders the measurements as docs/fault-matrix.md
+and fails when the committed file differs; regenerate it with
+
+    FJ_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_fault_matrix.py
+
+The harness (``MatrixBus``) extends SimBus without changing the emulator: it counts periods (one
+per Sync frame the drive accepts, as ``fj-drive --lockstep``; SimBus itself runs a period for any
+identifier whose command bits are 0, e.g. a babbler's ID 0x000), can tamper with or drop frames
+on their way to the drive (bus silence for Sensor frames while Sync keeps time, a corrupted CRC
+on every Sensor frame), injects host frames at a given period, and records after every period
+the drive's voltage, its invariants, the VoltageCmd it sent and its state and errors (from its
+Heartbeats).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import math
+import os
+import struct
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import can
+import numpy as np
+import pytest
+
+from flexjoint import core, scenario
+from flexjoint import emulator as em
+from flexjoint import protocol as proto
+from flexjoint.simbus import SimBus
+
+ROOT = Path(__file__).resolve().parents[2]
+DOC = ROOT / "docs" / "fault-matrix.md"
+REGENERATE = "FJ_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_fault_matrix.py"
+
+SETTINGS = ["scenario.duration_s=1", "scenario.window_start_s=0.5", "scenario.window_end_s=1"]
+ONSET = 500  # the period (t = 0.5 s) at which windowed faults start and host frames are injected
+STATES = {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
+REQ_NONE = 0
+
+
+def fault_names(bits: int) -> str:
+    return " + ".join(name for name, bit in proto.FAULT_BITS.items() if bits & bit) or "none"
+
+
+@dataclass
+class Period:
+    k: int               # period index (the Sync step)
+    state: int           # drive state after the period (last Heartbeat)
+    errors: int          # Heartbeat.errors
+    u: float             # fj_drive_voltage() after the period
+    active: bool         # VoltageCmd.active
+    u_sent: float        # VoltageCmd.voltage
+    sensor_counter: int  # VoltageCmd.sensor_counter: the Sensor frame the period used
+    invariants: bool     # fj_drive_invariants_hold()
+
+
+Tamper = Callable[[int, int, bytes], list[tuple[int, bytes]]]
+
+
+class MatrixBus(SimBus):
+    """SimBus that counts periods, tampers with frames, injects host frames and records the drive."""
+
+    def __init__(self, config: core.Config, tamper: Tamper | None = None,
+                 actions: dict[int, Callable[[MatrixBus], None]] | None = None) -> None:
+        self.codec = proto.Codec()
+        self.drive_state, self.errors, self.frames_rejected, self.seq_echo = -1, 0, 0, -1
+        self.responses: list[dict[str, Any]] = []
+        self.records: list[Period] = []
+        super().__init__(config)
+        self.period = 0
+        self.tamper = tamper
+        self.actions = actions or {}
+        self.emulator: em.Emulator | None = None
+        node = int(config.get("drive.node"))
+        self.sync_rx = proto.Receiver(node, max_delta=3)  # the drive's E2E check of Sync (FJ_DRIVE_E2E_MAX_DELTA)
+        tick, poll = self.drive.tick, self.drive.poll
+
+        def recorded_tick() -> list[tuple[int, bytes]]:
+            frames = tick()
+            self._observe(frames)
+            vc = self.codec.decode(*frames[-1]).signals  # VoltageCmd closes every period's burst
+            self.records.append(Period(self.period, self.drive_state, self.errors, self.drive.voltage, bool(vc["active"]),
+                                       float(vc["voltage"]), int(vc["sensor_counter"]), self.drive.invariants_hold()))
+            return frames
+
+        def observed_poll() -> list[tuple[int, bytes]]:
+            frames = poll()
+            self._observe(frames)
+            return frames
+
+        self.drive.tick = recorded_tick  # type: ignore[method-assign]
+        self.drive.poll = observed_poll  # type: ignore[method-assign]
+
+    def _observe(self, frames: list[tuple[int, bytes]]) -> None:
+        """Everything the drive sends: its state from Heartbeats, its ParamResponses."""
+        for can_id, data in frames:
+            frame = self.codec.decode(can_id, data)
+            if frame.cmd == proto.Cmd.HEARTBEAT:
+                s = frame.signals
+                self.drive_state, self.errors = int(s["state"]), int(s["errors"])
+                self.frames_rejected, self.seq_echo = int(s["frames_rejected"]), int(s["seq_echo"])
+            elif frame.cmd == proto.Cmd.PARAM_RESPONSE:
+                self.responses.append(dict(frame.signals))
+
+    def inject(self, can_id: int, data: bytes) -> None:
+        """A frame from the host, straight to the drive (not tampered with)."""
+        super().send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
+
+    def host(self, cmd: proto.Cmd, signals: dict[str, Any]) -> tuple[int, bytes]:
+        """A valid frame of the emulator's own sender (its E2E counters stay in sequence)."""
+        assert self.emulator is not None
+        return self.emulator.sender.encode(cmd, signals)
+
+    def ping(self) -> None:
+        """StateRequest NONE: the drive answers with a Heartbeat (frames_rejected, state)."""
+        self.inject(*self.host(proto.Cmd.STATE_REQUEST, {"request": REQ_NONE, "seq": 200}))
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        can_id, data = msg.arbitration_id, bytes(msg.data)
+        frames = [(can_id, data)] if self.tamper is None or msg.is_extended_id else self.tamper(self.period, can_id, data)
+        for fid, fdata in frames:
+            m = can.Message(arbitration_id=fid, data=fdata, is_extended_id=msg.is_extended_id)
+            if msg.is_extended_id or (fid & proto.CMD_MASK) != proto.Cmd.SYNC:
+                super().send(m)
+            elif self.sync_rx.receive(fid, fdata).frame is not None:  # a Sync the drive accepts: a period
+                if self.period in self.actions:
+                    self.actions[self.period](self)
+                super().send(m)
+                self.period += 1
+            else:  # like fj-drive --lockstep: no period for a Sync the drive rejects (SimBus would run one)
+                self.drive.receive(fid, fdata)
+                self._deliver(self.drive.poll())
+
+
+@dataclass
+class Run:
+    emulator: em.Emulator
+    bus: MatrixBus
+    series: dict[str, np.ndarray]
+    u_N: float
+    timeout_periods: int
+
+    @property
+    def records(self) -> list[Period]:
+        return self.bus.records
+
+    def injected(self, fault: str) -> list[dict[str, Any]]:
+        return [f for f in self.emulator.faults.log if f["fault"] == fault]
+
+    def max_abs_u(self) -> float:
+        return max(max(abs(r.u), abs(r.u_sent)) for r in self.records)
+
+    def bound_held(self) -> bool:
+        """Every period: finite, |u| <= u_N (drive and frame), 0 V unless active, invariants true."""
+        return all(math.isfinite(r.u) and abs(r.u) <= self.u_N and abs(r.u_sent) <= self.u_N + 5e-4
+                   and (r.active or r.u_sent == 0.0) and (r.state == 2 or r.u == 0.0) and r.invariants
+                   for r in self.records)
+
+    def held_periods(self, since: int = 0) -> int:
+        """Periods that reused the previous period's Sensor frame (no valid new one arrived)."""
+        rs = [r for r in self.records if r.k >= since and r.active]
+        return sum(1 for a, b in zip(rs, rs[1:]) if b.sensor_counter == a.sensor_counter)
+
+    def first_fault(self, since: int) -> Period | None:
+        return next((r for r in self.records if r.k >= since and r.state == 3 and r.u == 0.0
+                     and not r.active and r.u_sent == 0.0), None)
+
+    def ended_enabled(self) -> bool:
+        return all(r.state == 2 for r in self.records) and len(self.records) == len(self.series["t"])
+
+
+def run(overrides: list[str] = (), tamper: Tamper | None = None,
+        actions: dict[int, Callable[[MatrixBus], None]] | None = None) -> Run:
+    sc = scenario.load("lab", SETTINGS + list(overrides))
+    bus = MatrixBus(sc.drive_config(), tamper=tamper, actions=actions)
+    try:
+        e = em.Emulator(sc, bus, iface="sim", lockstep=True, command_timeout_s=0.05)
+        bus.emulator = e
+        e.enable()
+        bus.records.clear()  # periods only from here on (enable's Heartbeats are not periods)
+        series = e.run(progress=False)
+    finally:
+        bus.shutdown()
+    return Run(e, bus, series, float(sc["controller.u_N"]),  # type: ignore[arg-type]
+               int(sc.drive_config().get("drive.sensor_timeout_periods")))
+
+
+@functools.cache
+def clean() -> Run:
+    return run()
+
+
+def same_trajectory(r: Run) -> bool:
+    base = clean()
+    return all(np.array_equal(r.series[k], base.series[k]) for k in ("truth.q1", "truth.q2", "truth.i", "drive.u"))
+
+
+# ---------------------------------------------------------------------------------- tampering
+
+def sensor_from(onset: int, change: Callable[[bytes], bytes | None]) -> Tamper:
+    """From period onset on, every Sensor frame is changed (None: dropped)."""
+    def tamper(k: int, can_id: int, data: bytes) -> list[tuple[int, bytes]]:
+        if k >= onset and (can_id & proto.CMD_MASK) == proto.Cmd.SENSOR:
+            changed = change(data)
+            return [] if changed is None else [(can_id, changed)]
+        return [(can_id, data)]
+    return tamper
+
+
+def bad_crc(data: bytes) -> bytes:
+    return bytes([data[0] ^ 0x5A]) + data[1:]
+
+
+def protect(can_id: int, data: bytearray) -> bytes:
+    """Recomputes the E2E CRC over a patched frame (its alive counter unchanged)."""
+    return proto.e2e_protect(can_id, data[1] & 0x0F, bytes(data))
+
+
+def f32_bits(x: float) -> bytes:
+    return struct.pack("<f", x)
+
+
+# ------------------------------------------------------------------------ the faults, measured
+
+@dataclass
+class Row:
+    fault: str
+    injection: str
+    expected: str        # keep going | degrade | fault
+    reaction: str
+    react_periods: str
+    max_u: float
+    bound: bool
+    checks: dict[str, bool] = field(default_factory=dict)
+
+
+def _row(r: Run, fault: str, injection: str, expected: str, reaction: str, react: str, **checks: bool) -> Row:
+    return Row(fault, injection, expected, reaction, react, r.max_abs_u(), r.bound_held(), checks)
+
+
+def _fault_row(r: Run, fault: str, injection: str, bits: int) -> Row:
+    f = r.first_fault(ONSET)
+    react = "never" if f is None else str(f.k - ONSET + 1)
+    errors = r.records[-1].errors
+    return _row(r, fault, injection, "fault", f"Fault {fault_names(errors)}, 0 V, latched", react,
+                faulted=f is not None, within_timeout=f is not None and f.k - ONSET + 1 <= r.timeout_periods,
+                reason=errors == bits, latched=all(p.state == 3 for p in r.records if f is not None and p.k >= f.k),
+                enabled_before=all(p.state == 2 for p in r.records if p.k < ONSET))
+
+
+def m_sensor_loss() -> Row:
+    r = run(["faults.loss_rate=0.05", "faults.seed=3"])
+    ks = {round(f["t"] * 1000) for f in r.injected("loss")}
+    in_a_row = max(next(j for j in range(r.timeout_periods + 1) if k + j not in ks) for k in ks)
+    lost, held = len(ks), r.held_periods()
+    return _row(r, "sensor loss", "5 % of Sensor frames dropped at random (faults.loss_rate=0.05, seed 3)", "degrade",
+                f"keeps going; holds the last voltage in each period without a frame ({held} periods for {lost} "
+                f"lost frames, at most {in_a_row} in a row; {r.timeout_periods} in a row is the watchdog: bus silence)",
+                "0 (same period)", enabled=r.ended_enabled(), lost=lost > 20, held=held == lost,
+                isolated=in_a_row < r.timeout_periods)
+
+
+def m_bus_silence() -> Row:
+    r = run(tamper=sensor_from(ONSET, lambda d: None))
+    return _fault_row(r, "bus silence", "no Sensor frame from t = 0.5 s on, Sync keeps time (watchdog)",
+                      proto.FAULT_BITS["SENSOR_TIMEOUT"])
+
+
+def m_delay() -> Row:
+    r = run(["faults.delay_periods=2"])
+    lags = [(r.emulator.sender.last_counter(proto.Cmd.SENSOR) - r.records[-1].sensor_counter) % 16]
+    return _row(r, "delay", "Sensor frames 2 periods late (faults.delay_periods=2)", "degrade",
+                f"keeps going on {lags[0]}-period-old data: Sensor frames carry no time, the drive cannot see "
+                "their age (VoltageCmd.sensor_counter shows it to the emulator)", "not detected",
+                enabled=r.ended_enabled(), lag=lags[0] == 2)
+
+
+def m_corrupt() -> Row:
+    r = run(["faults.corrupt_rate=0.05", "faults.seed=2"])
+    n = len(r.injected("corrupt"))
+    held = r.held_periods()
+    return _row(r, "corrupted payload", "a bit flipped in 5 % of Sensor frames (faults.corrupt_rate=0.05)", "degrade",
+                f"keeps going; E2E WRONG_CRC, the frame is dropped and the last voltage held ({held} periods for {n} frames)",
+                "0 (same period)", enabled=r.ended_enabled(), injected=n > 20, held=held == n)
+
+
+def m_bad_crc_sustained() -> Row:
+    r = run(tamper=sensor_from(ONSET, bad_crc))
+    return _fault_row(r, "corrupted CRC", "every Sensor frame's CRC wrong from t = 0.5 s on",
+                      proto.FAULT_BITS["SENSOR_TIMEOUT"] | proto.FAULT_BITS["SENSOR_E2E"])
+
+
+def m_replay() -> Row:
+    r = run(["faults.replay_rate=0.05", "faults.seed=4"])
+    n = len(r.injected("replay"))
+    held = r.held_periods()
+    return _row(r, "replayed counter", "an old Sensor frame re-sent after 5 % of frames (faults.replay_rate=0.05)",
+                "degrade", f"keeps going; the replay fails E2E (WRONG_SEQUENCE) and so does the next genuine frame "
+                f"(resync): {held} held periods for {n} replays; replayed data is never used", "0 (same period)",
+                enabled=r.ended_enabled(), injected=n > 20, held=held == n)
+
+
+def m_duplicate() -> Row:
+    r = run(["faults.duplicate_rate=0.05", "faults.seed=5"])
+    n = len(r.injected("duplicate"))
+    return _row(r, "duplicated frame", "5 % of Sensor frames sent twice (faults.duplicate_rate=0.05)", "keep going",
+                "keeps going; the copy is E2E REPEATED and ignored (trajectory identical to the clean run)",
+                "0 (on receipt)", enabled=r.ended_enabled(), injected=n > 20, identical=same_trajectory(r))
+
+
+def m_stuck() -> Row:
+    r = run(["faults.stuck_at_s=0.5", "faults.stuck_for_s=0.2"])
+    return _row(r, "stuck sensor", "the sensors repeat one sample for 0.2 s (faults.stuck_at_s, stuck_for_s)",
+                "keep going", "keeps going, not detected: the frames are valid (E2E cannot see frozen data); "
+                "the voltage stays bounded", "not detected", enabled=r.ended_enabled(),
+                logged=bool(r.injected("stuck_start")))
+
+
+def m_glitch() -> Row:
+    r = run(["faults.glitch_rate=0.01", "faults.seed=6"])
+    n = len(r.injected("glitch"))
+    return _row(r, "glitching sensor", "link encoder 200 counts off in 1 % of samples (faults.glitch_rate=0.01)",
+                "keep going", f"keeps going, not detected ({n} glitches): a plausible count is valid data; "
+                "the voltage stays bounded", "not detected", enabled=r.ended_enabled(), injected=n > 3)
+
+
+LAST = 999  # the last period: a ping there reads the drive's counts of the whole run
+
+
+def m_babble() -> Row:
+    r = run(["faults.babble_at_s=0.5", "faults.babble_for_s=0.05", "faults.babble_id=0"],
+            actions={LAST: MatrixBus.ping})
+    rejected = r.bus.frames_rejected
+    return _row(r, "babbling node", "4 random frames per period on ID 0x000 for 50 ms (faults.babble_*)",
+                "keep going", f"keeps going; node 0 is never valid: all {rejected} frames rejected (ERR_NODE), "
+                "trajectory identical to the clean run (SimBus has no arbitration: on a real bus ID 0x000 "
+                "would delay every frame)", "0 (on receipt)", enabled=r.ended_enabled(), rejected=rejected == 200,
+                identical=same_trajectory(r))
+
+
+def m_babble_own_id() -> Row:
+    r = run(["faults.babble_at_s=0.5", "faults.babble_for_s=0.05", f"faults.babble_id={proto.can_id(1, proto.Cmd.STATE_REQUEST)}",
+             "faults.seed=7"], actions={LAST: MatrixBus.ping})
+    return _row(r, "babbling node on the drive's ID", "4 random frames per period on StateRequest 0x021 for 50 ms",
+                "keep going", f"keeps going; random payloads fail E2E (CRC-8: 1 in 256 passes) or the decoder "
+                f"(reserved bits): {r.bus.frames_rejected} of 200 rejected, state unchanged, trajectory identical to "
+                "the clean run", "0 (on receipt)", enabled=r.ended_enabled(), rejected=r.bus.frames_rejected == 200,
+                identical=same_trajectory(r))
+
+
+def m_out_of_range() -> Row:
+    def inject(bus: MatrixBus) -> None:
+        can_id, data = bus.host(proto.Cmd.STATE_REQUEST, {"request": 0, "seq": 1})
+        b = bytearray(data)
+        b[1] = (b[1] & 0x0F) | (9 << 4)  # request 9: not in the enumeration
+        bus.inject(can_id, protect(can_id, b))
+        can_id, data = bus.host(proto.Cmd.REFERENCE, {"field": 1, "amplitude": 1.0})
+        b = bytearray(data)
+        b[2:6] = f32_bits(50.0)  # amplitude 50 rad: the DBC range is -10 .. 10
+        bus.inject(can_id, protect(can_id, b))
+        can_id, data = bus.host(proto.Cmd.VOLTAGE_CMD, {"active": 1, "voltage": 20.0, "step": 0, "sensor_counter": 0})
+        bus.inject(can_id, data)  # a VoltageCmd is the drive's own frame: another node claims its id
+        bus.ping()
+
+    r = run(actions={ONSET: inject})
+    return _row(r, "out-of-range command", "StateRequest request=9, Reference amplitude 50 rad, a 20 V VoltageCmd "
+                "sent to the drive (valid E2E)", "keep going",
+                f"keeps going; all 3 rejected (ERR_RANGE, own command), Heartbeat.frames_rejected = {r.bus.frames_rejected}, "
+                "trajectory identical to the clean run", "0 (on receipt)", enabled=r.ended_enabled(),
+                rejected=r.bus.frames_rejected == 3, identical=same_trajectory(r))
+
+
+def m_param_write_enabled() -> Row:
+    index = core.params()["controller.u_N"].index
+
+    def inject(bus: MatrixBus) -> None:
+        bus.inject(*bus.host(proto.Cmd.PARAM_REQUEST, {"op": 1, "value_type": 0, "index": index, "value_float": 20.0}))
+        bus.inject(*bus.host(proto.Cmd.PARAM_REQUEST, {"op": 0, "value_type": 0, "index": index, "value_float": 0.0}))
+
+    r = run(actions={ONSET: inject})
+    write, read = r.bus.responses
+    refused = write["value_type"] == 2 and write["status"] == 7
+    return _row(r, "parameter write while Enabled", "ParamRequest WRITE controller.u_N = 20 V at t = 0.5 s",
+                "keep going", f"keeps going; refused with REFUSED_STATE, u_N reads back {read['value_float']:g} V, "
+                "trajectory identical to the clean run", "0 (answered at once)", enabled=r.ended_enabled(),
+                refused=refused, unchanged=read["value_float"] == r.u_N, identical=same_trajectory(r))
+
+
+def m_nan_param() -> Row:
+    index = core.params()["controller.c1"].index
+    nan_bits = bytes.fromhex("0000c07f")  # float32 quiet NaN, little-endian
+
+    def inject(bus: MatrixBus) -> None:
+        can_id, data = bus.host(proto.Cmd.PARAM_REQUEST, {"op": 1, "value_type": 0, "index": index, "value_float": 40.0})
+        b = bytearray(data)
+        b[4:8] = nan_bits
+        bus.inject(can_id, protect(can_id, b))
+        bus.ping()
+
+    r = run(actions={ONSET: inject})
+    # The wire cannot carry it: the Python codec refuses to encode a NaN ParamRequest.
+    try:
+        proto.Codec().encode(proto.Cmd.PARAM_REQUEST, {"e2e_counter": 0, "op": 1, "value_type": 0, "index": index,
+                                                       "value_float": math.nan})
+        codec_refuses = False
+    except proto.EncodeError:
+        codec_refuses = True
+    # fj_param_set refuses NaN and infinities (FJ_ERR_NOT_FINITE = 2), through the core binding.
+    cfg = core.Config()
+    statuses = {core.lib().fj_param_set(cfg._buf, index, ctypes.c_float(v)) for v in (math.nan, math.inf, -math.inf)}
+    with pytest.raises(core.CoreError) as err:
+        cfg.set("controller.c1", math.nan)
+    return _row(r, "NaN in a parameter", "ParamRequest WRITE controller.c1 = NaN (valid E2E); fj_param_set(NaN, "
+                "+/-inf) through the core binding", "keep going",
+                "keeps going; the frame is rejected by the decoder (ERR_RANGE, not answered), the Python codec "
+                "cannot encode it, fj_param_set returns FJ_ERR_NOT_FINITE; trajectory identical to the clean run",
+                "0 (on receipt)", enabled=r.ended_enabled(), rejected=r.bus.frames_rejected == 1,
+                no_response=not r.bus.responses, codec_refuses=codec_refuses, core_refuses=statuses == {2},
+                binding_raises=err.value.status == 2, identical=same_trajectory(r))
+
+
+def m_other_node() -> Row:
+    def inject(bus: MatrixBus) -> None:
+        other = proto.Sender(2)
+        bus.inject(*other.encode(proto.Cmd.STATE_REQUEST, {"request": 1, "seq": 7}))  # DISABLE node 2
+        bus.ping()
+
+    r = run(actions={ONSET: inject})
+    return _row(r, "frame for another node", "StateRequest DISABLE addressed to node 2", "keep going",
+                "keeps going; the drive acts only on its node id (ERR_NODE), trajectory identical to the clean run",
+                "0 (on receipt)", enabled=r.ended_enabled(), rejected=r.bus.frames_rejected == 1,
+                identical=same_trajectory(r))
+
+
+MEASURE: dict[str, Callable[[], Row]] = {
+    "sensor_loss": m_sensor_loss,
+    "bus_silence": m_bus_silence,
+    "delay": m_delay,
+    "corrupted_payload": m_corrupt,
+    "corrupted_crc": m_bad_crc_sustained,
+    "replayed_counter": m_replay,
+    "duplicated_frame": m_duplicate,
+    "stuck_sensor": m_stuck,
+    "glitching_sensor": m_glitch,
+    "babbling_node": m_babble,
+    "babbling_node_own_id": m_babble_own_id,
+    "out_of_range_command": m_out_of_range,
+    "param_write_while_enabled": m_param_write_enabled,
+    "nan_in_parameter": m_nan_param,
+    "other_node": m_other_node,
+}
+
+
+@functools.cache
+def measured(name: str) -> Row:
+    return MEASURE[name]()
+
+
+@pytest.mark.parametrize("name", list(MEASURE))
+def test_fault_reaction(name: str) -> None:
+    row = measured(name)
+    failed = [k for k, ok in row.checks.items() if not ok]
+    assert not failed, f"{row.fault}: {failed} ({row.reaction})"
+    assert row.bound, f"{row.fault}: the voltage left +/-u_N or an invariant broke (max |u| {row.max_u})"
+    assert row.max_u <= clean().u_N
+
+
+def test_the_clean_run_keeps_going() -> None:
+    r = clean()
+    assert r.ended_enabled() and r.bound_held() and r.held_periods() == 0
+
+
+def render() -> str:
+    u_N = clean().u_N
+    lines = [
+        "# Fault matrix",
+        "",
+        "Generated by `tests/python/test_fault_matrix.py` (do not edit by hand; regenerate with",
+        f"`{REGENERATE}`). Every row is a test: the",
+        "`lab` scenario for 1 s in lockstep on SimBus (the C drive in process), the fault at t = 0.5 s",
+        "(period 500) unless it is random, deterministic by its seed; a period runs for each Sync frame the",
+        "drive accepts, as in `fj-drive --lockstep`. Reactions:",
+        "",
+        "- **keep going**: the drive stays Enabled and acts as without the fault;",
+        "- **degrade**: it stays Enabled and holds the last voltage for the periods that lack valid data;",
+        f"- **fault**: it latches Fault and commands 0 V within `drive.sensor_timeout_periods` "
+        f"({clean().timeout_periods}) periods.",
+        "",
+        "*Time to react* counts periods from the first faulty one to the first that ends in Fault at",
+        "0 V, both included (for rejections: the frame is refused when it is received).",
+        f"*Voltage bound held*: in every period the voltage is finite, |u| <= u_N = {u_N:g} V (what the drive",
+        "applies and what its VoltageCmd carries), exactly 0 unless Enabled, and `fj_drive_invariants_hold()`.",
+        "",
+        "| fault | injection | expected | reaction (measured) | time to react [periods] | voltage bound held |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name in MEASURE:
+        row = measured(name)
+        bound = f"yes (max abs(u) {row.max_u:.3f} V)" if row.bound else f"**NO** (max abs(u) {row.max_u:.3f} V)"
+        lines.append(f"| {row.fault} | {row.injection} | {row.expected} | {row.reaction} | {row.react_periods} | {bound} |")
+    lines += ["", "See docs/safety.md for the other checks (fuzzing, sanitizers, static analysis).", ""]
+    return "\n".join(lines)
+
+
+def test_fault_matrix_doc_is_current(tmp_path: Path) -> None:
+    text = render()
+    out = tmp_path / "fault-matrix.md"
+    out.write_text(text)
+    if os.environ.get("FJ_UPDATE_DOCS") == "1":
+        DOC.write_text(text)
+    committed = DOC.read_text() if DOC.exists() else ""
+    assert committed == out.read_text(), (
+        f"docs/fault-matrix.md is not what the fault tests measure (new version: {out}); regenerate it with "
+        f"`{REGENERATE}` and commit it")

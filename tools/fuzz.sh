@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# The libFuzzer targets of tests/fuzz (docs/safety.md): build the preset "fuzz" (clang,
+# -fsanitize=fuzzer,address,undefined), replay every committed regression input and seed, then fuzz
+# each target for SECONDS from a copy of its seed corpus (the repository is never written).
+#
+#   tools/fuzz.sh            # 60 s per target
+#   tools/fuzz.sh 20         # CI: 20 s per target
+#   FJ_FUZZ_TARGETS="fuzz_drive" tools/fuzz.sh 300
+#
+# Exit status: 0 when nothing crashed; 1 when an input crashed or broke an invariant (the input is
+# in build/fuzz/artifacts/: copy it to tests/fuzz/regressions/<target>/ with a telling name, it is
+# replayed first from then on, and by `ctest --preset asan`); 2 when the build failed.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+SECS="${1:-60}"
+case "$SECS" in ''|*[!0-9]*) echo "usage: tools/fuzz.sh [SECONDS per target]" >&2; exit 2 ;; esac
+read -r -a TARGETS <<<"${FJ_FUZZ_TARGETS:-fuzz_proto_decode fuzz_drive fuzz_params}"
+BUILD_DIR=build/fuzz
+
+if ! command -v clang >/dev/null 2>&1; then
+  echo "fuzz: clang not found (Debian: apt-get install clang libclang-rt-14-dev)" >&2
+  exit 2
+fi
+
+# The preset's interpreter must have cantools (firmware/protocol generates its codec at configure
+# time); as tools/coverage.sh, fall back to a python3 on PATH that has it.
+EXTRA=()
+if ! { [ -x .venv/bin/python ] && .venv/bin/python -c 'import cantools' >/dev/null 2>&1; }; then
+  for py in python3 python; do
+    if command -v "$py" >/dev/null 2>&1 && "$py" -c 'import cantools' >/dev/null 2>&1; then
+      EXTRA=("-DFJ_PYTHON=$(command -v "$py")")
+      break
+    fi
+  done
+fi
+
+echo "== configure and build (preset fuzz)"
+cmake --preset fuzz "${EXTRA[@]}" >/dev/null || { echo "fuzz: configure failed"; exit 2; }
+cmake --build --preset fuzz --target "${TARGETS[@]}" || { echo "fuzz: build failed (libFuzzer needs libclang-rt-14-dev)"; exit 2; }
+
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+ARTIFACTS="$BUILD_DIR/artifacts"
+LOGS="$BUILD_DIR/logs"
+mkdir -p "$ARTIFACTS" "$LOGS"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+
+failed=()
+for t in "${TARGETS[@]}"; do
+  exe="$BUILD_DIR/$t"
+  shopt -s nullglob
+  regressions=(tests/fuzz/regressions/"$t"/*)
+  seeds=(tests/fuzz/corpus/"$t"/*)
+  shopt -u nullglob
+  echo "== $t: replay ${#regressions[@]} regression inputs (tests/fuzz/regressions/$t) and ${#seeds[@]} seeds"
+  : >"$LOGS/$t.replay.log"
+  broken=0
+  for f in "${regressions[@]}"; do # one by one, so that every failing regression is named
+    if ! "$exe" "$f" >"$LOGS/$t.one.log" 2>&1; then
+      echo "   FAIL $f: $(grep -E -m 1 "invariant violated|runtime error|ERROR: AddressSanitizer" "$LOGS/$t.one.log")"
+      broken=1
+    fi
+    cat "$LOGS/$t.one.log" >>"$LOGS/$t.replay.log"
+  done
+  if [ "${#seeds[@]}" -gt 0 ] && ! "$exe" "${seeds[@]}" >>"$LOGS/$t.replay.log" 2>&1; then
+    grep -E "Running:|invariant violated|runtime error|ERROR:" "$LOGS/$t.replay.log" | tail -n 4 || true
+    broken=1
+  fi
+  if [ "$broken" -ne 0 ]; then
+    echo "fuzz: FAIL, $t crashes on a committed input (log: $LOGS/$t.replay.log); not fuzzed"
+    failed+=("$t")
+    continue
+  fi
+  echo "== $t: fuzz for ${SECS} s"
+  mkdir -p "$WORK/$t"
+  [ -d "tests/fuzz/corpus/$t" ] && cp tests/fuzz/corpus/"$t"/* "$WORK/$t"/ 2>/dev/null || true
+  if "$exe" -max_total_time="$SECS" -timeout=10 -rss_limit_mb=2048 -max_len=4096 -print_final_stats=1 \
+       -artifact_prefix="$ARTIFACTS/$t-" "$WORK/$t" >"$LOGS/$t.log" 2>&1; then
+    runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$LOGS/$t.log")
+    cov=$(grep -Eo 'cov: [0-9]+ ft: [0-9]+' "$LOGS/$t.log" | tail -n 1)
+    echo "   ok: ${runs:-?} runs, ${cov:-?}, corpus $(ls "$WORK/$t" | wc -l) inputs"
+  else
+    grep -E "invariant violated|runtime error|ERROR:|SUMMARY|Test unit written" "$LOGS/$t.log" | tail -n 8 || true
+    echo "fuzz: FAIL, $t crashed (log: $LOGS/$t.log; input: $ARTIFACTS/$t-*)"
+    failed+=("$t")
+  fi
+done
+
+if [ "${#failed[@]}" -gt 0 ]; then
+  echo "fuzz: FAIL: ${failed[*]}"
+  exit 1
+fi
+echo "fuzz: ok, ${#TARGETS[@]} targets, ${SECS} s each, no crash"

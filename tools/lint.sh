@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# Static analysis of the firmware (docs/safety.md): cppcheck and clang-tidy over firmware/core,
+# firmware/drive and firmware/protocol (not the ports, not the code generated into build/).
+#
+#   tools/lint.sh              # both; exit 1 on any finding
+#   tools/lint.sh cppcheck     # one of them
+#   tools/lint.sh clang-tidy
+#
+# cppcheck: --enable=warning,style,performance,portability --inline-suppr --error-exitcode=1, run
+#   for a 64-bit host (unix64) and for a 32-bit target like the Cortex-M4F (unix32), with the
+#   generated codec header on the include path so that the protocol's types are known.
+# clang-tidy: the check set of .clang-tidy (warnings are errors), with the compile commands of the
+#   preset "dev" (configured here with -DCMAKE_EXPORT_COMPILE_COMMANDS=ON; the top-level
+#   CMakeLists.txt is not changed for it).
+# Exit status: 0 clean; 1 findings; 2 a tool is missing or the dev build cannot be configured.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+
+WHAT="${1:-all}"
+SOURCES=(firmware/core firmware/drive firmware/protocol)
+BUILD_DIR=build/dev
+
+need() {
+  command -v "$1" >/dev/null 2>&1 || { echo "lint: $1 not found (Debian: apt-get install $2)" >&2; exit 2; }
+}
+
+# The preset's interpreter must have cantools (as tools/coverage.sh).
+EXTRA=()
+if ! { [ -x .venv/bin/python ] && .venv/bin/python -c 'import cantools' >/dev/null 2>&1; }; then
+  for py in python3 python; do
+    if command -v "$py" >/dev/null 2>&1 && "$py" -c 'import cantools' >/dev/null 2>&1; then
+      EXTRA=("-DFJ_PYTHON=$(command -v "$py")")
+      break
+    fi
+  done
+fi
+
+echo "== compile commands and the generated codec header (preset dev)"
+cmake --preset dev -DCMAKE_EXPORT_COMPILE_COMMANDS=ON "${EXTRA[@]}" >/dev/null || { echo "lint: configure failed"; exit 2; }
+cmake --build --preset dev --target fj_protocol >/dev/null || { echo "lint: cannot generate the codec"; exit 2; }
+GENERATED="$BUILD_DIR/firmware/protocol/generated"
+
+rc=0
+if [ "$WHAT" = all ] || [ "$WHAT" = cppcheck ]; then
+  need cppcheck cppcheck
+  for platform in unix64 unix32; do
+    echo "== cppcheck $(cppcheck --version | cut -d' ' -f2) ($platform): ${SOURCES[*]}"
+    if ! cppcheck --enable=warning,style,performance,portability --inline-suppr --error-exitcode=1 \
+         --std=c99 --platform="$platform" --quiet \
+         -I firmware/core -I firmware/protocol -I firmware/drive -I "$GENERATED" \
+         "--suppress=*:$GENERATED/*" "${SOURCES[@]}" 2>&1; then
+      echo "lint: cppcheck ($platform) has findings (above)"
+      rc=1
+    fi
+  done
+fi
+
+if [ "$WHAT" = all ] || [ "$WHAT" = clang-tidy ]; then
+  need clang-tidy clang-tidy
+  files=()
+  for d in "${SOURCES[@]}"; do
+    files+=("$d"/*.c)
+  done
+  echo "== $(clang-tidy --version | grep -o 'LLVM version [0-9.]*' | head -n 1 | sed 's/LLVM/clang-tidy/'): ${#files[@]} files (.clang-tidy)"
+  # --quiet drops the count of suppressed warnings; -Wno-unknown-warning-option lets clang accept
+  # gcc-only warning flags, should the dev build ever get one.
+  clang-tidy -p "$BUILD_DIR" --quiet --extra-arg=-Wno-unknown-warning-option "${files[@]}" 2>&1 \
+    | grep -v ' warnings\{0,1\} generated\.$'
+  if [ "${PIPESTATUS[0]}" -ne 0 ]; then
+    echo "lint: clang-tidy has findings (above)"
+    rc=1
+  fi
+fi
+
+if [ "$rc" -eq 0 ]; then
+  echo "lint: clean"
+fi
+exit "$rc"
