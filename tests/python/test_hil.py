@@ -77,5 +77,5 @@ def test_a_killed_emulator_faults_the_drive_within_5_periods() -> None:
     result = json.loads(done.stdout.strip().splitlines()[-1])
     print(result)
     assert result["state_before"] == 2 and result["active_before"]  # ENABLED and driving when it stopped
-    assert result["periods_to_fault"] is not None and 2 <= result["periods_to_fault"] <= 5
+    assert result["periods_to_fault"] is not None and 4 <= result["periods_to_fault"] <= 5
     assert result["voltage_at_fault"] == 0.0
