@@ -38,20 +38,10 @@ else
   fi
 fi
 
-# The preset's interpreter must have cantools (firmware/protocol generates its codec at configure
-# time). If the preset's .venv is not set up yet, use a python3 on PATH that has it.
-EXTRA=()
-if ! { [ -x .venv/bin/python ] && .venv/bin/python -c 'import cantools' >/dev/null 2>&1; }; then
-  for py in python3 python; do
-    if command -v "$py" >/dev/null 2>&1 && "$py" -c 'import cantools' >/dev/null 2>&1; then
-      EXTRA=("-DFJ_PYTHON=$(command -v "$py")")
-      break
-    fi
-  done
-fi
+. tools/cantools-python.sh # FJ_PRESET_ARGS: a FJ_PYTHON with cantools
 
 echo "== configure and build (preset coverage)"
-cmake --preset coverage "${EXTRA[@]}" >/dev/null || { echo "coverage: configure failed"; exit 2; }
+cmake --preset coverage "${FJ_PRESET_ARGS[@]}" >/dev/null || { echo "coverage: configure failed"; exit 2; }
 cmake --build --preset coverage || { echo "coverage: build failed"; exit 2; }
 
 echo "== tests (ctest --preset coverage)"

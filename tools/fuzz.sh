@@ -23,20 +23,10 @@ if ! command -v clang >/dev/null 2>&1; then
   exit 2
 fi
 
-# The preset's interpreter must have cantools (firmware/protocol generates its codec at configure
-# time); as tools/coverage.sh, fall back to a python3 on PATH that has it.
-EXTRA=()
-if ! { [ -x .venv/bin/python ] && .venv/bin/python -c 'import cantools' >/dev/null 2>&1; }; then
-  for py in python3 python; do
-    if command -v "$py" >/dev/null 2>&1 && "$py" -c 'import cantools' >/dev/null 2>&1; then
-      EXTRA=("-DFJ_PYTHON=$(command -v "$py")")
-      break
-    fi
-  done
-fi
+. tools/cantools-python.sh # FJ_PRESET_ARGS: a FJ_PYTHON with cantools
 
 echo "== configure and build (preset fuzz)"
-cmake --preset fuzz "${EXTRA[@]}" >/dev/null || { echo "fuzz: configure failed"; exit 2; }
+cmake --preset fuzz "${FJ_PRESET_ARGS[@]}" >/dev/null || { echo "fuzz: configure failed"; exit 2; }
 cmake --build --preset fuzz --target "${TARGETS[@]}" || { echo "fuzz: build failed (libFuzzer needs libclang-rt-14-dev)"; exit 2; }
 
 WORK="$(mktemp -d)"

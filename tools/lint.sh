@@ -24,19 +24,10 @@ need() {
   command -v "$1" >/dev/null 2>&1 || { echo "lint: $1 not found (Debian: apt-get install $2)" >&2; exit 2; }
 }
 
-# The preset's interpreter must have cantools (as tools/coverage.sh).
-EXTRA=()
-if ! { [ -x .venv/bin/python ] && .venv/bin/python -c 'import cantools' >/dev/null 2>&1; }; then
-  for py in python3 python; do
-    if command -v "$py" >/dev/null 2>&1 && "$py" -c 'import cantools' >/dev/null 2>&1; then
-      EXTRA=("-DFJ_PYTHON=$(command -v "$py")")
-      break
-    fi
-  done
-fi
+. tools/cantools-python.sh # FJ_PRESET_ARGS: a FJ_PYTHON with cantools
 
 echo "== compile commands and the generated codec header (preset dev)"
-cmake --preset dev -DCMAKE_EXPORT_COMPILE_COMMANDS=ON "${EXTRA[@]}" >/dev/null || { echo "lint: configure failed"; exit 2; }
+cmake --preset dev -DCMAKE_EXPORT_COMPILE_COMMANDS=ON "${FJ_PRESET_ARGS[@]}" >/dev/null || { echo "lint: configure failed"; exit 2; }
 cmake --build --preset dev --target fj_protocol >/dev/null || { echo "lint: cannot generate the codec"; exit 2; }
 GENERATED="$BUILD_DIR/firmware/protocol/generated"
 

@@ -16,19 +16,10 @@ if ! command -v clang >/dev/null 2>&1; then
   exit 2
 fi
 
-# The preset's interpreter must have cantools (as tools/coverage.sh).
-EXTRA=()
-if ! { [ -x .venv/bin/python ] && .venv/bin/python -c 'import cantools' >/dev/null 2>&1; }; then
-  for py in python3 python; do
-    if command -v "$py" >/dev/null 2>&1 && "$py" -c 'import cantools' >/dev/null 2>&1; then
-      EXTRA=("-DFJ_PYTHON=$(command -v "$py")")
-      break
-    fi
-  done
-fi
+. tools/cantools-python.sh # FJ_PRESET_ARGS: a FJ_PYTHON with cantools
 
 echo "== configure and build (preset asan)"
-cmake --preset asan "${EXTRA[@]}" >/dev/null || { echo "sanitize: configure failed"; exit 2; }
+cmake --preset asan "${FJ_PRESET_ARGS[@]}" >/dev/null || { echo "sanitize: configure failed"; exit 2; }
 cmake --build --preset asan || { echo "sanitize: build failed"; exit 2; }
 
 echo "== tests (ctest --preset asan)"

@@ -1,0 +1,12 @@
+# Sourced by tools/*.sh before `cmake --preset ...`: the presets take FJ_PYTHON from .venv, which
+# must have cantools (firmware/protocol generates its codec at configure time). When .venv is not
+# set up yet, FJ_PRESET_ARGS points FJ_PYTHON at a python3 on PATH that has cantools instead.
+FJ_PRESET_ARGS=()
+if ! { [ -x .venv/bin/python ] && .venv/bin/python -c 'import cantools' >/dev/null 2>&1; }; then
+  for py in python3 python; do
+    if command -v "$py" >/dev/null 2>&1 && "$py" -c 'import cantools' >/dev/null 2>&1; then
+      FJ_PRESET_ARGS=("-DFJ_PYTHON=$(command -v "$py")")
+      break
+    fi
+  done
+fi
