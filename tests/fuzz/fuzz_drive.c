@@ -38,6 +38,7 @@
 #include <string.h>
 
 #include "fj_drive.h"
+#include "fj_lab_config.h"
 #include "fj_e2e.h"
 #include "fj_fuzz.h"
 #include "fj_params.h"
@@ -57,21 +58,8 @@ static fj_proto_rx_t monitor;
 static void base_config(fj_config_t *cfg, uint8_t flags)
 {
     fj_config_default(cfg);
-    if ((flags & 1U) != 0U) { /* tests/c/drive/test_drive.c's lab_config(): gains P1, scaling */
-        cfg->controller.c1 = 33.0F;
-        cfg->controller.c2 = 600.0F;
-        cfg->controller.c3 = 620.0F;
-        cfg->controller.c4 = 60.0F;
-        cfg->controller.c5 = 10.0F;
-        cfg->controller.omega = 270.0F;
-        cfg->controller.u_N = 12.0F;
-        cfg->controller.scaling = true;
-        cfg->nominal.K = 1.5F;
-        cfg->nominal.J1 = 4e-3F;
-        cfg->nominal.N = 70.0F;
-        cfg->nominal.Kt = 0.03F;
-        cfg->nominal.J2 = 2e-6F;
-        cfg->nominal.L = 1e-3F;
+    if ((flags & 1U) != 0U) { /* the lab scenario's drive settings (tests/c/fj_lab_config.h) */
+        fj_apply_lab_config(cfg);
     }
     if ((flags & 2U) != 0U) {
         cfg->law = (uint32_t)FJ_LAW_PID;

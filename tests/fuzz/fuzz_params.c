@@ -22,6 +22,7 @@
 #include "fj_fuzz.h"
 #include "fj_loop.h"
 #include "fj_params.h"
+#include "fj_lab_config.h"
 #include "fj_signals.h"
 
 #define MAX_STEPS 512U
@@ -33,20 +34,7 @@ static void base_config(uint8_t flags)
 {
     fj_config_default(&cfg);
     if ((flags & 1U) != 0U) {
-        cfg.controller.c1 = 33.0F;
-        cfg.controller.c2 = 600.0F;
-        cfg.controller.c3 = 620.0F;
-        cfg.controller.c4 = 60.0F;
-        cfg.controller.c5 = 10.0F;
-        cfg.controller.omega = 270.0F;
-        cfg.controller.u_N = 12.0F;
-        cfg.controller.scaling = true;
-        cfg.nominal.K = 1.5F;
-        cfg.nominal.J1 = 4e-3F;
-        cfg.nominal.N = 70.0F;
-        cfg.nominal.Kt = 0.03F;
-        cfg.nominal.J2 = 2e-6F;
-        cfg.nominal.L = 1e-3F;
+        fj_apply_lab_config(&cfg);
     }
     if ((flags & 2U) != 0U) {
         cfg.law = (uint32_t)FJ_LAW_PID;

@@ -18,6 +18,7 @@
 #include <string.h>
 
 #include "fj_drive.h"
+#include "fj_lab_config.h"
 #include "fj_params.h"
 #include "fj_test.h"
 
@@ -38,20 +39,7 @@ static fj_config_t lab_config(void)
 {
     fj_config_t cfg;
     fj_config_default(&cfg);
-    cfg.controller.c1 = 33.0F; /* gains P1 with nominal-gain scaling (NOTES.md) */
-    cfg.controller.c2 = 600.0F;
-    cfg.controller.c3 = 620.0F;
-    cfg.controller.c4 = 60.0F;
-    cfg.controller.c5 = 10.0F;
-    cfg.controller.omega = 270.0F;
-    cfg.controller.u_N = 12.0F;
-    cfg.controller.scaling = true;
-    cfg.nominal.K = 1.5F;
-    cfg.nominal.J1 = 4e-3F;
-    cfg.nominal.N = 70.0F;
-    cfg.nominal.Kt = 0.03F;
-    cfg.nominal.J2 = 2e-6F;
-    cfg.nominal.L = 1e-3F;
+    fj_apply_lab_config(&cfg);
     return cfg;
 }
 
