@@ -8,8 +8,8 @@
  * Three ways to clock the control loop:
  *   --realtime (default) sensor-synchronous: a period runs as soon as a Sensor frame arrives (as a
  *                        drive runs its loop from the ADC interrupt), with an absolute-deadline
- *                        fallback (clock_nanosleep on CLOCK_MONOTONIC) so that a silent bus still
- *                        ticks and trips the watchdog;
+ *                        fallback (ppoll up to the deadline on CLOCK_MONOTONIC) so that a silent
+ *                        bus still ticks and trips the watchdog;
  *   --free-running       a fixed-rate loop on absolute deadlines only;
  *   --lockstep           one period per Sync frame: the emulator owns time.
  */
@@ -290,67 +290,95 @@ static int open_can(const char *iface, uint8_t node)
     return s;
 }
 
+/* All frames of one call in one system call (sendmmsg): inside a UML guest each system call
+ * costs about 20 us, a sizeable share of a 1 ms period. */
 static void send_frames(int s, const fj_can_frame_t *frames, size_t n)
 {
-    for (size_t i = 0U; i < n; i++) {
-        struct can_frame f;
-        memset(&f, 0, sizeof f);
-        f.can_id = frames[i].id;
-        f.can_dlc = frames[i].dlc;
-        memcpy(f.data, frames[i].data, 8U);
-        if (write(s, &f, sizeof f) == (ssize_t)sizeof f) {
-            stats.frames_tx++;
-        } else {
-            stats.tx_errors++;
-        }
+    struct can_frame f[FJ_DRIVE_MAX_TX];
+    struct iovec iov[FJ_DRIVE_MAX_TX];
+    struct mmsghdr msg[FJ_DRIVE_MAX_TX];
+    const size_t count = (n < FJ_DRIVE_MAX_TX) ? n : FJ_DRIVE_MAX_TX;
+    if (count == 0U) {
+        return;
     }
+    memset(f, 0, sizeof f);
+    memset(msg, 0, sizeof msg);
+    for (size_t i = 0U; i < count; i++) {
+        f[i].can_id = frames[i].id;
+        f[i].can_dlc = frames[i].dlc;
+        memcpy(f[i].data, frames[i].data, 8U);
+        iov[i].iov_base = &f[i];
+        iov[i].iov_len = sizeof f[i];
+        msg[i].msg_hdr.msg_iov = &iov[i];
+        msg[i].msg_hdr.msg_iovlen = 1;
+    }
+    const int sent = sendmmsg(s, msg, (unsigned int)count, 0);
+    const size_t ok = (sent > 0) ? (size_t)sent : 0U;
+    stats.frames_tx += ok;
+    stats.tx_errors += n - ok;
 }
 
 typedef struct {
     bool sensor;
     bool sync;
-    uint64_t sensor_rx_ns;
 } rx_result_t;
 
-/* Hands every pending frame to the drive (non-blocking), then sends what that made due. */
+#define RX_BATCH 16U
+
+/* Hands every pending frame to the drive (non-blocking, in batches of recvmmsg), then sends what
+ * that made due. */
 static rx_result_t drain(int s, fj_drive_t *d)
 {
-    rx_result_t r = {false, false, 0U};
+    rx_result_t r = {false, false};
     for (;;) {
-        struct can_frame f;
-        const ssize_t n = recv(s, &f, sizeof f, MSG_DONTWAIT);
-        if (n != (ssize_t)sizeof f) {
+        struct can_frame f[RX_BATCH];
+        struct iovec iov[RX_BATCH];
+        struct mmsghdr msg[RX_BATCH];
+        memset(msg, 0, sizeof msg);
+        for (size_t i = 0U; i < RX_BATCH; i++) {
+            iov[i].iov_base = &f[i];
+            iov[i].iov_len = sizeof f[i];
+            msg[i].msg_hdr.msg_iov = &iov[i];
+            msg[i].msg_hdr.msg_iovlen = 1;
+        }
+        const int got = recvmmsg(s, msg, RX_BATCH, MSG_DONTWAIT, NULL);
+        for (int i = 0; i < got; i++) {
+            if (msg[i].msg_len != (unsigned int)sizeof f[i]) {
+                continue;
+            }
+            stats.frames_rx++;
+            fj_can_frame_t frame;
+            frame.id = f[i].can_id;
+            frame.dlc = f[i].can_dlc;
+            memset(frame.data, 0, sizeof frame.data);
+            memcpy(frame.data, f[i].data, (f[i].can_dlc <= 8U) ? f[i].can_dlc : 8U);
+            const bool sensor_new_before = d->sensor_new;
+            const bool accepted = fj_drive_receive(d, &frame);
+            const uint32_t cmd = frame.id & FJ_PROTO_CMD_MASK;
+            r.sensor = r.sensor || (accepted && (cmd == (uint32_t)FJ_CMD_SENSOR) && !sensor_new_before);
+            r.sync = r.sync || (accepted && (cmd == (uint32_t)FJ_CMD_SYNC));
+        }
+        if (got < (int)RX_BATCH) { /* the queue is empty (or an error): nothing more now */
             fj_can_frame_t out[FJ_DRIVE_MAX_TX]; /* answers due between periods (Heartbeat, ParamResponse) */
             send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));
             return r;
         }
-        stats.frames_rx++;
-        fj_can_frame_t frame;
-        frame.id = f.can_id;
-        frame.dlc = f.can_dlc;
-        memset(frame.data, 0, sizeof frame.data);
-        memcpy(frame.data, f.data, (f.can_dlc <= 8U) ? f.can_dlc : 8U);
-        const bool sensor_new_before = d->sensor_new;
-        const bool accepted = fj_drive_receive(d, &frame);
-        const uint32_t cmd = frame.id & FJ_PROTO_CMD_MASK;
-        if (accepted && (cmd == (uint32_t)FJ_CMD_SENSOR) && !sensor_new_before) {
-            r.sensor = true;
-            r.sensor_rx_ns = now_ns();
-        }
-        r.sync = r.sync || (accepted && (cmd == (uint32_t)FJ_CMD_SYNC));
     }
 }
 
-/* One control period. report_timing: send the wall-clock statistics as Telemetry (not in
- * lockstep, where the emulator owns time and the frame log must not depend on the host's speed). */
-static void tick(int s, fj_drive_t *d, uint64_t sensor_rx_ns, uint64_t *last_tick_ns, bool report_timing)
+/* One control period, woken at t0 (the clock read at wake-up, which also stamps the frames that
+ * woke it: sensor_rx_ns, 0 if none). Compute time is fj_drive_tick plus sending; latency runs from
+ * the wake-up to the frames sent. Returns the clock after sending. report_timing: send the
+ * wall-clock statistics as Telemetry (not in lockstep, where the emulator owns time and the frame
+ * log must not depend on the host's speed). */
+static uint64_t tick(int s, fj_drive_t *d, uint64_t t0, uint64_t sensor_rx_ns, uint64_t *last_tick_ns, bool report_timing)
 {
-    const uint64_t t0 = now_ns();
+    const uint64_t tc = now_ns();
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
     const size_t n = fj_drive_tick(d, out, FJ_DRIVE_MAX_TX);
     send_frames(s, out, n);
     const uint64_t t1 = now_ns();
-    hist_add(&stats.compute, t1 - t0);
+    hist_add(&stats.compute, t1 - tc);
     if (sensor_rx_ns != 0U) {
         hist_add(&stats.latency, t1 - sensor_rx_ns);
     }
@@ -359,47 +387,49 @@ static void tick(int s, fj_drive_t *d, uint64_t sensor_rx_ns, uint64_t *last_tic
     }
     *last_tick_ns = t0;
     stats.ticks++;
-    if (!report_timing) {
-        return;
+    if (report_timing) {
+        fj_drive_timing_t timing;
+        timing.period_us = (uint16_t)((hist_percentile(&stats.period, 0.5) > 65535U) ? 65535U : hist_percentile(&stats.period, 0.5));
+        timing.compute_us = (uint16_t)(((t1 - tc) / 1000U > 65535U) ? 65535U : (t1 - tc) / 1000U);
+        timing.latency_us = (uint16_t)((sensor_rx_ns != 0U) ? (((t1 - sensor_rx_ns) / 1000U > 65535U) ? 65535U : (t1 - sensor_rx_ns) / 1000U) : 0U);
+        timing.jitter_us = (uint16_t)((stats.lateness.max_us > 65535U) ? 65535U : stats.lateness.max_us);
+        timing.deadline_misses = (uint32_t)((stats.deadline_misses > UINT32_MAX) ? UINT32_MAX : stats.deadline_misses);
+        fj_drive_set_timing(d, &timing);
     }
-    fj_drive_timing_t timing;
-    timing.period_us = (uint16_t)((hist_percentile(&stats.period, 0.5) > 65535U) ? 65535U : hist_percentile(&stats.period, 0.5));
-    timing.compute_us = (uint16_t)(((t1 - t0) / 1000U > 65535U) ? 65535U : (t1 - t0) / 1000U);
-    timing.latency_us = (uint16_t)((sensor_rx_ns != 0U) ? (((t1 - sensor_rx_ns) / 1000U > 65535U) ? 65535U : (t1 - sensor_rx_ns) / 1000U) : 0U);
-    timing.jitter_us = (uint16_t)((stats.lateness.max_us > 65535U) ? 65535U : stats.lateness.max_us);
-    timing.deadline_misses = (uint32_t)((stats.deadline_misses > UINT32_MAX) ? UINT32_MAX : stats.deadline_misses);
-    fj_drive_set_timing(d, &timing);
+    return t1;
 }
 
-static void add_ns(struct timespec *t, uint64_t ns)
+static struct timespec ts_of(uint64_t ns)
 {
-    uint64_t total = (uint64_t)t->tv_nsec + ns;
-    t->tv_sec += (time_t)(total / 1000000000ULL);
-    t->tv_nsec = (long)(total % 1000000000ULL);
+    struct timespec t;
+    t.tv_sec = (time_t)(ns / 1000000000ULL);
+    t.tv_nsec = (long)(ns % 1000000000ULL);
+    return t;
 }
 
-static uint64_t ts_ns(const struct timespec *t) { return (uint64_t)t->tv_sec * 1000000000ULL + (uint64_t)t->tv_nsec; }
-
+/* The control loop. The clock is read once per wake-up and once after each tick (the stamps of
+ * everything in between), and waits are single ppoll/clock_nanosleep calls with absolute or
+ * nanosecond timeouts. */
 static void run(int s, fj_drive_t *d, const options_t *o)
 {
     const uint64_t period_ns = (uint64_t)(1.0e9 / (double)d->cfg.rate_hz + 0.5);
-    const uint64_t start = now_ns();
-    const uint64_t end = (o->duration_s > 0.0) ? start + (uint64_t)(o->duration_s * 1e9) : UINT64_MAX;
+    uint64_t now = now_ns();
+    const uint64_t end = (o->duration_s > 0.0) ? now + (uint64_t)(o->duration_s * 1e9) : UINT64_MAX;
     uint64_t last_tick = 0U;
-    struct timespec deadline;
-    clock_gettime(CLOCK_MONOTONIC, &deadline);
-    add_ns(&deadline, period_ns);
+    uint64_t deadline = now + period_ns;
     struct pollfd pfd = {s, POLLIN, 0};
-    while (!stop_requested && (now_ns() < end)) {
+    while (!stop_requested && (now < end)) {
         if (o->clock == CLOCK_LOCKSTEP) {
-            if (poll(&pfd, 1, 100) > 0) {
+            const int ready = poll(&pfd, 1, 100);
+            now = now_ns();
+            if (ready > 0) {
                 const rx_result_t r = drain(s, d);
                 if (r.sync) { /* the emulator's step: sensors for it came just before */
-                    tick(s, d, (r.sensor || d->sensor_new) ? now_ns() : 0U, &last_tick, false);
+                    now = tick(s, d, now, (r.sensor || d->sensor_new) ? now : 0U, &last_tick, false);
                 }
             }
             /* While ENABLED, time comes only from Sync frames: a silent emulator is a fault too. */
-            if ((d->state == FJ_STATE_ENABLED) && (last_tick != 0U) && (now_ns() - last_tick > o->sync_timeout_ns)) {
+            if ((d->state == FJ_STATE_ENABLED) && (last_tick != 0U) && (now - last_tick > o->sync_timeout_ns)) {
                 fj_drive_fault(d, FJ_PROTO_FAULT_SYNC_TIMEOUT);
                 fj_can_frame_t out[FJ_DRIVE_MAX_TX];
                 send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));
@@ -407,38 +437,31 @@ static void run(int s, fj_drive_t *d, const options_t *o)
             continue;
         }
         /* Wait until the deadline, waking early for frames in the sensor-synchronous mode. */
-        const uint64_t dl = ts_ns(&deadline);
-        uint64_t now = now_ns();
         bool sensor_tick = false;
-        uint64_t sensor_rx = 0U;
-        while (!stop_requested && (now < dl)) {
+        while (!stop_requested && (now < deadline)) {
             if (o->clock == CLOCK_FREE_RUNNING) {
-                clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, NULL);
+                const struct timespec at = ts_of(deadline);
+                clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, NULL);
+                now = now_ns();
             } else {
-                const int timeout_ms = (int)((dl - now) / 1000000U);
-                if (poll(&pfd, 1, timeout_ms) > 0) {
-                    const rx_result_t r = drain(s, d);
-                    if (r.sensor) {
-                        sensor_tick = true;
-                        sensor_rx = r.sensor_rx_ns;
-                        break;
-                    }
-                } else if (timeout_ms == 0) {
-                    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, NULL);
+                const struct timespec left = ts_of(deadline - now);
+                const int ready = ppoll(&pfd, 1, &left, NULL);
+                now = now_ns();
+                if ((ready > 0) && drain(s, d).sensor) {
+                    sensor_tick = true;
+                    break;
                 }
             }
-            now = now_ns();
         }
         if (stop_requested) {
             break;
         }
+        bool sensor_rx = sensor_tick;
         if (o->clock == CLOCK_FREE_RUNNING) {
-            const rx_result_t r = drain(s, d);
-            sensor_rx = r.sensor ? r.sensor_rx_ns : 0U;
+            sensor_rx = drain(s, d).sensor;
         }
-        now = now_ns();
         if (!sensor_tick) {
-            const uint64_t late = (now > dl) ? (now - dl) : 0U;
+            const uint64_t late = (now > deadline) ? (now - deadline) : 0U;
             hist_add(&stats.lateness, late);
             if (late > period_ns) {
                 stats.deadline_misses += late / period_ns;
@@ -447,18 +470,17 @@ static void run(int s, fj_drive_t *d, const options_t *o)
         } else {
             stats.sensor_ticks++;
         }
-        tick(s, d, sensor_rx, &last_tick, true);
+        const uint64_t woke = now;
+        now = tick(s, d, woke, sensor_rx ? woke : 0U, &last_tick, true);
         /* Next deadline: one period on (free-running), or 1.5 periods after this tick when
          * sensor-synchronous, so that the fallback fires only when a Sensor frame is missing. */
         if (o->clock == CLOCK_FREE_RUNNING || !sensor_tick) {
-            add_ns(&deadline, period_ns);
-            if (ts_ns(&deadline) < now) { /* overrun: re-anchor instead of bursting */
-                clock_gettime(CLOCK_MONOTONIC, &deadline);
-                add_ns(&deadline, period_ns);
+            deadline += period_ns;
+            if (deadline < now) { /* overrun: re-anchor instead of bursting */
+                deadline = now + period_ns;
             }
         } else {
-            clock_gettime(CLOCK_MONOTONIC, &deadline);
-            add_ns(&deadline, period_ns + period_ns / 2U);
+            deadline = woke + period_ns + period_ns / 2U;
         }
     }
 }
