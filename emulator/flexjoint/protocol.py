@@ -24,6 +24,7 @@ Example::
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 import os
@@ -352,6 +353,7 @@ class Frame:
 
 
 # Signals that travel modulo 2**COUNT_BITS (any int accepted when encoding).
+_PLAIN_NUMBERS = (int, float)  # checked before the (slow) numbers ABCs
 _WRAPPED = {("Sensor", "link_counts"), ("Sensor", "motor_counts")}
 # Float signals that must be finite (the DBC gives them no range).
 _FINITE = {("ParamRequest", "value_float"), ("ParamResponse", "value_float")}
@@ -369,6 +371,10 @@ def _round_half_away(x: float) -> int:
 class _Layout:
     signals: list[Any]  # cantools signals active in this layout, e2e_crc excluded
     mask: int           # bits covered by the layout's signals (e2e_crc included)
+
+    @functools.cached_property
+    def names(self) -> frozenset[str]:
+        return frozenset(s.name for s in self.signals)
 
 
 class _MsgInfo:
@@ -452,7 +458,7 @@ class Codec:
         where = f"{info.name}.{sig.name}"
         if isinstance(value, bool):
             value = int(value)
-        if not isinstance(value, numbers.Real):
+        if type(value) not in _PLAIN_NUMBERS and not isinstance(value, numbers.Real):
             raise EncodeError(ErrorCode.RANGE, f"{where} must be a number (got {value!r})")
         if sig.is_float:
             v = float(value)
@@ -462,7 +468,7 @@ class Codec:
                 raise EncodeError(ErrorCode.RANGE, f"{where} out of range (got {v!r})")
             return v
         if (info.name, sig.name) in _WRAPPED:
-            if not isinstance(value, numbers.Integral):
+            if type(value) is not int and not isinstance(value, numbers.Integral):
                 raise EncodeError(ErrorCode.RANGE, f"{where} must be an integer (got {value!r})")
             return sign_extend(int(value), sig.length)
         if _scaled(sig):
@@ -471,7 +477,7 @@ class Codec:
                 raise EncodeError(ErrorCode.RANGE, f"{where} out of range (got {v!r})")
             raw = _round_half_away((v - sig.offset) / sig.scale)
         else:
-            if not isinstance(value, numbers.Integral):
+            if type(value) is not int and not isinstance(value, numbers.Integral):
                 raise EncodeError(ErrorCode.RANGE, f"{where} must be an integer (got {value!r})")
             raw = int(value)
             if not _in_dbc_range(sig, raw):
@@ -500,10 +506,10 @@ class Codec:
                 raise EncodeError(ErrorCode.RANGE, f"{info.name}.{info.mux.name}: bad {mv!r}")
             key = int(mv)
         layout = info.layouts[key]
-        names = {s.name for s in layout.signals}
-        extra = sorted(set(signals) - names)
-        missing = sorted(names - set(signals))
-        if extra or missing:
+        names = layout.names
+        if names != signals.keys():
+            extra = sorted(set(signals) - names)
+            missing = sorted(names - set(signals))
             raise EncodeError(ErrorCode.RANGE, f"{info.name}: signals {names}; "
                               f"unexpected {extra}, missing {missing}")
         raw = {s.name: self._raw_of(info, s, signals[s.name]) for s in layout.signals}
