@@ -11,7 +11,7 @@ if(NOT FJ_LCM_GEN OR NOT FJ_LCM_FOUND EQUAL 0 OR NOT EXISTS "${FJ_LCM_INCLUDE}/l
 endif()
 set(FJ_LCM_SRC ${CMAKE_CURRENT_SOURCE_DIR}/flexjoint.lcm)
 set(FJ_LCM_OUT ${CMAKE_CURRENT_BINARY_DIR}/c)
-set(FJ_LCM_TYPES tick_t can_frame_t heartbeat_t fault_t scenario_t)
+set(FJ_LCM_TYPES tick_t can_frame_t heartbeat_t fault_t scenario_t tick_bundle_t can_signals_t)
 set(FJ_LCM_C "")
 foreach(t ${FJ_LCM_TYPES})
   list(APPEND FJ_LCM_C ${FJ_LCM_OUT}/fjlcm_${t}.c)
