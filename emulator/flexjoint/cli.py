@@ -9,9 +9,18 @@ from pathlib import Path
 
 from . import core
 from .emulator import EmulatorError
+from .lcmlog import DEFAULT_BUNDLE_TICKS
+from .lcmlog import DEFAULT_URL as DEFAULT_LCM_URL
 from .scenario import ScenarioError, builtin_names, load
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1 (got {value})")
+    return value
 
 
 def _scenario_args(p: argparse.ArgumentParser) -> None:
@@ -67,11 +76,17 @@ def _bus_run(args: argparse.Namespace, start_drive: bool) -> int:
                                     timeout_s=120.0 + 20.0 * scenario.duration_s)
     out = Path(args.out) if args.out else Path("out") / f"{args.command}-{scenario.name}"
     summary = hil.run(scenario, out, lockstep=args.lockstep, iface=args.can,
-                      progress=False if args.no_progress else None, start_drive=start_drive, lcm_url=args.lcm)
+                      progress=False if args.no_progress else None, start_drive=start_drive, lcm_url=args.lcm,
+                      lcm_bundle=args.lcm_bundle)
     _print_summary(summary)
     for key in ("mode", "latency_us", "deadline_misses", "command_timeouts", "late_commands", "bus_load"):
         print(f"  {key:<16} {summary[key]}")
-    print(f"  wrote {out}/summary.json, candump.log, run.lcm, timeseries.npz and figures")
+    live = summary.get("lcm_live")
+    if isinstance(live, dict):
+        print(f"  {'lcm live':<16} published {live['published']}, logged {live['logged']}, lost {live['lost']}, "
+              f"tick gaps {live['tick_gaps']} ({live['ticks_logged']}/{live['ticks_published']} ticks in live.lcm)"
+              + (f"; {live['logger_problem']}" if live["logger_problem"] else ""))
+    print(f"  wrote {out}/summary.json, candump.log, run.lcm{', live.lcm' if live else ''}, timeseries.npz and figures")
     return EXIT_OK if summary["bounded"] else EXIT_FAILED
 
 
@@ -167,9 +182,14 @@ def build_parser() -> argparse.ArgumentParser:
         clock.add_argument("--realtime", dest="lockstep", action="store_false",
                            help="paced by the monotonic clock at the control rate; misses and latency counted")
         p.add_argument("--out", metavar="DIR", help=f"output folder (default: out/{name}-SCENARIO)")
-        p.add_argument("--lcm", metavar="URL", nargs="?", const="udpm://239.255.76.67:7667?ttl=0", default=None,
-                       help="also publish every tick and frame live on LCM (default URL udpm://239.255.76.67:7667?ttl=0; "
-                            "watch with flexjoint monitor or lcm-spy); the run's run.lcm log is written either way")
+        p.add_argument("--lcm", metavar="URL", nargs="?", const=DEFAULT_LCM_URL, default=None,
+                       help=f"also publish every tick and frame live on LCM (default URL {DEFAULT_LCM_URL}; watch with "
+                            "flexjoint monitor or lcm-spy) and record them with lcm-logger into live.lcm; the summary's "
+                            "lcm_live counts what the logger lost. The complete run.lcm is written either way")
+        p.add_argument("--lcm-bundle", type=_positive_int, default=DEFAULT_BUNDLE_TICKS, metavar="N",
+                       help=f"control periods per live message (default {DEFAULT_BUNDLE_TICKS}: one FJ_TICK_BUNDLE with "
+                            "their ticks and frames); 1: one FJ_TICK per period and one FJ_CAN per frame, 4-5 messages "
+                            "per period, which a loaded UML guest does not log without loss (docs/lcm.md)")
         p.set_defaults(func=func, argv=None)
 
     p = sub.add_parser("report", help="the summary and figures of a run from its LCM log alone",
@@ -182,14 +202,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("lcm-spy", help="lcm-spy with the flexjoint types decoded (builds their jar once)",
                        description="Builds the Java jar of protocol/lcm/flexjoint.lcm (lcm-gen -j, javac) and starts "
                                    "lcm-spy with it on the classpath.")
-    p.add_argument("--url", default="udpm://239.255.76.67:7667?ttl=0", help="LCM URL (default: udpm on loopback, ttl 0)")
+    p.add_argument("--url", default=DEFAULT_LCM_URL, help="LCM URL (default: udpm on loopback, ttl 0)")
     p.add_argument("--print-classpath", action="store_true", help="only build the jar and print the classpath")
     p.set_defaults(func=cmd_lcm_spy)
 
     p = sub.add_parser("monitor", help="live terminal view of a running loop over LCM",
                        description="Subscribes to FJ_TICK and FJ_HEARTBEAT and shows time, tracking error, voltage, "
                                    "drive state and lost ticks (from gaps in the tick counter).")
-    p.add_argument("--url", default="udpm://239.255.76.67:7667?ttl=0", help="LCM URL (default: udpm on loopback, ttl 0)")
+    p.add_argument("--url", default=DEFAULT_LCM_URL, help="LCM URL (default: udpm on loopback, ttl 0)")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (default: until Ctrl-C)")
     p.add_argument("--count", type=int, default=0, help="stop after this many ticks")
     p.set_defaults(func=cmd_monitor)
@@ -215,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "callgrind per step, ARM vs host results (flexjoint bench --help)", add_help=False)
     sub.add_parser("vcan-run", help="run a command with a vcan0 (native or in a UML guest; flexjoint vcan-run --help)",
                    add_help=False)
+    sub.add_parser("bridge", help="CAN -> LCM: every frame of a bus raw and decoded with the DBC, heartbeats and "
+                   "drive faults (flexjoint bridge --help)", add_help=False)
     return parser
 
 
@@ -232,6 +254,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from . import vcan_run
 
         return vcan_run.main(argv[1:])
+    if argv[:1] == ["bridge"]:
+        from . import bridge
+
+        return bridge.main(argv[1:])
     args = build_parser().parse_args(argv)
     if hasattr(args, "argv"):
         args.argv = argv

@@ -5,6 +5,10 @@ Steps: build ``fj-drive`` if needed; make sure a CAN bus exists (native vcan, or
 command inside a User-Mode Linux guest with ``vcan0``, ``flexjoint.vcan_run``); start the drive with
 the scenario's parameters; enable it through the protocol; run the scenario; disable; stop the
 drive (SIGTERM: 0 V, a last Heartbeat, loop statistics); write the run folder.
+
+With ``lcm_url`` (``--lcm``) the run also publishes live (``lcmlog.Publisher``) and records what
+arrives with the real ``lcm-logger`` into ``live.lcm`` beside the complete ``run.lcm``; the summary's
+``lcm_live`` compares the two counts (messages published, logged, lost; gaps in the tick steps).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import outputs
+from . import lcmlog, outputs
 from .busload import frame_bits_exact
 from .emulator import Emulator, EmulatorError
 from .scenario import Scenario
@@ -78,10 +82,47 @@ def bus_load(frames: list[tuple[float, int, bytes, bool]], duration_s: float) ->
     return {"bits": bits, "bitrate": BITRATE, "fraction": bits / duration_s / BITRATE if duration_s > 0 else 0.0}
 
 
+def first_drive_error(frames: list[tuple[float, int, bytes, bool]], command_timeouts: int) -> str:
+    """What stopped the loop, for ``summary["first_drive_error"]`` of a run over CAN.
+
+    The emulator's status column is 1 when the drive is in FAULT or no command came (not an
+    ``fj_status_t``), so the text comes from the drive's own latched fault bits: those of the first
+    Heartbeat that reports any.
+    """
+    for t, _node, signals in lcmlog.heartbeats(frames):
+        errors = int(signals["errors"])
+        if errors:
+            return f"drive fault {lcmlog.fault_names(errors)} (errors 0x{errors:04X}, first reported at {t:.3f} s)"
+    if command_timeouts:
+        return f"no VoltageCmd in time ({command_timeouts} command timeouts)"
+    return "drive in FAULT without fault bits in its Heartbeats"
+
+
+def _start_live_log(url: str, folder: Path, scenario: Scenario, bundle_ticks: int) -> tuple[lcmlog.LiveLog, lcmlog.Publisher]:
+    """lcm-logger on ``url`` into ``folder/live.lcm`` (recording), and a Publisher that has sent the
+    scenario first, so that live.lcm alone can be scored (``flexjoint report live.lcm``)."""
+    try:
+        publisher = lcmlog.Publisher(url, bundle_ticks=bundle_ticks)
+    except (RuntimeError, ValueError) as err:  # lcm: "Couldn't create LCM"; a bad bundle size
+        raise EmulatorError(f"--lcm {url}: {err}") from err
+    live = lcmlog.LiveLog(url, folder / "live.lcm")
+    live.start()
+    try:
+        live.wait_recording(publisher.lc)
+    except lcmlog.LoggerError as err:
+        live.stop()
+        raise EmulatorError(str(err)) from err
+    publisher.scenario(scenario.name, outputs.scenario_toml(scenario))
+    return live, publisher
+
+
 def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
-        progress: bool | None = None, start_drive: bool = True, lcm_url: str | None = None) -> dict[str, object]:
+        progress: bool | None = None, start_drive: bool = True, lcm_url: str | None = None,
+        lcm_bundle: int = lcmlog.DEFAULT_BUNDLE_TICKS) -> dict[str, object]:
     """One closed-loop run over CAN; with ``start_drive`` False the drive is already on the bus
-    (``flexjoint emulate``: a flashed board, or an fj-drive started by hand)."""
+    (``flexjoint emulate``: a flashed board, or an fj-drive started by hand). With ``lcm_url`` the
+    run is published live and recorded by lcm-logger (``live.lcm``), ``lcm_bundle`` control periods
+    a message (``lcmlog.Publisher``)."""
     import can
 
     exe = drive_binary() if start_drive else None
@@ -97,14 +138,13 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
                                           "--lockstep" if lockstep else "--realtime", "--stats", str(stats_path)],
                                          stdout=log_file, stderr=subprocess.STDOUT)
         bus = can.Bus(interface="socketcan", channel=iface)
-        publisher = None
-        if lcm_url:
-            from .lcmlog import Publisher  # noqa: PLC0415
-
-            publisher = Publisher(lcm_url)
-        emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher)
+        live: lcmlog.LiveLog | None = None
+        publisher: lcmlog.Publisher | None = None
         wall = 0.0
         try:
+            if lcm_url:
+                live, publisher = _start_live_log(lcm_url, Path(tmp), scenario, lcm_bundle)
+            emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher)
             if drive is not None:
                 time.sleep(0.2)  # the drive opens its socket
                 if drive.poll() is not None:
@@ -122,11 +162,18 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
                 except subprocess.TimeoutExpired:
                     drive.kill()
             bus.shutdown()
+            if live is not None and publisher is not None:
+                publisher.close()
+                live.stop()
         drive_stats = json.loads(stats_path.read_text()) if stats_path.exists() else {}
         drive_output = drive_log.read_text() if drive_log.exists() else ""
+        lcm_live = lcmlog.live_loss(publisher, live) if live is not None and publisher is not None else None
+        live_log = live.path.read_bytes() if live is not None else b""
 
     summary = summarize(scenario, series, wall_s=wall, saturated_fraction=emulator.actuator.saturated_fraction)
     report = emulator.report()
+    if summary["drive_errors"]:
+        summary["first_drive_error"] = first_drive_error(emulator.log.frames, int(report["command_timeouts"]))  # type: ignore[call-overload]
     summary.update({
         "mode": report["mode"],
         "latency_us": drive_stats.get("latency_us", {}),
@@ -143,6 +190,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         "drive_errors_bits": report["drive_errors"],
         "faults_injected": len(report["faults_injected"]),  # type: ignore[arg-type]
         "lcm_published": publisher.sent if publisher is not None else 0,
+        "lcm_live": lcm_live,
         "interrupted": emulator.interrupted,
         "drive_stats": drive_stats,
     })
@@ -151,6 +199,8 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         emulator.log.write(folder / "candump.log")
         (folder / "fj-drive.log").write_text(drive_output)
         outputs.write_json(folder / "faults.json", {"injected": report["faults_injected"]})
+        if lcm_url:
+            (folder / "live.lcm").write_bytes(live_log)
 
     outputs.write_run(out_dir, scenario, series, summary, extra=extra, frames=emulator.log.frames,
                       faults=report["faults_injected"])  # type: ignore[arg-type]

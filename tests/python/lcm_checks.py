@@ -1,14 +1,20 @@
 """LCM checks over udpm multicast on loopback, run inside the vcan guest (tools/vcan-run sets up lo
-multicast there) by test_lcm.py: `python lcm_checks.py NAME`; each prints one JSON line."""
+multicast there) by test_lcm.py and test_bridge.py: `python lcm_checks.py NAME`; each prints one JSON
+line."""
 
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
+import lcm
 from flexjoint import lcmlog
+from flexjoint import protocol as proto
 
 URL = lcmlog.DEFAULT_URL
 
@@ -27,7 +33,7 @@ def publish(n: int, delay_s: float, pace_s: float) -> dict[str, object]:
     """n ticks (paced, or as fast as possible), then a pause and the closing tick n."""
     sub = subprocess.Popen([sys.executable, __file__, "subscriber", str(n), str(delay_s)], stdout=subprocess.PIPE, text=True)
     assert sub.stdout is not None and sub.stdout.readline().strip() == "ready"
-    pub = lcmlog.Publisher(URL)
+    pub = lcmlog.Publisher(URL, bundle_ticks=1)  # one message per tick: the subscriber's loss in messages
     for k in range(n):
         pub.tick(k, k * 1e-3, 0.0, (0.0,) * 5, 0.0, 0.0, (0.0, 0.0, 0.0), 2, 0)
         if pace_s:
@@ -38,8 +44,55 @@ def publish(n: int, delay_s: float, pace_s: float) -> dict[str, object]:
     return {"published": n + 1, **json.loads(out.strip().splitlines()[-1])}
 
 
+def bridge(n: int, pace_s: float) -> dict[str, object]:
+    """`flexjoint bridge` on vcan0 and lcm-logger on udpm: n VoltageCmd frames (python-can), two
+    Heartbeats (the second latches a fault), a Sensor frame with a bad CRC, and an unknown ID by cansend."""
+    import can
+
+    with tempfile.TemporaryDirectory(dir="/dev/shm") as tmp:
+        live = lcmlog.LiveLog(URL, Path(tmp) / "bridge.lcm")
+        live.start()
+        live.wait_recording(lcm.LCM(URL))
+        proc = subprocess.Popen([sys.executable, "-m", "flexjoint", "bridge", "--can", "vcan0", "--json"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert proc.stderr is not None and proc.stderr.readline().startswith("flexjoint bridge: vcan0")
+        tx = proto.Sender(1)
+        voltages = [round(-6.0 + 0.013 * (k % 900), 3) for k in range(n)]  # within the DBC range of +-24 V
+        heartbeat = {"state": 2, "errors": 0, "seq_echo": 1, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+        sensor = {"current_code": 2048, "link_counts": 5, "motor_counts": -5}
+        with can.Bus(interface="socketcan", channel="vcan0") as bus:
+            t0 = time.monotonic()
+            for k, v in enumerate(voltages):
+                bus.send(tx.message(proto.Cmd.VOLTAGE_CMD, {"active": 1, "voltage": v, "step": k, "sensor_counter": 0}))
+                if pace_s:
+                    time.sleep(pace_s)
+            send_s = time.monotonic() - t0
+            bus.send(tx.message(proto.Cmd.HEARTBEAT, heartbeat))
+            bus.send(tx.message(proto.Cmd.HEARTBEAT, heartbeat | {"state": 3, "errors": proto.FAULT_BITS["DEADLINE"]}))
+            bad = bytearray(tx.encode(proto.Cmd.SENSOR, sensor)[1])
+            bad[0] ^= 0x5A
+            bus.send(can.Message(arbitration_id=proto.can_id(1, proto.Cmd.SENSOR), data=bytes(bad), is_extended_id=False))
+        subprocess.run(["cansend", "vcan0", "7FF#0011223344556677"], check=True)
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=30)
+        live.stop()
+        logged, _ = lcmlog.census(live.path)
+        T = lcmlog.types()
+        decoded = [T.can_signals_t.decode(e.data) for e in lcm.EventLog(str(live.path), "r")
+                   if e.channel == lcmlog.CH_SIGNALS_PREFIX + "VoltageCmd"]
+        faults = [T.fault_t.decode(e.data).fault for e in lcm.EventLog(str(live.path), "r") if e.channel == lcmlog.CH_FAULT]
+    return {"sent": n + 4, "sent_good": n + 2, "send_rate_hz": round(n / send_s), "bridge": json.loads(out.splitlines()[-1]),
+            "bridge_exit": proc.returncode, "logged": logged, "logger_problem": live.problem,
+            "voltages_sent": voltages, "voltages_logged": [round(dict(zip(m.names, m.values))["voltage"], 3) for m in decoded],
+            "faults_logged": faults}
+
+
 if __name__ == "__main__":
-    if sys.argv[1] == "subscriber":
+    if sys.argv[1] == "bridge":  # paced gently (a UML guest under load stalls); `bridge N 0`: as fast as it can
+        print(json.dumps(bridge(int(sys.argv[2]) if len(sys.argv) > 2 else 100,
+                                float(sys.argv[3]) if len(sys.argv) > 3 else 0.01)))
+    elif sys.argv[1] == "subscriber":
         subscriber(sys.argv[2], sys.argv[3])
     elif sys.argv[1] == "overload":
         print(json.dumps(publish(20000, 0.001, 0.0)))  # a subscriber that needs 1 ms per message

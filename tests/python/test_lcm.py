@@ -1,17 +1,19 @@
 """LCM (issue 6): types generated from protocol/lcm/flexjoint.lcm, complete event logs,
-flexjoint report from a log alone, the Java types for lcm-spy, loss accounting over udpm."""
+flexjoint report from a log alone, the Java types for lcm-spy, loss accounting over udpm, the live
+log that lcm-logger records during flexjoint hil --lcm."""
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
 
 import lcm
 import pytest
-
 from flexjoint import cli, lcmlog, report
+from flexjoint import protocol as proto
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
@@ -90,3 +92,85 @@ def test_an_overloaded_subscriber_counts_what_it_lost() -> None:
     assert r["first"] == 0 and r["last"] == r["published"] - 1  # the sequence is closed at both ends
     assert r["lost"] > 0  # udpm dropped messages for the slow subscriber ...
     assert r["received"] + r["lost"] == r["published"]  # ... and every one of them is counted
+
+
+def test_publisher_bundles_ticks_and_frames_and_the_monitor_unpacks_them() -> None:
+    """The live stream of hil --lcm (memq:// here): 10 periods a message, Heartbeats and faults at once."""
+    lc = lcm.LCM("memq://")
+    bundles: list[object] = []
+    lc.subscribe(lcmlog.CH_TICK_BUNDLE, lambda _c, data: bundles.append(lcmlog.types().tick_bundle_t.decode(data)))
+    faults: list[object] = []
+    lc.subscribe(lcmlog.CH_FAULT, lambda _c, data: faults.append(lcmlog.types().fault_t.decode(data)))
+    mon = lcmlog.Monitor(lc=lc)
+    pub = lcmlog.Publisher(lc=lc)
+    drive = proto.Sender(1)
+    beat = {"state": 2, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+    for k in range(25):
+        pub.frame(k * 1e-3, *drive.encode(proto.Cmd.VOLTAGE_CMD, {"active": 1, "voltage": 0.5, "step": k,
+                                                                   "sensor_counter": 0}), False)
+        if k == 12:  # the drive latches a fault
+            pub.frame(k * 1e-3, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"state": 3, "errors": 0x0100}), False)
+        pub.tick(k, k * 1e-3, 0.1, (0.0,) * 5, 0.5, 0.5, (0.0, 0.0, 0.0), 2, 0)
+    pub.close()
+    while lc.handle_timeout(20) > 0:
+        pass
+    assert (mon.received, mon.lost, mon.first_step, mon.last_step) == (25, 0, 0, 24)
+    assert [(b.n_ticks, b.n_frames) for b in bundles] == [(10, 10), (10, 11), (5, 5)]  # type: ignore[attr-defined]
+    assert [m.drive_errors for m in bundles[1].ticks] == [0, 0, 0x0100] + [0x0100] * 7  # type: ignore[attr-defined]
+    assert mon.heartbeat.errors == 0x0100 and faults[0].fault == "drive_fault"  # type: ignore[attr-defined]
+    assert "DEADLINE" in faults[0].detail  # type: ignore[attr-defined]
+    assert pub.sent_by_channel == {"FJ_TICK_BUNDLE": 3, "FJ_HEARTBEAT": 1, "FJ_FAULT": 1} and pub.ticks_sent == 25
+
+
+@pytest.mark.vcan
+def test_hil_lcm_live_log_has_every_tick_and_report_reproduces_the_run(tmp_path: Path) -> None:
+    """flexjoint hil --lcm inside UML: lcm-logger records live.lcm over udpm on the guest's loopback."""
+    out = tmp_path / "run"
+    done = subprocess.run([sys.executable, "-m", "flexjoint", "hil", "lab", "--lockstep", "--lcm", "--no-progress",
+                           "--out", str(out), *SHORT], cwd=ROOT, capture_output=True, text=True, timeout=300, check=False,
+                          env=os.environ | {"PYTHONUNBUFFERED": "1"})
+    assert done.returncode == 0, done.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    live = summary["lcm_live"]
+    print(f"live log: {live}, {summary['realtime_factor']:.2f}x real time")
+    assert "lcm live" in done.stdout and f"lost {live['lost']}" in done.stdout
+    assert live["logger_problem"] is None
+    assert live["lost"] == 0 and live["published"] == live["logged"] > 300
+    assert live["ticks_published"] == live["ticks_logged"] == 3000 and live["tick_gaps"] == 0
+    # read back with lcm.EventLog: every control period, and every frame of candump.log in the bundles
+    T = lcmlog.types()
+    events = list(lcm.EventLog(str(out / "live.lcm"), "r"))
+    bundles = [T.tick_bundle_t.decode(e.data) for e in events if e.channel == lcmlog.CH_TICK_BUNDLE]
+    assert sorted(m.step for b in bundles for m in b.ticks) == list(range(3000))
+    assert sum(b.n_frames for b in bundles) == len((out / "candump.log").read_text().splitlines())
+    assert [e.channel for e in events if e.channel == lcmlog.CH_SCENARIO] == [lcmlog.CH_SCENARIO]
+    # flexjoint report on live.lcm alone gives the run's numbers
+    again = subprocess.run([sys.executable, "-m", "flexjoint", "report", str(out / "live.lcm"), "--out",
+                            str(tmp_path / "report")], cwd=ROOT, capture_output=True, text=True, timeout=120,
+                           check=False)
+    assert again.returncode == 0, again.stderr[-3000:]
+    scored = json.loads((tmp_path / "report" / "summary.json").read_text())
+    for key in ("rms_error_rad", "max_error_rad", "saturated_fraction", "max_abs_voltage_v", "bounded", "theta_norms",
+                "tracks", "verdict", "completed", "drive_errors", "last_saturated_s"):
+        assert scored[key] == summary[key], key
+    assert scored["missing_ticks"] == 0
+    assert f"{summary['rms_error_rad']:.5f}" in again.stdout
+
+
+def test_run_log_holds_heartbeats_and_each_change_of_the_drive_fault_bits(tmp_path: Path) -> None:
+    import numpy as np
+
+    drive = proto.Sender(1)
+    beat = {"state": 2, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+    frames = [(0.1 * i, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"errors": errors}), False)
+              for i, errors in enumerate((0, 0x0001, 0x0001, 0x0005, 0))]
+    series = {"t": np.zeros(0), **{f"truth.{k}": np.zeros(0) for k in ("q1", "q1_dot", "q2", "q2_dot", "i")},
+              "truth.u_applied": np.zeros(0), "drive.u": np.zeros(0), "drive.status": np.zeros(0, dtype=np.int32)}
+    counts = lcmlog.write_log(tmp_path / "run.lcm", "x", "", series, frames)  # type: ignore[arg-type]
+    assert counts[lcmlog.CH_HEARTBEAT] == 5 and counts[lcmlog.CH_FAULT] == 3
+    T = lcmlog.types()
+    faults = [T.fault_t.decode(e.data) for e in lcm.EventLog(str(tmp_path / "run.lcm"), "r")
+              if e.channel == lcmlog.CH_FAULT]
+    assert [(f.fault, round(f.t, 3)) for f in faults] == [("drive_fault", 0.1), ("drive_fault", 0.3),
+                                                          ("drive_fault_cleared", 0.4)]
+    assert "set=SYNC_TIMEOUT" in faults[1].detail and "cleared=SENSOR_TIMEOUT|SYNC_TIMEOUT" in faults[2].detail
