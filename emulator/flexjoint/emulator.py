@@ -9,21 +9,30 @@ Two clocks, one protocol:
 
 * **lockstep**: the emulator owns time. Step k sends Sensor(k) and Sync(k), waits for the
   VoltageCmd answering step k (with a reported timeout), then integrates the plant over one
-  period. Frame logs are stamped with simulated time, so the same scenario and seed give
+  period, the command acting from when it would have reached the power stage over the bus
+  (``timing.py``). Frame logs are stamped with simulated time, so the same scenario and seed give
   byte-identical logs on any machine.
-* **realtime**: paced by absolute deadlines on the monotonic clock. Step k sends Sensor(k) at its
-  deadline; a VoltageCmd is applied from the moment it arrives (the plant is integrated piecewise
-  over the period), so the drive's real latency acts on the arm. Deadline misses, lateness and
-  late commands are counted, never assumed away; after an overrun of more than a period the
-  schedule is re-anchored (the arm's time then falls behind the wall clock, and that is counted).
+* **realtime**: paced by absolute deadlines on the monotonic clock. Step k samples the arm at
+  t_k and sends Sensor(k) at t_k + T_frame (when it would have arrived over the bus); a VoltageCmd
+  acts T_frame (+ ``actuator.delay_s``) after it really arrived, so the drive's real latency acts on
+  the arm. Once the answer is in, the period is integrated at once, so the next deadline finds the
+  emulator idle. Deadline misses, lateness and late commands are counted, never assumed away;
+  after an overrun of more than a period the schedule is re-anchored (the arm's time then falls
+  behind the wall clock, and that is counted). For the schedule's sake the garbage collector is
+  paused during a run and the timer slack set to 1 ns (Linux).
 
 Bad input (undecodable frames, bad E2E, a voltage out of range) is counted by reason and ignored.
 """
 
 from __future__ import annotations
 
+import ctypes
+import gc
 import math
+import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,10 +41,13 @@ import numpy as np
 
 from . import protocol as proto
 from .faults import FaultInjector
+from .link import link_for
 from .plant import Plant
 from .scenario import Scenario
 from .sensors import Actuator, Sensors
+from .timing import PowerStage, Timing, period_frames
 
+SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
 STATE_NAMES = {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
 TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
 
@@ -97,6 +109,7 @@ class Emulator:
                  faults: FaultInjector | None = None, publisher: Any = None) -> None:
         self.scenario = scenario
         self.bus = bus
+        self.link = link_for(bus)
         self.lockstep = lockstep
         self.node = int(scenario["drive.node"])  # type: ignore[call-overload]
         self.sender = proto.Sender(self.node)
@@ -106,55 +119,73 @@ class Emulator:
         self.faults = faults if faults is not None else FaultInjector.from_scenario(scenario)
         self.publisher = publisher  # lcmlog.Publisher: live ticks and frames for monitors
         self.command_timeout_s = command_timeout_s
+        self.spin_s = min(SPIN_S, 0.25 / scenario.rate_hz)
         self.max_consecutive_timeouts = max_consecutive_timeouts
         self.plant = Plant(scenario.plant_params(), x0=scenario["plant.x0"],  # type: ignore[arg-type]
                            substep_s=float(scenario["plant.substep_s"]))  # type: ignore[arg-type]
         self.sensors = Sensors(scenario.sensor_params())
         self.actuator = Actuator(float(scenario["actuator.supply_v"]))  # type: ignore[arg-type]
+        self.timing = Timing(scenario)
+        self.power = PowerStage(self.actuator, self.timing)
         self.Ts = 1.0 / scenario.rate_hz
         self.drive_state = -1
         self.drive_errors = 0
         self.seq_echo = -1
         self.theta = {2: 0.0, 4: 0.0, 5: 0.0}
         self._seq = 0
-        self._clock = 0.0  # log time: simulated time in lockstep, wall time since start in realtime
+        # Log time: simulated time in lockstep; in realtime the wall time since start, read once
+        # per wake-up and per received frame (a clock read is a system call in a UML guest).
+        self._clock = 0.0
         self._wall0 = time.monotonic()
+        self.rx_wall = 0.0  # realtime: monotonic time the last frame was read
 
     # ---- frames ----
 
     def _now(self) -> float:
-        return self._clock if self.lockstep else time.monotonic() - self._wall0
+        return self._clock
+
+    def _tick_clock(self) -> float:
+        """Realtime: reads the monotonic clock into the log time; returns it (monotonic)."""
+        now = time.monotonic()
+        if not self.lockstep:
+            self._clock = now - self._wall0
+        return now
 
     def send(self, cmd: proto.Cmd, signals: dict[str, Any]) -> None:
+        self._transmit_all(self._frames_of(cmd, signals))
+
+    def _frames_of(self, cmd: proto.Cmd, signals: dict[str, Any]) -> list[tuple[int, bytes]]:
+        """What really goes on the bus for one frame of ours (fault injection may change it)."""
         can_id, data = self.sender.encode(cmd, signals)
-        for frame_id, frame_data in self.faults.outgoing(self._now(), cmd, can_id, data):
-            self._transmit(frame_id, frame_data)
+        return self.faults.outgoing(self._now(), cmd, can_id, data)
 
-    def _transmit(self, can_id: int, data: bytes) -> None:
-        import can  # noqa: PLC0415
-
-        self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
-        self.log.add(self._now(), can_id, data, True)
-        if self.publisher is not None:
-            self.publisher.frame(self._now(), can_id, data, True)
-        self.counters.frames_sent += 1
+    def _transmit_all(self, frames: list[tuple[int, bytes]]) -> None:
+        self.link.send_all(frames)
+        for can_id, data in frames:
+            self.log.add(self._now(), can_id, data, True)
+            if self.publisher is not None:
+                self.publisher.frame(self._now(), can_id, data, True)
+        self.counters.frames_sent += len(frames)
 
     def _has_pending(self) -> bool:
         """Frames already waiting are read before any timeout is declared (a slow host is not a
         silent drive)."""
-        pending = getattr(self.bus, "pending", None)
-        return bool(pending()) if callable(pending) else False
+        return self.link.pending()
 
-    def receive(self, timeout: float) -> proto.Frame | None:
-        """One frame from the drive (decoded, E2E-checked), or None on timeout or a bad frame."""
-        msg = self.bus.recv(timeout)
-        if msg is None:
+    def receive(self, timeout: float, precise: bool = True) -> proto.Frame | None:
+        """One frame from the drive (decoded, E2E-checked), or None on timeout or a bad frame.
+        ``precise`` False: the timeout is only a bound (a cheaper wait, ``link.py``)."""
+        raw = self.link.recv(timeout) if precise else self.link.wait(timeout)
+        if raw is None:
             return None
+        can_id, data = raw.can_id, raw.data
+        if not self.lockstep:
+            self.rx_wall = self._tick_clock()
         self.counters.frames_received += 1
-        self.log.add(self._now(), msg.arbitration_id, bytes(msg.data), False)
+        self.log.add(self._now(), can_id, data, False)
         if self.publisher is not None:
-            self.publisher.frame(self._now(), msg.arbitration_id, bytes(msg.data), False)
-        got = self.receiver.receive_message(msg)
+            self.publisher.frame(self._now(), can_id, data, False)
+        got = self.receiver.receive(can_id, data, extended=raw.extended, remote=raw.remote)
         if got.frame is None:
             reason = got.status.name if got.result == proto.ErrorCode.E2E else got.result.name
             self.counters.reject(reason)
@@ -211,20 +242,21 @@ class Emulator:
         steps = 0
         consecutive_timeouts = 0
         u = 0.0
-        t_start = time.monotonic()
+        t_start = time.monotonic() + self.Ts  # t_0: the first sample, one period from now
         self.interrupted = False
         with tqdm(total=n, desc=f"{'lockstep' if self.lockstep else 'realtime'} {self.scenario.name}",
                   unit="step", unit_scale=True, disable=None if progress is None else not progress,
-                  mininterval=0.5, leave=False) as bar:
+                  mininterval=0.5, leave=False) as bar, _schedule_friendly(not self.lockstep):
             try:
                 for k in range(n):
-                    deadline = t_start + k * self.Ts
-                    if not self.lockstep:
-                        late = self._wait_until(deadline)
+                    t_k = t_start + k * self.Ts  # wall time of sample k (realtime)
+                    if self.lockstep:
+                        self._clock = k * self.Ts
+                    else:
+                        late = self._wait_until(t_k + self.timing.frame_s)  # Sensor(k) "arrives" now
                         if late > self.Ts:  # overrun: re-anchor the schedule instead of bursting
                             t_start += late
-                            deadline += late
-                    self._clock = k * self.Ts
+                            t_k += late
                     truth[k] = self.plant.state
                     self._send_sensors(k)
                     if self.lockstep:
@@ -232,14 +264,16 @@ class Emulator:
                         if got is None:
                             consecutive_timeouts += 1
                             self.counters.command_timeouts += 1
-                            u = 0.0  # the power stage's own watchdog: no command, no voltage
+                            self.power.stop()  # the power stage's own watchdog: no command, no voltage
+                            u = 0.0
                         else:
                             consecutive_timeouts = 0
                             u = got
-                        applied[k] = self.actuator.apply(u)
-                        self.plant.advance(applied[k], self.Ts)
+                            self.power.command(k, self.timing.command_offset_s(k), u)
                     else:
-                        u, applied[k] = self._realtime_period(k, deadline, u)
+                        u = self._realtime_command(k, t_k, u)
+                    self.power.advance(self.plant, k)
+                    applied[k] = self.power.applied
                     commanded[k] = u
                     status[k] = 1 if (self.drive_state == 3 or consecutive_timeouts > 0) else 0
                     theta[k] = (self.theta[2], self.theta[4], self.theta[5])
@@ -266,14 +300,20 @@ class Emulator:
         return s
 
     def _send_sensors(self, k: int) -> None:
-        raw = self.faults.sensors(self._now(), self.sensors.sample(self.plant.state))
-        self.send(proto.Cmd.SENSOR, {"current_code": raw.current_code, "link_counts": raw.link_counts,
-                                     "motor_counts": raw.motor_counts})
-        if k % 10 == 0:
-            self.send(proto.Cmd.SENSOR_AUX, {"bus_voltage": float(self.scenario["actuator.supply_v"])})  # type: ignore[arg-type]
-        if self.lockstep:
-            self.send(proto.Cmd.SYNC, {"time_us": int(round(k * self.Ts * 1e6)) % (1 << 32), "step": k % (1 << 16)})
-        self.faults.extra(self._now(), self._transmit)
+        """The frames of period k (``timing.period_frames``), handed to the bus at once."""
+        frames: list[tuple[int, bytes]] = []
+        for cmd in period_frames(k, self.lockstep):
+            if cmd == proto.Cmd.SENSOR:
+                raw = self.faults.sensors(self._now(), self.sensors.sample(self.plant.state))
+                signals: dict[str, Any] = {"current_code": raw.current_code, "link_counts": raw.link_counts,
+                                           "motor_counts": raw.motor_counts}
+            elif cmd == proto.Cmd.SENSOR_AUX:
+                signals = {"bus_voltage": float(self.scenario["actuator.supply_v"])}  # type: ignore[arg-type]
+            else:
+                signals = {"time_us": int(round(k * self.Ts * 1e6)) % (1 << 32), "step": k % (1 << 16)}
+            frames += self._frames_of(cmd, signals)
+        self.faults.extra(self._now(), lambda can_id, data: frames.append((can_id, data)))
+        self._transmit_all(frames)
 
     def _voltage_of(self, frame: proto.Frame) -> float | None:
         """The commanded voltage of a VoltageCmd, or None if it is not usable."""
@@ -286,50 +326,56 @@ class Emulator:
         return v
 
     def _await_command(self, k: int) -> float | None:
+        """Lockstep: the VoltageCmd answering step k, or None after ``command_timeout_s``. The
+        clock is read when Sync(k) went out, when the answer came, and after any other frame."""
         sent = time.monotonic()
         end = sent + self.command_timeout_s
         while True:
-            left = end - time.monotonic()
-            if left < 0 and not self._has_pending():
-                return None
-            frame = self.receive(max(left, 0.0))
-            if frame is None or frame.cmd != proto.Cmd.VOLTAGE_CMD:
-                continue
-            if int(frame.signals["step"]) != k % (1 << 16):
+            frame = self.receive(self.command_timeout_s, precise=False)
+            if frame is not None and frame.cmd == proto.Cmd.VOLTAGE_CMD and int(frame.signals["step"]) == k % (1 << 16):
+                self.counters.round_trip_us.append((time.monotonic() - sent) * 1e6)
+                v = self._voltage_of(frame)
+                if v is not None:
+                    return v
+            elif frame is not None and frame.cmd == proto.Cmd.VOLTAGE_CMD:
                 self.counters.stale_commands += 1
-                continue
-            self.counters.round_trip_us.append((time.monotonic() - sent) * 1e6)
-            v = self._voltage_of(frame)
-            if v is not None:
-                return v
+            if time.monotonic() >= end and not self._has_pending():
+                return None
 
     def _wait_until(self, deadline: float) -> float:
-        """Waits for the deadline (handling frames meanwhile); returns how late it woke, s."""
+        """Waits for the deadline (handling frames meanwhile); returns how late it woke, s.
+
+        A timed wait wakes up late by the host's timer latency (about 100 us in a UML guest), so
+        it sleeps until ``spin_s`` before the deadline and reads the clock from there on; frames
+        arriving meanwhile wait in the socket."""
         while True:
-            left = deadline - time.monotonic()
+            now = self._tick_clock()
+            left = deadline - now
             if left <= 0:
                 break
-            self.receive(left)
-        late = time.monotonic() - deadline
+            if left > self.spin_s:
+                self.receive(left - self.spin_s)
+        late = now - deadline
         self.counters.lateness_us.append(late * 1e6)
         if late > self.Ts:
             self.counters.deadline_misses += 1
         return late
 
-    def _realtime_period(self, k: int, deadline: float, u: float) -> tuple[float, float]:
-        """Integrates the plant over one period, switching the voltage when the command arrives."""
-        sent = time.monotonic()
+    def _realtime_command(self, k: int, t_k: float, u: float) -> float:
+        """Realtime: waits (at most until the next sample) for the VoltageCmd answering Sensor(k)
+        and passes it to the power stage, timed from when it arrived; returns the command in force."""
         counter = self.sender.last_counter(proto.Cmd.SENSOR)
-        period_end = deadline + self.Ts
-        done = 0.0
-        current = self.actuator.apply(u)
-        answered = False
+        sent = self.rx_wall = self._wall0 + self._clock  # when Sensor(k) went out
+        period_end = t_k + self.Ts
         while True:
-            left = period_end - time.monotonic()
+            left = period_end - self.rx_wall
             if left <= 0:
                 break
             frame = self.receive(left)
-            if frame is None or frame.cmd != proto.Cmd.VOLTAGE_CMD:
+            if frame is None:
+                self.rx_wall = self._tick_clock()
+                continue
+            if frame.cmd != proto.Cmd.VOLTAGE_CMD:
                 continue
             if int(frame.signals["sensor_counter"]) != counter:
                 self.counters.stale_commands += 1  # answers an older Sensor frame: arrived too late
@@ -337,17 +383,12 @@ class Emulator:
             v = self._voltage_of(frame)
             if v is None:
                 continue
-            at = min(max(time.monotonic() - deadline, 0.0), self.Ts)
-            self.counters.round_trip_us.append((time.monotonic() - sent) * 1e6)
-            if at > done:
-                self.plant.advance(current, at - done)
-                done = at
-            u, current, answered = v, self.actuator.apply(v), True
-        if done < self.Ts:
-            self.plant.advance(current, self.Ts - done)
-        if not answered and k > 0:
+            self.counters.round_trip_us.append((self.rx_wall - sent) * 1e6)
+            self.power.command(k, self.rx_wall - t_k + self.timing.frame_s, v)
+            return v
+        if k > 0:
             self.counters.late_commands += 1
-        return u, current
+        return u
 
     def report(self) -> dict[str, object]:
         c = self.counters
@@ -366,6 +407,37 @@ class Emulator:
             "drive_errors": self.drive_errors,
             "faults_injected": self.faults.log,
         }
+
+
+@contextmanager
+def _schedule_friendly(realtime: bool) -> Iterator[None]:
+    """During a run: no garbage-collector pauses; in realtime also a 1 ns timer slack (Linux), so
+    that a wake-up is not deferred by the default 50 us. (Not SCHED_FIFO: a real-time task that
+    spins starves the kernel threads that deliver vcan frames; measured in UML, it made the
+    schedule worse by orders of magnitude.)"""
+    gc_was_enabled = gc.isenabled()
+    gc.collect()
+    gc.disable()
+    slack = _timer_slack(1) if realtime else None
+    try:
+        yield
+    finally:
+        if slack is not None:
+            _timer_slack(slack)
+        if gc_was_enabled:
+            gc.enable()
+
+
+def _timer_slack(ns: int) -> int | None:
+    """Sets this thread's timer slack (prctl PR_SET_TIMERSLACK); returns the old one, or None."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        old = int(libc.prctl(30, 0, 0, 0, 0))  # PR_GET_TIMERSLACK
+        return old if libc.prctl(29, ctypes.c_ulong(ns), 0, 0, 0) == 0 else None  # PR_SET_TIMERSLACK
+    except (OSError, AttributeError):
+        return None
 
 
 def reference(scenario: Scenario, t: np.ndarray) -> np.ndarray:

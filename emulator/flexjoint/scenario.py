@@ -7,7 +7,7 @@ and ``--set name=value`` overrides any of them. Who owns which names:
   ``nominal.*``, ``reference.*``, ``estimator.*`` and the sensor scalings ``sensors.encoder_cpr_*``,
   ``sensors.adc_bits``, ``sensors.adc_range_a`` (read by both sides, so they always agree);
 * the emulator: ``plant.*`` (the true arm: ``plant.preset`` fills the fields it does not set),
-  ``actuator.supply_v``, the other ``sensors.*`` (noise, offsets, seed) and ``faults.*`` (fault
+  ``actuator.supply_v``, ``actuator.delay_s`` and ``bus.*`` (the timing model, ``timing.py``), the other ``sensors.*`` (noise, offsets, seed) and ``faults.*`` (fault
   injection on the bus, ``faults.py``);
 * the run: ``scenario.duration_s``, ``scenario.window_start_s``, ``scenario.window_end_s``.
 
@@ -33,7 +33,9 @@ from .sensors import SensorParams
 NOMINAL_FIELDS = ("K", "J1", "N", "Kt", "J2", "L")
 RUN_KEYS = {"scenario.description": str, "scenario.duration_s": float,
             "scenario.window_start_s": float, "scenario.window_end_s": float}
-EMULATOR_KEYS = {"plant.preset": str, "plant.x0": list, "plant.substep_s": float, "actuator.supply_v": float}
+EMULATOR_KEYS = {"plant.preset": str, "plant.x0": list, "plant.substep_s": float, "actuator.supply_v": float,
+                 "actuator.delay_s": float, "bus.bitrate": int, "bus.transmission_model": bool}
+EMULATOR_DEFAULTS = {"actuator.delay_s": 0.0, "bus.bitrate": 1_000_000, "bus.transmission_model": True}
 
 
 class ScenarioError(ValueError):
@@ -157,6 +159,8 @@ def load(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
     for f in dataclasses.fields(FaultParams):
         values.setdefault(f"faults.{f.name}", f.default)
     values.setdefault("scenario.description", "")
+    for key, default in EMULATOR_DEFAULTS.items():
+        values.setdefault(key, default)
     defaults = core.Config()
     for key, info in core.params().items():
         if key not in values:
@@ -165,7 +169,7 @@ def load(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
     unknown = sorted(set(values) - known_keys())
     if unknown:
         raise ScenarioError(f"unknown setting {unknown[0]!r}; `flexjoint params` lists the drive's, "
-                            "and plant.*, sensors.*, actuator.supply_v, scenario.* are the emulator's")
+                            "and plant.*, sensors.*, actuator.*, bus.*, scenario.* are the emulator's")
     missing = sorted((set(RUN_KEYS) | set(EMULATOR_KEYS)) - set(values))
     if missing:
         raise ScenarioError(f"{name}: missing setting {missing[0]!r}")
@@ -188,6 +192,12 @@ def _validate(s: Scenario) -> None:
     if not 0.0 <= start < end <= duration:
         raise ScenarioError(f"scenario window [{start:g}, {end:g}] s must lie inside [0, {duration:g}] s")
     _number("actuator.supply_v", s["actuator.supply_v"], 0.0, inclusive=False)
+    _number("actuator.delay_s", s["actuator.delay_s"], 0.0, inclusive=True)
+    bitrate = s["bus.bitrate"]
+    if isinstance(bitrate, bool) or not isinstance(bitrate, int) or not 10_000 <= bitrate <= 1_000_000:
+        raise ScenarioError(f"bus.bitrate = {bitrate!r}: must be an integer number of bit/s in [10000, 1000000] (classic CAN)")
+    if not isinstance(s["bus.transmission_model"], bool):
+        raise ScenarioError(f"bus.transmission_model = {s['bus.transmission_model']!r}: must be true or false")
     x0 = s["plant.x0"]
     if not isinstance(x0, list) or len(x0) != 5:
         raise ScenarioError(f"plant.x0 = {x0!r}: must be a list of 5 numbers (q1, q1', q2, q2', i)")

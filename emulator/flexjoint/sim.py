@@ -3,9 +3,11 @@
 Per control period k (t_k = k Ts): the sensors sample the true state, the drive (the C core,
 ``fj_loop_step``) turns the raw readings into a voltage, which is rounded to the VoltageCmd
 frame's 1 mV exactly as a run over CAN rounds it (``protocol.voltage_on_wire``); the power stage
-saturates it at its supply and holds it (zero-order hold) while the plant integrates to t_{k+1}.
-The emulator owns time: the drive only counts periods. So ``flexjoint hil --lockstep`` over vcan
-reproduces this trajectory bit for bit.
+saturates it at its supply and, from the instant the command would reach it over the bus
+(``timing.py``: the frames of the lockstep exchange at ``bus.bitrate``, plus ``actuator.delay_s``),
+holds it (zero-order hold) while the plant integrates to t_{k+1}. The emulator owns time: the
+drive only counts periods. So ``flexjoint hil --lockstep`` over vcan reproduces this trajectory
+bit for bit.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from .protocol import voltage_on_wire
 from .plant import Plant, flat_input, sine_derivatives
 from .scenario import Scenario
 from .sensors import Actuator, Sensors
+from .timing import PowerStage, Timing
 
 TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
 
@@ -45,6 +48,8 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
     plant = Plant(scenario.plant_params(), x0=scenario["plant.x0"], substep_s=float(scenario["plant.substep_s"]))  # type: ignore[arg-type]
     sensors = Sensors(scenario.sensor_params())
     actuator = Actuator(float(scenario["actuator.supply_v"]))  # type: ignore[arg-type]
+    timing = Timing(scenario)
+    power = PowerStage(actuator, timing)
     rate = scenario.rate_hz
     Ts = 1.0 / rate
     n = int(round(scenario.duration_s * rate))
@@ -67,11 +72,13 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
                 status[k] = loop.status
                 drive[k] = loop.signals()
                 truth[k] = x
-                applied[k] = actuator.apply(voltage_on_wire(u))
+                power.command(k, timing.command_offset_s(k), voltage_on_wire(u))
                 steps = k + 1
                 if loop.status != 0:
+                    applied[k] = power.applied
                     break  # a drive fault: the output is 0 V and the run ends here
-                plant.advance(applied[k], Ts)
+                power.advance(plant, k)
+                applied[k] = power.applied
                 if k % 1000 == 999:
                     bar.update(1000)
         except KeyboardInterrupt:  # Ctrl-C: keep what ran; the outputs (and the LCM log) are written

@@ -59,5 +59,40 @@ def killed_emulator() -> dict[str, object]:
             "state": e.drive_state, "errors": e.drive_errors, "emulator": {k: v for k, v in e.report().items() if k != "faults_injected"}}
 
 
+def raw_link() -> dict[str, object]:
+    """link.RawSocketLink on vcan0: batches arrive whole and in order, kernel filters apply, the
+    precise and the coarse timeouts return None in time, odd frames are flagged."""
+    from flexjoint.link import BusLink, RawSocketLink, link_for
+
+    a = can.Bus(interface="socketcan", channel="vcan0")
+    b = can.Bus(interface="socketcan", channel="vcan0", can_filters=[{"can_id": 0x020, "can_mask": 0x7E0}])
+    try:
+        tx, rx = link_for(a), link_for(b)
+        out: dict[str, object] = {"raw": isinstance(tx, RawSocketLink) and isinstance(rx, RawSocketLink),
+                                  "bus_link_for_virtual": isinstance(link_for(can.Bus(interface="virtual")), BusLink)}
+        frames = [(0x022, bytes([i] * 8)) for i in range(5)] + [(0x123, b"\x01"), (0x023, b"\x07" * 3)]
+        tx.send_all(frames)
+        got = []
+        while (r := rx.recv(0.2)) is not None:
+            got.append((r.can_id, r.data))
+        out["in_order"] = got == [f for f in frames if f[0] != 0x123]  # 0x123 is not node 1: filtered
+        t0 = time.monotonic()
+        out["recv_none"] = rx.recv(0.01) is None
+        out["recv_timeout_s"] = time.monotonic() - t0
+        t0 = time.monotonic()
+        out["wait_none"] = rx.wait(0.05) is None
+        out["wait_timeout_s"] = time.monotonic() - t0
+        a.send(can.Message(arbitration_id=0x021, is_remote_frame=True, is_extended_id=False, dlc=0))
+        a.send(can.Message(arbitration_id=0x021, data=b"\x01", is_extended_id=True))
+        remote, extended = rx.wait(0.5), rx.wait(0.5)
+        out["remote_flagged"] = remote is not None and remote.remote and not remote.extended
+        out["extended_flagged"] = extended is not None and extended.extended
+        out["pending_false"] = not rx.pending()
+    finally:
+        a.shutdown()
+        b.shutdown()
+    return out
+
+
 if __name__ == "__main__":
-    print(json.dumps({"killed_emulator": killed_emulator}[sys.argv[1]]()))
+    print(json.dumps({"killed_emulator": killed_emulator, "raw_link": raw_link}[sys.argv[1]]()))

@@ -30,9 +30,11 @@ def run_on_simbus(overrides: list[str], prepare=None) -> tuple[em.Emulator, dict
         bus.shutdown()
 
 
-def test_lockstep_over_the_protocol_equals_the_in_process_loop() -> None:
-    e, series = run_on_simbus([])
-    reference = sim.run(scenario.load("lab", SHORT), progress=False).series
+@pytest.mark.parametrize("timing", [[], ["bus.bitrate=125000", "actuator.delay_s=0.0012"]],
+                         ids=["1Mbit", "125kbit-dead-time-over-a-period"])
+def test_lockstep_over_the_protocol_equals_the_in_process_loop(timing: list[str]) -> None:
+    e, series = run_on_simbus(timing)
+    reference = sim.run(scenario.load("lab", SHORT + timing), progress=False).series
     for key in ("truth.q1", "truth.q1_dot", "truth.q2", "truth.q2_dot", "truth.i", "truth.u_applied"):
         assert np.array_equal(series[key], reference[key]), key
     assert e.counters.command_timeouts == 0 and sum(e.counters.rejected.values()) == 0

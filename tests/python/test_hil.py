@@ -69,13 +69,28 @@ def test_hil_realtime_runs_and_reports_its_timing(tmp_path: Path) -> None:
           f"late commands {s['late_commands']}")
 
 
-def test_a_killed_emulator_faults_the_drive_within_5_periods() -> None:
+def hil_check(name: str) -> dict[str, object]:
+    """Runs ``hil_checks.py NAME`` where vcan0 exists; its JSON result."""
     done = subprocess.run([str(ROOT / "tools" / "vcan-run"), "--timeout", "120", "--", sys.executable,
-                           str(ROOT / "tests" / "python" / "hil_checks.py"), "killed_emulator"],
+                           str(ROOT / "tests" / "python" / "hil_checks.py"), name],
                           cwd=ROOT, capture_output=True, text=True, timeout=180)
     assert done.returncode == 0, done.stderr[-3000:]
-    result = json.loads(done.stdout.strip().splitlines()[-1])
+    result: dict[str, object] = json.loads(done.stdout.strip().splitlines()[-1])
     print(result)
+    return result
+
+
+def test_the_raw_socket_link_on_vcan() -> None:
+    r = hil_check("raw_link")
+    assert r["raw"] and r["bus_link_for_virtual"]
+    assert r["in_order"], "a batch must arrive whole, in order, through the kernel filter"
+    assert r["recv_none"] and 0.009 <= r["recv_timeout_s"] < 0.2  # type: ignore[operator]
+    assert r["wait_none"] and 0.04 <= r["wait_timeout_s"] < 0.5  # type: ignore[operator]
+    assert r["remote_flagged"] and r["extended_flagged"] and r["pending_false"]
+
+
+def test_a_killed_emulator_faults_the_drive_within_5_periods() -> None:
+    result = hil_check("killed_emulator")
     assert result["state_before"] == 2 and result["active_before"]  # ENABLED and driving when it stopped
     assert result["periods_to_fault"] is not None and 4 <= result["periods_to_fault"] <= 5
     assert result["voltage_at_fault"] == 0.0

@@ -1,0 +1,181 @@
+"""The emulator's CAN link: send and receive ``(can_id, data)`` on a python-can bus, cheaply.
+
+python-can opens, binds and filters the bus (any interface: ``socketcan``, ``virtual``, the
+in-process ``SimBus``). On a SocketCAN bus the hot path then uses the bus's own raw socket
+directly: the frames of one period in one ``sendmmsg`` (:meth:`Link.send_all`: a drive woken by
+the first frame would otherwise run twice per period), and per received frame one ``select`` plus one ``recv`` with a
+precise timeout (:meth:`Link.recv`), or a single blocking ``recv`` whose timeout the kernel keeps
+(``SO_RCVTIMEO``, coarse: a few milliseconds) for waits that only need a bound (:meth:`Link.wait`).
+``SocketcanBus.send`` adds a ``select``, ``time.time()`` calls and a ``Message`` object per frame,
+and ``recv`` a ``recvmsg`` with ancillary data: inside a User-Mode Linux guest, where every system
+call costs tens of microseconds (docs/vcan.md), that is what kept a Python emulator from holding a
+1 kHz schedule. Other buses go through python-can's ``send``/``recv`` unchanged.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import select
+import socket
+import struct
+from collections.abc import Sequence
+from typing import Any, NamedTuple, Protocol
+
+CAN_FRAME = struct.Struct("=IB3x8s")  # struct can_frame: can_id, can_dlc, pad, res0, res1, data[8]
+CAN_EFF_FLAG, CAN_RTR_FLAG, CAN_ERR_FLAG = 0x80000000, 0x40000000, 0x20000000
+
+
+class Received(NamedTuple):
+    can_id: int
+    data: bytes
+    extended: bool
+    remote: bool  # a remote or error frame (never one of ours)
+
+
+class Link(Protocol):
+    """What the emulator needs from a bus."""
+
+    def send(self, can_id: int, data: bytes) -> None: ...
+
+    def send_all(self, frames: Sequence[tuple[int, bytes]]) -> None:
+        """Sends the frames in order, at once where the bus can."""
+        ...
+
+    def recv(self, timeout: float) -> Received | None:
+        """The next frame within ``timeout`` s (to within the timer slack), else None."""
+        ...
+
+    def wait(self, bound: float) -> Received | None:
+        """The next frame, or None after roughly ``bound`` s (coarse; cheaper than :meth:`recv`)."""
+        ...
+
+    def pending(self) -> bool:
+        """A frame is already waiting (read before a timeout is declared)."""
+        ...
+
+
+class BusLink:
+    """Any python-can bus, through ``send``/``recv``."""
+
+    def __init__(self, bus: Any) -> None:
+        import can  # noqa: PLC0415
+
+        self.bus = bus
+        self._message = can.Message
+
+    def send(self, can_id: int, data: bytes) -> None:
+        self.bus.send(self._message(arbitration_id=can_id, data=data, is_extended_id=False))
+
+    def send_all(self, frames: Sequence[tuple[int, bytes]]) -> None:
+        for can_id, data in frames:
+            self.send(can_id, data)
+
+    def recv(self, timeout: float) -> Received | None:
+        msg = self.bus.recv(timeout)
+        if msg is None:
+            return None
+        return Received(msg.arbitration_id, bytes(msg.data), bool(msg.is_extended_id),
+                        bool(msg.is_remote_frame) or bool(msg.is_error_frame))
+
+    def wait(self, bound: float) -> Received | None:
+        return self.recv(bound)
+
+    def pending(self) -> bool:
+        count = getattr(self.bus, "pending", None)
+        return bool(count()) if callable(count) else False
+
+
+class RawSocketLink:
+    """The raw ``AF_CAN`` socket of a python-can ``SocketcanBus`` (filters set by python-can apply)."""
+
+    def __init__(self, sock: socket.socket) -> None:
+        sock.setblocking(True)  # blocking reads, bounded by SO_RCVTIMEO (wait) or after select (recv)
+        self.sock = sock
+        self._wait = [sock]
+        self._bound = -1.0  # SO_RCVTIMEO now set on the socket, s
+
+    def wait(self, bound: float) -> Received | None:
+        bound = max(bound, 1e-3)  # 0 would mean "forever"
+        if bound != self._bound:
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
+                                 struct.pack("ll", int(bound), int(bound % 1.0 * 1e6)))
+            self._bound = bound
+        try:
+            return self._read()
+        except (BlockingIOError, TimeoutError):
+            return None
+
+    def send(self, can_id: int, data: bytes) -> None:
+        self.sock.send(CAN_FRAME.pack(can_id, len(data), data))
+
+    def send_all(self, frames: Sequence[tuple[int, bytes]]) -> None:
+        if len(frames) > 1 and _SENDMMSG.call is not None and len(frames) <= _SENDMMSG.capacity:
+            for i, (can_id, data) in enumerate(frames):
+                CAN_FRAME.pack_into(_SENDMMSG.buffer, i * CAN_FRAME.size, can_id, len(data), data)
+            sent = _SENDMMSG.call(self.sock.fileno(), _SENDMMSG.headers, len(frames), 0)
+            if sent == len(frames):
+                return
+            frames = frames[max(sent, 0):]  # the rest one by one (raises on a real error)
+        for can_id, data in frames:
+            self.send(can_id, data)
+
+    def recv(self, timeout: float) -> Received | None:
+        if not select.select(self._wait, [], [], max(timeout, 0.0))[0]:
+            return None
+        return self._read()
+
+    def _read(self) -> Received | None:
+        raw = self.sock.recv(CAN_FRAME.size)
+        if len(raw) < CAN_FRAME.size:
+            return None  # a CAN FD frame on a classic bus: python-can would drop it too
+        can_id, dlc, data = CAN_FRAME.unpack(raw)
+        extended = bool(can_id & CAN_EFF_FLAG)
+        return Received(can_id & (0x1FFFFFFF if extended else 0x7FF), data[:min(dlc, 8)], extended,
+                        bool(can_id & (CAN_RTR_FLAG | CAN_ERR_FLAG)))
+
+    def pending(self) -> bool:
+        return bool(select.select(self._wait, [], [], 0.0)[0])
+
+
+class _Iovec(ctypes.Structure):
+    _fields_ = [("base", ctypes.c_void_p), ("len", ctypes.c_size_t)]
+
+
+class _MsgHdr(ctypes.Structure):  # struct msghdr
+    _fields_ = [("name", ctypes.c_void_p), ("namelen", ctypes.c_uint32), ("iov", ctypes.POINTER(_Iovec)),
+                ("iovlen", ctypes.c_size_t), ("control", ctypes.c_void_p), ("controllen", ctypes.c_size_t),
+                ("flags", ctypes.c_int)]
+
+
+class _MMsgHdr(ctypes.Structure):  # struct mmsghdr
+    _fields_ = [("hdr", _MsgHdr), ("len", ctypes.c_uint)]
+
+
+class _Sendmmsg:
+    """libc ``sendmmsg`` (Linux) over a fixed buffer of ``capacity`` CAN frames (Python has none)."""
+
+    capacity = 8
+
+    def __init__(self) -> None:
+        self.buffer = ctypes.create_string_buffer(CAN_FRAME.size * self.capacity)
+        self.iov = (_Iovec * self.capacity)()
+        self.headers = (_MMsgHdr * self.capacity)()
+        base = ctypes.addressof(self.buffer)
+        for i in range(self.capacity):
+            self.iov[i].base, self.iov[i].len = base + i * CAN_FRAME.size, CAN_FRAME.size
+            self.headers[i].hdr.iov, self.headers[i].hdr.iovlen = ctypes.pointer(self.iov[i]), 1
+        try:
+            self.call: Any = ctypes.CDLL(None, use_errno=True).sendmmsg
+        except (OSError, AttributeError):
+            self.call = None
+
+
+_SENDMMSG = _Sendmmsg()
+
+
+def link_for(bus: Any) -> Link:
+    """The cheapest link for ``bus``: its raw socket when it is a SocketCAN bus."""
+    sock = getattr(bus, "socket", None)
+    if type(bus).__name__ == "SocketcanBus" and isinstance(sock, socket.socket):
+        return RawSocketLink(sock)
+    return BusLink(bus)

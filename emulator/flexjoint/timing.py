@@ -1,0 +1,91 @@
+"""Time between the sensors and the arm: frames on the wire, and the power stage's dead time.
+
+Per control period k (sensors sampled at t_k = k Ts) the emulator models:
+
+* **transmission**: each frame occupies the bus for its worst-case length at ``bus.bitrate``
+  (135 bits for our 8-byte frames, stuff bits included: :func:`busload.frame_bits_worst`; 135 us at
+  1 Mbit/s). The worst case, not the exact length of each payload, so that the in-process
+  ``flexjoint sim`` models the same delays as a lockstep run over CAN without building frames.
+  ``bus.transmission_model = false`` makes frames instantaneous (as vcan is).
+* **the exchange**: the emulator sends :func:`period_frames` (Sensor, SensorAux every
+  ``AUX_DIVIDER`` periods, and Sync in lockstep) back to back; the drive answers with one
+  VoltageCmd. In lockstep and in ``flexjoint sim`` the command therefore reaches the power stage
+  at ``t_k + (n_k + 1) T_frame`` (:meth:`Timing.command_offset_s`); in real time the Sensor frame
+  goes out at ``t_k + T_frame`` (when it would have arrived) and the command acts
+  ``T_frame`` after it really arrived.
+* **dead time**: the power stage applies a command ``actuator.delay_s`` after it arrives
+  (computation and PWM update delay; 0 by default), then holds it (zero-order hold).
+
+:class:`PowerStage` integrates the plant over a period through these switching instants; the
+delays may exceed a period (commands then act in a later period, in order).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from .busload import frame_bits_worst
+from .plant import Plant
+from .protocol import Cmd
+from .scenario import Scenario
+from .sensors import Actuator
+
+AUX_DIVIDER = 10  # SensorAux (bus voltage) every 10 periods
+
+
+def period_frames(k: int, lockstep: bool) -> tuple[Cmd, ...]:
+    """The frames the emulator sends at the start of period k, in this order."""
+    frames = (Cmd.SENSOR, Cmd.SENSOR_AUX) if k % AUX_DIVIDER == 0 else (Cmd.SENSOR,)
+    return frames + (Cmd.SYNC,) if lockstep else frames
+
+
+class Timing:
+    """The scenario's timing model: ``bus.bitrate``, ``bus.transmission_model``, ``actuator.delay_s``."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.bitrate = int(scenario["bus.bitrate"])  # type: ignore[call-overload]
+        self.frame_s = frame_bits_worst(8) / self.bitrate if scenario["bus.transmission_model"] else 0.0
+        """Time one 8-byte frame occupies the bus, s."""
+        self.delay_s = float(scenario["actuator.delay_s"])  # type: ignore[arg-type]
+        self.period_s = 1.0 / scenario.rate_hz
+
+    def command_offset_s(self, k: int, lockstep: bool = True) -> float:
+        """When the VoltageCmd of period k reaches the power stage, counted from t_k (lockstep)."""
+        return (len(period_frames(k, lockstep)) + 1) * self.frame_s
+
+
+class PowerStage:
+    """Saturation (:class:`sensors.Actuator`), dead time and zero-order hold in front of the plant.
+
+    ``command(k, offset_s, v)``: a voltage request that reached the power stage ``offset_s`` after
+    t_k; it acts ``delay_s`` later. ``advance(plant, k)`` integrates period k (t_k to t_k + Ts),
+    switching the held voltage at each instant that falls in it. ``applied``: the voltage held now.
+    """
+
+    def __init__(self, actuator: Actuator, timing: Timing) -> None:
+        self.actuator = actuator
+        self.timing = timing
+        self.applied = 0.0
+        self._pending: deque[tuple[int, float, float]] = deque()  # (period, offset in it, volts)
+
+    def command(self, k: int, offset_s: float, v: float) -> None:
+        at = offset_s + self.timing.delay_s
+        periods = int(at // self.timing.period_s)
+        self._pending.append((k + periods, at - periods * self.timing.period_s, self.actuator.apply(v)))
+
+    def advance(self, plant: Plant, k: int) -> None:
+        done = 0.0
+        while self._pending and self._pending[0][0] <= k:
+            period, at, volts = self._pending.popleft()
+            at = at if period == k else 0.0  # due in a period already integrated: act at once
+            if at > done:
+                plant.advance(self.applied, at - done)
+                done = at
+            self.applied = volts
+        if self.timing.period_s > done:
+            plant.advance(self.applied, self.timing.period_s - done)
+
+    def stop(self) -> None:
+        """The power stage's own watchdog: no command, no voltage (from now on)."""
+        self._pending.clear()
+        self.applied = 0.0
