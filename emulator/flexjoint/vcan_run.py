@@ -9,6 +9,7 @@ of the runner itself. See docs/vcan.md.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
 import glob
 import os
@@ -24,7 +25,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO, Optional, Sequence, TextIO
+from typing import BinaryIO, Iterator, Optional, Sequence, TextIO
 
 EXIT_TIMEOUT = 124
 EXIT_RUNNER = 125
@@ -122,6 +123,7 @@ class Options:
     mem: str
     env_names: list[str]
     mode: str  # "auto", "native" or "uml"
+    cpu: Optional[int] = None  # UML: the host CPU the guest runs on (None: any)
 
 
 def parse_args(argv: Sequence[str]) -> Options:
@@ -148,6 +150,11 @@ def parse_args(argv: Sequence[str]) -> Options:
                       help="run on this kernel's vcan, fail (125) if it has none")
     mode.add_argument("--uml", dest="mode", action="store_const", const="uml",
                       help="run inside the UML guest even if this kernel has vcan")
+    p.add_argument("--cpu", default="auto", metavar="N|auto|any",
+                   help="UML: run the guest on host CPU N only (default auto: the last CPU this process "
+                        "may use; any: do not pin). Pinned, a system call in the guest costs about 12 us "
+                        "on a 2-vCPU VM; spread over CPUs 60 to 130 us, because every one is a ptrace "
+                        "round trip between host processes")
     p.add_argument("command", nargs=argparse.REMAINDER,
                    help="the command and its arguments, after --")
     ns = p.parse_args(list(argv))
@@ -163,7 +170,16 @@ def parse_args(argv: Sequence[str]) -> Options:
     bad = [n for n in ns.env_names if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", n)]
     if bad:
         p.error(f"--env {bad[0]!r}: not a variable name")
-    return Options(command, ns.timeout, ns.mem, ns.env_names, ns.mode or "auto")
+    allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if ns.cpu == "any" or not allowed:
+        cpu = None
+    elif ns.cpu == "auto":
+        cpu = allowed[-1]
+    elif ns.cpu.isdigit() and int(ns.cpu) in allowed:
+        cpu = int(ns.cpu)
+    else:
+        p.error(f"--cpu {ns.cpu!r}: expected auto, any or one of the CPUs {', '.join(map(str, allowed))}")
+    return Options(command, ns.timeout, ns.mem, ns.env_names, ns.mode or "auto", cpu)
 
 
 def _say(msg: str) -> None:
@@ -352,11 +368,12 @@ def _kill_all(pgid: int, marker: Optional[str]) -> None:
 def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
                forwards: Sequence[_Forward], stdout: Optional[BinaryIO] = None,
                stdin: Optional[int] = None, marker: Optional[str] = None,
-               term_group: bool = True, grace: float = 5.0) -> Optional[int]:
+               term_group: bool = True, grace: float = 5.0, cpu: Optional[int] = None) -> Optional[int]:
     """Run cmd in a session of its own, copying forwards meanwhile; its exit code, or None on
     timeout. On timeout SIGTERM goes to its group (term_group) or to cmd alone (UML: it shuts
     down cleanly, its helpers too), then after grace seconds SIGKILL to all that is left. cmd
-    also gets SIGTERM if we die. Nothing of it survives this call."""
+    also gets SIGTERM if we die. Nothing of it survives this call. ``cpu``: cmd (and all it
+    starts) runs on that CPU only."""
 
     def die_with_parent() -> None:
         _prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG (after kill -9 UML's helpers would stay)
@@ -365,15 +382,18 @@ def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
     _prctl(36, 1)  # PR_SET_CHILD_SUBREAPER: orphaned helpers come back to us to be reaped
     deadline = time.monotonic() + timeout
     try:
-        proc = subprocess.Popen(cmd, env=env, stdin=stdin, stdout=stdout,
-                                stderr=subprocess.STDOUT if stdout else None, start_new_session=True,
-                                # ctypes after fork is only safe in a single-threaded caller
-                                preexec_fn=die_with_parent if threading.active_count() == 1 else None)
+        with _pinned(cpu):
+            proc = subprocess.Popen(cmd, env=env, stdin=stdin, stdout=stdout,
+                                    stderr=subprocess.STDOUT if stdout else None, start_new_session=True,
+                                    # ctypes after fork is only safe in a single-threaded caller
+                                    preexec_fn=die_with_parent if threading.active_count() == 1 else None)
     except OSError:
         if not was_subreaper:
             _prctl(36, 0)
         raise
     rc: Optional[int] = None
+    off = _off(cpu)
+    off.__enter__()
     try:
         while True:
             try:
@@ -396,6 +416,7 @@ def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
                 break
         return rc
     finally:
+        off.__exit__(None, None, None)
         _kill_all(proc.pid, marker)
         proc.wait()
         for f in forwards:
@@ -424,6 +445,34 @@ def _build_shim(rundir: Path) -> Optional[str]:
     src.write_text(XSTATE_SHIM_C)
     ok = _run_quiet([cc, "-O2", "-shared", "-fPIC", "-o", str(so), str(src), "-ldl"])
     return str(so) if ok else None
+
+
+@contextlib.contextmanager
+def _pinned(cpu: Optional[int]) -> Iterator[None]:
+    """This thread on ``cpu`` only while it starts the guest (children inherit the affinity)."""
+    if cpu is None:
+        yield
+        return
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
+
+
+@contextlib.contextmanager
+def _off(cpu: Optional[int]) -> Iterator[None]:
+    """This process off ``cpu`` (where the guest runs) while it supervises, if another CPU is left."""
+    before = os.sched_getaffinity(0) if cpu is not None else set()
+    if cpu is None or not before - {cpu}:
+        yield
+        return
+    os.sched_setaffinity(0, before - {cpu})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
 
 
 def run_uml(opts: Options) -> int:
@@ -465,7 +514,7 @@ def run_uml(opts: Options) -> int:
                             (_Forward(rundir / "stdout", sys.stdout),
                              _Forward(rundir / "stderr", sys.stderr)),
                             stdout=log, stdin=subprocess.DEVNULL, marker=f"init={init}",
-                            term_group=False)
+                            term_group=False, cpu=opts.cpu)
         if rc is None:
             _say(f"timed out after {opts.timeout:g} s (including the guest's boot); guest stopped")
             return EXIT_TIMEOUT

@@ -150,3 +150,27 @@ def test_guest_dying_without_status_is_a_runner_failure() -> None:
     r = run("--", "poweroff", "-f")
     assert r.returncode == 125
     assert "without reporting" in r.stderr
+
+
+def test_the_guest_is_pinned_to_one_cpu_and_the_supervisor_steps_aside() -> None:
+    from flexjoint import vcan_run
+
+    allowed = sorted(os.sched_getaffinity(0))
+    assert vcan_run.parse_args(["--", "true"]).cpu == allowed[-1]  # auto: the last CPU
+    assert vcan_run.parse_args(["--cpu", "any", "--", "true"]).cpu is None
+    assert vcan_run.parse_args(["--cpu", str(allowed[0]), "--", "true"]).cpu == allowed[0]
+    cpu = allowed[-1]
+    code = "import os; print(sorted(os.sched_getaffinity(0)))"
+    with vcan_run._pinned(cpu):
+        child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert child.stdout.strip() == str([cpu])
+    assert sorted(os.sched_getaffinity(0)) == allowed  # restored
+    with vcan_run._off(cpu):
+        inside = sorted(os.sched_getaffinity(0))
+    assert inside == ([c for c in allowed if c != cpu] or allowed)
+    assert sorted(os.sched_getaffinity(0)) == allowed
+
+
+def test_a_cpu_that_is_not_ours_is_a_usage_error() -> None:
+    r = run("--cpu", "4096", "--", "true")
+    assert r.returncode == 125 and "--cpu" in r.stderr
