@@ -26,3 +26,13 @@ echo "== static analysis, sanitizers, fuzzers (docs/safety.md)"
 tools/lint.sh
 tools/sanitize.sh
 tools/fuzz.sh "${FJ_FUZZ_SECONDS:-20}"
+
+echo "== the timing bars of issues 4 and 5 over vcan, beside the platform's floor (reported, not a gate:"
+echo "   they measure this machine now; the functional tests above gate)"
+rc=0
+.venv/bin/flexjoint hil-bench --no-progress --out out/hil-bench || rc=$?
+case "$rc" in
+  0) ;;
+  3) echo "hil-bench: a bar is not met on this machine now (the table above says which, its floor why)" ;;
+  *) echo "hil-bench failed (exit $rc)"; exit "$rc" ;;
+esac

@@ -79,8 +79,14 @@ def _bus_run(args: argparse.Namespace, start_drive: bool) -> int:
                       progress=False if args.no_progress else None, start_drive=start_drive, lcm_url=args.lcm,
                       lcm_bundle=args.lcm_bundle)
     _print_summary(summary)
-    for key in ("mode", "latency_us", "deadline_misses", "command_timeouts", "late_commands", "bus_load"):
-        print(f"  {key:<16} {summary[key]}")
+    keys = ["mode", "latency_us", "deadline_misses", "command_timeouts", "late_commands", "bus_load", "syscall_us"]
+    if summary["mode"] == "realtime":
+        keys[3:3] = ["emulator_lateness_us"]
+    for key in keys:
+        value = summary[key]
+        if isinstance(value, dict):
+            value = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in value.items())
+        print(f"  {key:<16} {value}")
     live = summary.get("lcm_live")
     if isinstance(live, dict):
         print(f"  {'lcm live':<16} published {live['published']}, logged {live['logged']}, lost {live['lost']}, "
@@ -233,6 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("busload", help="worst-case CAN bus load of the frame set (flexjoint busload --help)", add_help=False)
     sub.add_parser("bench", help="flash, RAM and instructions per step on Cortex-M4F (QEMU), host ns and "
                    "callgrind per step, ARM vs host results (flexjoint bench --help)", add_help=False)
+    sub.add_parser("hil-bench", help="the timing bars over vcan (lockstep speed, real-time RMS, latency, "
+                   "lateness) next to the platform's floor (flexjoint hil-bench --help)", add_help=False)
     sub.add_parser("vcan-run", help="run a command with a vcan0 (native or in a UML guest; flexjoint vcan-run --help)",
                    add_help=False)
     sub.add_parser("bridge", help="CAN -> LCM: every frame of a bus raw and decoded with the DBC, heartbeats and "
@@ -246,6 +254,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from . import busload
 
         return busload.main(argv[1:])
+    if argv[:1] == ["hil-bench"]:
+        from . import hilbench
+
+        return hilbench.main(argv[1:])
     if argv[:1] == ["bench"]:
         from . import bench
 

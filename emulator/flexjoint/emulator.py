@@ -47,6 +47,7 @@ from .scenario import Scenario
 from .sensors import Actuator, Sensors
 from .timing import PowerStage, Timing, period_frames
 
+ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
 STATE_NAMES = {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
 TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
@@ -138,6 +139,7 @@ class Emulator:
         self._clock = 0.0
         self._wall0 = time.monotonic()
         self.rx_wall = 0.0  # realtime: monotonic time the last frame was read
+        self.silent = False  # the last receive() timed out without any frame
 
     # ---- frames ----
 
@@ -176,6 +178,7 @@ class Emulator:
         """One frame from the drive (decoded, E2E-checked), or None on timeout or a bad frame.
         ``precise`` False: the timeout is only a bound (a cheaper wait, ``link.py``)."""
         raw = self.link.recv(timeout) if precise else self.link.wait(timeout)
+        self.silent = raw is None
         if raw is None:
             return None
         can_id, data = raw.can_id, raw.data
@@ -326,20 +329,30 @@ class Emulator:
         return v
 
     def _await_command(self, k: int) -> float | None:
-        """Lockstep: the VoltageCmd answering step k, or None after ``command_timeout_s``. The
-        clock is read when Sync(k) went out, when the answer came, and after any other frame."""
-        sent = time.monotonic()
-        end = sent + self.command_timeout_s
+        """Lockstep: the VoltageCmd answering step k; None when no frame comes for
+        ``command_timeout_s``, or that long after the first frame that was not the answer.
+
+        The clock is read only where needed (a system call costs 20 to 100 us in a UML guest): after
+        a frame that is not the answer (for the timeout), and every ``ROUND_TRIP_EVERY`` steps
+        around the exchange to sample the round trip."""
+        timed = k % ROUND_TRIP_EVERY == 0
+        sent = time.monotonic() if timed else math.nan
+        end = math.inf
         while True:
             frame = self.receive(self.command_timeout_s, precise=False)
             if frame is not None and frame.cmd == proto.Cmd.VOLTAGE_CMD and int(frame.signals["step"]) == k % (1 << 16):
-                self.counters.round_trip_us.append((time.monotonic() - sent) * 1e6)
+                if timed:
+                    self.counters.round_trip_us.append((time.monotonic() - sent) * 1e6)
                 v = self._voltage_of(frame)
                 if v is not None:
                     return v
             elif frame is not None and frame.cmd == proto.Cmd.VOLTAGE_CMD:
                 self.counters.stale_commands += 1
-            if time.monotonic() >= end and not self._has_pending():
+            if self.silent:  # nothing at all for command_timeout_s
+                return None
+            now = time.monotonic()
+            end = min(end, now + self.command_timeout_s)  # counted from the first frame that was not the answer
+            if now >= end and not self._has_pending():
                 return None
 
     def _wait_until(self, deadline: float) -> float:

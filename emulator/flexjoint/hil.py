@@ -14,6 +14,7 @@ arrives with the real ``lcm-logger`` into ``live.lcm`` beside the complete ``run
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import socket
@@ -82,6 +83,16 @@ def bus_load(frames: list[tuple[float, int, bytes, bool]], duration_s: float) ->
     return {"bits": bits, "bitrate": BITRATE, "fraction": bits / duration_s / BITRATE if duration_s > 0 else 0.0}
 
 
+def syscall_cost_us(calls: int = 400) -> float:
+    """What one system call costs here now, us (``os.getppid`` in a loop). Every figure of a run over
+    vcan scales with it: about 0.1 us natively, 20 to 130 us in a UML guest on this host, varying
+    from minute to minute with the host's load (docs/emulator.md)."""
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        os.getppid()
+    return (time.perf_counter() - t0) / calls * 1e6
+
+
 def first_drive_error(frames: list[tuple[float, int, bytes, bool]], command_timeouts: int) -> str:
     """What stopped the loop, for ``summary["first_drive_error"]`` of a run over CAN.
 
@@ -141,6 +152,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         live: lcmlog.LiveLog | None = None
         publisher: lcmlog.Publisher | None = None
         wall = 0.0
+        cost_before = cost_after = math.nan
         try:
             if lcm_url:
                 live, publisher = _start_live_log(lcm_url, Path(tmp), scenario, lcm_bundle)
@@ -150,9 +162,11 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
                 if drive.poll() is not None:
                     raise EmulatorError(f"fj-drive exited at start ({drive.returncode}):\n{drive_log.read_text()}")
             emulator.enable()
+            cost_before = syscall_cost_us()
             t0 = time.monotonic()
             series = emulator.run(progress=progress)
             wall = time.monotonic() - t0
+            cost_after = syscall_cost_us()
             emulator.disable()
         finally:
             if drive is not None:
@@ -190,6 +204,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         "drive_errors_bits": report["drive_errors"],
         "faults_injected": len(report["faults_injected"]),  # type: ignore[arg-type]
         "lcm_published": publisher.sent if publisher is not None else 0,
+        "syscall_us": {"before": round(cost_before, 1), "after": round(cost_after, 1)},
         "lcm_live": lcm_live,
         "interrupted": emulator.interrupted,
         "drive_stats": drive_stats,

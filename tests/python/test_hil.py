@@ -94,3 +94,17 @@ def test_a_killed_emulator_faults_the_drive_within_5_periods() -> None:
     assert result["state_before"] == 2 and result["active_before"]  # ENABLED and driving when it stopped
     assert result["periods_to_fault"] is not None and 4 <= result["periods_to_fault"] <= 5
     assert result["voltage_at_fault"] == 0.0
+
+
+def test_hil_bench_measures_every_bar_and_the_floor(tmp_path: Path) -> None:
+    done = flexjoint("hil-bench", "--duration", "3", "--no-progress", "--out", str(tmp_path))
+    assert done.returncode in (0, 3), done.stderr[-3000:]  # 3: a bar not met here now (the table says which)
+    result = json.loads((tmp_path / "bench.json").read_text())
+    table = (tmp_path / "bench.md").read_text()
+    assert table.count("| real-time lab:") == 4 and "| lockstep lab: speed" in table
+    floor = result["floor"]
+    assert floor["syscall_us"] > 0 and floor["c_loop_lateness_us"]["count"] > 2000  # 3 s at 1 kHz
+    assert result["lockstep_speed"] > 0.2 and result["realtime"]["latency_us"]["count"] == 3000
+    assert (done.returncode == 0) == all(line.endswith("| yes |") for line in table.splitlines()
+                                         if line.startswith("| ") and "---" not in line and "figure" not in line)
+    print(table)

@@ -1,0 +1,130 @@
+"""``flexjoint hil-bench``: the timing bars of issues 4 and 5, measured over vcan, with the floor.
+
+One run (in the UML guest where this kernel has no vcan, as ``flexjoint hil`` does) measures, in
+this order:
+
+1. **the platform's floor**: ``fj-drive --free-running`` alone on the bus, a C loop on absolute
+   ``clock_nanosleep`` deadlines at the control rate: its wake-up lateness is what no program can
+   beat here and now; and the cost of one system call (``hil.syscall_cost_us``);
+2. **lockstep** ``lab`` over vcan: speed against real time (bar: at least 2x);
+3. **real time** ``lab`` over vcan: RMS error over the window (bar: at most 0.03 rad), the largest
+   applied voltage (at most 12 V), the drive's sensor-to-command latency (p99 under 500 us), the
+   emulator's lateness (p99 under 200 us) and the deadline misses.
+
+It writes ``bench.json`` and ``bench.md`` (a table: figure, bar, measured, met) to ``--out`` and
+exits 0 when every bar is met, 3 when one is not (the table says which; on a loaded host the
+floor shows why), 2 on bad arguments or no bus (1 is left to Python's own errors).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+from . import hil, outputs, scenario
+
+BAR_NOT_MET = 3
+BARS = (  # (key, what, bar, unit, sense): met when measured <= bar ("max") or >= bar ("min")
+    ("lockstep_speed", "lockstep lab: speed against real time", 2.0, "x", "min"),
+    ("realtime_rms_rad", "real-time lab: RMS error over the window", 0.03, "rad", "max"),
+    ("realtime_max_u_v", "real-time lab: largest applied voltage", 12.0, "V", "max"),
+    ("drive_latency_p99_us", "real-time lab: drive sensor-to-command latency p99", 500.0, "us", "max"),
+    ("emulator_lateness_p99_us", "real-time lab: emulator lateness p99", 200.0, "us", "max"),
+)
+
+
+def floor(duration_s: float, rate_hz: float) -> dict[str, object]:
+    """fj-drive free-running alone: the lateness of a C loop at the rate, and the syscall cost."""
+    exe = hil.drive_binary(build=False)
+    with tempfile.TemporaryDirectory(prefix="flexjoint-floor-") as tmp:
+        stats = Path(tmp) / "stats.json"
+        done = subprocess.run([str(exe), "--free-running", "--duration", f"{duration_s:g}", "--stats", str(stats),
+                               "--set", f"control.rate_hz={rate_hz:g}"], capture_output=True, text=True,
+                              timeout=duration_s + 30)
+        if done.returncode != 0 or not stats.exists():
+            raise hil.EmulatorError(f"fj-drive --free-running failed ({done.returncode}): {done.stderr.strip()}")
+        s = json.loads(stats.read_text())
+    return {"c_loop_lateness_us": s["lateness_us"], "c_loop_deadline_misses": s["deadline_misses"],
+            "syscall_us": round(hil.syscall_cost_us(), 1)}
+
+
+def measure(duration_s: float, out: Path, progress: bool) -> dict[str, object]:
+    overrides = [f"scenario.duration_s={duration_s:g}", "scenario.window_start_s=5" if duration_s > 5 else
+                 "scenario.window_start_s=0", f"scenario.window_end_s={duration_s:g}"]
+    sc = scenario.load("lab", overrides)
+    hil.drive_binary(build=True)
+    result: dict[str, object] = {"duration_s": duration_s, "floor": floor(min(duration_s, 10.0), sc.rate_hz)}
+    lock = hil.run(sc, out / "lockstep", lockstep=True, progress=progress)
+    real = hil.run(sc, out / "realtime", lockstep=False, progress=progress)
+    late = real["emulator_lateness_us"]
+    latency = real["latency_us"]
+    result.update({
+        "lockstep_speed": lock["realtime_factor"],
+        "realtime_rms_rad": real["rms_error_rad"],
+        "realtime_max_u_v": real["max_abs_voltage_v"],
+        "drive_latency_p99_us": latency.get("p99", math.nan) if isinstance(latency, dict) else math.nan,
+        "emulator_lateness_p99_us": late["p99"] if isinstance(late, dict) else math.nan,
+        "realtime": {k: real[k] for k in ("emulator_lateness_us", "latency_us", "deadline_misses", "late_commands",
+                                          "stale_commands", "round_trip_us", "syscall_us", "drive_final_state")},
+        "lockstep": {k: lock[k] for k in ("realtime_factor", "wall_time_s", "latency_us", "syscall_us")},
+    })
+    return result
+
+
+def verdicts(result: dict[str, object]) -> list[tuple[str, float, str, float, bool]]:
+    rows = []
+    for key, what, bar, unit, sense in BARS:
+        value = float(result[key])  # type: ignore[arg-type]
+        met = math.isfinite(value) and (value >= bar if sense == "min" else value <= bar)
+        rows.append((what, bar, unit, value, met))
+    return rows
+
+
+def table(result: dict[str, object]) -> str:
+    fl = result["floor"]
+    assert isinstance(fl, dict)
+    lines = ["| figure | bar | measured | met |", "|---|---|---|---|"]
+    for what, bar, unit, value, met in verdicts(result):
+        sign = ">=" if unit == "x" else "<="
+        lines.append(f"| {what} | {sign} {bar:g} {unit} | {value:.4g} {unit} | {'yes' if met else 'no'} |")
+    c = fl["c_loop_lateness_us"]
+    lines += ["", f"Floor, same guest, just before: a C loop on absolute deadlines (fj-drive --free-running) wakes "
+                  f"late by p50 {c['p50']} / p99 {c['p99']} / max {c['max']} us; one system call costs "
+                  f"{fl['syscall_us']} us (natively about 0.1 us)."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="flexjoint hil-bench", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="Exit code: 0 every bar met, 3 some bar not met, 2 bad arguments or no bus.")
+    p.add_argument("--duration", type=float, default=20.0, metavar="S",
+                   help="seconds of the lab scenario per run (default 20, as the issues ask)")
+    p.add_argument("--out", default="out/hil-bench", help="output folder (default out/hil-bench)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = p.parse_args(argv)
+    if not 1.0 <= args.duration <= 600.0:
+        p.error("--duration must be in [1, 600] s")
+    if not hil.can_available("vcan0"):
+        if os.environ.get(hil.INSIDE_ENV):
+            print("flexjoint hil-bench: error: no vcan0", file=sys.stderr)
+            return 2
+        return hil.reexec_with_vcan(["hil-bench", *argv],
+                                    timeout_s=180.0 + 4.0 * args.duration)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result = measure(args.duration, out, progress=not args.no_progress)
+    outputs.write_json(out / "bench.json", result)
+    text = table(result)
+    (out / "bench.md").write_text(text)
+    print(text, end="")
+    print(f"wrote {out}/bench.json, bench.md and the two run folders")
+    return 0 if all(met for *_, met in verdicts(result)) else BAR_NOT_MET
