@@ -103,7 +103,7 @@ def first_drive_error(frames: list[tuple[float, int, bytes, bool]], command_time
     for t, _node, signals in lcmlog.heartbeats(frames):
         errors = int(signals["errors"])
         if errors:
-            return f"drive fault {lcmlog.fault_names(errors)} (errors 0x{errors:04X}, first reported at {t:.3f} s)"
+            return lcmlog.drive_fault_text(errors, t)
     if command_timeouts:
         return f"no VoltageCmd in time ({command_timeouts} command timeouts)"
     return "drive in FAULT without fault bits in its Heartbeats"

@@ -167,6 +167,24 @@ class DriveFaultWatch:
         return f
 
 
+def drive_fault_text(errors: int, t: float) -> str:
+    """``first_drive_error`` of a run over CAN: the drive's latched fault bits by name, and when."""
+    return f"drive fault {fault_names(errors)} (errors 0x{errors:04X}, first reported at {t:.3f} s)"
+
+
+def first_heartbeat_fault(path: Path) -> tuple[int, float] | None:
+    """``(errors, t)`` of the first Heartbeat in an event log that reports fault bits, or None."""
+    import lcm
+
+    T = types()
+    for event in lcm.EventLog(str(path), "r"):
+        if event.channel == CH_HEARTBEAT:
+            hb = T.heartbeat_t.decode(event.data)
+            if hb.errors:
+                return int(hb.errors) & 0xFFFF, hb.utime * 1e-6
+    return None
+
+
 def heartbeats(frames: Iterable[tuple[float, int, bytes, bool]]) -> Iterator[tuple[float, int, dict[str, float | int]]]:
     """``(t, node, signals)`` of every well-formed Heartbeat the drive sent among a run's frames (no E2E check)."""
     from . import protocol  # noqa: PLC0415

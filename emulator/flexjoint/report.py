@@ -27,6 +27,10 @@ def from_log(log: Path, out_dir: Path | None = None) -> dict[str, object]:
     summary = summarize(sc, series, wall_s=math.nan, saturated_fraction=saturated)
     summary.pop("wall_time_s")
     summary.pop("realtime_factor")
+    if summary["drive_errors"] and counts.get(lcmlog.CH_HEARTBEAT):  # a run over CAN: name the drive's fault bits
+        fault = lcmlog.first_heartbeat_fault(log)
+        summary["first_drive_error"] = (lcmlog.drive_fault_text(*fault) if fault is not None
+                                        else "drive in FAULT or no command, without fault bits in its Heartbeats")
     summary["log_messages"] = counts
     summary["missing_ticks"] = lcmlog.gaps(series["step"])
     if out_dir is not None:

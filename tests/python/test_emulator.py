@@ -117,3 +117,28 @@ def test_a_drive_that_refuses_is_reported() -> None:
             e.request(3, expect=2)  # ENABLE from DISABLED is refused by the state machine
     finally:
         bus.shutdown()
+
+
+def test_a_drive_fault_is_named_from_the_log_alone(tmp_path) -> None:
+    """report.from_log on a run over CAN names the drive's latched fault bits (its Heartbeats), as
+    flexjoint hil does, not an fj_status text (the emulator's status column is 1 = FAULT)."""
+    from flexjoint import outputs, report
+
+    def sensors_stop_after_500(e: em.Emulator, bus: SimBus) -> None:
+        send, seen = bus.send, [0]
+
+        def send_some(msg: can.Message, timeout: float | None = None) -> None:
+            if msg.arbitration_id & proto.CMD_MASK == proto.Cmd.SENSOR:
+                seen[0] += 1
+                if seen[0] > 500:
+                    return  # the sensor cable is cut: the drive's watchdog trips
+            send(msg, timeout)
+        bus.send = send_some  # type: ignore[method-assign]
+
+    e, series = run_on_simbus([], prepare=sensors_stop_after_500)
+    sc = scenario.load("lab", SHORT)
+    summary = sim.summarize(sc, series, wall_s=1.0, saturated_fraction=0.0)
+    outputs.write_run(tmp_path, sc, series, summary, frames=e.log.frames, faults=e.faults.log)
+    again = report.from_log(tmp_path / "run.lcm")
+    assert e.drive_state == 3 and again["drive_errors"] > 0
+    assert str(again["first_drive_error"]).startswith("drive fault SENSOR_TIMEOUT (errors 0x0001")
