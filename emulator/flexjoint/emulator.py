@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import ctypes
 import gc
+import itertools
 import math
 import sys
 import time
@@ -35,7 +36,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
@@ -49,6 +50,7 @@ from .timing import PowerStage, Timing, period_frames
 
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
+T = TypeVar("T")
 STATE_NAMES = {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
 TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
 
@@ -57,16 +59,46 @@ class EmulatorError(RuntimeError):
     """The drive did not do what the protocol asks (no answer, refused, faulted)."""
 
 
+class Chunked(Generic[T]):
+    """An append-only list kept in chunks of ``CHUNK`` items, for the records of a real-time run.
+
+    A plain list of 70,000 frames grows by reallocating and copying half a megabyte; inside a UML
+    guest, where each page fault is a round trip through the host, that stalled the emulator for
+    about 5 ms at the same step of every run, long enough for the drive's watchdog to trip."""
+
+    CHUNK = 2048
+
+    def __init__(self) -> None:
+        self._chunks: list[list[T]] = [[]]
+
+    def append(self, item: T) -> None:
+        chunk = self._chunks[-1]
+        if len(chunk) >= self.CHUNK:
+            chunk = []
+            self._chunks.append(chunk)
+        chunk.append(item)
+
+    def __len__(self) -> int:
+        return sum(len(c) for c in self._chunks)
+
+    def __iter__(self) -> Iterator[T]:
+        return itertools.chain.from_iterable(self._chunks)
+
+
 class FrameLog:
     """All frames seen by the emulator, in order: ``(t, can_id, data, tx)``. ``lines`` gives them in
     candump log format (``candump -L``): ``(seconds.micro) IFACE ID#DATA``."""
 
     def __init__(self, iface: str) -> None:
         self.iface = iface
-        self.frames: list[tuple[float, int, bytes, bool]] = []
+        self._frames: Chunked[tuple[float, int, bytes, bool]] = Chunked()
 
     def add(self, t: float, can_id: int, data: bytes, tx: bool) -> None:
-        self.frames.append((t, can_id, data, tx))
+        self._frames.append((t, can_id, data, tx))
+
+    @property
+    def frames(self) -> list[tuple[float, int, bytes, bool]]:
+        return list(self._frames)
 
     @property
     def lines(self) -> list[str]:
@@ -88,17 +120,17 @@ class Counters:
     late_commands: int = 0         # realtime: VoltageCmd after the next deadline
     stale_commands: int = 0        # answers to an older step (lockstep) or sensor frame
     deadline_misses: int = 0       # realtime: a period started more than one period late
-    lateness_us: list[float] = field(default_factory=list)
-    round_trip_us: list[float] = field(default_factory=list)
+    lateness_us: Chunked[float] = field(default_factory=Chunked)
+    round_trip_us: Chunked[float] = field(default_factory=Chunked)
 
     def reject(self, reason: str) -> None:
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
 
 
-def _percentiles(values: list[float]) -> dict[str, float]:
-    if not values:
+def _percentiles(values: Chunked[float]) -> dict[str, float]:
+    a = np.fromiter(values, dtype=float)
+    if not len(a):
         return {"p50": math.nan, "p99": math.nan, "max": math.nan}
-    a = np.asarray(values)
     return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
 
 
@@ -237,19 +269,21 @@ class Emulator:
         from tqdm import tqdm  # noqa: PLC0415
 
         n = int(round(self.scenario.duration_s * self.scenario.rate_hz))
-        truth = np.zeros((n, 5))
-        applied = np.zeros(n)
-        commanded = np.zeros(n)
-        status = np.zeros(n, dtype=np.int32)
-        theta = np.zeros((n, 3))
+        # np.full writes every page now (np.zeros maps them lazily: a page fault each 4 KiB later,
+        # inside the loop, and a page fault is a host round trip in a UML guest).
+        truth = np.full((n, 5), 0.0)
+        applied = np.full(n, 0.0)
+        commanded = np.full(n, 0.0)
+        status = np.full(n, 0, dtype=np.int32)
+        theta = np.full((n, 3), 0.0)
         steps = 0
         consecutive_timeouts = 0
         u = 0.0
-        t_start = time.monotonic() + self.Ts  # t_0: the first sample, one period from now
         self.interrupted = False
         with tqdm(total=n, desc=f"{'lockstep' if self.lockstep else 'realtime'} {self.scenario.name}",
                   unit="step", unit_scale=True, disable=None if progress is None else not progress,
                   mininterval=0.5, leave=False) as bar, _schedule_friendly(not self.lockstep):
+            t_start = time.monotonic() + self.Ts  # t_0: the first sample, one period from now
             try:
                 for k in range(n):
                     t_k = t_start + k * self.Ts  # wall time of sample k (realtime)

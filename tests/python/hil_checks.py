@@ -21,13 +21,10 @@ from flexjoint.emulator import Emulator
 def killed_emulator() -> dict[str, object]:
     """Sensor frames stop (the emulator dies): how many periods until the drive is in FAULT at 0 V?
 
-    At 100 Hz (the paper's gains allow it with ZOH filters) and a watchdog of 4 periods, so that a
-    Python emulator inside a loaded UML guest keeps its schedule and the drive is surely ENABLED when
-    the frames stop. The count of VoltageCmd frames up to the first inactive one is 4, or 5 when the
-    answer to the last Sensor frame arrived after the emulator stopped reading: within the bar."""
-    sc = scenario.load("paper", ["scenario.duration_s=1", "scenario.window_start_s=0", "scenario.window_end_s=1",
-                                 "control.rate_hz=100", 'controller.discretisation="zoh"',
-                                 "drive.sensor_timeout_periods=4"])
+    The lab scenario as it is (1 kHz, watchdog 4 periods). The count of VoltageCmd frames up to the
+    first inactive one is 4, or 5 when the answer to the last Sensor frame arrived after the
+    emulator stopped reading: within the bar."""
+    sc = scenario.load("lab", ["scenario.duration_s=1", "scenario.window_start_s=0", "scenario.window_end_s=1"])
     exe = hil.drive_binary(build=False)
     with tempfile.TemporaryDirectory() as tmp:
         config = Path(tmp) / "scenario.toml"
