@@ -265,7 +265,10 @@ class Emulator:
 
     # ---- the run ----
 
-    def run(self, progress: bool | None = None) -> dict[str, np.ndarray]:
+    def run(self, progress: bool | None = None, disable_at_end: bool = False) -> dict[str, np.ndarray]:
+        """Runs the scenario's periods; returns the time series. ``disable_at_end``: disable the drive
+        right after the last period, before its watchdog sees the Sensor frames stop (else, in real
+        time, it latches SENSOR_TIMEOUT a few periods later, as it must)."""
         from tqdm import tqdm  # noqa: PLC0415
 
         n = int(round(self.scenario.duration_s * self.scenario.rate_hz))
@@ -325,6 +328,8 @@ class Emulator:
                         bar.update(1000)
             except KeyboardInterrupt:  # Ctrl-C: keep what ran; outputs and the LCM log are written
                 self.interrupted = True
+            if disable_at_end:
+                self.disable()
         s: dict[str, np.ndarray] = {"t": np.arange(steps) * self.Ts}
         for j, name in enumerate(TRUTH_NAMES):
             s[f"truth.{name}"] = truth[:steps, j]

@@ -164,10 +164,9 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
             emulator.enable()
             cost_before = syscall_cost_us()
             t0 = time.monotonic()
-            series = emulator.run(progress=progress)
+            series = emulator.run(progress=progress, disable_at_end=True)
             wall = time.monotonic() - t0
             cost_after = syscall_cost_us()
-            emulator.disable()
         finally:
             if drive is not None:
                 drive.send_signal(signal.SIGTERM)
