@@ -54,6 +54,7 @@ typedef struct {
 static const bench_setting_t lab_settings[] = {
     {"control.rate_hz", 1000.0F},
     {"control.law", 0.0F},
+    {"drive.sensor_timeout_periods", 4.0F},
     {"controller.c1", 33.0F},
     {"controller.c2", 600.0F},
     {"controller.c3", 620.0F},
