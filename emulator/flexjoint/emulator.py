@@ -47,6 +47,7 @@ from .plant import Plant
 from .scenario import Scenario
 from .sensors import Actuator, Sensors
 from .timing import PowerStage, Timing, period_frames
+from .vcan_run import prctl
 
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
@@ -141,7 +142,6 @@ class Emulator:
                  command_timeout_s: float = 1.0, max_consecutive_timeouts: int = 5,
                  faults: FaultInjector | None = None, publisher: Any = None) -> None:
         self.scenario = scenario
-        self.bus = bus
         self.link = link_for(bus)
         self.lockstep = lockstep
         self.node = int(scenario["drive.node"])  # type: ignore[call-overload]
@@ -179,10 +179,9 @@ class Emulator:
         return self._clock
 
     def _tick_clock(self) -> float:
-        """Realtime: reads the monotonic clock into the log time; returns it (monotonic)."""
+        """Realtime only: reads the monotonic clock into the log time; returns it (monotonic)."""
         now = time.monotonic()
-        if not self.lockstep:
-            self._clock = now - self._wall0
+        self._clock = now - self._wall0
         return now
 
     def send(self, cmd: proto.Cmd, signals: dict[str, Any]) -> None:
@@ -484,12 +483,8 @@ def _timer_slack(ns: int) -> int | None:
     """Sets this thread's timer slack (prctl PR_SET_TIMERSLACK); returns the old one, or None."""
     if not sys.platform.startswith("linux"):
         return None
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        old = int(libc.prctl(30, 0, 0, 0, 0))  # PR_GET_TIMERSLACK
-        return old if libc.prctl(29, ctypes.c_ulong(ns), 0, 0, 0) == 0 else None  # PR_SET_TIMERSLACK
-    except (OSError, AttributeError):
-        return None
+    old = prctl(30, 0)  # PR_GET_TIMERSLACK
+    return old if old >= 0 and prctl(29, ctypes.c_ulong(ns)) == 0 else None  # PR_SET_TIMERSLACK
 
 
 def reference(scenario: Scenario, t: np.ndarray) -> np.ndarray:

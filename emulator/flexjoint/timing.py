@@ -49,9 +49,9 @@ class Timing:
         self.delay_s = float(scenario["actuator.delay_s"])  # type: ignore[arg-type]
         self.period_s = 1.0 / scenario.rate_hz
 
-    def command_offset_s(self, k: int, lockstep: bool = True) -> float:
-        """When the VoltageCmd of period k reaches the power stage, counted from t_k (lockstep)."""
-        return (len(period_frames(k, lockstep)) + 1) * self.frame_s
+    def command_offset_s(self, k: int) -> float:
+        """When the VoltageCmd of period k reaches the power stage in lockstep, counted from t_k."""
+        return (len(period_frames(k, lockstep=True)) + 1) * self.frame_s
 
 
 class PowerStage:

@@ -312,7 +312,8 @@ class _Forward:
             self.broken = True
 
 
-def _prctl(option: int, arg: object) -> int:
+def prctl(option: int, arg: object) -> int:
+    """libc ``prctl(option, arg, 0, 0, 0)``; -1 where it is unavailable or fails."""
     try:
         return int(ctypes.CDLL(None, use_errno=True).prctl(option, arg, 0, 0, 0))
     except (OSError, AttributeError, ctypes.ArgumentError):
@@ -321,7 +322,7 @@ def _prctl(option: int, arg: object) -> int:
 
 def _is_subreaper() -> bool:
     flag = ctypes.c_int(0)
-    return _prctl(37, ctypes.byref(flag)) == 0 and flag.value != 0  # PR_GET_CHILD_SUBREAPER
+    return prctl(37, ctypes.byref(flag)) == 0 and flag.value != 0  # PR_GET_CHILD_SUBREAPER
 
 
 def _stragglers(pgid: int, marker: Optional[str]) -> list[tuple[int, int]]:
@@ -376,10 +377,10 @@ def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
     starts) runs on that CPU only."""
 
     def die_with_parent() -> None:
-        _prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG (after kill -9 UML's helpers would stay)
+        prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG (after kill -9 UML's helpers would stay)
 
     was_subreaper = _is_subreaper()
-    _prctl(36, 1)  # PR_SET_CHILD_SUBREAPER: orphaned helpers come back to us to be reaped
+    prctl(36, 1)  # PR_SET_CHILD_SUBREAPER: orphaned helpers come back to us to be reaped
     deadline = time.monotonic() + timeout
     try:
         with _pinned(cpu):
@@ -389,7 +390,7 @@ def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
                                     preexec_fn=die_with_parent if threading.active_count() == 1 else None)
     except OSError:
         if not was_subreaper:
-            _prctl(36, 0)
+            prctl(36, 0)
         raise
     rc: Optional[int] = None
     off = _off(cpu)
@@ -422,7 +423,7 @@ def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
         for f in forwards:
             f.pump()
         if not was_subreaper:
-            _prctl(36, 0)
+            prctl(36, 0)
 
 
 def run_native(opts: Options, prefix: list[str]) -> int:
