@@ -185,19 +185,25 @@ def first_heartbeat_fault(path: Path) -> tuple[int, float] | None:
     return None
 
 
+@functools.cache
+def _codec() -> Any:
+    """The protocol's codec (the repository's DBC), built at the first Heartbeat to decode."""
+    from . import protocol  # noqa: PLC0415
+
+    return protocol.Codec()
+
+
 def heartbeats(frames: Iterable[tuple[float, int, bytes, bool]]) -> Iterator[tuple[float, int, dict[str, float | int]]]:
     """``(t, node, signals)`` of every well-formed Heartbeat the drive sent among a run's frames (no E2E check)."""
     from . import protocol  # noqa: PLC0415
 
-    codec: protocol.Codec | None = None
     for t, can_id, data, tx in frames:
         if tx or (can_id & protocol.CMD_MASK) != HEARTBEAT_CMD:
             continue
-        codec = codec or protocol.Codec()
         try:
-            yield t, can_id >> protocol.NODE_SHIFT, codec.decode(can_id, data, protocol.NODE_ANY).signals
+            yield t, can_id >> protocol.NODE_SHIFT, _codec().decode(can_id, data, protocol.NODE_ANY).signals
         except protocol.DecodeError:
-            continue
+            continue  # the emulator counts bad frames; a log or monitor only misses one Heartbeat
 
 
 def tick_messages(series: dict[str, np.ndarray], round_trip_us: np.ndarray | None = None) -> Iterator[Any]:
@@ -340,7 +346,6 @@ class Publisher:
         self._frames: list[Any] = []
         self._last_utime = 0
         self._faults = DriveFaultWatch()
-        self._codec: Any = None
 
     @property
     def sent(self) -> int:
@@ -382,23 +387,15 @@ class Publisher:
             self._frames.append(f)
             if len(self._frames) >= 256:  # many frames and no tick (start-up): keep messages small
                 self._flush()
-        if not tx and (can_id & 0x1F) == HEARTBEAT_CMD:
-            self._heartbeat(f.utime, can_id, data)
-
-    def _heartbeat(self, utime: int, can_id: int, data: bytes) -> None:
-        from . import protocol  # noqa: PLC0415
-
-        self._codec = self._codec or protocol.Codec()
-        try:
-            signals = self._codec.decode(can_id, data, protocol.NODE_ANY).signals
-        except protocol.DecodeError:
-            return  # the emulator counts bad frames; a monitor only misses one Heartbeat
-        h = heartbeat_message(utime, signals)
-        self.drive_errors = h.errors
-        self._publish(CH_HEARTBEAT, h)
-        change = self._faults.update(utime, can_id >> protocol.NODE_SHIFT, h.errors)
-        if change is not None:
-            self._publish(CH_FAULT, change)
+        if tx or (can_id & 0x1F) != HEARTBEAT_CMD:  # the common case, before anything is decoded
+            return
+        for _, node, signals in heartbeats([(t, can_id, data, tx)]):
+            h = heartbeat_message(f.utime, signals)
+            self.drive_errors = h.errors
+            self._publish(CH_HEARTBEAT, h)
+            change = self._faults.update(f.utime, node, h.errors)
+            if change is not None:
+                self._publish(CH_FAULT, change)
 
     def _flush(self) -> None:
         if not self._ticks and not self._frames:
