@@ -15,10 +15,8 @@ from typing import Any
 import can
 
 from . import core
+from .link import CAN_EFF_FLAG, CAN_RTR_FLAG
 from .protocol import CMD_MASK, Cmd
-
-CAN_EFF_FLAG = 0x80000000
-CAN_RTR_FLAG = 0x40000000
 
 
 class SimBus(can.BusABC):
