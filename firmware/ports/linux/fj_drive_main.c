@@ -290,6 +290,18 @@ static int open_can(const char *iface, uint8_t node)
     return s;
 }
 
+/* Points msg[i] at the single buffer f[i], for sendmmsg/recvmmsg. */
+static void mmsg_init(struct can_frame *f, struct iovec *iov, struct mmsghdr *msg, size_t n)
+{
+    memset(msg, 0, n * sizeof msg[0]);
+    for (size_t i = 0U; i < n; i++) {
+        iov[i].iov_base = &f[i];
+        iov[i].iov_len = sizeof f[i];
+        msg[i].msg_hdr.msg_iov = &iov[i];
+        msg[i].msg_hdr.msg_iovlen = 1;
+    }
+}
+
 /* All frames of one call in one system call (sendmmsg): inside a UML guest each system call
  * costs about 20 us, a sizeable share of a 1 ms period. */
 static void send_frames(int s, const fj_can_frame_t *frames, size_t n)
@@ -302,15 +314,11 @@ static void send_frames(int s, const fj_can_frame_t *frames, size_t n)
         return;
     }
     memset(f, 0, sizeof f);
-    memset(msg, 0, sizeof msg);
+    mmsg_init(f, iov, msg, count);
     for (size_t i = 0U; i < count; i++) {
         f[i].can_id = frames[i].id;
         f[i].can_dlc = frames[i].dlc;
         memcpy(f[i].data, frames[i].data, 8U);
-        iov[i].iov_base = &f[i];
-        iov[i].iov_len = sizeof f[i];
-        msg[i].msg_hdr.msg_iov = &iov[i];
-        msg[i].msg_hdr.msg_iovlen = 1;
     }
     const int sent = sendmmsg(s, msg, (unsigned int)count, 0);
     const size_t ok = (sent > 0) ? (size_t)sent : 0U;
@@ -334,13 +342,7 @@ static rx_result_t drain(int s, fj_drive_t *d)
         struct can_frame f[RX_BATCH];
         struct iovec iov[RX_BATCH];
         struct mmsghdr msg[RX_BATCH];
-        memset(msg, 0, sizeof msg);
-        for (size_t i = 0U; i < RX_BATCH; i++) {
-            iov[i].iov_base = &f[i];
-            iov[i].iov_len = sizeof f[i];
-            msg[i].msg_hdr.msg_iov = &iov[i];
-            msg[i].msg_hdr.msg_iovlen = 1;
-        }
+        mmsg_init(f, iov, msg, RX_BATCH);
         const int got = recvmmsg(s, msg, RX_BATCH, MSG_DONTWAIT, NULL);
         for (int i = 0; i < got; i++) {
             if (msg[i].msg_len != (unsigned int)sizeof f[i]) {
