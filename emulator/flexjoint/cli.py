@@ -63,17 +63,13 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def _bus_run(args: argparse.Namespace, start_drive: bool) -> int:
-    import os
-
     from . import hil
 
     scenario = load(args.scenario, args.overrides)  # validated before anything starts
-    if not hil.can_available(args.can):
-        if os.environ.get(hil.INSIDE_ENV) or args.can != "vcan0":
-            print(f"flexjoint: error: no CAN interface {args.can}", file=sys.stderr)
-            return EXIT_FAILED
-        return hil.reexec_with_vcan(sys.argv[1:] if args.argv is None else args.argv,
-                                    timeout_s=120.0 + 20.0 * scenario.duration_s)
+    elsewhere = hil.bus_or_guest(args.can, sys.argv[1:] if args.argv is None else args.argv,
+                                 timeout_s=120.0 + 20.0 * scenario.duration_s, no_bus_status=EXIT_FAILED)
+    if elsewhere is not None:
+        return elsewhere
     out = Path(args.out) if args.out else Path("out") / f"{args.command}-{scenario.name}"
     summary = hil.run(scenario, out, lockstep=args.lockstep, iface=args.can,
                       progress=False if args.no_progress else None, start_drive=start_drive, lcm_url=args.lcm,

@@ -77,6 +77,18 @@ def reexec_with_vcan(argv: list[str], timeout_s: float) -> int:
     return vcan_run.main(["--timeout", f"{timeout_s:g}", "--", sys.executable, "-m", "flexjoint", *argv])
 
 
+def bus_or_guest(iface: str, argv: list[str], timeout_s: float, no_bus_status: int) -> int | None:
+    """None when ``iface`` is usable here. Else ``flexjoint ARGV`` runs again inside a UML guest
+    with vcan0 and its exit code is returned; where that cannot help (another interface than vcan0,
+    or already inside the guest) a message says so and ``no_bus_status`` is returned."""
+    if can_available(iface):
+        return None
+    if os.environ.get(INSIDE_ENV) or iface != "vcan0":
+        print(f"flexjoint: error: no CAN interface {iface}", file=sys.stderr)
+        return no_bus_status
+    return reexec_with_vcan(argv, timeout_s)
+
+
 def bus_load(frames: list[tuple[float, int, bytes, bool]], duration_s: float) -> dict[str, float]:
     """Bits on the wire (with the stuff bits of each frame) over the run, as a share of 1 Mbit/s."""
     bits = sum(frame_bits_exact(can_id, data) for _, can_id, data, _ in frames)

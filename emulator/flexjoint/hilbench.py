@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import subprocess
 import sys
 import tempfile
@@ -113,12 +112,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     if not 1.0 <= args.duration <= 600.0:
         p.error("--duration must be in [1, 600] s")
-    if not hil.can_available("vcan0"):
-        if os.environ.get(hil.INSIDE_ENV):
-            print("flexjoint hil-bench: error: no vcan0", file=sys.stderr)
-            return 2
-        return hil.reexec_with_vcan(["hil-bench", *argv],
-                                    timeout_s=180.0 + 4.0 * args.duration)
+    elsewhere = hil.bus_or_guest("vcan0", ["hil-bench", *argv], timeout_s=180.0 + 4.0 * args.duration, no_bus_status=2)
+    if elsewhere is not None:
+        return elsewhere
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result = measure(args.duration, out, progress=not args.no_progress)
