@@ -383,7 +383,7 @@ def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
     prctl(36, 1)  # PR_SET_CHILD_SUBREAPER: orphaned helpers come back to us to be reaped
     deadline = time.monotonic() + timeout
     try:
-        with _pinned(cpu):
+        with _affinity(None if cpu is None else {cpu}):  # the guest inherits it
             proc = subprocess.Popen(cmd, env=env, stdin=stdin, stdout=stdout,
                                     stderr=subprocess.STDOUT if stdout else None, start_new_session=True,
                                     # ctypes after fork is only safe in a single-threaded caller
@@ -393,31 +393,30 @@ def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
             prctl(36, 0)
         raise
     rc: Optional[int] = None
-    off = _off(cpu)
-    off.__enter__()
+    others = None if cpu is None else (os.sched_getaffinity(0) - {cpu}) or None
     try:
-        while True:
-            try:
-                rc = proc.wait(timeout=0.05)
-                break
-            except subprocess.TimeoutExpired:
-                pass
-            for f in forwards:
-                f.pump()
-            if time.monotonic() > deadline:
+        with _affinity(others):  # this process stays off the guest's CPU while it supervises
+            while True:
                 try:
-                    if term_group:
-                        os.killpg(proc.pid, signal.SIGTERM)
-                    else:
-                        proc.terminate()
-                    proc.wait(timeout=grace)
-                except (ProcessLookupError, subprocess.TimeoutExpired):
+                    rc = proc.wait(timeout=0.05)
+                    break
+                except subprocess.TimeoutExpired:
                     pass
-                rc = None
-                break
+                for f in forwards:
+                    f.pump()
+                if time.monotonic() > deadline:
+                    try:
+                        if term_group:
+                            os.killpg(proc.pid, signal.SIGTERM)
+                        else:
+                            proc.terminate()
+                        proc.wait(timeout=grace)
+                    except (ProcessLookupError, subprocess.TimeoutExpired):
+                        pass
+                    rc = None
+                    break
         return rc
     finally:
-        off.__exit__(None, None, None)
         _kill_all(proc.pid, marker)
         proc.wait()
         for f in forwards:
@@ -449,27 +448,14 @@ def _build_shim(rundir: Path) -> Optional[str]:
 
 
 @contextlib.contextmanager
-def _pinned(cpu: Optional[int]) -> Iterator[None]:
-    """This thread on ``cpu`` only while it starts the guest (children inherit the affinity)."""
-    if cpu is None:
+def _affinity(cpus: Optional[set[int]]) -> Iterator[None]:
+    """This thread on ``cpus`` only for the block (processes started meanwhile inherit it);
+    None: unchanged."""
+    if cpus is None:
         yield
         return
     before = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, {cpu})
-    try:
-        yield
-    finally:
-        os.sched_setaffinity(0, before)
-
-
-@contextlib.contextmanager
-def _off(cpu: Optional[int]) -> Iterator[None]:
-    """This process off ``cpu`` (where the guest runs) while it supervises, if another CPU is left."""
-    before = os.sched_getaffinity(0) if cpu is not None else set()
-    if cpu is None or not before - {cpu}:
-        yield
-        return
-    os.sched_setaffinity(0, before - {cpu})
+    os.sched_setaffinity(0, cpus)
     try:
         yield
     finally:

@@ -9,6 +9,7 @@ import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -161,13 +162,20 @@ def test_the_guest_is_pinned_to_one_cpu_and_the_supervisor_steps_aside() -> None
     assert vcan_run.parse_args(["--cpu", str(allowed[0]), "--", "true"]).cpu == allowed[0]
     cpu = allowed[-1]
     code = "import os; print(sorted(os.sched_getaffinity(0)))"
-    with vcan_run._pinned(cpu):
+    with vcan_run._affinity({cpu}):
         child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert child.stdout.strip() == str([cpu])
     assert sorted(os.sched_getaffinity(0)) == allowed  # restored
-    with vcan_run._off(cpu):
-        inside = sorted(os.sched_getaffinity(0))
-    assert inside == ([c for c in allowed if c != cpu] or allowed)
+    with vcan_run._affinity(None):
+        assert sorted(os.sched_getaffinity(0)) == allowed
+    # _supervise: the child on the guest's CPU, the supervisor on the others while it waits
+    probe = "import os, sys; print(sorted(os.sched_getaffinity(0)), sorted(os.sched_getaffinity(os.getppid())))"
+    out = tempfile.TemporaryFile()
+    assert vcan_run._supervise([sys.executable, "-c", probe], None, 30, (), stdout=out, cpu=cpu) == 0  # type: ignore[arg-type]
+    out.seek(0)
+    child_cpus, parent_cpus = out.read().decode().strip().split("] [")
+    assert child_cpus + "]" == str([cpu])
+    assert "[" + parent_cpus == str([c for c in allowed if c != cpu] or allowed)
     assert sorted(os.sched_getaffinity(0)) == allowed
 
 
