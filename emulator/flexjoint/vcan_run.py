@@ -152,8 +152,8 @@ def parse_args(argv: Sequence[str]) -> Options:
                       help="run inside the UML guest even if this kernel has vcan")
     p.add_argument("--cpu", default="auto", metavar="N|auto|any",
                    help="UML: run the guest on host CPU N only (default auto: the last CPU this process "
-                        "may use; any: do not pin). Pinned, a system call in the guest costs about 12 us "
-                        "on a 2-vCPU VM; spread over CPUs 60 to 130 us, because every one is a ptrace "
+                        "may use; any: do not pin). Pinned, a system call in the guest costs about 10-13 us "
+                        "on a 2-vCPU VM; spread over CPUs 40 to 130 us, because every one is a ptrace "
                         "round trip between host processes")
     p.add_argument("command", nargs=argparse.REMAINDER,
                    help="the command and its arguments, after --")
