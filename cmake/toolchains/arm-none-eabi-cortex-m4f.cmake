@@ -31,7 +31,9 @@ set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
 # struct copies) for about 1.7 KiB less flash. -fsingle-precision-constant is not used: the core
 # writes every constant with an F suffix (-Wdouble-promotion catches the rest), and the host must
 # compile the same program for `flexjoint bench`'s bit-for-bit comparison.
-set(CMAKE_C_FLAGS_INIT "${FJ_CPU_FLAGS} --specs=picolibc.specs --picolibc-buildtype=release -ffunction-sections -fdata-sections")
+# FJ_PARAMS_NO_TEXT: the parameter table's units and one-line docs stay on hosts (fj_params.c); in a
+# drive's flash they were 4.6 KiB of the core's 16 KiB budget.
+set(CMAKE_C_FLAGS_INIT "${FJ_CPU_FLAGS} --specs=picolibc.specs --picolibc-buildtype=release -ffunction-sections -fdata-sections -DFJ_PARAMS_NO_TEXT")
 set(CMAKE_ASM_FLAGS_INIT "${FJ_CPU_FLAGS}")
 set(CMAKE_EXE_LINKER_FLAGS_INIT "-Wl,--gc-sections")
 

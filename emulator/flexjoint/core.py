@@ -42,8 +42,8 @@ class _ParamInfo(ctypes.Structure):
         ("min", ctypes.c_float),
         ("max", ctypes.c_float),
         ("flags", ctypes.c_uint32),
-        ("unit", ctypes.c_char_p),
         ("choices", ctypes.c_char_p),
+        ("unit", ctypes.c_char_p),
         ("doc", ctypes.c_char_p),
     ]
 
@@ -124,6 +124,7 @@ def lib() -> ctypes.CDLL:
         "fj_signal_info": (ctypes.POINTER(_SignalInfo), [u32]),
         "fj_signals_read": (u32, [c_p, ctypes.POINTER(f32), u32]),
         "fj_loop_sizes": (None, [ctypes.POINTER(ctypes.c_size_t), ctypes.POINTER(ctypes.c_size_t)]),
+        "fj_loop_observer_gain": (f32, [c_p, u32, u32]),
     }
     if hasattr(so, "fj_drive_init"):  # built with the CAN protocol (needs cantools at build time)
         frame_p = ctypes.POINTER(CanFrame)
@@ -261,6 +262,12 @@ class Loop:
         s.link_counts, s.motor_counts, s.current_code = link_counts, motor_counts, current_code
         self.status = self._step(self._buf, ctypes.byref(s), ctypes.byref(self._u))
         return self._u.value
+
+    def observer_gain(self) -> np.ndarray:
+        """The observer's steady-state Kalman gain (6 x 2: rows q1, w1, th, om, d1, d2; columns link,
+        motor), all zero unless ``estimator.method = "observer"``."""
+        gain = lib().fj_loop_observer_gain
+        return np.array([[gain(self._buf, r, c) for c in range(2)] for r in range(6)], dtype=np.float64)
 
     def signals(self) -> np.ndarray:
         """The signals of the last step (names: ``signal_names()``); a view, overwritten by the next call."""

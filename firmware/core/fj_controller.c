@@ -29,6 +29,10 @@ void fj_controller_params_default(fj_controller_params_t *p)
     p->scaling = false;
     p->fls = true;
     p->lambda_comp = true;
+    p->variant = (uint32_t)FJ_VARIANT_PAPER;
+    p->theta_max = 1.0F;
+    p->ff5 = 0.5F;
+    p->lambda_rate = 1.0F;
 }
 
 static bool positive(float x) { return isfinite(x) && (x > 0.0F); }
@@ -66,6 +70,22 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
         *bad = "zeta";
         return FJ_ERR_RANGE;
     }
+    if (p->variant > (uint32_t)FJ_VARIANT_ROBUST) {
+        *bad = "variant";
+        return FJ_ERR_RANGE;
+    }
+    if (!positive(p->theta_max)) {
+        *bad = "theta_max";
+        return isfinite(p->theta_max) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+    }
+    if (!positive(p->lambda_rate)) {
+        *bad = "lambda_rate";
+        return isfinite(p->lambda_rate) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+    }
+    if (!isfinite(p->ff5) || (p->ff5 < 0.0F) || (p->ff5 > 1.0F)) {
+        *bad = "ff5";
+        return isfinite(p->ff5) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+    }
     if (p->discretisation > (uint32_t)FJ_DISC_TUSTIN) {
         *bad = "discretisation";
         return FJ_ERR_RANGE;
@@ -74,6 +94,8 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
     const named_value_t rates[] = {
         {"c1", p->c1}, {"c2", p->c2}, {"c3", p->c3}, {"c4", p->c4}, {"c5", p->c5},
         {"sigma2", p->sigma2}, {"sigma4", p->sigma4}, {"sigma5", p->sigma5},
+        /* the paper's lambda has rate 1 (its limit is the Ts check below); the robust one its own */
+        {"lambda_rate", (p->variant == (uint32_t)FJ_VARIANT_ROBUST) ? p->lambda_rate : 0.0F},
     };
     for (size_t i = 0U; i < sizeof rates / sizeof rates[0]; i++) {
         if (rates[i].value * Ts >= 2.0F) {
@@ -134,6 +156,35 @@ fj_status_t fj_controller_init(fj_controller_t *c, const fj_controller_params_t 
     return FJ_OK;
 }
 
+fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_model_t *m)
+{
+    if ((c == NULL) || (m == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    const float k[] = {m->a1, m->f1, m->ag, m->inv_N, m->b4, m->f2, m->rl, m->eb};
+    for (size_t i = 0U; i < sizeof k / sizeof k[0]; i++) {
+        if (!isfinite(k[i])) {
+            return FJ_ERR_NOT_FINITE;
+        }
+    }
+    c->m = *m;
+    return FJ_OK;
+}
+
+/* Robust variant: theta_j' = eta_j v_j phi_j - sigma_j theta_j (33, 48, 57), then projected onto the
+ * box |theta_j[l]| <= theta_max; frozen while the command saturates (the error then is not the law's). */
+static float theta_update(float theta, float rate, float Ts, bool robust, bool frozen, float theta_max)
+{
+    if (!robust) {
+        return theta + Ts * rate;
+    }
+    if (frozen) {
+        return theta;
+    }
+    const float next = theta + Ts * rate;
+    return (next > theta_max) ? theta_max : ((next < -theta_max) ? -theta_max : next);
+}
+
 static float sat(float v, float v_max) /* (5) */
 {
     return (v > v_max) ? v_max : ((v < -v_max) ? -v_max : v);
@@ -183,7 +234,15 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     float fls2 = 0.0F;
     float fls4 = 0.0F;
     float fls5 = 0.0F;
+    float ff2 = 0.0F; /* nominal-model feedforward of the robust variant */
+    float ff4 = 0.0F;
+    float ff5 = 0.0F;
     float lpf_rate; /* the LPFs' derivative outputs are not used */
+    const bool robust = (p->variant == (uint32_t)FJ_VARIANT_ROBUST);
+    const fj_controller_model_t *m = &c->m;
+    const float twist = x[0] - x[2] * m->inv_N; /* x1 - x3/N, the spring's deflection */
+    float cos_x1 = 0.0F;
+    float sin_x1 = 0.0F;
 
     /* Unit-gain coordinates (NOTES.md): z = (x1, x2, g2 x3, g2 x4, g2 g4 x5). */
     s.z[0] = x[0];
@@ -206,13 +265,34 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.lam[1] = s.z[1] - s.xc[0];
     s.ve[1] = s.lam[1] - s.r[1];
     fj_filter2_step(&lpf_x3, &c->lpf_coef, s.z[2], false, &s.x3f, &lpf_rate);
-    if (p->fls) {
+    if (robust) {
+        /* Robust variant (docs/controller.md): the nominal f2 = -a1 x1 - f1 x2 - ag cos x1 is cancelled and
+         * theta2 adapts to what it gets wrong on phi2 = (a1 (x1 - x3/N), ag cos x1, x2, ag). Replaces the
+         * paper's FLS, which depends only on z1 + z2 + x3f and cannot represent the spring or gravity. */
+        cos_x1 = cosf(x[0]);
+        sin_x1 = sinf(x[0]);
+        ff2 = -m->a1 * x[0] - m->f1 * x[1] - m->ag * cos_x1;
+        if (p->fls) {
+            phi2[0] = m->a1 * twist;
+            phi2[1] = m->ag * cos_x1;
+            phi2[2] = x[1];
+            phi2[3] = m->ag;
+            fls2 = fj_fuzzy_dot(c->theta2, phi2);
+        }
+    } else if (p->fls) {
         const float in2[3] = {s.z[0], s.z[1], s.x3f};
         fj_fuzzy_basis(in2, 3U, phi2);
         fls2 = fj_fuzzy_dot(c->theta2, phi2);
     }
-    s.alpha[1] = -p->c2 * s.lam[1] - fls2 - 0.5F * s.ve[1] - s.ve[0] + s.xc_dot[0]; /* (31) */
-    fj_filter2_step(&cf[1], &c->cf_coef, s.alpha[1], true, &s.xc[1], &s.xc_dot[1]);
+    s.alpha[1] = -p->c2 * s.lam[1] - ff2 - fls2 - 0.5F * s.ve[1] - s.ve[0] + s.xc_dot[0]; /* (31) */
+    /* Robust: the nominal term -ff2 bypasses command filter 2 with its exact derivative (the filter then
+     * sees only the feedback part): its lag of the spring term was the tracking error (r1 = 0.0073 of
+     * lam1 = 0.0078 rad, docs/controller.md). ff2' = -a1 x2 - f1 x2' + ag sin(x1) x2, x2' = z3 + ff2. */
+    const float bypass2 = robust ? -ff2 : 0.0F;
+    const float bypass2_dot = robust ? -(-m->a1 * x[1] - m->f1 * (s.z[2] + ff2) + m->ag * sin_x1 * x[1]) : 0.0F;
+    fj_filter2_step(&cf[1], &c->cf_coef, s.alpha[1] - bypass2, true, &s.xc[1], &s.xc_dot[1]);
+    s.xc[1] += bypass2;
+    s.xc_dot[1] += bypass2_dot;
     /* Step 3 */
     s.lam[2] = s.z[2] - s.xc[1];
     s.ve[2] = s.lam[2] - s.r[2];
@@ -222,23 +302,49 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.lam[3] = s.z[3] - s.xc[2];
     s.ve[3] = s.lam[3] - s.r[3];
     fj_filter2_step(&lpf_x5, &c->lpf_coef, s.z[4], false, &s.x5f, &lpf_rate);
-    if (p->fls) {
+    if (robust) {
+        /* Robust: nominal f4 = b4 (x1 - x3/N) - f2 z4 cancelled; phi4 = (b4 (x1 - x3/N), z5, z4, b4/10). */
+        ff4 = m->b4 * twist - m->f2 * s.z[3];
+        if (p->fls) {
+            phi4[0] = m->b4 * twist;
+            phi4[1] = s.z[4];
+            phi4[2] = s.z[3];
+            phi4[3] = 0.1F * m->b4;
+            fls4 = fj_fuzzy_dot(c->theta4, phi4);
+        }
+    } else if (p->fls) {
         const float in4[5] = {s.z[0], s.z[1], s.z[2], s.z[3], s.x5f};
         fj_fuzzy_basis(in4, 5U, phi4);
         fls4 = fj_fuzzy_dot(c->theta4, phi4);
     }
-    s.alpha[3] = -p->c4 * s.lam[3] - s.ve[2] - 0.5F * s.ve[3] - fls4 + s.xc_dot[2]; /* (46) */
-    fj_filter2_step(&cf[3], &c->cf_coef, s.alpha[3], true, &s.xc[3], &s.xc_dot[3]);
+    s.alpha[3] = -p->c4 * s.lam[3] - s.ve[2] - 0.5F * s.ve[3] - ff4 - fls4 + s.xc_dot[2]; /* (46) */
+    /* Robust: -ff4 bypasses command filter 4 likewise: ff4' = b4 (x2 - x4/N) - f2 z4', z4' = z5 + ff4. */
+    const float bypass4 = robust ? -ff4 : 0.0F;
+    const float bypass4_dot = robust ? -(m->b4 * (x[1] - x[3] * m->inv_N) - m->f2 * (s.z[4] + ff4)) : 0.0F;
+    fj_filter2_step(&cf[3], &c->cf_coef, s.alpha[3] - bypass4, true, &s.xc[3], &s.xc_dot[3]);
+    s.xc[3] += bypass4;
+    s.xc_dot[3] += bypass4_dot;
     /* Step 5 */
     s.lam[4] = s.z[4] - s.xc[3] - s.lambda;                      /* (16) */
     s.ve[4] = s.lam[4] - s.r[4];
     fj_filter2_step(&lpf_u, &c->lpf_coef, c->w_prev, false, &s.uf, &lpf_rate);
-    if (p->fls) {
+    if (robust) {
+        /* Robust: a fraction ff5 of the nominal f5 = -rl z5 - eb z4 cancelled (all of it went bang-bang on
+         * low-Kb plants); phi5 = (rl z5, eb z4, w_{k-1}, G): resistance, back-emf, input gain (1/L), 1 V bias. */
+        ff5 = p->ff5 * (-m->rl * s.z[4] - m->eb * s.z[3]);
+        if (p->fls) {
+            phi5[0] = m->rl * s.z[4];
+            phi5[1] = m->eb * s.z[3];
+            phi5[2] = c->w_prev;
+            phi5[3] = c->G;
+            fls5 = fj_fuzzy_dot(c->theta5, phi5);
+        }
+    } else if (p->fls) {
         const float in5[6] = {s.z[0], s.z[1], s.z[2], s.z[3], s.z[4], s.uf};
         fj_fuzzy_basis(in5, 6U, phi5);
         fls5 = fj_fuzzy_dot(c->theta5, phi5);
     }
-    s.v = -p->c5 * s.lam[4] - s.ve[3] - fls5 - s.ve[4] - s.lambda + s.xc_dot[3]; /* (55) */
+    s.v = -p->c5 * s.lam[4] - s.ve[3] - ff5 - fls5 - s.ve[4] - s.lambda + s.xc_dot[3]; /* (55) */
     s.w = sat(s.v, c->v_max);                                    /* (5) */
     s.u = sat(s.w / c->G, p->u_N); /* the division may round a hair above u_N: clamp again */
 
@@ -250,7 +356,13 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
         -p->c4 * s.r[3] + s.r[4] + (s.xc[3] - s.alpha[3]),        /* (47) */
         -p->c5 * s.r[4],                                          /* (56) */
     };
-    const float lambda_dot = p->lambda_comp ? (-s.lambda + (tau(s.v, c->v_max) - s.v)) : 0.0F;
+    /* Step 5 (below eq. 50): lambda' = -lambda + (tau(v) - v). Robust variant: lambda' = -lambda_rate lambda +
+     * (sat(v) - v), zero unless the command saturates; tau(v) - v is not, and with the paper's unit rate the
+     * start-up saturation left lambda at -2e5 (2.3 A of current demand) 4 s later: RMS 0.27 rad against 0.0012
+     * without lambda, ideal sensors at 10 kHz (docs/controller.md). */
+    const float lambda_dot = !p->lambda_comp ? 0.0F
+                             : (robust ? (-p->lambda_rate * s.lambda + (s.w - s.v))
+                                       : (-s.lambda + (tau(s.v, c->v_max) - s.v)));
     const float Ts = c->Ts;
     float r_next[5];
     for (size_t i = 0U; i < 5U; i++) {
@@ -259,10 +371,14 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     float theta2[FJ_FLS_RULES];
     float theta4[FJ_FLS_RULES];
     float theta5[FJ_FLS_RULES];
+    const bool frozen = (s.v > c->v_max) || (s.v < -c->v_max); /* saturated: the robust variant does not adapt */
     for (size_t l = 0U; l < FJ_FLS_RULES; l++) { /* (33, 48, 57); phi = 0 and theta = 0 when FLS off */
-        theta2[l] = c->theta2[l] + Ts * (p->eta2 * s.ve[1] * phi2[l] - p->sigma2 * c->theta2[l]);
-        theta4[l] = c->theta4[l] + Ts * (p->eta4 * s.ve[3] * phi4[l] - p->sigma4 * c->theta4[l]);
-        theta5[l] = c->theta5[l] + Ts * (p->eta5 * s.ve[4] * phi5[l] - p->sigma5 * c->theta5[l]);
+        theta2[l] = theta_update(c->theta2[l], p->eta2 * s.ve[1] * phi2[l] - p->sigma2 * c->theta2[l], Ts, robust,
+                                 frozen, p->theta_max);
+        theta4[l] = theta_update(c->theta4[l], p->eta4 * s.ve[3] * phi4[l] - p->sigma4 * c->theta4[l], Ts, robust,
+                                 frozen, p->theta_max);
+        theta5[l] = theta_update(c->theta5[l], p->eta5 * s.ve[4] * phi5[l] - p->sigma5 * c->theta5[l], Ts, robust,
+                                 frozen, p->theta_max);
     }
     const float lambda_next = s.lambda + Ts * lambda_dot;
 

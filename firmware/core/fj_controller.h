@@ -18,6 +18,12 @@
 #include "fj_fuzzy.h"
 #include "fj_status.h"
 
+/** Which law of the paper's structure (docs/controller.md). */
+typedef enum {
+    FJ_VARIANT_PAPER = 0,  /**< the paper's law exactly: five-rule FLS, sigma-modification */
+    FJ_VARIANT_ROBUST = 1  /**< nominal-model feedforward, linear-in-parameters regressors, projection */
+} fj_variant_t;
+
 /** Design parameters of the law. Defaults: Section IV, eqs. (62)-(74). */
 typedef struct {
     float c1, c2, c3, c4, c5;       /**< backstepping gains (23, 31, 38, 46, 55), > 0 */
@@ -31,7 +37,27 @@ typedef struct {
     bool scaling;                   /**< nominal-gain scaling (NOTES.md); false = paper's literal form */
     bool fls;                       /**< fuzzy approximators on; false = theta stays 0 (ablation) */
     bool lambda_comp;               /**< saturation auxiliary lambda on; false = baseline */
+    uint32_t variant;               /**< fj_variant_t */
+    float theta_max;                /**< robust: projection box |theta_j[l]| <= theta_max (normalised regressors) */
+    float ff5;                      /**< robust: fraction of the nominal electrical terms cancelled in (55), [0, 1] */
+    float lambda_rate;              /**< robust: lambda' = -lambda_rate lambda + (sat(v) - v), 1/s, > 0 */
 } fj_controller_params_t;
+
+/**
+ * The nominal model's coefficients that the robust variant cancels (docs/controller.md), in the
+ * law's coordinates: z2' = z3 - a1 x1 - f1 x2 - ag cos x1, z4' = z5 + b4 (x1 - x3/N) - f2 z4,
+ * z5' = G u - rl z5 - eb z4. All zero (no feedforward) until fj_controller_set_model().
+ */
+typedef struct {
+    float a1;  /**< K/J1 */
+    float f1;  /**< F1/J1 */
+    float ag;  /**< m g d/J1 */
+    float inv_N; /**< 1/N */
+    float b4;  /**< g2 K/(N J2) */
+    float f2;  /**< F2/J2 */
+    float rl;  /**< R/L */
+    float eb;  /**< g4 Kb/L */
+} fj_controller_model_t;
 
 /** Nominal chain gains of the drive's plant model (NOTES.md): g2 = K/(J1 N), g4 = Kt/J2, g5 = 1/L. */
 typedef struct {
@@ -59,6 +85,7 @@ typedef struct {
     fj_controller_params_t p;
     float Ts;                 /**< sample time, s */
     fj_chain_gains_t g;       /**< 1, 1, 1 unless p.scaling */
+    fj_controller_model_t m;  /**< robust variant's nominal model (fj_controller_set_model) */
     float G;                  /**< g2 g4 g5 */
     float v_max;              /**< saturation bound in controller units: u_N G */
     fj_filter2_coef_t cf_coef;  /**< command filters (18-19) */
@@ -93,6 +120,12 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
  */
 fj_status_t fj_controller_init(fj_controller_t *c, const fj_controller_params_t *p, float Ts,
                                const fj_chain_gains_t *gains);
+
+/**
+ * Gives the robust variant its nominal model (the paper's variant ignores it). Call after
+ * fj_controller_init(); FJ_ERR_NOT_FINITE if a coefficient is not finite.
+ */
+fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_model_t *m);
 
 /**
  * One sample: reference y_r and y_r' , measured x = (q1, q1', q2, q2', i) in SI units.

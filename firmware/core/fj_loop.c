@@ -1,6 +1,7 @@
 #include "fj_loop.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 #include <string.h>
 
@@ -33,6 +34,13 @@ void fj_config_default(fj_config_t *cfg)
     cfg->nominal.Kt = 10.0F;
     cfg->nominal.J2 = 40.0F;
     cfg->nominal.L = 300.0F;
+    cfg->nominal.R = 4.5F;
+    cfg->nominal.Kb = 0.976F;
+    cfg->nominal.F1 = 0.05F;
+    cfg->nominal.F2 = 0.05F;
+    cfg->nominal.m = 0.102F;
+    cfg->nominal.d = 0.4F;
+    cfg->nominal.g = 9.8F;
     fj_reference_params_default(&cfg->reference);
     cfg->sensors.encoder_cpr_link = 4096U;
     cfg->sensors.encoder_cpr_motor = 4096U;
@@ -40,7 +48,13 @@ void fj_config_default(fj_config_t *cfg)
     cfg->sensors.adc_range_a = 5.0F;
     cfg->estimator.omega_link = 1000.0F;
     cfg->estimator.omega_motor = 1000.0F;
-    cfg->estimator.method = (uint32_t)FJ_VEL_BACKWARD_EULER;
+    cfg->estimator.method = (uint32_t)FJ_EST_BACKWARD_EULER;
+    cfg->estimator.obs_q_w1 = 1.0F;
+    cfg->estimator.obs_q_w2 = 1.0F;
+    cfg->estimator.obs_q_d1 = 100.0F;
+    cfg->estimator.obs_q_d2 = 100.0F;
+    cfg->estimator.obs_r_link = 0.29F;  /* a uniform quantisation error has 1/sqrt(12) counts RMS */
+    cfg->estimator.obs_r_motor = 0.29F;
     cfg->drive.node = 1U;
     cfg->drive.sensor_timeout_periods = 3U;
     cfg->drive.heartbeat_hz = 10.0F;
@@ -54,6 +68,50 @@ static fj_chain_gains_t chain_gains(const fj_nominal_t *n)
     g.g4 = n->Kt / n->J2;
     g.g5 = 1.0F / n->L;
     return g;
+}
+
+/* The robust law's nominal coefficients (fj_controller_model_t) in its coordinates. */
+static fj_controller_model_t controller_model(const fj_nominal_t *n, const fj_chain_gains_t *g)
+{
+    fj_controller_model_t m;
+    m.a1 = n->K / n->J1;
+    m.f1 = n->F1 / n->J1;
+    m.ag = n->m * n->g * n->d / n->J1;
+    m.inv_N = 1.0F / n->N;
+    m.b4 = g->g2 * n->K / (n->N * n->J2);
+    m.f2 = n->F2 / n->J2;
+    m.rl = n->R / n->L;
+    m.eb = g->g4 * n->Kb / n->L;
+    return m;
+}
+
+static void observer_of(const fj_config_t *cfg, fj_observer_model_t *m, fj_observer_noise_t *q)
+{
+    const fj_nominal_t *n = &cfg->nominal;
+    m->K = n->K;
+    m->J1 = n->J1;
+    m->N = n->N;
+    m->Kt = n->Kt;
+    m->J2 = n->J2;
+    m->F1 = n->F1;
+    m->F2 = n->F2;
+    m->mgd = n->m * n->g * n->d;
+    const fj_estimator_params_t *e = &cfg->estimator;
+    const float link = e->obs_r_link * FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_link;
+    const float motor = e->obs_r_motor * FJ_TWO_PI / ((float)cfg->sensors.encoder_cpr_motor * n->N);
+    q->q_w1 = e->obs_q_w1;
+    q->q_w2 = e->obs_q_w2;
+    q->q_d1 = e->obs_q_d1;
+    q->q_d2 = e->obs_q_d2;
+    q->r_link = link * link;
+    q->r_motor = motor * motor;
+    q->delay_s = e->obs_delay_s;
+}
+
+/* The speed estimators' method: the observer mode keeps them (unused) as dirty derivatives. */
+static uint32_t velocity_method(const fj_config_t *cfg)
+{
+    return (cfg->estimator.method == (uint32_t)FJ_EST_OBSERVER) ? (uint32_t)FJ_VEL_BACKWARD_EULER : cfg->estimator.method;
 }
 
 static fj_pid_params_t pid_params_of(const fj_config_t *cfg)
@@ -125,6 +183,17 @@ fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
         *bad = controller_field_index(field);
         return st;
     }
+    if (cfg->controller.variant == (uint32_t)FJ_VARIANT_ROBUST) {
+        fj_controller_t ctrl_scratch; /* the robust variant's model must be finite too (e.g. J1 = 1e-37 is not) */
+        const fj_chain_gains_t used = cfg->controller.scaling ? g : (fj_chain_gains_t){1.0F, 1.0F, 1.0F};
+        const fj_controller_model_t model = controller_model(&cfg->nominal, &used);
+        (void)fj_controller_init(&ctrl_scratch, &cfg->controller, Ts, &g);
+        st = fj_controller_set_model(&ctrl_scratch, &model);
+        if (st != FJ_OK) {
+            *bad = param_index("nominal.J1");
+            return st;
+        }
+    }
     fj_pid_t pid_scratch;
     const fj_pid_params_t pid_params = pid_params_of(cfg);
     st = fj_pid_init(&pid_scratch, &pid_params, Ts);
@@ -133,15 +202,26 @@ fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
         return st;
     }
     fj_velocity_t scratch;
-    st = fj_velocity_init(&scratch, cfg->estimator.omega_link, Ts, cfg->estimator.method);
+    st = fj_velocity_init(&scratch, cfg->estimator.omega_link, Ts, velocity_method(cfg));
     if (st != FJ_OK) {
         *bad = param_index("estimator.omega_link");
         return st;
     }
-    st = fj_velocity_init(&scratch, cfg->estimator.omega_motor, Ts, cfg->estimator.method);
+    st = fj_velocity_init(&scratch, cfg->estimator.omega_motor, Ts, velocity_method(cfg));
     if (st != FJ_OK) {
         *bad = param_index("estimator.omega_motor");
         return st;
+    }
+    if (cfg->estimator.method == (uint32_t)FJ_EST_OBSERVER) {
+        fj_observer_t obs_scratch;
+        fj_observer_model_t om;
+        fj_observer_noise_t on;
+        observer_of(cfg, &om, &on);
+        st = fj_observer_init(&obs_scratch, &om, &on, Ts);
+        if (st != FJ_OK) {
+            *bad = param_index("estimator.obs_q_d1");
+            return st;
+        }
     }
     return FJ_OK;
 }
@@ -161,6 +241,10 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
     const float Ts = 1.0F / cfg->rate_hz;
     const fj_chain_gains_t g = chain_gains(&cfg->nominal);
     st = fj_controller_init(&loop->ctrl, &cfg->controller, Ts, &g);
+    if ((st == FJ_OK) && (cfg->controller.variant == (uint32_t)FJ_VARIANT_ROBUST)) {
+        const fj_controller_model_t model = controller_model(&cfg->nominal, &loop->ctrl.g);
+        st = fj_controller_set_model(&loop->ctrl, &model);
+    }
     if (st == FJ_OK) {
         const fj_pid_params_t pid_params = pid_params_of(cfg);
         st = fj_pid_init(&loop->pid, &pid_params, Ts);
@@ -169,10 +253,16 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
         st = fj_reference_init(&loop->ref, &cfg->reference);
     }
     if (st == FJ_OK) {
-        st = fj_velocity_init(&loop->vel_link, cfg->estimator.omega_link, Ts, cfg->estimator.method);
+        st = fj_velocity_init(&loop->vel_link, cfg->estimator.omega_link, Ts, velocity_method(cfg));
     }
     if (st == FJ_OK) {
-        st = fj_velocity_init(&loop->vel_motor, cfg->estimator.omega_motor, Ts, cfg->estimator.method);
+        st = fj_velocity_init(&loop->vel_motor, cfg->estimator.omega_motor, Ts, velocity_method(cfg));
+    }
+    if ((st == FJ_OK) && (cfg->estimator.method == (uint32_t)FJ_EST_OBSERVER)) {
+        fj_observer_model_t om;
+        fj_observer_noise_t on;
+        observer_of(cfg, &om, &on);
+        st = fj_observer_init(&loop->obs, &om, &on, Ts);
     }
     loop->rad_per_count_link = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_link;
     loop->rad_per_count_motor = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_motor;
@@ -200,7 +290,16 @@ fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *
     /* Encoders count edges: the angle is the centre of the current count interval. */
     loop->x[0] = ((float)raw->link_counts + 0.5F) * loop->rad_per_count_link;
     loop->x[2] = ((float)raw->motor_counts + 0.5F) * loop->rad_per_count_motor;
-    if (loop->k > 0U) {
+    const bool current_ok = (uint32_t)raw->current_code < (1UL << loop->cfg.sensors.adc_bits);
+    if (current_ok) {
+        loop->x[4] = ((float)raw->current_code - loop->adc_zero) * loop->amps_per_code;
+    }
+    if (loop->cfg.estimator.method == (uint32_t)FJ_EST_OBSERVER) {
+        float x_hat[4]; /* a bad ADC code: the last good current stands in for this period */
+        fj_observer_step(&loop->obs, loop->x[0], loop->x[2], loop->x[4], x_hat);
+        memcpy(loop->x, x_hat, sizeof x_hat);
+        fj_observer_disturbance(&loop->obs, loop->d_hat);
+    } else if (loop->k > 0U) {
         /* Increments from integer counts are exact; int64 cannot overflow for any two int32. */
         const int64_t d_link = (int64_t)raw->link_counts - (int64_t)loop->prev_link_counts;
         const int64_t d_motor = (int64_t)raw->motor_counts - (int64_t)loop->prev_motor_counts;
@@ -211,8 +310,7 @@ fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *
     loop->prev_motor_counts = raw->motor_counts;
     fj_reference_eval(&loop->ref, loop->t, loop->x[0], &loop->y_r, &loop->y_r_dot);
     fj_status_t st = FJ_ERR_RANGE;
-    if ((uint32_t)raw->current_code < (1UL << loop->cfg.sensors.adc_bits)) {
-        loop->x[4] = ((float)raw->current_code - loop->adc_zero) * loop->amps_per_code;
+    if (current_ok) {
         st = (loop->cfg.law == (uint32_t)FJ_LAW_PID)
                  ? fj_pid_step(&loop->pid, loop->y_r, loop->y_r_dot, loop->x, u)
                  : fj_controller_step(&loop->ctrl, loop->y_r, loop->y_r_dot, loop->x, u);
@@ -222,6 +320,14 @@ fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *
     loop->last_status = st;
     loop->k++;
     return st;
+}
+
+float fj_loop_observer_gain(const fj_loop_t *loop, uint32_t row, uint32_t col)
+{
+    if ((loop == NULL) || !loop->obs.ready || (row >= FJ_OBS_N) || (col >= FJ_OBS_M)) {
+        return 0.0F;
+    }
+    return loop->obs.Kk[row][col];
 }
 
 void fj_loop_sizes(size_t *config_size, size_t *loop_size)

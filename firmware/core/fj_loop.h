@@ -15,6 +15,7 @@
 #include <stdint.h>
 
 #include "fj_controller.h"
+#include "fj_observer.h"
 #include "fj_pid.h"
 #include "fj_reference.h"
 #include "fj_status.h"
@@ -28,6 +29,13 @@ typedef struct {
     float Kt;  /**< torque constant, N m/A */
     float J2;  /**< motor inertia, kg m^2 */
     float L;   /**< armature inductance, H */
+    float R;   /**< armature resistance, ohm (the robust law's voltage feedforward) */
+    float Kb;  /**< back-emf constant, V s/rad (the robust law's voltage feedforward) */
+    float F1;  /**< link viscous friction, N m s/rad (observer, robust law) */
+    float F2;  /**< motor viscous friction, N m s/rad (observer, robust law) */
+    float m;   /**< link mass, kg (gravity: observer, robust law) */
+    float d;   /**< joint axis to centre of gravity, m */
+    float g;   /**< gravitational acceleration, m/s^2 */
 } fj_nominal_t;
 
 /** How raw readings map to SI units. */
@@ -38,10 +46,25 @@ typedef struct {
     float adc_range_a;           /**< current ADC full scale is +/- this, A */
 } fj_sensor_params_t;
 
+/** How the loop estimates (q1, q1', q2, q2') from the encoders. */
+typedef enum {
+    FJ_EST_BACKWARD_EULER = 0, /**< angles as measured, speeds by fj_velocity (FJ_VEL_BACKWARD_EULER) */
+    FJ_EST_TUSTIN = 1,         /**< the same, FJ_VEL_TUSTIN */
+    FJ_EST_TRACKING_LOOP = 2,  /**< the same, FJ_VEL_TRACKING_LOOP */
+    FJ_EST_OBSERVER = 3        /**< the Kalman observer on the nominal model (fj_observer.h) */
+} fj_estimator_method_t;
+
 typedef struct {
     float omega_link;   /**< link speed estimator bandwidth, rad/s */
     float omega_motor;  /**< motor speed estimator bandwidth, rad/s */
-    uint32_t method;    /**< fj_velocity_method_t, both estimators */
+    uint32_t method;    /**< fj_estimator_method_t */
+    float obs_q_w1;     /**< observer: white link acceleration, (rad/s^2)^2 s */
+    float obs_q_w2;     /**< observer: white motor acceleration (link side), (rad/s^2)^2 s */
+    float obs_q_d1;     /**< observer: random walk of the link disturbance, (rad/s^2)^2 / s */
+    float obs_q_d2;     /**< observer: random walk of the motor disturbance, (rad/s^2)^2 / s */
+    float obs_r_link;   /**< observer: link encoder noise, counts RMS (quantisation: 0.29) */
+    float obs_r_motor;  /**< observer: motor encoder noise, counts RMS */
+    float obs_delay_s;  /**< observer: prediction horizon, the command's delay after the sample, s */
 } fj_estimator_params_t;
 
 /** Which law drives the motor. */
@@ -92,6 +115,7 @@ typedef struct {
     fj_reference_t ref;
     fj_velocity_t vel_link;
     fj_velocity_t vel_motor;
+    fj_observer_t obs;   /**< used when estimator.method = observer */
     float rad_per_count_link;
     float rad_per_count_motor;
     float amps_per_code;
@@ -100,7 +124,8 @@ typedef struct {
     int32_t prev_motor_counts;
     uint32_t k;          /**< samples done */
     float t;             /**< time of the last sample, s */
-    float x[5];          /**< last measured state (q1, q1', q2, q2', i) */
+    float x[5];          /**< last measured state (q1, q1', q2, q2', i); estimated with the observer */
+    float d_hat[2];      /**< observer: disturbance accelerations d1, d2 (rad/s^2, link side) */
     float y_r, y_r_dot;  /**< last reference */
     float u;             /**< last voltage */
     fj_status_t last_status;
@@ -126,6 +151,13 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg);
  * estimates still advance; controller errors: see fj_controller_step).
  */
 fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *u);
+
+/**
+ * One entry of the observer's steady-state Kalman gain (fj_observer.h): row 0..5 (q1, w1, th, om,
+ * d1, d2), column 0..1 (link, motor measurement). 0 when the loop does not use the observer or the
+ * index is out of range. For tests and tools that check the gain against an offline design.
+ */
+float fj_loop_observer_gain(const fj_loop_t *loop, uint32_t row, uint32_t col);
 
 /** sizeof(fj_config_t) and sizeof(fj_loop_t), for hosts that allocate them from another language. */
 void fj_loop_sizes(size_t *config_size, size_t *loop_size);

@@ -33,9 +33,11 @@ typedef struct {
     float min;
     float max;
     uint32_t flags;          /**< FJ_PARAM_MIN_OPEN | FJ_PARAM_MAX_OPEN */
-    const char *unit;        /**< "" when dimensionless */
     const char *choices;     /**< FJ_PARAM_ENUM: comma-separated names of 0, 1, ...; else "" */
+#ifndef FJ_PARAMS_NO_TEXT    /* a drive's image keeps no text it does not serve (fj_params.c) */
+    const char *unit;        /**< "" when dimensionless */
     const char *doc;         /**< one line, with the paper's equation number where there is one */
+#endif
 } fj_param_info_t;
 
 /** Number of parameters. */

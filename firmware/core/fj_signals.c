@@ -52,6 +52,8 @@ static const fj_signal_info_t signals[] = {
     {"v", offsetof(fj_loop_t, ctrl.sig.v), ""},
     {"w", offsetof(fj_loop_t, ctrl.sig.w), ""},
     {"u", offsetof(fj_loop_t, u), "V"},
+    {"d1_hat", offsetof(fj_loop_t, d_hat[0]), "rad/s^2"},
+    {"d2_hat", offsetof(fj_loop_t, d_hat[1]), "rad/s^2"},
 };
 
 #define SIGNAL_COUNT ((uint32_t)(sizeof signals / sizeof signals[0]))

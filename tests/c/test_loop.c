@@ -107,7 +107,7 @@ static void test_config_check_culprits(void)
     cfg.controller.discretisation = 3U;
     expect_culprit(&cfg, FJ_ERR_RANGE, index_of("controller.discretisation"));
     fj_config_default(&cfg);
-    cfg.estimator.method = 3U;
+    cfg.estimator.method = 4U; /* 3 is the observer */
     expect_culprit(&cfg, FJ_ERR_RANGE, index_of("estimator.method"));
     fj_config_default(&cfg);
     cfg.law = 2U;

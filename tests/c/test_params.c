@@ -81,6 +81,24 @@ static const expected_t expected[] = {
     {"drive.sensor_timeout_periods", &cfg_buf.drive.sensor_timeout_periods, FJ_PARAM_UINT},
     {"drive.heartbeat_hz", &cfg_buf.drive.heartbeat_hz, FJ_PARAM_FLOAT},
     {"drive.telemetry_divider", &cfg_buf.drive.telemetry_divider, FJ_PARAM_UINT},
+    {"controller.variant", &cfg_buf.controller.variant, FJ_PARAM_ENUM},
+    {"controller.theta_max", &cfg_buf.controller.theta_max, FJ_PARAM_FLOAT},
+    {"controller.ff5", &cfg_buf.controller.ff5, FJ_PARAM_FLOAT},
+    {"controller.lambda_rate", &cfg_buf.controller.lambda_rate, FJ_PARAM_FLOAT},
+    {"nominal.R", &cfg_buf.nominal.R, FJ_PARAM_FLOAT},
+    {"nominal.Kb", &cfg_buf.nominal.Kb, FJ_PARAM_FLOAT},
+    {"nominal.F1", &cfg_buf.nominal.F1, FJ_PARAM_FLOAT},
+    {"nominal.F2", &cfg_buf.nominal.F2, FJ_PARAM_FLOAT},
+    {"nominal.m", &cfg_buf.nominal.m, FJ_PARAM_FLOAT},
+    {"nominal.d", &cfg_buf.nominal.d, FJ_PARAM_FLOAT},
+    {"nominal.g", &cfg_buf.nominal.g, FJ_PARAM_FLOAT},
+    {"estimator.obs_q_w1", &cfg_buf.estimator.obs_q_w1, FJ_PARAM_FLOAT},
+    {"estimator.obs_q_w2", &cfg_buf.estimator.obs_q_w2, FJ_PARAM_FLOAT},
+    {"estimator.obs_q_d1", &cfg_buf.estimator.obs_q_d1, FJ_PARAM_FLOAT},
+    {"estimator.obs_q_d2", &cfg_buf.estimator.obs_q_d2, FJ_PARAM_FLOAT},
+    {"estimator.obs_r_link", &cfg_buf.estimator.obs_r_link, FJ_PARAM_FLOAT},
+    {"estimator.obs_r_motor", &cfg_buf.estimator.obs_r_motor, FJ_PARAM_FLOAT},
+    {"estimator.obs_delay_s", &cfg_buf.estimator.obs_delay_s, FJ_PARAM_FLOAT},
 };
 #define N_EXPECTED ((uint32_t)(sizeof expected / sizeof expected[0]))
 
@@ -123,8 +141,10 @@ static void test_table_names(void)
             printf("   untested parameter %s\n", info->name);
         }
         /* Metadata: unit and doc present, min <= max, choices only (and consistently) for enums. */
+#ifndef FJ_PARAMS_NO_TEXT /* a drive's image keeps no units and docs (fj_params.c) */
         FJ_CHECK(info->unit != NULL);
         FJ_CHECK((info->doc != NULL) && (info->doc[0] != '\0'));
+#endif
         FJ_CHECK(info->min < info->max);
         FJ_CHECK(info->offset < sizeof(fj_config_t));
         FJ_CHECK(info->choices != NULL);
@@ -148,7 +168,7 @@ static void test_table_names(void)
     FJ_CHECK(index_of("controller.c1") == 1U);
     /* Enum choices by name. */
     FJ_CHECK(strcmp(fj_param_info(index_of("controller.discretisation"))->choices, "euler,zoh,tustin") == 0);
-    FJ_CHECK(strcmp(fj_param_info(index_of("estimator.method"))->choices, "backward_euler,tustin,tracking_loop") ==
+    FJ_CHECK(strcmp(fj_param_info(index_of("estimator.method"))->choices, "backward_euler,tustin,tracking_loop,observer") ==
              0);
     FJ_CHECK(strcmp(fj_param_info(index_of("control.law"))->choices, "backstepping,pid") == 0);
 }
@@ -308,7 +328,7 @@ static void test_validate_integers(void)
     FJ_CHECK(fj_param_validate(disc, -1.0F) == FJ_ERR_RANGE);
     FJ_CHECK(fj_param_validate(fls, 2.0F) == FJ_ERR_RANGE);
     FJ_CHECK(fj_param_validate(fls, -1.0F) == FJ_ERR_RANGE);
-    FJ_CHECK(fj_param_validate(index_of("estimator.method"), 3.0F) == FJ_ERR_RANGE);
+    FJ_CHECK(fj_param_validate(index_of("estimator.method"), 4.0F) == FJ_ERR_RANGE);
     /* A float parameter takes fractions. */
     FJ_CHECK(fj_param_validate(index_of("controller.c2"), 12.5F) == FJ_OK);
 }

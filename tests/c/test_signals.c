@@ -70,6 +70,8 @@ static const expected_t expected[] = {
     {"v", &loop_buf.ctrl.sig.v},
     {"w", &loop_buf.ctrl.sig.w},
     {"u", &loop_buf.u},
+    {"d1_hat", &loop_buf.d_hat[0]},
+    {"d2_hat", &loop_buf.d_hat[1]},
 };
 #define N_EXPECTED ((uint32_t)(sizeof expected / sizeof expected[0]))
 

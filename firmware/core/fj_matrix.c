@@ -1,0 +1,74 @@
+#include "fj_matrix.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+void fj_mat_mul(size_t n, const float *a, const float *b, float *out)
+{
+    for (size_t r = 0U; r < n; r++) {
+        for (size_t c = 0U; c < n; c++) {
+            float s = 0.0F;
+            for (size_t k = 0U; k < n; k++) {
+                s += a[r * n + k] * b[k * n + c];
+            }
+            out[r * n + c] = s;
+        }
+    }
+}
+
+void fj_mat_mul_bt(size_t n, const float *a, const float *b, float *out)
+{
+    for (size_t r = 0U; r < n; r++) {
+        for (size_t c = 0U; c < n; c++) {
+            float s = 0.0F;
+            for (size_t k = 0U; k < n; k++) {
+                s += a[r * n + k] * b[c * n + k];
+            }
+            out[r * n + c] = s;
+        }
+    }
+}
+
+void fj_mat_expm(size_t n, const float *m, float *out, float *work)
+{
+    float *term = work;
+    float *next = work + n * n;
+    float norm = 0.0F; /* infinity norm */
+    for (size_t r = 0U; r < n; r++) {
+        float row = 0.0F;
+        for (size_t c = 0U; c < n; c++) {
+            row += fabsf(m[r * n + c]);
+        }
+        norm = (row > norm) ? row : norm;
+    }
+    uint32_t squarings = 0U;
+    float scale = 1.0F;
+    while ((norm * scale > 0.5F) && (squarings < 40U)) {
+        scale *= 0.5F;
+        squarings++;
+    }
+    for (size_t i = 0U; i < n * n; i++) {
+        term[i] = ((i % (n + 1U)) == 0U) ? 1.0F : 0.0F; /* the identity */
+        out[i] = term[i];
+    }
+    for (uint32_t k = 1U; k <= 12U; k++) { /* term <- term (m scale) / k */
+        for (size_t r = 0U; r < n; r++) {
+            for (size_t c = 0U; c < n; c++) {
+                float s = 0.0F;
+                for (size_t j = 0U; j < n; j++) {
+                    s += term[r * n + j] * m[j * n + c];
+                }
+                next[r * n + c] = s * scale / (float)k;
+            }
+        }
+        for (size_t i = 0U; i < n * n; i++) {
+            term[i] = next[i];
+            out[i] += term[i];
+        }
+    }
+    for (uint32_t s = 0U; s < squarings; s++) {
+        fj_mat_mul(n, out, out, next);
+        memcpy(out, next, n * n * sizeof *out);
+    }
+}

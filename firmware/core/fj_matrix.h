@@ -1,0 +1,26 @@
+/**
+ * fj_matrix: the few dense float matrix operations that init-time designs need (fj_observer's
+ * discretisation and Kalman gain). Square n x n matrices, row-major, caller-owned; no heap.
+ *
+ * They live in their own translation unit on purpose: with the dimension a run-time argument the
+ * loops stay loops (at -O3 a compiler unrolls constant 8 x 8 products completely: fj_observer.o
+ * grew from 2.3 to 9.9 KiB of Cortex-M4F flash that way), and none of this runs per sample.
+ */
+#ifndef FJ_MATRIX_H
+#define FJ_MATRIX_H
+
+#include <stddef.h>
+
+/** out = a b (out must not alias a or b). */
+void fj_mat_mul(size_t n, const float *a, const float *b, float *out);
+
+/** out = a b^T (out must not alias a or b). */
+void fj_mat_mul_bt(size_t n, const float *a, const float *b, float *out);
+
+/**
+ * out = e^m by scaling and squaring of a 12-term Taylor series (the norm is brought under 1/2).
+ * work holds 2 n^2 floats. out must not alias m or work.
+ */
+void fj_mat_expm(size_t n, const float *m, float *out, float *work);
+
+#endif /* FJ_MATRIX_H */
