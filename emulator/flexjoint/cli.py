@@ -7,11 +7,12 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import core
+from . import campaign, core, tune
+from .campaign import CampaignError
 from .emulator import EmulatorError
 from .lcmlog import DEFAULT_BUNDLE_TICKS
 from .lcmlog import DEFAULT_URL as DEFAULT_LCM_URL
-from .scenario import ScenarioError, builtin_names, load
+from .scenario import Scenario, ScenarioError, builtin_names, load
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -28,7 +29,15 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
                    help="override one setting, e.g. --set controller.c1=40 --set plant.J1=0.005 "
                         "(repeatable; `flexjoint params` lists the drive's settings)")
+    p.add_argument("--set-file", dest="overlays", action="append", default=[], metavar="FILE",
+                   help="a TOML overlay with the scenario's tables (e.g. [pid] gains, a tuned best.toml), applied "
+                        "after the scenario and before the --set items (repeatable, in order)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (it shows only on a terminal anyway)")
+
+
+def _load(args: argparse.Namespace) -> Scenario:
+    """The scenario of a command with ``_scenario_args``: the file, its ``--set-file`` overlays, its ``--set`` items."""
+    return load(args.scenario, args.overrides, args.overlays)
 
 
 def _print_summary(summary: dict[str, object]) -> None:
@@ -39,6 +48,8 @@ def _print_summary(summary: dict[str, object]) -> None:
         ("max error [rad]", f"{summary['max_error_rad']:.5f}"),
         ("max |u| [V]", f"{summary['max_abs_voltage_v']:.3f}  (in window: {summary['max_abs_voltage_in_window_v']:.3f})"),
         ("saturated", f"{100 * float(summary['saturated_fraction']):.2f} % of periods (last at {summary['last_saturated_s']:.3f} s)"),  # type: ignore[arg-type]
+        ("voltage steps", f"{summary['voltage_step_rms_v']:.3f} V RMS per period, "
+                          f"{summary['voltage_hf_rms_v']:.3f} V RMS above 50 Hz"),
         ("tracking needs", f"{summary['tracking_needs']['peak_voltage_v']:.3g} V peak on the true arm"),  # type: ignore[index]
         ("bounded", summary["bounded"]),
         ("theta norms", ", ".join(f"{k} {v:.4g}" for k, v in summary["theta_norms"].items())),  # type: ignore[union-attr]
@@ -53,7 +64,7 @@ def _print_summary(summary: dict[str, object]) -> None:
 def cmd_sim(args: argparse.Namespace) -> int:
     from . import outputs, sim
 
-    scenario = load(args.scenario, args.overrides)
+    scenario = _load(args)
     out = Path(args.out) if args.out else Path("out") / scenario.name
     result = sim.run(scenario, progress=False if args.no_progress else None)
     outputs.write_run(out, scenario, result.series, result.summary)
@@ -65,7 +76,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 def _bus_run(args: argparse.Namespace, start_drive: bool) -> int:
     from . import hil
 
-    scenario = load(args.scenario, args.overrides)  # validated before anything starts
+    scenario = _load(args)  # validated before anything starts
     elsewhere = hil.bus_or_guest(args.can, sys.argv[1:] if args.argv is None else args.argv,
                                  timeout_s=120.0 + 20.0 * scenario.duration_s, no_bus_status=EXIT_FAILED)
     if elsewhere is not None:
@@ -143,10 +154,15 @@ def cmd_lcm_spy(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from . import compare
 
-    results = compare.run(args.scenario, args.overrides, progress=False if args.no_progress else None)
+    progress = False if args.no_progress else None
+    rows = compare.variants(args.scenario, args.overrides, args.overlays)
+    specs = compare.campaign_specs(args.scenario, rows, args.overrides, args.overlays, plants=args.campaign_plants,
+                                   seed=args.campaign_seed, spread=args.spread)  # checked before the first run
+    results = compare.run(args.scenario, args.overrides, progress, overlays=args.overlays, rows=rows)
+    spreads = compare.run_campaigns(specs, workers=args.workers, scheduler=args.scheduler, progress=progress)
     out = Path(args.out) if args.out else Path("out") / f"compare-{Path(args.scenario).stem}"
-    compare.write(out, args.scenario, results)
-    print(compare.table(results))
+    compare.write(out, args.scenario, results, rows, spreads)
+    print(compare.table(results, rows, spreads))
     print(f"wrote {out}/compare.md, compare.json, compare.png")
     return EXIT_OK
 
@@ -217,11 +233,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_monitor)
 
     p = sub.add_parser("compare", help="the paper's law vs. no saturation compensation, FLS off and a cascaded PID",
-                       description="Runs SCENARIO four times (the paper's law; lambda off; FLS off; the cascaded PID "
-                                   "baseline) and writes a table (compare.md, compare.json) and a figure (compare.png).")
+                       description="Runs SCENARIO once per variant (the paper's law; lambda off; FLS off; the cascaded "
+                                   "PID baseline; the scenario's [[compare.variants]]) and writes a table (compare.md, "
+                                   "compare.json) and a figure (compare.png); with --campaign-plants also the spread "
+                                   "of the RMS error over drawn arms.")
     _scenario_args(p)
+    p.add_argument("--campaign-plants", type=int, default=0, metavar="N",
+                   help="also run every variant over N drawn arms (flexjoint campaign) for the median, p95 and max "
+                        "RMS error (default 0: off)")
+    p.add_argument("--campaign-seed", type=int, default=1, help="seed of those draws (default 1)")
+    p.add_argument("--spread", type=float, default=0.3, help="their spread, as in flexjoint campaign (default 0.3)")
+    campaign.add_cluster_args(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/compare-SCENARIO)")
     p.set_defaults(func=cmd_compare)
+
+    campaign.add_parser(sub, _scenario_args)
+    tune.add_parser(sub, _scenario_args)
 
     p = sub.add_parser("params", help="list the drive's parameters (index, range, meaning)",
                        description="Lists the C core's parameter table: the index used on CAN, the name used by --set, "
@@ -271,7 +298,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.argv = argv
     try:
         return int(args.func(args))
-    except (ScenarioError, core.CoreError, EmulatorError) as err:
+    except (ScenarioError, core.CoreError, EmulatorError, CampaignError) as err:
         print(f"flexjoint: error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

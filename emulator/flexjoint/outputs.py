@@ -9,11 +9,12 @@ temporary sibling folder first, which then replaces the target.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import matplotlib
@@ -46,22 +47,30 @@ def write_json(path: Path, data: dict[str, object]) -> None:
     path.write_text(json.dumps(_clean(data), indent=2, default=_json_default) + "\n")
 
 
-def scenario_toml(scenario: Scenario) -> str:
-    """The resolved scenario as TOML, grouped by section."""
+def toml_tables(values: dict[str, object]) -> str:
+    """Dotted names and their values as TOML tables, one per section (``[pid]``, ``[plant]``, ...)."""
     sections: dict[str, list[str]] = {}
-    for key in sorted(scenario.values):
+    for key in sorted(values):
         section, _, name = key.rpartition(".")
-        sections.setdefault(section, []).append(f"{name} = {_toml_value(scenario.values[key])}")
+        sections.setdefault(section, []).append(f"{name} = {toml_value(values[key])}")
     return "".join(f"[{s}]\n" + "\n".join(lines) + "\n\n" for s, lines in sections.items())
 
 
-def _toml_value(value: object) -> str:
+def scenario_toml(scenario: Scenario) -> str:
+    """The resolved scenario as TOML, grouped by section (and its ``[[compare.variants]]``)."""
+    rows = "".join(f"[[compare.variants]]\nlabel = {toml_value(label)}\nset = {toml_value(list(sets))}\n\n"
+                   for label, sets in scenario.variants)
+    return toml_tables(scenario.values) + rows
+
+
+def toml_value(value: object) -> str:
+    """One value as TOML (floats with ``repr``, so they read back exactly)."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
         return json.dumps(value)
     if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
@@ -72,10 +81,7 @@ def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], 
     """Writes a run's folder atomically (see the module docstring)."""
     from . import lcmlog
 
-    out_dir = out_dir.resolve()
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
+    with atomic_dir(out_dir) as tmp:
         np.savez(tmp / "timeseries.npz", **series)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario))
         summary = dict(summary, lcm_log=lcmlog.write_log(tmp / "run.lcm", scenario.name, scenario_toml(scenario),
@@ -85,6 +91,17 @@ def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], 
         if extra is not None:
             extra(tmp)
         write_json(tmp / "summary.json", summary)
+
+
+@contextlib.contextmanager
+def atomic_dir(out_dir: Path) -> Iterator[Path]:
+    """A temporary sibling folder of ``out_dir`` to write into; on success it replaces ``out_dir``
+    as a whole, on any error it is removed and ``out_dir`` stays as it was."""
+    out_dir = out_dir.resolve()
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        yield tmp
         if out_dir.exists():
             shutil.rmtree(out_dir)
         tmp.rename(out_dir)

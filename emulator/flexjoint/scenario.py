@@ -1,7 +1,8 @@
 """Scenarios: one TOML file fixes the arm, the sensors, the drive's configuration and the run.
 
-A scenario is flattened to dotted names (``plant.J1``, ``controller.c1``, ``reference.amplitude``)
-and ``--set name=value`` overrides any of them. Who owns which names:
+A scenario is flattened to dotted names (``plant.J1``, ``controller.c1``, ``reference.amplitude``).
+``--set-file FILE`` overlays (TOML files with the same tables, applied in order) and then
+``--set name=value`` items override any of them, so ``--set`` wins. Who owns which names:
 
 * the drive (the C core's parameter table, ``fj_params.h``): ``control.*``, ``controller.*``,
   ``nominal.*``, ``reference.*``, ``estimator.*`` and the sensor scalings ``sensors.encoder_cpr_*``,
@@ -9,7 +10,9 @@ and ``--set name=value`` overrides any of them. Who owns which names:
 * the emulator: ``plant.*`` (the true arm: ``plant.preset`` fills the fields it does not set),
   ``actuator.supply_v``, ``actuator.delay_s`` and ``bus.*`` (the timing model, ``timing.py``), the other ``sensors.*`` (noise, offsets, seed) and ``faults.*`` (fault
   injection on the bus, ``faults.py``);
-* the run: ``scenario.duration_s``, ``scenario.window_start_s``, ``scenario.window_end_s``.
+* the run: ``scenario.duration_s``, ``scenario.window_start_s``, ``scenario.window_end_s``;
+* ``flexjoint compare``: ``[[compare.variants]]`` tables (``label = "..."``, ``set = ["NAME=VALUE", ...]``)
+  add rows to its table (``Scenario.variants``).
 
 ``nominal.*`` (the drive's belief, used by the nominal-gain scaling) defaults to the preset's values,
 not to the overridden ``plant.*``: ``--set plant.Kt=0.025`` changes the arm, not the drive.
@@ -30,12 +33,16 @@ from .faults import FaultParams, fault_keys
 from .plant import PRESETS, PlantParams
 from .sensors import SensorParams
 
-NOMINAL_FIELDS = ("K", "J1", "N", "Kt", "J2", "L")
+NOMINAL_FIELDS = ("K", "J1", "N", "Kt", "J2", "L", "R", "Kb", "F1", "F2", "m", "d", "g")
 RUN_KEYS = {"scenario.description": str, "scenario.duration_s": float,
             "scenario.window_start_s": float, "scenario.window_end_s": float}
 EMULATOR_KEYS = {"plant.preset": str, "plant.x0": list, "plant.substep_s": float, "actuator.supply_v": float,
                  "actuator.delay_s": float, "bus.bitrate": int, "bus.transmission_model": bool}
 EMULATOR_DEFAULTS = {"actuator.delay_s": 0.0, "bus.bitrate": 1_000_000, "bus.transmission_model": True}
+VARIANTS_KEY = "compare.variants"
+
+Variant = tuple[str, tuple[str, ...]]
+"""A row of ``flexjoint compare``: its label and the ``--set`` items that make it."""
 
 
 class ScenarioError(ValueError):
@@ -58,6 +65,44 @@ def _flatten(tree: Mapping[str, object], prefix: str = "") -> dict[str, object]:
     return flat
 
 
+def _parse(text: str, source: str) -> dict[str, object]:
+    try:
+        return _flatten(tomllib.loads(text))
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{source}: {err}") from None
+
+
+def builtin_overlays() -> list[str]:
+    """The overlays shipped with the package (``scenarios/overlays/NAME.toml``), by name."""
+    folder = importlib.resources.files("flexjoint") / "scenarios" / "overlays"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def read_overlay(path: Path | str) -> dict[str, object]:
+    """A ``--set-file`` overlay: a TOML file whose tables flatten to dotted names like a scenario's,
+    or the name of a built-in one (``paper-p1``: the paper's exact law with the gains P1)."""
+    if not Path(path).exists() and str(path) in builtin_overlays():
+        text = (importlib.resources.files("flexjoint") / "scenarios" / "overlays" / f"{path}.toml").read_text()
+        return _parse(text, f"--set-file {path}")
+    try:
+        text = Path(path).read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        raise ScenarioError(f"--set-file {path}: {reason}") from None
+    return _parse(text, f"--set-file {path}")
+
+
+def _variants(value: object) -> tuple[Variant, ...]:
+    """The ``[[compare.variants]]`` tables of a scenario, checked."""
+    rows = value if isinstance(value, list) else [value]
+    ok = all(isinstance(v, dict) and set(v) == {"label", "set"} and isinstance(v["label"], str)
+             and isinstance(v["set"], list) and all(isinstance(x, str) for x in v["set"]) for v in rows)
+    if not ok:
+        raise ScenarioError(f"{VARIANTS_KEY}: must be [[compare.variants]] tables with label = \"...\" "
+                            "and set = [\"NAME=VALUE\", ...]")
+    return tuple((v["label"], tuple(v["set"])) for v in rows)  # type: ignore[index]
+
+
 def parse_override(text: str) -> tuple[str, object]:
     """``name=value``; the value is read as TOML (numbers, true/false, [lists], "strings") or else kept as text."""
     name, sep, raw = text.partition("=")
@@ -77,6 +122,8 @@ class Scenario:
 
     name: str
     values: dict[str, object]
+    variants: tuple[Variant, ...] = ()
+    """Rows the scenario adds to ``flexjoint compare`` (``[[compare.variants]]``)."""
 
     def __getitem__(self, key: str) -> object:
         return self.values[key]
@@ -126,9 +173,10 @@ def known_keys() -> set[str]:
     return keys | fault_keys()
 
 
-def load(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
-    """Loads a built-in scenario by name (``lab``, ``paper``) or a TOML file, applies ``--set``
-    overrides and validates everything, so that nothing is written for a scenario that cannot run."""
+def load(name_or_path: str, overrides: Iterable[str] = (), overlays: Iterable[Path | str] = ()) -> Scenario:
+    """Loads a built-in scenario by name (``lab``, ``paper``) or a TOML file, applies the ``--set-file``
+    ``overlays`` in order, then the ``--set`` overrides, and validates everything, so that nothing is
+    written for a scenario that cannot run."""
     path = Path(name_or_path)
     if path.suffix == ".toml" and path.exists():
         text, name = path.read_text(), path.stem
@@ -138,13 +186,13 @@ def load(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
     else:
         raise ScenarioError(f"no scenario {name_or_path!r}: built-in ones are {', '.join(builtin_names())}, "
                             "or give a path to a .toml file")
-    try:
-        values = _flatten(tomllib.loads(text))
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{name_or_path}: {err}") from None
+    values = _parse(text, name_or_path)
+    for overlay in overlays:
+        values.update(read_overlay(overlay))
     for item in overrides:
         key, value = parse_override(item)
         values[key] = value
+    variants = _variants(values.pop(VARIANTS_KEY)) if VARIANTS_KEY in values else ()
 
     preset_name = values.get("plant.preset", "")
     if preset_name not in PRESETS:
@@ -173,7 +221,7 @@ def load(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
     missing = sorted((set(RUN_KEYS) | set(EMULATOR_KEYS)) - set(values))
     if missing:
         raise ScenarioError(f"{name}: missing setting {missing[0]!r}")
-    scenario = Scenario(name, values)
+    scenario = Scenario(name, values, variants)
     _validate(scenario)
     return scenario
 

@@ -107,6 +107,33 @@ def required_voltage(scenario: Scenario) -> dict[str, float]:
     return {"peak_voltage_v": float(np.max(np.abs(need["u"]))), "peak_current_a": float(np.max(np.abs(need["i"])))}
 
 
+def high_frequency_rms(x: np.ndarray, rate_hz: float, cutoff_hz: float = 50.0) -> float:
+    """RMS of the part of ``x`` (sampled at ``rate_hz``) above ``cutoff_hz``.
+
+    The mean is removed, the segment is transformed with ``numpy.fft.rfft`` and only the bins with
+    f > ``cutoff_hz`` are kept; by Parseval their power is the mean square of that part of ``x``
+    (every bin but DC and, for an even length, Nyquist stands for two bins of the full spectrum).
+    A sine of amplitude A at a frequency above the cutoff (an integer number of periods long) gives
+    A / sqrt(2). NaN for an empty segment.
+    """
+    n = len(x)
+    if n == 0:
+        return math.nan
+    spectrum = np.fft.rfft(x - np.mean(x))
+    freq = np.fft.rfftfreq(n, d=1.0 / rate_hz)
+    weight = np.full(len(spectrum), 2.0)
+    weight[0] = 1.0
+    if n % 2 == 0:
+        weight[-1] = 1.0
+    keep = freq > cutoff_hz
+    return float(np.sqrt(np.sum(weight[keep] * np.abs(spectrum[keep]) ** 2)) / n)
+
+
+def step_rms(x: np.ndarray) -> float:
+    """RMS of ``x(k) - x(k-1)`` (NaN with fewer than two samples)."""
+    return float(np.sqrt(np.mean(np.diff(x) ** 2))) if len(x) > 1 else math.nan
+
+
 def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, saturated_fraction: float) -> dict[str, object]:
     start, end = scenario.window_s
     t = s["t"]
@@ -119,8 +146,12 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
     u = s["truth.u_applied"]
     saturated = np.abs(s["drive.u"]) >= u_N * (1.0 - 1e-6)
     need = required_voltage(scenario)
-    rms = float(np.sqrt(np.mean(e[in_window] ** 2))) if completed and np.any(in_window) else math.nan
-    max_err = float(np.max(np.abs(e[in_window]))) if completed and np.any(in_window) else math.nan
+    scored = completed and bool(np.any(in_window))
+    rms = float(np.sqrt(np.mean(e[in_window] ** 2))) if scored else math.nan
+    max_err = float(np.max(np.abs(e[in_window]))) if scored else math.nan
+    u_window = u[in_window]
+    voltage_step = step_rms(u_window) if scored else math.nan
+    voltage_hf = high_frequency_rms(u_window, scenario.rate_hz) if scored else math.nan
     theta = {f"theta{j}": float(s[f"drive.theta{j}_norm"][-1]) for j in (2, 4, 5)}
     supply = float(scenario["actuator.supply_v"])  # type: ignore[arg-type]
     feasible = need["peak_voltage_v"] <= supply
@@ -149,6 +180,8 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
         "last_saturated_s": sat_end,
         "max_abs_voltage_v": float(np.max(np.abs(u))) if len(u) else 0.0,
         "max_abs_voltage_in_window_v": float(np.max(np.abs(u[in_window]))) if np.any(in_window) else 0.0,
+        "voltage_step_rms_v": voltage_step,
+        "voltage_hf_rms_v": voltage_hf,
         "bounded": bool(completed and finite and drive_errors == 0),
         "drive_errors": drive_errors,
         "first_drive_error": core.status_str(int(s["drive.status"][np.flatnonzero(s["drive.status"])[0]])) if drive_errors else None,

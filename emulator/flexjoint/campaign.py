@@ -1,0 +1,432 @@
+"""``flexjoint campaign``: Monte-Carlo robustness of a scenario over a distribution of arms, on Dask.
+
+A campaign draws ``plants`` arms around the scenario's true arm: each varied ``plant.*`` value
+(J1 K Kt Kb R L J2 m, plus any ``--vary`` name) uniform within +-``spread`` of the scenario's, from
+``numpy.random.default_rng(seed)``; optionally ``corners`` distinct corners of that box (every
+varied value at -spread or +spread) and the nominal arm itself. The drive's model (``nominal.*``)
+stays the scenario's, so every draw is a model mismatch. Each arm's closed loop is one task on a
+Dask cluster (an embedded ``LocalCluster`` by default, or an existing scheduler): the task gets
+plain data (the scenario's name or path and its ``--set`` items) and returns a few numbers, and the
+results are ordered by plant index, so they never depend on how many workers ran them.
+
+``run_campaign`` is the library API (``flexjoint tune`` and ``flexjoint compare`` reuse it, with one
+client for all their campaigns: ``open_client``); ``write`` leaves ``campaign.json``,
+``campaign.csv`` and three figures (docs/campaigns.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import dataclasses
+import math
+import os
+import textwrap
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from tqdm import tqdm
+
+from . import scenario as scenario_mod
+from .plant import PlantParams
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+DEFAULT_VARIED = ("plant.J1", "plant.K", "plant.Kt", "plant.Kb", "plant.R", "plant.L", "plant.J2", "plant.m")
+LAWS = ("backstepping", "pid")
+DIVERGED_RMS_RAD = 0.5
+"""A run counts as diverged when it is not bounded, its RMS error is NaN or above this."""
+CONNECT_TIMEOUT_S = 5.0
+"""How long ``--scheduler`` may take to answer."""
+RUN_METRICS = ("rms_error_rad", "max_error_rad", "saturated_fraction", "saturated_fraction_in_window",
+               "voltage_step_rms_v", "voltage_hf_rms_v")
+SPREAD_METRICS = ("rms_error_rad", "max_error_rad", "voltage_step_rms_v", "voltage_hf_rms_v")
+
+
+class CampaignError(ValueError):
+    """A campaign (or a study of ``flexjoint tune``) that cannot run, with a one-line reason."""
+
+
+@dataclass(frozen=True)
+class Draw:
+    """One arm of a campaign: its index, how it was drawn (random, corner, nominal), its varied values."""
+
+    index: int
+    kind: str
+    values: dict[str, float]
+
+    def overrides(self) -> list[str]:
+        return [f"{name}={value!r}" for name, value in self.values.items()]
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """What a campaign runs. ``scenario``: a built-in name or a .toml path (workers load it themselves);
+    ``overrides``: ``--set`` items for every plant (``flat_overrides`` turns ``--set-file`` overlays
+    into such items); ``law``: sets ``control.law`` (None: the scenario's)."""
+
+    scenario: str
+    overrides: tuple[str, ...] = ()
+    plants: int = 50
+    spread: float = 0.3
+    seed: int = 1
+    vary: tuple[str, ...] = ()
+    law: str | None = None
+    corners: int = 0
+    with_nominal: bool = False
+
+    @property
+    def varied(self) -> tuple[str, ...]:
+        """The varied ``plant.*`` names: the default set, then the ``vary`` ones (``J1`` means ``plant.J1``)."""
+        names = [*DEFAULT_VARIED, *(n if n.startswith("plant.") else f"plant.{n}" for n in self.vary)]
+        return tuple(dict.fromkeys(names))
+
+    def base_overrides(self) -> list[str]:
+        """The items every plant gets: ``overrides``, then the law."""
+        return [*self.overrides, *([f'control.law="{self.law}"'] if self.law is not None else [])]
+
+    def check(self) -> None:
+        """Raise ``CampaignError`` for settings no campaign can run with."""
+        if not 0.0 < self.spread < 1.0:  # also false for NaN
+            raise CampaignError(f"--spread {self.spread:g}: must lie in (0, 1) (a fraction of each value)")
+        fields = {f"plant.{f.name}" for f in dataclasses.fields(PlantParams)}
+        for name in self.varied:
+            if name not in fields:
+                raise CampaignError(f"--vary {name}: not a plant parameter; one of {', '.join(sorted(fields))}")
+        if self.law is not None and self.law not in LAWS:
+            raise CampaignError(f"--law {self.law}: must be one of {', '.join(LAWS)}")
+        box = 2 ** len(self.varied)
+        if not 0 <= self.corners <= box:
+            raise CampaignError(f"--corners {self.corners}: must lie in [0, {box}] ({len(self.varied)} varied parameters)")
+        if self.plants < 0 or self.plants + self.corners + int(self.with_nominal) == 0:
+            raise CampaignError(f"--plants {self.plants}: a campaign needs at least one plant")
+
+    def draws(self, base: scenario_mod.Scenario) -> list[Draw]:
+        """The arms, in index order: the random ones, then the corners, then the nominal arm."""
+        rng = np.random.default_rng(self.seed)
+        names = self.varied
+        center = np.array([float(base[n]) for n in names])  # type: ignore[arg-type]
+        factors = [("random", f) for f in rng.uniform(-self.spread, self.spread, size=(self.plants, len(names)))]
+        for corner in rng.choice(2 ** len(names), size=self.corners, replace=False):
+            bits = (int(corner) >> np.arange(len(names))) & 1
+            factors.append(("corner", np.where(bits == 1, self.spread, -self.spread)))
+        if self.with_nominal:
+            factors.append(("nominal", np.zeros(len(names))))
+        return [Draw(i, kind, {n: float(v) for n, v in zip(names, center * (1.0 + f))})
+                for i, (kind, f) in enumerate(factors)]
+
+
+@dataclass
+class CampaignResult:
+    """A finished campaign: its spec, base scenario, arms, one record per arm and the summary."""
+
+    spec: CampaignSpec
+    scenario: scenario_mod.Scenario
+    draws: list[Draw]
+    plants: list[dict[str, object]]
+    summary: dict[str, object]
+
+
+def flat_overrides(overlays: Iterable[Path | str], overrides: Iterable[str]) -> list[str]:
+    """``--set-file`` overlays (in order) and then ``--set`` items as one list of ``--set`` items, so that
+    a worker on another machine needs neither file."""
+    from .outputs import toml_value
+
+    items = [f"{key}={toml_value(value)}" for path in overlays
+             for key, value in scenario_mod.read_overlay(path).items() if key != scenario_mod.VARIANTS_KEY]
+    return [*items, *overrides]
+
+
+def prepare(spec: CampaignSpec) -> tuple[scenario_mod.Scenario, list[Draw]]:
+    """Checks the spec, loads the scenario and every plant's scenario (so a bad one stops the campaign
+    before a cluster starts) and returns the base scenario and the arms."""
+    spec.check()
+    base = scenario_mod.load(spec.scenario, spec.base_overrides())
+    draws = spec.draws(base)
+    for draw in draws:
+        scenario_mod.load(spec.scenario, [*spec.base_overrides(), *draw.overrides()])
+    return base, draws
+
+
+@contextlib.contextmanager
+def open_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Client]:
+    """A Dask client: on the cluster of ``scheduler`` (``tcp://HOST:8786``, started with ``dask scheduler``
+    and ``dask worker``), else on an embedded ``LocalCluster`` of ``workers`` single-threaded processes
+    (default: one per CPU)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError, ValueError) as err:
+            reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise CampaignError(f"--scheduler {scheduler}: cannot connect within {CONNECT_TIMEOUT_S:g} s ({reason})") from None
+        with client:
+            yield client
+        return
+    if workers is not None and workers < 1:
+        raise CampaignError(f"--workers {workers}: must be at least 1")
+    with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        yield client
+
+
+def run_plant(scenario: str, overrides: list[str]) -> dict[str, object]:
+    """One arm's closed loop, on a worker: rebuilds the scenario from plain data and returns its metrics."""
+    from . import sim
+
+    summary = sim.run(scenario_mod.load(scenario, overrides), progress=False).summary
+    return {**{key: summary[key] for key in RUN_METRICS}, "bounded": summary["bounded"]}
+
+
+def _record(draw: Draw, metrics: dict[str, object]) -> dict[str, object]:
+    rms = float(metrics["rms_error_rad"])  # type: ignore[arg-type]
+    diverged = not metrics["bounded"] or not rms <= DIVERGED_RMS_RAD  # NaN is not <=
+    return {"index": draw.index, "corner": draw.kind == "corner", "nominal": draw.kind == "nominal",
+            **draw.values, **metrics, "diverged": diverged}
+
+
+def _gather(client: Client, spec: CampaignSpec, draws: Sequence[Draw], progress: bool | None) -> list[dict[str, object]]:
+    from distributed import as_completed
+
+    futures = {client.submit(run_plant, spec.scenario, [*spec.base_overrides(), *d.overrides()], pure=False): d
+               for d in draws}
+    records: dict[int, dict[str, object]] = {}
+    with tqdm(total=len(draws), desc=f"campaign {Path(spec.scenario).stem}", unit="plant", leave=False,
+              disable=None if progress is None else not progress) as bar:
+        for future in as_completed(futures):
+            draw = futures[future]
+            records[draw.index] = _record(draw, future.result())
+            bar.update(1)
+    return [records[d.index] for d in draws]
+
+
+def _nan_as_inf(value: float) -> float:
+    return math.inf if math.isnan(value) else value
+
+
+def quantile(values: Iterable[float], q: float) -> float:
+    """The q-quantile (0..1) with numpy's default linear interpolation, where NaN counts as +inf and
+    interpolating towards +inf gives +inf (numpy would give NaN)."""
+    x = sorted(_nan_as_inf(v) for v in values)
+    h = (len(x) - 1) * q
+    lo = math.floor(h)
+    frac = h - lo
+    if frac == 0.0 or x[lo] == x[lo + 1]:
+        return x[lo]
+    return math.inf if math.isinf(x[lo + 1]) else x[lo] + frac * (x[lo + 1] - x[lo])
+
+
+def spread_stats(values: Sequence[float]) -> dict[str, float]:
+    """Median, p95 and max over the plants; the NaN of a run that did not complete counts as +inf."""
+    return {"median": quantile(values, 0.5), "p95": quantile(values, 0.95), "max": quantile(values, 1.0)}
+
+
+def _by_rms(plants: Sequence[dict[str, object]]) -> list[int]:
+    """Plant positions from the best RMS error to the worst (NaN last)."""
+    return sorted(range(len(plants)), key=lambda i: _nan_as_inf(float(plants[i]["rms_error_rad"])))  # type: ignore[arg-type]
+
+
+def summarize(spec: CampaignSpec, base: scenario_mod.Scenario, plants: Sequence[dict[str, object]],
+              workers: int, wall_s: float) -> dict[str, object]:
+    """The campaign's summary. RMS and max error, voltage steps and high-frequency voltage: median,
+    p95 and max over the plants, where a diverged run's NaN counts as +inf (so p95 and max are +inf,
+    null in JSON, as soon as enough plants diverge). ``saturated_fraction_in_window`` is the median
+    plant's (by RMS error; the lower middle one for an even count)."""
+    order = _by_rms(plants)
+    median_plant = order[(len(order) - 1) // 2]
+    summary: dict[str, object] = {
+        "scenario": base.name,
+        **{m: spread_stats([float(p[m]) for p in plants]) for m in SPREAD_METRICS},  # type: ignore[arg-type]
+        "saturated_fraction_in_window": plants[median_plant]["saturated_fraction_in_window"],
+        "median_plant": plants[median_plant]["index"],
+        "worst_plant": plants[order[-1]]["index"],
+        "diverged": sum(bool(p["diverged"]) for p in plants),
+        "plants": len(plants),
+        "corners": spec.corners,
+        "with_nominal": spec.with_nominal,
+        "spread": spec.spread,
+        "seed": spec.seed,
+        "vary": list(spec.varied),
+        "law": base["control.law"],
+        "overrides": list(spec.overrides),
+        "workers": workers,
+        "wall_time_s": wall_s,
+    }
+    return summary
+
+
+def run_campaign(spec: CampaignSpec, client: Client | None = None, workers: int | None = None,
+                 scheduler: str | None = None, progress: bool | None = None) -> CampaignResult:
+    """Runs the campaign on ``client`` (or on a client of ``open_client(workers, scheduler)`` for this
+    campaign alone). Every plant is validated first; ``progress``: a bar over the finished plants."""
+    base, draws = prepare(spec)
+    wall0 = time.perf_counter()
+    with contextlib.nullcontext(client) if client is not None else open_client(workers, scheduler) as c:
+        plants = _gather(c, spec, draws, progress)
+        n_workers = len(c.scheduler_info()["workers"])
+    summary = summarize(spec, base, plants, n_workers, time.perf_counter() - wall0)
+    return CampaignResult(spec, base, draws, plants, summary)
+
+
+def write(out_dir: Path, result: CampaignResult) -> None:
+    """``campaign.json``, ``campaign.csv`` and the figures, into ``out_dir`` as a whole (or not at all)."""
+    from . import outputs
+
+    with outputs.atomic_dir(out_dir) as tmp:
+        outputs.write_json(tmp / "campaign.json", {"summary": result.summary, "plants": result.plants})
+        with open(tmp / "campaign.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(result.plants[0]))
+            writer.writeheader()
+            writer.writerows(result.plants)
+        _plot(tmp, result)
+
+
+def _plot(folder: Path, result: CampaignResult) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from . import sim
+
+    names = result.spec.varied
+    rms = np.array([float(p["rms_error_rad"]) for p in result.plants])  # type: ignore[arg-type]
+    finite = np.isfinite(rms) & (rms > 0)
+    top = float(np.max(rms[finite])) * 2.0 if np.any(finite) else 1.0
+    title = (f"{result.scenario.name}: {len(rms)} plants, +-{100 * result.spec.spread:g} %, seed {result.spec.seed}, "
+             f"{result.summary['diverged']} diverged")
+
+    cols = min(4, len(names))
+    rows = math.ceil(len(names) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False, sharey=True)
+    for ax, name in zip(axes.flat, names):
+        x = np.array([float(p[name]) for p in result.plants])  # type: ignore[arg-type]
+        ax.plot(x[finite], rms[finite], ".", ms=4)
+        if not np.all(finite):
+            ax.plot(x[~finite], np.full(np.count_nonzero(~finite), top), "x", color="C3", label="diverged")
+        ax.axvline(float(result.scenario[name]), color="0.6", lw=0.8)  # type: ignore[arg-type]
+        ax.set_yscale("log")
+        ax.set_xlabel(name)
+    for ax in axes.flat[len(names):]:
+        ax.set_visible(False)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("RMS error, rad")
+    fig.suptitle(title, fontsize=9)
+    _save(fig, folder / "rms_vs_params.png")
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    if np.any(finite):
+        lo, hi = float(np.min(rms[finite])), float(np.max(rms[finite]))
+        ax.hist(rms[finite], bins=np.geomspace(lo / 1.05, hi * 1.05, 30))
+        ax.set_xscale("log")
+    ax.set_xlabel("RMS error over the window, rad")
+    ax.set_ylabel("plants")
+    ax.set_title(title, fontsize=9)
+    _save(fig, folder / "rms_hist.png")
+
+    worst = result.draws[_by_rms(result.plants)[-1]]
+    s = sim.run(scenario_mod.load(result.spec.scenario, [*result.spec.base_overrides(), *worst.overrides()]),
+                progress=False).series
+    fig, (ae, au) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    ae.plot(s["t"], s["truth.q1"] - s["drive.y_r"], lw=0.8, color="C3")
+    ae.axvspan(*result.scenario.window_s, color="0.92", zorder=0)
+    ae.set_ylabel("tracking error, rad")
+    values = ", ".join(f"{n.removeprefix('plant.')} {v:.4g}" for n, v in worst.values.items())
+    ae.set_title(textwrap.fill(f"worst plant #{worst.index} ({worst.kind}, RMS "
+                               f"{float(result.plants[worst.index]['rms_error_rad']):.4g} rad): {values}", 100),  # type: ignore[arg-type]
+                 fontsize=8)
+    au.plot(s["t"], s["truth.u_applied"], lw=0.5)
+    au.set_ylabel("u(v), V")
+    au.set_xlabel("t, s")
+    _save(fig, folder / "worst_plant.png")
+
+
+def _save(fig: object, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()  # type: ignore[attr-defined]
+    fig.savefig(path, dpi=110)  # type: ignore[attr-defined]
+    plt.close(fig)  # type: ignore[arg-type]
+
+
+def _fmt_stats(stats: object, fmt: str, unit: str = "") -> str:
+    s: dict[str, float] = stats  # type: ignore[assignment]
+    return ", ".join(f"{k} {format(s[k], fmt)}{unit}" for k in ("median", "p95", "max"))
+
+
+def print_summary(summary: dict[str, object]) -> None:
+    """The summary as a short table on screen."""
+    rows = [
+        ("campaign", f"{summary['scenario']}, law {summary['law']}: {summary['plants']} plants, +-{100 * float(summary['spread']):g} % "  # type: ignore[arg-type]
+                     f"of {' '.join(str(n).removeprefix('plant.') for n in summary['vary'])} (seed {summary['seed']})"),  # type: ignore[attr-defined]
+        ("RMS error [rad]", _fmt_stats(summary["rms_error_rad"], ".4g")),
+        ("max error [rad]", _fmt_stats(summary["max_error_rad"], ".4g")),
+        ("voltage steps", _fmt_stats(summary["voltage_step_rms_v"], ".3g", " V") + " RMS per period"),
+        ("voltage > 50 Hz", _fmt_stats(summary["voltage_hf_rms_v"], ".3g", " V") + " RMS"),
+        ("saturated", f"{100 * float(summary['saturated_fraction_in_window']):.2f} % of the window (median plant #{summary['median_plant']})"),  # type: ignore[arg-type]
+        ("diverged", f"{summary['diverged']} of {summary['plants']} (worst plant #{summary['worst_plant']})"),
+        ("wall time", f"{float(summary['wall_time_s']):.1f} s on {summary['workers']} workers"),  # type: ignore[arg-type]
+    ]
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"  {key:<{width}}  {value}")
+
+
+def add_cluster_args(p: argparse.ArgumentParser) -> None:
+    """``--workers`` and ``--scheduler``, for every command that runs campaigns."""
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="processes of the embedded Dask LocalCluster (default: one per CPU)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:8786", default=None,
+                   help="run on an existing Dask cluster (`dask scheduler`, `dask worker tcp://HOST:8786`) instead")
+
+
+def add_draw_args(p: argparse.ArgumentParser, plants: int, seed: int, corners: int) -> None:
+    """The options that fix a campaign's plant set (defaults differ between ``campaign`` and ``tune``)."""
+    p.add_argument("--plants", type=int, default=plants, help=f"random plants (default {plants})")
+    p.add_argument("--spread", type=float, default=0.3, help="each value uniform within +-SPREAD of the scenario's (default 0.3)")
+    p.add_argument("--seed", type=int, default=seed, help=f"numpy.random.default_rng seed of the draws (default {seed})")
+    p.add_argument("--vary", action="append", default=[], metavar="NAME",
+                   help=f"vary this plant.* parameter too (repeatable; always varied: {' '.join(DEFAULT_VARIED)})")
+    p.add_argument("--corners", type=int, default=corners,
+                   help=f"add this many distinct corners of the +-SPREAD box (default {corners})")
+
+
+def add_parser(sub: argparse._SubParsersAction, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:  # type: ignore[type-arg]
+    """The ``campaign`` command, with ``scenario_args`` (the scenario, --set, --set-file, --no-progress)."""
+    p = sub.add_parser("campaign", help="Monte-Carlo robustness: the closed loop over many drawn arms, on Dask",
+                       description="Draws arms around the scenario's (each varied plant.* value uniform within "
+                                   "+-SPREAD; the drive's nominal model stays), runs each closed loop as a Dask task "
+                                   "and writes campaign.json, campaign.csv and figures (docs/campaigns.md).")
+    scenario_args(p)
+    add_draw_args(p, plants=50, seed=1, corners=0)
+    p.add_argument("--with-nominal", action="store_true", help="add the scenario's own arm")
+    p.add_argument("--law", default=None, help="backstepping or pid (default: the scenario's control.law)")
+    add_cluster_args(p)
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/campaign-SCENARIO); replaced as a whole")
+    p.set_defaults(func=command)
+
+
+def spec_from_args(args: argparse.Namespace, **changes: object) -> CampaignSpec:
+    """The spec of the common campaign options of ``args`` (``changes`` replace fields)."""
+    fields = dict(scenario=args.scenario, overrides=tuple(flat_overrides(args.overlays, args.overrides)),
+                  plants=args.plants, spread=args.spread, seed=args.seed, vary=tuple(args.vary), law=args.law,
+                  corners=args.corners)
+    return CampaignSpec(**{**fields, **changes})  # type: ignore[arg-type]
+
+
+def command(args: argparse.Namespace) -> int:
+    spec = spec_from_args(args, with_nominal=args.with_nominal)
+    out = Path(args.out) if args.out else Path("out") / f"campaign-{Path(args.scenario).stem}"
+    result = run_campaign(spec, workers=args.workers, scheduler=args.scheduler,
+                          progress=False if args.no_progress else None)
+    write(out, result)
+    print_summary(result.summary)
+    print(f"  wrote {out}/campaign.json, campaign.csv, rms_vs_params.png, rms_hist.png, worst_plant.png")
+    return 0

@@ -1,0 +1,319 @@
+"""``flexjoint tune``: the gains of a law tuned by Optuna for robustness over a fixed set of arms.
+
+Every trial proposes gains from ``SEARCH_SPACE`` (one table per law, below) and scores them with
+a campaign (``campaign.run_campaign``) over the same plant set every time: ``--plants`` random
+arms, ``--corners`` corners of the +-``--spread`` box and the nominal arm, drawn with ``--seed``
+(default 1000: not the evaluation campaign's seed 1, so the tuned gains are judged on arms they
+were not tuned on). The cost is::
+
+    p95 RMS error (capped at campaign.DIVERGED_RMS_RAD)
+      + w_step x p95 voltage step RMS (capped at twice the supply)
+      + DIVERGED_PENALTY x diverged plants
+      + SATURATION_WEIGHT x the median plant's saturated fraction in the window
+
+The study lives in an Optuna RDB storage (default sqlite in the output folder) and is resumable:
+a rerun with the same storage and study name adds trials. The first trial of a new study is the
+scenario's own gains (``study.enqueue_trial``), so the tuner never returns gains worse than those
+that ship, on its plant set. Writes ``best.toml`` (an overlay for ``--set-file``), ``trials.csv``
+and ``history.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from . import campaign
+from . import scenario as scenario_mod
+
+if TYPE_CHECKING:
+    import optuna
+
+
+@dataclass(frozen=True)
+class Gain:
+    """One searched setting: its name, range and whether it is searched in log space."""
+
+    name: str
+    low: float
+    high: float
+    log: bool = True
+
+
+SEARCH_SPACE: dict[str, tuple[Gain, ...]] = {
+    # lab.toml's [pid] gains (tools/tune_pid.py lab --evals 150), /10 .. x10
+    "pid": (
+        Gain("pid.kp_link", 0.01079, 1.079),
+        Gain("pid.ki_link", 0.8024, 80.24),
+        Gain("pid.kd_link", 0.002395, 0.2395),
+        Gain("pid.kp_motor", 2.802, 280.2),
+        Gain("pid.kd_motor", 0.02615, 2.615),
+        Gain("pid.kp_current", 0.04534, 4.534),
+        Gain("pid.ki_current", 70.1, 7010.0),
+    ),
+    # the robust variant with the observer (docs/controller.md): gains, observer weights, adaptation,
+    # around the region a first search over seven arms found (the closing note of issue 12)
+    "backstepping": (
+        Gain("controller.c1", 4.0, 25.0),
+        Gain("controller.c2", 8.0, 50.0),
+        Gain("controller.c3", 10.0, 80.0),
+        Gain("controller.c4", 150.0, 1500.0),
+        Gain("controller.c5", 250.0, 1200.0),
+        Gain("controller.omega", 150.0, 450.0),
+        Gain("controller.zeta", 0.85, 1.0, log=False),
+        Gain("controller.ff5", 0.0, 0.7, log=False),
+        Gain("controller.lambda_rate", 0.8, 6.0),
+        Gain("controller.eta2", 0.03, 2.0),
+        Gain("controller.eta4", 1.0e-8, 1.0e-6),
+        Gain("controller.eta5", 1.0e-16, 1.0e-14),
+        Gain("controller.theta_max", 0.5, 1.5),
+        Gain("estimator.obs_q_d1", 0.5, 40.0),
+        Gain("estimator.obs_q_d2", 1.0, 500.0),
+        Gain("estimator.obs_q_w2", 0.05, 2.0),
+        Gain("estimator.obs_delay_s", 0.0, 3.0e-4, log=False),
+    ),
+}
+SAMPLERS = ("tpe", "cmaes")
+DIVERGED_PENALTY = 1.0
+"""Cost per diverged plant (a good law's whole cost is a few hundredths)."""
+SATURATION_WEIGHT = 1.0
+"""Cost per unit of the median plant's saturated fraction in the window."""
+INVALID_COST = 100.0
+"""Cost of gains the drive rejects (above any cost a run can reach)."""
+EVALUATION_SEED = 1
+
+
+class TuneError(campaign.CampaignError):
+    """A study that cannot run, with a one-line reason."""
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """A tuning study: the plant set (``plants``, a campaign spec with corners and the nominal arm),
+    the law, the cost's voltage-step weight, the trials of this call, the sampler, the storage."""
+
+    plants: campaign.CampaignSpec
+    law: str
+    trials: int = 40
+    w_step: float = 0.02
+    sampler: str = "tpe"
+    storage: str = ""
+    study_name: str = ""
+
+    def check(self) -> None:
+        if self.law not in SEARCH_SPACE:
+            raise TuneError(f"--law {self.law}: must be one of {', '.join(SEARCH_SPACE)}")
+        if self.trials < 1:
+            raise TuneError(f"--trials {self.trials}: must be at least 1")
+        if self.sampler not in SAMPLERS:
+            raise TuneError(f"--sampler {self.sampler}: must be one of {', '.join(SAMPLERS)}")
+        if not self.w_step >= 0.0:
+            raise TuneError(f"--w-step {self.w_step:g}: must be a number >= 0")
+
+    def attrs(self) -> dict[str, object]:
+        """The study's user_attrs: what its costs mean (a resumed study must have the same)."""
+        p = self.plants
+        return {"scenario": Path(p.scenario).stem, "law": self.law, "plant_seed": p.seed, "spread": p.spread,
+                "plants": p.plants, "corners": p.corners, "with_nominal": p.with_nominal, "vary": list(p.varied),
+                "overrides": list(p.overrides), "w_step": self.w_step, "diverged_penalty": DIVERGED_PENALTY,
+                "saturation_weight": SATURATION_WEIGHT,
+                "evaluation_seed": EVALUATION_SEED,
+                "note": f"tuned on plant seed {p.seed}; evaluate with a campaign on seed {EVALUATION_SEED} "
+                        f"(flexjoint campaign {Path(p.scenario).stem} --law {self.law} --set-file best.toml --plants 200 "
+                        f"--seed {EVALUATION_SEED})"}
+
+
+def cost(summary: dict[str, object], w_step: float, supply_v: float) -> float:
+    """The cost of one campaign (module docstring); finite even when plants diverge."""
+    rms = min(summary["rms_error_rad"]["p95"], campaign.DIVERGED_RMS_RAD)  # type: ignore[index]
+    step = min(summary["voltage_step_rms_v"]["p95"], 2.0 * supply_v)  # type: ignore[index]
+    return float(rms + w_step * step + DIVERGED_PENALTY * summary["diverged"]  # type: ignore[operator]
+                 + SATURATION_WEIGHT * summary["saturated_fraction_in_window"])
+
+
+def _open_storage(url: str) -> optuna.storages.RDBStorage:
+    import optuna
+    import sqlalchemy.exc
+
+    try:
+        return optuna.storages.RDBStorage(url)
+    except (sqlalchemy.exc.SQLAlchemyError, ValueError, ImportError, OSError) as err:
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise TuneError(f"--storage {url}: cannot open it ({reason})") from None
+
+
+def _study(spec: TuneSpec, base: scenario_mod.Scenario) -> optuna.Study:
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = (optuna.samplers.CmaEsSampler(warn_independent_sampling=False) if spec.sampler == "cmaes"
+               else optuna.samplers.TPESampler())
+    study = optuna.create_study(storage=_open_storage(spec.storage), study_name=spec.study_name, sampler=sampler,
+                                direction="minimize", load_if_exists=True)
+    attrs = spec.attrs()
+    if study.user_attrs:
+        changed = [k for k, v in attrs.items() if study.user_attrs.get(k) != v]
+        if changed:
+            raise TuneError(f"study {spec.study_name!r} was run with another {changed[0]} "
+                            f"({study.user_attrs.get(changed[0])!r}, now {attrs[changed[0]]!r}); give another --study-name")
+    else:
+        for key, value in attrs.items():
+            study.set_user_attr(key, value)
+    if not study.trials:
+        study.enqueue_trial({g.name: float(base[g.name]) for g in SEARCH_SPACE[spec.law]})  # type: ignore[arg-type]
+    return study
+
+
+def _objective(spec: TuneSpec, supply_v: float, client: object) -> Callable[[optuna.Trial], float]:
+    def objective(trial: optuna.Trial) -> float:
+        gains = {g.name: trial.suggest_float(g.name, g.low, g.high, log=g.log) for g in SEARCH_SPACE[spec.law]}
+        plants = dataclasses.replace(spec.plants, overrides=(*spec.plants.overrides, *(f"{k}={v!r}" for k, v in gains.items())))
+        try:
+            result = campaign.run_campaign(plants, client=client, progress=False)  # type: ignore[arg-type]
+        except scenario_mod.ScenarioError as err:
+            trial.set_user_attr("invalid", str(err))
+            return INVALID_COST
+        s = result.summary
+        for key in ("rms_error_rad", "voltage_step_rms_v"):
+            trial.set_user_attr(f"{key}_p95", s[key]["p95"])  # type: ignore[index]
+        trial.set_user_attr("rms_error_rad_median", s["rms_error_rad"]["median"])  # type: ignore[index]
+        trial.set_user_attr("diverged", s["diverged"])
+        trial.set_user_attr("saturated_fraction_in_window", s["saturated_fraction_in_window"])
+        return cost(s, spec.w_step, supply_v)
+
+    return objective
+
+
+def run(spec: TuneSpec, out_dir: Path, workers: int | None = None, scheduler: str | None = None,
+        progress: bool | None = None) -> optuna.Study:
+    """Runs ``spec.trials`` more trials of the study and writes ``out_dir``; everything is checked
+    (the law, the plant set, the storage) before the cluster starts."""
+    from tqdm import tqdm
+
+    spec.check()
+    base, _ = campaign.prepare(spec.plants)
+    if spec.storage == default_storage(out_dir):
+        out_dir.mkdir(parents=True, exist_ok=True)
+    study = _study(spec, base)
+    supply_v = float(base["actuator.supply_v"])  # type: ignore[arg-type]
+    with campaign.open_client(workers, scheduler) as client, \
+            tqdm(total=spec.trials, desc=f"tune {spec.study_name}", unit="trial",
+                 disable=None if progress is None else not progress) as bar:
+        def tick(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+            bar.update(1)
+            bar.set_postfix(best=f"{study.best_value:.4g}")
+
+        study.optimize(_objective(spec, supply_v, client), n_trials=spec.trials, callbacks=[tick])
+    write(out_dir, spec, study)
+    return study
+
+
+def default_storage(out_dir: Path) -> str:
+    return f"sqlite:///{out_dir / 'study.db'}"
+
+
+def _shown_url(url: str) -> str:
+    import sqlalchemy.engine
+
+    return sqlalchemy.engine.make_url(url).render_as_string(hide_password=True)
+
+
+def best_toml(spec: TuneSpec, study: optuna.Study) -> str:
+    """The best trial's gains as a ``--set-file`` overlay, with a header saying where they come from."""
+    from .outputs import toml_tables
+
+    best = study.best_trial
+    a = best.user_attrs
+    p = spec.plants
+    head = [
+        f"# flexjoint tune: trial {best.number}, the best of {len(study.trials)} of study {spec.study_name!r} "
+        f"({_shown_url(spec.storage)}), law {spec.law}",
+        f"# cost {best.value:.6g} = p95 RMS {a.get('rms_error_rad_p95', math.nan):.5g} rad + {spec.w_step:g}/V x p95 "
+        f"voltage step {a.get('voltage_step_rms_v_p95', math.nan):.4g} V + {DIVERGED_PENALTY:g} x {a.get('diverged', '?')} "
+        f"diverged + {SATURATION_WEIGHT:g} x median saturation {a.get('saturated_fraction_in_window', math.nan):.4g}",
+        f"# tuner's plant set: {p.plants} random + {p.corners} corners + the nominal arm, spread {p.spread:g}, "
+        f"seed {p.seed}, every plant with: {' '.join(p.overrides) or '(no --set)'}",
+        f"# evaluate on other arms: flexjoint campaign {Path(p.scenario).stem} --law {spec.law} --set-file best.toml "
+        f"--plants 200 --spread {p.spread:g} --seed {EVALUATION_SEED}",
+    ]
+    return "\n".join(head) + "\n\n" + toml_tables(dict(best.params))
+
+
+def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
+    """``best.toml``, ``trials.csv`` and ``history.png`` into ``out_dir`` (beside a default study.db)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "best.toml").write_text(best_toml(spec, study))
+    trials = study.trials
+    attr_keys = sorted({k for t in trials for k in t.user_attrs})
+    with open(out_dir / "trials.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["number", "state", "cost", *(g.name for g in SEARCH_SPACE[spec.law]), *attr_keys])
+        for t in trials:
+            writer.writerow([t.number, t.state.name, t.value, *(t.params.get(g.name) for g in SEARCH_SPACE[spec.law]),
+                             *(t.user_attrs.get(k) for k in attr_keys)])
+    done = [t for t in trials if t.value is not None]
+    values = [float(t.value) for t in done]  # type: ignore[arg-type]
+    best = [min(values[: i + 1]) for i in range(len(values))]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot([t.number for t in done], values, ".", label="trial")
+    ax.step([t.number for t in done], best, where="post", color="C3", label="best so far")
+    ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("cost")
+    ax.set_title(f"{spec.study_name}: {len(done)} trials, best {min(values):.4g}", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / "history.png", dpi=110)
+    plt.close(fig)
+
+
+def add_parser(sub: argparse._SubParsersAction, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:  # type: ignore[type-arg]
+    """The ``tune`` command, with ``scenario_args`` (the scenario, --set, --set-file, --no-progress)."""
+    p = sub.add_parser("tune", help="Optuna study of a law's gains over a fixed set of drawn arms, on Dask",
+                       description="Tunes the gains of SEARCH_SPACE (emulator/flexjoint/tune.py) for the p95 RMS "
+                                   "error over a fixed plant set (random arms, corners, the nominal arm) plus "
+                                   "penalties, and writes best.toml (for --set-file), trials.csv and history.png "
+                                   "(docs/campaigns.md).")
+    scenario_args(p)
+    p.add_argument("--law", default=None, help="backstepping or pid (default: the scenario's control.law)")
+    campaign.add_draw_args(p, plants=12, seed=1000, corners=8)
+    p.add_argument("--trials", type=int, default=40, help="trials to add to the study (default 40)")
+    p.add_argument("--sampler", default="tpe", help="tpe (default) or cmaes")
+    p.add_argument("--w-step", type=float, default=0.02, help="cost per V of p95 voltage step RMS (default 0.02)")
+    p.add_argument("--storage", default=None, metavar="URL",
+                   help="Optuna RDB storage (default sqlite:///OUT/study.db); a rerun adds trials to the study")
+    p.add_argument("--study-name", default=None, help="default SCENARIO-LAW")
+    campaign.add_cluster_args(p)
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/tune-SCENARIO-LAW)")
+    p.set_defaults(func=command)
+
+
+def command(args: argparse.Namespace) -> int:
+    law = args.law or str(scenario_mod.load(args.scenario, args.overrides, args.overlays)["control.law"])
+    stem = Path(args.scenario).stem
+    out = Path(args.out) if args.out else Path("out") / f"tune-{stem}-{law}"
+    plants = campaign.spec_from_args(args, law=law, with_nominal=True)
+    spec = TuneSpec(plants=plants, law=law, trials=args.trials, w_step=args.w_step, sampler=args.sampler,
+                    storage=args.storage or default_storage(out), study_name=args.study_name or f"{stem}-{law}")
+    study = run(spec, out, workers=args.workers, scheduler=args.scheduler, progress=False if args.no_progress else None)
+    best = study.best_trial
+    rows = [("study", f"{spec.study_name}: {len(study.trials)} trials in {_shown_url(spec.storage)}"),
+            ("best", f"trial {best.number}, cost {best.value:.5g} (p95 RMS {best.user_attrs.get('rms_error_rad_p95', math.nan):.5g} "
+                     f"rad, {best.user_attrs.get('diverged', '?')} diverged)"),
+            *((name, f"{value:.5g}") for name, value in best.params.items())]
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"  {key:<{width}}  {value}")
+    print(f"  wrote {out}/best.toml (use with --set-file), trials.csv, history.png")
+    return 0
