@@ -22,6 +22,7 @@ import csv
 import dataclasses
 import math
 import os
+import warnings
 import textwrap
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -172,8 +173,13 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         return
     if workers is not None and workers < 1:
         raise CampaignError(f"--workers {workers}: must be at least 1")
-    with LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+    with warnings.catch_warnings():
+        # Without a dashboard the scheduler still serves /health on port 8787 and warns when another
+        # cluster (a second campaign) holds it, before it takes a free port: nothing to act on.
+        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+    with cluster, Client(cluster) as client:
         yield client
 
 

@@ -1,16 +1,22 @@
-"""``flexjoint compare``: the paper's law against its baselines on one scenario (cf. Figs. 11-12).
+"""``flexjoint compare``: the scenario's law against its ablations and baselines (cf. Figs. 11-12).
 
 Variants (each is the scenario plus ``--set`` overrides, so every row can be rerun alone):
 
-* ``adaptive fuzzy backstepping``: the scenario as it is (the paper's law);
+* ``robust law (tuned)``: the scenario as it is (on ``lab``: the robust variant with the observer);
+* ``adaptation frozen (theta = 0)``: ``controller.fls=false``, the same gains and feedforward;
 * ``without saturation compensation``: ``controller.lambda_comp=false`` (lambda stays 0);
-* ``FLS off (ablation)``: ``controller.fls=false`` (theta stays 0);
-* ``cascaded PID``: ``control.law=pid`` with the scenario's [pid] gains (``tools/tune_pid.py``).
+* ``the paper's exact law (gains P1)``: the built-in overlay ``paper-p1`` as ``--set`` items;
+* ``cascaded PID (tuned)``: ``control.law=pid`` with the scenario's [pid] gains (``flexjoint tune --law pid``);
+
+and the rows a scenario adds with ``[[compare.variants]]`` tables (``label``, ``set``). With
+``campaign_plants`` > 0 every variant is also run as a campaign over that many drawn arms
+(``campaign.run_campaign``, one Dask client for all), for the median, p95 and max RMS error.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import math
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -18,38 +24,97 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from . import outputs, scenario, sim  # noqa: E402
+from . import campaign, outputs, scenario, sim  # noqa: E402
+from .scenario import Variant  # noqa: E402
 
-VARIANTS: dict[str, list[str]] = {
-    "adaptive fuzzy backstepping": [],
-    "without saturation compensation": ["controller.lambda_comp=false"],
-    "FLS off (ablation)": ["controller.fls=false"],
-    "cascaded PID": ['control.law="pid"'],
-}
+def overlay_overrides(name: str) -> tuple[str, ...]:
+    """A built-in overlay (``scenarios/overlays``) as ``--set`` items, so that a row stays one list."""
+    return tuple(f"{k}={outputs.toml_value(v)}" for k, v in scenario.read_overlay(name).items())
+
+
+VARIANTS: list[Variant] = [
+    ("robust law (tuned)", ()),
+    ("adaptation frozen (theta = 0)", ("controller.fls=false",)),
+    ("without saturation compensation", ("controller.lambda_comp=false",)),
+    ("the paper's exact law (gains P1)", overlay_overrides("paper-p1")),
+    ("cascaded PID (tuned)", ('control.law="pid"',)),
+]
 
 COLUMNS = (("rms_error_rad", "RMS error [rad]", "{:.5f}"), ("max_error_rad", "max error [rad]", "{:.5f}"),
            ("saturated_fraction", "saturated", "{:.2%}"), ("max_abs_voltage_in_window_v", "peak u in window [V]", "{:.2f}"),
            ("bounded", "bounded", "{}"))
+SPREAD_COLUMNS = ("median", "p95", "max")
+"""The campaign columns: these statistics of the RMS error over the drawn arms."""
+
+Paths = Iterable[Path | str]
 
 
-def run(name: str, overrides: Iterable[str] = (), progress: bool | None = None) -> dict[str, sim.SimResult]:
-    """All variants of one scenario; every scenario is validated before the first run starts."""
-    scenarios = {label: scenario.load(name, [*overrides, *extra]) for label, extra in VARIANTS.items()}
+def variants(name: str, overrides: Iterable[str] = (), overlays: Paths = ()) -> list[Variant]:
+    """``VARIANTS`` and then the rows the scenario (or an overlay) adds."""
+    return [*VARIANTS, *scenario.load(name, overrides, overlays).variants]
+
+
+def run(name: str, overrides: Iterable[str] = (), progress: bool | None = None, overlays: Paths = (),
+        rows: Sequence[Variant] | None = None) -> dict[str, sim.SimResult]:
+    """All variants (``rows``, default ``variants(...)``) of one scenario; every scenario is validated
+    before the first run starts."""
+    overrides, overlays = list(overrides), list(overlays)
+    rows = variants(name, overrides, overlays) if rows is None else rows
+    scenarios = {label: scenario.load(name, [*overrides, *extra], overlays) for label, extra in rows}
     return {label: sim.run(s, progress=progress) for label, s in scenarios.items()}
 
 
-def table(results: dict[str, sim.SimResult]) -> str:
-    """A Markdown table of the variants."""
-    head = "| variant | " + " | ".join(title for _, title, _ in COLUMNS) + " | overrides |"
-    rule = "|" + "---|" * (len(COLUMNS) + 2)
-    rows = []
+def campaign_specs(name: str, rows: Sequence[Variant], overrides: Iterable[str] = (), overlays: Paths = (),
+                   plants: int = 0, seed: int = 1, spread: float = 0.3) -> dict[str, campaign.CampaignSpec]:
+    """One campaign per variant on the same draws, each checked (``campaign.prepare``); empty for 0 plants."""
+    if plants == 0:
+        return {}
+    base = campaign.flat_overrides(overlays, overrides)
+    specs = {label: campaign.CampaignSpec(name, (*base, *extra), plants=plants, spread=spread, seed=seed)
+             for label, extra in rows}
+    for spec in specs.values():
+        campaign.prepare(spec)
+    return specs
+
+
+def run_campaigns(specs: dict[str, campaign.CampaignSpec], workers: int | None = None, scheduler: str | None = None,
+                  progress: bool | None = None) -> dict[str, dict[str, object]]:
+    """The campaigns' summaries, all on one Dask client."""
+    if not specs:
+        return {}
+    with campaign.open_client(workers, scheduler) as client:
+        return {label: campaign.run_campaign(spec, client=client, progress=progress).summary
+                for label, spec in specs.items()}
+
+
+def _cell(value: object, fmt: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n/a"
+    return fmt.format(value)
+
+
+def table(results: dict[str, sim.SimResult], rows: Sequence[Variant] = VARIANTS,
+          spreads: dict[str, dict[str, object]] | None = None) -> str:
+    """A Markdown table of the variants (with the campaign columns when ``spreads`` has them)."""
+    spreads = spreads or {}
+    plants = next(iter(spreads.values()))["plants"] if spreads else 0
+    extra = [f"{key} RMS over {plants} plants [rad]" for key in SPREAD_COLUMNS] if spreads else []
+    head = "| variant | " + " | ".join([*(title for _, title, _ in COLUMNS), *extra]) + " | overrides |"
+    rule = "|" + "---|" * (len(COLUMNS) + len(extra) + 2)
+    sets = dict(rows)
+    lines = []
     for label, r in results.items():
-        cells = [fmt.format(r.summary[key]) if r.summary[key] is not None else "n/a" for key, _, fmt in COLUMNS]
-        rows.append(f"| {label} | " + " | ".join(cells) + f" | `{' '.join(VARIANTS[label]) or '(none)'}` |")
-    return "\n".join([head, rule, *rows])
+        cells = [_cell(r.summary[key], fmt) for key, _, fmt in COLUMNS]
+        if spreads:
+            cells += [_cell(spreads[label]["rms_error_rad"][key], "{:.5f}") for key in SPREAD_COLUMNS]  # type: ignore[index]
+        lines.append(f"| {label} | " + " | ".join(cells) + f" | `{' '.join(sets.get(label, ())) or '(none)'}` |")
+    return "\n".join([head, rule, *lines])
 
 
-def write(out_dir: Path, name: str, results: dict[str, sim.SimResult]) -> None:
+def write(out_dir: Path, name: str, results: dict[str, sim.SimResult], rows: Sequence[Variant] = VARIANTS,
+          spreads: dict[str, dict[str, object]] | None = None) -> None:
+    """``compare.md``, ``compare.json`` (each variant's summary, its overrides and, with campaigns, the
+    campaign's summary under ``campaign``) and ``compare.png``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     fig, (ae, au) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
     for label, r in results.items():
@@ -69,6 +134,9 @@ def write(out_dir: Path, name: str, results: dict[str, sim.SimResult]) -> None:
     fig.tight_layout()
     fig.savefig(out_dir / "compare.png", dpi=110)
     plt.close(fig)
-    md = table(results)
+    md = table(results, rows, spreads)
     (out_dir / "compare.md").write_text(f"# {name}\n\n{md}\n")
-    outputs.write_json(out_dir / "compare.json", {label: r.summary for label, r in results.items()})
+    sets = dict(rows)
+    outputs.write_json(out_dir / "compare.json", {
+        label: {**r.summary, "overrides": list(sets.get(label, ())),
+                **({"campaign": spreads[label]} if spreads else {})} for label, r in results.items()})

@@ -34,6 +34,7 @@ from .plant import PRESETS, PlantParams
 from .sensors import SensorParams
 
 NOMINAL_FIELDS = ("K", "J1", "N", "Kt", "J2", "L", "R", "Kb", "F1", "F2", "m", "d", "g")
+OVERLAYS_KEY = "scenario.overlays"
 RUN_KEYS = {"scenario.description": str, "scenario.duration_s": float,
             "scenario.window_start_s": float, "scenario.window_end_s": float}
 EMULATOR_KEYS = {"plant.preset": str, "plant.x0": list, "plant.substep_s": float, "actuator.supply_v": float,
@@ -174,9 +175,10 @@ def known_keys() -> set[str]:
 
 
 def load(name_or_path: str, overrides: Iterable[str] = (), overlays: Iterable[Path | str] = ()) -> Scenario:
-    """Loads a built-in scenario by name (``lab``, ``paper``) or a TOML file, applies the ``--set-file``
-    ``overlays`` in order, then the ``--set`` overrides, and validates everything, so that nothing is
-    written for a scenario that cannot run."""
+    """Loads a built-in scenario by name (``lab``, ``paper``) or a TOML file, applies the scenario's own
+    ``scenario.overlays`` (built-in names or paths), then the ``--set-file`` ``overlays`` in order, then
+    the ``--set`` overrides, and validates everything, so that nothing is written for a scenario that
+    cannot run. The resolved scenario (``scenario.toml`` of a run) holds the values, not the overlays."""
     path = Path(name_or_path)
     if path.suffix == ".toml" and path.exists():
         text, name = path.read_text(), path.stem
@@ -187,7 +189,10 @@ def load(name_or_path: str, overrides: Iterable[str] = (), overlays: Iterable[Pa
         raise ScenarioError(f"no scenario {name_or_path!r}: built-in ones are {', '.join(builtin_names())}, "
                             "or give a path to a .toml file")
     values = _parse(text, name_or_path)
-    for overlay in overlays:
+    own = values.pop(OVERLAYS_KEY, [])  # the scenario's own overlays (e.g. lab's tuned gains), first
+    if not isinstance(own, list) or not all(isinstance(o, str) for o in own):
+        raise ScenarioError(f"{name_or_path}: {OVERLAYS_KEY} = {own!r}: must be a list of overlay names or paths")
+    for overlay in [*own, *overlays]:
         values.update(read_overlay(overlay))
     for item in overrides:
         key, value = parse_override(item)

@@ -24,6 +24,7 @@ import argparse
 import csv
 import dataclasses
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -64,19 +65,23 @@ SEARCH_SPACE: dict[str, tuple[Gain, ...]] = {
         Gain("controller.c2", 8.0, 50.0),
         Gain("controller.c3", 10.0, 80.0),
         Gain("controller.c4", 150.0, 1500.0),
-        Gain("controller.c5", 250.0, 1200.0),
+        Gain("controller.c5", 250.0, 1800.0),
         Gain("controller.omega", 150.0, 450.0),
         Gain("controller.zeta", 0.85, 1.0, log=False),
-        Gain("controller.ff5", 0.0, 0.7, log=False),
+        Gain("controller.ff5", 0.0, 0.4, log=False),
         Gain("controller.lambda_rate", 0.8, 6.0),
         Gain("controller.eta2", 0.03, 2.0),
         Gain("controller.eta4", 1.0e-8, 1.0e-6),
         Gain("controller.eta5", 1.0e-16, 1.0e-14),
-        Gain("controller.theta_max", 0.5, 1.5),
+        Gain("controller.sigma2", 0.01, 1.0),
+        Gain("controller.sigma4", 0.01, 1.0),
+        Gain("controller.sigma5", 0.01, 1.0),
+        Gain("controller.theta_max", 0.15, 0.8),
         Gain("estimator.obs_q_d1", 0.5, 40.0),
         Gain("estimator.obs_q_d2", 1.0, 500.0),
         Gain("estimator.obs_q_w2", 0.05, 2.0),
-        Gain("estimator.obs_delay_s", 0.0, 3.0e-4, log=False),
+        Gain("estimator.obs_delay_s", 0.0, 5.0e-4, log=False),
+        Gain("estimator.obs_r_link", 0.29, 5.0),
     ),
 }
 SAMPLERS = ("tpe", "cmaes")
@@ -152,8 +157,13 @@ def _study(spec: TuneSpec, base: scenario_mod.Scenario) -> optuna.Study:
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = (optuna.samplers.CmaEsSampler(warn_independent_sampling=False) if spec.sampler == "cmaes"
-               else optuna.samplers.TPESampler())
+    start = {g.name: float(base[g.name]) for g in SEARCH_SPACE[spec.law]}  # type: ignore[arg-type]
+    # CMA-ES starts at the scenario's gains with a step of a tenth of each (normalised) range: a local
+    # refinement of what ships; TPE searches the whole box, its first trial being those gains.
+    with warnings.catch_warnings():  # Optuna 4.9 deprecates x0 and sigma0 (removal planned for 6.0)
+        warnings.simplefilter("ignore", FutureWarning)
+        sampler = (optuna.samplers.CmaEsSampler(x0=start, sigma0=0.1, warn_independent_sampling=False)
+                   if spec.sampler == "cmaes" else optuna.samplers.TPESampler())
     study = optuna.create_study(storage=_open_storage(spec.storage), study_name=spec.study_name, sampler=sampler,
                                 direction="minimize", load_if_exists=True)
     attrs = spec.attrs()
@@ -166,7 +176,7 @@ def _study(spec: TuneSpec, base: scenario_mod.Scenario) -> optuna.Study:
         for key, value in attrs.items():
             study.set_user_attr(key, value)
     if not study.trials:
-        study.enqueue_trial({g.name: float(base[g.name]) for g in SEARCH_SPACE[spec.law]})  # type: ignore[arg-type]
+        study.enqueue_trial(start)
     return study
 
 

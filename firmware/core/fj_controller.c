@@ -42,6 +42,27 @@ typedef struct {
     float value;
 } named_value_t;
 
+/* The robust variant's own parameters (checked whatever the variant, so a switch is always valid). */
+static fj_status_t check_robust(const fj_controller_params_t *p, const char **bad)
+{
+    if (p->variant > (uint32_t)FJ_VARIANT_ROBUST) {
+        *bad = "variant";
+        return FJ_ERR_RANGE;
+    }
+    const named_value_t positives[] = {{"theta_max", p->theta_max}, {"lambda_rate", p->lambda_rate}};
+    for (size_t i = 0U; i < sizeof positives / sizeof positives[0]; i++) {
+        if (!positive(positives[i].value)) {
+            *bad = positives[i].name;
+            return isfinite(positives[i].value) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+        }
+    }
+    if (!isfinite(p->ff5) || (p->ff5 < 0.0F) || (p->ff5 > 1.0F)) {
+        *bad = "ff5";
+        return isfinite(p->ff5) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+    }
+    return FJ_OK;
+}
+
 fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const fj_chain_gains_t *g,
                                 const char **field)
 {
@@ -70,21 +91,9 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
         *bad = "zeta";
         return FJ_ERR_RANGE;
     }
-    if (p->variant > (uint32_t)FJ_VARIANT_ROBUST) {
-        *bad = "variant";
-        return FJ_ERR_RANGE;
-    }
-    if (!positive(p->theta_max)) {
-        *bad = "theta_max";
-        return isfinite(p->theta_max) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
-    }
-    if (!positive(p->lambda_rate)) {
-        *bad = "lambda_rate";
-        return isfinite(p->lambda_rate) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
-    }
-    if (!isfinite(p->ff5) || (p->ff5 < 0.0F) || (p->ff5 > 1.0F)) {
-        *bad = "ff5";
-        return isfinite(p->ff5) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+    fj_status_t st = check_robust(p, bad);
+    if (st != FJ_OK) {
+        return st;
     }
     if (p->discretisation > (uint32_t)FJ_DISC_TUSTIN) {
         *bad = "discretisation";
@@ -104,7 +113,7 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
         }
     }
     fj_filter2_coef_t scratch; /* the filters' own design checks (Euler: omega Ts < 2 zeta) */
-    fj_status_t st = fj_filter2_design(&scratch, p->omega, p->zeta, Ts, (fj_disc_t)p->discretisation);
+    st = fj_filter2_design(&scratch, p->omega, p->zeta, Ts, (fj_disc_t)p->discretisation);
     if (st != FJ_OK) {
         *bad = "omega";
         return st;
@@ -205,6 +214,58 @@ static bool all_finite(const float *a, size_t n)
     return true;
 }
 
+/* The robust variant's nominal terms (docs/controller.md): what steps 2, 4 and 5 cancel, and the
+ * derivatives with which the first two bypass their command filters. */
+typedef struct {
+    float ff2, ff2_dot; /* f2 = -a1 x1 - f1 x2 - ag cos x1; f2' with x2' = z3 + f2 */
+    float ff4, ff4_dot; /* f4 = b4 (x1 - x3/N) - f2 z4; f4' with z4' = z5 + f4 */
+    float ff5;          /* the fraction ff5 of f5 = -rl z5 - eb z4 */
+} fj_terms_t;
+
+/* Robust: the nominal terms, and with the approximators on their linear regressors, replacing the
+ * paper's FLS (which depends only on the sum of its inputs and cannot represent the spring or gravity):
+ *   phi2 = (a1 (x1 - x3/N), ag cos x1, x2, ag)    spring, gravity, friction, bias
+ *   phi4 = (b4 (x1 - x3/N), z5, z4, b4/10)        spring reaction, Kt/J2, friction, bias
+ *   phi5 = (rl z5, eb z4, w_{k-1}, G)             resistance, back-emf, input gain (1/L), a 1 V bias */
+static void robust_terms(const fj_controller_t *c, const float x[5], const float z[5], float phi2[FJ_FLS_RULES],
+                         float phi4[FJ_FLS_RULES], float phi5[FJ_FLS_RULES], fj_terms_t *t)
+{
+    const fj_controller_model_t *m = &c->m;
+    const float twist = x[0] - x[2] * m->inv_N; /* x1 - x3/N, the spring's deflection */
+    const float cos_x1 = cosf(x[0]);
+    t->ff2 = -m->a1 * x[0] - m->f1 * x[1] - m->ag * cos_x1;
+    t->ff2_dot = -m->a1 * x[1] - m->f1 * (z[2] + t->ff2) + m->ag * sinf(x[0]) * x[1];
+    t->ff4 = m->b4 * twist - m->f2 * z[3];
+    t->ff4_dot = m->b4 * (x[1] - x[3] * m->inv_N) - m->f2 * (z[4] + t->ff4);
+    t->ff5 = c->p.ff5 * (-m->rl * z[4] - m->eb * z[3]);
+    if (c->p.fls) {
+        phi2[0] = m->a1 * twist;
+        phi2[1] = m->ag * cos_x1;
+        phi2[2] = x[1];
+        phi2[3] = m->ag;
+        phi4[0] = m->b4 * twist;
+        phi4[1] = z[4];
+        phi4[2] = z[3];
+        phi4[3] = 0.1F * m->b4;
+        phi5[0] = m->rl * z[4];
+        phi5[1] = m->eb * z[3];
+        phi5[2] = c->w_prev;
+        phi5[3] = c->G;
+    }
+}
+
+/* The paper's five-rule FLS (12): phi2(z1, z2, x3f), phi4(z1..z4, x5f), phi5(z1..z5, uf). */
+static void paper_basis(const fj_controller_signals_t *s, float phi2[FJ_FLS_RULES], float phi4[FJ_FLS_RULES],
+                        float phi5[FJ_FLS_RULES])
+{
+    const float in2[3] = {s->z[0], s->z[1], s->x3f};
+    const float in4[5] = {s->z[0], s->z[1], s->z[2], s->z[3], s->x5f};
+    const float in5[6] = {s->z[0], s->z[1], s->z[2], s->z[3], s->z[4], s->uf};
+    fj_fuzzy_basis(in2, 3U, phi2);
+    fj_fuzzy_basis(in4, 5U, phi4);
+    fj_fuzzy_basis(in5, 6U, phi5);
+}
+
 fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, const float x[5], float *u)
 {
     if (u == NULL) {
@@ -231,18 +292,9 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     float phi2[FJ_FLS_RULES] = {0};
     float phi4[FJ_FLS_RULES] = {0};
     float phi5[FJ_FLS_RULES] = {0};
-    float fls2 = 0.0F;
-    float fls4 = 0.0F;
-    float fls5 = 0.0F;
-    float ff2 = 0.0F; /* nominal-model feedforward of the robust variant */
-    float ff4 = 0.0F;
-    float ff5 = 0.0F;
+    fj_terms_t t = {0.0F, 0.0F, 0.0F, 0.0F, 0.0F};
     float lpf_rate; /* the LPFs' derivative outputs are not used */
     const bool robust = (p->variant == (uint32_t)FJ_VARIANT_ROBUST);
-    const fj_controller_model_t *m = &c->m;
-    const float twist = x[0] - x[2] * m->inv_N; /* x1 - x3/N, the spring's deflection */
-    float cos_x1 = 0.0F;
-    float sin_x1 = 0.0F;
 
     /* Unit-gain coordinates (NOTES.md): z = (x1, x2, g2 x3, g2 x4, g2 g4 x5). */
     s.z[0] = x[0];
@@ -255,96 +307,49 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.theta_norm[0] = fj_fuzzy_norm(c->theta2);
     s.theta_norm[1] = fj_fuzzy_norm(c->theta4);
     s.theta_norm[2] = fj_fuzzy_norm(c->theta5);
+    /* The approximators' inputs are all known now (uf is fed one sample late, docs/controller.md). */
+    fj_filter2_step(&lpf_x3, &c->lpf_coef, s.z[2], false, &s.x3f, &lpf_rate);
+    fj_filter2_step(&lpf_x5, &c->lpf_coef, s.z[4], false, &s.x5f, &lpf_rate);
+    fj_filter2_step(&lpf_u, &c->lpf_coef, c->w_prev, false, &s.uf, &lpf_rate);
+    if (robust) {
+        robust_terms(c, x, s.z, phi2, phi4, phi5, &t);
+    } else if (p->fls) {
+        paper_basis(&s, phi2, phi4, phi5);
+    }
+    const float fls2 = fj_fuzzy_dot(c->theta2, phi2); /* 0 with FLS off: phi = theta = 0 */
+    const float fls4 = fj_fuzzy_dot(c->theta4, phi4);
+    const float fls5 = fj_fuzzy_dot(c->theta5, phi5);
 
     /* Step 1 */
     s.lam[0] = s.z[0] - y_r;                                     /* (16) */
     s.ve[0] = s.lam[0] - s.r[0];                                 /* (17) */
     s.alpha[0] = -p->c1 * s.lam[0] + y_r_dot;                    /* (23) */
     fj_filter2_step(&cf[0], &c->cf_coef, s.alpha[0], true, &s.xc[0], &s.xc_dot[0]); /* (18-19) */
-    /* Step 2 */
+    /* Step 2; robust: -ff2 (the nominal f2) added, and it bypasses command filter 2 with its exact
+     * derivative, the filter seeing only the feedback part: its lag of the spring term was the tracking
+     * error (r1 = 0.0073 of lam1 = 0.0078 rad, docs/controller.md). */
     s.lam[1] = s.z[1] - s.xc[0];
     s.ve[1] = s.lam[1] - s.r[1];
-    fj_filter2_step(&lpf_x3, &c->lpf_coef, s.z[2], false, &s.x3f, &lpf_rate);
-    if (robust) {
-        /* Robust variant (docs/controller.md): the nominal f2 = -a1 x1 - f1 x2 - ag cos x1 is cancelled and
-         * theta2 adapts to what it gets wrong on phi2 = (a1 (x1 - x3/N), ag cos x1, x2, ag). Replaces the
-         * paper's FLS, which depends only on z1 + z2 + x3f and cannot represent the spring or gravity. */
-        cos_x1 = cosf(x[0]);
-        sin_x1 = sinf(x[0]);
-        ff2 = -m->a1 * x[0] - m->f1 * x[1] - m->ag * cos_x1;
-        if (p->fls) {
-            phi2[0] = m->a1 * twist;
-            phi2[1] = m->ag * cos_x1;
-            phi2[2] = x[1];
-            phi2[3] = m->ag;
-            fls2 = fj_fuzzy_dot(c->theta2, phi2);
-        }
-    } else if (p->fls) {
-        const float in2[3] = {s.z[0], s.z[1], s.x3f};
-        fj_fuzzy_basis(in2, 3U, phi2);
-        fls2 = fj_fuzzy_dot(c->theta2, phi2);
-    }
-    s.alpha[1] = -p->c2 * s.lam[1] - ff2 - fls2 - 0.5F * s.ve[1] - s.ve[0] + s.xc_dot[0]; /* (31) */
-    /* Robust: the nominal term -ff2 bypasses command filter 2 with its exact derivative (the filter then
-     * sees only the feedback part): its lag of the spring term was the tracking error (r1 = 0.0073 of
-     * lam1 = 0.0078 rad, docs/controller.md). ff2' = -a1 x2 - f1 x2' + ag sin(x1) x2, x2' = z3 + ff2. */
-    const float bypass2 = robust ? -ff2 : 0.0F;
-    const float bypass2_dot = robust ? -(-m->a1 * x[1] - m->f1 * (s.z[2] + ff2) + m->ag * sin_x1 * x[1]) : 0.0F;
-    fj_filter2_step(&cf[1], &c->cf_coef, s.alpha[1] - bypass2, true, &s.xc[1], &s.xc_dot[1]);
-    s.xc[1] += bypass2;
-    s.xc_dot[1] += bypass2_dot;
+    s.alpha[1] = -p->c2 * s.lam[1] - t.ff2 - fls2 - 0.5F * s.ve[1] - s.ve[0] + s.xc_dot[0]; /* (31) */
+    fj_filter2_step(&cf[1], &c->cf_coef, s.alpha[1] + t.ff2, true, &s.xc[1], &s.xc_dot[1]);
+    s.xc[1] -= t.ff2;
+    s.xc_dot[1] -= t.ff2_dot;
     /* Step 3 */
     s.lam[2] = s.z[2] - s.xc[1];
     s.ve[2] = s.lam[2] - s.r[2];
     s.alpha[2] = -p->c3 * s.lam[2] - s.ve[1] + s.xc_dot[1];     /* (38) */
     fj_filter2_step(&cf[2], &c->cf_coef, s.alpha[2], true, &s.xc[2], &s.xc_dot[2]);
-    /* Step 4 */
+    /* Step 4; robust: -ff4 added and bypassing command filter 4 likewise */
     s.lam[3] = s.z[3] - s.xc[2];
     s.ve[3] = s.lam[3] - s.r[3];
-    fj_filter2_step(&lpf_x5, &c->lpf_coef, s.z[4], false, &s.x5f, &lpf_rate);
-    if (robust) {
-        /* Robust: nominal f4 = b4 (x1 - x3/N) - f2 z4 cancelled; phi4 = (b4 (x1 - x3/N), z5, z4, b4/10). */
-        ff4 = m->b4 * twist - m->f2 * s.z[3];
-        if (p->fls) {
-            phi4[0] = m->b4 * twist;
-            phi4[1] = s.z[4];
-            phi4[2] = s.z[3];
-            phi4[3] = 0.1F * m->b4;
-            fls4 = fj_fuzzy_dot(c->theta4, phi4);
-        }
-    } else if (p->fls) {
-        const float in4[5] = {s.z[0], s.z[1], s.z[2], s.z[3], s.x5f};
-        fj_fuzzy_basis(in4, 5U, phi4);
-        fls4 = fj_fuzzy_dot(c->theta4, phi4);
-    }
-    s.alpha[3] = -p->c4 * s.lam[3] - s.ve[2] - 0.5F * s.ve[3] - ff4 - fls4 + s.xc_dot[2]; /* (46) */
-    /* Robust: -ff4 bypasses command filter 4 likewise: ff4' = b4 (x2 - x4/N) - f2 z4', z4' = z5 + ff4. */
-    const float bypass4 = robust ? -ff4 : 0.0F;
-    const float bypass4_dot = robust ? -(m->b4 * (x[1] - x[3] * m->inv_N) - m->f2 * (s.z[4] + ff4)) : 0.0F;
-    fj_filter2_step(&cf[3], &c->cf_coef, s.alpha[3] - bypass4, true, &s.xc[3], &s.xc_dot[3]);
-    s.xc[3] += bypass4;
-    s.xc_dot[3] += bypass4_dot;
+    s.alpha[3] = -p->c4 * s.lam[3] - s.ve[2] - 0.5F * s.ve[3] - t.ff4 - fls4 + s.xc_dot[2]; /* (46) */
+    fj_filter2_step(&cf[3], &c->cf_coef, s.alpha[3] + t.ff4, true, &s.xc[3], &s.xc_dot[3]);
+    s.xc[3] -= t.ff4;
+    s.xc_dot[3] -= t.ff4_dot;
     /* Step 5 */
     s.lam[4] = s.z[4] - s.xc[3] - s.lambda;                      /* (16) */
     s.ve[4] = s.lam[4] - s.r[4];
-    fj_filter2_step(&lpf_u, &c->lpf_coef, c->w_prev, false, &s.uf, &lpf_rate);
-    if (robust) {
-        /* Robust: a fraction ff5 of the nominal f5 = -rl z5 - eb z4 cancelled (all of it went bang-bang on
-         * low-Kb plants); phi5 = (rl z5, eb z4, w_{k-1}, G): resistance, back-emf, input gain (1/L), 1 V bias. */
-        ff5 = p->ff5 * (-m->rl * s.z[4] - m->eb * s.z[3]);
-        if (p->fls) {
-            phi5[0] = m->rl * s.z[4];
-            phi5[1] = m->eb * s.z[3];
-            phi5[2] = c->w_prev;
-            phi5[3] = c->G;
-            fls5 = fj_fuzzy_dot(c->theta5, phi5);
-        }
-    } else if (p->fls) {
-        const float in5[6] = {s.z[0], s.z[1], s.z[2], s.z[3], s.z[4], s.uf};
-        fj_fuzzy_basis(in5, 6U, phi5);
-        fls5 = fj_fuzzy_dot(c->theta5, phi5);
-    }
-    s.v = -p->c5 * s.lam[4] - s.ve[3] - ff5 - fls5 - s.ve[4] - s.lambda + s.xc_dot[3]; /* (55) */
+    s.v = -p->c5 * s.lam[4] - s.ve[3] - t.ff5 - fls5 - s.ve[4] - s.lambda + s.xc_dot[3]; /* (55) */
     s.w = sat(s.v, c->v_max);                                    /* (5) */
     s.u = sat(s.w / c->G, p->u_N); /* the division may round a hair above u_N: clamp again */
 

@@ -218,8 +218,8 @@ fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
         fj_observer_noise_t on;
         observer_of(cfg, &om, &on);
         st = fj_observer_init(&obs_scratch, &om, &on, Ts);
-        if (st != FJ_OK) {
-            *bad = param_index("estimator.obs_q_d1");
+        if (st != FJ_OK) { /* no observer can be designed for this model and these weights */
+            *bad = param_index("estimator.method");
             return st;
         }
     }

@@ -4,26 +4,15 @@
 #include <stdint.h>
 #include <string.h>
 
-void fj_mat_mul(size_t n, const float *a, const float *b, float *out)
+void fj_mat_mul(size_t n, const float *a, const float *b, bool transpose_b, float *out)
 {
+    const size_t row_step = transpose_b ? 1U : n; /* b[k][c], or b[c][k] for b^T */
+    const size_t col_step = transpose_b ? n : 1U;
     for (size_t r = 0U; r < n; r++) {
         for (size_t c = 0U; c < n; c++) {
             float s = 0.0F;
             for (size_t k = 0U; k < n; k++) {
-                s += a[r * n + k] * b[k * n + c];
-            }
-            out[r * n + c] = s;
-        }
-    }
-}
-
-void fj_mat_mul_bt(size_t n, const float *a, const float *b, float *out)
-{
-    for (size_t r = 0U; r < n; r++) {
-        for (size_t c = 0U; c < n; c++) {
-            float s = 0.0F;
-            for (size_t k = 0U; k < n; k++) {
-                s += a[r * n + k] * b[c * n + k];
+                s += a[r * n + k] * b[k * row_step + c * col_step];
             }
             out[r * n + c] = s;
         }
@@ -68,7 +57,7 @@ void fj_mat_expm(size_t n, const float *m, float *out, float *work)
         }
     }
     for (uint32_t s = 0U; s < squarings; s++) {
-        fj_mat_mul(n, out, out, next);
+        fj_mat_mul(n, out, out, false, next);
         memcpy(out, next, n * n * sizeof *out);
     }
 }

@@ -9,13 +9,11 @@
 #ifndef FJ_MATRIX_H
 #define FJ_MATRIX_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
-/** out = a b (out must not alias a or b). */
-void fj_mat_mul(size_t n, const float *a, const float *b, float *out);
-
-/** out = a b^T (out must not alias a or b). */
-void fj_mat_mul_bt(size_t n, const float *a, const float *b, float *out);
+/** out = a b, or a b^T with transpose_b (out must not alias a or b). */
+void fj_mat_mul(size_t n, const float *a, const float *b, bool transpose_b, float *out);
 
 /**
  * out = e^m by scaling and squaring of a 12-term Taylor series (the norm is brought under 1/2).

@@ -32,13 +32,53 @@ static fj_status_t check(const fj_observer_model_t *m, const fj_observer_noise_t
     return FJ_OK;
 }
 
+/* K = P H' S^-1 for the measurements q1 and th; true when every row of K moved by at most RICCATI_TOL of
+ * that row's size since the last iteration. */
+static bool gain_update(fj_observer_t *o, float P[FJ_OBS_N][FJ_OBS_N], const float S_inv[3], bool *finite)
+{
+    bool converged = true;
+    for (size_t r = 0U; r < FJ_OBS_N; r++) {
+        const float k0 = P[r][Q1] * S_inv[0] + P[r][TH] * S_inv[1];
+        const float k1 = P[r][Q1] * S_inv[1] + P[r][TH] * S_inv[2];
+        const float change = fmaxf(fabsf(k0 - o->Kk[r][0]), fabsf(k1 - o->Kk[r][1]));
+        const float size = fmaxf(fabsf(k0), fabsf(k1));
+        converged = converged && (change <= RICCATI_TOL * size);
+        *finite = *finite && isfinite(size) && isfinite(change);
+        o->Kk[r][0] = k0;
+        o->Kk[r][1] = k1;
+    }
+    return converged;
+}
+
+/* P <- Phi (P - K H P) Phi' + Qd, kept symmetric. */
+static void covariance_update(const fj_observer_t *o, float P[FJ_OBS_N][FJ_OBS_N], const float qd[FJ_OBS_N])
+{
+    float Pp[FJ_OBS_N][FJ_OBS_N];
+    float tmp[FJ_OBS_N][FJ_OBS_N];
+    for (size_t r = 0U; r < FJ_OBS_N; r++) { /* a posteriori */
+        for (size_t c = r; c < FJ_OBS_N; c++) {
+            const float v = P[r][c] - (o->Kk[r][0] * P[Q1][c] + o->Kk[r][1] * P[TH][c]);
+            Pp[r][c] = v;
+            Pp[c][r] = v;
+        }
+    }
+    fj_mat_mul(FJ_OBS_N, &o->Phi[0][0], &Pp[0][0], false, &tmp[0][0]);
+    fj_mat_mul(FJ_OBS_N, &tmp[0][0], &o->Phi[0][0], true, &P[0][0]);
+    for (size_t r = 0U; r < FJ_OBS_N; r++) {
+        P[r][r] += qd[r];
+        for (size_t c = 0U; c < r; c++) {
+            const float v = 0.5F * (P[r][c] + P[c][r]);
+            P[r][c] = v;
+            P[c][r] = v;
+        }
+    }
+}
+
 /* Steady-state Kalman gain: P <- Phi (P - K H P) Phi' + Qd with K = P H' (H P H' + R)^-1. */
 static fj_status_t riccati(fj_observer_t *o, const fj_observer_noise_t *q, float T)
 {
     const float qd[FJ_OBS_N] = {0.0F, q->q_w1 * T, 0.0F, q->q_w2 * T, q->q_d1 * T, q->q_d2 * T};
     float P[FJ_OBS_N][FJ_OBS_N] = {{0.0F}};
-    float Pp[FJ_OBS_N][FJ_OBS_N];
-    float tmp[FJ_OBS_N][FJ_OBS_N];
     for (size_t i = 0U; i < FJ_OBS_N; i++) {
         P[i][i] = qd[i] + ((i == Q1) ? q->r_link : ((i == TH) ? q->r_motor : 0.0F));
     }
@@ -50,38 +90,10 @@ static fj_status_t riccati(fj_observer_t *o, const fj_observer_noise_t *q, float
         if (!(det > 0.0F) || !isfinite(det)) {
             return FJ_ERR_UNSTABLE;
         }
-        const float i00 = s11 / det;
-        const float i01 = -s01 / det;
-        const float i11 = s00 / det;
-        bool converged = true; /* every row's gains settled to RICCATI_TOL of that row's size */
+        const float S_inv[3] = {s11 / det, -s01 / det, s00 / det}; /* (H P H' + R)^-1: 00, 01, 11 */
         bool finite = true;
-        for (size_t r = 0U; r < FJ_OBS_N; r++) {
-            const float k0 = P[r][Q1] * i00 + P[r][TH] * i01;
-            const float k1 = P[r][Q1] * i01 + P[r][TH] * i11;
-            const float change = fmaxf(fabsf(k0 - o->Kk[r][0]), fabsf(k1 - o->Kk[r][1]));
-            const float size = fmaxf(fabsf(k0), fabsf(k1));
-            converged = converged && (change <= RICCATI_TOL * size);
-            finite = finite && isfinite(size) && isfinite(change);
-            o->Kk[r][0] = k0;
-            o->Kk[r][1] = k1;
-        }
-        for (size_t r = 0U; r < FJ_OBS_N; r++) { /* a posteriori covariance, kept symmetric */
-            for (size_t c = r; c < FJ_OBS_N; c++) {
-                const float v = P[r][c] - (o->Kk[r][0] * P[Q1][c] + o->Kk[r][1] * P[TH][c]);
-                Pp[r][c] = v;
-                Pp[c][r] = v;
-            }
-        }
-        fj_mat_mul(FJ_OBS_N, &o->Phi[0][0], &Pp[0][0], &tmp[0][0]); /* Phi P+ Phi' + Qd */
-        fj_mat_mul_bt(FJ_OBS_N, &tmp[0][0], &o->Phi[0][0], &P[0][0]);
-        for (size_t r = 0U; r < FJ_OBS_N; r++) {
-            P[r][r] += qd[r];
-            for (size_t c = 0U; c < r; c++) { /* kept symmetric */
-                const float v = 0.5F * (P[r][c] + P[c][r]);
-                P[r][c] = v;
-                P[c][r] = v;
-            }
-        }
+        const bool converged = gain_update(o, P, S_inv, &finite);
+        covariance_update(o, P, qd);
         if (!finite) {
             return FJ_ERR_UNSTABLE;
         }

@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "fj_controller.h"
+#include "fj_hand_case.h"
 #include "fj_test.h"
 
 static const fj_chain_gains_t unit_gains = {1.0F, 1.0F, 1.0F};
@@ -289,19 +290,7 @@ static void test_not_ready(void)
  * (x_{i+1,c} - alpha_i = 0). Tolerances: the inputs are float (0.6F = 0.6 + 2.4e-8, ...), and the
  * law multiplies them by up to ~1500 on the way to v, so v is within ~4e-5 of the decimal value. */
 
-static void hand_params(fj_controller_params_t *p)
-{
-    fj_controller_params_default(p);
-    p->c1 = 2.0F;
-    p->c2 = 3.0F;
-    p->c3 = 4.0F;
-    p->c4 = 5.0F;
-    p->c5 = 6.0F;
-    p->u_N = 100.0F;
-    p->fls = false;
-}
 
-static const float hand_x[5] = {0.6F, 0.1F, 0.2F, -0.3F, 0.05F};
 #define HAND_TOL 2e-6
 
 static void test_first_step_by_hand(void)

@@ -9,24 +9,10 @@
 #include <string.h>
 
 #include "fj_controller.h"
+#include "fj_hand_case.h"
 #include "fj_test.h"
 
 static const fj_chain_gains_t unit_gains = {1.0F, 1.0F, 1.0F};
-
-/* The hand case of test_controller.c: c = (2, 3, 4, 5, 6), u_N = 100, unit gains, FLS off. */
-static void hand_params(fj_controller_params_t *p)
-{
-    fj_controller_params_default(p);
-    p->c1 = 2.0F;
-    p->c2 = 3.0F;
-    p->c3 = 4.0F;
-    p->c4 = 5.0F;
-    p->c5 = 6.0F;
-    p->u_N = 100.0F;
-    p->fls = false;
-}
-
-static const float hand_x[5] = {0.6F, 0.1F, 0.2F, -0.3F, 0.05F};
 
 /* A model with round coefficients: a1 = 2, f1 = 0.5, ag = 1, 1/N = 0.5, b4 = 3, f2 = 0.25, rl = 4, eb = 1. */
 static const fj_controller_model_t hand_model = {2.0F, 0.5F, 1.0F, 0.5F, 3.0F, 0.25F, 4.0F, 1.0F};

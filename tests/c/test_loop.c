@@ -18,6 +18,7 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "fj_lab_config.h"
 #include "fj_loop.h"
 #include "fj_params.h"
 #include "fj_pid.h"
@@ -307,6 +308,81 @@ static void test_adc_error_keeps_time_and_speed(void)
     FJ_CHECK_NEAR(loop.y_r, sin(0.051 - 1.0), 2e-6);
     FJ_CHECK_NEAR(loop.x[1], 15.339807879, 0.01 * 15.34);
     FJ_CHECK_NEAR(loop.x[3], -4.601942364, 0.01 * 4.60);
+}
+
+/* The lab arm's nominal model and the robust variant with the observer (scenarios/lab.toml's kind). */
+static void lab_observer_config(fj_config_t *cfg)
+{
+    fj_config_default(cfg);
+    fj_apply_lab_config(cfg); /* the lab arm's nominal chain (tests/c/fj_lab_config.h) */
+    cfg->nominal.R = 2.6F;
+    cfg->nominal.Kb = 0.03F;
+    cfg->nominal.F1 = 5e-4F;
+    cfg->nominal.F2 = 1e-6F;
+    cfg->nominal.m = 0.1F;
+    cfg->nominal.d = 0.1F;
+    cfg->controller.variant = (uint32_t)FJ_VARIANT_ROBUST;
+    cfg->controller.c1 = 10.0F;
+    cfg->controller.c2 = 20.0F;
+    cfg->controller.c3 = 25.0F;
+    cfg->controller.c4 = 400.0F;
+    cfg->controller.c5 = 600.0F;
+    cfg->controller.omega = 250.0F;
+    cfg->controller.u_N = 12.0F;
+    cfg->estimator.method = (uint32_t)FJ_EST_OBSERVER;
+}
+
+/* With the observer the loop hands the law estimates: at rest the angles are the measured ones,
+ * the speeds 0; a bad ADC code keeps the last current and still moves the estimate in time. */
+static void test_observer_in_the_loop(void)
+{
+    fj_config_t cfg;
+    lab_observer_config(&cfg);
+    fj_loop_t loop;
+    FJ_CHECK(fj_loop_init(&loop, &cfg) == FJ_OK);
+    FJ_CHECK(loop.obs.ready);
+    float u = 0.0F;
+    for (int32_t k = 0; k < 20; k++) {
+        const fj_sensor_sample_t s = sample(100, 7000, (uint16_t)((k == 10) ? 5000 : 2048));
+        FJ_CHECK(fj_loop_step(&loop, &s, &u) == ((k == 10) ? FJ_ERR_RANGE : FJ_OK));
+    }
+    const float rad = 6.28318531F / 4096.0F;
+    FJ_CHECK_NEAR(loop.x[0], 100.5F * rad, 0.02F); /* the estimate stays near the measurement */
+    FJ_CHECK(fabsf(loop.x[4]) < 0.01F);
+    FJ_CHECK(isfinite(loop.d_hat[0]) && isfinite(loop.d_hat[1]));
+    /* The gain accessor: entries of the running observer, 0 outside. */
+    FJ_CHECK(fj_loop_observer_gain(&loop, 0U, 0U) > 0.0F);
+    FJ_CHECK_NEAR(fj_loop_observer_gain(&loop, 6U, 0U), 0.0, 0.0);
+    FJ_CHECK_NEAR(fj_loop_observer_gain(&loop, 0U, 2U), 0.0, 0.0);
+    FJ_CHECK_NEAR(fj_loop_observer_gain(NULL, 0U, 0U), 0.0, 0.0);
+    fj_config_default(&cfg); /* no observer: no gain */
+    FJ_CHECK(fj_loop_init(&loop, &cfg) == FJ_OK);
+    FJ_CHECK_NEAR(fj_loop_observer_gain(&loop, 0U, 0U), 0.0, 0.0);
+}
+
+/* The observer's and the robust model's own checks name a parameter a user can change. */
+static void test_observer_and_model_culprits(void)
+{
+    fj_config_t cfg;
+    lab_observer_config(&cfg);
+    FJ_CHECK(fj_config_check(&cfg, NULL) == FJ_OK);
+    cfg.controller.variant = (uint32_t)FJ_VARIANT_PAPER; /* neither the law nor its scaling objects: */
+    cfg.controller.scaling = false;
+    cfg.nominal.J2 = 1.0e-35F; /* but K / (N^2 J2) overflows the observer's model */
+    expect_culprit(&cfg, FJ_ERR_UNSTABLE, index_of("estimator.method"));
+    fj_loop_t loop;
+    FJ_CHECK(fj_loop_init(&loop, &cfg) == FJ_ERR_UNSTABLE);
+    lab_observer_config(&cfg);
+    lab_observer_config(&cfg);
+    cfg.nominal.J1 = 1.0e-37F; /* every value in range, but b4 = g2 K / (N J2) overflows */
+    cfg.nominal.Kt = 1.0e-30F;
+    expect_culprit(&cfg, FJ_ERR_NOT_FINITE, index_of("nominal.J1"));
+    cfg.controller.variant = (uint32_t)FJ_VARIANT_PAPER; /* the paper's law does not use the model */
+    cfg.estimator.method = (uint32_t)FJ_EST_BACKWARD_EULER;
+    FJ_CHECK(fj_config_check(&cfg, NULL) == FJ_OK);
+    lab_observer_config(&cfg);
+    cfg.controller.scaling = false; /* the robust model in unscaled coordinates */
+    FJ_CHECK(fj_config_check(&cfg, NULL) == FJ_OK);
 }
 
 static void test_other_sensor_resolutions(void)
@@ -629,6 +705,8 @@ int main(void)
     FJ_RUN(test_null_arguments);
     FJ_RUN(test_decoding);
     FJ_RUN(test_adc_error_keeps_time_and_speed);
+    FJ_RUN(test_observer_in_the_loop);
+    FJ_RUN(test_observer_and_model_culprits);
     FJ_RUN(test_other_sensor_resolutions);
     FJ_RUN(test_speed_from_counts);
     FJ_RUN(test_int32_extremes);

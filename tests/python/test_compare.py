@@ -1,4 +1,5 @@
-"""Baselines (issue 2, item 4): the paper's law against lambda off, FLS off and a cascaded PID."""
+"""Baselines (issues 2 and 12): the robust law against frozen adaptation, lambda off, the paper's exact law and
+a tuned cascaded PID."""
 
 from __future__ import annotations
 
@@ -13,32 +14,42 @@ def lab_compare() -> dict:
 
 
 def test_all_variants_run_and_are_bounded(lab_compare) -> None:
-    assert list(lab_compare) == list(compare.VARIANTS)
+    assert list(lab_compare) == [label for label, _ in compare.VARIANTS]
     for label, result in lab_compare.items():
         assert result.summary["bounded"], label
 
 
 def test_variants_really_differ(lab_compare) -> None:
-    law = lab_compare["adaptive fuzzy backstepping"].series
-    no_fls = lab_compare["FLS off (ablation)"].series
-    pid = lab_compare["cascaded PID"].series
+    law = lab_compare["robust law (tuned)"].series
+    no_fls = lab_compare["adaptation frozen (theta = 0)"].series
+    pid = lab_compare["cascaded PID (tuned)"].series
     assert law["drive.theta5_norm"][-1] > 0.0
     assert no_fls["drive.theta5_norm"].max() == 0.0
-    assert lab_compare["without saturation compensation"].series["drive.lambda"].max() == 0.0
-    assert abs(law["drive.lambda"]).max() > 0.0
+    assert abs(lab_compare["without saturation compensation"].series["drive.lambda"]).max() == 0.0
+    assert abs(lab_compare["the paper's exact law (gains P1)"].series["drive.lambda"]).max() > 0.0
     assert (abs(pid["drive.u"] - law["drive.u"])).max() > 1.0
 
 
 def test_pid_baseline_is_a_real_contender(lab_compare) -> None:
-    """A straw man proves nothing: the tuned PID must track the lab arm too (tools/tune_pid.py)."""
-    assert lab_compare["cascaded PID"].summary["rms_error_rad"] < 0.05
+    """A straw man proves nothing: the tuned PID must track the lab arm too (flexjoint tune --law pid)."""
+    assert lab_compare["cascaded PID (tuned)"].summary["rms_error_rad"] < 0.01
+
+
+def test_the_paper_row_reproduces_issue_2(lab_compare) -> None:
+    """The paper's exact law with P1 on lab: RMS 0.0232 rad (issue 2, NOTES.md), to 4 digits."""
+    assert round(lab_compare["the paper's exact law (gains P1)"].summary["rms_error_rad"], 4) == 0.0232
+
+
+def test_adaptation_pays_off_on_the_nominal_arm(lab_compare) -> None:
+    frozen = lab_compare["adaptation frozen (theta = 0)"].summary["rms_error_rad"]
+    assert lab_compare["robust law (tuned)"].summary["rms_error_rad"] * 2.0 < frozen
 
 
 def test_table_and_files(tmp_path, lab_compare) -> None:
     compare.write(tmp_path, "lab", lab_compare)
     text = (tmp_path / "compare.md").read_text()
-    for label in compare.VARIANTS:
-        assert label in text
+    for label, overrides in compare.VARIANTS:
+        assert label in text and " ".join(overrides) in text
     assert (tmp_path / "compare.png").stat().st_size > 10_000
 
 

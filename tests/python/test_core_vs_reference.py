@@ -26,8 +26,14 @@ def _replay(run: sim.SimResult, key: str = "u") -> np.ndarray:
     return np.array([ref.step(y_r[k], y_r_dot[k], x[k])[key] for k in range(len(s["t"]))])
 
 
-def test_lab_whole_run_matches_float64(lab_run: sim.SimResult) -> None:
-    du = _replay(lab_run) - lab_run.series["drive.u"]
+@pytest.fixture(scope="module")
+def lab_p1_run() -> sim.SimResult:
+    """The reference implements the paper's exact law: `lab` with the built-in overlay paper-p1."""
+    return sim.run(scenario.load("lab", overlays=["paper-p1"]), progress=False)
+
+
+def test_lab_whole_run_matches_float64(lab_p1_run: sim.SimResult) -> None:
+    du = _replay(lab_p1_run) - lab_p1_run.series["drive.u"]
     print(f"lab euler: max |du| = {np.max(np.abs(du)):.2e} V, RMS {np.sqrt(np.mean(du ** 2)):.2e} V")
     assert len(du) == 20_000
     assert np.max(np.abs(du)) <= MAX_TOL_V
@@ -37,7 +43,7 @@ def test_lab_whole_run_matches_float64(lab_run: sim.SimResult) -> None:
 @pytest.mark.parametrize("disc", ["zoh", "tustin"])
 def test_lab_other_discretisations_match_float64(disc: str) -> None:
     run = sim.run(scenario.load("lab", [f'controller.discretisation="{disc}"', "scenario.duration_s=8",
-                                        "scenario.window_end_s=8"]), progress=False)
+                                        "scenario.window_end_s=8"], overlays=["paper-p1"]), progress=False)
     du = _replay(run) - run.series["drive.u"]
     assert np.max(np.abs(du)) <= MAX_TOL_V
     assert np.sqrt(np.mean(du ** 2)) <= RMS_TOL_V
