@@ -324,7 +324,13 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.lam[0] = s.z[0] - y_r;                                     /* (16) */
     s.ve[0] = s.lam[0] - s.r[0];                                 /* (17) */
     s.alpha[0] = -p->c1 * s.lam[0] + y_r_dot;                    /* (23) */
-    fj_filter2_step(&cf[0], &c->cf_coef, s.alpha[0], true, &s.xc[0], &s.xc_dot[0]); /* (18-19) */
+    /* Robust: y_r' bypasses command filter 1 with y_r'' (a difference of the reference's own y_r',
+     * noise-free), as the nominal terms of steps 2 and 4 bypass theirs. */
+    const float bypass1 = robust ? y_r_dot : 0.0F;
+    const float bypass1_dot = (robust && (c->steps > 0U)) ? (y_r_dot - c->y_r_dot_prev) / c->Ts : 0.0F;
+    fj_filter2_step(&cf[0], &c->cf_coef, s.alpha[0] - bypass1, true, &s.xc[0], &s.xc_dot[0]); /* (18-19) */
+    s.xc[0] += bypass1;
+    s.xc_dot[0] += bypass1_dot;
     /* Step 2; robust: -ff2 (the nominal f2) added, and it bypasses command filter 2 with its exact
      * derivative, the filter seeing only the feedback part: its lag of the spring term was the tracking
      * error (r1 = 0.0073 of lam1 = 0.0078 rad, docs/controller.md). */
@@ -403,6 +409,7 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     memcpy(c->theta5, theta5, sizeof theta5);
     c->lambda = lambda_next;
     c->w_prev = s.w;
+    c->y_r_dot_prev = y_r_dot;
     c->steps++;
     c->sig = s;
     *u = s.u;

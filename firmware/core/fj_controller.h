@@ -96,6 +96,7 @@ typedef struct {
     float theta2[FJ_FLS_RULES], theta4[FJ_FLS_RULES], theta5[FJ_FLS_RULES];
     float lambda;             /**< saturation auxiliary, lambda' = -lambda + tau(v) - v */
     float w_prev;             /**< sat(v) of the previous step, input of the u_f filter */
+    float y_r_dot_prev;       /**< robust: y_r' of the previous step, for y_r'' by a difference */
     uint32_t steps;
     bool ready;
     fj_controller_signals_t sig;

@@ -114,6 +114,12 @@ static void test_feedforward_of_step_2(void)
     FJ_CHECK_NEAR(robust.sig.xc_dot[3], -0.34375, 1e-5);
     FJ_CHECK_NEAR(robust.sig.v, 230.79341, 1e-3);
     FJ_CHECK_NEAR(u_robust, 100.0, 0.0); /* saturated at u_N */
+    /* y_r' bypasses command filter 1 with y_r'' by a difference: 0.25 -> 0.35 in one 1 ms step is 100;
+     * the filter (at its input, alpha1 - y_r' unchanged) adds nothing. */
+    FJ_CHECK_NEAR(robust.sig.xc_dot[0], 0.0, 0.0); /* the first step has no difference yet */
+    FJ_CHECK(fj_controller_step(&robust, 0.5F, 0.35F, hand_x, &u_robust) == FJ_OK);
+    FJ_CHECK_NEAR(robust.sig.xc[0], robust.sig.alpha[0], 1e-6);
+    FJ_CHECK_NEAR(robust.sig.xc_dot[0], 100.0, 1e-3);
 }
 
 /* Robust adaptation: the box holds theta, saturation freezes it, lambda stays 0 while unsaturated. */
