@@ -29,6 +29,10 @@ if(FJ_STM32G4_SCENARIO)
       list(APPEND FJ_G4_CONFIG_DEPENDS ${candidate})
     endif()
   endforeach()
+  # A scenario may apply built-in overlays (scenario.overlays, e.g. lab's tuned gains): a new overlay
+  # must regenerate the parameters too.
+  file(GLOB FJ_G4_OVERLAYS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/emulator/flexjoint/scenarios/overlays/*.toml)
+  list(APPEND FJ_G4_CONFIG_DEPENDS ${FJ_G4_OVERLAYS})
 endif()
 foreach(setting IN LISTS FJ_STM32G4_SET)
   list(APPEND FJ_G4_CONFIG_ARGS --set ${setting})
