@@ -27,16 +27,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 from . import campaign, outputs, scenario, sim  # noqa: E402
 from .scenario import Variant  # noqa: E402
 
-def overlay_overrides(name: str) -> tuple[str, ...]:
-    """A built-in overlay (``scenarios/overlays``) as ``--set`` items, so that a row stays one list."""
-    return tuple(f"{k}={outputs.toml_value(v)}" for k, v in scenario.read_overlay(name).items())
-
 
 VARIANTS: list[Variant] = [
     ("robust law (tuned)", ()),
     ("adaptation frozen (theta = 0)", ("controller.fls=false",)),
     ("without saturation compensation", ("controller.lambda_comp=false",)),
-    ("the paper's exact law (gains P1)", overlay_overrides("paper-p1")),
+    # the built-in overlay as --set items (as a campaign sends overlays), so that a row stays one list
+    ("the paper's exact law (gains P1)", tuple(campaign.flat_overrides(["paper-p1"], ()))),
     ("cascaded PID (tuned)", ('control.law="pid"',)),
 ]
 

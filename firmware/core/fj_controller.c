@@ -165,9 +165,9 @@ fj_status_t fj_controller_init(fj_controller_t *c, const fj_controller_params_t 
     return FJ_OK;
 }
 
-fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_model_t *m)
+fj_status_t fj_controller_check_model(const fj_controller_model_t *m)
 {
-    if ((c == NULL) || (m == NULL)) {
+    if (m == NULL) {
         return FJ_ERR_NULL;
     }
     const float k[] = {m->a1, m->f1, m->ag, m->inv_N, m->b4, m->f2, m->rl, m->eb};
@@ -176,8 +176,24 @@ fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_mode
             return FJ_ERR_NOT_FINITE;
         }
     }
-    c->m = *m;
     return FJ_OK;
+}
+
+fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_model_t *m)
+{
+    if (c == NULL) {
+        return FJ_ERR_NULL;
+    }
+    const fj_status_t st = fj_controller_check_model(m);
+    if (st == FJ_OK) {
+        c->m = *m;
+    }
+    return st;
+}
+
+static float sat(float v, float v_max) /* (5) */
+{
+    return (v > v_max) ? v_max : ((v < -v_max) ? -v_max : v);
 }
 
 /* Robust variant: theta_j' = eta_j v_j phi_j - sigma_j theta_j (33, 48, 57), then projected onto the
@@ -187,16 +203,7 @@ static float theta_update(float theta, float rate, float Ts, bool robust, bool f
     if (!robust) {
         return theta + Ts * rate;
     }
-    if (frozen) {
-        return theta;
-    }
-    const float next = theta + Ts * rate;
-    return (next > theta_max) ? theta_max : ((next < -theta_max) ? -theta_max : next);
-}
-
-static float sat(float v, float v_max) /* (5) */
-{
-    return (v > v_max) ? v_max : ((v < -v_max) ? -v_max : v);
+    return frozen ? theta : sat(theta + Ts * rate, theta_max);
 }
 
 static float tau(float v, float v_max) /* (6) */

@@ -122,9 +122,12 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
 fj_status_t fj_controller_init(fj_controller_t *c, const fj_controller_params_t *p, float Ts,
                                const fj_chain_gains_t *gains);
 
+/** FJ_OK if every coefficient of the model is finite, else FJ_ERR_NOT_FINITE (FJ_ERR_NULL for NULL). */
+fj_status_t fj_controller_check_model(const fj_controller_model_t *m);
+
 /**
  * Gives the robust variant its nominal model (the paper's variant ignores it). Call after
- * fj_controller_init(); FJ_ERR_NOT_FINITE if a coefficient is not finite.
+ * fj_controller_init(); fails as fj_controller_check_model() does, leaving the model as it was.
  */
 fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_model_t *m);
 

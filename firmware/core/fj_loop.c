@@ -70,6 +70,13 @@ static fj_chain_gains_t chain_gains(const fj_nominal_t *n)
     return g;
 }
 
+/* The chain gains the law works with: the nominal ones with scaling on, else 1 (fj_controller_init). */
+static fj_chain_gains_t law_gains(const fj_config_t *cfg)
+{
+    const fj_chain_gains_t unit = {1.0F, 1.0F, 1.0F};
+    return cfg->controller.scaling ? chain_gains(&cfg->nominal) : unit;
+}
+
 /* The robust law's nominal coefficients (fj_controller_model_t) in its coordinates. */
 static fj_controller_model_t controller_model(const fj_nominal_t *n, const fj_chain_gains_t *g)
 {
@@ -158,7 +165,9 @@ static uint32_t controller_field_index(const char *field)
     return param_index(name);
 }
 
-fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
+/* fj_config_check(), designing the observer (when the configuration has one) into *obs: a scratch for
+ * a check alone, the loop's own in fj_loop_init(), so that its Riccati iteration runs once there. */
+static fj_status_t check_config(const fj_config_t *cfg, uint32_t *bad_index, fj_observer_t *obs)
 {
     uint32_t unused = 0U;
     uint32_t *bad = (bad_index != NULL) ? bad_index : &unused;
@@ -184,11 +193,10 @@ fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
         return st;
     }
     if (cfg->controller.variant == (uint32_t)FJ_VARIANT_ROBUST) {
-        fj_controller_t ctrl_scratch; /* the robust variant's model must be finite too (e.g. J1 = 1e-37 is not) */
-        const fj_chain_gains_t used = cfg->controller.scaling ? g : (fj_chain_gains_t){1.0F, 1.0F, 1.0F};
+        /* the robust variant's model must be finite too (e.g. J1 = 1e-37 is not) */
+        const fj_chain_gains_t used = law_gains(cfg);
         const fj_controller_model_t model = controller_model(&cfg->nominal, &used);
-        (void)fj_controller_init(&ctrl_scratch, &cfg->controller, Ts, &g);
-        st = fj_controller_set_model(&ctrl_scratch, &model);
+        st = fj_controller_check_model(&model);
         if (st != FJ_OK) {
             *bad = param_index("nominal.J1");
             return st;
@@ -213,11 +221,10 @@ fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
         return st;
     }
     if (cfg->estimator.method == (uint32_t)FJ_EST_OBSERVER) {
-        fj_observer_t obs_scratch;
         fj_observer_model_t om;
         fj_observer_noise_t on;
         observer_of(cfg, &om, &on);
-        st = fj_observer_init(&obs_scratch, &om, &on, Ts);
+        st = fj_observer_init(obs, &om, &on, Ts);
         if (st != FJ_OK) { /* no observer can be designed for this model and these weights */
             *bad = param_index("estimator.method");
             return st;
@@ -226,13 +233,19 @@ fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
     return FJ_OK;
 }
 
+fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
+{
+    fj_observer_t scratch;
+    return check_config(cfg, bad_index, &scratch);
+}
+
 fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
 {
     if ((loop == NULL) || (cfg == NULL)) {
         return FJ_ERR_NULL;
     }
     memset(loop, 0, sizeof *loop);
-    fj_status_t st = fj_config_check(cfg, NULL);
+    fj_status_t st = check_config(cfg, NULL, &loop->obs); /* designs loop->obs with the observer on */
     if (st != FJ_OK) {
         loop->last_status = st;
         return st;
@@ -242,7 +255,8 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
     const fj_chain_gains_t g = chain_gains(&cfg->nominal);
     st = fj_controller_init(&loop->ctrl, &cfg->controller, Ts, &g);
     if ((st == FJ_OK) && (cfg->controller.variant == (uint32_t)FJ_VARIANT_ROBUST)) {
-        const fj_controller_model_t model = controller_model(&cfg->nominal, &loop->ctrl.g);
+        const fj_chain_gains_t used = law_gains(cfg);
+        const fj_controller_model_t model = controller_model(&cfg->nominal, &used);
         st = fj_controller_set_model(&loop->ctrl, &model);
     }
     if (st == FJ_OK) {
@@ -257,12 +271,6 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
     }
     if (st == FJ_OK) {
         st = fj_velocity_init(&loop->vel_motor, cfg->estimator.omega_motor, Ts, velocity_method(cfg));
-    }
-    if ((st == FJ_OK) && (cfg->estimator.method == (uint32_t)FJ_EST_OBSERVER)) {
-        fj_observer_model_t om;
-        fj_observer_noise_t on;
-        observer_of(cfg, &om, &on);
-        st = fj_observer_init(&loop->obs, &om, &on, Ts);
     }
     loop->rad_per_count_link = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_link;
     loop->rad_per_count_motor = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_motor;
