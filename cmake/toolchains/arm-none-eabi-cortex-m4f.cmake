@@ -32,7 +32,7 @@ set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
 # writes every constant with an F suffix (-Wdouble-promotion catches the rest), and the host must
 # compile the same program for `flexjoint bench`'s bit-for-bit comparison.
 # FJ_PARAMS_NO_TEXT: the parameter table's units and one-line docs stay on hosts (fj_params.c); in a
-# drive's flash they were 4.6 KiB of the core's 16 KiB budget.
+# drive's flash they were the largest part of the parameter table (`flexjoint bench` lists each object).
 set(CMAKE_C_FLAGS_INIT "${FJ_CPU_FLAGS} --specs=picolibc.specs --picolibc-buildtype=release -ffunction-sections -fdata-sections -DFJ_PARAMS_NO_TEXT")
 set(CMAKE_ASM_FLAGS_INIT "${FJ_CPU_FLAGS}")
 set(CMAKE_EXE_LINKER_FLAGS_INIT "-Wl,--gc-sections")

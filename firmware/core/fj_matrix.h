@@ -4,7 +4,7 @@
  *
  * They live in their own translation unit on purpose: with the dimension a run-time argument the
  * loops stay loops (at -O3 a compiler unrolls constant 8 x 8 products completely: fj_observer.o
- * grew from 2.3 to 9.9 KiB of Cortex-M4F flash that way), and none of this runs per sample.
+ * was 9.9 KiB of Cortex-M4F flash that way in `flexjoint bench`), and none of this runs per sample.
  */
 #ifndef FJ_MATRIX_H
 #define FJ_MATRIX_H

@@ -10,7 +10,7 @@
 
 /* Units and one-line docs serve hosts (fj-drive --list-params, `flexjoint params`); a drive's image
  * defines FJ_PARAMS_NO_TEXT and keeps them (strings and pointers) out of its flash, where they were
- * 5 KiB of the core's 16 KiB budget (names and choices stay: the parameter service needs them). */
+ * the table's largest part (names and choices stay: the parameter service needs them). */
 #ifdef FJ_PARAMS_NO_TEXT
 #define PARAM(name, offset, type, min, max, flags, unit, choices, doc) {name, offset, type, min, max, flags, choices}
 #else
