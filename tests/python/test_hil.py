@@ -110,7 +110,9 @@ def test_hil_bench_measures_every_bar_and_the_floor(tmp_path: Path) -> None:
     assert table.count("| real-time lab:") == 4 and "| lockstep lab: speed" in table
     floor = result["floor"]
     assert floor["syscall_us"] > 0 and floor["c_loop_lateness_us"]["count"] > 2000  # 3 s at 1 kHz
-    assert result["lockstep_speed"] > 0.2 and result["realtime"]["latency_us"]["count"] == 3000
+    # One latency sample per tick a Sensor frame woke: 3000 on an idle host. A loaded host can
+    # deliver two frames in one period (one tick, one sample), so the count is bounded, not exact.
+    assert result["lockstep_speed"] > 0.2 and 2700 <= result["realtime"]["latency_us"]["count"] <= 3000
     assert (done.returncode == 0) == all(line.endswith("| yes |") for line in table.splitlines()
                                          if line.startswith("| ") and "---" not in line and "figure" not in line)
     print(table)
