@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import sys
 
-from flexjoint import core, scenario
+from flexjoint import core
+from flexjoint.runs import scenario
 
 
 def table(name: str) -> list[str]:

@@ -7,12 +7,14 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import campaign, core, tune
-from .campaign import CampaignError
-from .emulator import EmulatorError
-from .lcmlog import DEFAULT_BUNDLE_TICKS
-from .lcmlog import DEFAULT_URL as DEFAULT_LCM_URL
-from .scenario import Scenario, ScenarioError, builtin_names, load
+from flexjoint.runs import campaign
+from flexjoint import core
+from flexjoint.runs import tune
+from flexjoint.runs.campaign import CampaignError
+from flexjoint.runs.emulator import EmulatorError
+from flexjoint.lcm.log import DEFAULT_BUNDLE_TICKS
+from flexjoint.lcm.log import DEFAULT_URL as DEFAULT_LCM_URL
+from flexjoint.runs.scenario import Scenario, ScenarioError, builtin_names, load
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -62,7 +64,8 @@ def _print_summary(summary: dict[str, object]) -> None:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from . import outputs, sim
+    from flexjoint.runs import outputs
+    from flexjoint.runs import sim
 
     scenario = _load(args)
     out = Path(args.out) if args.out else Path("out") / scenario.name
@@ -74,10 +77,11 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
 
 def _bus_run(args: argparse.Namespace, start_drive: bool) -> int:
-    from . import hil
+    from flexjoint.host import vcan_run
+    from flexjoint.runs import hil
 
     scenario = _load(args)  # validated before anything starts
-    elsewhere = hil.bus_or_guest(args.can, sys.argv[1:] if args.argv is None else args.argv,
+    elsewhere = vcan_run.bus_or_guest(args.can, sys.argv[1:] if args.argv is None else args.argv,
                                  timeout_s=120.0 + 20.0 * scenario.duration_s, no_bus_status=EXIT_FAILED)
     if elsewhere is not None:
         return elsewhere
@@ -112,7 +116,7 @@ def cmd_emulate(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from . import report
+    from flexjoint.runs import report
 
     summary = report.from_log(Path(args.log), Path(args.out) if args.out else None)
     _print_summary(summary)
@@ -123,7 +127,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 def cmd_monitor(args: argparse.Namespace) -> int:
     import time
 
-    from .lcmlog import Monitor
+    from flexjoint.lcm.log import Monitor
 
     mon = Monitor(args.url)
     end = time.monotonic() + args.duration if args.duration else float("inf")
@@ -141,7 +145,7 @@ def cmd_monitor(args: argparse.Namespace) -> int:
 def cmd_lcm_spy(args: argparse.Namespace) -> int:
     import os
 
-    from .lcmlog import java_types_jar, lcm_jar
+    from flexjoint.lcm.log import java_types_jar, lcm_jar
 
     classpath = f"{lcm_jar()}{os.pathsep}{java_types_jar()}"
     if args.print_classpath:
@@ -152,7 +156,7 @@ def cmd_lcm_spy(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from . import compare
+    from flexjoint.runs import compare
 
     progress = False if args.no_progress else None
     rows = compare.variants(args.scenario, args.overrides, args.overlays)
@@ -274,23 +278,23 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["busload"]:
-        from . import busload
+        from flexjoint.can import busload
 
         return busload.main(argv[1:])
     if argv[:1] == ["hil-bench"]:
-        from . import hilbench
+        from flexjoint.host import hilbench
 
         return hilbench.main(argv[1:])
     if argv[:1] == ["bench"]:
-        from . import bench
+        from flexjoint.host import bench
 
         return bench.main(argv[1:])
     if argv[:1] == ["vcan-run"]:
-        from . import vcan_run
+        from flexjoint.host import vcan_run
 
         return vcan_run.main(argv[1:])
     if argv[:1] == ["bridge"]:
-        from . import bridge
+        from flexjoint.lcm import bridge
 
         return bridge.main(argv[1:])
     args = build_parser().parse_args(argv)

@@ -7,7 +7,7 @@
 set(FJ_DBC ${PROJECT_SOURCE_DIR}/protocol/flexjoint.dbc)
 set(FJ_PROTO_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
 
-# The DBC is part of an installed Python package (flexjoint.protocol looks there first).
+# The DBC is part of an installed Python package (flexjoint.can.protocol looks there first).
 if(SKBUILD)
   install(FILES ${FJ_DBC} DESTINATION flexjoint/data)
 endif()

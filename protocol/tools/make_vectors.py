@@ -27,7 +27,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "emulator"))
 
-from flexjoint.protocol import (  # noqa: E402
+from flexjoint.can.protocol import (  # noqa: E402
     Cmd, Codec, E2EReceiver, Unwrapper, can_id, crc8_sae_j1850, e2e_crc, e2e_protect,
 )
 

@@ -6,7 +6,7 @@
 
 The input formats are documented at the top of each target (fuzz_proto_decode.c, fuzz_drive.c,
 fuzz_params.c); the opcodes below must match fuzz_drive.c's enum. Frames are built with the Python
-codec (flexjoint.protocol), parameter indices come from the core's table (flexjoint.core), and the
+codec (flexjoint.can.protocol), parameter indices come from the core's table (flexjoint.core), and the
 decoder's corpus is protocol/vectors/frames.json, the vectors both codecs are tested with.
 """
 
@@ -143,7 +143,7 @@ class DriveSeed:
 
 
 def drive_corpus(idx: dict[str, int]) -> dict[str, bytes]:
-    from flexjoint import protocol as proto  # noqa: PLC0415
+    from flexjoint.can import protocol as proto  # noqa: PLC0415
 
     codec = proto.Codec()
     other = codec.encode(proto.Cmd.STATE_REQUEST, {"e2e_counter": 0, "request": READY, "seq": 9})

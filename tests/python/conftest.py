@@ -9,7 +9,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))  # reference_controller.py lives beside the tests
 
-from flexjoint import scenario, sim  # noqa: E402
+from flexjoint.runs import scenario  # noqa: E402
+from flexjoint.runs import sim  # noqa: E402
 
 
 @pytest.fixture(scope="session")

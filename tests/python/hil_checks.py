@@ -13,9 +13,11 @@ from pathlib import Path
 
 import can
 
-from flexjoint import hil, outputs, scenario
-from flexjoint import protocol as proto
-from flexjoint.emulator import Emulator
+from flexjoint.runs import hil
+from flexjoint.runs import outputs
+from flexjoint.runs import scenario
+from flexjoint.can import protocol as proto
+from flexjoint.runs.emulator import Emulator
 
 
 def killed_emulator() -> dict[str, object]:
@@ -59,7 +61,7 @@ def killed_emulator() -> dict[str, object]:
 def raw_link() -> dict[str, object]:
     """link.RawSocketLink on vcan0: batches arrive whole and in order, kernel filters apply, the
     precise and the coarse timeouts return None in time, odd frames are flagged."""
-    from flexjoint.link import BusLink, RawSocketLink, link_for
+    from flexjoint.can.link import BusLink, RawSocketLink, link_for
 
     a = can.Bus(interface="socketcan", channel="vcan0")
     b = can.Bus(interface="socketcan", channel="vcan0", can_filters=[{"can_id": 0x020, "can_mask": 0x7E0}])

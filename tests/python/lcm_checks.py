@@ -13,8 +13,8 @@ import time
 from pathlib import Path
 
 import lcm
-from flexjoint import lcmlog
-from flexjoint import protocol as proto
+from flexjoint.lcm import log as lcmlog
+from flexjoint.can import protocol as proto
 
 URL = lcmlog.DEFAULT_URL
 

@@ -1,4 +1,4 @@
-"""The firmware's budget on Cortex-M4F (issue 7), measured by `flexjoint bench` (flexjoint.bench).
+"""The firmware's budget on Cortex-M4F (issue 7), measured by `flexjoint bench` (flexjoint.host.bench).
 
 One module-scoped run builds the presets cortex-m4f and release, runs the benchmark under QEMU and
 on the host, and every test checks one acceptance bound on its figures. The tests are skipped only
@@ -11,7 +11,7 @@ import json
 
 import pytest
 
-from flexjoint import bench
+from flexjoint.host import bench
 
 _missing = bench.missing_tools()
 pytestmark = pytest.mark.skipif(

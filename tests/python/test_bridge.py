@@ -18,8 +18,10 @@ from typing import Any
 import can
 import lcm
 import pytest
-from flexjoint import bridge, hil, lcmlog
-from flexjoint import protocol as proto
+from flexjoint.lcm import bridge
+from flexjoint.runs import hil
+from flexjoint.lcm import log as lcmlog
+from flexjoint.can import protocol as proto
 
 ROOT = Path(__file__).resolve().parents[2]
 HEARTBEAT = {"state": 2, "errors": 0, "seq_echo": 5, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}

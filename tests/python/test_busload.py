@@ -1,4 +1,4 @@
-"""The bus budget tool (flexjoint.busload): frame lengths, the frame set, the 50 % budget."""
+"""The bus budget tool (flexjoint.can.busload): frame lengths, the frame set, the 50 % budget."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import random
 
 import pytest
 
-from flexjoint import busload as B
-from flexjoint.protocol import Cmd, Codec, can_id
+from flexjoint.can import busload as B
+from flexjoint.can.protocol import Cmd, Codec, can_id
 
 
 def test_worst_case_formula() -> None:

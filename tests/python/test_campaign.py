@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 
 from cli_checks import fails_cleanly
-from flexjoint import campaign, cli, compare, scenario
+from flexjoint.runs import campaign
+from flexjoint import cli
+from flexjoint.runs import compare
+from flexjoint.runs import scenario
 
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
 SHORT_ITEMS = tuple(SHORT[1::2])

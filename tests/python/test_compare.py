@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from flexjoint import cli, compare
+from flexjoint import cli
+from flexjoint.runs import compare
 
 
 @pytest.fixture(scope="module")

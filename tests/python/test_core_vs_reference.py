@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 from reference_controller import DEFAULTS, ReferenceController
 
-from flexjoint import scenario, sim
+from flexjoint.runs import scenario
+from flexjoint.runs import sim
 
 MAX_TOL_V = 0.010
 RMS_TOL_V = 1.0e-4

@@ -9,10 +9,11 @@ import can
 import numpy as np
 import pytest
 
-from flexjoint import emulator as em
-from flexjoint import protocol as proto
-from flexjoint import scenario, sim
-from flexjoint.simbus import SimBus
+from flexjoint.runs import emulator as em
+from flexjoint.can import protocol as proto
+from flexjoint.runs import scenario
+from flexjoint.runs import sim
+from flexjoint.can.simbus import SimBus
 
 SHORT = ["scenario.duration_s=2", "scenario.window_start_s=1", "scenario.window_end_s=2"]
 
@@ -122,7 +123,8 @@ def test_a_drive_that_refuses_is_reported() -> None:
 def test_a_drive_fault_is_named_from_the_log_alone(tmp_path) -> None:
     """report.from_log on a run over CAN names the drive's latched fault bits (its Heartbeats), as
     flexjoint hil does, not an fj_status text (the emulator's status column is 1 = FAULT)."""
-    from flexjoint import outputs, report
+    from flexjoint.runs import outputs
+    from flexjoint.runs import report
 
     def sensors_stop_after_500(e: em.Emulator, bus: SimBus) -> None:
         send, seen = bus.send, [0]

@@ -34,10 +34,11 @@ import can
 import numpy as np
 import pytest
 
-from flexjoint import core, scenario
-from flexjoint import emulator as em
-from flexjoint import protocol as proto
-from flexjoint.simbus import SimBus
+from flexjoint import core
+from flexjoint.runs import scenario
+from flexjoint.runs import emulator as em
+from flexjoint.can import protocol as proto
+from flexjoint.can.simbus import SimBus
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "fault-matrix.md"

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexjoint import scenario, sim
+from flexjoint.runs import scenario
+from flexjoint.runs import sim
 
 pytestmark = pytest.mark.vcan
 
@@ -47,7 +48,7 @@ def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
     assert 0.0 < summary["bus_load"]["fraction"] < 0.5
     print(f"lockstep over vcan: {summary['realtime_factor']:.2f}x real time")
     # The run's LCM log alone gives the same summary (issue 6), with every frame and Heartbeat in it.
-    from flexjoint import report
+    from flexjoint.runs import report
     again = json.loads(json.dumps(report.from_log(runs[0] / "run.lcm")))
     for key in ("rms_error_rad", "max_error_rad", "saturated_fraction", "max_abs_voltage_v", "bounded", "theta_norms"):
         assert again[key] == summary[key], key

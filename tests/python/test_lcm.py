@@ -12,8 +12,10 @@ from pathlib import Path
 
 import lcm
 import pytest
-from flexjoint import cli, lcmlog, report
-from flexjoint import protocol as proto
+from flexjoint import cli
+from flexjoint.lcm import log as lcmlog
+from flexjoint.runs import report
+from flexjoint.can import protocol as proto
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]

@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from flexjoint import core, scenario, sim
+from flexjoint import core
+from flexjoint.runs import scenario
+from flexjoint.runs import sim
 
 RATE = 1000.0
 

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from flexjoint import core, scenario
+from flexjoint import core
+from flexjoint.runs import scenario
 
 
 def offline_gain(sc: scenario.Scenario) -> np.ndarray:

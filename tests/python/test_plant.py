@@ -1,4 +1,4 @@
-"""Tests for flexjoint.plant: eq. (1) of the paper, RK4 integration and the flat (inverse) input."""
+"""Tests for flexjoint.plant.arm: eq. (1) of the paper, RK4 integration and the flat (inverse) input."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flexjoint.plant import (
+from flexjoint.plant.arm import (
     PRESETS,
     Plant,
     PlantParams,

@@ -1,4 +1,4 @@
-"""The Python CAN codec (flexjoint.protocol) against the DBC and protocol/vectors/*.json.
+"""The Python CAN codec (flexjoint.can.protocol) against the DBC and protocol/vectors/*.json.
 
 The same vectors are run by the C tests (tests/c/protocol), so C and Python produce and accept
 exactly the same bytes. A few checks here are built without the codec (struct, bit operations,
@@ -20,8 +20,8 @@ from typing import Any
 import cantools
 import pytest
 
-from flexjoint import protocol as P
-from flexjoint.protocol import (
+from flexjoint.can import protocol as P
+from flexjoint.can.protocol import (
     Cmd, Codec, DecodeError, E2EReceiver, E2EStatus, EncodeError, ErrorCode, Receiver, Sender,
     Unwrapper, can_id, crc8_sae_j1850, e2e_crc, e2e_protect,
 )

@@ -1,4 +1,4 @@
-"""Tests for flexjoint.sensors: encoder and ADC quantisation, noise, and the eq. (5) actuator."""
+"""Tests for flexjoint.plant.sensors: encoder and ADC quantisation, noise, and the eq. (5) actuator."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from flexjoint.sensors import Actuator, RawSample, SensorParams, Sensors
+from flexjoint.plant.sensors import Actuator, RawSample, SensorParams, Sensors
 
 COUNT = 2.0 * math.pi / 4096  # one count of the default encoders [rad]
 

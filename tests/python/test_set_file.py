@@ -7,7 +7,10 @@ from pathlib import Path
 import pytest
 
 from cli_checks import fails_cleanly
-from flexjoint import cli, compare, outputs, scenario
+from flexjoint import cli
+from flexjoint.runs import compare
+from flexjoint.runs import outputs
+from flexjoint.runs import scenario
 
 
 def _write(path: Path, text: str) -> Path:

@@ -144,7 +144,7 @@ def test_only_the_drive_mode_image_drives_a_motor(built) -> None:
 
 
 def test_the_lab_parameters_are_compiled_in(built) -> None:
-    from flexjoint import scenario
+    from flexjoint.runs import scenario
 
     generated = (OUT / "fj_g4_config.c").read_text()  # gen_config.py, FJ_STM32G4_SCENARIO=lab
     assert "scenario lab" in generated

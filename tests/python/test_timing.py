@@ -5,19 +5,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexjoint import scenario, sim
-from flexjoint.busload import frame_bits_worst
-from flexjoint.plant import Plant
-from flexjoint.protocol import Cmd
-from flexjoint.scenario import ScenarioError
-from flexjoint.sensors import Actuator
-from flexjoint.timing import PowerStage, Timing, period_frames
+from flexjoint.runs import scenario
+from flexjoint.runs import sim
+from flexjoint.can.busload import frame_bits_worst
+from flexjoint.plant.arm import Plant
+from flexjoint.can.protocol import Cmd
+from flexjoint.runs.scenario import ScenarioError
+from flexjoint.plant.sensors import Actuator
+from flexjoint.plant.timing import PowerStage, Timing, period_frames
 
 SHORT = ["scenario.duration_s=2", "scenario.window_start_s=1", "scenario.window_end_s=2"]
 
 
 def timing(*overrides: str) -> Timing:
-    return Timing(scenario.load("lab", list(overrides)))
+    return scenario.load("lab", list(overrides)).timing()
 
 
 def test_period_frames_are_the_protocols_exchange() -> None:
@@ -44,7 +45,7 @@ def test_the_command_arrives_after_the_frames_before_it_and_its_own() -> None:
 def stage(delay_s: float = 0.0, frame: bool = False) -> tuple[PowerStage, Plant]:
     sc = scenario.load("lab", [f"actuator.delay_s={delay_s}", f"bus.transmission_model={'true' if frame else 'false'}"])
     plant = Plant(sc.plant_params(), x0=(0.0, 0.0, 0.0, 0.0, 0.0), substep_s=2.5e-4)
-    return PowerStage(Actuator(12.0), Timing(sc)), plant
+    return PowerStage(Actuator(12.0), sc.timing()), plant
 
 
 def test_without_delays_a_command_holds_for_the_whole_period() -> None:

@@ -9,7 +9,10 @@ from pathlib import Path
 import pytest
 
 from cli_checks import fails_cleanly
-from flexjoint import campaign, cli, scenario, tune
+from flexjoint.runs import campaign
+from flexjoint import cli
+from flexjoint.runs import scenario
+from flexjoint.runs import tune
 
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
 CHEAP = ["--law", "pid", "--plants", "1", "--corners", "1", "--workers", "1", "--no-progress", *SHORT,

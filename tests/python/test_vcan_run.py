@@ -154,7 +154,7 @@ def test_guest_dying_without_status_is_a_runner_failure() -> None:
 
 
 def test_the_guest_is_pinned_to_one_cpu_and_the_supervisor_steps_aside() -> None:
-    from flexjoint import vcan_run
+    from flexjoint.host import vcan_run
 
     allowed = sorted(os.sched_getaffinity(0))
     assert vcan_run.parse_args(["--", "true"]).cpu == allowed[-1]  # auto: the last CPU

@@ -40,14 +40,14 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
-from . import protocol as proto
-from .faults import FaultInjector
-from .link import link_for
-from .plant import Plant
-from .scenario import Scenario
-from .sensors import Actuator, Sensors
-from .timing import PowerStage, Timing, period_frames
-from .vcan_run import prctl
+from flexjoint.can import protocol as proto
+from flexjoint.plant.faults import FaultInjector
+from flexjoint.can.link import link_for
+from flexjoint.plant.arm import Plant
+from flexjoint.runs.scenario import Scenario
+from flexjoint.plant.sensors import Actuator, Sensors
+from flexjoint.plant.timing import PowerStage, Timing, period_frames
+from flexjoint.osutil import prctl
 
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
@@ -158,7 +158,7 @@ class Emulator:
                            substep_s=float(scenario["plant.substep_s"]))  # type: ignore[arg-type]
         self.sensors = Sensors(scenario.sensor_params())
         self.actuator = Actuator(float(scenario["actuator.supply_v"]))  # type: ignore[arg-type]
-        self.timing = Timing(scenario)
+        self.timing = scenario.timing()
         self.power = PowerStage(self.actuator, self.timing)
         self.Ts = 1.0 / scenario.rate_hz
         self.drive_state = -1

@@ -38,8 +38,8 @@ from pathlib import Path
 from types import FrameType
 from typing import Any, NamedTuple
 
-from . import lcmlog
-from . import protocol as proto
+from flexjoint.lcm import log as lcmlog
+from flexjoint.can import protocol as proto
 
 DEFAULT_MAX_DELTA = 3
 """Largest alive-counter jump still accepted (as OK_SOME_LOST): the emulator's setting."""

@@ -9,8 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import lcmlog, outputs, scenario
-from .sim import summarize
+from flexjoint.lcm import log as lcmlog
+from flexjoint.runs import outputs
+from flexjoint.runs import scenario
+from flexjoint.runs.sim import summarize
 
 
 def from_log(log: Path, out_dir: Path | None = None) -> dict[str, object]:

@@ -33,8 +33,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from tqdm import tqdm
 
-from . import scenario as scenario_mod
-from .plant import PlantParams
+from flexjoint.runs import scenario as scenario_mod
+from flexjoint.plant.arm import PlantParams
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -137,7 +137,7 @@ class CampaignResult:
 def flat_overrides(overlays: Iterable[Path | str], overrides: Iterable[str]) -> list[str]:
     """``--set-file`` overlays (in order) and then ``--set`` items as one list of ``--set`` items, so that
     a worker on another machine needs neither file."""
-    from .outputs import toml_value
+    from flexjoint.runs.outputs import toml_value
 
     items = [f"{key}={toml_value(value)}" for path in overlays
              for key, value in scenario_mod.read_overlay(path).items() if key != scenario_mod.VARIANTS_KEY]
@@ -185,7 +185,7 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
 
 def run_plant(scenario: str, overrides: list[str]) -> dict[str, object]:
     """One arm's closed loop, on a worker: rebuilds the scenario from plain data and returns its metrics."""
-    from . import sim
+    from flexjoint.runs import sim
 
     summary = sim.run(scenario_mod.load(scenario, overrides), progress=False).summary
     return {**{key: summary[key] for key in RUN_METRICS}, "bounded": summary["bounded"]}
@@ -283,7 +283,7 @@ def run_campaign(spec: CampaignSpec, client: Client | None = None, workers: int 
 
 def write(out_dir: Path, result: CampaignResult) -> None:
     """``campaign.json``, ``campaign.csv`` and the figures, into ``out_dir`` as a whole (or not at all)."""
-    from . import outputs
+    from flexjoint.runs import outputs
 
     with outputs.atomic_dir(out_dir) as tmp:
         outputs.write_json(tmp / "campaign.json", {"summary": result.summary, "plants": result.plants})
@@ -300,7 +300,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from . import sim
+    from flexjoint.runs import sim
 
     names = result.spec.varied
     rms = np.array([float(p["rms_error_rad"]) for p in result.plants])  # type: ignore[arg-type]

@@ -25,6 +25,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from flexjoint.osutil import prctl
 from typing import BinaryIO, Iterator, Optional, Sequence, TextIO
 
 EXIT_TIMEOUT = 124
@@ -312,14 +313,6 @@ class _Forward:
             self.broken = True
 
 
-def prctl(option: int, arg: object) -> int:
-    """libc ``prctl(option, arg, 0, 0, 0)``; -1 where it is unavailable or fails."""
-    try:
-        return int(ctypes.CDLL(None, use_errno=True).prctl(option, arg, 0, 0, 0))
-    except (OSError, AttributeError, ctypes.ArgumentError):
-        return -1
-
-
 def _is_subreaper() -> bool:
     flag = ctypes.c_int(0)
     return prctl(37, ctypes.byref(flag)) == 0 and flag.value != 0  # PR_GET_CHILD_SUBREAPER
@@ -516,6 +509,39 @@ def run_uml(opts: Options) -> int:
         return int(status)
     finally:
         shutil.rmtree(rundir, ignore_errors=True)
+
+
+
+INSIDE_ENV = "FLEXJOINT_HIL_INSIDE"  # set when a command already runs where the bus is
+
+
+def can_available(iface: str) -> bool:
+    """True when a raw CAN socket can bind to iface here."""
+    try:
+        with socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW) as s:  # type: ignore[attr-defined]
+            s.bind((iface,))
+        return True
+    except (AttributeError, OSError):
+        return False
+
+
+def reexec_with_vcan(argv: list[str], timeout_s: float) -> int:
+    """Runs ``flexjoint ARGV`` again where vcan0 exists (tools/vcan-run); returns its exit code."""
+    os.environ[INSIDE_ENV] = "1"
+    print("flexjoint: no CAN interface here; running inside a User-Mode Linux guest with vcan0", file=sys.stderr)
+    return main(["--timeout", f"{timeout_s:g}", "--", sys.executable, "-m", "flexjoint", *argv])
+
+
+def bus_or_guest(iface: str, argv: list[str], timeout_s: float, no_bus_status: int) -> int | None:
+    """None when ``iface`` is usable here. Else ``flexjoint ARGV`` runs again inside a UML guest
+    with vcan0 and its exit code is returned; where that cannot help (another interface than vcan0,
+    or already inside the guest) a message says so and ``no_bus_status`` is returned."""
+    if can_available(iface):
+        return None
+    if os.environ.get(INSIDE_ENV) or iface != "vcan0":
+        print(f"flexjoint: error: no CAN interface {iface}", file=sys.stderr)
+        return no_bus_status
+    return reexec_with_vcan(argv, timeout_s)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -28,10 +28,11 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import core
-from .faults import FaultParams, fault_keys
-from .plant import PRESETS, PlantParams
-from .sensors import SensorParams
+from flexjoint import core
+from flexjoint.plant.faults import FaultParams, fault_keys
+from flexjoint.plant.arm import PRESETS, PlantParams
+from flexjoint.plant.sensors import SensorParams
+from flexjoint.plant.timing import Timing
 
 NOMINAL_FIELDS = ("K", "J1", "N", "Kt", "J2", "L", "R", "Kb", "F1", "F2", "m", "d", "g")
 OVERLAYS_KEY = "scenario.overlays"
@@ -141,6 +142,11 @@ class Scenario:
     @property
     def rate_hz(self) -> float:
         return float(self.values["control.rate_hz"])  # type: ignore[arg-type]
+
+    def timing(self) -> Timing:
+        """The bus and power-stage timing of this scenario (``plant.timing``)."""
+        return Timing(int(self["bus.bitrate"]), bool(self["bus.transmission_model"]),  # type: ignore[call-overload]
+                      float(self["actuator.delay_s"]), self.rate_hz)  # type: ignore[arg-type]
 
     def plant_params(self) -> PlantParams:
         fields = {f.name: self.values[f"plant.{f.name}"] for f in dataclasses.fields(PlantParams)}

@@ -23,7 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .scenario import Scenario  # noqa: E402
+from flexjoint.runs.scenario import Scenario  # noqa: E402
 
 
 def _json_default(value: object) -> object:
@@ -79,7 +79,7 @@ def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], 
               frames: list[tuple[float, int, bytes, bool]] | None = None,
               faults: list[dict[str, object]] | None = None) -> None:
     """Writes a run's folder atomically (see the module docstring)."""
-    from . import lcmlog
+    from flexjoint.lcm import log as lcmlog
 
     with atomic_dir(out_dir) as tmp:
         np.savez(tmp / "timeseries.npz", **series)

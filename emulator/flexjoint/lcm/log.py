@@ -14,7 +14,7 @@
 * ``LiveLog`` runs the real ``lcm-logger`` binary of the ``lcm`` package on a URL (``flexjoint hil
   --lcm`` records ``live.lcm`` with it) and ``live_loss`` compares what a Publisher sent with what
   the logger recorded: lost messages are counted, never silent.
-* The bridge (``flexjoint.bridge``) and the Publisher share the message builders here
+* The bridge (``flexjoint.lcm.bridge``) and the Publisher share the message builders here
   (``can_frame_message``, ``heartbeat_message``, ``DriveFaultWatch``).
 """
 
@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from flexjoint.resources import data_file, source_root
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
 CH_TICK, CH_CAN, CH_HEARTBEAT, CH_FAULT, CH_SCENARIO = "FJ_TICK", "FJ_CAN", "FJ_HEARTBEAT", "FJ_FAULT", "FJ_SCENARIO"
@@ -48,8 +49,7 @@ NAN = float("nan")
 
 
 def lcm_file() -> Path:
-    here = Path(__file__).resolve().parent
-    for c in (here / "data" / "flexjoint.lcm", here.parents[1] / "protocol" / "lcm" / "flexjoint.lcm"):
+    for c in data_file("flexjoint.lcm", "protocol/lcm/flexjoint.lcm"):
         if c.is_file():
             return c
     raise FileNotFoundError("protocol/lcm/flexjoint.lcm not found")
@@ -65,8 +65,8 @@ def _tool(name: str) -> str:
 def cache_dir(kind: str) -> Path:
     source = lcm_file()
     digest = hashlib.sha256(source.read_bytes()).hexdigest()[:12]
-    here = Path(__file__).resolve().parents[2]
-    base = here / "build" if (here / "CMakeLists.txt").exists() else Path(tempfile.gettempdir())
+    root = source_root()
+    base = root / "build" if root is not None else Path(tempfile.gettempdir())
     return base / "lcm" / f"{kind}-{digest}"
 
 
@@ -138,7 +138,7 @@ def heartbeat_message(utime: int, signals: dict[str, float | int]) -> Any:
 
 def fault_names(bits: int) -> str:
     """The drive's fault bits by name (``protocol.FAULT_BITS``), e.g. ``"SENSOR_TIMEOUT|SYNC_TIMEOUT"``."""
-    from .protocol import FAULT_BITS  # noqa: PLC0415
+    from flexjoint.can.protocol import FAULT_BITS  # noqa: PLC0415
 
     names = [name for name, bit in FAULT_BITS.items() if bits & bit]
     unknown = bits & ~sum(FAULT_BITS.values())
@@ -188,14 +188,14 @@ def first_heartbeat_fault(path: Path) -> tuple[int, float] | None:
 @functools.cache
 def _codec() -> Any:
     """The protocol's codec (the repository's DBC), built at the first Heartbeat to decode."""
-    from . import protocol  # noqa: PLC0415
+    from flexjoint.can import protocol  # noqa: PLC0415
 
     return protocol.Codec()
 
 
 def heartbeats(frames: Iterable[tuple[float, int, bytes, bool]]) -> Iterator[tuple[float, int, dict[str, float | int]]]:
     """``(t, node, signals)`` of every well-formed Heartbeat the drive sent among a run's frames (no E2E check)."""
-    from . import protocol  # noqa: PLC0415
+    from flexjoint.can import protocol  # noqa: PLC0415
 
     for t, can_id, data, tx in frames:
         if tx or (can_id & protocol.CMD_MASK) != HEARTBEAT_CMD:

@@ -40,6 +40,7 @@ import subprocess
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from flexjoint import resources
 
 __all__ = ["BOUNDS", "BenchError", "source_root", "missing_tools", "measure", "verdicts", "report", "main"]
 
@@ -75,8 +76,8 @@ class BenchError(RuntimeError):
 
 def source_root() -> Path:
     """The checkout this package runs from (``flexjoint bench`` needs the sources, not a wheel)."""
-    root = Path(__file__).resolve().parents[2]
-    if not (root / "CMakePresets.json").exists() or not (root / PORT / "bench.c").exists():
+    root = resources.source_root()
+    if root is None or not (root / PORT / "bench.c").exists():
         raise BenchError(f"flexjoint bench runs from a source checkout (no {PORT}/bench.c under {root}); "
                          "install with `pip install -e .`")
     return root
@@ -188,7 +189,8 @@ def _f32(bits: int) -> float:
 def _lab_config_hash() -> str | None:
     """FNV-1a of every parameter of the lab scenario's configuration, as bench.c computes it."""
     try:
-        from . import core, scenario
+        from flexjoint import core
+        from flexjoint.runs import scenario
 
         cfg = scenario.load("lab").drive_config()
         h = FNV_OFFSET

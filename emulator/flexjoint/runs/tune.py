@@ -30,8 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from . import campaign
-from . import scenario as scenario_mod
+from flexjoint.runs import campaign
+from flexjoint.runs import scenario as scenario_mod
 
 if TYPE_CHECKING:
     import optuna
@@ -236,7 +236,7 @@ def _shown_url(url: str) -> str:
 
 def best_toml(spec: TuneSpec, study: optuna.Study) -> str:
     """The best trial's gains as a ``--set-file`` overlay, with a header saying where they come from."""
-    from .outputs import toml_tables
+    from flexjoint.runs.outputs import toml_tables
 
     best = study.best_trial
     a = best.user_attrs

@@ -19,12 +19,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm import tqdm
 
-from . import core
-from .protocol import voltage_on_wire
-from .plant import Plant, flat_input, sine_derivatives
-from .scenario import Scenario
-from .sensors import Actuator, Sensors
-from .timing import PowerStage, Timing
+from flexjoint import core
+from flexjoint.can.protocol import voltage_on_wire
+from flexjoint.plant.arm import Plant, flat_input, sine_derivatives
+from flexjoint.runs.scenario import Scenario
+from flexjoint.plant.sensors import Actuator, Sensors
+from flexjoint.plant.timing import PowerStage, Timing
 
 TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
 
@@ -48,7 +48,7 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
     plant = Plant(scenario.plant_params(), x0=scenario["plant.x0"], substep_s=float(scenario["plant.substep_s"]))  # type: ignore[arg-type]
     sensors = Sensors(scenario.sensor_params())
     actuator = Actuator(float(scenario["actuator.supply_v"]))  # type: ignore[arg-type]
-    timing = Timing(scenario)
+    timing = scenario.timing()
     power = PowerStage(actuator, timing)
     rate = scenario.rate_hz
     Ts = 1.0 / rate

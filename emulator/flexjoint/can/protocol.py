@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import cantools
+from flexjoint.resources import data_file
 
 __all__ = [
     "NODE_DEFAULT", "NODE_MAX", "NODE_ANY", "NODE_SHIFT", "CMD_MASK", "ID_MAX", "DLC",
@@ -132,8 +133,7 @@ def find_dbc() -> Path:
     """The DBC: ``$FLEXJOINT_DBC``, else the installed package's copy, else the source tree's."""
     env = os.environ.get("FLEXJOINT_DBC")
     candidates = [Path(env)] if env else []
-    here = Path(__file__).resolve().parent
-    candidates += [here / "data" / "flexjoint.dbc", here.parents[1] / "protocol" / "flexjoint.dbc"]
+    candidates += data_file("flexjoint.dbc", "protocol/flexjoint.dbc")
     for c in candidates:
         if c.is_file():
             return c

@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from . import protocol as proto
-from .sensors import RawSample
+from flexjoint.can import protocol as proto
+from flexjoint.plant.sensors import RawSample
 
 
 @dataclass(frozen=True)

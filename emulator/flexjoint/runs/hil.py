@@ -2,7 +2,7 @@
 the emulator on the same bus, closed loop, logged and scored.
 
 Steps: build ``fj-drive`` if needed; make sure a CAN bus exists (native vcan, or re-run this very
-command inside a User-Mode Linux guest with ``vcan0``, ``flexjoint.vcan_run``); start the drive with
+command inside a User-Mode Linux guest with ``vcan0``, ``flexjoint.host.vcan_run``); start the drive with
 the scenario's parameters; enable it through the protocol; run the scenario; disable; stop the
 drive (SIGTERM: 0 V, a last Heartbeat, loop statistics); write the run folder.
 
@@ -24,19 +24,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import lcmlog, outputs
-from .busload import frame_bits_exact
-from .emulator import Emulator, EmulatorError
-from .scenario import Scenario
-from .sim import summarize
+from flexjoint.resources import source_root
+from flexjoint.lcm import log as lcmlog
+from flexjoint.runs import outputs
+from flexjoint.can.busload import frame_bits_exact
+from flexjoint.runs.emulator import Emulator, EmulatorError
+from flexjoint.runs.scenario import Scenario
+from flexjoint.runs.sim import summarize
 
-INSIDE_ENV = "FLEXJOINT_HIL_INSIDE"  # set when this command already runs where the bus is
 BITRATE = 1_000_000
-
-
-def repo_root() -> Path | None:
-    root = Path(__file__).resolve().parents[2]
-    return root if (root / "CMakeLists.txt").exists() and (root / "firmware").is_dir() else None
 
 
 def drive_binary(build: bool = True) -> Path:
@@ -44,7 +40,7 @@ def drive_binary(build: bool = True) -> Path:
     override = os.environ.get("FLEXJOINT_DRIVE")
     if override:
         return Path(override)
-    root = repo_root()
+    root = source_root()
     if root is None:
         raise EmulatorError("fj-drive not found: set FLEXJOINT_DRIVE to its path (no source tree here to build it)")
     exe = root / "build" / "dev" / "firmware" / "ports" / "linux" / "fj-drive"
@@ -56,37 +52,6 @@ def drive_binary(build: bool = True) -> Path:
     if not exe.exists():
         raise EmulatorError(f"fj-drive was not built at {exe}")
     return exe
-
-
-def can_available(iface: str) -> bool:
-    """True when a raw CAN socket can bind to iface here."""
-    try:
-        with socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW) as s:  # type: ignore[attr-defined]
-            s.bind((iface,))
-        return True
-    except (AttributeError, OSError):
-        return False
-
-
-def reexec_with_vcan(argv: list[str], timeout_s: float) -> int:
-    """Runs ``flexjoint ARGV`` again where vcan0 exists (tools/vcan-run); returns its exit code."""
-    from . import vcan_run
-
-    os.environ[INSIDE_ENV] = "1"
-    print("flexjoint: no CAN interface here; running inside a User-Mode Linux guest with vcan0", file=sys.stderr)
-    return vcan_run.main(["--timeout", f"{timeout_s:g}", "--", sys.executable, "-m", "flexjoint", *argv])
-
-
-def bus_or_guest(iface: str, argv: list[str], timeout_s: float, no_bus_status: int) -> int | None:
-    """None when ``iface`` is usable here. Else ``flexjoint ARGV`` runs again inside a UML guest
-    with vcan0 and its exit code is returned; where that cannot help (another interface than vcan0,
-    or already inside the guest) a message says so and ``no_bus_status`` is returned."""
-    if can_available(iface):
-        return None
-    if os.environ.get(INSIDE_ENV) or iface != "vcan0":
-        print(f"flexjoint: error: no CAN interface {iface}", file=sys.stderr)
-        return no_bus_status
-    return reexec_with_vcan(argv, timeout_s)
 
 
 def bus_load(frames: list[tuple[float, int, bytes, bool]], duration_s: float) -> dict[str, float]:

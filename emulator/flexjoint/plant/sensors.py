@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .plant import _require_real
+from flexjoint.plant.arm import _require_real
 
 __all__ = ["SensorParams", "RawSample", "Sensors", "Actuator"]
 

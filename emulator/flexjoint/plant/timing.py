@@ -24,11 +24,10 @@ from __future__ import annotations
 
 from collections import deque
 
-from .busload import frame_bits_worst
-from .plant import Plant
-from .protocol import Cmd
-from .scenario import Scenario
-from .sensors import Actuator
+from flexjoint.can.busload import frame_bits_worst
+from flexjoint.plant.arm import Plant
+from flexjoint.can.protocol import Cmd
+from flexjoint.plant.sensors import Actuator
 
 AUX_DIVIDER = 10  # SensorAux (bus voltage) every 10 periods
 
@@ -40,14 +39,15 @@ def period_frames(k: int, lockstep: bool) -> tuple[Cmd, ...]:
 
 
 class Timing:
-    """The scenario's timing model: ``bus.bitrate``, ``bus.transmission_model``, ``actuator.delay_s``."""
+    """A scenario's timing model: ``bus.bitrate``, ``bus.transmission_model``, ``actuator.delay_s``
+    and the control rate."""
 
-    def __init__(self, scenario: Scenario) -> None:
-        self.bitrate = int(scenario["bus.bitrate"])  # type: ignore[call-overload]
-        self.frame_s = frame_bits_worst(8) / self.bitrate if scenario["bus.transmission_model"] else 0.0
+    def __init__(self, bitrate: int, transmission_model: bool, delay_s: float, rate_hz: float) -> None:
+        self.bitrate = bitrate
+        self.frame_s = frame_bits_worst(8) / bitrate if transmission_model else 0.0
         """Time one 8-byte frame occupies the bus, s."""
-        self.delay_s = float(scenario["actuator.delay_s"])  # type: ignore[arg-type]
-        self.period_s = 1.0 / scenario.rate_hz
+        self.delay_s = delay_s
+        self.period_s = 1.0 / rate_hz
 
     def command_offset_s(self, k: int) -> float:
         """When the VoltageCmd of period k reaches the power stage in lockstep, counted from t_k."""

@@ -27,7 +27,10 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import hil, outputs, scenario
+from flexjoint.host import vcan_run
+from flexjoint.runs import hil
+from flexjoint.runs import outputs
+from flexjoint.runs import scenario
 
 BAR_NOT_MET = 3
 BARS = (  # (key, what, bar, unit, sense): met when measured <= bar ("max") or >= bar ("min")
@@ -112,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     if not 1.0 <= args.duration <= 600.0:
         p.error("--duration must be in [1, 600] s")
-    elsewhere = hil.bus_or_guest("vcan0", ["hil-bench", *argv], timeout_s=180.0 + 4.0 * args.duration, no_bus_status=2)
+    elsewhere = vcan_run.bus_or_guest("vcan0", ["hil-bench", *argv], timeout_s=180.0 + 4.0 * args.duration, no_bus_status=2)
     if elsewhere is not None:
         return elsewhere
     out = Path(args.out)

@@ -1,7 +1,7 @@
 """Worst-case CAN bus load of the flexjoint frame set at a given control rate.
 
-    python -m flexjoint.busload --rate-hz 1000             # table and total, default frame set
-    python -m flexjoint.busload --rate-hz 1000 --limit 50  # exit status 1 above 50 %
+    python -m flexjoint.can.busload --rate-hz 1000             # table and total, default frame set
+    python -m flexjoint.can.busload --rate-hz 1000 --limit 50  # exit status 1 above 50 %
 
 The frames (names, IDs, DLC) come from ``protocol/flexjoint.dbc``; their rates from the model
 in :func:`frame_set` (see ``protocol/README.md``): per node, Sync (lockstep), Sensor and VoltageCmd
@@ -26,7 +26,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
-from .protocol import NODE_DEFAULT, NODE_MAX, Cmd, Codec, can_id
+from flexjoint.can.protocol import NODE_DEFAULT, NODE_MAX, Cmd, Codec, can_id
 
 __all__ = [
     "BITRATE_DEFAULT", "frame_bits_worst", "frame_bits_nominal", "frame_bits_exact", "can_crc15",

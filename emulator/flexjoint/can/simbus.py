@@ -14,9 +14,9 @@ from typing import Any
 
 import can
 
-from . import core
-from .link import CAN_EFF_FLAG, CAN_RTR_FLAG
-from .protocol import CMD_MASK, Cmd
+from flexjoint import core
+from flexjoint.can.link import CAN_EFF_FLAG, CAN_RTR_FLAG
+from flexjoint.can.protocol import CMD_MASK, Cmd
 
 
 class SimBus(can.BusABC):
