@@ -2,7 +2,7 @@
 """Write the shared test vectors protocol/vectors/{frames,e2e,unwrap}.json.
 
 The vectors are the frozen contract between the C codec (firmware/protocol) and the Python one
-(emulator/flexjoint/protocol.py): both test suites run every vector. This script only drafts them
+(emulator/flexjoint/can/protocol.py): both test suites run every vector. This script only drafts them
 from the Python codec; once checked in they are reviewed data, and a change to any byte is a
 protocol change (bump the DBC VERSION and say so in protocol/README.md).
 
@@ -28,7 +28,14 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "emulator"))
 
 from flexjoint.can.protocol import (  # noqa: E402
-    Cmd, Codec, E2EReceiver, Unwrapper, can_id, crc8_sae_j1850, e2e_crc, e2e_protect,
+    Cmd,
+    Codec,
+    E2EReceiver,
+    Unwrapper,
+    can_id,
+    crc8_sae_j1850,
+    e2e_crc,
+    e2e_protect,
 )
 
 OUT = ROOT / "protocol" / "vectors"

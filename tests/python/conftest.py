@@ -9,8 +9,10 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))  # reference_controller.py lives beside the tests
 
-from flexjoint.runs import scenario  # noqa: E402
-from flexjoint.runs import sim  # noqa: E402
+from flexjoint.runs import (
+    scenario,  # noqa: E402
+    sim,  # noqa: E402
+)
 
 
 @pytest.fixture(scope="session")

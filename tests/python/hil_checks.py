@@ -13,10 +13,8 @@ from pathlib import Path
 
 import can
 
-from flexjoint.runs import hil
-from flexjoint.runs import outputs
-from flexjoint.runs import scenario
 from flexjoint.can import protocol as proto
+from flexjoint.runs import hil, outputs, scenario
 from flexjoint.runs.emulator import Emulator
 
 

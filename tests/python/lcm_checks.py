@@ -13,15 +13,19 @@ import time
 from pathlib import Path
 
 import lcm
-from flexjoint.lcm import log as lcmlog
-from flexjoint.can import protocol as proto
 
-URL = lcmlog.DEFAULT_URL
+from flexjoint.can import protocol as proto
+from flexjoint.lcm import live as lcm_live
+from flexjoint.lcm import log as lcm_log
+from flexjoint.lcm import monitor as lcm_monitor
+from flexjoint.lcm import types as lcm_types
+
+URL = lcm_types.DEFAULT_URL
 
 
 def subscriber(last_step: str, delay: str) -> None:
     """Receives until the closing tick (step == last_step) arrives, or 60 s."""
-    mon = lcmlog.Monitor(URL, handler_delay_s=float(delay))
+    mon = lcm_monitor.Monitor(URL, handler_delay_s=float(delay))
     print("ready", flush=True)
     end = time.monotonic() + 60.0
     while time.monotonic() < end and mon.last_step != int(last_step):
@@ -33,7 +37,7 @@ def publish(n: int, delay_s: float, pace_s: float) -> dict[str, object]:
     """n ticks (paced, or as fast as possible), then a pause and the closing tick n."""
     sub = subprocess.Popen([sys.executable, __file__, "subscriber", str(n), str(delay_s)], stdout=subprocess.PIPE, text=True)
     assert sub.stdout is not None and sub.stdout.readline().strip() == "ready"
-    pub = lcmlog.Publisher(URL, bundle_ticks=1)  # one message per tick: the subscriber's loss in messages
+    pub = lcm_live.Publisher(URL, bundle_ticks=1)  # one message per tick: the subscriber's loss in messages
     for k in range(n):
         pub.tick(k, k * 1e-3, 0.0, (0.0,) * 5, 0.0, 0.0, (0.0, 0.0, 0.0), 2, 0)
         if pace_s:
@@ -50,7 +54,7 @@ def bridge(n: int, pace_s: float) -> dict[str, object]:
     import can
 
     with tempfile.TemporaryDirectory(dir="/dev/shm") as tmp:
-        live = lcmlog.LiveLog(URL, Path(tmp) / "bridge.lcm")
+        live = lcm_live.LiveLog(URL, Path(tmp) / "bridge.lcm")
         live.start()
         live.wait_recording(lcm.LCM(URL))
         proc = subprocess.Popen([sys.executable, "-m", "flexjoint", "bridge", "--can", "vcan0", "--json"],
@@ -77,14 +81,14 @@ def bridge(n: int, pace_s: float) -> dict[str, object]:
         proc.send_signal(signal.SIGTERM)
         out, _ = proc.communicate(timeout=30)
         live.stop()
-        logged, _ = lcmlog.census(live.path)
-        T = lcmlog.types()
+        logged, _ = lcm_log.census(live.path)
+        T = lcm_types.types()
         decoded = [T.can_signals_t.decode(e.data) for e in lcm.EventLog(str(live.path), "r")
-                   if e.channel == lcmlog.CH_SIGNALS_PREFIX + "VoltageCmd"]
-        faults = [T.fault_t.decode(e.data).fault for e in lcm.EventLog(str(live.path), "r") if e.channel == lcmlog.CH_FAULT]
+                   if e.channel == lcm_types.CH_SIGNALS_PREFIX + "VoltageCmd"]
+        faults = [T.fault_t.decode(e.data).fault for e in lcm.EventLog(str(live.path), "r") if e.channel == lcm_types.CH_FAULT]
     return {"sent": n + 4, "sent_good": n + 2, "send_rate_hz": round(n / send_s), "bridge": json.loads(out.splitlines()[-1]),
             "bridge_exit": proc.returncode, "logged": logged, "logger_problem": live.problem,
-            "voltages_sent": voltages, "voltages_logged": [round(dict(zip(m.names, m.values))["voltage"], 3) for m in decoded],
+            "voltages_sent": voltages, "voltages_logged": [round(dict(zip(m.names, m.values, strict=True))["voltage"], 3) for m in decoded],
             "faults_logged": faults}
 
 

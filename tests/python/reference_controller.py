@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import copy
 import math
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import scipy.linalg
@@ -264,7 +264,7 @@ class ReferenceController:
             f.reset()
         self.k = 0
 
-    def copy(self) -> "ReferenceController":
+    def copy(self) -> ReferenceController:
         return copy.deepcopy(self)
 
     def scale(self, x: Sequence[float]) -> list[float]:
@@ -274,7 +274,7 @@ class ReferenceController:
 
     @staticmethod
     def _dot(a: Sequence[float], b: Sequence[float]) -> float:
-        return math.fsum(ai * bi for ai, bi in zip(a, b))
+        return math.fsum(ai * bi for ai, bi in zip(a, b, strict=True))
 
     def step(self, y_r: float, y_r_dot: float, x: Sequence[float]) -> dict[str, float]:
         if len(x) != 5:
@@ -359,16 +359,16 @@ class ReferenceController:
         dr5 = -c[5] * r[5]  # (56), (66)
         if self.fls:
             dth = {
-                2: [self.eta[2] * v2 * p - self.sigma[2] * t for p, t in zip(phi2, th[2])],  # (33), (72)
-                4: [self.eta[4] * v4 * p - self.sigma[4] * t for p, t in zip(phi4, th[4])],  # (48), (73)
-                5: [self.eta[5] * v5 * p - self.sigma[5] * t for p, t in zip(phi5, th[5])],  # (57), (74)
+                2: [self.eta[2] * v2 * p - self.sigma[2] * t for p, t in zip(phi2, th[2], strict=True)],  # (33), (72)
+                4: [self.eta[4] * v4 * p - self.sigma[4] * t for p, t in zip(phi4, th[4], strict=True)],  # (48), (73)
+                5: [self.eta[5] * v5 * p - self.sigma[5] * t for p, t in zip(phi5, th[5], strict=True)],  # (57), (74)
             }
         dlam = (-lam + (tau_v - v)) if self.lambda_comp else 0.0  # below (50)
 
         self.r = [0.0, r[1] + T * dr1, r[2] + T * dr2, r[3] + T * dr3, r[4] + T * dr4,
                   r[5] + T * dr5]
         if self.fls:
-            self.theta = {j: [t + T * d for t, d in zip(th[j], dth[j])] for j in (2, 4, 5)}
+            self.theta = {j: [t + T * d for t, d in zip(th[j], dth[j], strict=True)] for j in (2, 4, 5)}
         self.lam_aux = lam + T * dlam if self.lambda_comp else 0.0
         self.w_prev = w
         self.k += 1

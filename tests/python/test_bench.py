@@ -11,6 +11,7 @@ import json
 
 import pytest
 
+from flexjoint import cli
 from flexjoint.host import bench
 
 _missing = bench.missing_tools()
@@ -79,6 +80,6 @@ def test_every_verdict_holds_and_the_figures_serialise(figures) -> None:
 
 
 def test_main_reports_and_exits_zero(capsys: pytest.CaptureFixture[str], figures) -> None:
-    assert bench.main(["--no-build", "--quiet", "--steps", "200"]) == 0  # the builds of the fixture
+    assert cli.main(["bench", "--no-build", "--quiet", "--steps", "200"]) == 0  # the builds of the fixture
     out = capsys.readouterr().out
     assert "instructions per step on Cortex-M4F" in out and "acceptance" in out

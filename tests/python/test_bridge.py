@@ -18,10 +18,12 @@ from typing import Any
 import can
 import lcm
 import pytest
-from flexjoint.lcm import bridge
-from flexjoint.runs import hil
-from flexjoint.lcm import log as lcmlog
+
+from flexjoint import cli
 from flexjoint.can import protocol as proto
+from flexjoint.lcm import bridge
+from flexjoint.lcm import types as lcm_types
+from flexjoint.runs import hil
 
 ROOT = Path(__file__).resolve().parents[2]
 HEARTBEAT = {"state": 2, "errors": 0, "seq_echo": 5, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
@@ -53,14 +55,14 @@ class Inbox:
 
     def __init__(self, lc: Any) -> None:
         self.lc = lc
-        self.T = lcmlog.types()
+        self.T = lcm_types.types()
         self.by_channel: dict[str, list[Any]] = {}
         lc.subscribe(".*", self._on)
 
     def _on(self, channel: str, data: bytes) -> None:
-        kind = (self.T.can_signals_t if channel.startswith(lcmlog.CH_SIGNALS_PREFIX) else
-                {lcmlog.CH_CAN: self.T.can_frame_t, lcmlog.CH_HEARTBEAT: self.T.heartbeat_t,
-                 lcmlog.CH_FAULT: self.T.fault_t}[channel])
+        kind = (self.T.can_signals_t if channel.startswith(lcm_types.CH_SIGNALS_PREFIX) else
+                {lcm_types.CH_CAN: self.T.can_frame_t, lcm_types.CH_HEARTBEAT: self.T.heartbeat_t,
+                 lcm_types.CH_FAULT: self.T.fault_t}[channel])
         self.by_channel.setdefault(channel, []).append(kind.decode(data))
 
     def drain(self) -> None:
@@ -84,16 +86,16 @@ def test_bridge_decodes_counts_and_publishes_on_a_virtual_bus(virtual_channel: s
             sender.send(m)
         counts = b.run(rx, duration_s=5.0, should_stop=lambda: b.counts.frames == len(frames))
     inbox.drain()
-    assert counts.frames == len(frames) == len(inbox.by_channel[lcmlog.CH_CAN])
+    assert counts.frames == len(frames) == len(inbox.by_channel[lcm_types.CH_CAN])
     assert counts.decoded == 4
     assert counts.rejected == {"WRONG_CRC": 1, "CMD": 1, "NODE": 1, "DLC": 1}
-    raw = inbox.by_channel[lcmlog.CH_CAN]
+    raw = inbox.by_channel[lcm_types.CH_CAN]
     assert [f.id for f in raw] == [m.arbitration_id for m in frames]
     assert bytes(raw[0].data) == bytes(frames[0].data) and raw[-1].dlc == 4
     assert [f.tx for f in raw[:4]] == [True, False, False, False]  # Sensor is the plant's, the rest the drive's
 
     def signals(name: str) -> list[dict[str, float]]:
-        return [dict(zip(s.names, s.values)) for s in inbox.by_channel[lcmlog.CH_SIGNALS_PREFIX + name]]
+        return [dict(zip(s.names, s.values, strict=True)) for s in inbox.by_channel[lcm_types.CH_SIGNALS_PREFIX + name]]
 
     sensor, = signals("Sensor")
     assert {k: sensor[k] for k in SENSOR} == SENSOR  # integers exactly
@@ -101,11 +103,11 @@ def test_bridge_decodes_counts_and_publishes_on_a_virtual_bus(virtual_channel: s
     assert voltage["voltage"] == pytest.approx(VOLTAGE["voltage"], abs=5e-4)  # 1 mV resolution
     assert {k: voltage[k] for k in ("active", "step", "sensor_counter")} == {"active": 1, "step": 7, "sensor_counter": 3}
     assert "e2e_crc" not in voltage and voltage["e2e_counter"] == 0
-    heartbeat_signals = inbox.by_channel[lcmlog.CH_SIGNALS_PREFIX + "Heartbeat"]
+    heartbeat_signals = inbox.by_channel[lcm_types.CH_SIGNALS_PREFIX + "Heartbeat"]
     assert [s.e2e for s in heartbeat_signals] == ["INITIAL", "OK"] and heartbeat_signals[0].sender == "DRIVE"
-    beats = inbox.by_channel[lcmlog.CH_HEARTBEAT]
+    beats = inbox.by_channel[lcm_types.CH_HEARTBEAT]
     assert [(h.state, h.errors, h.seq_echo) for h in beats] == [(2, 0, 5), (3, 1, 5)]
-    fault, = inbox.by_channel[lcmlog.CH_FAULT]  # the change 0 -> SENSOR_TIMEOUT, once
+    fault, = inbox.by_channel[lcm_types.CH_FAULT]  # the change 0 -> SENSOR_TIMEOUT, once
     assert fault.fault == "drive_fault" and "set=SENSOR_TIMEOUT" in fault.detail and "node=1" in fault.detail
     assert sum(counts.published.values()) == sum(len(v) for v in inbox.by_channel.values())
 
@@ -135,7 +137,7 @@ def test_bridge_cli_prints_its_counts_and_exits_0(virtual_channel: str, capsys: 
 
     worker = threading.Thread(target=send_later)
     worker.start()
-    status = bridge.main(["--interface", "virtual", "--can", virtual_channel, "--lcm", "memq://", "--duration", "1.5",
+    status = cli.main(["bridge", "--interface", "virtual", "--can", virtual_channel, "--lcm", "memq://", "--duration", "1.5",
                           "--json"])
     worker.join(timeout=10)
     assert status == 0
@@ -158,13 +160,13 @@ def test_bridge_stops_on_sigterm_and_ctrl_c_with_its_counts(sig: signal.Signals)
 
 
 def test_bridge_errors_are_messages_with_exit_codes(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    assert bridge.main(["--interface", "virtual", "--dbc", str(tmp_path / "none.dbc"), "--lcm", "memq://"]) == 2
+    assert cli.main(["bridge", "--interface", "virtual", "--dbc", str(tmp_path / "none.dbc"), "--lcm", "memq://"]) == 2
     assert "DBC:" in capsys.readouterr().err
-    assert bridge.main(["--interface", "virtual", "--lcm", "nosuch://x"]) == 2
+    assert cli.main(["bridge", "--interface", "virtual", "--lcm", "nosuch://x"]) == 2
     assert "LCM URL nosuch://x" in capsys.readouterr().err
-    assert bridge.main(["--interface", "no-such-interface", "--lcm", "memq://"]) == 1
+    assert cli.main(["bridge", "--interface", "no-such-interface", "--lcm", "memq://"]) == 1
     assert "cannot open CAN vcan0 (no-such-interface)" in capsys.readouterr().err
-    assert bridge.main(["--max-delta", "0"]) == 2
+    assert cli.main(["bridge", "--max-delta", "0"]) == 2
 
 
 def test_hil_names_the_drive_fault_bits_as_its_first_drive_error() -> None:

@@ -7,6 +7,7 @@ import random
 
 import pytest
 
+from flexjoint import cli
 from flexjoint.can import busload as B
 from flexjoint.can.protocol import Cmd, Codec, can_id
 
@@ -81,29 +82,30 @@ def test_options_change_the_frame_set() -> None:
 
 
 def test_cli_prints_the_table_and_the_total(capsys: pytest.CaptureFixture[str]) -> None:
-    assert B.main(["--rate-hz", "1000", "--bitrate", "1000000", "--nodes", "1",
+    assert cli.main(["busload", "--rate-hz", "1000", "--bitrate", "1000000", "--nodes", "1",
                    "--telemetry", "--limit", "50"]) == 0
     out = capsys.readouterr().out
     assert "45.90%" in out and "limit 50 %: ok" in out
     for name in ("Sync", "Sensor", "VoltageCmd", "Heartbeat", "Telemetry", "total"):
         assert name in out
-    assert B.main(["--limit", "40"]) == 1
+    assert cli.main(["busload", "--limit", "40"]) == 1
     capsys.readouterr()
-    assert B.main(["--no-telemetry", "--json"]) == 0
+    assert cli.main(["busload", "--no-telemetry", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["load_percent"] == pytest.approx(42.525)
     assert all(f["name"] != "Telemetry" for f in rep["frames"])
-    assert B.main(["--nodes", "0"]) == 2
+    assert cli.main(["busload", "--nodes", "0"]) == 2
 
 
 def test_cli_help_explains_every_flag(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as e:
-        B.main(["--help"])
+        cli.main(["busload", "--help"])
     assert e.value.code == 0
     out = capsys.readouterr().out
     for flag in ("--rate-hz", "--bitrate", "--nodes", "--telemetry", "--no-telemetry",
                  "--telemetry-divider", "--sync", "--heartbeat-hz", "--aux-hz", "--event-hz",
                  "--stuffing", "--limit", "--json", "--dbc"):
         assert flag in out
-    for action in B._parser()._actions:
+    sub = next(a for a in cli.build_parser()._actions if a.choices and "busload" in a.choices)
+    for action in sub.choices["busload"]._actions:
         assert action.help, action.option_strings

@@ -11,10 +11,8 @@ import numpy as np
 import pytest
 
 from cli_checks import fails_cleanly
-from flexjoint.runs import campaign
 from flexjoint import cli
-from flexjoint.runs import compare
-from flexjoint.runs import scenario
+from flexjoint.runs import campaign, compare, scenario
 
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
 SHORT_ITEMS = tuple(SHORT[1::2])

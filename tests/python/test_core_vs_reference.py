@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference_controller import DEFAULTS, ReferenceController
 
-from flexjoint.runs import scenario
-from flexjoint.runs import sim
+from flexjoint.runs import scenario, sim
+from reference_controller import DEFAULTS, ReferenceController
 
 MAX_TOL_V = 0.010
 RMS_TOL_V = 1.0e-4

@@ -9,11 +9,10 @@ import can
 import numpy as np
 import pytest
 
-from flexjoint.runs import emulator as em
 from flexjoint.can import protocol as proto
-from flexjoint.runs import scenario
-from flexjoint.runs import sim
 from flexjoint.can.simbus import SimBus
+from flexjoint.runs import emulator as em
+from flexjoint.runs import scenario, sim
 
 SHORT = ["scenario.duration_s=2", "scenario.window_start_s=1", "scenario.window_end_s=2"]
 
@@ -123,8 +122,7 @@ def test_a_drive_that_refuses_is_reported() -> None:
 def test_a_drive_fault_is_named_from_the_log_alone(tmp_path) -> None:
     """report.from_log on a run over CAN names the drive's latched fault bits (its Heartbeats), as
     flexjoint hil does, not an fj_status text (the emulator's status column is 1 = FAULT)."""
-    from flexjoint.runs import outputs
-    from flexjoint.runs import report
+    from flexjoint.runs import outputs, report
 
     def sensors_stop_after_500(e: em.Emulator, bus: SimBus) -> None:
         send, seen = bus.send, [0]

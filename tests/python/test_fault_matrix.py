@@ -1,7 +1,7 @@
 """Fault matrix (issue 8): every fault the bench can inject, the drive's reaction, checked.
 
 Each fault runs the ``lab`` scenario for 1 s in lockstep on SimBus (the real C drive in process,
-emulator/flexjoint/simbus.py), so every run is deterministic. A test per fault asserts the expected
+emulator/flexjoint/can/simbus.py), so every run is deterministic. A test per fault asserts the expected
 reaction (keep going, degrade, or Fault with 0 V within N periods) and that the voltage the drive
 commands is finite and within +/-u_N in every period, with ``fj_drive_invariants_hold`` true after
 every period. ``test_fault_matrix_doc_is_current`` renders the measurements as docs/fault-matrix.md
@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import itertools
 import math
 import os
 import struct
@@ -35,10 +36,10 @@ import numpy as np
 import pytest
 
 from flexjoint import core
-from flexjoint.runs import scenario
-from flexjoint.runs import emulator as em
 from flexjoint.can import protocol as proto
 from flexjoint.can.simbus import SimBus
+from flexjoint.runs import emulator as em
+from flexjoint.runs import scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "fault-matrix.md"
@@ -171,7 +172,7 @@ class Run:
     def held_periods(self, since: int = 0) -> int:
         """Periods that reused the previous period's Sensor frame (no valid new one arrived)."""
         rs = [r for r in self.records if r.k >= since and r.active]
-        return sum(1 for a, b in zip(rs, rs[1:]) if b.sensor_counter == a.sensor_counter)
+        return sum(1 for a, b in itertools.pairwise(rs) if b.sensor_counter == a.sensor_counter)
 
     def first_fault(self, since: int) -> Period | None:
         return next((r for r in self.records if r.k >= since and r.state == 3 and r.u == 0.0

@@ -15,8 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexjoint.runs import scenario
-from flexjoint.runs import sim
+from flexjoint.runs import scenario, sim
 
 pytestmark = pytest.mark.vcan
 

@@ -12,10 +12,14 @@ from pathlib import Path
 
 import lcm
 import pytest
+
 from flexjoint import cli
-from flexjoint.lcm import log as lcmlog
-from flexjoint.runs import report
 from flexjoint.can import protocol as proto
+from flexjoint.lcm import live as lcm_live
+from flexjoint.lcm import log as lcm_log
+from flexjoint.lcm import monitor as lcm_monitor
+from flexjoint.lcm import types as lcm_types
+from flexjoint.runs import report
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
@@ -27,8 +31,8 @@ def test_sim_log_has_every_tick_and_report_reproduces_the_summary(tmp_path: Path
     out = tmp_path / "run"
     assert cli.main(["sim", "lab", "--no-progress", "--out", str(out), *SHORT]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    steps = [lcmlog.types().tick_t.decode(e.data).step for e in lcm.EventLog(str(out / "run.lcm"), "r")
-             if e.channel == lcmlog.CH_TICK]
+    steps = [lcm_types.types().tick_t.decode(e.data).step for e in lcm.EventLog(str(out / "run.lcm"), "r")
+             if e.channel == lcm_types.CH_TICK]
     assert steps == list(range(3000))  # every control period, in order, no gaps
     again = json.loads(json.dumps(report.from_log(out / "run.lcm", tmp_path / "report")))
     for key in AGREE:
@@ -38,13 +42,13 @@ def test_sim_log_has_every_tick_and_report_reproduces_the_summary(tmp_path: Path
 
 
 def test_java_types_build_and_decode_what_python_encodes(tmp_path: Path) -> None:
-    jar = lcmlog.java_types_jar()
-    classpath = f"{lcmlog.lcm_jar()}:{jar}"
+    jar = lcm_types.java_types_jar()
+    classpath = f"{lcm_types.lcm_jar()}:{jar}"
     subprocess.run(["javac", "-cp", classpath, "-d", str(tmp_path), str(ROOT / "tests" / "java" / "DecodeTick.java")],
                    check=True)
-    m = next(lcmlog.tick_messages({"t": __import__("numpy").array([0.25]),
+    m = next(lcm_log.tick_messages({"t": __import__("numpy").array([0.25]),
                                    **{f"truth.{k}": __import__("numpy").array([v]) for k, v in
-                                      zip(("q1", "q1_dot", "q2", "q2_dot", "i"), (0.5, 0, 0, 0, 0))},
+                                      zip(("q1", "q1_dot", "q2", "q2_dot", "i"), (0.5, 0, 0, 0, 0), strict=True)},
                                    "truth.u_applied": __import__("numpy").array([1.5]),
                                    "drive.u": __import__("numpy").array([1.5]),
                                    "drive.status": __import__("numpy").array([0])}))
@@ -61,7 +65,7 @@ def test_python_decodes_what_the_generated_c_types_encode(tmp_path: Path) -> Non
     for cmd in (["cmake", "--preset", "dev"], ["cmake", "--build", "--preset", "dev", "--target", "test_lcm_types"]):
         subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
     subprocess.run([str(exe), str(tmp_path / "tick.bin")], check=True, capture_output=True)
-    m = lcmlog.types().tick_t.decode((tmp_path / "tick.bin").read_bytes())
+    m = lcm_types.types().tick_t.decode((tmp_path / "tick.bin").read_bytes())
     assert (m.step, m.t, m.x_true[0], m.u_applied, m.drive_state, m.latency_us) == (42, 0.25, 0.5, 1.5, 2, 61.0)
 
 
@@ -100,11 +104,11 @@ def test_publisher_bundles_ticks_and_frames_and_the_monitor_unpacks_them() -> No
     """The live stream of hil --lcm (memq:// here): 10 periods a message, Heartbeats and faults at once."""
     lc = lcm.LCM("memq://")
     bundles: list[object] = []
-    lc.subscribe(lcmlog.CH_TICK_BUNDLE, lambda _c, data: bundles.append(lcmlog.types().tick_bundle_t.decode(data)))
+    lc.subscribe(lcm_types.CH_TICK_BUNDLE, lambda _c, data: bundles.append(lcm_types.types().tick_bundle_t.decode(data)))
     faults: list[object] = []
-    lc.subscribe(lcmlog.CH_FAULT, lambda _c, data: faults.append(lcmlog.types().fault_t.decode(data)))
-    mon = lcmlog.Monitor(lc=lc)
-    pub = lcmlog.Publisher(lc=lc)
+    lc.subscribe(lcm_types.CH_FAULT, lambda _c, data: faults.append(lcm_types.types().fault_t.decode(data)))
+    mon = lcm_monitor.Monitor(lc=lc)
+    pub = lcm_live.Publisher(lc=lc)
     drive = proto.Sender(1)
     beat = {"state": 2, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
     for k in range(25):
@@ -140,12 +144,12 @@ def test_hil_lcm_live_log_has_every_tick_and_report_reproduces_the_run(tmp_path:
     assert live["lost"] == 0 and live["published"] == live["logged"] > 300
     assert live["ticks_published"] == live["ticks_logged"] == 3000 and live["tick_gaps"] == 0
     # read back with lcm.EventLog: every control period, and every frame of candump.log in the bundles
-    T = lcmlog.types()
+    T = lcm_types.types()
     events = list(lcm.EventLog(str(out / "live.lcm"), "r"))
-    bundles = [T.tick_bundle_t.decode(e.data) for e in events if e.channel == lcmlog.CH_TICK_BUNDLE]
+    bundles = [T.tick_bundle_t.decode(e.data) for e in events if e.channel == lcm_types.CH_TICK_BUNDLE]
     assert sorted(m.step for b in bundles for m in b.ticks) == list(range(3000))
     assert sum(b.n_frames for b in bundles) == len((out / "candump.log").read_text().splitlines())
-    assert [e.channel for e in events if e.channel == lcmlog.CH_SCENARIO] == [lcmlog.CH_SCENARIO]
+    assert [e.channel for e in events if e.channel == lcm_types.CH_SCENARIO] == [lcm_types.CH_SCENARIO]
     # flexjoint report on live.lcm alone gives the run's numbers
     again = subprocess.run([sys.executable, "-m", "flexjoint", "report", str(out / "live.lcm"), "--out",
                             str(tmp_path / "report")], cwd=ROOT, capture_output=True, text=True, timeout=120,
@@ -168,11 +172,11 @@ def test_run_log_holds_heartbeats_and_each_change_of_the_drive_fault_bits(tmp_pa
               for i, errors in enumerate((0, 0x0001, 0x0001, 0x0005, 0))]
     series = {"t": np.zeros(0), **{f"truth.{k}": np.zeros(0) for k in ("q1", "q1_dot", "q2", "q2_dot", "i")},
               "truth.u_applied": np.zeros(0), "drive.u": np.zeros(0), "drive.status": np.zeros(0, dtype=np.int32)}
-    counts = lcmlog.write_log(tmp_path / "run.lcm", "x", "", series, frames)  # type: ignore[arg-type]
-    assert counts[lcmlog.CH_HEARTBEAT] == 5 and counts[lcmlog.CH_FAULT] == 3
-    T = lcmlog.types()
+    counts = lcm_log.write_log(tmp_path / "run.lcm", "x", "", series, frames)  # type: ignore[arg-type]
+    assert counts[lcm_types.CH_HEARTBEAT] == 5 and counts[lcm_types.CH_FAULT] == 3
+    T = lcm_types.types()
     faults = [T.fault_t.decode(e.data) for e in lcm.EventLog(str(tmp_path / "run.lcm"), "r")
-              if e.channel == lcmlog.CH_FAULT]
+              if e.channel == lcm_types.CH_FAULT]
     assert [(f.fault, round(f.t, 3)) for f in faults] == [("drive_fault", 0.1), ("drive_fault", 0.3),
                                                           ("drive_fault_cleared", 0.4)]
     assert "set=SYNC_TIMEOUT" in faults[1].detail and "cleared=SENSOR_TIMEOUT|SYNC_TIMEOUT" in faults[2].detail

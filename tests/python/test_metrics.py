@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from flexjoint import core
-from flexjoint.runs import scenario
-from flexjoint.runs import sim
+from flexjoint.runs import scenario, sim
 
 RATE = 1000.0
 

@@ -250,7 +250,7 @@ def test_flat_input_satisfies_eq1_along_the_trajectory() -> None:
     ys = sine_derivatives(t, amplitude=0.8, omega=2.0)
     flat = flat_input(LAB, ys)
     states = np.column_stack([ys[0], ys[1], flat["q2"], flat["q2_dot"], flat["i"]])
-    dx = np.array([derivatives(x, u, LAB) for x, u in zip(states, flat["u"])])
+    dx = np.array([derivatives(x, u, LAB) for x, u in zip(states, flat["u"], strict=True)])
     np.testing.assert_allclose(dx[:, 1], ys[2], atol=1e-9)  # link equation holds exactly
     np.testing.assert_allclose(dx[:, 2], flat["q2_dot"], rtol=0, atol=0)
     np.testing.assert_allclose(dx[1:-1, 3], np.gradient(flat["q2_dot"], t)[1:-1], atol=1e-3)

@@ -22,8 +22,20 @@ import pytest
 
 from flexjoint.can import protocol as P
 from flexjoint.can.protocol import (
-    Cmd, Codec, DecodeError, E2EReceiver, E2EStatus, EncodeError, ErrorCode, Receiver, Sender,
-    Unwrapper, can_id, crc8_sae_j1850, e2e_crc, e2e_protect,
+    Cmd,
+    Codec,
+    DecodeError,
+    E2EReceiver,
+    E2EStatus,
+    EncodeError,
+    ErrorCode,
+    Receiver,
+    Sender,
+    Unwrapper,
+    can_id,
+    crc8_sae_j1850,
+    e2e_crc,
+    e2e_protect,
 )
 
 ROOT = Path(__file__).resolve().parents[2]

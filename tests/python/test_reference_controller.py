@@ -41,10 +41,10 @@ def _run(f: SecondOrderFilter, a: np.ndarray) -> np.ndarray:
 def _naive_basis(zs) -> list[float]:
     """Eq. (12) with memberships exp(-(z + 3 - l)^2 / 2), l = 1..5, as a product of exponentials."""
     prods = []
-    for l in range(1, 6):
+    for rule in range(1, 6):  # l of eq. (12)
         p = 1.0
         for z in zs:
-            p *= math.exp(-((z + 3 - l) ** 2) / 2.0)
+            p *= math.exp(-((z + 3 - rule) ** 2) / 2.0)
         prods.append(p)
     s = sum(prods)
     return [p / s for p in prods]
@@ -407,10 +407,10 @@ def test_scaling():
     assert [o[f"z{i}"] for i in range(1, 6)] == pytest.approx(
         [0.03, 0.01, g2 * 0.2, g2 * -0.1, g2 * g4 * 0.05], rel=1e-15)
     assert o["lam3"] == pytest.approx(g2 * 0.2 - o["x3c"], rel=1e-14)
-    for o in [o] + _drive(ctrl, 500):
-        assert o["w"] == sat(o["v"], 10.0 * G)
-        assert o["u"] == pytest.approx(o["w"] / G, rel=1e-14)
-        assert abs(o["u"]) <= 10.0 * (1 + 1e-14)
+    for out in [o] + _drive(ctrl, 500):
+        assert out["w"] == sat(out["v"], 10.0 * G)
+        assert out["u"] == pytest.approx(out["w"] / G, rel=1e-14)
+        assert abs(out["u"]) <= 10.0 * (1 + 1e-14)
     # saturated both ways with a huge error
     for err in (5.0, -5.0):
         o = ReferenceController({"controller.scaling": True}).step(0.0, 0.0, [err, 0, 0, 0, 0])

@@ -8,9 +8,7 @@ import pytest
 
 from cli_checks import fails_cleanly
 from flexjoint import cli
-from flexjoint.runs import compare
-from flexjoint.runs import outputs
-from flexjoint.runs import scenario
+from flexjoint.runs import compare, outputs, scenario
 
 
 def _write(path: Path, text: str) -> Path:

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from flexjoint import cli
-from flexjoint.runs import scenario
-from flexjoint.runs import sim
+from flexjoint.runs import scenario, sim
 
 REQUIRED_FIELDS = ("scenario", "duration_s", "control_rate_hz", "rms_error_rad", "max_error_rad", "window_s",
                    "saturated_fraction", "max_abs_voltage_v", "bounded", "theta_norms")

@@ -5,14 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexjoint.runs import scenario
-from flexjoint.runs import sim
 from flexjoint.can.busload import frame_bits_worst
-from flexjoint.plant.arm import Plant
 from flexjoint.can.protocol import Cmd
-from flexjoint.runs.scenario import ScenarioError
+from flexjoint.plant.arm import Plant
 from flexjoint.plant.sensors import Actuator
 from flexjoint.plant.timing import PowerStage, Timing, period_frames
+from flexjoint.runs import scenario, sim
+from flexjoint.runs.scenario import ScenarioError
 
 SHORT = ["scenario.duration_s=2", "scenario.window_start_s=1", "scenario.window_end_s=2"]
 

@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 
 from cli_checks import fails_cleanly
-from flexjoint.runs import campaign
 from flexjoint import cli
-from flexjoint.runs import scenario
-from flexjoint.runs import tune
+from flexjoint.runs import campaign, scenario, tune
 
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
 CHEAP = ["--law", "pid", "--plants", "1", "--corners", "1", "--workers", "1", "--no-progress", *SHORT,

@@ -20,9 +20,6 @@ Frame length on the wire, classic CAN, including the 3-bit intermission (Davis e
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
@@ -30,7 +27,7 @@ from flexjoint.can.protocol import NODE_DEFAULT, NODE_MAX, Cmd, Codec, can_id
 
 __all__ = [
     "BITRATE_DEFAULT", "frame_bits_worst", "frame_bits_nominal", "frame_bits_exact", "can_crc15",
-    "FrameRate", "LoadReport", "frame_set", "bus_load", "main",
+    "FrameRate", "LoadReport", "frame_set", "bus_load", "table",
 ]
 
 BITRATE_DEFAULT = 1_000_000
@@ -180,85 +177,13 @@ def bus_load(frames: Sequence[FrameRate], bitrate: int = BITRATE_DEFAULT,
                       load=total / bitrate)
 
 
-def _table(rep: LoadReport, header: str) -> str:
+def table(rep: LoadReport, header: str) -> str:
     lines = [header,
              f"{'frame':<14} {'node':>4} {'ID':>6} {'DLC':>3} {'bits':>4} {'rate/Hz':>9} "
              f"{'bit/s':>9} {'load':>8}  sender"]
     for r in rep.frames:
-        lines.append(f"{r.name:<14} {r.node:>4} {'0x%03X' % r.can_id:>6} {r.dlc:>3} {r.bits:>4} "
+        lines.append(f"{r.name:<14} {r.node:>4} {f'0x{r.can_id:03X}':>6} {r.dlc:>3} {r.bits:>4} "
                      f"{r.rate_hz:>9.1f} {r.bits_per_s:>9.0f} {100 * r.load:>7.2f}%  {r.sender}")
     lines.append(f"{'total':<14} {'':>4} {'':>6} {'':>3} {'':>4} {rep.frames_per_s:>9.1f} "
                  f"{rep.bits_per_s:>9.0f} {100 * rep.load:>7.2f}%")
     return "\n".join(lines)
-
-
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="flexjoint busload",
-        description="Worst-case CAN bus load of the flexjoint frames (protocol/flexjoint.dbc) "
-                    "at a given control rate: a table of every frame and the total.",
-        epilog="Frame bits, 11-bit ID, n data bytes, with the 3-bit intermission: worst case "
-               "47 + 8n + floor((34 + 8n - 1)/4) (135 for n = 8); without stuffing 47 + 8n.")
-    ap.add_argument("--rate-hz", type=float, default=1000.0,
-                    help="control rate: Sensor, VoltageCmd (and Sync) are sent once per period "
-                         "(default 1000)")
-    ap.add_argument("--bitrate", type=int, default=BITRATE_DEFAULT,
-                    help="bus bit rate in bit/s (default 1000000)")
-    ap.add_argument("--nodes", type=int, default=1,
-                    help="number of drives on the bus, each with its own plant emulator "
-                         "(nodes 1..N, default 1)")
-    ap.add_argument("--telemetry", action=argparse.BooleanOptionalAction, default=True,
-                    help="include the Telemetry frame (default: on; --no-telemetry drops it)")
-    ap.add_argument("--telemetry-divider", type=int, default=4,
-                    help="one Telemetry page every N control periods (default 4)")
-    ap.add_argument("--sync", action=argparse.BooleanOptionalAction, default=True,
-                    help="include the lockstep Sync frame, once per period (default: on, the "
-                         "worst case; --no-sync for real-time runs)")
-    ap.add_argument("--heartbeat-hz", type=float, default=10.0,
-                    help="Heartbeat rate (default 10)")
-    ap.add_argument("--aux-hz", type=float, default=100.0,
-                    help="SensorAux (bus voltage) rate (default 100)")
-    ap.add_argument("--event-hz", type=float, default=10.0,
-                    help="allowance for each sporadic frame: StateRequest, Reference, "
-                         "ParamRequest, ParamResponse (default 10 per second each; 0 drops them)")
-    ap.add_argument("--stuffing", choices=("worst", "none"), default="worst",
-                    help="bit stuffing: worst case (default) or none (nominal frame length)")
-    ap.add_argument("--limit", type=float, default=None, metavar="PERCENT",
-                    help="exit with status 1 if the total load exceeds PERCENT of the bit rate")
-    ap.add_argument("--json", action="store_true",
-                    help="print the report as JSON instead of a table")
-    ap.add_argument("--dbc", default=None,
-                    help="DBC file (default: protocol/flexjoint.dbc, or $FLEXJOINT_DBC)")
-    return ap
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``flexjoint busload``: print the table (or JSON); 0, or 1 over ``--limit``, 2 on bad use."""
-    ap = _parser()
-    args = ap.parse_args(argv)
-    try:
-        frames = frame_set(args.rate_hz, telemetry=args.telemetry,
-                           telemetry_divider=args.telemetry_divider, sync=args.sync,
-                           heartbeat_hz=args.heartbeat_hz, aux_hz=args.aux_hz,
-                           event_hz=args.event_hz, nodes=args.nodes, codec=Codec(args.dbc))
-        rep = bus_load(frames, args.bitrate, args.stuffing)
-    except (ValueError, OSError) as e:
-        print(f"flexjoint busload: {e}", file=sys.stderr)
-        return 2
-    over = args.limit is not None and 100.0 * rep.load > args.limit
-    if args.json:
-        print(json.dumps({**rep.as_dict(), "limit_percent": args.limit, "over_limit": over},
-                         indent=1))
-    else:
-        header = (f"flexjoint bus load: {args.nodes} node(s), control {args.rate_hz:g} Hz, "
-                  f"{args.bitrate} bit/s, {args.stuffing}-case bit stuffing, telemetry "
-                  f"{'1/' + str(args.telemetry_divider) if args.telemetry else 'off'}, "
-                  f"sync {'on' if args.sync else 'off'}")
-        print(_table(rep, header))
-        if args.limit is not None:
-            print(f"limit {args.limit:g} %: {'EXCEEDED' if over else 'ok'}")
-    return 1 if over else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

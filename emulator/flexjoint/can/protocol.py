@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import cantools
+
 from flexjoint.resources import data_file
 
 __all__ = [

@@ -29,8 +29,6 @@ Exit status: 0 when every bound holds, 1 when one does not, 2 when a tool or bui
 
 from __future__ import annotations
 
-import argparse
-import json
 import platform
 import re
 import shlex
@@ -40,9 +38,10 @@ import subprocess
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+
 from flexjoint import resources
 
-__all__ = ["BOUNDS", "BenchError", "source_root", "missing_tools", "measure", "verdicts", "report", "main"]
+__all__ = ["BOUNDS", "BenchError", "source_root", "missing_tools", "measure", "verdicts", "report"]
 
 BOUNDS = {
     "controller_step_insns": 2500,   # issue 7: the law's step on Cortex-M4F, worst step of the run
@@ -235,7 +234,7 @@ def _sizes(r: _Runner) -> dict[str, object]:
         "linked_core_flash_bytes": (core_img[0] + core_img[1]) - (empty_img[0] + empty_img[1]),
         "linked_core_ram_bytes": (core_img[1] + core_img[2]) - (empty_img[1] + empty_img[2]),
         "linked_extras_bytes": linked,
-        "qemu_image": dict(zip(("text", "data", "bss"), images["fj_bench"])),
+        "qemu_image": dict(zip(("text", "data", "bss"), images["fj_bench"], strict=True)),
         "double_symbols": doubles,
     }
 
@@ -377,9 +376,9 @@ def _compare(r: _Runner, steps: int) -> dict[str, object]:
     uh = [row[0] for row in host["trace"]]  # type: ignore[index, union-attr]
     if len(ua) != steps or len(uh) != steps:
         raise BenchError(f"trace: {len(ua)} (ARM) and {len(uh)} (host) steps, expected {steps}")
-    diffs = [abs(_f32(a) - _f32(h)) for a, h in zip(ua, uh)]
+    diffs = [abs(_f32(a) - _f32(h)) for a, h in zip(ua, uh, strict=True)]
     res["u_max_abs_diff_v"] = max(diffs)
-    res["u_steps_differing"] = sum(a != h for a, h in zip(ua, uh))
+    res["u_steps_differing"] = sum(a != h for a, h in zip(ua, uh, strict=True))
     res["first_difference"] = None if res["system_identical"] else _first_difference(r, arm, host, ua, uh)
     return res
 
@@ -387,13 +386,13 @@ def _compare(r: _Runner, steps: int) -> dict[str, object]:
 def _first_difference(r: _Runner, arm: dict[str, object], host: dict[str, object],
                       ua: Sequence[int], uh: Sequence[int]) -> dict[str, object]:
     """The first step where any signal differs, and the first signal (in fj_signals.h order) there."""
-    step = next((k for k, (a, h) in enumerate(zip(ua, uh)) if a != h), len(ua) - 1)
+    step = next((k for k, (a, h) in enumerate(zip(ua, uh, strict=True)) if a != h), len(ua) - 1)
     args = [f"steps={step + 1}", "trace=2"]
     a_rows = _run_bench(r, True, "fj_bench", args)["trace"]
     h_rows = _run_bench(r, False, "fj_bench", args)["trace"]
     names = ["u", *arm["signals"]]  # type: ignore[list-item]
-    for k, (ra, rh) in enumerate(zip(a_rows, h_rows)):  # type: ignore[call-overload]
-        for i, (va, vh) in enumerate(zip(ra, rh)):
+    for k, (ra, rh) in enumerate(zip(a_rows, h_rows, strict=True)):  # type: ignore[call-overload]
+        for i, (va, vh) in enumerate(zip(ra, rh, strict=True)):
             if i > 0 and va != vh:
                 return {"step": k, "signal": names[i], "arm": f"0x{va:08x}", "host": f"0x{vh:08x}",
                         "arm_value": _f32(va), "host_value": _f32(vh)}
@@ -511,43 +510,6 @@ def report(f: dict[str, object]) -> str:
                      f"{c['u_steps_differing']} of {f['steps']} steps, max |du| = {c['u_max_abs_diff_v']:.3g} V")
     lines.append(f"  bench_libm.c on both        {'identical' if c['portable_identical'] else 'DIFFER'}")
     lines += ["", "acceptance"]
-    for name, ok, text in verdicts(f):
+    for _name, ok, text in verdicts(f):
         lines.append(f"  {'ok  ' if ok else 'FAIL'}  {text}")
     return "\n".join(lines)
-
-
-def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="flexjoint bench",
-        description="Builds the Cortex-M4F firmware (preset cortex-m4f) and the host benchmark (preset release), "
-                    "runs firmware/ports/qemu-mps2/bench.c under QEMU and on the host, and prints flash, RAM, "
-                    "instructions per step, host time per step and the ARM-vs-host comparison, each with the "
-                    "command that produced it.",
-        epilog="Needs arm-none-eabi-gcc, picolibc, qemu-system-arm, cmake, ninja, a host C compiler; valgrind "
-               "for the callgrind figures.")
-    ap.add_argument("--steps", type=int, default=DEFAULT_STEPS,
-                    help=f"controller steps per run (default {DEFAULT_STEPS}, 5 s of the lab scenario)")
-    ap.add_argument("--no-build", action="store_true", help="use the existing builds instead of building first")
-    ap.add_argument("--json", metavar="FILE", help="also write every figure to FILE as JSON")
-    ap.add_argument("--quiet", action="store_true", help="do not echo the commands while they run")
-    return ap
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``flexjoint bench``: 0 when every bound holds, 1 when one fails, 2 when a tool or build fails."""
-    args = _parser().parse_args(argv)
-    try:
-        fig = measure(steps=args.steps, build=not args.no_build,
-                      log=(lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True)))
-    except BenchError as err:
-        print(f"flexjoint bench: {err}", file=sys.stderr)
-        return 2
-    print(report(fig))
-    if args.json:
-        Path(args.json).write_text(json.dumps(fig, indent=1) + "\n")
-        print(f"wrote {args.json}")
-    return 0 if all(v["ok"] for v in fig["verdicts"]) else 1  # type: ignore[index, union-attr]
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -18,19 +18,13 @@ floor shows why), 2 on bad arguments or no bus (1 is left to Python's own errors
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import subprocess
-import sys
 import tempfile
-from collections.abc import Sequence
 from pathlib import Path
 
-from flexjoint.host import vcan_run
-from flexjoint.runs import hil
-from flexjoint.runs import outputs
-from flexjoint.runs import scenario
+from flexjoint.runs import hil, scenario
 
 BAR_NOT_MET = 3
 BARS = (  # (key, what, bar, unit, sense): met when measured <= bar ("max") or >= bar ("min")
@@ -103,27 +97,3 @@ def table(result: dict[str, object]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="flexjoint hil-bench", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog="Exit code: 0 every bar met, 3 some bar not met, 2 bad arguments or no bus.")
-    p.add_argument("--duration", type=float, default=20.0, metavar="S",
-                   help="seconds of the lab scenario per run (default 20, as the issues ask)")
-    p.add_argument("--out", default="out/hil-bench", help="output folder (default out/hil-bench)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = p.parse_args(argv)
-    if not 1.0 <= args.duration <= 600.0:
-        p.error("--duration must be in [1, 600] s")
-    elsewhere = vcan_run.bus_or_guest("vcan0", ["hil-bench", *argv], timeout_s=180.0 + 4.0 * args.duration, no_bus_status=2)
-    if elsewhere is not None:
-        return elsewhere
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    result = measure(args.duration, out, progress=not args.no_progress)
-    outputs.write_json(out / "bench.json", result)
-    text = table(result)
-    (out / "bench.md").write_text(text)
-    print(text, end="")
-    print(f"wrote {out}/bench.json, bench.md and the two run folders")
-    return 0 if all(met for *_, met in verdicts(result)) else BAR_NOT_MET

@@ -23,10 +23,12 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO, TextIO
+
 from flexjoint.osutil import prctl
-from typing import BinaryIO, Iterator, Optional, Sequence, TextIO
 
 EXIT_TIMEOUT = 124
 EXIT_RUNNER = 125
@@ -124,7 +126,7 @@ class Options:
     mem: str
     env_names: list[str]
     mode: str  # "auto", "native" or "uml"
-    cpu: Optional[int] = None  # UML: the host CPU the guest runs on (None: any)
+    cpu: int | None = None  # UML: the host CPU the guest runs on (None: any)
 
 
 def parse_args(argv: Sequence[str]) -> Options:
@@ -195,7 +197,7 @@ def _run_quiet(cmd: list[str]) -> bool:
         return False
 
 
-def native_plan() -> tuple[Optional[list[str]], str]:
+def native_plan() -> tuple[list[str] | None, str]:
     """The command prefix that gives a vcan0 on this kernel, or None and why not."""
     try:
         socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
@@ -291,7 +293,7 @@ class _Forward:
         self.path, self.stream, self.pos, self.broken = path, stream, 0, False
 
     def _write(self, chunk: bytes) -> None:
-        out: Optional[BinaryIO] = getattr(self.stream, "buffer", None)
+        out: BinaryIO | None = getattr(self.stream, "buffer", None)
         if out is not None:
             out.write(chunk)
             out.flush()
@@ -318,7 +320,7 @@ def _is_subreaper() -> bool:
     return prctl(37, ctypes.byref(flag)) == 0 and flag.value != 0  # PR_GET_CHILD_SUBREAPER
 
 
-def _stragglers(pgid: int, marker: Optional[str]) -> list[tuple[int, int]]:
+def _stragglers(pgid: int, marker: str | None) -> list[tuple[int, int]]:
     """(pid, ppid) of the processes in group pgid, or whose command line holds marker (zombies
     only if they are ours to reap)."""
     found = []
@@ -336,7 +338,7 @@ def _stragglers(pgid: int, marker: Optional[str]) -> list[tuple[int, int]]:
     return found
 
 
-def _kill_all(pgid: int, marker: Optional[str]) -> None:
+def _kill_all(pgid: int, marker: str | None) -> None:
     """SIGKILL the group, and (to be safe) any process whose command line names this run, and
     reap those that came back to us as orphans."""
     me = os.getpid()
@@ -359,10 +361,10 @@ def _kill_all(pgid: int, marker: Optional[str]) -> None:
     _say(f"warning: processes of group {pgid} would not die")
 
 
-def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
-               forwards: Sequence[_Forward], stdout: Optional[BinaryIO] = None,
-               stdin: Optional[int] = None, marker: Optional[str] = None,
-               term_group: bool = True, grace: float = 5.0, cpu: Optional[int] = None) -> Optional[int]:
+def _supervise(cmd: list[str], env: dict[str, str] | None, timeout: float,
+               forwards: Sequence[_Forward], stdout: BinaryIO | None = None,
+               stdin: int | None = None, marker: str | None = None,
+               term_group: bool = True, grace: float = 5.0, cpu: int | None = None) -> int | None:
     """Run cmd in a session of its own, copying forwards meanwhile; its exit code, or None on
     timeout. On timeout SIGTERM goes to its group (term_group) or to cmd alone (UML: it shuts
     down cleanly, its helpers too), then after grace seconds SIGKILL to all that is left. cmd
@@ -385,7 +387,7 @@ def _supervise(cmd: list[str], env: Optional[dict[str, str]], timeout: float,
         if not was_subreaper:
             prctl(36, 0)
         raise
-    rc: Optional[int] = None
+    rc: int | None = None
     others = None if cpu is None else (os.sched_getaffinity(0) - {cpu}) or None
     try:
         with _affinity(others):  # this process stays off the guest's CPU while it supervises
@@ -430,7 +432,7 @@ def run_native(opts: Options, prefix: list[str]) -> int:
     return rc if rc >= 0 else 128 - rc
 
 
-def _build_shim(rundir: Path) -> Optional[str]:
+def _build_shim(rundir: Path) -> str | None:
     cc = shutil.which("cc") or shutil.which("gcc")
     if not cc:
         return None
@@ -441,7 +443,7 @@ def _build_shim(rundir: Path) -> Optional[str]:
 
 
 @contextlib.contextmanager
-def _affinity(cpus: Optional[set[int]]) -> Iterator[None]:
+def _affinity(cpus: set[int] | None) -> Iterator[None]:
     """This thread on ``cpus`` only for the block (processes started meanwhile inherit it);
     None: unchanged."""
     if cpus is None:
@@ -544,7 +546,7 @@ def bus_or_guest(iface: str, argv: list[str], timeout_s: float, no_bus_status: i
     return reexec_with_vcan(argv, timeout_s)
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     try:
         opts = parse_args(sys.argv[1:] if argv is None else argv)
     except SystemExit as e:  # --help (0) or a usage error: a runner failure, 125 as timeout(1) says

@@ -25,8 +25,8 @@ from __future__ import annotations
 from collections import deque
 
 from flexjoint.can.busload import frame_bits_worst
-from flexjoint.plant.arm import Plant
 from flexjoint.can.protocol import Cmd
+from flexjoint.plant.arm import Plant
 from flexjoint.plant.sensors import Actuator
 
 AUX_DIVIDER = 10  # SensorAux (bus voltage) every 10 periods

@@ -16,16 +16,15 @@ client for all their campaigns: ``open_client``); ``write`` leaves ``campaign.js
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import csv
 import dataclasses
 import math
 import os
-import warnings
 import textwrap
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+import warnings
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -33,8 +32,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from tqdm import tqdm
 
-from flexjoint.runs import scenario as scenario_mod
 from flexjoint.plant.arm import PlantParams
+from flexjoint.runs import scenario as scenario_mod
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -119,7 +118,7 @@ class CampaignSpec:
             factors.append(("corner", np.where(bits == 1, self.spread, -self.spread)))
         if self.with_nominal:
             factors.append(("nominal", np.zeros(len(names))))
-        return [Draw(i, kind, {n: float(v) for n, v in zip(names, center * (1.0 + f))})
+        return [Draw(i, kind, {n: float(v) for n, v in zip(names, center * (1.0 + f), strict=True)})
                 for i, (kind, f) in enumerate(factors)]
 
 
@@ -312,7 +311,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     cols = min(4, len(names))
     rows = math.ceil(len(names) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False, sharey=True)
-    for ax, name in zip(axes.flat, names):
+    for ax, name in zip(axes.flat, names, strict=True):
         x = np.array([float(p[name]) for p in result.plants])  # type: ignore[arg-type]
         ax.plot(x[finite], rms[finite], ".", ms=4)
         if not np.all(finite):
@@ -385,54 +384,3 @@ def print_summary(summary: dict[str, object]) -> None:
         print(f"  {key:<{width}}  {value}")
 
 
-def add_cluster_args(p: argparse.ArgumentParser) -> None:
-    """``--workers`` and ``--scheduler``, for every command that runs campaigns."""
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="processes of the embedded Dask LocalCluster (default: one per CPU)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:8786", default=None,
-                   help="run on an existing Dask cluster (`dask scheduler`, `dask worker tcp://HOST:8786`) instead")
-
-
-def add_draw_args(p: argparse.ArgumentParser, plants: int, seed: int, corners: int) -> None:
-    """The options that fix a campaign's plant set (defaults differ between ``campaign`` and ``tune``)."""
-    p.add_argument("--plants", type=int, default=plants, help=f"random plants (default {plants})")
-    p.add_argument("--spread", type=float, default=0.3, help="each value uniform within +-SPREAD of the scenario's (default 0.3)")
-    p.add_argument("--seed", type=int, default=seed, help=f"numpy.random.default_rng seed of the draws (default {seed})")
-    p.add_argument("--vary", action="append", default=[], metavar="NAME",
-                   help=f"vary this plant.* parameter too (repeatable; always varied: {' '.join(DEFAULT_VARIED)})")
-    p.add_argument("--corners", type=int, default=corners,
-                   help=f"add this many distinct corners of the +-SPREAD box (default {corners})")
-
-
-def add_parser(sub: argparse._SubParsersAction, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:  # type: ignore[type-arg]
-    """The ``campaign`` command, with ``scenario_args`` (the scenario, --set, --set-file, --no-progress)."""
-    p = sub.add_parser("campaign", help="Monte-Carlo robustness: the closed loop over many drawn arms, on Dask",
-                       description="Draws arms around the scenario's (each varied plant.* value uniform within "
-                                   "+-SPREAD; the drive's nominal model stays), runs each closed loop as a Dask task "
-                                   "and writes campaign.json, campaign.csv and figures (docs/campaigns.md).")
-    scenario_args(p)
-    add_draw_args(p, plants=50, seed=1, corners=0)
-    p.add_argument("--with-nominal", action="store_true", help="add the scenario's own arm")
-    p.add_argument("--law", default=None, help="backstepping or pid (default: the scenario's control.law)")
-    add_cluster_args(p)
-    p.add_argument("--out", metavar="DIR", help="output folder (default: out/campaign-SCENARIO); replaced as a whole")
-    p.set_defaults(func=command)
-
-
-def spec_from_args(args: argparse.Namespace, **changes: object) -> CampaignSpec:
-    """The spec of the common campaign options of ``args`` (``changes`` replace fields)."""
-    fields = dict(scenario=args.scenario, overrides=tuple(flat_overrides(args.overlays, args.overrides)),
-                  plants=args.plants, spread=args.spread, seed=args.seed, vary=tuple(args.vary), law=args.law,
-                  corners=args.corners)
-    return CampaignSpec(**{**fields, **changes})  # type: ignore[arg-type]
-
-
-def command(args: argparse.Namespace) -> int:
-    spec = spec_from_args(args, with_nominal=args.with_nominal)
-    out = Path(args.out) if args.out else Path("out") / f"campaign-{Path(args.scenario).stem}"
-    result = run_campaign(spec, workers=args.workers, scheduler=args.scheduler,
-                          progress=False if args.no_progress else None)
-    write(out, result)
-    print_summary(result.summary)
-    print(f"  wrote {out}/campaign.json, campaign.csv, rms_vs_params.png, rms_hist.png, worst_plant.png")
-    return 0

@@ -24,12 +24,13 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from flexjoint.runs import campaign  # noqa: E402
-from flexjoint.runs import outputs  # noqa: E402
-from flexjoint.runs import scenario  # noqa: E402
-from flexjoint.runs import sim  # noqa: E402
+from flexjoint.runs import (
+    campaign,  # noqa: E402
+    outputs,  # noqa: E402
+    scenario,  # noqa: E402
+    sim,  # noqa: E402
+)
 from flexjoint.runs.scenario import Variant  # noqa: E402
-
 
 VARIANTS: list[Variant] = [
     ("robust law (tuned)", ()),

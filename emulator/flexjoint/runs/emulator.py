@@ -41,13 +41,13 @@ from typing import Any, Generic, TypeVar
 import numpy as np
 
 from flexjoint.can import protocol as proto
-from flexjoint.plant.faults import FaultInjector
 from flexjoint.can.link import link_for
-from flexjoint.plant.arm import Plant
-from flexjoint.runs.scenario import Scenario
-from flexjoint.plant.sensors import Actuator, Sensors
-from flexjoint.plant.timing import PowerStage, Timing, period_frames
 from flexjoint.osutil import prctl
+from flexjoint.plant.arm import Plant
+from flexjoint.plant.faults import FaultInjector
+from flexjoint.plant.sensors import Actuator, Sensors
+from flexjoint.plant.timing import PowerStage, period_frames
+from flexjoint.runs.scenario import Scenario
 
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
@@ -150,7 +150,7 @@ class Emulator:
         self.log = FrameLog(iface)
         self.counters = Counters()
         self.faults = faults if faults is not None else FaultInjector.from_scenario(scenario)
-        self.publisher = publisher  # lcmlog.Publisher: live ticks and frames for monitors
+        self.publisher = publisher  # lcm.live.Publisher: live ticks and frames for monitors
         self.command_timeout_s = command_timeout_s
         self.spin_s = min(SPIN_S, 0.25 / scenario.rate_hz)
         self.max_consecutive_timeouts = max_consecutive_timeouts

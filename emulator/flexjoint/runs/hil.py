@@ -6,7 +6,7 @@ command inside a User-Mode Linux guest with ``vcan0``, ``flexjoint.host.vcan_run
 the scenario's parameters; enable it through the protocol; run the scenario; disable; stop the
 drive (SIGTERM: 0 V, a last Heartbeat, loop statistics); write the run folder.
 
-With ``lcm_url`` (``--lcm``) the run also publishes live (``lcmlog.Publisher``) and records what
+With ``lcm_url`` (``--lcm``) the run also publishes live (``lcm.live.Publisher``) and records what
 arrives with the real ``lcm-logger`` into ``live.lcm`` beside the complete ``run.lcm``; the summary's
 ``lcm_live`` compares the two counts (messages published, logged, lost; gaps in the tick steps).
 """
@@ -17,17 +17,16 @@ import json
 import math
 import os
 import signal
-import socket
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from flexjoint.resources import source_root
-from flexjoint.lcm import log as lcmlog
-from flexjoint.runs import outputs
 from flexjoint.can.busload import frame_bits_exact
+from flexjoint.lcm import live as lcmlive
+from flexjoint.lcm import types as lcm_types
+from flexjoint.resources import source_root
+from flexjoint.runs import outputs
 from flexjoint.runs.emulator import Emulator, EmulatorError
 from flexjoint.runs.scenario import Scenario
 from flexjoint.runs.sim import summarize
@@ -77,27 +76,27 @@ def first_drive_error(frames: list[tuple[float, int, bytes, bool]], command_time
     ``fj_status_t``), so the text comes from the drive's own latched fault bits: those of the first
     Heartbeat that reports any.
     """
-    for t, _node, signals in lcmlog.heartbeats(frames):
+    for t, _node, signals in lcm_types.heartbeats(frames):
         errors = int(signals["errors"])
         if errors:
-            return lcmlog.drive_fault_text(errors, t)
+            return lcm_types.drive_fault_text(errors, t)
     if command_timeouts:
         return f"no VoltageCmd in time ({command_timeouts} command timeouts)"
     return "drive in FAULT without fault bits in its Heartbeats"
 
 
-def _start_live_log(url: str, folder: Path, scenario: Scenario, bundle_ticks: int) -> tuple[lcmlog.LiveLog, lcmlog.Publisher]:
+def _start_live_log(url: str, folder: Path, scenario: Scenario, bundle_ticks: int) -> tuple[lcmlive.LiveLog, lcmlive.Publisher]:
     """lcm-logger on ``url`` into ``folder/live.lcm`` (recording), and a Publisher that has sent the
     scenario first, so that live.lcm alone can be scored (``flexjoint report live.lcm``)."""
     try:
-        publisher = lcmlog.Publisher(url, bundle_ticks=bundle_ticks)
+        publisher = lcmlive.Publisher(url, bundle_ticks=bundle_ticks)
     except (RuntimeError, ValueError) as err:  # lcm: "Couldn't create LCM"; a bad bundle size
         raise EmulatorError(f"--lcm {url}: {err}") from err
-    live = lcmlog.LiveLog(url, folder / "live.lcm")
+    live = lcmlive.LiveLog(url, folder / "live.lcm")
     live.start()
     try:
         live.wait_recording(publisher.lc)
-    except lcmlog.LoggerError as err:
+    except lcmlive.LoggerError as err:
         live.stop()
         raise EmulatorError(str(err)) from err
     publisher.scenario(scenario.name, outputs.scenario_toml(scenario))
@@ -106,11 +105,11 @@ def _start_live_log(url: str, folder: Path, scenario: Scenario, bundle_ticks: in
 
 def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         progress: bool | None = None, start_drive: bool = True, lcm_url: str | None = None,
-        lcm_bundle: int = lcmlog.DEFAULT_BUNDLE_TICKS) -> dict[str, object]:
+        lcm_bundle: int = lcm_types.DEFAULT_BUNDLE_TICKS) -> dict[str, object]:
     """One closed-loop run over CAN; with ``start_drive`` False the drive is already on the bus
     (``flexjoint emulate``: a flashed board, or an fj-drive started by hand). With ``lcm_url`` the
     run is published live and recorded by lcm-logger (``live.lcm``), ``lcm_bundle`` control periods
-    a message (``lcmlog.Publisher``)."""
+    a message (``lcmlive.Publisher``)."""
     import can
 
     exe = drive_binary() if start_drive else None
@@ -126,8 +125,8 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
                                           "--lockstep" if lockstep else "--realtime", "--stats", str(stats_path)],
                                          stdout=log_file, stderr=subprocess.STDOUT)
         bus = can.Bus(interface="socketcan", channel=iface)
-        live: lcmlog.LiveLog | None = None
-        publisher: lcmlog.Publisher | None = None
+        live: lcmlive.LiveLog | None = None
+        publisher: lcmlive.Publisher | None = None
         wall = 0.0
         cost_before = cost_after = math.nan
         try:
@@ -157,7 +156,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
                 live.stop()
         drive_stats = json.loads(stats_path.read_text()) if stats_path.exists() else {}
         drive_output = drive_log.read_text() if drive_log.exists() else ""
-        lcm_live = lcmlog.live_loss(publisher, live) if live is not None and publisher is not None else None
+        live_counts = lcmlive.live_loss(publisher, live) if live is not None and publisher is not None else None
         live_log = live.path.read_bytes() if live is not None else b""
 
     summary = summarize(scenario, series, wall_s=wall, saturated_fraction=emulator.actuator.saturated_fraction)
@@ -181,7 +180,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         "faults_injected": len(report["faults_injected"]),  # type: ignore[arg-type]
         "lcm_published": publisher.sent if publisher is not None else 0,
         "syscall_us": {"before": round(cost_before, 1), "after": round(cost_after, 1)},
-        "lcm_live": lcm_live,
+        "lcm_live": live_counts,
         "interrupted": emulator.interrupted,
         "drive_stats": drive_stats,
     })

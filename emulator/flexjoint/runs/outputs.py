@@ -79,12 +79,12 @@ def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], 
               frames: list[tuple[float, int, bytes, bool]] | None = None,
               faults: list[dict[str, object]] | None = None) -> None:
     """Writes a run's folder atomically (see the module docstring)."""
-    from flexjoint.lcm import log as lcmlog
+    from flexjoint.lcm import log as lcm_log
 
     with atomic_dir(out_dir) as tmp:
         np.savez(tmp / "timeseries.npz", **series)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario))
-        summary = dict(summary, lcm_log=lcmlog.write_log(tmp / "run.lcm", scenario.name, scenario_toml(scenario),
+        summary = dict(summary, lcm_log=lcm_log.write_log(tmp / "run.lcm", scenario.name, scenario_toml(scenario),
                                                          series, frames, faults))
         figures = plot_run(tmp, series, summary)
         summary = dict(summary, figures=figures)
@@ -120,7 +120,7 @@ def _save(fig: plt.Figure, path: Path) -> str:
 def _states_figure(path: Path, s: dict[str, np.ndarray], title: str, rows: list[tuple[str, str, str]]) -> str:
     """One panel per state: the true value and what the drive measured or estimated."""
     fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharex=True)
-    for ax, (truth, drive, label) in zip(axes, rows):
+    for ax, (truth, drive, label) in zip(axes, rows, strict=True):
         ax.plot(s["t"], s[f"truth.{truth}"], label="true")
         if f"drive.{drive}" in s:  # runs over CAN see the drive only through its frames
             ax.plot(s["t"], s[f"drive.{drive}"], lw=0.7, alpha=0.8, label="drive")
@@ -164,7 +164,7 @@ def plot_run(folder: Path, s: dict[str, np.ndarray], summary: dict[str, object])
     names.append(_save(fig, folder / "fig7_voltage.png"))
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
-    for ax, j in zip(axes, (2, 4, 5)):
+    for ax, j in zip(axes, (2, 4, 5), strict=True):
         ax.plot(t, s[f"drive.theta{j}_norm"])
         ax.set_ylabel(f"|theta{j}|")
     axes[0].set_title("Figs. 8-10: norms of the adaptive parameters", fontsize=9)

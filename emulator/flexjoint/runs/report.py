@@ -9,16 +9,16 @@ from pathlib import Path
 
 import numpy as np
 
-from flexjoint.lcm import log as lcmlog
-from flexjoint.runs import outputs
-from flexjoint.runs import scenario
+from flexjoint.lcm import log as lcm_log
+from flexjoint.lcm import types as lcm_types
+from flexjoint.runs import outputs, scenario
 from flexjoint.runs.sim import summarize
 
 
 def from_log(log: Path, out_dir: Path | None = None) -> dict[str, object]:
-    name, toml_text, series, counts = lcmlog.read_log(log)
+    name, toml_text, series, counts = lcm_log.read_log(log)
     if not toml_text:
-        raise scenario.ScenarioError(f"{log}: no {lcmlog.CH_SCENARIO} message: not a flexjoint run log")
+        raise scenario.ScenarioError(f"{log}: no {lcm_types.CH_SCENARIO} message: not a flexjoint run log")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "scenario.toml"
         path.write_text(toml_text)
@@ -29,12 +29,12 @@ def from_log(log: Path, out_dir: Path | None = None) -> dict[str, object]:
     summary = summarize(sc, series, wall_s=math.nan, saturated_fraction=saturated)
     summary.pop("wall_time_s")
     summary.pop("realtime_factor")
-    if summary["drive_errors"] and counts.get(lcmlog.CH_HEARTBEAT):  # a run over CAN: name the drive's fault bits
-        fault = lcmlog.first_heartbeat_fault(log)
-        summary["first_drive_error"] = (lcmlog.drive_fault_text(*fault) if fault is not None
+    if summary["drive_errors"] and counts.get(lcm_types.CH_HEARTBEAT):  # a run over CAN: name the drive's fault bits
+        fault = lcm_log.first_heartbeat_fault(log)
+        summary["first_drive_error"] = (lcm_types.drive_fault_text(*fault) if fault is not None
                                         else "drive in FAULT or no command, without fault bits in its Heartbeats")
     summary["log_messages"] = counts
-    summary["missing_ticks"] = lcmlog.gaps(series["step"])
+    summary["missing_ticks"] = lcm_log.gaps(series["step"])
     if out_dir is not None:
         outputs.write_run(out_dir, sc, series, summary)
     return summary

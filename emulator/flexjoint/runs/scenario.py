@@ -23,14 +23,15 @@ from __future__ import annotations
 import dataclasses
 import importlib.resources
 import math
-import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import tomllib
+
 from flexjoint import core
-from flexjoint.plant.faults import FaultParams, fault_keys
 from flexjoint.plant.arm import PRESETS, PlantParams
+from flexjoint.plant.faults import FaultParams, fault_keys
 from flexjoint.plant.sensors import SensorParams
 from flexjoint.plant.timing import Timing
 

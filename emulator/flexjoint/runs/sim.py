@@ -22,9 +22,9 @@ from tqdm import tqdm
 from flexjoint import core
 from flexjoint.can.protocol import voltage_on_wire
 from flexjoint.plant.arm import Plant, flat_input, sine_derivatives
-from flexjoint.runs.scenario import Scenario
 from flexjoint.plant.sensors import Actuator, Sensors
-from flexjoint.plant.timing import PowerStage, Timing
+from flexjoint.plant.timing import PowerStage
+from flexjoint.runs.scenario import Scenario
 
 TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
 

@@ -20,7 +20,6 @@ and ``history.png``.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import math
@@ -228,7 +227,7 @@ def default_storage(out_dir: Path) -> str:
     return f"sqlite:///{out_dir / 'study.db'}"
 
 
-def _shown_url(url: str) -> str:
+def shown_url(url: str) -> str:
     import sqlalchemy.engine
 
     return sqlalchemy.engine.make_url(url).render_as_string(hide_password=True)
@@ -243,7 +242,7 @@ def best_toml(spec: TuneSpec, study: optuna.Study) -> str:
     p = spec.plants
     head = [
         f"# flexjoint tune: trial {best.number}, the best of {len(study.trials)} of study {spec.study_name!r} "
-        f"({_shown_url(spec.storage)}), law {spec.law}",
+        f"({shown_url(spec.storage)}), law {spec.law}",
         f"# cost {best.value:.6g} = p95 RMS {a.get('rms_error_rad_p95', math.nan):.5g} rad + {spec.w_step:g}/V x p95 "
         f"voltage step {a.get('voltage_step_rms_v_p95', math.nan):.4g} V + {DIVERGED_PENALTY:g} x {a.get('diverged', '?')} "
         f"diverged + {SATURATION_WEIGHT:g} x median saturation {a.get('saturated_fraction_in_window', math.nan):.4g}",
@@ -288,42 +287,3 @@ def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
     plt.close(fig)
 
 
-def add_parser(sub: argparse._SubParsersAction, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:  # type: ignore[type-arg]
-    """The ``tune`` command, with ``scenario_args`` (the scenario, --set, --set-file, --no-progress)."""
-    p = sub.add_parser("tune", help="Optuna study of a law's gains over a fixed set of drawn arms, on Dask",
-                       description="Tunes the gains of SEARCH_SPACE (emulator/flexjoint/tune.py) for the p95 RMS "
-                                   "error over a fixed plant set (random arms, corners, the nominal arm) plus "
-                                   "penalties, and writes best.toml (for --set-file), trials.csv and history.png "
-                                   "(docs/campaigns.md).")
-    scenario_args(p)
-    p.add_argument("--law", default=None, help="backstepping or pid (default: the scenario's control.law)")
-    campaign.add_draw_args(p, plants=12, seed=1000, corners=8)
-    p.add_argument("--trials", type=int, default=40, help="trials to add to the study (default 40)")
-    p.add_argument("--sampler", default="tpe", help="tpe (default) or cmaes")
-    p.add_argument("--w-step", type=float, default=0.02, help="cost per V of p95 voltage step RMS (default 0.02)")
-    p.add_argument("--storage", default=None, metavar="URL",
-                   help="Optuna RDB storage (default sqlite:///OUT/study.db); a rerun adds trials to the study")
-    p.add_argument("--study-name", default=None, help="default SCENARIO-LAW")
-    campaign.add_cluster_args(p)
-    p.add_argument("--out", metavar="DIR", help="output folder (default: out/tune-SCENARIO-LAW)")
-    p.set_defaults(func=command)
-
-
-def command(args: argparse.Namespace) -> int:
-    law = args.law or str(scenario_mod.load(args.scenario, args.overrides, args.overlays)["control.law"])
-    stem = Path(args.scenario).stem
-    out = Path(args.out) if args.out else Path("out") / f"tune-{stem}-{law}"
-    plants = campaign.spec_from_args(args, law=law, with_nominal=True)
-    spec = TuneSpec(plants=plants, law=law, trials=args.trials, w_step=args.w_step, sampler=args.sampler,
-                    storage=args.storage or default_storage(out), study_name=args.study_name or f"{stem}-{law}")
-    study = run(spec, out, workers=args.workers, scheduler=args.scheduler, progress=False if args.no_progress else None)
-    best = study.best_trial
-    rows = [("study", f"{spec.study_name}: {len(study.trials)} trials in {_shown_url(spec.storage)}"),
-            ("best", f"trial {best.number}, cost {best.value:.5g} (p95 RMS {best.user_attrs.get('rms_error_rad_p95', math.nan):.5g} "
-                     f"rad, {best.user_attrs.get('diverged', '?')} diverged)"),
-            *((name, f"{value:.5g}") for name, value in best.params.items())]
-    width = max(len(k) for k, _ in rows)
-    for key, value in rows:
-        print(f"  {key:<{width}}  {value}")
-    print(f"  wrote {out}/best.toml (use with --set-file), trials.csv, history.png")
-    return 0
