@@ -318,3 +318,54 @@ class Drive:
 
     def invariants_hold(self) -> bool:
         return bool(lib().fj_drive_invariants_hold(self._buf))
+
+
+class _ReferenceParams(ctypes.Structure):
+    """fj_reference_params_t."""
+
+    _fields_ = [(name, ctypes.c_float) for name in ("amplitude", "omega", "phase", "offset", "blend_s")]
+
+
+class _Reference(ctypes.Structure):
+    """fj_reference_t."""
+
+    _fields_ = [("p", _ReferenceParams), ("y0", ctypes.c_float), ("started", ctypes.c_bool)]
+
+
+REFERENCE_FIELDS = tuple(name for name, _ in _ReferenceParams._fields_)
+"""The ``reference.*`` settings the drive's trajectory takes (fj_reference.h)."""
+
+
+def reference(settings: dict[str, float], rate_hz: float, periods: int, y0: float) -> np.ndarray:
+    """The drive's reference y_r at its control steps k = 0 .. periods-1 (float32, as fj_loop evaluates
+    it: t = (float)k * (1.0F / rate_hz)), by the C core's own fj_reference; ``settings``: the
+    ``reference.*`` values; ``y0``: the link angle of the first step, where the start-up blend begins."""
+    so = lib()
+    init, evaluate = so.fj_reference_init, so.fj_reference_eval
+    init.restype, init.argtypes = ctypes.c_int, [ctypes.POINTER(_Reference), ctypes.POINTER(_ReferenceParams)]
+    f32, f32_p = ctypes.c_float, ctypes.POINTER(ctypes.c_float)
+    evaluate.restype, evaluate.argtypes = None, [ctypes.POINTER(_Reference), f32, f32, f32_p, f32_p]
+    params = _ReferenceParams(*(settings[f"reference.{name}"] for name in REFERENCE_FIELDS))
+    ref = _Reference()
+    st = init(ctypes.byref(ref), ctypes.byref(params))
+    if st != 0:
+        raise CoreError(f"fj_reference_init: {status_str(st)}", st)
+    Ts = np.float32(1.0) / np.float32(rate_hz)
+    y, y_dot = ctypes.c_float(), ctypes.c_float()
+    out = np.empty(periods, dtype=np.float32)
+    for k in range(periods):
+        evaluate(ctypes.byref(ref), float(np.float32(k) * Ts), y0, ctypes.byref(y), ctypes.byref(y_dot))
+        out[k] = y.value
+    return out
+
+
+def drive_reference(config: Config, first: tuple[int, int, int], periods: int) -> np.ndarray:
+    """The reference y_r a drive of ``config`` follows over ``periods`` steps when its first sample is
+    ``first`` (link counts, motor counts, current code): the C core's own trajectory, from the link
+    angle its first step estimates (where the start-up blend begins), so a run over a bus records
+    exactly the y_r the drive tracks."""
+    loop = Loop(config)
+    loop.step(*first)
+    y0 = float(loop.signals()[signal_names().index("y_r")])  # y_r(0) = y0: the blend starts there
+    settings = {f"reference.{name}": config.get(f"reference.{name}") for name in REFERENCE_FIELDS}
+    return reference(settings, config.get("control.rate_hz"), periods, y0)

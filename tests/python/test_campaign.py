@@ -40,7 +40,7 @@ def test_draws_are_seeded_uniform_in_the_box_and_corners_are_corners() -> None:
     assert [d.index for d in draws] == list(range(57))
     assert [d.kind for d in draws] == ["random"] * 50 + ["corner"] * 6 + ["nominal"]
     assert spec.varied == (*campaign.DEFAULT_VARIED, "plant.F1")
-    ratio = np.array([[d.values[n] / float(base[n]) for n in spec.varied] for d in draws])
+    ratio = np.array([[d.values[n] / base.number(n) for n in spec.varied] for d in draws])
     assert np.all(np.abs(ratio[:50] - 1.0) <= 0.2) and np.ptp(ratio[:50]) > 0.3
     corners = ratio[50:56]
     assert np.allclose(np.abs(corners - 1.0), 0.2)

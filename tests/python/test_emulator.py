@@ -35,7 +35,7 @@ def run_on_simbus(overrides: list[str], prepare=None) -> tuple[em.Emulator, dict
 def test_lockstep_over_the_protocol_equals_the_in_process_loop(timing: list[str]) -> None:
     e, series = run_on_simbus(timing)
     reference = sim.run(scenario.load("lab", SHORT + timing), progress=False).series
-    for key in ("truth.q1", "truth.q1_dot", "truth.q2", "truth.q2_dot", "truth.i", "truth.u_applied"):
+    for key in ("truth.q1", "truth.q1_dot", "truth.q2", "truth.q2_dot", "truth.i", "truth.u_applied", "drive.y_r"):
         assert np.array_equal(series[key], reference[key]), key
     assert e.counters.command_timeouts == 0 and sum(e.counters.rejected.values()) == 0
     assert e.drive_state == 2  # still ENABLED

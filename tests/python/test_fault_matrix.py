@@ -194,7 +194,7 @@ def run(overrides: list[str] = (), tamper: Tamper | None = None,
         series = e.run(progress=False)
     finally:
         bus.shutdown()
-    return Run(e, bus, series, float(sc["controller.u_N"]),  # type: ignore[arg-type]
+    return Run(e, bus, series, sc.number("controller.u_N"),
                int(sc.drive_config().get("drive.sensor_timeout_periods")))
 
 

@@ -39,8 +39,8 @@ def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
     assert log_a == log_b  # byte-identical frame logs, whatever the machine's speed
     series = np.load(runs[0] / "timeseries.npz")
     reference = sim.run(scenario.load("lab", [s for s in SHORT if s != "--set"]), progress=False).series
-    for key in ("truth.q1", "truth.q2", "truth.i", "truth.u_applied"):
-        assert np.array_equal(series[key], reference[key]), key  # the same trajectory, bit for bit
+    for key in ("truth.q1", "truth.q2", "truth.i", "truth.u_applied", "drive.y_r"):
+        assert np.array_equal(series[key], reference[key]), key  # the same trajectory and reference, bit for bit
     summary = json.loads((runs[0] / "summary.json").read_text())
     assert summary["bounded"] and summary["command_timeouts"] == 0
     assert summary["frames"]["rejected"] == 0 and summary["frames"]["drive_rejected"] == 0

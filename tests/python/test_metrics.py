@@ -9,6 +9,7 @@ import pytest
 
 from flexjoint import core
 from flexjoint.runs import scenario, sim
+from flexjoint.runs.plant_side import TRUTH_NAMES
 
 RATE = 1000.0
 
@@ -39,7 +40,7 @@ def _series(n: int, u: np.ndarray) -> dict[str, np.ndarray]:
     """A synthetic run of n periods: the arm on its reference, the power stage holding u."""
     s: dict[str, np.ndarray] = {name: np.zeros(n, dtype=np.float32) for name in (f"drive.{x}" for x in core.signal_names())}
     s["t"] = np.arange(n) / RATE
-    for name in sim.TRUTH_NAMES:
+    for name in TRUTH_NAMES:
         s[f"truth.{name}"] = np.zeros(n)
     s["truth.u_applied"] = u
     s["drive.status"] = np.zeros(n, dtype=np.int32)

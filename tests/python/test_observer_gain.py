@@ -15,7 +15,7 @@ from flexjoint.runs import scenario
 
 def offline_gain(sc: scenario.Scenario) -> np.ndarray:
     """The textbook design (docs/controller.md, "State estimation") in float64."""
-    g = {k: float(sc[f"nominal.{k}"]) for k in ("K", "J1", "N", "Kt", "J2", "F1", "F2")}  # type: ignore[arg-type]
+    g = {k: sc.number(f"nominal.{k}") for k in ("K", "J1", "N", "Kt", "J2", "F1", "F2")}
     T = 1.0 / sc.rate_hz
     a1, a2 = g["K"] / g["J1"], g["K"] / (g["N"] ** 2 * g["J2"])
     A = np.zeros((6, 6))
@@ -24,10 +24,10 @@ def offline_gain(sc: scenario.Scenario) -> np.ndarray:
     A[2, 3] = 1.0
     A[3, [0, 2, 3, 5]] = [a2, -a2, -g["F2"] / g["J2"], 1.0]
     Phi = scipy.linalg.expm(A * T)
-    q = {k: float(sc[f"estimator.obs_{k}"]) for k in ("q_w1", "q_w2", "q_d1", "q_d2", "r_link", "r_motor")}  # type: ignore[arg-type]
+    q = {k: sc.number(f"estimator.obs_{k}") for k in ("q_w1", "q_w2", "q_d1", "q_d2", "r_link", "r_motor")}
     Q = np.diag([0.0, q["q_w1"], 0.0, q["q_w2"], q["q_d1"], q["q_d2"]]) * T
-    link = q["r_link"] * 2 * math.pi / float(sc["sensors.encoder_cpr_link"])  # type: ignore[arg-type]
-    motor = q["r_motor"] * 2 * math.pi / (float(sc["sensors.encoder_cpr_motor"]) * g["N"])  # type: ignore[arg-type]
+    link = q["r_link"] * 2 * math.pi / sc.number("sensors.encoder_cpr_link")
+    motor = q["r_motor"] * 2 * math.pi / (sc.number("sensors.encoder_cpr_motor") * g["N"])
     R = np.diag([link**2, motor**2])
     H = np.zeros((2, 6))
     H[0, 0] = H[1, 2] = 1.0

@@ -22,7 +22,7 @@ def test_overlays_apply_in_order_and_set_wins(tmp_path) -> None:
     s = scenario.load("lab", ["pid.kp_link=0.3"], [first, second])
     assert s["pid.kp_link"] == 0.3  # --set wins
     assert s["pid.ki_link"] == 6.0  # the later overlay wins
-    assert s.plant_params().J1 == 0.005
+    assert s.plant.J1 == 0.005
     assert s["pid.kd_link"] == scenario.load("lab")["pid.kd_link"]  # the rest stays the scenario's
     assert s.drive_config().get("pid.ki_link") == pytest.approx(6.0)
 

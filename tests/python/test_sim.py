@@ -59,7 +59,7 @@ def test_lab_simulates_at_least_5x_faster_than_real_time() -> None:
 
 def test_plant_override_changes_the_arm_not_the_drive() -> None:
     s = scenario.load("lab", ["plant.Kt=0.025"])
-    assert s.plant_params().Kt == 0.025
+    assert s.plant.Kt == 0.025
     assert s["nominal.Kt"] == pytest.approx(0.03)
     assert s.drive_settings()["nominal.Kt"] == pytest.approx(0.03)
 

@@ -43,7 +43,7 @@ def test_the_command_arrives_after_the_frames_before_it_and_its_own() -> None:
 
 def stage(delay_s: float = 0.0, frame: bool = False) -> tuple[PowerStage, Plant]:
     sc = scenario.load("lab", [f"actuator.delay_s={delay_s}", f"bus.transmission_model={'true' if frame else 'false'}"])
-    plant = Plant(sc.plant_params(), x0=(0.0, 0.0, 0.0, 0.0, 0.0), substep_s=2.5e-4)
+    plant = Plant(sc.plant, x0=(0.0, 0.0, 0.0, 0.0, 0.0), substep_s=2.5e-4)
     return PowerStage(Actuator(12.0), sc.timing()), plant
 
 

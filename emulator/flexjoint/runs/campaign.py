@@ -111,7 +111,7 @@ class CampaignSpec:
         """The arms, in index order: the random ones, then the corners, then the nominal arm."""
         rng = np.random.default_rng(self.seed)
         names = self.varied
-        center = np.array([float(base[n]) for n in names])  # type: ignore[arg-type]
+        center = np.array([base.number(n) for n in names])
         factors = [("random", f) for f in rng.uniform(-self.spread, self.spread, size=(self.plants, len(names)))]
         for corner in rng.choice(2 ** len(names), size=self.corners, replace=False):
             bits = (int(corner) >> np.arange(len(names))) & 1
@@ -316,7 +316,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
         ax.plot(x[finite], rms[finite], ".", ms=4)
         if not np.all(finite):
             ax.plot(x[~finite], np.full(np.count_nonzero(~finite), top), "x", color="C3", label="diverged")
-        ax.axvline(float(result.scenario[name]), color="0.6", lw=0.8)  # type: ignore[arg-type]
+        ax.axvline(result.scenario.number(name), color="0.6", lw=0.8)
         ax.set_yscale("log")
         ax.set_xlabel(name)
     for ax in axes.flat[len(names):]:

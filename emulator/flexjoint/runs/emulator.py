@@ -26,6 +26,7 @@ Bad input (undecodable frames, bad E2E, a voltage out of range) is counted by re
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import gc
 import itertools
@@ -40,20 +41,19 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
+from flexjoint import core
 from flexjoint.can import protocol as proto
 from flexjoint.can.link import link_for
 from flexjoint.osutil import prctl
-from flexjoint.plant.arm import Plant
 from flexjoint.plant.faults import FaultInjector
-from flexjoint.plant.sensors import Actuator, Sensors
-from flexjoint.plant.timing import PowerStage, period_frames
+from flexjoint.plant.timing import period_frames
+from flexjoint.runs.plant_side import PlantSide
 from flexjoint.runs.scenario import Scenario
 
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
 T = TypeVar("T")
 STATE_NAMES = {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
-TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
 
 
 class EmulatorError(RuntimeError):
@@ -144,7 +144,7 @@ class Emulator:
         self.scenario = scenario
         self.link = link_for(bus)
         self.lockstep = lockstep
-        self.node = int(scenario["drive.node"])  # type: ignore[call-overload]
+        self.node = scenario.integer("drive.node")
         self.sender = proto.Sender(self.node)
         self.receiver = proto.Receiver(self.node, max_delta=3, codec=self.sender.codec)
         self.log = FrameLog(iface)
@@ -154,12 +154,7 @@ class Emulator:
         self.command_timeout_s = command_timeout_s
         self.spin_s = min(SPIN_S, 0.25 / scenario.rate_hz)
         self.max_consecutive_timeouts = max_consecutive_timeouts
-        self.plant = Plant(scenario.plant_params(), x0=scenario["plant.x0"],  # type: ignore[arg-type]
-                           substep_s=float(scenario["plant.substep_s"]))  # type: ignore[arg-type]
-        self.sensors = Sensors(scenario.sensor_params())
-        self.actuator = Actuator(float(scenario["actuator.supply_v"]))  # type: ignore[arg-type]
-        self.timing = scenario.timing()
-        self.power = PowerStage(self.actuator, self.timing)
+        self.side = PlantSide(scenario, scenario.periods)  # the arm, its sensors, the power stage
         self.Ts = 1.0 / scenario.rate_hz
         self.drive_state = -1
         self.drive_errors = 0
@@ -270,11 +265,11 @@ class Emulator:
         time, it latches SENSOR_TIMEOUT a few periods later, as it must)."""
         from tqdm import tqdm  # noqa: PLC0415
 
-        n = int(round(self.scenario.duration_s * self.scenario.rate_hz))
+        n = self.scenario.periods
+        side = self.side
+        y_r = self.drive_reference(n)
         # np.full writes every page now (np.zeros maps them lazily: a page fault each 4 KiB later,
         # inside the loop, and a page fault is a host round trip in a UML guest).
-        truth = np.full((n, 5), 0.0)
-        applied = np.full(n, 0.0)
         commanded = np.full(n, 0.0)
         status = np.full(n, 0, dtype=np.int32)
         theta = np.full((n, 3), 0.0)
@@ -292,34 +287,32 @@ class Emulator:
                     if self.lockstep:
                         self._clock = k * self.Ts
                     else:
-                        late = self._wait_until(t_k + self.timing.frame_s)  # Sensor(k) "arrives" now
+                        late = self._wait_until(t_k + side.timing.frame_s)  # Sensor(k) "arrives" now
                         if late > self.Ts:  # overrun: re-anchor the schedule instead of bursting
                             t_start += late
                             t_k += late
-                    truth[k] = self.plant.state
                     self._send_sensors(k)
                     if self.lockstep:
                         got = self._await_command(k)
                         if got is None:
                             consecutive_timeouts += 1
                             self.counters.command_timeouts += 1
-                            self.power.stop()  # the power stage's own watchdog: no command, no voltage
+                            side.stop()  # the power stage's own watchdog: no command, no voltage
                             u = 0.0
                         else:
                             consecutive_timeouts = 0
                             u = got
-                            self.power.command(k, self.timing.command_offset_s(k), u)
+                            side.command(k, u)
                     else:
                         u = self._realtime_command(k, t_k, u)
-                    self.power.advance(self.plant, k)
-                    applied[k] = self.power.applied
+                    side.advance(k)
                     commanded[k] = u
                     status[k] = 1 if (self.drive_state == 3 or consecutive_timeouts > 0) else 0
                     theta[k] = (self.theta[2], self.theta[4], self.theta[5])
                     if self.publisher is not None:
                         t_k = k * self.Ts
-                        self.publisher.tick(k, t_k, float(reference(self.scenario, np.array(t_k))), tuple(truth[k]),
-                                            u, applied[k], tuple(theta[k]), self.drive_state, int(status[k]))
+                        self.publisher.tick(k, t_k, float(y_r[k]), tuple(side.truth[k]),
+                                            u, side.applied[k], tuple(theta[k]), self.drive_state, int(status[k]))
                     steps = k + 1
                     if consecutive_timeouts >= self.max_consecutive_timeouts:
                         break
@@ -329,27 +322,31 @@ class Emulator:
                 self.interrupted = True
             if disable_at_end:
                 self.disable()
-        s: dict[str, np.ndarray] = {"t": np.arange(steps) * self.Ts}
-        for j, name in enumerate(TRUTH_NAMES):
-            s[f"truth.{name}"] = truth[:steps, j]
-        s["truth.u_applied"] = applied[:steps]
+        s = side.series(steps)
         s["drive.u"] = commanded[:steps]
         s["drive.status"] = status[:steps]
-        s["drive.y_r"] = reference(self.scenario, s["t"])
+        s["drive.y_r"] = y_r[:steps]
         for i, j in enumerate((2, 4, 5)):
             s[f"drive.theta{j}_norm"] = theta[:steps, i]
         return s
+
+    def drive_reference(self, periods: int) -> np.ndarray:
+        """The y_r the drive follows (``core.drive_reference``), from the sample it gets first: the
+        sensors' next reading, taken on a copy so the run's own readings are not disturbed."""
+        first = copy.deepcopy(self.side.sensors).sample(self.side.plant.state)
+        return core.drive_reference(self.scenario.drive_config(), (first.link_counts, first.motor_counts,
+                                                                   first.current_code), periods)
 
     def _send_sensors(self, k: int) -> None:
         """The frames of period k (``timing.period_frames``), handed to the bus at once."""
         frames: list[tuple[int, bytes]] = []
         for cmd in period_frames(k, self.lockstep):
             if cmd == proto.Cmd.SENSOR:
-                raw = self.faults.sensors(self._now(), self.sensors.sample(self.plant.state))
+                raw = self.faults.sensors(self._now(), self.side.sample(k))
                 signals: dict[str, Any] = {"current_code": raw.current_code, "link_counts": raw.link_counts,
                                            "motor_counts": raw.motor_counts}
             elif cmd == proto.Cmd.SENSOR_AUX:
-                signals = {"bus_voltage": float(self.scenario["actuator.supply_v"])}  # type: ignore[arg-type]
+                signals = {"bus_voltage": self.scenario.actuator.supply_v}
             else:
                 signals = {"time_us": int(round(k * self.Ts * 1e6)) % (1 << 32), "step": k % (1 << 16)}
             frames += self._frames_of(cmd, signals)
@@ -361,7 +358,7 @@ class Emulator:
         v = float(frame.signals["voltage"])
         if not frame.signals["active"]:
             return 0.0
-        if not math.isfinite(v) or abs(v) > float(self.scenario["controller.u_N"]) + 1e-9:  # type: ignore[arg-type]
+        if not math.isfinite(v) or abs(v) > self.scenario.number("controller.u_N") + 1e-9:
             self.counters.reject("VOLTAGE_OUT_OF_RANGE")
             return None
         return v
@@ -435,7 +432,7 @@ class Emulator:
             if v is None:
                 continue
             self.counters.round_trip_us.append((self.rx_wall - sent) * 1e6)
-            self.power.command(k, self.rx_wall - t_k + self.timing.frame_s, v)
+            self.side.command(k, v, offset_s=self.rx_wall - t_k + self.side.timing.frame_s)
             return v
         if k > 0:
             self.counters.late_commands += 1
@@ -485,9 +482,3 @@ def _timer_slack(ns: int) -> int | None:
         return None
     old = prctl(30, 0)  # PR_GET_TIMERSLACK
     return old if old >= 0 and prctl(29, ctypes.c_ulong(ns)) == 0 else None  # PR_SET_TIMERSLACK
-
-
-def reference(scenario: Scenario, t: np.ndarray) -> np.ndarray:
-    """The reference trajectory y_r(t) the drive follows (fj_reference.h, after its start-up blend)."""
-    amp, omega, phase, offset = (float(scenario[f"reference.{k}"]) for k in ("amplitude", "omega", "phase", "offset"))  # type: ignore[arg-type]
-    return offset + amp * np.sin(omega * t + phase)

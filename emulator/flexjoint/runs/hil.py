@@ -159,7 +159,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         live_counts = lcmlive.live_loss(publisher, live) if live is not None and publisher is not None else None
         live_log = live.path.read_bytes() if live is not None else b""
 
-    summary = summarize(scenario, series, wall_s=wall, saturated_fraction=emulator.actuator.saturated_fraction)
+    summary = summarize(scenario, series, wall_s=wall, saturated_fraction=emulator.side.actuator.saturated_fraction)
     report = emulator.report()
     if summary["drive_errors"]:
         summary["first_drive_error"] = first_drive_error(emulator.log.frames, int(report["command_timeouts"]))  # type: ignore[call-overload]

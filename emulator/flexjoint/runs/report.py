@@ -23,7 +23,7 @@ def from_log(log: Path, out_dir: Path | None = None) -> dict[str, object]:
         path = Path(tmp) / "scenario.toml"
         path.write_text(toml_text)
         sc = dataclasses.replace(scenario.load(str(path)), name=name)
-    supply = float(sc["actuator.supply_v"])  # type: ignore[arg-type]
+    supply = sc.actuator.supply_v
     applied = series["truth.u_applied"]
     saturated = float(np.mean(np.abs(applied) >= supply)) if len(applied) else 0.0
     summary = summarize(sc, series, wall_s=math.nan, saturated_fraction=saturated)

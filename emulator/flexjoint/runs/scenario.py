@@ -26,6 +26,7 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import tomllib
 
@@ -120,42 +121,96 @@ def parse_override(text: str) -> tuple[str, object]:
 
 
 @dataclass(frozen=True)
+class RunSettings:
+    """``[scenario]``: what a run covers."""
+
+    description: str
+    duration_s: float
+    window_start_s: float
+    window_end_s: float
+    """The RMS window [start, end] of the summary, s."""
+
+
+@dataclass(frozen=True)
+class ActuatorSettings:
+    """``[actuator]``: the power stage."""
+
+    supply_v: float
+    """It cannot exceed its supply (eq. (5))."""
+    delay_s: float
+    """Dead time from a command's arrival to the voltage, s."""
+
+
+@dataclass(frozen=True)
+class BusSettings:
+    """``[bus]``: the timing model of the frames (``plant.timing``)."""
+
+    bitrate: int
+    transmission_model: bool
+
+
+@dataclass(frozen=True)
 class Scenario:
-    """A complete, validated scenario."""
+    """A complete, validated scenario: typed sections for the emulator's and the run's settings, and
+    ``values``, every setting by its dotted name (the drive's are the C core's parameter table, which
+    ``drive_config`` checks; ``number``, ``integer`` and ``text`` read them typed)."""
 
     name: str
     values: dict[str, object]
+    run: RunSettings
+    plant: PlantParams
+    x0: tuple[float, ...]
+    """The arm's initial state (q1, q1', q2, q2', i)."""
+    substep_s: float
+    """The RK4 sub-step of the plant, s."""
+    sensors: SensorParams
+    actuator: ActuatorSettings
+    bus: BusSettings
+    faults: FaultParams
     variants: tuple[Variant, ...] = ()
     """Rows the scenario adds to ``flexjoint compare`` (``[[compare.variants]]``)."""
 
     def __getitem__(self, key: str) -> object:
         return self.values[key]
 
+    def number(self, key: str) -> float:
+        """A setting that is a number (``controller.u_N``, ``reference.amplitude``, ``plant.J1``)."""
+        value = self.values[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{key} = {value!r}: not a number")
+        return float(value)
+
+    def integer(self, key: str) -> int:
+        """A setting that is a whole number (``drive.node``)."""
+        value = self.values[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
+            raise ScenarioError(f"{key} = {value!r}: not a whole number")
+        return int(value)
+
+    def text(self, key: str) -> str:
+        """A setting that is a name (``control.law``, ``controller.variant``)."""
+        return str(self.values[key])
+
     @property
     def duration_s(self) -> float:
-        return float(self.values["scenario.duration_s"])  # type: ignore[arg-type]
+        return self.run.duration_s
 
     @property
     def window_s(self) -> tuple[float, float]:
-        return (float(self.values["scenario.window_start_s"]),  # type: ignore[arg-type]
-                float(self.values["scenario.window_end_s"]))  # type: ignore[arg-type]
+        return (self.run.window_start_s, self.run.window_end_s)
 
     @property
     def rate_hz(self) -> float:
-        return float(self.values["control.rate_hz"])  # type: ignore[arg-type]
+        return self.number("control.rate_hz")
+
+    @property
+    def periods(self) -> int:
+        """Control periods of the whole run."""
+        return int(round(self.duration_s * self.rate_hz))
 
     def timing(self) -> Timing:
         """The bus and power-stage timing of this scenario (``plant.timing``)."""
-        return Timing(int(self["bus.bitrate"]), bool(self["bus.transmission_model"]),  # type: ignore[call-overload]
-                      float(self["actuator.delay_s"]), self.rate_hz)  # type: ignore[arg-type]
-
-    def plant_params(self) -> PlantParams:
-        fields = {f.name: self.values[f"plant.{f.name}"] for f in dataclasses.fields(PlantParams)}
-        return PlantParams(**fields).validate()  # type: ignore[arg-type]
-
-    def sensor_params(self) -> SensorParams:
-        fields = {f.name: self.values[f"sensors.{f.name}"] for f in dataclasses.fields(SensorParams)}
-        return SensorParams(**fields).validate()  # type: ignore[arg-type]
+        return Timing(self.bus.bitrate, self.bus.transmission_model, self.actuator.delay_s, self.rate_hz)
 
     def drive_settings(self) -> dict[str, object]:
         """The settings that configure the drive (the C core's parameter names)."""
@@ -233,38 +288,48 @@ def load(name_or_path: str, overrides: Iterable[str] = (), overlays: Iterable[Pa
     missing = sorted((set(RUN_KEYS) | set(EMULATOR_KEYS)) - set(values))
     if missing:
         raise ScenarioError(f"{name}: missing setting {missing[0]!r}")
-    scenario = Scenario(name, values, variants)
-    _validate(scenario)
-    return scenario
+    return _typed(name, values, variants)
 
 
 def _number(name: str, value: object, minimum: float, inclusive: bool) -> float:
-    ok = not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
-    if not ok or (value < minimum if inclusive else value <= minimum):  # type: ignore[operator]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or (
+            value < minimum if inclusive else value <= minimum):
         raise ScenarioError(f"{name} = {value!r}: must be a finite number {'>=' if inclusive else '>'} {minimum:g}")
-    return float(value)  # type: ignore[arg-type]
+    return float(value)
 
 
-def _validate(s: Scenario) -> None:
-    duration = _number("scenario.duration_s", s["scenario.duration_s"], 0.0, inclusive=False)
-    start = _number("scenario.window_start_s", s["scenario.window_start_s"], 0.0, inclusive=True)
-    end = _number("scenario.window_end_s", s["scenario.window_end_s"], 0.0, inclusive=False)
+def _fields(cls: type, prefix: str, values: dict[str, object]) -> dict[str, Any]:
+    return {f.name: values[f"{prefix}.{f.name}"] for f in dataclasses.fields(cls)}
+
+
+def _typed(name: str, values: dict[str, object], variants: tuple[Variant, ...]) -> Scenario:
+    """The scenario of checked ``values``, every section typed; a ScenarioError names what is wrong."""
+    duration = _number("scenario.duration_s", values["scenario.duration_s"], 0.0, inclusive=False)
+    start = _number("scenario.window_start_s", values["scenario.window_start_s"], 0.0, inclusive=True)
+    end = _number("scenario.window_end_s", values["scenario.window_end_s"], 0.0, inclusive=False)
     if not 0.0 <= start < end <= duration:
         raise ScenarioError(f"scenario window [{start:g}, {end:g}] s must lie inside [0, {duration:g}] s")
-    _number("actuator.supply_v", s["actuator.supply_v"], 0.0, inclusive=False)
-    _number("actuator.delay_s", s["actuator.delay_s"], 0.0, inclusive=True)
-    bitrate = s["bus.bitrate"]
+    actuator = ActuatorSettings(_number("actuator.supply_v", values["actuator.supply_v"], 0.0, inclusive=False),
+                                _number("actuator.delay_s", values["actuator.delay_s"], 0.0, inclusive=True))
+    bitrate = values["bus.bitrate"]
     if isinstance(bitrate, bool) or not isinstance(bitrate, int) or not 10_000 <= bitrate <= 1_000_000:
         raise ScenarioError(f"bus.bitrate = {bitrate!r}: must be an integer number of bit/s in [10000, 1000000] (classic CAN)")
-    if not isinstance(s["bus.transmission_model"], bool):
-        raise ScenarioError(f"bus.transmission_model = {s['bus.transmission_model']!r}: must be true or false")
-    x0 = s["plant.x0"]
-    if not isinstance(x0, list) or len(x0) != 5:
+    transmission_model = values["bus.transmission_model"]
+    if not isinstance(transmission_model, bool):
+        raise ScenarioError(f"bus.transmission_model = {transmission_model!r}: must be true or false")
+    x0 = values["plant.x0"]
+    if not isinstance(x0, list) or len(x0) != 5 or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in x0):
         raise ScenarioError(f"plant.x0 = {x0!r}: must be a list of 5 numbers (q1, q1', q2, q2', i)")
+    substep = _number("plant.substep_s", values["plant.substep_s"], 0.0, inclusive=False)
     try:
-        s.plant_params()
-        s.sensor_params()
-        FaultParams(**{f.name: s[f"faults.{f.name}"] for f in dataclasses.fields(FaultParams)}).validate()
+        plant = PlantParams(**_fields(PlantParams, "plant", values)).validate()
+        sensors = SensorParams(**_fields(SensorParams, "sensors", values)).validate()
+        faults = FaultParams(**_fields(FaultParams, "faults", values)).validate()
     except (TypeError, ValueError) as err:
         raise ScenarioError(str(err)) from None
-    s.drive_config()
+    run = RunSettings(str(values["scenario.description"]), duration, start, end)
+    scenario = Scenario(name, values, run, plant, tuple(float(v) for v in x0), substep, sensors, actuator,
+                        BusSettings(bitrate, transmission_model), faults, variants)
+    scenario.drive_config()
+    return scenario

@@ -21,12 +21,9 @@ from tqdm import tqdm
 
 from flexjoint import core
 from flexjoint.can.protocol import voltage_on_wire
-from flexjoint.plant.arm import Plant, flat_input, sine_derivatives
-from flexjoint.plant.sensors import Actuator, Sensors
-from flexjoint.plant.timing import PowerStage
+from flexjoint.plant.arm import flat_input, sine_derivatives
+from flexjoint.runs.plant_side import PlantSide
 from flexjoint.runs.scenario import Scenario
-
-TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
 
 
 @dataclass
@@ -43,20 +40,11 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
 
     ``progress``: show a progress bar (None: only on a terminal).
     """
-    config = scenario.drive_config()
-    loop = core.Loop(config)
-    plant = Plant(scenario.plant_params(), x0=scenario["plant.x0"], substep_s=float(scenario["plant.substep_s"]))  # type: ignore[arg-type]
-    sensors = Sensors(scenario.sensor_params())
-    actuator = Actuator(float(scenario["actuator.supply_v"]))  # type: ignore[arg-type]
-    timing = scenario.timing()
-    power = PowerStage(actuator, timing)
-    rate = scenario.rate_hz
-    Ts = 1.0 / rate
-    n = int(round(scenario.duration_s * rate))
+    loop = core.Loop(scenario.drive_config())
+    n = scenario.periods
+    side = PlantSide(scenario, n)
     names = core.signal_names()
     drive = np.zeros((n, len(names)), dtype=np.float32)
-    truth = np.zeros((n, 5), dtype=np.float64)
-    applied = np.zeros(n, dtype=np.float64)
     status = np.zeros(n, dtype=np.int32)
 
     wall0 = time.perf_counter()
@@ -66,34 +54,28 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
               mininterval=0.5, leave=False) as bar:
         try:
             for k in range(n):
-                x = plant.state
-                raw = sensors.sample(x)
+                raw = side.sample(k)
                 u = loop.step(raw.link_counts, raw.motor_counts, raw.current_code)
                 status[k] = loop.status
                 drive[k] = loop.signals()
-                truth[k] = x
-                power.command(k, timing.command_offset_s(k), voltage_on_wire(u))
+                side.command(k, voltage_on_wire(u))
                 steps = k + 1
                 if loop.status != 0:
-                    applied[k] = power.applied
+                    side.hold(k)
                     break  # a drive fault: the output is 0 V and the run ends here
-                power.advance(plant, k)
-                applied[k] = power.applied
+                side.advance(k)
                 if k % 1000 == 999:
                     bar.update(1000)
         except KeyboardInterrupt:  # Ctrl-C: keep what ran; the outputs (and the LCM log) are written
             interrupted = True
     wall = time.perf_counter() - wall0
 
-    series: dict[str, np.ndarray] = {"t": np.arange(steps) * Ts}
+    series = side.series(steps)
     for j, name in enumerate(names):
         series[f"drive.{name}"] = drive[:steps, j]
-    for j, name in enumerate(TRUTH_NAMES):
-        series[f"truth.{name}"] = truth[:steps, j]
-    series["truth.u_applied"] = applied[:steps]
     series["drive.status"] = status[:steps]
     result = SimResult(scenario, series)
-    result.summary = summarize(scenario, series, wall_s=wall, saturated_fraction=actuator.saturated_fraction)
+    result.summary = summarize(scenario, series, wall_s=wall, saturated_fraction=side.actuator.saturated_fraction)
     result.summary["interrupted"] = interrupted
     return result
 
@@ -102,8 +84,8 @@ def required_voltage(scenario: Scenario) -> dict[str, float]:
     """What exact tracking of the (unsaturated) reference would need on the true arm (NOTES.md physics check)."""
     start, end = scenario.window_s
     t = np.linspace(start, end, 4001)
-    y = sine_derivatives(t, *(float(scenario[f"reference.{k}"]) for k in ("amplitude", "omega", "phase", "offset")))  # type: ignore[arg-type]
-    need = flat_input(scenario.plant_params(), y)
+    y = sine_derivatives(t, *(scenario.number(f"reference.{k}") for k in ("amplitude", "omega", "phase", "offset")))
+    need = flat_input(scenario.plant, y)
     return {"peak_voltage_v": float(np.max(np.abs(need["u"]))), "peak_current_a": float(np.max(np.abs(need["i"])))}
 
 
@@ -142,7 +124,7 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
     completed = len(t) == int(round(scenario.duration_s * scenario.rate_hz))
     finite = all(np.all(np.isfinite(v)) for v in s.values())
     drive_errors = int(np.count_nonzero(s["drive.status"]))
-    u_N = float(scenario["controller.u_N"])  # type: ignore[arg-type]
+    u_N = scenario.number("controller.u_N")
     u = s["truth.u_applied"]
     saturated = np.abs(s["drive.u"]) >= u_N * (1.0 - 1e-6)
     need = required_voltage(scenario)
@@ -153,9 +135,9 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
     voltage_step = step_rms(u_window) if scored else math.nan
     voltage_hf = high_frequency_rms(u_window, scenario.rate_hz) if scored else math.nan
     theta = {f"theta{j}": float(s[f"drive.theta{j}_norm"][-1]) for j in (2, 4, 5)}
-    supply = float(scenario["actuator.supply_v"])  # type: ignore[arg-type]
+    supply = scenario.actuator.supply_v
     feasible = need["peak_voltage_v"] <= supply
-    tracks = completed and finite and rms <= 0.05 * max(abs(float(scenario["reference.amplitude"])), 1e-9)  # type: ignore[arg-type]
+    tracks = completed and finite and rms <= 0.05 * max(abs(scenario.number("reference.amplitude")), 1e-9)
     if tracks:
         verdict = f"tracks: RMS error {rms:.4f} rad over [{start:g}, {end:g}] s"
     elif not feasible:
@@ -166,7 +148,7 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
     sat_end = float(t[saturated][-1]) if np.any(saturated) else 0.0
     return {
         "scenario": scenario.name,
-        "description": scenario["scenario.description"],
+        "description": scenario.run.description,
         "duration_s": scenario.duration_s,
         "completed": completed,
         "simulated_s": float(len(t) / scenario.rate_hz),

@@ -156,7 +156,7 @@ def _study(spec: TuneSpec, base: scenario_mod.Scenario) -> optuna.Study:
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    start = {g.name: float(base[g.name]) for g in SEARCH_SPACE[spec.law]}  # type: ignore[arg-type]
+    start = {g.name: base.number(g.name) for g in SEARCH_SPACE[spec.law]}
     # CMA-ES starts at the scenario's gains with a step of a tenth of each (normalised) range: a local
     # refinement of what ships; TPE searches the whole box, its first trial being those gains.
     with warnings.catch_warnings():  # Optuna 4.9 deprecates x0 and sigma0 (removal planned for 6.0)
@@ -210,7 +210,7 @@ def run(spec: TuneSpec, out_dir: Path, workers: int | None = None, scheduler: st
     if spec.storage == default_storage(out_dir):
         out_dir.mkdir(parents=True, exist_ok=True)
     study = _study(spec, base)
-    supply_v = float(base["actuator.supply_v"])  # type: ignore[arg-type]
+    supply_v = base.actuator.supply_v
     with campaign.open_client(workers, scheduler) as client, \
             tqdm(total=spec.trials, desc=f"tune {spec.study_name}", unit="trial",
                  disable=None if progress is None else not progress) as bar:
