@@ -143,7 +143,7 @@ class DriveSeed:
 
 
 def drive_corpus(idx: dict[str, int]) -> dict[str, bytes]:
-    from flexjoint.can import protocol as proto  # noqa: PLC0415
+    from flexjoint.can import protocol as proto
 
     codec = proto.Codec()
     other = codec.encode(proto.Cmd.STATE_REQUEST, {"e2e_counter": 0, "request": READY, "seq": 9})
@@ -206,7 +206,7 @@ def main() -> int:
     ap.add_argument("--check", action="store_true", help="compare with the committed corpus instead of writing")
     args = ap.parse_args()
     sys.path.insert(0, str(ROOT / "emulator"))
-    from flexjoint import core  # noqa: PLC0415
+    from flexjoint import core
 
     idx = {name: info.index for name, info in core.params().items()}
     corpora = {"fuzz_proto_decode": proto_decode_corpus(), "fuzz_drive": drive_corpus(idx),

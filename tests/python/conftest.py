@@ -10,8 +10,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))  # reference_controller.py lives beside the tests
 
 from flexjoint.runs import (
-    scenario,  # noqa: E402
-    sim,  # noqa: E402
+    scenario,
+    sim,
 )
 
 

@@ -13,6 +13,7 @@ from flexjoint.can import protocol as proto
 from flexjoint.can.simbus import SimBus
 from flexjoint.runs import emulator as em
 from flexjoint.runs import scenario, sim
+from flexjoint.runs import summary as summary_mod
 
 SHORT = ["scenario.duration_s=2", "scenario.window_start_s=1", "scenario.window_end_s=2"]
 
@@ -137,7 +138,7 @@ def test_a_drive_fault_is_named_from_the_log_alone(tmp_path) -> None:
 
     e, series = run_on_simbus([], prepare=sensors_stop_after_500)
     sc = scenario.load("lab", SHORT)
-    summary = sim.summarize(sc, series, wall_s=1.0, saturated_fraction=0.0)
+    summary = summary_mod.summarize(sc, series, wall_s=1.0, saturated_fraction=0.0)
     outputs.write_run(tmp_path, sc, series, summary, frames=e.log.frames, faults=e.faults.log)
     again = report.from_log(tmp_path / "run.lcm")
     assert e.drive_state == 3 and again["drive_errors"] > 0

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from flexjoint import core
-from flexjoint.runs import scenario, sim
+from flexjoint.runs import scenario, sim, summary
 from flexjoint.runs.plant_side import TRUTH_NAMES
 
 RATE = 1000.0
@@ -18,22 +18,22 @@ def test_a_sine_above_the_cutoff_has_its_rms() -> None:
     t = np.arange(2000) / RATE
     amplitude = 1.7
     x = 0.4 + amplitude * np.sin(2 * np.pi * 100.0 * t)  # the mean is removed
-    assert sim.high_frequency_rms(x, RATE) == pytest.approx(amplitude / math.sqrt(2), rel=1e-9)
+    assert summary.high_frequency_rms(x, RATE) == pytest.approx(amplitude / math.sqrt(2), rel=1e-9)
 
 
 def test_the_slow_part_and_the_nyquist_bin_are_counted_right() -> None:
     t = np.arange(1000) / RATE
     slow = 3.0 * np.sin(2 * np.pi * 5.0 * t)
     nyquist = 0.5 * np.cos(np.pi * RATE * t)  # +-0.5 alternating: RMS 0.5, in the single Nyquist bin
-    assert sim.high_frequency_rms(slow, RATE) == pytest.approx(0.0, abs=1e-12)
-    assert sim.high_frequency_rms(slow + nyquist, RATE) == pytest.approx(0.5, rel=1e-9)
-    assert sim.high_frequency_rms(slow[:-1] + nyquist[:-1], RATE) == pytest.approx(0.5, rel=2e-3)  # odd length
+    assert summary.high_frequency_rms(slow, RATE) == pytest.approx(0.0, abs=1e-12)
+    assert summary.high_frequency_rms(slow + nyquist, RATE) == pytest.approx(0.5, rel=1e-9)
+    assert summary.high_frequency_rms(slow[:-1] + nyquist[:-1], RATE) == pytest.approx(0.5, rel=2e-3)  # odd length
 
 
 def test_a_ramp_has_its_slope_as_step_rms() -> None:
-    assert sim.step_rms(0.01 * np.arange(500)) == pytest.approx(0.01, rel=1e-12)
-    assert math.isnan(sim.step_rms(np.array([1.0])))
-    assert math.isnan(sim.high_frequency_rms(np.array([]), RATE))
+    assert summary.step_rms(0.01 * np.arange(500)) == pytest.approx(0.01, rel=1e-12)
+    assert math.isnan(summary.step_rms(np.array([1.0])))
+    assert math.isnan(summary.high_frequency_rms(np.array([]), RATE))
 
 
 def _series(n: int, u: np.ndarray) -> dict[str, np.ndarray]:

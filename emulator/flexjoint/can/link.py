@@ -58,7 +58,7 @@ class BusLink:
     """Any python-can bus, through ``send``/``recv``."""
 
     def __init__(self, bus: Any) -> None:
-        import can  # noqa: PLC0415
+        import can
 
         self.bus = bus
         self._message = can.Message

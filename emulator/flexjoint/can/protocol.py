@@ -312,7 +312,7 @@ def voltage_on_wire(u: float) -> float:
     rounded to the nearest millivolt with ties away from zero, then scaled back as the decoder does.
     In-process runs (``flexjoint sim``) apply exactly what a run over CAN applies.
     """
-    import numpy as np  # noqa: PLC0415 (numpy only where this is used)
+    import numpy as np  # numpy only where this is used
 
     x = np.float32(u) * np.float32(1000.0)
     i = int(x)  # truncates toward zero, as the C cast
@@ -601,7 +601,7 @@ class Sender:
 
     def message(self, cmd: int, signals: Mapping[str, Any], timestamp: float = 0.0) -> Any:
         """A ``can.Message`` (python-can) of :meth:`encode`."""
-        import can  # noqa: PLC0415 (python-can only where a bus is used)
+        import can  # python-can only where a bus is used
 
         arb, data = self.encode(cmd, signals)
         return can.Message(arbitration_id=arb, data=data, is_extended_id=False,

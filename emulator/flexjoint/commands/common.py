@@ -7,6 +7,7 @@ from pathlib import Path
 
 from flexjoint.runs import campaign
 from flexjoint.runs.scenario import Scenario, builtin_names, load
+from flexjoint.runs.summary import RunSummary
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -45,7 +46,7 @@ def load_scenario(args: argparse.Namespace) -> Scenario:
     return load(args.scenario, args.overrides, args.overlays)
 
 
-def print_summary(summary: dict[str, object]) -> None:
+def print_summary(summary: RunSummary) -> None:
     rows = [
         ("scenario", summary["scenario"]),
         ("verdict", summary["verdict"]),

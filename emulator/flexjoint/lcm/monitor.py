@@ -37,7 +37,7 @@ class Monitor:
             self.last_step = m.step if self.last_step is None else max(self.last_step, m.step)
             self.last = m
         if self.delay:
-            import time  # noqa: PLC0415
+            import time
 
             time.sleep(self.delay)
 

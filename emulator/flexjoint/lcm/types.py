@@ -122,7 +122,7 @@ def heartbeat_message(utime: int, signals: dict[str, float | int]) -> Any:
 
 def fault_names(bits: int) -> str:
     """The drive's fault bits by name (``protocol.FAULT_BITS``), e.g. ``"SENSOR_TIMEOUT|SYNC_TIMEOUT"``."""
-    from flexjoint.can.protocol import FAULT_BITS  # noqa: PLC0415
+    from flexjoint.can.protocol import FAULT_BITS
 
     names = [name for name, bit in FAULT_BITS.items() if bits & bit]
     unknown = bits & ~sum(FAULT_BITS.values())
@@ -159,14 +159,14 @@ def drive_fault_text(errors: int, t: float) -> str:
 @functools.cache
 def _codec() -> Any:
     """The protocol's codec (the repository's DBC), built at the first Heartbeat to decode."""
-    from flexjoint.can import protocol  # noqa: PLC0415
+    from flexjoint.can import protocol
 
     return protocol.Codec()
 
 
 def heartbeats(frames: Iterable[tuple[float, int, bytes, bool]]) -> Iterator[tuple[float, int, dict[str, float | int]]]:
     """``(t, node, signals)`` of every well-formed Heartbeat the drive sent among a run's frames (no E2E check)."""
-    from flexjoint.can import protocol  # noqa: PLC0415
+    from flexjoint.can import protocol
 
     for t, can_id, data, tx in frames:
         if tx or (can_id & protocol.CMD_MASK) != HEARTBEAT_CMD:

@@ -294,10 +294,9 @@ def write(out_dir: Path, result: CampaignResult) -> None:
 
 
 def _plot(folder: Path, result: CampaignResult) -> None:
-    import matplotlib
+    from flexjoint.runs.outputs import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     from flexjoint.runs import sim
 
@@ -324,7 +323,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     for ax in axes[:, 0]:
         ax.set_ylabel("RMS error, rad")
     fig.suptitle(title, fontsize=9)
-    _save(fig, folder / "rms_vs_params.png")
+    save_figure(fig, folder / "rms_vs_params.png")
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
     if np.any(finite):
@@ -334,7 +333,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     ax.set_xlabel("RMS error over the window, rad")
     ax.set_ylabel("plants")
     ax.set_title(title, fontsize=9)
-    _save(fig, folder / "rms_hist.png")
+    save_figure(fig, folder / "rms_hist.png")
 
     worst = result.draws[_by_rms(result.plants)[-1]]
     s = sim.run(scenario_mod.load(result.spec.scenario, [*result.spec.base_overrides(), *worst.overrides()]),
@@ -350,15 +349,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     au.plot(s["t"], s["truth.u_applied"], lw=0.5)
     au.set_ylabel("u(v), V")
     au.set_xlabel("t, s")
-    _save(fig, folder / "worst_plant.png")
-
-
-def _save(fig: object, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()  # type: ignore[attr-defined]
-    fig.savefig(path, dpi=110)  # type: ignore[attr-defined]
-    plt.close(fig)  # type: ignore[arg-type]
+    save_figure(fig, folder / "worst_plant.png")
 
 
 def _fmt_stats(stats: object, fmt: str, unit: str = "") -> str:

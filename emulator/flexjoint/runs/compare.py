@@ -19,18 +19,8 @@ import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from flexjoint.runs import (
-    campaign,  # noqa: E402
-    outputs,  # noqa: E402
-    scenario,  # noqa: E402
-    sim,  # noqa: E402
-)
-from flexjoint.runs.scenario import Variant  # noqa: E402
+from flexjoint.runs import campaign, outputs, scenario, sim
+from flexjoint.runs.scenario import Variant
 
 VARIANTS: list[Variant] = [
     ("robust law (tuned)", ()),
@@ -117,7 +107,7 @@ def write(out_dir: Path, name: str, results: dict[str, sim.SimResult], rows: Seq
     """``compare.md``, ``compare.json`` (each variant's summary, its overrides and, with campaigns, the
     campaign's summary under ``campaign``) and ``compare.png``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    fig, (ae, au) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    fig, (ae, au) = outputs.pyplot().subplots(2, 1, figsize=(9, 7), sharex=True)
     for label, r in results.items():
         s = r.series
         ae.plot(s["t"], s["truth.q1"] - s["drive.y_r"], lw=0.8, label=f"{label} (RMS {r.summary['rms_error_rad']:.4f} rad)")
@@ -132,9 +122,7 @@ def write(out_dir: Path, name: str, results: dict[str, sim.SimResult], rows: Seq
     au.set_ylabel("u(v), V")
     au.set_xlabel("t, s")
     au.legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
-    fig.savefig(out_dir / "compare.png", dpi=110)
-    plt.close(fig)
+    outputs.save_figure(fig, out_dir / "compare.png")
     md = table(results, rows, spreads)
     (out_dir / "compare.md").write_text(f"# {name}\n\n{md}\n")
     sets = dict(rows)

@@ -263,7 +263,7 @@ class Emulator:
         """Runs the scenario's periods; returns the time series. ``disable_at_end``: disable the drive
         right after the last period, before its watchdog sees the Sensor frames stop (else, in real
         time, it latches SENSOR_TIMEOUT a few periods later, as it must)."""
-        from tqdm import tqdm  # noqa: PLC0415
+        from tqdm import tqdm
 
         n = self.scenario.periods
         side = self.side

@@ -29,7 +29,7 @@ from flexjoint.resources import source_root
 from flexjoint.runs import outputs
 from flexjoint.runs.emulator import Emulator, EmulatorError
 from flexjoint.runs.scenario import Scenario
-from flexjoint.runs.sim import summarize
+from flexjoint.runs.summary import RunSummary, summarize
 
 BITRATE = 1_000_000
 
@@ -105,7 +105,7 @@ def _start_live_log(url: str, folder: Path, scenario: Scenario, bundle_ticks: in
 
 def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         progress: bool | None = None, start_drive: bool = True, lcm_url: str | None = None,
-        lcm_bundle: int = lcm_types.DEFAULT_BUNDLE_TICKS) -> dict[str, object]:
+        lcm_bundle: int = lcm_types.DEFAULT_BUNDLE_TICKS) -> RunSummary:
     """One closed-loop run over CAN; with ``start_drive`` False the drive is already on the bus
     (``flexjoint emulate``: a flashed board, or an fj-drive started by hand). With ``lcm_url`` the
     run is published live and recorded by lcm-logger (``live.lcm``), ``lcm_bundle`` control periods

@@ -16,14 +16,16 @@ import shutil
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from flexjoint.runs.scenario import Scenario
+from flexjoint.runs.summary import RunSummary
 
-from flexjoint.runs.scenario import Scenario  # noqa: E402
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def _json_default(value: object) -> object:
@@ -74,7 +76,7 @@ def toml_value(value: object) -> str:
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], summary: dict[str, object],
+def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], summary: RunSummary,
               extra: Callable[[Path], None] | None = None,
               frames: list[tuple[float, int, bytes, bool]] | None = None,
               faults: list[dict[str, object]] | None = None) -> None:
@@ -110,16 +112,27 @@ def atomic_dir(out_dir: Path) -> Iterator[Path]:
         raise
 
 
-def _save(fig: plt.Figure, path: Path) -> str:
+def pyplot() -> ModuleType:
+    """``matplotlib.pyplot`` on the Agg backend (files only, no display), imported at the first figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig: Figure, path: Path) -> str:
+    """Every figure of the project: laid out, 110 dpi, closed; returns the file's name."""
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    pyplot().close(fig)
     return path.name
 
 
 def _states_figure(path: Path, s: dict[str, np.ndarray], title: str, rows: list[tuple[str, str, str]]) -> str:
     """One panel per state: the true value and what the drive measured or estimated."""
-    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharex=True)
+    fig, axes = pyplot().subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharex=True)
     for ax, (truth, drive, label) in zip(axes, rows, strict=True):
         ax.plot(s["t"], s[f"truth.{truth}"], label="true")
         if f"drive.{drive}" in s:  # runs over CAN see the drive only through its frames
@@ -128,16 +141,16 @@ def _states_figure(path: Path, s: dict[str, np.ndarray], title: str, rows: list[
         ax.legend(loc="upper right", fontsize=8)
     axes[0].set_title(title, fontsize=9)
     axes[-1].set_xlabel("t, s")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def plot_run(folder: Path, s: dict[str, np.ndarray], summary: dict[str, object]) -> list[str]:
+def plot_run(folder: Path, s: dict[str, np.ndarray], summary: RunSummary) -> list[str]:
     """The paper's Figs. 4-10 for one run; returns the file names."""
     t = s["t"]
     title = f"{summary['scenario']}: {summary['verdict']}"
     names = []
 
-    fig, (ax, ae) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    fig, (ax, ae) = pyplot().subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     ax.plot(t, s["truth.q1"], label="y = q1 (true)")
     ax.plot(t, s["drive.y_r"], "--", label="y_r")
     ax.set_ylabel("rad")
@@ -149,25 +162,25 @@ def plot_run(folder: Path, s: dict[str, np.ndarray], summary: dict[str, object])
     ae.set_ylabel("error, rad")
     ae.set_xlabel("t, s")
     ae.legend(loc="upper right")
-    names.append(_save(fig, folder / "fig4_tracking.png"))
+    names.append(save_figure(fig, folder / "fig4_tracking.png"))
 
     names.append(_states_figure(folder / "fig5_states_x1_x3.png", s, "Fig. 5: states x1, x2, x3",
                                 [("q1", "x1", "x1 = q1, rad"), ("q1_dot", "x2", "x2 = q1', rad/s"), ("q2", "x3", "x3 = q2, rad")]))
     names.append(_states_figure(folder / "fig6_states_x4_x5.png", s, "Fig. 6: states x4, x5",
                                 [("q2_dot", "x4", "x4 = q2', rad/s"), ("i", "x5", "x5 = i, A")]))
 
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, ax = pyplot().subplots(figsize=(8, 3.5))
     ax.plot(t, s["truth.u_applied"], lw=0.7)
     ax.set_ylabel("u(v), V")
     ax.set_xlabel("t, s")
     ax.set_title(f"Fig. 7: applied voltage (saturated {100 * float(summary['saturated_fraction']):.1f} % of periods)", fontsize=9)  # type: ignore[arg-type]
-    names.append(_save(fig, folder / "fig7_voltage.png"))
+    names.append(save_figure(fig, folder / "fig7_voltage.png"))
 
-    fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
+    fig, axes = pyplot().subplots(3, 1, figsize=(8, 6), sharex=True)
     for ax, j in zip(axes, (2, 4, 5), strict=True):
         ax.plot(t, s[f"drive.theta{j}_norm"])
         ax.set_ylabel(f"|theta{j}|")
     axes[0].set_title("Figs. 8-10: norms of the adaptive parameters", fontsize=9)
     axes[-1].set_xlabel("t, s")
-    names.append(_save(fig, folder / "fig8_10_theta_norms.png"))
+    names.append(save_figure(fig, folder / "fig8_10_theta_norms.png"))
     return names

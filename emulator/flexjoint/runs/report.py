@@ -12,10 +12,10 @@ import numpy as np
 from flexjoint.lcm import log as lcm_log
 from flexjoint.lcm import types as lcm_types
 from flexjoint.runs import outputs, scenario
-from flexjoint.runs.sim import summarize
+from flexjoint.runs.summary import RunSummary, summarize
 
 
-def from_log(log: Path, out_dir: Path | None = None) -> dict[str, object]:
+def from_log(log: Path, out_dir: Path | None = None) -> RunSummary:
     name, toml_text, series, counts = lcm_log.read_log(log)
     if not toml_text:
         raise scenario.ScenarioError(f"{log}: no {lcm_types.CH_SCENARIO} message: not a flexjoint run log")

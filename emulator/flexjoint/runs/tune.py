@@ -256,10 +256,9 @@ def best_toml(spec: TuneSpec, study: optuna.Study) -> str:
 
 def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
     """``best.toml``, ``trials.csv`` and ``history.png`` into ``out_dir`` (beside a default study.db)."""
-    import matplotlib
+    from flexjoint.runs.outputs import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "best.toml").write_text(best_toml(spec, study))
@@ -282,8 +281,6 @@ def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
     ax.set_ylabel("cost")
     ax.set_title(f"{spec.study_name}: {len(done)} trials, best {min(values):.4g}", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out_dir / "history.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out_dir / "history.png")
 
 
