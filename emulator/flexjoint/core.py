@@ -145,7 +145,8 @@ def lib() -> ctypes.CDLL:
 
 
 def status_str(status: int) -> str:
-    return lib().fj_status_str(status).decode()
+    text: bytes = lib().fj_status_str(status)
+    return text.decode()
 
 
 @functools.cache
@@ -186,7 +187,9 @@ def to_wire(info: ParamInfo, value: object) -> float:
     if isinstance(value, bool):
         return 1.0 if value else 0.0
     try:
-        return float(value)  # type: ignore[arg-type]
+        if not isinstance(value, (int, float, str)):
+            raise TypeError(value)
+        return float(value)
     except (TypeError, ValueError):
         raise CoreError(f"{info.name} = {value!r}: must be a number in {info.describe_range()}", 3) from None
 

@@ -40,4 +40,4 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(fig, indent=1) + "\n")
         print(f"wrote {args.json}")
-    return 0 if all(v["ok"] for v in fig["verdicts"]) else 1  # type: ignore[index, union-attr]
+    return 0 if all(v["ok"] for v in fig["verdicts"]) else 1

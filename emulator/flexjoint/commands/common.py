@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TypeAlias
 
 from flexjoint.runs import campaign
 from flexjoint.runs.scenario import Scenario, builtin_names, load
@@ -11,7 +12,8 @@ from flexjoint.runs.summary import RunSummary
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
-Subparsers = argparse._SubParsersAction  # type: ignore[type-arg]  # argparse exposes no public name for it
+Subparsers: TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"
+"""What ``add_subparsers`` returns (argparse gives it no public name)."""
 
 
 def positive_int(text: str) -> int:
@@ -53,12 +55,12 @@ def print_summary(summary: RunSummary) -> None:
         ("RMS error [rad]", f"{summary['rms_error_rad']:.5f}  over t in {summary['window_s']} s"),
         ("max error [rad]", f"{summary['max_error_rad']:.5f}"),
         ("max |u| [V]", f"{summary['max_abs_voltage_v']:.3f}  (in window: {summary['max_abs_voltage_in_window_v']:.3f})"),
-        ("saturated", f"{100 * float(summary['saturated_fraction']):.2f} % of periods (last at {summary['last_saturated_s']:.3f} s)"),  # type: ignore[arg-type]
+        ("saturated", f"{100 * float(summary['saturated_fraction']):.2f} % of periods (last at {summary['last_saturated_s']:.3f} s)"),
         ("voltage steps", f"{summary['voltage_step_rms_v']:.3f} V RMS per period, "
                           f"{summary['voltage_hf_rms_v']:.3f} V RMS above 50 Hz"),
-        ("tracking needs", f"{summary['tracking_needs']['peak_voltage_v']:.3g} V peak on the true arm"),  # type: ignore[index]
+        ("tracking needs", f"{summary['tracking_needs']['peak_voltage_v']:.3g} V peak on the true arm"),
         ("bounded", summary["bounded"]),
-        ("theta norms", ", ".join(f"{k} {v:.4g}" for k, v in summary["theta_norms"].items())),  # type: ignore[union-attr]
+        ("theta norms", ", ".join(f"{k} {v:.4g}" for k, v in summary["theta_norms"].items())),
     ]
     if "realtime_factor" in summary:  # a run, not a report from a log
         rows.append(("speed", f"{summary['realtime_factor']:.1f}x real time ({summary['wall_time_s']:.2f} s wall)"))
@@ -91,4 +93,4 @@ def spec_from_args(args: argparse.Namespace, **changes: object) -> campaign.Camp
     fields = dict(scenario=args.scenario, overrides=tuple(campaign.flat_overrides(args.overlays, args.overrides)),
                   plants=args.plants, spread=args.spread, seed=args.seed, vary=tuple(args.vary), law=args.law,
                   corners=args.corners)
-    return campaign.CampaignSpec(**{**fields, **changes})  # type: ignore[arg-type]
+    return campaign.CampaignSpec(**{**fields, **changes})

@@ -63,8 +63,9 @@ def run(args: argparse.Namespace) -> int:
     keys = ["mode", "latency_us", "deadline_misses", "command_timeouts", "late_commands", "bus_load", "syscall_us"]
     if summary["mode"] == "realtime":
         keys[3:3] = ["emulator_lateness_us"]
+    fields: dict[str, object] = {**summary}
     for key in keys:
-        value = summary[key]
+        value = fields[key]
         if isinstance(value, dict):
             value = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in value.items())
         print(f"  {key:<16} {value}")

@@ -38,6 +38,7 @@ import subprocess
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from flexjoint import resources
 
@@ -146,9 +147,9 @@ def _qemu(elf: str, args: Sequence[str], plugin_args: str | None = None, log_fil
     return cmd + ["-kernel", elf]
 
 
-def _parse_bench(text: str) -> dict[str, object]:
+def _parse_bench(text: str) -> dict[str, Any]:
     """The bench's "key value" lines; ``sig`` lines into ``signals``, ``trace`` lines into ``trace``."""
-    out: dict[str, object] = {}
+    out: dict[str, Any] = {}
     signals: dict[str, int] = {}
     trace: list[list[int]] = []
     for line in text.splitlines():
@@ -166,7 +167,7 @@ def _parse_bench(text: str) -> dict[str, object]:
     return out
 
 
-def _run_bench(r: _Runner, arm: bool, name: str, args: Sequence[str]) -> dict[str, object]:
+def _run_bench(r: _Runner, arm: bool, name: str, args: Sequence[str]) -> dict[str, Any]:
     cmd = _qemu(_arm_elf(name), args) if arm else [_host_exe(name), *args]
     proc = r.run(cmd, check=False)
     res = _parse_bench(proc.stdout)
@@ -177,7 +178,7 @@ def _run_bench(r: _Runner, arm: bool, name: str, args: Sequence[str]) -> dict[st
 _COMPARED = ("config_hash", "errors", "saturated_steps", "u_hash", "signals_hash")
 
 
-def _same_bits(a: dict[str, object], b: dict[str, object]) -> bool:
+def _same_bits(a: dict[str, Any], b: dict[str, Any]) -> bool:
     return all(a.get(k) == b.get(k) for k in _COMPARED) and a["signals"] == b["signals"]
 
 
@@ -215,7 +216,7 @@ def _size_rows(r: _Runner, args: Sequence[str]) -> list[tuple[int, int, int, str
     return rows
 
 
-def _sizes(r: _Runner) -> dict[str, object]:
+def _sizes(r: _Runner) -> dict[str, Any]:
     lib = f"{_arm_dir()}/firmware/libfj_core.a"
     rows = _size_rows(r, ["-t", lib])
     objects = {Path(n.split(" ")[0]).name.removesuffix(".c.obj"): t + d for t, d, _, n in rows if "(TOTALS)" not in n}
@@ -303,7 +304,7 @@ def _windows(log: Path) -> tuple[list[int], dict[str, int]]:
     return windows, profile
 
 
-def _count_insns(r: _Runner, steps: int) -> dict[str, object]:
+def _count_insns(r: _Runner, steps: int) -> dict[str, Any]:
     elf = _arm_elf("fj_bench")
     logs = r.root / LOG_DIR
     logs.mkdir(parents=True, exist_ok=True)
@@ -337,9 +338,9 @@ def _count_insns(r: _Runner, steps: int) -> dict[str, object]:
 # host
 
 
-def _host_timing(r: _Runner, steps: int) -> dict[str, object]:
+def _host_timing(r: _Runner, steps: int) -> dict[str, Any]:
     out = _parse_bench(r.run([_host_exe("fj_bench"), f"steps={steps}", "time=1", f"repeat={HOST_REPEAT}"]).stdout)
-    res: dict[str, object] = {"ns_per_loop_step": float(str(out["host_ns_per_step"])), "machine": platform.machine()}
+    res: dict[str, Any] = {"ns_per_loop_step": float(str(out["host_ns_per_step"])), "machine": platform.machine()}
     if shutil.which("valgrind") is None:
         res["callgrind"] = "skipped: valgrind is not installed"
         return res
@@ -357,12 +358,12 @@ def _host_timing(r: _Runner, steps: int) -> dict[str, object]:
 # ARM against host
 
 
-def _compare(r: _Runner, steps: int) -> dict[str, object]:
+def _compare(r: _Runner, steps: int) -> dict[str, Any]:
     trace = [f"steps={steps}", "trace=1"]
     arm, host = _run_bench(r, True, "fj_bench", trace), _run_bench(r, False, "fj_bench", trace)
     arm_p = _run_bench(r, True, "fj_bench_portable", [f"steps={steps}"])
     host_p = _run_bench(r, False, "fj_bench_portable", [f"steps={steps}"])
-    res: dict[str, object] = {
+    res: dict[str, Any] = {
         "exit_status": {"arm": arm["exit_status"], "host": host["exit_status"],
                         "arm_portable": arm_p["exit_status"], "host_portable": host_p["exit_status"]},
         "errors": {"arm": int(str(arm["errors"])), "host": int(str(host["errors"]))},
@@ -372,8 +373,8 @@ def _compare(r: _Runner, steps: int) -> dict[str, object]:
         "portable_identical": _same_bits(arm_p, host_p),
         "system_identical": _same_bits(arm, host),
     }
-    ua = [row[0] for row in arm["trace"]]  # type: ignore[index, union-attr]
-    uh = [row[0] for row in host["trace"]]  # type: ignore[index, union-attr]
+    ua = [row[0] for row in arm["trace"]]
+    uh = [row[0] for row in host["trace"]]
     if len(ua) != steps or len(uh) != steps:
         raise BenchError(f"trace: {len(ua)} (ARM) and {len(uh)} (host) steps, expected {steps}")
     diffs = [abs(_f32(a) - _f32(h)) for a, h in zip(ua, uh, strict=True)]
@@ -383,15 +384,15 @@ def _compare(r: _Runner, steps: int) -> dict[str, object]:
     return res
 
 
-def _first_difference(r: _Runner, arm: dict[str, object], host: dict[str, object],
-                      ua: Sequence[int], uh: Sequence[int]) -> dict[str, object]:
+def _first_difference(r: _Runner, arm: dict[str, Any], host: dict[str, Any],
+                      ua: Sequence[int], uh: Sequence[int]) -> dict[str, Any]:
     """The first step where any signal differs, and the first signal (in fj_signals.h order) there."""
     step = next((k for k, (a, h) in enumerate(zip(ua, uh, strict=True)) if a != h), len(ua) - 1)
     args = [f"steps={step + 1}", "trace=2"]
     a_rows = _run_bench(r, True, "fj_bench", args)["trace"]
     h_rows = _run_bench(r, False, "fj_bench", args)["trace"]
-    names = ["u", *arm["signals"]]  # type: ignore[list-item]
-    for k, (ra, rh) in enumerate(zip(a_rows, h_rows, strict=True)):  # type: ignore[call-overload]
+    names = ["u", *arm["signals"]]
+    for k, (ra, rh) in enumerate(zip(a_rows, h_rows, strict=True)):
         for i, (va, vh) in enumerate(zip(ra, rh, strict=True)):
             if i > 0 and va != vh:
                 return {"step": k, "signal": names[i], "arm": f"0x{va:08x}", "host": f"0x{vh:08x}",
@@ -403,7 +404,7 @@ def _first_difference(r: _Runner, arm: dict[str, object], host: dict[str, object
 
 
 def measure(root: Path | None = None, steps: int = DEFAULT_STEPS, build: bool = True,
-            log: Callable[[str], None] = lambda s: None) -> dict[str, object]:
+            log: Callable[[str], None] = lambda s: None) -> dict[str, Any]:
     """Builds (unless ``build`` is false), runs every measurement, returns the figures."""
     root = source_root() if root is None else root
     missing = missing_tools(REQUIRED_TOOLS + OTHER_TOOLS)
@@ -418,7 +419,7 @@ def measure(root: Path | None = None, steps: int = DEFAULT_STEPS, build: bool = 
     for path in (_arm_elf("fj_bench"), _host_exe("fj_bench"), PLUGIN):
         if not (root / path).exists():
             raise BenchError(f"{path} is not built (run without --no-build)")
-    figures: dict[str, object] = {"scenario": "lab", "steps": steps}
+    figures: dict[str, Any] = {"scenario": "lab", "steps": steps}
     figures["sizes"] = _sizes(r)
     figures["arm"] = _count_insns(r, steps)
     figures["compare"] = _compare(r, steps)
@@ -429,7 +430,7 @@ def measure(root: Path | None = None, steps: int = DEFAULT_STEPS, build: bool = 
     return figures
 
 
-def verdicts(f: dict[str, object]) -> list[tuple[str, bool, str]]:
+def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
     """(name, holds, explanation) for every acceptance check."""
     s, a, c = f["sizes"], f["arm"], f["compare"]
     assert isinstance(s, dict) and isinstance(a, dict) and isinstance(c, dict)
@@ -462,13 +463,13 @@ def verdicts(f: dict[str, object]) -> list[tuple[str, bool, str]]:
     return out
 
 
-def report(f: dict[str, object]) -> str:
+def report(f: dict[str, Any]) -> str:
     s, a, c, h = f["sizes"], f["arm"], f["compare"], f["host"]
     assert isinstance(s, dict) and isinstance(a, dict) and isinstance(c, dict) and isinstance(h, dict)
     lines = [f"flexjoint bench: scenario lab, {f['steps']} steps of fj_loop_step, Cortex-M4F (QEMU mps2-an386, "
              f"preset {ARM_PRESET}) and host ({h['machine']}, preset {HOST_PRESET})", "",
              "commands (from the checkout's root; logs in build/bench/)"]
-    lines += [f"  {cmd}" for cmd in f["commands"]]  # type: ignore[union-attr]
+    lines += [f"  {cmd}" for cmd in f["commands"]]
 
     def st(x: dict[str, float]) -> str:
         return f"mean {x['mean']:.0f}, min {x['min']}, max {x['max']}, first step {x['first']}"

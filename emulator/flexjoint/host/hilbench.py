@@ -23,8 +23,10 @@ import math
 import subprocess
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from flexjoint.runs import hil, scenario
+from flexjoint.runs.emulator import EmulatorError
 
 BAR_NOT_MET = 3
 BARS = (  # (key, what, bar, unit, sense): met when measured <= bar ("max") or >= bar ("min")
@@ -45,7 +47,7 @@ def floor(duration_s: float, rate_hz: float) -> dict[str, object]:
                                "--set", f"control.rate_hz={rate_hz:g}"], capture_output=True, text=True,
                               timeout=duration_s + 30)
         if done.returncode != 0 or not stats.exists():
-            raise hil.EmulatorError(f"fj-drive --free-running failed ({done.returncode}): {done.stderr.strip()}")
+            raise EmulatorError(f"fj-drive --free-running failed ({done.returncode}): {done.stderr.strip()}")
         s = json.loads(stats.read_text())
     return {"c_loop_lateness_us": s["lateness_us"], "c_loop_deadline_misses": s["deadline_misses"],
             "syscall_us": round(hil.syscall_cost_us(), 1)}
@@ -74,10 +76,10 @@ def measure(duration_s: float, out: Path, progress: bool) -> dict[str, object]:
     return result
 
 
-def verdicts(result: dict[str, object]) -> list[tuple[str, float, str, float, bool]]:
+def verdicts(result: dict[str, Any]) -> list[tuple[str, float, str, float, bool]]:
     rows = []
     for key, what, bar, unit, sense in BARS:
-        value = float(result[key])  # type: ignore[arg-type]
+        value = float(result[key])
         met = math.isfinite(value) and (value >= bar if sense == "min" else value <= bar)
         rows.append((what, bar, unit, value, met))
     return rows

@@ -520,7 +520,7 @@ INSIDE_ENV = "FLEXJOINT_HIL_INSIDE"  # set when a command already runs where the
 def can_available(iface: str) -> bool:
     """True when a raw CAN socket can bind to iface here."""
     try:
-        with socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW) as s:  # type: ignore[attr-defined]
+        with socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW) as s:
             s.bind((iface,))
         return True
     except (AttributeError, OSError):

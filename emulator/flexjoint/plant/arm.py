@@ -50,14 +50,12 @@ _BOUND_TEXT = {"any": "", ">0": " and > 0", ">=0": " and >= 0"}
 
 def _require_real(name: str, value: object, bound: Literal["any", ">0", ">=0"] = "any") -> float:
     """Return ``value`` as a float, or raise ``ValueError("<name> must be finite ... (got ...)")``."""
-    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
-    if ok and bound == ">0":
-        ok = value > 0
-    elif ok and bound == ">=0":
-        ok = value >= 0
-    if not ok:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
         raise ValueError(f"{name} must be finite{_BOUND_TEXT[bound]} (got {value!r})")
-    return float(value)  # type: ignore[arg-type]
+    x = float(value)
+    if (bound == ">0" and not x > 0) or (bound == ">=0" and not x >= 0):
+        raise ValueError(f"{name} must be finite{_BOUND_TEXT[bound]} (got {value!r})")
+    return x
 
 
 @dataclass(frozen=True)
@@ -98,7 +96,7 @@ class PlantParams:
         Kb, F1, F2, m, d must be >= 0. Returns ``self`` so calls can be chained.
         """
         for f in dataclasses.fields(self):
-            bound = ">0" if f.name in _POSITIVE else ">=0"
+            bound: Literal[">0", ">=0"] = ">0" if f.name in _POSITIVE else ">=0"
             _require_real(f"plant.{f.name}", getattr(self, f.name), bound)
         return self
 

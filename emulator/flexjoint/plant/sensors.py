@@ -15,6 +15,7 @@ import math
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,13 +38,10 @@ _ADC_BITS_MAX = 32
 
 
 def _require_int(name: str, value: object, minimum: int | None) -> int:
-    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
-    if ok and minimum is not None:
-        ok = value >= minimum  # type: ignore[operator]
-    if not ok:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or (minimum is not None and int(value) < minimum):
         bound = "" if minimum is None else f" >= {minimum}"
         raise ValueError(f"{name} must be an integer{bound} (got {value!r})")
-    return int(value)  # type: ignore[arg-type]
+    return int(value)
 
 
 @dataclass(frozen=True)
@@ -86,9 +84,9 @@ class SensorParams:
             raise ValueError(f"sensors.adc_bits must be <= {_ADC_BITS_MAX} (got {self.adc_bits!r})")
         return self
 
-    def replace(self, **changes: object) -> SensorParams:
+    def replace(self, **changes: Any) -> SensorParams:
         """Return a copy with some fields changed (``dataclasses.replace``); not validated."""
-        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+        return dataclasses.replace(self, **changes)
 
 
 @dataclass(frozen=True)

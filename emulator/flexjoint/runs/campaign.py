@@ -27,7 +27,7 @@ import warnings
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from tqdm import tqdm
@@ -46,6 +46,11 @@ CONNECT_TIMEOUT_S = 5.0
 """How long ``--scheduler`` may take to answer."""
 RUN_METRICS = ("rms_error_rad", "max_error_rad", "saturated_fraction", "saturated_fraction_in_window",
                "voltage_step_rms_v", "voltage_hf_rms_v")
+CampaignSummary = dict[str, Any]
+"""``campaign.json``'s summary: the median, p95 and max of each metric over the plants, and the campaign's own
+settings (a JSON record; its fields are listed in ``summarize``)."""
+PlantRecord = dict[str, Any]
+"""One plant of a campaign: its draw and its run's metrics (a row of ``campaign.csv``)."""
 SPREAD_METRICS = ("rms_error_rad", "max_error_rad", "voltage_step_rms_v", "voltage_hf_rms_v")
 
 
@@ -129,8 +134,8 @@ class CampaignResult:
     spec: CampaignSpec
     scenario: scenario_mod.Scenario
     draws: list[Draw]
-    plants: list[dict[str, object]]
-    summary: dict[str, object]
+    plants: list[PlantRecord]
+    summary: CampaignSummary
 
 
 def flat_overrides(overlays: Iterable[Path | str], overrides: Iterable[str]) -> list[str]:
@@ -182,27 +187,27 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         yield client
 
 
-def run_plant(scenario: str, overrides: list[str]) -> dict[str, object]:
+def run_plant(scenario: str, overrides: list[str]) -> PlantRecord:
     """One arm's closed loop, on a worker: rebuilds the scenario from plain data and returns its metrics."""
     from flexjoint.runs import sim
 
-    summary = sim.run(scenario_mod.load(scenario, overrides), progress=False).summary
+    summary: PlantRecord = {**sim.run(scenario_mod.load(scenario, overrides), progress=False).summary}
     return {**{key: summary[key] for key in RUN_METRICS}, "bounded": summary["bounded"]}
 
 
-def _record(draw: Draw, metrics: dict[str, object]) -> dict[str, object]:
-    rms = float(metrics["rms_error_rad"])  # type: ignore[arg-type]
+def _record(draw: Draw, metrics: PlantRecord) -> PlantRecord:
+    rms = float(metrics["rms_error_rad"])
     diverged = not metrics["bounded"] or not rms <= DIVERGED_RMS_RAD  # NaN is not <=
     return {"index": draw.index, "corner": draw.kind == "corner", "nominal": draw.kind == "nominal",
             **draw.values, **metrics, "diverged": diverged}
 
 
-def _gather(client: Client, spec: CampaignSpec, draws: Sequence[Draw], progress: bool | None) -> list[dict[str, object]]:
+def _gather(client: Client, spec: CampaignSpec, draws: Sequence[Draw], progress: bool | None) -> list[PlantRecord]:
     from distributed import as_completed
 
     futures = {client.submit(run_plant, spec.scenario, [*spec.base_overrides(), *d.overrides()], pure=False): d
                for d in draws}
-    records: dict[int, dict[str, object]] = {}
+    records: dict[int, PlantRecord] = {}
     with tqdm(total=len(draws), desc=f"campaign {Path(spec.scenario).stem}", unit="plant", leave=False,
               disable=None if progress is None else not progress) as bar:
         for future in as_completed(futures):
@@ -233,22 +238,22 @@ def spread_stats(values: Sequence[float]) -> dict[str, float]:
     return {"median": quantile(values, 0.5), "p95": quantile(values, 0.95), "max": quantile(values, 1.0)}
 
 
-def _by_rms(plants: Sequence[dict[str, object]]) -> list[int]:
+def _by_rms(plants: Sequence[PlantRecord]) -> list[int]:
     """Plant positions from the best RMS error to the worst (NaN last)."""
-    return sorted(range(len(plants)), key=lambda i: _nan_as_inf(float(plants[i]["rms_error_rad"])))  # type: ignore[arg-type]
+    return sorted(range(len(plants)), key=lambda i: _nan_as_inf(float(plants[i]["rms_error_rad"])))
 
 
-def summarize(spec: CampaignSpec, base: scenario_mod.Scenario, plants: Sequence[dict[str, object]],
-              workers: int, wall_s: float) -> dict[str, object]:
+def summarize(spec: CampaignSpec, base: scenario_mod.Scenario, plants: Sequence[PlantRecord],
+              workers: int, wall_s: float) -> CampaignSummary:
     """The campaign's summary. RMS and max error, voltage steps and high-frequency voltage: median,
     p95 and max over the plants, where a diverged run's NaN counts as +inf (so p95 and max are +inf,
     null in JSON, as soon as enough plants diverge). ``saturated_fraction_in_window`` is the median
     plant's (by RMS error; the lower middle one for an even count)."""
     order = _by_rms(plants)
     median_plant = order[(len(order) - 1) // 2]
-    summary: dict[str, object] = {
+    summary: CampaignSummary = {
         "scenario": base.name,
-        **{m: spread_stats([float(p[m]) for p in plants]) for m in SPREAD_METRICS},  # type: ignore[arg-type]
+        **{m: spread_stats([float(p[m]) for p in plants]) for m in SPREAD_METRICS},
         "saturated_fraction_in_window": plants[median_plant]["saturated_fraction_in_window"],
         "median_plant": plants[median_plant]["index"],
         "worst_plant": plants[order[-1]]["index"],
@@ -301,7 +306,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     from flexjoint.runs import sim
 
     names = result.spec.varied
-    rms = np.array([float(p["rms_error_rad"]) for p in result.plants])  # type: ignore[arg-type]
+    rms = np.array([float(p["rms_error_rad"]) for p in result.plants])
     finite = np.isfinite(rms) & (rms > 0)
     top = float(np.max(rms[finite])) * 2.0 if np.any(finite) else 1.0
     title = (f"{result.scenario.name}: {len(rms)} plants, +-{100 * result.spec.spread:g} %, seed {result.spec.seed}, "
@@ -311,7 +316,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     rows = math.ceil(len(names) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False, sharey=True)
     for ax, name in zip(axes.flat, names, strict=True):
-        x = np.array([float(p[name]) for p in result.plants])  # type: ignore[arg-type]
+        x = np.array([float(p[name]) for p in result.plants])
         ax.plot(x[finite], rms[finite], ".", ms=4)
         if not np.all(finite):
             ax.plot(x[~finite], np.full(np.count_nonzero(~finite), top), "x", color="C3", label="diverged")
@@ -344,7 +349,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     ae.set_ylabel("tracking error, rad")
     values = ", ".join(f"{n.removeprefix('plant.')} {v:.4g}" for n, v in worst.values.items())
     ae.set_title(textwrap.fill(f"worst plant #{worst.index} ({worst.kind}, RMS "
-                               f"{float(result.plants[worst.index]['rms_error_rad']):.4g} rad): {values}", 100),  # type: ignore[arg-type]
+                               f"{float(result.plants[worst.index]['rms_error_rad']):.4g} rad): {values}", 100),
                  fontsize=8)
     au.plot(s["t"], s["truth.u_applied"], lw=0.5)
     au.set_ylabel("u(v), V")
@@ -352,23 +357,22 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     save_figure(fig, folder / "worst_plant.png")
 
 
-def _fmt_stats(stats: object, fmt: str, unit: str = "") -> str:
-    s: dict[str, float] = stats  # type: ignore[assignment]
-    return ", ".join(f"{k} {format(s[k], fmt)}{unit}" for k in ("median", "p95", "max"))
+def _fmt_stats(stats: dict[str, float], fmt: str, unit: str = "") -> str:
+    return ", ".join(f"{k} {format(stats[k], fmt)}{unit}" for k in ("median", "p95", "max"))
 
 
-def print_summary(summary: dict[str, object]) -> None:
+def print_summary(summary: CampaignSummary) -> None:
     """The summary as a short table on screen."""
     rows = [
-        ("campaign", f"{summary['scenario']}, law {summary['law']}: {summary['plants']} plants, +-{100 * float(summary['spread']):g} % "  # type: ignore[arg-type]
-                     f"of {' '.join(str(n).removeprefix('plant.') for n in summary['vary'])} (seed {summary['seed']})"),  # type: ignore[attr-defined]
+        ("campaign", f"{summary['scenario']}, law {summary['law']}: {summary['plants']} plants, +-{100 * float(summary['spread']):g} % "
+                     f"of {' '.join(str(n).removeprefix('plant.') for n in summary['vary'])} (seed {summary['seed']})"),
         ("RMS error [rad]", _fmt_stats(summary["rms_error_rad"], ".4g")),
         ("max error [rad]", _fmt_stats(summary["max_error_rad"], ".4g")),
         ("voltage steps", _fmt_stats(summary["voltage_step_rms_v"], ".3g", " V") + " RMS per period"),
         ("voltage > 50 Hz", _fmt_stats(summary["voltage_hf_rms_v"], ".3g", " V") + " RMS"),
-        ("saturated", f"{100 * float(summary['saturated_fraction_in_window']):.2f} % of the window (median plant #{summary['median_plant']})"),  # type: ignore[arg-type]
+        ("saturated", f"{100 * float(summary['saturated_fraction_in_window']):.2f} % of the window (median plant #{summary['median_plant']})"),
         ("diverged", f"{summary['diverged']} of {summary['plants']} (worst plant #{summary['worst_plant']})"),
-        ("wall time", f"{float(summary['wall_time_s']):.1f} s on {summary['workers']} workers"),  # type: ignore[arg-type]
+        ("wall time", f"{float(summary['wall_time_s']):.1f} s on {summary['workers']} workers"),
     ]
     width = max(len(k) for k, _ in rows)
     for key, value in rows:

@@ -69,7 +69,7 @@ def campaign_specs(name: str, rows: Sequence[Variant], overrides: Iterable[str] 
 
 
 def run_campaigns(specs: dict[str, campaign.CampaignSpec], workers: int | None = None, scheduler: str | None = None,
-                  progress: bool | None = None) -> dict[str, dict[str, object]]:
+                  progress: bool | None = None) -> dict[str, campaign.CampaignSummary]:
     """The campaigns' summaries, all on one Dask client."""
     if not specs:
         return {}
@@ -85,7 +85,7 @@ def _cell(value: object, fmt: str) -> str:
 
 
 def table(results: dict[str, sim.SimResult], rows: Sequence[Variant] = VARIANTS,
-          spreads: dict[str, dict[str, object]] | None = None) -> str:
+          spreads: dict[str, campaign.CampaignSummary] | None = None) -> str:
     """A Markdown table of the variants (with the campaign columns when ``spreads`` has them)."""
     spreads = spreads or {}
     plants = next(iter(spreads.values()))["plants"] if spreads else 0
@@ -95,15 +95,16 @@ def table(results: dict[str, sim.SimResult], rows: Sequence[Variant] = VARIANTS,
     sets = dict(rows)
     lines = []
     for label, r in results.items():
-        cells = [_cell(r.summary[key], fmt) for key, _, fmt in COLUMNS]
+        values: dict[str, object] = {**r.summary}
+        cells = [_cell(values[key], fmt) for key, _, fmt in COLUMNS]
         if spreads:
-            cells += [_cell(spreads[label]["rms_error_rad"][key], "{:.5f}") for key in SPREAD_COLUMNS]  # type: ignore[index]
+            cells += [_cell(spreads[label]["rms_error_rad"][key], "{:.5f}") for key in SPREAD_COLUMNS]
         lines.append(f"| {label} | " + " | ".join(cells) + f" | `{' '.join(sets.get(label, ())) or '(none)'}` |")
     return "\n".join([head, rule, *lines])
 
 
 def write(out_dir: Path, name: str, results: dict[str, sim.SimResult], rows: Sequence[Variant] = VARIANTS,
-          spreads: dict[str, dict[str, object]] | None = None) -> None:
+          spreads: dict[str, campaign.CampaignSummary] | None = None) -> None:
     """``compare.md``, ``compare.json`` (each variant's summary, its overrides and, with campaigns, the
     campaign's summary under ``campaign``) and ``compare.png``."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -113,7 +114,7 @@ def write(out_dir: Path, name: str, results: dict[str, sim.SimResult], rows: Seq
         ae.plot(s["t"], s["truth.q1"] - s["drive.y_r"], lw=0.8, label=f"{label} (RMS {r.summary['rms_error_rad']:.4f} rad)")
         au.plot(s["t"], s["truth.u_applied"], lw=0.5, alpha=0.7, label=label)
     first = next(iter(results.values())).summary
-    w0, w1 = first["window_s"]  # type: ignore[misc]
+    w0, w1 = first["window_s"]
     ae.axvspan(w0, w1, color="0.92", zorder=0)
     ae.set_ylabel("tracking error, rad")
     ae.set_ylim(-0.2, 0.2)

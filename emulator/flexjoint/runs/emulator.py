@@ -37,7 +37,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, TypedDict, TypeVar
 
 import numpy as np
 
@@ -54,6 +54,30 @@ ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every st
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
 T = TypeVar("T")
 STATE_NAMES = {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
+
+
+class FrameCounts(TypedDict):
+    sent: int
+    received: int
+    rejected: int
+    rejected_by_reason: dict[str, int]
+    lost: int
+
+
+class EmulatorReport(TypedDict):
+    """What the emulator counted over a run (``Emulator.report``)."""
+
+    mode: str
+    frames: FrameCounts
+    command_timeouts: int
+    late_commands: int
+    stale_commands: int
+    emulator_deadline_misses: int
+    emulator_lateness_us: dict[str, float]
+    round_trip_us: dict[str, float]
+    drive_state: str
+    drive_errors: int
+    faults_injected: list[dict[str, object]]
 
 
 class EmulatorError(RuntimeError):
@@ -438,7 +462,7 @@ class Emulator:
             self.counters.late_commands += 1
         return u
 
-    def report(self) -> dict[str, object]:
+    def report(self) -> EmulatorReport:
         c = self.counters
         return {
             "mode": "lockstep" if self.lockstep else "realtime",

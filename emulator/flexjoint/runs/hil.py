@@ -162,13 +162,13 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
     summary = summarize(scenario, series, wall_s=wall, saturated_fraction=emulator.side.actuator.saturated_fraction)
     report = emulator.report()
     if summary["drive_errors"]:
-        summary["first_drive_error"] = first_drive_error(emulator.log.frames, int(report["command_timeouts"]))  # type: ignore[call-overload]
+        summary["first_drive_error"] = first_drive_error(emulator.log.frames, report["command_timeouts"])
     summary.update({
         "mode": report["mode"],
         "latency_us": drive_stats.get("latency_us", {}),
         "deadline_misses": {"drive": drive_stats.get("deadline_misses"), "emulator": report["emulator_deadline_misses"]},
-        "frames": report["frames"] | {"drive_rx": drive_stats.get("frames_rx"), "drive_tx": drive_stats.get("frames_tx"),
-                                      "drive_rejected": drive_stats.get("frames_rejected")},
+        "frames": {**report["frames"], "drive_rx": drive_stats.get("frames_rx"), "drive_tx": drive_stats.get("frames_tx"),
+                   "drive_rejected": drive_stats.get("frames_rejected")},
         "bus_load": bus_load(emulator.log.frames, float(series["t"][-1] + emulator.Ts) if len(series["t"]) else 0.0),
         "command_timeouts": report["command_timeouts"],
         "late_commands": report["late_commands"],
@@ -177,7 +177,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         "emulator_lateness_us": report["emulator_lateness_us"],
         "drive_final_state": report["drive_state"],
         "drive_errors_bits": report["drive_errors"],
-        "faults_injected": len(report["faults_injected"]),  # type: ignore[arg-type]
+        "faults_injected": len(report["faults_injected"]),
         "lcm_published": publisher.sent if publisher is not None else 0,
         "syscall_us": {"before": round(cost_before, 1), "after": round(cost_after, 1)},
         "lcm_live": live_counts,
@@ -193,5 +193,5 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
             (folder / "live.lcm").write_bytes(live_log)
 
     outputs.write_run(out_dir, scenario, series, summary, extra=extra, frames=emulator.log.frames,
-                      faults=report["faults_injected"])  # type: ignore[arg-type]
+                      faults=report["faults_injected"])
     return summary

@@ -17,7 +17,7 @@ import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -84,15 +84,16 @@ def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], 
     from flexjoint.lcm import log as lcm_log
 
     with atomic_dir(out_dir) as tmp:
-        np.savez(tmp / "timeseries.npz", **series)
+        arrays: dict[str, Any] = dict(series)  # numpy's stubs type **kwds of savez as its own keywords
+        np.savez(tmp / "timeseries.npz", **arrays)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario))
-        summary = dict(summary, lcm_log=lcm_log.write_log(tmp / "run.lcm", scenario.name, scenario_toml(scenario),
-                                                         series, frames, faults))
-        figures = plot_run(tmp, series, summary)
-        summary = dict(summary, figures=figures)
+        record: dict[str, object] = {**summary}
+        record["lcm_log"] = lcm_log.write_log(tmp / "run.lcm", scenario.name, scenario_toml(scenario), series, frames,
+                                              faults)
+        record["figures"] = plot_run(tmp, series, summary)
         if extra is not None:
             extra(tmp)
-        write_json(tmp / "summary.json", summary)
+        write_json(tmp / "summary.json", record)
 
 
 @contextlib.contextmanager
@@ -157,7 +158,7 @@ def plot_run(folder: Path, s: dict[str, np.ndarray], summary: RunSummary) -> lis
     ax.legend(loc="upper right")
     ax.set_title("Fig. 4: tracking\n" + title, fontsize=9)
     ae.plot(t, s["truth.q1"] - s["drive.y_r"], color="C3")
-    w0, w1 = summary["window_s"]  # type: ignore[misc]
+    w0, w1 = summary["window_s"]
     ae.axvspan(w0, w1, color="0.9", zorder=0, label="scored window")
     ae.set_ylabel("error, rad")
     ae.set_xlabel("t, s")
@@ -173,7 +174,7 @@ def plot_run(folder: Path, s: dict[str, np.ndarray], summary: RunSummary) -> lis
     ax.plot(t, s["truth.u_applied"], lw=0.7)
     ax.set_ylabel("u(v), V")
     ax.set_xlabel("t, s")
-    ax.set_title(f"Fig. 7: applied voltage (saturated {100 * float(summary['saturated_fraction']):.1f} % of periods)", fontsize=9)  # type: ignore[arg-type]
+    ax.set_title(f"Fig. 7: applied voltage (saturated {100 * float(summary['saturated_fraction']):.1f} % of periods)", fontsize=9)
     names.append(save_figure(fig, folder / "fig7_voltage.png"))
 
     fig, axes = pyplot().subplots(3, 1, figsize=(8, 6), sharex=True)

@@ -23,12 +23,11 @@ from __future__ import annotations
 import dataclasses
 import importlib.resources
 import math
+import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from flexjoint import core
 from flexjoint.plant.arm import PRESETS, PlantParams
@@ -104,7 +103,8 @@ def _variants(value: object) -> tuple[Variant, ...]:
     if not ok:
         raise ScenarioError(f"{VARIANTS_KEY}: must be [[compare.variants]] tables with label = \"...\" "
                             "and set = [\"NAME=VALUE\", ...]")
-    return tuple((v["label"], tuple(v["set"])) for v in rows)  # type: ignore[index]
+    tables: list[dict[str, Any]] = [v for v in rows if isinstance(v, dict)]
+    return tuple((str(v["label"]), tuple(str(x) for x in v["set"])) for v in tables)
 
 
 def parse_override(text: str) -> tuple[str, object]:

@@ -71,7 +71,7 @@ class RunSummary(_RunFields, total=False):
     stale_commands: int
     round_trip_us: dict[str, float]
     emulator_lateness_us: dict[str, float]
-    drive_final_state: int
+    drive_final_state: str
     drive_errors_bits: int
     faults_injected: int
     lcm_published: int

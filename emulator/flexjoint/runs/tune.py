@@ -34,6 +34,7 @@ from flexjoint.runs import scenario as scenario_mod
 
 if TYPE_CHECKING:
     import optuna
+    from distributed import Client
 
 
 @dataclass(frozen=True)
@@ -133,11 +134,11 @@ class TuneSpec:
                         f"--seed {EVALUATION_SEED})"}
 
 
-def cost(summary: dict[str, object], w_step: float, supply_v: float) -> float:
+def cost(summary: campaign.CampaignSummary, w_step: float, supply_v: float) -> float:
     """The cost of one campaign (module docstring); finite even when plants diverge."""
-    rms = min(summary["rms_error_rad"]["p95"], campaign.DIVERGED_RMS_RAD)  # type: ignore[index]
-    step = min(summary["voltage_step_rms_v"]["p95"], 2.0 * supply_v)  # type: ignore[index]
-    return float(rms + w_step * step + DIVERGED_PENALTY * summary["diverged"]  # type: ignore[operator]
+    rms = min(summary["rms_error_rad"]["p95"], campaign.DIVERGED_RMS_RAD)
+    step = min(summary["voltage_step_rms_v"]["p95"], 2.0 * supply_v)
+    return float(rms + w_step * step + DIVERGED_PENALTY * summary["diverged"]
                  + SATURATION_WEIGHT * summary["saturated_fraction_in_window"])
 
 
@@ -179,19 +180,19 @@ def _study(spec: TuneSpec, base: scenario_mod.Scenario) -> optuna.Study:
     return study
 
 
-def _objective(spec: TuneSpec, supply_v: float, client: object) -> Callable[[optuna.Trial], float]:
+def _objective(spec: TuneSpec, supply_v: float, client: Client) -> Callable[[optuna.Trial], float]:
     def objective(trial: optuna.Trial) -> float:
         gains = {g.name: trial.suggest_float(g.name, g.low, g.high, log=g.log) for g in SEARCH_SPACE[spec.law]}
         plants = dataclasses.replace(spec.plants, overrides=(*spec.plants.overrides, *(f"{k}={v!r}" for k, v in gains.items())))
         try:
-            result = campaign.run_campaign(plants, client=client, progress=False)  # type: ignore[arg-type]
+            result = campaign.run_campaign(plants, client=client, progress=False)
         except scenario_mod.ScenarioError as err:
             trial.set_user_attr("invalid", str(err))
             return INVALID_COST
         s = result.summary
         for key in ("rms_error_rad", "voltage_step_rms_v"):
-            trial.set_user_attr(f"{key}_p95", s[key]["p95"])  # type: ignore[index]
-        trial.set_user_attr("rms_error_rad_median", s["rms_error_rad"]["median"])  # type: ignore[index]
+            trial.set_user_attr(f"{key}_p95", s[key]["p95"])
+        trial.set_user_attr("rms_error_rad_median", s["rms_error_rad"]["median"])
         trial.set_user_attr("diverged", s["diverged"])
         trial.set_user_attr("saturated_fraction_in_window", s["saturated_fraction_in_window"])
         return cost(s, spec.w_step, supply_v)
@@ -271,7 +272,7 @@ def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
             writer.writerow([t.number, t.state.name, t.value, *(t.params.get(g.name) for g in SEARCH_SPACE[spec.law]),
                              *(t.user_attrs.get(k) for k in attr_keys)])
     done = [t for t in trials if t.value is not None]
-    values = [float(t.value) for t in done]  # type: ignore[arg-type]
+    values = [float(t.value) for t in done if t.value is not None]
     best = [min(values[: i + 1]) for i in range(len(values))]
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ax.plot([t.number for t in done], values, ".", label="trial")
