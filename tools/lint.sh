@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
-# Static analysis of the firmware (docs/safety.md): cppcheck and clang-tidy over firmware/core,
-# firmware/drive and firmware/protocol (not the ports, not the code generated into build/).
+# Static analysis and formatting (docs/safety.md): cppcheck and clang-tidy over firmware/core,
+# firmware/drive and firmware/protocol (not the ports, not the code generated into build/);
+# clang-format over every C file; ruff (lint and format) and mypy --strict over the Python.
 #
-#   tools/lint.sh              # both; exit 1 on any finding
+#   tools/lint.sh              # all of them; exit 1 on any finding
 #   tools/lint.sh cppcheck     # one of them
 #   tools/lint.sh clang-tidy
+#   tools/lint.sh format       # clang-format --dry-run -Werror (.clang-format)
+#   tools/lint.sh python       # ruff check, ruff format --check, mypy (pyproject.toml)
 #
 # cppcheck: --enable=warning,style,performance,portability --inline-suppr --error-exitcode=1, run
 #   for a 64-bit host (unix64) and for a 32-bit target like the Cortex-M4F (unix32), with the
@@ -24,14 +27,34 @@ need() {
   command -v "$1" >/dev/null 2>&1 || { echo "lint: $1 not found (Debian: apt-get install $2)" >&2; exit 2; }
 }
 
-. tools/cantools-python.sh # FJ_PRESET_ARGS: a FJ_PYTHON with cantools
+rc=0
+PY=.venv/bin
+if [ "$WHAT" = all ] || [ "$WHAT" = python ]; then
+  [ -x "$PY/ruff" ] && [ -x "$PY/mypy" ] || { echo "lint: ruff or mypy missing (tools/setup.sh installs them)" >&2; exit 2; }
+  PY_SOURCES=(emulator tests/python tools protocol/tools)
+  echo "== $("$PY/ruff" --version) check: ${PY_SOURCES[*]}"
+  "$PY/ruff" check "${PY_SOURCES[@]}" || { echo "lint: ruff has findings (above)"; rc=1; }
+  echo "== ruff format --check"
+  "$PY/ruff" format --check "${PY_SOURCES[@]}" || { echo "lint: ruff format would change the files above"; rc=1; }
+  echo "== $("$PY/mypy" --version) --strict (pyproject.toml [tool.mypy])"
+  "$PY/mypy" || { echo "lint: mypy has findings (above)"; rc=1; }
+fi
 
-echo "== compile commands and the generated codec header (preset dev)"
-cmake --preset dev -DCMAKE_EXPORT_COMPILE_COMMANDS=ON "${FJ_PRESET_ARGS[@]}" >/dev/null || { echo "lint: configure failed"; exit 2; }
-cmake --build --preset dev --target fj_protocol >/dev/null || { echo "lint: cannot generate the codec"; exit 2; }
+if [ "$WHAT" = all ] || [ "$WHAT" = format ]; then
+  need clang-format clang-format
+  mapfile -t c_files < <(git ls-files '*.c' '*.h')
+  echo "== $(clang-format --version | grep -o 'version [0-9.]*' | sed 's/^/clang-format /'): ${#c_files[@]} files (.clang-format)"
+  clang-format --dry-run -Werror "${c_files[@]}" || { echo "lint: clang-format would change the files above"; rc=1; }
+fi
+
+if [ "$WHAT" = all ] || [ "$WHAT" = cppcheck ] || [ "$WHAT" = clang-tidy ]; then
+  . tools/cantools-python.sh # FJ_PRESET_ARGS: a FJ_PYTHON with cantools
+  echo "== compile commands and the generated codec header (preset dev)"
+  cmake --preset dev -DCMAKE_EXPORT_COMPILE_COMMANDS=ON "${FJ_PRESET_ARGS[@]}" >/dev/null || { echo "lint: configure failed"; exit 2; }
+  cmake --build --preset dev --target fj_protocol >/dev/null || { echo "lint: cannot generate the codec"; exit 2; }
+fi
 GENERATED="$BUILD_DIR/firmware/protocol/generated"
 
-rc=0
 if [ "$WHAT" = all ] || [ "$WHAT" = cppcheck ]; then
   need cppcheck cppcheck
   for platform in unix64 unix32; do

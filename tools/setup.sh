@@ -9,7 +9,7 @@ APT_PACKAGES=(
   gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm     # Cortex-M4F build, tests under QEMU
   valgrind                                                     # callgrind counts (flexjoint bench)
   user-mode-linux kmod iproute2 can-utils util-linux           # vcan0 in a UML guest (docs/vcan.md)
-  clang clang-tidy cppcheck libclang-rt-14-dev                 # fuzzers, sanitizers, static analysis (docs/safety.md)
+  clang clang-tidy clang-format cppcheck libclang-rt-14-dev    # fuzzers, sanitizers, static analysis, formatting (docs/safety.md)
   libglib2.0-0                                                 # lcm's runtime
 )
 

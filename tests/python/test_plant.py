@@ -160,6 +160,14 @@ def test_positive_voltage_drives_positive_current_and_motion(name: str) -> None:
     assert x[2] > x_eq[2] and x[0] > x_eq[0]  # and drags the link forward through the spring
 
 
+def test_a_dt_far_below_a_substep_is_one_step() -> None:
+    """The power stage can switch 1e-15 s after the last switch (a float difference): one tiny RK4 step,
+    not a division by zero sub-steps."""
+    plant = Plant(PAPER, (0.3, 0.0, 0.0, 0.0, 0.0), substep_s=2.5e-4)
+    state = plant.advance(5.0, 1e-15)
+    assert all(math.isfinite(v) for v in state) and state[0] == pytest.approx(0.3, abs=1e-12)
+
+
 def test_substep_count_is_ceil_with_tolerance() -> None:
     """3 * 0.1 / 0.1 == 3.0000000000000004 in floats: the -1e-9 slack keeps it at 3 sub-steps."""
     dt = 3 * 0.1

@@ -221,7 +221,7 @@ class Plant:
             raise ValueError(f"plant.advance: u must be finite (got {u!r})")
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"plant.advance: dt must be finite and > 0 (got {dt!r})")
-        n = math.ceil(dt / self._substep - 1e-9)
+        n = max(1, math.ceil(dt / self._substep - 1e-9))  # a dt far below a sub-step is one step
         h = dt / n
         h2 = 0.5 * h
         h6 = h / 6.0

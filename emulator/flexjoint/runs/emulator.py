@@ -179,6 +179,8 @@ class Emulator:
         self.spin_s = min(SPIN_S, 0.25 / scenario.rate_hz)
         self.max_consecutive_timeouts = max_consecutive_timeouts
         self.side = PlantSide(scenario, scenario.periods)  # the arm, its sensors, the power stage
+        # Before the drive is enabled: once it is, a real-time drive faults on a late first Sensor frame.
+        self.y_r = self.drive_reference(scenario.periods)
         self.Ts = 1.0 / scenario.rate_hz
         self.drive_state = -1
         self.drive_errors = 0
@@ -291,7 +293,7 @@ class Emulator:
 
         n = self.scenario.periods
         side = self.side
-        y_r = self.drive_reference(n)
+        y_r = self.y_r
         # np.full writes every page now (np.zeros maps them lazily: a page fault each 4 KiB later,
         # inside the loop, and a page fault is a host round trip in a UML guest).
         commanded = np.full(n, 0.0)
