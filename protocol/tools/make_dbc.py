@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Generate protocol/flexjoint.dbc from the frame description below (ODrive style).
 
-The DBC is the single source of truth of the wire format; this script is only how it is written,
-so that the node addressing, the E2E header and the reserved bits stay uniform across frames.
+The table below is the one description of the protocol. It writes the DBC (the wire format that
+every CAN tool reads), and protocol/tools/gen_proto.py writes from it the C (fj_proto_ids.h,
+fj_proto_frames.h, fj_proto_table.c) and the enumerations of emulator/flexjoint/protocol.py. The
+fields of ``Sig`` after ``comment`` say what the DBC cannot: how a signal lives in C and Python.
 The checked-in DBC is for node 1; ``--node N`` writes the same frame set for another node so
 that ``candump vcan0 | cantools decode node3.dbc`` works on a bus with several drives.
 
@@ -23,17 +25,35 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cantools
-from cantools.database.can import Database, Message, Node, Signal
-from cantools.database.conversion import BaseConversion
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # cantools only where the DBC is built: the table itself is plain Python
+    from cantools.database.can import Database
 
 ROOT = Path(__file__).resolve().parents[2]
 DBC_PATH = ROOT / "protocol" / "flexjoint.dbc"
 
 NODE_DEFAULT = 1
+NODE_MAX = 63
+NODE_ANY = 0  # API value of decoders: any node (never on the wire)
 NODE_SHIFT = 5
+DLC = 8
 
 DRIVE, PLANT, HOST = "DRIVE", "PLANT", "HOST"
+
+
+@dataclass(frozen=True)
+class Enum:
+    """A signal's choices as a named enumeration in C (``c_type``, constants ``c_prefix`` + name)
+    and Python (``py_name``); ``extra`` values are API values that never travel (e.g. status OK),
+    ``count`` names a C macro for the number of values on the wire."""
+
+    c_type: str
+    c_prefix: str
+    py_name: str
+    doc: str
+    extra: dict[int, str] | None = None
+    count: str | None = None
 
 
 @dataclass
@@ -52,6 +72,12 @@ class Sig:
     mux_ids: list[int] | None = None
     is_mux: bool = False
     comment: str | None = None
+    # not in the DBC: how the signal is held in C and checked (gen_proto.py)
+    enum: Enum | None = None  # choices -> named enumeration (once per enumeration)
+    ctype: str | None = None  # C member type, if not the smallest that holds the raw value
+    wrap: bool = False        # any integer is sent modulo 2^length; no range check
+    finite: bool = False      # float that must be finite (no DBC range says so)
+    zero_else: bool = False   # C: the member must be 0 unless its layout is selected
 
 
 @dataclass
@@ -75,6 +101,32 @@ def e2e_header() -> list[Sig]:
     ]
 
 
+# Heartbeat.errors bits, latched by the drive (the state machine decides which it sets).
+FAULT_BITS: list[tuple[str, int, str]] = [
+    ("SENSOR_TIMEOUT", 0x0001, "no valid new Sensor frame for N periods"),
+    ("SENSOR_E2E", 0x0002, "Sensor frames failing E2E"),
+    ("SYNC_TIMEOUT", 0x0004, "lockstep Sync missing"),
+    ("NUMERIC", 0x0008, "NaN/Inf in the controller"),
+    ("OVERCURRENT", 0x0010, "armature current beyond its limit"),
+    ("BUS_VOLTAGE", 0x0020, "DC bus voltage out of range"),
+    ("CONFIG", 0x0040, "invalid parameter set"),
+    ("CAN_TX", 0x0080, "transmit failure"),
+    ("DEADLINE", 0x0100, "too many control deadline misses"),
+]
+
+# Why a receiver rejects a frame (checked in this order, NULL aside; see protocol/README.md).
+RESULTS: list[tuple[str, int, str]] = [
+    ("OK", 0, "accepted"),
+    ("NULL", 1, "a required pointer was NULL (C only)"),
+    ("ID", 2, "not an 11-bit data frame identifier"),
+    ("NODE", 3, "node 0 or another node"),
+    ("CMD", 4, "unknown command"),
+    ("DLC", 5, "DLC is not 8"),
+    ("RANGE", 6, "a value outside its range or enumeration"),
+    ("RESERVED", 7, "a reserved bit is set"),
+    ("E2E", 8, "receive only: CRC or counter check failed"),
+]
+
 PARAM_STATUS = {1: "UNKNOWN_INDEX", 2: "READ_ONLY", 3: "BAD_TYPE", 4: "OUT_OF_RANGE",
                 5: "NOT_FINITE", 6: "NOT_INTEGER", 7: "REFUSED_STATE", 8: "FAILED"}
 
@@ -91,6 +143,8 @@ FRAMES: list[Frame] = [
           "E2E protected.",
           [Sig("request", 12, 4, minimum=0, maximum=4,
                choices={0: "NONE", 1: "DISABLE", 2: "READY", 3: "ENABLE", 4: "FAULT_RESET"},
+               enum=Enum("fj_proto_request_t", "FJ_REQ_", "Request",
+                         "StateRequest.request: the state the host asks for"),
                comment="NONE only bumps seq (a ping); values 5..15 are rejected"),
            Sig("seq", 16, 8, minimum=0, maximum=255,
                comment="host's request sequence number, echoed in Heartbeat.seq_echo")]),
@@ -101,14 +155,16 @@ FRAMES: list[Frame] = [
                comment="armature current ADC code, 12 bit over +/-5 A: "
                        "i = (code - 2048) * 5/2048 A"),
            Sig("link_counts", 24, 20, signed=True, minimum=-524288, maximum=524287,
-               unit="counts", comment="link encoder count modulo 2^20 (two's complement)"),
+               unit="counts", comment="link encoder count modulo 2^20 (two's complement)",
+               ctype="int32_t", wrap=True),
            Sig("motor_counts", 44, 20, signed=True, minimum=-524288, maximum=524287,
-               unit="counts", comment="motor encoder count modulo 2^20 (two's complement)")]),
+               unit="counts", comment="motor encoder count modulo 2^20 (two's complement)",
+               ctype="int32_t", wrap=True)]),
     Frame(0x03, "VoltageCmd", DRIVE, [PLANT], 1,
           "Armature voltage command, once per control period, in answer to Sensor (and Sync in "
           "lockstep). voltage is exactly 0 unless active. E2E protected.",
           [Sig("active", 12, 1, minimum=0, maximum=1, choices={0: "OFF", 1: "ON"},
-               comment="1 only in state ENABLED (bridge switching)"),
+               comment="1 only in state ENABLED (bridge switching)", ctype="bool"),
            Sig("voltage", 16, 16, signed=True, scale=0.001, minimum=-24, maximum=24, unit="V",
                comment="commanded armature voltage"),
            Sig("step", 32, 16, minimum=0, maximum=65535,
@@ -120,9 +176,12 @@ FRAMES: list[Frame] = [
           "Drive status at a configurable rate (default 10 Hz) and on every state change. "
           "E2E protected.",
           [Sig("state", 12, 4, minimum=0, maximum=3,
-               choices={0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}),
+               choices={0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"},
+               enum=Enum("fj_proto_state_t", "FJ_STATE_", "DriveState",
+                         "Heartbeat.state: the drive's state (firmware/drive/fj_drive.h)")),
            Sig("errors", 16, 16, minimum=0, maximum=65535,
-               comment="latched error bits, see protocol/README.md"),
+               comment="latched error bits: " + ", ".join(
+                   f"0x{bit:04X} {name}" for name, bit, _ in FAULT_BITS)),
            Sig("seq_echo", 32, 8, minimum=0, maximum=255,
                comment="seq of the last accepted StateRequest"),
            Sig("frames_rejected", 40, 8, minimum=0, maximum=255,
@@ -140,11 +199,15 @@ FRAMES: list[Frame] = [
           "frame that selects the kind (on event). E2E protected.",
           [Sig("field", 12, 4, is_mux=True, minimum=0, maximum=5,
                choices={0: "COMMIT", 1: "AMPLITUDE", 2: "OMEGA", 3: "PHASE", 4: "OFFSET",
-                        5: "BLEND"}),
+                        5: "BLEND"},
+               enum=Enum("fj_proto_ref_field_t", "FJ_REF_FIELD_", "RefField",
+                         "Reference.field: which member the frame carries")),
            Sig("kind", 16, 8, mux_ids=[0], minimum=0, maximum=1,
                choices={0: "CONSTANT", 1: "SINE"},
                comment="CONSTANT: y_r = offset; SINE: y_r = offset + amplitude sin(omega t + "
-                       "phase)"),
+                       "phase)",
+               enum=Enum("fj_proto_ref_kind_t", "FJ_REF_KIND_", "RefKind",
+                         "Reference.kind: the trajectory a COMMIT applies")),
            Sig("amplitude", 16, 32, is_float=True, mux_ids=[1], minimum=-10, maximum=10,
                unit="rad"),
            Sig("omega", 16, 32, is_float=True, mux_ids=[2], minimum=0, maximum=1000,
@@ -158,12 +221,14 @@ FRAMES: list[Frame] = [
     Frame(0x07, "ParamRequest", HOST, [DRIVE], None,
           "SDO-like parameter read or write by index (on event); the drive answers with one "
           "ParamResponse. E2E protected.",
-          [Sig("op", 12, 1, minimum=0, maximum=1, choices={0: "READ", 1: "WRITE"}),
+          [Sig("op", 12, 1, minimum=0, maximum=1, choices={0: "READ", 1: "WRITE"},
+               enum=Enum("fj_proto_param_op_t", "FJ_PARAM_OP_", "ParamOp",
+                         "ParamRequest.op, ParamResponse.op")),
            Sig("value_type", 13, 2, is_mux=True, minimum=0, maximum=1,
                choices={0: "FLOAT32", 1: "INT32"}),
            Sig("index", 16, 16, minimum=0, maximum=65535, comment="parameter index"),
            Sig("value_float", 32, 32, is_float=True, mux_ids=[0],
-               comment="value to write (finite); 0 for a read"),
+               comment="value to write (finite); 0 for a read", finite=True),
            Sig("value_int", 32, 32, signed=True, mux_ids=[1], minimum=-2147483648,
                maximum=2147483647, comment="value to write; 0 for a read")]),
     Frame(0x08, "ParamResponse", DRIVE, [HOST], None,
@@ -172,20 +237,31 @@ FRAMES: list[Frame] = [
           [Sig("op", 12, 1, minimum=0, maximum=1, choices={0: "READ", 1: "WRITE"},
                comment="echo of the request's op"),
            Sig("value_type", 13, 2, is_mux=True, minimum=0, maximum=2,
-               choices={0: "FLOAT32", 1: "INT32", 2: "ERROR"}),
+               choices={0: "FLOAT32", 1: "INT32", 2: "ERROR"},
+               enum=Enum("fj_proto_value_type_t", "FJ_PARAM_", "ValueType",
+                         "Param*.value_type: which value the frame carries (ERROR: response "
+                         "only)")),
            Sig("index", 16, 16, minimum=0, maximum=65535, comment="echo of the request's index"),
-           Sig("value_float", 32, 32, is_float=True, mux_ids=[0]),
+           Sig("value_float", 32, 32, is_float=True, mux_ids=[0], comment="value now in effect",
+               finite=True),
            Sig("value_int", 32, 32, signed=True, mux_ids=[1], minimum=-2147483648,
                maximum=2147483647),
            Sig("status", 32, 8, mux_ids=[2], minimum=1, maximum=8, choices=PARAM_STATUS,
-               comment="why the request was refused")]),
+               comment="why the request was refused; in C 0 (OK) unless value_type is ERROR",
+               zero_else=True,
+               enum=Enum("fj_proto_param_status_t", "FJ_PARAM_STATUS_", "ParamStatus",
+                         "ParamResponse.status (OK is not on the wire: value_type FLOAT32 or "
+                         "INT32)", extra={0: "OK"}))]),
     Frame(0x09, "Telemetry", DRIVE, [HOST], 4,
           "Controller internals, one page per frame, round robin, every telemetry_divider "
           "control periods (default 4). step ties pages to the control step. E2E protected.",
           [Sig("page", 12, 4, is_mux=True, minimum=0, maximum=9,
                choices={0: "TRACKING_ERROR", 1: "Y_REF", 2: "V", 3: "LAMBDA", 4: "THETA2_NORM",
                         5: "THETA4_NORM", 6: "THETA5_NORM", 7: "TIMING_A", 8: "TIMING_B",
-                        9: "DEADLINES"}),
+                        9: "DEADLINES"},
+               enum=Enum("fj_proto_telem_page_t", "FJ_TELEM_", "TelemetryPage",
+                         "Telemetry.page: which members the frame carries",
+                         count="FJ_TELEM_PAGE_COUNT")),
            Sig("tracking_error", 16, 32, is_float=True, mux_ids=[0], unit="rad",
                comment="q1 - y_r"),
            Sig("y_ref", 16, 32, is_float=True, mux_ids=[1], unit="rad", comment="y_r"),
@@ -210,7 +286,10 @@ FRAMES: list[Frame] = [
 ]
 
 
-def _signal(s: Sig, receivers: list[str], mux_name: str | None) -> Signal:
+def _signal(s: Sig, receivers: list[str], mux_name: str | None) -> Any:
+    from cantools.database.can import Signal
+    from cantools.database.conversion import BaseConversion
+
     choices = None
     if s.choices is not None:
         choices = OrderedDict(sorted(s.choices.items()))
@@ -224,15 +303,17 @@ def _signal(s: Sig, receivers: list[str], mux_name: str | None) -> Signal:
 
 
 def build(node: int = NODE_DEFAULT) -> Database:
-    if not 1 <= node <= 63:
-        raise ValueError("node must be 1..63")
+    from cantools.database.can import Database, Message, Node
+
+    if not 1 <= node <= NODE_MAX:
+        raise ValueError(f"node must be 1..{NODE_MAX}")
     messages = []
     for f in FRAMES:
         mux = next((s.name for s in f.signals if s.is_mux), None)
         sigs = [_signal(s, f.receivers, mux) for s in e2e_header() + f.signals]
         comment = f"cmd 0x{f.cmd:02X}, node {node}. {f.comment}"
         messages.append(Message(
-            frame_id=(node << NODE_SHIFT) | f.cmd, name=f.name, length=8, signals=sigs,
+            frame_id=(node << NODE_SHIFT) | f.cmd, name=f.name, length=DLC, signals=sigs,
             senders=[f.sender], cycle_time=f.cycle_ms, comment=comment, strict=True))
     nodes = [Node(DRIVE, "flexjoint drive (firmware)"),
              Node(PLANT, "plant emulator: power stage, sensors, simulation time"),
@@ -241,6 +322,8 @@ def build(node: int = NODE_DEFAULT) -> Database:
 
 
 def dump(node: int = NODE_DEFAULT) -> str:
+    import cantools
+
     text = build(node).as_dbc_string().replace("\r\n", "\n")  # LF like every other file
     # Round trip through the loader: what we write must be what cantools reads.
     cantools.database.load_string(text, database_format="dbc", strict=True)
@@ -266,6 +349,8 @@ def signature(db: Database) -> list[tuple[object, ...]]:
 
 def is_current(path: Path, node: int = NODE_DEFAULT) -> bool:
     """True if the DBC at path says what the generator says (for that node)."""
+    import cantools
+
     if not path.exists():
         return False
     have = cantools.database.load_file(str(path), database_format="dbc", strict=True)
