@@ -1,23 +1,20 @@
 /* fj_proto: flexjoint frames <-> physical values; see fj_proto.h.
  *
- * fj_dbc.h/.c are generated from protocol/flexjoint.dbc at build time (cantools
- * generate_c_source --no-floating-point-numbers --use-float); they pack and unpack raw values
- * and carry the DBC's range checks (*_is_in_range on raw values, *_is_in_phys_range on physical
- * ones). Scale factors live here and are proven against the DBC by protocol/vectors/frames.json.
- *
- * Every decoder unpacks, then repacks and compares: the frame is canonical (no reserved bit set)
- * exactly when the bytes come back unchanged, for every multiplexer layout, as the DBC says. */
+ * One generic codec runs on the frame table (fj_proto_table.h, generated
+ * from protocol/tools/make_dbc.py's table, as protocol/flexjoint.dbc is). A frame is one 64-bit
+ * little-endian word: byte 0 the E2E CRC, bits 8..11 the alive counter (fj_e2e.h), then the
+ * signals of the layout that the multiplexer (if any) selects. protocol/vectors/frames.json holds
+ * the exact bytes that this codec and the Python one must both give. */
 #include "fj_proto.h"
 
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
 
-#include "fj_dbc.h"
+#include "fj_proto_table.h"
 #include "fj_unwrap.h"
 
 #define DLC FJ_PROTO_DLC
-#define MV_PER_V 1000.0f /* VoltageCmd.voltage, SensorAux.bus_voltage: DBC scale 0.001 V */
 
 /* Round to nearest, ties away from zero; |x| < 2^23 (callers range-check first). */
 static int32_t round_i32(float x)
@@ -32,597 +29,247 @@ static int32_t round_i32(float x)
     return i;
 }
 
-static bool counter_ok(uint8_t c)
+static bool has(const fj_sig_desc_t *s, unsigned flag)
 {
-    return c <= FJ_E2E_COUNTER_MASK;
+    return ((unsigned)s->flags & flag) != 0u;
 }
 
-/* Encoder counts travel as the low 20 bits, two's complement. */
-static int32_t count_wire(int32_t counts)
+static bool in_layout(const fj_sig_desc_t *s, uint32_t selected)
 {
-    return fj_sign_extend((uint32_t)counts, (uint8_t)FJ_PROTO_COUNT_BITS);
+    return (s->mux == FJ_MUX_ALWAYS) || ((uint32_t)s->mux == selected);
 }
 
-static fj_proto_result_t packed(int n)
+static uint64_t field_mask(const fj_sig_desc_t *s)
 {
-    return (n == (int)DLC) ? FJ_PROTO_OK : FJ_PROTO_ERR_RANGE;
+    return (((uint64_t)1u << s->length) - 1u) << s->start;
 }
 
-/* Result of the repack comparison. */
-static fj_proto_result_t canonical(int n, const uint8_t *again, const uint8_t *d)
+static uint32_t field_bits(const fj_sig_desc_t *s, uint64_t word)
 {
-    return ((n == (int)DLC) && (memcmp(again, d, DLC) == 0)) ? FJ_PROTO_OK : FJ_PROTO_ERR_RESERVED;
+    return (uint32_t)((word & field_mask(s)) >> s->start);
 }
 
-/* ------------------------------------------------------------------------------------ Sync */
-
-static fj_proto_result_t enc_sync(const fj_proto_sync_t *m, uint8_t *d)
+static bool float_ok(const fj_sig_desc_t *s, float x)
 {
-    struct fj_dbc_sync_t r;
-    (void)fj_dbc_sync_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.time_us = m->time_us;
-    r.step = m->step;
-    return packed(fj_dbc_sync_pack(d, &r, DLC));
-}
-
-static fj_proto_result_t dec_sync(const uint8_t *d, fj_proto_sync_t *m)
-{
-    struct fj_dbc_sync_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_sync_init(&r);
-    (void)fj_dbc_sync_unpack(&r, d, DLC);
-    const fj_proto_result_t c = canonical(fj_dbc_sync_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
-    }
-    m->e2e_counter = r.e2e_counter;
-    m->time_us = r.time_us;
-    m->step = r.step;
-    return FJ_PROTO_OK;
-}
-
-/* ---------------------------------------------------------------------------- StateRequest */
-
-static fj_proto_result_t enc_state_request(const fj_proto_state_request_t *m, uint8_t *d)
-{
-    if (!fj_dbc_state_request_request_is_in_range(m->request)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    struct fj_dbc_state_request_t r;
-    (void)fj_dbc_state_request_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.request = m->request;
-    r.seq = m->seq;
-    return packed(fj_dbc_state_request_pack(d, &r, DLC));
-}
-
-static fj_proto_result_t dec_state_request(const uint8_t *d, fj_proto_state_request_t *m)
-{
-    struct fj_dbc_state_request_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_state_request_init(&r);
-    (void)fj_dbc_state_request_unpack(&r, d, DLC);
-    const fj_proto_result_t c = canonical(fj_dbc_state_request_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
-    }
-    if (!fj_dbc_state_request_request_is_in_range(r.request)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    m->e2e_counter = r.e2e_counter;
-    m->request = r.request;
-    m->seq = r.seq;
-    return FJ_PROTO_OK;
-}
-
-/* ---------------------------------------------------------------------------------- Sensor */
-
-static fj_proto_result_t enc_sensor(const fj_proto_sensor_t *m, uint8_t *d)
-{
-    if (!fj_dbc_sensor_current_code_is_in_range(m->current_code)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    struct fj_dbc_sensor_t r;
-    (void)fj_dbc_sensor_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.current_code = m->current_code;
-    r.link_counts = count_wire(m->link_counts);
-    r.motor_counts = count_wire(m->motor_counts);
-    return packed(fj_dbc_sensor_pack(d, &r, DLC));
-}
-
-static fj_proto_result_t dec_sensor(const uint8_t *d, fj_proto_sensor_t *m)
-{
-    struct fj_dbc_sensor_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_sensor_init(&r);
-    (void)fj_dbc_sensor_unpack(&r, d, DLC);
-    const fj_proto_result_t c = canonical(fj_dbc_sensor_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
-    }
-    m->e2e_counter = r.e2e_counter;
-    m->current_code = r.current_code;
-    m->link_counts = r.link_counts;
-    m->motor_counts = r.motor_counts;
-    return FJ_PROTO_OK;
-}
-
-/* ------------------------------------------------------------------------------ VoltageCmd */
-
-static fj_proto_result_t enc_voltage_cmd(const fj_proto_voltage_cmd_t *m, uint8_t *d)
-{
-    if (!fj_dbc_voltage_cmd_voltage_is_in_phys_range(m->voltage) ||
-        !fj_dbc_voltage_cmd_sensor_counter_is_in_range(m->sensor_counter)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    const int32_t mv = round_i32(m->voltage * MV_PER_V);
-    if (!fj_dbc_voltage_cmd_voltage_is_in_range((int16_t)mv)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    struct fj_dbc_voltage_cmd_t r;
-    (void)fj_dbc_voltage_cmd_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.active = m->active ? 1u : 0u;
-    r.voltage = (int16_t)mv;
-    r.step = m->step;
-    r.sensor_counter = m->sensor_counter;
-    return packed(fj_dbc_voltage_cmd_pack(d, &r, DLC));
-}
-
-static fj_proto_result_t dec_voltage_cmd(const uint8_t *d, fj_proto_voltage_cmd_t *m)
-{
-    struct fj_dbc_voltage_cmd_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_voltage_cmd_init(&r);
-    (void)fj_dbc_voltage_cmd_unpack(&r, d, DLC);
-    const fj_proto_result_t c = canonical(fj_dbc_voltage_cmd_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
-    }
-    if (!fj_dbc_voltage_cmd_voltage_is_in_range(r.voltage)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    m->e2e_counter = r.e2e_counter;
-    m->active = (r.active != 0u);
-    m->voltage = (float)r.voltage / MV_PER_V;
-    m->step = r.step;
-    m->sensor_counter = r.sensor_counter;
-    return FJ_PROTO_OK;
-}
-
-/* ------------------------------------------------------------------------------- Heartbeat */
-
-static fj_proto_result_t enc_heartbeat(const fj_proto_heartbeat_t *m, uint8_t *d)
-{
-    if (!fj_dbc_heartbeat_state_is_in_range(m->state)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    struct fj_dbc_heartbeat_t r;
-    (void)fj_dbc_heartbeat_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.state = m->state;
-    r.errors = m->errors;
-    r.seq_echo = m->seq_echo;
-    r.frames_rejected = m->frames_rejected;
-    r.e2e_errors = m->e2e_errors;
-    r.deadline_misses = m->deadline_misses;
-    return packed(fj_dbc_heartbeat_pack(d, &r, DLC));
-}
-
-static fj_proto_result_t dec_heartbeat(const uint8_t *d, fj_proto_heartbeat_t *m)
-{
-    struct fj_dbc_heartbeat_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_heartbeat_init(&r);
-    (void)fj_dbc_heartbeat_unpack(&r, d, DLC);
-    const fj_proto_result_t c = canonical(fj_dbc_heartbeat_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
-    }
-    if (!fj_dbc_heartbeat_state_is_in_range(r.state)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    m->e2e_counter = r.e2e_counter;
-    m->state = r.state;
-    m->errors = r.errors;
-    m->seq_echo = r.seq_echo;
-    m->frames_rejected = r.frames_rejected;
-    m->e2e_errors = r.e2e_errors;
-    m->deadline_misses = r.deadline_misses;
-    return FJ_PROTO_OK;
-}
-
-/* ------------------------------------------------------------------------------- SensorAux */
-
-static fj_proto_result_t enc_sensor_aux(const fj_proto_sensor_aux_t *m, uint8_t *d)
-{
-    if (!fj_dbc_sensor_aux_bus_voltage_is_in_phys_range(m->bus_voltage)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    const int32_t mv = round_i32(m->bus_voltage * MV_PER_V);
-    if ((mv < 0) || !fj_dbc_sensor_aux_bus_voltage_is_in_range((uint16_t)mv)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    struct fj_dbc_sensor_aux_t r;
-    (void)fj_dbc_sensor_aux_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.bus_voltage = (uint16_t)mv;
-    return packed(fj_dbc_sensor_aux_pack(d, &r, DLC));
-}
-
-static fj_proto_result_t dec_sensor_aux(const uint8_t *d, fj_proto_sensor_aux_t *m)
-{
-    struct fj_dbc_sensor_aux_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_sensor_aux_init(&r);
-    (void)fj_dbc_sensor_aux_unpack(&r, d, DLC);
-    const fj_proto_result_t c = canonical(fj_dbc_sensor_aux_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
-    }
-    if (!fj_dbc_sensor_aux_bus_voltage_is_in_range(r.bus_voltage)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    m->e2e_counter = r.e2e_counter;
-    m->bus_voltage = (float)r.bus_voltage / MV_PER_V;
-    return FJ_PROTO_OK;
-}
-
-/* ------------------------------------------------------------------------------- Reference */
-
-/* Range of the member selected by r->field (the multiplexer must be in range). */
-static bool reference_selected_ok(const struct fj_dbc_reference_t *r)
-{
-    switch (r->field) {
-    case FJ_REF_FIELD_COMMIT:
-        return fj_dbc_reference_kind_is_in_range(r->kind);
-    case FJ_REF_FIELD_AMPLITUDE:
-        return fj_dbc_reference_amplitude_is_in_range(r->amplitude);
-    case FJ_REF_FIELD_OMEGA:
-        return fj_dbc_reference_omega_is_in_range(r->omega);
-    case FJ_REF_FIELD_PHASE:
-        return fj_dbc_reference_phase_is_in_range(r->phase);
-    case FJ_REF_FIELD_OFFSET:
-        return fj_dbc_reference_offset_is_in_range(r->offset);
-    case FJ_REF_FIELD_BLEND:
-        return fj_dbc_reference_blend_s_is_in_range(r->blend_s);
-    default:
+    if (has(s, FJ_SIG_FINITE) && !isfinite(x)) {
         return false;
     }
+    return !has(s, FJ_SIG_RANGE) || ((x >= s->lo.f) && (x <= s->hi.f)); /* NaN is outside */
 }
 
-static fj_proto_result_t enc_reference(const fj_proto_reference_t *m, uint8_t *d)
+static bool raw_in_range(const fj_sig_desc_t *s, int64_t raw)
 {
-    struct fj_dbc_reference_t r;
-    (void)fj_dbc_reference_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.field = m->field;
-    /* Only the selected member travels; the others stay 0 (as the generated pack ignores them). */
-    switch (m->field) {
-    case FJ_REF_FIELD_COMMIT:
-        r.kind = m->kind;
-        break;
-    case FJ_REF_FIELD_AMPLITUDE:
-        r.amplitude = m->amplitude;
-        break;
-    case FJ_REF_FIELD_OMEGA:
-        r.omega = m->omega;
-        break;
-    case FJ_REF_FIELD_PHASE:
-        r.phase = m->phase;
-        break;
-    case FJ_REF_FIELD_OFFSET:
-        r.offset = m->offset;
-        break;
-    case FJ_REF_FIELD_BLEND:
-        r.blend_s = m->blend_s;
-        break;
+    return !has(s, FJ_SIG_RANGE) || ((raw >= (int64_t)s->lo.i) && (raw <= (int64_t)s->hi.i));
+}
+
+/* An integer member as int64 (every member type fits). */
+static int64_t member_int(const fj_sig_desc_t *s, const uint8_t *p)
+{
+    switch ((fj_member_t)s->member) {
+    case FJ_MEMBER_BOOL: {
+        bool b = false;
+        memcpy(&b, p, sizeof b);
+        return b ? 1 : 0;
+    }
+    case FJ_MEMBER_U8:
+        return (int64_t)*p;
+    case FJ_MEMBER_U16: {
+        uint16_t v = 0u;
+        memcpy(&v, p, sizeof v);
+        return (int64_t)v;
+    }
+    case FJ_MEMBER_U32: {
+        uint32_t v = 0u;
+        memcpy(&v, p, sizeof v);
+        return (int64_t)v;
+    }
+    case FJ_MEMBER_I32: {
+        int32_t v = 0;
+        memcpy(&v, p, sizeof v);
+        return (int64_t)v;
+    }
+    case FJ_MEMBER_F32:
     default:
-        return FJ_PROTO_ERR_RANGE;
+        return 0;
     }
-    if (!reference_selected_ok(&r)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    return packed(fj_dbc_reference_pack(d, &r, DLC));
 }
 
-static fj_proto_result_t dec_reference(const uint8_t *d, fj_proto_reference_t *m)
+/* Stores a decoded integer (in range for the member: the table says so) into its member. */
+static void set_member_int(const fj_sig_desc_t *s, uint8_t *p, int64_t v)
 {
-    struct fj_dbc_reference_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_reference_init(&r);
-    (void)fj_dbc_reference_unpack(&r, d, DLC);
-    if (!fj_dbc_reference_field_is_in_range(r.field)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    const fj_proto_result_t c = canonical(fj_dbc_reference_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
-    }
-    if (!reference_selected_ok(&r)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    memset(m, 0, sizeof *m);
-    m->e2e_counter = r.e2e_counter;
-    m->field = r.field;
-    m->kind = r.kind;
-    m->amplitude = r.amplitude;
-    m->omega = r.omega;
-    m->phase = r.phase;
-    m->offset = r.offset;
-    m->blend_s = r.blend_s;
-    return FJ_PROTO_OK;
-}
-
-/* ------------------------------------------------------------------- ParamRequest/Response */
-
-static fj_proto_result_t enc_param_request(const fj_proto_param_request_t *m, uint8_t *d)
-{
-    if (!fj_dbc_param_request_op_is_in_range(m->op) ||
-        !fj_dbc_param_request_value_type_is_in_range(m->value_type)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    struct fj_dbc_param_request_t r;
-    (void)fj_dbc_param_request_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.op = m->op;
-    r.value_type = m->value_type;
-    r.index = m->index;
-    if (m->value_type == (uint8_t)FJ_PARAM_FLOAT32) {
-        if (!isfinite(m->value_float)) {
-            return FJ_PROTO_ERR_RANGE;
-        }
-        r.value_float = m->value_float;
-    } else {
-        r.value_int = m->value_int;
-    }
-    return packed(fj_dbc_param_request_pack(d, &r, DLC));
-}
-
-static fj_proto_result_t dec_param_request(const uint8_t *d, fj_proto_param_request_t *m)
-{
-    struct fj_dbc_param_request_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_param_request_init(&r);
-    (void)fj_dbc_param_request_unpack(&r, d, DLC);
-    if (!fj_dbc_param_request_value_type_is_in_range(r.value_type)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    const fj_proto_result_t c = canonical(fj_dbc_param_request_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
-    }
-    if ((r.value_type == (uint8_t)FJ_PARAM_FLOAT32) && !isfinite(r.value_float)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    memset(m, 0, sizeof *m);
-    m->e2e_counter = r.e2e_counter;
-    m->op = r.op;
-    m->value_type = r.value_type;
-    m->index = r.index;
-    if (r.value_type == (uint8_t)FJ_PARAM_FLOAT32) {
-        m->value_float = r.value_float;
-    } else {
-        m->value_int = r.value_int;
-    }
-    return FJ_PROTO_OK;
-}
-
-static fj_proto_result_t enc_param_response(const fj_proto_param_response_t *m, uint8_t *d)
-{
-    if (!fj_dbc_param_response_op_is_in_range(m->op) ||
-        !fj_dbc_param_response_value_type_is_in_range(m->value_type)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    struct fj_dbc_param_response_t r;
-    (void)fj_dbc_param_response_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.op = m->op;
-    r.value_type = m->value_type;
-    r.index = m->index;
-    if (m->value_type == (uint8_t)FJ_PARAM_ERROR) {
-        if (!fj_dbc_param_response_status_is_in_range(m->status)) {
-            return FJ_PROTO_ERR_RANGE;
-        }
-        r.status = m->status;
-    } else if (m->status != (uint8_t)FJ_PARAM_STATUS_OK) {
-        return FJ_PROTO_ERR_RANGE; /* a status needs value_type ERROR */
-    } else if (m->value_type == (uint8_t)FJ_PARAM_FLOAT32) {
-        if (!isfinite(m->value_float)) {
-            return FJ_PROTO_ERR_RANGE;
-        }
-        r.value_float = m->value_float;
-    } else {
-        r.value_int = m->value_int;
-    }
-    return packed(fj_dbc_param_response_pack(d, &r, DLC));
-}
-
-static fj_proto_result_t dec_param_response(const uint8_t *d, fj_proto_param_response_t *m)
-{
-    struct fj_dbc_param_response_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_param_response_init(&r);
-    (void)fj_dbc_param_response_unpack(&r, d, DLC);
-    if (!fj_dbc_param_response_value_type_is_in_range(r.value_type)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    const fj_proto_result_t c = canonical(fj_dbc_param_response_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
-    }
-    if ((r.value_type == (uint8_t)FJ_PARAM_FLOAT32) && !isfinite(r.value_float)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    if ((r.value_type == (uint8_t)FJ_PARAM_ERROR) &&
-        !fj_dbc_param_response_status_is_in_range(r.status)) {
-        return FJ_PROTO_ERR_RANGE;
-    }
-    memset(m, 0, sizeof *m);
-    m->e2e_counter = r.e2e_counter;
-    m->op = r.op;
-    m->value_type = r.value_type;
-    m->index = r.index;
-    if (r.value_type == (uint8_t)FJ_PARAM_FLOAT32) {
-        m->value_float = r.value_float;
-    } else if (r.value_type == (uint8_t)FJ_PARAM_INT32) {
-        m->value_int = r.value_int;
-    } else {
-        m->status = r.status;
-    }
-    return FJ_PROTO_OK;
-}
-
-/* ------------------------------------------------------------------------------- Telemetry */
-
-static fj_proto_result_t enc_telemetry(const fj_proto_telemetry_t *m, uint8_t *d)
-{
-    struct fj_dbc_telemetry_t r;
-    (void)fj_dbc_telemetry_init(&r);
-    r.e2e_counter = m->e2e_counter;
-    r.page = m->page;
-    r.step = m->step;
-    switch (m->page) {
-    case FJ_TELEM_TRACKING_ERROR:
-        r.tracking_error = m->tracking_error;
+    switch ((fj_member_t)s->member) {
+    case FJ_MEMBER_BOOL: {
+        const bool b = (v != 0);
+        memcpy(p, &b, sizeof b);
         break;
-    case FJ_TELEM_Y_REF:
-        r.y_ref = m->y_ref;
+    }
+    case FJ_MEMBER_U8:
+        *p = (uint8_t)v;
         break;
-    case FJ_TELEM_V:
-        r.v = m->v;
+    case FJ_MEMBER_U16: {
+        const uint16_t x = (uint16_t)v;
+        memcpy(p, &x, sizeof x);
         break;
-    case FJ_TELEM_LAMBDA:
-        r.lambda = m->lambda;
+    }
+    case FJ_MEMBER_U32: {
+        const uint32_t x = (uint32_t)v;
+        memcpy(p, &x, sizeof x);
         break;
-    case FJ_TELEM_THETA2_NORM:
-        r.theta2_norm = m->theta2_norm;
+    }
+    case FJ_MEMBER_I32: {
+        const int32_t x = (int32_t)v;
+        memcpy(p, &x, sizeof x);
         break;
-    case FJ_TELEM_THETA4_NORM:
-        r.theta4_norm = m->theta4_norm;
-        break;
-    case FJ_TELEM_THETA5_NORM:
-        r.theta5_norm = m->theta5_norm;
-        break;
-    case FJ_TELEM_TIMING_A:
-        r.period_us = m->period_us;
-        r.compute_us = m->compute_us;
-        break;
-    case FJ_TELEM_TIMING_B:
-        r.latency_us = m->latency_us;
-        r.jitter_us = m->jitter_us;
-        break;
-    case FJ_TELEM_DEADLINES:
-        r.deadline_misses = m->deadline_misses;
-        break;
+    }
+    case FJ_MEMBER_F32:
     default:
-        return FJ_PROTO_ERR_RANGE;
+        break;
     }
-    return packed(fj_dbc_telemetry_pack(d, &r, DLC));
 }
 
-static fj_proto_result_t dec_telemetry(const uint8_t *d, fj_proto_telemetry_t *m)
+/* The wire bits of one member, or FJ_PROTO_ERR_RANGE if its value cannot be sent. */
+static fj_proto_result_t to_wire(const fj_sig_desc_t *s, const uint8_t *p, uint32_t *bits)
 {
-    struct fj_dbc_telemetry_t r;
-    uint8_t again[DLC];
-    (void)fj_dbc_telemetry_init(&r);
-    (void)fj_dbc_telemetry_unpack(&r, d, DLC);
-    if (!fj_dbc_telemetry_page_is_in_range(r.page)) {
+    int64_t v = 0;
+    if (s->member == (uint8_t)FJ_MEMBER_F32) {
+        float x = 0.0f;
+        memcpy(&x, p, sizeof x);
+        if (has(s, FJ_SIG_FLOAT)) {
+            if (!float_ok(s, x)) {
+                return FJ_PROTO_ERR_RANGE;
+            }
+            memcpy(bits, &x, sizeof *bits);
+            return FJ_PROTO_OK;
+        }
+        /* scaled: the value's range first (NaN fails), then the rounded raw value's */
+        if (!((x >= ((float)s->lo.i / s->per_unit)) && (x <= ((float)s->hi.i / s->per_unit)))) {
+            return FJ_PROTO_ERR_RANGE;
+        }
+        v = (int64_t)round_i32(x * s->per_unit);
+    } else {
+        v = member_int(s, p);
+    }
+    if (!has(s, FJ_SIG_WRAP)) {
+        const int64_t span = (int64_t)1 << s->length;
+        const int64_t lo = has(s, FJ_SIG_SIGNED) ? -(span / 2) : 0;
+        const int64_t hi = has(s, FJ_SIG_SIGNED) ? ((span / 2) - 1) : (span - 1);
+        if ((v < lo) || (v > hi) || !raw_in_range(s, v)) {
+            return FJ_PROTO_ERR_RANGE;
+        }
+    }
+    *bits = (uint32_t)((uint64_t)v & 0xFFFFFFFFu); /* two's complement; the caller masks */
+    return FJ_PROTO_OK;
+}
+
+/* One member from its wire bits, or FJ_PROTO_ERR_RANGE if the value is not allowed. */
+static fj_proto_result_t from_wire(const fj_sig_desc_t *s, uint32_t bits, uint8_t *p)
+{
+    if (has(s, FJ_SIG_FLOAT)) {
+        float x = 0.0f;
+        memcpy(&x, &bits, sizeof x);
+        if (!float_ok(s, x)) {
+            return FJ_PROTO_ERR_RANGE;
+        }
+        memcpy(p, &x, sizeof x);
+        return FJ_PROTO_OK;
+    }
+    const int64_t v = has(s, FJ_SIG_SIGNED) ? (int64_t)fj_sign_extend(bits, s->length) : (int64_t)bits;
+    if (!raw_in_range(s, v)) {
         return FJ_PROTO_ERR_RANGE;
     }
-    const fj_proto_result_t c = canonical(fj_dbc_telemetry_pack(again, &r, DLC), again, d);
-    if (c != FJ_PROTO_OK) {
-        return c;
+    if (has(s, FJ_SIG_SCALED)) {
+        const float x = (float)(int32_t)v / s->per_unit;
+        memcpy(p, &x, sizeof x);
+    } else {
+        set_member_int(s, p, v);
     }
-    /* Float pages carry any value, NaN included: telemetry reports, it does not command. */
-    memset(m, 0, sizeof *m);
-    m->e2e_counter = r.e2e_counter;
-    m->page = r.page;
-    m->step = r.step;
-    m->tracking_error = r.tracking_error;
-    m->y_ref = r.y_ref;
-    m->v = r.v;
-    m->lambda = r.lambda;
-    m->theta2_norm = r.theta2_norm;
-    m->theta4_norm = r.theta4_norm;
-    m->theta5_norm = r.theta5_norm;
-    m->period_us = r.period_us;
-    m->compute_us = r.compute_us;
-    m->latency_us = r.latency_us;
-    m->jitter_us = r.jitter_us;
-    m->deadline_misses = r.deadline_misses;
+    return FJ_PROTO_OK;
+}
+
+static uint64_t load_word(const uint8_t *d)
+{
+    uint64_t w = 0u;
+    for (size_t i = DLC; i > 0u; --i) {
+        w = (w << 8u) | d[i - 1u];
+    }
+    return w;
+}
+
+static void store_word(uint64_t w, uint8_t *d)
+{
+    for (size_t i = 0u; i < DLC; ++i) {
+        d[i] = (uint8_t)(w >> (8u * i));
+    }
+}
+
+/* The members of msg's layout packed into d (counter and CRC left to fj_e2e_protect). */
+static fj_proto_result_t pack(const fj_proto_msg_t *msg, uint8_t *d)
+{
+    const fj_frame_desc_t *f = &fj_proto_frame_descs[msg->cmd];
+    const uint8_t *base = (const uint8_t *)&msg->u;
+    uint32_t selected = FJ_MUX_ALWAYS;
+    if (f->mux != FJ_NO_MUX) {
+        const fj_sig_desc_t *x = &fj_proto_sigs[f->mux];
+        if (to_wire(x, base + x->offset, &selected) != FJ_PROTO_OK) {
+            return FJ_PROTO_ERR_RANGE;
+        }
+    }
+    uint64_t w = 0u;
+    for (size_t i = f->first; i < (size_t)f->first + f->count; ++i) {
+        const fj_sig_desc_t *s = &fj_proto_sigs[i];
+        const uint8_t *p = base + s->offset;
+        uint32_t bits = 0u;
+        if (!in_layout(s, selected)) {
+            if (has(s, FJ_SIG_ZERO_ELSE) && (member_int(s, p) != 0)) {
+                return FJ_PROTO_ERR_RANGE;
+            }
+        } else if (to_wire(s, p, &bits) != FJ_PROTO_OK) {
+            return FJ_PROTO_ERR_RANGE;
+        } else {
+            w |= ((uint64_t)bits << s->start) & field_mask(s);
+        }
+    }
+    store_word(w, d);
+    return FJ_PROTO_OK;
+}
+
+/* The frame's members into m->u (zeroed by the caller): the multiplexer's range, reserved bits,
+ * then every signal's range, in this order (protocol/README.md). */
+static fj_proto_result_t unpack(fj_proto_cmd_t cmd, const uint8_t *d, fj_proto_msg_t *m)
+{
+    const fj_frame_desc_t *f = &fj_proto_frame_descs[cmd];
+    uint8_t *base = (uint8_t *)&m->u;
+    const uint64_t w = load_word(d);
+    uint32_t selected = FJ_MUX_ALWAYS;
+    if (f->mux != FJ_NO_MUX) {
+        const fj_sig_desc_t *x = &fj_proto_sigs[f->mux];
+        selected = field_bits(x, w);
+        if (from_wire(x, selected, base + x->offset) != FJ_PROTO_OK) {
+            return FJ_PROTO_ERR_RANGE;
+        }
+    }
+    uint64_t used = FJ_PROTO_HEADER_MASK;
+    const size_t end = (size_t)f->first + f->count;
+    for (size_t i = f->first; i < end; ++i) {
+        if (in_layout(&fj_proto_sigs[i], selected)) {
+            used |= field_mask(&fj_proto_sigs[i]);
+        }
+    }
+    if ((w & ~used) != 0u) {
+        return FJ_PROTO_ERR_RESERVED;
+    }
+    for (size_t i = f->first; i < end; ++i) {
+        const fj_sig_desc_t *s = &fj_proto_sigs[i];
+        if (in_layout(s, selected) && (from_wire(s, field_bits(s, w), base + s->offset) != FJ_PROTO_OK)) {
+            return FJ_PROTO_ERR_RANGE;
+        }
+    }
+    /* every frame struct starts with e2e_counter (their common initial sequence) */
+    m->u.sync.e2e_counter = (uint8_t)(d[1] & FJ_E2E_COUNTER_MASK);
     return FJ_PROTO_OK;
 }
 
 /* ------------------------------------------------------------------------------ dispatching */
-
-static uint8_t msg_counter(const fj_proto_msg_t *msg)
-{
-    switch (msg->cmd) {
-    case FJ_CMD_SYNC:
-        return msg->u.sync.e2e_counter;
-    case FJ_CMD_STATE_REQUEST:
-        return msg->u.state_request.e2e_counter;
-    case FJ_CMD_SENSOR:
-        return msg->u.sensor.e2e_counter;
-    case FJ_CMD_VOLTAGE_CMD:
-        return msg->u.voltage_cmd.e2e_counter;
-    case FJ_CMD_HEARTBEAT:
-        return msg->u.heartbeat.e2e_counter;
-    case FJ_CMD_SENSOR_AUX:
-        return msg->u.sensor_aux.e2e_counter;
-    case FJ_CMD_REFERENCE:
-        return msg->u.reference.e2e_counter;
-    case FJ_CMD_PARAM_REQUEST:
-        return msg->u.param_request.e2e_counter;
-    case FJ_CMD_PARAM_RESPONSE:
-        return msg->u.param_response.e2e_counter;
-    case FJ_CMD_TELEMETRY:
-        return msg->u.telemetry.e2e_counter;
-    default:
-        return 0xFFu;
-    }
-}
-
-static void set_counter(fj_proto_msg_t *msg, uint8_t c)
-{
-    switch (msg->cmd) {
-    case FJ_CMD_SYNC:
-        msg->u.sync.e2e_counter = c;
-        break;
-    case FJ_CMD_STATE_REQUEST:
-        msg->u.state_request.e2e_counter = c;
-        break;
-    case FJ_CMD_SENSOR:
-        msg->u.sensor.e2e_counter = c;
-        break;
-    case FJ_CMD_VOLTAGE_CMD:
-        msg->u.voltage_cmd.e2e_counter = c;
-        break;
-    case FJ_CMD_HEARTBEAT:
-        msg->u.heartbeat.e2e_counter = c;
-        break;
-    case FJ_CMD_SENSOR_AUX:
-        msg->u.sensor_aux.e2e_counter = c;
-        break;
-    case FJ_CMD_REFERENCE:
-        msg->u.reference.e2e_counter = c;
-        break;
-    case FJ_CMD_PARAM_REQUEST:
-        msg->u.param_request.e2e_counter = c;
-        break;
-    case FJ_CMD_PARAM_RESPONSE:
-        msg->u.param_response.e2e_counter = c;
-        break;
-    case FJ_CMD_TELEMETRY:
-        msg->u.telemetry.e2e_counter = c;
-        break;
-    default:
-        break;
-    }
-}
 
 static bool cmd_known(uint32_t cmd)
 {
@@ -640,50 +287,17 @@ fj_proto_result_t fj_proto_encode(const fj_proto_msg_t *msg, fj_can_frame_t *fra
     if (!cmd_known((uint32_t)msg->cmd)) {
         return FJ_PROTO_ERR_CMD;
     }
-    if (!counter_ok(msg_counter(msg))) {
+    const uint8_t counter = msg->u.sync.e2e_counter; /* the common initial member */
+    if (counter > FJ_E2E_COUNTER_MASK) {
         return FJ_PROTO_ERR_RANGE;
     }
     uint8_t d[DLC];
-    fj_proto_result_t r = FJ_PROTO_ERR_CMD;
-    switch (msg->cmd) {
-    case FJ_CMD_SYNC:
-        r = enc_sync(&msg->u.sync, d);
-        break;
-    case FJ_CMD_STATE_REQUEST:
-        r = enc_state_request(&msg->u.state_request, d);
-        break;
-    case FJ_CMD_SENSOR:
-        r = enc_sensor(&msg->u.sensor, d);
-        break;
-    case FJ_CMD_VOLTAGE_CMD:
-        r = enc_voltage_cmd(&msg->u.voltage_cmd, d);
-        break;
-    case FJ_CMD_HEARTBEAT:
-        r = enc_heartbeat(&msg->u.heartbeat, d);
-        break;
-    case FJ_CMD_SENSOR_AUX:
-        r = enc_sensor_aux(&msg->u.sensor_aux, d);
-        break;
-    case FJ_CMD_REFERENCE:
-        r = enc_reference(&msg->u.reference, d);
-        break;
-    case FJ_CMD_PARAM_REQUEST:
-        r = enc_param_request(&msg->u.param_request, d);
-        break;
-    case FJ_CMD_PARAM_RESPONSE:
-        r = enc_param_response(&msg->u.param_response, d);
-        break;
-    case FJ_CMD_TELEMETRY:
-        r = enc_telemetry(&msg->u.telemetry, d);
-        break;
-    default:
-        break;
-    }
+    const fj_proto_result_t r = pack(msg, d);
     if (r != FJ_PROTO_OK) {
         return r;
     }
     const uint32_t id = FJ_PROTO_CAN_ID(msg->node, msg->cmd);
-    fj_e2e_protect((uint16_t)id, msg_counter(msg), d, DLC);
+    fj_e2e_protect((uint16_t)id, counter, d, DLC);
     frame->id = id;
     frame->dlc = (uint8_t)DLC;
     memcpy(frame->data, d, DLC);
@@ -729,42 +343,7 @@ fj_proto_result_t fj_proto_decode(const fj_can_frame_t *frame, uint8_t node, fj_
     memset(&m, 0, sizeof m);
     m.node = (uint8_t)(frame->id >> FJ_PROTO_NODE_SHIFT);
     m.cmd = cmd;
-    const uint8_t *d = frame->data;
-    switch (cmd) {
-    case FJ_CMD_SYNC:
-        r = dec_sync(d, &m.u.sync);
-        break;
-    case FJ_CMD_STATE_REQUEST:
-        r = dec_state_request(d, &m.u.state_request);
-        break;
-    case FJ_CMD_SENSOR:
-        r = dec_sensor(d, &m.u.sensor);
-        break;
-    case FJ_CMD_VOLTAGE_CMD:
-        r = dec_voltage_cmd(d, &m.u.voltage_cmd);
-        break;
-    case FJ_CMD_HEARTBEAT:
-        r = dec_heartbeat(d, &m.u.heartbeat);
-        break;
-    case FJ_CMD_SENSOR_AUX:
-        r = dec_sensor_aux(d, &m.u.sensor_aux);
-        break;
-    case FJ_CMD_REFERENCE:
-        r = dec_reference(d, &m.u.reference);
-        break;
-    case FJ_CMD_PARAM_REQUEST:
-        r = dec_param_request(d, &m.u.param_request);
-        break;
-    case FJ_CMD_PARAM_RESPONSE:
-        r = dec_param_response(d, &m.u.param_response);
-        break;
-    case FJ_CMD_TELEMETRY:
-        r = dec_telemetry(d, &m.u.telemetry);
-        break;
-    default:
-        r = FJ_PROTO_ERR_CMD;
-        break;
-    }
+    r = unpack(cmd, frame->data, &m);
     if (r == FJ_PROTO_OK) {
         *out = m;
     }
@@ -796,7 +375,7 @@ fj_proto_result_t fj_proto_tx_encode(fj_proto_tx_t *tx, const fj_proto_msg_t *ms
     fj_proto_msg_t m = *msg;
     fj_e2e_tx_t *c = &tx->tx[(size_t)msg->cmd];
     m.node = tx->node;
-    set_counter(&m, (uint8_t)(c->counter & FJ_E2E_COUNTER_MASK));
+    m.u.sync.e2e_counter = (uint8_t)(c->counter & FJ_E2E_COUNTER_MASK); /* common initial member */
     const fj_proto_result_t r = fj_proto_encode(&m, frame);
     if (r == FJ_PROTO_OK) {
         (void)fj_e2e_tx_next(c);
@@ -848,63 +427,14 @@ fj_proto_result_t fj_proto_receive(fj_proto_rx_t *rx, const fj_can_frame_t *fram
     return r;
 }
 
-/* ------------------------------------------------------------------------------------ misc */
-
-float fj_proto_adc_to_amps(uint16_t code)
-{
-    return ((float)code - (float)FJ_PROTO_ADC_ZERO) * FJ_PROTO_ADC_AMPS_PER_CODE;
-}
+/* ------------------------------------------------------------------------------------ names */
 
 const char *fj_proto_cmd_name(fj_proto_cmd_t cmd)
 {
-    switch (cmd) {
-    case FJ_CMD_SYNC:
-        return "Sync";
-    case FJ_CMD_STATE_REQUEST:
-        return "StateRequest";
-    case FJ_CMD_SENSOR:
-        return "Sensor";
-    case FJ_CMD_VOLTAGE_CMD:
-        return "VoltageCmd";
-    case FJ_CMD_HEARTBEAT:
-        return "Heartbeat";
-    case FJ_CMD_SENSOR_AUX:
-        return "SensorAux";
-    case FJ_CMD_REFERENCE:
-        return "Reference";
-    case FJ_CMD_PARAM_REQUEST:
-        return "ParamRequest";
-    case FJ_CMD_PARAM_RESPONSE:
-        return "ParamResponse";
-    case FJ_CMD_TELEMETRY:
-        return "Telemetry";
-    default:
-        return "?";
-    }
+    return cmd_known((uint32_t)cmd) ? fj_proto_cmd_names[(size_t)cmd] : "?";
 }
 
 const char *fj_proto_result_name(fj_proto_result_t result)
 {
-    switch (result) {
-    case FJ_PROTO_OK:
-        return "OK";
-    case FJ_PROTO_ERR_NULL:
-        return "ERR_NULL";
-    case FJ_PROTO_ERR_ID:
-        return "ERR_ID";
-    case FJ_PROTO_ERR_NODE:
-        return "ERR_NODE";
-    case FJ_PROTO_ERR_CMD:
-        return "ERR_CMD";
-    case FJ_PROTO_ERR_DLC:
-        return "ERR_DLC";
-    case FJ_PROTO_ERR_RANGE:
-        return "ERR_RANGE";
-    case FJ_PROTO_ERR_RESERVED:
-        return "ERR_RESERVED";
-    case FJ_PROTO_ERR_E2E:
-        return "ERR_E2E";
-    default:
-        return "?";
-    }
+    return ((uint32_t)result < FJ_PROTO_RESULT_COUNT) ? fj_proto_result_names[(size_t)result] : "?";
 }

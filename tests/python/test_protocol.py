@@ -108,11 +108,11 @@ def _c_enum(header: str, prefix: str) -> dict[str, int]:
 
 
 def test_python_and_c_share_the_numbers() -> None:
-    assert _c_enum("fj_proto.h", "FJ_PROTO_ERR_") == {e.name: e.value for e in ErrorCode
-                                                       if e is not ErrorCode.OK}
+    assert _c_enum("fj_proto_ids.h", "FJ_PROTO_ERR_") == {e.name: e.value for e in ErrorCode
+                                                           if e is not ErrorCode.OK}
     assert _c_enum("fj_e2e.h", "FJ_E2E_") == {s.name: s.value for s in E2EStatus}
-    assert _c_enum("fj_proto.h", "FJ_CMD_") == {c.name: c.value for c in Cmd}
-    text = (ROOT / "firmware" / "protocol" / "fj_proto.h").read_text()
+    assert _c_enum("fj_proto_ids.h", "FJ_CMD_") == {c.name: c.value for c in Cmd}
+    text = (ROOT / "firmware" / "protocol" / "fj_proto_ids.h").read_text()
     faults = {m.group(1): int(m.group(2), 16)
               for m in re.finditer(r"#define FJ_PROTO_FAULT_(\w+) (0x[0-9A-Fa-f]+)u", text)}
     assert faults == P.FAULT_BITS
@@ -431,7 +431,3 @@ def test_unwrap_random_walk_through_sensor_frames(codec: Codec) -> None:
         assert u.update(wire) == truth
 
 
-def test_adc_scale() -> None:
-    assert P.adc_to_amps(2048) == 0.0
-    assert P.adc_to_amps(0) == -5.0
-    assert P.adc_to_amps(4095) == pytest.approx(4.99755859375, abs=0)

@@ -34,3 +34,7 @@ endforeach()
 # The checked-in DBC is what the generator writes, and cantools loads it strictly.
 add_test(NAME protocol_dbc_up_to_date
          COMMAND ${FJ_PYTHON} ${PROJECT_SOURCE_DIR}/protocol/tools/make_dbc.py --check)
+# The committed C tables and headers and the enumerations of emulator/flexjoint/protocol.py are
+# what protocol/tools/gen_proto.py makes of the same table (it cannot drift).
+add_test(NAME protocol_generated_up_to_date
+         COMMAND ${FJ_PYTHON} ${PROJECT_SOURCE_DIR}/protocol/tools/gen_proto.py --check)

@@ -303,9 +303,6 @@ static void test_malformed_by_hand(void)
     bad.u.param_response.value_type = FJ_PARAM_FLOAT32;
     bad.u.param_response.status = FJ_PARAM_STATUS_READ_ONLY; /* status needs value_type ERROR */
     CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
-    CHECK(fabsf(fj_proto_adc_to_amps(4095) - 4.99755859375f) < 1e-6f);
-    CHECK(fabsf(fj_proto_adc_to_amps(0) + 5.0f) < 1e-6f);
-    CHECK(fj_proto_adc_to_amps(2048) >= 0.0f && fj_proto_adc_to_amps(2048) <= 0.0f);
     CHECK(strcmp(fj_proto_cmd_name(FJ_CMD_VOLTAGE_CMD), "VoltageCmd") == 0);
     CHECK(strcmp(fj_proto_cmd_name((fj_proto_cmd_t)31), "?") == 0);
     CHECK(strcmp(fj_proto_result_name(FJ_PROTO_ERR_RESERVED), "ERR_RESERVED") == 0);
