@@ -101,6 +101,40 @@ def test_dbc_is_what_the_generator_writes() -> None:
     assert sorted(m.frame_id for m in db3.messages) == [can_id(3, c) for c in Cmd]
 
 
+def test_generated_code_is_what_the_table_gives() -> None:
+    """fj_proto_ids.h, fj_proto_frames.h, fj_proto_table.h and the generated part of
+    flexjoint/protocol.py are current (protocol/tools/gen_proto.py --check)."""
+    spec = importlib.util.spec_from_file_location("gen_proto", ROOT / "protocol/tools/gen_proto.py")
+    assert spec and spec.loader
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["gen_proto"] = mod
+    spec.loader.exec_module(mod)
+    assert mod.main(["--check"]) == 0
+
+
+@pytest.mark.parametrize("enum, frame, signal", [
+    (P.DriveState, "Heartbeat", "state"), (P.Request, "StateRequest", "request"),
+    (P.RefField, "Reference", "field"), (P.RefKind, "Reference", "kind"),
+    (P.ParamOp, "ParamRequest", "op"), (P.ParamOp, "ParamResponse", "op"),
+    (P.ValueType, "ParamResponse", "value_type"), (P.TelemetryPage, "Telemetry", "page"),
+    (P.ParamStatus, "ParamResponse", "status"),
+])
+def test_enumerations_are_the_dbc_choices(enum: Any, frame: str, signal: str) -> None:
+    db = cantools.database.load_file(str(DBC), strict=True)
+    choices = {int(k): str(v) for k, v in db.get_message_by_name(frame)
+               .get_signal_by_name(signal).choices.items()}
+    off_wire = {0: "OK"} if enum is P.ParamStatus else {}  # status OK never travels
+    assert {e.value: e.name for e in enum} == {**off_wire, **choices}
+
+
+def test_state_and_fault_names_come_from_the_enumerations() -> None:
+    assert P.STATE_NAMES == {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
+    assert P.FAULT_BITS["SENSOR_TIMEOUT"] == P.FaultBit.SENSOR_TIMEOUT == 0x0001
+    assert P.fault_names(0) == "none"
+    assert P.fault_names(0x0005) == "SENSOR_TIMEOUT|SYNC_TIMEOUT"
+    assert P.fault_names(0x8003, " + ") == "SENSOR_TIMEOUT + SENSOR_E2E + 0x8000"
+
+
 def _c_enum(header: str, prefix: str) -> dict[str, int]:
     text = (ROOT / "firmware" / "protocol" / header).read_text()
     return {m.group(1): int(m.group(2), 0)

@@ -16,6 +16,7 @@ add_custom_command(
   COMMAND ${FJ_PYTHON} ${PROJECT_SOURCE_DIR}/protocol/tools/vectors_to_c.py
           --out ${FJ_VECTORS_GEN_DIR} ${FJ_VECTORS_DIR}
   DEPENDS ${PROJECT_SOURCE_DIR}/protocol/tools/vectors_to_c.py
+          ${PROJECT_SOURCE_DIR}/protocol/tools/make_dbc.py
           ${FJ_VECTORS_DIR}/frames.json ${FJ_VECTORS_DIR}/e2e.json ${FJ_VECTORS_DIR}/unwrap.json
   COMMENT "Generating C test vectors from protocol/vectors"
   VERBATIM)
