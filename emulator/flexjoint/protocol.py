@@ -2,8 +2,10 @@
 
 The twin of ``firmware/protocol`` (``fj_proto.h``, ``fj_e2e.h``, ``fj_unwrap.h``): the same frames,
 error codes, E2E statuses and checks, in the same order; ``protocol/vectors/*.json`` is run by both.
-``protocol/flexjoint.dbc`` is the single source of truth and is read with cantools; see
-``protocol/README.md`` for every frame.
+``protocol/tools/make_dbc.py``'s table is the one description of the protocol: it writes
+``protocol/flexjoint.dbc``, which the codec reads with cantools, and the constants and enumerations
+between the "generated" markers below (``DriveState``, ``Request``, ``FaultBit``, ...), as it writes
+the C ones (``protocol/tools/gen_proto.py``); see ``protocol/README.md`` for every frame.
 
 * :class:`Codec` encodes physical values (a dict keyed by DBC signal names, ``e2e_counter``
   included, ``e2e_crc`` computed) into the 8 data bytes of a frame and decodes them back into a
