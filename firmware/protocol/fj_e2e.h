@@ -22,7 +22,7 @@
  *                                           the next in-order frame is OK again
  *   After OK, OK_SOME_LOST, INITIAL and WRONG_SEQUENCE the accepted jump is reset to max_delta.
  * Only OK, OK_SOME_LOST and INITIAL carry usable data (fj_e2e_status_usable).
- * The status values are AUTOSAR's E2E_P01STATUS_* codes; emulator/flexjoint/protocol.py uses
+ * The status values are AUTOSAR's E2E_P01STATUS_* codes; emulator/flexjoint/can/protocol.py uses
  * the same numbers, and protocol/vectors/e2e.json is run by both.
  *
  * Pure C99, no allocation, no I/O; every function is reentrant on distinct state objects.

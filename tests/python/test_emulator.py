@@ -115,7 +115,7 @@ def test_a_drive_that_refuses_is_reported() -> None:
     try:
         e = em.Emulator(sc, bus, iface="sim")
         with pytest.raises(em.EmulatorError, match="expected ENABLED"):
-            e.request(3, expect=2)  # ENABLE from DISABLED is refused by the state machine
+            e.request(proto.Request.ENABLE, expect=proto.DriveState.ENABLED)  # from DISABLED: refused
     finally:
         bus.shutdown()
 

@@ -47,12 +47,6 @@ REGENERATE = "FJ_UPDATE_DOCS=1 .venv/bin/python -m pytest tests/python/test_faul
 
 SETTINGS = ["scenario.duration_s=1", "scenario.window_start_s=0.5", "scenario.window_end_s=1"]
 ONSET = 500  # the period (t = 0.5 s) at which windowed faults start and host frames are injected
-STATES = {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
-REQ_NONE = 0
-
-
-def fault_names(bits: int) -> str:
-    return " + ".join(name for name, bit in proto.FAULT_BITS.items() if bits & bit) or "none"
 
 
 @dataclass
@@ -126,7 +120,7 @@ class MatrixBus(SimBus):
 
     def ping(self) -> None:
         """StateRequest NONE: the drive answers with a Heartbeat (frames_rejected, state)."""
-        self.inject(*self.host(proto.Cmd.STATE_REQUEST, {"request": REQ_NONE, "seq": 200}))
+        self.inject(*self.host(proto.Cmd.STATE_REQUEST, {"request": proto.Request.NONE, "seq": 200}))
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         can_id, data = msg.arbitration_id, bytes(msg.data)
@@ -255,9 +249,9 @@ def _fault_row(r: Run, fault: str, injection: str, bits: int) -> Row:
     f = r.first_fault(ONSET)
     react = "never" if f is None else str(f.k - ONSET + 1)
     errors = r.records[-1].errors
-    return _row(r, fault, injection, "fault", f"Fault {fault_names(errors)}, 0 V, latched", react,
+    return _row(r, fault, injection, "fault", f"Fault {proto.fault_names(errors, ' + ')}, 0 V, latched", react,
                 faulted=f is not None, within_timeout=f is not None and f.k - ONSET + 1 <= r.timeout_periods,
-                reason=errors == bits, latched=all(p.state == 3 for p in r.records if f is not None and p.k >= f.k),
+                reason=errors == bits, latched=all(p.state == proto.DriveState.FAULT for p in r.records if f is not None and p.k >= f.k),
                 enabled_before=all(p.state == 2 for p in r.records if p.k < ONSET))
 
 

@@ -113,6 +113,40 @@ def test_dbc_is_what_the_generator_writes() -> None:
     assert sorted(m.frame_id for m in db3.messages) == [can_id(3, c) for c in Cmd]
 
 
+def test_generated_code_is_what_the_table_gives() -> None:
+    """fj_proto_ids.h, fj_proto_frames.h, fj_proto_table.h and the generated part of
+    flexjoint/can/protocol.py are current (protocol/tools/gen_proto.py --check)."""
+    spec = importlib.util.spec_from_file_location("gen_proto", ROOT / "protocol/tools/gen_proto.py")
+    assert spec and spec.loader
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["gen_proto"] = mod
+    spec.loader.exec_module(mod)
+    assert mod.main(["--check"]) == 0
+
+
+@pytest.mark.parametrize("enum, frame, signal", [
+    (P.DriveState, "Heartbeat", "state"), (P.Request, "StateRequest", "request"),
+    (P.RefField, "Reference", "field"), (P.RefKind, "Reference", "kind"),
+    (P.ParamOp, "ParamRequest", "op"), (P.ParamOp, "ParamResponse", "op"),
+    (P.ValueType, "ParamResponse", "value_type"), (P.TelemetryPage, "Telemetry", "page"),
+    (P.ParamStatus, "ParamResponse", "status"),
+])
+def test_enumerations_are_the_dbc_choices(enum: Any, frame: str, signal: str) -> None:
+    db = cantools.database.load_file(str(DBC), strict=True)
+    choices = {int(k): str(v) for k, v in db.get_message_by_name(frame)
+               .get_signal_by_name(signal).choices.items()}
+    off_wire = {0: "OK"} if enum is P.ParamStatus else {}  # status OK never travels
+    assert {e.value: e.name for e in enum} == {**off_wire, **choices}
+
+
+def test_state_and_fault_names_come_from_the_enumerations() -> None:
+    assert P.STATE_NAMES == {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
+    assert P.FAULT_BITS["SENSOR_TIMEOUT"] == P.FaultBit.SENSOR_TIMEOUT == 0x0001
+    assert P.fault_names(0) == "none"
+    assert P.fault_names(0x0005) == "SENSOR_TIMEOUT|SYNC_TIMEOUT"
+    assert P.fault_names(0x8003, " + ") == "SENSOR_TIMEOUT + SENSOR_E2E + 0x8000"
+
+
 def _c_enum(header: str, prefix: str) -> dict[str, int]:
     text = (ROOT / "firmware" / "protocol" / header).read_text()
     return {m.group(1): int(m.group(2), 0)
@@ -120,11 +154,11 @@ def _c_enum(header: str, prefix: str) -> dict[str, int]:
 
 
 def test_python_and_c_share_the_numbers() -> None:
-    assert _c_enum("fj_proto.h", "FJ_PROTO_ERR_") == {e.name: e.value for e in ErrorCode
-                                                       if e is not ErrorCode.OK}
+    assert _c_enum("fj_proto_ids.h", "FJ_PROTO_ERR_") == {e.name: e.value for e in ErrorCode
+                                                           if e is not ErrorCode.OK}
     assert _c_enum("fj_e2e.h", "FJ_E2E_") == {s.name: s.value for s in E2EStatus}
-    assert _c_enum("fj_proto.h", "FJ_CMD_") == {c.name: c.value for c in Cmd}
-    text = (ROOT / "firmware" / "protocol" / "fj_proto.h").read_text()
+    assert _c_enum("fj_proto_ids.h", "FJ_CMD_") == {c.name: c.value for c in Cmd}
+    text = (ROOT / "firmware" / "protocol" / "fj_proto_ids.h").read_text()
     faults = {m.group(1): int(m.group(2), 16)
               for m in re.finditer(r"#define FJ_PROTO_FAULT_(\w+) (0x[0-9A-Fa-f]+)u", text)}
     assert faults == P.FAULT_BITS
@@ -443,7 +477,3 @@ def test_unwrap_random_walk_through_sensor_frames(codec: Codec) -> None:
         assert u.update(wire) == truth
 
 
-def test_adc_scale() -> None:
-    assert P.adc_to_amps(2048) == 0.0
-    assert P.adc_to_amps(0) == -5.0
-    assert P.adc_to_amps(4095) == pytest.approx(4.99755859375, abs=0)

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from flexjoint.can import protocol
 from flexjoint.lcm.log import census, gaps
 from flexjoint.lcm.types import (
     CH_CAN,
@@ -31,7 +32,6 @@ from flexjoint.lcm.types import (
     CH_TICK_BUNDLE,
     DEFAULT_BUNDLE_TICKS,
     DEFAULT_URL,
-    HEARTBEAT_CMD,
     NAN,
     DriveFaultWatch,
     can_frame_message,
@@ -111,7 +111,7 @@ class Publisher:
             self._frames.append(f)
             if len(self._frames) >= 256:  # many frames and no tick (start-up): keep messages small
                 self._flush()
-        if tx or (can_id & 0x1F) != HEARTBEAT_CMD:  # the common case, before anything is decoded
+        if tx or (can_id & protocol.CMD_MASK) != protocol.Cmd.HEARTBEAT:  # the common case, before anything is decoded
             return
         for _, node, signals in heartbeats([(t, can_id, data, tx)]):
             h = heartbeat_message(f.utime, signals)

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from flexjoint.can.protocol import STATE_NAMES
 from flexjoint.lcm.log import gaps, logged_ticks
 from flexjoint.lcm.types import CH_HEARTBEAT, CH_TICK, CH_TICK_BUNDLE, DEFAULT_URL, types
 
@@ -57,6 +58,6 @@ class Monitor:
             return "waiting for FJ_TICK ..."
         m = self.last
         err = m.x_true[0] - m.y_r
-        state = {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}.get(m.drive_state, "?")
+        state = STATE_NAMES.get(m.drive_state, "?")
         return (f"t {m.t:8.3f} s  error {err:+.4f} rad  u {m.u_applied:+7.3f} V  drive {state:8}  "
                 f"ticks {self.received}  lost {self.lost}")

@@ -19,6 +19,8 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
+from flexjoint.can import protocol
+from flexjoint.can.protocol import fault_names
 from flexjoint.resources import data_file, source_root
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
@@ -28,7 +30,6 @@ CH_SIGNALS_PREFIX = "FJ_SIGNALS_"
 """Decoded frames go to ``FJ_SIGNALS_<DBC message name>`` (subscribe to ``FJ_SIGNALS_.*`` for all)."""
 DEFAULT_BUNDLE_TICKS = 10
 """Control periods per live message (``--lcm-bundle``); 1 sends one FJ_TICK per period, one FJ_CAN per frame."""
-HEARTBEAT_CMD = 4  # protocol.Cmd.HEARTBEAT, without importing cantools where no frame is decoded
 NAN = float("nan")
 
 
@@ -120,17 +121,6 @@ def heartbeat_message(utime: int, signals: dict[str, float | int]) -> Any:
     return h
 
 
-def fault_names(bits: int) -> str:
-    """The drive's fault bits by name (``protocol.FAULT_BITS``), e.g. ``"SENSOR_TIMEOUT|SYNC_TIMEOUT"``."""
-    from flexjoint.can.protocol import FAULT_BITS
-
-    names = [name for name, bit in FAULT_BITS.items() if bits & bit]
-    unknown = bits & ~sum(FAULT_BITS.values())
-    if unknown:
-        names.append(f"0x{unknown:04X}")
-    return "|".join(names) if names else "none"
-
-
 class DriveFaultWatch:
     """Turns the drive's Heartbeat ``errors`` (latched fault bits) into ``fault_t`` events on change."""
 
@@ -159,17 +149,13 @@ def drive_fault_text(errors: int, t: float) -> str:
 @functools.cache
 def _codec() -> Any:
     """The protocol's codec (the repository's DBC), built at the first Heartbeat to decode."""
-    from flexjoint.can import protocol
-
     return protocol.Codec()
 
 
 def heartbeats(frames: Iterable[tuple[float, int, bytes, bool]]) -> Iterator[tuple[float, int, dict[str, float | int]]]:
     """``(t, node, signals)`` of every well-formed Heartbeat the drive sent among a run's frames (no E2E check)."""
-    from flexjoint.can import protocol
-
     for t, can_id, data, tx in frames:
-        if tx or (can_id & protocol.CMD_MASK) != HEARTBEAT_CMD:
+        if tx or (can_id & protocol.CMD_MASK) != protocol.Cmd.HEARTBEAT:
             continue
         try:
             yield t, can_id >> protocol.NODE_SHIFT, _codec().decode(can_id, data, protocol.NODE_ANY).signals

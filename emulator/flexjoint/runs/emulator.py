@@ -53,7 +53,6 @@ from flexjoint.runs.scenario import Scenario
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
 T = TypeVar("T")
-STATE_NAMES = {0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"}
 
 
 class FrameCounts(TypedDict):
@@ -259,7 +258,7 @@ class Emulator:
 
     # ---- state machine of the drive, through the protocol ----
 
-    def request(self, request: int, expect: int | None, timeout: float = 2.0) -> None:
+    def request(self, request: proto.Request, expect: proto.DriveState | None, timeout: float = 2.0) -> None:
         """Sends a StateRequest and waits for the Heartbeat that echoes it."""
         self._seq = (self._seq + 1) % 256
         self.send(proto.Cmd.STATE_REQUEST, {"request": request, "seq": self._seq})
@@ -270,18 +269,18 @@ class Emulator:
                 if expect is not None and self.drive_state != expect:
                     raise EmulatorError(
                         f"drive node {self.node} answered request {request} with state "
-                        f"{STATE_NAMES.get(self.drive_state, self.drive_state)} (errors 0x{self.drive_errors:04X}), "
-                        f"expected {STATE_NAMES[expect]}")
+                        f"{proto.STATE_NAMES.get(self.drive_state, self.drive_state)} (errors 0x{self.drive_errors:04X}), "
+                        f"expected {expect.name}")
                 return
         raise EmulatorError(f"no Heartbeat from drive node {self.node} within {timeout:g} s "
                             f"(is fj-drive running on {self.log.iface}?)")
 
     def enable(self) -> None:
-        self.request(2, expect=1)  # READY
-        self.request(3, expect=2)  # ENABLE
+        self.request(proto.Request.READY, expect=proto.DriveState.READY)
+        self.request(proto.Request.ENABLE, expect=proto.DriveState.ENABLED)
 
     def disable(self) -> None:
-        self.request(1, expect=None)
+        self.request(proto.Request.DISABLE, expect=None)
 
     # ---- the run ----
 
@@ -333,7 +332,7 @@ class Emulator:
                         u = self._realtime_command(k, t_k, u)
                     side.advance(k)
                     commanded[k] = u
-                    status[k] = 1 if (self.drive_state == 3 or consecutive_timeouts > 0) else 0
+                    status[k] = 1 if (self.drive_state == proto.DriveState.FAULT or consecutive_timeouts > 0) else 0
                     theta[k] = (self.theta[2], self.theta[4], self.theta[5])
                     if self.publisher is not None:
                         t_k = k * self.Ts
@@ -477,7 +476,7 @@ class Emulator:
             "emulator_deadline_misses": c.deadline_misses,
             "emulator_lateness_us": _percentiles(c.lateness_us),
             "round_trip_us": _percentiles(c.round_trip_us),
-            "drive_state": STATE_NAMES.get(self.drive_state, str(self.drive_state)),
+            "drive_state": proto.STATE_NAMES.get(self.drive_state, str(self.drive_state)),
             "drive_errors": self.drive_errors,
             "faults_injected": self.faults.log,
         }

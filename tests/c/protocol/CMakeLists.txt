@@ -16,6 +16,7 @@ add_custom_command(
   COMMAND ${FJ_PYTHON} ${PROJECT_SOURCE_DIR}/protocol/tools/vectors_to_c.py
           --out ${FJ_VECTORS_GEN_DIR} ${FJ_VECTORS_DIR}
   DEPENDS ${PROJECT_SOURCE_DIR}/protocol/tools/vectors_to_c.py
+          ${PROJECT_SOURCE_DIR}/protocol/tools/make_dbc.py
           ${FJ_VECTORS_DIR}/frames.json ${FJ_VECTORS_DIR}/e2e.json ${FJ_VECTORS_DIR}/unwrap.json
   COMMENT "Generating C test vectors from protocol/vectors"
   VERBATIM)
@@ -34,3 +35,7 @@ endforeach()
 # The checked-in DBC is what the generator writes, and cantools loads it strictly.
 add_test(NAME protocol_dbc_up_to_date
          COMMAND ${FJ_PYTHON} ${PROJECT_SOURCE_DIR}/protocol/tools/make_dbc.py --check)
+# The committed C tables and headers and the enumerations of emulator/flexjoint/can/protocol.py are
+# what protocol/tools/gen_proto.py makes of the same table (it cannot drift).
+add_test(NAME protocol_generated_up_to_date
+         COMMAND ${FJ_PYTHON} ${PROJECT_SOURCE_DIR}/protocol/tools/gen_proto.py --check)
