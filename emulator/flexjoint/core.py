@@ -131,7 +131,7 @@ def lib() -> ctypes.CDLL:
         decl.update({
             "fj_drive_size": (ctypes.c_size_t, []),
             "fj_drive_init": (ctypes.c_int, [c_p, c_p, ctypes.POINTER(u32)]),
-            "fj_drive_receive": (ctypes.c_bool, [c_p, frame_p]),
+            "fj_drive_receive": (u32, [c_p, frame_p]),  # fj_drive_rx_t: 0 = rejected
             "fj_drive_tick": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
             "fj_drive_poll": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
             "fj_drive_voltage": (f32, [c_p]),

@@ -1,5 +1,6 @@
 #include "fj_controller.h"
 
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -421,4 +422,29 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     c->sig = s;
     *u = s.u;
     return FJ_OK;
+}
+
+/* Every |a[i]| <= bound (false for NaN; with bound FLT_MAX: every a[i] finite). */
+static bool bounded(const float *a, size_t n, float bound)
+{
+    for (size_t i = 0U; i < n; i++) {
+        if (!(fabsf(a[i]) <= bound)) {
+            return false;
+        }
+    }
+    return true;
+}
+
+bool fj_controller_invariants_hold(const fj_controller_t *c)
+{
+    if (c == NULL) {
+        return false;
+    }
+    if (!c->ready) {
+        return true;
+    }
+    const float box = (c->p.variant == (uint32_t)FJ_VARIANT_ROBUST) ? c->p.theta_max : FLT_MAX;
+    return bounded(c->r, 5U, FLT_MAX) && bounded(&c->lambda, 1U, FLT_MAX) && bounded(c->theta2, FJ_FLS_RULES, box) &&
+           bounded(c->theta4, FJ_FLS_RULES, box) && bounded(c->theta5, FJ_FLS_RULES, box) &&
+           bounded(&c->w_prev, 1U, c->v_max);
 }

@@ -18,6 +18,10 @@
 #include "fj_fuzzy.h"
 #include "fj_status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** Which law of the paper's structure (docs/controller.md). */
 typedef enum {
     FJ_VARIANT_PAPER = 0,  /**< the paper's law exactly: five-rule FLS, sigma-modification */
@@ -137,5 +141,16 @@ fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_mode
  * *u = 0 and FJ_ERR_NOT_FINITE / FJ_ERR_NUMERIC; the states are then left as they were.
  */
 fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, const float x[5], float *u);
+
+/**
+ * Self-check (as fj_drive_invariants_hold): false for NULL; true for a controller that is not ready
+ * (it outputs 0 V); else every state (r, theta, lambda) is finite, the robust variant's theta lie in
+ * their projection box (|theta_j[l]| <= theta_max), and the last output |sat(v)| <= u_N G.
+ */
+bool fj_controller_invariants_hold(const fj_controller_t *c);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_CONTROLLER_H */

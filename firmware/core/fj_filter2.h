@@ -22,6 +22,10 @@
 
 #include "fj_status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** Damping of the second-order Butterworth filter, 1/sqrt(2). */
 #define FJ_BUTTERWORTH_ZETA 0.70710678F
 
@@ -62,5 +66,9 @@ void fj_filter2_reset(fj_filter2_t *filter);
  */
 void fj_filter2_step(fj_filter2_t *filter, const fj_filter2_coef_t *coef, float a, bool start_at_input,
                      float *value, float *rate);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_FILTER2_H */

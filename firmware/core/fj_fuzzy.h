@@ -14,6 +14,10 @@
 
 #include <stddef.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define FJ_FLS_RULES 5U
 
 /** phi_l(z_1..z_n), l = 1..5, eq. (12); the phi sum to 1. */
@@ -24,5 +28,9 @@ float fj_fuzzy_dot(const float theta[FJ_FLS_RULES], const float phi[FJ_FLS_RULES
 
 /** Euclidean norm of theta (Figs. 8-10). */
 float fj_fuzzy_norm(const float theta[FJ_FLS_RULES]);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_FUZZY_H */

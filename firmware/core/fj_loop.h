@@ -21,6 +21,10 @@
 #include "fj_status.h"
 #include "fj_velocity.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** The drive's belief about the plant (NOTES.md, nominal-gain scaling); not the arm's truth. */
 typedef struct {
     float K;   /**< joint stiffness, N m/rad */
@@ -161,5 +165,9 @@ float fj_loop_observer_gain(const fj_loop_t *loop, uint32_t row, uint32_t col);
 
 /** sizeof(fj_config_t) and sizeof(fj_loop_t), for hosts that allocate them from another language. */
 void fj_loop_sizes(size_t *config_size, size_t *loop_size);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_LOOP_H */

@@ -12,6 +12,10 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** out = a b, or a b^T with transpose_b (out must not alias a or b). */
 void fj_mat_mul(size_t n, const float *a, const float *b, bool transpose_b, float *out);
 
@@ -20,5 +24,9 @@ void fj_mat_mul(size_t n, const float *a, const float *b, bool transpose_b, floa
  * work holds 2 n^2 floats. out must not alias m or work.
  */
 void fj_mat_expm(size_t n, const float *m, float *out, float *work);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_MATRIX_H */

@@ -35,6 +35,10 @@
 
 #include "fj_status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define FJ_OBS_N 6U /**< states: q1, w1, th, om, d1, d2 */
 #define FJ_OBS_M 2U /**< measurements: q1, th */
 
@@ -90,5 +94,9 @@ void fj_observer_step(fj_observer_t *o, float q1, float q2, float i, float x_hat
 
 /** The estimated disturbance accelerations d1, d2 (rad/s^2, link side), for telemetry. */
 void fj_observer_disturbance(const fj_observer_t *o, float d[2]);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_OBSERVER_H */

@@ -15,6 +15,10 @@
 #include "fj_loop.h"
 #include "fj_status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef enum {
     FJ_PARAM_FLOAT = 0,
     FJ_PARAM_UINT = 1,
@@ -57,5 +61,9 @@ fj_status_t fj_param_set(fj_config_t *cfg, uint32_t index, float value);
 
 /** Reads a parameter as float. */
 fj_status_t fj_param_get(const fj_config_t *cfg, uint32_t index, float *value);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_PARAMS_H */

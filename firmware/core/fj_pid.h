@@ -17,6 +17,10 @@
 
 #include "fj_status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     float kp_link, ki_link, kd_link;  /**< outer loop, 1, 1/s, s */
     float kp_motor, kd_motor;         /**< middle loop, A/rad, A s/rad */
@@ -40,5 +44,9 @@ fj_status_t fj_pid_init(fj_pid_t *pid, const fj_pid_params_t *p, float Ts);
 
 /** One sample; x = (q1, q1', q2, q2', i). Non-finite input: *u = 0 and FJ_ERR_NOT_FINITE. */
 fj_status_t fj_pid_step(fj_pid_t *pid, float y_r, float y_r_dot, const float x[5], float *u);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_PID_H */

@@ -18,6 +18,10 @@
 
 #include "fj_status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     float amplitude; /**< rad */
     float omega;     /**< rad/s, >= 0 */
@@ -39,5 +43,9 @@ fj_status_t fj_reference_init(fj_reference_t *ref, const fj_reference_params_t *
 
 /** y_r and y_r' at time t (s since start); y_meas is the link angle, used only at the first call. */
 void fj_reference_eval(fj_reference_t *ref, float t, float y_meas, float *y, float *y_dot);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_REFERENCE_H */

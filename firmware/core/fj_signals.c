@@ -1,5 +1,7 @@
 #include "fj_signals.h"
 
+#include <string.h>
+
 /* The order is the telemetry index: append only, never reorder. */
 static const fj_signal_info_t signals[] = {
     {"t", offsetof(fj_loop_t, t), "s"},
@@ -65,6 +67,30 @@ const fj_signal_info_t *fj_signal_info(uint32_t index)
     return (index < SIGNAL_COUNT) ? &signals[index] : NULL;
 }
 
+fj_status_t fj_signal_find(const char *name, uint32_t *index)
+{
+    if ((name == NULL) || (index == NULL)) {
+        return FJ_ERR_NULL;
+    }
+    for (uint32_t i = 0U; i < SIGNAL_COUNT; i++) {
+        if (strcmp(signals[i].name, name) == 0) {
+            *index = i;
+            return FJ_OK;
+        }
+    }
+    return FJ_ERR_UNKNOWN_PARAM;
+}
+
+static float value_at(const fj_loop_t *loop, uint32_t i)
+{
+    return *(const float *)(const void *)((const unsigned char *)loop + signals[i].offset);
+}
+
+float fj_signal_value(const fj_loop_t *loop, uint32_t index)
+{
+    return ((loop != NULL) && (index < SIGNAL_COUNT)) ? value_at(loop, index) : 0.0F;
+}
+
 uint32_t fj_signals_read(const fj_loop_t *loop, float *out, uint32_t n)
 {
     if ((loop == NULL) || (out == NULL)) {
@@ -72,8 +98,7 @@ uint32_t fj_signals_read(const fj_loop_t *loop, float *out, uint32_t n)
     }
     uint32_t i = 0U;
     for (; (i < n) && (i < SIGNAL_COUNT); i++) {
-        const float *value = (const float *)(const void *)((const unsigned char *)loop + signals[i].offset);
-        out[i] = *value;
+        out[i] = value_at(loop, i);
     }
     return i;
 }

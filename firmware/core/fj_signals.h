@@ -12,6 +12,11 @@
 #include <stdint.h>
 
 #include "fj_loop.h"
+#include "fj_status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 typedef struct {
     const char *name;
@@ -24,7 +29,18 @@ uint32_t fj_signal_count(void);
 /** Entry at index, or NULL when index >= fj_signal_count(). */
 const fj_signal_info_t *fj_signal_info(uint32_t index);
 
+/** Index of the signal with this exact name into *index, or FJ_ERR_UNKNOWN_PARAM (*index unchanged). */
+fj_status_t fj_signal_find(const char *name, uint32_t *index);
+
+/** The value of one signal after the last fj_loop_step(); 0 for a NULL loop or an index beyond
+ *  fj_signal_count(). */
+float fj_signal_value(const fj_loop_t *loop, uint32_t index);
+
 /** Copies the first n signals (n <= fj_signal_count()) into out; returns how many were written. */
 uint32_t fj_signals_read(const fj_loop_t *loop, float *out, uint32_t n);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_SIGNALS_H */

@@ -7,6 +7,10 @@
 #ifndef FJ_STATUS_H
 #define FJ_STATUS_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef enum {
     FJ_OK = 0,
     FJ_ERR_NULL = 1,          /**< a required pointer was NULL */
@@ -21,5 +25,9 @@ typedef enum {
 
 /** A short English description of a status, e.g. "outside its documented range". Never NULL. */
 const char *fj_status_str(fj_status_t status);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_STATUS_H */

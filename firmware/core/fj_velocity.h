@@ -26,6 +26,10 @@
 
 #include "fj_status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef enum {
     FJ_VEL_BACKWARD_EULER = 0,
     FJ_VEL_TUSTIN = 1,
@@ -50,5 +54,9 @@ fj_status_t fj_velocity_init(fj_velocity_t *est, float omega_v, float T, uint32_
 
 /** Feeds one increment dq (rad) and returns the new estimate (rad/s). */
 float fj_velocity_step(fj_velocity_t *est, float dq);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_VELOCITY_H */

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "fj_params.h"
+#include "fj_signals.h"
 
 /* E2E: a jump of up to this many alive-counter steps is "some frames lost", not a new sequence. */
 #define FJ_DRIVE_E2E_MAX_DELTA 3U
@@ -73,6 +74,12 @@ fj_status_t fj_drive_init(fj_drive_t *drive, const fj_config_t *cfg, uint32_t *b
     const float divider = floorf(cfg->rate_hz / cfg->drive.heartbeat_hz + 0.5F);
     /* heartbeat_hz may be tiny (range (0, 1000]): the quotient may exceed uint32 or be inf. */
     drive->heartbeat_divider = (divider < 1.0F) ? 1U : ((divider < 4294967040.0F) ? (uint32_t)divider : 4294967040U);
+    static const char *const telemetry_names[FJ_DRIVE_SIG_COUNT] = {
+        "x1", "y_r", "v", "lambda", "theta2_norm", "theta4_norm", "theta5_norm"};
+    for (size_t i = 0U; i < (size_t)FJ_DRIVE_SIG_COUNT; i++) {
+        drive->telemetry_signal[i] = UINT32_MAX; /* fj_signal_value: 0, should a name ever go */
+        (void)fj_signal_find(telemetry_names[i], &drive->telemetry_signal[i]);
+    }
     drive->state = FJ_STATE_DISABLED;
     drive->heartbeat_due = true; /* announce ourselves */
     stage_current_reference(drive);
@@ -221,10 +228,10 @@ static void handle_reference(fj_drive_t *d, const fj_proto_reference_t *ref)
     stage_current_reference(d);
 }
 
-bool fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
+fj_drive_rx_t fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
 {
     if ((drive == NULL) || (frame == NULL)) {
-        return false;
+        return 0U;
     }
     fj_proto_msg_t msg;
     const fj_proto_result_t result = fj_proto_receive(&drive->rx, frame, &msg, NULL);
@@ -235,14 +242,17 @@ bool fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
             (cmd == FJ_CMD_SENSOR)) {
             drive->sensor_e2e_failed = true;
         }
-        return false;
+        return 0U;
     }
+    fj_drive_rx_t rx = FJ_DRIVE_RX_ACCEPTED | ((uint32_t)msg.cmd << FJ_DRIVE_RX_CMD_SHIFT);
     switch (msg.cmd) {
     case FJ_CMD_SYNC:
         drive->sync_step = msg.u.sync.step;
+        rx |= FJ_DRIVE_RX_SYNC;
         break;
     case FJ_CMD_STATE_REQUEST:
         handle_state_request(drive, &msg.u.state_request);
+        rx |= FJ_DRIVE_RX_REQUEST;
         break;
     case FJ_CMD_SENSOR:
         drive->sensor.link_counts = fj_unwrap_update(&drive->unwrap_link, msg.u.sensor.link_counts);
@@ -251,23 +261,26 @@ bool fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
         drive->sensor_counter = msg.u.sensor.e2e_counter;
         drive->sensor_new = true;
         drive->sensor_e2e_failed = false;
+        rx |= FJ_DRIVE_RX_SAMPLE;
         break;
     case FJ_CMD_SENSOR_AUX:
         break; /* bus voltage: not used by the law (the supply limit is controller.u_N) */
     case FJ_CMD_REFERENCE:
         handle_reference(drive, &msg.u.reference);
+        rx |= FJ_DRIVE_RX_REQUEST;
         break;
     case FJ_CMD_PARAM_REQUEST:
         handle_param_request(drive, &msg.u.param_request);
+        rx |= FJ_DRIVE_RX_REQUEST;
         break;
     case FJ_CMD_VOLTAGE_CMD:
     case FJ_CMD_HEARTBEAT:
     case FJ_CMD_PARAM_RESPONSE:
     case FJ_CMD_TELEMETRY:
         drive->frames_rejected++; /* frames this node sends: another device claims our node id */
-        return false;
+        return 0U;
     }
-    return true;
+    return rx;
 }
 
 static void control_period(fj_drive_t *d)
@@ -315,18 +328,22 @@ static bool emit(fj_drive_t *d, fj_proto_cmd_t cmd, fj_proto_msg_t *msg, fj_can_
     return true;
 }
 
+static float signal(const fj_drive_t *d, fj_drive_signal_t which)
+{
+    return fj_signal_value(&d->loop, d->telemetry_signal[which]);
+}
+
 static void telemetry_values(const fj_drive_t *d, fj_proto_telemetry_t *t)
 {
-    const fj_controller_signals_t *s = &d->loop.ctrl.sig;
     t->step = (uint16_t)(d->loop.k & 0xFFFFU);
     switch ((fj_proto_telem_page_t)t->page) {
-    case FJ_TELEM_TRACKING_ERROR: t->tracking_error = d->loop.x[0] - d->loop.y_r; break;
-    case FJ_TELEM_Y_REF: t->y_ref = d->loop.y_r; break;
-    case FJ_TELEM_V: t->v = s->v; break;
-    case FJ_TELEM_LAMBDA: t->lambda = s->lambda; break;
-    case FJ_TELEM_THETA2_NORM: t->theta2_norm = s->theta_norm[0]; break;
-    case FJ_TELEM_THETA4_NORM: t->theta4_norm = s->theta_norm[1]; break;
-    case FJ_TELEM_THETA5_NORM: t->theta5_norm = s->theta_norm[2]; break;
+    case FJ_TELEM_TRACKING_ERROR: t->tracking_error = signal(d, FJ_DRIVE_SIG_X1) - signal(d, FJ_DRIVE_SIG_Y_R); break;
+    case FJ_TELEM_Y_REF: t->y_ref = signal(d, FJ_DRIVE_SIG_Y_R); break;
+    case FJ_TELEM_V: t->v = signal(d, FJ_DRIVE_SIG_V); break;
+    case FJ_TELEM_LAMBDA: t->lambda = signal(d, FJ_DRIVE_SIG_LAMBDA); break;
+    case FJ_TELEM_THETA2_NORM: t->theta2_norm = signal(d, FJ_DRIVE_SIG_THETA2_NORM); break;
+    case FJ_TELEM_THETA4_NORM: t->theta4_norm = signal(d, FJ_DRIVE_SIG_THETA4_NORM); break;
+    case FJ_TELEM_THETA5_NORM: t->theta5_norm = signal(d, FJ_DRIVE_SIG_THETA5_NORM); break;
     case FJ_TELEM_TIMING_A: /* timing pages: what the port measured (fj_drive_set_timing) */
         t->period_us = d->timing.period_us;
         t->compute_us = d->timing.compute_us;
@@ -473,6 +490,30 @@ bool fj_drive_invariants_hold(const fj_drive_t *drive)
     const bool zero_unless_enabled = (drive->state == FJ_STATE_ENABLED) || !(fabsf(v) > 0.0F);
     const bool fault_has_reason = (drive->state != FJ_STATE_FAULT) || (drive->errors != 0U);
     return state_valid && finite_and_bounded && zero_unless_enabled && fault_has_reason;
+}
+
+fj_proto_state_t fj_drive_state(const fj_drive_t *drive)
+{
+    return (drive != NULL) ? drive->state : FJ_STATE_DISABLED;
+}
+
+uint16_t fj_drive_errors(const fj_drive_t *drive) { return (drive != NULL) ? drive->errors : 0U; }
+
+uint8_t fj_drive_node(const fj_drive_t *drive) { return (drive != NULL) ? drive->tx.node : 0U; }
+
+float fj_drive_rate_hz(const fj_drive_t *drive) { return (drive != NULL) ? drive->cfg.rate_hz : 0.0F; }
+
+uint32_t fj_drive_period_us(const fj_drive_t *drive)
+{
+    const bool configured = (drive != NULL) && (drive->cfg.rate_hz > 0.0F); /* not after a failed init */
+    return configured ? (uint32_t)(1.0e6F / drive->cfg.rate_hz + 0.5F) : 0U;
+}
+
+uint32_t fj_drive_frames_rejected(const fj_drive_t *drive) { return (drive != NULL) ? drive->frames_rejected : 0U; }
+
+uint32_t fj_drive_requests_refused(const fj_drive_t *drive)
+{
+    return (drive != NULL) ? drive->requests_refused : 0U;
 }
 
 size_t fj_drive_size(void) { return sizeof(fj_drive_t); }

@@ -27,7 +27,9 @@
  * The API is reactive (libcanard style): the port hands received frames to fj_drive_receive(),
  * calls fj_drive_tick() once per control period (from its timer, or for each Sync frame in
  * lockstep) and transmits the frames it returns, then applies fj_drive_voltage(). No I/O, no
- * allocation, no time source: periods are the clock.
+ * allocation, no time source: periods are the clock. What a port needs to know comes from the
+ * functions below (fj_drive_receive's result, fj_drive_state, fj_drive_errors, fj_drive_period_us,
+ * ...), never from the fields of fj_drive_t.
  */
 #ifndef FJ_DRIVE_H
 #define FJ_DRIVE_H
@@ -40,6 +42,10 @@
 #include "fj_proto.h"
 #include "fj_unwrap.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /** Frames one tick may emit at most: Heartbeat, ParamResponse, Telemetry, VoltageCmd. */
 #define FJ_DRIVE_MAX_TX 4U
 
@@ -50,6 +56,24 @@ typedef struct {
     uint32_t deadline_misses;        /**< since start */
 } fj_drive_timing_t;
 
+/** Signals of the loop that Telemetry pages 0..6 carry, resolved once by name (fj_signals.h). */
+typedef enum {
+    FJ_DRIVE_SIG_X1 = 0,
+    FJ_DRIVE_SIG_Y_R,
+    FJ_DRIVE_SIG_V,
+    FJ_DRIVE_SIG_LAMBDA,
+    FJ_DRIVE_SIG_THETA2_NORM,
+    FJ_DRIVE_SIG_THETA4_NORM,
+    FJ_DRIVE_SIG_THETA5_NORM,
+    FJ_DRIVE_SIG_COUNT
+} fj_drive_signal_t;
+
+/**
+ * One drive. Read-only, do not modify: the fields are the drive's private state, and a port or
+ * host touches them only through the functions of this header. The type stays complete because
+ * the caller owns the storage (a static instance, no allocation); fj_drive_size() gives its size
+ * to hosts in other languages.
+ */
 typedef struct {
     fj_config_t cfg;            /**< the live parameter set (ParamRequest writes it) */
     fj_loop_t loop;
@@ -80,7 +104,18 @@ typedef struct {
     uint32_t frames_rejected;   /**< all rejections, any reason */
     uint32_t requests_refused;  /**< well-formed requests not allowed in the current state */
     fj_status_t last_loop_status;
+    uint32_t telemetry_signal[FJ_DRIVE_SIG_COUNT]; /**< fj_signals.h index of each fj_drive_signal_t */
 } fj_drive_t;
+
+/** What fj_drive_receive() did with a frame: 0 if it was rejected, else FJ_DRIVE_RX_ACCEPTED with
+ *  the flags below and the frame's command (fj_proto_cmd_t) in bits 8..15 (FJ_DRIVE_RX_CMD). */
+typedef uint32_t fj_drive_rx_t;
+#define FJ_DRIVE_RX_ACCEPTED 0x01U /**< well-formed, for this node, acted on */
+#define FJ_DRIVE_RX_SAMPLE 0x02U   /**< a Sensor frame: new sensor data for the next fj_drive_tick() */
+#define FJ_DRIVE_RX_SYNC 0x04U     /**< a Sync frame: a port in lockstep runs one period now */
+#define FJ_DRIVE_RX_REQUEST 0x08U  /**< a StateRequest, ParamRequest or Reference: fj_drive_poll() answers */
+#define FJ_DRIVE_RX_CMD_SHIFT 8U
+#define FJ_DRIVE_RX_CMD(rx) (((rx) >> FJ_DRIVE_RX_CMD_SHIFT) & 0xFFU) /**< the accepted command */
 
 /**
  * Starts a drive in DISABLED with a copy of cfg (checked: an invalid set is refused with its
@@ -88,9 +123,10 @@ typedef struct {
  */
 fj_status_t fj_drive_init(fj_drive_t *drive, const fj_config_t *cfg, uint32_t *bad_index);
 
-/** Hands one received frame to the drive. Bad frames are counted and ignored; returns whether the
- *  frame was accepted (a port in lockstep runs a period only for an accepted Sync). */
-bool fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame);
+/** Hands one received frame to the drive. Bad frames are counted and ignored (result 0); otherwise
+ *  the result says what was accepted (fj_drive_rx_t): a port in lockstep runs a period only for an
+ *  accepted Sync (FJ_DRIVE_RX_SYNC), a sensor-synchronous port on a new sample (FJ_DRIVE_RX_SAMPLE). */
+fj_drive_rx_t fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame);
 
 /**
  * One control period. Writes up to FJ_DRIVE_MAX_TX frames to send into out (cap entries) and
@@ -113,7 +149,6 @@ size_t fj_drive_poll(fj_drive_t *drive, fj_can_frame_t *out, size_t cap);
  *  E2E state and sensor_counter are unchanged. NULL arguments are ignored. A port using it ignores
  *  Sensor frames from the bus. */
 void fj_drive_set_sample(fj_drive_t *drive, const fj_sensor_sample_t *sample);
-#define FJ_HAVE_DRIVE_SET_SAMPLE 1
 
 /** A fault only the port can see (FJ_PROTO_FAULT_SYNC_TIMEOUT, _DEADLINE, _CAN_TX, ...): latched
  *  like the drive's own, 0 V at once. bits = 0 is ignored. */
@@ -129,10 +164,34 @@ void fj_drive_shutdown(fj_drive_t *drive);
 /** The voltage the power stage must apply now: exactly 0 unless ENABLED, finite, |u| <= u_N. */
 float fj_drive_voltage(const fj_drive_t *drive);
 
+/** The drive's state (Heartbeat.state); FJ_STATE_DISABLED for NULL. */
+fj_proto_state_t fj_drive_state(const fj_drive_t *drive);
+
+/** The latched FJ_PROTO_FAULT_* bits (Heartbeat.errors); 0 for NULL. */
+uint16_t fj_drive_errors(const fj_drive_t *drive);
+
+/** The CAN node id the drive listens and sends as (fixed at fj_drive_init); 0 for NULL. */
+uint8_t fj_drive_node(const fj_drive_t *drive);
+
+/** The configured control rate (control.rate_hz), Hz; 0 for NULL. A parameter write may change it
+ *  while the drive is not ENABLED: a port that times periods reads it again before it enables. */
+float fj_drive_rate_hz(const fj_drive_t *drive);
+
+/** The control period rounded to whole microseconds (1e6 / rate_hz); 0 for NULL. */
+uint32_t fj_drive_period_us(const fj_drive_t *drive);
+
+/** Frames rejected (any reason) and well-formed requests refused in their state, since init. */
+uint32_t fj_drive_frames_rejected(const fj_drive_t *drive);
+uint32_t fj_drive_requests_refused(const fj_drive_t *drive);
+
 /** sizeof(fj_drive_t), for hosts that allocate it from another language. */
 size_t fj_drive_size(void);
 
 /** Self-check (o1heap style): state valid, voltage 0 unless ENABLED, finite and within u_N. */
 bool fj_drive_invariants_hold(const fj_drive_t *drive);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FJ_DRIVE_H */

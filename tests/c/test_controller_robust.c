@@ -163,11 +163,62 @@ static void test_projection_freeze_and_lambda(void)
     FJ_CHECK_NEAR(fabsf(u), 1.0e-3, 1e-9);
 }
 
+/* fj_controller_invariants_hold: every state finite, theta in the robust box, |sat(v)| <= v_max. */
+static void test_invariants(void)
+{
+    fj_controller_t c;
+    memset(&c, 0, sizeof c);
+    FJ_CHECK(!fj_controller_invariants_hold(NULL));
+    FJ_CHECK(fj_controller_invariants_hold(&c)); /* not ready: outputs 0 V, nothing to check */
+    fj_controller_params_t p;
+    hand_params(&p);
+    FJ_CHECK(fj_controller_init(&c, &p, 0.001F, &unit_gains) == FJ_OK);
+    float u = 0.0F;
+    for (int k = 0; k < 20; k++) {
+        FJ_CHECK(fj_controller_step(&c, 0.5F, 0.25F, hand_x, &u) == FJ_OK);
+        FJ_CHECK(fj_controller_invariants_hold(&c));
+    }
+    fj_controller_t bad = c;
+    bad.r[4] = NAN;
+    FJ_CHECK(!fj_controller_invariants_hold(&bad));
+    bad = c;
+    bad.lambda = INFINITY;
+    FJ_CHECK(!fj_controller_invariants_hold(&bad));
+    bad = c;
+    bad.theta2[0] = NAN;
+    FJ_CHECK(!fj_controller_invariants_hold(&bad));
+    bad = c;
+    bad.theta4[1] = -INFINITY;
+    FJ_CHECK(!fj_controller_invariants_hold(&bad));
+    bad = c;
+    bad.theta5[2] = NAN;
+    FJ_CHECK(!fj_controller_invariants_hold(&bad));
+    bad = c;
+    bad.w_prev = 2.0F * c.v_max; /* beyond the saturation */
+    FJ_CHECK(!fj_controller_invariants_hold(&bad));
+    bad = c;
+    bad.theta2[0] = 1.0e30F; /* the paper's variant has no box: large but finite is fine */
+    FJ_CHECK(fj_controller_invariants_hold(&bad));
+    p.variant = (uint32_t)FJ_VARIANT_ROBUST;
+    p.fls = true;
+    p.theta_max = 0.01F;
+    FJ_CHECK(fj_controller_init(&c, &p, 0.001F, &unit_gains) == FJ_OK);
+    FJ_CHECK(fj_controller_set_model(&c, &hand_model) == FJ_OK);
+    for (int k = 0; k < 20; k++) {
+        FJ_CHECK(fj_controller_step(&c, 0.5F, 0.25F, hand_x, &u) == FJ_OK);
+        FJ_CHECK(fj_controller_invariants_hold(&c));
+    }
+    bad = c;
+    bad.theta4[0] = 0.02F; /* outside the projection box */
+    FJ_CHECK(!fj_controller_invariants_hold(&bad));
+}
+
 int main(void)
 {
     FJ_RUN(test_check_robust_fields);
     FJ_RUN(test_set_model);
     FJ_RUN(test_feedforward_of_step_2);
     FJ_RUN(test_projection_freeze_and_lambda);
+    FJ_RUN(test_invariants);
     return fj_test_finish();
 }

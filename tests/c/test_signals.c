@@ -183,10 +183,35 @@ static void test_partial_and_bad_reads(void)
     FJ_CHECK_NEAR(out[3], -1.0, 0.0);
 }
 
+/* fj_signal_find and fj_signal_value: one signal by name and index, as the drive's telemetry reads it. */
+static void test_find_and_value(void)
+{
+    fj_config_t cfg;
+    fj_config_default(&cfg);
+    FJ_CHECK(fj_loop_init(&loop_buf, &cfg) == FJ_OK);
+    fj_sensor_sample_t s = {40, -30, 2100U};
+    float u = 0.0F;
+    FJ_CHECK(fj_loop_step(&loop_buf, &s, &u) == FJ_OK);
+    uint32_t i = 12345U;
+    FJ_CHECK(fj_signal_find("y_r", &i) == FJ_OK);
+    FJ_CHECK(i == 1U);
+    FJ_CHECK(same_float(fj_signal_value(&loop_buf, i), loop_buf.y_r));
+    FJ_CHECK(fj_signal_find("v", &i) == FJ_OK);
+    FJ_CHECK(same_float(fj_signal_value(&loop_buf, i), loop_buf.ctrl.sig.v));
+    i = 12345U;
+    FJ_CHECK(fj_signal_find("no_such_signal", &i) == FJ_ERR_UNKNOWN_PARAM);
+    FJ_CHECK(i == 12345U);
+    FJ_CHECK(fj_signal_find(NULL, &i) == FJ_ERR_NULL);
+    FJ_CHECK(fj_signal_find("v", NULL) == FJ_ERR_NULL);
+    FJ_CHECK_NEAR(fj_signal_value(&loop_buf, fj_signal_count()), 0.0, 0.0);
+    FJ_CHECK_NEAR(fj_signal_value(NULL, 0U), 0.0, 0.0);
+}
+
 int main(void)
 {
     FJ_RUN(test_table);
     FJ_RUN(test_read_returns_loop_values);
     FJ_RUN(test_partial_and_bad_reads);
+    FJ_RUN(test_find_and_value);
     return fj_test_finish();
 }

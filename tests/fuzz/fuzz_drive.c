@@ -78,7 +78,7 @@ static void check_voltage(void)
     FJ_FUZZ_CHECK(isfinite(u));
     FJ_FUZZ_CHECK(fabsf(u) <= drive.cfg.controller.u_N);
     FJ_FUZZ_CHECK(fabsf(u) <= VOLTAGE_FRAME_MAX);
-    if (drive.state != FJ_STATE_ENABLED) {
+    if (fj_drive_state(&drive) != FJ_STATE_ENABLED) {
         FJ_FUZZ_CHECK(fj_fuzz_is_zero(u));
     }
 }
@@ -93,7 +93,7 @@ static void check_sent(const fj_can_frame_t *out, size_t n, size_t cap, bool is_
         const bool last = (i + 1U == n);
         if (m.cmd == FJ_CMD_VOLTAGE_CMD) {
             FJ_FUZZ_CHECK(is_tick && last);
-            FJ_FUZZ_CHECK(m.u.voltage_cmd.active == (drive.state == FJ_STATE_ENABLED));
+            FJ_FUZZ_CHECK(m.u.voltage_cmd.active == (fj_drive_state(&drive) == FJ_STATE_ENABLED));
             FJ_FUZZ_CHECK(fabsf(m.u.voltage_cmd.voltage - fj_drive_voltage(&drive)) <= 0.0006F);
             FJ_FUZZ_CHECK(fabsf(m.u.voltage_cmd.voltage) <= drive.cfg.controller.u_N + 0.0006F);
             if (!m.u.voltage_cmd.active) {
@@ -112,12 +112,12 @@ static void check_sent(const fj_can_frame_t *out, size_t n, size_t cap, bool is_
 static void tick(size_t cap)
 {
     fj_can_frame_t out[OUT_SLOTS];
-    const fj_proto_state_t before = drive.state;
+    const fj_proto_state_t before = fj_drive_state(&drive);
     const size_t n = fj_drive_tick(&drive, out, cap);
     check_voltage();
     /* cap 0 leaves no room for the VoltageCmd: that is a CAN_TX fault, 0 V. */
     if ((cap == 0U) && (before != FJ_STATE_FAULT)) {
-        FJ_FUZZ_CHECK(drive.state == FJ_STATE_FAULT);
+        FJ_FUZZ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
     }
     check_sent(out, n, cap, true);
     for (size_t i = 0U; i < n; i++) {
@@ -150,15 +150,15 @@ static void receive(const fj_can_frame_t *f)
     fj_drive_receive(&drive, f);
     check_voltage();
     if (foreign) {
-        FJ_FUZZ_CHECK(drive.state == before.state);
-        FJ_FUZZ_CHECK(drive.errors == before.errors);
+        FJ_FUZZ_CHECK(fj_drive_state(&drive) == before.state);
+        FJ_FUZZ_CHECK(fj_drive_errors(&drive) == before.errors);
         FJ_FUZZ_CHECK(fj_fuzz_same_float(drive.voltage, before.voltage));
         FJ_FUZZ_CHECK(memcmp(&drive.cfg, &before.cfg, sizeof drive.cfg) == 0);
         FJ_FUZZ_CHECK(memcmp(&drive.sensor, &before.sensor, sizeof drive.sensor) == 0);
         FJ_FUZZ_CHECK(drive.sensor_new == before.sensor_new);
         FJ_FUZZ_CHECK(drive.heartbeat_due == before.heartbeat_due);
         FJ_FUZZ_CHECK(drive.response_pending == before.response_pending);
-        FJ_FUZZ_CHECK(drive.frames_rejected == before.frames_rejected + 1U);
+        FJ_FUZZ_CHECK(fj_drive_frames_rejected(&drive) == before.frames_rejected + 1U);
     }
 }
 
@@ -225,7 +225,7 @@ static void init_drive(fj_fuzz_in_t *in)
     fj_proto_tx_init(&host, (uint8_t)cfg.drive.node);
     fj_proto_rx_init(&monitor, (uint8_t)cfg.drive.node, 15U);
     check_voltage();
-    FJ_FUZZ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_FUZZ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
 }
 
 /* FJ_FUZZ_TRACE=1 in the environment: one line per op (to read a crash or a seed). */
@@ -236,9 +236,9 @@ static void trace(unsigned op)
         on = (getenv("FJ_FUZZ_TRACE") != NULL) ? 1 : 0;
     }
     if (on != 0) {
-        (void)fprintf(stderr, "op %2u: state %d errors 0x%04x u %+.4f V rejected %u refused %u\n", op, (int)drive.state,
-                      (unsigned)drive.errors, (double)fj_drive_voltage(&drive), (unsigned)drive.frames_rejected,
-                      (unsigned)drive.requests_refused);
+        (void)fprintf(stderr, "op %2u: state %d errors 0x%04x u %+.4f V rejected %u refused %u\n", op, (int)fj_drive_state(&drive),
+                      (unsigned)fj_drive_errors(&drive), (double)fj_drive_voltage(&drive), (unsigned)fj_drive_frames_rejected(&drive),
+                      (unsigned)fj_drive_requests_refused(&drive));
     }
 }
 
@@ -326,7 +326,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             fj_drive_fault(&drive, bits);
             check_voltage();
             if (bits != 0U) {
-                FJ_FUZZ_CHECK(drive.state == FJ_STATE_FAULT);
+                FJ_FUZZ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
             }
             break;
         }
@@ -344,7 +344,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         case OP_SHUTDOWN:
             fj_drive_shutdown(&drive);
             check_voltage();
-            FJ_FUZZ_CHECK((drive.state == FJ_STATE_DISABLED) || (drive.state == FJ_STATE_FAULT));
+            FJ_FUZZ_CHECK((fj_drive_state(&drive) == FJ_STATE_DISABLED) || (fj_drive_state(&drive) == FJ_STATE_FAULT));
             break;
         case OP_RUN: {
             const uint32_t periods = fj_fuzz_u8(&in) % 64U;

@@ -121,7 +121,7 @@ static void write_stats(FILE *f, const fj_drive_t *d)
     fprintf(f, "  \"deadline_misses\": %" PRIu64 ", \"frames_rx\": %" PRIu64 ", \"frames_tx\": %" PRIu64
                ", \"tx_errors\": %" PRIu64 ",\n", stats.deadline_misses, stats.frames_rx, stats.frames_tx, stats.tx_errors);
     fprintf(f, "  \"frames_rejected\": %" PRIu32 ", \"requests_refused\": %" PRIu32 ", \"state\": %d, \"errors\": %u,\n",
-            d->frames_rejected, d->requests_refused, (int)d->state, (unsigned)d->errors);
+            fj_drive_frames_rejected(d), fj_drive_requests_refused(d), (int)fj_drive_state(d), (unsigned)fj_drive_errors(d));
     fprintf(f, "  \"units\": \"us\",\n");
     print_hist(f, "latency_us", &stats.latency, false);
     print_hist(f, "compute_us", &stats.compute, false);
@@ -331,6 +331,9 @@ typedef struct {
     bool sync;
 } rx_result_t;
 
+/* A Sensor frame was accepted since the last tick (the drive runs the law on it at the next one). */
+static bool sample_pending;
+
 #define RX_BATCH 16U
 
 /* Hands every pending frame to the drive (non-blocking, in batches of recvmmsg), then sends what
@@ -354,11 +357,11 @@ static rx_result_t drain(int s, fj_drive_t *d)
             frame.dlc = f[i].can_dlc;
             memset(frame.data, 0, sizeof frame.data);
             memcpy(frame.data, f[i].data, (f[i].can_dlc <= 8U) ? f[i].can_dlc : 8U);
-            const bool sensor_new_before = d->sensor_new;
-            const bool accepted = fj_drive_receive(d, &frame);
-            const uint32_t cmd = frame.id & FJ_PROTO_CMD_MASK;
-            r.sensor = r.sensor || (accepted && (cmd == (uint32_t)FJ_CMD_SENSOR) && !sensor_new_before);
-            r.sync = r.sync || (accepted && (cmd == (uint32_t)FJ_CMD_SYNC));
+            const fj_drive_rx_t rx = fj_drive_receive(d, &frame);
+            const bool sample = (rx & FJ_DRIVE_RX_SAMPLE) != 0U;
+            r.sensor = r.sensor || (sample && !sample_pending);
+            r.sync = r.sync || ((rx & FJ_DRIVE_RX_SYNC) != 0U);
+            sample_pending = sample_pending || sample;
         }
         if (got < (int)RX_BATCH) { /* the queue is empty (or an error): nothing more now */
             fj_can_frame_t out[FJ_DRIVE_MAX_TX]; /* answers due between periods (Heartbeat, ParamResponse) */
@@ -378,6 +381,7 @@ static uint64_t tick(int s, fj_drive_t *d, uint64_t t0, uint64_t sensor_rx_ns, u
     const uint64_t tc = now_ns();
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
     const size_t n = fj_drive_tick(d, out, FJ_DRIVE_MAX_TX);
+    sample_pending = false;
     send_frames(s, out, n);
     const uint64_t t1 = now_ns();
     hist_add(&stats.compute, t1 - tc);
@@ -414,7 +418,7 @@ static struct timespec ts_of(uint64_t ns)
  * nanosecond timeouts. */
 static void run(int s, fj_drive_t *d, const options_t *o)
 {
-    const uint64_t period_ns = (uint64_t)(1.0e9 / (double)d->cfg.rate_hz + 0.5);
+    const uint64_t period_ns = (uint64_t)(1.0e9 / (double)fj_drive_rate_hz(d) + 0.5);
     uint64_t now = now_ns();
     const uint64_t end = (o->duration_s > 0.0) ? now + (uint64_t)(o->duration_s * 1e9) : UINT64_MAX;
     uint64_t last_tick = 0U;
@@ -427,11 +431,11 @@ static void run(int s, fj_drive_t *d, const options_t *o)
             if (ready > 0) {
                 const rx_result_t r = drain(s, d);
                 if (r.sync) { /* the emulator's step: sensors for it came just before */
-                    now = tick(s, d, now, (r.sensor || d->sensor_new) ? now : 0U, &last_tick, false);
+                    now = tick(s, d, now, (r.sensor || sample_pending) ? now : 0U, &last_tick, false);
                 }
             }
             /* While ENABLED, time comes only from Sync frames: a silent emulator is a fault too. */
-            if ((d->state == FJ_STATE_ENABLED) && (last_tick != 0U) && (now - last_tick > o->sync_timeout_ns)) {
+            if ((fj_drive_state(d) == FJ_STATE_ENABLED) && (last_tick != 0U) && (now - last_tick > o->sync_timeout_ns)) {
                 fj_drive_fault(d, FJ_PROTO_FAULT_SYNC_TIMEOUT);
                 fj_can_frame_t out[FJ_DRIVE_MAX_TX];
                 send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));

@@ -23,9 +23,7 @@
  *     runs every period: encoders (TIM2, TIM3) and the current ADC are sampled, the drive runs
  *     its period, and fj_drive_voltage() goes to the PWM (TIM1), which is switched off unless the
  *     drive is ENABLED. CAN still carries the state machine, parameters and telemetry; Sensor
- *     frames from the bus are ignored. The samples reach the drive through
- *     fj_drive_set_sample() where firmware/drive provides it (FJ_HAVE_DRIVE_SET_SAMPLE), else as
- *     Sensor frames from this node to itself through the protocol codec (E2E, 20-bit counts).
+ *     frames from the bus are ignored. The samples reach the drive through fj_drive_set_sample().
  *
  * Every handler that touches the drive runs at one priority (fj_g4_board.h); main() sleeps.
  */
@@ -56,9 +54,7 @@ typedef struct {
     uint32_t last_sync_ms;
     uint32_t lateness_max_us; /* timer-driven periods: interrupt entry after the period's end */
     uint32_t deadline_misses;
-#if FJ_STM32G4_DRIVE_MODE && !defined(FJ_HAVE_DRIVE_SET_SAMPLE)
-    fj_proto_tx_t loopback;  /* the board's samples as Sensor frames to this very node */
-#endif
+    bool sample_pending;     /* HIL: a Sensor frame was accepted since the last period */
 } port_t;
 
 static fj_drive_t drive; /* about 3 KiB, in .bss */
@@ -66,12 +62,10 @@ static port_t port;
 
 static uint16_t saturate_u16(uint32_t v) { return (v > 65535U) ? 65535U : (uint16_t)v; }
 
-static uint32_t period_of(const fj_config_t *cfg) { return (uint32_t)(1.0e6F / cfg->rate_hz + 0.5F); }
-
 /* TIM6: every period in drive mode; in HIL mode a fallback up to 1.5 periods long. */
 static void timer_program(void)
 {
-    port.period_us = period_of(&drive.cfg);
+    port.period_us = fj_drive_period_us(&drive);
     const uint32_t longest = FJ_STM32G4_DRIVE_MODE ? port.period_us : port.period_us + port.period_us / 2U;
     fj_g4_timer_init(longest);
 }
@@ -79,7 +73,7 @@ static void timer_program(void)
 static void send_frames(const fj_can_frame_t *frames, size_t n)
 {
     for (size_t i = 0U; i < n; i++) {
-        if (!fj_g4_can_send(&frames[i]) && (drive.state == FJ_STATE_ENABLED)) {
+        if (!fj_g4_can_send(&frames[i]) && (fj_drive_state(&drive) == FJ_STATE_ENABLED)) {
             fj_drive_fault(&drive, FJ_PROTO_FAULT_CAN_TX); /* the bus cannot take our frames */
         }
     }
@@ -94,7 +88,7 @@ static void send_due_frames(void)
 static void show_state(void)
 {
     const uint32_t ms = fj_g4_millis();
-    switch (drive.state) {
+    switch (fj_drive_state(&drive)) {
     case FJ_STATE_ENABLED: fj_g4_led_set(true); break;
     case FJ_STATE_FAULT: fj_g4_led_set(((ms / 125U) & 1U) != 0U); break;
     case FJ_STATE_DISABLED:
@@ -108,21 +102,7 @@ static void feed_board_sample(void)
     fj_sensor_sample_t s;
     fj_g4_encoders_read(&s.link_counts, &s.motor_counts);
     s.current_code = fj_g4_adc_read();
-#ifdef FJ_HAVE_DRIVE_SET_SAMPLE
     fj_drive_set_sample(&drive, &s);
-#else
-    fj_proto_msg_t msg;
-    memset(&msg, 0, sizeof msg);
-    msg.node = port.loopback.node;
-    msg.cmd = FJ_CMD_SENSOR;
-    msg.u.sensor.current_code = s.current_code;
-    msg.u.sensor.link_counts = s.link_counts;
-    msg.u.sensor.motor_counts = s.motor_counts;
-    fj_can_frame_t frame;
-    if (fj_proto_tx_encode(&port.loopback, &msg, &frame) == FJ_PROTO_OK) {
-        fj_drive_receive(&drive, &frame);
-    } /* else (an ADC code beyond 12 bits): no new sample, and the drive's watchdog decides */
-#endif
 }
 #endif
 
@@ -135,8 +115,9 @@ static void control_period(uint32_t sensor_rx_us)
 #endif
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
     const size_t n = fj_drive_tick(&drive, out, FJ_DRIVE_MAX_TX);
+    port.sample_pending = false;
 #if FJ_STM32G4_DRIVE_MODE
-    fj_g4_pwm_apply(fj_drive_voltage(&drive), FJ_STM32G4_VBUS_V, drive.state == FJ_STATE_ENABLED);
+    fj_g4_pwm_apply(fj_drive_voltage(&drive), FJ_STM32G4_VBUS_V, fj_drive_state(&drive) == FJ_STATE_ENABLED);
 #endif
     send_frames(out, n);
     const uint32_t t1 = fj_g4_micros();
@@ -152,7 +133,7 @@ static void control_period(uint32_t sensor_rx_us)
     port.last_tick_us = t0;
     port.ticked = true;
     show_state();
-    if ((drive.state != FJ_STATE_ENABLED) && (period_of(&drive.cfg) != port.period_us)) {
+    if ((fj_drive_state(&drive) != FJ_STATE_ENABLED) && (fj_drive_period_us(&drive) != port.period_us)) {
         timer_program(); /* control.rate_hz was written over CAN (refused while ENABLED) */
     }
 }
@@ -169,7 +150,7 @@ void fj_g4_isr_fdcan1_it0(void)
 {
     const uint32_t bus_off_before = fj_g4_can_stats()->bus_off;
     (void)fj_g4_can_service();
-    if ((fj_g4_can_stats()->bus_off != bus_off_before) && (drive.state == FJ_STATE_ENABLED)) {
+    if ((fj_g4_can_stats()->bus_off != bus_off_before) && (fj_drive_state(&drive) == FJ_STATE_ENABLED)) {
         fj_drive_fault(&drive, FJ_PROTO_FAULT_CAN_TX);
     }
     bool sensor = false;
@@ -181,22 +162,20 @@ void fj_g4_isr_fdcan1_it0(void)
         if (FJ_STM32G4_DRIVE_MODE && (cmd == (uint32_t)FJ_CMD_SENSOR)) {
             continue; /* drive mode: the board's own sensors are the only ones */
         }
-        const uint32_t accepted_before = drive.rx.count[FJ_PROTO_OK];
-        const bool sensor_new_before = drive.sensor_new;
-        fj_drive_receive(&drive, &frame);
-        const bool accepted = drive.rx.count[FJ_PROTO_OK] != accepted_before;
-        if (accepted && (cmd == (uint32_t)FJ_CMD_SENSOR) && !sensor_new_before) {
+        const fj_drive_rx_t rx = fj_drive_receive(&drive, &frame);
+        if (((rx & FJ_DRIVE_RX_SAMPLE) != 0U) && !port.sample_pending) {
             sensor = true;
             sensor_rx_us = fj_g4_micros();
         }
-        sync = sync || (accepted && (cmd == (uint32_t)FJ_CMD_SYNC));
+        port.sample_pending = port.sample_pending || ((rx & FJ_DRIVE_RX_SAMPLE) != 0U);
+        sync = sync || ((rx & FJ_DRIVE_RX_SYNC) != 0U);
     }
     send_due_frames(); /* answers due between periods (Heartbeat, ParamResponse) */
     if (!FJ_STM32G4_DRIVE_MODE) {
         if (sync) { /* the emulator's step: its Sensor frame came just before */
             port.lockstep = true;
             port.last_sync_ms = fj_g4_millis();
-            control_period((sensor || drive.sensor_new) ? fj_g4_micros() : 0U);
+            control_period((sensor || port.sample_pending) ? fj_g4_micros() : 0U);
         } else if (sensor && !port.lockstep) {
             control_period(sensor_rx_us);
             fj_g4_timer_restart(port.period_us + port.period_us / 2U);
@@ -222,7 +201,7 @@ void fj_g4_isr_tim6_dac(void)
     if (port.lockstep) { /* time is the emulator's; only watch that it keeps coming */
         if ((fj_g4_millis() - port.last_sync_ms) > FJ_G4_SYNC_TIMEOUT_MS) {
             port.lockstep = false;
-            if (drive.state == FJ_STATE_ENABLED) {
+            if (fj_drive_state(&drive) == FJ_STATE_ENABLED) {
                 fj_drive_fault(&drive, FJ_PROTO_FAULT_SYNC_TIMEOUT);
                 send_due_frames();
             }
@@ -280,11 +259,8 @@ int main(void)
     fj_g4_pwm_init(); /* outputs off until ENABLED */
     fj_g4_encoders_init();
     fj_g4_adc_init();
-#ifndef FJ_HAVE_DRIVE_SET_SAMPLE
-    fj_proto_tx_init(&port.loopback, (uint8_t)drive.cfg.drive.node);
 #endif
-#endif
-    fj_g4_can_init((uint8_t)drive.cfg.drive.node);
+    fj_g4_can_init(fj_drive_node(&drive));
     timer_program();
     fj_g4_irq_enable(G4_IRQ_FDCAN1_IT0, FJ_G4_PRIO_CONTROL);
     fj_g4_irq_enable(G4_IRQ_TIM6_DAC, FJ_G4_PRIO_CONTROL);

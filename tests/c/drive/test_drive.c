@@ -122,7 +122,7 @@ static void enable(void)
 {
     request(FJ_REQ_READY, 1U);
     request(FJ_REQ_ENABLE, 2U);
-    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
 }
 
 /* A lab arm held at an angle away from the sine's start: the law must push. */
@@ -150,7 +150,7 @@ static void test_starts_disabled_and_announces_itself(void)
 {
     const fj_config_t cfg = lab_config();
     start(&cfg);
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
     tick();
     fj_proto_msg_t hb;
     FJ_CHECK(find_sent(FJ_CMD_HEARTBEAT, &hb));
@@ -166,34 +166,34 @@ static void test_normal_transitions(void)
     const fj_config_t cfg = lab_config();
     start(&cfg);
     request(FJ_REQ_READY, 1U);
-    FJ_CHECK(drive.state == FJ_STATE_READY);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_READY);
     request(FJ_REQ_READY, 2U); /* already there: no change */
-    FJ_CHECK(drive.state == FJ_STATE_READY);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_READY);
     request(FJ_REQ_ENABLE, 3U);
-    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
     request(FJ_REQ_ENABLE, 4U);
-    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
     run_enabled(50);
     FJ_CHECK(fabsf(fj_drive_voltage(&drive)) > 0.1F);
     request(FJ_REQ_READY, 5U); /* ENABLED -> READY stops the motor */
-    FJ_CHECK(drive.state == FJ_STATE_READY);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_READY);
     FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
     request(FJ_REQ_ENABLE, 6U);
-    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
     FJ_CHECK(drive.loop.k == 0U); /* every enable starts a fresh loop */
     request(FJ_REQ_DISABLE, 7U);
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
     request(FJ_REQ_DISABLE, 8U);
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
     request(FJ_REQ_NONE, 9U);
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
     request(FJ_REQ_FAULT_RESET, 10U); /* not in FAULT: nothing to reset */
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
-    FJ_CHECK(drive.requests_refused == 0U);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_requests_refused(&drive) == 0U);
     FJ_CHECK(drive.seq_echo == 10U);
     request(FJ_REQ_READY, 11U);
     request(FJ_REQ_DISABLE, 12U); /* READY -> DISABLED */
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
 }
 
 static void test_enable_only_from_ready(void)
@@ -201,8 +201,8 @@ static void test_enable_only_from_ready(void)
     const fj_config_t cfg = lab_config();
     start(&cfg);
     request(FJ_REQ_ENABLE, 1U);
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
-    FJ_CHECK(drive.requests_refused == 1U);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_requests_refused(&drive) == 1U);
     FJ_CHECK(drive.seq_echo == 1U); /* processed, refused: the Heartbeat tells the host */
 }
 
@@ -213,7 +213,7 @@ static void enter_fault_by_watchdog(void)
     for (uint32_t k = 0U; k < drive.cfg.drive.sensor_timeout_periods; k++) {
         tick();
     }
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
 }
 
 static void test_fault_is_latched_and_left_only_by_reset(void)
@@ -222,26 +222,26 @@ static void test_fault_is_latched_and_left_only_by_reset(void)
     start(&cfg);
     enter_fault_by_watchdog();
     request(FJ_REQ_ENABLE, 10U);
-    FJ_CHECK(drive.state == FJ_STATE_FAULT); /* never FAULT -> ENABLED */
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT); /* never FAULT -> ENABLED */
     request(FJ_REQ_READY, 11U);
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
     request(FJ_REQ_DISABLE, 12U);
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.requests_refused == 3U);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_requests_refused(&drive) == 3U);
     sensor(0, 0, 2048U); /* sensors come back: still latched */
     tick();
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK((drive.errors & FJ_PROTO_FAULT_SENSOR_TIMEOUT) != 0U);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK((fj_drive_errors(&drive) & FJ_PROTO_FAULT_SENSOR_TIMEOUT) != 0U);
     const fj_can_frame_t reset = request_frame(FJ_REQ_FAULT_RESET, 13U);
     fj_drive_receive(&drive, &reset);
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED); /* reset leads to DISABLED, not back to ENABLED */
-    FJ_CHECK(drive.errors == 0U);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED); /* reset leads to DISABLED, not back to ENABLED */
+    FJ_CHECK(fj_drive_errors(&drive) == 0U);
     /* Edge-triggered: the same frame again (same alive counter) is a repetition, not a new reset. */
     enter_fault_by_watchdog();
-    const uint32_t rejected = drive.frames_rejected;
+    const uint32_t rejected = fj_drive_frames_rejected(&drive);
     fj_drive_receive(&drive, &reset);
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.frames_rejected == rejected + 1U);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_frames_rejected(&drive) == rejected + 1U);
 }
 
 static void test_watchdog_faults_with_zero_volts_in_time(void)
@@ -254,13 +254,13 @@ static void test_watchdog_faults_with_zero_volts_in_time(void)
     const float held = fj_drive_voltage(&drive);
     FJ_CHECK(fabsf(held) > 0.0F);
     tick(); /* 1 and 2 periods without data: the last voltage is held */
-    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
     FJ_CHECK(same_float(fj_drive_voltage(&drive), held));
     tick();
-    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
     tick(); /* the third: FAULT, 0 V, in this very period's VoltageCmd */
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_SENSOR_TIMEOUT);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_SENSOR_TIMEOUT);
     const fj_proto_voltage_cmd_t vc = last_voltage_cmd();
     FJ_CHECK(!vc.active);
     FJ_CHECK(same_float(vc.voltage, 0.0F));
@@ -291,8 +291,8 @@ static void test_corrupted_sensor_frames_count_as_no_data(void)
         FJ_CHECK(same_float(fj_drive_voltage(&drive), held)); /* nothing changed */
         tick();
     }
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == (FJ_PROTO_FAULT_SENSOR_TIMEOUT | FJ_PROTO_FAULT_SENSOR_E2E));
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == (FJ_PROTO_FAULT_SENSOR_TIMEOUT | FJ_PROTO_FAULT_SENSOR_E2E));
     FJ_CHECK(drive.rx.e2e_wrong_crc == 2U);
 }
 
@@ -315,17 +315,17 @@ static void test_malformed_frames_are_counted_and_change_nothing(void)
     bad[4].id |= 0x80000000U;                         /* extended-frame flag */
     bad[5].id = FJ_PROTO_CAN_ID(NODE, FJ_CMD_VOLTAGE_CMD); /* our own command, from someone else */
     for (size_t i = 0U; i < 6U; i++) {
-        FJ_CHECK(!fj_drive_receive(&drive, &bad[i]));
-        FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+        FJ_CHECK(fj_drive_receive(&drive, &bad[i]) == 0U);
+        FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
         FJ_CHECK(same_float(fj_drive_voltage(&drive), u));
         FJ_CHECK(fj_drive_invariants_hold(&drive));
     }
-    FJ_CHECK(drive.frames_rejected == 6U);
+    FJ_CHECK(fj_drive_frames_rejected(&drive) == 6U);
     fj_drive_receive(&drive, NULL);
     FJ_CHECK(fj_drive_tick(&drive, NULL, 4U) == 0U);
     FJ_CHECK(fj_drive_tick(NULL, sent, 4U) == 0U);
-    FJ_CHECK(fj_drive_receive(&drive, &good)); /* the intact frame still works afterwards */
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_receive(&drive, &good) != 0U); /* the intact frame still works afterwards */
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
 }
 
 static fj_proto_param_response_t param(fj_proto_param_op_t op, const char *name, uint16_t raw_index,
@@ -393,16 +393,16 @@ static void test_invalid_combination_faults_at_ready_or_enable(void)
     /* Each value is in range, the combination is not: c2 Ts = 3 at 200 Hz. */
     (void)param(FJ_PARAM_OP_WRITE, "control.rate_hz", 0U, FJ_PARAM_FLOAT32, 200.0F, 0);
     request(FJ_REQ_READY, 1U);
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_CONFIG);
     request(FJ_REQ_FAULT_RESET, 2U);
     (void)param(FJ_PARAM_OP_WRITE, "control.rate_hz", 0U, FJ_PARAM_FLOAT32, 1000.0F, 0);
     request(FJ_REQ_READY, 3U);
-    FJ_CHECK(drive.state == FJ_STATE_READY);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_READY);
     (void)param(FJ_PARAM_OP_WRITE, "control.rate_hz", 0U, FJ_PARAM_FLOAT32, 200.0F, 0); /* allowed in READY */
     request(FJ_REQ_ENABLE, 4U);
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_CONFIG);
 }
 
 static void test_sensor_data_the_config_cannot_read_faults(void)
@@ -413,8 +413,8 @@ static void test_sensor_data_the_config_cannot_read_faults(void)
     enable();
     sensor(0, 0, 2048U);
     tick();
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_CONFIG);
 }
 
 static void test_numeric_fault_latches(void)
@@ -426,12 +426,12 @@ static void test_numeric_fault_latches(void)
     cfg.nominal.Kt = 1.0e-30F;
     start(&cfg);
     enable();
-    for (int k = 0; (k < 50) && (drive.state == FJ_STATE_ENABLED); k++) {
+    for (int k = 0; (k < 50) && (fj_drive_state(&drive) == FJ_STATE_ENABLED); k++) {
         sensor(0, ((k % 2) == 0) ? 250000 : -250000, 4000U);
         tick();
     }
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_NUMERIC);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_NUMERIC);
     FJ_CHECK(drive.last_loop_status == FJ_ERR_NUMERIC);
     FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
 }
@@ -473,7 +473,7 @@ static void test_reference_is_staged_then_committed(void)
     send_reference(FJ_REF_FIELD_AMPLITUDE, 0.7F, FJ_REF_KIND_SINE);
     send_reference(FJ_REF_FIELD_COMMIT, 0.0F, FJ_REF_KIND_SINE);
     FJ_CHECK_NEAR(drive.cfg.reference.amplitude, 0.0, 0.0); /* not while moving */
-    FJ_CHECK(drive.requests_refused == 1U);
+    FJ_CHECK(fj_drive_requests_refused(&drive) == 1U);
 }
 
 static void test_heartbeat_rate_and_telemetry(void)
@@ -529,7 +529,7 @@ static void test_random_frames_never_break_the_invariants(void)
         FJ_CHECK(fj_drive_invariants_hold(&drive));
         FJ_CHECK(fabsf(fj_drive_voltage(&drive)) <= cfg.controller.u_N);
     }
-    FJ_CHECK(drive.frames_rejected > 15000U); /* almost all random frames fail their CRC */
+    FJ_CHECK(fj_drive_frames_rejected(&drive) > 15000U); /* almost all random frames fail their CRC */
 }
 
 static void test_voltage_limit_must_fit_the_frame(void)
@@ -544,8 +544,8 @@ static void test_voltage_limit_must_fit_the_frame(void)
     start(&cfg); /* the same limit written later is caught at READY */
     (void)param(FJ_PARAM_OP_WRITE, "controller.u_N", 0U, FJ_PARAM_FLOAT32, 30.0F, 0);
     request(FJ_REQ_READY, 1U);
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_CONFIG);
 }
 
 static void test_transmit_room(void)
@@ -561,8 +561,8 @@ static void test_transmit_room(void)
     FJ_CHECK(!drive.heartbeat_due);
     n_sent = fj_drive_tick(&drive, sent, 0U); /* no room at all: the drive must not run blind */
     FJ_CHECK(n_sent == 0U);
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CAN_TX);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_CAN_TX);
 }
 
 static void test_heartbeat_faster_than_the_loop_is_every_period(void)
@@ -598,7 +598,7 @@ static void test_other_frames(void)
     send(&plant, &m);
     tick();
     FJ_CHECK(last_voltage_cmd().step == 4321U); /* lockstep: the answer names its step */
-    FJ_CHECK(drive.frames_rejected == 0U);
+    FJ_CHECK(fj_drive_frames_rejected(&drive) == 0U);
     fj_can_frame_t f;
     memset(&m, 0, sizeof m);
     m.node = (uint8_t)NODE;
@@ -609,8 +609,77 @@ static void test_other_frames(void)
     FJ_CHECK(!drive.sensor_e2e_failed);
     f.id = FJ_PROTO_CAN_ID(NODE, 31U);
     fj_drive_receive(&drive, &f);
-    FJ_CHECK(drive.frames_rejected == 2U);
+    FJ_CHECK(fj_drive_frames_rejected(&drive) == 2U);
     fj_drive_receive(NULL, &f); /* ignored, no crash */
+}
+
+/* Encodes msg as a frame from tx to this node and hands it to the drive: what it accepted. */
+static fj_drive_rx_t receive_msg(fj_proto_tx_t *tx, fj_proto_msg_t *m)
+{
+    fj_can_frame_t f;
+    m->node = (uint8_t)NODE;
+    FJ_CHECK(fj_proto_tx_encode(tx, m, &f) == FJ_PROTO_OK);
+    return fj_drive_receive(&drive, &f);
+}
+
+static void test_receive_says_what_it_accepted(void)
+{
+    const fj_config_t cfg = lab_config();
+    start(&cfg);
+    fj_proto_msg_t m;
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_SYNC;
+    fj_drive_rx_t rx = receive_msg(&plant, &m);
+    FJ_CHECK(rx == (FJ_DRIVE_RX_ACCEPTED | FJ_DRIVE_RX_SYNC));
+    FJ_CHECK(FJ_DRIVE_RX_CMD(rx) == (uint32_t)FJ_CMD_SYNC);
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_SENSOR;
+    m.u.sensor.current_code = 2048U;
+    rx = receive_msg(&plant, &m);
+    FJ_CHECK(rx == (FJ_DRIVE_RX_ACCEPTED | FJ_DRIVE_RX_SAMPLE | ((uint32_t)FJ_CMD_SENSOR << FJ_DRIVE_RX_CMD_SHIFT)));
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_SENSOR_AUX;
+    m.u.sensor_aux.bus_voltage = 12.0F;
+    rx = receive_msg(&plant, &m);
+    FJ_CHECK(rx == (FJ_DRIVE_RX_ACCEPTED | ((uint32_t)FJ_CMD_SENSOR_AUX << FJ_DRIVE_RX_CMD_SHIFT)));
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_STATE_REQUEST;
+    m.u.state_request.request = (uint8_t)FJ_REQ_READY;
+    m.u.state_request.seq = 1U;
+    rx = receive_msg(&host, &m);
+    FJ_CHECK((rx & FJ_DRIVE_RX_REQUEST) != 0U);
+    FJ_CHECK(FJ_DRIVE_RX_CMD(rx) == (uint32_t)FJ_CMD_STATE_REQUEST);
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_PARAM_REQUEST;
+    m.u.param_request.op = (uint8_t)FJ_PARAM_OP_READ;
+    rx = receive_msg(&host, &m);
+    FJ_CHECK(rx == (FJ_DRIVE_RX_ACCEPTED | FJ_DRIVE_RX_REQUEST | ((uint32_t)FJ_CMD_PARAM_REQUEST << FJ_DRIVE_RX_CMD_SHIFT)));
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_REFERENCE;
+    m.u.reference.field = (uint8_t)FJ_REF_FIELD_OMEGA;
+    m.u.reference.omega = 1.0F;
+    rx = receive_msg(&host, &m);
+    FJ_CHECK(rx == (FJ_DRIVE_RX_ACCEPTED | FJ_DRIVE_RX_REQUEST | ((uint32_t)FJ_CMD_REFERENCE << FJ_DRIVE_RX_CMD_SHIFT)));
+    FJ_CHECK(fj_drive_receive(&drive, NULL) == 0U);
+    /* The accessors a port reads instead of the struct. */
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_READY);
+    FJ_CHECK(fj_drive_errors(&drive) == 0U);
+    FJ_CHECK(fj_drive_node(&drive) == NODE);
+    FJ_CHECK(same_float(fj_drive_rate_hz(&drive), 1000.0F));
+    FJ_CHECK(fj_drive_period_us(&drive) == 1000U);
+    FJ_CHECK(fj_drive_frames_rejected(&drive) == 0U);
+    FJ_CHECK(fj_drive_requests_refused(&drive) == 0U);
+    FJ_CHECK(fj_drive_state(NULL) == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_errors(NULL) == 0U);
+    FJ_CHECK(fj_drive_node(NULL) == 0U);
+    FJ_CHECK(same_float(fj_drive_rate_hz(NULL), 0.0F));
+    FJ_CHECK(fj_drive_period_us(NULL) == 0U);
+    FJ_CHECK(fj_drive_frames_rejected(NULL) == 0U);
+    FJ_CHECK(fj_drive_requests_refused(NULL) == 0U);
+    fj_config_t bad = cfg;
+    bad.rate_hz = -1.0F;
+    FJ_CHECK(fj_drive_init(&drive, &bad, NULL) != FJ_OK); /* a refused set leaves no period */
+    FJ_CHECK(fj_drive_period_us(&drive) == 0U);
 }
 
 static void test_telemetry_off(void)
@@ -678,7 +747,7 @@ static void test_timing_pages_and_shutdown(void)
     }
     FJ_CHECK(fabsf(fj_drive_voltage(&drive)) > 0.0F);
     fj_drive_shutdown(&drive);
-    FJ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
     tick();
     FJ_CHECK(same_float(last_voltage_cmd().voltage, 0.0F));
     fj_proto_msg_t hb;
@@ -687,16 +756,16 @@ static void test_timing_pages_and_shutdown(void)
     FJ_CHECK(hb.u.heartbeat.deadline_misses == 3U);
     enter_fault_by_watchdog();
     fj_drive_shutdown(&drive); /* a fault stays latched through a shutdown */
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
     fj_drive_shutdown(NULL);
     fj_drive_set_timing(NULL, &timing);
     request(FJ_REQ_FAULT_RESET, 40U);
     enable();
     fj_drive_fault(&drive, 0U); /* no bits: nothing happens */
-    FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
     fj_drive_fault(&drive, FJ_PROTO_FAULT_SYNC_TIMEOUT); /* seen by the port */
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_SYNC_TIMEOUT);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_SYNC_TIMEOUT);
     FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
     fj_drive_fault(NULL, 1U);
 }
@@ -732,7 +801,7 @@ static void test_watchdog_arms_at_the_first_sample(void)
     enable();
     for (int k = 0; k < 50; k++) { /* enabled, no sensor yet: no fault, and 0 V */
         tick();
-        FJ_CHECK(drive.state == FJ_STATE_ENABLED);
+        FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
         FJ_CHECK(same_float(last_voltage_cmd().voltage, 0.0F));
     }
     FJ_CHECK(drive.loop.k == 0U);
@@ -741,7 +810,7 @@ static void test_watchdog_arms_at_the_first_sample(void)
     for (uint32_t k = 0U; k < cfg.drive.sensor_timeout_periods; k++) {
         tick();
     }
-    FJ_CHECK(drive.state == FJ_STATE_FAULT); /* armed now */
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT); /* armed now */
 }
 
 static void test_board_samples_drive_the_loop(void)
@@ -763,7 +832,7 @@ static void test_board_samples_drive_the_loop(void)
     for (uint32_t k = 0U; k < cfg.drive.sensor_timeout_periods; k++) {
         tick(); /* samples stop: the same watchdog */
     }
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
 }
 
 static void test_found_by_the_fuzzers(void)
@@ -779,8 +848,8 @@ static void test_found_by_the_fuzzers(void)
     request(FJ_REQ_READY, 1U);
     (void)param(FJ_PARAM_OP_WRITE, "controller.u_N", 0U, FJ_PARAM_FLOAT32, 30.0F, 0);
     request(FJ_REQ_ENABLE, 2U);
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_CONFIG);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_CONFIG);
     /* The PID baseline with a gear ratio so small that q2/N overflows: a NUMERIC fault at 0 V,
      * not a NaN voltage. */
     cfg = lab_config();
@@ -791,8 +860,8 @@ static void test_found_by_the_fuzzers(void)
     enable();
     sensor(0, 400000, 2048U);
     tick();
-    FJ_CHECK(drive.state == FJ_STATE_FAULT);
-    FJ_CHECK(drive.errors == FJ_PROTO_FAULT_NUMERIC);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_NUMERIC);
     FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
     /* The PID's own guard when only the current loop overflows (its gains taken directly). */
     fj_pid_t pid;
@@ -828,6 +897,7 @@ int main(void)
     FJ_RUN(test_heartbeat_faster_than_the_loop_is_every_period);
     FJ_RUN(test_other_frames);
     FJ_RUN(test_invariants_detect_corruption);
+    FJ_RUN(test_receive_says_what_it_accepted);
     FJ_RUN(test_telemetry_off);
     FJ_RUN(test_timing_pages_and_shutdown);
     FJ_RUN(test_poll_answers_between_periods);
