@@ -16,8 +16,8 @@ set(FJ_WARNINGS
 
 add_subdirectory(firmware)
 add_subdirectory(firmware/protocol)
-if(TARGET fj_protocol)
-  add_subdirectory(firmware/drive)
+add_subdirectory(firmware/drive)
+if(TARGET fj_drive)
   if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
     add_subdirectory(firmware/ports/linux)
   endif()

@@ -1,8 +1,9 @@
 """ctypes binding of the C99 firmware core (firmware/core), built as ``libflexjoint_core.so``.
 
-The Python side never mirrors the C configuration structs: parameters go through the core's own
-table (``fj_params.h``) by name, and internal signals come back through ``fj_signals.h``. So a
-parameter or signal added in C appears here without any Python change.
+The Python side never mirrors the C configuration structs: parameters go through the drive's one
+table (``fj_drive_config.h``: the core's ``fj_params.h`` entries and the drive's own, by the wire
+index the CAN parameter service uses) by name, and internal signals come back through
+``fj_signals.h``. So a parameter or signal added in C appears here without any Python change.
 
 The library is the one ``pip install -e .`` built into ``flexjoint/_native``; the environment
 variable ``FLEXJOINT_CORE_LIB`` points at another build (e.g. one with sanitizers).
@@ -125,6 +126,13 @@ def lib() -> ctypes.CDLL:
         "fj_signals_read": (u32, [c_p, ctypes.POINTER(f32), u32]),
         "fj_loop_sizes": (None, [ctypes.POINTER(ctypes.c_size_t), ctypes.POINTER(ctypes.c_size_t)]),
         "fj_loop_observer_gain": (f32, [c_p, u32, u32]),
+        "fj_drive_param_count": (u32, []),
+        "fj_drive_param_info": (ctypes.POINTER(_ParamInfo), [u32]),
+        "fj_drive_param_set": (ctypes.c_int, [c_p, u32, f32]),
+        "fj_drive_param_get": (ctypes.c_int, [c_p, u32, ctypes.POINTER(f32)]),
+        "fj_drive_config_default": (None, [c_p]),
+        "fj_drive_config_check": (ctypes.c_int, [c_p, ctypes.POINTER(u32)]),
+        "fj_drive_config_size": (ctypes.c_size_t, []),
     }
     if hasattr(so, "fj_drive_init"):  # built with the CAN protocol (needs cantools at build time)
         frame_p = ctypes.POINTER(CanFrame)
@@ -150,11 +158,11 @@ def status_str(status: int) -> str:
 
 @functools.cache
 def params() -> dict[str, ParamInfo]:
-    """The core's parameter table, by name, in index order."""
+    """The drive's parameter table (the core's and the drive's own), by name, in wire index order."""
     so = lib()
     table: dict[str, ParamInfo] = {}
-    for i in range(so.fj_param_count()):
-        e = so.fj_param_info(i).contents
+    for i in range(so.fj_drive_param_count()):
+        e = so.fj_drive_param_info(i).contents
         choices = tuple(c for c in e.choices.decode().split(",") if c)
         info = ParamInfo(i, e.name.decode(), e.type, e.min, e.max, e.flags, e.unit.decode(), choices, e.doc.decode())
         table[info.name] = info
@@ -168,9 +176,10 @@ def signal_names() -> tuple[str, ...]:
 
 
 def _sizes() -> tuple[int, int]:
+    """sizeof(fj_drive_config_t) (whose first member is the core's fj_config_t) and sizeof(fj_loop_t)."""
     cfg, loop = ctypes.c_size_t(), ctypes.c_size_t()
     lib().fj_loop_sizes(ctypes.byref(cfg), ctypes.byref(loop))
-    return cfg.value, loop.value
+    return int(lib().fj_drive_config_size()), loop.value
 
 
 def to_wire(info: ParamInfo, value: object) -> float:
@@ -203,12 +212,13 @@ def from_wire(info: ParamInfo, value: float) -> object:
 
 
 class Config:
-    """An fj_config_t owned by Python, starting from the core's defaults (paper, Section IV)."""
+    """An fj_drive_config_t owned by Python, starting from the defaults (paper, Section IV); its first
+    member is the core's fj_config_t, so the same buffer configures an fj_loop_t."""
 
     def __init__(self, settings: Mapping[str, object] | None = None) -> None:
         cfg_size, _ = _sizes()
         self._buf = ctypes.create_string_buffer(cfg_size)
-        lib().fj_config_default(self._buf)
+        lib().fj_drive_config_default(self._buf)
         for name, value in (settings or {}).items():
             self.set(name, value)
 
@@ -218,21 +228,21 @@ class Config:
             raise CoreError(f"unknown parameter {name!r}", 5)
         info = table[name]
         wire = to_wire(info, value)
-        st = lib().fj_param_set(self._buf, info.index, wire)
+        st = lib().fj_drive_param_set(self._buf, info.index, wire)
         if st != 0:
             raise CoreError(f"{name} = {value!r}: {status_str(st)}; must be {info.describe_range()}", st)
 
     def get(self, name: str) -> float:
         out = ctypes.c_float()
-        st = lib().fj_param_get(self._buf, params()[name].index, ctypes.byref(out))
+        st = lib().fj_drive_param_get(self._buf, params()[name].index, ctypes.byref(out))
         if st != 0:
             raise CoreError(f"{name}: {status_str(st)}", st)
         return out.value
 
     def check(self) -> None:
-        """fj_config_check: raises CoreError naming the culprit parameter."""
+        """fj_drive_config_check: raises CoreError naming the culprit parameter."""
         bad = ctypes.c_uint32()
-        st = lib().fj_config_check(self._buf, ctypes.byref(bad))
+        st = lib().fj_drive_config_check(self._buf, ctypes.byref(bad))
         if st != 0:
             info = list(params().values())[bad.value]
             raise CoreError(f"{info.name} = {self.get(info.name):g}: {status_str(st)}", st)

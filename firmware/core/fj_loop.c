@@ -55,10 +55,6 @@ void fj_config_default(fj_config_t *cfg)
     cfg->estimator.obs_q_d2 = 100.0F;
     cfg->estimator.obs_r_link = 0.29F;  /* a uniform quantisation error has 1/sqrt(12) counts RMS */
     cfg->estimator.obs_r_motor = 0.29F;
-    cfg->drive.node = 1U;
-    cfg->drive.sensor_timeout_periods = 3U;
-    cfg->drive.heartbeat_hz = 10.0F;
-    cfg->drive.telemetry_divider = 4U;
 }
 
 static fj_chain_gains_t chain_gains(const fj_nominal_t *n)
@@ -119,22 +115,6 @@ static void observer_of(const fj_config_t *cfg, fj_observer_model_t *m, fj_obser
 static uint32_t velocity_method(const fj_config_t *cfg)
 {
     return (cfg->estimator.method == (uint32_t)FJ_EST_OBSERVER) ? (uint32_t)FJ_VEL_BACKWARD_EULER : cfg->estimator.method;
-}
-
-static fj_pid_params_t pid_params_of(const fj_config_t *cfg)
-{
-    fj_pid_params_t p;
-    p.kp_link = cfg->pid.kp_link;
-    p.ki_link = cfg->pid.ki_link;
-    p.kd_link = cfg->pid.kd_link;
-    p.kp_motor = cfg->pid.kp_motor;
-    p.kd_motor = cfg->pid.kd_motor;
-    p.kp_current = cfg->pid.kp_current;
-    p.ki_current = cfg->pid.ki_current;
-    p.i_max = cfg->pid.i_max;
-    p.N = cfg->nominal.N;
-    p.u_N = cfg->controller.u_N;
-    return p;
 }
 
 /* Index of a parameter whose name is known to be in the table. */
@@ -203,8 +183,7 @@ static fj_status_t check_config(const fj_config_t *cfg, uint32_t *bad_index, fj_
         }
     }
     fj_pid_t pid_scratch;
-    const fj_pid_params_t pid_params = pid_params_of(cfg);
-    st = fj_pid_init(&pid_scratch, &pid_params, Ts);
+    st = fj_pid_init(&pid_scratch, &cfg->pid, cfg->nominal.N, cfg->controller.u_N, Ts);
     if (st != FJ_OK) {
         *bad = param_index("pid.kp_link"); /* the table's ranges already caught a single bad gain */
         return st;
@@ -260,8 +239,7 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
         st = fj_controller_set_model(&loop->ctrl, &model);
     }
     if (st == FJ_OK) {
-        const fj_pid_params_t pid_params = pid_params_of(cfg);
-        st = fj_pid_init(&loop->pid, &pid_params, Ts);
+        st = fj_pid_init(&loop->pid, &cfg->pid, cfg->nominal.N, cfg->controller.u_N, Ts);
     }
     if (st == FJ_OK) {
         st = fj_reference_init(&loop->ref, &cfg->reference);

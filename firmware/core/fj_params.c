@@ -8,17 +8,10 @@
 #define POS FJ_PARAM_MIN_OPEN
 #define BIG 1.0e9F
 
-/* Units and one-line docs serve hosts (fj-drive --list-params, `flexjoint params`); a drive's image
- * defines FJ_PARAMS_NO_TEXT and keeps them (strings and pointers) out of its flash, where they were
- * the table's largest part (names and choices stay: the parameter service needs them). */
-#ifdef FJ_PARAMS_NO_TEXT
-#define PARAM(name, offset, type, min, max, flags, unit, choices, doc) {name, offset, type, min, max, flags, choices}
-#else
-#define PARAM(name, offset, type, min, max, flags, unit, choices, doc) \
-    {name, offset, type, min, max, flags, choices, unit, doc}
-#endif
+#define PARAM FJ_PARAM_ENTRY
 
-/* The order is the wire index of the CAN parameter service: append only, never reorder. */
+/* The order is the core's index, append only, never reorder: the drive's parameter service serves
+ * it by wire index, with its own table between entries 46 and 47 (firmware/drive/fj_drive_config.h). */
 static const fj_param_info_t params[] = {
     PARAM("control.rate_hz", CFG(rate_hz), FJ_PARAM_FLOAT, 10.0F, 100000.0F, 0U, "Hz", "", "control rate; Ts = 1 / rate_hz"),
     PARAM("controller.c1", CFG(controller.c1), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "1/s", "", "gain of step 1 (23), r1 (24)"),
@@ -67,10 +60,6 @@ static const fj_param_info_t params[] = {
     PARAM("estimator.omega_link", CFG(estimator.omega_link), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "rad/s", "", "bandwidth of the link speed estimator (x2)"),
     PARAM("estimator.omega_motor", CFG(estimator.omega_motor), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "rad/s", "", "bandwidth of the motor speed estimator (x4)"),
     PARAM("estimator.method", CFG(estimator.method), FJ_PARAM_ENUM, 0.0F, 3.0F, 0U, "", "backward_euler,tustin,tracking_loop,observer", "speed estimator: dirty derivative (2 discretisations), tracking loop, or the Kalman observer (fj_observer.h)"),
-    PARAM("drive.node", CFG(drive.node), FJ_PARAM_UINT, 1.0F, 63.0F, 0U, "", "", "CAN node id (IDs are node << 5 | cmd)"),
-    PARAM("drive.sensor_timeout_periods", CFG(drive.sensor_timeout_periods), FJ_PARAM_UINT, 1.0F, 1000.0F, 0U, "periods", "", "watchdog: periods without valid new sensor data before Fault"),
-    PARAM("drive.heartbeat_hz", CFG(drive.heartbeat_hz), FJ_PARAM_FLOAT, 0.0F, 1000.0F, POS, "Hz", "", "Heartbeat rate (and on every state change)"),
-    PARAM("drive.telemetry_divider", CFG(drive.telemetry_divider), FJ_PARAM_UINT, 0.0F, 100000.0F, 0U, "periods", "", "one Telemetry frame every N periods while Enabled; 0 = off"),
     PARAM("controller.variant", CFG(controller.variant), FJ_PARAM_ENUM, 0.0F, 1.0F, 0U, "", "paper,robust", "the paper's exact law, or the robust variant (nominal feedforward, linear regressors, projection)"),
     PARAM("controller.theta_max", CFG(controller.theta_max), FJ_PARAM_FLOAT, 0.0F, BIG, POS, "", "", "robust: projection box of theta_j (normalised regressors)"),
     PARAM("controller.ff5", CFG(controller.ff5), FJ_PARAM_FLOAT, 0.0F, 1.0F, 0U, "", "", "robust: fraction of the nominal R/L and back-emf terms cancelled in (55)"),
@@ -114,12 +103,11 @@ fj_status_t fj_param_find(const char *name, uint32_t *index)
     return FJ_ERR_UNKNOWN_PARAM;
 }
 
-fj_status_t fj_param_validate(uint32_t index, float value)
+fj_status_t fj_param_check(const fj_param_info_t *info, float value)
 {
-    if (index >= PARAM_COUNT) {
+    if (info == NULL) {
         return FJ_ERR_UNKNOWN_PARAM;
     }
-    const fj_param_info_t *info = &params[index];
     if (!isfinite(value)) {
         return FJ_ERR_NOT_FINITE;
     }
@@ -131,17 +119,10 @@ fj_status_t fj_param_validate(uint32_t index, float value)
     return (low || high) ? FJ_ERR_RANGE : FJ_OK;
 }
 
-fj_status_t fj_param_set(fj_config_t *cfg, uint32_t index, float value)
+void fj_param_store(const fj_param_info_t *info, void *base, float value)
 {
-    if (cfg == NULL) {
-        return FJ_ERR_NULL;
-    }
-    const fj_status_t st = fj_param_validate(index, value);
-    if (st != FJ_OK) {
-        return st;
-    }
-    unsigned char *field = (unsigned char *)cfg + params[index].offset;
-    switch (params[index].type) {
+    unsigned char *field = (unsigned char *)base + info->offset;
+    switch (info->type) {
     case FJ_PARAM_FLOAT:
         memcpy(field, &value, sizeof value);
         break;
@@ -157,7 +138,48 @@ fj_status_t fj_param_set(fj_config_t *cfg, uint32_t index, float value)
         break;
     }
     }
-    return FJ_OK;
+}
+
+float fj_param_load(const fj_param_info_t *info, const void *base)
+{
+    const unsigned char *field = (const unsigned char *)base + info->offset;
+    float value = 0.0F;
+    switch (info->type) {
+    case FJ_PARAM_FLOAT:
+        memcpy(&value, field, sizeof value);
+        break;
+    case FJ_PARAM_UINT:
+    case FJ_PARAM_ENUM: {
+        uint32_t u;
+        memcpy(&u, field, sizeof u);
+        value = (float)u;
+        break;
+    }
+    case FJ_PARAM_BOOL: {
+        bool b;
+        memcpy(&b, field, sizeof b);
+        value = b ? 1.0F : 0.0F;
+        break;
+    }
+    }
+    return value;
+}
+
+fj_status_t fj_param_validate(uint32_t index, float value)
+{
+    return fj_param_check(fj_param_info(index), value);
+}
+
+fj_status_t fj_param_set(fj_config_t *cfg, uint32_t index, float value)
+{
+    if (cfg == NULL) {
+        return FJ_ERR_NULL;
+    }
+    const fj_status_t st = fj_param_validate(index, value);
+    if (st == FJ_OK) {
+        fj_param_store(&params[index], cfg, value);
+    }
+    return st;
 }
 
 fj_status_t fj_param_get(const fj_config_t *cfg, uint32_t index, float *value)
@@ -168,24 +190,6 @@ fj_status_t fj_param_get(const fj_config_t *cfg, uint32_t index, float *value)
     if (index >= PARAM_COUNT) {
         return FJ_ERR_UNKNOWN_PARAM;
     }
-    const unsigned char *field = (const unsigned char *)cfg + params[index].offset;
-    switch (params[index].type) {
-    case FJ_PARAM_FLOAT:
-        memcpy(value, field, sizeof *value);
-        break;
-    case FJ_PARAM_UINT:
-    case FJ_PARAM_ENUM: {
-        uint32_t u;
-        memcpy(&u, field, sizeof u);
-        *value = (float)u;
-        break;
-    }
-    case FJ_PARAM_BOOL: {
-        bool b;
-        memcpy(&b, field, sizeof b);
-        *value = b ? 1.0F : 0.0F;
-        break;
-    }
-    }
+    *value = fj_param_load(&params[index], cfg);
     return FJ_OK;
 }

@@ -1,10 +1,11 @@
 /**
- * fj_params: every parameter of a drive (fj_config_t) by name and by index.
+ * fj_params: every parameter of the core (fj_config_t) by name and by index.
  *
- * One table serves the CAN parameter service (read/write by index), the command line
- * (`--set controller.c1=40`) and the Python bench. Values travel as float; integer, boolean and
- * enumerated parameters must then be whole numbers. Each entry carries its valid range, unit and
- * a one-line description, so a host can print a full, self-describing parameter list.
+ * The table serves the command line (`--set controller.c1=40`), the Python bench and, with the
+ * drive's own table (firmware/drive/fj_drive_config.h), the CAN parameter service. Values travel as
+ * float; integer, boolean and enumerated parameters must then be whole numbers. Each entry carries
+ * its valid range, unit and a one-line description, so a host can print a full, self-describing
+ * parameter list. The entry type and fj_param_check/store/load serve any such table.
  */
 #ifndef FJ_PARAMS_H
 #define FJ_PARAMS_H
@@ -12,7 +13,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "fj_loop.h"
+#include "fj_config.h"
 #include "fj_status.h"
 
 #ifdef __cplusplus
@@ -32,7 +33,7 @@ typedef enum {
 
 typedef struct {
     const char *name;        /**< "section.field", e.g. "controller.c1" */
-    size_t offset;           /**< offsetof(fj_config_t, ...) */
+    size_t offset;           /**< offset of the field in its table's struct (fj_config_t for this one) */
     fj_param_type_t type;
     float min;
     float max;
@@ -43,6 +44,26 @@ typedef struct {
     const char *doc;         /**< one line, with the paper's equation number where there is one */
 #endif
 } fj_param_info_t;
+
+/* Units and one-line docs serve hosts (fj-drive --list-params, `flexjoint params`); a drive's image
+ * defines FJ_PARAMS_NO_TEXT and keeps them (strings and pointers) out of its flash, where they were
+ * the table's largest part (names and choices stay: the parameter service needs them). */
+#ifdef FJ_PARAMS_NO_TEXT
+#define FJ_PARAM_ENTRY(name, offset, type, min, max, flags, unit, choices, doc) \
+    {name, offset, type, min, max, flags, choices}
+#else
+#define FJ_PARAM_ENTRY(name, offset, type, min, max, flags, unit, choices, doc) \
+    {name, offset, type, min, max, flags, choices, unit, doc}
+#endif
+
+/** Checks a value against an entry's type and range: FJ_ERR_UNKNOWN_PARAM for NULL. */
+fj_status_t fj_param_check(const fj_param_info_t *info, float value);
+
+/** Stores a (checked) value into the entry's field of base, the struct its table describes. */
+void fj_param_store(const fj_param_info_t *info, void *base, float value);
+
+/** Reads the entry's field of base as float. */
+float fj_param_load(const fj_param_info_t *info, const void *base);
 
 /** Number of parameters. */
 uint32_t fj_param_count(void);

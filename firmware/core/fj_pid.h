@@ -26,12 +26,12 @@ typedef struct {
     float kp_motor, kd_motor;         /**< middle loop, A/rad, A s/rad */
     float kp_current, ki_current;     /**< inner loop, V/A, V/(A s) */
     float i_max;                      /**< current reference limit, A */
-    float N;                          /**< gear ratio (the drive's nominal value) */
-    float u_N;                        /**< voltage limit, V */
 } fj_pid_params_t;
 
 typedef struct {
     fj_pid_params_t p;
+    float N;            /**< gear ratio (the drive's nominal value) */
+    float u_N;          /**< voltage limit, V */
     float Ts;
     float int_link;     /**< integral of the link error, rad s */
     float int_current;  /**< integral of the current error, A s */
@@ -39,8 +39,9 @@ typedef struct {
     bool ready;
 } fj_pid_t;
 
-/** Gains >= 0 (kp_current, i_max, N, u_N, Ts > 0), all finite. */
-fj_status_t fj_pid_init(fj_pid_t *pid, const fj_pid_params_t *p, float Ts);
+/** Gains >= 0 (kp_current, i_max, N, u_N, Ts > 0), all finite. N is the gear ratio and u_N the
+ *  voltage limit (fj_config_t: nominal.N, controller.u_N). */
+fj_status_t fj_pid_init(fj_pid_t *pid, const fj_pid_params_t *p, float N, float u_N, float Ts);
 
 /** One sample; x = (q1, q1', q2, q2', i). Non-finite input: *u = 0 and FJ_ERR_NOT_FINITE. */
 fj_status_t fj_pid_step(fj_pid_t *pid, float y_r, float y_r_dot, const float x[5], float *u);

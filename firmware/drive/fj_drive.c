@@ -12,13 +12,13 @@
 /* The largest voltage a VoltageCmd frame carries (protocol/flexjoint.dbc, VoltageCmd.voltage). */
 #define FJ_DRIVE_VOLTAGE_MAX 24.0F
 
-/* fj_config_check plus what the bus adds: the voltage limit must fit the VoltageCmd frame. */
-static fj_status_t drive_check(const fj_config_t *cfg, uint32_t *bad_index)
+/* fj_drive_config_check plus what the bus adds: the voltage limit must fit the VoltageCmd frame. */
+static fj_status_t drive_check(const fj_drive_config_t *cfg, uint32_t *bad_index)
 {
-    const fj_status_t st = fj_config_check(cfg, bad_index);
-    if ((st == FJ_OK) && (cfg->controller.u_N > FJ_DRIVE_VOLTAGE_MAX)) {
+    const fj_status_t st = fj_drive_config_check(cfg, bad_index);
+    if ((st == FJ_OK) && (cfg->core.controller.u_N > FJ_DRIVE_VOLTAGE_MAX)) {
         if (bad_index != NULL) {
-            (void)fj_param_find("controller.u_N", bad_index);
+            (void)fj_drive_param_find("controller.u_N", bad_index);
         }
         return FJ_ERR_RANGE;
     }
@@ -46,7 +46,7 @@ static void fault(fj_drive_t *d, uint16_t bits)
 
 static void stage_current_reference(fj_drive_t *d)
 {
-    const fj_reference_params_t *r = &d->cfg.reference;
+    const fj_reference_params_t *r = &d->cfg.core.reference;
     d->staged_reference.kind = (uint8_t)FJ_REF_KIND_SINE;
     d->staged_reference.amplitude = r->amplitude;
     d->staged_reference.omega = r->omega;
@@ -55,7 +55,7 @@ static void stage_current_reference(fj_drive_t *d)
     d->staged_reference.blend_s = r->blend_s;
 }
 
-fj_status_t fj_drive_init(fj_drive_t *drive, const fj_config_t *cfg, uint32_t *bad_index)
+fj_status_t fj_drive_init(fj_drive_t *drive, const fj_drive_config_t *cfg, uint32_t *bad_index)
 {
     if ((drive == NULL) || (cfg == NULL)) {
         return FJ_ERR_NULL;
@@ -71,7 +71,7 @@ fj_status_t fj_drive_init(fj_drive_t *drive, const fj_config_t *cfg, uint32_t *b
     fj_proto_tx_init(&drive->tx, node);
     fj_unwrap_init(&drive->unwrap_link, FJ_PROTO_COUNT_BITS);
     fj_unwrap_init(&drive->unwrap_motor, FJ_PROTO_COUNT_BITS);
-    const float divider = floorf(cfg->rate_hz / cfg->drive.heartbeat_hz + 0.5F);
+    const float divider = floorf(cfg->core.rate_hz / cfg->drive.heartbeat_hz + 0.5F);
     /* heartbeat_hz may be tiny (range (0, 1000]): the quotient may exceed uint32 or be inf. */
     drive->heartbeat_divider = (divider < 1.0F) ? 1U : ((divider < 4294967040.0F) ? (uint32_t)divider : 4294967040U);
     static const char *const telemetry_names[FJ_DRIVE_SIG_COUNT] = {
@@ -115,7 +115,7 @@ static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *
     case FJ_REQ_ENABLE:
         if (s == FJ_STATE_READY) {
             /* READY accepts parameter writes: check the whole set again, u_N's frame limit included. */
-            if ((drive_check(&d->cfg, NULL) == FJ_OK) && (fj_loop_init(&d->loop, &d->cfg) == FJ_OK)) {
+            if ((drive_check(&d->cfg, NULL) == FJ_OK) && (fj_loop_init(&d->loop, &d->cfg.core) == FJ_OK)) {
                 d->periods_without_sensor = 0U;
                 d->watchdog_armed = false;
                 d->voltage = 0.0F;
@@ -165,18 +165,18 @@ static void handle_param_request(fj_drive_t *d, const fj_proto_param_request_t *
     r->op = req->op;
     r->index = req->index;
     d->response_pending = true;
-    const fj_param_info_t *info = fj_param_info(req->index);
+    const fj_param_info_t *info = fj_drive_param_info(req->index);
     uint8_t status = (uint8_t)FJ_PARAM_STATUS_OK;
     if (info == NULL) {
         status = (uint8_t)FJ_PARAM_STATUS_UNKNOWN_INDEX;
     } else if (req->op == (uint8_t)FJ_PARAM_OP_WRITE) {
         if (d->state == FJ_STATE_ENABLED) {
             status = (uint8_t)FJ_PARAM_STATUS_REFUSED_STATE;
-        } else if (info->offset == offsetof(fj_config_t, drive.node)) {
+        } else if (req->index == FJ_DRIVE_PARAM_FIRST) { /* drive.node */
             status = (uint8_t)FJ_PARAM_STATUS_READ_ONLY; /* the node is fixed at fj_drive_init */
         } else {
             const float value = (req->value_type == (uint8_t)FJ_PARAM_INT32) ? (float)req->value_int : req->value_float;
-            status = param_status(fj_param_set(&d->cfg, req->index, value));
+            status = param_status(fj_drive_param_set(&d->cfg, req->index, value));
         }
     }
     if (status != (uint8_t)FJ_PARAM_STATUS_OK) {
@@ -186,7 +186,7 @@ static void handle_param_request(fj_drive_t *d, const fj_proto_param_request_t *
         return;
     }
     float value = 0.0F;
-    (void)fj_param_get(&d->cfg, req->index, &value); /* index checked above */
+    (void)fj_drive_param_get(&d->cfg, req->index, &value); /* index checked above */
     if (info->type == FJ_PARAM_FLOAT) {
         r->value_type = (uint8_t)FJ_PARAM_FLOAT32;
         r->value_float = value;
@@ -223,7 +223,7 @@ static void handle_reference(fj_drive_t *d, const fj_proto_reference_t *ref)
         }
     }
     for (size_t i = 0U; i < 5U; i++) {
-        (void)fj_param_set(&d->cfg, index[i], values[i]);
+        (void)fj_param_set(&d->cfg.core, index[i], values[i]);
     }
     stage_current_reference(d);
 }
@@ -307,7 +307,7 @@ static void control_period(fj_drive_t *d)
         fault(d, numeric ? FJ_PROTO_FAULT_NUMERIC : FJ_PROTO_FAULT_CONFIG); /* else: data the config cannot read */
         return;
     }
-    if (!isfinite(u) || (fabsf(u) > d->cfg.controller.u_N)) { /* whatever the law: never apply it */
+    if (!isfinite(u) || (fabsf(u) > d->cfg.core.controller.u_N)) { /* whatever the law: never apply it */
         fault(d, FJ_PROTO_FAULT_NUMERIC);
         return;
     }
@@ -486,7 +486,7 @@ bool fj_drive_invariants_hold(const fj_drive_t *drive)
     }
     const float v = drive->voltage;
     const bool state_valid = (uint32_t)drive->state <= (uint32_t)FJ_STATE_FAULT;
-    const bool finite_and_bounded = isfinite(v) && (fabsf(v) <= drive->cfg.controller.u_N);
+    const bool finite_and_bounded = isfinite(v) && (fabsf(v) <= drive->cfg.core.controller.u_N);
     const bool zero_unless_enabled = (drive->state == FJ_STATE_ENABLED) || !(fabsf(v) > 0.0F);
     const bool fault_has_reason = (drive->state != FJ_STATE_FAULT) || (drive->errors != 0U);
     return state_valid && finite_and_bounded && zero_unless_enabled && fault_has_reason;
@@ -501,12 +501,12 @@ uint16_t fj_drive_errors(const fj_drive_t *drive) { return (drive != NULL) ? dri
 
 uint8_t fj_drive_node(const fj_drive_t *drive) { return (drive != NULL) ? drive->tx.node : 0U; }
 
-float fj_drive_rate_hz(const fj_drive_t *drive) { return (drive != NULL) ? drive->cfg.rate_hz : 0.0F; }
+float fj_drive_rate_hz(const fj_drive_t *drive) { return (drive != NULL) ? drive->cfg.core.rate_hz : 0.0F; }
 
 uint32_t fj_drive_period_us(const fj_drive_t *drive)
 {
-    const bool configured = (drive != NULL) && (drive->cfg.rate_hz > 0.0F); /* not after a failed init */
-    return configured ? (uint32_t)(1.0e6F / drive->cfg.rate_hz + 0.5F) : 0U;
+    const bool configured = (drive != NULL) && (drive->cfg.core.rate_hz > 0.0F); /* not after a failed init */
+    return configured ? (uint32_t)(1.0e6F / drive->cfg.core.rate_hz + 0.5F) : 0U;
 }
 
 uint32_t fj_drive_frames_rejected(const fj_drive_t *drive) { return (drive != NULL) ? drive->frames_rejected : 0U; }

@@ -15,7 +15,7 @@
  *   controller states at 0, k = 0), so every enable starts the law as the paper does.
  * - State requests are events: each StateRequest frame is acted on once. A repeated frame (same
  *   alive counter) fails E2E and does nothing, so a fault reset is edge-triggered.
- * - Parameter writes (ParamRequest, by fj_params.h index) are refused while ENABLED; reads are
+ * - Parameter writes (ParamRequest, by wire index: fj_drive_config.h) are refused while ENABLED; reads are
  *   always answered. Reference frames stage fields; COMMIT applies them (refused while ENABLED).
  * - Watchdog: no valid new Sensor frame for drive.sensor_timeout_periods periods while ENABLED
  *   latches FJ_PROTO_FAULT_SENSOR_TIMEOUT (plus FJ_PROTO_FAULT_SENSOR_E2E if the last Sensor
@@ -38,6 +38,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "fj_drive_config.h"
 #include "fj_loop.h"
 #include "fj_proto.h"
 #include "fj_unwrap.h"
@@ -75,7 +76,7 @@ typedef enum {
  * to hosts in other languages.
  */
 typedef struct {
-    fj_config_t cfg;            /**< the live parameter set (ParamRequest writes it) */
+    fj_drive_config_t cfg;      /**< the live parameter set (ParamRequest writes it) */
     fj_loop_t loop;
     fj_proto_rx_t rx;
     fj_proto_tx_t tx;
@@ -119,9 +120,10 @@ typedef uint32_t fj_drive_rx_t;
 
 /**
  * Starts a drive in DISABLED with a copy of cfg (checked: an invalid set is refused with its
- * status and the culprit index in *bad_index, if not NULL). The node is cfg->drive.node.
+ * status and the culprit's wire index (fj_drive_config.h) in *bad_index, if not NULL). The node
+ * is cfg->drive.node.
  */
-fj_status_t fj_drive_init(fj_drive_t *drive, const fj_config_t *cfg, uint32_t *bad_index);
+fj_status_t fj_drive_init(fj_drive_t *drive, const fj_drive_config_t *cfg, uint32_t *bad_index);
 
 /** Hands one received frame to the drive. Bad frames are counted and ignored (result 0); otherwise
  *  the result says what was accepted (fj_drive_rx_t): a port in lockstep runs a period only for an

@@ -542,8 +542,8 @@ static void test_pid_law_in_the_loop(void)
     cfg.controller.u_N = 3.0F;
     FJ_CHECK(fj_loop_init(&loop, &cfg) == FJ_OK);
     fj_pid_t pid;
-    const fj_pid_params_t pp = {2.0F, 10.0F, 0.5F, 3.0F, 0.2F, 4.0F, 100.0F, 5.0F, 2.0F, 3.0F};
-    FJ_CHECK(fj_pid_init(&pid, &pp, 0.001F) == FJ_OK);
+    const fj_pid_params_t pp = {2.0F, 10.0F, 0.5F, 3.0F, 0.2F, 4.0F, 100.0F, 5.0F};
+    FJ_CHECK(fj_pid_init(&pid, &pp, 2.0F, 3.0F, 0.001F) == FJ_OK);
     float u_ref = 0.0F;
     bool same = true;
     bool clipped = false;
@@ -579,45 +579,56 @@ static void test_sizes(void)
 /* ---------------------------------------------------------------------------------------------- */
 /* fj_pid */
 
-static fj_pid_params_t pid_hand_params(void)
+/* The hand case's gains with the gear ratio and voltage limit fj_pid_init takes beside them. */
+typedef struct {
+    fj_pid_params_t g;
+    float N, u_N;
+} hand_pid_t;
+
+static hand_pid_t pid_hand_params(void)
 {
-    const fj_pid_params_t p = {2.0F, 10.0F, 0.5F, 3.0F, 0.2F, 4.0F, 100.0F, 5.0F, 2.0F, 10.0F};
+    const hand_pid_t p = {{2.0F, 10.0F, 0.5F, 3.0F, 0.2F, 4.0F, 100.0F, 5.0F}, 2.0F, 10.0F};
     return p;
+}
+
+static fj_status_t hand_init(fj_pid_t *pid, const hand_pid_t *p, float Ts)
+{
+    return fj_pid_init(pid, (p != NULL) ? &p->g : NULL, (p != NULL) ? p->N : 2.0F, (p != NULL) ? p->u_N : 10.0F, Ts);
 }
 
 static void test_pid_init_errors(void)
 {
     fj_pid_t pid;
-    fj_pid_params_t p = pid_hand_params();
-    FJ_CHECK(fj_pid_init(NULL, &p, 0.001F) == FJ_ERR_NULL);
-    FJ_CHECK(fj_pid_init(&pid, NULL, 0.001F) == FJ_ERR_NULL);
+    hand_pid_t p = pid_hand_params();
+    FJ_CHECK(hand_init(NULL, &p, 0.001F) == FJ_ERR_NULL);
+    FJ_CHECK(hand_init(&pid, NULL, 0.001F) == FJ_ERR_NULL);
     /* Gains that may be 0 (but not negative or non-finite). */
-    float *non_negative[] = {&p.kp_link, &p.ki_link, &p.kd_link, &p.kp_motor, &p.kd_motor, &p.ki_current};
+    float *non_negative[] = {&p.g.kp_link, &p.g.ki_link, &p.g.kd_link, &p.g.kp_motor, &p.g.kd_motor, &p.g.ki_current};
     for (size_t i = 0U; i < sizeof non_negative / sizeof non_negative[0]; i++) {
         p = pid_hand_params();
         *non_negative[i] = 0.0F;
-        FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_OK);
+        FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_OK);
         *non_negative[i] = -1.0F;
-        FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_ERR_RANGE);
+        FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_ERR_RANGE);
         FJ_CHECK(!pid.ready);
         *non_negative[i] = NAN;
-        FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_ERR_NOT_FINITE);
+        FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_ERR_NOT_FINITE);
     }
     /* Values that must be > 0. */
-    float *positive[] = {&p.kp_current, &p.i_max, &p.N, &p.u_N};
+    float *positive[] = {&p.g.kp_current, &p.g.i_max, &p.N, &p.u_N};
     for (size_t i = 0U; i < sizeof positive / sizeof positive[0]; i++) {
         p = pid_hand_params();
         *positive[i] = 0.0F;
-        FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_ERR_RANGE);
+        FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_ERR_RANGE);
         *positive[i] = -2.0F;
-        FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_ERR_RANGE);
+        FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_ERR_RANGE);
         *positive[i] = INFINITY;
-        FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_ERR_NOT_FINITE);
+        FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_ERR_NOT_FINITE);
     }
     p = pid_hand_params();
-    FJ_CHECK(fj_pid_init(&pid, &p, 0.0F) == FJ_ERR_RANGE);
-    FJ_CHECK(fj_pid_init(&pid, &p, NAN) == FJ_ERR_NOT_FINITE);
-    FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_OK);
+    FJ_CHECK(hand_init(&pid, &p, 0.0F) == FJ_ERR_RANGE);
+    FJ_CHECK(hand_init(&pid, &p, NAN) == FJ_ERR_NOT_FINITE);
+    FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_OK);
     FJ_CHECK(pid.ready);
 }
 
@@ -632,8 +643,8 @@ static void test_pid_steps_by_hand(void)
      *   the current integral holds (anti-windup), the link one moves to 4e-4.
      * Step 3: m_ref = 1.604, i_ref = 2.752, u = 9.808 + 0.244 = 10.052 -> 10, current integral still held. */
     fj_pid_t pid;
-    const fj_pid_params_t p = pid_hand_params();
-    FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_OK);
+    const hand_pid_t p = pid_hand_params();
+    FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_OK);
     const float x[5] = {0.8F, 0.1F, 1.4F, 0.6F, 0.3F};
     float u = 0.0F;
     FJ_CHECK(fj_pid_step(&pid, 1.0F, 0.5F, x, &u) == FJ_OK);
@@ -653,7 +664,7 @@ static void test_pid_steps_by_hand(void)
 
     /* Current-reference clip: x1 = -5 gives e = 6, i_ref far above 5 -> 5, link integral held;
      * and the mirror case x1 = 7 -> -5 A, -10 V. */
-    FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_OK);
+    FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_OK);
     const float low[5] = {-5.0F, 0.1F, 1.4F, 0.6F, 0.3F};
     FJ_CHECK(fj_pid_step(&pid, 1.0F, 0.5F, low, &u) == FJ_OK);
     FJ_CHECK_NEAR(pid.i_ref, 5.0, 0.0);
@@ -670,13 +681,13 @@ static void test_pid_steps_by_hand(void)
 static void test_pid_step_errors(void)
 {
     fj_pid_t pid;
-    const fj_pid_params_t p = pid_hand_params();
+    const hand_pid_t p = pid_hand_params();
     const float x[5] = {0.8F, 0.1F, 1.4F, 0.6F, 0.3F};
     float u = 1.0F;
     memset(&pid, 0, sizeof pid);
     FJ_CHECK(fj_pid_step(&pid, 1.0F, 0.5F, x, &u) == FJ_ERR_NOT_READY);
     FJ_CHECK_NEAR(u, 0.0, 0.0);
-    FJ_CHECK(fj_pid_init(&pid, &p, 0.001F) == FJ_OK);
+    FJ_CHECK(hand_init(&pid, &p, 0.001F) == FJ_OK);
     FJ_CHECK(fj_pid_step(&pid, 1.0F, 0.5F, x, NULL) == FJ_ERR_NULL);
     u = 1.0F;
     FJ_CHECK(fj_pid_step(NULL, 1.0F, 0.5F, x, &u) == FJ_ERR_NULL);

@@ -28,7 +28,7 @@ typedef struct {
 
 static fj_config_t cfg_buf;
 
-/* Every parameter a drive has (fj_config_t), with the member its name refers to. */
+/* Every parameter of the core (fj_config_t), with the member its name refers to (the drive's own: drive/test_drive_config.c). */
 static const expected_t expected[] = {
     {"control.rate_hz", &cfg_buf.rate_hz, FJ_PARAM_FLOAT},
     {"controller.c1", &cfg_buf.controller.c1, FJ_PARAM_FLOAT},
@@ -77,10 +77,6 @@ static const expected_t expected[] = {
     {"estimator.omega_link", &cfg_buf.estimator.omega_link, FJ_PARAM_FLOAT},
     {"estimator.omega_motor", &cfg_buf.estimator.omega_motor, FJ_PARAM_FLOAT},
     {"estimator.method", &cfg_buf.estimator.method, FJ_PARAM_ENUM},
-    {"drive.node", &cfg_buf.drive.node, FJ_PARAM_UINT},
-    {"drive.sensor_timeout_periods", &cfg_buf.drive.sensor_timeout_periods, FJ_PARAM_UINT},
-    {"drive.heartbeat_hz", &cfg_buf.drive.heartbeat_hz, FJ_PARAM_FLOAT},
-    {"drive.telemetry_divider", &cfg_buf.drive.telemetry_divider, FJ_PARAM_UINT},
     {"controller.variant", &cfg_buf.controller.variant, FJ_PARAM_ENUM},
     {"controller.theta_max", &cfg_buf.controller.theta_max, FJ_PARAM_FLOAT},
     {"controller.ff5", &cfg_buf.controller.ff5, FJ_PARAM_FLOAT},

@@ -26,7 +26,7 @@ foreach(t ${FJ_FUZZ_TARGETS})
 endforeach()
 target_link_libraries(fuzz_proto_decode PRIVATE fj_protocol)
 target_link_libraries(fuzz_drive PRIVATE fj_drive)
-target_link_libraries(fuzz_params PRIVATE fj_core)
+target_link_libraries(fuzz_params PRIVATE fj_drive_config)
 
 if(FJ_BUILD_TESTS AND NOT FJ_FUZZ_LIBFUZZER AND NOT CMAKE_CROSSCOMPILING)
   foreach(t ${FJ_FUZZ_TARGETS})

@@ -55,14 +55,14 @@ static fj_drive_t drive;
 static fj_proto_tx_t host; /* our side of the bus: host and plant, with valid E2E counters */
 static fj_proto_rx_t monitor;
 
-static void base_config(fj_config_t *cfg, uint8_t flags)
+static void base_config(fj_drive_config_t *cfg, uint8_t flags)
 {
-    fj_config_default(cfg);
+    fj_drive_config_default(cfg);
     if ((flags & 1U) != 0U) { /* the lab scenario's drive settings (tests/c/fj_lab_config.h) */
-        fj_apply_lab_config(cfg);
+        fj_apply_lab_config(&cfg->core);
     }
     if ((flags & 2U) != 0U) {
-        cfg->law = (uint32_t)FJ_LAW_PID;
+        cfg->core.law = (uint32_t)FJ_LAW_PID;
     }
     if ((flags & 4U) != 0U) {
         cfg->drive.telemetry_divider = 0U;
@@ -76,7 +76,7 @@ static void check_voltage(void)
     FJ_FUZZ_CHECK((drive.cfg.drive.node == drive.rx.node) && (drive.rx.node == drive.tx.node));
     const float u = fj_drive_voltage(&drive);
     FJ_FUZZ_CHECK(isfinite(u));
-    FJ_FUZZ_CHECK(fabsf(u) <= drive.cfg.controller.u_N);
+    FJ_FUZZ_CHECK(fabsf(u) <= drive.cfg.core.controller.u_N);
     FJ_FUZZ_CHECK(fabsf(u) <= VOLTAGE_FRAME_MAX);
     if (fj_drive_state(&drive) != FJ_STATE_ENABLED) {
         FJ_FUZZ_CHECK(fj_fuzz_is_zero(u));
@@ -95,7 +95,7 @@ static void check_sent(const fj_can_frame_t *out, size_t n, size_t cap, bool is_
             FJ_FUZZ_CHECK(is_tick && last);
             FJ_FUZZ_CHECK(m.u.voltage_cmd.active == (fj_drive_state(&drive) == FJ_STATE_ENABLED));
             FJ_FUZZ_CHECK(fabsf(m.u.voltage_cmd.voltage - fj_drive_voltage(&drive)) <= 0.0006F);
-            FJ_FUZZ_CHECK(fabsf(m.u.voltage_cmd.voltage) <= drive.cfg.controller.u_N + 0.0006F);
+            FJ_FUZZ_CHECK(fabsf(m.u.voltage_cmd.voltage) <= drive.cfg.core.controller.u_N + 0.0006F);
             if (!m.u.voltage_cmd.active) {
                 FJ_FUZZ_CHECK(fj_fuzz_is_zero(m.u.voltage_cmd.voltage));
             }
@@ -208,17 +208,17 @@ static void sync(uint16_t step)
 static void init_drive(fj_fuzz_in_t *in)
 {
     const uint8_t flags = fj_fuzz_u8(in);
-    fj_config_t cfg;
+    fj_drive_config_t cfg;
     base_config(&cfg, flags);
     const uint32_t writes = fj_fuzz_u8(in) % 8U;
     for (uint32_t i = 0U; i < writes; i++) {
         const uint32_t index = fj_fuzz_u8(in);
         const float value = fj_fuzz_f32(in);
-        (void)fj_param_set(&cfg, index, value);
+        (void)fj_drive_param_set(&cfg, index, value);
     }
     uint32_t bad = 0U;
     if (fj_drive_init(&drive, &cfg, &bad) != FJ_OK) {
-        FJ_FUZZ_CHECK(bad < fj_param_count());
+        FJ_FUZZ_CHECK(bad < fj_drive_param_count());
         base_config(&cfg, flags);
         FJ_FUZZ_CHECK(fj_drive_init(&drive, &cfg, NULL) == FJ_OK);
     }

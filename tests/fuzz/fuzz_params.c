@@ -1,13 +1,16 @@
 /* fuzz_params: the parameter table and the loop on arbitrary parameter sets.
  *
- * fj_param_set / fj_param_get / fj_param_validate on arbitrary indices and float bit patterns, then
- * fj_config_check, fj_loop_init and up to 512 fj_loop_step calls on arbitrary sensor samples.
+ * fj_drive_param_set / _get / _validate (the one table by wire index: the core's and the drive's
+ * parameters, fj_drive_config.h) on arbitrary indices and float bit patterns, then
+ * fj_drive_config_check, fj_config_check, fj_loop_init and up to 512 fj_loop_step calls on
+ * arbitrary sensor samples.
  *
  * Invariants:
  * - fj_param_set returns what fj_param_validate says; it refuses every non-finite value, every
  *   value outside the entry's range, and every unknown index; a refused write changes nothing; an
  *   accepted one reads back exactly (fj_param_get);
- * - fj_loop_init accepts exactly the sets fj_config_check accepts (same status);
+ * - fj_loop_init accepts exactly the sets fj_config_check accepts (same status), and
+ *   fj_drive_config_check accepts a subset of them;
  * - every fj_loop_step gives a finite u with |u| <= controller.u_N, and u = 0 exactly when it
  *   returns an error or the loop was not initialised.
  *
@@ -19,6 +22,7 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "fj_drive_config.h"
 #include "fj_fuzz.h"
 #include "fj_loop.h"
 #include "fj_params.h"
@@ -27,17 +31,17 @@
 
 #define MAX_STEPS 512U
 
-static fj_config_t cfg;
+static fj_drive_config_t cfg;
 static fj_loop_t loop;
 
 static void base_config(uint8_t flags)
 {
-    fj_config_default(&cfg);
+    fj_drive_config_default(&cfg);
     if ((flags & 1U) != 0U) {
-        fj_apply_lab_config(&cfg);
+        fj_apply_lab_config(&cfg.core);
     }
     if ((flags & 2U) != 0U) {
-        cfg.law = (uint32_t)FJ_LAW_PID;
+        cfg.core.law = (uint32_t)FJ_LAW_PID;
     }
 }
 
@@ -50,14 +54,14 @@ static bool in_range(const fj_param_info_t *info, float v)
 
 static void write_param(uint32_t index, float value)
 {
-    static fj_config_t before;
+    static fj_drive_config_t before;
     before = cfg;
-    const fj_status_t sv = fj_param_validate(index, value);
-    const fj_status_t st = fj_param_set(&cfg, index, value);
+    const fj_status_t sv = fj_drive_param_validate(index, value);
+    const fj_status_t st = fj_drive_param_set(&cfg, index, value);
     FJ_FUZZ_CHECK(st == sv);
-    const fj_param_info_t *info = fj_param_info(index);
+    const fj_param_info_t *info = fj_drive_param_info(index);
     if (info == NULL) {
-        FJ_FUZZ_CHECK(index >= fj_param_count());
+        FJ_FUZZ_CHECK(index >= fj_drive_param_count());
         FJ_FUZZ_CHECK(st == FJ_ERR_UNKNOWN_PARAM);
     }
     if (st != FJ_OK) {
@@ -71,7 +75,7 @@ static void write_param(uint32_t index, float value)
         FJ_FUZZ_CHECK(fj_fuzz_same_float(floorf(value), value) || fj_fuzz_is_zero(value));
     }
     float back = 0.0F;
-    FJ_FUZZ_CHECK(fj_param_get(&cfg, index, &back) == FJ_OK);
+    FJ_FUZZ_CHECK(fj_drive_param_get(&cfg, index, &back) == FJ_OK);
     FJ_FUZZ_CHECK(fj_fuzz_same_float(back, value) || (fj_fuzz_is_zero(back) && fj_fuzz_is_zero(value)));
 }
 
@@ -80,7 +84,7 @@ static void check_step(const fj_sensor_sample_t *s, bool ready)
     float u = 1.0F;
     const fj_status_t st = fj_loop_step(&loop, s, &u);
     FJ_FUZZ_CHECK(isfinite(u));
-    FJ_FUZZ_CHECK(fabsf(u) <= cfg.controller.u_N);
+    FJ_FUZZ_CHECK(fabsf(u) <= cfg.core.controller.u_N);
     if ((st != FJ_OK) || !ready) {
         FJ_FUZZ_CHECK(fj_fuzz_is_zero(u));
     }
@@ -102,9 +106,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         write_param(index, fj_fuzz_f32(&in));
     }
     uint32_t bad = 0xFFFFFFFFU;
-    const fj_status_t sc = fj_config_check(&cfg, &bad);
-    const fj_status_t si = fj_loop_init(&loop, &cfg);
+    const fj_status_t sd = fj_drive_config_check(&cfg, &bad);
+    FJ_FUZZ_CHECK((sd == FJ_OK) || (bad < fj_drive_param_count()));
+    bad = 0xFFFFFFFFU;
+    const fj_status_t sc = fj_config_check(&cfg.core, &bad);
+    const fj_status_t si = fj_loop_init(&loop, &cfg.core);
     FJ_FUZZ_CHECK(si == sc);
+    FJ_FUZZ_CHECK((sd != FJ_OK) || (sc == FJ_OK));
     FJ_FUZZ_CHECK((sc == FJ_OK) || (bad < fj_param_count()));
     FJ_FUZZ_CHECK(fj_status_str(sc) != NULL);
     const bool ready = (si == FJ_OK);

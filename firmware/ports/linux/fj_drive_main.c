@@ -34,6 +34,7 @@
 #include <unistd.h>
 
 #include "fj_drive.h"
+#include "fj_drive_config.h"
 #include "fj_params.h"
 
 typedef enum { CLOCK_REALTIME_SYNC, CLOCK_FREE_RUNNING, CLOCK_LOCKSTEP } loop_clock_t;
@@ -132,17 +133,17 @@ static void write_stats(FILE *f, const fj_drive_t *d)
 
 /* ---- configuration: --set NAME=VALUE and --config FILE (TOML sections and key = value) ---- */
 
-static int set_param(fj_config_t *cfg, const char *name, const char *text, bool must_exist)
+static int set_param(fj_drive_config_t *cfg, const char *name, const char *text, bool must_exist)
 {
     uint32_t index = 0U;
-    if (fj_param_find(name, &index) != FJ_OK) {
+    if (fj_drive_param_find(name, &index) != FJ_OK) {
         if (!must_exist) {
             return 0;
         }
         fprintf(stderr, "fj-drive: unknown parameter '%s' (fj-drive --list-params)\n", name);
         return -1;
     }
-    const fj_param_info_t *info = fj_param_info(index);
+    const fj_param_info_t *info = fj_drive_param_info(index);
     char value_text[64];
     size_t len = strlen(text);
     if ((len >= 2U) && (text[0] == '"') && (text[len - 1U] == '"')) { /* a quoted enum name */
@@ -180,7 +181,7 @@ static int set_param(fj_config_t *cfg, const char *name, const char *text, bool 
             value = (float)choice;
         }
     }
-    const fj_status_t st = fj_param_set(cfg, index, value);
+    const fj_status_t st = fj_drive_param_set(cfg, index, value);
     if (st != FJ_OK) {
         fprintf(stderr, "fj-drive: %s = %s: %s (range [%g, %g] %s)\n", name, value_text, fj_status_str(st),
                 (double)info->min, (double)info->max, info->unit);
@@ -204,7 +205,7 @@ static char *trim(char *s)
 /* Reads the drive's parameters from a TOML file such as a run's scenario.toml: keys the drive's
  * parameter table knows are applied; other sections (plant, actuator, scenario, the emulator's
  * sensor noise) belong to other programs and are skipped. */
-static int load_config(fj_config_t *cfg, const char *path)
+static int load_config(fj_drive_config_t *cfg, const char *path)
 {
     FILE *f = fopen(path, "r");
     if (f == NULL) {
@@ -519,8 +520,8 @@ static void usage(FILE *f)
 
 static void list_params(void)
 {
-    for (uint32_t i = 0U; i < fj_param_count(); i++) {
-        const fj_param_info_t *p = fj_param_info(i);
+    for (uint32_t i = 0U; i < fj_drive_param_count(); i++) {
+        const fj_param_info_t *p = fj_drive_param_info(i);
         printf("%3" PRIu32 "  %-32s [%g, %g] %s%s%s  %s\n", i, p->name, (double)p->min, (double)p->max, p->unit,
                (p->choices[0] != '\0') ? " choices: " : "", p->choices, p->doc);
     }
@@ -529,8 +530,8 @@ static void list_params(void)
 int main(int argc, char **argv)
 {
     options_t o = {"vcan0", CLOCK_REALTIME_SYNC, 0.0, NULL, 2000000000ULL};
-    fj_config_t cfg;
-    fj_config_default(&cfg);
+    fj_drive_config_t cfg;
+    fj_drive_config_default(&cfg);
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const bool has_value = (i + 1) < argc;
@@ -584,11 +585,11 @@ int main(int argc, char **argv)
     const fj_status_t st = fj_drive_init(&drive, &cfg, &bad);
     if (st != FJ_OK) {
         float v = 0.0F;
-        (void)fj_param_get(&cfg, bad, &v);
-        fprintf(stderr, "fj-drive: %s = %g: %s\n", fj_param_info(bad)->name, (double)v, fj_status_str(st));
+        (void)fj_drive_param_get(&cfg, bad, &v);
+        fprintf(stderr, "fj-drive: %s = %g: %s\n", fj_drive_param_info(bad)->name, (double)v, fj_status_str(st));
         return 2;
     }
-    const int s = open_can(o.iface, (uint8_t)cfg.drive.node);
+    const int s = open_can(o.iface, fj_drive_node(&drive));
     if (s < 0) {
         return 3;
     }
@@ -604,7 +605,7 @@ int main(int argc, char **argv)
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
         fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n", strerror(errno));
     }
-    fprintf(stderr, "fj-drive: node %" PRIu32 " on %s, %g Hz, %s\n", cfg.drive.node, o.iface, (double)cfg.rate_hz,
+    fprintf(stderr, "fj-drive: node %u on %s, %g Hz, %s\n", (unsigned)fj_drive_node(&drive), o.iface, (double)fj_drive_rate_hz(&drive),
             (o.clock == CLOCK_LOCKSTEP) ? "lockstep" : ((o.clock == CLOCK_FREE_RUNNING) ? "free-running" : "realtime"));
     run(s, &drive, &o);
     /* Orderly stop: 0 V, a last VoltageCmd and Heartbeat. */

@@ -34,6 +34,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "fj_drive_config.h"
 #include "fj_loop.h"
 #include "fj_params.h"
 #include "fj_signals.h"
@@ -121,24 +122,24 @@ static uint32_t float_bits(float f)
     return w;
 }
 
-static uint32_t config_hash(const fj_config_t *cfg)
+static uint32_t config_hash(const fj_drive_config_t *cfg)
 {
     uint32_t h = (uint32_t)FNV_OFFSET;
-    for (uint32_t i = 0U; i < fj_param_count(); i++) {
+    for (uint32_t i = 0U; i < fj_drive_param_count(); i++) {
         float value = 0.0F;
-        (void)fj_param_get(cfg, i, &value);
+        (void)fj_drive_param_get(cfg, i, &value);
         h = fnv_word(h, float_bits(value));
     }
     return h;
 }
 
-static int configure(fj_config_t *cfg)
+static int configure(fj_drive_config_t *cfg)
 {
-    fj_config_default(cfg);
+    fj_drive_config_default(cfg);
     for (size_t i = 0U; i < sizeof lab_settings / sizeof lab_settings[0]; i++) {
         uint32_t index = 0U;
-        if ((fj_param_find(lab_settings[i].name, &index) != FJ_OK) ||
-            (fj_param_set(cfg, index, lab_settings[i].value) != FJ_OK)) {
+        if ((fj_drive_param_find(lab_settings[i].name, &index) != FJ_OK) ||
+            (fj_drive_param_set(cfg, index, lab_settings[i].value) != FJ_OK)) {
             printf("error bad setting %s\n", lab_settings[i].name);
             return 1;
         }
@@ -310,7 +311,7 @@ static unsigned long arg_value(int argc, char **argv, const char *key, unsigned 
 
 int main(int argc, char **argv)
 {
-    static fj_config_t cfg;
+    static fj_drive_config_t cfg;
     static fj_loop_t loop;
     static float signals[BENCH_MAX_SIGNALS];
     bench_result_t res;
@@ -325,12 +326,12 @@ int main(int argc, char **argv)
     }
     for (unsigned long r = 0UL; (timed != 0UL) && (r < repeat); r++) {
         const clock_t t0 = clock();
-        (void)run(&loop, &cfg, steps, 0, 0, &res);
+        (void)run(&loop, &cfg.core, steps, 0, 0, &res);
         const double s = (double)(clock() - t0) / (double)CLOCKS_PER_SEC;
         best_s = ((best_s < 0.0) || (s < best_s)) ? s : best_s;
     }
     /* The reported run, every signal hashed (and traced if asked). */
-    if (run(&loop, &cfg, steps, 1, (trace > 2UL) ? 2 : (int)trace, &res) != 0) {
+    if (run(&loop, &cfg.core, steps, 1, (trace > 2UL) ? 2 : (int)trace, &res) != 0) {
         printf("error fj_loop_init: %s\n", fj_status_str(loop.last_status));
         return 1;
     }

@@ -33,6 +33,7 @@
 #include <string.h>
 
 #include "fj_drive.h"
+#include "fj_drive_config.h"
 #include "fj_params.h"
 
 #include "fj_g4_board.h"
@@ -214,14 +215,14 @@ void fj_g4_isr_tim6_dac(void)
 }
 
 /* The compiled-in settings (fj_g4_config.h) over the defaults; *bad_index: the culprit. */
-static fj_status_t load_config(fj_config_t *cfg, uint32_t *bad_index)
+static fj_status_t load_config(fj_drive_config_t *cfg, uint32_t *bad_index)
 {
-    fj_config_default(cfg);
+    fj_drive_config_default(cfg);
     for (uint32_t i = 0U; i < fj_g4_settings_count; i++) {
         uint32_t index = 0U;
-        fj_status_t st = fj_param_find(fj_g4_settings[i].name, &index);
+        fj_status_t st = fj_drive_param_find(fj_g4_settings[i].name, &index);
         if (st == FJ_OK) {
-            st = fj_param_set(cfg, index, fj_g4_settings[i].value);
+            st = fj_drive_param_set(cfg, index, fj_g4_settings[i].value);
         }
         if (st != FJ_OK) {
             *bad_index = index;
@@ -237,7 +238,7 @@ int main(void)
     fj_g4_systick_init();
     fj_g4_led_init();
 
-    static fj_config_t cfg; /* static: no 1 KiB on the stack */
+    static fj_drive_config_t cfg; /* static: no 1 KiB on the stack */
     uint32_t bad_index = 0U;
     fj_status_t st = load_config(&cfg, &bad_index);
     if (st == FJ_OK) {
@@ -246,7 +247,7 @@ int main(void)
     if (st != FJ_OK) {
         /* Built-in settings that do not hold: run with the defaults and a latched CONFIG fault,
          * so that the host sees why in the first Heartbeat (a debugger: st and bad_index). */
-        fj_config_default(&cfg);
+        fj_drive_config_default(&cfg);
         if (fj_drive_init(&drive, &cfg, NULL) != FJ_OK) {
             for (;;) {
                 fj_g4_led_set(((fj_g4_millis() / 50U) & 1U) != 0U);

@@ -4,7 +4,7 @@
  * - the implicit defaults of switches over fj_proto_request_t, fj_proto_ref_field_t,
  *   fj_proto_cmd_t and fj_proto_telem_page_t: the decoder rejects values outside the enumerations,
  *   and telemetry pages never leave 0..9;
- * - param_status() for NULL / UNSTABLE / NUMERIC / NOT_READY / NOT_FINITE: fj_param_set returns
+ * - param_status() for NULL / UNSTABLE / NUMERIC / NOT_READY / NOT_FINITE: fj_drive_param_set returns
  *   none of them for a decoded frame (the decoder rejects non-finite floats);
  * - the reference commit's validation failure: the DBC ranges of Reference fields lie inside the
  *   parameter table's ranges;
@@ -35,15 +35,15 @@ static size_t n_sent;
 /* Exact equality of floats, bit for bit (0 V must be exactly 0 V; a held voltage exactly held). */
 static bool same_float(float a, float b) { return memcmp(&a, &b, sizeof a) == 0; }
 
-static fj_config_t lab_config(void)
+static fj_drive_config_t lab_config(void)
 {
-    fj_config_t cfg;
-    fj_config_default(&cfg);
-    fj_apply_lab_config(&cfg);
+    fj_drive_config_t cfg;
+    fj_drive_config_default(&cfg);
+    fj_apply_lab_config(&cfg.core);
     return cfg;
 }
 
-static void start(const fj_config_t *cfg)
+static void start(const fj_drive_config_t *cfg)
 {
     FJ_CHECK(fj_drive_init(&drive, cfg, NULL) == FJ_OK);
     fj_proto_tx_init(&host, NODE);
@@ -136,11 +136,11 @@ static void run_enabled(int periods)
 
 static void test_init_rejects_an_invalid_configuration(void)
 {
-    fj_config_t cfg = lab_config();
-    cfg.rate_hz = 20.0F; /* c2 Ts = 30: the Euler updates would be unstable */
+    fj_drive_config_t cfg = lab_config();
+    cfg.core.rate_hz = 20.0F; /* c2 Ts = 30: the Euler updates would be unstable */
     uint32_t bad = 0U;
     FJ_CHECK(fj_drive_init(&drive, &cfg, &bad) == FJ_ERR_UNSTABLE);
-    FJ_CHECK(strcmp(fj_param_info(bad)->name, "controller.c2") == 0);
+    FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "controller.c2") == 0);
     FJ_CHECK(fj_drive_init(NULL, &cfg, NULL) == FJ_ERR_NULL);
     FJ_CHECK(!fj_drive_invariants_hold(NULL));
     FJ_CHECK(same_float(fj_drive_voltage(NULL), 0.0F));
@@ -148,7 +148,7 @@ static void test_init_rejects_an_invalid_configuration(void)
 
 static void test_starts_disabled_and_announces_itself(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
     tick();
@@ -163,7 +163,7 @@ static void test_starts_disabled_and_announces_itself(void)
 
 static void test_normal_transitions(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     request(FJ_REQ_READY, 1U);
     FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_READY);
@@ -198,7 +198,7 @@ static void test_normal_transitions(void)
 
 static void test_enable_only_from_ready(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     request(FJ_REQ_ENABLE, 1U);
     FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
@@ -218,7 +218,7 @@ static void enter_fault_by_watchdog(void)
 
 static void test_fault_is_latched_and_left_only_by_reset(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     enter_fault_by_watchdog();
     request(FJ_REQ_ENABLE, 10U);
@@ -246,7 +246,7 @@ static void test_fault_is_latched_and_left_only_by_reset(void)
 
 static void test_watchdog_faults_with_zero_volts_in_time(void)
 {
-    fj_config_t cfg = lab_config();
+    fj_drive_config_t cfg = lab_config();
     cfg.drive.sensor_timeout_periods = 3U;
     start(&cfg);
     enable();
@@ -272,7 +272,7 @@ static void test_watchdog_faults_with_zero_volts_in_time(void)
 
 static void test_corrupted_sensor_frames_count_as_no_data(void)
 {
-    fj_config_t cfg = lab_config();
+    fj_drive_config_t cfg = lab_config();
     cfg.drive.sensor_timeout_periods = 2U;
     start(&cfg);
     enable();
@@ -298,7 +298,7 @@ static void test_corrupted_sensor_frames_count_as_no_data(void)
 
 static void test_malformed_frames_are_counted_and_change_nothing(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     enable();
     run_enabled(10);
@@ -333,7 +333,7 @@ static fj_proto_param_response_t param(fj_proto_param_op_t op, const char *name,
 {
     uint32_t index = raw_index;
     if (name != NULL) {
-        FJ_CHECK(fj_param_find(name, &index) == FJ_OK);
+        FJ_CHECK(fj_drive_param_find(name, &index) == FJ_OK);
     }
     fj_proto_msg_t m;
     memset(&m, 0, sizeof m);
@@ -354,7 +354,7 @@ static fj_proto_param_response_t param(fj_proto_param_op_t op, const char *name,
 
 static void test_parameter_service(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     fj_proto_param_response_t r = param(FJ_PARAM_OP_READ, "controller.c1", 0U, FJ_PARAM_FLOAT32, 0.0F, 0);
     FJ_CHECK(r.value_type == (uint8_t)FJ_PARAM_FLOAT32);
@@ -364,7 +364,7 @@ static void test_parameter_service(void)
     FJ_CHECK(r.value_int == 4096);
     r = param(FJ_PARAM_OP_WRITE, "controller.c1", 0U, FJ_PARAM_FLOAT32, 40.0F, 0);
     FJ_CHECK(r.value_type == (uint8_t)FJ_PARAM_FLOAT32);
-    FJ_CHECK_NEAR(drive.cfg.controller.c1, 40.0, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.core.controller.c1, 40.0, 0.0);
     r = param(FJ_PARAM_OP_WRITE, "drive.telemetry_divider", 0U, FJ_PARAM_INT32, 0.0F, 8);
     FJ_CHECK(r.value_int == 8);
     FJ_CHECK(drive.cfg.drive.telemetry_divider == 8U);
@@ -381,14 +381,14 @@ static void test_parameter_service(void)
     enable();
     r = param(FJ_PARAM_OP_WRITE, "controller.c1", 0U, FJ_PARAM_FLOAT32, 50.0F, 0);
     FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_REFUSED_STATE);
-    FJ_CHECK_NEAR(drive.cfg.controller.c1, 40.0, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.core.controller.c1, 40.0, 0.0);
     r = param(FJ_PARAM_OP_READ, "controller.c1", 0U, FJ_PARAM_FLOAT32, 0.0F, 0); /* reads still work */
     FJ_CHECK_NEAR(r.value_float, 40.0, 0.0);
 }
 
 static void test_invalid_combination_faults_at_ready_or_enable(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     /* Each value is in range, the combination is not: c2 Ts = 3 at 200 Hz. */
     (void)param(FJ_PARAM_OP_WRITE, "control.rate_hz", 0U, FJ_PARAM_FLOAT32, 200.0F, 0);
@@ -407,8 +407,8 @@ static void test_invalid_combination_faults_at_ready_or_enable(void)
 
 static void test_sensor_data_the_config_cannot_read_faults(void)
 {
-    fj_config_t cfg = lab_config();
-    cfg.sensors.adc_bits = 10U; /* the plant sends 12-bit codes */
+    fj_drive_config_t cfg = lab_config();
+    cfg.core.sensors.adc_bits = 10U; /* the plant sends 12-bit codes */
     start(&cfg);
     enable();
     sensor(0, 0, 2048U);
@@ -421,9 +421,9 @@ static void test_numeric_fault_latches(void)
 {
     /* Every value is in range, but a drive that believes J1 = 1e-37 has g2 = 2e35 (and, with
      * Kt = 1e-30, a finite G): a turned motor shaft then drives the law's signals past FLT_MAX. */
-    fj_config_t cfg = lab_config();
-    cfg.nominal.J1 = 1.0e-37F;
-    cfg.nominal.Kt = 1.0e-30F;
+    fj_drive_config_t cfg = lab_config();
+    cfg.core.nominal.J1 = 1.0e-37F;
+    cfg.core.nominal.Kt = 1.0e-30F;
     start(&cfg);
     enable();
     for (int k = 0; (k < 50) && (fj_drive_state(&drive) == FJ_STATE_ENABLED); k++) {
@@ -453,32 +453,32 @@ static void send_reference(fj_proto_ref_field_t field, float value, fj_proto_ref
 
 static void test_reference_is_staged_then_committed(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     send_reference(FJ_REF_FIELD_AMPLITUDE, 0.5F, FJ_REF_KIND_SINE);
     send_reference(FJ_REF_FIELD_OMEGA, 2.0F, FJ_REF_KIND_SINE);
     send_reference(FJ_REF_FIELD_PHASE, 0.25F, FJ_REF_KIND_SINE);
     send_reference(FJ_REF_FIELD_OFFSET, 0.1F, FJ_REF_KIND_SINE);
     send_reference(FJ_REF_FIELD_BLEND, 1.0F, FJ_REF_KIND_SINE);
-    FJ_CHECK_NEAR(drive.cfg.reference.amplitude, 1.0, 0.0); /* staged only */
+    FJ_CHECK_NEAR(drive.cfg.core.reference.amplitude, 1.0, 0.0); /* staged only */
     send_reference(FJ_REF_FIELD_COMMIT, 0.0F, FJ_REF_KIND_SINE);
-    FJ_CHECK_NEAR(drive.cfg.reference.amplitude, 0.5, 0.0);
-    FJ_CHECK_NEAR(drive.cfg.reference.omega, 2.0, 0.0);
-    FJ_CHECK_NEAR(drive.cfg.reference.phase, 0.25, 0.0);
-    FJ_CHECK_NEAR(drive.cfg.reference.offset, 0.1, 1e-7);
-    FJ_CHECK_NEAR(drive.cfg.reference.blend_s, 1.0, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.core.reference.amplitude, 0.5, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.core.reference.omega, 2.0, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.core.reference.phase, 0.25, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.core.reference.offset, 0.1, 1e-7);
+    FJ_CHECK_NEAR(drive.cfg.core.reference.blend_s, 1.0, 0.0);
     send_reference(FJ_REF_FIELD_COMMIT, 0.0F, FJ_REF_KIND_CONSTANT); /* hold the offset */
-    FJ_CHECK_NEAR(drive.cfg.reference.amplitude, 0.0, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.core.reference.amplitude, 0.0, 0.0);
     enable();
     send_reference(FJ_REF_FIELD_AMPLITUDE, 0.7F, FJ_REF_KIND_SINE);
     send_reference(FJ_REF_FIELD_COMMIT, 0.0F, FJ_REF_KIND_SINE);
-    FJ_CHECK_NEAR(drive.cfg.reference.amplitude, 0.0, 0.0); /* not while moving */
+    FJ_CHECK_NEAR(drive.cfg.core.reference.amplitude, 0.0, 0.0); /* not while moving */
     FJ_CHECK(fj_drive_requests_refused(&drive) == 1U);
 }
 
 static void test_heartbeat_rate_and_telemetry(void)
 {
-    fj_config_t cfg = lab_config();
+    fj_drive_config_t cfg = lab_config();
     cfg.drive.heartbeat_hz = 10.0F; /* every 100 periods at 1 kHz */
     cfg.drive.telemetry_divider = 4U;
     start(&cfg);
@@ -508,7 +508,7 @@ static void test_heartbeat_rate_and_telemetry(void)
 static void test_random_frames_never_break_the_invariants(void)
 {
     /* A bounded storm of arbitrary frames on our node, between valid sensor frames. */
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     enable();
     uint32_t lcg = 12345U;
@@ -527,18 +527,18 @@ static void test_random_frames_never_break_the_invariants(void)
             tick();
         }
         FJ_CHECK(fj_drive_invariants_hold(&drive));
-        FJ_CHECK(fabsf(fj_drive_voltage(&drive)) <= cfg.controller.u_N);
+        FJ_CHECK(fabsf(fj_drive_voltage(&drive)) <= cfg.core.controller.u_N);
     }
     FJ_CHECK(fj_drive_frames_rejected(&drive) > 15000U); /* almost all random frames fail their CRC */
 }
 
 static void test_voltage_limit_must_fit_the_frame(void)
 {
-    fj_config_t cfg = lab_config();
-    cfg.controller.u_N = 30.0F; /* a valid law, but VoltageCmd carries +/-24 V */
+    fj_drive_config_t cfg = lab_config();
+    cfg.core.controller.u_N = 30.0F; /* a valid law, but VoltageCmd carries +/-24 V */
     uint32_t bad = 0U;
     FJ_CHECK(fj_drive_init(&drive, &cfg, &bad) == FJ_ERR_RANGE);
-    FJ_CHECK(strcmp(fj_param_info(bad)->name, "controller.u_N") == 0);
+    FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "controller.u_N") == 0);
     FJ_CHECK(fj_drive_init(&drive, NULL, NULL) == FJ_ERR_NULL);
     cfg = lab_config();
     start(&cfg); /* the same limit written later is caught at READY */
@@ -550,7 +550,7 @@ static void test_voltage_limit_must_fit_the_frame(void)
 
 static void test_transmit_room(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     n_sent = fj_drive_tick(&drive, sent, 1U); /* room for the VoltageCmd only */
     FJ_CHECK(n_sent == 1U);
@@ -567,12 +567,12 @@ static void test_transmit_room(void)
 
 static void test_heartbeat_faster_than_the_loop_is_every_period(void)
 {
-    fj_config_t cfg = lab_config();
+    fj_drive_config_t cfg = lab_config();
     cfg.drive.heartbeat_hz = 1000.0F;
-    cfg.rate_hz = 400.0F;
-    cfg.controller.c2 = 300.0F; /* keep c Ts < 2 at 400 Hz */
-    cfg.controller.c3 = 300.0F;
-    cfg.controller.omega = 200.0F;
+    cfg.core.rate_hz = 400.0F;
+    cfg.core.controller.c2 = 300.0F; /* keep c Ts < 2 at 400 Hz */
+    cfg.core.controller.c3 = 300.0F;
+    cfg.core.controller.omega = 200.0F;
     start(&cfg);
     FJ_CHECK(drive.heartbeat_divider == 1U);
     for (int k = 0; k < 5; k++) {
@@ -584,7 +584,7 @@ static void test_heartbeat_faster_than_the_loop_is_every_period(void)
 
 static void test_other_frames(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     fj_proto_msg_t m;
     memset(&m, 0, sizeof m);
@@ -624,7 +624,7 @@ static fj_drive_rx_t receive_msg(fj_proto_tx_t *tx, fj_proto_msg_t *m)
 
 static void test_receive_says_what_it_accepted(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     fj_proto_msg_t m;
     memset(&m, 0, sizeof m);
@@ -676,15 +676,15 @@ static void test_receive_says_what_it_accepted(void)
     FJ_CHECK(fj_drive_period_us(NULL) == 0U);
     FJ_CHECK(fj_drive_frames_rejected(NULL) == 0U);
     FJ_CHECK(fj_drive_requests_refused(NULL) == 0U);
-    fj_config_t bad = cfg;
-    bad.rate_hz = -1.0F;
+    fj_drive_config_t bad = cfg;
+    bad.core.rate_hz = -1.0F;
     FJ_CHECK(fj_drive_init(&drive, &bad, NULL) != FJ_OK); /* a refused set leaves no period */
     FJ_CHECK(fj_drive_period_us(&drive) == 0U);
 }
 
 static void test_telemetry_off(void)
 {
-    fj_config_t cfg = lab_config();
+    fj_drive_config_t cfg = lab_config();
     cfg.drive.telemetry_divider = 0U;
     start(&cfg);
     enable();
@@ -698,7 +698,7 @@ static void test_telemetry_off(void)
 
 static void test_invariants_detect_corruption(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     FJ_CHECK(fj_drive_invariants_hold(&drive));
     fj_drive_t bad = drive;
@@ -719,7 +719,7 @@ static void test_invariants_detect_corruption(void)
 
 static void test_timing_pages_and_shutdown(void)
 {
-    fj_config_t cfg = lab_config();
+    fj_drive_config_t cfg = lab_config();
     cfg.drive.telemetry_divider = 1U;
     start(&cfg);
     enable();
@@ -772,7 +772,7 @@ static void test_timing_pages_and_shutdown(void)
 
 static void test_poll_answers_between_periods(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     FJ_CHECK(fj_drive_poll(&drive, sent, FJ_DRIVE_MAX_TX) == 1U); /* the boot announcement */
     FJ_CHECK(fj_drive_poll(&drive, sent, FJ_DRIVE_MAX_TX) == 0U); /* nothing more is due */
@@ -796,7 +796,7 @@ static void test_poll_answers_between_periods(void)
 
 static void test_watchdog_arms_at_the_first_sample(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     enable();
     for (int k = 0; k < 50; k++) { /* enabled, no sensor yet: no fault, and 0 V */
@@ -815,7 +815,7 @@ static void test_watchdog_arms_at_the_first_sample(void)
 
 static void test_board_samples_drive_the_loop(void)
 {
-    const fj_config_t cfg = lab_config();
+    const fj_drive_config_t cfg = lab_config();
     start(&cfg);
     enable();
     const fj_sensor_sample_t sample = {20, 1400, 2048U}; /* multi-turn counts, as a board reads them */
@@ -838,7 +838,7 @@ static void test_board_samples_drive_the_loop(void)
 static void test_found_by_the_fuzzers(void)
 {
     /* A vanishing heartbeat rate makes the divider infinite: it is capped, never cast as infinity. */
-    fj_config_t cfg = lab_config();
+    fj_drive_config_t cfg = lab_config();
     cfg.drive.heartbeat_hz = 1.0e-30F;
     start(&cfg);
     FJ_CHECK(drive.heartbeat_divider == 4294967040U);
@@ -853,9 +853,9 @@ static void test_found_by_the_fuzzers(void)
     /* The PID baseline with a gear ratio so small that q2/N overflows: a NUMERIC fault at 0 V,
      * not a NaN voltage. */
     cfg = lab_config();
-    cfg.law = (uint32_t)FJ_LAW_PID;
-    cfg.nominal.N = 1.0e-37F;
-    cfg.controller.scaling = false; /* the law is not running; its chain gains would overflow too */
+    cfg.core.law = (uint32_t)FJ_LAW_PID;
+    cfg.core.nominal.N = 1.0e-37F;
+    cfg.core.controller.scaling = false; /* the law is not running; its chain gains would overflow too */
     start(&cfg);
     enable();
     sensor(0, 400000, 2048U);
@@ -865,8 +865,8 @@ static void test_found_by_the_fuzzers(void)
     FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
     /* The PID's own guard when only the current loop overflows (its gains taken directly). */
     fj_pid_t pid;
-    const fj_pid_params_t pp = {0.0F, 0.0F, 0.0F, 0.0F, 0.0F, 3.0e38F, 0.0F, 1.0F, 1.0F, 12.0F};
-    FJ_CHECK(fj_pid_init(&pid, &pp, 0.001F) == FJ_OK);
+    const fj_pid_params_t pp = {0.0F, 0.0F, 0.0F, 0.0F, 0.0F, 3.0e38F, 0.0F, 1.0F};
+    FJ_CHECK(fj_pid_init(&pid, &pp, 1.0F, 12.0F, 0.001F) == FJ_OK);
     const float x[5] = {0.0F, 0.0F, 0.0F, 0.0F, -10.0F};
     float u = 1.0F;
     FJ_CHECK(fj_pid_step(&pid, 0.0F, 0.0F, x, &u) == FJ_ERR_NUMERIC);
