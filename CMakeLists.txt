@@ -14,6 +14,7 @@ set(FJ_WARNINGS
   -Wall -Wextra -Werror -pedantic -Wconversion -Wsign-conversion -Wdouble-promotion
   -Wswitch-enum -Wfloat-equal -Wcast-align -Wshadow -Wstrict-prototypes -Wmissing-prototypes)
 
+include(cmake/fj_settings.cmake)
 add_subdirectory(firmware)
 add_subdirectory(firmware/protocol)
 add_subdirectory(firmware/drive)

@@ -139,4 +139,25 @@ fj_status_t fj_drive_config_check(const fj_drive_config_t *cfg, uint32_t *bad_in
     return st;
 }
 
+fj_status_t fj_drive_config_apply(fj_drive_config_t *cfg, const fj_drive_setting_t *settings, uint32_t n, uint32_t *bad)
+{
+    if ((cfg == NULL) || ((settings == NULL) && (n > 0U))) {
+        return FJ_ERR_NULL;
+    }
+    for (uint32_t i = 0U; i < n; i++) {
+        uint32_t index = 0U;
+        fj_status_t st = fj_drive_param_find(settings[i].name, &index);
+        if (st == FJ_OK) {
+            st = fj_drive_param_set(cfg, index, settings[i].value);
+        }
+        if (st != FJ_OK) {
+            if (bad != NULL) {
+                *bad = i;
+            }
+            return st;
+        }
+    }
+    return FJ_OK;
+}
+
 size_t fj_drive_config_size(void) { return sizeof(fj_drive_config_t); }

@@ -73,6 +73,18 @@ fj_status_t fj_drive_param_set(fj_drive_config_t *cfg, uint32_t index, float val
 /** Reads a parameter as float. */
 fj_status_t fj_drive_param_get(const fj_drive_config_t *cfg, uint32_t index, float *value);
 
+/** One setting by name, as tools/lab_settings.py writes a scenario's (enumerations by index,
+ *  booleans 0/1): what a board compiles in instead of reading a file. */
+typedef struct {
+    const char *name;
+    float value;
+} fj_drive_setting_t;
+
+/** Applies n settings in order (fj_drive_param_find, fj_drive_param_set). On the first that fails
+ *  it stops with that status (FJ_ERR_UNKNOWN_PARAM for an unknown name) and *bad (if not NULL) is
+ *  the setting's position in settings; the ones before it stay applied. */
+fj_status_t fj_drive_config_apply(fj_drive_config_t *cfg, const fj_drive_setting_t *settings, uint32_t n, uint32_t *bad);
+
 /** sizeof(fj_drive_config_t), for hosts that allocate it from another language. */
 size_t fj_drive_config_size(void);
 

@@ -22,6 +22,8 @@ fj_add_test(test_params)
 fj_add_test(test_controller)
 fj_add_test(test_controller_robust)
 fj_add_test(test_loop)
+fj_add_lab_config()
+target_link_libraries(test_loop PRIVATE fj_lab_config)
 fj_add_test(test_signals)
 
 add_subdirectory(protocol)

@@ -1,31 +1,23 @@
 /**
- * fj_lab_config.h: the `lab` scenario's drive settings (emulator/flexjoint/scenarios/lab.toml) for
- * C tests and fuzz targets: gains P1 with nominal-gain scaling over the lab joint's nominal plant
- * (NOTES.md). Applied over whatever cfg holds (usually fj_config_default()).
+ * fj_lab_config.h: the `lab` scenario's drive settings (emulator/flexjoint/scenarios/lab.toml with
+ * its overlays) for C tests and fuzz targets, generated at build time by tools/lab_settings.py
+ * (cmake/fj_settings.cmake): the same settings `flexjoint` gives the drive for lab.
  */
 #ifndef FJ_LAB_CONFIG_H
 #define FJ_LAB_CONFIG_H
 
-#include <stdbool.h>
+#include <stdint.h>
 
-#include "fj_loop.h"
+#include "fj_config.h"
+#include "fj_drive_config.h"
 
-static void fj_apply_lab_config(fj_config_t *cfg)
-{
-    cfg->controller.c1 = 33.0F;
-    cfg->controller.c2 = 600.0F;
-    cfg->controller.c3 = 620.0F;
-    cfg->controller.c4 = 60.0F;
-    cfg->controller.c5 = 10.0F;
-    cfg->controller.omega = 270.0F;
-    cfg->controller.u_N = 12.0F;
-    cfg->controller.scaling = true;
-    cfg->nominal.K = 1.5F;
-    cfg->nominal.J1 = 4e-3F;
-    cfg->nominal.N = 70.0F;
-    cfg->nominal.Kt = 0.03F;
-    cfg->nominal.J2 = 2e-6F;
-    cfg->nominal.L = 1e-3F;
-}
+extern const fj_drive_setting_t fj_lab_settings[];
+extern const uint32_t fj_lab_settings_count;
+
+/** Applies the lab settings over whatever cfg holds (usually fj_drive_config_default()). */
+void fj_apply_lab_drive_config(fj_drive_config_t *cfg);
+
+/** The same for the core's part only (the drive's own settings are left out). */
+void fj_apply_lab_config(fj_config_t *cfg);
 
 #endif /* FJ_LAB_CONFIG_H */

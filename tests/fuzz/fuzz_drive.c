@@ -59,7 +59,7 @@ static void base_config(fj_drive_config_t *cfg, uint8_t flags)
 {
     fj_drive_config_default(cfg);
     if ((flags & 1U) != 0U) { /* the lab scenario's drive settings (tests/c/fj_lab_config.h) */
-        fj_apply_lab_config(&cfg->core);
+        fj_apply_lab_drive_config(cfg);
     }
     if ((flags & 2U) != 0U) {
         cfg->core.law = (uint32_t)FJ_LAW_PID;

@@ -13,8 +13,10 @@
 # bench_libm.c's, on both machines (link-time --wrap of every elementary function the core calls),
 # so that the host and Cortex-M4F must agree bit for bit (bench_libm.c says why).
 function(fj_add_bench)
-  add_executable(fj_bench bench.c)
-  add_executable(fj_bench_portable bench.c bench_libm.c)
+  set(lab ${CMAKE_CURRENT_BINARY_DIR}/fj_bench_lab_settings.c) # the lab scenario's settings
+  fj_scenario_settings(OUT ${lab} SYMBOL fj_lab_settings SCENARIO lab)
+  add_executable(fj_bench bench.c ${lab})
+  add_executable(fj_bench_portable bench.c bench_libm.c ${lab})
   target_compile_definitions(fj_bench_portable PRIVATE FJ_BENCH_PORTABLE_LIBM=1)
   target_link_options(fj_bench_portable PRIVATE
     "LINKER:--wrap=expf,--wrap=sinf,--wrap=cosf,--wrap=sincosf,--wrap=tanhf")

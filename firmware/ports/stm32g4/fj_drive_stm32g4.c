@@ -214,22 +214,11 @@ void fj_g4_isr_tim6_dac(void)
     fj_g4_timer_set_period(port.period_us);
 }
 
-/* The compiled-in settings (fj_g4_config.h) over the defaults; *bad_index: the culprit. */
+/* The compiled-in settings (fj_g4_config.h) over the defaults; *bad_index: the failing setting's position. */
 static fj_status_t load_config(fj_drive_config_t *cfg, uint32_t *bad_index)
 {
     fj_drive_config_default(cfg);
-    for (uint32_t i = 0U; i < fj_g4_settings_count; i++) {
-        uint32_t index = 0U;
-        fj_status_t st = fj_drive_param_find(fj_g4_settings[i].name, &index);
-        if (st == FJ_OK) {
-            st = fj_drive_param_set(cfg, index, fj_g4_settings[i].value);
-        }
-        if (st != FJ_OK) {
-            *bad_index = index;
-            return st;
-        }
-    }
-    return FJ_OK;
+    return fj_drive_config_apply(cfg, fj_g4_settings, fj_g4_settings_count, bad_index);
 }
 
 int main(void)

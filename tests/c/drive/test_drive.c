@@ -39,7 +39,7 @@ static fj_drive_config_t lab_config(void)
 {
     fj_drive_config_t cfg;
     fj_drive_config_default(&cfg);
-    fj_apply_lab_config(&cfg.core);
+    fj_apply_lab_drive_config(&cfg);
     return cfg;
 }
 
@@ -137,10 +137,10 @@ static void run_enabled(int periods)
 static void test_init_rejects_an_invalid_configuration(void)
 {
     fj_drive_config_t cfg = lab_config();
-    cfg.core.rate_hz = 20.0F; /* c2 Ts = 30: the Euler updates would be unstable */
+    cfg.core.rate_hz = 20.0F; /* c3 Ts = 3.2: the Euler updates would be unstable */
     uint32_t bad = 0U;
     FJ_CHECK(fj_drive_init(&drive, &cfg, &bad) == FJ_ERR_UNSTABLE);
-    FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "controller.c2") == 0);
+    FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "controller.c3") == 0);
     FJ_CHECK(fj_drive_init(NULL, &cfg, NULL) == FJ_ERR_NULL);
     FJ_CHECK(!fj_drive_invariants_hold(NULL));
     FJ_CHECK(same_float(fj_drive_voltage(NULL), 0.0F));
@@ -358,7 +358,7 @@ static void test_parameter_service(void)
     start(&cfg);
     fj_proto_param_response_t r = param(FJ_PARAM_OP_READ, "controller.c1", 0U, FJ_PARAM_FLOAT32, 0.0F, 0);
     FJ_CHECK(r.value_type == (uint8_t)FJ_PARAM_FLOAT32);
-    FJ_CHECK_NEAR(r.value_float, 33.0, 0.0);
+    FJ_CHECK_NEAR(r.value_float, cfg.core.controller.c1, 0.0);
     r = param(FJ_PARAM_OP_READ, "sensors.encoder_cpr_link", 0U, FJ_PARAM_FLOAT32, 0.0F, 0);
     FJ_CHECK(r.value_type == (uint8_t)FJ_PARAM_INT32);
     FJ_CHECK(r.value_int == 4096);
@@ -422,6 +422,8 @@ static void test_numeric_fault_latches(void)
     /* Every value is in range, but a drive that believes J1 = 1e-37 has g2 = 2e35 (and, with
      * Kt = 1e-30, a finite G): a turned motor shaft then drives the law's signals past FLT_MAX. */
     fj_drive_config_t cfg = lab_config();
+    cfg.core.controller.variant = (uint32_t)FJ_VARIANT_PAPER; /* the robust model and the observer */
+    cfg.core.estimator.method = (uint32_t)FJ_EST_BACKWARD_EULER; /* would refuse such a plant */
     cfg.core.nominal.J1 = 1.0e-37F;
     cfg.core.nominal.Kt = 1.0e-30F;
     start(&cfg);
@@ -572,6 +574,8 @@ static void test_heartbeat_faster_than_the_loop_is_every_period(void)
     cfg.core.rate_hz = 400.0F;
     cfg.core.controller.c2 = 300.0F; /* keep c Ts < 2 at 400 Hz */
     cfg.core.controller.c3 = 300.0F;
+    cfg.core.controller.c4 = 300.0F;
+    cfg.core.controller.c5 = 300.0F;
     cfg.core.controller.omega = 200.0F;
     start(&cfg);
     FJ_CHECK(drive.heartbeat_divider == 1U);
@@ -856,6 +860,8 @@ static void test_found_by_the_fuzzers(void)
     cfg.core.law = (uint32_t)FJ_LAW_PID;
     cfg.core.nominal.N = 1.0e-37F;
     cfg.core.controller.scaling = false; /* the law is not running; its chain gains would overflow too */
+    cfg.core.controller.variant = (uint32_t)FJ_VARIANT_PAPER;    /* nor its nominal model, */
+    cfg.core.estimator.method = (uint32_t)FJ_EST_BACKWARD_EULER; /* nor an observer on it */
     start(&cfg);
     enable();
     sensor(0, 400000, 2048U);

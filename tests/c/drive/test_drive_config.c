@@ -169,11 +169,35 @@ static void test_check_names_the_wire_index(void)
     FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "controller.c1") == 0);
 }
 
+static void test_apply_settings(void)
+{
+    fj_drive_config_t cfg;
+    fj_drive_config_default(&cfg);
+    const fj_drive_setting_t good[] = {{"controller.c1", 40.0F}, {"drive.telemetry_divider", 0.0F}, {"controller.variant", 1.0F}};
+    FJ_CHECK(fj_drive_config_apply(&cfg, good, 3U, NULL) == FJ_OK);
+    FJ_CHECK_NEAR(cfg.core.controller.c1, 40.0, 0.0);
+    FJ_CHECK(cfg.drive.telemetry_divider == 0U);
+    FJ_CHECK(cfg.core.controller.variant == 1U);
+    const fj_drive_setting_t bad[] = {{"controller.c2", 20.0F}, {"no.such", 1.0F}, {"controller.c3", 30.0F}};
+    uint32_t at = 99U;
+    FJ_CHECK(fj_drive_config_apply(&cfg, bad, 3U, &at) == FJ_ERR_UNKNOWN_PARAM);
+    FJ_CHECK(at == 1U);
+    FJ_CHECK_NEAR(cfg.core.controller.c2, 20.0, 0.0); /* the ones before stay applied */
+    const fj_drive_setting_t out_of_range[] = {{"drive.node", 64.0F}};
+    FJ_CHECK(fj_drive_config_apply(&cfg, out_of_range, 1U, NULL) == FJ_ERR_RANGE);
+    FJ_CHECK(fj_drive_config_apply(&cfg, out_of_range, 1U, &at) == FJ_ERR_RANGE);
+    FJ_CHECK(at == 0U);
+    FJ_CHECK(fj_drive_config_apply(&cfg, NULL, 0U, NULL) == FJ_OK);
+    FJ_CHECK(fj_drive_config_apply(&cfg, NULL, 1U, NULL) == FJ_ERR_NULL);
+    FJ_CHECK(fj_drive_config_apply(NULL, good, 1U, NULL) == FJ_ERR_NULL);
+}
+
 int main(void)
 {
     FJ_RUN(test_wire_order_is_fixed);
     FJ_RUN(test_find_errors);
     FJ_RUN(test_defaults_set_and_get);
     FJ_RUN(test_check_names_the_wire_index);
+    FJ_RUN(test_apply_settings);
     return fj_test_finish();
 }
