@@ -417,15 +417,20 @@ static struct timespec ts_of(uint64_t ns)
 /* The control loop. The clock is read once per wake-up and once after each tick (the stamps of
  * everything in between), and waits are single ppoll/clock_nanosleep calls with absolute or
  * nanosecond timeouts. */
+static uint64_t period_ns_of(const fj_drive_t *d) { return (uint64_t)(1.0e9 / (double)fj_drive_rate_hz(d) + 0.5); }
+
 static void run(int s, fj_drive_t *d, const options_t *o)
 {
-    const uint64_t period_ns = (uint64_t)(1.0e9 / (double)fj_drive_rate_hz(d) + 0.5);
+    uint64_t period_ns = period_ns_of(d);
     uint64_t now = now_ns();
     const uint64_t end = (o->duration_s > 0.0) ? now + (uint64_t)(o->duration_s * 1e9) : UINT64_MAX;
     uint64_t last_tick = 0U;
     uint64_t deadline = now + period_ns;
     struct pollfd pfd = {s, POLLIN, 0};
     while (!stop_requested && (now < end)) {
+        if (fj_drive_state(d) != FJ_STATE_ENABLED) { /* a ParamRequest may have set control.rate_hz */
+            period_ns = period_ns_of(d);
+        }
         if (o->clock == CLOCK_LOCKSTEP) {
             const int ready = poll(&pfd, 1, 100);
             now = now_ns();
