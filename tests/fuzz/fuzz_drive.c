@@ -1,7 +1,7 @@
 /* fuzz_drive: arbitrary frame sequences into the drive (fj_drive_receive) interleaved with control
  * periods (fj_drive_tick), polls and port events, with the drive's invariants asserted after every
  * call:
- * - fj_drive_invariants_hold();
+ * - fj_drive_invariants_hold() and fj_controller_invariants_hold() of its law;
  * - the node in the configuration (parameter drive.node, readable over the bus) is the node the
  *   drive receives and sends as;
  * - fj_drive_voltage() is finite, |u| <= controller.u_N and <= 24 V (what a VoltageCmd can carry),
@@ -72,6 +72,7 @@ static void base_config(fj_drive_config_t *cfg, uint8_t flags)
 static void check_voltage(void)
 {
     FJ_FUZZ_CHECK(fj_drive_invariants_hold(&drive));
+    FJ_FUZZ_CHECK(fj_controller_invariants_hold(&drive.loop.ctrl));
     /* The node the drive reports (parameter drive.node) is the one it listens and sends as. */
     FJ_FUZZ_CHECK((drive.cfg.drive.node == drive.rx.node) && (drive.rx.node == drive.tx.node));
     const float u = fj_drive_voltage(&drive);
