@@ -14,10 +14,11 @@ set(FJ_WARNINGS
   -Wall -Wextra -Werror -pedantic -Wconversion -Wsign-conversion -Wdouble-promotion
   -Wswitch-enum -Wfloat-equal -Wcast-align -Wshadow -Wstrict-prototypes -Wmissing-prototypes)
 
+include(cmake/fj_settings.cmake)
 add_subdirectory(firmware)
 add_subdirectory(firmware/protocol)
-if(TARGET fj_protocol)
-  add_subdirectory(firmware/drive)
+add_subdirectory(firmware/drive)
+if(TARGET fj_drive)
   if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
     add_subdirectory(firmware/ports/linux)
   endif()

@@ -1,7 +1,7 @@
 /* fuzz_drive: arbitrary frame sequences into the drive (fj_drive_receive) interleaved with control
  * periods (fj_drive_tick), polls and port events, with the drive's invariants asserted after every
  * call:
- * - fj_drive_invariants_hold();
+ * - fj_drive_invariants_hold() and fj_controller_invariants_hold() of its law;
  * - the node in the configuration (parameter drive.node, readable over the bus) is the node the
  *   drive receives and sends as;
  * - fj_drive_voltage() is finite, |u| <= controller.u_N and <= 24 V (what a VoltageCmd can carry),
@@ -55,14 +55,14 @@ static fj_drive_t drive;
 static fj_proto_tx_t host; /* our side of the bus: host and plant, with valid E2E counters */
 static fj_proto_rx_t monitor;
 
-static void base_config(fj_config_t *cfg, uint8_t flags)
+static void base_config(fj_drive_config_t *cfg, uint8_t flags)
 {
-    fj_config_default(cfg);
+    fj_drive_config_default(cfg);
     if ((flags & 1U) != 0U) { /* the lab scenario's drive settings (tests/c/fj_lab_config.h) */
-        fj_apply_lab_config(cfg);
+        fj_apply_lab_drive_config(cfg);
     }
     if ((flags & 2U) != 0U) {
-        cfg->law = (uint32_t)FJ_LAW_PID;
+        cfg->core.law = (uint32_t)FJ_LAW_PID;
     }
     if ((flags & 4U) != 0U) {
         cfg->drive.telemetry_divider = 0U;
@@ -72,13 +72,14 @@ static void base_config(fj_config_t *cfg, uint8_t flags)
 static void check_voltage(void)
 {
     FJ_FUZZ_CHECK(fj_drive_invariants_hold(&drive));
+    FJ_FUZZ_CHECK(fj_controller_invariants_hold(&drive.loop.ctrl));
     /* The node the drive reports (parameter drive.node) is the one it listens and sends as. */
     FJ_FUZZ_CHECK((drive.cfg.drive.node == drive.rx.node) && (drive.rx.node == drive.tx.node));
     const float u = fj_drive_voltage(&drive);
     FJ_FUZZ_CHECK(isfinite(u));
-    FJ_FUZZ_CHECK(fabsf(u) <= drive.cfg.controller.u_N);
+    FJ_FUZZ_CHECK(fabsf(u) <= drive.cfg.core.controller.u_N);
     FJ_FUZZ_CHECK(fabsf(u) <= VOLTAGE_FRAME_MAX);
-    if (drive.state != FJ_STATE_ENABLED) {
+    if (fj_drive_state(&drive) != FJ_STATE_ENABLED) {
         FJ_FUZZ_CHECK(fj_fuzz_is_zero(u));
     }
 }
@@ -93,9 +94,9 @@ static void check_sent(const fj_can_frame_t *out, size_t n, size_t cap, bool is_
         const bool last = (i + 1U == n);
         if (m.cmd == FJ_CMD_VOLTAGE_CMD) {
             FJ_FUZZ_CHECK(is_tick && last);
-            FJ_FUZZ_CHECK(m.u.voltage_cmd.active == (drive.state == FJ_STATE_ENABLED));
+            FJ_FUZZ_CHECK(m.u.voltage_cmd.active == (fj_drive_state(&drive) == FJ_STATE_ENABLED));
             FJ_FUZZ_CHECK(fabsf(m.u.voltage_cmd.voltage - fj_drive_voltage(&drive)) <= 0.0006F);
-            FJ_FUZZ_CHECK(fabsf(m.u.voltage_cmd.voltage) <= drive.cfg.controller.u_N + 0.0006F);
+            FJ_FUZZ_CHECK(fabsf(m.u.voltage_cmd.voltage) <= drive.cfg.core.controller.u_N + 0.0006F);
             if (!m.u.voltage_cmd.active) {
                 FJ_FUZZ_CHECK(fj_fuzz_is_zero(m.u.voltage_cmd.voltage));
             }
@@ -112,12 +113,12 @@ static void check_sent(const fj_can_frame_t *out, size_t n, size_t cap, bool is_
 static void tick(size_t cap)
 {
     fj_can_frame_t out[OUT_SLOTS];
-    const fj_proto_state_t before = drive.state;
+    const fj_proto_state_t before = fj_drive_state(&drive);
     const size_t n = fj_drive_tick(&drive, out, cap);
     check_voltage();
     /* cap 0 leaves no room for the VoltageCmd: that is a CAN_TX fault, 0 V. */
     if ((cap == 0U) && (before != FJ_STATE_FAULT)) {
-        FJ_FUZZ_CHECK(drive.state == FJ_STATE_FAULT);
+        FJ_FUZZ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
     }
     check_sent(out, n, cap, true);
     for (size_t i = 0U; i < n; i++) {
@@ -150,15 +151,15 @@ static void receive(const fj_can_frame_t *f)
     fj_drive_receive(&drive, f);
     check_voltage();
     if (foreign) {
-        FJ_FUZZ_CHECK(drive.state == before.state);
-        FJ_FUZZ_CHECK(drive.errors == before.errors);
+        FJ_FUZZ_CHECK(fj_drive_state(&drive) == before.state);
+        FJ_FUZZ_CHECK(fj_drive_errors(&drive) == before.errors);
         FJ_FUZZ_CHECK(fj_fuzz_same_float(drive.voltage, before.voltage));
         FJ_FUZZ_CHECK(memcmp(&drive.cfg, &before.cfg, sizeof drive.cfg) == 0);
         FJ_FUZZ_CHECK(memcmp(&drive.sensor, &before.sensor, sizeof drive.sensor) == 0);
         FJ_FUZZ_CHECK(drive.sensor_new == before.sensor_new);
         FJ_FUZZ_CHECK(drive.heartbeat_due == before.heartbeat_due);
         FJ_FUZZ_CHECK(drive.response_pending == before.response_pending);
-        FJ_FUZZ_CHECK(drive.frames_rejected == before.frames_rejected + 1U);
+        FJ_FUZZ_CHECK(fj_drive_frames_rejected(&drive) == before.frames_rejected + 1U);
     }
 }
 
@@ -208,24 +209,24 @@ static void sync(uint16_t step)
 static void init_drive(fj_fuzz_in_t *in)
 {
     const uint8_t flags = fj_fuzz_u8(in);
-    fj_config_t cfg;
+    fj_drive_config_t cfg;
     base_config(&cfg, flags);
     const uint32_t writes = fj_fuzz_u8(in) % 8U;
     for (uint32_t i = 0U; i < writes; i++) {
         const uint32_t index = fj_fuzz_u8(in);
         const float value = fj_fuzz_f32(in);
-        (void)fj_param_set(&cfg, index, value);
+        (void)fj_drive_param_set(&cfg, index, value);
     }
     uint32_t bad = 0U;
     if (fj_drive_init(&drive, &cfg, &bad) != FJ_OK) {
-        FJ_FUZZ_CHECK(bad < fj_param_count());
+        FJ_FUZZ_CHECK(bad < fj_drive_param_count());
         base_config(&cfg, flags);
         FJ_FUZZ_CHECK(fj_drive_init(&drive, &cfg, NULL) == FJ_OK);
     }
     fj_proto_tx_init(&host, (uint8_t)cfg.drive.node);
     fj_proto_rx_init(&monitor, (uint8_t)cfg.drive.node, 15U);
     check_voltage();
-    FJ_FUZZ_CHECK(drive.state == FJ_STATE_DISABLED);
+    FJ_FUZZ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
 }
 
 /* FJ_FUZZ_TRACE=1 in the environment: one line per op (to read a crash or a seed). */
@@ -236,9 +237,9 @@ static void trace(unsigned op)
         on = (getenv("FJ_FUZZ_TRACE") != NULL) ? 1 : 0;
     }
     if (on != 0) {
-        (void)fprintf(stderr, "op %2u: state %d errors 0x%04x u %+.4f V rejected %u refused %u\n", op, (int)drive.state,
-                      (unsigned)drive.errors, (double)fj_drive_voltage(&drive), (unsigned)drive.frames_rejected,
-                      (unsigned)drive.requests_refused);
+        (void)fprintf(stderr, "op %2u: state %d errors 0x%04x u %+.4f V rejected %u refused %u\n", op, (int)fj_drive_state(&drive),
+                      (unsigned)fj_drive_errors(&drive), (double)fj_drive_voltage(&drive), (unsigned)fj_drive_frames_rejected(&drive),
+                      (unsigned)fj_drive_requests_refused(&drive));
     }
 }
 
@@ -326,7 +327,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             fj_drive_fault(&drive, bits);
             check_voltage();
             if (bits != 0U) {
-                FJ_FUZZ_CHECK(drive.state == FJ_STATE_FAULT);
+                FJ_FUZZ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
             }
             break;
         }
@@ -344,7 +345,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         case OP_SHUTDOWN:
             fj_drive_shutdown(&drive);
             check_voltage();
-            FJ_FUZZ_CHECK((drive.state == FJ_STATE_DISABLED) || (drive.state == FJ_STATE_FAULT));
+            FJ_FUZZ_CHECK((fj_drive_state(&drive) == FJ_STATE_DISABLED) || (fj_drive_state(&drive) == FJ_STATE_FAULT));
             break;
         case OP_RUN: {
             const uint32_t periods = fj_fuzz_u8(&in) % 64U;

@@ -34,6 +34,7 @@
 #include <unistd.h>
 
 #include "fj_drive.h"
+#include "fj_drive_config.h"
 #include "fj_params.h"
 
 typedef enum { CLOCK_REALTIME_SYNC, CLOCK_FREE_RUNNING, CLOCK_LOCKSTEP } loop_clock_t;
@@ -121,7 +122,7 @@ static void write_stats(FILE *f, const fj_drive_t *d)
     fprintf(f, "  \"deadline_misses\": %" PRIu64 ", \"frames_rx\": %" PRIu64 ", \"frames_tx\": %" PRIu64
                ", \"tx_errors\": %" PRIu64 ",\n", stats.deadline_misses, stats.frames_rx, stats.frames_tx, stats.tx_errors);
     fprintf(f, "  \"frames_rejected\": %" PRIu32 ", \"requests_refused\": %" PRIu32 ", \"state\": %d, \"errors\": %u,\n",
-            d->frames_rejected, d->requests_refused, (int)d->state, (unsigned)d->errors);
+            fj_drive_frames_rejected(d), fj_drive_requests_refused(d), (int)fj_drive_state(d), (unsigned)fj_drive_errors(d));
     fprintf(f, "  \"units\": \"us\",\n");
     print_hist(f, "latency_us", &stats.latency, false);
     print_hist(f, "compute_us", &stats.compute, false);
@@ -132,17 +133,17 @@ static void write_stats(FILE *f, const fj_drive_t *d)
 
 /* ---- configuration: --set NAME=VALUE and --config FILE (TOML sections and key = value) ---- */
 
-static int set_param(fj_config_t *cfg, const char *name, const char *text, bool must_exist)
+static int set_param(fj_drive_config_t *cfg, const char *name, const char *text, bool must_exist)
 {
     uint32_t index = 0U;
-    if (fj_param_find(name, &index) != FJ_OK) {
+    if (fj_drive_param_find(name, &index) != FJ_OK) {
         if (!must_exist) {
             return 0;
         }
         fprintf(stderr, "fj-drive: unknown parameter '%s' (fj-drive --list-params)\n", name);
         return -1;
     }
-    const fj_param_info_t *info = fj_param_info(index);
+    const fj_param_info_t *info = fj_drive_param_info(index);
     char value_text[64];
     size_t len = strlen(text);
     if ((len >= 2U) && (text[0] == '"') && (text[len - 1U] == '"')) { /* a quoted enum name */
@@ -180,7 +181,7 @@ static int set_param(fj_config_t *cfg, const char *name, const char *text, bool 
             value = (float)choice;
         }
     }
-    const fj_status_t st = fj_param_set(cfg, index, value);
+    const fj_status_t st = fj_drive_param_set(cfg, index, value);
     if (st != FJ_OK) {
         fprintf(stderr, "fj-drive: %s = %s: %s (range [%g, %g] %s)\n", name, value_text, fj_status_str(st),
                 (double)info->min, (double)info->max, info->unit);
@@ -204,7 +205,7 @@ static char *trim(char *s)
 /* Reads the drive's parameters from a TOML file such as a run's scenario.toml: keys the drive's
  * parameter table knows are applied; other sections (plant, actuator, scenario, the emulator's
  * sensor noise) belong to other programs and are skipped. */
-static int load_config(fj_config_t *cfg, const char *path)
+static int load_config(fj_drive_config_t *cfg, const char *path)
 {
     FILE *f = fopen(path, "r");
     if (f == NULL) {
@@ -331,6 +332,9 @@ typedef struct {
     bool sync;
 } rx_result_t;
 
+/* A Sensor frame was accepted since the last tick (the drive runs the law on it at the next one). */
+static bool sample_pending;
+
 #define RX_BATCH 16U
 
 /* Hands every pending frame to the drive (non-blocking, in batches of recvmmsg), then sends what
@@ -354,11 +358,11 @@ static rx_result_t drain(int s, fj_drive_t *d)
             frame.dlc = f[i].can_dlc;
             memset(frame.data, 0, sizeof frame.data);
             memcpy(frame.data, f[i].data, (f[i].can_dlc <= 8U) ? f[i].can_dlc : 8U);
-            const bool sensor_new_before = d->sensor_new;
-            const bool accepted = fj_drive_receive(d, &frame);
-            const uint32_t cmd = frame.id & FJ_PROTO_CMD_MASK;
-            r.sensor = r.sensor || (accepted && (cmd == (uint32_t)FJ_CMD_SENSOR) && !sensor_new_before);
-            r.sync = r.sync || (accepted && (cmd == (uint32_t)FJ_CMD_SYNC));
+            const fj_drive_rx_t rx = fj_drive_receive(d, &frame);
+            const bool sample = (rx & FJ_DRIVE_RX_SAMPLE) != 0U;
+            r.sensor = r.sensor || (sample && !sample_pending);
+            r.sync = r.sync || ((rx & FJ_DRIVE_RX_SYNC) != 0U);
+            sample_pending = sample_pending || sample;
         }
         if (got < (int)RX_BATCH) { /* the queue is empty (or an error): nothing more now */
             fj_can_frame_t out[FJ_DRIVE_MAX_TX]; /* answers due between periods (Heartbeat, ParamResponse) */
@@ -378,6 +382,7 @@ static uint64_t tick(int s, fj_drive_t *d, uint64_t t0, uint64_t sensor_rx_ns, u
     const uint64_t tc = now_ns();
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
     const size_t n = fj_drive_tick(d, out, FJ_DRIVE_MAX_TX);
+    sample_pending = false;
     send_frames(s, out, n);
     const uint64_t t1 = now_ns();
     hist_add(&stats.compute, t1 - tc);
@@ -412,26 +417,31 @@ static struct timespec ts_of(uint64_t ns)
 /* The control loop. The clock is read once per wake-up and once after each tick (the stamps of
  * everything in between), and waits are single ppoll/clock_nanosleep calls with absolute or
  * nanosecond timeouts. */
+static uint64_t period_ns_of(const fj_drive_t *d) { return (uint64_t)(1.0e9 / (double)fj_drive_rate_hz(d) + 0.5); }
+
 static void run(int s, fj_drive_t *d, const options_t *o)
 {
-    const uint64_t period_ns = (uint64_t)(1.0e9 / (double)d->cfg.rate_hz + 0.5);
+    uint64_t period_ns = period_ns_of(d);
     uint64_t now = now_ns();
     const uint64_t end = (o->duration_s > 0.0) ? now + (uint64_t)(o->duration_s * 1e9) : UINT64_MAX;
     uint64_t last_tick = 0U;
     uint64_t deadline = now + period_ns;
     struct pollfd pfd = {s, POLLIN, 0};
     while (!stop_requested && (now < end)) {
+        if (fj_drive_state(d) != FJ_STATE_ENABLED) { /* a ParamRequest may have set control.rate_hz */
+            period_ns = period_ns_of(d);
+        }
         if (o->clock == CLOCK_LOCKSTEP) {
             const int ready = poll(&pfd, 1, 100);
             now = now_ns();
             if (ready > 0) {
                 const rx_result_t r = drain(s, d);
                 if (r.sync) { /* the emulator's step: sensors for it came just before */
-                    now = tick(s, d, now, (r.sensor || d->sensor_new) ? now : 0U, &last_tick, false);
+                    now = tick(s, d, now, (r.sensor || sample_pending) ? now : 0U, &last_tick, false);
                 }
             }
             /* While ENABLED, time comes only from Sync frames: a silent emulator is a fault too. */
-            if ((d->state == FJ_STATE_ENABLED) && (last_tick != 0U) && (now - last_tick > o->sync_timeout_ns)) {
+            if ((fj_drive_state(d) == FJ_STATE_ENABLED) && (last_tick != 0U) && (now - last_tick > o->sync_timeout_ns)) {
                 fj_drive_fault(d, FJ_PROTO_FAULT_SYNC_TIMEOUT);
                 fj_can_frame_t out[FJ_DRIVE_MAX_TX];
                 send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));
@@ -515,8 +525,8 @@ static void usage(FILE *f)
 
 static void list_params(void)
 {
-    for (uint32_t i = 0U; i < fj_param_count(); i++) {
-        const fj_param_info_t *p = fj_param_info(i);
+    for (uint32_t i = 0U; i < fj_drive_param_count(); i++) {
+        const fj_param_info_t *p = fj_drive_param_info(i);
         printf("%3" PRIu32 "  %-32s [%g, %g] %s%s%s  %s\n", i, p->name, (double)p->min, (double)p->max, p->unit,
                (p->choices[0] != '\0') ? " choices: " : "", p->choices, p->doc);
     }
@@ -525,8 +535,8 @@ static void list_params(void)
 int main(int argc, char **argv)
 {
     options_t o = {"vcan0", CLOCK_REALTIME_SYNC, 0.0, NULL, 2000000000ULL};
-    fj_config_t cfg;
-    fj_config_default(&cfg);
+    fj_drive_config_t cfg;
+    fj_drive_config_default(&cfg);
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const bool has_value = (i + 1) < argc;
@@ -580,11 +590,11 @@ int main(int argc, char **argv)
     const fj_status_t st = fj_drive_init(&drive, &cfg, &bad);
     if (st != FJ_OK) {
         float v = 0.0F;
-        (void)fj_param_get(&cfg, bad, &v);
-        fprintf(stderr, "fj-drive: %s = %g: %s\n", fj_param_info(bad)->name, (double)v, fj_status_str(st));
+        (void)fj_drive_param_get(&cfg, bad, &v);
+        fprintf(stderr, "fj-drive: %s = %g: %s\n", fj_drive_param_info(bad)->name, (double)v, fj_status_str(st));
         return 2;
     }
-    const int s = open_can(o.iface, (uint8_t)cfg.drive.node);
+    const int s = open_can(o.iface, fj_drive_node(&drive));
     if (s < 0) {
         return 3;
     }
@@ -600,7 +610,7 @@ int main(int argc, char **argv)
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
         fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n", strerror(errno));
     }
-    fprintf(stderr, "fj-drive: node %" PRIu32 " on %s, %g Hz, %s\n", cfg.drive.node, o.iface, (double)cfg.rate_hz,
+    fprintf(stderr, "fj-drive: node %u on %s, %g Hz, %s\n", (unsigned)fj_drive_node(&drive), o.iface, (double)fj_drive_rate_hz(&drive),
             (o.clock == CLOCK_LOCKSTEP) ? "lockstep" : ((o.clock == CLOCK_FREE_RUNNING) ? "free-running" : "realtime"));
     run(s, &drive, &o);
     /* Orderly stop: 0 V, a last VoltageCmd and Heartbeat. */
