@@ -61,7 +61,7 @@ def presets(package: Path = PACKAGE) -> dict[str, dict[str, float]]:
                 node.targets[0] if isinstance(node, ast.Assign) and len(node.targets) == 1 else None)
             if isinstance(target, ast.Name) and target.id == "PRESETS" and isinstance(node.value, ast.Dict):
                 found = {}
-                for key, call in zip(node.value.keys, node.value.values):
+                for key, call in zip(node.value.keys, node.value.values, strict=True):
                     if isinstance(key, ast.Constant) and isinstance(call, ast.Call):
                         found[str(key.value)] = {k.arg: float(ast.literal_eval(k.value)) for k in call.keywords
                                                  if k.arg is not None}

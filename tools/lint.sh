@@ -10,8 +10,7 @@
 #   tools/lint.sh python       # ruff check, ruff format --check, mypy (pyproject.toml)
 #
 # cppcheck: --enable=warning,style,performance,portability --inline-suppr --error-exitcode=1, run
-#   for a 64-bit host (unix64) and for a 32-bit target like the Cortex-M4F (unix32), with the
-#   generated codec header on the include path so that the protocol's types are known.
+#   for a 64-bit host (unix64) and for a 32-bit target like the Cortex-M4F (unix32).
 # clang-tidy: the check set of .clang-tidy (warnings are errors), with the compile commands of the
 #   preset "dev" (configured here with -DCMAKE_EXPORT_COMPILE_COMMANDS=ON; the top-level
 #   CMakeLists.txt is not changed for it).
@@ -49,11 +48,9 @@ fi
 
 if [ "$WHAT" = all ] || [ "$WHAT" = cppcheck ] || [ "$WHAT" = clang-tidy ]; then
   . tools/cantools-python.sh # FJ_PRESET_ARGS: a FJ_PYTHON with cantools
-  echo "== compile commands and the generated codec header (preset dev)"
+  echo "== compile commands (preset dev)"
   cmake --preset dev -DCMAKE_EXPORT_COMPILE_COMMANDS=ON "${FJ_PRESET_ARGS[@]}" >/dev/null || { echo "lint: configure failed"; exit 2; }
-  cmake --build --preset dev --target fj_protocol >/dev/null || { echo "lint: cannot generate the codec"; exit 2; }
 fi
-GENERATED="$BUILD_DIR/firmware/protocol/generated"
 
 if [ "$WHAT" = all ] || [ "$WHAT" = cppcheck ]; then
   need cppcheck cppcheck
@@ -61,8 +58,8 @@ if [ "$WHAT" = all ] || [ "$WHAT" = cppcheck ]; then
     echo "== cppcheck $(cppcheck --version | cut -d' ' -f2) ($platform): ${SOURCES[*]}"
     if ! cppcheck --enable=warning,style,performance,portability --inline-suppr --error-exitcode=1 \
          --std=c99 --platform="$platform" --quiet \
-         -I firmware/core -I firmware/protocol -I firmware/drive -I "$GENERATED" \
-         "--suppress=*:$GENERATED/*" "${SOURCES[@]}" 2>&1; then
+         -I firmware/core -I firmware/protocol -I firmware/drive \
+         "${SOURCES[@]}" 2>&1; then
       echo "lint: cppcheck ($platform) has findings (above)"
       rc=1
     fi

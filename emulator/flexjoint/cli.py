@@ -19,7 +19,8 @@ ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="flexjoint", description=__doc__)
+    parser = argparse.ArgumentParser(prog="flexjoint", description="The flexjoint command line: flexjoint COMMAND "
+                                     "--help explains every flag of a command.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"flexjoint.commands.{name}").add_parser(sub)
@@ -30,8 +31,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
-    if extra and not getattr(args, "takes_any", False):
-        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    if extra and not getattr(args, "takes_any", False):  # in the words of the command's own parser
+        subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        subparsers.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     args.argv = argv  # a command that reruns itself elsewhere (hil in a UML guest) needs them as given
     try:
         return int(args.run(args))

@@ -20,7 +20,7 @@ if(NOT FJ_PYTHON)
   else()
     find_program(FJ_PYTHON_DEFAULT NAMES python3 python)
   endif()
-  set(FJ_PYTHON ${FJ_PYTHON_DEFAULT} CACHE FILEPATH "Python 3 with cantools, for host tools and tests")
+  set(FJ_PYTHON ${FJ_PYTHON_DEFAULT} CACHE FILEPATH "Python 3 for host tools and tests (the vectors, a scenario as C, the LCM types)")
 endif()
 
 add_library(fj_protocol STATIC

@@ -8,7 +8,7 @@
  * is exact, lost frames included. The first update adopts sign_extend(raw): the reconstructed
  * count equals the true one if that started within [-2^(bits-1), 2^(bits-1)). value itself
  * wraps modulo 2^32 (two's complement), like a 32-bit hardware counter.
- * Python twin: flexjoint.protocol.Unwrapper; protocol/vectors/unwrap.json is run by both.
+ * Python twin: flexjoint.can.protocol.Unwrapper; protocol/vectors/unwrap.json is run by both.
  */
 #ifndef FJ_UNWRAP_H
 #define FJ_UNWRAP_H

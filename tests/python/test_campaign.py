@@ -99,6 +99,14 @@ def test_the_result_does_not_depend_on_the_worker_count(tmp_path, one_worker) ->
 
 
 @pytest.mark.slow
+def test_a_ninth_varied_parameter_gets_its_panel(tmp_path) -> None:
+    """9 varied parameters on a grid of 4 columns: 12 cells, 3 spare (hidden), the figures written."""
+    data = _run(tmp_path, "vary", "--vary", "F1", "--plants", "1", "--corners", "0", "--workers", "1")
+    assert data["summary"]["vary"][-1] == "plant.F1" and len(data["summary"]["vary"]) == 9
+    assert (tmp_path / "vary" / "rms_vs_params.png").stat().st_size > 300
+
+
+@pytest.mark.slow
 def test_an_existing_scheduler_runs_it(tmp_path, one_worker) -> None:
     from distributed import LocalCluster
 

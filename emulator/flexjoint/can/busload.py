@@ -1,7 +1,7 @@
 """Worst-case CAN bus load of the flexjoint frame set at a given control rate.
 
-    python -m flexjoint.can.busload --rate-hz 1000             # table and total, default frame set
-    python -m flexjoint.can.busload --rate-hz 1000 --limit 50  # exit status 1 above 50 %
+    flexjoint busload --rate-hz 1000             # table and total, default frame set
+    flexjoint busload --rate-hz 1000 --limit 50  # exit status 1 above 50 %
 
 The frames (names, IDs, DLC) come from ``protocol/flexjoint.dbc``; their rates from the model
 in :func:`frame_set` (see ``protocol/README.md``): per node, Sync (lockstep), Sensor and VoltageCmd

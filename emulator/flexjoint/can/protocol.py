@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import cantools
+from cantools.database.can import Signal
 
 from flexjoint.resources import data_file
 
@@ -496,8 +497,8 @@ class Frame:
 _PLAIN_NUMBERS = (int, float)  # checked before the (slow) numbers ABCs
 
 
-def _sig_mask(sig: Any) -> int:
-    return ((1 << sig.length) - 1) << sig.start
+def _sig_mask(sig: Signal) -> int:
+    return int(((1 << sig.length) - 1) << sig.start)
 
 
 def _round_half_away(x: float) -> int:
@@ -538,10 +539,10 @@ class _MsgInfo:
 
     def mux_value(self, word: int) -> int:
         assert self.mux is not None
-        return (word >> self.mux.start) & ((1 << self.mux.length) - 1)
+        return int((word >> self.mux.start) & ((1 << self.mux.length) - 1))
 
 
-def _in_dbc_range(sig: Any, value: float) -> bool:
+def _in_dbc_range(sig: Signal, value: float) -> bool:
     if sig.minimum is not None and not value >= sig.minimum:
         return False
     if sig.maximum is not None and not value <= sig.maximum:
@@ -549,14 +550,14 @@ def _in_dbc_range(sig: Any, value: float) -> bool:
     return True
 
 
-def _bits_range(sig: Any) -> tuple[int, int]:
+def _bits_range(sig: Signal) -> tuple[int, int]:
     if sig.is_signed:
         return -(1 << (sig.length - 1)), (1 << (sig.length - 1)) - 1
     return 0, (1 << sig.length) - 1
 
 
-def _scaled(sig: Any) -> bool:
-    return sig.scale != 1 or sig.offset != 0
+def _scaled(sig: Signal) -> bool:
+    return bool(sig.scale != 1 or sig.offset != 0)
 
 
 class Codec:
@@ -564,7 +565,10 @@ class Codec:
 
     def __init__(self, dbc: str | os.PathLike[str] | None = None) -> None:
         self.dbc_path = Path(dbc) if dbc is not None else find_dbc()
-        self.db = cantools.database.load_file(str(self.dbc_path), strict=True)
+        db = cantools.database.load_file(str(self.dbc_path), strict=True)
+        if not isinstance(db, cantools.database.can.Database):
+            raise ValueError(f"{self.dbc_path}: not a CAN database")
+        self.db = db
         self._info: dict[int, _MsgInfo] = {}
         for m in self.db.messages:
             node, cmd = split_id(m.frame_id)

@@ -315,7 +315,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     cols = min(4, len(names))
     rows = math.ceil(len(names) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False, sharey=True)
-    for ax, name in zip(axes.flat, names, strict=True):
+    for ax, name in zip(axes.flat, names, strict=False):  # the grid has spare cells, hidden below
         x = np.array([float(p[name]) for p in result.plants])
         ax.plot(x[finite], rms[finite], ".", ms=4)
         if not np.all(finite):

@@ -16,7 +16,7 @@
  * and exits 0 only if every step returned FJ_OK. Each fj_loop_step() call is bracketed by calls of
  * fj_bench_mark(), where the instruction-counting QEMU plugin (tools/qemu-insn-count) opens and
  * closes a counting window; one empty window (two marks in a row) comes first and measures what
- * the bracketing itself costs. `flexjoint bench` (emulator/flexjoint/bench.py) runs all of it.
+ * the bracketing itself costs. `flexjoint bench` (emulator/flexjoint/host/bench.py) runs all of it.
  *
  * Arguments are "key=value" words; other words are skipped, since picolibc's semihosting start-up
  * passes "program-name" first, then QEMU's arg= words (`flexjoint bench` makes fj_bench the first):

@@ -8,7 +8,7 @@ if(NOT CMAKE_CROSSCOMPILING OR NOT CMAKE_SYSTEM_PROCESSOR STREQUAL "arm")
   return()
 endif()
 if(NOT TARGET fj_drive)
-  message(STATUS "stm32g4 port: skipped (no fj_drive: the protocol codec needs cantools)")
+  message(STATUS "stm32g4 port: skipped (no fj_drive target in this build)")
   return()
 endif()
 
