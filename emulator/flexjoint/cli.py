@@ -19,8 +19,9 @@ ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="flexjoint", description="The flexjoint command line: flexjoint COMMAND "
-                                     "--help explains every flag of a command.")
+    parser = argparse.ArgumentParser(
+        prog="flexjoint", description="The flexjoint command line: flexjoint COMMAND --help explains every flag of a command."
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"flexjoint.commands.{name}").add_parser(sub)

@@ -106,9 +106,7 @@ def lib() -> ctypes.CDLL:
     """Loads the core once and declares every function's signature."""
     path = library_path()
     if not path.exists():
-        raise FileNotFoundError(
-            f"the C core {path} is not built: run `pip install -e .` (or set FLEXJOINT_CORE_LIB)"
-        )
+        raise FileNotFoundError(f"the C core {path} is not built: run `pip install -e .` (or set FLEXJOINT_CORE_LIB)")
     so = ctypes.CDLL(str(path))
     c_p, u32, f32 = ctypes.c_void_p, ctypes.c_uint32, ctypes.c_float
     decl = {
@@ -136,15 +134,17 @@ def lib() -> ctypes.CDLL:
     }
     if hasattr(so, "fj_drive_init"):  # built with the CAN protocol (needs cantools at build time)
         frame_p = ctypes.POINTER(CanFrame)
-        decl.update({
-            "fj_drive_size": (ctypes.c_size_t, []),
-            "fj_drive_init": (ctypes.c_int, [c_p, c_p, ctypes.POINTER(u32)]),
-            "fj_drive_receive": (u32, [c_p, frame_p]),  # fj_drive_rx_t: 0 = rejected
-            "fj_drive_tick": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
-            "fj_drive_poll": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
-            "fj_drive_voltage": (f32, [c_p]),
-            "fj_drive_invariants_hold": (ctypes.c_bool, [c_p]),
-        })
+        decl.update(
+            {
+                "fj_drive_size": (ctypes.c_size_t, []),
+                "fj_drive_init": (ctypes.c_int, [c_p, c_p, ctypes.POINTER(u32)]),
+                "fj_drive_receive": (u32, [c_p, frame_p]),  # fj_drive_rx_t: 0 = rejected
+                "fj_drive_tick": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
+                "fj_drive_poll": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
+                "fj_drive_voltage": (f32, [c_p]),
+                "fj_drive_invariants_hold": (ctypes.c_bool, [c_p]),
+            }
+        )
     for name, (restype, argtypes) in decl.items():
         fn = getattr(so, name)
         fn.restype = restype

@@ -74,9 +74,9 @@ class Sig:
     # not in the DBC: how the signal is held in C and checked (gen_proto.py)
     enum: Enum | None = None  # choices -> named enumeration (once per enumeration)
     ctype: str | None = None  # C member type, if not the smallest that holds the raw value
-    wrap: bool = False        # any integer is sent modulo 2^length; no range check
-    finite: bool = False      # float that must be finite (no DBC range says so)
-    zero_else: bool = False   # C: the member must be 0 unless its layout is selected
+    wrap: bool = False  # any integer is sent modulo 2^length; no range check
+    finite: bool = False  # float that must be finite (no DBC range says so)
+    zero_else: bool = False  # C: the member must be 0 unless its layout is selected
 
 
 @dataclass
@@ -92,11 +92,16 @@ class Frame:
 
 def e2e_header() -> list[Sig]:
     return [
-        Sig("e2e_crc", 0, 8, minimum=0, maximum=255,
+        Sig(
+            "e2e_crc",
+            0,
+            8,
+            minimum=0,
+            maximum=255,
             comment="E2E CRC-8 SAE J1850 (poly 0x1D, init 0xFF, xor 0xFF) over data-ID low "
-                    "byte, data-ID high byte, bytes 1..7; data ID = the 11-bit CAN ID"),
-        Sig("e2e_counter", 8, 4, minimum=0, maximum=15,
-            comment="E2E alive counter, +1 per transmission, wraps 15 -> 0"),
+            "byte, data-ID high byte, bytes 1..7; data ID = the 11-bit CAN ID",
+        ),
+        Sig("e2e_counter", 8, 4, minimum=0, maximum=15, comment="E2E alive counter, +1 per transmission, wraps 15 -> 0"),
     ]
 
 
@@ -126,162 +131,392 @@ RESULTS: list[tuple[str, int, str]] = [
     ("E2E", 8, "receive only: CRC or counter check failed"),
 ]
 
-PARAM_STATUS = {1: "UNKNOWN_INDEX", 2: "READ_ONLY", 3: "BAD_TYPE", 4: "OUT_OF_RANGE",
-                5: "NOT_FINITE", 6: "NOT_INTEGER", 7: "REFUSED_STATE", 8: "FAILED"}
+PARAM_STATUS = {
+    1: "UNKNOWN_INDEX",
+    2: "READ_ONLY",
+    3: "BAD_TYPE",
+    4: "OUT_OF_RANGE",
+    5: "NOT_FINITE",
+    6: "NOT_INTEGER",
+    7: "REFUSED_STATE",
+    8: "FAILED",
+}
 
 FRAMES: list[Frame] = [
-    Frame(0x00, "Sync", PLANT, [DRIVE], 1,
-          "Lockstep time base, sent by the emulator once per simulation step before the drive "
-          "computes; the drive answers with VoltageCmd carrying the same step. E2E protected.",
-          [Sig("time_us", 16, 32, minimum=0, maximum=4294967295, unit="us",
-               comment="simulation time of this step, wraps at 2^32 us"),
-           Sig("step", 48, 16, minimum=0, maximum=65535,
-               comment="simulation step counter, wraps at 2^16")]),
-    Frame(0x01, "StateRequest", HOST, [DRIVE], None,
-          "Host asks the drive for a state change (on event). The heartbeat echoes seq. "
-          "E2E protected.",
-          [Sig("request", 12, 4, minimum=0, maximum=4,
-               choices={0: "NONE", 1: "DISABLE", 2: "READY", 3: "ENABLE", 4: "FAULT_RESET"},
-               enum=Enum("fj_proto_request_t", "FJ_REQ_", "Request",
-                         "StateRequest.request: the state the host asks for"),
-               comment="NONE only bumps seq (a ping); values 5..15 are rejected"),
-           Sig("seq", 16, 8, minimum=0, maximum=255,
-               comment="host's request sequence number, echoed in Heartbeat.seq_echo")]),
-    Frame(0x02, "Sensor", PLANT, [DRIVE], 1,
-          "One atomic sensor sample at the control rate: the current ADC code and the low 20 "
-          "bits of both multi-turn encoder counts (the receiver unwraps them). E2E protected.",
-          [Sig("current_code", 12, 12, minimum=0, maximum=4095, unit="code",
-               comment="armature current ADC code, 12 bit over +/-5 A: "
-                       "i = (code - 2048) * 5/2048 A"),
-           Sig("link_counts", 24, 20, signed=True, minimum=-524288, maximum=524287,
-               unit="counts", comment="link encoder count modulo 2^20 (two's complement)",
-               ctype="int32_t", wrap=True),
-           Sig("motor_counts", 44, 20, signed=True, minimum=-524288, maximum=524287,
-               unit="counts", comment="motor encoder count modulo 2^20 (two's complement)",
-               ctype="int32_t", wrap=True)]),
-    Frame(0x03, "VoltageCmd", DRIVE, [PLANT], 1,
-          "Armature voltage command, once per control period, in answer to Sensor (and Sync in "
-          "lockstep). voltage is exactly 0 unless active. E2E protected.",
-          [Sig("active", 12, 1, minimum=0, maximum=1, choices={0: "OFF", 1: "ON"},
-               comment="1 only in state ENABLED (bridge switching)", ctype="bool"),
-           Sig("voltage", 16, 16, signed=True, scale=0.001, minimum=-24, maximum=24, unit="V",
-               comment="commanded armature voltage"),
-           Sig("step", 32, 16, minimum=0, maximum=65535,
-               comment="step this command answers (Sync.step in lockstep, else the drive's "
-                       "own control step counter)"),
-           Sig("sensor_counter", 48, 4, minimum=0, maximum=15,
-               comment="e2e_counter of the Sensor frame this command was computed from")]),
-    Frame(0x04, "Heartbeat", DRIVE, [HOST, PLANT], 100,
-          "Drive status at a configurable rate (default 10 Hz) and on every state change. "
-          "E2E protected.",
-          [Sig("state", 12, 4, minimum=0, maximum=3,
-               choices={0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"},
-               enum=Enum("fj_proto_state_t", "FJ_STATE_", "DriveState",
-                         "Heartbeat.state: the drive's state (firmware/drive/fj_drive.h)")),
-           Sig("errors", 16, 16, minimum=0, maximum=65535,
-               comment="latched error bits: " + ", ".join(
-                   f"0x{bit:04X} {name}" for name, bit, _ in FAULT_BITS)),
-           Sig("seq_echo", 32, 8, minimum=0, maximum=255,
-               comment="seq of the last accepted StateRequest"),
-           Sig("frames_rejected", 40, 8, minimum=0, maximum=255,
-               comment="frames rejected by the decoder, wrapping count"),
-           Sig("e2e_errors", 48, 8, minimum=0, maximum=255,
-               comment="E2E failures (wrong CRC, repeated, wrong sequence), wrapping count"),
-           Sig("deadline_misses", 56, 8, minimum=0, maximum=255,
-               comment="control deadline misses, wrapping count")]),
-    Frame(0x05, "SensorAux", PLANT, [DRIVE], 10,
-          "Slow plant-side measurements (100 Hz). E2E protected.",
-          [Sig("bus_voltage", 16, 16, scale=0.001, minimum=0, maximum=60, unit="V",
-               comment="DC bus voltage")]),
-    Frame(0x06, "Reference", HOST, [DRIVE], None,
-          "Reference trajectory, staged field by field and applied atomically by a COMMIT "
-          "frame that selects the kind (on event). E2E protected.",
-          [Sig("field", 12, 4, is_mux=True, minimum=0, maximum=5,
-               choices={0: "COMMIT", 1: "AMPLITUDE", 2: "OMEGA", 3: "PHASE", 4: "OFFSET",
-                        5: "BLEND"},
-               enum=Enum("fj_proto_ref_field_t", "FJ_REF_FIELD_", "RefField",
-                         "Reference.field: which member the frame carries")),
-           Sig("kind", 16, 8, mux_ids=[0], minimum=0, maximum=1,
-               choices={0: "CONSTANT", 1: "SINE"},
-               comment="CONSTANT: y_r = offset; SINE: y_r = offset + amplitude sin(omega t + "
-                       "phase)",
-               enum=Enum("fj_proto_ref_kind_t", "FJ_REF_KIND_", "RefKind",
-                         "Reference.kind: the trajectory a COMMIT applies")),
-           Sig("amplitude", 16, 32, is_float=True, mux_ids=[1], minimum=-10, maximum=10,
-               unit="rad"),
-           Sig("omega", 16, 32, is_float=True, mux_ids=[2], minimum=0, maximum=1000,
-               unit="rad/s"),
-           Sig("phase", 16, 32, is_float=True, mux_ids=[3], minimum=-10, maximum=10,
-               unit="rad"),
-           Sig("offset", 16, 32, is_float=True, mux_ids=[4], minimum=-10, maximum=10,
-               unit="rad"),
-           Sig("blend_s", 16, 32, is_float=True, mux_ids=[5], minimum=0, maximum=100,
-               unit="s", comment="start-up blend duration")]),
-    Frame(0x07, "ParamRequest", HOST, [DRIVE], None,
-          "SDO-like parameter read or write by index (on event); the drive answers with one "
-          "ParamResponse. E2E protected.",
-          [Sig("op", 12, 1, minimum=0, maximum=1, choices={0: "READ", 1: "WRITE"},
-               enum=Enum("fj_proto_param_op_t", "FJ_PARAM_OP_", "ParamOp",
-                         "ParamRequest.op, ParamResponse.op")),
-           Sig("value_type", 13, 2, is_mux=True, minimum=0, maximum=1,
-               choices={0: "FLOAT32", 1: "INT32"}),
-           Sig("index", 16, 16, minimum=0, maximum=65535, comment="parameter index"),
-           Sig("value_float", 32, 32, is_float=True, mux_ids=[0],
-               comment="value to write (finite); 0 for a read", finite=True),
-           Sig("value_int", 32, 32, signed=True, mux_ids=[1], minimum=-2147483648,
-               maximum=2147483647, comment="value to write; 0 for a read")]),
-    Frame(0x08, "ParamResponse", DRIVE, [HOST], None,
-          "Answer to ParamRequest: the value now in effect, or an error status in place of "
-          "the value (like a CANopen SDO abort). E2E protected.",
-          [Sig("op", 12, 1, minimum=0, maximum=1, choices={0: "READ", 1: "WRITE"},
-               comment="echo of the request's op"),
-           Sig("value_type", 13, 2, is_mux=True, minimum=0, maximum=2,
-               choices={0: "FLOAT32", 1: "INT32", 2: "ERROR"},
-               enum=Enum("fj_proto_value_type_t", "FJ_PARAM_", "ValueType",
-                         "Param*.value_type: which value the frame carries (ERROR: response "
-                         "only)")),
-           Sig("index", 16, 16, minimum=0, maximum=65535, comment="echo of the request's index"),
-           Sig("value_float", 32, 32, is_float=True, mux_ids=[0], comment="value now in effect",
-               finite=True),
-           Sig("value_int", 32, 32, signed=True, mux_ids=[1], minimum=-2147483648,
-               maximum=2147483647),
-           Sig("status", 32, 8, mux_ids=[2], minimum=1, maximum=8, choices=PARAM_STATUS,
-               comment="why the request was refused; in C 0 (OK) unless value_type is ERROR",
-               zero_else=True,
-               enum=Enum("fj_proto_param_status_t", "FJ_PARAM_STATUS_", "ParamStatus",
-                         "ParamResponse.status (OK is not on the wire: value_type FLOAT32 or "
-                         "INT32)", extra={0: "OK"}))]),
-    Frame(0x09, "Telemetry", DRIVE, [HOST], 4,
-          "Controller internals, one page per frame, round robin, every telemetry_divider "
-          "control periods (default 4). step ties pages to the control step. E2E protected.",
-          [Sig("page", 12, 4, is_mux=True, minimum=0, maximum=9,
-               choices={0: "TRACKING_ERROR", 1: "Y_REF", 2: "V", 3: "LAMBDA", 4: "THETA2_NORM",
-                        5: "THETA4_NORM", 6: "THETA5_NORM", 7: "TIMING_A", 8: "TIMING_B",
-                        9: "DEADLINES"},
-               enum=Enum("fj_proto_telem_page_t", "FJ_TELEM_", "TelemetryPage",
-                         "Telemetry.page: which members the frame carries",
-                         count="FJ_TELEM_PAGE_COUNT")),
-           Sig("tracking_error", 16, 32, is_float=True, mux_ids=[0], unit="rad",
-               comment="q1 - y_r"),
-           Sig("y_ref", 16, 32, is_float=True, mux_ids=[1], unit="rad", comment="y_r"),
-           Sig("v", 16, 32, is_float=True, mux_ids=[2], comment="law output before saturation"),
-           Sig("lambda", 16, 32, is_float=True, mux_ids=[3],
-               comment="saturation compensator state"),
-           Sig("theta2_norm", 16, 32, is_float=True, mux_ids=[4]),
-           Sig("theta4_norm", 16, 32, is_float=True, mux_ids=[5]),
-           Sig("theta5_norm", 16, 32, is_float=True, mux_ids=[6]),
-           Sig("period_us", 16, 16, mux_ids=[7], minimum=0, maximum=65535, unit="us",
-               comment="last control period, saturating"),
-           Sig("compute_us", 32, 16, mux_ids=[7], minimum=0, maximum=65535, unit="us",
-               comment="last compute time, saturating"),
-           Sig("latency_us", 16, 16, mux_ids=[8], minimum=0, maximum=65535, unit="us",
-               comment="last sensor-to-command latency, saturating"),
-           Sig("jitter_us", 32, 16, mux_ids=[8], minimum=0, maximum=65535, unit="us",
-               comment="largest |period - nominal| since the previous TIMING_B page"),
-           Sig("deadline_misses", 16, 32, mux_ids=[9], minimum=0, maximum=4294967295,
-               comment="total deadline misses, wrapping"),
-           Sig("step", 48, 16, minimum=0, maximum=65535,
-               comment="control step the page's value belongs to")]),
+    Frame(
+        0x00,
+        "Sync",
+        PLANT,
+        [DRIVE],
+        1,
+        "Lockstep time base, sent by the emulator once per simulation step before the drive "
+        "computes; the drive answers with VoltageCmd carrying the same step. E2E protected.",
+        [
+            Sig(
+                "time_us",
+                16,
+                32,
+                minimum=0,
+                maximum=4294967295,
+                unit="us",
+                comment="simulation time of this step, wraps at 2^32 us",
+            ),
+            Sig("step", 48, 16, minimum=0, maximum=65535, comment="simulation step counter, wraps at 2^16"),
+        ],
+    ),
+    Frame(
+        0x01,
+        "StateRequest",
+        HOST,
+        [DRIVE],
+        None,
+        "Host asks the drive for a state change (on event). The heartbeat echoes seq. E2E protected.",
+        [
+            Sig(
+                "request",
+                12,
+                4,
+                minimum=0,
+                maximum=4,
+                choices={0: "NONE", 1: "DISABLE", 2: "READY", 3: "ENABLE", 4: "FAULT_RESET"},
+                enum=Enum("fj_proto_request_t", "FJ_REQ_", "Request", "StateRequest.request: the state the host asks for"),
+                comment="NONE only bumps seq (a ping); values 5..15 are rejected",
+            ),
+            Sig("seq", 16, 8, minimum=0, maximum=255, comment="host's request sequence number, echoed in Heartbeat.seq_echo"),
+        ],
+    ),
+    Frame(
+        0x02,
+        "Sensor",
+        PLANT,
+        [DRIVE],
+        1,
+        "One atomic sensor sample at the control rate: the current ADC code and the low 20 "
+        "bits of both multi-turn encoder counts (the receiver unwraps them). E2E protected.",
+        [
+            Sig(
+                "current_code",
+                12,
+                12,
+                minimum=0,
+                maximum=4095,
+                unit="code",
+                comment="armature current ADC code, 12 bit over +/-5 A: i = (code - 2048) * 5/2048 A",
+            ),
+            Sig(
+                "link_counts",
+                24,
+                20,
+                signed=True,
+                minimum=-524288,
+                maximum=524287,
+                unit="counts",
+                comment="link encoder count modulo 2^20 (two's complement)",
+                ctype="int32_t",
+                wrap=True,
+            ),
+            Sig(
+                "motor_counts",
+                44,
+                20,
+                signed=True,
+                minimum=-524288,
+                maximum=524287,
+                unit="counts",
+                comment="motor encoder count modulo 2^20 (two's complement)",
+                ctype="int32_t",
+                wrap=True,
+            ),
+        ],
+    ),
+    Frame(
+        0x03,
+        "VoltageCmd",
+        DRIVE,
+        [PLANT],
+        1,
+        "Armature voltage command, once per control period, in answer to Sensor (and Sync in "
+        "lockstep). voltage is exactly 0 unless active. E2E protected.",
+        [
+            Sig(
+                "active",
+                12,
+                1,
+                minimum=0,
+                maximum=1,
+                choices={0: "OFF", 1: "ON"},
+                comment="1 only in state ENABLED (bridge switching)",
+                ctype="bool",
+            ),
+            Sig(
+                "voltage",
+                16,
+                16,
+                signed=True,
+                scale=0.001,
+                minimum=-24,
+                maximum=24,
+                unit="V",
+                comment="commanded armature voltage",
+            ),
+            Sig(
+                "step",
+                32,
+                16,
+                minimum=0,
+                maximum=65535,
+                comment="step this command answers (Sync.step in lockstep, else the drive's own control step counter)",
+            ),
+            Sig(
+                "sensor_counter",
+                48,
+                4,
+                minimum=0,
+                maximum=15,
+                comment="e2e_counter of the Sensor frame this command was computed from",
+            ),
+        ],
+    ),
+    Frame(
+        0x04,
+        "Heartbeat",
+        DRIVE,
+        [HOST, PLANT],
+        100,
+        "Drive status at a configurable rate (default 10 Hz) and on every state change. E2E protected.",
+        [
+            Sig(
+                "state",
+                12,
+                4,
+                minimum=0,
+                maximum=3,
+                choices={0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"},
+                enum=Enum(
+                    "fj_proto_state_t",
+                    "FJ_STATE_",
+                    "DriveState",
+                    "Heartbeat.state: the drive's state (firmware/drive/fj_drive.h)",
+                ),
+            ),
+            Sig(
+                "errors",
+                16,
+                16,
+                minimum=0,
+                maximum=65535,
+                comment="latched error bits: " + ", ".join(f"0x{bit:04X} {name}" for name, bit, _ in FAULT_BITS),
+            ),
+            Sig("seq_echo", 32, 8, minimum=0, maximum=255, comment="seq of the last accepted StateRequest"),
+            Sig("frames_rejected", 40, 8, minimum=0, maximum=255, comment="frames rejected by the decoder, wrapping count"),
+            Sig(
+                "e2e_errors",
+                48,
+                8,
+                minimum=0,
+                maximum=255,
+                comment="E2E failures (wrong CRC, repeated, wrong sequence), wrapping count",
+            ),
+            Sig("deadline_misses", 56, 8, minimum=0, maximum=255, comment="control deadline misses, wrapping count"),
+        ],
+    ),
+    Frame(
+        0x05,
+        "SensorAux",
+        PLANT,
+        [DRIVE],
+        10,
+        "Slow plant-side measurements (100 Hz). E2E protected.",
+        [Sig("bus_voltage", 16, 16, scale=0.001, minimum=0, maximum=60, unit="V", comment="DC bus voltage")],
+    ),
+    Frame(
+        0x06,
+        "Reference",
+        HOST,
+        [DRIVE],
+        None,
+        "Reference trajectory, staged field by field and applied atomically by a COMMIT "
+        "frame that selects the kind (on event). E2E protected.",
+        [
+            Sig(
+                "field",
+                12,
+                4,
+                is_mux=True,
+                minimum=0,
+                maximum=5,
+                choices={0: "COMMIT", 1: "AMPLITUDE", 2: "OMEGA", 3: "PHASE", 4: "OFFSET", 5: "BLEND"},
+                enum=Enum("fj_proto_ref_field_t", "FJ_REF_FIELD_", "RefField", "Reference.field: which member the frame carries"),
+            ),
+            Sig(
+                "kind",
+                16,
+                8,
+                mux_ids=[0],
+                minimum=0,
+                maximum=1,
+                choices={0: "CONSTANT", 1: "SINE"},
+                comment="CONSTANT: y_r = offset; SINE: y_r = offset + amplitude sin(omega t + phase)",
+                enum=Enum("fj_proto_ref_kind_t", "FJ_REF_KIND_", "RefKind", "Reference.kind: the trajectory a COMMIT applies"),
+            ),
+            Sig("amplitude", 16, 32, is_float=True, mux_ids=[1], minimum=-10, maximum=10, unit="rad"),
+            Sig("omega", 16, 32, is_float=True, mux_ids=[2], minimum=0, maximum=1000, unit="rad/s"),
+            Sig("phase", 16, 32, is_float=True, mux_ids=[3], minimum=-10, maximum=10, unit="rad"),
+            Sig("offset", 16, 32, is_float=True, mux_ids=[4], minimum=-10, maximum=10, unit="rad"),
+            Sig(
+                "blend_s", 16, 32, is_float=True, mux_ids=[5], minimum=0, maximum=100, unit="s", comment="start-up blend duration"
+            ),
+        ],
+    ),
+    Frame(
+        0x07,
+        "ParamRequest",
+        HOST,
+        [DRIVE],
+        None,
+        "SDO-like parameter read or write by index (on event); the drive answers with one ParamResponse. E2E protected.",
+        [
+            Sig(
+                "op",
+                12,
+                1,
+                minimum=0,
+                maximum=1,
+                choices={0: "READ", 1: "WRITE"},
+                enum=Enum("fj_proto_param_op_t", "FJ_PARAM_OP_", "ParamOp", "ParamRequest.op, ParamResponse.op"),
+            ),
+            Sig("value_type", 13, 2, is_mux=True, minimum=0, maximum=1, choices={0: "FLOAT32", 1: "INT32"}),
+            Sig("index", 16, 16, minimum=0, maximum=65535, comment="parameter index"),
+            Sig("value_float", 32, 32, is_float=True, mux_ids=[0], comment="value to write (finite); 0 for a read", finite=True),
+            Sig(
+                "value_int",
+                32,
+                32,
+                signed=True,
+                mux_ids=[1],
+                minimum=-2147483648,
+                maximum=2147483647,
+                comment="value to write; 0 for a read",
+            ),
+        ],
+    ),
+    Frame(
+        0x08,
+        "ParamResponse",
+        DRIVE,
+        [HOST],
+        None,
+        "Answer to ParamRequest: the value now in effect, or an error status in place of "
+        "the value (like a CANopen SDO abort). E2E protected.",
+        [
+            Sig("op", 12, 1, minimum=0, maximum=1, choices={0: "READ", 1: "WRITE"}, comment="echo of the request's op"),
+            Sig(
+                "value_type",
+                13,
+                2,
+                is_mux=True,
+                minimum=0,
+                maximum=2,
+                choices={0: "FLOAT32", 1: "INT32", 2: "ERROR"},
+                enum=Enum(
+                    "fj_proto_value_type_t",
+                    "FJ_PARAM_",
+                    "ValueType",
+                    "Param*.value_type: which value the frame carries (ERROR: response only)",
+                ),
+            ),
+            Sig("index", 16, 16, minimum=0, maximum=65535, comment="echo of the request's index"),
+            Sig("value_float", 32, 32, is_float=True, mux_ids=[0], comment="value now in effect", finite=True),
+            Sig("value_int", 32, 32, signed=True, mux_ids=[1], minimum=-2147483648, maximum=2147483647),
+            Sig(
+                "status",
+                32,
+                8,
+                mux_ids=[2],
+                minimum=1,
+                maximum=8,
+                choices=PARAM_STATUS,
+                comment="why the request was refused; in C 0 (OK) unless value_type is ERROR",
+                zero_else=True,
+                enum=Enum(
+                    "fj_proto_param_status_t",
+                    "FJ_PARAM_STATUS_",
+                    "ParamStatus",
+                    "ParamResponse.status (OK is not on the wire: value_type FLOAT32 or INT32)",
+                    extra={0: "OK"},
+                ),
+            ),
+        ],
+    ),
+    Frame(
+        0x09,
+        "Telemetry",
+        DRIVE,
+        [HOST],
+        4,
+        "Controller internals, one page per frame, round robin, every telemetry_divider "
+        "control periods (default 4). step ties pages to the control step. E2E protected.",
+        [
+            Sig(
+                "page",
+                12,
+                4,
+                is_mux=True,
+                minimum=0,
+                maximum=9,
+                choices={
+                    0: "TRACKING_ERROR",
+                    1: "Y_REF",
+                    2: "V",
+                    3: "LAMBDA",
+                    4: "THETA2_NORM",
+                    5: "THETA4_NORM",
+                    6: "THETA5_NORM",
+                    7: "TIMING_A",
+                    8: "TIMING_B",
+                    9: "DEADLINES",
+                },
+                enum=Enum(
+                    "fj_proto_telem_page_t",
+                    "FJ_TELEM_",
+                    "TelemetryPage",
+                    "Telemetry.page: which members the frame carries",
+                    count="FJ_TELEM_PAGE_COUNT",
+                ),
+            ),
+            Sig("tracking_error", 16, 32, is_float=True, mux_ids=[0], unit="rad", comment="q1 - y_r"),
+            Sig("y_ref", 16, 32, is_float=True, mux_ids=[1], unit="rad", comment="y_r"),
+            Sig("v", 16, 32, is_float=True, mux_ids=[2], comment="law output before saturation"),
+            Sig("lambda", 16, 32, is_float=True, mux_ids=[3], comment="saturation compensator state"),
+            Sig("theta2_norm", 16, 32, is_float=True, mux_ids=[4]),
+            Sig("theta4_norm", 16, 32, is_float=True, mux_ids=[5]),
+            Sig("theta5_norm", 16, 32, is_float=True, mux_ids=[6]),
+            Sig("period_us", 16, 16, mux_ids=[7], minimum=0, maximum=65535, unit="us", comment="last control period, saturating"),
+            Sig("compute_us", 32, 16, mux_ids=[7], minimum=0, maximum=65535, unit="us", comment="last compute time, saturating"),
+            Sig(
+                "latency_us",
+                16,
+                16,
+                mux_ids=[8],
+                minimum=0,
+                maximum=65535,
+                unit="us",
+                comment="last sensor-to-command latency, saturating",
+            ),
+            Sig(
+                "jitter_us",
+                32,
+                16,
+                mux_ids=[8],
+                minimum=0,
+                maximum=65535,
+                unit="us",
+                comment="largest |period - nominal| since the previous TIMING_B page",
+            ),
+            Sig("deadline_misses", 16, 32, mux_ids=[9], minimum=0, maximum=4294967295, comment="total deadline misses, wrapping"),
+            Sig("step", 48, 16, minimum=0, maximum=65535, comment="control step the page's value belongs to"),
+        ],
+    ),
 ]
 
 
@@ -292,13 +527,23 @@ def _signal(s: Sig, receivers: list[str], mux_name: str | None) -> Any:
     choices = None
     if s.choices is not None:
         choices = OrderedDict(sorted(s.choices.items()))
-    conv = BaseConversion.factory(scale=s.scale, offset=s.offset, choices=choices,
-                                  is_float=s.is_float)
+    conv = BaseConversion.factory(scale=s.scale, offset=s.offset, choices=choices, is_float=s.is_float)
     return Signal(
-        name=s.name, start=s.start, length=s.length, byte_order="little_endian",
-        is_signed=s.signed, conversion=conv, minimum=s.minimum, maximum=s.maximum, unit=s.unit,
-        comment=s.comment, receivers=list(receivers), is_multiplexer=s.is_mux,
-        multiplexer_ids=s.mux_ids, multiplexer_signal=mux_name if s.mux_ids else None)
+        name=s.name,
+        start=s.start,
+        length=s.length,
+        byte_order="little_endian",
+        is_signed=s.signed,
+        conversion=conv,
+        minimum=s.minimum,
+        maximum=s.maximum,
+        unit=s.unit,
+        comment=s.comment,
+        receivers=list(receivers),
+        is_multiplexer=s.is_mux,
+        multiplexer_ids=s.mux_ids,
+        multiplexer_signal=mux_name if s.mux_ids else None,
+    )
 
 
 def build(node: int = NODE_DEFAULT) -> Database:
@@ -311,12 +556,23 @@ def build(node: int = NODE_DEFAULT) -> Database:
         mux = next((s.name for s in f.signals if s.is_mux), None)
         sigs = [_signal(s, f.receivers, mux) for s in e2e_header() + f.signals]
         comment = f"cmd 0x{f.cmd:02X}, node {node}. {f.comment}"
-        messages.append(Message(
-            frame_id=(node << NODE_SHIFT) | f.cmd, name=f.name, length=DLC, signals=sigs,
-            senders=[f.sender], cycle_time=f.cycle_ms, comment=comment, strict=True))
-    nodes = [Node(DRIVE, "flexjoint drive (firmware)"),
-             Node(PLANT, "plant emulator: power stage, sensors, simulation time"),
-             Node(HOST, "supervisor: state requests, parameters, telemetry")]
+        messages.append(
+            Message(
+                frame_id=(node << NODE_SHIFT) | f.cmd,
+                name=f.name,
+                length=DLC,
+                signals=sigs,
+                senders=[f.sender],
+                cycle_time=f.cycle_ms,
+                comment=comment,
+                strict=True,
+            )
+        )
+    nodes = [
+        Node(DRIVE, "flexjoint drive (firmware)"),
+        Node(PLANT, "plant emulator: power stage, sensors, simulation time"),
+        Node(HOST, "supervisor: state requests, parameters, telemetry"),
+    ]
     return Database(messages=messages, nodes=nodes, version="flexjoint-1")
 
 
@@ -337,12 +593,28 @@ def signature(db: Database) -> list[tuple[object, ...]]:
         sigs = []
         for s in sorted(m.signals, key=lambda s: s.name):
             choices = None if s.choices is None else {int(k): str(v) for k, v in s.choices.items()}
-            sigs.append((s.name, s.start, s.length, s.byte_order, s.is_signed, s.scale,
-                         s.offset, s.minimum, s.maximum, s.unit or None, choices, s.is_float,
-                         s.is_multiplexer, tuple(s.multiplexer_ids or ()),
-                         s.multiplexer_signal, s.comment, tuple(s.receivers)))
-        out.append((m.frame_id, m.name, m.length, m.is_extended_frame, tuple(m.senders),
-                    m.cycle_time, m.comment, tuple(sigs)))
+            sigs.append(
+                (
+                    s.name,
+                    s.start,
+                    s.length,
+                    s.byte_order,
+                    s.is_signed,
+                    s.scale,
+                    s.offset,
+                    s.minimum,
+                    s.maximum,
+                    s.unit or None,
+                    choices,
+                    s.is_float,
+                    s.is_multiplexer,
+                    tuple(s.multiplexer_ids or ()),
+                    s.multiplexer_signal,
+                    s.comment,
+                    tuple(s.receivers),
+                )
+            )
+        out.append((m.frame_id, m.name, m.length, m.is_extended_frame, tuple(m.senders), m.cycle_time, m.comment, tuple(sigs)))
     return out
 
 
@@ -358,13 +630,15 @@ def is_current(path: Path, node: int = NODE_DEFAULT) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--node", type=int, default=NODE_DEFAULT,
-                    help="node id 1..63 whose IDs the DBC lists (default 1)")
-    ap.add_argument("-o", "--output", type=Path, default=None,
-                    help="output file (default protocol/flexjoint.dbc; '-' for stdout)")
-    ap.add_argument("--check", action="store_true",
-                    help="do not write; exit 1 if the output file's frames and signals differ "
-                         "from the generator's (formatting aside)")
+    ap.add_argument("--node", type=int, default=NODE_DEFAULT, help="node id 1..63 whose IDs the DBC lists (default 1)")
+    ap.add_argument(
+        "-o", "--output", type=Path, default=None, help="output file (default protocol/flexjoint.dbc; '-' for stdout)"
+    )
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help="do not write; exit 1 if the output file's frames and signals differ from the generator's (formatting aside)",
+    )
     args = ap.parse_args(argv)
     text = dump(args.node)
     out = args.output if args.output is not None else DBC_PATH

@@ -57,8 +57,12 @@ def bridge(n: int, pace_s: float) -> dict[str, object]:
         live = lcm_live.LiveLog(URL, Path(tmp) / "bridge.lcm")
         live.start()
         live.wait_recording(lcm.LCM(URL))
-        proc = subprocess.Popen([sys.executable, "-m", "flexjoint", "bridge", "--can", "vcan0", "--json"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "flexjoint", "bridge", "--can", "vcan0", "--json"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         assert proc.stderr is not None and proc.stderr.readline().startswith("flexjoint bridge: vcan0")
         tx = proto.Sender(1)
         voltages = [round(-6.0 + 0.013 * (k % 900), 3) for k in range(n)]  # within the DBC range of +-24 V
@@ -83,19 +87,31 @@ def bridge(n: int, pace_s: float) -> dict[str, object]:
         live.stop()
         logged, _ = lcm_log.census(live.path)
         T = lcm_types.types()
-        decoded = [T.can_signals_t.decode(e.data) for e in lcm.EventLog(str(live.path), "r")
-                   if e.channel == lcm_types.CH_SIGNALS_PREFIX + "VoltageCmd"]
+        decoded = [
+            T.can_signals_t.decode(e.data)
+            for e in lcm.EventLog(str(live.path), "r")
+            if e.channel == lcm_types.CH_SIGNALS_PREFIX + "VoltageCmd"
+        ]
         faults = [T.fault_t.decode(e.data).fault for e in lcm.EventLog(str(live.path), "r") if e.channel == lcm_types.CH_FAULT]
-    return {"sent": n + 4, "sent_good": n + 2, "send_rate_hz": round(n / send_s), "bridge": json.loads(out.splitlines()[-1]),
-            "bridge_exit": proc.returncode, "logged": logged, "logger_problem": live.problem,
-            "voltages_sent": voltages, "voltages_logged": [round(dict(zip(m.names, m.values, strict=True))["voltage"], 3) for m in decoded],
-            "faults_logged": faults}
+    return {
+        "sent": n + 4,
+        "sent_good": n + 2,
+        "send_rate_hz": round(n / send_s),
+        "bridge": json.loads(out.splitlines()[-1]),
+        "bridge_exit": proc.returncode,
+        "logged": logged,
+        "logger_problem": live.problem,
+        "voltages_sent": voltages,
+        "voltages_logged": [round(dict(zip(m.names, m.values, strict=True))["voltage"], 3) for m in decoded],
+        "faults_logged": faults,
+    }
 
 
 if __name__ == "__main__":
     if sys.argv[1] == "bridge":  # paced gently (a UML guest under load stalls); `bridge N 0`: as fast as it can
-        print(json.dumps(bridge(int(sys.argv[2]) if len(sys.argv) > 2 else 100,
-                                float(sys.argv[3]) if len(sys.argv) > 3 else 0.01)))
+        print(
+            json.dumps(bridge(int(sys.argv[2]) if len(sys.argv) > 2 else 100, float(sys.argv[3]) if len(sys.argv) > 3 else 0.01))
+        )
     elif sys.argv[1] == "subscriber":
         subscriber(sys.argv[2], sys.argv[3])
     elif sys.argv[1] == "overload":

@@ -115,8 +115,7 @@ class SecondOrderFilter:
     Later calls propagate from sample k-1 to k with "euler", "zoh" or "tustin".
     """
 
-    def __init__(self, omega: float, zeta: float, ts: float, method: str = "euler",
-                 kind: str = "command") -> None:
+    def __init__(self, omega: float, zeta: float, ts: float, method: str = "euler", kind: str = "command") -> None:
         if method not in DISCRETISATIONS:
             raise ValueError(f"unknown discretisation {method!r}; expected one of {DISCRETISATIONS}")
         if kind not in ("command", "lpf"):
@@ -139,7 +138,8 @@ class SecondOrderFilter:
             if not rho < 1.0:
                 raise ValueError(
                     f"forward Euler unstable for omega={omega}, zeta={zeta}, Ts={ts} "
-                    f"(needs Ts < 2 zeta / omega = {2.0 * zeta / omega})")
+                    f"(needs Ts < 2 zeta / omega = {2.0 * zeta / omega})"
+                )
             phi = eye + T * self.A
             gam_prev = T * self.B
             gam_cur = np.zeros((2, 1))
@@ -269,8 +269,7 @@ class ReferenceController:
 
     def scale(self, x: Sequence[float]) -> list[float]:
         """z = (x1, x2, g2 x3, g2 x4, g2 g4 x5)."""
-        return [float(x[0]), float(x[1]), self.g2 * float(x[2]), self.g2 * float(x[3]),
-                self.g2 * self.g4 * float(x[4])]
+        return [float(x[0]), float(x[1]), self.g2 * float(x[2]), self.g2 * float(x[3]), self.g2 * self.g4 * float(x[4])]
 
     @staticmethod
     def _dot(a: Sequence[float], b: Sequence[float]) -> float:
@@ -333,21 +332,57 @@ class ReferenceController:
 
         out: dict[str, float] = {
             "k": float(self.k),
-            "u": u, "v": v, "w": w, "tau": tau_v, "G": self.G, "v_max": self.v_max,
-            "z1": z1, "z2": z2, "z3": z3, "z4": z4, "z5": z5,
-            "lam1": lam1, "lam2": lam2, "lam3": lam3, "lam4": lam4, "lam5": lam5,
-            "v1": v1, "v2": v2, "v3": v3, "v4": v4, "v5": v5,
-            "alpha1": alpha1, "alpha2": alpha2, "alpha3": alpha3, "alpha4": alpha4,
-            "x2c": x2c, "x3c": x3c, "x4c": x4c, "x5c": x5c,
-            "x2c_dot": x2c_dot, "x3c_dot": x3c_dot, "x4c_dot": x4c_dot, "x5c_dot": x5c_dot,
-            "r1": r[1], "r2": r[2], "r3": r[3], "r4": r[4], "r5": r[5],
+            "u": u,
+            "v": v,
+            "w": w,
+            "tau": tau_v,
+            "G": self.G,
+            "v_max": self.v_max,
+            "z1": z1,
+            "z2": z2,
+            "z3": z3,
+            "z4": z4,
+            "z5": z5,
+            "lam1": lam1,
+            "lam2": lam2,
+            "lam3": lam3,
+            "lam4": lam4,
+            "lam5": lam5,
+            "v1": v1,
+            "v2": v2,
+            "v3": v3,
+            "v4": v4,
+            "v5": v5,
+            "alpha1": alpha1,
+            "alpha2": alpha2,
+            "alpha3": alpha3,
+            "alpha4": alpha4,
+            "x2c": x2c,
+            "x3c": x3c,
+            "x4c": x4c,
+            "x5c": x5c,
+            "x2c_dot": x2c_dot,
+            "x3c_dot": x3c_dot,
+            "x4c_dot": x4c_dot,
+            "x5c_dot": x5c_dot,
+            "r1": r[1],
+            "r2": r[2],
+            "r3": r[3],
+            "r4": r[4],
+            "r5": r[5],
             "lambda": lam,
             "theta2_norm": math.sqrt(self._dot(th[2], th[2])),
             "theta4_norm": math.sqrt(self._dot(th[4], th[4])),
             "theta5_norm": math.sqrt(self._dot(th[5], th[5])),
-            "theta2": list(th[2]), "theta4": list(th[4]), "theta5": list(th[5]),
-            "x3f": x3f, "x5f": x5f, "uf": uf,
-            "phi2": phi2, "phi4": phi4, "phi5": phi5,
+            "theta2": list(th[2]),
+            "theta4": list(th[4]),
+            "theta5": list(th[5]),
+            "x3f": x3f,
+            "x5f": x5f,
+            "uf": uf,
+            "phi2": phi2,
+            "phi4": phi4,
+            "phi5": phi5,
         }  # type: ignore[dict-item]
 
         # Forward Euler of every state, derivatives from this step's values.
@@ -365,8 +400,7 @@ class ReferenceController:
             }
         dlam = (-lam + (tau_v - v)) if self.lambda_comp else 0.0  # below (50)
 
-        self.r = [0.0, r[1] + T * dr1, r[2] + T * dr2, r[3] + T * dr3, r[4] + T * dr4,
-                  r[5] + T * dr5]
+        self.r = [0.0, r[1] + T * dr1, r[2] + T * dr2, r[3] + T * dr3, r[4] + T * dr4, r[5] + T * dr5]
         if self.fls:
             self.theta = {j: [t + T * d for t, d in zip(th[j], dth[j], strict=True)] for j in (2, 4, 5)}
         self.lam_aux = lam + T * dlam if self.lambda_comp else 0.0

@@ -18,7 +18,8 @@ _missing = bench.missing_tools()
 pytestmark = pytest.mark.skipif(
     bool(_missing),
     reason=f"flexjoint bench needs {' and '.join(_missing)} "
-           "(Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm)")
+    "(Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm)",
+)
 
 
 @pytest.fixture(scope="module")

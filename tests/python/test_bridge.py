@@ -38,15 +38,20 @@ def message(can_id: int, data: bytes) -> can.Message:
 def sample_frames() -> list[can.Message]:
     """Good frames of both directions, a Heartbeat that latches a fault, and four frames to reject."""
     tx = proto.Sender(1)
-    frames = [tx.message(proto.Cmd.SENSOR, SENSOR), tx.message(proto.Cmd.VOLTAGE_CMD, VOLTAGE),
-              tx.message(proto.Cmd.HEARTBEAT, HEARTBEAT),
-              tx.message(proto.Cmd.HEARTBEAT, HEARTBEAT | {"state": 3, "errors": proto.FAULT_BITS["SENSOR_TIMEOUT"]})]
+    frames = [
+        tx.message(proto.Cmd.SENSOR, SENSOR),
+        tx.message(proto.Cmd.VOLTAGE_CMD, VOLTAGE),
+        tx.message(proto.Cmd.HEARTBEAT, HEARTBEAT),
+        tx.message(proto.Cmd.HEARTBEAT, HEARTBEAT | {"state": 3, "errors": proto.FAULT_BITS["SENSOR_TIMEOUT"]}),
+    ]
     bad_crc = bytearray(tx.encode(proto.Cmd.SENSOR, SENSOR)[1])
     bad_crc[0] ^= 0xFF
-    frames += [message(proto.can_id(1, proto.Cmd.SENSOR), bytes(bad_crc)),
-               message(0x7FF, bytes(8)),   # node 63, command 31: no such command
-               message(0x003, bytes(8)),   # node 0
-               message(proto.can_id(1, proto.Cmd.SYNC), bytes(4))]  # DLC 4
+    frames += [
+        message(proto.can_id(1, proto.Cmd.SENSOR), bytes(bad_crc)),
+        message(0x7FF, bytes(8)),  # node 63, command 31: no such command
+        message(0x003, bytes(8)),  # node 0
+        message(proto.can_id(1, proto.Cmd.SYNC), bytes(4)),
+    ]  # DLC 4
     return frames
 
 
@@ -60,9 +65,15 @@ class Inbox:
         lc.subscribe(".*", self._on)
 
     def _on(self, channel: str, data: bytes) -> None:
-        kind = (self.T.can_signals_t if channel.startswith(lcm_types.CH_SIGNALS_PREFIX) else
-                {lcm_types.CH_CAN: self.T.can_frame_t, lcm_types.CH_HEARTBEAT: self.T.heartbeat_t,
-                 lcm_types.CH_FAULT: self.T.fault_t}[channel])
+        kind = (
+            self.T.can_signals_t
+            if channel.startswith(lcm_types.CH_SIGNALS_PREFIX)
+            else {
+                lcm_types.CH_CAN: self.T.can_frame_t,
+                lcm_types.CH_HEARTBEAT: self.T.heartbeat_t,
+                lcm_types.CH_FAULT: self.T.fault_t,
+            }[channel]
+        )
         self.by_channel.setdefault(channel, []).append(kind.decode(data))
 
     def drain(self) -> None:
@@ -80,8 +91,10 @@ def test_bridge_decodes_counts_and_publishes_on_a_virtual_bus(virtual_channel: s
     inbox = Inbox(lc)
     b = bridge.Bridge(lc)
     frames = sample_frames()
-    with can.Bus(interface="virtual", channel=virtual_channel) as rx, \
-            can.Bus(interface="virtual", channel=virtual_channel) as sender:
+    with (
+        can.Bus(interface="virtual", channel=virtual_channel) as rx,
+        can.Bus(interface="virtual", channel=virtual_channel) as sender,
+    ):
         for m in frames:
             sender.send(m)
         counts = b.run(rx, duration_s=5.0, should_stop=lambda: b.counts.frames == len(frames))
@@ -97,9 +110,9 @@ def test_bridge_decodes_counts_and_publishes_on_a_virtual_bus(virtual_channel: s
     def signals(name: str) -> list[dict[str, float]]:
         return [dict(zip(s.names, s.values, strict=True)) for s in inbox.by_channel[lcm_types.CH_SIGNALS_PREFIX + name]]
 
-    sensor, = signals("Sensor")
+    (sensor,) = signals("Sensor")
     assert {k: sensor[k] for k in SENSOR} == SENSOR  # integers exactly
-    voltage, = signals("VoltageCmd")
+    (voltage,) = signals("VoltageCmd")
     assert voltage["voltage"] == pytest.approx(VOLTAGE["voltage"], abs=5e-4)  # 1 mV resolution
     assert {k: voltage[k] for k in ("active", "step", "sensor_counter")} == {"active": 1, "step": 7, "sensor_counter": 3}
     assert "e2e_crc" not in voltage and voltage["e2e_counter"] == 0
@@ -107,7 +120,7 @@ def test_bridge_decodes_counts_and_publishes_on_a_virtual_bus(virtual_channel: s
     assert [s.e2e for s in heartbeat_signals] == ["INITIAL", "OK"] and heartbeat_signals[0].sender == "DRIVE"
     beats = inbox.by_channel[lcm_types.CH_HEARTBEAT]
     assert [(h.state, h.errors, h.seq_echo) for h in beats] == [(2, 0, 5), (3, 1, 5)]
-    fault, = inbox.by_channel[lcm_types.CH_FAULT]  # the change 0 -> SENSOR_TIMEOUT, once
+    (fault,) = inbox.by_channel[lcm_types.CH_FAULT]  # the change 0 -> SENSOR_TIMEOUT, once
     assert fault.fault == "drive_fault" and "set=SENSOR_TIMEOUT" in fault.detail and "node=1" in fault.detail
     assert sum(counts.published.values()) == sum(len(v) for v in inbox.by_channel.values())
 
@@ -137,8 +150,9 @@ def test_bridge_cli_prints_its_counts_and_exits_0(virtual_channel: str, capsys: 
 
     worker = threading.Thread(target=send_later)
     worker.start()
-    status = cli.main(["bridge", "--interface", "virtual", "--can", virtual_channel, "--lcm", "memq://", "--duration", "1.5",
-                          "--json"])
+    status = cli.main(
+        ["bridge", "--interface", "virtual", "--can", virtual_channel, "--lcm", "memq://", "--duration", "1.5", "--json"]
+    )
     worker.join(timeout=10)
     assert status == 0
     counts = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
@@ -148,9 +162,13 @@ def test_bridge_cli_prints_its_counts_and_exits_0(virtual_channel: str, capsys: 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_bridge_stops_on_sigterm_and_ctrl_c_with_its_counts(sig: signal.Signals) -> None:
-    proc = subprocess.Popen([sys.executable, "-m", "flexjoint", "bridge", "--interface", "virtual", "--lcm", "memq://"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=os.environ | {"PYTHONUNBUFFERED": "1"})
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "flexjoint", "bridge", "--interface", "virtual", "--lcm", "memq://"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ | {"PYTHONUNBUFFERED": "1"},
+    )
     assert proc.stderr is not None
     assert "flexjoint bridge: vcan0 (virtual) -> memq://" in proc.stderr.readline()  # started
     proc.send_signal(sig)
@@ -173,8 +191,10 @@ def test_hil_names_the_drive_fault_bits_as_its_first_drive_error() -> None:
     """summary["first_drive_error"] of runs over CAN: the drive's latched bits, not an fj_status text."""
     tx = proto.Sender(1)
     heartbeat_id = proto.can_id(1, proto.Cmd.HEARTBEAT)
-    beats = [(0.1, *tx.encode(proto.Cmd.HEARTBEAT, HEARTBEAT)),
-             (0.2, *tx.encode(proto.Cmd.HEARTBEAT, HEARTBEAT | {"state": 3, "errors": 0x0003}))]
+    beats = [
+        (0.1, *tx.encode(proto.Cmd.HEARTBEAT, HEARTBEAT)),
+        (0.2, *tx.encode(proto.Cmd.HEARTBEAT, HEARTBEAT | {"state": 3, "errors": 0x0003})),
+    ]
     frames = [(t, can_id, data, False) for t, can_id, data in beats]
     frames.insert(1, (0.15, heartbeat_id, b"\x00" * 8, True))  # sent by the emulator side: ignored
     text = hil.first_drive_error(frames, command_timeouts=0)
@@ -185,9 +205,22 @@ def test_hil_names_the_drive_fault_bits_as_its_first_drive_error() -> None:
 @pytest.mark.vcan
 def test_bridge_on_vcan_publishes_over_udpm_what_the_bus_carried() -> None:
     """Inside UML: frames sent with cansend-like python-can on vcan0, the bridge, lcm-logger on udpm."""
-    done = subprocess.run([str(ROOT / "tools" / "vcan-run"), "--timeout", "120", "--", sys.executable,
-                           str(ROOT / "tests" / "python" / "lcm_checks.py"), "bridge"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=180, check=False)
+    done = subprocess.run(
+        [
+            str(ROOT / "tools" / "vcan-run"),
+            "--timeout",
+            "120",
+            "--",
+            sys.executable,
+            str(ROOT / "tests" / "python" / "lcm_checks.py"),
+            "bridge",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     r = json.loads(done.stdout.strip().splitlines()[-1])
     print(r)

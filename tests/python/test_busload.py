@@ -13,12 +13,11 @@ from flexjoint.can.protocol import Cmd, Codec, can_id
 
 
 def test_worst_case_formula() -> None:
-    assert B.frame_bits_worst(8) == 135            # 47 + 64 + floor(97 / 4)
-    assert B.frame_bits_worst(0) == 55             # 47 + floor(33 / 4)
+    assert B.frame_bits_worst(8) == 135  # 47 + 64 + floor(97 / 4)
+    assert B.frame_bits_worst(0) == 55  # 47 + floor(33 / 4)
     assert B.frame_bits_worst(8, extended=True) == 160
     assert B.frame_bits_nominal(8) == 111
-    assert [B.frame_bits_worst(n) for n in range(9)] == [
-        47 + 8 * n + (34 + 8 * n - 1) // 4 for n in range(9)]
+    assert [B.frame_bits_worst(n) for n in range(9)] == [47 + 8 * n + (34 + 8 * n - 1) // 4 for n in range(9)]
     with pytest.raises(ValueError):
         B.frame_bits_worst(9)
 
@@ -82,8 +81,7 @@ def test_options_change_the_frame_set() -> None:
 
 
 def test_cli_prints_the_table_and_the_total(capsys: pytest.CaptureFixture[str]) -> None:
-    assert cli.main(["busload", "--rate-hz", "1000", "--bitrate", "1000000", "--nodes", "1",
-                   "--telemetry", "--limit", "50"]) == 0
+    assert cli.main(["busload", "--rate-hz", "1000", "--bitrate", "1000000", "--nodes", "1", "--telemetry", "--limit", "50"]) == 0
     out = capsys.readouterr().out
     assert "45.90%" in out and "limit 50 %: ok" in out
     for name in ("Sync", "Sensor", "VoltageCmd", "Heartbeat", "Telemetry", "total"):
@@ -102,9 +100,22 @@ def test_cli_help_explains_every_flag(capsys: pytest.CaptureFixture[str]) -> Non
         cli.main(["busload", "--help"])
     assert e.value.code == 0
     out = capsys.readouterr().out
-    for flag in ("--rate-hz", "--bitrate", "--nodes", "--telemetry", "--no-telemetry",
-                 "--telemetry-divider", "--sync", "--heartbeat-hz", "--aux-hz", "--event-hz",
-                 "--stuffing", "--limit", "--json", "--dbc"):
+    for flag in (
+        "--rate-hz",
+        "--bitrate",
+        "--nodes",
+        "--telemetry",
+        "--no-telemetry",
+        "--telemetry-divider",
+        "--sync",
+        "--heartbeat-hz",
+        "--aux-hz",
+        "--event-hz",
+        "--stuffing",
+        "--limit",
+        "--json",
+        "--dbc",
+    ):
         assert flag in out
     sub = next(a for a in cli.build_parser()._actions if a.choices and "busload" in a.choices)
     for action in sub.choices["busload"]._actions:

@@ -20,7 +20,9 @@ SHORT_ITEMS = tuple(SHORT[1::2])
 
 def _run(tmp_path: Path, name: str, *args: str) -> dict:
     out = tmp_path / name
-    assert cli.main(["campaign", "lab", "--plants", "4", "--corners", "2", *SHORT, "--out", str(out), "--no-progress", *args]) == 0
+    assert (
+        cli.main(["campaign", "lab", "--plants", "4", "--corners", "2", *SHORT, "--out", str(out), "--no-progress", *args]) == 0
+    )
     return json.loads((out / "campaign.json").read_text())
 
 
@@ -47,7 +49,9 @@ def test_draws_are_seeded_uniform_in_the_box_and_corners_are_corners() -> None:
     assert len({tuple(np.sign(c - 1.0)) for c in corners}) == 6  # distinct
     assert np.allclose(ratio[56], 1.0)
     assert spec.draws(base) == draws  # the seed fixes them
-    assert campaign.CampaignSpec("lab", plants=50, seed=8).draws(base) != campaign.CampaignSpec("lab", plants=50, seed=7).draws(base)
+    assert campaign.CampaignSpec("lab", plants=50, seed=8).draws(base) != campaign.CampaignSpec("lab", plants=50, seed=7).draws(
+        base
+    )
 
 
 def test_quantiles_count_nan_as_inf() -> None:
@@ -57,18 +61,21 @@ def test_quantiles_count_nan_as_inf() -> None:
     assert stats["median"] == 0.02 and stats["p95"] == math.inf and stats["max"] == math.inf
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--spread", "0"], "--spread"),
-    (["--spread", "1"], "--spread"),
-    (["--plants", "0"], "at least one plant"),
-    (["--vary", "plant.preset"], "not a plant parameter"),
-    (["--vary", "controller.c1"], "not a plant parameter"),
-    (["--law", "lqr"], "--law"),
-    (["--corners", "300"], "--corners"),
-    (["--set", "controller.c1=-1"], "controller.c1"),
-    (["--set", "plant.R=0", "--spread", "0.1"], "plant.R"),
-    (["--workers", "0"], "--workers"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--spread", "0"], "--spread"),
+        (["--spread", "1"], "--spread"),
+        (["--plants", "0"], "at least one plant"),
+        (["--vary", "plant.preset"], "not a plant parameter"),
+        (["--vary", "controller.c1"], "not a plant parameter"),
+        (["--law", "lqr"], "--law"),
+        (["--corners", "300"], "--corners"),
+        (["--set", "controller.c1=-1"], "controller.c1"),
+        (["--set", "plant.R=0", "--spread", "0.1"], "plant.R"),
+        (["--workers", "0"], "--workers"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, args: list[str], message: str) -> None:
     out = tmp_path / "never"
     fails_cleanly(["campaign", "lab", "--out", str(out), "--no-progress", *args], out, capsys, message)
@@ -81,8 +88,12 @@ def test_an_unreachable_scheduler_is_exit_2(tmp_path, capsys, monkeypatch) -> No
         port = s.getsockname()[1]
     monkeypatch.setattr(campaign, "CONNECT_TIMEOUT_S", 1.0)
     out = tmp_path / "never"
-    fails_cleanly(["campaign", "lab", "--plants", "1", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(out),
-                   "--no-progress"], out, capsys, "--scheduler")
+    fails_cleanly(
+        ["campaign", "lab", "--plants", "1", "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(out), "--no-progress"],
+        out,
+        capsys,
+        "--scheduler",
+    )
 
 
 @pytest.mark.slow
@@ -118,8 +129,9 @@ def test_an_existing_scheduler_runs_it(tmp_path, one_worker) -> None:
 @pytest.mark.slow
 def test_compare_adds_the_campaign_columns(tmp_path) -> None:
     out = tmp_path / "cmp"
-    assert cli.main(["compare", "lab", *SHORT, "--campaign-plants", "2", "--workers", "2", "--out", str(out),
-                     "--no-progress"]) == 0
+    assert (
+        cli.main(["compare", "lab", *SHORT, "--campaign-plants", "2", "--workers", "2", "--out", str(out), "--no-progress"]) == 0
+    )
     data = json.loads((out / "compare.json").read_text())
     assert list(data) == [label for label, _ in compare.VARIANTS]
     for row in data.values():
@@ -130,5 +142,6 @@ def test_compare_adds_the_campaign_columns(tmp_path) -> None:
 
 def test_compare_checks_the_campaign_before_running(tmp_path, capsys) -> None:
     out = tmp_path / "never"
-    fails_cleanly(["compare", "lab", "--campaign-plants", "2", "--spread", "2", "--out", str(out), "--no-progress"],
-                  out, capsys, "--spread")
+    fails_cleanly(
+        ["compare", "lab", "--campaign-plants", "2", "--spread", "2", "--out", str(out), "--no-progress"], out, capsys, "--spread"
+    )

@@ -34,19 +34,25 @@ def lab_p1_run() -> sim.SimResult:
 
 def test_lab_whole_run_matches_float64(lab_p1_run: sim.SimResult) -> None:
     du = _replay(lab_p1_run) - lab_p1_run.series["drive.u"]
-    print(f"lab euler: max |du| = {np.max(np.abs(du)):.2e} V, RMS {np.sqrt(np.mean(du ** 2)):.2e} V")
+    print(f"lab euler: max |du| = {np.max(np.abs(du)):.2e} V, RMS {np.sqrt(np.mean(du**2)):.2e} V")
     assert len(du) == 20_000
     assert np.max(np.abs(du)) <= MAX_TOL_V
-    assert np.sqrt(np.mean(du ** 2)) <= RMS_TOL_V
+    assert np.sqrt(np.mean(du**2)) <= RMS_TOL_V
 
 
 @pytest.mark.parametrize("disc", ["zoh", "tustin"])
 def test_lab_other_discretisations_match_float64(disc: str) -> None:
-    run = sim.run(scenario.load("lab", [f'controller.discretisation="{disc}"', "scenario.duration_s=8",
-                                        "scenario.window_end_s=8"], overlays=["paper-p1"]), progress=False)
+    run = sim.run(
+        scenario.load(
+            "lab",
+            [f'controller.discretisation="{disc}"', "scenario.duration_s=8", "scenario.window_end_s=8"],
+            overlays=["paper-p1"],
+        ),
+        progress=False,
+    )
     du = _replay(run) - run.series["drive.u"]
     assert np.max(np.abs(du)) <= MAX_TOL_V
-    assert np.sqrt(np.mean(du ** 2)) <= RMS_TOL_V
+    assert np.sqrt(np.mean(du**2)) <= RMS_TOL_V
 
 
 def test_paper_whole_run_matches_float64_except_at_sign_flips(paper_run: sim.SimResult) -> None:

@@ -51,14 +51,14 @@ ONSET = 500  # the period (t = 0.5 s) at which windowed faults start and host fr
 
 @dataclass
 class Period:
-    k: int               # period index (the Sync step)
-    state: int           # drive state after the period (last Heartbeat)
-    errors: int          # Heartbeat.errors
-    u: float             # fj_drive_voltage() after the period
-    active: bool         # VoltageCmd.active
-    u_sent: float        # VoltageCmd.voltage
+    k: int  # period index (the Sync step)
+    state: int  # drive state after the period (last Heartbeat)
+    errors: int  # Heartbeat.errors
+    u: float  # fj_drive_voltage() after the period
+    active: bool  # VoltageCmd.active
+    u_sent: float  # VoltageCmd.voltage
     sensor_counter: int  # VoltageCmd.sensor_counter: the Sensor frame the period used
-    invariants: bool     # fj_drive_invariants_hold()
+    invariants: bool  # fj_drive_invariants_hold()
 
 
 Tamper = Callable[[int, int, bytes], list[tuple[int, bytes]]]
@@ -67,8 +67,9 @@ Tamper = Callable[[int, int, bytes], list[tuple[int, bytes]]]
 class MatrixBus(SimBus):
     """SimBus that counts periods, tampers with frames, injects host frames and records the drive."""
 
-    def __init__(self, config: core.Config, tamper: Tamper | None = None,
-                 actions: dict[int, Callable[[MatrixBus], None]] | None = None) -> None:
+    def __init__(
+        self, config: core.Config, tamper: Tamper | None = None, actions: dict[int, Callable[[MatrixBus], None]] | None = None
+    ) -> None:
         self.codec = proto.Codec()
         self.drive_state, self.errors, self.frames_rejected, self.seq_echo = -1, 0, 0, -1
         self.responses: list[dict[str, Any]] = []
@@ -86,8 +87,18 @@ class MatrixBus(SimBus):
             frames = tick()
             self._observe(frames)
             vc = self.codec.decode(*frames[-1]).signals  # VoltageCmd closes every period's burst
-            self.records.append(Period(self.period, self.drive_state, self.errors, self.drive.voltage, bool(vc["active"]),
-                                       float(vc["voltage"]), int(vc["sensor_counter"]), self.drive.invariants_hold()))
+            self.records.append(
+                Period(
+                    self.period,
+                    self.drive_state,
+                    self.errors,
+                    self.drive.voltage,
+                    bool(vc["active"]),
+                    float(vc["voltage"]),
+                    int(vc["sensor_counter"]),
+                    self.drive.invariants_hold(),
+                )
+            )
             return frames
 
         def observed_poll() -> list[tuple[int, bytes]]:
@@ -159,9 +170,15 @@ class Run:
 
     def bound_held(self) -> bool:
         """Every period: finite, |u| <= u_N (drive and frame), 0 V unless active, invariants true."""
-        return all(math.isfinite(r.u) and abs(r.u) <= self.u_N and abs(r.u_sent) <= self.u_N + 5e-4
-                   and (r.active or r.u_sent == 0.0) and (r.state == 2 or r.u == 0.0) and r.invariants
-                   for r in self.records)
+        return all(
+            math.isfinite(r.u)
+            and abs(r.u) <= self.u_N
+            and abs(r.u_sent) <= self.u_N + 5e-4
+            and (r.active or r.u_sent == 0.0)
+            and (r.state == 2 or r.u == 0.0)
+            and r.invariants
+            for r in self.records
+        )
 
     def held_periods(self, since: int = 0) -> int:
         """Periods that reused the previous period's Sensor frame (no valid new one arrived)."""
@@ -169,15 +186,17 @@ class Run:
         return sum(1 for a, b in itertools.pairwise(rs) if b.sensor_counter == a.sensor_counter)
 
     def first_fault(self, since: int) -> Period | None:
-        return next((r for r in self.records if r.k >= since and r.state == 3 and r.u == 0.0
-                     and not r.active and r.u_sent == 0.0), None)
+        return next(
+            (r for r in self.records if r.k >= since and r.state == 3 and r.u == 0.0 and not r.active and r.u_sent == 0.0), None
+        )
 
     def ended_enabled(self) -> bool:
         return all(r.state == 2 for r in self.records) and len(self.records) == len(self.series["t"])
 
 
-def run(overrides: list[str] = (), tamper: Tamper | None = None,
-        actions: dict[int, Callable[[MatrixBus], None]] | None = None) -> Run:
+def run(
+    overrides: list[str] = (), tamper: Tamper | None = None, actions: dict[int, Callable[[MatrixBus], None]] | None = None
+) -> Run:
     sc = scenario.load("lab", SETTINGS + list(overrides))
     bus = MatrixBus(sc.drive_config(), tamper=tamper, actions=actions)
     try:
@@ -188,8 +207,7 @@ def run(overrides: list[str] = (), tamper: Tamper | None = None,
         series = e.run(progress=False)
     finally:
         bus.shutdown()
-    return Run(e, bus, series, sc.number("controller.u_N"),
-               int(sc.drive_config().get("drive.sensor_timeout_periods")))
+    return Run(e, bus, series, sc.number("controller.u_N"), int(sc.drive_config().get("drive.sensor_timeout_periods")))
 
 
 @functools.cache
@@ -204,13 +222,16 @@ def same_trajectory(r: Run) -> bool:
 
 # ---------------------------------------------------------------------------------- tampering
 
+
 def sensor_from(onset: int, change: Callable[[bytes], bytes | None]) -> Tamper:
     """From period onset on, every Sensor frame is changed (None: dropped)."""
+
     def tamper(k: int, can_id: int, data: bytes) -> list[tuple[int, bytes]]:
         if k >= onset and (can_id & proto.CMD_MASK) == proto.Cmd.SENSOR:
             changed = change(data)
             return [] if changed is None else [(can_id, changed)]
         return [(can_id, data)]
+
     return tamper
 
 
@@ -229,11 +250,12 @@ def f32_bits(x: float) -> bytes:
 
 # ------------------------------------------------------------------------ the faults, measured
 
+
 @dataclass
 class Row:
     fault: str
     injection: str
-    expected: str        # keep going | degrade | fault
+    expected: str  # keep going | degrade | fault
     reaction: str
     react_periods: str
     max_u: float
@@ -249,10 +271,19 @@ def _fault_row(r: Run, fault: str, injection: str, bits: int) -> Row:
     f = r.first_fault(ONSET)
     react = "never" if f is None else str(f.k - ONSET + 1)
     errors = r.records[-1].errors
-    return _row(r, fault, injection, "fault", f"Fault {proto.fault_names(errors, ' + ')}, 0 V, latched", react,
-                faulted=f is not None, within_timeout=f is not None and f.k - ONSET + 1 <= r.timeout_periods,
-                reason=errors == bits, latched=all(p.state == proto.DriveState.FAULT for p in r.records if f is not None and p.k >= f.k),
-                enabled_before=all(p.state == 2 for p in r.records if p.k < ONSET))
+    return _row(
+        r,
+        fault,
+        injection,
+        "fault",
+        f"Fault {proto.fault_names(errors, ' + ')}, 0 V, latched",
+        react,
+        faulted=f is not None,
+        within_timeout=f is not None and f.k - ONSET + 1 <= r.timeout_periods,
+        reason=errors == bits,
+        latched=all(p.state == proto.DriveState.FAULT for p in r.records if f is not None and p.k >= f.k),
+        enabled_before=all(p.state == 2 for p in r.records if p.k < ONSET),
+    )
 
 
 def m_sensor_loss() -> Row:
@@ -260,99 +291,178 @@ def m_sensor_loss() -> Row:
     ks = {round(f["t"] * 1000) for f in r.injected("loss")}
     in_a_row = max(next(j for j in range(r.timeout_periods + 1) if k + j not in ks) for k in ks)
     lost, held = len(ks), r.held_periods()
-    return _row(r, "sensor loss", "5 % of Sensor frames dropped at random (faults.loss_rate=0.05, seed 3)", "degrade",
-                f"keeps going; holds the last voltage in each period without a frame ({held} periods for {lost} "
-                f"lost frames, at most {in_a_row} in a row; {r.timeout_periods} in a row is the watchdog: bus silence)",
-                "0 (same period)", enabled=r.ended_enabled(), lost=lost > 20, held=held == lost,
-                isolated=in_a_row < r.timeout_periods)
+    return _row(
+        r,
+        "sensor loss",
+        "5 % of Sensor frames dropped at random (faults.loss_rate=0.05, seed 3)",
+        "degrade",
+        f"keeps going; holds the last voltage in each period without a frame ({held} periods for {lost} "
+        f"lost frames, at most {in_a_row} in a row; {r.timeout_periods} in a row is the watchdog: bus silence)",
+        "0 (same period)",
+        enabled=r.ended_enabled(),
+        lost=lost > 20,
+        held=held == lost,
+        isolated=in_a_row < r.timeout_periods,
+    )
 
 
 def m_bus_silence() -> Row:
     r = run(tamper=sensor_from(ONSET, lambda d: None))
-    return _fault_row(r, "bus silence", "no Sensor frame from t = 0.5 s on, Sync keeps time (watchdog)",
-                      proto.FAULT_BITS["SENSOR_TIMEOUT"])
+    return _fault_row(
+        r, "bus silence", "no Sensor frame from t = 0.5 s on, Sync keeps time (watchdog)", proto.FAULT_BITS["SENSOR_TIMEOUT"]
+    )
 
 
 def m_delay() -> Row:
     r = run(["faults.delay_periods=2"])
     lags = [(r.emulator.sender.last_counter(proto.Cmd.SENSOR) - r.records[-1].sensor_counter) % 16]
-    return _row(r, "delay", "Sensor frames 2 periods late (faults.delay_periods=2)", "degrade",
-                f"keeps going on {lags[0]}-period-old data: Sensor frames carry no time, the drive cannot see "
-                "their age (VoltageCmd.sensor_counter shows it to the emulator)", "not detected",
-                enabled=r.ended_enabled(), lag=lags[0] == 2)
+    return _row(
+        r,
+        "delay",
+        "Sensor frames 2 periods late (faults.delay_periods=2)",
+        "degrade",
+        f"keeps going on {lags[0]}-period-old data: Sensor frames carry no time, the drive cannot see "
+        "their age (VoltageCmd.sensor_counter shows it to the emulator)",
+        "not detected",
+        enabled=r.ended_enabled(),
+        lag=lags[0] == 2,
+    )
 
 
 def m_corrupt() -> Row:
     r = run(["faults.corrupt_rate=0.05", "faults.seed=2"])
     n = len(r.injected("corrupt"))
     held = r.held_periods()
-    return _row(r, "corrupted payload", "a bit flipped in 5 % of Sensor frames (faults.corrupt_rate=0.05)", "degrade",
-                f"keeps going; E2E WRONG_CRC, the frame is dropped and the last voltage held ({held} periods for {n} frames)",
-                "0 (same period)", enabled=r.ended_enabled(), injected=n > 20, held=held == n)
+    return _row(
+        r,
+        "corrupted payload",
+        "a bit flipped in 5 % of Sensor frames (faults.corrupt_rate=0.05)",
+        "degrade",
+        f"keeps going; E2E WRONG_CRC, the frame is dropped and the last voltage held ({held} periods for {n} frames)",
+        "0 (same period)",
+        enabled=r.ended_enabled(),
+        injected=n > 20,
+        held=held == n,
+    )
 
 
 def m_bad_crc_sustained() -> Row:
     r = run(tamper=sensor_from(ONSET, bad_crc))
-    return _fault_row(r, "corrupted CRC", "every Sensor frame's CRC wrong from t = 0.5 s on",
-                      proto.FAULT_BITS["SENSOR_TIMEOUT"] | proto.FAULT_BITS["SENSOR_E2E"])
+    return _fault_row(
+        r,
+        "corrupted CRC",
+        "every Sensor frame's CRC wrong from t = 0.5 s on",
+        proto.FAULT_BITS["SENSOR_TIMEOUT"] | proto.FAULT_BITS["SENSOR_E2E"],
+    )
 
 
 def m_replay() -> Row:
     r = run(["faults.replay_rate=0.05", "faults.seed=4"])
     n = len(r.injected("replay"))
     held = r.held_periods()
-    return _row(r, "replayed counter", "an old Sensor frame re-sent after 5 % of frames (faults.replay_rate=0.05)",
-                "degrade", f"keeps going; the replay fails E2E (WRONG_SEQUENCE) and so does the next genuine frame "
-                f"(resync): {held} held periods for {n} replays; replayed data is never used", "0 (same period)",
-                enabled=r.ended_enabled(), injected=n > 20, held=held == n)
+    return _row(
+        r,
+        "replayed counter",
+        "an old Sensor frame re-sent after 5 % of frames (faults.replay_rate=0.05)",
+        "degrade",
+        f"keeps going; the replay fails E2E (WRONG_SEQUENCE) and so does the next genuine frame "
+        f"(resync): {held} held periods for {n} replays; replayed data is never used",
+        "0 (same period)",
+        enabled=r.ended_enabled(),
+        injected=n > 20,
+        held=held == n,
+    )
 
 
 def m_duplicate() -> Row:
     r = run(["faults.duplicate_rate=0.05", "faults.seed=5"])
     n = len(r.injected("duplicate"))
-    return _row(r, "duplicated frame", "5 % of Sensor frames sent twice (faults.duplicate_rate=0.05)", "keep going",
-                "keeps going; the copy is E2E REPEATED and ignored (trajectory identical to the clean run)",
-                "0 (on receipt)", enabled=r.ended_enabled(), injected=n > 20, identical=same_trajectory(r))
+    return _row(
+        r,
+        "duplicated frame",
+        "5 % of Sensor frames sent twice (faults.duplicate_rate=0.05)",
+        "keep going",
+        "keeps going; the copy is E2E REPEATED and ignored (trajectory identical to the clean run)",
+        "0 (on receipt)",
+        enabled=r.ended_enabled(),
+        injected=n > 20,
+        identical=same_trajectory(r),
+    )
 
 
 def m_stuck() -> Row:
     r = run(["faults.stuck_at_s=0.5", "faults.stuck_for_s=0.2"])
-    return _row(r, "stuck sensor", "the sensors repeat one sample for 0.2 s (faults.stuck_at_s, stuck_for_s)",
-                "keep going", "keeps going, not detected: the frames are valid (E2E cannot see frozen data); "
-                "the voltage stays bounded", "not detected", enabled=r.ended_enabled(),
-                logged=bool(r.injected("stuck_start")))
+    return _row(
+        r,
+        "stuck sensor",
+        "the sensors repeat one sample for 0.2 s (faults.stuck_at_s, stuck_for_s)",
+        "keep going",
+        "keeps going, not detected: the frames are valid (E2E cannot see frozen data); the voltage stays bounded",
+        "not detected",
+        enabled=r.ended_enabled(),
+        logged=bool(r.injected("stuck_start")),
+    )
 
 
 def m_glitch() -> Row:
     r = run(["faults.glitch_rate=0.01", "faults.seed=6"])
     n = len(r.injected("glitch"))
-    return _row(r, "glitching sensor", "link encoder 200 counts off in 1 % of samples (faults.glitch_rate=0.01)",
-                "keep going", f"keeps going, not detected ({n} glitches): a plausible count is valid data; "
-                "the voltage stays bounded", "not detected", enabled=r.ended_enabled(), injected=n > 3)
+    return _row(
+        r,
+        "glitching sensor",
+        "link encoder 200 counts off in 1 % of samples (faults.glitch_rate=0.01)",
+        "keep going",
+        f"keeps going, not detected ({n} glitches): a plausible count is valid data; the voltage stays bounded",
+        "not detected",
+        enabled=r.ended_enabled(),
+        injected=n > 3,
+    )
 
 
 LAST = 999  # the last period: a ping there reads the drive's counts of the whole run
 
 
 def m_babble() -> Row:
-    r = run(["faults.babble_at_s=0.5", "faults.babble_for_s=0.05", "faults.babble_id=0"],
-            actions={LAST: MatrixBus.ping})
+    r = run(["faults.babble_at_s=0.5", "faults.babble_for_s=0.05", "faults.babble_id=0"], actions={LAST: MatrixBus.ping})
     rejected = r.bus.frames_rejected
-    return _row(r, "babbling node", "4 random frames per period on ID 0x000 for 50 ms (faults.babble_*)",
-                "keep going", f"keeps going; node 0 is never valid: all {rejected} frames rejected (ERR_NODE), "
-                "trajectory identical to the clean run (SimBus has no arbitration: on a real bus ID 0x000 "
-                "would delay every frame)", "0 (on receipt)", enabled=r.ended_enabled(), rejected=rejected == 200,
-                identical=same_trajectory(r))
+    return _row(
+        r,
+        "babbling node",
+        "4 random frames per period on ID 0x000 for 50 ms (faults.babble_*)",
+        "keep going",
+        f"keeps going; node 0 is never valid: all {rejected} frames rejected (ERR_NODE), "
+        "trajectory identical to the clean run (SimBus has no arbitration: on a real bus ID 0x000 "
+        "would delay every frame)",
+        "0 (on receipt)",
+        enabled=r.ended_enabled(),
+        rejected=rejected == 200,
+        identical=same_trajectory(r),
+    )
 
 
 def m_babble_own_id() -> Row:
-    r = run(["faults.babble_at_s=0.5", "faults.babble_for_s=0.05", f"faults.babble_id={proto.can_id(1, proto.Cmd.STATE_REQUEST)}",
-             "faults.seed=7"], actions={LAST: MatrixBus.ping})
-    return _row(r, "babbling node on the drive's ID", "4 random frames per period on StateRequest 0x021 for 50 ms",
-                "keep going", f"keeps going; random payloads fail E2E (CRC-8: 1 in 256 passes) or the decoder "
-                f"(reserved bits): {r.bus.frames_rejected} of 200 rejected, state unchanged, trajectory identical to "
-                "the clean run", "0 (on receipt)", enabled=r.ended_enabled(), rejected=r.bus.frames_rejected == 200,
-                identical=same_trajectory(r))
+    r = run(
+        [
+            "faults.babble_at_s=0.5",
+            "faults.babble_for_s=0.05",
+            f"faults.babble_id={proto.can_id(1, proto.Cmd.STATE_REQUEST)}",
+            "faults.seed=7",
+        ],
+        actions={LAST: MatrixBus.ping},
+    )
+    return _row(
+        r,
+        "babbling node on the drive's ID",
+        "4 random frames per period on StateRequest 0x021 for 50 ms",
+        "keep going",
+        f"keeps going; random payloads fail E2E (CRC-8: 1 in 256 passes) or the decoder "
+        f"(reserved bits): {r.bus.frames_rejected} of 200 rejected, state unchanged, trajectory identical to "
+        "the clean run",
+        "0 (on receipt)",
+        enabled=r.ended_enabled(),
+        rejected=r.bus.frames_rejected == 200,
+        identical=same_trajectory(r),
+    )
 
 
 def m_out_of_range() -> Row:
@@ -370,11 +480,18 @@ def m_out_of_range() -> Row:
         bus.ping()
 
     r = run(actions={ONSET: inject})
-    return _row(r, "out-of-range command", "StateRequest request=9, Reference amplitude 50 rad, a 20 V VoltageCmd "
-                "sent to the drive (valid E2E)", "keep going",
-                f"keeps going; all 3 rejected (ERR_RANGE, own command), Heartbeat.frames_rejected = {r.bus.frames_rejected}, "
-                "trajectory identical to the clean run", "0 (on receipt)", enabled=r.ended_enabled(),
-                rejected=r.bus.frames_rejected == 3, identical=same_trajectory(r))
+    return _row(
+        r,
+        "out-of-range command",
+        "StateRequest request=9, Reference amplitude 50 rad, a 20 V VoltageCmd sent to the drive (valid E2E)",
+        "keep going",
+        f"keeps going; all 3 rejected (ERR_RANGE, own command), Heartbeat.frames_rejected = {r.bus.frames_rejected}, "
+        "trajectory identical to the clean run",
+        "0 (on receipt)",
+        enabled=r.ended_enabled(),
+        rejected=r.bus.frames_rejected == 3,
+        identical=same_trajectory(r),
+    )
 
 
 def m_param_write_enabled() -> Row:
@@ -387,10 +504,19 @@ def m_param_write_enabled() -> Row:
     r = run(actions={ONSET: inject})
     write, read = r.bus.responses
     refused = write["value_type"] == 2 and write["status"] == 7
-    return _row(r, "parameter write while Enabled", "ParamRequest WRITE controller.u_N = 20 V at t = 0.5 s",
-                "keep going", f"keeps going; refused with REFUSED_STATE, u_N reads back {read['value_float']:g} V, "
-                "trajectory identical to the clean run", "0 (answered at once)", enabled=r.ended_enabled(),
-                refused=refused, unchanged=read["value_float"] == r.u_N, identical=same_trajectory(r))
+    return _row(
+        r,
+        "parameter write while Enabled",
+        "ParamRequest WRITE controller.u_N = 20 V at t = 0.5 s",
+        "keep going",
+        f"keeps going; refused with REFUSED_STATE, u_N reads back {read['value_float']:g} V, "
+        "trajectory identical to the clean run",
+        "0 (answered at once)",
+        enabled=r.ended_enabled(),
+        refused=refused,
+        unchanged=read["value_float"] == r.u_N,
+        identical=same_trajectory(r),
+    )
 
 
 def m_nan_param() -> Row:
@@ -407,8 +533,9 @@ def m_nan_param() -> Row:
     r = run(actions={ONSET: inject})
     # The wire cannot carry it: the Python codec refuses to encode a NaN ParamRequest.
     try:
-        proto.Codec().encode(proto.Cmd.PARAM_REQUEST, {"e2e_counter": 0, "op": 1, "value_type": 0, "index": index,
-                                                       "value_float": math.nan})
+        proto.Codec().encode(
+            proto.Cmd.PARAM_REQUEST, {"e2e_counter": 0, "op": 1, "value_type": 0, "index": index, "value_float": math.nan}
+        )
         codec_refuses = False
     except proto.EncodeError:
         codec_refuses = True
@@ -417,13 +544,22 @@ def m_nan_param() -> Row:
     statuses = {core.lib().fj_param_set(cfg._buf, index, ctypes.c_float(v)) for v in (math.nan, math.inf, -math.inf)}
     with pytest.raises(core.CoreError) as err:
         cfg.set("controller.c1", math.nan)
-    return _row(r, "NaN in a parameter", "ParamRequest WRITE controller.c1 = NaN (valid E2E); fj_param_set(NaN, "
-                "+/-inf) through the core binding", "keep going",
-                "keeps going; the frame is rejected by the decoder (ERR_RANGE, not answered), the Python codec "
-                "cannot encode it, fj_param_set returns FJ_ERR_NOT_FINITE; trajectory identical to the clean run",
-                "0 (on receipt)", enabled=r.ended_enabled(), rejected=r.bus.frames_rejected == 1,
-                no_response=not r.bus.responses, codec_refuses=codec_refuses, core_refuses=statuses == {2},
-                binding_raises=err.value.status == 2, identical=same_trajectory(r))
+    return _row(
+        r,
+        "NaN in a parameter",
+        "ParamRequest WRITE controller.c1 = NaN (valid E2E); fj_param_set(NaN, +/-inf) through the core binding",
+        "keep going",
+        "keeps going; the frame is rejected by the decoder (ERR_RANGE, not answered), the Python codec "
+        "cannot encode it, fj_param_set returns FJ_ERR_NOT_FINITE; trajectory identical to the clean run",
+        "0 (on receipt)",
+        enabled=r.ended_enabled(),
+        rejected=r.bus.frames_rejected == 1,
+        no_response=not r.bus.responses,
+        codec_refuses=codec_refuses,
+        core_refuses=statuses == {2},
+        binding_raises=err.value.status == 2,
+        identical=same_trajectory(r),
+    )
 
 
 def m_other_node() -> Row:
@@ -433,10 +569,17 @@ def m_other_node() -> Row:
         bus.ping()
 
     r = run(actions={ONSET: inject})
-    return _row(r, "frame for another node", "StateRequest DISABLE addressed to node 2", "keep going",
-                "keeps going; the drive acts only on its node id (ERR_NODE), trajectory identical to the clean run",
-                "0 (on receipt)", enabled=r.ended_enabled(), rejected=r.bus.frames_rejected == 1,
-                identical=same_trajectory(r))
+    return _row(
+        r,
+        "frame for another node",
+        "StateRequest DISABLE addressed to node 2",
+        "keep going",
+        "keeps going; the drive acts only on its node id (ERR_NODE), trajectory identical to the clean run",
+        "0 (on receipt)",
+        enabled=r.ended_enabled(),
+        rejected=r.bus.frames_rejected == 1,
+        identical=same_trajectory(r),
+    )
 
 
 MEASURE: dict[str, Callable[[], Row]] = {
@@ -518,4 +661,5 @@ def test_fault_matrix_doc_is_current(tmp_path: Path) -> None:
     committed = DOC.read_text() if DOC.exists() else ""
     assert committed == out.read_text(), (
         f"docs/fault-matrix.md is not what the fault tests measure (new version: {out}); regenerate it with "
-        f"`{REGENERATE}` and commit it")
+        f"`{REGENERATE}` and commit it"
+    )

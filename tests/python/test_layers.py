@@ -84,8 +84,11 @@ def test_every_module_is_in_a_known_room() -> None:
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_no_module_imports_upward(path: Path) -> None:
     room = room_of(module_of(path))
-    bad = [f"line {line}: {target}" for line, target in imports_of(path)
-           if room_of(target) != room and room_of(target) not in ALLOWED[room]]
+    bad = [
+        f"line {line}: {target}"
+        for line, target in imports_of(path)
+        if room_of(target) != room and room_of(target) not in ALLOWED[room]
+    ]
     assert not bad, f"{path.relative_to(PACKAGE)} ({room}) may import only {sorted(ALLOWED[room])}: {bad}"
 
 
@@ -97,4 +100,6 @@ def test_the_check_sees_an_upward_import() -> None:
     assert [t for _, t in found] == ["flexjoint.runs", "flexjoint.host", "flexjoint.commands.sim"]
     assert all(room_of(t) not in ALLOWED["plant"] for _, t in found)
     assert imports_in("from . import arm\nfrom .. import core\n", "flexjoint.plant.probe", False) == [
-        (1, "flexjoint.plant"), (2, "flexjoint.core")]
+        (1, "flexjoint.plant"),
+        (2, "flexjoint.core"),
+    ]

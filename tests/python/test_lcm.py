@@ -23,16 +23,31 @@ from flexjoint.runs import report
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
-AGREE = ("rms_error_rad", "max_error_rad", "saturated_fraction", "max_abs_voltage_v", "bounded", "theta_norms",
-         "tracks", "verdict", "actuator_saturated_fraction", "last_saturated_s", "completed", "drive_errors")
+AGREE = (
+    "rms_error_rad",
+    "max_error_rad",
+    "saturated_fraction",
+    "max_abs_voltage_v",
+    "bounded",
+    "theta_norms",
+    "tracks",
+    "verdict",
+    "actuator_saturated_fraction",
+    "last_saturated_s",
+    "completed",
+    "drive_errors",
+)
 
 
 def test_sim_log_has_every_tick_and_report_reproduces_the_summary(tmp_path: Path) -> None:
     out = tmp_path / "run"
     assert cli.main(["sim", "lab", "--no-progress", "--out", str(out), *SHORT]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    steps = [lcm_types.types().tick_t.decode(e.data).step for e in lcm.EventLog(str(out / "run.lcm"), "r")
-             if e.channel == lcm_types.CH_TICK]
+    steps = [
+        lcm_types.types().tick_t.decode(e.data).step
+        for e in lcm.EventLog(str(out / "run.lcm"), "r")
+        if e.channel == lcm_types.CH_TICK
+    ]
     assert steps == list(range(3000))  # every control period, in order, no gaps
     again = json.loads(json.dumps(report.from_log(out / "run.lcm", tmp_path / "report")))
     for key in AGREE:
@@ -44,18 +59,29 @@ def test_sim_log_has_every_tick_and_report_reproduces_the_summary(tmp_path: Path
 def test_java_types_build_and_decode_what_python_encodes(tmp_path: Path) -> None:
     jar = lcm_types.java_types_jar()
     classpath = f"{lcm_types.lcm_jar()}:{jar}"
-    subprocess.run(["javac", "-cp", classpath, "-d", str(tmp_path), str(ROOT / "tests" / "java" / "DecodeTick.java")],
-                   check=True)
-    m = next(lcm_log.tick_messages({"t": __import__("numpy").array([0.25]),
-                                   **{f"truth.{k}": __import__("numpy").array([v]) for k, v in
-                                      zip(("q1", "q1_dot", "q2", "q2_dot", "i"), (0.5, 0, 0, 0, 0), strict=True)},
-                                   "truth.u_applied": __import__("numpy").array([1.5]),
-                                   "drive.u": __import__("numpy").array([1.5]),
-                                   "drive.status": __import__("numpy").array([0])}))
+    subprocess.run(["javac", "-cp", classpath, "-d", str(tmp_path), str(ROOT / "tests" / "java" / "DecodeTick.java")], check=True)
+    m = next(
+        lcm_log.tick_messages(
+            {
+                "t": __import__("numpy").array([0.25]),
+                **{
+                    f"truth.{k}": __import__("numpy").array([v])
+                    for k, v in zip(("q1", "q1_dot", "q2", "q2_dot", "i"), (0.5, 0, 0, 0, 0), strict=True)
+                },
+                "truth.u_applied": __import__("numpy").array([1.5]),
+                "drive.u": __import__("numpy").array([1.5]),
+                "drive.status": __import__("numpy").array([0]),
+            }
+        )
+    )
     m.step, m.drive_state = 42, 2
     (tmp_path / "tick.bin").write_bytes(m.encode())
-    done = subprocess.run(["java", "-cp", f"{classpath}:{tmp_path}", "DecodeTick", str(tmp_path / "tick.bin")],
-                          capture_output=True, text=True, check=True)
+    done = subprocess.run(
+        ["java", "-cp", f"{classpath}:{tmp_path}", "DecodeTick", str(tmp_path / "tick.bin")],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert done.stdout.split() == ["42", "0.25", "0.5", "1.5", "2"]
 
 
@@ -78,9 +104,21 @@ def test_cli_rejects_a_log_that_is_not_a_run(tmp_path: Path, capsys: pytest.Capt
 
 
 def _in_guest(check: str) -> dict[str, object]:
-    done = subprocess.run([str(ROOT / "tools" / "vcan-run"), "--timeout", "120", "--", sys.executable,
-                           str(ROOT / "tests" / "python" / "lcm_checks.py"), check],
-                          cwd=ROOT, capture_output=True, text=True, timeout=180)
+    done = subprocess.run(
+        [
+            str(ROOT / "tools" / "vcan-run"),
+            "--timeout",
+            "120",
+            "--",
+            sys.executable,
+            str(ROOT / "tests" / "python" / "lcm_checks.py"),
+            check,
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -112,8 +150,9 @@ def test_publisher_bundles_ticks_and_frames_and_the_monitor_unpacks_them() -> No
     drive = proto.Sender(1)
     beat = {"state": 2, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
     for k in range(25):
-        pub.frame(k * 1e-3, *drive.encode(proto.Cmd.VOLTAGE_CMD, {"active": 1, "voltage": 0.5, "step": k,
-                                                                   "sensor_counter": 0}), False)
+        pub.frame(
+            k * 1e-3, *drive.encode(proto.Cmd.VOLTAGE_CMD, {"active": 1, "voltage": 0.5, "step": k, "sensor_counter": 0}), False
+        )
         if k == 12:  # the drive latches a fault
             pub.frame(k * 1e-3, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"state": 3, "errors": 0x0100}), False)
         pub.tick(k, k * 1e-3, 0.1, (0.0,) * 5, 0.5, 0.5, (0.0, 0.0, 0.0), 2, 0)
@@ -132,9 +171,15 @@ def test_publisher_bundles_ticks_and_frames_and_the_monitor_unpacks_them() -> No
 def test_hil_lcm_live_log_has_every_tick_and_report_reproduces_the_run(tmp_path: Path) -> None:
     """flexjoint hil --lcm inside UML: lcm-logger records live.lcm over udpm on the guest's loopback."""
     out = tmp_path / "run"
-    done = subprocess.run([sys.executable, "-m", "flexjoint", "hil", "lab", "--lockstep", "--lcm", "--no-progress",
-                           "--out", str(out), *SHORT], cwd=ROOT, capture_output=True, text=True, timeout=300, check=False,
-                          env=os.environ | {"PYTHONUNBUFFERED": "1"})
+    done = subprocess.run(
+        [sys.executable, "-m", "flexjoint", "hil", "lab", "--lockstep", "--lcm", "--no-progress", "--out", str(out), *SHORT],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        env=os.environ | {"PYTHONUNBUFFERED": "1"},
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
     live = summary["lcm_live"]
@@ -151,13 +196,29 @@ def test_hil_lcm_live_log_has_every_tick_and_report_reproduces_the_run(tmp_path:
     assert sum(b.n_frames for b in bundles) == len((out / "candump.log").read_text().splitlines())
     assert [e.channel for e in events if e.channel == lcm_types.CH_SCENARIO] == [lcm_types.CH_SCENARIO]
     # flexjoint report on live.lcm alone gives the run's numbers
-    again = subprocess.run([sys.executable, "-m", "flexjoint", "report", str(out / "live.lcm"), "--out",
-                            str(tmp_path / "report")], cwd=ROOT, capture_output=True, text=True, timeout=120,
-                           check=False)
+    again = subprocess.run(
+        [sys.executable, "-m", "flexjoint", "report", str(out / "live.lcm"), "--out", str(tmp_path / "report")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert again.returncode == 0, again.stderr[-3000:]
     scored = json.loads((tmp_path / "report" / "summary.json").read_text())
-    for key in ("rms_error_rad", "max_error_rad", "saturated_fraction", "max_abs_voltage_v", "bounded", "theta_norms",
-                "tracks", "verdict", "completed", "drive_errors", "last_saturated_s"):
+    for key in (
+        "rms_error_rad",
+        "max_error_rad",
+        "saturated_fraction",
+        "max_abs_voltage_v",
+        "bounded",
+        "theta_norms",
+        "tracks",
+        "verdict",
+        "completed",
+        "drive_errors",
+        "last_saturated_s",
+    ):
         assert scored[key] == summary[key], key
     assert scored["missing_ticks"] == 0
     assert f"{summary['rms_error_rad']:.5f}" in again.stdout
@@ -168,15 +229,24 @@ def test_run_log_holds_heartbeats_and_each_change_of_the_drive_fault_bits(tmp_pa
 
     drive = proto.Sender(1)
     beat = {"state": 2, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
-    frames = [(0.1 * i, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"errors": errors}), False)
-              for i, errors in enumerate((0, 0x0001, 0x0001, 0x0005, 0))]
-    series = {"t": np.zeros(0), **{f"truth.{k}": np.zeros(0) for k in ("q1", "q1_dot", "q2", "q2_dot", "i")},
-              "truth.u_applied": np.zeros(0), "drive.u": np.zeros(0), "drive.status": np.zeros(0, dtype=np.int32)}
+    frames = [
+        (0.1 * i, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"errors": errors}), False)
+        for i, errors in enumerate((0, 0x0001, 0x0001, 0x0005, 0))
+    ]
+    series = {
+        "t": np.zeros(0),
+        **{f"truth.{k}": np.zeros(0) for k in ("q1", "q1_dot", "q2", "q2_dot", "i")},
+        "truth.u_applied": np.zeros(0),
+        "drive.u": np.zeros(0),
+        "drive.status": np.zeros(0, dtype=np.int32),
+    }
     counts = lcm_log.write_log(tmp_path / "run.lcm", "x", "", series, frames)  # type: ignore[arg-type]
     assert counts[lcm_types.CH_HEARTBEAT] == 5 and counts[lcm_types.CH_FAULT] == 3
     T = lcm_types.types()
-    faults = [T.fault_t.decode(e.data) for e in lcm.EventLog(str(tmp_path / "run.lcm"), "r")
-              if e.channel == lcm_types.CH_FAULT]
-    assert [(f.fault, round(f.t, 3)) for f in faults] == [("drive_fault", 0.1), ("drive_fault", 0.3),
-                                                          ("drive_fault_cleared", 0.4)]
+    faults = [T.fault_t.decode(e.data) for e in lcm.EventLog(str(tmp_path / "run.lcm"), "r") if e.channel == lcm_types.CH_FAULT]
+    assert [(f.fault, round(f.t, 3)) for f in faults] == [
+        ("drive_fault", 0.1),
+        ("drive_fault", 0.3),
+        ("drive_fault_cleared", 0.4),
+    ]
     assert "set=SYNC_TIMEOUT" in faults[1].detail and "cleared=SENSOR_TIMEOUT|SYNC_TIMEOUT" in faults[2].detail

@@ -56,7 +56,9 @@ def test_summary_scores_the_window_and_is_nan_for_an_unfinished_run() -> None:
     ramp = np.where(before, 5.0 * np.sin(k), 0.002 * k)
     summary = summary_mod.summarize(sc, _series(n, ramp), wall_s=1.0, saturated_fraction=0.0)
     assert summary["voltage_step_rms_v"] == pytest.approx(0.002, rel=1e-9)  # the window's ramp alone
-    tones = np.where(before, 5.0 * np.sin(k), 2.0 * np.sin(2 * np.pi * 10.0 * k / RATE) + 0.3 * np.sin(2 * np.pi * 200.0 * k / RATE))
+    tones = np.where(
+        before, 5.0 * np.sin(k), 2.0 * np.sin(2 * np.pi * 10.0 * k / RATE) + 0.3 * np.sin(2 * np.pi * 200.0 * k / RATE)
+    )
     summary = summary_mod.summarize(sc, _series(n, tones), wall_s=1.0, saturated_fraction=0.0)
     assert summary["voltage_hf_rms_v"] == pytest.approx(0.3 / math.sqrt(2), rel=1e-9)  # the 200 Hz tone alone
     short = summary_mod.summarize(sc, _series(1500, tones[:1500]), wall_s=1.0, saturated_fraction=0.0)

@@ -35,8 +35,14 @@ def offline_gain(sc: scenario.Scenario) -> np.ndarray:
     return P @ H.T @ np.linalg.inv(H @ P @ H.T + R)
 
 
-@pytest.mark.parametrize("extra", [[], ["estimator.obs_q_d1=1", "estimator.obs_q_d2=10000", "estimator.obs_r_link=1"],
-                                   ["nominal.K=1.2", "nominal.J1=0.005", "control.rate_hz=2000"]])
+@pytest.mark.parametrize(
+    "extra",
+    [
+        [],
+        ["estimator.obs_q_d1=1", "estimator.obs_q_d2=10000", "estimator.obs_r_link=1"],
+        ["nominal.K=1.2", "nominal.J1=0.005", "control.rate_hz=2000"],
+    ],
+)
 def test_gain_matches_scipy(extra: list[str]) -> None:
     sc = scenario.load("lab", ['estimator.method="observer"', *extra])
     loop = core.Loop(sc.drive_config())

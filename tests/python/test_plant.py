@@ -52,9 +52,7 @@ def _reference(p: PlantParams, x0, inputs, hold_s: float) -> np.ndarray:
     x = np.asarray(x0, dtype=float)
     out = [x]
     for k, u in enumerate(inputs):
-        sol = solve_ivp(
-            rhs, (k * hold_s, (k + 1) * hold_s), x, method="LSODA", rtol=1e-10, atol=1e-12, args=(u,)
-        )
+        sol = solve_ivp(rhs, (k * hold_s, (k + 1) * hold_s), x, method="LSODA", rtol=1e-10, atol=1e-12, args=(u,))
         assert sol.success, sol.message
         x = sol.y[:, -1]
         out.append(x)
@@ -74,13 +72,9 @@ def _relative_error(x: np.ndarray, ref: np.ndarray) -> np.ndarray:
 
 
 # Lab joint: 2 sin(3t) V held per 1 ms, 2 s, from rest with the link horizontal (gravity acts).
-LAB_CASE = dict(
-    x0=(0.0, 0.0, 0.0, 0.0, 0.0), hold_s=1e-3, inputs=[2.0 * math.sin(3e-3 * k) for k in range(2000)]
-)
+LAB_CASE = dict(x0=(0.0, 0.0, 0.0, 0.0, 0.0), hold_s=1e-3, inputs=[2.0 * math.sin(3e-3 * k) for k in range(2000)])
 # Paper joint: slow (L/R = 67 s), so a 10 ms hold of 10 sin(3t) V, link released at 0.3 rad.
-PAPER_CASE = dict(
-    x0=(0.3, 0.0, 0.0, 0.0, 0.0), hold_s=1e-2, inputs=[10.0 * math.sin(3e-2 * k) for k in range(200)]
-)
+PAPER_CASE = dict(x0=(0.3, 0.0, 0.0, 0.0, 0.0), hold_s=1e-2, inputs=[10.0 * math.sin(3e-2 * k) for k in range(200)])
 
 
 @pytest.fixture(scope="module")
@@ -290,8 +284,11 @@ def _peaks(p: PlantParams) -> dict[str, float]:
     t = np.linspace(0.0, 2.0 * math.pi, 100_001)  # one full period of sin(t - 1)
     flat = flat_input(p, sine_derivatives(t))
     l_di_dt = flat["u"] - p.R * flat["i"] - p.Kb * flat["q2_dot"]
-    return {"u": float(np.max(np.abs(flat["u"]))), "i": float(np.max(np.abs(flat["i"]))),
-            "L_di_dt": float(np.max(np.abs(l_di_dt)))}
+    return {
+        "u": float(np.max(np.abs(flat["u"]))),
+        "i": float(np.max(np.abs(flat["i"]))),
+        "L_di_dt": float(np.max(np.abs(l_di_dt))),
+    }
 
 
 def test_paper_preset_needs_about_804_volts() -> None:

@@ -88,6 +88,7 @@ def codec() -> Codec:
 
 # ------------------------------------------------------------------------------------ DBC
 
+
 def test_dbc_loads_strictly_and_matches_the_command_table() -> None:
     db = cantools.database.load_file(str(DBC), strict=True)
     assert sorted(m.frame_id for m in db.messages) == [can_id(1, c) for c in Cmd]
@@ -124,17 +125,23 @@ def test_generated_code_is_what_the_table_gives() -> None:
     assert mod.main(["--check"]) == 0
 
 
-@pytest.mark.parametrize("enum, frame, signal", [
-    (P.DriveState, "Heartbeat", "state"), (P.Request, "StateRequest", "request"),
-    (P.RefField, "Reference", "field"), (P.RefKind, "Reference", "kind"),
-    (P.ParamOp, "ParamRequest", "op"), (P.ParamOp, "ParamResponse", "op"),
-    (P.ValueType, "ParamResponse", "value_type"), (P.TelemetryPage, "Telemetry", "page"),
-    (P.ParamStatus, "ParamResponse", "status"),
-])
+@pytest.mark.parametrize(
+    "enum, frame, signal",
+    [
+        (P.DriveState, "Heartbeat", "state"),
+        (P.Request, "StateRequest", "request"),
+        (P.RefField, "Reference", "field"),
+        (P.RefKind, "Reference", "kind"),
+        (P.ParamOp, "ParamRequest", "op"),
+        (P.ParamOp, "ParamResponse", "op"),
+        (P.ValueType, "ParamResponse", "value_type"),
+        (P.TelemetryPage, "Telemetry", "page"),
+        (P.ParamStatus, "ParamResponse", "status"),
+    ],
+)
 def test_enumerations_are_the_dbc_choices(enum: Any, frame: str, signal: str) -> None:
     db = cantools.database.load_file(str(DBC), strict=True)
-    choices = {int(k): str(v) for k, v in db.get_message_by_name(frame)
-               .get_signal_by_name(signal).choices.items()}
+    choices = {int(k): str(v) for k, v in db.get_message_by_name(frame).get_signal_by_name(signal).choices.items()}
     off_wire = {0: "OK"} if enum is P.ParamStatus else {}  # status OK never travels
     assert {e.value: e.name for e in enum} == {**off_wire, **choices}
 
@@ -149,24 +156,22 @@ def test_state_and_fault_names_come_from_the_enumerations() -> None:
 
 def _c_enum(header: str, prefix: str) -> dict[str, int]:
     text = (ROOT / "firmware" / "protocol" / header).read_text()
-    return {m.group(1): int(m.group(2), 0)
-            for m in re.finditer(rf"\b{prefix}(\w+) = (0x[0-9A-Fa-f]+|\d+)", text)}
+    return {m.group(1): int(m.group(2), 0) for m in re.finditer(rf"\b{prefix}(\w+) = (0x[0-9A-Fa-f]+|\d+)", text)}
 
 
 def test_python_and_c_share_the_numbers() -> None:
-    assert _c_enum("fj_proto_ids.h", "FJ_PROTO_ERR_") == {e.name: e.value for e in ErrorCode
-                                                           if e is not ErrorCode.OK}
+    assert _c_enum("fj_proto_ids.h", "FJ_PROTO_ERR_") == {e.name: e.value for e in ErrorCode if e is not ErrorCode.OK}
     assert _c_enum("fj_e2e.h", "FJ_E2E_") == {s.name: s.value for s in E2EStatus}
     assert _c_enum("fj_proto_ids.h", "FJ_CMD_") == {c.name: c.value for c in Cmd}
     text = (ROOT / "firmware" / "protocol" / "fj_proto_ids.h").read_text()
-    faults = {m.group(1): int(m.group(2), 16)
-              for m in re.finditer(r"#define FJ_PROTO_FAULT_(\w+) (0x[0-9A-Fa-f]+)u", text)}
+    faults = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"#define FJ_PROTO_FAULT_(\w+) (0x[0-9A-Fa-f]+)u", text)}
     assert faults == P.FAULT_BITS
     # the E2E statuses are AUTOSAR's E2E_P01STATUS_* codes
     assert [s.value for s in E2EStatus] == [0x00, 0x01, 0x02, 0x04, 0x08, 0x20, 0x40]
 
 
 # ------------------------------------------------------------------------------------ E2E
+
 
 def crc8_bitwise(data: bytes, crc: int = 0xFF) -> int:
     for b in data:
@@ -239,6 +244,7 @@ def test_every_single_bit_error_is_a_wrong_crc(codec: Codec) -> None:
 
 # --------------------------------------------------------------------------------- frames
 
+
 @pytest.mark.parametrize("v", by_expect("ok"), ids=lambda v: v["name"])
 def test_frame_vectors_encode_and_decode(codec: Codec, v: dict[str, Any]) -> None:
     cmd, node, data = codec.cmd_of(v["frame"]), v["node"], data_of(v)
@@ -293,10 +299,18 @@ def test_decoders_ignore_the_crc_but_the_receiver_does_not(codec: Codec) -> None
 
 def test_vectors_cover_every_frame_every_error_and_both_directions() -> None:
     assert {v["frame"] for v in by_expect("ok")} == {
-        "Sync", "StateRequest", "Sensor", "VoltageCmd", "Heartbeat", "SensorAux", "Reference",
-        "ParamRequest", "ParamResponse", "Telemetry"}
-    assert {v["error"] for v in by_expect("reject")} == {
-        "ID", "NODE", "CMD", "DLC", "RANGE", "RESERVED"}
+        "Sync",
+        "StateRequest",
+        "Sensor",
+        "VoltageCmd",
+        "Heartbeat",
+        "SensorAux",
+        "Reference",
+        "ParamRequest",
+        "ParamResponse",
+        "Telemetry",
+    }
+    assert {v["error"] for v in by_expect("reject")} == {"ID", "NODE", "CMD", "DLC", "RANGE", "RESERVED"}
     pages = {v["signals"]["page"] for v in by_expect("ok") if v["frame"] == "Telemetry"}
     assert pages == set(range(10))
     fields = {v["signals"]["field"] for v in by_expect("ok") if v["frame"] == "Reference"}
@@ -306,19 +320,21 @@ def test_vectors_cover_every_frame_every_error_and_both_directions() -> None:
 def test_independent_byte_layouts(codec: Codec) -> None:
     """VoltageCmd and Sensor packed by hand, without cantools or the codec."""
     payload = bytearray(8)
-    payload[1] = 7 | (1 << 4)                      # counter 7, active
-    payload[2:4] = struct.pack("<h", 1234)         # 1.234 V in mV
-    payload[4:6] = struct.pack("<H", 4321)         # step
-    payload[6] = 6                                 # sensor_counter
+    payload[1] = 7 | (1 << 4)  # counter 7, active
+    payload[2:4] = struct.pack("<h", 1234)  # 1.234 V in mV
+    payload[4:6] = struct.pack("<H", 4321)  # step
+    payload[6] = 6  # sensor_counter
     payload[0] = crc8_bitwise(bytes((0x23, 0x00)) + bytes(payload[1:]))
-    assert codec.encode(Cmd.VOLTAGE_CMD, {"e2e_counter": 7, "active": 1, "voltage": 1.234,
-                                          "step": 4321, "sensor_counter": 6}) == bytes(payload)
+    assert codec.encode(
+        Cmd.VOLTAGE_CMD, {"e2e_counter": 7, "active": 1, "voltage": 1.234, "step": 4321, "sensor_counter": 6}
+    ) == bytes(payload)
     link, motor, code, ctr = -98765 & 0xFFFFF, 123456, 2150, 5
     word = ctr << 8 | code << 12 | link << 24 | motor << 44
     raw = bytearray(word.to_bytes(8, "little"))
     raw[0] = crc8_bitwise(bytes((0x22, 0x00)) + bytes(raw[1:]))
-    assert codec.encode(Cmd.SENSOR, {"e2e_counter": 5, "current_code": 2150,
-                                     "link_counts": -98765, "motor_counts": 123456}) == raw
+    assert (
+        codec.encode(Cmd.SENSOR, {"e2e_counter": 5, "current_code": 2150, "link_counts": -98765, "motor_counts": 123456}) == raw
+    )
 
 
 def test_no_bit_is_silently_ignored(codec: Codec) -> None:
@@ -334,8 +350,7 @@ def test_no_bit_is_silently_ignored(codec: Codec) -> None:
             except DecodeError as e:
                 assert e.code in (ErrorCode.RANGE, ErrorCode.RESERVED)
                 continue
-            assert any(not same(got.get(k), base.get(k)) for k in set(got) | set(base)), \
-                (v["name"], bit)
+            assert any(not same(got.get(k), base.get(k)) for k in set(got) | set(base)), (v["name"], bit)
 
 
 def test_random_frames_never_crash_and_accepted_ones_round_trip(codec: Codec) -> None:
@@ -371,8 +386,7 @@ def test_encoder_is_strict_about_signals(codec: Codec) -> None:
     with pytest.raises(EncodeError):
         codec.encode(Cmd.VOLTAGE_CMD, {**good, "step": 1.5})
     with pytest.raises(EncodeError):
-        codec.encode(Cmd.TELEMETRY, {"e2e_counter": 0, "page": 7, "tracking_error": 1.0,
-                                     "step": 0})
+        codec.encode(Cmd.TELEMETRY, {"e2e_counter": 0, "page": 7, "tracking_error": 1.0, "step": 0})
     with pytest.raises(EncodeError) as e:
         codec.encode(12, good)
     assert e.value.code is ErrorCode.CMD
@@ -402,6 +416,7 @@ def test_node_addressing(codec: Codec) -> None:
 
 
 # ------------------------------------------------------------------------ sender/receiver
+
 
 def test_sender_and_receiver_pipeline(codec: Codec) -> None:
     tx, rx = Sender(7, codec), Receiver(7, max_delta=2, codec=codec)
@@ -436,18 +451,17 @@ def test_sender_and_receiver_pipeline(codec: Codec) -> None:
     # a failed encode does not consume a counter
     before = tx._tx[Cmd.HEARTBEAT].counter
     with pytest.raises(EncodeError):
-        tx.encode(Cmd.HEARTBEAT, {"state": 9, "errors": 0, "seq_echo": 0, "frames_rejected": 0,
-                                  "e2e_errors": 0, "deadline_misses": 0})
+        tx.encode(
+            Cmd.HEARTBEAT, {"state": 9, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+        )
     assert tx._tx[Cmd.HEARTBEAT].counter == before
 
 
 def test_over_a_python_can_virtual_bus(codec: Codec) -> None:
     can = pytest.importorskip("can")
-    with can.Bus(interface="virtual", channel="fj-proto-test") as a, \
-            can.Bus(interface="virtual", channel="fj-proto-test") as b:
+    with can.Bus(interface="virtual", channel="fj-proto-test") as a, can.Bus(interface="virtual", channel="fj-proto-test") as b:
         tx, rx = Sender(1, codec), Receiver(1, codec=codec)
-        a.send(tx.message(Cmd.VOLTAGE_CMD, {"active": 1, "voltage": -3.25, "step": 1,
-                                            "sensor_counter": 0}))
+        a.send(tx.message(Cmd.VOLTAGE_CMD, {"active": 1, "voltage": -3.25, "step": 1, "sensor_counter": 0}))
         msg = b.recv(timeout=1.0)
         assert msg is not None
         got = rx.receive_message(msg)
@@ -458,6 +472,7 @@ def test_over_a_python_can_virtual_bus(codec: Codec) -> None:
 
 
 # ------------------------------------------------------------------------------- unwrap
+
 
 @pytest.mark.parametrize("case", UNWRAP, ids=lambda c: c["name"])
 def test_unwrap_vectors(case: dict[str, Any]) -> None:
@@ -470,10 +485,7 @@ def test_unwrap_random_walk_through_sensor_frames(codec: Codec) -> None:
     truth, u = -300000, Unwrapper()
     for _ in range(3000):
         truth += rng.randrange(-400000, 400001)
-        data = codec.encode(Cmd.SENSOR, {"e2e_counter": 0, "current_code": 0,
-                                         "link_counts": truth, "motor_counts": 0})
+        data = codec.encode(Cmd.SENSOR, {"e2e_counter": 0, "current_code": 0, "link_counts": truth, "motor_counts": 0})
         wire = codec.decode(0x22, data).signals["link_counts"]
         assert -(1 << 19) <= wire < (1 << 19)
         assert u.update(wire) == truth
-
-

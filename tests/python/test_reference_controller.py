@@ -67,8 +67,7 @@ def test_filter_matrices(omega, zeta):
 @pytest.mark.parametrize("omega,zeta", FILTER_CASES)
 def test_zoh_matches_cont2discrete(omega, zeta):
     f = SecondOrderFilter(omega, zeta, TS, "zoh", kind="lpf")
-    ad, bd, cd, dd, _ = scipy.signal.cont2discrete((f.A, f.B, np.eye(2), np.zeros((2, 1))), TS,
-                                                   method="zoh")
+    ad, bd, cd, dd, _ = scipy.signal.cont2discrete((f.A, f.B, np.eye(2), np.zeros((2, 1))), TS, method="zoh")
     np.testing.assert_allclose(f.Phi, ad, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(f.Gamma_prev, bd, rtol=1e-12, atol=1e-14)
     # propagation: x_k = Ad x_{k-1} + Bd a_{k-1}, x_0 = 0 (LPF init)
@@ -86,8 +85,7 @@ def test_zoh_matches_cont2discrete(omega, zeta):
 @pytest.mark.parametrize("kind", ["lpf", "command"])
 def test_tustin_matches_cont2discrete_bilinear(omega, zeta, kind):
     f = SecondOrderFilter(omega, zeta, TS, "tustin", kind=kind)
-    ad, bd, cd, dd, _ = scipy.signal.cont2discrete((f.A, f.B, np.eye(2), np.zeros((2, 1))), TS,
-                                                   method="bilinear")
+    ad, bd, cd, dd, _ = scipy.signal.cont2discrete((f.A, f.B, np.eye(2), np.zeros((2, 1))), TS, method="bilinear")
     a = _inputs(300, seed=2) + 0.5
     got = _run(f, a)
     # scipy's realisation: w_{k+1} = Ad w_k + Bd a_k, x_k = Cd w_k + Dd a_k (same transfer function)
@@ -108,8 +106,7 @@ def test_euler_explicit_formula(omega, zeta):
     k1, k2 = a[0], 0.0
     ref = [(k1, k2)]
     for k in range(1, len(a)):
-        k1, k2 = (k1 + TS * omega * k2,
-                  k2 + TS * (-2.0 * zeta * omega * k2 - omega * (k1 - a[k - 1])))
+        k1, k2 = (k1 + TS * omega * k2, k2 + TS * (-2.0 * zeta * omega * k2 - omega * (k1 - a[k - 1])))
         ref.append((k1, k2))
     np.testing.assert_allclose(got, np.array(ref), rtol=1e-12, atol=1e-12)
 
@@ -200,8 +197,7 @@ def test_basis_huge_inputs():
 
 def test_basis_symmetric_and_depends_on_sum():
     assert fuzzy_basis([0.0, 0.0, 0.0]) == pytest.approx(fuzzy_basis([0.0, 0.0, 0.0])[::-1])
-    np.testing.assert_allclose(fuzzy_basis([1.0, -0.5, 0.2]), fuzzy_basis([0.7, 0.0, 0.0]),
-                               rtol=1e-14)
+    np.testing.assert_allclose(fuzzy_basis([1.0, -0.5, 0.2]), fuzzy_basis([0.7, 0.0, 0.0]), rtol=1e-14)
 
 
 # ------------------------------------------------------------------------------------------
@@ -293,8 +289,7 @@ def test_hand_computed_first_two_steps():
     assert o1["alpha1"] == pytest.approx(-100.0 * lam1b + y_r1_dot, rel=1e-15)  # (67)
     lam2b = 0.01 - alpha1
     v2b = lam2b
-    alpha2b = (-13.0 * lam2b - float(np.dot(theta2, phi2)) - 0.5 * v2b - lam1b
-               + 0.0)  # (68), x3f still 0 -> same phi2
+    alpha2b = -13.0 * lam2b - float(np.dot(theta2, phi2)) - 0.5 * v2b - lam1b + 0.0  # (68), x3f still 0 -> same phi2
     np.testing.assert_allclose(o1["phi2"], phi2, rtol=1e-13)
     assert o1["alpha2"] == pytest.approx(alpha2b, rel=1e-13)
     # (71) with the lambda term: lam5 = -x5c - lambda, v5 = lam5
@@ -324,10 +319,15 @@ def test_r5_stays_zero_and_compensators_move(method):
 
 def test_returned_keys():
     o = ReferenceController().step(0.0, 0.0, [0.0] * 5)
-    keys = (["u", "v", "w", "lambda", "theta2_norm", "theta4_norm", "theta5_norm", "x3f", "x5f", "uf"]
-            + [f"lam{i}" for i in range(1, 6)] + [f"v{i}" for i in range(1, 6)]
-            + [f"r{i}" for i in range(1, 6)] + [f"alpha{i}" for i in range(1, 5)]
-            + [f"x{i}c" for i in range(2, 6)] + [f"x{i}c_dot" for i in range(2, 6)])
+    keys = (
+        ["u", "v", "w", "lambda", "theta2_norm", "theta4_norm", "theta5_norm", "x3f", "x5f", "uf"]
+        + [f"lam{i}" for i in range(1, 6)]
+        + [f"v{i}" for i in range(1, 6)]
+        + [f"r{i}" for i in range(1, 6)]
+        + [f"alpha{i}" for i in range(1, 5)]
+        + [f"x{i}c" for i in range(2, 6)]
+        + [f"x{i}c_dot" for i in range(2, 6)]
+    )
     for key in keys:
         assert isinstance(o[key], float), key
     for key in ("phi2", "phi4", "phi5"):
@@ -404,8 +404,7 @@ def test_scaling():
     assert ctrl.v_max == pytest.approx(10.0 * G, rel=1e-15)
     x = [0.03, 0.01, 0.2, -0.1, 0.05]
     o = ctrl.step(math.sin(-1.0), math.cos(-1.0), x)
-    assert [o[f"z{i}"] for i in range(1, 6)] == pytest.approx(
-        [0.03, 0.01, g2 * 0.2, g2 * -0.1, g2 * g4 * 0.05], rel=1e-15)
+    assert [o[f"z{i}"] for i in range(1, 6)] == pytest.approx([0.03, 0.01, g2 * 0.2, g2 * -0.1, g2 * g4 * 0.05], rel=1e-15)
     assert o["lam3"] == pytest.approx(g2 * 0.2 - o["x3c"], rel=1e-14)
     for out in [o] + _drive(ctrl, 500):
         assert out["w"] == sat(out["v"], 10.0 * G)
@@ -416,9 +415,17 @@ def test_scaling():
         o = ReferenceController({"controller.scaling": True}).step(0.0, 0.0, [err, 0, 0, 0, 0])
         assert o["u"] == pytest.approx(math.copysign(10.0, o["v"]), rel=1e-14)
     # nominal gains change with the nominal parameters
-    c2 = ReferenceController({"controller.scaling": True, "nominal.K": 1.5, "nominal.J1": 4e-3,
-                              "nominal.N": 70.0, "nominal.Kt": 0.03, "nominal.J2": 2e-6,
-                              "nominal.L": 1e-3})
+    c2 = ReferenceController(
+        {
+            "controller.scaling": True,
+            "nominal.K": 1.5,
+            "nominal.J1": 4e-3,
+            "nominal.N": 70.0,
+            "nominal.Kt": 0.03,
+            "nominal.J2": 2e-6,
+            "nominal.L": 1e-3,
+        }
+    )
     assert c2.G == pytest.approx((1.5 / (4e-3 * 70)) * (0.03 / 2e-6) * 1e3, rel=1e-14)
     # scaling off: unit gains whatever the nominal parameters
     assert ReferenceController({"nominal.K": 1.5}).G == 1.0

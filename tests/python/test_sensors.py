@@ -41,8 +41,7 @@ def test_encoder_counts_are_floor(q: float, counts: int) -> None:
 
 
 def test_encoder_offsets_and_separate_resolutions() -> None:
-    s = Sensors(SensorParams(encoder_cpr_link=1000, encoder_cpr_motor=512,
-                             encoder_offset_link=-7, encoder_offset_motor=1 << 40))
+    s = Sensors(SensorParams(encoder_cpr_link=1000, encoder_cpr_motor=512, encoder_offset_link=-7, encoder_offset_motor=1 << 40))
     raw = s.sample(_state(q1=math.pi + 0.3 * 2 * math.pi / 1000, q2=-math.pi / 2 - 1e-9))
     assert raw.link_counts == 500 - 7
     assert raw.motor_counts == -129 + (1 << 40)
@@ -52,8 +51,9 @@ def test_encoder_offsets_and_separate_resolutions() -> None:
 
 @pytest.mark.parametrize(("cpr", "offset"), [(4096, 0), (1000, 12345), (70 * 4096, -99)])
 def test_encoder_round_trip_within_half_a_count(cpr: int, offset: int) -> None:
-    s = Sensors(SensorParams(encoder_cpr_link=cpr, encoder_cpr_motor=cpr,
-                             encoder_offset_link=offset, encoder_offset_motor=-offset))
+    s = Sensors(
+        SensorParams(encoder_cpr_link=cpr, encoder_cpr_motor=cpr, encoder_offset_link=offset, encoder_offset_motor=-offset)
+    )
     half = math.pi / cpr
     worst = 0.0
     for q in np.random.default_rng(1).uniform(-50.0, 50.0, 5000):
@@ -165,8 +165,7 @@ def test_validation_names_the_field(field: str, bad: object, message: str) -> No
 
 
 def test_valid_edge_values_are_accepted() -> None:
-    params = SensorParams(encoder_cpr_link=1, adc_bits=32, current_offset_a=-0.0,
-                          encoder_offset_motor=-5, current_noise_a=0.0)
+    params = SensorParams(encoder_cpr_link=1, adc_bits=32, current_offset_a=-0.0, encoder_offset_motor=-5, current_noise_a=0.0)
     assert params.validate() is params
     assert Sensors(params).sample(_state(i=0.0)).current_code == 1 << 31
     assert Sensors(SensorParams(encoder_cpr_motor=np.int64(2048))).params.encoder_cpr_motor == 2048

@@ -27,12 +27,15 @@ def test_overlays_apply_in_order_and_set_wins(tmp_path) -> None:
     assert s.drive_config().get("pid.ki_link") == pytest.approx(6.0)
 
 
-@pytest.mark.parametrize("text, message", [
-    (None, "No such file"),
-    ("[pid\nkp_link = 1", "--set-file"),
-    ("[pid]\nkp_lnk = 1.0\n", "unknown setting 'pid.kp_lnk'"),
-    ("[pid]\nkp_current = -1.0\n", "pid.kp_current"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (None, "No such file"),
+        ("[pid\nkp_link = 1", "--set-file"),
+        ("[pid]\nkp_lnk = 1.0\n", "unknown setting 'pid.kp_lnk'"),
+        ("[pid]\nkp_current = -1.0\n", "pid.kp_current"),
+    ],
+)
 def test_a_bad_overlay_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, text: str | None, message: str) -> None:
     overlay = tmp_path / "overlay.toml"
     if text is not None:
@@ -44,8 +47,12 @@ def test_a_bad_overlay_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, 
 def test_cli_sim_uses_the_overlay(tmp_path) -> None:
     overlay = _write(tmp_path / "short.toml", "[scenario]\nduration_s = 2.0\nwindow_start_s = 1.0\nwindow_end_s = 2.0\n")
     out = tmp_path / "run"
-    assert cli.main(["sim", "lab", "--set-file", str(overlay), "--set", "scenario.window_start_s=0.5",
-                     "--out", str(out), "--no-progress"]) == 0
+    assert (
+        cli.main(
+            ["sim", "lab", "--set-file", str(overlay), "--set", "scenario.window_start_s=0.5", "--out", str(out), "--no-progress"]
+        )
+        == 0
+    )
     rerun = scenario.load(str(out / "scenario.toml"))
     assert rerun.duration_s == 2.0 and rerun.window_s == (0.5, 2.0)
 
@@ -53,7 +60,7 @@ def test_cli_sim_uses_the_overlay(tmp_path) -> None:
 def test_an_overlay_can_add_compare_rows_and_they_survive_scenario_toml(tmp_path) -> None:
     overlay = _write(tmp_path / "rows.toml", '[[compare.variants]]\nlabel = "stiff c1"\nset = ["controller.c1=40"]\n')
     rows = compare.variants("lab", overlays=[overlay])
-    assert rows[:len(compare.VARIANTS)] == compare.VARIANTS
+    assert rows[: len(compare.VARIANTS)] == compare.VARIANTS
     assert rows[-1] == ("stiff c1", ("controller.c1=40",))
     s = scenario.load("lab", overlays=[overlay])
     again = scenario.load(str(_write(tmp_path / "resolved.toml", outputs.scenario_toml(s))))

@@ -11,8 +11,18 @@ import pytest
 from flexjoint import cli
 from flexjoint.runs import scenario, sim
 
-REQUIRED_FIELDS = ("scenario", "duration_s", "control_rate_hz", "rms_error_rad", "max_error_rad", "window_s",
-                   "saturated_fraction", "max_abs_voltage_v", "bounded", "theta_norms")
+REQUIRED_FIELDS = (
+    "scenario",
+    "duration_s",
+    "control_rate_hz",
+    "rms_error_rad",
+    "max_error_rad",
+    "window_s",
+    "saturated_fraction",
+    "max_abs_voltage_v",
+    "bounded",
+    "theta_norms",
+)
 
 
 def test_lab_tracks_within_the_bar(lab_run: sim.SimResult) -> None:
@@ -74,8 +84,9 @@ def test_overrides_reach_the_drive() -> None:
 
 def test_cli_writes_summary_series_and_figures(tmp_path) -> None:
     out = tmp_path / "run"
-    code = cli.main(["sim", "lab", "--out", str(out), "--no-progress", "--set", "scenario.duration_s=6",
-                     "--set", "scenario.window_end_s=6"])
+    code = cli.main(
+        ["sim", "lab", "--out", str(out), "--no-progress", "--set", "scenario.duration_s=6", "--set", "scenario.window_end_s=6"]
+    )
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["duration_s"] == 6.0
@@ -88,15 +99,18 @@ def test_cli_writes_summary_series_and_figures(tmp_path) -> None:
     assert rerun.values == scenario.load("lab", ["scenario.duration_s=6", "scenario.window_end_s=6"]).values
 
 
-@pytest.mark.parametrize("override, message", [
-    ("controller.c1=-1", "controller.c1"),
-    ("controller.zeta=nan", "controller.zeta"),
-    ("controller.discretisation=rk4", "controller.discretisation"),
-    ("control.rate_hz=20", "unstable"),
-    ("plant.J1=0", "plant.J1"),
-    ("plant.J7=1", "unknown setting"),
-    ("scenario.window_end_s=99", "window"),
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("controller.c1=-1", "controller.c1"),
+        ("controller.zeta=nan", "controller.zeta"),
+        ("controller.discretisation=rk4", "controller.discretisation"),
+        ("control.rate_hz=20", "unstable"),
+        ("plant.J1=0", "plant.J1"),
+        ("plant.J7=1", "unknown setting"),
+        ("scenario.window_end_s=99", "window"),
+    ],
+)
 def test_invalid_settings_fail_cleanly_and_write_nothing(tmp_path, capsys, override: str, message: str) -> None:
     out = tmp_path / "never"
     code = cli.main(["sim", "lab", "--out", str(out), "--no-progress", "--set", override])

@@ -29,13 +29,16 @@ IRQ_FDCAN1_IT0, IRQ_TIM6_DAC = 21, 54
 DRIVE_MODE_HOOKS = ("fj_g4_encoders_read", "fj_g4_adc_read", "fj_g4_pwm_apply")
 # Double precision in a linked image: the AEABI helpers (libgcc's generic names, __adddf3,
 # __truncdfsf2, __floatsidf, ..., as well) and the C library's double functions.
-DOUBLE_HELPER = re.compile(r"^__aeabi_(d[a-z0-9]+|f2d|i2d|ui2d|l2d|ul2d)$"
-                           r"|^__(add|sub|mul|div|neg|extend|trunc|fix|float|eq|ne|lt|le|gt|ge|unord|cmp)\w*df\w*$")
+DOUBLE_HELPER = re.compile(
+    r"^__aeabi_(d[a-z0-9]+|f2d|i2d|ui2d|l2d|ul2d)$"
+    r"|^__(add|sub|mul|div|neg|extend|trunc|fix|float|eq|ne|lt|le|gt|ge|unord|cmp)\w*df\w*$"
+)
 DOUBLE_LIBM = {"sin", "cos", "tan", "exp", "expm1", "log", "pow", "sqrt", "tanh", "floor", "ceil", "fabs", "atan2"}
 
 pytestmark = pytest.mark.skipif(
     shutil.which("arm-none-eabi-gcc") is None,
-    reason="the STM32G4 build needs arm-none-eabi-gcc (Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi)")
+    reason="the STM32G4 build needs arm-none-eabi-gcc (Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi)",
+)
 
 
 @pytest.fixture(scope="module")
@@ -57,8 +60,7 @@ def symbols(elf: Path) -> dict[str, int]:
 
 def sections(elf: Path) -> dict[str, tuple[int, int]]:
     """name -> (size, address) of the loaded sections, from arm-none-eabi-size -A."""
-    text = subprocess.run(["arm-none-eabi-size", "-A", "-d", str(elf)], capture_output=True, text=True,
-                          check=True).stdout
+    text = subprocess.run(["arm-none-eabi-size", "-A", "-d", str(elf)], capture_output=True, text=True, check=True).stdout
     found: dict[str, tuple[int, int]] = {}
     for line in text.splitlines():
         parts = line.split()
@@ -100,7 +102,7 @@ def test_elf_bin_and_hex_exist_and_agree(built, image: str) -> None:
 
 @pytest.mark.parametrize("image", IMAGES)
 def test_vector_table(built, image: str) -> None:
-    words = struct.unpack(f"<{VECTOR_WORDS}I", (OUT / f"{image}.bin").read_bytes()[:4 * VECTOR_WORDS])
+    words = struct.unpack(f"<{VECTOR_WORDS}I", (OUT / f"{image}.bin").read_bytes()[: 4 * VECTOR_WORDS])
     sp, reset = words[0], words[1]
     assert SRAM_ORIGIN < sp <= SRAM_ORIGIN + SRAM_SIZE and sp % 8 == 0, hex(sp)
     assert reset & 1 == 1, "the reset vector must be a Thumb address (odd)"

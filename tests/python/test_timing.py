@@ -36,7 +36,7 @@ def test_a_frame_takes_its_worst_case_length_at_the_bitrate() -> None:
 
 def test_the_command_arrives_after_the_frames_before_it_and_its_own() -> None:
     t = timing()
-    assert t.command_offset_s(1) == pytest.approx(3 * 135e-6)   # Sensor, Sync, VoltageCmd
+    assert t.command_offset_s(1) == pytest.approx(3 * 135e-6)  # Sensor, Sync, VoltageCmd
     assert t.command_offset_s(10) == pytest.approx(4 * 135e-6)  # with SensorAux
     assert timing("bus.transmission_model=false").command_offset_s(10) == 0.0
 
@@ -73,11 +73,11 @@ def test_a_dead_time_longer_than_a_period_acts_in_a_later_period_in_order() -> N
     power.command(0, 0.0, 3.0)
     power.command(1, 0.0, -3.0)
     power.advance(plant, 0)
-    assert power.applied == 0.0          # nothing yet
+    assert power.applied == 0.0  # nothing yet
     power.advance(plant, 1)
-    assert power.applied == 3.0          # the first command, from 1.5 ms
+    assert power.applied == 3.0  # the first command, from 1.5 ms
     power.advance(plant, 2)
-    assert power.applied == -3.0         # the second, from 2.5 ms
+    assert power.applied == -3.0  # the second, from 2.5 ms
 
 
 def test_saturation_and_the_watchdog_stop() -> None:
@@ -86,7 +86,7 @@ def test_saturation_and_the_watchdog_stop() -> None:
     power.advance(plant, 0)
     assert power.applied == 12.0 and power.actuator.saturated_count == 1
     power.command(1, 5e-4, 1.0)
-    power.stop()                          # no command: no voltage, and nothing pending
+    power.stop()  # no command: no voltage, and nothing pending
     power.advance(plant, 1)
     assert power.applied == 0.0
 
@@ -98,13 +98,16 @@ def test_the_delays_act_on_the_closed_loop_but_lab_still_tracks() -> None:
     assert slow.summary["bounded"] and slow.summary["rms_error_rad"] < 0.05
 
 
-@pytest.mark.parametrize("override, message", [
-    ("actuator.delay_s=-1e-3", "actuator.delay_s"),
-    ("bus.bitrate=5", "bus.bitrate"),
-    ("bus.bitrate=2000000", "bus.bitrate"),
-    ("bus.bitrate=1e6", "bus.bitrate"),
-    ("bus.transmission_model=1", "bus.transmission_model"),
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("actuator.delay_s=-1e-3", "actuator.delay_s"),
+        ("bus.bitrate=5", "bus.bitrate"),
+        ("bus.bitrate=2000000", "bus.bitrate"),
+        ("bus.bitrate=1e6", "bus.bitrate"),
+        ("bus.transmission_model=1", "bus.transmission_model"),
+    ],
+)
 def test_bad_timing_settings_are_refused(override: str, message: str) -> None:
     with pytest.raises(ScenarioError, match=message):
         scenario.load("lab", [override])

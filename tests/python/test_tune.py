@@ -13,8 +13,20 @@ from flexjoint import cli
 from flexjoint.runs import campaign, scenario, tune
 
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
-CHEAP = ["--law", "pid", "--plants", "1", "--corners", "1", "--workers", "1", "--no-progress", *SHORT,
-         "--set", "pid.kd_motor=0.3"]  # not lab.toml's 0.2615, so every trial's gains differ from lab's
+CHEAP = [
+    "--law",
+    "pid",
+    "--plants",
+    "1",
+    "--corners",
+    "1",
+    "--workers",
+    "1",
+    "--no-progress",
+    *SHORT,
+    "--set",
+    "pid.kd_motor=0.3",
+]  # not lab.toml's 0.2615, so every trial's gains differ from lab's
 
 
 def _tune(out: Path, storage: str, trials: int, *args: str) -> int:
@@ -41,19 +53,26 @@ def test_search_space_covers_the_shipped_gains() -> None:
 
 
 def test_cost_is_finite_when_plants_diverge() -> None:
-    summary = {"rms_error_rad": {"p95": math.inf}, "voltage_step_rms_v": {"p95": math.inf}, "diverged": 2,
-               "saturated_fraction_in_window": 0.5}
+    summary = {
+        "rms_error_rad": {"p95": math.inf},
+        "voltage_step_rms_v": {"p95": math.inf},
+        "diverged": 2,
+        "saturated_fraction_in_window": 0.5,
+    }
     assert tune.cost(summary, 0.02, 12.0) == pytest.approx(campaign.DIVERGED_RMS_RAD + 0.02 * 24.0 + 2.0 + 0.5)
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--storage", "sqlite:////nonexistent/dir/x.db"], "--storage"),
-    (["--storage", "bogus://"], "--storage"),
-    (["--law", "lqr"], "--law"),
-    (["--trials", "0"], "--trials"),
-    (["--sampler", "random"], "--sampler"),
-    (["--spread", "1.2"], "--spread"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--storage", "sqlite:////nonexistent/dir/x.db"], "--storage"),
+        (["--storage", "bogus://"], "--storage"),
+        (["--law", "lqr"], "--law"),
+        (["--trials", "0"], "--trials"),
+        (["--sampler", "random"], "--sampler"),
+        (["--spread", "1.2"], "--spread"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, args: list[str], message: str) -> None:
     out = tmp_path / "never"
     fails_cleanly(["tune", "lab", "--trials", "1", "--no-progress", "--out", str(out), *args], out, capsys, message)

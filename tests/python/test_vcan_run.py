@@ -30,15 +30,19 @@ def _native_can() -> bool:
 HAVE_BUS = _native_can() or shutil.which("linux") is not None
 pytestmark = [
     pytest.mark.vcan,
-    pytest.mark.skipif(not HAVE_BUS and not os.environ.get("CI"),
-                       reason="neither native vcan nor User-Mode Linux (apt-get install user-mode-linux)"),
+    pytest.mark.skipif(
+        not HAVE_BUS and not os.environ.get("CI"),
+        reason="neither native vcan nor User-Mode Linux (apt-get install user-mode-linux)",
+    ),
 ]
 
 
-def run(*args: str, cwd: Path | None = None, env: dict[str, str] | None = None,
-        timeout: float = 60) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([str(TOOL), *args], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=timeout, stdin=subprocess.DEVNULL)
+def run(
+    *args: str, cwd: Path | None = None, env: dict[str, str] | None = None, timeout: float = 60
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [str(TOOL), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
+    )
 
 
 def _python_with(module: str) -> str | None:
@@ -74,12 +78,14 @@ def test_candump_sees_cansend() -> None:
 
 
 def test_python_can_round_trip() -> None:
-    code = ("import can\n"
-            "with can.Bus(interface='socketcan', channel='vcan0') as a, "
-            "can.Bus(interface='socketcan', channel='vcan0') as b:\n"
-            "    a.send(can.Message(arbitration_id=0x321, data=b'\\x01\\x02', is_extended_id=False))\n"
-            "    m = b.recv(5.0)\n"
-            "    print(hex(m.arbitration_id), m.data.hex())\n")
+    code = (
+        "import can\n"
+        "with can.Bus(interface='socketcan', channel='vcan0') as a, "
+        "can.Bus(interface='socketcan', channel='vcan0') as b:\n"
+        "    a.send(can.Message(arbitration_id=0x321, data=b'\\x01\\x02', is_extended_id=False))\n"
+        "    m = b.recv(5.0)\n"
+        "    print(hex(m.arbitration_id), m.data.hex())\n"
+    )
     r = run("--", sys.executable, "-c", code)
     assert r.returncode == 0, r.stderr
     assert r.stdout == "0x321 0102\n"
@@ -95,8 +101,7 @@ def test_exit_code_and_separate_ordered_streams() -> None:
 def test_working_directory_and_environment(tmp_path: Path) -> None:
     work = tmp_path / "dir with space"
     work.mkdir()
-    env = {**os.environ, "FLEXJOINT_PROBE": "a b'c $HOME", "EXTRA_PROBE": "x",
-           "NOT_PASSED_PROBE": "y"}
+    env = {**os.environ, "FLEXJOINT_PROBE": "a b'c $HOME", "EXTRA_PROBE": "x", "NOT_PASSED_PROBE": "y"}
     code = "import os, json; print(json.dumps({'cwd': os.getcwd(), 'env': dict(os.environ)}))"
     r = run("--env", "EXTRA_PROBE", "--", sys.executable, "-c", code, cwd=work, env=env)
     assert r.returncode == 0, r.stderr
@@ -132,14 +137,16 @@ def test_lcm_udpm_multicast_on_loopback() -> None:
     py = _python_with("lcm")
     if py is None:
         pytest.skip("no python with the lcm package (pip install lcm)")
-    code = ("import lcm\n"
-            "url = 'udpm://239.255.76.67:7667?ttl=0'\n"
-            "sub, pub = lcm.LCM(url), lcm.LCM(url)\n"
-            "got = []\n"
-            "sub.subscribe('FJ_PROBE', lambda ch, data: got.append(data))\n"
-            "pub.publish('FJ_PROBE', b'hello')\n"
-            "sub.handle_timeout(3000)\n"
-            "print(got)\n")
+    code = (
+        "import lcm\n"
+        "url = 'udpm://239.255.76.67:7667?ttl=0'\n"
+        "sub, pub = lcm.LCM(url), lcm.LCM(url)\n"
+        "got = []\n"
+        "sub.subscribe('FJ_PROBE', lambda ch, data: got.append(data))\n"
+        "pub.publish('FJ_PROBE', b'hello')\n"
+        "sub.handle_timeout(3000)\n"
+        "print(got)\n"
+    )
     r = run("--", str(py), "-c", code)
     assert r.returncode == 0, r.stderr
     assert r.stdout == "[b'hello']\n"

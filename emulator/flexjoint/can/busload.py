@@ -26,8 +26,16 @@ from dataclasses import asdict, dataclass
 from flexjoint.can.protocol import NODE_DEFAULT, NODE_MAX, Cmd, Codec, can_id
 
 __all__ = [
-    "BITRATE_DEFAULT", "frame_bits_worst", "frame_bits_nominal", "frame_bits_exact", "can_crc15",
-    "FrameRate", "LoadReport", "frame_set", "bus_load", "table",
+    "BITRATE_DEFAULT",
+    "frame_bits_worst",
+    "frame_bits_nominal",
+    "frame_bits_exact",
+    "can_crc15",
+    "FrameRate",
+    "LoadReport",
+    "frame_set",
+    "bus_load",
+    "table",
 ]
 
 BITRATE_DEFAULT = 1_000_000
@@ -127,10 +135,18 @@ class LoadReport:
         return {**asdict(self), "load_percent": 100.0 * self.load}
 
 
-def frame_set(rate_hz: float = 1000.0, *, telemetry: bool = True, telemetry_divider: int = 4,
-              sync: bool = True, heartbeat_hz: float = 10.0, aux_hz: float = 100.0,
-              event_hz: float = 10.0, nodes: int = 1,
-              codec: Codec | None = None) -> list[FrameRate]:
+def frame_set(
+    rate_hz: float = 1000.0,
+    *,
+    telemetry: bool = True,
+    telemetry_divider: int = 4,
+    sync: bool = True,
+    heartbeat_hz: float = 10.0,
+    aux_hz: float = 100.0,
+    event_hz: float = 10.0,
+    nodes: int = 1,
+    codec: Codec | None = None,
+) -> list[FrameRate]:
     """The frames of ``nodes`` drives (nodes 1..N) and their rates, sorted by CAN ID."""
     if rate_hz <= 0 or telemetry_divider < 1 or nodes < 1 or nodes > NODE_MAX:
         raise ValueError("rate_hz > 0, telemetry_divider >= 1 and 1 <= nodes <= 63 required")
@@ -152,14 +168,20 @@ def frame_set(rate_hz: float = 1000.0, *, telemetry: bool = True, telemetry_divi
         for cmd in Cmd:
             msg = codec.message(cmd)
             if rates[cmd] > 0:
-                out.append(FrameRate(name=msg.name, node=node, can_id=can_id(node, cmd),
-                                     dlc=msg.length, rate_hz=float(rates[cmd]),
-                                     sender=",".join(msg.senders)))
+                out.append(
+                    FrameRate(
+                        name=msg.name,
+                        node=node,
+                        can_id=can_id(node, cmd),
+                        dlc=msg.length,
+                        rate_hz=float(rates[cmd]),
+                        sender=",".join(msg.senders),
+                    )
+                )
     return sorted(out, key=lambda f: f.can_id)
 
 
-def bus_load(frames: Sequence[FrameRate], bitrate: int = BITRATE_DEFAULT,
-             stuffing: str = "worst") -> LoadReport:
+def bus_load(frames: Sequence[FrameRate], bitrate: int = BITRATE_DEFAULT, stuffing: str = "worst") -> LoadReport:
     """Bits per second of every frame and the total, as fractions of ``bitrate``."""
     if stuffing not in ("worst", "none"):
         raise ValueError("stuffing must be 'worst' or 'none'")
@@ -169,21 +191,29 @@ def bus_load(frames: Sequence[FrameRate], bitrate: int = BITRATE_DEFAULT,
     for f in frames:
         bits = frame_bits_worst(f.dlc) if stuffing == "worst" else frame_bits_nominal(f.dlc)
         bps = bits * f.rate_hz
-        rows.append(FrameRate(**{**asdict(f), "bits": bits, "bits_per_s": bps,
-                                 "load": bps / bitrate}))
+        rows.append(FrameRate(**{**asdict(f), "bits": bits, "bits_per_s": bps, "load": bps / bitrate}))
     total = sum(r.bits_per_s for r in rows)
-    return LoadReport(bitrate=bitrate, stuffing=stuffing, frames=rows,
-                      frames_per_s=sum(r.rate_hz for r in rows), bits_per_s=total,
-                      load=total / bitrate)
+    return LoadReport(
+        bitrate=bitrate,
+        stuffing=stuffing,
+        frames=rows,
+        frames_per_s=sum(r.rate_hz for r in rows),
+        bits_per_s=total,
+        load=total / bitrate,
+    )
 
 
 def table(rep: LoadReport, header: str) -> str:
-    lines = [header,
-             f"{'frame':<14} {'node':>4} {'ID':>6} {'DLC':>3} {'bits':>4} {'rate/Hz':>9} "
-             f"{'bit/s':>9} {'load':>8}  sender"]
+    lines = [
+        header,
+        f"{'frame':<14} {'node':>4} {'ID':>6} {'DLC':>3} {'bits':>4} {'rate/Hz':>9} {'bit/s':>9} {'load':>8}  sender",
+    ]
     for r in rep.frames:
-        lines.append(f"{r.name:<14} {r.node:>4} {f'0x{r.can_id:03X}':>6} {r.dlc:>3} {r.bits:>4} "
-                     f"{r.rate_hz:>9.1f} {r.bits_per_s:>9.0f} {100 * r.load:>7.2f}%  {r.sender}")
-    lines.append(f"{'total':<14} {'':>4} {'':>6} {'':>3} {'':>4} {rep.frames_per_s:>9.1f} "
-                 f"{rep.bits_per_s:>9.0f} {100 * rep.load:>7.2f}%")
+        lines.append(
+            f"{r.name:<14} {r.node:>4} {f'0x{r.can_id:03X}':>6} {r.dlc:>3} {r.bits:>4} "
+            f"{r.rate_hz:>9.1f} {r.bits_per_s:>9.0f} {100 * r.load:>7.2f}%  {r.sender}"
+        )
+    lines.append(
+        f"{'total':<14} {'':>4} {'':>6} {'':>3} {'':>4} {rep.frames_per_s:>9.1f} {rep.bits_per_s:>9.0f} {100 * rep.load:>7.2f}%"
+    )
     return "\n".join(lines)

@@ -74,8 +74,9 @@ class BusLink:
         msg = self.bus.recv(timeout)
         if msg is None:
             return None
-        return Received(msg.arbitration_id, bytes(msg.data), bool(msg.is_extended_id),
-                        bool(msg.is_remote_frame) or bool(msg.is_error_frame))
+        return Received(
+            msg.arbitration_id, bytes(msg.data), bool(msg.is_extended_id), bool(msg.is_remote_frame) or bool(msg.is_error_frame)
+        )
 
     def wait(self, bound: float) -> Received | None:
         return self.recv(bound)
@@ -97,8 +98,7 @@ class RawSocketLink:
     def wait(self, bound: float) -> Received | None:
         bound = max(bound, 1e-3)  # 0 would mean "forever"
         if bound != self._bound:
-            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO,
-                                 struct.pack("ll", int(bound), int(bound % 1.0 * 1e6)))
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, struct.pack("ll", int(bound), int(bound % 1.0 * 1e6)))
             self._bound = bound
         try:
             return self._read()
@@ -115,7 +115,7 @@ class RawSocketLink:
             sent = _SENDMMSG.call(self.sock.fileno(), _SENDMMSG.headers, len(frames), 0)
             if sent == len(frames):
                 return
-            frames = frames[max(sent, 0):]  # the rest one by one (raises on a real error)
+            frames = frames[max(sent, 0) :]  # the rest one by one (raises on a real error)
         for can_id, data in frames:
             self.send(can_id, data)
 
@@ -130,8 +130,12 @@ class RawSocketLink:
             return None  # a CAN FD frame on a classic bus: python-can would drop it too
         can_id, dlc, data = CAN_FRAME.unpack(raw)
         extended = bool(can_id & CAN_EFF_FLAG)
-        return Received(can_id & (0x1FFFFFFF if extended else 0x7FF), data[:min(dlc, 8)], extended,
-                        bool(can_id & (CAN_RTR_FLAG | CAN_ERR_FLAG)))
+        return Received(
+            can_id & (0x1FFFFFFF if extended else 0x7FF),
+            data[: min(dlc, 8)],
+            extended,
+            bool(can_id & (CAN_RTR_FLAG | CAN_ERR_FLAG)),
+        )
 
     def pending(self) -> bool:
         return bool(select.select(self._wait, [], [], 0.0)[0])
@@ -142,9 +146,15 @@ class _Iovec(ctypes.Structure):
 
 
 class _MsgHdr(ctypes.Structure):  # struct msghdr
-    _fields_ = [("name", ctypes.c_void_p), ("namelen", ctypes.c_uint32), ("iov", ctypes.POINTER(_Iovec)),
-                ("iovlen", ctypes.c_size_t), ("control", ctypes.c_void_p), ("controllen", ctypes.c_size_t),
-                ("flags", ctypes.c_int)]
+    _fields_ = [
+        ("name", ctypes.c_void_p),
+        ("namelen", ctypes.c_uint32),
+        ("iov", ctypes.POINTER(_Iovec)),
+        ("iovlen", ctypes.c_size_t),
+        ("control", ctypes.c_void_p),
+        ("controllen", ctypes.c_size_t),
+        ("flags", ctypes.c_int),
+    ]
 
 
 class _MMsgHdr(ctypes.Structure):  # struct mmsghdr

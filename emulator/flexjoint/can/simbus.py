@@ -29,8 +29,7 @@ class SimBus(can.BusABC):
 
     def _deliver(self, frames: list[tuple[int, bytes]]) -> None:
         for can_id, data in frames:
-            self._pending.append(can.Message(arbitration_id=can_id, data=data, is_extended_id=False,
-                                             channel=self.channel_info))
+            self._pending.append(can.Message(arbitration_id=can_id, data=data, is_extended_id=False, channel=self.channel_info))
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         can_id = msg.arbitration_id

@@ -2,6 +2,20 @@
 parser to the subparsers of ``flexjoint`` and sets its ``run(args) -> exit status`` as the default
 ``run``. ``cli.main`` is the one dispatch. Heavy imports stay inside ``run``."""
 
-COMMANDS = ("sim", "hil", "report", "lcm_spy", "monitor", "compare", "campaign", "tune", "params",
-            "busload", "bench", "hil_bench", "vcan_run", "bridge")
+COMMANDS = (
+    "sim",
+    "hil",
+    "report",
+    "lcm_spy",
+    "monitor",
+    "compare",
+    "campaign",
+    "tune",
+    "params",
+    "busload",
+    "bench",
+    "hil_bench",
+    "vcan_run",
+    "bridge",
+)
 """The modules of this package, in the order ``flexjoint --help`` lists them."""

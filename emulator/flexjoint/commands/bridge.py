@@ -18,34 +18,49 @@ from flexjoint.lcm.types import DEFAULT_URL
 
 def add_parser(sub: Subparsers) -> None:
     p = sub.add_parser(
-        "bridge", help='CAN -> LCM: every frame of a bus raw and decoded with the DBC, heartbeats and drive faults',
+        "bridge",
+        help="CAN -> LCM: every frame of a bus raw and decoded with the DBC, heartbeats and drive faults",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Reads every frame on a CAN bus (python-can), decodes it with the DBC (cantools) and publishes\n"
-                    "it on LCM; it never sends on the bus. Channels:\n"
-                    "  FJ_CAN               every frame, raw (can_frame_t)\n"
-                    "  FJ_SIGNALS_<message> its DBC signals (can_signals_t), e.g. FJ_SIGNALS_VoltageCmd, when the frame\n"
-                    "                       passed the protocol's checks and E2E (CRC, alive counter)\n"
-                    "  FJ_HEARTBEAT         the drive's Heartbeat, decoded (heartbeat_t)\n"
-                    "  FJ_FAULT             a change of the drive's latched fault bits (fault_t)\n"
-                    "Types: protocol/lcm/flexjoint.lcm (flexjoint lcm-spy shows them decoded).",
+        "it on LCM; it never sends on the bus. Channels:\n"
+        "  FJ_CAN               every frame, raw (can_frame_t)\n"
+        "  FJ_SIGNALS_<message> its DBC signals (can_signals_t), e.g. FJ_SIGNALS_VoltageCmd, when the frame\n"
+        "                       passed the protocol's checks and E2E (CRC, alive counter)\n"
+        "  FJ_HEARTBEAT         the drive's Heartbeat, decoded (heartbeat_t)\n"
+        "  FJ_FAULT             a change of the drive's latched fault bits (fault_t)\n"
+        "Types: protocol/lcm/flexjoint.lcm (flexjoint lcm-spy shows them decoded).",
         epilog="Frames that are rejected are published raw only and counted by reason:\n"
-               "  ID (not an 11-bit data frame), NODE (node 0), CMD (unknown command), DLC (not 8 bytes),\n"
-               "  RANGE (a value out of its DBC range), RESERVED (unused bits set); E2E: WRONG_CRC, REPEATED,\n"
-               "  WRONG_SEQUENCE (counter jump above --max-delta). Smaller jumps count as e2e lost.\n"
-               "On exit (Ctrl-C, SIGTERM, --duration) it prints frames, decoded, rejected by reason and\n"
-               "published by channel. Exit status: 0 after a stop; 1 the bus cannot be opened; 2 bad arguments,\n"
-               "DBC or LCM URL. On a kernel without SocketCAN: flexjoint vcan-run -- flexjoint bridge ...")
+        "  ID (not an 11-bit data frame), NODE (node 0), CMD (unknown command), DLC (not 8 bytes),\n"
+        "  RANGE (a value out of its DBC range), RESERVED (unused bits set); E2E: WRONG_CRC, REPEATED,\n"
+        "  WRONG_SEQUENCE (counter jump above --max-delta). Smaller jumps count as e2e lost.\n"
+        "On exit (Ctrl-C, SIGTERM, --duration) it prints frames, decoded, rejected by reason and\n"
+        "published by channel. Exit status: 0 after a stop; 1 the bus cannot be opened; 2 bad arguments,\n"
+        "DBC or LCM URL. On a kernel without SocketCAN: flexjoint vcan-run -- flexjoint bridge ...",
+    )
     p.add_argument("--can", default="vcan0", metavar="IFACE", help="CAN channel to read (default vcan0)")
-    p.add_argument("--interface", default="socketcan", metavar="NAME",
-                   help="python-can interface (default socketcan; e.g. virtual, slcan, pcan)")
-    p.add_argument("--lcm", default=DEFAULT_URL, metavar="URL",
-                   help=f"LCM URL to publish on (default {DEFAULT_URL}: multicast kept on this host; "
-                        "memq:// or file:// need no network)")
+    p.add_argument(
+        "--interface",
+        default="socketcan",
+        metavar="NAME",
+        help="python-can interface (default socketcan; e.g. virtual, slcan, pcan)",
+    )
+    p.add_argument(
+        "--lcm",
+        default=DEFAULT_URL,
+        metavar="URL",
+        help=f"LCM URL to publish on (default {DEFAULT_URL}: multicast kept on this host; memq:// or file:// need no network)",
+    )
     p.add_argument("--dbc", metavar="PATH", help="the DBC (default: $FLEXJOINT_DBC, else protocol/flexjoint.dbc)")
-    p.add_argument("--duration", type=float, default=0.0, metavar="S",
-                   help="stop after S seconds (default 0: until Ctrl-C or SIGTERM)")
-    p.add_argument("--max-delta", type=int, default=bridge.DEFAULT_MAX_DELTA, metavar="N",
-                   help=f"largest alive-counter jump accepted as some frames lost (1..15, default {bridge.DEFAULT_MAX_DELTA})")
+    p.add_argument(
+        "--duration", type=float, default=0.0, metavar="S", help="stop after S seconds (default 0: until Ctrl-C or SIGTERM)"
+    )
+    p.add_argument(
+        "--max-delta",
+        type=int,
+        default=bridge.DEFAULT_MAX_DELTA,
+        metavar="N",
+        help=f"largest alive-counter jump accepted as some frames lost (1..15, default {bridge.DEFAULT_MAX_DELTA})",
+    )
     p.add_argument("--json", action="store_true", help="print the counts as one JSON line instead of a table")
     p.set_defaults(run=run)
 
@@ -88,8 +103,11 @@ def run(args: argparse.Namespace) -> int:
 
     previous = signal.signal(signal.SIGTERM, on_sigterm)
     try:  # from here on, Ctrl-C and SIGTERM end in the counts
-        print(f"flexjoint bridge: {args.can} ({args.interface}) -> {args.lcm}, DBC {node.codec.dbc_path}",
-              file=sys.stderr, flush=True)
+        print(
+            f"flexjoint bridge: {args.can} ({args.interface}) -> {args.lcm}, DBC {node.codec.dbc_path}",
+            file=sys.stderr,
+            flush=True,
+        )
         node.run(bus, args.duration, lambda: stopping)
     except KeyboardInterrupt:
         pass

@@ -18,10 +18,13 @@ from flexjoint.commands.common import (
 
 
 def add_parser(sub: Subparsers) -> None:
-    p = sub.add_parser("campaign", help="Monte-Carlo robustness: the closed loop over many drawn arms, on Dask",
-                       description="Draws arms around the scenario's (each varied plant.* value uniform within "
-                                   "+-SPREAD; the drive's nominal model stays), runs each closed loop as a Dask task "
-                                   "and writes campaign.json, campaign.csv and figures (docs/campaigns.md).")
+    p = sub.add_parser(
+        "campaign",
+        help="Monte-Carlo robustness: the closed loop over many drawn arms, on Dask",
+        description="Draws arms around the scenario's (each varied plant.* value uniform within "
+        "+-SPREAD; the drive's nominal model stays), runs each closed loop as a Dask task "
+        "and writes campaign.json, campaign.csv and figures (docs/campaigns.md).",
+    )
     scenario_args(p)
     add_draw_args(p, plants=50, seed=1, corners=0)
     p.add_argument("--with-nominal", action="store_true", help="add the scenario's own arm")

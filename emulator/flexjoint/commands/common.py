@@ -34,12 +34,24 @@ def out_dir(args: argparse.Namespace, default: str) -> Path:
 
 def scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help=f"built-in scenario ({', '.join(builtin_names())}) or a path to a .toml file")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
-                   help="override one setting, e.g. --set controller.c1=40 --set plant.J1=0.005 "
-                        "(repeatable; `flexjoint params` lists the drive's settings)")
-    p.add_argument("--set-file", dest="overlays", action="append", default=[], metavar="FILE",
-                   help="a TOML overlay with the scenario's tables (e.g. [pid] gains, a tuned best.toml), applied "
-                        "after the scenario and before the --set items (repeatable, in order)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override one setting, e.g. --set controller.c1=40 --set plant.J1=0.005 "
+        "(repeatable; `flexjoint params` lists the drive's settings)",
+    )
+    p.add_argument(
+        "--set-file",
+        dest="overlays",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a TOML overlay with the scenario's tables (e.g. [pid] gains, a tuned best.toml), applied "
+        "after the scenario and before the --set items (repeatable, in order)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar (it shows only on a terminal anyway)")
 
 
@@ -55,9 +67,14 @@ def print_summary(summary: RunSummary) -> None:
         ("RMS error [rad]", f"{summary['rms_error_rad']:.5f}  over t in {summary['window_s']} s"),
         ("max error [rad]", f"{summary['max_error_rad']:.5f}"),
         ("max |u| [V]", f"{summary['max_abs_voltage_v']:.3f}  (in window: {summary['max_abs_voltage_in_window_v']:.3f})"),
-        ("saturated", f"{100 * float(summary['saturated_fraction']):.2f} % of periods (last at {summary['last_saturated_s']:.3f} s)"),
-        ("voltage steps", f"{summary['voltage_step_rms_v']:.3f} V RMS per period, "
-                          f"{summary['voltage_hf_rms_v']:.3f} V RMS above 50 Hz"),
+        (
+            "saturated",
+            f"{100 * float(summary['saturated_fraction']):.2f} % of periods (last at {summary['last_saturated_s']:.3f} s)",
+        ),
+        (
+            "voltage steps",
+            f"{summary['voltage_step_rms_v']:.3f} V RMS per period, {summary['voltage_hf_rms_v']:.3f} V RMS above 50 Hz",
+        ),
         ("tracking needs", f"{summary['tracking_needs']['peak_voltage_v']:.3g} V peak on the true arm"),
         ("bounded", summary["bounded"]),
         ("theta norms", ", ".join(f"{k} {v:.4g}" for k, v in summary["theta_norms"].items())),
@@ -71,10 +88,19 @@ def print_summary(summary: RunSummary) -> None:
 
 def add_cluster_args(p: argparse.ArgumentParser) -> None:
     """``--workers`` and ``--scheduler``, for every command that runs campaigns."""
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="processes of the embedded Dask LocalCluster (default: one per CPU)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:8786", default=None,
-                   help="run on an existing Dask cluster (`dask scheduler`, `dask worker tcp://HOST:8786`) instead")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes of the embedded Dask LocalCluster (default: one per CPU)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:8786",
+        default=None,
+        help="run on an existing Dask cluster (`dask scheduler`, `dask worker tcp://HOST:8786`) instead",
+    )
 
 
 def add_draw_args(p: argparse.ArgumentParser, plants: int, seed: int, corners: int) -> None:
@@ -82,15 +108,28 @@ def add_draw_args(p: argparse.ArgumentParser, plants: int, seed: int, corners: i
     p.add_argument("--plants", type=int, default=plants, help=f"random plants (default {plants})")
     p.add_argument("--spread", type=float, default=0.3, help="each value uniform within +-SPREAD of the scenario's (default 0.3)")
     p.add_argument("--seed", type=int, default=seed, help=f"numpy.random.default_rng seed of the draws (default {seed})")
-    p.add_argument("--vary", action="append", default=[], metavar="NAME",
-                   help=f"vary this plant.* parameter too (repeatable; always varied: {' '.join(campaign.DEFAULT_VARIED)})")
-    p.add_argument("--corners", type=int, default=corners,
-                   help=f"add this many distinct corners of the +-SPREAD box (default {corners})")
+    p.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help=f"vary this plant.* parameter too (repeatable; always varied: {' '.join(campaign.DEFAULT_VARIED)})",
+    )
+    p.add_argument(
+        "--corners", type=int, default=corners, help=f"add this many distinct corners of the +-SPREAD box (default {corners})"
+    )
 
 
 def spec_from_args(args: argparse.Namespace, **changes: object) -> campaign.CampaignSpec:
     """The spec of the common campaign options of ``args`` (``changes`` replace fields)."""
-    fields = dict(scenario=args.scenario, overrides=tuple(campaign.flat_overrides(args.overlays, args.overrides)),
-                  plants=args.plants, spread=args.spread, seed=args.seed, vary=tuple(args.vary), law=args.law,
-                  corners=args.corners)
+    fields = dict(
+        scenario=args.scenario,
+        overrides=tuple(campaign.flat_overrides(args.overlays, args.overrides)),
+        plants=args.plants,
+        spread=args.spread,
+        seed=args.seed,
+        vary=tuple(args.vary),
+        law=args.law,
+        corners=args.corners,
+    )
     return campaign.CampaignSpec(**{**fields, **changes})

@@ -26,24 +26,48 @@ COMMANDS = (
 
 def add_parser(sub: Subparsers) -> None:
     for name, start_drive, text in COMMANDS:
-        p = sub.add_parser(name, help=text, description=text + ". Without a usable vcan0 here, the command reruns "
-                           "itself inside a User-Mode Linux guest that has one (docs/vcan.md).")
+        p = sub.add_parser(
+            name,
+            help=text,
+            description=text + ". Without a usable vcan0 here, the command reruns "
+            "itself inside a User-Mode Linux guest that has one (docs/vcan.md).",
+        )
         scenario_args(p)
         p.add_argument("--can", default="vcan0", metavar="IFACE", help="SocketCAN interface (default vcan0)")
         clock = p.add_mutually_exclusive_group()
-        clock.add_argument("--lockstep", dest="lockstep", action="store_true", default=True,
-                           help="(default) the emulator owns time: one step per Sync frame, deterministic logs")
-        clock.add_argument("--realtime", dest="lockstep", action="store_false",
-                           help="paced by the monotonic clock at the control rate; misses and latency counted")
+        clock.add_argument(
+            "--lockstep",
+            dest="lockstep",
+            action="store_true",
+            default=True,
+            help="(default) the emulator owns time: one step per Sync frame, deterministic logs",
+        )
+        clock.add_argument(
+            "--realtime",
+            dest="lockstep",
+            action="store_false",
+            help="paced by the monotonic clock at the control rate; misses and latency counted",
+        )
         p.add_argument("--out", metavar="DIR", help=f"output folder (default: out/{name}-SCENARIO)")
-        p.add_argument("--lcm", metavar="URL", nargs="?", const=DEFAULT_URL, default=None,
-                       help=f"also publish every tick and frame live on LCM (default URL {DEFAULT_URL}; watch with "
-                            "flexjoint monitor or lcm-spy) and record them with lcm-logger into live.lcm; the summary's "
-                            "lcm_live counts what the logger lost. The complete run.lcm is written either way")
-        p.add_argument("--lcm-bundle", type=positive_int, default=DEFAULT_BUNDLE_TICKS, metavar="N",
-                       help=f"control periods per live message (default {DEFAULT_BUNDLE_TICKS}: one FJ_TICK_BUNDLE with "
-                            "their ticks and frames); 1: one FJ_TICK per period and one FJ_CAN per frame, 4-5 messages "
-                            "per period, which a loaded UML guest does not log without loss (docs/lcm.md)")
+        p.add_argument(
+            "--lcm",
+            metavar="URL",
+            nargs="?",
+            const=DEFAULT_URL,
+            default=None,
+            help=f"also publish every tick and frame live on LCM (default URL {DEFAULT_URL}; watch with "
+            "flexjoint monitor or lcm-spy) and record them with lcm-logger into live.lcm; the summary's "
+            "lcm_live counts what the logger lost. The complete run.lcm is written either way",
+        )
+        p.add_argument(
+            "--lcm-bundle",
+            type=positive_int,
+            default=DEFAULT_BUNDLE_TICKS,
+            metavar="N",
+            help=f"control periods per live message (default {DEFAULT_BUNDLE_TICKS}: one FJ_TICK_BUNDLE with "
+            "their ticks and frames); 1: one FJ_TICK per period and one FJ_CAN per frame, 4-5 messages "
+            "per period, which a loaded UML guest does not log without loss (docs/lcm.md)",
+        )
         p.set_defaults(run=run, start_drive=start_drive)
 
 
@@ -52,13 +76,22 @@ def run(args: argparse.Namespace) -> int:
     from flexjoint.runs import hil
 
     scenario = load_scenario(args)  # validated before anything starts
-    elsewhere = vcan_run.bus_or_guest(args.can, args.argv, timeout_s=120.0 + 20.0 * scenario.duration_s,
-                                      no_bus_status=EXIT_FAILED)
+    elsewhere = vcan_run.bus_or_guest(
+        args.can, args.argv, timeout_s=120.0 + 20.0 * scenario.duration_s, no_bus_status=EXIT_FAILED
+    )
     if elsewhere is not None:
         return elsewhere
     out = out_dir(args, f"{args.command}-{scenario.name}")
-    summary = hil.run(scenario, out, lockstep=args.lockstep, iface=args.can, progress=progress_of(args),
-                      start_drive=args.start_drive, lcm_url=args.lcm, lcm_bundle=args.lcm_bundle)
+    summary = hil.run(
+        scenario,
+        out,
+        lockstep=args.lockstep,
+        iface=args.can,
+        progress=progress_of(args),
+        start_drive=args.start_drive,
+        lcm_url=args.lcm,
+        lcm_bundle=args.lcm_bundle,
+    )
     print_summary(summary)
     keys = ["mode", "latency_us", "deadline_misses", "command_timeouts", "late_commands", "bus_load", "syscall_us"]
     if summary["mode"] == "realtime":
@@ -71,8 +104,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {key:<16} {value}")
     live = summary.get("lcm_live")
     if isinstance(live, dict):
-        print(f"  {'lcm live':<16} published {live['published']}, logged {live['logged']}, lost {live['lost']}, "
-              f"tick gaps {live['tick_gaps']} ({live['ticks_logged']}/{live['ticks_published']} ticks in live.lcm)"
-              + (f"; {live['logger_problem']}" if live["logger_problem"] else ""))
+        print(
+            f"  {'lcm live':<16} published {live['published']}, logged {live['logged']}, lost {live['lost']}, "
+            f"tick gaps {live['tick_gaps']} ({live['ticks_logged']}/{live['ticks_published']} ticks in live.lcm)"
+            + (f"; {live['logger_problem']}" if live["logger_problem"] else "")
+        )
     print(f"  wrote {out}/summary.json, candump.log, run.lcm{', live.lcm' if live else ''}, timeseries.npz and figures")
     return EXIT_OK if summary["bounded"] else EXIT_FAILED

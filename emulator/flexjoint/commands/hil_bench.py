@@ -12,13 +12,21 @@ from flexjoint.runs import outputs
 
 
 def add_parser(sub: Subparsers) -> None:
-    p = sub.add_parser("hil-bench", help="the timing bars over vcan (lockstep speed, real-time RMS, latency, lateness) next to the platform's floor",
-                       description="The timing bars of issues 4 and 5, measured over vcan, with the platform's floor "
-                                   "(emulator/flexjoint/host/hilbench.py says how).",
-                                formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog="Exit code: 0 every bar met, 3 some bar not met, 2 bad arguments or no bus.")
-    p.add_argument("--duration", type=float, default=20.0, metavar="S",
-                   help="seconds of the lab scenario per run (default 20, as the issues ask)")
+    p = sub.add_parser(
+        "hil-bench",
+        help="the timing bars over vcan (lockstep speed, real-time RMS, latency, lateness) next to the platform's floor",
+        description="The timing bars of issues 4 and 5, measured over vcan, with the platform's floor "
+        "(emulator/flexjoint/host/hilbench.py says how).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Exit code: 0 every bar met, 3 some bar not met, 2 bad arguments or no bus.",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=20.0,
+        metavar="S",
+        help="seconds of the lab scenario per run (default 20, as the issues ask)",
+    )
     p.add_argument("--out", default="out/hil-bench", help="output folder (default out/hil-bench)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(run=run)

@@ -10,9 +10,12 @@ from flexjoint.lcm.types import DEFAULT_URL
 
 
 def add_parser(sub: Subparsers) -> None:
-    p = sub.add_parser("lcm-spy", help="lcm-spy with the flexjoint types decoded (builds their jar once)",
-                       description="Builds the Java jar of protocol/lcm/flexjoint.lcm (lcm-gen -j, javac) and starts "
-                                   "lcm-spy with it on the classpath.")
+    p = sub.add_parser(
+        "lcm-spy",
+        help="lcm-spy with the flexjoint types decoded (builds their jar once)",
+        description="Builds the Java jar of protocol/lcm/flexjoint.lcm (lcm-gen -j, javac) and starts "
+        "lcm-spy with it on the classpath.",
+    )
     p.add_argument("--url", default=DEFAULT_URL, help="LCM URL (default: udpm on loopback, ttl 0)")
     p.add_argument("--print-classpath", action="store_true", help="only build the jar and print the classpath")
     p.set_defaults(run=run)

@@ -11,9 +11,12 @@ from flexjoint.lcm.types import DEFAULT_URL
 
 
 def add_parser(sub: Subparsers) -> None:
-    p = sub.add_parser("monitor", help="live terminal view of a running loop over LCM",
-                       description="Subscribes to FJ_TICK and FJ_HEARTBEAT and shows time, tracking error, voltage, "
-                                   "drive state and lost ticks (from gaps in the tick counter).")
+    p = sub.add_parser(
+        "monitor",
+        help="live terminal view of a running loop over LCM",
+        description="Subscribes to FJ_TICK and FJ_HEARTBEAT and shows time, tracking error, voltage, "
+        "drive state and lost ticks (from gaps in the tick counter).",
+    )
     p.add_argument("--url", default=DEFAULT_URL, help="LCM URL (default: udpm on loopback, ttl 0)")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (default: until Ctrl-C)")
     p.add_argument("--count", type=int, default=0, help="stop after this many ticks")

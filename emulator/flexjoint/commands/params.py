@@ -10,12 +10,16 @@ from flexjoint.runs.scenario import load
 
 
 def add_parser(sub: Subparsers) -> None:
-    p = sub.add_parser("params", help="list the drive's parameters (index, range, meaning)",
-                       description="Lists the C core's parameter table: the index used on CAN, the name used by --set, "
-                                   "the valid range; with --scenario, the values that scenario gives them.")
+    p = sub.add_parser(
+        "params",
+        help="list the drive's parameters (index, range, meaning)",
+        description="Lists the C core's parameter table: the index used on CAN, the name used by --set, "
+        "the valid range; with --scenario, the values that scenario gives them.",
+    )
     p.add_argument("--scenario", help="also show this scenario's values")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a setting of --scenario")
+    p.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE", help="override a setting of --scenario"
+    )
     p.set_defaults(run=run)
 
 

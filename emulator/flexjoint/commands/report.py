@@ -9,9 +9,12 @@ from flexjoint.commands.common import EXIT_OK, Subparsers, print_summary
 
 
 def add_parser(sub: Subparsers) -> None:
-    p = sub.add_parser("report", help="the summary and figures of a run from its LCM log alone",
-                       description="Reads an LCM event log (a run's run.lcm, or one recorded by lcm-logger) and computes "
-                                   "the summary.json fields and the paper's figures from it.")
+    p = sub.add_parser(
+        "report",
+        help="the summary and figures of a run from its LCM log alone",
+        description="Reads an LCM event log (a run's run.lcm, or one recorded by lcm-logger) and computes "
+        "the summary.json fields and the paper's figures from it.",
+    )
     p.add_argument("log", help="LCM event log")
     p.add_argument("--out", metavar="DIR", help="write summary.json and figures there (default: print only)")
     p.set_defaults(run=run)

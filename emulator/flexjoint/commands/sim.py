@@ -17,9 +17,12 @@ from flexjoint.commands.common import (
 
 
 def add_parser(sub: Subparsers) -> None:
-    p = sub.add_parser("sim", help="closed loop in process: the C core against the plant model, in lockstep",
-                       description="Runs SCENARIO with the C core (libflexjoint_core.so) against the plant model "
-                                   "and writes summary.json, timeseries.npz, scenario.toml and the paper's figures.")
+    p = sub.add_parser(
+        "sim",
+        help="closed loop in process: the C core against the plant model, in lockstep",
+        description="Runs SCENARIO with the C core (libflexjoint_core.so) against the plant model "
+        "and writes summary.json, timeseries.npz, scenario.toml and the paper's figures.",
+    )
     scenario_args(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/SCENARIO); replaced as a whole")
     p.set_defaults(run=run)

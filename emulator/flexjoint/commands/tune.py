@@ -19,19 +19,26 @@ from flexjoint.runs.scenario import load
 
 
 def add_parser(sub: Subparsers) -> None:
-    p = sub.add_parser("tune", help="Optuna study of a law's gains over a fixed set of drawn arms, on Dask",
-                       description="Tunes the gains of SEARCH_SPACE (emulator/flexjoint/runs/tune.py) for the p95 RMS "
-                                   "error over a fixed plant set (random arms, corners, the nominal arm) plus "
-                                   "penalties, and writes best.toml (for --set-file), trials.csv and history.png "
-                                   "(docs/campaigns.md).")
+    p = sub.add_parser(
+        "tune",
+        help="Optuna study of a law's gains over a fixed set of drawn arms, on Dask",
+        description="Tunes the gains of SEARCH_SPACE (emulator/flexjoint/runs/tune.py) for the p95 RMS "
+        "error over a fixed plant set (random arms, corners, the nominal arm) plus "
+        "penalties, and writes best.toml (for --set-file), trials.csv and history.png "
+        "(docs/campaigns.md).",
+    )
     scenario_args(p)
     p.add_argument("--law", default=None, help="backstepping or pid (default: the scenario's control.law)")
     add_draw_args(p, plants=12, seed=1000, corners=8)
     p.add_argument("--trials", type=int, default=40, help="trials to add to the study (default 40)")
     p.add_argument("--sampler", default="tpe", help="tpe (default) or cmaes")
     p.add_argument("--w-step", type=float, default=0.02, help="cost per V of p95 voltage step RMS (default 0.02)")
-    p.add_argument("--storage", default=None, metavar="URL",
-                   help="Optuna RDB storage (default sqlite:///OUT/study.db); a rerun adds trials to the study")
+    p.add_argument(
+        "--storage",
+        default=None,
+        metavar="URL",
+        help="Optuna RDB storage (default sqlite:///OUT/study.db); a rerun adds trials to the study",
+    )
     p.add_argument("--study-name", default=None, help="default SCENARIO-LAW")
     add_cluster_args(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/tune-SCENARIO-LAW)")
@@ -45,14 +52,26 @@ def run(args: argparse.Namespace) -> int:
     stem = Path(args.scenario).stem
     out = Path(args.out) if args.out else Path("out") / f"tune-{stem}-{law}"
     plants = spec_from_args(args, law=law, with_nominal=True)
-    spec = tune.TuneSpec(plants=plants, law=law, trials=args.trials, w_step=args.w_step, sampler=args.sampler,
-                    storage=args.storage or tune.default_storage(out), study_name=args.study_name or f"{stem}-{law}")
+    spec = tune.TuneSpec(
+        plants=plants,
+        law=law,
+        trials=args.trials,
+        w_step=args.w_step,
+        sampler=args.sampler,
+        storage=args.storage or tune.default_storage(out),
+        study_name=args.study_name or f"{stem}-{law}",
+    )
     study = tune.run(spec, out, workers=args.workers, scheduler=args.scheduler, progress=progress_of(args))
     best = study.best_trial
-    rows = [("study", f"{spec.study_name}: {len(study.trials)} trials in {tune.shown_url(spec.storage)}"),
-            ("best", f"trial {best.number}, cost {best.value:.5g} (p95 RMS {best.user_attrs.get('rms_error_rad_p95', math.nan):.5g} "
-                     f"rad, {best.user_attrs.get('diverged', '?')} diverged)"),
-            *((name, f"{value:.5g}") for name, value in best.params.items())]
+    rows = [
+        ("study", f"{spec.study_name}: {len(study.trials)} trials in {tune.shown_url(spec.storage)}"),
+        (
+            "best",
+            f"trial {best.number}, cost {best.value:.5g} (p95 RMS {best.user_attrs.get('rms_error_rad_p95', math.nan):.5g} "
+            f"rad, {best.user_attrs.get('diverged', '?')} diverged)",
+        ),
+        *((name, f"{value:.5g}") for name, value in best.params.items()),
+    ]
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"  {key:<{width}}  {value}")

@@ -9,8 +9,9 @@ from flexjoint.commands.common import Subparsers
 
 
 def add_parser(sub: Subparsers) -> None:
-    p = sub.add_parser("vcan-run", add_help=False,
-                       help="run a command with a vcan0 (native or in a UML guest; flexjoint vcan-run --help)")
+    p = sub.add_parser(
+        "vcan-run", add_help=False, help="run a command with a vcan0 (native or in a UML guest; flexjoint vcan-run --help)"
+    )
     p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
     p.set_defaults(run=run, takes_any=True)
 

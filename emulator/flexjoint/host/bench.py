@@ -45,10 +45,10 @@ from flexjoint import resources
 __all__ = ["BOUNDS", "BenchError", "source_root", "missing_tools", "measure", "verdicts", "report"]
 
 BOUNDS = {
-    "controller_step_insns": 2500,   # issue 7: the law's step on Cortex-M4F, worst step of the run
-    "core_flash_bytes": 16 * 1024,   # issue 7: the core's flash (libfj_core.a, text + data)
-    "ram_per_drive_bytes": 2 * 1024, # issue 7: sizeof(fj_loop_t) + the core's static RAM
-    "u_diff_v": 1e-3,                # ARM vs host with the C libraries' libm: |u_arm - u_host|
+    "controller_step_insns": 2500,  # issue 7: the law's step on Cortex-M4F, worst step of the run
+    "core_flash_bytes": 16 * 1024,  # issue 7: the core's flash (libfj_core.a, text + data)
+    "ram_per_drive_bytes": 2 * 1024,  # issue 7: sizeof(fj_loop_t) + the core's static RAM
+    "u_diff_v": 1e-3,  # ARM vs host with the C libraries' libm: |u_arm - u_host|
 }
 """The acceptance bounds. ``u_diff_v``: 1 mV is a sixth of one step of a 12-bit PWM over +/-12 V."""
 
@@ -67,7 +67,8 @@ FNV_OFFSET, FNV_PRIME = 2166136261, 16777619
 _DOUBLE_HELPER = re.compile(r"^__aeabi_(d[a-z0-9]+|f2d|i2d|ui2d|l2d|ul2d)$|^__\w*df\d?$")
 _DOUBLE_LIBM = frozenset(
     "sin cos tan asin acos atan atan2 sinh cosh tanh exp exp2 expm1 log log10 log1p log2 pow sqrt "
-    "cbrt hypot fabs floor ceil round trunc fmod ldexp frexp modf fmin fmax".split())
+    "cbrt hypot fabs floor ceil round trunc fmod ldexp frexp modf fmin fmax".split()
+)
 
 
 class BenchError(RuntimeError):
@@ -78,8 +79,9 @@ def source_root() -> Path:
     """The checkout this package runs from (``flexjoint bench`` needs the sources, not a wheel)."""
     root = resources.source_root()
     if root is None or not (root / PORT / "bench.c").exists():
-        raise BenchError(f"flexjoint bench runs from a source checkout (no {PORT}/bench.c under {root}); "
-                         "install with `pip install -e .`")
+        raise BenchError(
+            f"flexjoint bench runs from a source checkout (no {PORT}/bench.c under {root}); install with `pip install -e .`"
+        )
     return root
 
 
@@ -101,8 +103,15 @@ class _Runner:
             self.commands.append(line)
         if not quiet:
             self.log(f"$ {line}")
-        proc = subprocess.run(list(cmd), cwd=self.root, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True, check=False)
+        proc = subprocess.run(
+            list(cmd),
+            cwd=self.root,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            check=False,
+        )
         if check and proc.returncode != 0:
             tail = "\n".join(proc.stdout.splitlines()[-25:])
             raise BenchError(f"`{line}` failed with exit status {proc.returncode}:\n{tail}")
@@ -115,8 +124,20 @@ class _Runner:
 
 def _build(r: _Runner) -> None:
     r.run(["cmake", "--preset", ARM_PRESET])
-    r.run(["cmake", "--build", "--preset", ARM_PRESET, "--target", "fj_core", "fj_bench", "fj_bench_portable",
-           "fj_size_core", "fj_size_empty"])
+    r.run(
+        [
+            "cmake",
+            "--build",
+            "--preset",
+            ARM_PRESET,
+            "--target",
+            "fj_core",
+            "fj_bench",
+            "fj_bench_portable",
+            "fj_size_core",
+            "fj_size_empty",
+        ]
+    )
     r.run(["cmake", "--preset", HOST_PRESET])
     r.run(["cmake", "--build", "--preset", HOST_PRESET, "--target", "fj_bench", "fj_bench_portable"])
     (r.root / PLUGIN).parent.mkdir(parents=True, exist_ok=True)
@@ -221,11 +242,16 @@ def _sizes(r: _Runner) -> dict[str, Any]:
     rows = _size_rows(r, ["-t", lib])
     objects = {Path(n.split(" ")[0]).name.removesuffix(".c.obj"): t + d for t, d, _, n in rows if "(TOTALS)" not in n}
     text, data, bss, _ = next(row for row in rows if "(TOTALS)" in row[3])
-    images = {Path(n).stem: (t, d, b) for t, d, b, n in
-              _size_rows(r, [_arm_elf("fj_size_core"), _arm_elf("fj_size_empty"), _arm_elf("fj_bench")])}
+    images = {
+        Path(n).stem: (t, d, b)
+        for t, d, b, n in _size_rows(r, [_arm_elf("fj_size_core"), _arm_elf("fj_size_empty"), _arm_elf("fj_bench")])
+    }
     core_img, empty_img = images["fj_size_core"], images["fj_size_empty"]
-    undefined = {line.split()[-1] for line in r.run(["arm-none-eabi-nm", "-u", lib], quiet=True).stdout.splitlines()
-                 if line.strip().startswith("U ")}
+    undefined = {
+        line.split()[-1]
+        for line in r.run(["arm-none-eabi-nm", "-u", lib], quiet=True).stdout.splitlines()
+        if line.strip().startswith("U ")
+    }
     doubles = sorted(s for s in undefined if _DOUBLE_HELPER.match(s) or s in _DOUBLE_LIBM)
     linked = _linked_extras(r)
     return {
@@ -242,6 +268,7 @@ def _sizes(r: _Runner) -> dict[str, Any]:
 
 def _linked_extras(r: _Runner) -> dict[str, int]:
     """The largest functions and tables fj_size_core.elf has beyond fj_size_empty.elf, not in fj_core."""
+
     def symbols(elf: str) -> dict[int, tuple[str, int]]:
         out = r.run(["arm-none-eabi-nm", "-S", "--size-sort", elf], quiet=True).stdout
         by_addr: dict[int, tuple[str, int]] = {}
@@ -255,8 +282,11 @@ def _linked_extras(r: _Runner) -> dict[str, int]:
     empty_names = {name for name, _ in symbols(_arm_elf("fj_size_empty")).values()}
     lib_out = r.run(["arm-none-eabi-nm", "--defined-only", f"{_arm_dir()}/firmware/libfj_core.a"], quiet=True).stdout
     lib_names = {line.split()[-1] for line in lib_out.splitlines() if len(line.split()) == 3}
-    extras = {name: size for name, size in core_syms.values()
-              if name not in empty_names and name not in lib_names and name not in ("cfg", "loop")}
+    extras = {
+        name: size
+        for name, size in core_syms.values()
+        if name not in empty_names and name not in lib_names and name not in ("cfg", "loop")
+    }
     return dict(sorted(extras.items(), key=lambda kv: -kv[1])[:8])
 
 
@@ -289,8 +319,7 @@ def _call_return_address(r: _Runner, elf: str, caller: str, callee: str) -> int:
 
 
 def _stats(values: Sequence[int]) -> dict[str, float]:
-    return {"mean": sum(values) / len(values), "min": min(values), "max": max(values), "first": values[0],
-            "n": len(values)}
+    return {"mean": sum(values) / len(values), "min": min(values), "max": max(values), "first": values[0], "n": len(values)}
 
 
 def _windows(log: Path) -> tuple[list[int], dict[str, int]]:
@@ -329,9 +358,13 @@ def _count_insns(r: _Runner, steps: int) -> dict[str, Any]:
     for name in ("run", "run.constprop.0", "run.constprop.1", "fj_bench_mark"):
         profile.pop(name, None)  # the bracketing, not the step
     per_step = {k: v / steps for k, v in sorted(profile.items(), key=lambda kv: -kv[1])}
-    return {"controller_step_insns": _stats(ctrl), "loop_step_insns": _stats(loop_step),
-            "bracket_insns": empty, "profile_insns_per_step": per_step,
-            "stack_bytes": int(str(out["stack_bytes"]))}
+    return {
+        "controller_step_insns": _stats(ctrl),
+        "loop_step_insns": _stats(loop_step),
+        "bracket_insns": empty,
+        "profile_insns_per_step": per_step,
+        "stack_bytes": int(str(out["stack_bytes"])),
+    }
 
 
 # --------------------------------------------------------------------------------------------------
@@ -345,8 +378,16 @@ def _host_timing(r: _Runner, steps: int) -> dict[str, Any]:
         res["callgrind"] = "skipped: valgrind is not installed"
         return res
     for fn in ("fj_loop_step", "fj_controller_step"):
-        proc = r.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={LOG_DIR}/callgrind.{fn}.out",
-                      f"--toggle-collect={fn}", _host_exe("fj_bench"), f"steps={steps}"])
+        proc = r.run(
+            [
+                "valgrind",
+                "--tool=callgrind",
+                f"--callgrind-out-file={LOG_DIR}/callgrind.{fn}.out",
+                f"--toggle-collect={fn}",
+                _host_exe("fj_bench"),
+                f"steps={steps}",
+            ]
+        )
         m = re.search(r"Collected\s*:\s*(\d+)", proc.stdout)
         if m is None:
             raise BenchError("callgrind printed no 'Collected' count")
@@ -364,8 +405,12 @@ def _compare(r: _Runner, steps: int) -> dict[str, Any]:
     arm_p = _run_bench(r, True, "fj_bench_portable", [f"steps={steps}"])
     host_p = _run_bench(r, False, "fj_bench_portable", [f"steps={steps}"])
     res: dict[str, Any] = {
-        "exit_status": {"arm": arm["exit_status"], "host": host["exit_status"],
-                        "arm_portable": arm_p["exit_status"], "host_portable": host_p["exit_status"]},
+        "exit_status": {
+            "arm": arm["exit_status"],
+            "host": host["exit_status"],
+            "arm_portable": arm_p["exit_status"],
+            "host_portable": host_p["exit_status"],
+        },
         "errors": {"arm": int(str(arm["errors"])), "host": int(str(host["errors"]))},
         "config_hash": {"arm": arm["config_hash"], "host": host["config_hash"], "lab_scenario": _lab_config_hash()},
         "sizeof_fj_loop_t": {"arm": int(str(arm["sizeof_fj_loop_t"])), "host": int(str(host["sizeof_fj_loop_t"]))},
@@ -384,8 +429,9 @@ def _compare(r: _Runner, steps: int) -> dict[str, Any]:
     return res
 
 
-def _first_difference(r: _Runner, arm: dict[str, Any], host: dict[str, Any],
-                      ua: Sequence[int], uh: Sequence[int]) -> dict[str, Any]:
+def _first_difference(
+    r: _Runner, arm: dict[str, Any], host: dict[str, Any], ua: Sequence[int], uh: Sequence[int]
+) -> dict[str, Any]:
     """The first step where any signal differs, and the first signal (in fj_signals.h order) there."""
     step = next((k for k, (a, h) in enumerate(zip(ua, uh, strict=True)) if a != h), len(ua) - 1)
     args = [f"steps={step + 1}", "trace=2"]
@@ -395,22 +441,31 @@ def _first_difference(r: _Runner, arm: dict[str, Any], host: dict[str, Any],
     for k, (ra, rh) in enumerate(zip(a_rows, h_rows, strict=True)):
         for i, (va, vh) in enumerate(zip(ra, rh, strict=True)):
             if i > 0 and va != vh:
-                return {"step": k, "signal": names[i], "arm": f"0x{va:08x}", "host": f"0x{vh:08x}",
-                        "arm_value": _f32(va), "host_value": _f32(vh)}
+                return {
+                    "step": k,
+                    "signal": names[i],
+                    "arm": f"0x{va:08x}",
+                    "host": f"0x{vh:08x}",
+                    "arm_value": _f32(va),
+                    "host_value": _f32(vh),
+                }
     return {"step": step, "signal": "u"}
 
 
 # --------------------------------------------------------------------------------------------------
 
 
-def measure(root: Path | None = None, steps: int = DEFAULT_STEPS, build: bool = True,
-            log: Callable[[str], None] = lambda s: None) -> dict[str, Any]:
+def measure(
+    root: Path | None = None, steps: int = DEFAULT_STEPS, build: bool = True, log: Callable[[str], None] = lambda s: None
+) -> dict[str, Any]:
     """Builds (unless ``build`` is false), runs every measurement, returns the figures."""
     root = source_root() if root is None else root
     missing = missing_tools(REQUIRED_TOOLS + OTHER_TOOLS)
     if missing:
-        raise BenchError(f"missing tools: {', '.join(missing)} (Debian: gcc-arm-none-eabi picolibc-arm-none-eabi "
-                         "qemu-system-arm cmake ninja-build build-essential)")
+        raise BenchError(
+            f"missing tools: {', '.join(missing)} (Debian: gcc-arm-none-eabi picolibc-arm-none-eabi "
+            "qemu-system-arm cmake ninja-build build-essential)"
+        )
     if steps < 1:
         raise BenchError("--steps must be at least 1")
     r = _Runner(root, log)
@@ -438,27 +493,53 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
     ram = c["sizeof_fj_loop_t"]["arm"] + s["core_static_ram_bytes"]
     cfg = c["config_hash"]
     out = [
-        ("controller_step_insns", ctrl_max <= BOUNDS["controller_step_insns"],
-         f"fj_controller_step, worst of {f['steps']} steps: {ctrl_max} <= {BOUNDS['controller_step_insns']} instructions"),
-        ("core_flash_bytes", s["core_flash_bytes"] <= BOUNDS["core_flash_bytes"],
-         f"libfj_core.a text + data: {s['core_flash_bytes']} <= {BOUNDS['core_flash_bytes']} B"),
-        ("ram_per_drive_bytes", ram <= BOUNDS["ram_per_drive_bytes"],
-         f"sizeof(fj_loop_t) + static RAM of the core: {ram} <= {BOUNDS['ram_per_drive_bytes']} B"),
-        ("no_double", not s["double_symbols"],
-         "no double helper or double libm call in libfj_core.a" if not s["double_symbols"]
-         else f"libfj_core.a calls {', '.join(s['double_symbols'])}"),
-        ("bench_ok", c["errors"] == {"arm": 0, "host": 0} and set(c["exit_status"].values()) == {0},
-         f"every step FJ_OK on both machines (exit status {c['exit_status']})"),
-        ("lab_configuration", cfg["arm"] == cfg["host"] and cfg["lab_scenario"] in (None, cfg["arm"]),
-         f"bench configuration = lab scenario: {cfg['arm']} (ARM), {cfg['host']} (host), "
-         f"{cfg['lab_scenario'] or 'not checked: the Python core is not built'} (scenarios/lab.toml)"),
-        ("portable_identical", bool(c["portable_identical"]),
-         "fj_bench_portable (same elementary functions on both): every signal after every step has the "
-         "same float32 bits on Cortex-M4F and the host" if c["portable_identical"] else
-         "fj_bench_portable: Cortex-M4F and host DIFFER although both use bench_libm.c"),
-        ("u_diff_v", c["u_max_abs_diff_v"] <= BOUNDS["u_diff_v"],
-         f"fj_bench (picolibc vs {'glibc' if sys.platform.startswith('linux') else 'host libm'}): "
-         f"max |u_arm - u_host| = {c['u_max_abs_diff_v']:.3g} V <= {BOUNDS['u_diff_v']:g} V"),
+        (
+            "controller_step_insns",
+            ctrl_max <= BOUNDS["controller_step_insns"],
+            f"fj_controller_step, worst of {f['steps']} steps: {ctrl_max} <= {BOUNDS['controller_step_insns']} instructions",
+        ),
+        (
+            "core_flash_bytes",
+            s["core_flash_bytes"] <= BOUNDS["core_flash_bytes"],
+            f"libfj_core.a text + data: {s['core_flash_bytes']} <= {BOUNDS['core_flash_bytes']} B",
+        ),
+        (
+            "ram_per_drive_bytes",
+            ram <= BOUNDS["ram_per_drive_bytes"],
+            f"sizeof(fj_loop_t) + static RAM of the core: {ram} <= {BOUNDS['ram_per_drive_bytes']} B",
+        ),
+        (
+            "no_double",
+            not s["double_symbols"],
+            "no double helper or double libm call in libfj_core.a"
+            if not s["double_symbols"]
+            else f"libfj_core.a calls {', '.join(s['double_symbols'])}",
+        ),
+        (
+            "bench_ok",
+            c["errors"] == {"arm": 0, "host": 0} and set(c["exit_status"].values()) == {0},
+            f"every step FJ_OK on both machines (exit status {c['exit_status']})",
+        ),
+        (
+            "lab_configuration",
+            cfg["arm"] == cfg["host"] and cfg["lab_scenario"] in (None, cfg["arm"]),
+            f"bench configuration = lab scenario: {cfg['arm']} (ARM), {cfg['host']} (host), "
+            f"{cfg['lab_scenario'] or 'not checked: the Python core is not built'} (scenarios/lab.toml)",
+        ),
+        (
+            "portable_identical",
+            bool(c["portable_identical"]),
+            "fj_bench_portable (same elementary functions on both): every signal after every step has the "
+            "same float32 bits on Cortex-M4F and the host"
+            if c["portable_identical"]
+            else "fj_bench_portable: Cortex-M4F and host DIFFER although both use bench_libm.c",
+        ),
+        (
+            "u_diff_v",
+            c["u_max_abs_diff_v"] <= BOUNDS["u_diff_v"],
+            f"fj_bench (picolibc vs {'glibc' if sys.platform.startswith('linux') else 'host libm'}): "
+            f"max |u_arm - u_host| = {c['u_max_abs_diff_v']:.3g} V <= {BOUNDS['u_diff_v']:g} V",
+        ),
     ]
     return out
 
@@ -466,9 +547,12 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
 def report(f: dict[str, Any]) -> str:
     s, a, c, h = f["sizes"], f["arm"], f["compare"], f["host"]
     assert isinstance(s, dict) and isinstance(a, dict) and isinstance(c, dict) and isinstance(h, dict)
-    lines = [f"flexjoint bench: scenario lab, {f['steps']} steps of fj_loop_step, Cortex-M4F (QEMU mps2-an386, "
-             f"preset {ARM_PRESET}) and host ({h['machine']}, preset {HOST_PRESET})", "",
-             "commands (from the checkout's root; logs in build/bench/)"]
+    lines = [
+        f"flexjoint bench: scenario lab, {f['steps']} steps of fj_loop_step, Cortex-M4F (QEMU mps2-an386, "
+        f"preset {ARM_PRESET}) and host ({h['machine']}, preset {HOST_PRESET})",
+        "",
+        "commands (from the checkout's root; logs in build/bench/)",
+    ]
     lines += [f"  {cmd}" for cmd in f["commands"]]
 
     def st(x: dict[str, float]) -> str:
@@ -479,7 +563,8 @@ def report(f: dict[str, Any]) -> str:
     img = s["qemu_image"]
     prof = ", ".join(f"{k} {v:.0f}" for k, v in list(a["profile_insns_per_step"].items())[:8])
     lines += [
-        "", "flash and RAM (arm-none-eabi-size)",
+        "",
+        "flash and RAM (arm-none-eabi-size)",
         f"  core, libfj_core.a          {s['core_flash_bytes']} B flash (text + data), {s['core_static_ram_bytes']} B "
         f"static RAM; largest: {objs}",
         f"  core as a drive links it    {s['linked_core_flash_bytes']} B flash, {s['linked_core_ram_bytes']} B RAM "
@@ -489,16 +574,20 @@ def report(f: dict[str, Any]) -> str:
         f"({c['sizeof_fj_loop_t']['host']} B on the host); stack of a step {a['stack_bytes']} B",
         f"  QEMU image fj_bench.elf     text {img['text']}, data {img['data']}, bss {img['bss']} B",
         f"  double in the core          {', '.join(s['double_symbols']) or 'none'}",
-        "", "instructions per step on Cortex-M4F (tools/qemu-insn-count, exact counts)",
+        "",
+        "instructions per step on Cortex-M4F (tools/qemu-insn-count, exact counts)",
         f"  fj_controller_step (the law, 3 FLSs, filters, adaptive laws, saturation)  {st(a['controller_step_insns'])}",
         f"  fj_loop_step (+ decoding, speed estimators, reference)                     {st(a['loop_step_insns'])}",
         f"  fj_loop_step by function (self, per step): {prof}",
-        "", f"host ({h['machine']})",
+        "",
+        f"host ({h['machine']})",
         f"  fj_loop_step                {h['ns_per_loop_step']:.0f} ns (best of {HOST_REPEAT} runs, processor time)",
     ]
     if "callgrind_fj_loop_step_insns" in h:
-        lines.append(f"  callgrind instructions      fj_loop_step {h['callgrind_fj_loop_step_insns']:.0f}, "
-                     f"fj_controller_step {h['callgrind_fj_controller_step_insns']:.0f} per step")
+        lines.append(
+            f"  callgrind instructions      fj_loop_step {h['callgrind_fj_loop_step_insns']:.0f}, "
+            f"fj_controller_step {h['callgrind_fj_controller_step_insns']:.0f} per step"
+        )
     else:
         lines.append(f"  callgrind                   {h['callgrind']}")
     fd = c["first_difference"]
@@ -506,9 +595,11 @@ def report(f: dict[str, Any]) -> str:
     if c["system_identical"]:
         lines.append("  C libraries' libm           identical")
     else:
-        lines.append(f"  C libraries' libm           differ: first at step {fd['step']} in {fd['signal']} "
-                     f"({fd.get('arm')} on ARM, {fd.get('host')} on the host); u differs in "
-                     f"{c['u_steps_differing']} of {f['steps']} steps, max |du| = {c['u_max_abs_diff_v']:.3g} V")
+        lines.append(
+            f"  C libraries' libm           differ: first at step {fd['step']} in {fd['signal']} "
+            f"({fd.get('arm')} on ARM, {fd.get('host')} on the host); u differs in "
+            f"{c['u_steps_differing']} of {f['steps']} steps, max |du| = {c['u_max_abs_diff_v']:.3g} V"
+        )
     lines.append(f"  bench_libm.c on both        {'identical' if c['portable_identical'] else 'DIFFER'}")
     lines += ["", "acceptance"]
     for _name, ok, text in verdicts(f):

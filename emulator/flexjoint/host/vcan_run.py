@@ -32,15 +32,36 @@ from flexjoint.osutil import prctl
 
 EXIT_TIMEOUT = 124
 EXIT_RUNNER = 125
-PASSED_ENV = ("PATH", "HOME", "USER", "LOGNAME", "LANG", "LC_ALL", "LC_CTYPE", "TZ", "TERM",
-              "VIRTUAL_ENV", "PYTHONPATH", "PYTHONUNBUFFERED", "PYTHONHASHSEED", "CI")
+PASSED_ENV = (
+    "PATH",
+    "HOME",
+    "USER",
+    "LOGNAME",
+    "LANG",
+    "LC_ALL",
+    "LC_CTYPE",
+    "TZ",
+    "TERM",
+    "VIRTUAL_ENV",
+    "PYTHONPATH",
+    "PYTHONUNBUFFERED",
+    "PYTHONHASHSEED",
+    "CI",
+)
 PASSED_PREFIXES = ("FLEXJOINT_",)
 UML_MODULES = "/usr/lib/uml/modules"
-CAN_MODULES = ("net/can/can.ko", "net/can/can-raw.ko", "net/can/can-bcm.ko",
-               "drivers/net/can/dev/can-dev.ko", "drivers/net/can/vcan.ko")
+CAN_MODULES = (
+    "net/can/can.ko",
+    "net/can/can-raw.ko",
+    "net/can/can-bcm.ko",
+    "drivers/net/can/dev/can-dev.ko",
+    "drivers/net/can/vcan.ko",
+)
 # one `ip` process (every exec costs tens of ms in UML); it stops at the first failing line
-NET_SETUP = ("ip -b - <<'EOF'\nlink set lo up\nlink set lo multicast on\nroute add 224.0.0.0/4 dev lo\n"
-             "link add dev vcan0 type vcan\nlink set vcan0 up\nEOF")
+NET_SETUP = (
+    "ip -b - <<'EOF'\nlink set lo up\nlink set lo multicast on\nroute add 224.0.0.0/4 dev lo\n"
+    "link add dev vcan0 type vcan\nlink set vcan0 up\nEOF"
+)
 _GUEST_MOUNTS = r"/(dev|proc|sys)(/|$)"  # the guest mounts its own there
 SBIN = ("/usr/local/sbin", "/usr/sbin", "/sbin")
 
@@ -133,33 +154,48 @@ def parse_args(argv: Sequence[str]) -> Options:
     p = argparse.ArgumentParser(
         prog="vcan-run",
         description="Run COMMAND with a working vcan0 (and loopback multicast for LCM udpm): natively "
-                    "if this kernel has vcan, else inside a User-Mode Linux guest that sees the host's "
-                    "filesystem. Exit code: the command's own; 124 on timeout; 125 if the runner "
-                    "failed (the message says why).",
+        "if this kernel has vcan, else inside a User-Mode Linux guest that sees the host's "
+        "filesystem. Exit code: the command's own; 124 on timeout; 125 if the runner "
+        "failed (the message says why).",
         epilog="In the guest the command runs as root in the caller's working directory, with stdin "
-               "from /dev/null and only the environment variables named under --env; its stdout and "
-               "stderr stream back separately. Example: tools/vcan-run --timeout 60 -- sh -c "
-               "'candump -n 1 vcan0 & sleep 0.2; cansend vcan0 123#DEADBEEF; wait'")
-    p.add_argument("--timeout", type=float, default=600.0, metavar="SECONDS",
-                   help="wall-clock limit including the guest's boot (default 600); on expiry the "
-                        "command is stopped and vcan-run exits 124")
-    p.add_argument("--mem", default="512M",
-                   help="guest memory for UML, e.g. 512M or 1G (default 512M; 32M hangs)")
-    p.add_argument("--env", action="append", default=[], metavar="NAME", dest="env_names",
-                   help="also pass the caller's environment variable NAME into the guest (repeatable); "
-                        "always passed: " + ", ".join(PASSED_ENV) + " and FLEXJOINT_*")
+        "from /dev/null and only the environment variables named under --env; its stdout and "
+        "stderr stream back separately. Example: tools/vcan-run --timeout 60 -- sh -c "
+        "'candump -n 1 vcan0 & sleep 0.2; cansend vcan0 123#DEADBEEF; wait'",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=600.0,
+        metavar="SECONDS",
+        help="wall-clock limit including the guest's boot (default 600); on expiry the command is stopped and vcan-run exits 124",
+    )
+    p.add_argument("--mem", default="512M", help="guest memory for UML, e.g. 512M or 1G (default 512M; 32M hangs)")
+    p.add_argument(
+        "--env",
+        action="append",
+        default=[],
+        metavar="NAME",
+        dest="env_names",
+        help="also pass the caller's environment variable NAME into the guest (repeatable); "
+        "always passed: " + ", ".join(PASSED_ENV) + " and FLEXJOINT_*",
+    )
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--native", dest="mode", action="store_const", const="native",
-                      help="run on this kernel's vcan, fail (125) if it has none")
-    mode.add_argument("--uml", dest="mode", action="store_const", const="uml",
-                      help="run inside the UML guest even if this kernel has vcan")
-    p.add_argument("--cpu", default="auto", metavar="N|auto|any",
-                   help="UML: run the guest on host CPU N only (default auto: the last CPU this process "
-                        "may use; any: do not pin). Pinned, a system call in the guest costs about 10-13 us "
-                        "on a 2-vCPU VM; spread over CPUs 40 to 130 us, because every one is a ptrace "
-                        "round trip between host processes")
-    p.add_argument("command", nargs=argparse.REMAINDER,
-                   help="the command and its arguments, after --")
+    mode.add_argument(
+        "--native", dest="mode", action="store_const", const="native", help="run on this kernel's vcan, fail (125) if it has none"
+    )
+    mode.add_argument(
+        "--uml", dest="mode", action="store_const", const="uml", help="run inside the UML guest even if this kernel has vcan"
+    )
+    p.add_argument(
+        "--cpu",
+        default="auto",
+        metavar="N|auto|any",
+        help="UML: run the guest on host CPU N only (default auto: the last CPU this process "
+        "may use; any: do not pin). Pinned, a system call in the guest costs about 10-13 us "
+        "on a 2-vCPU VM; spread over CPUs 40 to 130 us, because every one is a ptrace "
+        "round trip between host processes",
+    )
+    p.add_argument("command", nargs=argparse.REMAINDER, help="the command and its arguments, after --")
     ns = p.parse_args(list(argv))
     command = list(ns.command)
     if command and command[0] == "--":
@@ -191,8 +227,12 @@ def _say(msg: str) -> None:
 
 def _run_quiet(cmd: list[str]) -> bool:
     try:
-        return subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL, timeout=20).returncode == 0
+        return (
+            subprocess.run(
+                cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=20
+            ).returncode
+            == 0
+        )
     except (OSError, subprocess.TimeoutExpired):
         return False
 
@@ -207,8 +247,7 @@ def native_plan() -> tuple[list[str] | None, str]:
     if unshare and shutil.which("ip"):
         for prefix in ([unshare, "--net"], [unshare, "--user", "--map-root-user", "--net"]):
             if _run_quiet([*prefix, "--", "sh", "-c", NET_SETUP]):
-                setup = (f"{{ {NET_SETUP}\n}} || {{ echo 'vcan-run: network setup failed' >&2; "
-                         'exit 125; }\nexec "$@"')
+                setup = f"{{ {NET_SETUP}\n}} || {{ echo 'vcan-run: network setup failed' >&2; exit 125; }}\nexec \"$@\""
                 return [*prefix, "--", "sh", "-c", setup, "sh"], "private network namespace"
     if not os.path.exists("/sys/class/net/vcan0"):
         if not _run_quiet(["ip", "link", "add", "dev", "vcan0", "type", "vcan"]):
@@ -233,9 +272,11 @@ def _fs_type(path: str) -> str:
 
 def _exec_tmpdir() -> str:
     """Where UML keeps its memory file: writable, exec allowed, preferably tmpfs (else it pages to disk)."""
-    usable = [d for d in (os.environ.get("TMPDIR"), "/dev/shm", "/tmp")
-              if d and os.path.isdir(d) and os.access(d, os.W_OK | os.X_OK)
-              and not os.statvfs(d).f_flag & os.ST_NOEXEC]
+    usable = [
+        d
+        for d in (os.environ.get("TMPDIR"), "/dev/shm", "/tmp")
+        if d and os.path.isdir(d) and os.access(d, os.W_OK | os.X_OK) and not os.statvfs(d).f_flag & os.ST_NOEXEC
+    ]
     if not usable:
         raise RunnerError("no writable tmpdir that allows exec ($TMPDIR, /dev/shm, /tmp): UML needs one")
     return next((d for d in usable if _fs_type(os.path.realpath(d)) == "tmpfs"), usable[0])
@@ -244,15 +285,20 @@ def _exec_tmpdir() -> str:
 def _guest_visible_tmpdir() -> str:
     """A host directory that the guest sees at the same path (the guest mounts over /dev, /proc, /sys)."""
     for d in (os.environ.get("TMPDIR"), "/tmp", "/var/tmp"):
-        if d and os.path.isabs(d) and not re.match(_GUEST_MOUNTS, d) \
-                and not re.search(r"\s", d) and os.path.isdir(d) and os.access(d, os.W_OK):
+        if (
+            d
+            and os.path.isabs(d)
+            and not re.match(_GUEST_MOUNTS, d)
+            and not re.search(r"\s", d)
+            and os.path.isdir(d)
+            and os.access(d, os.W_OK)
+        ):
             return d
     raise RunnerError("no writable directory for the guest's files ($TMPDIR, /tmp, /var/tmp)")
 
 
 def guest_environment(env_names: Sequence[str]) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items()
-           if k in PASSED_ENV or k.startswith(PASSED_PREFIXES) or k in env_names}
+    env = {k: v for k, v in os.environ.items() if k in PASSED_ENV or k.startswith(PASSED_PREFIXES) or k in env_names}
     path = env.get("PATH", "/usr/local/bin:/usr/bin:/bin").split(":")
     env["PATH"] = ":".join(path + [d for d in SBIN if d not in path])
     return env
@@ -361,10 +407,18 @@ def _kill_all(pgid: int, marker: str | None) -> None:
     _say(f"warning: processes of group {pgid} would not die")
 
 
-def _supervise(cmd: list[str], env: dict[str, str] | None, timeout: float,
-               forwards: Sequence[_Forward], stdout: BinaryIO | None = None,
-               stdin: int | None = None, marker: str | None = None,
-               term_group: bool = True, grace: float = 5.0, cpu: int | None = None) -> int | None:
+def _supervise(
+    cmd: list[str],
+    env: dict[str, str] | None,
+    timeout: float,
+    forwards: Sequence[_Forward],
+    stdout: BinaryIO | None = None,
+    stdin: int | None = None,
+    marker: str | None = None,
+    term_group: bool = True,
+    grace: float = 5.0,
+    cpu: int | None = None,
+) -> int | None:
     """Run cmd in a session of its own, copying forwards meanwhile; its exit code, or None on
     timeout. On timeout SIGTERM goes to its group (term_group) or to cmd alone (UML: it shuts
     down cleanly, its helpers too), then after grace seconds SIGKILL to all that is left. cmd
@@ -379,10 +433,16 @@ def _supervise(cmd: list[str], env: dict[str, str] | None, timeout: float,
     deadline = time.monotonic() + timeout
     try:
         with _affinity(None if cpu is None else {cpu}):  # the guest inherits it
-            proc = subprocess.Popen(cmd, env=env, stdin=stdin, stdout=stdout,
-                                    stderr=subprocess.STDOUT if stdout else None, start_new_session=True,
-                                    # ctypes after fork is only safe in a single-threaded caller
-                                    preexec_fn=die_with_parent if threading.active_count() == 1 else None)
+            proc = subprocess.Popen(
+                cmd,
+                env=env,
+                stdin=stdin,
+                stdout=stdout,
+                stderr=subprocess.STDOUT if stdout else None,
+                start_new_session=True,
+                # ctypes after fork is only safe in a single-threaded caller
+                preexec_fn=die_with_parent if threading.active_count() == 1 else None,
+            )
     except OSError:
         if not was_subreaper:
             prctl(36, 0)
@@ -480,23 +540,42 @@ def run_uml(opts: Options) -> int:
         init.write_text(guest_init(rundir, cwd, guest_environment(opts.env_names), opts.command))
         init.chmod(0o755)
         (rundir / "uml").mkdir()
-        host_env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "TMPDIR": mem_dir,
-                    "HOME": os.environ.get("HOME", str(rundir))}
+        host_env = {
+            "PATH": os.environ.get("PATH", "/usr/bin:/bin"),
+            "TMPDIR": mem_dir,
+            "HOME": os.environ.get("HOME", str(rundir)),
+        }
         shim = _build_shim(rundir)
         if shim:
             host_env["LD_PRELOAD"] = shim
-        cmd = [linux, f"mem={opts.mem}", "root=/dev/root", "rootfstype=hostfs", "rootflags=/", "rw",
-               f"init={init}", f"uml_dir={rundir / 'uml'}", "con=null", "con0=null,fd:1",
-               "ssl=null"]
+        cmd = [
+            linux,
+            f"mem={opts.mem}",
+            "root=/dev/root",
+            "rootfstype=hostfs",
+            "rootflags=/",
+            "rw",
+            f"init={init}",
+            f"uml_dir={rundir / 'uml'}",
+            "con=null",
+            "con0=null,fd:1",
+            "ssl=null",
+        ]
         console = rundir / "console.log"
         sys.stdout.flush()
         sys.stderr.flush()
         with open(console, "wb") as log:
-            rc = _supervise(cmd, host_env, opts.timeout,
-                            (_Forward(rundir / "stdout", sys.stdout),
-                             _Forward(rundir / "stderr", sys.stderr)),
-                            stdout=log, stdin=subprocess.DEVNULL, marker=f"init={init}",
-                            term_group=False, cpu=opts.cpu)
+            rc = _supervise(
+                cmd,
+                host_env,
+                opts.timeout,
+                (_Forward(rundir / "stdout", sys.stdout), _Forward(rundir / "stderr", sys.stderr)),
+                stdout=log,
+                stdin=subprocess.DEVNULL,
+                marker=f"init={init}",
+                term_group=False,
+                cpu=opts.cpu,
+            )
         if rc is None:
             _say(f"timed out after {opts.timeout:g} s (including the guest's boot); guest stopped")
             return EXIT_TIMEOUT
@@ -506,12 +585,13 @@ def run_uml(opts: Options) -> int:
         if not status.isdigit():
             tail = console.read_text(errors="replace").splitlines()[-25:]
             hint = "" if shim else " (no C compiler for the XSTATE shim: install gcc)"
-            raise RunnerError(f"the guest ended (linux exit {rc}) without reporting the command's "
-                              f"exit status{hint}; last console lines:\n  " + "\n  ".join(tail))
+            raise RunnerError(
+                f"the guest ended (linux exit {rc}) without reporting the command's "
+                f"exit status{hint}; last console lines:\n  " + "\n  ".join(tail)
+            )
         return int(status)
     finally:
         shutil.rmtree(rundir, ignore_errors=True)
-
 
 
 INSIDE_ENV = "FLEXJOINT_HIL_INSIDE"  # set when a command already runs where the bus is

@@ -58,9 +58,15 @@ class BridgeCounts:
     published: dict[str, int] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, object]:
-        return {"frames": self.frames, "decoded": self.decoded, "rejected": sum(self.rejected.values()),
-                "rejected_by_reason": dict(sorted(self.rejected.items())), "e2e_lost": self.e2e_lost,
-                "published": sum(self.published.values()), "published_by_channel": dict(sorted(self.published.items()))}
+        return {
+            "frames": self.frames,
+            "decoded": self.decoded,
+            "rejected": sum(self.rejected.values()),
+            "rejected_by_reason": dict(sorted(self.rejected.items())),
+            "e2e_lost": self.e2e_lost,
+            "published": sum(self.published.values()),
+            "published_by_channel": dict(sorted(self.published.items())),
+        }
 
     def lines(self) -> list[str]:
         reasons = ", ".join(f"{k} {v}" for k, v in sorted(self.rejected.items()))
@@ -68,12 +74,15 @@ class BridgeCounts:
         channels = {ch: n for ch, n in self.published.items() if not ch.startswith(lcm_types.CH_SIGNALS_PREFIX)}
         if signals:
             channels[lcm_types.CH_SIGNALS_PREFIX + "*"] = signals
-        return [f"  frames      {self.frames}",
-                f"  decoded     {self.decoded}",
-                f"  rejected    {sum(self.rejected.values())}" + (f"  ({reasons})" if reasons else ""),
-                f"  e2e lost    {self.e2e_lost}  (frames missing by the alive counters)",
-                f"  published   {sum(self.published.values())}  ("
-                + (", ".join(f"{k} {v}" for k, v in sorted(channels.items())) or "none") + ")"]
+        return [
+            f"  frames      {self.frames}",
+            f"  decoded     {self.decoded}",
+            f"  rejected    {sum(self.rejected.values())}" + (f"  ({reasons})" if reasons else ""),
+            f"  e2e lost    {self.e2e_lost}  (frames missing by the alive counters)",
+            f"  published   {sum(self.published.values())}  ("
+            + (", ".join(f"{k} {v}" for k, v in sorted(channels.items())) or "none")
+            + ")",
+        ]
 
 
 class Bridge:

@@ -85,8 +85,18 @@ class Publisher:
         s.utime, s.name, s.toml = self._last_utime, name, toml_text
         self._publish(CH_SCENARIO, s)
 
-    def tick(self, k: int, t: float, y_r: float, x_true: tuple[float, ...], u_cmd: float, u_applied: float,
-             theta: tuple[float, float, float], state: int, status: int) -> None:
+    def tick(
+        self,
+        k: int,
+        t: float,
+        y_r: float,
+        x_true: tuple[float, ...],
+        u_cmd: float,
+        u_applied: float,
+        theta: tuple[float, float, float],
+        state: int,
+        status: int,
+    ) -> None:
         m = self.T.tick_t()
         m.utime, m.step, m.t, m.y_r, m.y_r_dot = utime_of(t), k, t, y_r, NAN
         m.x_meas, m.x_true = [NAN] * 5, [float(v) for v in x_true]
@@ -172,8 +182,20 @@ class LiveLog:
     def start(self) -> None:
         with self.output.open("wb") as out:
             self.process = subprocess.Popen(
-                [str(logger_binary()), "--quiet", "--force", f"--flush-interval={self.flush_ms}", "--lcm-url", self.url,
-                 str(self.path)], stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
+                [
+                    str(logger_binary()),
+                    "--quiet",
+                    "--force",
+                    f"--flush-interval={self.flush_ms}",
+                    "--lcm-url",
+                    self.url,
+                    str(self.path),
+                ],
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
 
     def _channels(self) -> dict[str, int]:
         try:
@@ -192,8 +214,10 @@ class LiveLog:
             time.sleep(2 * self.flush_ms / 1000)
             if self._channels().get(CH_PROBE):
                 return
-        raise LoggerError(f"lcm-logger recorded nothing from {self.url} within {timeout_s:g} s "
-                          "(udpm needs multicast on loopback: flexjoint vcan-run sets it up)")
+        raise LoggerError(
+            f"lcm-logger recorded nothing from {self.url} within {timeout_s:g} s "
+            "(udpm needs multicast on loopback: flexjoint vcan-run sets it up)"
+        )
 
     def stop(self, quiet_s: float = 0.3, timeout_s: float = 10.0) -> None:
         """Waits until the log has not grown for ``quiet_s`` (at most ``timeout_s``), then SIGINT.

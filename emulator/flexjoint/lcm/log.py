@@ -72,9 +72,14 @@ def tick_messages(series: dict[str, np.ndarray], round_trip_us: np.ndarray | Non
         yield m
 
 
-def write_log(path: Path, scenario_name: str, scenario_toml: str, series: dict[str, np.ndarray],
-              frames: list[tuple[float, int, bytes, bool]] | None = None,
-              faults: list[dict[str, Any]] | None = None) -> dict[str, int]:
+def write_log(
+    path: Path,
+    scenario_name: str,
+    scenario_toml: str,
+    series: dict[str, np.ndarray],
+    frames: list[tuple[float, int, bytes, bool]] | None = None,
+    faults: list[dict[str, Any]] | None = None,
+) -> dict[str, int]:
     """Writes a run's event log (lcm-logger format); returns the message count per channel."""
     import lcm
 

@@ -59,5 +59,7 @@ class Monitor:
         m = self.last
         err = m.x_true[0] - m.y_r
         state = STATE_NAMES.get(m.drive_state, "?")
-        return (f"t {m.t:8.3f} s  error {err:+.4f} rad  u {m.u_applied:+7.3f} V  drive {state:8}  "
-                f"ticks {self.received}  lost {self.lost}")
+        return (
+            f"t {m.t:8.3f} s  error {err:+.4f} rad  u {m.u_applied:+7.3f} V  drive {state:8}  "
+            f"ticks {self.received}  lost {self.lost}"
+        )

@@ -91,8 +91,9 @@ def java_types_jar() -> Path:
     try:
         subprocess.run([_tool("lcm-gen"), "-j", "--jpath", str(work / "src"), str(lcm_file())], check=True, capture_output=True)
         sources = [str(p) for p in (work / "src").rglob("*.java")]
-        subprocess.run(["javac", "-nowarn", "-cp", str(lcm_jar()), "-d", str(work / "classes"), *sources], check=True,
-                       capture_output=True)
+        subprocess.run(
+            ["javac", "-nowarn", "-cp", str(lcm_jar()), "-d", str(work / "classes"), *sources], check=True, capture_output=True
+        )
         jar.parent.mkdir(parents=True, exist_ok=True)
         subprocess.run(["jar", "cf", str(jar), "-C", str(work / "classes"), "."], check=True, capture_output=True)
     finally:
@@ -136,8 +137,10 @@ class DriveFaultWatch:
         f = types().fault_t()
         f.utime, f.t = utime, utime * 1e-6
         f.fault = "drive_fault" if errors else "drive_fault_cleared"
-        f.detail = (f"node={node}, errors=0x{errors:04X} ({fault_names(errors)}), set={fault_names(errors & ~before)}, "
-                    f"cleared={fault_names(before & ~errors)}")
+        f.detail = (
+            f"node={node}, errors=0x{errors:04X} ({fault_names(errors)}), set={fault_names(errors & ~before)}, "
+            f"cleared={fault_names(before & ~errors)}"
+        )
         return f
 
 

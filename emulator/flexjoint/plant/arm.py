@@ -108,13 +108,35 @@ class PlantParams:
 PRESETS: dict[str, PlantParams] = {
     # Section IV of the paper (Kb is given there in N m/A; it is V s/rad).
     "paper": PlantParams(
-        J1=40.0, J2=40.0, Kt=10.0, Kb=0.976, R=4.5, L=300.0, K=30.0, N=1.0,
-        F1=0.05, F2=0.05, m=0.102, d=0.4, g=9.8,
+        J1=40.0,
+        J2=40.0,
+        Kt=10.0,
+        Kb=0.976,
+        R=4.5,
+        L=300.0,
+        K=30.0,
+        N=1.0,
+        F1=0.05,
+        F2=0.05,
+        m=0.102,
+        d=0.4,
+        g=9.8,
     ),
     # NOTES.md, "a realistic lab joint": Quanser-like rotary flexible joint, geared DC motor.
     "lab": PlantParams(
-        J1=4e-3, J2=2e-6, Kt=0.03, Kb=0.03, R=2.6, L=1e-3, K=1.5, N=70.0,
-        F1=5e-4, F2=1e-6, m=0.1, d=0.1, g=9.8,
+        J1=4e-3,
+        J2=2e-6,
+        Kt=0.03,
+        Kb=0.03,
+        R=2.6,
+        L=1e-3,
+        K=1.5,
+        N=70.0,
+        F1=5e-4,
+        F2=1e-6,
+        m=0.1,
+        d=0.1,
+        g=9.8,
     ),
 }
 """Named parameter sets: ``"paper"`` (Section IV) and ``"lab"`` (NOTES.md)."""

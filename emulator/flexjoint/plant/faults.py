@@ -88,8 +88,11 @@ class FaultInjector:
 
     @classmethod
     def from_scenario(cls, scenario: Any) -> FaultInjector:
-        values = {f.name: scenario.values[f"faults.{f.name}"] for f in dataclasses.fields(FaultParams)
-                  if f"faults.{f.name}" in scenario.values}
+        values = {
+            f.name: scenario.values[f"faults.{f.name}"]
+            for f in dataclasses.fields(FaultParams)
+            if f"faults.{f.name}" in scenario.values
+        }
         return cls(FaultParams(**values))
 
     @property

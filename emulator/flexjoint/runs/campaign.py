@@ -44,8 +44,14 @@ DIVERGED_RMS_RAD = 0.5
 """A run counts as diverged when it is not bounded, its RMS error is NaN or above this."""
 CONNECT_TIMEOUT_S = 5.0
 """How long ``--scheduler`` may take to answer."""
-RUN_METRICS = ("rms_error_rad", "max_error_rad", "saturated_fraction", "saturated_fraction_in_window",
-               "voltage_step_rms_v", "voltage_hf_rms_v")
+RUN_METRICS = (
+    "rms_error_rad",
+    "max_error_rad",
+    "saturated_fraction",
+    "saturated_fraction_in_window",
+    "voltage_step_rms_v",
+    "voltage_hf_rms_v",
+)
 CampaignSummary = dict[str, Any]
 """``campaign.json``'s summary: the median, p95 and max of each metric over the plants, and the campaign's own
 settings (a JSON record; its fields are listed in ``summarize``)."""
@@ -123,8 +129,10 @@ class CampaignSpec:
             factors.append(("corner", np.where(bits == 1, self.spread, -self.spread)))
         if self.with_nominal:
             factors.append(("nominal", np.zeros(len(names))))
-        return [Draw(i, kind, {n: float(v) for n, v in zip(names, center * (1.0 + f), strict=True)})
-                for i, (kind, f) in enumerate(factors)]
+        return [
+            Draw(i, kind, {n: float(v) for n, v in zip(names, center * (1.0 + f), strict=True)})
+            for i, (kind, f) in enumerate(factors)
+        ]
 
 
 @dataclass
@@ -143,8 +151,12 @@ def flat_overrides(overlays: Iterable[Path | str], overrides: Iterable[str]) -> 
     a worker on another machine needs neither file."""
     from flexjoint.runs.outputs import toml_value
 
-    items = [f"{key}={toml_value(value)}" for path in overlays
-             for key, value in scenario_mod.read_overlay(path).items() if key != scenario_mod.VARIANTS_KEY]
+    items = [
+        f"{key}={toml_value(value)}"
+        for path in overlays
+        for key, value in scenario_mod.read_overlay(path).items()
+        if key != scenario_mod.VARIANTS_KEY
+    ]
     return [*items, *overrides]
 
 
@@ -181,8 +193,9 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         # Without a dashboard the scheduler still serves /health on port 8787 and warns when another
         # cluster (a second campaign) holds it, before it takes a free port: nothing to act on.
         warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True, dashboard_address=None
+        )
     with cluster, Client(cluster) as client:
         yield client
 
@@ -198,18 +211,28 @@ def run_plant(scenario: str, overrides: list[str]) -> PlantRecord:
 def _record(draw: Draw, metrics: PlantRecord) -> PlantRecord:
     rms = float(metrics["rms_error_rad"])
     diverged = not metrics["bounded"] or not rms <= DIVERGED_RMS_RAD  # NaN is not <=
-    return {"index": draw.index, "corner": draw.kind == "corner", "nominal": draw.kind == "nominal",
-            **draw.values, **metrics, "diverged": diverged}
+    return {
+        "index": draw.index,
+        "corner": draw.kind == "corner",
+        "nominal": draw.kind == "nominal",
+        **draw.values,
+        **metrics,
+        "diverged": diverged,
+    }
 
 
 def _gather(client: Client, spec: CampaignSpec, draws: Sequence[Draw], progress: bool | None) -> list[PlantRecord]:
     from distributed import as_completed
 
-    futures = {client.submit(run_plant, spec.scenario, [*spec.base_overrides(), *d.overrides()], pure=False): d
-               for d in draws}
+    futures = {client.submit(run_plant, spec.scenario, [*spec.base_overrides(), *d.overrides()], pure=False): d for d in draws}
     records: dict[int, PlantRecord] = {}
-    with tqdm(total=len(draws), desc=f"campaign {Path(spec.scenario).stem}", unit="plant", leave=False,
-              disable=None if progress is None else not progress) as bar:
+    with tqdm(
+        total=len(draws),
+        desc=f"campaign {Path(spec.scenario).stem}",
+        unit="plant",
+        leave=False,
+        disable=None if progress is None else not progress,
+    ) as bar:
         for future in as_completed(futures):
             draw = futures[future]
             records[draw.index] = _record(draw, future.result())
@@ -243,8 +266,9 @@ def _by_rms(plants: Sequence[PlantRecord]) -> list[int]:
     return sorted(range(len(plants)), key=lambda i: _nan_as_inf(float(plants[i]["rms_error_rad"])))
 
 
-def summarize(spec: CampaignSpec, base: scenario_mod.Scenario, plants: Sequence[PlantRecord],
-              workers: int, wall_s: float) -> CampaignSummary:
+def summarize(
+    spec: CampaignSpec, base: scenario_mod.Scenario, plants: Sequence[PlantRecord], workers: int, wall_s: float
+) -> CampaignSummary:
     """The campaign's summary. RMS and max error, voltage steps and high-frequency voltage: median,
     p95 and max over the plants, where a diverged run's NaN counts as +inf (so p95 and max are +inf,
     null in JSON, as soon as enough plants diverge). ``saturated_fraction_in_window`` is the median
@@ -272,8 +296,13 @@ def summarize(spec: CampaignSpec, base: scenario_mod.Scenario, plants: Sequence[
     return summary
 
 
-def run_campaign(spec: CampaignSpec, client: Client | None = None, workers: int | None = None,
-                 scheduler: str | None = None, progress: bool | None = None) -> CampaignResult:
+def run_campaign(
+    spec: CampaignSpec,
+    client: Client | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool | None = None,
+) -> CampaignResult:
     """Runs the campaign on ``client`` (or on a client of ``open_client(workers, scheduler)`` for this
     campaign alone). Every plant is validated first; ``progress``: a bar over the finished plants."""
     base, draws = prepare(spec)
@@ -309,8 +338,10 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     rms = np.array([float(p["rms_error_rad"]) for p in result.plants])
     finite = np.isfinite(rms) & (rms > 0)
     top = float(np.max(rms[finite])) * 2.0 if np.any(finite) else 1.0
-    title = (f"{result.scenario.name}: {len(rms)} plants, +-{100 * result.spec.spread:g} %, seed {result.spec.seed}, "
-             f"{result.summary['diverged']} diverged")
+    title = (
+        f"{result.scenario.name}: {len(rms)} plants, +-{100 * result.spec.spread:g} %, seed {result.spec.seed}, "
+        f"{result.summary['diverged']} diverged"
+    )
 
     cols = min(4, len(names))
     rows = math.ceil(len(names) / cols)
@@ -323,7 +354,7 @@ def _plot(folder: Path, result: CampaignResult) -> None:
         ax.axvline(result.scenario.number(name), color="0.6", lw=0.8)
         ax.set_yscale("log")
         ax.set_xlabel(name)
-    for ax in axes.flat[len(names):]:
+    for ax in axes.flat[len(names) :]:
         ax.set_visible(False)
     for ax in axes[:, 0]:
         ax.set_ylabel("RMS error, rad")
@@ -341,16 +372,22 @@ def _plot(folder: Path, result: CampaignResult) -> None:
     save_figure(fig, folder / "rms_hist.png")
 
     worst = result.draws[_by_rms(result.plants)[-1]]
-    s = sim.run(scenario_mod.load(result.spec.scenario, [*result.spec.base_overrides(), *worst.overrides()]),
-                progress=False).series
+    s = sim.run(
+        scenario_mod.load(result.spec.scenario, [*result.spec.base_overrides(), *worst.overrides()]), progress=False
+    ).series
     fig, (ae, au) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     ae.plot(s["t"], s["truth.q1"] - s["drive.y_r"], lw=0.8, color="C3")
     ae.axvspan(*result.scenario.window_s, color="0.92", zorder=0)
     ae.set_ylabel("tracking error, rad")
     values = ", ".join(f"{n.removeprefix('plant.')} {v:.4g}" for n, v in worst.values.items())
-    ae.set_title(textwrap.fill(f"worst plant #{worst.index} ({worst.kind}, RMS "
-                               f"{float(result.plants[worst.index]['rms_error_rad']):.4g} rad): {values}", 100),
-                 fontsize=8)
+    ae.set_title(
+        textwrap.fill(
+            f"worst plant #{worst.index} ({worst.kind}, RMS "
+            f"{float(result.plants[worst.index]['rms_error_rad']):.4g} rad): {values}",
+            100,
+        ),
+        fontsize=8,
+    )
     au.plot(s["t"], s["truth.u_applied"], lw=0.5)
     au.set_ylabel("u(v), V")
     au.set_xlabel("t, s")
@@ -364,18 +401,22 @@ def _fmt_stats(stats: dict[str, float], fmt: str, unit: str = "") -> str:
 def print_summary(summary: CampaignSummary) -> None:
     """The summary as a short table on screen."""
     rows = [
-        ("campaign", f"{summary['scenario']}, law {summary['law']}: {summary['plants']} plants, +-{100 * float(summary['spread']):g} % "
-                     f"of {' '.join(str(n).removeprefix('plant.') for n in summary['vary'])} (seed {summary['seed']})"),
+        (
+            "campaign",
+            f"{summary['scenario']}, law {summary['law']}: {summary['plants']} plants, +-{100 * float(summary['spread']):g} % "
+            f"of {' '.join(str(n).removeprefix('plant.') for n in summary['vary'])} (seed {summary['seed']})",
+        ),
         ("RMS error [rad]", _fmt_stats(summary["rms_error_rad"], ".4g")),
         ("max error [rad]", _fmt_stats(summary["max_error_rad"], ".4g")),
         ("voltage steps", _fmt_stats(summary["voltage_step_rms_v"], ".3g", " V") + " RMS per period"),
         ("voltage > 50 Hz", _fmt_stats(summary["voltage_hf_rms_v"], ".3g", " V") + " RMS"),
-        ("saturated", f"{100 * float(summary['saturated_fraction_in_window']):.2f} % of the window (median plant #{summary['median_plant']})"),
+        (
+            "saturated",
+            f"{100 * float(summary['saturated_fraction_in_window']):.2f} % of the window (median plant #{summary['median_plant']})",
+        ),
         ("diverged", f"{summary['diverged']} of {summary['plants']} (worst plant #{summary['worst_plant']})"),
         ("wall time", f"{float(summary['wall_time_s']):.1f} s on {summary['workers']} workers"),
     ]
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"  {key:<{width}}  {value}")
-
-

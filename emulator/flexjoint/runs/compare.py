@@ -31,9 +31,13 @@ VARIANTS: list[Variant] = [
     ("cascaded PID (tuned)", ('control.law="pid"',)),
 ]
 
-COLUMNS = (("rms_error_rad", "RMS error [rad]", "{:.5f}"), ("max_error_rad", "max error [rad]", "{:.5f}"),
-           ("saturated_fraction", "saturated", "{:.2%}"), ("max_abs_voltage_in_window_v", "peak u in window [V]", "{:.2f}"),
-           ("bounded", "bounded", "{}"))
+COLUMNS = (
+    ("rms_error_rad", "RMS error [rad]", "{:.5f}"),
+    ("max_error_rad", "max error [rad]", "{:.5f}"),
+    ("saturated_fraction", "saturated", "{:.2%}"),
+    ("max_abs_voltage_in_window_v", "peak u in window [V]", "{:.2f}"),
+    ("bounded", "bounded", "{}"),
+)
 SPREAD_COLUMNS = ("median", "p95", "max")
 """The campaign columns: these statistics of the RMS error over the drawn arms."""
 
@@ -45,8 +49,13 @@ def variants(name: str, overrides: Iterable[str] = (), overlays: Paths = ()) -> 
     return [*VARIANTS, *scenario.load(name, overrides, overlays).variants]
 
 
-def run(name: str, overrides: Iterable[str] = (), progress: bool | None = None, overlays: Paths = (),
-        rows: Sequence[Variant] | None = None) -> dict[str, sim.SimResult]:
+def run(
+    name: str,
+    overrides: Iterable[str] = (),
+    progress: bool | None = None,
+    overlays: Paths = (),
+    rows: Sequence[Variant] | None = None,
+) -> dict[str, sim.SimResult]:
     """All variants (``rows``, default ``variants(...)``) of one scenario; every scenario is validated
     before the first run starts."""
     overrides, overlays = list(overrides), list(overlays)
@@ -55,27 +64,38 @@ def run(name: str, overrides: Iterable[str] = (), progress: bool | None = None, 
     return {label: sim.run(s, progress=progress) for label, s in scenarios.items()}
 
 
-def campaign_specs(name: str, rows: Sequence[Variant], overrides: Iterable[str] = (), overlays: Paths = (),
-                   plants: int = 0, seed: int = 1, spread: float = 0.3) -> dict[str, campaign.CampaignSpec]:
+def campaign_specs(
+    name: str,
+    rows: Sequence[Variant],
+    overrides: Iterable[str] = (),
+    overlays: Paths = (),
+    plants: int = 0,
+    seed: int = 1,
+    spread: float = 0.3,
+) -> dict[str, campaign.CampaignSpec]:
     """One campaign per variant on the same draws, each checked (``campaign.prepare``); empty for 0 plants."""
     if plants == 0:
         return {}
     base = campaign.flat_overrides(overlays, overrides)
-    specs = {label: campaign.CampaignSpec(name, (*base, *extra), plants=plants, spread=spread, seed=seed)
-             for label, extra in rows}
+    specs = {
+        label: campaign.CampaignSpec(name, (*base, *extra), plants=plants, spread=spread, seed=seed) for label, extra in rows
+    }
     for spec in specs.values():
         campaign.prepare(spec)
     return specs
 
 
-def run_campaigns(specs: dict[str, campaign.CampaignSpec], workers: int | None = None, scheduler: str | None = None,
-                  progress: bool | None = None) -> dict[str, campaign.CampaignSummary]:
+def run_campaigns(
+    specs: dict[str, campaign.CampaignSpec],
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool | None = None,
+) -> dict[str, campaign.CampaignSummary]:
     """The campaigns' summaries, all on one Dask client."""
     if not specs:
         return {}
     with campaign.open_client(workers, scheduler) as client:
-        return {label: campaign.run_campaign(spec, client=client, progress=progress).summary
-                for label, spec in specs.items()}
+        return {label: campaign.run_campaign(spec, client=client, progress=progress).summary for label, spec in specs.items()}
 
 
 def _cell(value: object, fmt: str) -> str:
@@ -84,8 +104,11 @@ def _cell(value: object, fmt: str) -> str:
     return fmt.format(value)
 
 
-def table(results: dict[str, sim.SimResult], rows: Sequence[Variant] = VARIANTS,
-          spreads: dict[str, campaign.CampaignSummary] | None = None) -> str:
+def table(
+    results: dict[str, sim.SimResult],
+    rows: Sequence[Variant] = VARIANTS,
+    spreads: dict[str, campaign.CampaignSummary] | None = None,
+) -> str:
     """A Markdown table of the variants (with the campaign columns when ``spreads`` has them)."""
     spreads = spreads or {}
     plants = next(iter(spreads.values()))["plants"] if spreads else 0
@@ -103,8 +126,13 @@ def table(results: dict[str, sim.SimResult], rows: Sequence[Variant] = VARIANTS,
     return "\n".join([head, rule, *lines])
 
 
-def write(out_dir: Path, name: str, results: dict[str, sim.SimResult], rows: Sequence[Variant] = VARIANTS,
-          spreads: dict[str, campaign.CampaignSummary] | None = None) -> None:
+def write(
+    out_dir: Path,
+    name: str,
+    results: dict[str, sim.SimResult],
+    rows: Sequence[Variant] = VARIANTS,
+    spreads: dict[str, campaign.CampaignSummary] | None = None,
+) -> None:
     """``compare.md``, ``compare.json`` (each variant's summary, its overrides and, with campaigns, the
     campaign's summary under ``campaign``) and ``compare.png``."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -127,6 +155,10 @@ def write(out_dir: Path, name: str, results: dict[str, sim.SimResult], rows: Seq
     md = table(results, rows, spreads)
     (out_dir / "compare.md").write_text(f"# {name}\n\n{md}\n")
     sets = dict(rows)
-    outputs.write_json(out_dir / "compare.json", {
-        label: {**r.summary, "overrides": list(sets.get(label, ())),
-                **({"campaign": spreads[label]} if spreads else {})} for label, r in results.items()})
+    outputs.write_json(
+        out_dir / "compare.json",
+        {
+            label: {**r.summary, "overrides": list(sets.get(label, ())), **({"campaign": spreads[label]} if spreads else {})}
+            for label, r in results.items()
+        },
+    )

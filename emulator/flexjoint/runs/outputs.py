@@ -60,8 +60,10 @@ def toml_tables(values: dict[str, object]) -> str:
 
 def scenario_toml(scenario: Scenario) -> str:
     """The resolved scenario as TOML, grouped by section (and its ``[[compare.variants]]``)."""
-    rows = "".join(f"[[compare.variants]]\nlabel = {toml_value(label)}\nset = {toml_value(list(sets))}\n\n"
-                   for label, sets in scenario.variants)
+    rows = "".join(
+        f"[[compare.variants]]\nlabel = {toml_value(label)}\nset = {toml_value(list(sets))}\n\n"
+        for label, sets in scenario.variants
+    )
     return toml_tables(scenario.values) + rows
 
 
@@ -76,10 +78,15 @@ def toml_value(value: object) -> str:
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], summary: RunSummary,
-              extra: Callable[[Path], None] | None = None,
-              frames: list[tuple[float, int, bytes, bool]] | None = None,
-              faults: list[dict[str, object]] | None = None) -> None:
+def write_run(
+    out_dir: Path,
+    scenario: Scenario,
+    series: dict[str, np.ndarray],
+    summary: RunSummary,
+    extra: Callable[[Path], None] | None = None,
+    frames: list[tuple[float, int, bytes, bool]] | None = None,
+    faults: list[dict[str, object]] | None = None,
+) -> None:
     """Writes a run's folder atomically (see the module docstring)."""
     from flexjoint.lcm import log as lcm_log
 
@@ -88,8 +95,7 @@ def write_run(out_dir: Path, scenario: Scenario, series: dict[str, np.ndarray], 
         np.savez(tmp / "timeseries.npz", **arrays)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario))
         record: dict[str, object] = {**summary}
-        record["lcm_log"] = lcm_log.write_log(tmp / "run.lcm", scenario.name, scenario_toml(scenario), series, frames,
-                                              faults)
+        record["lcm_log"] = lcm_log.write_log(tmp / "run.lcm", scenario.name, scenario_toml(scenario), series, frames, faults)
         record["figures"] = plot_run(tmp, series, summary)
         if extra is not None:
             extra(tmp)
@@ -165,10 +171,22 @@ def plot_run(folder: Path, s: dict[str, np.ndarray], summary: RunSummary) -> lis
     ae.legend(loc="upper right")
     names.append(save_figure(fig, folder / "fig4_tracking.png"))
 
-    names.append(_states_figure(folder / "fig5_states_x1_x3.png", s, "Fig. 5: states x1, x2, x3",
-                                [("q1", "x1", "x1 = q1, rad"), ("q1_dot", "x2", "x2 = q1', rad/s"), ("q2", "x3", "x3 = q2, rad")]))
-    names.append(_states_figure(folder / "fig6_states_x4_x5.png", s, "Fig. 6: states x4, x5",
-                                [("q2_dot", "x4", "x4 = q2', rad/s"), ("i", "x5", "x5 = i, A")]))
+    names.append(
+        _states_figure(
+            folder / "fig5_states_x1_x3.png",
+            s,
+            "Fig. 5: states x1, x2, x3",
+            [("q1", "x1", "x1 = q1, rad"), ("q1_dot", "x2", "x2 = q1', rad/s"), ("q2", "x3", "x3 = q2, rad")],
+        )
+    )
+    names.append(
+        _states_figure(
+            folder / "fig6_states_x4_x5.png",
+            s,
+            "Fig. 6: states x4, x5",
+            [("q2_dot", "x4", "x4 = q2', rad/s"), ("i", "x5", "x5 = i, A")],
+        )
+    )
 
     fig, ax = pyplot().subplots(figsize=(8, 3.5))
     ax.plot(t, s["truth.u_applied"], lw=0.7)

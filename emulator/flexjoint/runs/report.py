@@ -31,8 +31,11 @@ def from_log(log: Path, out_dir: Path | None = None) -> RunSummary:
     summary.pop("realtime_factor")
     if summary["drive_errors"] and counts.get(lcm_types.CH_HEARTBEAT):  # a run over CAN: name the drive's fault bits
         fault = lcm_log.first_heartbeat_fault(log)
-        summary["first_drive_error"] = (lcm_types.drive_fault_text(*fault) if fault is not None
-                                        else "drive in FAULT or no command, without fault bits in its Heartbeats")
+        summary["first_drive_error"] = (
+            lcm_types.drive_fault_text(*fault)
+            if fault is not None
+            else "drive in FAULT or no command, without fault bits in its Heartbeats"
+        )
     summary["log_messages"] = counts
     summary["missing_ticks"] = lcm_log.gaps(series["step"])
     if out_dir is not None:

@@ -37,10 +37,21 @@ from flexjoint.plant.timing import Timing
 
 NOMINAL_FIELDS = ("K", "J1", "N", "Kt", "J2", "L", "R", "Kb", "F1", "F2", "m", "d", "g")
 OVERLAYS_KEY = "scenario.overlays"
-RUN_KEYS = {"scenario.description": str, "scenario.duration_s": float,
-            "scenario.window_start_s": float, "scenario.window_end_s": float}
-EMULATOR_KEYS = {"plant.preset": str, "plant.x0": list, "plant.substep_s": float, "actuator.supply_v": float,
-                 "actuator.delay_s": float, "bus.bitrate": int, "bus.transmission_model": bool}
+RUN_KEYS = {
+    "scenario.description": str,
+    "scenario.duration_s": float,
+    "scenario.window_start_s": float,
+    "scenario.window_end_s": float,
+}
+EMULATOR_KEYS = {
+    "plant.preset": str,
+    "plant.x0": list,
+    "plant.substep_s": float,
+    "actuator.supply_v": float,
+    "actuator.delay_s": float,
+    "bus.bitrate": int,
+    "bus.transmission_model": bool,
+}
 EMULATOR_DEFAULTS = {"actuator.delay_s": 0.0, "bus.bitrate": 1_000_000, "bus.transmission_model": True}
 VARIANTS_KEY = "compare.variants"
 
@@ -98,11 +109,18 @@ def read_overlay(path: Path | str) -> dict[str, object]:
 def _variants(value: object) -> tuple[Variant, ...]:
     """The ``[[compare.variants]]`` tables of a scenario, checked."""
     rows = value if isinstance(value, list) else [value]
-    ok = all(isinstance(v, dict) and set(v) == {"label", "set"} and isinstance(v["label"], str)
-             and isinstance(v["set"], list) and all(isinstance(x, str) for x in v["set"]) for v in rows)
+    ok = all(
+        isinstance(v, dict)
+        and set(v) == {"label", "set"}
+        and isinstance(v["label"], str)
+        and isinstance(v["set"], list)
+        and all(isinstance(x, str) for x in v["set"])
+        for v in rows
+    )
     if not ok:
-        raise ScenarioError(f"{VARIANTS_KEY}: must be [[compare.variants]] tables with label = \"...\" "
-                            "and set = [\"NAME=VALUE\", ...]")
+        raise ScenarioError(
+            f'{VARIANTS_KEY}: must be [[compare.variants]] tables with label = "..." and set = ["NAME=VALUE", ...]'
+        )
     tables: list[dict[str, Any]] = [v for v in rows if isinstance(v, dict)]
     return tuple((str(v["label"]), tuple(str(x) for x in v["set"])) for v in tables)
 
@@ -248,8 +266,9 @@ def load(name_or_path: str, overrides: Iterable[str] = (), overlays: Iterable[Pa
         text = (importlib.resources.files("flexjoint") / "scenarios" / f"{name_or_path}.toml").read_text()
         name = name_or_path
     else:
-        raise ScenarioError(f"no scenario {name_or_path!r}: built-in ones are {', '.join(builtin_names())}, "
-                            "or give a path to a .toml file")
+        raise ScenarioError(
+            f"no scenario {name_or_path!r}: built-in ones are {', '.join(builtin_names())}, or give a path to a .toml file"
+        )
     values = _parse(text, name_or_path)
     own = values.pop(OVERLAYS_KEY, [])  # the scenario's own overlays (e.g. lab's tuned gains), first
     if not isinstance(own, list) or not all(isinstance(o, str) for o in own):
@@ -283,8 +302,10 @@ def load(name_or_path: str, overrides: Iterable[str] = (), overlays: Iterable[Pa
 
     unknown = sorted(set(values) - known_keys())
     if unknown:
-        raise ScenarioError(f"unknown setting {unknown[0]!r}; `flexjoint params` lists the drive's, "
-                            "and plant.*, sensors.*, actuator.*, bus.*, scenario.* are the emulator's")
+        raise ScenarioError(
+            f"unknown setting {unknown[0]!r}; `flexjoint params` lists the drive's, "
+            "and plant.*, sensors.*, actuator.*, bus.*, scenario.* are the emulator's"
+        )
     missing = sorted((set(RUN_KEYS) | set(EMULATOR_KEYS)) - set(values))
     if missing:
         raise ScenarioError(f"{name}: missing setting {missing[0]!r}")
@@ -292,8 +313,12 @@ def load(name_or_path: str, overrides: Iterable[str] = (), overlays: Iterable[Pa
 
 
 def _number(name: str, value: object, minimum: float, inclusive: bool) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or (
-            value < minimum if inclusive else value <= minimum):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not math.isfinite(value)
+        or (value < minimum if inclusive else value <= minimum)
+    ):
         raise ScenarioError(f"{name} = {value!r}: must be a finite number {'>=' if inclusive else '>'} {minimum:g}")
     return float(value)
 
@@ -309,8 +334,10 @@ def _typed(name: str, values: dict[str, object], variants: tuple[Variant, ...]) 
     end = _number("scenario.window_end_s", values["scenario.window_end_s"], 0.0, inclusive=False)
     if not 0.0 <= start < end <= duration:
         raise ScenarioError(f"scenario window [{start:g}, {end:g}] s must lie inside [0, {duration:g}] s")
-    actuator = ActuatorSettings(_number("actuator.supply_v", values["actuator.supply_v"], 0.0, inclusive=False),
-                                _number("actuator.delay_s", values["actuator.delay_s"], 0.0, inclusive=True))
+    actuator = ActuatorSettings(
+        _number("actuator.supply_v", values["actuator.supply_v"], 0.0, inclusive=False),
+        _number("actuator.delay_s", values["actuator.delay_s"], 0.0, inclusive=True),
+    )
     bitrate = values["bus.bitrate"]
     if isinstance(bitrate, bool) or not isinstance(bitrate, int) or not 10_000 <= bitrate <= 1_000_000:
         raise ScenarioError(f"bus.bitrate = {bitrate!r}: must be an integer number of bit/s in [10000, 1000000] (classic CAN)")
@@ -318,8 +345,11 @@ def _typed(name: str, values: dict[str, object], variants: tuple[Variant, ...]) 
     if not isinstance(transmission_model, bool):
         raise ScenarioError(f"bus.transmission_model = {transmission_model!r}: must be true or false")
     x0 = values["plant.x0"]
-    if not isinstance(x0, list) or len(x0) != 5 or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in x0):
+    if (
+        not isinstance(x0, list)
+        or len(x0) != 5
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in x0)
+    ):
         raise ScenarioError(f"plant.x0 = {x0!r}: must be a list of 5 numbers (q1, q1', q2, q2', i)")
     substep = _number("plant.substep_s", values["plant.substep_s"], 0.0, inclusive=False)
     try:
@@ -329,7 +359,18 @@ def _typed(name: str, values: dict[str, object], variants: tuple[Variant, ...]) 
     except (TypeError, ValueError) as err:
         raise ScenarioError(str(err)) from None
     run = RunSettings(str(values["scenario.description"]), duration, start, end)
-    scenario = Scenario(name, values, run, plant, tuple(float(v) for v in x0), substep, sensors, actuator,
-                        BusSettings(bitrate, transmission_model), faults, variants)
+    scenario = Scenario(
+        name,
+        values,
+        run,
+        plant,
+        tuple(float(v) for v in x0),
+        substep,
+        sensors,
+        actuator,
+        BusSettings(bitrate, transmission_model),
+        faults,
+        variants,
+    )
     scenario.drive_config()
     return scenario

@@ -49,8 +49,15 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
     wall0 = time.perf_counter()
     steps = 0
     interrupted = False
-    with tqdm(total=n, desc=f"sim {scenario.name}", unit="step", unit_scale=True, disable=None if progress is None else not progress,
-              mininterval=0.5, leave=False) as bar:
+    with tqdm(
+        total=n,
+        desc=f"sim {scenario.name}",
+        unit="step",
+        unit_scale=True,
+        disable=None if progress is None else not progress,
+        mininterval=0.5,
+        leave=False,
+    ) as bar:
         try:
             for k in range(n):
                 raw = side.sample(k)
@@ -76,5 +83,3 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
     summary = summarize(scenario, series, wall_s=wall, saturated_fraction=side.actuator.saturated_fraction)
     summary["interrupted"] = interrupted
     return SimResult(scenario, series, summary)
-
-

@@ -144,8 +144,10 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
     if tracks:
         verdict = f"tracks: RMS error {rms:.4f} rad over [{start:g}, {end:g}] s"
     elif not feasible:
-        verdict = (f"does not track (RMS error {rms:.3f} rad): exact tracking needs {need['peak_voltage_v']:.0f} V peak "
-                   f"on this arm, the supply gives {supply:g} V")
+        verdict = (
+            f"does not track (RMS error {rms:.3f} rad): exact tracking needs {need['peak_voltage_v']:.0f} V peak "
+            f"on this arm, the supply gives {supply:g} V"
+        )
     else:
         verdict = f"does not track (RMS error {rms:.3f} rad) although {need['peak_voltage_v']:.2f} V peak would suffice"
     sat_end = float(t[saturated][-1]) if np.any(saturated) else 0.0
@@ -169,7 +171,9 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
         "voltage_hf_rms_v": voltage_hf,
         "bounded": bool(completed and finite and drive_errors == 0),
         "drive_errors": drive_errors,
-        "first_drive_error": core.status_str(int(s["drive.status"][np.flatnonzero(s["drive.status"])[0]])) if drive_errors else None,
+        "first_drive_error": core.status_str(int(s["drive.status"][np.flatnonzero(s["drive.status"])[0]]))
+        if drive_errors
+        else None,
         "max_abs_state": {name: float(np.max(np.abs(s[f"truth.{name}"]))) for name in TRUTH_NAMES},
         "theta_norms": theta,
         "tracking_needs": need,

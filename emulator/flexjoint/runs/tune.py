@@ -124,22 +124,33 @@ class TuneSpec:
     def attrs(self) -> dict[str, object]:
         """The study's user_attrs: what its costs mean (a resumed study must have the same)."""
         p = self.plants
-        return {"scenario": Path(p.scenario).stem, "law": self.law, "plant_seed": p.seed, "spread": p.spread,
-                "plants": p.plants, "corners": p.corners, "with_nominal": p.with_nominal, "vary": list(p.varied),
-                "overrides": list(p.overrides), "w_step": self.w_step, "diverged_penalty": DIVERGED_PENALTY,
-                "saturation_weight": SATURATION_WEIGHT,
-                "evaluation_seed": EVALUATION_SEED,
-                "note": f"tuned on plant seed {p.seed}; evaluate with a campaign on seed {EVALUATION_SEED} "
-                        f"(flexjoint campaign {Path(p.scenario).stem} --law {self.law} --set-file best.toml --plants 200 "
-                        f"--seed {EVALUATION_SEED})"}
+        return {
+            "scenario": Path(p.scenario).stem,
+            "law": self.law,
+            "plant_seed": p.seed,
+            "spread": p.spread,
+            "plants": p.plants,
+            "corners": p.corners,
+            "with_nominal": p.with_nominal,
+            "vary": list(p.varied),
+            "overrides": list(p.overrides),
+            "w_step": self.w_step,
+            "diverged_penalty": DIVERGED_PENALTY,
+            "saturation_weight": SATURATION_WEIGHT,
+            "evaluation_seed": EVALUATION_SEED,
+            "note": f"tuned on plant seed {p.seed}; evaluate with a campaign on seed {EVALUATION_SEED} "
+            f"(flexjoint campaign {Path(p.scenario).stem} --law {self.law} --set-file best.toml --plants 200 "
+            f"--seed {EVALUATION_SEED})",
+        }
 
 
 def cost(summary: campaign.CampaignSummary, w_step: float, supply_v: float) -> float:
     """The cost of one campaign (module docstring); finite even when plants diverge."""
     rms = min(summary["rms_error_rad"]["p95"], campaign.DIVERGED_RMS_RAD)
     step = min(summary["voltage_step_rms_v"]["p95"], 2.0 * supply_v)
-    return float(rms + w_step * step + DIVERGED_PENALTY * summary["diverged"]
-                 + SATURATION_WEIGHT * summary["saturated_fraction_in_window"])
+    return float(
+        rms + w_step * step + DIVERGED_PENALTY * summary["diverged"] + SATURATION_WEIGHT * summary["saturated_fraction_in_window"]
+    )
 
 
 def _open_storage(url: str) -> optuna.storages.RDBStorage:
@@ -162,16 +173,26 @@ def _study(spec: TuneSpec, base: scenario_mod.Scenario) -> optuna.Study:
     # refinement of what ships; TPE searches the whole box, its first trial being those gains.
     with warnings.catch_warnings():  # Optuna 4.9 deprecates x0 and sigma0 (removal planned for 6.0)
         warnings.simplefilter("ignore", FutureWarning)
-        sampler = (optuna.samplers.CmaEsSampler(x0=start, sigma0=0.1, warn_independent_sampling=False)
-                   if spec.sampler == "cmaes" else optuna.samplers.TPESampler())
-    study = optuna.create_study(storage=_open_storage(spec.storage), study_name=spec.study_name, sampler=sampler,
-                                direction="minimize", load_if_exists=True)
+        sampler = (
+            optuna.samplers.CmaEsSampler(x0=start, sigma0=0.1, warn_independent_sampling=False)
+            if spec.sampler == "cmaes"
+            else optuna.samplers.TPESampler()
+        )
+    study = optuna.create_study(
+        storage=_open_storage(spec.storage),
+        study_name=spec.study_name,
+        sampler=sampler,
+        direction="minimize",
+        load_if_exists=True,
+    )
     attrs = spec.attrs()
     if study.user_attrs:
         changed = [k for k, v in attrs.items() if study.user_attrs.get(k) != v]
         if changed:
-            raise TuneError(f"study {spec.study_name!r} was run with another {changed[0]} "
-                            f"({study.user_attrs.get(changed[0])!r}, now {attrs[changed[0]]!r}); give another --study-name")
+            raise TuneError(
+                f"study {spec.study_name!r} was run with another {changed[0]} "
+                f"({study.user_attrs.get(changed[0])!r}, now {attrs[changed[0]]!r}); give another --study-name"
+            )
     else:
         for key, value in attrs.items():
             study.set_user_attr(key, value)
@@ -200,8 +221,9 @@ def _objective(spec: TuneSpec, supply_v: float, client: Client) -> Callable[[opt
     return objective
 
 
-def run(spec: TuneSpec, out_dir: Path, workers: int | None = None, scheduler: str | None = None,
-        progress: bool | None = None) -> optuna.Study:
+def run(
+    spec: TuneSpec, out_dir: Path, workers: int | None = None, scheduler: str | None = None, progress: bool | None = None
+) -> optuna.Study:
     """Runs ``spec.trials`` more trials of the study and writes ``out_dir``; everything is checked
     (the law, the plant set, the storage) before the cluster starts."""
     from tqdm import tqdm
@@ -212,9 +234,13 @@ def run(spec: TuneSpec, out_dir: Path, workers: int | None = None, scheduler: st
         out_dir.mkdir(parents=True, exist_ok=True)
     study = _study(spec, base)
     supply_v = base.actuator.supply_v
-    with campaign.open_client(workers, scheduler) as client, \
-            tqdm(total=spec.trials, desc=f"tune {spec.study_name}", unit="trial",
-                 disable=None if progress is None else not progress) as bar:
+    with (
+        campaign.open_client(workers, scheduler) as client,
+        tqdm(
+            total=spec.trials, desc=f"tune {spec.study_name}", unit="trial", disable=None if progress is None else not progress
+        ) as bar,
+    ):
+
         def tick(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
             bar.update(1)
             bar.set_postfix(best=f"{study.best_value:.4g}")
@@ -269,8 +295,15 @@ def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
         writer = csv.writer(f)
         writer.writerow(["number", "state", "cost", *(g.name for g in SEARCH_SPACE[spec.law]), *attr_keys])
         for t in trials:
-            writer.writerow([t.number, t.state.name, t.value, *(t.params.get(g.name) for g in SEARCH_SPACE[spec.law]),
-                             *(t.user_attrs.get(k) for k in attr_keys)])
+            writer.writerow(
+                [
+                    t.number,
+                    t.state.name,
+                    t.value,
+                    *(t.params.get(g.name) for g in SEARCH_SPACE[spec.law]),
+                    *(t.user_attrs.get(k) for k in attr_keys),
+                ]
+            )
     done = [t for t in trials if t.value is not None]
     values = [float(t.value) for t in done if t.value is not None]
     best = [min(values[: i + 1]) for i in range(len(values))]
@@ -283,5 +316,3 @@ def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
     ax.set_title(f"{spec.study_name}: {len(done)} trials, best {min(values):.4g}", fontsize=9)
     ax.legend(fontsize=8)
     save_figure(fig, out_dir / "history.png")
-
-
