@@ -27,7 +27,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "emulator"))
 
-from flexjoint.can.protocol import (  # noqa: E402
+from flexjoint.can.protocol import (  # noqa: E402 (the package from this checkout, by the line above)
     Cmd,
     Codec,
     E2EReceiver,
