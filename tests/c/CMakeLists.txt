@@ -1,4 +1,4 @@
-# C unit tests of the firmware core. Each test is a small executable using fj_test.h.
+# C unit tests. Each test is a small executable using the one harness, tests/c/fj_test.h.
 if(CMAKE_CROSSCOMPILING)
   include(cross.cmake) # cortex-m4f: the same tests, run under QEMU
 endif()

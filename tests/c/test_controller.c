@@ -1102,5 +1102,5 @@ int main(void)
     FJ_RUN(test_numeric_faults);
     FJ_RUN(test_closed_loop_integrator_chain);
     FJ_RUN(test_chain_gains_checked_only_with_scaling);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

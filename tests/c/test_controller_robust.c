@@ -220,5 +220,5 @@ int main(void)
     FJ_RUN(test_feedforward_of_step_2);
     FJ_RUN(test_projection_freeze_and_lambda);
     FJ_RUN(test_invariants);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

@@ -353,5 +353,5 @@ int main(void)
     FJ_RUN(test_first_call_initialisation);
     FJ_RUN(test_reset);
     FJ_RUN(test_design_errors);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

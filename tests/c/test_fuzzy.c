@@ -181,5 +181,5 @@ int main(void)
     FJ_RUN(test_huge_inputs_are_one_hot);
     FJ_RUN(test_extreme_finite_inputs);
     FJ_RUN(test_dot_and_norm);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

@@ -728,5 +728,5 @@ int main(void)
     FJ_RUN(test_pid_init_errors);
     FJ_RUN(test_pid_steps_by_hand);
     FJ_RUN(test_pid_step_errors);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

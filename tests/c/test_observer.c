@@ -173,5 +173,5 @@ int main(void)
     FJ_RUN(test_error_decays);
     FJ_RUN(test_tracks_model_with_disturbance);
     FJ_RUN(test_first_sample_and_prediction);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

@@ -410,5 +410,5 @@ int main(void)
     FJ_RUN(test_validate_non_finite_and_unknown);
     FJ_RUN(test_rejected_set_leaves_config_unchanged);
     FJ_RUN(test_get_errors);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

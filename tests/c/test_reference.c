@@ -168,5 +168,5 @@ int main(void)
     FJ_RUN(test_blend);
     FJ_RUN(test_blend_derivative_is_consistent);
     FJ_RUN(test_init_errors);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

@@ -213,5 +213,5 @@ int main(void)
     FJ_RUN(test_read_returns_loop_values);
     FJ_RUN(test_partial_and_bad_reads);
     FJ_RUN(test_find_and_value);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

@@ -58,5 +58,5 @@ int main(void)
     FJ_RUN(test_codes_have_distinct_nonempty_strings);
     FJ_RUN(test_values_are_as_documented);
     FJ_RUN(test_unknown_code);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

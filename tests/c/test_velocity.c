@@ -154,5 +154,5 @@ int main(void)
     FJ_RUN(test_dirty_derivative_time_constant);
     FJ_RUN(test_tracking_loop_accepted_range_is_stable);
     FJ_RUN(test_errors);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

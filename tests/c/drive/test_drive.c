@@ -910,5 +910,5 @@ int main(void)
     FJ_RUN(test_watchdog_arms_at_the_first_sample);
     FJ_RUN(test_board_samples_drive_the_loop);
     FJ_RUN(test_found_by_the_fuzzers);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

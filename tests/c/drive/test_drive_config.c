@@ -199,5 +199,5 @@ int main(void)
     FJ_RUN(test_defaults_set_and_get);
     FJ_RUN(test_check_names_the_wire_index);
     FJ_RUN(test_apply_settings);
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

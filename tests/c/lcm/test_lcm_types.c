@@ -33,5 +33,5 @@ int main(int argc, char **argv)
             fclose(f);
         }
     }
-    return fj_test_finish();
+    return FJ_TEST_END();
 }

@@ -24,7 +24,7 @@ add_custom_command(
 foreach(t test_fj_e2e test_fj_unwrap test_fj_proto)
   add_executable(${t} ${t}.c ${FJ_VECTORS_HEADERS})
   target_link_libraries(${t} PRIVATE fj_protocol)
-  target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${FJ_VECTORS_GEN_DIR})
+  target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/.. ${FJ_VECTORS_GEN_DIR})
   target_compile_options(${t} PRIVATE ${FJ_WARNINGS})
   if(FJ_LIBM)
     target_link_libraries(${t} PRIVATE ${FJ_LIBM})

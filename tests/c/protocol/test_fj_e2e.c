@@ -2,22 +2,22 @@
 #include <string.h>
 
 #include "fj_e2e.h"
-#include "fj_proto_test.h"
+#include "fj_test.h"
 #include "fj_vectors_e2e.h"
 
 static void test_crc_vectors(void)
 {
     for (size_t i = 0; i < FJV_CRC8_COUNT; ++i) {
         const fjv_crc8_t *v = &fjv_crc8[i];
-        CHECK_MSG(fj_crc8_sae_j1850(v->data, v->len) == v->crc, "crc8 vector %u", (unsigned)i);
+        FJ_CHECK_MSG(fj_crc8_sae_j1850(v->data, v->len) == v->crc, "crc8 vector %u", (unsigned)i);
     }
     for (size_t i = 0; i < FJV_E2E_CRC_COUNT; ++i) {
         const fjv_e2e_crc_t *v = &fjv_e2e_crc[i];
-        CHECK_MSG(fj_e2e_crc(v->data_id, v->data, 8) == v->crc, "e2e crc vector %u", (unsigned)i);
+        FJ_CHECK_MSG(fj_e2e_crc(v->data_id, v->data, 8) == v->crc, "e2e crc vector %u", (unsigned)i);
     }
     const uint8_t check[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
-    CHECK_EQ_INT(fj_crc8_sae_j1850(check, sizeof check), 0x4B);
-    CHECK_EQ_INT(fj_crc8_sae_j1850(NULL, 3), 0x00);
+    FJ_CHECK_EQ_INT(fj_crc8_sae_j1850(check, sizeof check), 0x4B);
+    FJ_CHECK_EQ_INT(fj_crc8_sae_j1850(NULL, 3), 0x00);
 }
 
 static void test_sequences(void)
@@ -30,12 +30,12 @@ static void test_sequences(void)
             const fjv_e2e_step_t *st = &fjv_e2e_steps[q->first + k];
             const fj_e2e_status_t got =
                 fj_e2e_check(&rx, q->data_id, st->has_data ? st->data : NULL, st->len);
-            CHECK_MSG(got == st->status, "%s step %u: %s, expected %s", q->name, (unsigned)k,
-                      fj_e2e_status_name(got), fj_e2e_status_name(st->status));
-            CHECK_MSG(rx.status == got, "%s step %u: state status", q->name, (unsigned)k);
+            FJ_CHECK_MSG(got == st->status, "%s step %u: %s, expected %s", q->name, (unsigned)k,
+                         fj_e2e_status_name(got), fj_e2e_status_name(st->status));
+            FJ_CHECK_MSG(rx.status == got, "%s step %u: state status", q->name, (unsigned)k);
             if (got == FJ_E2E_OK_SOME_LOST) {
-                CHECK_MSG(rx.lost == st->lost, "%s step %u: lost %u, expected %u", q->name,
-                          (unsigned)k, rx.lost, st->lost);
+                FJ_CHECK_MSG(rx.lost == st->lost, "%s step %u: lost %u, expected %u", q->name,
+                             (unsigned)k, rx.lost, st->lost);
             }
         }
     }
@@ -49,19 +49,19 @@ static void test_by_hand(void)
     fj_e2e_tx_t tx;
     fj_e2e_tx_init(&tx);
     for (unsigned i = 0; i < 40; ++i) {
-        CHECK_EQ_INT(fj_e2e_tx_next(&tx), i % 16u);
+        FJ_CHECK_EQ_INT(fj_e2e_tx_next(&tx), i % 16u);
     }
     fj_e2e_protect(id, 0x1F, f, sizeof f); /* counter masked to 4 bits, high nibble kept */
-    CHECK_EQ_INT(f[1], 0xAF);
-    CHECK_EQ_INT(f[0], fj_e2e_crc(id, f, sizeof f));
+    FJ_CHECK_EQ_INT(f[1], 0xAF);
+    FJ_CHECK_EQ_INT(f[0], fj_e2e_crc(id, f, sizeof f));
     uint8_t short_frame[1] = {0x55};
     fj_e2e_protect(id, 3, short_frame, 1); /* too short: untouched */
-    CHECK_EQ_INT(short_frame[0], 0x55);
+    FJ_CHECK_EQ_INT(short_frame[0], 0x55);
 
     fj_e2e_rx_t rx;
     fj_e2e_rx_init(&rx, 2);
-    CHECK(!fj_e2e_status_usable(fj_e2e_check(&rx, id, NULL, 0)));
-    CHECK_EQ_INT(rx.status, FJ_E2E_NO_NEW_DATA);
+    FJ_CHECK(!fj_e2e_status_usable(fj_e2e_check(&rx, id, NULL, 0)));
+    FJ_CHECK_EQ_INT(rx.status, FJ_E2E_NO_NEW_DATA);
     unsigned seen = 0;
     const uint8_t counters[] = {15, 0, 0, 2, 3, 9, 10};
     const fj_e2e_status_t want[] = {FJ_E2E_INITIAL, FJ_E2E_OK, FJ_E2E_REPEATED,
@@ -70,27 +70,27 @@ static void test_by_hand(void)
     for (size_t i = 0; i < sizeof counters; ++i) {
         fj_e2e_protect(id, counters[i], f, sizeof f);
         const fj_e2e_status_t s = fj_e2e_check(&rx, id, f, sizeof f);
-        CHECK_MSG(s == want[i], "step %u: %s", (unsigned)i, fj_e2e_status_name(s));
+        FJ_CHECK_MSG(s == want[i], "step %u: %s", (unsigned)i, fj_e2e_status_name(s));
         seen |= (unsigned)s;
     }
     f[4] ^= 0x80u; /* corrupted after protection */
     seen |= (unsigned)fj_e2e_check(&rx, id, f, sizeof f);
-    CHECK_EQ_INT(rx.status, FJ_E2E_WRONG_CRC);
+    FJ_CHECK_EQ_INT(rx.status, FJ_E2E_WRONG_CRC);
     seen |= (unsigned)fj_e2e_check(&rx, id, NULL, 0);
-    CHECK_EQ_INT(seen, 0x6F); /* every status bit: all seven statuses (OK is 0) */
-    CHECK(fj_e2e_status_usable(FJ_E2E_OK) && fj_e2e_status_usable(FJ_E2E_OK_SOME_LOST) &&
-          fj_e2e_status_usable(FJ_E2E_INITIAL));
-    CHECK(!fj_e2e_status_usable(FJ_E2E_REPEATED) && !fj_e2e_status_usable(FJ_E2E_WRONG_CRC) &&
-          !fj_e2e_status_usable(FJ_E2E_WRONG_SEQUENCE) &&
-          !fj_e2e_status_usable(FJ_E2E_NO_NEW_DATA));
-    CHECK(strcmp(fj_e2e_status_name(FJ_E2E_OK_SOME_LOST), "OK_SOME_LOST") == 0);
-    CHECK(strcmp(fj_e2e_status_name((fj_e2e_status_t)0x7F), "?") == 0);
+    FJ_CHECK_EQ_INT(seen, 0x6F); /* every status bit: all seven statuses (OK is 0) */
+    FJ_CHECK(fj_e2e_status_usable(FJ_E2E_OK) && fj_e2e_status_usable(FJ_E2E_OK_SOME_LOST) &&
+             fj_e2e_status_usable(FJ_E2E_INITIAL));
+    FJ_CHECK(!fj_e2e_status_usable(FJ_E2E_REPEATED) && !fj_e2e_status_usable(FJ_E2E_WRONG_CRC) &&
+             !fj_e2e_status_usable(FJ_E2E_WRONG_SEQUENCE) &&
+             !fj_e2e_status_usable(FJ_E2E_NO_NEW_DATA));
+    FJ_CHECK(strcmp(fj_e2e_status_name(FJ_E2E_OK_SOME_LOST), "OK_SOME_LOST") == 0);
+    FJ_CHECK(strcmp(fj_e2e_status_name((fj_e2e_status_t)0x7F), "?") == 0);
 
     /* NULL state objects never crash. */
     fj_e2e_tx_init(NULL);
-    CHECK_EQ_INT(fj_e2e_tx_next(NULL), 0);
+    FJ_CHECK_EQ_INT(fj_e2e_tx_next(NULL), 0);
     fj_e2e_rx_init(NULL, 1);
-    CHECK_EQ_INT(fj_e2e_check(NULL, id, f, sizeof f), FJ_E2E_NO_NEW_DATA);
+    FJ_CHECK_EQ_INT(fj_e2e_check(NULL, id, f, sizeof f), FJ_E2E_NO_NEW_DATA);
 }
 
 /* A sender and a receiver in lockstep over 1000 frames, losing every 7th: never a false alarm. */
@@ -113,15 +113,15 @@ static void test_long_run_with_losses(void)
             bad++;
         }
     }
-    CHECK_EQ_INT(bad, 0);
-    CHECK_EQ_INT(lost, 143); /* i = 3, 10, ..., 997; none is the last frame */
+    FJ_CHECK_EQ_INT(bad, 0);
+    FJ_CHECK_EQ_INT(lost, 143); /* i = 3, 10, ..., 997; none is the last frame */
 }
 
 int main(void)
 {
-    test_crc_vectors();
-    test_sequences();
-    test_by_hand();
-    test_long_run_with_losses();
-    return FJ_TEST_DONE();
+    FJ_RUN(test_crc_vectors);
+    FJ_RUN(test_sequences);
+    FJ_RUN(test_by_hand);
+    FJ_RUN(test_long_run_with_losses);
+    return FJ_TEST_END();
 }

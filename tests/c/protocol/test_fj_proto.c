@@ -5,7 +5,7 @@
 #include <string.h>
 
 #include "fj_proto.h"
-#include "fj_proto_test.h"
+#include "fj_test.h"
 #include "fj_vectors_frames.h"
 
 /* Floats compare by bit pattern (NaN == NaN, -0 != +0): the wire carries bits. */
@@ -146,42 +146,42 @@ static void test_vectors(void)
             n_ok++;
             memset(&f, 0, sizeof f);
             r = fj_proto_encode(&v->msg, &f);
-            CHECK_MSG(r == FJ_PROTO_OK, "%s: encode %s", v->name, fj_proto_result_name(r));
-            CHECK_MSG(f.id == want.id && f.dlc == 8u && memcmp(f.data, want.data, 8) == 0,
-                      "%s: encoded bytes differ", v->name);
+            FJ_CHECK_MSG(r == FJ_PROTO_OK, "%s: encode %s", v->name, fj_proto_result_name(r));
+            FJ_CHECK_MSG(f.id == want.id && f.dlc == 8u && memcmp(f.data, want.data, 8) == 0,
+                         "%s: encoded bytes differ", v->name);
             r = fj_proto_decode(&want, v->node, &g.msg);
-            CHECK_MSG(r == FJ_PROTO_OK, "%s: decode %s", v->name, fj_proto_result_name(r));
-            CHECK_MSG(msg_equal(&g.msg, &v->decoded), "%s: decoded values differ", v->name);
-            CHECK_MSG(guard_intact(&g), "%s: decoder wrote outside its output", v->name);
+            FJ_CHECK_MSG(r == FJ_PROTO_OK, "%s: decode %s", v->name, fj_proto_result_name(r));
+            FJ_CHECK_MSG(msg_equal(&g.msg, &v->decoded), "%s: decoded values differ", v->name);
+            FJ_CHECK_MSG(guard_intact(&g), "%s: decoder wrote outside its output", v->name);
             /* decode -> encode gives the same bytes back */
             r = fj_proto_encode(&g.msg, &f);
-            CHECK_MSG(r == FJ_PROTO_OK && memcmp(f.data, want.data, 8) == 0,
-                      "%s: re-encode differs", v->name);
+            FJ_CHECK_MSG(r == FJ_PROTO_OK && memcmp(f.data, want.data, 8) == 0,
+                         "%s: re-encode differs", v->name);
             break;
         case FJV_DECODE_OK_E2E_FAILS: {
             r = fj_proto_decode(&want, v->node, &g.msg);
-            CHECK_MSG(r == FJ_PROTO_OK && msg_equal(&g.msg, &v->decoded), "%s", v->name);
+            FJ_CHECK_MSG(r == FJ_PROTO_OK && msg_equal(&g.msg, &v->decoded), "%s", v->name);
             fj_proto_rx_t rx;
             fj_e2e_status_t st = FJ_E2E_OK;
             fj_proto_rx_init(&rx, v->node, 1);
             r = fj_proto_receive(&rx, &want, &g.msg, &st);
-            CHECK_MSG(r == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_CRC, "%s: receive", v->name);
+            FJ_CHECK_MSG(r == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_CRC, "%s: receive", v->name);
             break;
         }
         case FJV_REJECT: {
             n_rej++;
             r = fj_proto_decode(&want, v->node, &g.msg);
-            CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name,
-                      fj_proto_result_name(r), fj_proto_result_name(v->error));
-            CHECK_MSG(msg_untouched(&g) && guard_intact(&g), "%s: output written", v->name);
+            FJ_CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name,
+                         fj_proto_result_name(r), fj_proto_result_name(v->error));
+            FJ_CHECK_MSG(msg_untouched(&g) && guard_intact(&g), "%s: output written", v->name);
             /* the receive pipeline reports the same code (the CRC of these is valid) */
             fj_proto_rx_t rx;
             fj_proto_rx_init(&rx, v->node, 1);
             r = fj_proto_receive(&rx, &want, &g.msg, NULL);
-            CHECK_MSG(r == v->error, "%s: receive got %s", v->name, fj_proto_result_name(r));
-            CHECK_MSG(rx.count[v->error] == 1u && rx.count[FJ_PROTO_OK] == 0u,
-                      "%s: not counted", v->name);
-            CHECK_MSG(msg_untouched(&g), "%s: receive wrote its output", v->name);
+            FJ_CHECK_MSG(r == v->error, "%s: receive got %s", v->name, fj_proto_result_name(r));
+            FJ_CHECK_MSG(rx.count[v->error] == 1u && rx.count[FJ_PROTO_OK] == 0u,
+                         "%s: not counted", v->name);
+            FJ_CHECK_MSG(msg_untouched(&g), "%s: receive wrote its output", v->name);
             break;
         }
         case FJV_ENCODE_REJECT: {
@@ -189,17 +189,17 @@ static void test_vectors(void)
             memset(&f, 0x5A, sizeof f);
             const fj_can_frame_t before = f;
             r = fj_proto_encode(&v->msg, &f);
-            CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name,
-                      fj_proto_result_name(r), fj_proto_result_name(v->error));
-            CHECK_MSG(memcmp(&f, &before, sizeof f) == 0, "%s: frame written", v->name);
+            FJ_CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name,
+                         fj_proto_result_name(r), fj_proto_result_name(v->error));
+            FJ_CHECK_MSG(memcmp(&f, &before, sizeof f) == 0, "%s: frame written", v->name);
             break;
         }
         default:
-            CHECK_MSG(false, "%s: unknown expectation", v->name);
+            FJ_CHECK_MSG(false, "%s: unknown expectation", v->name);
             break;
         }
     }
-    CHECK(n_ok >= 60u && n_rej >= 40u && n_enc >= 15u);
+    FJ_CHECK(n_ok >= 60u && n_rej >= 40u && n_enc >= 15u);
 }
 
 static uint32_t lcg(uint32_t *s)
@@ -243,9 +243,9 @@ static void test_random_frames(void)
             guard_bad++;
         }
     }
-    CHECK(accepted > 1000u);
-    CHECK_EQ_INT(roundtrip_bad, 0);
-    CHECK_EQ_INT(guard_bad, 0);
+    FJ_CHECK(accepted > 1000u);
+    FJ_CHECK_EQ_INT(roundtrip_bad, 0);
+    FJ_CHECK_EQ_INT(guard_bad, 0);
 }
 
 static void test_malformed_by_hand(void)
@@ -254,58 +254,58 @@ static void test_malformed_by_hand(void)
     m.u.voltage_cmd.active = true;
     m.u.voltage_cmd.voltage = 5.0f;
     fj_can_frame_t f;
-    CHECK(fj_proto_encode(&m, &f) == FJ_PROTO_OK);
+    FJ_CHECK(fj_proto_encode(&m, &f) == FJ_PROTO_OK);
     fj_proto_msg_t out;
     for (unsigned dlc = 0; dlc < 16u; ++dlc) {
         fj_can_frame_t g = f;
         g.dlc = (uint8_t)dlc;
-        CHECK_EQ_INT(fj_proto_decode(&g, 1, &out), dlc == 8u ? FJ_PROTO_OK : FJ_PROTO_ERR_DLC);
+        FJ_CHECK_EQ_INT(fj_proto_decode(&g, 1, &out), dlc == 8u ? FJ_PROTO_OK : FJ_PROTO_ERR_DLC);
     }
     for (unsigned cmd = 0; cmd < 32u; ++cmd) {
         fj_can_frame_t g = f;
         g.id = FJ_PROTO_CAN_ID(1u, cmd);
         const fj_proto_result_t r = fj_proto_classify(&g, 1, NULL);
-        CHECK_EQ_INT(r, cmd < FJ_PROTO_CMD_COUNT ? FJ_PROTO_OK : FJ_PROTO_ERR_CMD);
+        FJ_CHECK_EQ_INT(r, cmd < FJ_PROTO_CMD_COUNT ? FJ_PROTO_OK : FJ_PROTO_ERR_CMD);
     }
     for (unsigned node = 0; node < 64u; ++node) {
         fj_can_frame_t g = f;
         g.id = FJ_PROTO_CAN_ID(node, FJ_CMD_VOLTAGE_CMD);
-        CHECK_EQ_INT(fj_proto_classify(&g, 5, NULL),
-                     node == 5u ? FJ_PROTO_OK : FJ_PROTO_ERR_NODE);
-        CHECK_EQ_INT(fj_proto_classify(&g, FJ_PROTO_NODE_ANY, NULL),
-                     node == 0u ? FJ_PROTO_ERR_NODE : FJ_PROTO_OK);
+        FJ_CHECK_EQ_INT(fj_proto_classify(&g, 5, NULL),
+                        node == 5u ? FJ_PROTO_OK : FJ_PROTO_ERR_NODE);
+        FJ_CHECK_EQ_INT(fj_proto_classify(&g, FJ_PROTO_NODE_ANY, NULL),
+                        node == 0u ? FJ_PROTO_ERR_NODE : FJ_PROTO_OK);
     }
     fj_can_frame_t g = f;
     g.id |= 0x20000000u; /* SocketCAN error flag */
-    CHECK_EQ_INT(fj_proto_decode(&g, 1, &out), FJ_PROTO_ERR_ID);
-    CHECK_EQ_INT(fj_proto_decode(NULL, 1, &out), FJ_PROTO_ERR_NULL);
-    CHECK_EQ_INT(fj_proto_decode(&f, 1, NULL), FJ_PROTO_ERR_NULL);
-    CHECK_EQ_INT(fj_proto_encode(NULL, &f), FJ_PROTO_ERR_NULL);
-    CHECK_EQ_INT(fj_proto_encode(&m, NULL), FJ_PROTO_ERR_NULL);
-    CHECK_EQ_INT(fj_proto_receive(NULL, &f, &out, NULL), FJ_PROTO_ERR_NULL);
+    FJ_CHECK_EQ_INT(fj_proto_decode(&g, 1, &out), FJ_PROTO_ERR_ID);
+    FJ_CHECK_EQ_INT(fj_proto_decode(NULL, 1, &out), FJ_PROTO_ERR_NULL);
+    FJ_CHECK_EQ_INT(fj_proto_decode(&f, 1, NULL), FJ_PROTO_ERR_NULL);
+    FJ_CHECK_EQ_INT(fj_proto_encode(NULL, &f), FJ_PROTO_ERR_NULL);
+    FJ_CHECK_EQ_INT(fj_proto_encode(&m, NULL), FJ_PROTO_ERR_NULL);
+    FJ_CHECK_EQ_INT(fj_proto_receive(NULL, &f, &out, NULL), FJ_PROTO_ERR_NULL);
     fj_proto_msg_t bad = m;
     bad.cmd = (fj_proto_cmd_t)10;
-    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_CMD);
+    FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_CMD);
     bad = m;
     bad.u.voltage_cmd.sensor_counter = 16;
-    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
+    FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
     bad = m;
     bad.u.voltage_cmd.voltage = 24.0004f; /* would round to 24.000 V, but is above the DBC max */
-    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
+    FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
     bad.u.voltage_cmd.voltage = 23.9996f; /* rounds to 24.000 V */
-    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_OK);
-    CHECK(fj_proto_decode(&f, 1, &out) == FJ_PROTO_OK && same_f(out.u.voltage_cmd.voltage, 24.0f));
+    FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_OK);
+    FJ_CHECK(fj_proto_decode(&f, 1, &out) == FJ_PROTO_OK && same_f(out.u.voltage_cmd.voltage, 24.0f));
     bad = m;
     bad.u.voltage_cmd.voltage = 1e30f;
-    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
+    FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
     bad.cmd = FJ_CMD_PARAM_RESPONSE;
     memset(&bad.u, 0, sizeof bad.u);
     bad.u.param_response.value_type = FJ_PARAM_FLOAT32;
     bad.u.param_response.status = FJ_PARAM_STATUS_READ_ONLY; /* status needs value_type ERROR */
-    CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
-    CHECK(strcmp(fj_proto_cmd_name(FJ_CMD_VOLTAGE_CMD), "VoltageCmd") == 0);
-    CHECK(strcmp(fj_proto_cmd_name((fj_proto_cmd_t)31), "?") == 0);
-    CHECK(strcmp(fj_proto_result_name(FJ_PROTO_ERR_RESERVED), "ERR_RESERVED") == 0);
+    FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
+    FJ_CHECK(strcmp(fj_proto_cmd_name(FJ_CMD_VOLTAGE_CMD), "VoltageCmd") == 0);
+    FJ_CHECK(strcmp(fj_proto_cmd_name((fj_proto_cmd_t)31), "?") == 0);
+    FJ_CHECK(strcmp(fj_proto_result_name(FJ_PROTO_ERR_RESERVED), "ERR_RESERVED") == 0);
 }
 
 /* Sender counters, receive pipeline statuses and counts, as the drive would run them. */
@@ -322,57 +322,57 @@ static void test_sender_receiver(void)
     fj_e2e_status_t st;
     for (unsigned i = 0; i < 40u; ++i) {
         m.u.sensor.link_counts = (int32_t)i;
-        CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
-        CHECK_EQ_INT(f.id, FJ_PROTO_CAN_ID(7u, FJ_CMD_SENSOR));
-        CHECK_EQ_INT(f.data[1] & 0x0Fu, i % 16u);
+        FJ_CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
+        FJ_CHECK_EQ_INT(f.id, FJ_PROTO_CAN_ID(7u, FJ_CMD_SENSOR));
+        FJ_CHECK_EQ_INT(f.data[1] & 0x0Fu, i % 16u);
         if (i == 20u || i == 21u) {
             continue; /* two frames lost: a jump of 3, beyond max_delta 2 */
         }
         const fj_proto_result_t r = fj_proto_receive(&rx, &f, &out, &st);
         if (i == 0u) {
-            CHECK(r == FJ_PROTO_OK && st == FJ_E2E_INITIAL);
+            FJ_CHECK(r == FJ_PROTO_OK && st == FJ_E2E_INITIAL);
         } else if (i == 22u) {
-            CHECK(r == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_SEQUENCE); /* jump of 3 > 2 */
+            FJ_CHECK(r == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_SEQUENCE); /* jump of 3 > 2 */
         } else {
-            CHECK(r == FJ_PROTO_OK && st == FJ_E2E_OK && out.u.sensor.link_counts == (int32_t)i);
+            FJ_CHECK(r == FJ_PROTO_OK && st == FJ_E2E_OK && out.u.sensor.link_counts == (int32_t)i);
         }
         prev = f;
     }
-    CHECK(fj_proto_receive(&rx, &prev, &out, &st) == FJ_PROTO_ERR_E2E && st == FJ_E2E_REPEATED);
+    FJ_CHECK(fj_proto_receive(&rx, &prev, &out, &st) == FJ_PROTO_ERR_E2E && st == FJ_E2E_REPEATED);
     prev.data[3] ^= 1u;
-    CHECK(fj_proto_receive(&rx, &prev, &out, &st) == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_CRC);
+    FJ_CHECK(fj_proto_receive(&rx, &prev, &out, &st) == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_CRC);
     /* a lost frame inside the window, then the counts */
-    CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
-    CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
-    CHECK(fj_proto_receive(&rx, &f, &out, &st) == FJ_PROTO_OK && st == FJ_E2E_OK_SOME_LOST);
-    CHECK_EQ_INT(rx.e2e_lost, 1);
-    CHECK_EQ_INT(rx.e2e_repeated, 1);
-    CHECK_EQ_INT(rx.e2e_wrong_crc, 1);
-    CHECK_EQ_INT(rx.e2e_wrong_sequence, 1);
-    CHECK_EQ_INT(rx.count[FJ_PROTO_OK], 38); /* 0..19, 23..39, 41 */
-    CHECK_EQ_INT(rx.count[FJ_PROTO_ERR_E2E], 3);
+    FJ_CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
+    FJ_CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
+    FJ_CHECK(fj_proto_receive(&rx, &f, &out, &st) == FJ_PROTO_OK && st == FJ_E2E_OK_SOME_LOST);
+    FJ_CHECK_EQ_INT(rx.e2e_lost, 1);
+    FJ_CHECK_EQ_INT(rx.e2e_repeated, 1);
+    FJ_CHECK_EQ_INT(rx.e2e_wrong_crc, 1);
+    FJ_CHECK_EQ_INT(rx.e2e_wrong_sequence, 1);
+    FJ_CHECK_EQ_INT(rx.count[FJ_PROTO_OK], 38); /* 0..19, 23..39, 41 */
+    FJ_CHECK_EQ_INT(rx.count[FJ_PROTO_ERR_E2E], 3);
     /* a frame for another node is counted, not checked */
     fj_proto_tx_t other;
     fj_proto_tx_init(&other, 8);
-    CHECK(fj_proto_tx_encode(&other, &m, &f) == FJ_PROTO_OK);
-    CHECK(fj_proto_receive(&rx, &f, &out, &st) == FJ_PROTO_ERR_NODE && st == FJ_E2E_NO_NEW_DATA);
-    CHECK_EQ_INT(rx.count[FJ_PROTO_ERR_NODE], 1);
+    FJ_CHECK(fj_proto_tx_encode(&other, &m, &f) == FJ_PROTO_OK);
+    FJ_CHECK(fj_proto_receive(&rx, &f, &out, &st) == FJ_PROTO_ERR_NODE && st == FJ_E2E_NO_NEW_DATA);
+    FJ_CHECK_EQ_INT(rx.count[FJ_PROTO_ERR_NODE], 1);
     /* failed encodes do not consume a counter */
     fj_proto_msg_t bad = {.cmd = FJ_CMD_HEARTBEAT};
     bad.u.heartbeat.state = 9;
     const uint8_t c0 = tx.tx[FJ_CMD_HEARTBEAT].counter;
-    CHECK(fj_proto_tx_encode(&tx, &bad, &f) == FJ_PROTO_ERR_RANGE);
-    CHECK_EQ_INT(tx.tx[FJ_CMD_HEARTBEAT].counter, c0);
+    FJ_CHECK(fj_proto_tx_encode(&tx, &bad, &f) == FJ_PROTO_ERR_RANGE);
+    FJ_CHECK_EQ_INT(tx.tx[FJ_CMD_HEARTBEAT].counter, c0);
     fj_proto_tx_t bad_node;
     fj_proto_tx_init(&bad_node, 0);
-    CHECK(fj_proto_tx_encode(&bad_node, &m, &f) == FJ_PROTO_ERR_NODE);
+    FJ_CHECK(fj_proto_tx_encode(&bad_node, &m, &f) == FJ_PROTO_ERR_NODE);
 }
 
 int main(void)
 {
-    test_vectors();
-    test_random_frames();
-    test_malformed_by_hand();
-    test_sender_receiver();
-    return FJ_TEST_DONE();
+    FJ_RUN(test_vectors);
+    FJ_RUN(test_random_frames);
+    FJ_RUN(test_malformed_by_hand);
+    FJ_RUN(test_sender_receiver);
+    return FJ_TEST_END();
 }

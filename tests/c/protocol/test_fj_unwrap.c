@@ -2,7 +2,7 @@
 #include <stdint.h>
 
 #include "fj_proto.h"
-#include "fj_proto_test.h"
+#include "fj_test.h"
 #include "fj_unwrap.h"
 #include "fj_vectors_unwrap.h"
 
@@ -12,12 +12,12 @@ static void test_vectors(void)
         const fjv_unwrap_t *v = &fjv_unwrap[c];
         fj_unwrap_t u;
         fj_unwrap_init(&u, v->bits);
-        CHECK_EQ_INT(fj_unwrap_value(&u), 0);
+        FJ_CHECK_EQ_INT(fj_unwrap_value(&u), 0);
         for (size_t k = 0; k < v->count; ++k) {
             const int32_t got = fj_unwrap_update(&u, fjv_unwrap_raw[v->first + k]);
-            CHECK_MSG(got == fjv_unwrap_expected[v->first + k], "%s step %u: %ld", v->name,
-                      (unsigned)k, (long)got);
-            CHECK(fj_unwrap_value(&u) == got);
+            FJ_CHECK_MSG(got == fjv_unwrap_expected[v->first + k], "%s step %u: %ld", v->name,
+                         (unsigned)k, (long)got);
+            FJ_CHECK(fj_unwrap_value(&u) == got);
         }
     }
 }
@@ -45,8 +45,8 @@ static void test_random_walk_through_frames(void)
         m.u.sensor.motor_counts = (int32_t)(-truth);
         fj_can_frame_t f;
         fj_proto_msg_t d;
-        CHECK(fj_proto_encode(&m, &f) == FJ_PROTO_OK);
-        CHECK(fj_proto_decode(&f, 1, &d) == FJ_PROTO_OK);
+        FJ_CHECK(fj_proto_encode(&m, &f) == FJ_PROTO_OK);
+        FJ_CHECK(fj_proto_decode(&f, 1, &d) == FJ_PROTO_OK);
         if ((int64_t)fj_unwrap_update(&u, d.u.sensor.link_counts) != truth) {
             mismatches++;
         }
@@ -55,32 +55,32 @@ static void test_random_walk_through_frames(void)
             fj_unwrap_init(&u, (uint8_t)FJ_PROTO_COUNT_BITS);
         }
     }
-    CHECK_EQ_INT(mismatches, 0);
+    FJ_CHECK_EQ_INT(mismatches, 0);
 }
 
 static void test_edges(void)
 {
     fj_unwrap_t u;
     fj_unwrap_init(&u, 0); /* clamped to 2 bits */
-    CHECK_EQ_INT(u.bits, 2);
+    FJ_CHECK_EQ_INT(u.bits, 2);
     fj_unwrap_init(&u, 40); /* clamped to 32 */
-    CHECK_EQ_INT(u.bits, 32);
-    CHECK_EQ_INT(fj_unwrap_update(&u, INT32_MAX), INT32_MAX);
-    CHECK_EQ_INT(fj_unwrap_update(&u, INT32_MIN), INT32_MIN); /* +1, wraps like int32 */
-    CHECK_EQ_INT(fj_sign_extend(0xFFFFFu, 20), -1);
-    CHECK_EQ_INT(fj_sign_extend(0x7FFFFu, 20), 524287);
-    CHECK_EQ_INT(fj_sign_extend(0x80000u, 20), -524288);
-    CHECK_EQ_INT(fj_sign_extend(0xFFF80000u, 20), -524288);
-    CHECK_EQ_INT(fj_sign_extend(0x80000000u, 32), INT32_MIN);
-    CHECK_EQ_INT(fj_unwrap_update(NULL, 5), 0);
-    CHECK_EQ_INT(fj_unwrap_value(NULL), 0);
+    FJ_CHECK_EQ_INT(u.bits, 32);
+    FJ_CHECK_EQ_INT(fj_unwrap_update(&u, INT32_MAX), INT32_MAX);
+    FJ_CHECK_EQ_INT(fj_unwrap_update(&u, INT32_MIN), INT32_MIN); /* +1, wraps like int32 */
+    FJ_CHECK_EQ_INT(fj_sign_extend(0xFFFFFu, 20), -1);
+    FJ_CHECK_EQ_INT(fj_sign_extend(0x7FFFFu, 20), 524287);
+    FJ_CHECK_EQ_INT(fj_sign_extend(0x80000u, 20), -524288);
+    FJ_CHECK_EQ_INT(fj_sign_extend(0xFFF80000u, 20), -524288);
+    FJ_CHECK_EQ_INT(fj_sign_extend(0x80000000u, 32), INT32_MIN);
+    FJ_CHECK_EQ_INT(fj_unwrap_update(NULL, 5), 0);
+    FJ_CHECK_EQ_INT(fj_unwrap_value(NULL), 0);
     fj_unwrap_init(NULL, 20);
 }
 
 int main(void)
 {
-    test_vectors();
-    test_random_walk_through_frames();
-    test_edges();
-    return FJ_TEST_DONE();
+    FJ_RUN(test_vectors);
+    FJ_RUN(test_random_walk_through_frames);
+    FJ_RUN(test_edges);
+    return FJ_TEST_END();
 }
