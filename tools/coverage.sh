@@ -10,8 +10,8 @@
 #
 # The threshold is what the tests achieve: 519 of 549 branches (94.5 %) of firmware/core and
 # firmware/drive. The branches not taken are unreachable through the public API; each is listed,
-# with the reason, at the top of the test file of its module (tests/c/test_controller.c,
-# test_filter2.c, test_loop.c, test_params.c, drive/test_drive.c).
+# with the reason, at the top of the test file of its module (tests/c/core/test_controller.c,
+# core/test_filter2.c, core/test_loop.c, core/test_params.c, drive/test_drive.c).
 set -u
 cd "$(dirname "$0")/.."
 

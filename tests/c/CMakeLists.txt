@@ -3,29 +3,10 @@ if(CMAKE_CROSSCOMPILING)
   include(cross.cmake) # cortex-m4f: the same tests, run under QEMU
 endif()
 
-function(fj_add_test name)
-  add_executable(${name} ${name}.c)
-  target_link_libraries(${name} PRIVATE fj_core)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_options(${name} PRIVATE ${FJ_WARNINGS})
-  add_test(NAME ${name} COMMAND ${name})
-endfunction()
-
-# Black-box tests of firmware/core (tools/coverage.sh measures their branch coverage).
-fj_add_test(test_status)
-fj_add_test(test_filter2)
-fj_add_test(test_fuzzy)
-fj_add_test(test_velocity)
-fj_add_test(test_observer)
-fj_add_test(test_reference)
-fj_add_test(test_params)
-fj_add_test(test_controller)
-fj_add_test(test_controller_robust)
-fj_add_test(test_loop)
+# The lab scenario's settings (fj_lab_config.h), for test_loop and the drive's tests.
 fj_add_lab_config()
-target_link_libraries(test_loop PRIVATE fj_lab_config)
-fj_add_test(test_signals)
 
+add_subdirectory(core) # firmware/core: test_status, test_filter2, ..., test_loop, test_signals
 add_subdirectory(protocol)
 if(TARGET fj_drive)
   add_subdirectory(drive)
