@@ -1,16 +1,16 @@
 /* fj_e2e: AUTOSAR E2E Profile 1 style protection; see fj_e2e.h. */
 #include "fj_e2e.h"
 
-#define FJ_CRC8_POLY 0x1Du
-#define FJ_CRC8_INIT 0xFFu
-#define FJ_CRC8_XOR 0xFFu
+#define FJ_CRC8_POLY 0x1DU
+#define FJ_CRC8_INIT 0xFFU
+#define FJ_CRC8_XOR 0xFFU
 
 /* Bitwise update: 8 iterations per byte; small, no table in flash. */
 static uint8_t crc8_update(uint8_t crc, uint8_t byte)
 {
     uint8_t c = (uint8_t)(crc ^ byte);
-    for (unsigned i = 0u; i < 8u; ++i) {
-        c = ((c & 0x80u) != 0u) ? (uint8_t)((uint8_t)(c << 1u) ^ FJ_CRC8_POLY) : (uint8_t)(c << 1u);
+    for (unsigned i = 0U; i < 8U; ++i) {
+        c = ((c & 0x80U) != 0U) ? (uint8_t)((uint8_t)(c << 1U) ^ FJ_CRC8_POLY) : (uint8_t)(c << 1U);
     }
     return c;
 }
@@ -18,7 +18,7 @@ static uint8_t crc8_update(uint8_t crc, uint8_t byte)
 uint8_t fj_crc8_sae_j1850(const uint8_t *data, size_t len)
 {
     uint8_t crc = FJ_CRC8_INIT;
-    for (size_t i = 0u; (data != NULL) && (i < len); ++i) {
+    for (size_t i = 0U; (data != NULL) && (i < len); ++i) {
         crc = crc8_update(crc, data[i]);
     }
     return (uint8_t)(crc ^ FJ_CRC8_XOR);
@@ -27,9 +27,9 @@ uint8_t fj_crc8_sae_j1850(const uint8_t *data, size_t len)
 uint8_t fj_e2e_crc(uint16_t data_id, const uint8_t *data, size_t len)
 {
     uint8_t crc = FJ_CRC8_INIT;
-    crc = crc8_update(crc, (uint8_t)(data_id & 0xFFu));
-    crc = crc8_update(crc, (uint8_t)(data_id >> 8u));
-    for (size_t i = 1u; (data != NULL) && (i < len); ++i) {
+    crc = crc8_update(crc, (uint8_t)(data_id & 0xFFU));
+    crc = crc8_update(crc, (uint8_t)(data_id >> 8U));
+    for (size_t i = 1U; (data != NULL) && (i < len); ++i) {
         crc = crc8_update(crc, data[i]);
     }
     return (uint8_t)(crc ^ FJ_CRC8_XOR);
@@ -38,23 +38,23 @@ uint8_t fj_e2e_crc(uint16_t data_id, const uint8_t *data, size_t len)
 void fj_e2e_tx_init(fj_e2e_tx_t *tx)
 {
     if (tx != NULL) {
-        tx->counter = 0u;
+        tx->counter = 0U;
     }
 }
 
 uint8_t fj_e2e_tx_next(fj_e2e_tx_t *tx)
 {
     if (tx == NULL) {
-        return 0u;
+        return 0U;
     }
     const uint8_t c = (uint8_t)(tx->counter & FJ_E2E_COUNTER_MASK);
-    tx->counter = (uint8_t)((c + 1u) & FJ_E2E_COUNTER_MASK);
+    tx->counter = (uint8_t)((c + 1U) & FJ_E2E_COUNTER_MASK);
     return c;
 }
 
 void fj_e2e_protect(uint16_t data_id, uint8_t counter, uint8_t *data, size_t len)
 {
-    if ((data == NULL) || (len < 2u)) {
+    if ((data == NULL) || (len < 2U)) {
         return;
     }
     const uint8_t keep = (uint8_t)(data[1] & (uint8_t)~FJ_E2E_COUNTER_MASK);
@@ -68,16 +68,16 @@ void fj_e2e_rx_init(fj_e2e_rx_t *rx, uint8_t max_delta)
         return;
     }
     uint8_t m = max_delta;
-    if (m < 1u) {
-        m = 1u;
+    if (m < 1U) {
+        m = 1U;
     }
     if (m > FJ_E2E_MAX_DELTA_LIMIT) {
         m = FJ_E2E_MAX_DELTA_LIMIT;
     }
     rx->max_delta_init = m;
     rx->max_delta = m;
-    rx->last_counter = 0u;
-    rx->lost = 0u;
+    rx->last_counter = 0U;
+    rx->lost = 0U;
     rx->waiting_first = true;
     rx->status = FJ_E2E_NO_NEW_DATA;
 }
@@ -98,25 +98,25 @@ static fj_e2e_status_t check(fj_e2e_rx_t *rx, uint16_t data_id, const uint8_t *d
         }
         return FJ_E2E_NO_NEW_DATA;
     }
-    if ((len < 2u) || (fj_e2e_crc(data_id, data, len) != data[0])) {
+    if ((len < 2U) || (fj_e2e_crc(data_id, data, len) != data[0])) {
         return FJ_E2E_WRONG_CRC;
     }
     const uint8_t counter = (uint8_t)(data[1] & FJ_E2E_COUNTER_MASK);
     if (rx->waiting_first) {
         rx->waiting_first = false;
-        return accept(rx, counter, 0u, FJ_E2E_INITIAL);
+        return accept(rx, counter, 0U, FJ_E2E_INITIAL);
     }
     const uint8_t delta = (uint8_t)((uint8_t)(counter - rx->last_counter) & FJ_E2E_COUNTER_MASK);
-    if (delta == 0u) {
+    if (delta == 0U) {
         return FJ_E2E_REPEATED;
     }
-    if (delta == 1u) {
-        return accept(rx, counter, 0u, FJ_E2E_OK);
+    if (delta == 1U) {
+        return accept(rx, counter, 0U, FJ_E2E_OK);
     }
     if (delta <= rx->max_delta) {
-        return accept(rx, counter, (uint8_t)(delta - 1u), FJ_E2E_OK_SOME_LOST);
+        return accept(rx, counter, (uint8_t)(delta - 1U), FJ_E2E_OK_SOME_LOST);
     }
-    return accept(rx, counter, 0u, FJ_E2E_WRONG_SEQUENCE);
+    return accept(rx, counter, 0U, FJ_E2E_WRONG_SEQUENCE);
 }
 
 fj_e2e_status_t fj_e2e_check(fj_e2e_rx_t *rx, uint16_t data_id, const uint8_t *data, size_t len)

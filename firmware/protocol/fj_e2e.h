@@ -34,8 +34,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define FJ_E2E_COUNTER_MASK 0x0Fu  /**< alive counter bits in byte 1 */
-#define FJ_E2E_MAX_DELTA_LIMIT 15u /**< largest meaningful max_delta */
+#define FJ_E2E_COUNTER_MASK 0x0FU  /**< alive counter bits in byte 1 */
+#define FJ_E2E_MAX_DELTA_LIMIT 15U /**< largest meaningful max_delta */
 
 typedef enum {
     FJ_E2E_OK = 0x00,             /**< next frame in sequence */

@@ -21,9 +21,9 @@ static int32_t round_i32(float x)
 {
     int32_t i = (int32_t)x; /* truncates toward zero */
     const float frac = x - (float)i;
-    if (frac >= 0.5f) {
+    if (frac >= 0.5F) {
         i++;
-    } else if (frac <= -0.5f) {
+    } else if (frac <= -0.5F) {
         i--;
     }
     return i;
@@ -31,7 +31,7 @@ static int32_t round_i32(float x)
 
 static bool has(const fj_sig_desc_t *s, unsigned flag)
 {
-    return ((unsigned)s->flags & flag) != 0u;
+    return ((unsigned)s->flags & flag) != 0U;
 }
 
 static bool in_layout(const fj_sig_desc_t *s, uint32_t selected)
@@ -41,7 +41,7 @@ static bool in_layout(const fj_sig_desc_t *s, uint32_t selected)
 
 static uint64_t field_mask(const fj_sig_desc_t *s)
 {
-    return (((uint64_t)1u << s->length) - 1u) << s->start;
+    return (((uint64_t)1U << s->length) - 1U) << s->start;
 }
 
 static uint32_t field_bits(const fj_sig_desc_t *s, uint64_t word)
@@ -74,12 +74,12 @@ static int64_t member_int(const fj_sig_desc_t *s, const uint8_t *p)
     case FJ_MEMBER_U8:
         return (int64_t)*p;
     case FJ_MEMBER_U16: {
-        uint16_t v = 0u;
+        uint16_t v = 0U;
         memcpy(&v, p, sizeof v);
         return (int64_t)v;
     }
     case FJ_MEMBER_U32: {
-        uint32_t v = 0u;
+        uint32_t v = 0U;
         memcpy(&v, p, sizeof v);
         return (int64_t)v;
     }
@@ -132,7 +132,7 @@ static fj_proto_result_t to_wire(const fj_sig_desc_t *s, const uint8_t *p, uint3
 {
     int64_t v = 0;
     if (s->member == (uint8_t)FJ_MEMBER_F32) {
-        float x = 0.0f;
+        float x = 0.0F;
         memcpy(&x, p, sizeof x);
         if (has(s, FJ_SIG_FLOAT)) {
             if (!float_ok(s, x)) {
@@ -157,7 +157,7 @@ static fj_proto_result_t to_wire(const fj_sig_desc_t *s, const uint8_t *p, uint3
             return FJ_PROTO_ERR_RANGE;
         }
     }
-    *bits = (uint32_t)((uint64_t)v & 0xFFFFFFFFu); /* two's complement; the caller masks */
+    *bits = (uint32_t)((uint64_t)v & 0xFFFFFFFFU); /* two's complement; the caller masks */
     return FJ_PROTO_OK;
 }
 
@@ -165,7 +165,7 @@ static fj_proto_result_t to_wire(const fj_sig_desc_t *s, const uint8_t *p, uint3
 static fj_proto_result_t from_wire(const fj_sig_desc_t *s, uint32_t bits, uint8_t *p)
 {
     if (has(s, FJ_SIG_FLOAT)) {
-        float x = 0.0f;
+        float x = 0.0F;
         memcpy(&x, &bits, sizeof x);
         if (!float_ok(s, x)) {
             return FJ_PROTO_ERR_RANGE;
@@ -188,17 +188,17 @@ static fj_proto_result_t from_wire(const fj_sig_desc_t *s, uint32_t bits, uint8_
 
 static uint64_t load_word(const uint8_t *d)
 {
-    uint64_t w = 0u;
-    for (size_t i = DLC; i > 0u; --i) {
-        w = (w << 8u) | d[i - 1u];
+    uint64_t w = 0U;
+    for (size_t i = DLC; i > 0U; --i) {
+        w = (w << 8U) | d[i - 1U];
     }
     return w;
 }
 
 static void store_word(uint64_t w, uint8_t *d)
 {
-    for (size_t i = 0u; i < DLC; ++i) {
-        d[i] = (uint8_t)(w >> (8u * i));
+    for (size_t i = 0U; i < DLC; ++i) {
+        d[i] = (uint8_t)(w >> (8U * i));
     }
 }
 
@@ -214,11 +214,11 @@ static fj_proto_result_t pack(const fj_proto_msg_t *msg, uint8_t *d)
             return FJ_PROTO_ERR_RANGE;
         }
     }
-    uint64_t w = 0u;
+    uint64_t w = 0U;
     for (size_t i = f->first; i < (size_t)f->first + f->count; ++i) {
         const fj_sig_desc_t *s = &fj_proto_sigs[i];
         const uint8_t *p = base + s->offset;
-        uint32_t bits = 0u;
+        uint32_t bits = 0U;
         if (!in_layout(s, selected)) {
             if (has(s, FJ_SIG_ZERO_ELSE) && (member_int(s, p) != 0)) {
                 return FJ_PROTO_ERR_RANGE;
@@ -255,7 +255,7 @@ static fj_proto_result_t unpack(fj_proto_cmd_t cmd, const uint8_t *d, fj_proto_m
             used |= field_mask(&fj_proto_sigs[i]);
         }
     }
-    if ((w & ~used) != 0u) {
+    if ((w & ~used) != 0U) {
         return FJ_PROTO_ERR_RESERVED;
     }
     for (size_t i = f->first; i < end; ++i) {
@@ -281,7 +281,7 @@ fj_proto_result_t fj_proto_encode(const fj_proto_msg_t *msg, fj_can_frame_t *fra
     if ((msg == NULL) || (frame == NULL)) {
         return FJ_PROTO_ERR_NULL;
     }
-    if ((msg->node < 1u) || (msg->node > FJ_PROTO_NODE_MAX)) {
+    if ((msg->node < 1U) || (msg->node > FJ_PROTO_NODE_MAX)) {
         return FJ_PROTO_ERR_NODE;
     }
     if (!cmd_known((uint32_t)msg->cmd)) {
@@ -313,7 +313,7 @@ fj_proto_result_t fj_proto_classify(const fj_can_frame_t *frame, uint8_t node, f
         return FJ_PROTO_ERR_ID;
     }
     const uint32_t n = frame->id >> FJ_PROTO_NODE_SHIFT;
-    if ((n == 0u) || ((node != FJ_PROTO_NODE_ANY) && (n != (uint32_t)node))) {
+    if ((n == 0U) || ((node != FJ_PROTO_NODE_ANY) && (n != (uint32_t)node))) {
         return FJ_PROTO_ERR_NODE;
     }
     const uint32_t c = frame->id & FJ_PROTO_CMD_MASK;
@@ -358,7 +358,7 @@ void fj_proto_tx_init(fj_proto_tx_t *tx, uint8_t node)
         return;
     }
     tx->node = node;
-    for (size_t i = 0u; i < FJ_PROTO_CMD_COUNT; ++i) {
+    for (size_t i = 0U; i < FJ_PROTO_CMD_COUNT; ++i) {
         fj_e2e_tx_init(&tx->tx[i]);
     }
 }
@@ -390,7 +390,7 @@ void fj_proto_rx_init(fj_proto_rx_t *rx, uint8_t node, uint8_t max_delta)
     }
     memset(rx, 0, sizeof *rx);
     rx->node = node;
-    for (size_t i = 0u; i < FJ_PROTO_CMD_COUNT; ++i) {
+    for (size_t i = 0U; i < FJ_PROTO_CMD_COUNT; ++i) {
         fj_e2e_rx_init(&rx->e2e[i], max_delta);
     }
 }

@@ -8,16 +8,16 @@
 #ifndef FJ_PROTO_IDS_H
 #define FJ_PROTO_IDS_H
 
-#define FJ_PROTO_NODE_DEFAULT 1u /**< node of the checked-in DBC */
-#define FJ_PROTO_NODE_MAX 63u /**< nodes are 1 .. NODE_MAX (0 is never valid) */
-#define FJ_PROTO_NODE_ANY 0u /**< decode argument: accept any node 1 .. 63 */
-#define FJ_PROTO_NODE_SHIFT 5u /**< CAN ID = node << NODE_SHIFT | cmd */
-#define FJ_PROTO_CMD_MASK 0x1Fu /**< the command is ID & CMD_MASK */
-#define FJ_PROTO_ID_MAX 0x7FFu /**< 11-bit identifiers only */
-#define FJ_PROTO_DLC 8u /**< every frame has 8 data bytes */
-#define FJ_PROTO_COUNT_BITS 20u /**< encoder counts travel modulo 2^COUNT_BITS */
+#define FJ_PROTO_NODE_DEFAULT 1U /**< node of the checked-in DBC */
+#define FJ_PROTO_NODE_MAX 63U /**< nodes are 1 .. NODE_MAX (0 is never valid) */
+#define FJ_PROTO_NODE_ANY 0U /**< decode argument: accept any node 1 .. 63 */
+#define FJ_PROTO_NODE_SHIFT 5U /**< CAN ID = node << NODE_SHIFT | cmd */
+#define FJ_PROTO_CMD_MASK 0x1FU /**< the command is ID & CMD_MASK */
+#define FJ_PROTO_ID_MAX 0x7FFU /**< 11-bit identifiers only */
+#define FJ_PROTO_DLC 8U /**< every frame has 8 data bytes */
+#define FJ_PROTO_COUNT_BITS 20U /**< encoder counts travel modulo 2^COUNT_BITS */
 /** Bits of the E2E header: CRC (bits 0..7) and alive counter (8..11), fj_e2e.h. */
-#define FJ_PROTO_HEADER_MASK 0xFFFu
+#define FJ_PROTO_HEADER_MASK 0xFFFU
 
 /** Commands, ordered by priority (lower ID wins arbitration). */
 typedef enum {
@@ -32,7 +32,7 @@ typedef enum {
     FJ_CMD_PARAM_RESPONSE = 8, /**< ParamResponse: DRIVE -> HOST, on event */
     FJ_CMD_TELEMETRY = 9 /**< Telemetry: DRIVE -> HOST, every 4 ms */
 } fj_proto_cmd_t;
-#define FJ_PROTO_CMD_COUNT 10u
+#define FJ_PROTO_CMD_COUNT 10U
 
 /** Outcome of encoding, decoding, receiving a frame. */
 typedef enum {
@@ -46,7 +46,7 @@ typedef enum {
     FJ_PROTO_ERR_RESERVED = 7, /**< a reserved bit is set */
     FJ_PROTO_ERR_E2E = 8 /**< receive only: CRC or counter check failed */
 } fj_proto_result_t;
-#define FJ_PROTO_RESULT_COUNT 9u
+#define FJ_PROTO_RESULT_COUNT 9U
 
 /* Enumerations carried in frames (the DBC's choices). */
 /** StateRequest.request: the state the host asks for */
@@ -114,17 +114,17 @@ typedef enum {
     FJ_TELEM_TIMING_B = 8,
     FJ_TELEM_DEADLINES = 9
 } fj_proto_telem_page_t;
-#define FJ_TELEM_PAGE_COUNT 10u
+#define FJ_TELEM_PAGE_COUNT 10U
 
 /** Heartbeat.errors bits (latched by the drive; see protocol/README.md). */
-#define FJ_PROTO_FAULT_SENSOR_TIMEOUT 0x0001u /**< no valid new Sensor frame for N periods */
-#define FJ_PROTO_FAULT_SENSOR_E2E 0x0002u /**< Sensor frames failing E2E */
-#define FJ_PROTO_FAULT_SYNC_TIMEOUT 0x0004u /**< lockstep Sync missing */
-#define FJ_PROTO_FAULT_NUMERIC 0x0008u /**< NaN/Inf in the controller */
-#define FJ_PROTO_FAULT_OVERCURRENT 0x0010u /**< armature current beyond its limit */
-#define FJ_PROTO_FAULT_BUS_VOLTAGE 0x0020u /**< DC bus voltage out of range */
-#define FJ_PROTO_FAULT_CONFIG 0x0040u /**< invalid parameter set */
-#define FJ_PROTO_FAULT_CAN_TX 0x0080u /**< transmit failure */
-#define FJ_PROTO_FAULT_DEADLINE 0x0100u /**< too many control deadline misses */
+#define FJ_PROTO_FAULT_SENSOR_TIMEOUT 0x0001U /**< no valid new Sensor frame for N periods */
+#define FJ_PROTO_FAULT_SENSOR_E2E 0x0002U /**< Sensor frames failing E2E */
+#define FJ_PROTO_FAULT_SYNC_TIMEOUT 0x0004U /**< lockstep Sync missing */
+#define FJ_PROTO_FAULT_NUMERIC 0x0008U /**< NaN/Inf in the controller */
+#define FJ_PROTO_FAULT_OVERCURRENT 0x0010U /**< armature current beyond its limit */
+#define FJ_PROTO_FAULT_BUS_VOLTAGE 0x0020U /**< DC bus voltage out of range */
+#define FJ_PROTO_FAULT_CONFIG 0x0040U /**< invalid parameter set */
+#define FJ_PROTO_FAULT_CAN_TX 0x0080U /**< transmit failure */
+#define FJ_PROTO_FAULT_DEADLINE 0x0100U /**< too many control deadline misses */
 
 #endif /* FJ_PROTO_IDS_H */

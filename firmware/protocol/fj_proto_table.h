@@ -9,91 +9,91 @@
 #include "fj_proto_desc.h"
 
 /* Every struct starts with its e2e_counter and fits the 8-bit member offsets. */
-typedef char fj_layout_sync[((offsetof(fj_proto_sync_t, e2e_counter) == 0u) && (sizeof(fj_proto_sync_t) < 256u)) ? 1 : -1];
-typedef char fj_layout_state_request[((offsetof(fj_proto_state_request_t, e2e_counter) == 0u) && (sizeof(fj_proto_state_request_t) < 256u)) ? 1 : -1];
-typedef char fj_layout_sensor[((offsetof(fj_proto_sensor_t, e2e_counter) == 0u) && (sizeof(fj_proto_sensor_t) < 256u)) ? 1 : -1];
-typedef char fj_layout_voltage_cmd[((offsetof(fj_proto_voltage_cmd_t, e2e_counter) == 0u) && (sizeof(fj_proto_voltage_cmd_t) < 256u)) ? 1 : -1];
-typedef char fj_layout_heartbeat[((offsetof(fj_proto_heartbeat_t, e2e_counter) == 0u) && (sizeof(fj_proto_heartbeat_t) < 256u)) ? 1 : -1];
-typedef char fj_layout_sensor_aux[((offsetof(fj_proto_sensor_aux_t, e2e_counter) == 0u) && (sizeof(fj_proto_sensor_aux_t) < 256u)) ? 1 : -1];
-typedef char fj_layout_reference[((offsetof(fj_proto_reference_t, e2e_counter) == 0u) && (sizeof(fj_proto_reference_t) < 256u)) ? 1 : -1];
-typedef char fj_layout_param_request[((offsetof(fj_proto_param_request_t, e2e_counter) == 0u) && (sizeof(fj_proto_param_request_t) < 256u)) ? 1 : -1];
-typedef char fj_layout_param_response[((offsetof(fj_proto_param_response_t, e2e_counter) == 0u) && (sizeof(fj_proto_param_response_t) < 256u)) ? 1 : -1];
-typedef char fj_layout_telemetry[((offsetof(fj_proto_telemetry_t, e2e_counter) == 0u) && (sizeof(fj_proto_telemetry_t) < 256u)) ? 1 : -1];
+typedef char fj_layout_sync[((offsetof(fj_proto_sync_t, e2e_counter) == 0U) && (sizeof(fj_proto_sync_t) < 256U)) ? 1 : -1];
+typedef char fj_layout_state_request[((offsetof(fj_proto_state_request_t, e2e_counter) == 0U) && (sizeof(fj_proto_state_request_t) < 256U)) ? 1 : -1];
+typedef char fj_layout_sensor[((offsetof(fj_proto_sensor_t, e2e_counter) == 0U) && (sizeof(fj_proto_sensor_t) < 256U)) ? 1 : -1];
+typedef char fj_layout_voltage_cmd[((offsetof(fj_proto_voltage_cmd_t, e2e_counter) == 0U) && (sizeof(fj_proto_voltage_cmd_t) < 256U)) ? 1 : -1];
+typedef char fj_layout_heartbeat[((offsetof(fj_proto_heartbeat_t, e2e_counter) == 0U) && (sizeof(fj_proto_heartbeat_t) < 256U)) ? 1 : -1];
+typedef char fj_layout_sensor_aux[((offsetof(fj_proto_sensor_aux_t, e2e_counter) == 0U) && (sizeof(fj_proto_sensor_aux_t) < 256U)) ? 1 : -1];
+typedef char fj_layout_reference[((offsetof(fj_proto_reference_t, e2e_counter) == 0U) && (sizeof(fj_proto_reference_t) < 256U)) ? 1 : -1];
+typedef char fj_layout_param_request[((offsetof(fj_proto_param_request_t, e2e_counter) == 0U) && (sizeof(fj_proto_param_request_t) < 256U)) ? 1 : -1];
+typedef char fj_layout_param_response[((offsetof(fj_proto_param_response_t, e2e_counter) == 0U) && (sizeof(fj_proto_param_response_t) < 256U)) ? 1 : -1];
+typedef char fj_layout_telemetry[((offsetof(fj_proto_telemetry_t, e2e_counter) == 0U) && (sizeof(fj_proto_telemetry_t) < 256U)) ? 1 : -1];
 
 static const fj_sig_desc_t fj_proto_sigs[] = {
     /* Sync */
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_sync_t, time_us), 16u, 32u, FJ_MEMBER_U32, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_sync_t, step), 48u, 16u, FJ_MEMBER_U16, 0u, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_sync_t, time_us), 16U, 32U, FJ_MEMBER_U32, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_sync_t, step), 48U, 16U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
     /* StateRequest */
-    {{.i = 0}, {.i = 4}, 0.0f, offsetof(fj_proto_state_request_t, request), 12u, 4u, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_state_request_t, seq), 16u, 8u, FJ_MEMBER_U8, 0u, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 4}, 0.0F, offsetof(fj_proto_state_request_t, request), 12U, 4U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_state_request_t, seq), 16U, 8U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
     /* Sensor */
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_sensor_t, current_code), 12u, 12u, FJ_MEMBER_U16, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_sensor_t, link_counts), 24u, 20u, FJ_MEMBER_I32, FJ_SIG_SIGNED | FJ_SIG_WRAP, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_sensor_t, motor_counts), 44u, 20u, FJ_MEMBER_I32, FJ_SIG_SIGNED | FJ_SIG_WRAP, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_sensor_t, current_code), 12U, 12U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_sensor_t, link_counts), 24U, 20U, FJ_MEMBER_I32, FJ_SIG_SIGNED | FJ_SIG_WRAP, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_sensor_t, motor_counts), 44U, 20U, FJ_MEMBER_I32, FJ_SIG_SIGNED | FJ_SIG_WRAP, FJ_MUX_ALWAYS},
     /* VoltageCmd */
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_voltage_cmd_t, active), 12u, 1u, FJ_MEMBER_BOOL, 0u, FJ_MUX_ALWAYS},
-    {{.i = -24000}, {.i = 24000}, 1000.0f, offsetof(fj_proto_voltage_cmd_t, voltage), 16u, 16u, FJ_MEMBER_F32, FJ_SIG_SIGNED | FJ_SIG_SCALED | FJ_SIG_RANGE, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_voltage_cmd_t, step), 32u, 16u, FJ_MEMBER_U16, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_voltage_cmd_t, sensor_counter), 48u, 4u, FJ_MEMBER_U8, 0u, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_voltage_cmd_t, active), 12U, 1U, FJ_MEMBER_BOOL, 0U, FJ_MUX_ALWAYS},
+    {{.i = -24000}, {.i = 24000}, 1000.0F, offsetof(fj_proto_voltage_cmd_t, voltage), 16U, 16U, FJ_MEMBER_F32, FJ_SIG_SIGNED | FJ_SIG_SCALED | FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_voltage_cmd_t, step), 32U, 16U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_voltage_cmd_t, sensor_counter), 48U, 4U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
     /* Heartbeat */
-    {{.i = 0}, {.i = 3}, 0.0f, offsetof(fj_proto_heartbeat_t, state), 12u, 4u, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_heartbeat_t, errors), 16u, 16u, FJ_MEMBER_U16, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_heartbeat_t, seq_echo), 32u, 8u, FJ_MEMBER_U8, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_heartbeat_t, frames_rejected), 40u, 8u, FJ_MEMBER_U8, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_heartbeat_t, e2e_errors), 48u, 8u, FJ_MEMBER_U8, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_heartbeat_t, deadline_misses), 56u, 8u, FJ_MEMBER_U8, 0u, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 3}, 0.0F, offsetof(fj_proto_heartbeat_t, state), 12U, 4U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_heartbeat_t, errors), 16U, 16U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_heartbeat_t, seq_echo), 32U, 8U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_heartbeat_t, frames_rejected), 40U, 8U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_heartbeat_t, e2e_errors), 48U, 8U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_heartbeat_t, deadline_misses), 56U, 8U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
     /* SensorAux */
-    {{.i = 0}, {.i = 60000}, 1000.0f, offsetof(fj_proto_sensor_aux_t, bus_voltage), 16u, 16u, FJ_MEMBER_F32, FJ_SIG_SCALED | FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 60000}, 1000.0F, offsetof(fj_proto_sensor_aux_t, bus_voltage), 16U, 16U, FJ_MEMBER_F32, FJ_SIG_SCALED | FJ_SIG_RANGE, FJ_MUX_ALWAYS},
     /* Reference */
-    {{.i = 0}, {.i = 5}, 0.0f, offsetof(fj_proto_reference_t, field), 12u, 4u, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 1}, 0.0f, offsetof(fj_proto_reference_t, kind), 16u, 8u, FJ_MEMBER_U8, FJ_SIG_RANGE, 0u},
-    {{.f = -10.0f}, {.f = 10.0f}, 0.0f, offsetof(fj_proto_reference_t, amplitude), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 1u},
-    {{.f = 0.0f}, {.f = 1000.0f}, 0.0f, offsetof(fj_proto_reference_t, omega), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 2u},
-    {{.f = -10.0f}, {.f = 10.0f}, 0.0f, offsetof(fj_proto_reference_t, phase), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 3u},
-    {{.f = -10.0f}, {.f = 10.0f}, 0.0f, offsetof(fj_proto_reference_t, offset), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 4u},
-    {{.f = 0.0f}, {.f = 100.0f}, 0.0f, offsetof(fj_proto_reference_t, blend_s), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 5u},
+    {{.i = 0}, {.i = 5}, 0.0F, offsetof(fj_proto_reference_t, field), 12U, 4U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 1}, 0.0F, offsetof(fj_proto_reference_t, kind), 16U, 8U, FJ_MEMBER_U8, FJ_SIG_RANGE, 0U},
+    {{.f = -10.0F}, {.f = 10.0F}, 0.0F, offsetof(fj_proto_reference_t, amplitude), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 1U},
+    {{.f = 0.0F}, {.f = 1000.0F}, 0.0F, offsetof(fj_proto_reference_t, omega), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 2U},
+    {{.f = -10.0F}, {.f = 10.0F}, 0.0F, offsetof(fj_proto_reference_t, phase), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 3U},
+    {{.f = -10.0F}, {.f = 10.0F}, 0.0F, offsetof(fj_proto_reference_t, offset), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 4U},
+    {{.f = 0.0F}, {.f = 100.0F}, 0.0F, offsetof(fj_proto_reference_t, blend_s), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_RANGE, 5U},
     /* ParamRequest */
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_param_request_t, op), 12u, 1u, FJ_MEMBER_U8, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 1}, 0.0f, offsetof(fj_proto_param_request_t, value_type), 13u, 2u, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_param_request_t, index), 16u, 16u, FJ_MEMBER_U16, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_param_request_t, value_float), 32u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_FINITE, 0u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_param_request_t, value_int), 32u, 32u, FJ_MEMBER_I32, FJ_SIG_SIGNED, 1u},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_param_request_t, op), 12U, 1U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 1}, 0.0F, offsetof(fj_proto_param_request_t, value_type), 13U, 2U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_param_request_t, index), 16U, 16U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_param_request_t, value_float), 32U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_FINITE, 0U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_param_request_t, value_int), 32U, 32U, FJ_MEMBER_I32, FJ_SIG_SIGNED, 1U},
     /* ParamResponse */
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_param_response_t, op), 12u, 1u, FJ_MEMBER_U8, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 2}, 0.0f, offsetof(fj_proto_param_response_t, value_type), 13u, 2u, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_param_response_t, index), 16u, 16u, FJ_MEMBER_U16, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_param_response_t, value_float), 32u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_FINITE, 0u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_param_response_t, value_int), 32u, 32u, FJ_MEMBER_I32, FJ_SIG_SIGNED, 1u},
-    {{.i = 1}, {.i = 8}, 0.0f, offsetof(fj_proto_param_response_t, status), 32u, 8u, FJ_MEMBER_U8, FJ_SIG_RANGE | FJ_SIG_ZERO_ELSE, 2u},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_param_response_t, op), 12U, 1U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 2}, 0.0F, offsetof(fj_proto_param_response_t, value_type), 13U, 2U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_param_response_t, index), 16U, 16U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_param_response_t, value_float), 32U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT | FJ_SIG_FINITE, 0U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_param_response_t, value_int), 32U, 32U, FJ_MEMBER_I32, FJ_SIG_SIGNED, 1U},
+    {{.i = 1}, {.i = 8}, 0.0F, offsetof(fj_proto_param_response_t, status), 32U, 8U, FJ_MEMBER_U8, FJ_SIG_RANGE | FJ_SIG_ZERO_ELSE, 2U},
     /* Telemetry */
-    {{.i = 0}, {.i = 9}, 0.0f, offsetof(fj_proto_telemetry_t, page), 12u, 4u, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, step), 48u, 16u, FJ_MEMBER_U16, 0u, FJ_MUX_ALWAYS},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, tracking_error), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT, 0u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, y_ref), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT, 1u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, v), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT, 2u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, lambda), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT, 3u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, theta2_norm), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT, 4u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, theta4_norm), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT, 5u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, theta5_norm), 16u, 32u, FJ_MEMBER_F32, FJ_SIG_FLOAT, 6u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, period_us), 16u, 16u, FJ_MEMBER_U16, 0u, 7u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, compute_us), 32u, 16u, FJ_MEMBER_U16, 0u, 7u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, latency_us), 16u, 16u, FJ_MEMBER_U16, 0u, 8u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, jitter_us), 32u, 16u, FJ_MEMBER_U16, 0u, 8u},
-    {{.i = 0}, {.i = 0}, 0.0f, offsetof(fj_proto_telemetry_t, deadline_misses), 16u, 32u, FJ_MEMBER_U32, 0u, 9u},
+    {{.i = 0}, {.i = 9}, 0.0F, offsetof(fj_proto_telemetry_t, page), 12U, 4U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, step), 48U, 16U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, tracking_error), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT, 0U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, y_ref), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT, 1U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, v), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT, 2U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, lambda), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT, 3U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, theta2_norm), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT, 4U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, theta4_norm), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT, 5U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, theta5_norm), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT, 6U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, period_us), 16U, 16U, FJ_MEMBER_U16, 0U, 7U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, compute_us), 32U, 16U, FJ_MEMBER_U16, 0U, 7U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, latency_us), 16U, 16U, FJ_MEMBER_U16, 0U, 8U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, jitter_us), 32U, 16U, FJ_MEMBER_U16, 0U, 8U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, deadline_misses), 16U, 32U, FJ_MEMBER_U32, 0U, 9U},
 };
 
 static const fj_frame_desc_t fj_proto_frame_descs[FJ_PROTO_CMD_COUNT] = {
-    {0u, 2u, FJ_NO_MUX}, /* Sync */
-    {2u, 2u, FJ_NO_MUX}, /* StateRequest */
-    {4u, 3u, FJ_NO_MUX}, /* Sensor */
-    {7u, 4u, FJ_NO_MUX}, /* VoltageCmd */
-    {11u, 6u, FJ_NO_MUX}, /* Heartbeat */
-    {17u, 1u, FJ_NO_MUX}, /* SensorAux */
-    {18u, 7u, 18u}, /* Reference */
-    {25u, 5u, 26u}, /* ParamRequest */
-    {30u, 6u, 31u}, /* ParamResponse */
-    {36u, 14u, 36u}, /* Telemetry */
+    {0U, 2U, FJ_NO_MUX}, /* Sync */
+    {2U, 2U, FJ_NO_MUX}, /* StateRequest */
+    {4U, 3U, FJ_NO_MUX}, /* Sensor */
+    {7U, 4U, FJ_NO_MUX}, /* VoltageCmd */
+    {11U, 6U, FJ_NO_MUX}, /* Heartbeat */
+    {17U, 1U, FJ_NO_MUX}, /* SensorAux */
+    {18U, 7U, 18U}, /* Reference */
+    {25U, 5U, 26U}, /* ParamRequest */
+    {30U, 6U, 31U}, /* ParamResponse */
+    {36U, 14U, 36U}, /* Telemetry */
 };
 
 static const char fj_proto_cmd_names[FJ_PROTO_CMD_COUNT][FJ_PROTO_NAME_SIZE] = {

@@ -5,24 +5,24 @@
 
 static uint8_t clamp_bits(uint8_t bits)
 {
-    if (bits < 2u) {
-        return 2u;
+    if (bits < 2U) {
+        return 2U;
     }
-    return (bits > 32u) ? 32u : bits;
+    return (bits > 32U) ? 32U : bits;
 }
 
 static uint32_t mask_of(uint8_t bits)
 {
-    return (bits >= 32u) ? 0xFFFFFFFFu : ((1u << bits) - 1u);
+    return (bits >= 32U) ? 0xFFFFFFFFU : ((1U << bits) - 1U);
 }
 
 /* Two's complement bits -> int32 without implementation-defined conversion. */
 static int32_t to_i32(uint32_t v)
 {
-    if (v <= 0x7FFFFFFFu) {
+    if (v <= 0x7FFFFFFFU) {
         return (int32_t)v;
     }
-    return (int32_t)(v - 0x80000000u) - (int32_t)0x40000000 - (int32_t)0x40000000;
+    return (int32_t)(v - 0x80000000U) - (int32_t)0x40000000 - (int32_t)0x40000000;
 }
 
 int32_t fj_sign_extend(uint32_t raw, uint8_t bits)
@@ -30,7 +30,7 @@ int32_t fj_sign_extend(uint32_t raw, uint8_t bits)
     const uint8_t b = clamp_bits(bits);
     const uint32_t m = mask_of(b);
     uint32_t v = raw & m;
-    if ((b < 32u) && ((v & (1u << (b - 1u))) != 0u)) {
+    if ((b < 32U) && ((v & (1U << (b - 1U))) != 0U)) {
         v |= ~m;
     }
     return to_i32(v);
@@ -43,8 +43,8 @@ void fj_unwrap_init(fj_unwrap_t *u, uint8_t bits)
     }
     u->bits = clamp_bits(bits);
     u->mask = mask_of(u->bits);
-    u->value = 0u;
-    u->last_raw = 0u;
+    u->value = 0U;
+    u->last_raw = 0U;
     u->started = false;
 }
 

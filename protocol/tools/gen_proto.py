@@ -59,7 +59,7 @@ def c_float(x: float) -> str:
     s = f"{f32(x):.9g}"
     if not any(ch in s for ch in ".e"):
         s += ".0"
-    return s + "f"
+    return s + "F"
 
 
 def c_int(i: int) -> str:
@@ -221,14 +221,14 @@ def count_bits() -> int:
 
 
 CONSTANTS = [  # name, value, C literal, doc
-    ("NODE_DEFAULT", T.NODE_DEFAULT, f"{T.NODE_DEFAULT}u", "node of the checked-in DBC"),
-    ("NODE_MAX", T.NODE_MAX, f"{T.NODE_MAX}u", "nodes are 1 .. NODE_MAX (0 is never valid)"),
-    ("NODE_ANY", T.NODE_ANY, f"{T.NODE_ANY}u", "decode argument: accept any node 1 .. 63"),
-    ("NODE_SHIFT", T.NODE_SHIFT, f"{T.NODE_SHIFT}u", "CAN ID = node << NODE_SHIFT | cmd"),
-    ("CMD_MASK", (1 << T.NODE_SHIFT) - 1, f"0x{(1 << T.NODE_SHIFT) - 1:X}u", "the command is ID & CMD_MASK"),
-    ("ID_MAX", 0x7FF, "0x7FFu", "11-bit identifiers only"),
-    ("DLC", T.DLC, f"{T.DLC}u", "every frame has 8 data bytes"),
-    ("COUNT_BITS", count_bits(), f"{count_bits()}u", "encoder counts travel modulo 2^COUNT_BITS"),
+    ("NODE_DEFAULT", T.NODE_DEFAULT, f"{T.NODE_DEFAULT}U", "node of the checked-in DBC"),
+    ("NODE_MAX", T.NODE_MAX, f"{T.NODE_MAX}U", "nodes are 1 .. NODE_MAX (0 is never valid)"),
+    ("NODE_ANY", T.NODE_ANY, f"{T.NODE_ANY}U", "decode argument: accept any node 1 .. 63"),
+    ("NODE_SHIFT", T.NODE_SHIFT, f"{T.NODE_SHIFT}U", "CAN ID = node << NODE_SHIFT | cmd"),
+    ("CMD_MASK", (1 << T.NODE_SHIFT) - 1, f"0x{(1 << T.NODE_SHIFT) - 1:X}U", "the command is ID & CMD_MASK"),
+    ("ID_MAX", 0x7FF, "0x7FFU", "11-bit identifiers only"),
+    ("DLC", T.DLC, f"{T.DLC}U", "every frame has 8 data bytes"),
+    ("COUNT_BITS", count_bits(), f"{count_bits()}U", "encoder counts travel modulo 2^COUNT_BITS"),
 ]
 
 
@@ -253,7 +253,7 @@ def gen_ids_h() -> str:
     for name, _, lit, doc in CONSTANTS:
         out.append(f"#define FJ_PROTO_{name} {lit} /**< {doc} */")
     out += ["/** Bits of the E2E header: CRC (bits 0..7) and alive counter (8..11), fj_e2e.h. */",
-            "#define FJ_PROTO_HEADER_MASK 0xFFFu", ""]
+            "#define FJ_PROTO_HEADER_MASK 0xFFFU", ""]
     items = []
     for f in T.FRAMES:
         rate = f"every {f.cycle_ms} ms" if f.cycle_ms else "on event"
@@ -261,21 +261,21 @@ def gen_ids_h() -> str:
                       f"{f.name}: {f.sender} -> {', '.join(f.receivers)}, {rate}"))
     out += c_enum_block("Commands, ordered by priority (lower ID wins arbitration).",
                         "fj_proto_cmd_t", items)
-    out += [f"#define FJ_PROTO_CMD_COUNT {len(T.FRAMES)}u", ""]
+    out += [f"#define FJ_PROTO_CMD_COUNT {len(T.FRAMES)}U", ""]
     items = [("FJ_PROTO_OK" if n == "OK" else f"FJ_PROTO_ERR_{n}", v, doc)
              for n, v, doc in T.RESULTS]
     out += c_enum_block("Outcome of encoding, decoding, receiving a frame.", "fj_proto_result_t",
                         items)
-    out += [f"#define FJ_PROTO_RESULT_COUNT {len(T.RESULTS)}u", ""]
+    out += [f"#define FJ_PROTO_RESULT_COUNT {len(T.RESULTS)}U", ""]
     out += ["/* Enumerations carried in frames (the DBC's choices). */"]
     for s, e in enums():
         items = [(f"{e.c_prefix}{n}", v, "") for v, n in enum_values(s, e).items()]
         out += c_enum_block(e.doc, e.c_type, items)
         if e.count:
-            out.append(f"#define {e.count} {len(s.choices or {})}u")
+            out.append(f"#define {e.count} {len(s.choices or {})}U")
     out += ["", "/** Heartbeat.errors bits (latched by the drive; see protocol/README.md). */"]
     for name, bit, doc in T.FAULT_BITS:
-        out.append(f"#define FJ_PROTO_FAULT_{name} 0x{bit:04X}u /**< {doc} */")
+        out.append(f"#define FJ_PROTO_FAULT_{name} 0x{bit:04X}U /**< {doc} */")
     out += ["", "#endif /* FJ_PROTO_IDS_H */", ""]
     return "\n".join(out)
 
@@ -336,8 +336,8 @@ def gen_table_h() -> str:
            "/* Every struct starts with its e2e_counter and fits the 8-bit member offsets. */"]
     for f in T.FRAMES:
         t = f"fj_proto_{snake(f.name)}_t"
-        out.append(f"typedef char fj_layout_{snake(f.name)}[((offsetof({t}, e2e_counter) == 0u) "
-                   f"&& (sizeof({t}) < 256u)) ? 1 : -1];")
+        out.append(f"typedef char fj_layout_{snake(f.name)}[((offsetof({t}, e2e_counter) == 0U) "
+                   f"&& (sizeof({t}) < 256U)) ? 1 : -1];")
     out += ["", "static const fj_sig_desc_t fj_proto_sigs[] = {"]
     frames = []
     k = 0
@@ -348,16 +348,16 @@ def gen_table_h() -> str:
         out.append(f"    /* {f.name} */")
         t = f"fj_proto_{snake(f.name)}_t"
         for c in sigs:
-            flags = " | ".join(c.flags) if c.flags else "0u"
-            mux_v = "FJ_MUX_ALWAYS" if c.mux is None else f"{c.mux}u"
+            flags = " | ".join(c.flags) if c.flags else "0U"
+            mux_v = "FJ_MUX_ALWAYS" if c.mux is None else f"{c.mux}U"
             out.append(f"    {{{c.lo}, {c.hi}, {c_float(c.per_unit)}, offsetof({t}, {c.name}), "
-                       f"{c.sig.start}u, {c.sig.length}u, {MEMBER_KIND[c.ctype]}, {flags}, "
+                       f"{c.sig.start}U, {c.sig.length}U, {MEMBER_KIND[c.ctype]}, {flags}, "
                        f"{mux_v}}},")
         k += len(sigs)
     out += ["};", "", "static const fj_frame_desc_t fj_proto_frame_descs[FJ_PROTO_CMD_COUNT] = {"]
     for f, first, count, mux in frames:
-        mux_s = "FJ_NO_MUX" if mux is None else f"{mux}u"
-        out.append(f"    {{{first}u, {count}u, {mux_s}}}, /* {f.name} */")
+        mux_s = "FJ_NO_MUX" if mux is None else f"{mux}U"
+        out.append(f"    {{{first}U, {count}U, {mux_s}}}, /* {f.name} */")
     cmd_names = [f.name for f in T.FRAMES]
     result_names = [n if n == "OK" else "ERR_" + n for n, _, _ in T.RESULTS]
     if max(len(n) for n in cmd_names + result_names) >= NAME_SIZE:
