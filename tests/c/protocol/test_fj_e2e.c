@@ -49,7 +49,7 @@ static void test_by_hand(void)
     fj_e2e_tx_t tx;
     fj_e2e_tx_init(&tx);
     for (unsigned i = 0; i < 40; ++i) {
-        FJ_CHECK_EQ_INT(fj_e2e_tx_next(&tx), i % 16u);
+        FJ_CHECK_EQ_INT(fj_e2e_tx_next(&tx), i % 16U);
     }
     fj_e2e_protect(id, 0x1F, f, sizeof f); /* counter masked to 4 bits, high nibble kept */
     FJ_CHECK_EQ_INT(f[1], 0xAF);
@@ -73,7 +73,7 @@ static void test_by_hand(void)
         FJ_CHECK_MSG(s == want[i], "step %u: %s", (unsigned)i, fj_e2e_status_name(s));
         seen |= (unsigned)s;
     }
-    f[4] ^= 0x80u; /* corrupted after protection */
+    f[4] ^= 0x80U; /* corrupted after protection */
     seen |= (unsigned)fj_e2e_check(&rx, id, f, sizeof f);
     FJ_CHECK_EQ_INT(rx.status, FJ_E2E_WRONG_CRC);
     seen |= (unsigned)fj_e2e_check(&rx, id, NULL, 0);
@@ -103,9 +103,9 @@ static void test_long_run_with_losses(void)
     fj_e2e_rx_init(&rx, 1);
     unsigned bad = 0, lost = 0;
     for (unsigned i = 0; i < 1000; ++i) {
-        uint8_t f[8] = {0, 0, (uint8_t)i, (uint8_t)(i >> 8u), 0, 0, 0, 0};
+        uint8_t f[8] = {0, 0, (uint8_t)i, (uint8_t)(i >> 8U), 0, 0, 0, 0};
         fj_e2e_protect(id, fj_e2e_tx_next(&tx), f, sizeof f);
-        const fj_e2e_status_t s = (i % 7u == 3u) ? fj_e2e_check(&rx, id, NULL, 0)
+        const fj_e2e_status_t s = (i % 7U == 3U) ? fj_e2e_check(&rx, id, NULL, 0)
                                                  : fj_e2e_check(&rx, id, f, sizeof f);
         if (s == FJ_E2E_OK_SOME_LOST) {
             lost += rx.lost;

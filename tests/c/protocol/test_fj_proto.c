@@ -113,7 +113,7 @@ static void guard_init(guarded_t *g)
 static bool guard_intact(const guarded_t *g)
 {
     for (size_t i = 0; i < sizeof g->before; ++i) {
-        if (g->before[i] != 0xA5u || g->after[i] != 0xA5u) {
+        if (g->before[i] != 0xA5U || g->after[i] != 0xA5U) {
             return false;
         }
     }
@@ -124,7 +124,7 @@ static bool msg_untouched(const guarded_t *g)
 {
     const uint8_t *p = (const uint8_t *)&g->msg;
     for (size_t i = 0; i < sizeof g->msg; ++i) {
-        if (p[i] != 0xA5u) {
+        if (p[i] != 0xA5U) {
             return false;
         }
     }
@@ -147,7 +147,7 @@ static void test_vectors(void)
             memset(&f, 0, sizeof f);
             r = fj_proto_encode(&v->msg, &f);
             FJ_CHECK_MSG(r == FJ_PROTO_OK, "%s: encode %s", v->name, fj_proto_result_name(r));
-            FJ_CHECK_MSG(f.id == want.id && f.dlc == 8u && memcmp(f.data, want.data, 8) == 0,
+            FJ_CHECK_MSG(f.id == want.id && f.dlc == 8U && memcmp(f.data, want.data, 8) == 0,
                          "%s: encoded bytes differ", v->name);
             r = fj_proto_decode(&want, v->node, &g.msg);
             FJ_CHECK_MSG(r == FJ_PROTO_OK, "%s: decode %s", v->name, fj_proto_result_name(r));
@@ -179,7 +179,7 @@ static void test_vectors(void)
             fj_proto_rx_init(&rx, v->node, 1);
             r = fj_proto_receive(&rx, &want, &g.msg, NULL);
             FJ_CHECK_MSG(r == v->error, "%s: receive got %s", v->name, fj_proto_result_name(r));
-            FJ_CHECK_MSG(rx.count[v->error] == 1u && rx.count[FJ_PROTO_OK] == 0u,
+            FJ_CHECK_MSG(rx.count[v->error] == 1U && rx.count[FJ_PROTO_OK] == 0U,
                          "%s: not counted", v->name);
             FJ_CHECK_MSG(msg_untouched(&g), "%s: receive wrote its output", v->name);
             break;
@@ -199,33 +199,33 @@ static void test_vectors(void)
             break;
         }
     }
-    FJ_CHECK(n_ok >= 60u && n_rej >= 40u && n_enc >= 15u);
+    FJ_CHECK(n_ok >= 60U && n_rej >= 40U && n_enc >= 15U);
 }
 
 static uint32_t lcg(uint32_t *s)
 {
-    *s = *s * 1664525u + 1013904223u;
-    return *s >> 8u;
+    *s = *s * 1664525U + 1013904223U;
+    return *s >> 8U;
 }
 
 /* Random garbage on every ID: the decoder never crashes, never writes outside its output, and
  * whatever it accepts re-encodes to the very same bytes (no information is silently dropped). */
 static void test_random_frames(void)
 {
-    uint32_t seed = 1u;
+    uint32_t seed = 1U;
     unsigned accepted = 0, roundtrip_bad = 0, guard_bad = 0;
-    for (unsigned i = 0; i < 200000u; ++i) {
+    for (unsigned i = 0; i < 200000U; ++i) {
         fj_can_frame_t f;
-        f.id = (i % 4u == 0u) ? (lcg(&seed) & 0x7FFu) : (0x20u | (lcg(&seed) % 12u));
-        f.dlc = (i % 16u == 0u) ? (uint8_t)(lcg(&seed) % 16u) : 8u;
+        f.id = (i % 4U == 0U) ? (lcg(&seed) & 0x7FFU) : (0x20U | (lcg(&seed) % 12U));
+        f.dlc = (i % 16U == 0U) ? (uint8_t)(lcg(&seed) % 16U) : 8U;
         for (size_t k = 0; k < 8; ++k) {
             f.data[k] = (uint8_t)lcg(&seed);
         }
-        if (i % 3u == 0u) { /* sparse payloads hit valid layouts more often */
+        if (i % 3U == 0U) { /* sparse payloads hit valid layouts more often */
             for (size_t k = 2; k < 8; ++k) {
-                f.data[k] = (k % 2u == 0u) ? 0u : f.data[k];
+                f.data[k] = (k % 2U == 0U) ? 0U : f.data[k];
             }
-            f.data[1] &= 0x3Fu;
+            f.data[1] &= 0x3FU;
         }
         guarded_t g;
         guard_init(&g);
@@ -243,7 +243,7 @@ static void test_random_frames(void)
             guard_bad++;
         }
     }
-    FJ_CHECK(accepted > 1000u);
+    FJ_CHECK(accepted > 1000U);
     FJ_CHECK_EQ_INT(roundtrip_bad, 0);
     FJ_CHECK_EQ_INT(guard_bad, 0);
 }
@@ -252,31 +252,31 @@ static void test_malformed_by_hand(void)
 {
     fj_proto_msg_t m = {.node = 1, .cmd = FJ_CMD_VOLTAGE_CMD};
     m.u.voltage_cmd.active = true;
-    m.u.voltage_cmd.voltage = 5.0f;
+    m.u.voltage_cmd.voltage = 5.0F;
     fj_can_frame_t f;
     FJ_CHECK(fj_proto_encode(&m, &f) == FJ_PROTO_OK);
     fj_proto_msg_t out;
-    for (unsigned dlc = 0; dlc < 16u; ++dlc) {
+    for (unsigned dlc = 0; dlc < 16U; ++dlc) {
         fj_can_frame_t g = f;
         g.dlc = (uint8_t)dlc;
-        FJ_CHECK_EQ_INT(fj_proto_decode(&g, 1, &out), dlc == 8u ? FJ_PROTO_OK : FJ_PROTO_ERR_DLC);
+        FJ_CHECK_EQ_INT(fj_proto_decode(&g, 1, &out), dlc == 8U ? FJ_PROTO_OK : FJ_PROTO_ERR_DLC);
     }
-    for (unsigned cmd = 0; cmd < 32u; ++cmd) {
+    for (unsigned cmd = 0; cmd < 32U; ++cmd) {
         fj_can_frame_t g = f;
-        g.id = FJ_PROTO_CAN_ID(1u, cmd);
+        g.id = FJ_PROTO_CAN_ID(1U, cmd);
         const fj_proto_result_t r = fj_proto_classify(&g, 1, NULL);
         FJ_CHECK_EQ_INT(r, cmd < FJ_PROTO_CMD_COUNT ? FJ_PROTO_OK : FJ_PROTO_ERR_CMD);
     }
-    for (unsigned node = 0; node < 64u; ++node) {
+    for (unsigned node = 0; node < 64U; ++node) {
         fj_can_frame_t g = f;
         g.id = FJ_PROTO_CAN_ID(node, FJ_CMD_VOLTAGE_CMD);
         FJ_CHECK_EQ_INT(fj_proto_classify(&g, 5, NULL),
-                        node == 5u ? FJ_PROTO_OK : FJ_PROTO_ERR_NODE);
+                        node == 5U ? FJ_PROTO_OK : FJ_PROTO_ERR_NODE);
         FJ_CHECK_EQ_INT(fj_proto_classify(&g, FJ_PROTO_NODE_ANY, NULL),
-                        node == 0u ? FJ_PROTO_ERR_NODE : FJ_PROTO_OK);
+                        node == 0U ? FJ_PROTO_ERR_NODE : FJ_PROTO_OK);
     }
     fj_can_frame_t g = f;
-    g.id |= 0x20000000u; /* SocketCAN error flag */
+    g.id |= 0x20000000U; /* SocketCAN error flag */
     FJ_CHECK_EQ_INT(fj_proto_decode(&g, 1, &out), FJ_PROTO_ERR_ID);
     FJ_CHECK_EQ_INT(fj_proto_decode(NULL, 1, &out), FJ_PROTO_ERR_NULL);
     FJ_CHECK_EQ_INT(fj_proto_decode(&f, 1, NULL), FJ_PROTO_ERR_NULL);
@@ -290,13 +290,13 @@ static void test_malformed_by_hand(void)
     bad.u.voltage_cmd.sensor_counter = 16;
     FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
     bad = m;
-    bad.u.voltage_cmd.voltage = 24.0004f; /* would round to 24.000 V, but is above the DBC max */
+    bad.u.voltage_cmd.voltage = 24.0004F; /* would round to 24.000 V, but is above the DBC max */
     FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
-    bad.u.voltage_cmd.voltage = 23.9996f; /* rounds to 24.000 V */
+    bad.u.voltage_cmd.voltage = 23.9996F; /* rounds to 24.000 V */
     FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_OK);
-    FJ_CHECK(fj_proto_decode(&f, 1, &out) == FJ_PROTO_OK && same_f(out.u.voltage_cmd.voltage, 24.0f));
+    FJ_CHECK(fj_proto_decode(&f, 1, &out) == FJ_PROTO_OK && same_f(out.u.voltage_cmd.voltage, 24.0F));
     bad = m;
-    bad.u.voltage_cmd.voltage = 1e30f;
+    bad.u.voltage_cmd.voltage = 1e30F;
     FJ_CHECK_EQ_INT(fj_proto_encode(&bad, &f), FJ_PROTO_ERR_RANGE);
     bad.cmd = FJ_CMD_PARAM_RESPONSE;
     memset(&bad.u, 0, sizeof bad.u);
@@ -320,18 +320,18 @@ static void test_sender_receiver(void)
     fj_can_frame_t f, prev;
     fj_proto_msg_t out;
     fj_e2e_status_t st;
-    for (unsigned i = 0; i < 40u; ++i) {
+    for (unsigned i = 0; i < 40U; ++i) {
         m.u.sensor.link_counts = (int32_t)i;
         FJ_CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);
-        FJ_CHECK_EQ_INT(f.id, FJ_PROTO_CAN_ID(7u, FJ_CMD_SENSOR));
-        FJ_CHECK_EQ_INT(f.data[1] & 0x0Fu, i % 16u);
-        if (i == 20u || i == 21u) {
+        FJ_CHECK_EQ_INT(f.id, FJ_PROTO_CAN_ID(7U, FJ_CMD_SENSOR));
+        FJ_CHECK_EQ_INT(f.data[1] & 0x0FU, i % 16U);
+        if (i == 20U || i == 21U) {
             continue; /* two frames lost: a jump of 3, beyond max_delta 2 */
         }
         const fj_proto_result_t r = fj_proto_receive(&rx, &f, &out, &st);
-        if (i == 0u) {
+        if (i == 0U) {
             FJ_CHECK(r == FJ_PROTO_OK && st == FJ_E2E_INITIAL);
-        } else if (i == 22u) {
+        } else if (i == 22U) {
             FJ_CHECK(r == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_SEQUENCE); /* jump of 3 > 2 */
         } else {
             FJ_CHECK(r == FJ_PROTO_OK && st == FJ_E2E_OK && out.u.sensor.link_counts == (int32_t)i);
@@ -339,7 +339,7 @@ static void test_sender_receiver(void)
         prev = f;
     }
     FJ_CHECK(fj_proto_receive(&rx, &prev, &out, &st) == FJ_PROTO_ERR_E2E && st == FJ_E2E_REPEATED);
-    prev.data[3] ^= 1u;
+    prev.data[3] ^= 1U;
     FJ_CHECK(fj_proto_receive(&rx, &prev, &out, &st) == FJ_PROTO_ERR_E2E && st == FJ_E2E_WRONG_CRC);
     /* a lost frame inside the window, then the counts */
     FJ_CHECK(fj_proto_tx_encode(&tx, &m, &f) == FJ_PROTO_OK);

@@ -24,21 +24,21 @@ static void test_vectors(void)
 
 static uint32_t lcg(uint32_t *s)
 {
-    *s = *s * 1664525u + 1013904223u;
-    return *s >> 8u;
+    *s = *s * 1664525U + 1013904223U;
+    return *s >> 8U;
 }
 
 /* The drive's view: counts go through the Sensor frame (20 bits), come back unwrapped. */
 static void test_random_walk_through_frames(void)
 {
-    uint32_t seed = 12345u;
+    uint32_t seed = 12345U;
     int64_t truth = -300000; /* starts inside [-2^19, 2^19) as required */
     fj_unwrap_t u;
     fj_unwrap_init(&u, (uint8_t)FJ_PROTO_COUNT_BITS);
     unsigned mismatches = 0;
     for (unsigned i = 0; i < 20000; ++i) {
         /* steps up to +/-400000 counts (< 2^19) */
-        truth += (int64_t)(lcg(&seed) % 800001u) - 400000;
+        truth += (int64_t)(lcg(&seed) % 800001U) - 400000;
         fj_proto_msg_t m = {.node = 1, .cmd = FJ_CMD_SENSOR};
         m.u.sensor.current_code = 2048;
         m.u.sensor.link_counts = (int32_t)truth;
@@ -67,11 +67,11 @@ static void test_edges(void)
     FJ_CHECK_EQ_INT(u.bits, 32);
     FJ_CHECK_EQ_INT(fj_unwrap_update(&u, INT32_MAX), INT32_MAX);
     FJ_CHECK_EQ_INT(fj_unwrap_update(&u, INT32_MIN), INT32_MIN); /* +1, wraps like int32 */
-    FJ_CHECK_EQ_INT(fj_sign_extend(0xFFFFFu, 20), -1);
-    FJ_CHECK_EQ_INT(fj_sign_extend(0x7FFFFu, 20), 524287);
-    FJ_CHECK_EQ_INT(fj_sign_extend(0x80000u, 20), -524288);
-    FJ_CHECK_EQ_INT(fj_sign_extend(0xFFF80000u, 20), -524288);
-    FJ_CHECK_EQ_INT(fj_sign_extend(0x80000000u, 32), INT32_MIN);
+    FJ_CHECK_EQ_INT(fj_sign_extend(0xFFFFFU, 20), -1);
+    FJ_CHECK_EQ_INT(fj_sign_extend(0x7FFFFU, 20), 524287);
+    FJ_CHECK_EQ_INT(fj_sign_extend(0x80000U, 20), -524288);
+    FJ_CHECK_EQ_INT(fj_sign_extend(0xFFF80000U, 20), -524288);
+    FJ_CHECK_EQ_INT(fj_sign_extend(0x80000000U, 32), INT32_MIN);
     FJ_CHECK_EQ_INT(fj_unwrap_update(NULL, 5), 0);
     FJ_CHECK_EQ_INT(fj_unwrap_value(NULL), 0);
     fj_unwrap_init(NULL, 20);
