@@ -164,7 +164,7 @@ def test_python_and_c_share_the_numbers() -> None:
     assert _c_enum("fj_e2e.h", "FJ_E2E_") == {s.name: s.value for s in E2EStatus}
     assert _c_enum("fj_proto_ids.h", "FJ_CMD_") == {c.name: c.value for c in Cmd}
     text = (ROOT / "firmware" / "protocol" / "fj_proto_ids.h").read_text()
-    faults = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"#define FJ_PROTO_FAULT_(\w+) (0x[0-9A-Fa-f]+)u", text)}
+    faults = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"#define FJ_PROTO_FAULT_(\w+) (0x[0-9A-Fa-f]+)U", text)}
     assert faults == P.FAULT_BITS
     # the E2E statuses are AUTOSAR's E2E_P01STATUS_* codes
     assert [s.value for s in E2EStatus] == [0x00, 0x01, 0x02, 0x04, 0x08, 0x20, 0x40]
