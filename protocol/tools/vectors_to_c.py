@@ -55,7 +55,7 @@ def c_float(v: Any) -> str:
     s = f"{f:.9g}"
     if not any(ch in s for ch in ".e"):
         s += ".0"
-    return f"{s}f"
+    return f"{s}F"
 
 
 def c_int(v: Any) -> str:
@@ -63,7 +63,7 @@ def c_int(v: Any) -> str:
     if i == -(2**31):
         return "(-2147483647 - 1)"
     if i > 2**31 - 1:
-        return f"{i}u"
+        return f"{i}U"
     return str(i)
 
 
@@ -131,7 +131,7 @@ def frames_header(doc: dict[str, Any], src: str) -> str:
             dec = c_msg(frame, node, decoded)
         out.append(
             f"    {{{c_str(v['name'])}, {EXPECT[exp]}, {ERRORS[v.get('error', 'OK')]}, "
-            f"{node}, 0x{cid:X}u, {dlc}, {data},\n     {msg},\n     {dec}}},"
+            f"{node}, 0x{cid:X}U, {dlc}, {data},\n     {msg},\n     {dec}}},"
         )
     out += ["};", "#define FJV_FRAME_COUNT (sizeof fjv_frames / sizeof fjv_frames[0])", "", "#endif", ""]
     return "\n".join(out)
