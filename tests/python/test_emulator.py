@@ -9,6 +9,7 @@ import can
 import numpy as np
 import pytest
 
+from flexjoint import core
 from flexjoint.can import protocol as proto
 from flexjoint.can.simbus import SimBus
 from flexjoint.runs import emulator as em
@@ -19,10 +20,12 @@ SHORT = ["scenario.duration_s=2", "scenario.window_start_s=1", "scenario.window_
 
 
 def run_on_simbus(overrides: list[str], prepare=None) -> tuple[em.Emulator, dict[str, np.ndarray]]:
+    """The drive as flashed (the firmware's defaults), configured over CAN as flexjoint hil does."""
     sc = scenario.load("lab", SHORT + overrides)
-    bus = SimBus(sc.drive_config())
+    bus = SimBus(core.Config())
     try:
         e = em.Emulator(sc, bus, iface="sim", lockstep=True, command_timeout_s=0.05)
+        e.configure()
         e.enable()
         if prepare is not None:
             prepare(e, bus)
@@ -47,7 +50,7 @@ def test_lockstep_logs_are_byte_identical_run_to_run() -> None:
     second, _ = run_on_simbus([])
     assert len(first.log.lines) > 4000
     assert first.log.lines == second.log.lines
-    assert first.log.lines[0].startswith("(0000000000.000000) sim 021#")  # candump -L format
+    assert first.log.lines[0].startswith("(0000000000.000000) sim 027#")  # candump -L format; a ParamRequest
 
 
 FAULT_CASES = [
@@ -118,6 +121,59 @@ def test_a_drive_that_refuses_is_reported() -> None:
             e.request(proto.Request.ENABLE, expect=proto.DriveState.ENABLED)  # from DISABLED: refused
     finally:
         bus.shutdown()
+
+
+def test_configure_writes_every_drive_setting_but_the_node_each_confirmed() -> None:
+    sc = scenario.load("lab", SHORT)
+    bus = SimBus(core.Config())  # the firmware's defaults, not lab's
+    try:
+        e = em.Emulator(sc, bus, iface="sim")
+        e.configure()
+        sent = [f for f in e.log.frames if f[3]]
+        got = [proto.Codec().decode(i, d) for _, i, d, tx in e.log.frames if not tx and i & proto.CMD_MASK == 8]
+        assert len(sent) == len(got) == len(sc.drive_settings()) - 1  # drive.node is read-only over CAN
+        assert all(f.signals["value_type"] != proto.ValueType.ERROR for f in got)
+        expected = sc.drive_config()
+        table = core.params()
+        for name in ("controller.c1", "controller.discretisation", "estimator.method", "control.law"):
+            echo = next(f for f in got if f.signals["index"] == table[name].index)  # the value the drive stored
+            assert echo.signals.get("value_float", echo.signals.get("value_int")) == expected.get(name), name
+        e.configure({"drive.node": 7})  # skipped: nothing sent
+        assert len([f for f in e.log.frames if f[3]]) == len(sent)
+    finally:
+        bus.shutdown()
+
+
+@pytest.mark.parametrize("settings, status", [({"controller.zeta": 2.0}, "OUT_OF_RANGE"),
+                                               ({"drive.sensor_timeout_periods": 4.5}, "NOT_INTEGER")])
+def test_configure_names_the_parameter_the_drive_refuses(settings: dict[str, object], status: str) -> None:
+    sc = scenario.load("lab", SHORT)
+    bus = SimBus(core.Config())
+    try:
+        e = em.Emulator(sc, bus, iface="sim")
+        with pytest.raises(em.EmulatorError, match=f"refused {next(iter(settings))} .*: {status}"):
+            e.configure(settings)
+    finally:
+        bus.shutdown()
+
+
+def test_configure_is_refused_while_enabled_and_times_out_without_a_drive() -> None:
+    sc = scenario.load("lab", SHORT)
+    bus = SimBus(sc.drive_config())
+    try:
+        e = em.Emulator(sc, bus, iface="sim")
+        e.enable()
+        with pytest.raises(em.EmulatorError, match="refused controller.c1 = 40 .*: REFUSED_STATE"):
+            e.configure({"controller.c1": 40})
+    finally:
+        bus.shutdown()
+    empty = can.Bus(interface="virtual", channel="nobody-here")
+    try:
+        e = em.Emulator(sc, empty, iface="virtual")
+        with pytest.raises(em.EmulatorError, match="no ParamResponse .* for control.rate_hz"):
+            e.configure({"control.rate_hz": 500}, timeout=0.05)
+    finally:
+        empty.shutdown()
 
 
 def test_a_drive_fault_is_named_from_the_log_alone(tmp_path) -> None:

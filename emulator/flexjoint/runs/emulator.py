@@ -3,7 +3,9 @@
 It talks to a drive (``fj-drive``, or a flashed board) over any python-can bus, exactly as the
 protocol says (protocol/README.md): it sends Sensor frames (and, in lockstep, a Sync frame per
 step), applies the VoltageCmd it gets back through the actuator model, integrates the plant and
-records the ground truth.
+records the ground truth. Before a run it configures the drive through its parameter service
+(``configure``: the scenario's drive settings, one confirmed ParamRequest WRITE each, while the drive
+is DISABLED), the one way any drive is configured, fj-drive as a flashed board, then enables it.
 
 Two clocks, one protocol:
 
@@ -31,9 +33,10 @@ import ctypes
 import gc
 import itertools
 import math
+import struct
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,6 +55,8 @@ from flexjoint.runs.scenario import Scenario
 
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
+RETRY_S = 0.1  # realtime: a ParamRequest without an answer this long is sent again (Emulator.configure)
+FLUSH_MAX_FRAMES = 4096  # realtime: frames read before configuring at most (a bound, should the drive babble)
 T = TypeVar("T")
 
 
@@ -119,6 +124,9 @@ class FrameLog:
 
     def add(self, t: float, can_id: int, data: bytes, tx: bool) -> None:
         self._frames.append((t, can_id, data, tx))
+
+    def __len__(self) -> int:
+        return len(self._frames)
 
     @property
     def frames(self) -> list[tuple[float, int, bytes, bool]]:
@@ -274,6 +282,72 @@ class Emulator:
                 return
         raise EmulatorError(f"no Heartbeat from drive node {self.node} within {timeout:g} s "
                             f"(is fj-drive running on {self.log.iface}?)")
+
+    def configure(self, settings: Mapping[str, object] | None = None, timeout: float = 2.0) -> None:
+        """Writes the drive's parameters (default: the scenario's ``drive_settings``) through its
+        parameter service, as a host tool configures a flashed board: one ParamRequest WRITE at a time,
+        each confirmed by the ParamResponse with its index, the value the drive stored being the one
+        written (as float32). Call while the drive is DISABLED or READY (it refuses writes while
+        ENABLED). ``drive.node`` is skipped: read-only over CAN, it is the node this emulator talks to.
+        Raises EmulatorError naming the parameter on a refusal, a wrong echo or no answer in ``timeout``.
+
+        In real time a drive that is not ENABLED still runs its periods and sends a VoltageCmd (0 V)
+        in each, so frames queue up in our socket from the moment it is open; what is waiting is read
+        before each request (a full receive queue drops the answer), and a request is repeated every
+        ``RETRY_S`` without an answer (a write is idempotent). In lockstep the drive sends nothing unasked: one
+        request each, so the frame log stays the same run to run."""
+        table = core.params()
+        for name, value in (self.scenario.drive_settings() if settings is None else settings).items():
+            if name == "drive.node":
+                continue
+            if name not in table:
+                raise EmulatorError(f"{name}: not a parameter of the drive (flexjoint params)")
+            try:
+                wire = core.to_wire(table[name], value)
+            except core.CoreError as err:
+                raise EmulatorError(str(err)) from None
+            self.write_param(table[name], wire, timeout)
+
+    def write_param(self, info: core.ParamInfo, wire: float, timeout: float = 2.0) -> None:
+        """One ParamRequest WRITE of ``wire`` (``core.to_wire``): FLOAT32 for a float parameter, INT32 for
+        a whole value of a uint, bool or enum one (a fraction goes as FLOAT32, for the drive to refuse
+        as NOT_INTEGER); waits for its ParamResponse, repeating the request every ``RETRY_S`` in real
+        time (``configure``). Frames meanwhile (Heartbeats, VoltageCmd) are handled as usual."""
+        integer = info.type != core.FJ_PARAM_FLOAT and wire.is_integer() and abs(wire) < 2.0**31
+        signals: dict[str, Any] = {"op": proto.ParamOp.WRITE, "index": info.index}
+        if integer:
+            signals.update(value_type=proto.ValueType.INT32, value_int=int(wire))
+        else:
+            signals.update(value_type=proto.ValueType.FLOAT32, value_float=wire)
+        if not self.lockstep:
+            self._read_pending()
+        end = time.monotonic() + timeout
+        while (now := time.monotonic()) < end:
+            self.send(proto.Cmd.PARAM_REQUEST, signals)
+            resend = end if self.lockstep else min(end, now + RETRY_S)
+            while (left := resend - time.monotonic()) > 0:
+                frame = self.receive(left)
+                if frame is None or frame.cmd != proto.Cmd.PARAM_RESPONSE or int(frame.signals["index"]) != info.index:
+                    continue
+                value_type = int(frame.signals["value_type"])
+                if value_type == proto.ValueType.ERROR:
+                    raise EmulatorError(f"drive node {self.node} refused {info.name} = {wire:g} "
+                                        f"(parameter {info.index}): {_param_status(int(frame.signals['status']))}")
+                stored = float(frame.signals["value_int"] if value_type == proto.ValueType.INT32
+                               else frame.signals["value_float"])
+                if stored != struct.unpack("<f", struct.pack("<f", wire))[0]:
+                    raise EmulatorError(f"drive node {self.node} stored {info.name} = {stored:g} "
+                                        f"(parameter {info.index}), not the {wire:g} written")
+                return
+        raise EmulatorError(f"no ParamResponse from drive node {self.node} for {info.name} (parameter "
+                            f"{info.index}) within {timeout:g} s (is fj-drive running on {self.log.iface}?)")
+
+    def _read_pending(self) -> None:
+        """Reads (and logs, and handles) the frames waiting in the socket, up to ``FLUSH_MAX_FRAMES``."""
+        for _ in range(FLUSH_MAX_FRAMES):
+            if not self._has_pending():
+                return
+            self.receive(0.0)
 
     def enable(self) -> None:
         self.request(proto.Request.READY, expect=proto.DriveState.READY)
@@ -480,6 +554,14 @@ class Emulator:
             "drive_errors": self.drive_errors,
             "faults_injected": self.faults.log,
         }
+
+
+def _param_status(code: int) -> str:
+    """A ParamResponse status by name (ParamStatus), or its number if the drive sent another."""
+    try:
+        return proto.ParamStatus(code).name
+    except ValueError:
+        return str(code)
 
 
 @contextmanager
