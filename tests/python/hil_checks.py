@@ -13,9 +13,10 @@ from pathlib import Path
 
 import can
 
+from flexjoint import core
 from flexjoint.can import protocol as proto
-from flexjoint.runs import hil, outputs, scenario
-from flexjoint.runs.emulator import Emulator
+from flexjoint.runs import hil, scenario
+from flexjoint.runs.emulator import Emulator, EmulatorError
 
 
 def killed_emulator() -> dict[str, object]:
@@ -26,34 +27,74 @@ def killed_emulator() -> dict[str, object]:
     emulator stopped reading: within the bar."""
     sc = scenario.load("lab", ["scenario.duration_s=1", "scenario.window_start_s=0", "scenario.window_end_s=1"])
     exe = hil.drive_binary(build=False)
-    with tempfile.TemporaryDirectory() as tmp:
-        config = Path(tmp) / "scenario.toml"
-        config.write_text(outputs.scenario_toml(sc))
-        drive = subprocess.Popen([str(exe), "--config", str(config), "--realtime"], stderr=subprocess.DEVNULL)
-        bus = can.Bus(interface="socketcan", channel="vcan0")
-        try:
-            time.sleep(0.2)
-            e = Emulator(sc, bus, lockstep=False)
-            e.enable()
-            e.run(progress=False)  # 1 s of sensor frames, then silence
-            state_before = e.drive_state
-            codec = proto.Codec()
-            after: list[dict[str, object]] = []
-            end = time.monotonic() + 1.0
-            while time.monotonic() < end:
-                msg = bus.recv(0.05)
-                if msg is not None and msg.arbitration_id == proto.can_id(1, proto.Cmd.VOLTAGE_CMD):
-                    after.append(codec.decode(msg.arbitration_id, msg.data).signals)
-        finally:
-            drive.send_signal(signal.SIGTERM)
-            drive.wait(timeout=5)
-            bus.shutdown()
+    drive = subprocess.Popen([str(exe), "--realtime"], stderr=subprocess.DEVNULL)
+    bus = can.Bus(interface="socketcan", channel="vcan0")
+    try:
+        time.sleep(0.2)
+        e = Emulator(sc, bus, lockstep=False)
+        e.configure()
+        e.enable()
+        e.run(progress=False)  # 1 s of sensor frames, then silence
+        state_before = e.drive_state
+        codec = proto.Codec()
+        after: list[dict[str, object]] = []
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            msg = bus.recv(0.05)
+            if msg is not None and msg.arbitration_id == proto.can_id(1, proto.Cmd.VOLTAGE_CMD):
+                after.append(codec.decode(msg.arbitration_id, msg.data).signals)
+    finally:
+        drive.send_signal(signal.SIGTERM)
+        drive.wait(timeout=5)
+        bus.shutdown()
     inactive = [i for i, s in enumerate(after) if not s["active"]]
     return {"commands_after_silence": len(after),
             "periods_to_fault": (inactive[0] + 1) if inactive else None,
             "voltage_at_fault": after[inactive[0]]["voltage"] if inactive else None,
             "state_before": state_before, "active_before": bool(after and after[0]["active"]),
             "state": e.drive_state, "errors": e.drive_errors, "emulator": {k: v for k, v in e.report().items() if k != "faults_injected"}}
+
+
+def configured_over_can() -> dict[str, object]:
+    """fj-drive as flashed (defaults), configured over CAN: a written control.rate_hz sets the period
+    of a free-running drive (it re-reads the rate while not ENABLED), every parameter is stored as
+    written, and a refusal names the parameter (drive.node is read-only; a write while ENABLED is
+    refused too, test_emulator.py checks that on SimBus: an ENABLED drive without Sensor frames sends
+    two frames a period here, more than a loaded guest reads in Python)."""
+    sc = scenario.load("lab", ["control.rate_hz=800"])
+    exe = hil.drive_binary(build=False)
+    table = core.params()
+    out: dict[str, object] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        stats = Path(tmp) / "stats.json"
+        drive = subprocess.Popen([str(exe), "--free-running", "--duration", "2", "--stats", str(stats)],
+                                 stderr=subprocess.DEVNULL)
+        bus = can.Bus(interface="socketcan", channel="vcan0")
+        try:
+            time.sleep(0.2)
+            e = Emulator(sc, bus, lockstep=False)
+            e.configure()
+            try:
+                e.write_param(table["drive.node"], 5.0)
+                out["node_refusal"] = None
+            except EmulatorError as err:
+                out["node_refusal"] = str(err)
+            answers = [f for f in (proto.Codec().decode(i, d) for _, i, d, tx in e.log.frames
+                                   if not tx and i & proto.CMD_MASK == proto.Cmd.PARAM_RESPONSE)
+                       if f.signals["value_type"] != proto.ValueType.ERROR]
+            out["written"] = len({f.signals["index"] for f in answers})  # a repeated request is answered again
+            out["settings"] = len(sc.drive_settings())
+            expected = sc.drive_config()
+            out["mismatched"] = [name for name, info in table.items() if name != "drive.node" and any(
+                f.signals["index"] == info.index and f.signals.get("value_float", f.signals.get("value_int"))
+                != expected.get(name) for f in answers)]
+        finally:
+            bus.shutdown()
+            drive.wait(timeout=10)
+        s = json.loads(stats.read_text())
+    out["period_p50_us"] = s["period_us"]["p50"]
+    out["ticks"] = s["ticks"]
+    return out
 
 
 def raw_link() -> dict[str, object]:
@@ -92,4 +133,5 @@ def raw_link() -> dict[str, object]:
 
 
 if __name__ == "__main__":
-    print(json.dumps({"killed_emulator": killed_emulator, "raw_link": raw_link}[sys.argv[1]]()))
+    checks = {"killed_emulator": killed_emulator, "configured_over_can": configured_over_can, "raw_link": raw_link}
+    print(json.dumps(checks[sys.argv[1]]()))

@@ -102,6 +102,14 @@ def test_a_killed_emulator_faults_the_drive_within_5_periods() -> None:
     assert result["voltage_at_fault"] == 0.0
 
 
+def test_fj_drive_is_configured_over_can_and_follows_a_written_rate() -> None:
+    r = hil_check("configured_over_can")
+    assert r["written"] == r["settings"] - 1 and r["mismatched"] == []  # all but drive.node, stored as written
+    assert 1200 <= r["period_p50_us"] <= 1300  # type: ignore[operator]  # 800 Hz written over CAN
+    assert 1300 <= r["ticks"] <= 1900  # type: ignore[operator]  # about 0.2 s at 1 kHz, then 1.8 s at 800 Hz
+    assert "refused drive.node = 5 (parameter 47): READ_ONLY" in str(r["node_refusal"])
+
+
 def test_hil_bench_measures_every_bar_and_the_floor(tmp_path: Path) -> None:
     done = flexjoint("hil-bench", "--duration", "3", "--no-progress", "--out", str(tmp_path))
     assert done.returncode in (0, 3), done.stderr[-3000:]  # 3: a bar not met here now (the table says which)

@@ -4,8 +4,9 @@ One run (in the UML guest where this kernel has no vcan, as ``flexjoint hil`` do
 this order:
 
 1. **the platform's floor**: ``fj-drive --free-running`` alone on the bus, a C loop on absolute
-   ``clock_nanosleep`` deadlines at the control rate: its wake-up lateness is what no program can
-   beat here and now; and the cost of one system call (``hil.syscall_cost_us``);
+   ``clock_nanosleep`` deadlines at the control rate (written over CAN as ``flexjoint hil`` configures
+   the drive): its wake-up lateness is what no program can beat here and now; and the cost of one
+   system call (``hil.syscall_cost_us``);
 2. **lockstep** ``lab`` over vcan: speed against real time (bar: at least 2x);
 3. **real time** ``lab`` over vcan: RMS error over the window (bar: at most 0.03 rad), the largest
    applied voltage (at most 12 V), the drive's sensor-to-command latency (p99 under 500 us), the
@@ -22,11 +23,13 @@ import json
 import math
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
 from flexjoint.runs import hil, scenario
-from flexjoint.runs.emulator import EmulatorError
+from flexjoint.runs.emulator import Emulator, EmulatorError
+from flexjoint.runs.scenario import Scenario
 
 BAR_NOT_MET = 3
 BARS = (  # (key, what, bar, unit, sense): met when measured <= bar ("max") or >= bar ("min")
@@ -38,16 +41,33 @@ BARS = (  # (key, what, bar, unit, sense): met when measured <= bar ("max") or >
 )
 
 
-def floor(duration_s: float, rate_hz: float) -> dict[str, object]:
-    """fj-drive free-running alone: the lateness of a C loop at the rate, and the syscall cost."""
+def floor(duration_s: float, sc: Scenario, iface: str = "vcan0") -> dict[str, object]:
+    """fj-drive free-running alone: the lateness of a C loop at the scenario's rate, and the syscall
+    cost. The drive starts with its firmware defaults; the rate is written over CAN (ParamRequest,
+    ``Emulator.configure``) about 0.2 s in, and a free-running drive follows it at once while not
+    ENABLED, so all but those first 0.2 s run at the scenario's rate."""
+    import can
+
     exe = hil.drive_binary(build=False)
     with tempfile.TemporaryDirectory(prefix="flexjoint-floor-") as tmp:
         stats = Path(tmp) / "stats.json"
-        done = subprocess.run([str(exe), "--free-running", "--duration", f"{duration_s:g}", "--stats", str(stats),
-                               "--set", f"control.rate_hz={rate_hz:g}"], capture_output=True, text=True,
-                              timeout=duration_s + 30)
-        if done.returncode != 0 or not stats.exists():
-            raise EmulatorError(f"fj-drive --free-running failed ({done.returncode}): {done.stderr.strip()}")
+        drive = subprocess.Popen([str(exe), "--free-running", "--can", iface, "--node", str(sc.integer("drive.node")),
+                                  "--duration", f"{duration_s:g}", "--stats", str(stats)],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        try:
+            bus = can.Bus(interface="socketcan", channel=iface)
+            try:
+                time.sleep(0.2)  # the drive opens its socket
+                Emulator(sc, bus, iface=iface, lockstep=False).configure({"control.rate_hz": sc.rate_hz})
+            finally:
+                bus.shutdown()
+            _, err = drive.communicate(timeout=duration_s + 30)
+        finally:
+            if drive.poll() is None:
+                drive.kill()
+                drive.wait()
+        if drive.returncode != 0 or not stats.exists():
+            raise EmulatorError(f"fj-drive --free-running failed ({drive.returncode}): {err.strip()}")
         s = json.loads(stats.read_text())
     return {"c_loop_lateness_us": s["lateness_us"], "c_loop_deadline_misses": s["deadline_misses"],
             "syscall_us": round(hil.syscall_cost_us(), 1)}
@@ -58,7 +78,7 @@ def measure(duration_s: float, out: Path, progress: bool) -> dict[str, object]:
                  "scenario.window_start_s=0", f"scenario.window_end_s={duration_s:g}"]
     sc = scenario.load("lab", overrides)
     hil.drive_binary(build=True)
-    result: dict[str, object] = {"duration_s": duration_s, "floor": floor(min(duration_s, 10.0), sc.rate_hz)}
+    result: dict[str, object] = {"duration_s": duration_s, "floor": floor(min(duration_s, 10.0), sc)}
     lock = hil.run(sc, out / "lockstep", lockstep=True, progress=progress)
     real = hil.run(sc, out / "realtime", lockstep=False, progress=progress)
     late = real["emulator_lateness_us"]

@@ -2,9 +2,12 @@
 the emulator on the same bus, closed loop, logged and scored.
 
 Steps: build ``fj-drive`` if needed; make sure a CAN bus exists (native vcan, or re-run this very
-command inside a User-Mode Linux guest with ``vcan0``, ``flexjoint.host.vcan_run``); start the drive with
-the scenario's parameters; enable it through the protocol; run the scenario; disable; stop the
-drive (SIGTERM: 0 V, a last Heartbeat, loop statistics); write the run folder.
+command inside a User-Mode Linux guest with ``vcan0``, ``flexjoint.host.vcan_run``); start the drive
+(its firmware defaults and the scenario's node, ``--node``); write the scenario's parameters over CAN
+while it is DISABLED (``Emulator.configure``: ParamRequest WRITE, each confirmed, as a host tool
+configures a flashed board; ``flexjoint emulate`` does the same to the drive already on the bus);
+enable it through the protocol; run the scenario; disable; stop the drive (SIGTERM: 0 V, a last
+Heartbeat, loop statistics); write the run folder.
 
 With ``lcm_url`` (``--lcm``) the run also publishes live (``lcm.live.Publisher``) and records what
 arrives with the real ``lcm-logger`` into ``live.lcm`` beside the complete ``run.lcm``; the summary's
@@ -114,14 +117,12 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
 
     exe = drive_binary() if start_drive else None
     with tempfile.TemporaryDirectory(prefix="flexjoint-hil-") as tmp:
-        config = Path(tmp) / "scenario.toml"
-        config.write_text(outputs.scenario_toml(scenario))
         stats_path = Path(tmp) / "drive_stats.json"
         drive_log = Path(tmp) / "fj-drive.log"
         drive = None
         if exe is not None:
             with drive_log.open("w") as log_file:
-                drive = subprocess.Popen([str(exe), "--config", str(config), "--can", iface,
+                drive = subprocess.Popen([str(exe), "--node", str(scenario.integer("drive.node")), "--can", iface,
                                           "--lockstep" if lockstep else "--realtime", "--stats", str(stats_path)],
                                          stdout=log_file, stderr=subprocess.STDOUT)
         bus = can.Bus(interface="socketcan", channel=iface)
@@ -137,6 +138,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
                 time.sleep(0.2)  # the drive opens its socket
                 if drive.poll() is not None:
                     raise EmulatorError(f"fj-drive exited at start ({drive.returncode}):\n{drive_log.read_text()}")
+            emulator.configure()  # DISABLED: the scenario's parameters over CAN
             emulator.enable()
             cost_before = syscall_cost_us()
             t0 = time.monotonic()

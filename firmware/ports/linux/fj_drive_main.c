@@ -3,7 +3,9 @@
  *
  * This file is the Linux port of the drive's HAL: a raw CAN socket with kernel filters for the
  * node's IDs, the monotonic clock, and signals. Everything else (state machine, watchdog,
- * parameter service, the law) is firmware/drive and firmware/core, exactly as on an MCU.
+ * parameter service, the law) is firmware/drive and firmware/core, exactly as on an MCU. As a
+ * board, it starts with the firmware's default parameters and is configured over CAN (ParamRequest
+ * while DISABLED, as flexjoint hil does); only the node id is given on the command line.
  *
  * Three ways to clock the control loop:
  *   --realtime (default) sensor-synchronous: a period runs as soon as a Sensor frame arrives (as a
@@ -131,129 +133,29 @@ static void write_stats(FILE *f, const fj_drive_t *d)
     fprintf(f, "}\n");
 }
 
-/* ---- configuration: --set NAME=VALUE and --config FILE (TOML sections and key = value) ---- */
+/* ---- configuration: the firmware's defaults, the node from --node, the rest over CAN ----
+ *
+ * As a flashed board, fj-drive starts with fj_drive_config_default(); a host (flexjoint hil, or
+ * flexjoint emulate for a board) writes the scenario's parameters with ParamRequest frames while
+ * the drive is DISABLED (protocol/README.md). Only the node id, which fixes the CAN IDs and is
+ * read-only over CAN, comes from the command line. */
 
-static int set_param(fj_drive_config_t *cfg, const char *name, const char *text, bool must_exist)
+static int set_node(fj_drive_config_t *cfg, const char *text)
 {
+    char *end = NULL;
+    const long node = strtol(text, &end, 10);
     uint32_t index = 0U;
-    if (fj_drive_param_find(name, &index) != FJ_OK) {
-        if (!must_exist) {
-            return 0;
-        }
-        fprintf(stderr, "fj-drive: unknown parameter '%s' (fj-drive --list-params)\n", name);
+    if (fj_drive_param_find("drive.node", &index) != FJ_OK) {
         return -1;
     }
     const fj_param_info_t *info = fj_drive_param_info(index);
-    char value_text[64];
-    size_t len = strlen(text);
-    if ((len >= 2U) && (text[0] == '"') && (text[len - 1U] == '"')) { /* a quoted enum name */
-        text++;
-        len -= 2U;
-    }
-    if (len >= sizeof value_text) {
-        fprintf(stderr, "fj-drive: %s: value too long\n", name);
-        return -1;
-    }
-    memcpy(value_text, text, len);
-    value_text[len] = '\0';
-    float value = 0.0F;
-    if ((strcmp(value_text, "true") == 0) || (strcmp(value_text, "false") == 0)) {
-        value = (value_text[0] == 't') ? 1.0F : 0.0F;
-    } else {
-        char *end = NULL;
-        value = strtof(value_text, &end);
-        if ((end == value_text) || (*end != '\0')) { /* not a number: an enum name? */
-            int choice = -1;
-            const char *c = info->choices;
-            for (int i = 0; (c != NULL) && (*c != '\0'); i++) {
-                const char *comma = strchr(c, ',');
-                const size_t n = (comma != NULL) ? (size_t)(comma - c) : strlen(c);
-                if ((n == strlen(value_text)) && (strncmp(c, value_text, n) == 0)) {
-                    choice = i;
-                }
-                c = (comma != NULL) ? (comma + 1) : (c + n);
-            }
-            if (choice < 0) {
-                fprintf(stderr, "fj-drive: %s = %s: not a number%s%s\n", name, value_text,
-                        (info->choices[0] != '\0') ? "; choices: " : "", info->choices);
-                return -1;
-            }
-            value = (float)choice;
-        }
-    }
-    const fj_status_t st = fj_drive_param_set(cfg, index, value);
-    if (st != FJ_OK) {
-        fprintf(stderr, "fj-drive: %s = %s: %s (range [%g, %g] %s)\n", name, value_text, fj_status_str(st),
-                (double)info->min, (double)info->max, info->unit);
+    if ((end == text) || (*end != '\0') || (node < (long)info->min) || (node > (long)info->max) ||
+        (fj_drive_param_set(cfg, index, (float)node) != FJ_OK)) {
+        fprintf(stderr, "fj-drive: --node %s: must be a whole number in [%g, %g]\n", text, (double)info->min,
+                (double)info->max);
         return -1;
     }
     return 0;
-}
-
-static char *trim(char *s)
-{
-    while ((*s == ' ') || (*s == '\t')) {
-        s++;
-    }
-    char *e = s + strlen(s);
-    while ((e > s) && ((e[-1] == ' ') || (e[-1] == '\t') || (e[-1] == '\n') || (e[-1] == '\r'))) {
-        *--e = '\0';
-    }
-    return s;
-}
-
-/* Reads the drive's parameters from a TOML file such as a run's scenario.toml: keys the drive's
- * parameter table knows are applied; other sections (plant, actuator, scenario, the emulator's
- * sensor noise) belong to other programs and are skipped. */
-static int load_config(fj_drive_config_t *cfg, const char *path)
-{
-    FILE *f = fopen(path, "r");
-    if (f == NULL) {
-        fprintf(stderr, "fj-drive: cannot read %s: %s\n", path, strerror(errno));
-        return -1;
-    }
-    char line[512];
-    char section[64] = "";
-    int line_no = 0;
-    int rc = 0;
-    while ((rc == 0) && (fgets(line, sizeof line, f) != NULL)) {
-        line_no++;
-        char *hash = strchr(line, '#');
-        if ((hash != NULL) && (strchr(line, '"') == NULL || hash < strchr(line, '"'))) {
-            *hash = '\0';
-        }
-        char *s = trim(line);
-        if (*s == '\0') {
-            continue;
-        }
-        if (*s == '[') {
-            char *close = strchr(s, ']');
-            if ((close == NULL) || ((size_t)(close - s - 1) >= sizeof section)) {
-                fprintf(stderr, "fj-drive: %s:%d: bad section header\n", path, line_no);
-                rc = -1;
-                break;
-            }
-            *close = '\0';
-            snprintf(section, sizeof section, "%s", trim(s + 1));
-            continue;
-        }
-        char *eq = strchr(s, '=');
-        if (eq == NULL) {
-            fprintf(stderr, "fj-drive: %s:%d: expected key = value\n", path, line_no);
-            rc = -1;
-            break;
-        }
-        *eq = '\0';
-        char name[160];
-        snprintf(name, sizeof name, "%s%s%s", section, (section[0] != '\0') ? "." : "", trim(s));
-        const char *value = trim(eq + 1);
-        if (value[0] == '[') {
-            continue; /* lists (plant.x0) are never drive parameters */
-        }
-        rc = set_param(cfg, name, value, false);
-    }
-    fclose(f);
-    return rc;
 }
 
 /* ---- CAN ---- */
@@ -503,24 +405,23 @@ static void usage(FILE *f)
             "usage: fj-drive [options]\n"
             "The flexjoint drive on a SocketCAN interface: the firmware's state machine, watchdog,\n"
             "parameter service and control law, exchanging Sensor/VoltageCmd/Heartbeat frames\n"
-            "(protocol/README.md). It starts DISABLED; a host enables it with StateRequest frames.\n\n"
+            "(protocol/README.md). It starts DISABLED with the firmware's default parameters; a host\n"
+            "writes parameters with ParamRequest frames while it is not ENABLED (flexjoint hil does)\n"
+            "and enables it with StateRequest frames.\n\n"
             "  --can IFACE        CAN interface (default vcan0)\n"
-            "  --node N           node id 1..63 (same as --set drive.node=N; default 1)\n"
+            "  --node N           CAN node id 1..63 (default 1; drive.node is read-only over CAN)\n"
             "  --realtime         (default) run a period on each Sensor frame, with a fallback\n"
             "                     deadline of 1.5 periods so a silent bus still trips the watchdog\n"
             "  --free-running     run periods on absolute deadlines only (clock_nanosleep)\n"
             "  --lockstep         run one period per Sync frame (the emulator owns time)\n"
             "  --sync-timeout S   lockstep: no Sync for S seconds while ENABLED latches\n"
             "                     SYNC_TIMEOUT (default 2)\n"
-            "  --config FILE      drive parameters from a TOML file, e.g. a run's scenario.toml\n"
-            "                     (sections other than the drive's are skipped)\n"
-            "  --set NAME=VALUE   one parameter (after --config), e.g. --set controller.c1=40\n"
             "  --duration S       stop after S seconds (default: run until SIGINT/SIGTERM)\n"
             "  --stats FILE       write loop statistics (JSON) at exit; '-' for stdout\n"
             "  --list-params      print every parameter (index, name, range, meaning) and exit\n"
             "  --help             this text\n\n"
             "SIGINT/SIGTERM: 0 V, a final VoltageCmd and Heartbeat, statistics, exit 0.\n"
-            "Exit codes: 0 ok, 2 bad arguments or parameters, 3 CAN interface unavailable.\n");
+            "Exit codes: 0 ok, 2 bad arguments, 3 CAN interface unavailable.\n");
 }
 
 static void list_params(void)
@@ -555,23 +456,7 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--can") == 0 && has_value) {
             o.iface = argv[++i];
         } else if (strcmp(a, "--node") == 0 && has_value) {
-            if (set_param(&cfg, "drive.node", argv[++i], true) != 0) {
-                return 2;
-            }
-        } else if (strcmp(a, "--config") == 0 && has_value) {
-            if (load_config(&cfg, argv[++i]) != 0) {
-                return 2;
-            }
-        } else if (strcmp(a, "--set") == 0 && has_value) {
-            char buf[256];
-            snprintf(buf, sizeof buf, "%s", argv[++i]);
-            char *eq = strchr(buf, '=');
-            if (eq == NULL) {
-                fprintf(stderr, "fj-drive: --set expects NAME=VALUE (got %s)\n", buf);
-                return 2;
-            }
-            *eq = '\0';
-            if (set_param(&cfg, trim(buf), trim(eq + 1), true) != 0) {
+            if (set_node(&cfg, argv[++i]) != 0) {
                 return 2;
             }
         } else if (strcmp(a, "--duration") == 0 && has_value) {
