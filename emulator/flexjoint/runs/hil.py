@@ -34,8 +34,6 @@ from flexjoint.runs.emulator import Emulator, EmulatorError
 from flexjoint.runs.scenario import Scenario
 from flexjoint.runs.summary import RunSummary, summarize
 
-BITRATE = 1_000_000
-
 
 def drive_binary(build: bool = True) -> Path:
     """``fj-drive``: $FLEXJOINT_DRIVE, else the repository's dev build (built here when missing)."""
@@ -56,10 +54,12 @@ def drive_binary(build: bool = True) -> Path:
     return exe
 
 
-def bus_load(frames: list[tuple[float, int, bytes, bool]], duration_s: float) -> dict[str, float]:
-    """Bits on the wire (with the stuff bits of each frame) over the run, as a share of 1 Mbit/s."""
+def bus_load(frames: list[tuple[float, int, bytes, bool]], duration_s: float, bitrate: int) -> dict[str, float]:
+    """Bits on the wire (with the stuff bits of each frame) of the run's ``frames`` (those after the
+    drive was configured and enabled) over its duration, as a share of ``bitrate`` (the scenario's
+    ``bus.bitrate``)."""
     bits = sum(frame_bits_exact(can_id, data) for _, can_id, data, _ in frames)
-    return {"bits": bits, "bitrate": BITRATE, "fraction": bits / duration_s / BITRATE if duration_s > 0 else 0.0}
+    return {"bits": bits, "bitrate": bitrate, "fraction": bits / duration_s / bitrate if duration_s > 0 else 0.0}
 
 
 def syscall_cost_us(calls: int = 400) -> float:
@@ -129,6 +129,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         live: lcmlive.LiveLog | None = None
         publisher: lcmlive.Publisher | None = None
         wall = 0.0
+        setup_frames = 0
         cost_before = cost_after = math.nan
         try:
             if lcm_url:
@@ -140,6 +141,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
                     raise EmulatorError(f"fj-drive exited at start ({drive.returncode}):\n{drive_log.read_text()}")
             emulator.configure()  # DISABLED: the scenario's parameters over CAN
             emulator.enable()
+            setup_frames = len(emulator.log)  # the configuration and enable exchange, not in the bus load
             cost_before = syscall_cost_us()
             t0 = time.monotonic()
             series = emulator.run(progress=progress, disable_at_end=True)
@@ -171,7 +173,8 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         "deadline_misses": {"drive": drive_stats.get("deadline_misses"), "emulator": report["emulator_deadline_misses"]},
         "frames": {**report["frames"], "drive_rx": drive_stats.get("frames_rx"), "drive_tx": drive_stats.get("frames_tx"),
                    "drive_rejected": drive_stats.get("frames_rejected")},
-        "bus_load": bus_load(emulator.log.frames, float(series["t"][-1] + emulator.Ts) if len(series["t"]) else 0.0),
+        "bus_load": bus_load(emulator.log.frames[setup_frames:], float(series["t"][-1] + emulator.Ts) if len(series["t"]) else 0.0,
+                             scenario.bus.bitrate),
         "command_timeouts": report["command_timeouts"],
         "late_commands": report["late_commands"],
         "stale_commands": report["stale_commands"],
