@@ -199,3 +199,14 @@ def test_a_drive_fault_is_named_from_the_log_alone(tmp_path) -> None:
     again = report.from_log(tmp_path / "run.lcm")
     assert e.drive_state == 3 and again["drive_errors"] > 0
     assert str(again["first_drive_error"]).startswith("drive fault SENSOR_TIMEOUT (errors 0x0001")
+
+
+def test_the_bus_load_of_a_run_over_can_is_a_share_of_the_scenarios_bitrate() -> None:
+    from flexjoint.runs import hil
+
+    e, series = run_on_simbus(["bus.bitrate=125000"])
+    duration = float(series["t"][-1]) + e.Ts
+    slow = hil.bus_load(e.log.frames, duration, e.scenario.bus.bitrate)
+    fast = hil.bus_load(e.log.frames, duration, 1_000_000)
+    assert slow["bitrate"] == 125_000 and slow["bits"] == fast["bits"]
+    assert slow["fraction"] == pytest.approx(8 * fast["fraction"])
