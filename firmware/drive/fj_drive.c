@@ -55,6 +55,14 @@ static void stage_current_reference(fj_drive_t *d)
     d->staged_reference.blend_s = r->blend_s;
 }
 
+/* Heartbeats every this many periods; from the settings in force (init, and every written parameter). */
+static uint32_t heartbeat_divider(const fj_drive_config_t *cfg)
+{
+    const float divider = floorf(cfg->core.rate_hz / cfg->drive.heartbeat_hz + 0.5F);
+    /* heartbeat_hz may be tiny (range (0, 1000]): the quotient may exceed uint32 or be inf. */
+    return (divider < 1.0F) ? 1U : ((divider < 4294967040.0F) ? (uint32_t)divider : 4294967040U);
+}
+
 fj_status_t fj_drive_init(fj_drive_t *drive, const fj_drive_config_t *cfg, uint32_t *bad_index)
 {
     if ((drive == NULL) || (cfg == NULL)) {
@@ -71,9 +79,7 @@ fj_status_t fj_drive_init(fj_drive_t *drive, const fj_drive_config_t *cfg, uint3
     fj_proto_tx_init(&drive->tx, node);
     fj_unwrap_init(&drive->unwrap_link, FJ_PROTO_COUNT_BITS);
     fj_unwrap_init(&drive->unwrap_motor, FJ_PROTO_COUNT_BITS);
-    const float divider = floorf(cfg->core.rate_hz / cfg->drive.heartbeat_hz + 0.5F);
-    /* heartbeat_hz may be tiny (range (0, 1000]): the quotient may exceed uint32 or be inf. */
-    drive->heartbeat_divider = (divider < 1.0F) ? 1U : ((divider < 4294967040.0F) ? (uint32_t)divider : 4294967040U);
+    drive->heartbeat_divider = heartbeat_divider(cfg);
     static const char *const telemetry_names[FJ_DRIVE_SIG_COUNT] = {
         "x1", "y_r", "v", "lambda", "theta2_norm", "theta4_norm", "theta5_norm"};
     for (size_t i = 0U; i < (size_t)FJ_DRIVE_SIG_COUNT; i++) {
@@ -184,6 +190,12 @@ static void handle_param_request(fj_drive_t *d, const fj_proto_param_request_t *
         r->status = status;
         d->requests_refused++;
         return;
+    }
+    if (req->op == (uint8_t)FJ_PARAM_OP_WRITE) { /* what the drive derived from the settings follows them */
+        d->heartbeat_divider = heartbeat_divider(&d->cfg);
+        if (strncmp(info->name, "reference.", 10U) == 0) {
+            stage_current_reference(d); /* a later COMMIT starts from the written trajectory */
+        }
     }
     float value = 0.0F;
     (void)fj_drive_param_get(&d->cfg, req->index, &value); /* index checked above */

@@ -4,7 +4,9 @@
 
 #define DRV(member) offsetof(fj_drive_params_t, member)
 
-/* The drive's own parameters, wire indices FJ_DRIVE_PARAM_FIRST on: append only, never reorder. */
+/* The drive's own parameters, wire indices FJ_DRIVE_PARAM_FIRST .. +3 (where they stood before the
+ * core and drive tables were split); never reorder. A fifth one needs a range of its own after the
+ * core's last index in locate(), or the core's indices from 51 on would move. */
 static const fj_param_info_t drive_params[] = {
     FJ_PARAM_ENTRY("drive.node", DRV(node), FJ_PARAM_UINT, 1.0F, 63.0F, 0U, "", "", "CAN node id (IDs are node << 5 | cmd)"),
     FJ_PARAM_ENTRY("drive.sensor_timeout_periods", DRV(sensor_timeout_periods), FJ_PARAM_UINT, 1.0F, 1000.0F, 0U, "periods", "", "watchdog: periods without valid new sensor data before Fault"),

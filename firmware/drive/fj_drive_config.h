@@ -1,7 +1,7 @@
 /**
  * fj_drive_config: a drive's whole configuration, the core's (fj_config_t: the loop) and the
  * drive's own settings around it (bus node, watchdog, reporting), and the one parameter table the
- * drive's CAN parameter service, fj-drive's --set and the Python bench serve.
+ * drive's CAN parameter service and the Python bench serve.
  *
  * The wire index of a parameter (ParamRequest.index, protocol/vectors) never changes: the core's
  * entries 0..46 are wire indices 0..46, the drive's four are 47..50 (where they sat when both lived

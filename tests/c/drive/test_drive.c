@@ -478,6 +478,33 @@ static void test_reference_is_staged_then_committed(void)
     FJ_CHECK(fj_drive_requests_refused(&drive) == 1U);
 }
 
+/* A drive configured over CAN (fj-drive starts from its defaults): what it derives from its settings
+ * follows the written ones. */
+static void test_written_settings_take_effect(void)
+{
+    fj_drive_config_t cfg = lab_config();
+    cfg.drive.heartbeat_hz = 10.0F; /* every 100 periods at 1 kHz */
+    start(&cfg);
+    FJ_CHECK(drive.heartbeat_divider == 100U);
+    (void)param(FJ_PARAM_OP_WRITE, "control.rate_hz", 0U, FJ_PARAM_FLOAT32, 2000.0F, 0);
+    FJ_CHECK(drive.heartbeat_divider == 200U); /* still 10 Heartbeats a second */
+    (void)param(FJ_PARAM_OP_WRITE, "drive.heartbeat_hz", 0U, FJ_PARAM_FLOAT32, 20.0F, 0);
+    FJ_CHECK(drive.heartbeat_divider == 100U);
+    (void)param(FJ_PARAM_OP_READ, "drive.heartbeat_hz", 0U, FJ_PARAM_FLOAT32, 0.0F, 0);
+    FJ_CHECK(drive.heartbeat_divider == 100U); /* a read changes nothing */
+    /* reference.* written over CAN: a COMMIT of one staged field keeps the others as written */
+    (void)param(FJ_PARAM_OP_WRITE, "reference.omega", 0U, FJ_PARAM_FLOAT32, 3.0F, 0);
+    send_reference(FJ_REF_FIELD_AMPLITUDE, 0.5F, FJ_REF_KIND_SINE);
+    send_reference(FJ_REF_FIELD_COMMIT, 0.0F, FJ_REF_KIND_SINE);
+    FJ_CHECK_NEAR(drive.cfg.core.reference.omega, 3.0, 0.0);
+    FJ_CHECK_NEAR(drive.cfg.core.reference.amplitude, 0.5, 0.0);
+    /* a write of another parameter leaves the staged reference alone */
+    send_reference(FJ_REF_FIELD_PHASE, 0.25F, FJ_REF_KIND_SINE);
+    (void)param(FJ_PARAM_OP_WRITE, "controller.c1", 0U, FJ_PARAM_FLOAT32, 40.0F, 0);
+    send_reference(FJ_REF_FIELD_COMMIT, 0.0F, FJ_REF_KIND_SINE);
+    FJ_CHECK_NEAR(drive.cfg.core.reference.phase, 0.25, 0.0);
+}
+
 static void test_heartbeat_rate_and_telemetry(void)
 {
     fj_drive_config_t cfg = lab_config();
@@ -896,6 +923,7 @@ int main(void)
     FJ_RUN(test_sensor_data_the_config_cannot_read_faults);
     FJ_RUN(test_numeric_fault_latches);
     FJ_RUN(test_reference_is_staged_then_committed);
+    FJ_RUN(test_written_settings_take_effect);
     FJ_RUN(test_heartbeat_rate_and_telemetry);
     FJ_RUN(test_random_frames_never_break_the_invariants);
     FJ_RUN(test_voltage_limit_must_fit_the_frame);
