@@ -29,11 +29,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "emulator" / "flexjoint"
 TABLES = (ROOT / "firmware" / "core" / "fj_params.c", ROOT / "firmware" / "drive" / "fj_drive_config.c")
-# One table entry per line: PARAM("name", offset, FJ_PARAM_TYPE, min, max, flags, "unit", "choices", ...
+# A table entry, over as many lines as the formatter gives it:
+# PARAM("name", offset, FJ_PARAM_TYPE, min, max, flags, "unit", "choices", ...
 ENTRY = re.compile(
-    r'(?:PARAM|FJ_PARAM_ENTRY)\("([^"]+)",\s*\w+\([^)]*\),\s*(FJ_PARAM_\w+),\s*[^,]+,\s*[^,]+,'
+    r'\b(?:PARAM|FJ_PARAM_ENTRY)\(\s*"([^"]+)",\s*\w+\([^)]*\),\s*(FJ_PARAM_\w+),\s*[^,]+,\s*[^,]+,'
     r'\s*[^,]+,\s*"[^"]*",\s*"([^"]*)"'
 )
+STARTS = re.compile(r'\b(?:PARAM|FJ_PARAM_ENTRY)\(\s*"')
+"""Where an entry starts: every one of them must parse (a missed one would drop a setting silently)."""
 
 
 class SettingsError(ValueError):
@@ -44,7 +47,11 @@ def table(paths: tuple[Path, ...] = TABLES) -> dict[str, tuple[str, tuple[str, .
     """The drive's parameters by name: (type, enumeration choices)."""
     entries: dict[str, tuple[str, tuple[str, ...]]] = {}
     for path in paths:
-        for name, kind, choices in ENTRY.findall(path.read_text()):
+        text = path.read_text()
+        found = ENTRY.findall(text)
+        if len(found) != len(STARTS.findall(text)):
+            raise SettingsError(f"{path}: {len(STARTS.findall(text))} parameter entries, {len(found)} readable")
+        for name, kind, choices in found:
             entries[name] = (kind, tuple(c for c in choices.split(",") if c))
     if not entries:
         raise SettingsError(f"no parameter entries found in {', '.join(map(str, paths))}")

@@ -74,11 +74,16 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
         return FJ_ERR_NULL;
     }
     const named_value_t positives[] = {
-        {"c1", p->c1}, {"c2", p->c2}, {"c3", p->c3}, {"c4", p->c4}, {"c5", p->c5},
-        {"eta2", p->eta2}, {"eta4", p->eta4}, {"eta5", p->eta5},
-        {"sigma2", p->sigma2}, {"sigma4", p->sigma4}, {"sigma5", p->sigma5},
-        {"omega", p->omega}, {"zeta", p->zeta}, {"lpf_omega", p->lpf_omega}, {"u_N", p->u_N},
-        {"Ts", Ts}, {"g2", g->g2}, {"g4", g->g4}, {"g5", g->g5},
+        {"c1", p->c1},         {"c2", p->c2},
+        {"c3", p->c3},         {"c4", p->c4},
+        {"c5", p->c5},         {"eta2", p->eta2},
+        {"eta4", p->eta4},     {"eta5", p->eta5},
+        {"sigma2", p->sigma2}, {"sigma4", p->sigma4},
+        {"sigma5", p->sigma5}, {"omega", p->omega},
+        {"zeta", p->zeta},     {"lpf_omega", p->lpf_omega},
+        {"u_N", p->u_N},       {"Ts", Ts},
+        {"g2", g->g2},         {"g4", g->g4},
+        {"g5", g->g5},
     };
     /* The chain gains (the last three) matter only with scaling on. */
     const size_t checked = (sizeof positives / sizeof positives[0]) - (p->scaling ? 0U : 3U);
@@ -102,8 +107,14 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
     }
     /* Forward Euler of y' = -k y + ... is stable only for k Ts < 2: r_i (24-56), theta_j (33-57). */
     const named_value_t rates[] = {
-        {"c1", p->c1}, {"c2", p->c2}, {"c3", p->c3}, {"c4", p->c4}, {"c5", p->c5},
-        {"sigma2", p->sigma2}, {"sigma4", p->sigma4}, {"sigma5", p->sigma5},
+        {"c1", p->c1},
+        {"c2", p->c2},
+        {"c3", p->c3},
+        {"c4", p->c4},
+        {"c5", p->c5},
+        {"sigma2", p->sigma2},
+        {"sigma4", p->sigma4},
+        {"sigma5", p->sigma5},
         /* the paper's lambda has rate 1 (its limit is the Ts check below); the robust one its own */
         {"lambda_rate", (p->variant == (uint32_t)FJ_VARIANT_ROBUST) ? p->lambda_rate : 0.0F},
     };
@@ -192,10 +203,7 @@ fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_mode
     return st;
 }
 
-static float sat(float v, float v_max) /* (5) */
-{
-    return (v > v_max) ? v_max : ((v < -v_max) ? -v_max : v);
-}
+static float sat(float v, float v_max) /* (5) */ { return (v > v_max) ? v_max : ((v < -v_max) ? -v_max : v); }
 
 /* Robust variant: theta_j' = eta_j v_j phi_j - sigma_j theta_j (33, 48, 57), then projected onto the
  * box |theta_j[l]| <= theta_max; frozen while the command saturates (the error then is not the law's). */
@@ -207,10 +215,7 @@ static float theta_update(float theta, float rate, float Ts, bool robust, bool f
     return frozen ? theta : sat(theta + Ts * rate, theta_max);
 }
 
-static float tau(float v, float v_max) /* (6) */
-{
-    return v_max * tanhf(v / v_max);
-}
+static float tau(float v, float v_max) /* (6) */ { return v_max * tanhf(v / v_max); }
 
 static bool all_finite(const float *a, size_t n)
 {
@@ -329,9 +334,9 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     const float fls5 = fj_fuzzy_dot(c->theta5, phi5);
 
     /* Step 1 */
-    s.lam[0] = s.z[0] - y_r;                                     /* (16) */
-    s.ve[0] = s.lam[0] - s.r[0];                                 /* (17) */
-    s.alpha[0] = -p->c1 * s.lam[0] + y_r_dot;                    /* (23) */
+    s.lam[0] = s.z[0] - y_r;                  /* (16) */
+    s.ve[0] = s.lam[0] - s.r[0];              /* (17) */
+    s.alpha[0] = -p->c1 * s.lam[0] + y_r_dot; /* (23) */
     /* Robust: y_r' bypasses command filter 1 with y_r'' (a difference of the reference's own y_r',
      * noise-free), as the nominal terms of steps 2 and 4 bypass theirs. */
     const float bypass1 = robust ? y_r_dot : 0.0F;
@@ -351,7 +356,7 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     /* Step 3 */
     s.lam[2] = s.z[2] - s.xc[1];
     s.ve[2] = s.lam[2] - s.r[2];
-    s.alpha[2] = -p->c3 * s.lam[2] - s.ve[1] + s.xc_dot[1];     /* (38) */
+    s.alpha[2] = -p->c3 * s.lam[2] - s.ve[1] + s.xc_dot[1]; /* (38) */
     fj_filter2_step(&cf[2], &c->cf_coef, s.alpha[2], true, &s.xc[2], &s.xc_dot[2]);
     /* Step 4; robust: -ff4 added and bypassing command filter 4 likewise */
     s.lam[3] = s.z[3] - s.xc[2];
@@ -361,27 +366,27 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.xc[3] -= t.ff4;
     s.xc_dot[3] -= t.ff4_dot;
     /* Step 5 */
-    s.lam[4] = s.z[4] - s.xc[3] - s.lambda;                      /* (16) */
+    s.lam[4] = s.z[4] - s.xc[3] - s.lambda; /* (16) */
     s.ve[4] = s.lam[4] - s.r[4];
     s.v = -p->c5 * s.lam[4] - s.ve[3] - t.ff5 - fls5 - s.ve[4] - s.lambda + s.xc_dot[3]; /* (55) */
-    s.w = sat(s.v, c->v_max);                                    /* (5) */
+    s.w = sat(s.v, c->v_max);                                                            /* (5) */
     s.u = sat(s.w / c->G, p->u_N); /* the division may round a hair above u_N: clamp again */
 
     /* Derivatives of the states, all from this step's values. */
     const float r_dot[5] = {
-        -p->c1 * s.r[0] + s.r[1] + (s.xc[0] - s.alpha[0]),        /* (24) */
-        -p->c2 * s.r[1] + s.r[2] + (s.xc[1] - s.alpha[1]),        /* (32) */
-        -p->c3 * s.r[2] + s.r[3] + (s.xc[2] - s.alpha[2]),        /* (39) */
-        -p->c4 * s.r[3] + s.r[4] + (s.xc[3] - s.alpha[3]),        /* (47) */
-        -p->c5 * s.r[4],                                          /* (56) */
+        -p->c1 * s.r[0] + s.r[1] + (s.xc[0] - s.alpha[0]), /* (24) */
+        -p->c2 * s.r[1] + s.r[2] + (s.xc[1] - s.alpha[1]), /* (32) */
+        -p->c3 * s.r[2] + s.r[3] + (s.xc[2] - s.alpha[2]), /* (39) */
+        -p->c4 * s.r[3] + s.r[4] + (s.xc[3] - s.alpha[3]), /* (47) */
+        -p->c5 * s.r[4],                                   /* (56) */
     };
     /* Step 5 (below eq. 50): lambda' = -lambda + (tau(v) - v). Robust variant: lambda' = -lambda_rate lambda +
      * (sat(v) - v), zero unless the command saturates; tau(v) - v is not, and with the paper's unit rate the
      * start-up saturation left lambda at -2e5 (2.3 A of current demand) 4 s later: RMS 0.27 rad against 0.0012
      * without lambda, ideal sensors at 10 kHz (docs/controller.md). */
     const float lambda_dot = !p->lambda_comp ? 0.0F
-                             : (robust ? (-p->lambda_rate * s.lambda + (s.w - s.v))
-                                       : (-s.lambda + (tau(s.v, c->v_max) - s.v)));
+                                             : (robust ? (-p->lambda_rate * s.lambda + (s.w - s.v))
+                                                       : (-s.lambda + (tau(s.v, c->v_max) - s.v)));
     const float Ts = c->Ts;
     float r_next[5];
     for (size_t i = 0U; i < 5U; i++) {
@@ -391,7 +396,7 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     float theta4[FJ_FLS_RULES];
     float theta5[FJ_FLS_RULES];
     const bool frozen = (s.v > c->v_max) || (s.v < -c->v_max); /* saturated: the robust variant does not adapt */
-    for (size_t l = 0U; l < FJ_FLS_RULES; l++) { /* (33, 48, 57); phi = 0 and theta = 0 when FLS off */
+    for (size_t l = 0U; l < FJ_FLS_RULES; l++) {               /* (33, 48, 57); phi = 0 and theta = 0 when FLS off */
         theta2[l] = theta_update(c->theta2[l], p->eta2 * s.ve[1] * phi2[l] - p->sigma2 * c->theta2[l], Ts, robust,
                                  frozen, p->theta_max);
         theta4[l] = theta_update(c->theta4[l], p->eta4 * s.ve[3] * phi4[l] - p->sigma4 * c->theta4[l], Ts, robust,
@@ -402,8 +407,7 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     const float lambda_next = s.lambda + Ts * lambda_dot;
 
     if (!isfinite(s.v) || !isfinite(s.u) || !all_finite(r_next, 5U) || !isfinite(lambda_next) ||
-        !all_finite(theta2, FJ_FLS_RULES) || !all_finite(theta4, FJ_FLS_RULES) ||
-        !all_finite(theta5, FJ_FLS_RULES)) {
+        !all_finite(theta2, FJ_FLS_RULES) || !all_finite(theta4, FJ_FLS_RULES) || !all_finite(theta5, FJ_FLS_RULES)) {
         return FJ_ERR_NUMERIC;
     }
     /* Commit. */

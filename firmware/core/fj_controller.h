@@ -24,27 +24,27 @@ extern "C" {
 
 /** Which law of the paper's structure (docs/controller.md). */
 typedef enum {
-    FJ_VARIANT_PAPER = 0,  /**< the paper's law exactly: five-rule FLS, sigma-modification */
-    FJ_VARIANT_ROBUST = 1  /**< nominal-model feedforward, linear-in-parameters regressors, projection */
+    FJ_VARIANT_PAPER = 0, /**< the paper's law exactly: five-rule FLS, sigma-modification */
+    FJ_VARIANT_ROBUST = 1 /**< nominal-model feedforward, linear-in-parameters regressors, projection */
 } fj_variant_t;
 
 /** Design parameters of the law. Defaults: Section IV, eqs. (62)-(74). */
 typedef struct {
-    float c1, c2, c3, c4, c5;       /**< backstepping gains (23, 31, 38, 46, 55), > 0 */
-    float eta2, eta4, eta5;         /**< adaptation gains (33, 48, 57), > 0 */
-    float sigma2, sigma4, sigma5;   /**< sigma-modification (33, 48, 57), > 0 */
-    float omega;                    /**< command-filter bandwidth (18-19), rad/s, > 0 */
-    float zeta;                     /**< command-filter damping (18-19), in (0, 1] */
-    float lpf_omega;                /**< Butterworth cut-off for x3f, x5f, uf (4), rad/s, > 0 */
-    float u_N;                      /**< actuator saturation (5), V, > 0 */
-    uint32_t discretisation;        /**< fj_disc_t of all second-order filters */
-    bool scaling;                   /**< nominal-gain scaling (NOTES.md); false = paper's literal form */
-    bool fls;                       /**< fuzzy approximators on; false = theta stays 0 (ablation) */
-    bool lambda_comp;               /**< saturation auxiliary lambda on; false = baseline */
-    uint32_t variant;               /**< fj_variant_t */
-    float theta_max;                /**< robust: projection box |theta_j[l]| <= theta_max (normalised regressors) */
-    float ff5;                      /**< robust: fraction of the nominal electrical terms cancelled in (55), [0, 1] */
-    float lambda_rate;              /**< robust: lambda' = -lambda_rate lambda + (sat(v) - v), 1/s, > 0 */
+    float c1, c2, c3, c4, c5;     /**< backstepping gains (23, 31, 38, 46, 55), > 0 */
+    float eta2, eta4, eta5;       /**< adaptation gains (33, 48, 57), > 0 */
+    float sigma2, sigma4, sigma5; /**< sigma-modification (33, 48, 57), > 0 */
+    float omega;                  /**< command-filter bandwidth (18-19), rad/s, > 0 */
+    float zeta;                   /**< command-filter damping (18-19), in (0, 1] */
+    float lpf_omega;              /**< Butterworth cut-off for x3f, x5f, uf (4), rad/s, > 0 */
+    float u_N;                    /**< actuator saturation (5), V, > 0 */
+    uint32_t discretisation;      /**< fj_disc_t of all second-order filters */
+    bool scaling;                 /**< nominal-gain scaling (NOTES.md); false = paper's literal form */
+    bool fls;                     /**< fuzzy approximators on; false = theta stays 0 (ablation) */
+    bool lambda_comp;             /**< saturation auxiliary lambda on; false = baseline */
+    uint32_t variant;             /**< fj_variant_t */
+    float theta_max;              /**< robust: projection box |theta_j[l]| <= theta_max (normalised regressors) */
+    float ff5;                    /**< robust: fraction of the nominal electrical terms cancelled in (55), [0, 1] */
+    float lambda_rate;            /**< robust: lambda' = -lambda_rate lambda + (sat(v) - v), 1/s, > 0 */
 } fj_controller_params_t;
 
 /**
@@ -53,14 +53,14 @@ typedef struct {
  * z5' = G u - rl z5 - eb z4. All zero (no feedforward) until fj_controller_set_model().
  */
 typedef struct {
-    float a1;  /**< K/J1 */
-    float f1;  /**< F1/J1 */
-    float ag;  /**< m g d/J1 */
+    float a1;    /**< K/J1 */
+    float f1;    /**< F1/J1 */
+    float ag;    /**< m g d/J1 */
     float inv_N; /**< 1/N */
-    float b4;  /**< g2 K/(N J2) */
-    float f2;  /**< F2/J2 */
-    float rl;  /**< R/L */
-    float eb;  /**< g4 Kb/L */
+    float b4;    /**< g2 K/(N J2) */
+    float f2;    /**< F2/J2 */
+    float rl;    /**< R/L */
+    float eb;    /**< g4 Kb/L */
 } fj_controller_model_t;
 
 /** Nominal chain gains of the drive's plant model (NOTES.md): g2 = K/(J1 N), g4 = Kt/J2, g5 = 1/L. */
@@ -87,20 +87,20 @@ typedef struct {
 
 typedef struct {
     fj_controller_params_t p;
-    float Ts;                 /**< sample time, s */
-    fj_chain_gains_t g;       /**< 1, 1, 1 unless p.scaling */
-    fj_controller_model_t m;  /**< robust variant's nominal model (fj_controller_set_model) */
-    float G;                  /**< g2 g4 g5 */
-    float v_max;              /**< saturation bound in controller units: u_N G */
+    float Ts;                   /**< sample time, s */
+    fj_chain_gains_t g;         /**< 1, 1, 1 unless p.scaling */
+    fj_controller_model_t m;    /**< robust variant's nominal model (fj_controller_set_model) */
+    float G;                    /**< g2 g4 g5 */
+    float v_max;                /**< saturation bound in controller units: u_N G */
     fj_filter2_coef_t cf_coef;  /**< command filters (18-19) */
     fj_filter2_coef_t lpf_coef; /**< Butterworth LPFs (4) */
-    fj_filter2_t cf[4];       /**< command filters 1..4: alpha_i -> x_{i+1,c} */
+    fj_filter2_t cf[4];         /**< command filters 1..4: alpha_i -> x_{i+1,c} */
     fj_filter2_t lpf_x3, lpf_x5, lpf_u;
-    float r[5];               /**< compensating signals r_1..r_5 */
+    float r[5]; /**< compensating signals r_1..r_5 */
     float theta2[FJ_FLS_RULES], theta4[FJ_FLS_RULES], theta5[FJ_FLS_RULES];
-    float lambda;             /**< saturation auxiliary, lambda' = -lambda + tau(v) - v */
-    float w_prev;             /**< sat(v) of the previous step, input of the u_f filter */
-    float y_r_dot_prev;       /**< robust: y_r' of the previous step, for y_r'' by a difference */
+    float lambda;       /**< saturation auxiliary, lambda' = -lambda + tau(v) - v */
+    float w_prev;       /**< sat(v) of the previous step, input of the u_f filter */
+    float y_r_dot_prev; /**< robust: y_r' of the previous step, for y_r'' by a difference */
     uint32_t steps;
     bool ready;
     fj_controller_signals_t sig;

@@ -102,8 +102,8 @@ void fj_filter2_reset(fj_filter2_t *filter)
     }
 }
 
-void fj_filter2_step(fj_filter2_t *filter, const fj_filter2_coef_t *coef, float a, bool start_at_input,
-                     float *value, float *rate)
+void fj_filter2_step(fj_filter2_t *filter, const fj_filter2_coef_t *coef, float a, bool start_at_input, float *value,
+                     float *rate)
 {
     if (!filter->started) {
         filter->k1 = start_at_input ? a : 0.0F; /* kappa1(0) = alpha(0), kappa2(0) = 0 (Lemma 1) */

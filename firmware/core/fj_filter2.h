@@ -30,9 +30,9 @@ extern "C" {
 #define FJ_BUTTERWORTH_ZETA 0.70710678F
 
 typedef enum {
-    FJ_DISC_EULER = 0,  /**< forward Euler */
-    FJ_DISC_ZOH = 1,    /**< exact for an input held over the sample */
-    FJ_DISC_TUSTIN = 2  /**< bilinear (trapezoidal) */
+    FJ_DISC_EULER = 0, /**< forward Euler */
+    FJ_DISC_ZOH = 1,   /**< exact for an input held over the sample */
+    FJ_DISC_TUSTIN = 2 /**< bilinear (trapezoidal) */
 } fj_disc_t;
 
 /** Coefficients of one discretised filter; shared by all filters of the same design. */
@@ -45,10 +45,10 @@ typedef struct {
 
 /** State of one filter instance. */
 typedef struct {
-    float k1;      /**< value */
-    float k2;      /**< rate / omega */
-    float a_prev;  /**< previous input */
-    bool started;  /**< false until the first step */
+    float k1;     /**< value */
+    float k2;     /**< rate / omega */
+    float a_prev; /**< previous input */
+    bool started; /**< false until the first step */
 } fj_filter2_t;
 
 /**
@@ -64,8 +64,8 @@ void fj_filter2_reset(fj_filter2_t *filter);
  * Advances to sample k with input a_k and returns the outputs at sample k.
  * The first call initialises: k1 = a_0 if start_at_input (command filter), else k1 = 0 (LPF); k2 = 0.
  */
-void fj_filter2_step(fj_filter2_t *filter, const fj_filter2_coef_t *coef, float a, bool start_at_input,
-                     float *value, float *rate);
+void fj_filter2_step(fj_filter2_t *filter, const fj_filter2_coef_t *coef, float a, bool start_at_input, float *value,
+                     float *rate);
 
 #ifdef __cplusplus
 }

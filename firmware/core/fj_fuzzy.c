@@ -39,7 +39,4 @@ float fj_fuzzy_dot(const float theta[FJ_FLS_RULES], const float phi[FJ_FLS_RULES
     return acc;
 }
 
-float fj_fuzzy_norm(const float theta[FJ_FLS_RULES])
-{
-    return sqrtf(fj_fuzzy_dot(theta, theta));
-}
+float fj_fuzzy_norm(const float theta[FJ_FLS_RULES]) { return sqrtf(fj_fuzzy_dot(theta, theta)); }

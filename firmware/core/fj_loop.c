@@ -53,7 +53,7 @@ void fj_config_default(fj_config_t *cfg)
     cfg->estimator.obs_q_w2 = 1.0F;
     cfg->estimator.obs_q_d1 = 100.0F;
     cfg->estimator.obs_q_d2 = 100.0F;
-    cfg->estimator.obs_r_link = 0.29F;  /* a uniform quantisation error has 1/sqrt(12) counts RMS */
+    cfg->estimator.obs_r_link = 0.29F; /* a uniform quantisation error has 1/sqrt(12) counts RMS */
     cfg->estimator.obs_r_motor = 0.29F;
 }
 
@@ -114,7 +114,8 @@ static void observer_of(const fj_config_t *cfg, fj_observer_model_t *m, fj_obser
 /* The speed estimators' method: the observer mode keeps them (unused) as dirty derivatives. */
 static uint32_t velocity_method(const fj_config_t *cfg)
 {
-    return (cfg->estimator.method == (uint32_t)FJ_EST_OBSERVER) ? (uint32_t)FJ_VEL_BACKWARD_EULER : cfg->estimator.method;
+    return (cfg->estimator.method == (uint32_t)FJ_EST_OBSERVER) ? (uint32_t)FJ_VEL_BACKWARD_EULER
+                                                                : cfg->estimator.method;
 }
 
 /* Index of a parameter whose name is known to be in the table. */

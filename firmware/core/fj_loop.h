@@ -28,9 +28,9 @@ extern "C" {
 
 /** One sample of raw sensor readings. */
 typedef struct {
-    int32_t link_counts;    /**< multi-turn link encoder count */
-    int32_t motor_counts;   /**< multi-turn motor encoder count */
-    uint16_t current_code;  /**< current ADC code */
+    int32_t link_counts;   /**< multi-turn link encoder count */
+    int32_t motor_counts;  /**< multi-turn motor encoder count */
+    uint16_t current_code; /**< current ADC code */
 } fj_sensor_sample_t;
 
 typedef struct {
@@ -40,19 +40,19 @@ typedef struct {
     fj_reference_t ref;
     fj_velocity_t vel_link;
     fj_velocity_t vel_motor;
-    fj_observer_t obs;   /**< used when estimator.method = observer */
+    fj_observer_t obs; /**< used when estimator.method = observer */
     float rad_per_count_link;
     float rad_per_count_motor;
     float amps_per_code;
     float adc_zero;
     int32_t prev_link_counts;
     int32_t prev_motor_counts;
-    uint32_t k;          /**< samples done */
-    float t;             /**< time of the last sample, s */
-    float x[5];          /**< last measured state (q1, q1', q2, q2', i); estimated with the observer */
-    float d_hat[2];      /**< observer: disturbance accelerations d1, d2 (rad/s^2, link side) */
-    float y_r, y_r_dot;  /**< last reference */
-    float u;             /**< last voltage */
+    uint32_t k;         /**< samples done */
+    float t;            /**< time of the last sample, s */
+    float x[5];         /**< last measured state (q1, q1', q2, q2', i); estimated with the observer */
+    float d_hat[2];     /**< observer: disturbance accelerations d1, d2 (rad/s^2, link side) */
+    float y_r, y_r_dot; /**< last reference */
+    float u;            /**< last voltage */
     fj_status_t last_status;
     bool ready;
 } fj_loop_t;

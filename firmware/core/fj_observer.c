@@ -6,9 +6,9 @@
 #include <stddef.h>
 #include <string.h>
 
-#define NA (FJ_OBS_N + 2U) /* augmented with the two held inputs (i, g) */
+#define NA               (FJ_OBS_N + 2U) /* augmented with the two held inputs (i, g) */
 #define RICCATI_MAX_ITER 200000U
-#define RICCATI_TOL 1.0e-6F
+#define RICCATI_TOL      1.0e-6F
 
 enum { Q1 = 0, W1 = 1, TH = 2, OM = 3, D1 = 4, D2 = 5 };
 
@@ -118,14 +118,14 @@ fj_status_t fj_observer_init(fj_observer_t *o, const fj_observer_model_t *m, con
     const float a1 = m->K / m->J1;
     const float a2 = m->K / (m->N * m->N * m->J2);
     float M[NA][NA] = {{0.0F}};
-    M[Q1][W1] = T;                              /* q1' = w1 */
-    M[W1][Q1] = -a1 * T;                        /* w1' = -a1 (q1 - th) - f1 w1 + g + d1 */
+    M[Q1][W1] = T;       /* q1' = w1 */
+    M[W1][Q1] = -a1 * T; /* w1' = -a1 (q1 - th) - f1 w1 + g + d1 */
     M[W1][W1] = -(m->F1 / m->J1) * T;
     M[W1][TH] = a1 * T;
     M[W1][D1] = T;
     M[W1][FJ_OBS_N + 1U] = T;
-    M[TH][OM] = T;                              /* th' = om */
-    M[OM][Q1] = a2 * T;                         /* om' = a2 (q1 - th) - f2 om + b i + d2 */
+    M[TH][OM] = T;      /* th' = om */
+    M[OM][Q1] = a2 * T; /* om' = a2 (q1 - th) - f2 om + b i + d2 */
     M[OM][TH] = -a2 * T;
     M[OM][OM] = -(m->F2 / m->J2) * T;
     M[OM][D2] = T;

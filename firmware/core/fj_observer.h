@@ -51,13 +51,13 @@ typedef struct {
 
 /** Noise weights: process noise spectral densities and measurement variances. */
 typedef struct {
-    float q_w1;     /**< white link acceleration, (rad/s^2)^2 s */
-    float q_w2;     /**< white motor acceleration (link side), (rad/s^2)^2 s */
-    float q_d1;     /**< random walk of d1, (rad/s^2)^2 / s */
-    float q_d2;     /**< random walk of d2, (rad/s^2)^2 / s */
-    float r_link;   /**< variance of the link angle measurement, rad^2 */
-    float r_motor;  /**< variance of th = q2 / N, rad^2 */
-    float delay_s;  /**< prediction horizon: the estimate is carried this far past the sample, s (0: none) */
+    float q_w1;    /**< white link acceleration, (rad/s^2)^2 s */
+    float q_w2;    /**< white motor acceleration (link side), (rad/s^2)^2 s */
+    float q_d1;    /**< random walk of d1, (rad/s^2)^2 / s */
+    float q_d2;    /**< random walk of d2, (rad/s^2)^2 / s */
+    float r_link;  /**< variance of the link angle measurement, rad^2 */
+    float r_motor; /**< variance of th = q2 / N, rad^2 */
+    float delay_s; /**< prediction horizon: the estimate is carried this far past the sample, s (0: none) */
 } fj_observer_noise_t;
 
 typedef struct {
@@ -66,12 +66,12 @@ typedef struct {
     float Kk[FJ_OBS_N][FJ_OBS_M];  /**< steady-state Kalman gain (a posteriori form) */
     float PhiD[4][FJ_OBS_N];       /**< e^{A delay}, rows q1, w1, th, om: the prediction over the command delay */
     float GamD[4][2];
-    float ag;                      /**< m g d / J1 */
-    float N;                       /**< gear ratio */
-    float x[FJ_OBS_N];             /**< estimate at the last sample */
-    float i_prev;                  /**< current held over the next period */
-    float g_prev;                  /**< gravity acceleration at the last estimate, held likewise */
-    uint32_t iterations;           /**< Riccati iterations the gain took */
+    float ag;            /**< m g d / J1 */
+    float N;             /**< gear ratio */
+    float x[FJ_OBS_N];   /**< estimate at the last sample */
+    float i_prev;        /**< current held over the next period */
+    float g_prev;        /**< gravity acceleration at the last estimate, held likewise */
+    uint32_t iterations; /**< Riccati iterations the gain took */
     bool started;
     bool ready;
 } fj_observer_t;

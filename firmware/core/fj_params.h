@@ -20,28 +20,23 @@
 extern "C" {
 #endif
 
-typedef enum {
-    FJ_PARAM_FLOAT = 0,
-    FJ_PARAM_UINT = 1,
-    FJ_PARAM_BOOL = 2,
-    FJ_PARAM_ENUM = 3
-} fj_param_type_t;
+typedef enum { FJ_PARAM_FLOAT = 0, FJ_PARAM_UINT = 1, FJ_PARAM_BOOL = 2, FJ_PARAM_ENUM = 3 } fj_param_type_t;
 
 /** Range flags. */
 #define FJ_PARAM_MIN_OPEN 1U /**< value must be > min (else >= min) */
 #define FJ_PARAM_MAX_OPEN 2U /**< value must be < max (else <= max) */
 
 typedef struct {
-    const char *name;        /**< "section.field", e.g. "controller.c1" */
-    size_t offset;           /**< offset of the field in its table's struct (fj_config_t for this one) */
+    const char *name; /**< "section.field", e.g. "controller.c1" */
+    size_t offset;    /**< offset of the field in its table's struct (fj_config_t for this one) */
     fj_param_type_t type;
     float min;
     float max;
-    uint32_t flags;          /**< FJ_PARAM_MIN_OPEN | FJ_PARAM_MAX_OPEN */
-    const char *choices;     /**< FJ_PARAM_ENUM: comma-separated names of 0, 1, ...; else "" */
-#ifndef FJ_PARAMS_NO_TEXT    /* a drive's image keeps no text it does not serve (fj_params.c) */
-    const char *unit;        /**< "" when dimensionless */
-    const char *doc;         /**< one line, with the paper's equation number where there is one */
+    uint32_t flags;       /**< FJ_PARAM_MIN_OPEN | FJ_PARAM_MAX_OPEN */
+    const char *choices;  /**< FJ_PARAM_ENUM: comma-separated names of 0, 1, ...; else "" */
+#ifndef FJ_PARAMS_NO_TEXT /* a drive's image keeps no text it does not serve (fj_params.c) */
+    const char *unit;     /**< "" when dimensionless */
+    const char *doc;      /**< one line, with the paper's equation number where there is one */
 #endif
 } fj_param_info_t;
 
@@ -49,11 +44,15 @@ typedef struct {
  * defines FJ_PARAMS_NO_TEXT and keeps them (strings and pointers) out of its flash, where they were
  * the table's largest part (names and choices stay: the parameter service needs them). */
 #ifdef FJ_PARAMS_NO_TEXT
-#define FJ_PARAM_ENTRY(name, offset, type, min, max, flags, unit, choices, doc) \
-    {name, offset, type, min, max, flags, choices}
+#define FJ_PARAM_ENTRY(name, offset, type, min, max, flags, unit, choices, doc)                                        \
+    {                                                                                                                  \
+        name, offset, type, min, max, flags, choices                                                                   \
+    }
 #else
-#define FJ_PARAM_ENTRY(name, offset, type, min, max, flags, unit, choices, doc) \
-    {name, offset, type, min, max, flags, choices, unit, doc}
+#define FJ_PARAM_ENTRY(name, offset, type, min, max, flags, unit, choices, doc)                                        \
+    {                                                                                                                  \
+        name, offset, type, min, max, flags, choices, unit, doc                                                        \
+    }
 #endif
 
 /** Checks a value against an entry's type and range: FJ_ERR_UNKNOWN_PARAM for NULL. */

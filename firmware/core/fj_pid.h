@@ -22,20 +22,20 @@ extern "C" {
 #endif
 
 typedef struct {
-    float kp_link, ki_link, kd_link;  /**< outer loop, 1, 1/s, s */
-    float kp_motor, kd_motor;         /**< middle loop, A/rad, A s/rad */
-    float kp_current, ki_current;     /**< inner loop, V/A, V/(A s) */
-    float i_max;                      /**< current reference limit, A */
+    float kp_link, ki_link, kd_link; /**< outer loop, 1, 1/s, s */
+    float kp_motor, kd_motor;        /**< middle loop, A/rad, A s/rad */
+    float kp_current, ki_current;    /**< inner loop, V/A, V/(A s) */
+    float i_max;                     /**< current reference limit, A */
 } fj_pid_params_t;
 
 typedef struct {
     fj_pid_params_t p;
-    float N;            /**< gear ratio (the drive's nominal value) */
-    float u_N;          /**< voltage limit, V */
+    float N;   /**< gear ratio (the drive's nominal value) */
+    float u_N; /**< voltage limit, V */
     float Ts;
-    float int_link;     /**< integral of the link error, rad s */
-    float int_current;  /**< integral of the current error, A s */
-    float i_ref;        /**< last current reference, A */
+    float int_link;    /**< integral of the link error, rad s */
+    float int_current; /**< integral of the current error, A s */
+    float i_ref;       /**< last current reference, A */
     bool ready;
 } fj_pid_t;
 

@@ -32,7 +32,7 @@ typedef struct {
 
 typedef struct {
     fj_reference_params_t p;
-    float y0;       /**< link angle at the first call */
+    float y0; /**< link angle at the first call */
     bool started;
 } fj_reference_t;
 

@@ -62,10 +62,7 @@ static const fj_signal_info_t signals[] = {
 
 uint32_t fj_signal_count(void) { return SIGNAL_COUNT; }
 
-const fj_signal_info_t *fj_signal_info(uint32_t index)
-{
-    return (index < SIGNAL_COUNT) ? &signals[index] : NULL;
-}
+const fj_signal_info_t *fj_signal_info(uint32_t index) { return (index < SIGNAL_COUNT) ? &signals[index] : NULL; }
 
 fj_status_t fj_signal_find(const char *name, uint32_t *index)
 {

@@ -20,7 +20,7 @@ extern "C" {
 
 typedef struct {
     const char *name;
-    size_t offset;    /**< offsetof(fj_loop_t, ...), a float */
+    size_t offset; /**< offsetof(fj_loop_t, ...), a float */
     const char *unit;
 } fj_signal_info_t;
 

@@ -30,19 +30,15 @@
 extern "C" {
 #endif
 
-typedef enum {
-    FJ_VEL_BACKWARD_EULER = 0,
-    FJ_VEL_TUSTIN = 1,
-    FJ_VEL_TRACKING_LOOP = 2
-} fj_velocity_method_t;
+typedef enum { FJ_VEL_BACKWARD_EULER = 0, FJ_VEL_TUSTIN = 1, FJ_VEL_TRACKING_LOOP = 2 } fj_velocity_method_t;
 
 typedef struct {
     uint32_t method; /**< fj_velocity_method_t */
-    float a;  /**< dirty derivative: weight of the previous estimate; loop: T */
-    float b;  /**< dirty derivative: weight of the increment; loop: T omega_v^2 */
-    float c;  /**< loop: 1 - 2 omega_v T */
-    float e;  /**< loop: position residual, rad */
-    float w;  /**< current estimate, rad/s */
+    float a;         /**< dirty derivative: weight of the previous estimate; loop: T */
+    float b;         /**< dirty derivative: weight of the increment; loop: T omega_v^2 */
+    float c;         /**< loop: 1 - 2 omega_v T */
+    float e;         /**< loop: position residual, rad */
+    float w;         /**< current estimate, rad/s */
 } fj_velocity_t;
 
 /** Largest omega_v T the tracking loop accepts, just under 2 (sqrt 2 - 1). */

@@ -150,11 +150,16 @@ static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *
 static uint8_t param_status(fj_status_t st)
 {
     switch (st) {
-    case FJ_OK: return (uint8_t)FJ_PARAM_STATUS_OK;
-    case FJ_ERR_UNKNOWN_PARAM: return (uint8_t)FJ_PARAM_STATUS_UNKNOWN_INDEX;
-    case FJ_ERR_RANGE: return (uint8_t)FJ_PARAM_STATUS_OUT_OF_RANGE;
-    case FJ_ERR_NOT_FINITE: return (uint8_t)FJ_PARAM_STATUS_NOT_FINITE;
-    case FJ_ERR_NOT_INTEGER: return (uint8_t)FJ_PARAM_STATUS_NOT_INTEGER;
+    case FJ_OK:
+        return (uint8_t)FJ_PARAM_STATUS_OK;
+    case FJ_ERR_UNKNOWN_PARAM:
+        return (uint8_t)FJ_PARAM_STATUS_UNKNOWN_INDEX;
+    case FJ_ERR_RANGE:
+        return (uint8_t)FJ_PARAM_STATUS_OUT_OF_RANGE;
+    case FJ_ERR_NOT_FINITE:
+        return (uint8_t)FJ_PARAM_STATUS_NOT_FINITE;
+    case FJ_ERR_NOT_INTEGER:
+        return (uint8_t)FJ_PARAM_STATUS_NOT_INTEGER;
     case FJ_ERR_NULL:
     case FJ_ERR_UNSTABLE:
     case FJ_ERR_NUMERIC:
@@ -212,12 +217,23 @@ static void handle_reference(fj_drive_t *d, const fj_proto_reference_t *ref)
 {
     fj_proto_reference_t *s = &d->staged_reference;
     switch ((fj_proto_ref_field_t)ref->field) {
-    case FJ_REF_FIELD_AMPLITUDE: s->amplitude = ref->amplitude; return;
-    case FJ_REF_FIELD_OMEGA: s->omega = ref->omega; return;
-    case FJ_REF_FIELD_PHASE: s->phase = ref->phase; return;
-    case FJ_REF_FIELD_OFFSET: s->offset = ref->offset; return;
-    case FJ_REF_FIELD_BLEND: s->blend_s = ref->blend_s; return;
-    case FJ_REF_FIELD_COMMIT: break;
+    case FJ_REF_FIELD_AMPLITUDE:
+        s->amplitude = ref->amplitude;
+        return;
+    case FJ_REF_FIELD_OMEGA:
+        s->omega = ref->omega;
+        return;
+    case FJ_REF_FIELD_PHASE:
+        s->phase = ref->phase;
+        return;
+    case FJ_REF_FIELD_OFFSET:
+        s->offset = ref->offset;
+        return;
+    case FJ_REF_FIELD_BLEND:
+        s->blend_s = ref->blend_s;
+        return;
+    case FJ_REF_FIELD_COMMIT:
+        break;
     }
     if (d->state == FJ_STATE_ENABLED) {
         d->requests_refused++; /* the trajectory changes only between runs */
@@ -225,8 +241,8 @@ static void handle_reference(fj_drive_t *d, const fj_proto_reference_t *ref)
     }
     static const char *const names[5] = {"reference.amplitude", "reference.omega", "reference.phase",
                                          "reference.offset", "reference.blend_s"};
-    const float values[5] = {(ref->kind == (uint8_t)FJ_REF_KIND_CONSTANT) ? 0.0F : s->amplitude, s->omega,
-                             s->phase, s->offset, s->blend_s};
+    const float values[5] = {(ref->kind == (uint8_t)FJ_REF_KIND_CONSTANT) ? 0.0F : s->amplitude, s->omega, s->phase,
+                             s->offset, s->blend_s};
     uint32_t index[5];
     for (size_t i = 0U; i < 5U; i++) { /* all or nothing */
         if ((fj_param_find(names[i], &index[i]) != FJ_OK) || (fj_param_validate(index[i], values[i]) != FJ_OK)) {
@@ -306,7 +322,8 @@ static void control_period(fj_drive_t *d)
         }
         d->periods_without_sensor++;
         if (d->periods_without_sensor >= d->cfg.drive.sensor_timeout_periods) {
-            fault(d, (uint16_t)(FJ_PROTO_FAULT_SENSOR_TIMEOUT | (d->sensor_e2e_failed ? FJ_PROTO_FAULT_SENSOR_E2E : 0U)));
+            fault(d,
+                  (uint16_t)(FJ_PROTO_FAULT_SENSOR_TIMEOUT | (d->sensor_e2e_failed ? FJ_PROTO_FAULT_SENSOR_E2E : 0U)));
         }
         return; /* until then the last voltage is held */
     }
@@ -349,13 +366,27 @@ static void telemetry_values(const fj_drive_t *d, fj_proto_telemetry_t *t)
 {
     t->step = (uint16_t)(d->loop.k & 0xFFFFU);
     switch ((fj_proto_telem_page_t)t->page) {
-    case FJ_TELEM_TRACKING_ERROR: t->tracking_error = signal(d, FJ_DRIVE_SIG_X1) - signal(d, FJ_DRIVE_SIG_Y_R); break;
-    case FJ_TELEM_Y_REF: t->y_ref = signal(d, FJ_DRIVE_SIG_Y_R); break;
-    case FJ_TELEM_V: t->v = signal(d, FJ_DRIVE_SIG_V); break;
-    case FJ_TELEM_LAMBDA: t->lambda = signal(d, FJ_DRIVE_SIG_LAMBDA); break;
-    case FJ_TELEM_THETA2_NORM: t->theta2_norm = signal(d, FJ_DRIVE_SIG_THETA2_NORM); break;
-    case FJ_TELEM_THETA4_NORM: t->theta4_norm = signal(d, FJ_DRIVE_SIG_THETA4_NORM); break;
-    case FJ_TELEM_THETA5_NORM: t->theta5_norm = signal(d, FJ_DRIVE_SIG_THETA5_NORM); break;
+    case FJ_TELEM_TRACKING_ERROR:
+        t->tracking_error = signal(d, FJ_DRIVE_SIG_X1) - signal(d, FJ_DRIVE_SIG_Y_R);
+        break;
+    case FJ_TELEM_Y_REF:
+        t->y_ref = signal(d, FJ_DRIVE_SIG_Y_R);
+        break;
+    case FJ_TELEM_V:
+        t->v = signal(d, FJ_DRIVE_SIG_V);
+        break;
+    case FJ_TELEM_LAMBDA:
+        t->lambda = signal(d, FJ_DRIVE_SIG_LAMBDA);
+        break;
+    case FJ_TELEM_THETA2_NORM:
+        t->theta2_norm = signal(d, FJ_DRIVE_SIG_THETA2_NORM);
+        break;
+    case FJ_TELEM_THETA4_NORM:
+        t->theta4_norm = signal(d, FJ_DRIVE_SIG_THETA4_NORM);
+        break;
+    case FJ_TELEM_THETA5_NORM:
+        t->theta5_norm = signal(d, FJ_DRIVE_SIG_THETA5_NORM);
+        break;
     case FJ_TELEM_TIMING_A: /* timing pages: what the port measured (fj_drive_set_timing) */
         t->period_us = d->timing.period_us;
         t->compute_us = d->timing.compute_us;
@@ -504,10 +535,7 @@ bool fj_drive_invariants_hold(const fj_drive_t *drive)
     return state_valid && finite_and_bounded && zero_unless_enabled && fault_has_reason;
 }
 
-fj_proto_state_t fj_drive_state(const fj_drive_t *drive)
-{
-    return (drive != NULL) ? drive->state : FJ_STATE_DISABLED;
-}
+fj_proto_state_t fj_drive_state(const fj_drive_t *drive) { return (drive != NULL) ? drive->state : FJ_STATE_DISABLED; }
 
 uint16_t fj_drive_errors(const fj_drive_t *drive) { return (drive != NULL) ? drive->errors : 0U; }
 
@@ -523,9 +551,6 @@ uint32_t fj_drive_period_us(const fj_drive_t *drive)
 
 uint32_t fj_drive_frames_rejected(const fj_drive_t *drive) { return (drive != NULL) ? drive->frames_rejected : 0U; }
 
-uint32_t fj_drive_requests_refused(const fj_drive_t *drive)
-{
-    return (drive != NULL) ? drive->requests_refused : 0U;
-}
+uint32_t fj_drive_requests_refused(const fj_drive_t *drive) { return (drive != NULL) ? drive->requests_refused : 0U; }
 
 size_t fj_drive_size(void) { return sizeof(fj_drive_t); }

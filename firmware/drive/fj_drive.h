@@ -52,9 +52,9 @@ extern "C" {
 
 /** Loop timing that only the port can measure, reported on Telemetry pages 7..9. */
 typedef struct {
-    uint16_t period_us, compute_us;  /**< last period and its compute time */
-    uint16_t latency_us, jitter_us;  /**< sensor-to-command latency, wake-up lateness */
-    uint32_t deadline_misses;        /**< since start */
+    uint16_t period_us, compute_us; /**< last period and its compute time */
+    uint16_t latency_us, jitter_us; /**< sensor-to-command latency, wake-up lateness */
+    uint32_t deadline_misses;       /**< since start */
 } fj_drive_timing_t;
 
 /** Signals of the loop that Telemetry pages 0..6 carry, resolved once by name (fj_signals.h). */
@@ -76,20 +76,20 @@ typedef enum {
  * to hosts in other languages.
  */
 typedef struct {
-    fj_drive_config_t cfg;      /**< the live parameter set (ParamRequest writes it) */
+    fj_drive_config_t cfg; /**< the live parameter set (ParamRequest writes it) */
     fj_loop_t loop;
     fj_proto_rx_t rx;
     fj_proto_tx_t tx;
     fj_proto_state_t state;
-    uint16_t errors;            /**< latched FJ_PROTO_FAULT_* bits, cleared by FAULT_RESET */
-    uint8_t seq_echo;           /**< seq of the last accepted StateRequest */
-    bool heartbeat_due;         /**< a state change asks for an immediate Heartbeat */
+    uint16_t errors;    /**< latched FJ_PROTO_FAULT_* bits, cleared by FAULT_RESET */
+    uint8_t seq_echo;   /**< seq of the last accepted StateRequest */
+    bool heartbeat_due; /**< a state change asks for an immediate Heartbeat */
     fj_unwrap_t unwrap_link;
     fj_unwrap_t unwrap_motor;
-    fj_sensor_sample_t sensor;  /**< latest valid sensor data, multi-turn counts */
-    uint8_t sensor_counter;     /**< its E2E alive counter, echoed in VoltageCmd */
-    bool sensor_new;            /**< valid data arrived since the last tick */
-    bool sensor_e2e_failed;     /**< the last Sensor frame failed E2E */
+    fj_sensor_sample_t sensor; /**< latest valid sensor data, multi-turn counts */
+    uint8_t sensor_counter;    /**< its E2E alive counter, echoed in VoltageCmd */
+    bool sensor_new;           /**< valid data arrived since the last tick */
+    bool sensor_e2e_failed;    /**< the last Sensor frame failed E2E */
     uint32_t periods_without_sensor;
     bool watchdog_armed;        /**< a Sensor frame arrived since ENABLE */
     uint16_t sync_step;         /**< step of the last Sync frame (echoed in VoltageCmd) */
@@ -100,10 +100,10 @@ typedef struct {
     fj_proto_param_response_t response;
     fj_proto_reference_t staged_reference; /**< Reference fields waiting for COMMIT */
     uint8_t telemetry_page;
-    fj_drive_timing_t timing;   /**< from fj_drive_set_timing() */
-    bool timing_valid;          /**< the port reports timing: pages 7..9 join the rotation */
-    uint32_t frames_rejected;   /**< all rejections, any reason */
-    uint32_t requests_refused;  /**< well-formed requests not allowed in the current state */
+    fj_drive_timing_t timing;  /**< from fj_drive_set_timing() */
+    bool timing_valid;         /**< the port reports timing: pages 7..9 join the rotation */
+    uint32_t frames_rejected;  /**< all rejections, any reason */
+    uint32_t requests_refused; /**< well-formed requests not allowed in the current state */
     fj_status_t last_loop_status;
     uint32_t telemetry_signal[FJ_DRIVE_SIG_COUNT]; /**< fj_signals.h index of each fj_drive_signal_t */
 } fj_drive_t;
@@ -111,12 +111,12 @@ typedef struct {
 /** What fj_drive_receive() did with a frame: 0 if it was rejected, else FJ_DRIVE_RX_ACCEPTED with
  *  the flags below and the frame's command (fj_proto_cmd_t) in bits 8..15 (FJ_DRIVE_RX_CMD). */
 typedef uint32_t fj_drive_rx_t;
-#define FJ_DRIVE_RX_ACCEPTED 0x01U /**< well-formed, for this node, acted on */
-#define FJ_DRIVE_RX_SAMPLE 0x02U   /**< a Sensor frame: new sensor data for the next fj_drive_tick() */
-#define FJ_DRIVE_RX_SYNC 0x04U     /**< a Sync frame: a port in lockstep runs one period now */
-#define FJ_DRIVE_RX_REQUEST 0x08U  /**< a StateRequest, ParamRequest or Reference: fj_drive_poll() answers */
+#define FJ_DRIVE_RX_ACCEPTED  0x01U /**< well-formed, for this node, acted on */
+#define FJ_DRIVE_RX_SAMPLE    0x02U /**< a Sensor frame: new sensor data for the next fj_drive_tick() */
+#define FJ_DRIVE_RX_SYNC      0x04U /**< a Sync frame: a port in lockstep runs one period now */
+#define FJ_DRIVE_RX_REQUEST   0x08U /**< a StateRequest, ParamRequest or Reference: fj_drive_poll() answers */
 #define FJ_DRIVE_RX_CMD_SHIFT 8U
-#define FJ_DRIVE_RX_CMD(rx) (((rx) >> FJ_DRIVE_RX_CMD_SHIFT) & 0xFFU) /**< the accepted command */
+#define FJ_DRIVE_RX_CMD(rx)   (((rx) >> FJ_DRIVE_RX_CMD_SHIFT) & 0xFFU) /**< the accepted command */
 
 /**
  * Starts a drive in DISABLED with a copy of cfg (checked: an invalid set is refused with its

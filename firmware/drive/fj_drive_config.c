@@ -8,14 +8,18 @@
  * core and drive tables were split); never reorder. A fifth one needs a range of its own after the
  * core's last index in locate(), or the core's indices from 51 on would move. */
 static const fj_param_info_t drive_params[] = {
-    FJ_PARAM_ENTRY("drive.node", DRV(node), FJ_PARAM_UINT, 1.0F, 63.0F, 0U, "", "", "CAN node id (IDs are node << 5 | cmd)"),
-    FJ_PARAM_ENTRY("drive.sensor_timeout_periods", DRV(sensor_timeout_periods), FJ_PARAM_UINT, 1.0F, 1000.0F, 0U, "periods", "", "watchdog: periods without valid new sensor data before Fault"),
-    FJ_PARAM_ENTRY("drive.heartbeat_hz", DRV(heartbeat_hz), FJ_PARAM_FLOAT, 0.0F, 1000.0F, FJ_PARAM_MIN_OPEN, "Hz", "", "Heartbeat rate (and on every state change)"),
-    FJ_PARAM_ENTRY("drive.telemetry_divider", DRV(telemetry_divider), FJ_PARAM_UINT, 0.0F, 100000.0F, 0U, "periods", "", "one Telemetry frame every N periods while Enabled; 0 = off"),
+    FJ_PARAM_ENTRY("drive.node", DRV(node), FJ_PARAM_UINT, 1.0F, 63.0F, 0U, "", "",
+                   "CAN node id (IDs are node << 5 | cmd)"),
+    FJ_PARAM_ENTRY("drive.sensor_timeout_periods", DRV(sensor_timeout_periods), FJ_PARAM_UINT, 1.0F, 1000.0F, 0U,
+                   "periods", "", "watchdog: periods without valid new sensor data before Fault"),
+    FJ_PARAM_ENTRY("drive.heartbeat_hz", DRV(heartbeat_hz), FJ_PARAM_FLOAT, 0.0F, 1000.0F, FJ_PARAM_MIN_OPEN, "Hz", "",
+                   "Heartbeat rate (and on every state change)"),
+    FJ_PARAM_ENTRY("drive.telemetry_divider", DRV(telemetry_divider), FJ_PARAM_UINT, 0.0F, 100000.0F, 0U, "periods", "",
+                   "one Telemetry frame every N periods while Enabled; 0 = off"),
 };
 
 #define DRIVE_COUNT ((uint32_t)(sizeof drive_params / sizeof drive_params[0]))
-#define DRIVE_END (FJ_DRIVE_PARAM_FIRST + DRIVE_COUNT)
+#define DRIVE_END   (FJ_DRIVE_PARAM_FIRST + DRIVE_COUNT)
 
 /* Wire index -> the entry and the struct it lives in: [0, 47) core 0..46, [47, 51) the drive's,
  * [51, ...) core 47... *core_index is the core's index (drive entries: UINT32_MAX). */

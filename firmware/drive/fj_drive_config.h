@@ -27,10 +27,10 @@ extern "C" {
 
 /** The drive around the loop (fj_drive.h): bus node, watchdog, reporting. */
 typedef struct {
-    uint32_t node;                    /**< CAN node id, 1 .. 63 */
-    uint32_t sensor_timeout_periods;  /**< periods without a valid new Sensor frame before Fault */
-    float heartbeat_hz;               /**< Heartbeat rate (also sent on every state change) */
-    uint32_t telemetry_divider;       /**< one Telemetry frame every this many periods; 0 = off */
+    uint32_t node;                   /**< CAN node id, 1 .. 63 */
+    uint32_t sensor_timeout_periods; /**< periods without a valid new Sensor frame before Fault */
+    float heartbeat_hz;              /**< Heartbeat rate (also sent on every state change) */
+    uint32_t telemetry_divider;      /**< one Telemetry frame every this many periods; 0 = off */
 } fj_drive_params_t;
 
 /** core is the first member: a pointer to an fj_drive_config_t, converted, points to its core (a
@@ -83,7 +83,8 @@ typedef struct {
 /** Applies n settings in order (fj_drive_param_find, fj_drive_param_set). On the first that fails
  *  it stops with that status (FJ_ERR_UNKNOWN_PARAM for an unknown name) and *bad (if not NULL) is
  *  the setting's position in settings; the ones before it stay applied. */
-fj_status_t fj_drive_config_apply(fj_drive_config_t *cfg, const fj_drive_setting_t *settings, uint32_t n, uint32_t *bad);
+fj_status_t fj_drive_config_apply(fj_drive_config_t *cfg, const fj_drive_setting_t *settings, uint32_t n,
+                                  uint32_t *bad);
 
 /** sizeof(fj_drive_config_t), for hosts that allocate it from another language. */
 size_t fj_drive_config_size(void);

@@ -3,7 +3,7 @@
 
 #define FJ_CRC8_POLY 0x1DU
 #define FJ_CRC8_INIT 0xFFU
-#define FJ_CRC8_XOR 0xFFU
+#define FJ_CRC8_XOR  0xFFU
 
 /* Bitwise update: 8 iterations per byte; small, no table in flash. */
 static uint8_t crc8_update(uint8_t crc, uint8_t byte)

@@ -34,17 +34,17 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define FJ_E2E_COUNTER_MASK 0x0FU  /**< alive counter bits in byte 1 */
-#define FJ_E2E_MAX_DELTA_LIMIT 15U /**< largest meaningful max_delta */
+#define FJ_E2E_COUNTER_MASK    0x0FU /**< alive counter bits in byte 1 */
+#define FJ_E2E_MAX_DELTA_LIMIT 15U   /**< largest meaningful max_delta */
 
 typedef enum {
-    FJ_E2E_OK = 0x00,             /**< next frame in sequence */
-    FJ_E2E_NO_NEW_DATA = 0x01,    /**< called without a frame */
-    FJ_E2E_WRONG_CRC = 0x02,      /**< CRC mismatch: frame corrupted or not for this data ID */
-    FJ_E2E_INITIAL = 0x04,        /**< first valid frame since init */
-    FJ_E2E_REPEATED = 0x08,       /**< same counter as the last accepted frame */
-    FJ_E2E_OK_SOME_LOST = 0x20,   /**< counter jumped by 2 .. max_delta */
-    FJ_E2E_WRONG_SEQUENCE = 0x40  /**< counter jumped further (or went backwards) */
+    FJ_E2E_OK = 0x00,            /**< next frame in sequence */
+    FJ_E2E_NO_NEW_DATA = 0x01,   /**< called without a frame */
+    FJ_E2E_WRONG_CRC = 0x02,     /**< CRC mismatch: frame corrupted or not for this data ID */
+    FJ_E2E_INITIAL = 0x04,       /**< first valid frame since init */
+    FJ_E2E_REPEATED = 0x08,      /**< same counter as the last accepted frame */
+    FJ_E2E_OK_SOME_LOST = 0x20,  /**< counter jumped by 2 .. max_delta */
+    FJ_E2E_WRONG_SEQUENCE = 0x40 /**< counter jumped further (or went backwards) */
 } fj_e2e_status_t;
 
 /** Sender state: the next alive counter to use. */

@@ -29,20 +29,14 @@ static int32_t round_i32(float x)
     return i;
 }
 
-static bool has(const fj_sig_desc_t *s, unsigned flag)
-{
-    return ((unsigned)s->flags & flag) != 0U;
-}
+static bool has(const fj_sig_desc_t *s, unsigned flag) { return ((unsigned)s->flags & flag) != 0U; }
 
 static bool in_layout(const fj_sig_desc_t *s, uint32_t selected)
 {
     return (s->mux == FJ_MUX_ALWAYS) || ((uint32_t)s->mux == selected);
 }
 
-static uint64_t field_mask(const fj_sig_desc_t *s)
-{
-    return (((uint64_t)1U << s->length) - 1U) << s->start;
-}
+static uint64_t field_mask(const fj_sig_desc_t *s) { return (((uint64_t)1U << s->length) - 1U) << s->start; }
 
 static uint32_t field_bits(const fj_sig_desc_t *s, uint64_t word)
 {
@@ -271,10 +265,7 @@ static fj_proto_result_t unpack(fj_proto_cmd_t cmd, const uint8_t *d, fj_proto_m
 
 /* ------------------------------------------------------------------------------ dispatching */
 
-static bool cmd_known(uint32_t cmd)
-{
-    return cmd < FJ_PROTO_CMD_COUNT;
-}
+static bool cmd_known(uint32_t cmd) { return cmd < FJ_PROTO_CMD_COUNT; }
 
 fj_proto_result_t fj_proto_encode(const fj_proto_msg_t *msg, fj_can_frame_t *frame)
 {
@@ -363,8 +354,7 @@ void fj_proto_tx_init(fj_proto_tx_t *tx, uint8_t node)
     }
 }
 
-fj_proto_result_t fj_proto_tx_encode(fj_proto_tx_t *tx, const fj_proto_msg_t *msg,
-                                     fj_can_frame_t *frame)
+fj_proto_result_t fj_proto_tx_encode(fj_proto_tx_t *tx, const fj_proto_msg_t *msg, fj_can_frame_t *frame)
 {
     if ((tx == NULL) || (msg == NULL) || (frame == NULL)) {
         return FJ_PROTO_ERR_NULL;
@@ -395,8 +385,8 @@ void fj_proto_rx_init(fj_proto_rx_t *rx, uint8_t node, uint8_t max_delta)
     }
 }
 
-fj_proto_result_t fj_proto_receive(fj_proto_rx_t *rx, const fj_can_frame_t *frame,
-                                   fj_proto_msg_t *out, fj_e2e_status_t *status)
+fj_proto_result_t fj_proto_receive(fj_proto_rx_t *rx, const fj_can_frame_t *frame, fj_proto_msg_t *out,
+                                   fj_e2e_status_t *status)
 {
     fj_e2e_status_t st = FJ_E2E_NO_NEW_DATA;
     fj_proto_result_t r = FJ_PROTO_ERR_NULL;

@@ -60,7 +60,7 @@ typedef struct {
  *  that watches several nodes uses one receiver per node (FJ_PROTO_NODE_ANY would make the nodes
  *  share their E2E states). */
 typedef struct {
-    uint8_t node;                          /**< expected node 1 .. 63 */
+    uint8_t node; /**< expected node 1 .. 63 */
     fj_e2e_rx_t e2e[FJ_PROTO_CMD_COUNT];
     /** Frames by outcome: count[FJ_PROTO_OK] accepted, count[e] rejected with e. */
     uint32_t count[FJ_PROTO_RESULT_COUNT];
@@ -75,14 +75,12 @@ fj_proto_result_t fj_proto_encode(const fj_proto_msg_t *msg, fj_can_frame_t *fra
 fj_proto_result_t fj_proto_decode(const fj_can_frame_t *frame, uint8_t node, fj_proto_msg_t *out);
 
 /** ID, node, command and DLC checks only; *cmd (may be NULL) set on success. */
-fj_proto_result_t fj_proto_classify(const fj_can_frame_t *frame, uint8_t node,
-                                    fj_proto_cmd_t *cmd);
+fj_proto_result_t fj_proto_classify(const fj_can_frame_t *frame, uint8_t node, fj_proto_cmd_t *cmd);
 
 void fj_proto_tx_init(fj_proto_tx_t *tx, uint8_t node);
 
 /** Encodes *msg for tx's node with tx's next counter for msg->cmd (advanced on success only). */
-fj_proto_result_t fj_proto_tx_encode(fj_proto_tx_t *tx, const fj_proto_msg_t *msg,
-                                     fj_can_frame_t *frame);
+fj_proto_result_t fj_proto_tx_encode(fj_proto_tx_t *tx, const fj_proto_msg_t *msg, fj_can_frame_t *frame);
 
 /** Resets a receiver; max_delta: E2E jump accepted as OK_SOME_LOST (1 .. 15). */
 void fj_proto_rx_init(fj_proto_rx_t *rx, uint8_t node, uint8_t max_delta);
@@ -93,8 +91,8 @@ void fj_proto_rx_init(fj_proto_rx_t *rx, uint8_t node, uint8_t max_delta);
  * FJ_PROTO_ERR_E2E with *status WRONG_CRC, REPEATED or WRONG_SEQUENCE; any other error with
  * *status NO_NEW_DATA. status may be NULL. *out is written only on FJ_PROTO_OK.
  */
-fj_proto_result_t fj_proto_receive(fj_proto_rx_t *rx, const fj_can_frame_t *frame,
-                                   fj_proto_msg_t *out, fj_e2e_status_t *status);
+fj_proto_result_t fj_proto_receive(fj_proto_rx_t *rx, const fj_can_frame_t *frame, fj_proto_msg_t *out,
+                                   fj_e2e_status_t *status);
 
 /** Short names: "VoltageCmd" (DBC message name), "ERR_DLC"; "?" if unknown. Never NULL. */
 const char *fj_proto_cmd_name(fj_proto_cmd_t cmd);

@@ -18,23 +18,16 @@
 #include "fj_proto.h"
 
 /* fj_sig_desc_t.flags */
-#define FJ_SIG_SIGNED 0x01U    /**< two's complement on the wire (sign-extended when decoded) */
-#define FJ_SIG_FLOAT 0x02U     /**< IEEE 754 binary32 on the wire, a float member */
-#define FJ_SIG_SCALED 0x04U    /**< float member, integer raw = round(value * per_unit) */
-#define FJ_SIG_RANGE 0x08U     /**< lo .. hi checked: .f for FLOAT, .i (raw) for the others */
-#define FJ_SIG_WRAP 0x10U      /**< any integer accepted, sent modulo 2^length */
-#define FJ_SIG_FINITE 0x20U    /**< a float that must be finite */
+#define FJ_SIG_SIGNED    0x01U /**< two's complement on the wire (sign-extended when decoded) */
+#define FJ_SIG_FLOAT     0x02U /**< IEEE 754 binary32 on the wire, a float member */
+#define FJ_SIG_SCALED    0x04U /**< float member, integer raw = round(value * per_unit) */
+#define FJ_SIG_RANGE     0x08U /**< lo .. hi checked: .f for FLOAT, .i (raw) for the others */
+#define FJ_SIG_WRAP      0x10U /**< any integer accepted, sent modulo 2^length */
+#define FJ_SIG_FINITE    0x20U /**< a float that must be finite */
 #define FJ_SIG_ZERO_ELSE 0x40U /**< the member must be 0 when the selected layout lacks it */
 
 /** C type of the struct member (fj_sig_desc_t.member). */
-typedef enum {
-    FJ_MEMBER_BOOL,
-    FJ_MEMBER_U8,
-    FJ_MEMBER_U16,
-    FJ_MEMBER_U32,
-    FJ_MEMBER_I32,
-    FJ_MEMBER_F32
-} fj_member_t;
+typedef enum { FJ_MEMBER_BOOL, FJ_MEMBER_U8, FJ_MEMBER_U16, FJ_MEMBER_U32, FJ_MEMBER_I32, FJ_MEMBER_F32 } fj_member_t;
 
 /** A range bound: .f for binary32 signals, .i (raw) for integer and scaled ones. */
 typedef union {
@@ -43,7 +36,7 @@ typedef union {
 } fj_bound_t;
 
 #define FJ_MUX_ALWAYS 0xFFU /**< fj_sig_desc_t.mux: the signal is in every layout */
-#define FJ_NO_MUX 0xFFU     /**< fj_frame_desc_t.mux: the frame is not multiplexed */
+#define FJ_NO_MUX     0xFFU /**< fj_frame_desc_t.mux: the frame is not multiplexed */
 
 typedef struct {
     fj_bound_t lo, hi; /**< with FJ_SIG_RANGE; a scaled value is checked against lo.i / per_unit */

@@ -7,6 +7,7 @@
  */
 #ifndef FJ_PROTO_FRAMES_H
 #define FJ_PROTO_FRAMES_H
+/* clang-format off */
 
 #include <stdbool.h>
 #include <stdint.h>
@@ -153,4 +154,5 @@ typedef struct {
     } u;
 } fj_proto_msg_t;
 
+/* clang-format on */
 #endif /* FJ_PROTO_FRAMES_H */

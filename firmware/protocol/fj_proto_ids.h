@@ -7,6 +7,7 @@
  */
 #ifndef FJ_PROTO_IDS_H
 #define FJ_PROTO_IDS_H
+/* clang-format off */
 
 #define FJ_PROTO_NODE_DEFAULT 1U /**< node of the checked-in DBC */
 #define FJ_PROTO_NODE_MAX 63U /**< nodes are 1 .. NODE_MAX (0 is never valid) */
@@ -127,4 +128,5 @@ typedef enum {
 #define FJ_PROTO_FAULT_CAN_TX 0x0080U /**< transmit failure */
 #define FJ_PROTO_FAULT_DEADLINE 0x0100U /**< too many control deadline misses */
 
+/* clang-format on */
 #endif /* FJ_PROTO_IDS_H */

@@ -3,6 +3,7 @@
  * fj_proto_desc.h). */
 #ifndef FJ_PROTO_TABLE_H
 #define FJ_PROTO_TABLE_H
+/* clang-format off */
 
 #include <stddef.h>
 
@@ -121,4 +122,5 @@ static const char fj_proto_result_names[FJ_PROTO_RESULT_COUNT][FJ_PROTO_NAME_SIZ
     "ERR_E2E",
 };
 
+/* clang-format on */
 #endif /* FJ_PROTO_TABLE_H */

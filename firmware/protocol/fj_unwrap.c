@@ -11,10 +11,7 @@ static uint8_t clamp_bits(uint8_t bits)
     return (bits > 32U) ? 32U : bits;
 }
 
-static uint32_t mask_of(uint8_t bits)
-{
-    return (bits >= 32U) ? 0xFFFFFFFFU : ((1U << bits) - 1U);
-}
+static uint32_t mask_of(uint8_t bits) { return (bits >= 32U) ? 0xFFFFFFFFU : ((1U << bits) - 1U); }
 
 /* Two's complement bits -> int32 without implementation-defined conversion. */
 static int32_t to_i32(uint32_t v)
@@ -65,7 +62,4 @@ int32_t fj_unwrap_update(fj_unwrap_t *u, int32_t raw)
     return to_i32(u->value);
 }
 
-int32_t fj_unwrap_value(const fj_unwrap_t *u)
-{
-    return (u == NULL) ? 0 : to_i32(u->value);
-}
+int32_t fj_unwrap_value(const fj_unwrap_t *u) { return (u == NULL) ? 0 : to_i32(u->value); }

@@ -44,12 +44,24 @@
 #include "fj_params.h"
 
 enum {
-    OP_RAW, OP_PROTECTED, OP_STATE, OP_SENSOR, OP_PARAM, OP_REFERENCE, OP_TICK, OP_POLL, OP_SYNC,
-    OP_FAULT, OP_TIMING, OP_SHUTDOWN, OP_RUN, OP_COUNT
+    OP_RAW,
+    OP_PROTECTED,
+    OP_STATE,
+    OP_SENSOR,
+    OP_PARAM,
+    OP_REFERENCE,
+    OP_TICK,
+    OP_POLL,
+    OP_SYNC,
+    OP_FAULT,
+    OP_TIMING,
+    OP_SHUTDOWN,
+    OP_RUN,
+    OP_COUNT
 };
 
 #define VOLTAGE_FRAME_MAX 24.0F /* VoltageCmd.voltage range, protocol/flexjoint.dbc */
-#define OUT_SLOTS 6U
+#define OUT_SLOTS         6U
 
 static fj_drive_t drive;
 static fj_proto_tx_t host; /* our side of the bus: host and plant, with valid E2E counters */
@@ -237,9 +249,9 @@ static void trace(unsigned op)
         on = (getenv("FJ_FUZZ_TRACE") != NULL) ? 1 : 0;
     }
     if (on != 0) {
-        (void)fprintf(stderr, "op %2u: state %d errors 0x%04x u %+.4f V rejected %u refused %u\n", op, (int)fj_drive_state(&drive),
-                      (unsigned)fj_drive_errors(&drive), (double)fj_drive_voltage(&drive), (unsigned)fj_drive_frames_rejected(&drive),
-                      (unsigned)fj_drive_requests_refused(&drive));
+        (void)fprintf(stderr, "op %2u: state %d errors 0x%04x u %+.4f V rejected %u refused %u\n", op,
+                      (int)fj_drive_state(&drive), (unsigned)fj_drive_errors(&drive), (double)fj_drive_voltage(&drive),
+                      (unsigned)fj_drive_frames_rejected(&drive), (unsigned)fj_drive_requests_refused(&drive));
     }
 }
 

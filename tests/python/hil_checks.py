@@ -48,11 +48,16 @@ def killed_emulator() -> dict[str, object]:
         drive.wait(timeout=5)
         bus.shutdown()
     inactive = [i for i, s in enumerate(after) if not s["active"]]
-    return {"commands_after_silence": len(after),
-            "periods_to_fault": (inactive[0] + 1) if inactive else None,
-            "voltage_at_fault": after[inactive[0]]["voltage"] if inactive else None,
-            "state_before": state_before, "active_before": bool(after and after[0]["active"]),
-            "state": e.drive_state, "errors": e.drive_errors, "emulator": {k: v for k, v in e.report().items() if k != "faults_injected"}}
+    return {
+        "commands_after_silence": len(after),
+        "periods_to_fault": (inactive[0] + 1) if inactive else None,
+        "voltage_at_fault": after[inactive[0]]["voltage"] if inactive else None,
+        "state_before": state_before,
+        "active_before": bool(after and after[0]["active"]),
+        "state": e.drive_state,
+        "errors": e.drive_errors,
+        "emulator": {k: v for k, v in e.report().items() if k != "faults_injected"},
+    }
 
 
 def configured_over_can() -> dict[str, object]:
@@ -67,8 +72,9 @@ def configured_over_can() -> dict[str, object]:
     out: dict[str, object] = {}
     with tempfile.TemporaryDirectory() as tmp:
         stats = Path(tmp) / "stats.json"
-        drive = subprocess.Popen([str(exe), "--free-running", "--duration", "2", "--stats", str(stats)],
-                                 stderr=subprocess.DEVNULL)
+        drive = subprocess.Popen(
+            [str(exe), "--free-running", "--duration", "2", "--stats", str(stats)], stderr=subprocess.DEVNULL
+        )
         bus = can.Bus(interface="socketcan", channel="vcan0")
         try:
             time.sleep(0.2)
@@ -79,15 +85,28 @@ def configured_over_can() -> dict[str, object]:
                 out["node_refusal"] = None
             except EmulatorError as err:
                 out["node_refusal"] = str(err)
-            answers = [f for f in (proto.Codec().decode(i, d) for _, i, d, tx in e.log.frames
-                                   if not tx and i & proto.CMD_MASK == proto.Cmd.PARAM_RESPONSE)
-                       if f.signals["value_type"] != proto.ValueType.ERROR]
+            answers = [
+                f
+                for f in (
+                    proto.Codec().decode(i, d)
+                    for _, i, d, tx in e.log.frames
+                    if not tx and i & proto.CMD_MASK == proto.Cmd.PARAM_RESPONSE
+                )
+                if f.signals["value_type"] != proto.ValueType.ERROR
+            ]
             out["written"] = len({f.signals["index"] for f in answers})  # a repeated request is answered again
             out["settings"] = len(sc.drive_settings())
             expected = sc.drive_config()
-            out["mismatched"] = [name for name, info in table.items() if name != "drive.node" and any(
-                f.signals["index"] == info.index and f.signals.get("value_float", f.signals.get("value_int"))
-                != expected.get(name) for f in answers)]
+            out["mismatched"] = [
+                name
+                for name, info in table.items()
+                if name != "drive.node"
+                and any(
+                    f.signals["index"] == info.index
+                    and f.signals.get("value_float", f.signals.get("value_int")) != expected.get(name)
+                    for f in answers
+                )
+            ]
         finally:
             bus.shutdown()
             drive.wait(timeout=10)
@@ -106,8 +125,10 @@ def raw_link() -> dict[str, object]:
     b = can.Bus(interface="socketcan", channel="vcan0", can_filters=[{"can_id": 0x020, "can_mask": 0x7E0}])
     try:
         tx, rx = link_for(a), link_for(b)
-        out: dict[str, object] = {"raw": isinstance(tx, RawSocketLink) and isinstance(rx, RawSocketLink),
-                                  "bus_link_for_virtual": isinstance(link_for(can.Bus(interface="virtual")), BusLink)}
+        out: dict[str, object] = {
+            "raw": isinstance(tx, RawSocketLink) and isinstance(rx, RawSocketLink),
+            "bus_link_for_virtual": isinstance(link_for(can.Bus(interface="virtual")), BusLink),
+        }
         frames = [(0x022, bytes([i] * 8)) for i in range(5)] + [(0x123, b"\x01"), (0x023, b"\x07" * 3)]
         tx.send_all(frames)
         got = []

@@ -34,8 +34,9 @@ def run_on_simbus(overrides: list[str], prepare=None) -> tuple[em.Emulator, dict
         bus.shutdown()
 
 
-@pytest.mark.parametrize("timing", [[], ["bus.bitrate=125000", "actuator.delay_s=0.0012"]],
-                         ids=["1Mbit", "125kbit-dead-time-over-a-period"])
+@pytest.mark.parametrize(
+    "timing", [[], ["bus.bitrate=125000", "actuator.delay_s=0.0012"]], ids=["1Mbit", "125kbit-dead-time-over-a-period"]
+)
 def test_lockstep_over_the_protocol_equals_the_in_process_loop(timing: list[str]) -> None:
     e, series = run_on_simbus(timing)
     reference = sim.run(scenario.load("lab", SHORT + timing), progress=False).series
@@ -97,13 +98,16 @@ def test_lockstep_silence_stops_time_and_is_reported() -> None:
 def test_bad_input_is_counted_and_never_crashes() -> None:
     def inject(e: em.Emulator, bus: SimBus) -> None:
         codec = proto.Codec()
-        good = codec.encode(proto.Cmd.VOLTAGE_CMD, {"e2e_counter": 15, "active": 1, "voltage": 20.0,
-                                                     "step": 0, "sensor_counter": 0})
+        good = codec.encode(
+            proto.Cmd.VOLTAGE_CMD, {"e2e_counter": 15, "active": 1, "voltage": 20.0, "step": 0, "sensor_counter": 0}
+        )
         bad_crc = bytes([good[0] ^ 0xFF]) + good[1:]
-        for can_id, data in ((proto.can_id(1, proto.Cmd.VOLTAGE_CMD), bad_crc),   # wrong CRC
-                             (proto.can_id(1, 17), bytes(8)),                      # unknown command
-                             (proto.can_id(1, proto.Cmd.VOLTAGE_CMD), bytes(5)),   # wrong DLC
-                             (proto.can_id(1, proto.Cmd.VOLTAGE_CMD), good)):      # 20 V > u_N = 12 V
+        for can_id, data in (
+            (proto.can_id(1, proto.Cmd.VOLTAGE_CMD), bad_crc),  # wrong CRC
+            (proto.can_id(1, 17), bytes(8)),  # unknown command
+            (proto.can_id(1, proto.Cmd.VOLTAGE_CMD), bytes(5)),  # wrong DLC
+            (proto.can_id(1, proto.Cmd.VOLTAGE_CMD), good),
+        ):  # 20 V > u_N = 12 V
             bus._pending.append(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
 
     e, series = run_on_simbus([], prepare=inject)
@@ -144,8 +148,9 @@ def test_configure_writes_every_drive_setting_but_the_node_each_confirmed() -> N
         bus.shutdown()
 
 
-@pytest.mark.parametrize("settings, status", [({"controller.zeta": 2.0}, "OUT_OF_RANGE"),
-                                               ({"drive.sensor_timeout_periods": 4.5}, "NOT_INTEGER")])
+@pytest.mark.parametrize(
+    "settings, status", [({"controller.zeta": 2.0}, "OUT_OF_RANGE"), ({"drive.sensor_timeout_periods": 4.5}, "NOT_INTEGER")]
+)
 def test_configure_names_the_parameter_the_drive_refuses(settings: dict[str, object], status: str) -> None:
     sc = scenario.load("lab", SHORT)
     bus = SimBus(core.Config())
@@ -190,6 +195,7 @@ def test_a_drive_fault_is_named_from_the_log_alone(tmp_path) -> None:
                 if seen[0] > 500:
                     return  # the sensor cable is cut: the drive's watchdog trips
             send(msg, timeout)
+
         bus.send = send_some  # type: ignore[method-assign]
 
     e, series = run_on_simbus([], prepare=sensors_stop_after_500)

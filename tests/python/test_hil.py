@@ -24,8 +24,14 @@ SHORT = ["--set", "scenario.duration_s=2", "--set", "scenario.window_start_s=1",
 
 
 def flexjoint(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "flexjoint", *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=timeout, env=os.environ | {"PYTHONUNBUFFERED": "1"})
+    return subprocess.run(
+        [sys.executable, "-m", "flexjoint", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=os.environ | {"PYTHONUNBUFFERED": "1"},
+    )
 
 
 def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
@@ -48,6 +54,7 @@ def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
     print(f"lockstep over vcan: {summary['realtime_factor']:.2f}x real time")
     # The run's LCM log alone gives the same summary (issue 6), with every frame and Heartbeat in it.
     from flexjoint.runs import report
+
     again = json.loads(json.dumps(report.from_log(runs[0] / "run.lcm")))
     for key in ("rms_error_rad", "max_error_rad", "saturated_fraction", "max_abs_voltage_v", "bounded", "theta_norms"):
         assert again[key] == summary[key], key
@@ -70,16 +77,30 @@ def test_hil_realtime_runs_and_reports_its_timing(tmp_path: Path) -> None:
     # The 20 s bar (0.03 rad over [5, 20] s) is measured by flexjoint hil-bench.
     assert s["bounded"] and s["drive_final_state"] == "DISABLED", s["first_drive_error"]
     assert s["rms_error_rad"] < 0.06 and s["max_abs_voltage_v"] <= 12.0
-    print(f"realtime over vcan: RMS {s['rms_error_rad']:.4f} rad, drive latency {s['latency_us']}, "
-          f"emulator lateness {s['emulator_lateness_us']}, misses {s['deadline_misses']}, "
-          f"late commands {s['late_commands']}")
+    print(
+        f"realtime over vcan: RMS {s['rms_error_rad']:.4f} rad, drive latency {s['latency_us']}, "
+        f"emulator lateness {s['emulator_lateness_us']}, misses {s['deadline_misses']}, "
+        f"late commands {s['late_commands']}"
+    )
 
 
 def hil_check(name: str) -> dict[str, object]:
     """Runs ``hil_checks.py NAME`` where vcan0 exists; its JSON result."""
-    done = subprocess.run([str(ROOT / "tools" / "vcan-run"), "--timeout", "120", "--", sys.executable,
-                           str(ROOT / "tests" / "python" / "hil_checks.py"), name],
-                          cwd=ROOT, capture_output=True, text=True, timeout=180)
+    done = subprocess.run(
+        [
+            str(ROOT / "tools" / "vcan-run"),
+            "--timeout",
+            "120",
+            "--",
+            sys.executable,
+            str(ROOT / "tests" / "python" / "hil_checks.py"),
+            name,
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     result: dict[str, object] = json.loads(done.stdout.strip().splitlines()[-1])
     print(result)
@@ -121,6 +142,9 @@ def test_hil_bench_measures_every_bar_and_the_floor(tmp_path: Path) -> None:
     # One latency sample per tick a Sensor frame woke: 3000 on an idle host. A loaded host can
     # deliver two frames in one period (one tick, one sample), so the count is bounded, not exact.
     assert result["lockstep_speed"] > 0.2 and 2700 <= result["realtime"]["latency_us"]["count"] <= 3000
-    assert (done.returncode == 0) == all(line.endswith("| yes |") for line in table.splitlines()
-                                         if line.startswith("| ") and "---" not in line and "figure" not in line)
+    assert (done.returncode == 0) == all(
+        line.endswith("| yes |")
+        for line in table.splitlines()
+        if line.startswith("| ") and "---" not in line and "figure" not in line
+    )
     print(table)

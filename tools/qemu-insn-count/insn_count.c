@@ -41,8 +41,8 @@ typedef void (*qemu_plugin_udata_cb_t)(qemu_plugin_id_t id, void *userdata);
 void qemu_plugin_register_vcpu_tb_trans_cb(qemu_plugin_id_t id, qemu_plugin_vcpu_tb_trans_cb_t cb);
 void qemu_plugin_register_vcpu_insn_exec_cb(struct qemu_plugin_insn *insn, qemu_plugin_vcpu_udata_cb_t cb,
                                             enum qemu_plugin_cb_flags flags, void *userdata);
-void qemu_plugin_register_vcpu_insn_exec_inline(struct qemu_plugin_insn *insn, enum qemu_plugin_op op,
-                                                void *ptr, uint64_t imm);
+void qemu_plugin_register_vcpu_insn_exec_inline(struct qemu_plugin_insn *insn, enum qemu_plugin_op op, void *ptr,
+                                                uint64_t imm);
 void qemu_plugin_register_atexit_cb(qemu_plugin_id_t id, qemu_plugin_udata_cb_t cb, void *userdata);
 size_t qemu_plugin_tb_n_insns(const struct qemu_plugin_tb *tb);
 struct qemu_plugin_insn *qemu_plugin_tb_get_insn(const struct qemu_plugin_tb *tb, size_t idx);
@@ -54,7 +54,7 @@ QEMU_PLUGIN_EXPORT int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_
 
 QEMU_PLUGIN_EXPORT int qemu_plugin_version = 1;
 
-static uint64_t insns;      /* executed instructions, incremented inline */
+static uint64_t insns; /* executed instructions, incremented inline */
 static uint64_t open_addr;
 static uint64_t close_addr;
 static int have_open;
@@ -161,8 +161,8 @@ static void at_exit(qemu_plugin_id_t id, void *userdata)
     qemu_plugin_outs(line);
     for (size_t i = 0; profile && (i < n_symbols); i++) {
         if (symbol_insns[i] > 0) {
-            snprintf(line, sizeof line, "insn-count symbol %s %" PRIu64 "\n",
-                     (i == 0) ? "?" : symbol_name[i], symbol_insns[i]);
+            snprintf(line, sizeof line, "insn-count symbol %s %" PRIu64 "\n", (i == 0) ? "?" : symbol_name[i],
+                     symbol_insns[i]);
             qemu_plugin_outs(line);
         }
     }
@@ -184,8 +184,7 @@ QEMU_PLUGIN_EXPORT int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_
         } else if (strcmp(argv[i], "profile=1") == 0) {
             profile = 1;
         } else {
-            fprintf(stderr, "insn_count: unknown argument %s (mark=, open=, close=ADDRESS, profile=1)\n",
-                    argv[i]);
+            fprintf(stderr, "insn_count: unknown argument %s (mark=, open=, close=ADDRESS, profile=1)\n", argv[i]);
             return 1;
         }
     }

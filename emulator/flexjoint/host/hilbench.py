@@ -51,9 +51,23 @@ def floor(duration_s: float, sc: Scenario, iface: str = "vcan0") -> dict[str, ob
     exe = hil.drive_binary(build=False)
     with tempfile.TemporaryDirectory(prefix="flexjoint-floor-") as tmp:
         stats = Path(tmp) / "stats.json"
-        drive = subprocess.Popen([str(exe), "--free-running", "--can", iface, "--node", str(sc.integer("drive.node")),
-                                  "--duration", f"{duration_s:g}", "--stats", str(stats)],
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        drive = subprocess.Popen(
+            [
+                str(exe),
+                "--free-running",
+                "--can",
+                iface,
+                "--node",
+                str(sc.integer("drive.node")),
+                "--duration",
+                f"{duration_s:g}",
+                "--stats",
+                str(stats),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         try:
             bus = can.Bus(interface="socketcan", channel=iface)
             try:
@@ -69,13 +83,19 @@ def floor(duration_s: float, sc: Scenario, iface: str = "vcan0") -> dict[str, ob
         if drive.returncode != 0 or not stats.exists():
             raise EmulatorError(f"fj-drive --free-running failed ({drive.returncode}): {err.strip()}")
         s = json.loads(stats.read_text())
-    return {"c_loop_lateness_us": s["lateness_us"], "c_loop_deadline_misses": s["deadline_misses"],
-            "syscall_us": round(hil.syscall_cost_us(), 1)}
+    return {
+        "c_loop_lateness_us": s["lateness_us"],
+        "c_loop_deadline_misses": s["deadline_misses"],
+        "syscall_us": round(hil.syscall_cost_us(), 1),
+    }
 
 
 def measure(duration_s: float, out: Path, progress: bool) -> dict[str, object]:
-    overrides = [f"scenario.duration_s={duration_s:g}", "scenario.window_start_s=5" if duration_s > 5 else
-                 "scenario.window_start_s=0", f"scenario.window_end_s={duration_s:g}"]
+    overrides = [
+        f"scenario.duration_s={duration_s:g}",
+        "scenario.window_start_s=5" if duration_s > 5 else "scenario.window_start_s=0",
+        f"scenario.window_end_s={duration_s:g}",
+    ]
     sc = scenario.load("lab", overrides)
     hil.drive_binary(build=True)
     result: dict[str, object] = {"duration_s": duration_s, "floor": floor(min(duration_s, 10.0), sc)}
@@ -83,16 +103,29 @@ def measure(duration_s: float, out: Path, progress: bool) -> dict[str, object]:
     real = hil.run(sc, out / "realtime", lockstep=False, progress=progress)
     late = real["emulator_lateness_us"]
     latency = real["latency_us"]
-    result.update({
-        "lockstep_speed": lock["realtime_factor"],
-        "realtime_rms_rad": real["rms_error_rad"],
-        "realtime_max_u_v": real["max_abs_voltage_v"],
-        "drive_latency_p99_us": latency.get("p99", math.nan) if isinstance(latency, dict) else math.nan,
-        "emulator_lateness_p99_us": late["p99"] if isinstance(late, dict) else math.nan,
-        "realtime": {k: real[k] for k in ("emulator_lateness_us", "latency_us", "deadline_misses", "late_commands",
-                                          "stale_commands", "round_trip_us", "syscall_us", "drive_final_state")},
-        "lockstep": {k: lock[k] for k in ("realtime_factor", "wall_time_s", "latency_us", "syscall_us")},
-    })
+    result.update(
+        {
+            "lockstep_speed": lock["realtime_factor"],
+            "realtime_rms_rad": real["rms_error_rad"],
+            "realtime_max_u_v": real["max_abs_voltage_v"],
+            "drive_latency_p99_us": latency.get("p99", math.nan) if isinstance(latency, dict) else math.nan,
+            "emulator_lateness_p99_us": late["p99"] if isinstance(late, dict) else math.nan,
+            "realtime": {
+                k: real[k]
+                for k in (
+                    "emulator_lateness_us",
+                    "latency_us",
+                    "deadline_misses",
+                    "late_commands",
+                    "stale_commands",
+                    "round_trip_us",
+                    "syscall_us",
+                    "drive_final_state",
+                )
+            },
+            "lockstep": {k: lock[k] for k in ("realtime_factor", "wall_time_s", "latency_us", "syscall_us")},
+        }
+    )
     return result
 
 
@@ -113,9 +146,10 @@ def table(result: dict[str, object]) -> str:
         sign = ">=" if unit == "x" else "<="
         lines.append(f"| {what} | {sign} {bar:g} {unit} | {value:.4g} {unit} | {'yes' if met else 'no'} |")
     c = fl["c_loop_lateness_us"]
-    lines += ["", f"Floor, same guest, just before: a C loop on absolute deadlines (fj-drive --free-running) wakes "
-                  f"late by p50 {c['p50']} / p99 {c['p99']} / max {c['max']} us; one system call costs "
-                  f"{fl['syscall_us']} us (natively about 0.1 us)."]
+    lines += [
+        "",
+        f"Floor, same guest, just before: a C loop on absolute deadlines (fj-drive --free-running) wakes "
+        f"late by p50 {c['p50']} / p99 {c['p99']} / max {c['max']} us; one system call costs "
+        f"{fl['syscall_us']} us (natively about 0.1 us).",
+    ]
     return "\n".join(lines) + "\n"
-
-

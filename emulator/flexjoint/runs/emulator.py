@@ -147,11 +147,11 @@ class Counters:
 
     frames_sent: int = 0
     frames_received: int = 0
-    rejected: dict[str, int] = field(default_factory=dict)   # by protocol error / E2E status
-    command_timeouts: int = 0      # lockstep: no VoltageCmd for a step in time
-    late_commands: int = 0         # realtime: VoltageCmd after the next deadline
-    stale_commands: int = 0        # answers to an older step (lockstep) or sensor frame
-    deadline_misses: int = 0       # realtime: a period started more than one period late
+    rejected: dict[str, int] = field(default_factory=dict)  # by protocol error / E2E status
+    command_timeouts: int = 0  # lockstep: no VoltageCmd for a step in time
+    late_commands: int = 0  # realtime: VoltageCmd after the next deadline
+    stale_commands: int = 0  # answers to an older step (lockstep) or sensor frame
+    deadline_misses: int = 0  # realtime: a period started more than one period late
     lateness_us: Chunked[float] = field(default_factory=Chunked)
     round_trip_us: Chunked[float] = field(default_factory=Chunked)
 
@@ -169,9 +169,17 @@ def _percentiles(values: Chunked[float]) -> dict[str, float]:
 class Emulator:
     """One plant on one bus, talking to the drive ``scenario['drive.node']``."""
 
-    def __init__(self, scenario: Scenario, bus: Any, iface: str = "vcan0", lockstep: bool = True,
-                 command_timeout_s: float = 1.0, max_consecutive_timeouts: int = 5,
-                 faults: FaultInjector | None = None, publisher: Any = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        bus: Any,
+        iface: str = "vcan0",
+        lockstep: bool = True,
+        command_timeout_s: float = 1.0,
+        max_consecutive_timeouts: int = 5,
+        faults: FaultInjector | None = None,
+        publisher: Any = None,
+    ) -> None:
         self.scenario = scenario
         self.link = link_for(bus)
         self.lockstep = lockstep
@@ -278,10 +286,12 @@ class Emulator:
                     raise EmulatorError(
                         f"drive node {self.node} answered request {request} with state "
                         f"{proto.STATE_NAMES.get(self.drive_state, self.drive_state)} (errors 0x{self.drive_errors:04X}), "
-                        f"expected {expect.name}")
+                        f"expected {expect.name}"
+                    )
                 return
-        raise EmulatorError(f"no Heartbeat from drive node {self.node} within {timeout:g} s "
-                            f"(is fj-drive running on {self.log.iface}?)")
+        raise EmulatorError(
+            f"no Heartbeat from drive node {self.node} within {timeout:g} s (is fj-drive running on {self.log.iface}?)"
+        )
 
     def configure(self, settings: Mapping[str, object] | None = None, timeout: float = 2.0) -> None:
         """Writes the drive's parameters (default: the scenario's ``drive_settings``) through its
@@ -331,16 +341,23 @@ class Emulator:
                     continue
                 value_type = int(frame.signals["value_type"])
                 if value_type == proto.ValueType.ERROR:
-                    raise EmulatorError(f"drive node {self.node} refused {info.name} = {wire:g} "
-                                        f"(parameter {info.index}): {_param_status(int(frame.signals['status']))}")
-                stored = float(frame.signals["value_int"] if value_type == proto.ValueType.INT32
-                               else frame.signals["value_float"])
+                    raise EmulatorError(
+                        f"drive node {self.node} refused {info.name} = {wire:g} "
+                        f"(parameter {info.index}): {_param_status(int(frame.signals['status']))}"
+                    )
+                stored = float(
+                    frame.signals["value_int"] if value_type == proto.ValueType.INT32 else frame.signals["value_float"]
+                )
                 if stored != struct.unpack("<f", struct.pack("<f", wire))[0]:
-                    raise EmulatorError(f"drive node {self.node} stored {info.name} = {stored:g} "
-                                        f"(parameter {info.index}), not the {wire:g} written")
+                    raise EmulatorError(
+                        f"drive node {self.node} stored {info.name} = {stored:g} "
+                        f"(parameter {info.index}), not the {wire:g} written"
+                    )
                 return
-        raise EmulatorError(f"no ParamResponse from drive node {self.node} for {info.name} (parameter "
-                            f"{info.index}) within {timeout:g} s (is fj-drive running on {self.log.iface}?)")
+        raise EmulatorError(
+            f"no ParamResponse from drive node {self.node} for {info.name} (parameter "
+            f"{info.index}) within {timeout:g} s (is fj-drive running on {self.log.iface}?)"
+        )
 
     def _read_pending(self) -> None:
         """Reads (and logs, and handles) the frames waiting in the socket, up to ``FLUSH_MAX_FRAMES``."""
@@ -376,9 +393,18 @@ class Emulator:
         consecutive_timeouts = 0
         u = 0.0
         self.interrupted = False
-        with tqdm(total=n, desc=f"{'lockstep' if self.lockstep else 'realtime'} {self.scenario.name}",
-                  unit="step", unit_scale=True, disable=None if progress is None else not progress,
-                  mininterval=0.5, leave=False) as bar, _schedule_friendly(not self.lockstep):
+        with (
+            tqdm(
+                total=n,
+                desc=f"{'lockstep' if self.lockstep else 'realtime'} {self.scenario.name}",
+                unit="step",
+                unit_scale=True,
+                disable=None if progress is None else not progress,
+                mininterval=0.5,
+                leave=False,
+            ) as bar,
+            _schedule_friendly(not self.lockstep),
+        ):
             t_start = time.monotonic() + self.Ts  # t_0: the first sample, one period from now
             try:
                 for k in range(n):
@@ -410,8 +436,17 @@ class Emulator:
                     theta[k] = (self.theta[2], self.theta[4], self.theta[5])
                     if self.publisher is not None:
                         t_k = k * self.Ts
-                        self.publisher.tick(k, t_k, float(y_r[k]), tuple(side.truth[k]),
-                                            u, side.applied[k], tuple(theta[k]), self.drive_state, int(status[k]))
+                        self.publisher.tick(
+                            k,
+                            t_k,
+                            float(y_r[k]),
+                            tuple(side.truth[k]),
+                            u,
+                            side.applied[k],
+                            tuple(theta[k]),
+                            self.drive_state,
+                            int(status[k]),
+                        )
                     steps = k + 1
                     if consecutive_timeouts >= self.max_consecutive_timeouts:
                         break
@@ -433,8 +468,9 @@ class Emulator:
         """The y_r the drive follows (``core.drive_reference``), from the sample it gets first: the
         sensors' next reading, taken on a copy so the run's own readings are not disturbed."""
         first = copy.deepcopy(self.side.sensors).sample(self.side.plant.state)
-        return core.drive_reference(self.scenario.drive_config(), (first.link_counts, first.motor_counts,
-                                                                   first.current_code), periods)
+        return core.drive_reference(
+            self.scenario.drive_config(), (first.link_counts, first.motor_counts, first.current_code), periods
+        )
 
     def _send_sensors(self, k: int) -> None:
         """The frames of period k (``timing.period_frames``), handed to the bus at once."""
@@ -442,8 +478,11 @@ class Emulator:
         for cmd in period_frames(k, self.lockstep):
             if cmd == proto.Cmd.SENSOR:
                 raw = self.faults.sensors(self._now(), self.side.sample(k))
-                signals: dict[str, Any] = {"current_code": raw.current_code, "link_counts": raw.link_counts,
-                                           "motor_counts": raw.motor_counts}
+                signals: dict[str, Any] = {
+                    "current_code": raw.current_code,
+                    "link_counts": raw.link_counts,
+                    "motor_counts": raw.motor_counts,
+                }
             elif cmd == proto.Cmd.SENSOR_AUX:
                 signals = {"bus_voltage": self.scenario.actuator.supply_v}
             else:
@@ -541,9 +580,13 @@ class Emulator:
         c = self.counters
         return {
             "mode": "lockstep" if self.lockstep else "realtime",
-            "frames": {"sent": c.frames_sent, "received": c.frames_received,
-                       "rejected": sum(c.rejected.values()), "rejected_by_reason": dict(c.rejected),
-                       "lost": self.receiver.e2e_lost},
+            "frames": {
+                "sent": c.frames_sent,
+                "received": c.frames_received,
+                "rejected": sum(c.rejected.values()),
+                "rejected_by_reason": dict(c.rejected),
+                "lost": self.receiver.e2e_lost,
+            },
             "command_timeouts": c.command_timeouts,
             "late_commands": c.late_commands,
             "stale_commands": c.stale_commands,

@@ -106,9 +106,16 @@ def _start_live_log(url: str, folder: Path, scenario: Scenario, bundle_ticks: in
     return live, publisher
 
 
-def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
-        progress: bool | None = None, start_drive: bool = True, lcm_url: str | None = None,
-        lcm_bundle: int = lcm_types.DEFAULT_BUNDLE_TICKS) -> RunSummary:
+def run(
+    scenario: Scenario,
+    out_dir: Path,
+    lockstep: bool,
+    iface: str = "vcan0",
+    progress: bool | None = None,
+    start_drive: bool = True,
+    lcm_url: str | None = None,
+    lcm_bundle: int = lcm_types.DEFAULT_BUNDLE_TICKS,
+) -> RunSummary:
     """One closed-loop run over CAN; with ``start_drive`` False the drive is already on the bus
     (``flexjoint emulate``: a flashed board, or an fj-drive started by hand). With ``lcm_url`` the
     run is published live and recorded by lcm-logger (``live.lcm``), ``lcm_bundle`` control periods
@@ -122,9 +129,20 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         drive = None
         if exe is not None:
             with drive_log.open("w") as log_file:
-                drive = subprocess.Popen([str(exe), "--node", str(scenario.integer("drive.node")), "--can", iface,
-                                          "--lockstep" if lockstep else "--realtime", "--stats", str(stats_path)],
-                                         stdout=log_file, stderr=subprocess.STDOUT)
+                drive = subprocess.Popen(
+                    [
+                        str(exe),
+                        "--node",
+                        str(scenario.integer("drive.node")),
+                        "--can",
+                        iface,
+                        "--lockstep" if lockstep else "--realtime",
+                        "--stats",
+                        str(stats_path),
+                    ],
+                    stdout=log_file,
+                    stderr=subprocess.STDOUT,
+                )
         bus = can.Bus(interface="socketcan", channel=iface)
         live: lcmlive.LiveLog | None = None
         publisher: lcmlive.Publisher | None = None
@@ -167,28 +185,37 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
     report = emulator.report()
     if summary["drive_errors"]:
         summary["first_drive_error"] = first_drive_error(emulator.log.frames, report["command_timeouts"])
-    summary.update({
-        "mode": report["mode"],
-        "latency_us": drive_stats.get("latency_us", {}),
-        "deadline_misses": {"drive": drive_stats.get("deadline_misses"), "emulator": report["emulator_deadline_misses"]},
-        "frames": {**report["frames"], "drive_rx": drive_stats.get("frames_rx"), "drive_tx": drive_stats.get("frames_tx"),
-                   "drive_rejected": drive_stats.get("frames_rejected")},
-        "bus_load": bus_load(emulator.log.frames[setup_frames:], float(series["t"][-1] + emulator.Ts) if len(series["t"]) else 0.0,
-                             scenario.bus.bitrate),
-        "command_timeouts": report["command_timeouts"],
-        "late_commands": report["late_commands"],
-        "stale_commands": report["stale_commands"],
-        "round_trip_us": report["round_trip_us"],
-        "emulator_lateness_us": report["emulator_lateness_us"],
-        "drive_final_state": report["drive_state"],
-        "drive_errors_bits": report["drive_errors"],
-        "faults_injected": len(report["faults_injected"]),
-        "lcm_published": publisher.sent if publisher is not None else 0,
-        "syscall_us": {"before": round(cost_before, 1), "after": round(cost_after, 1)},
-        "lcm_live": live_counts,
-        "interrupted": emulator.interrupted,
-        "drive_stats": drive_stats,
-    })
+    summary.update(
+        {
+            "mode": report["mode"],
+            "latency_us": drive_stats.get("latency_us", {}),
+            "deadline_misses": {"drive": drive_stats.get("deadline_misses"), "emulator": report["emulator_deadline_misses"]},
+            "frames": {
+                **report["frames"],
+                "drive_rx": drive_stats.get("frames_rx"),
+                "drive_tx": drive_stats.get("frames_tx"),
+                "drive_rejected": drive_stats.get("frames_rejected"),
+            },
+            "bus_load": bus_load(
+                emulator.log.frames[setup_frames:],
+                float(series["t"][-1] + emulator.Ts) if len(series["t"]) else 0.0,
+                scenario.bus.bitrate,
+            ),
+            "command_timeouts": report["command_timeouts"],
+            "late_commands": report["late_commands"],
+            "stale_commands": report["stale_commands"],
+            "round_trip_us": report["round_trip_us"],
+            "emulator_lateness_us": report["emulator_lateness_us"],
+            "drive_final_state": report["drive_state"],
+            "drive_errors_bits": report["drive_errors"],
+            "faults_injected": len(report["faults_injected"]),
+            "lcm_published": publisher.sent if publisher is not None else 0,
+            "syscall_us": {"before": round(cost_before, 1), "after": round(cost_after, 1)},
+            "lcm_live": live_counts,
+            "interrupted": emulator.interrupted,
+            "drive_stats": drive_stats,
+        }
+    )
 
     def extra(folder: Path) -> None:
         emulator.log.write(folder / "candump.log")
@@ -197,6 +224,7 @@ def run(scenario: Scenario, out_dir: Path, lockstep: bool, iface: str = "vcan0",
         if lcm_url:
             (folder / "live.lcm").write_bytes(live_log)
 
-    outputs.write_run(out_dir, scenario, series, summary, extra=extra, frames=emulator.log.frames,
-                      faults=report["faults_injected"])
+    outputs.write_run(
+        out_dir, scenario, series, summary, extra=extra, frames=emulator.log.frames, faults=report["faults_injected"]
+    )
     return summary

@@ -44,8 +44,8 @@ typedef enum { CLOCK_REALTIME_SYNC, CLOCK_FREE_RUNNING, CLOCK_LOCKSTEP } loop_cl
 typedef struct {
     const char *iface;
     loop_clock_t clock;
-    double duration_s;      /* 0: until SIGINT/SIGTERM */
-    const char *stats_path; /* JSON statistics at exit, or NULL */
+    double duration_s;        /* 0: until SIGINT/SIGTERM */
+    const char *stats_path;   /* JSON statistics at exit, or NULL */
     uint64_t sync_timeout_ns; /* lockstep: no Sync for this long while ENABLED -> FAULT */
 } options_t;
 
@@ -113,7 +113,8 @@ static stats_t stats;
 
 static void print_hist(FILE *f, const char *name, const histogram_t *h, bool last)
 {
-    fprintf(f, "  \"%s\": {\"count\": %" PRIu64 ", \"p50\": %" PRIu32 ", \"p99\": %" PRIu32 ", \"max\": %" PRIu32 "}%s\n",
+    fprintf(f,
+            "  \"%s\": {\"count\": %" PRIu64 ", \"p50\": %" PRIu32 ", \"p99\": %" PRIu32 ", \"max\": %" PRIu32 "}%s\n",
             name, h->count, hist_percentile(h, 0.5), hist_percentile(h, 0.99), h->max_us, last ? "" : ",");
 }
 
@@ -121,10 +122,14 @@ static void write_stats(FILE *f, const fj_drive_t *d)
 {
     fprintf(f, "{\n  \"ticks\": %" PRIu64 ", \"sensor_ticks\": %" PRIu64 ", \"fallback_ticks\": %" PRIu64 ",\n",
             stats.ticks, stats.sensor_ticks, stats.fallback_ticks);
-    fprintf(f, "  \"deadline_misses\": %" PRIu64 ", \"frames_rx\": %" PRIu64 ", \"frames_tx\": %" PRIu64
-               ", \"tx_errors\": %" PRIu64 ",\n", stats.deadline_misses, stats.frames_rx, stats.frames_tx, stats.tx_errors);
-    fprintf(f, "  \"frames_rejected\": %" PRIu32 ", \"requests_refused\": %" PRIu32 ", \"state\": %d, \"errors\": %u,\n",
-            fj_drive_frames_rejected(d), fj_drive_requests_refused(d), (int)fj_drive_state(d), (unsigned)fj_drive_errors(d));
+    fprintf(f,
+            "  \"deadline_misses\": %" PRIu64 ", \"frames_rx\": %" PRIu64 ", \"frames_tx\": %" PRIu64
+            ", \"tx_errors\": %" PRIu64 ",\n",
+            stats.deadline_misses, stats.frames_rx, stats.frames_tx, stats.tx_errors);
+    fprintf(f,
+            "  \"frames_rejected\": %" PRIu32 ", \"requests_refused\": %" PRIu32 ", \"state\": %d, \"errors\": %u,\n",
+            fj_drive_frames_rejected(d), fj_drive_requests_refused(d), (int)fj_drive_state(d),
+            (unsigned)fj_drive_errors(d));
     fprintf(f, "  \"units\": \"us\",\n");
     print_hist(f, "latency_us", &stats.latency, false);
     print_hist(f, "compute_us", &stats.compute, false);
@@ -266,7 +271,7 @@ static rx_result_t drain(int s, fj_drive_t *d)
             r.sync = r.sync || ((rx & FJ_DRIVE_RX_SYNC) != 0U);
             sample_pending = sample_pending || sample;
         }
-        if (got < (int)RX_BATCH) { /* the queue is empty (or an error): nothing more now */
+        if (got < (int)RX_BATCH) {               /* the queue is empty (or an error): nothing more now */
             fj_can_frame_t out[FJ_DRIVE_MAX_TX]; /* answers due between periods (Heartbeat, ParamResponse) */
             send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));
             return r;
@@ -279,7 +284,8 @@ static rx_result_t drain(int s, fj_drive_t *d)
  * the wake-up to the frames sent. Returns the clock after sending. report_timing: send the
  * wall-clock statistics as Telemetry (not in lockstep, where the emulator owns time and the frame
  * log must not depend on the host's speed). */
-static uint64_t tick(int s, fj_drive_t *d, uint64_t t0, uint64_t sensor_rx_ns, uint64_t *last_tick_ns, bool report_timing)
+static uint64_t tick(int s, fj_drive_t *d, uint64_t t0, uint64_t sensor_rx_ns, uint64_t *last_tick_ns,
+                     bool report_timing)
 {
     const uint64_t tc = now_ns();
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
@@ -298,9 +304,13 @@ static uint64_t tick(int s, fj_drive_t *d, uint64_t t0, uint64_t sensor_rx_ns, u
     stats.ticks++;
     if (report_timing) {
         fj_drive_timing_t timing;
-        timing.period_us = (uint16_t)((hist_percentile(&stats.period, 0.5) > 65535U) ? 65535U : hist_percentile(&stats.period, 0.5));
+        timing.period_us =
+            (uint16_t)((hist_percentile(&stats.period, 0.5) > 65535U) ? 65535U : hist_percentile(&stats.period, 0.5));
         timing.compute_us = (uint16_t)(((t1 - tc) / 1000U > 65535U) ? 65535U : (t1 - tc) / 1000U);
-        timing.latency_us = (uint16_t)((sensor_rx_ns != 0U) ? (((t1 - sensor_rx_ns) / 1000U > 65535U) ? 65535U : (t1 - sensor_rx_ns) / 1000U) : 0U);
+        timing.latency_us =
+            (uint16_t)((sensor_rx_ns != 0U)
+                           ? (((t1 - sensor_rx_ns) / 1000U > 65535U) ? 65535U : (t1 - sensor_rx_ns) / 1000U)
+                           : 0U);
         timing.jitter_us = (uint16_t)((stats.lateness.max_us > 65535U) ? 65535U : stats.lateness.max_us);
         timing.deadline_misses = (uint32_t)((stats.deadline_misses > UINT32_MAX) ? UINT32_MAX : stats.deadline_misses);
         fj_drive_set_timing(d, &timing);
@@ -343,7 +353,8 @@ static void run(int s, fj_drive_t *d, const options_t *o)
                 }
             }
             /* While ENABLED, time comes only from Sync frames: a silent emulator is a fault too. */
-            if ((fj_drive_state(d) == FJ_STATE_ENABLED) && (last_tick != 0U) && (now - last_tick > o->sync_timeout_ns)) {
+            if ((fj_drive_state(d) == FJ_STATE_ENABLED) && (last_tick != 0U) &&
+                (now - last_tick > o->sync_timeout_ns)) {
                 fj_drive_fault(d, FJ_PROTO_FAULT_SYNC_TIMEOUT);
                 fj_can_frame_t out[FJ_DRIVE_MAX_TX];
                 send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));
@@ -401,27 +412,26 @@ static void run(int s, fj_drive_t *d, const options_t *o)
 
 static void usage(FILE *f)
 {
-    fprintf(f,
-            "usage: fj-drive [options]\n"
-            "The flexjoint drive on a SocketCAN interface: the firmware's state machine, watchdog,\n"
-            "parameter service and control law, exchanging Sensor/VoltageCmd/Heartbeat frames\n"
-            "(protocol/README.md). It starts DISABLED with the firmware's default parameters; a host\n"
-            "writes parameters with ParamRequest frames while it is not ENABLED (flexjoint hil does)\n"
-            "and enables it with StateRequest frames.\n\n"
-            "  --can IFACE        CAN interface (default vcan0)\n"
-            "  --node N           CAN node id 1..63 (default 1; drive.node is read-only over CAN)\n"
-            "  --realtime         (default) run a period on each Sensor frame, with a fallback\n"
-            "                     deadline of 1.5 periods so a silent bus still trips the watchdog\n"
-            "  --free-running     run periods on absolute deadlines only (clock_nanosleep)\n"
-            "  --lockstep         run one period per Sync frame (the emulator owns time)\n"
-            "  --sync-timeout S   lockstep: no Sync for S seconds while ENABLED latches\n"
-            "                     SYNC_TIMEOUT (default 2)\n"
-            "  --duration S       stop after S seconds (default: run until SIGINT/SIGTERM)\n"
-            "  --stats FILE       write loop statistics (JSON) at exit; '-' for stdout\n"
-            "  --list-params      print every parameter (index, name, range, meaning) and exit\n"
-            "  --help             this text\n\n"
-            "SIGINT/SIGTERM: 0 V, a final VoltageCmd and Heartbeat, statistics, exit 0.\n"
-            "Exit codes: 0 ok, 2 bad arguments, 3 CAN interface unavailable.\n");
+    fprintf(f, "usage: fj-drive [options]\n"
+               "The flexjoint drive on a SocketCAN interface: the firmware's state machine, watchdog,\n"
+               "parameter service and control law, exchanging Sensor/VoltageCmd/Heartbeat frames\n"
+               "(protocol/README.md). It starts DISABLED with the firmware's default parameters; a host\n"
+               "writes parameters with ParamRequest frames while it is not ENABLED (flexjoint hil does)\n"
+               "and enables it with StateRequest frames.\n\n"
+               "  --can IFACE        CAN interface (default vcan0)\n"
+               "  --node N           CAN node id 1..63 (default 1; drive.node is read-only over CAN)\n"
+               "  --realtime         (default) run a period on each Sensor frame, with a fallback\n"
+               "                     deadline of 1.5 periods so a silent bus still trips the watchdog\n"
+               "  --free-running     run periods on absolute deadlines only (clock_nanosleep)\n"
+               "  --lockstep         run one period per Sync frame (the emulator owns time)\n"
+               "  --sync-timeout S   lockstep: no Sync for S seconds while ENABLED latches\n"
+               "                     SYNC_TIMEOUT (default 2)\n"
+               "  --duration S       stop after S seconds (default: run until SIGINT/SIGTERM)\n"
+               "  --stats FILE       write loop statistics (JSON) at exit; '-' for stdout\n"
+               "  --list-params      print every parameter (index, name, range, meaning) and exit\n"
+               "  --help             this text\n\n"
+               "SIGINT/SIGTERM: 0 V, a final VoltageCmd and Heartbeat, statistics, exit 0.\n"
+               "Exit codes: 0 ok, 2 bad arguments, 3 CAN interface unavailable.\n");
 }
 
 static void list_params(void)
@@ -495,7 +505,8 @@ int main(int argc, char **argv)
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
         fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n", strerror(errno));
     }
-    fprintf(stderr, "fj-drive: node %u on %s, %g Hz, %s\n", (unsigned)fj_drive_node(&drive), o.iface, (double)fj_drive_rate_hz(&drive),
+    fprintf(stderr, "fj-drive: node %u on %s, %g Hz, %s\n", (unsigned)fj_drive_node(&drive), o.iface,
+            (double)fj_drive_rate_hz(&drive),
             (o.clock == CLOCK_LOCKSTEP) ? "lockstep" : ((o.clock == CLOCK_FREE_RUNNING) ? "free-running" : "realtime"));
     run(s, &drive, &o);
     /* Orderly stop: 0 V, a last VoltageCmd and Heartbeat. */

@@ -40,9 +40,9 @@
 #include "fj_signals.h"
 
 #define BENCH_DEFAULT_STEPS 5000UL
-#define BENCH_MAX_SIGNALS 64U
-#define FNV_OFFSET 2166136261UL
-#define FNV_PRIME 16777619UL
+#define BENCH_MAX_SIGNALS   64U
+#define FNV_OFFSET          2166136261UL
+#define FNV_PRIME           16777619UL
 
 /* The lab scenario's drive settings (emulator/flexjoint/scenarios/lab.toml with its overlays),
  * generated at build time by tools/lab_settings.py (cmake/fj_settings.cmake); `flexjoint bench`
@@ -52,15 +52,9 @@ extern const uint32_t fj_lab_settings_count;
 
 /* The counting plugin watches this function's first instruction; it must stay a real call. */
 void fj_bench_mark(void);
-__attribute__((noinline)) void fj_bench_mark(void)
-{
-    __asm__ volatile("" ::: "memory");
-}
+__attribute__((noinline)) void fj_bench_mark(void) { __asm__ volatile("" ::: "memory"); }
 
-static uint32_t fnv_word(uint32_t h, uint32_t w)
-{
-    return (uint32_t)((h ^ w) * FNV_PRIME);
-}
+static uint32_t fnv_word(uint32_t h, uint32_t w) { return (uint32_t)((h ^ w) * FNV_PRIME); }
 
 static uint32_t float_bits(float f)
 {
@@ -98,9 +92,9 @@ static int configure(fj_drive_config_t *cfg)
  * swing. A xorshift32 adds count jitter to the motor encoder and the ADC.
  */
 typedef struct {
-    int32_t s;     /**< ~ 640 sin(t - 1), Q16 counts */
-    int32_t c;     /**< ~ 640 cos(t - 1), Q16 counts */
-    uint32_t rng;  /**< xorshift32 state */
+    int32_t s;    /**< ~ 640 sin(t - 1), Q16 counts */
+    int32_t c;    /**< ~ 640 cos(t - 1), Q16 counts */
+    uint32_t rng; /**< xorshift32 state */
 } bench_input_t;
 
 static void input_init(bench_input_t *in)
@@ -126,8 +120,8 @@ static fj_sensor_sample_t input_next(bench_input_t *in)
     const int32_t link = in->s / 65536;
     const int32_t swing_c = in->c / 65536;
     const uint32_t r = xorshift32(&in->rng);
-    const int32_t motor_jitter = (int32_t)(r & 3U) - 1;          /* -1 .. 2 counts */
-    const int32_t adc_jitter = (int32_t)((r >> 8) & 7U) - 3;     /* -3 .. 4 codes */
+    const int32_t motor_jitter = (int32_t)(r & 3U) - 1;      /* -1 .. 2 counts */
+    const int32_t adc_jitter = (int32_t)((r >> 8) & 7U) - 3; /* -3 .. 4 codes */
     raw.link_counts = link;
     raw.motor_counts = 70 * (link + 24 + swing_c / 32) + motor_jitter;
     raw.current_code = (uint16_t)(2048 + swing_c / 2 + adc_jitter); /* 1725 .. 2372 */
@@ -153,7 +147,7 @@ typedef struct {
  * the loop, or fj_signals_read). Nothing else runs on this stack: semihosting has no interrupts.
  */
 #define BENCH_STACK_WINDOW 4096U
-#define BENCH_STACK_PAINT 0xA5A5A5A5UL
+#define BENCH_STACK_PAINT  0xA5A5A5A5UL
 
 static uintptr_t stack_pointer(void)
 {
@@ -183,8 +177,8 @@ static uint32_t stack_used(uintptr_t sp)
 
 /* One run of `steps` steps from fj_loop_init(); the loop ends in *loop for the final report.
  * Without `signals`, signals_hash is not computed (timed runs measure the steps, not the hash). */
-static int run(fj_loop_t *loop, const fj_config_t *cfg, unsigned long steps, int signals_on,
-               int trace, bench_result_t *res)
+static int run(fj_loop_t *loop, const fj_config_t *cfg, unsigned long steps, int signals_on, int trace,
+               bench_result_t *res)
 {
     float signals[BENCH_MAX_SIGNALS];
     const uint32_t n_signals = fj_signal_count();

@@ -38,10 +38,7 @@ static float pow2(int32_t n)
     return scale;
 }
 
-static int32_t round_to_int(float k)
-{
-    return (int32_t)((k >= 0.0F) ? (k + 0.5F) : (k - 0.5F));
-}
+static int32_t round_to_int(float k) { return (int32_t)((k >= 0.0F) ? (k + 0.5F) : (k - 0.5F)); }
 
 float __wrap_expf(float x)
 {
@@ -60,8 +57,11 @@ float __wrap_expf(float x)
     const int32_t n = round_to_int(x * 1.44269504F);
     const float nf = (float)n;
     const float r = (x - nf * LN2_HI) - nf * LN2_LO;
-    const float p = 1.0F + r * (1.0F + r * (0.5F + r * (1.6666667e-1F + r * (4.1666668e-2F +
-                    r * (8.3333338e-3F + r * (1.3888889e-3F + r * 1.9841270e-4F))))));
+    const float p =
+        1.0F +
+        r * (1.0F +
+             r * (0.5F + r * (1.6666667e-1F +
+                              r * (4.1666668e-2F + r * (8.3333338e-3F + r * (1.3888889e-3F + r * 1.9841270e-4F))))));
     if (n > 127) {
         return (p * pow2(127)) * 2.0F;
     }
@@ -81,8 +81,8 @@ static float sin_kernel(float r)
 static float cos_kernel(float r)
 {
     const float r2 = r * r;
-    return 1.0F + r2 * (-0.5F + r2 * (4.1666668e-2F + r2 * (-1.3888889e-3F + r2 * (2.4801587e-5F +
-                  r2 * -2.7557319e-7F))));
+    return 1.0F +
+           r2 * (-0.5F + r2 * (4.1666668e-2F + r2 * (-1.3888889e-3F + r2 * (2.4801587e-5F + r2 * -2.7557319e-7F))));
 }
 
 void __wrap_sincosf(float x, float *s, float *c)
@@ -148,8 +148,10 @@ float __wrap_tanhf(float x)
         t = 1.0F - 2.0F / (__wrap_expf(2.0F * a) + 1.0F);
     } else { /* Taylor series up to a^13: no cancellation near 0 */
         const float a2 = a * a;
-        t = a + a * a2 * (-3.3333334e-1F + a2 * (1.3333334e-1F + a2 * (-5.3968254e-2F + a2 * (2.1869488e-2F +
-            a2 * (-8.8632355e-3F + a2 * 3.5921280e-3F)))));
+        t = a + a * a2 *
+                    (-3.3333334e-1F +
+                     a2 * (1.3333334e-1F +
+                           a2 * (-5.3968254e-2F + a2 * (2.1869488e-2F + a2 * (-8.8632355e-3F + a2 * 3.5921280e-3F)))));
     }
     return (x < 0.0F) ? -t : t;
 }

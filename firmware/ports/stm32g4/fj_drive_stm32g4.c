@@ -48,14 +48,14 @@
 #define FJ_G4_SYNC_TIMEOUT_MS 2000U
 
 typedef struct {
-    uint32_t period_us;      /* 1 / control.rate_hz */
+    uint32_t period_us; /* 1 / control.rate_hz */
     uint32_t last_tick_us;
     bool ticked;
-    bool lockstep;           /* HIL: Sync frames clock the loop */
+    bool lockstep; /* HIL: Sync frames clock the loop */
     uint32_t last_sync_ms;
     uint32_t lateness_max_us; /* timer-driven periods: interrupt entry after the period's end */
     uint32_t deadline_misses;
-    bool sample_pending;     /* HIL: a Sensor frame was accepted since the last period */
+    bool sample_pending; /* HIL: a Sensor frame was accepted since the last period */
 } port_t;
 
 static fj_drive_t drive; /* about 3 KiB, in .bss */
@@ -90,10 +90,16 @@ static void show_state(void)
 {
     const uint32_t ms = fj_g4_millis();
     switch (fj_drive_state(&drive)) {
-    case FJ_STATE_ENABLED: fj_g4_led_set(true); break;
-    case FJ_STATE_FAULT: fj_g4_led_set(((ms / 125U) & 1U) != 0U); break;
+    case FJ_STATE_ENABLED:
+        fj_g4_led_set(true);
+        break;
+    case FJ_STATE_FAULT:
+        fj_g4_led_set(((ms / 125U) & 1U) != 0U);
+        break;
     case FJ_STATE_DISABLED:
-    case FJ_STATE_READY: fj_g4_led_set(((ms / 500U) & 1U) != 0U); break;
+    case FJ_STATE_READY:
+        fj_g4_led_set(((ms / 500U) & 1U) != 0U);
+        break;
     }
 }
 

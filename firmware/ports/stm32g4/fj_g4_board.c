@@ -9,7 +9,7 @@
 #endif
 
 #define FJ_G4_SYSTICK_RELOAD (FJ_G4_SYSCLK_HZ / 1000UL - 1UL)
-#define FJ_G4_CYCLES_PER_US (FJ_G4_SYSCLK_HZ / 1000000UL)
+#define FJ_G4_CYCLES_PER_US  (FJ_G4_SYSCLK_HZ / 1000000UL)
 
 /* ---- clock (RM0440 RCC: "PLL configuration"; PWR: "Dynamic voltage scaling management") ---- */
 
@@ -37,16 +37,16 @@ void fj_g4_clock_init(void)
     const uint32_t m = 4U;
 #endif
     /* 4 MHz into the PLL (its input must be 2.66 .. 16 MHz), VCO 340 MHz, R output /2 = 170 MHz. */
-    G4_RCC_PLLCFGR = source | G4_RCC_PLLCFGR_M(m) | G4_RCC_PLLCFGR_N(85U) | G4_RCC_PLLCFGR_R_DIV2 |
-                     G4_RCC_PLLCFGR_PLLREN;
+    G4_RCC_PLLCFGR =
+        source | G4_RCC_PLLCFGR_M(m) | G4_RCC_PLLCFGR_N(85U) | G4_RCC_PLLCFGR_R_DIV2 | G4_RCC_PLLCFGR_PLLREN;
     G4_RCC_CR |= G4_RCC_CR_PLLON;
     while ((G4_RCC_CR & G4_RCC_CR_PLLRDY) == 0U) {
     }
     /* Above 150 MHz: range 1 boost mode, entered with HCLK halved; 4 wait states at 170 MHz. */
     G4_RCC_CFGR = (G4_RCC_CFGR & ~G4_RCC_CFGR_HPRE_MASK) | G4_RCC_CFGR_HPRE_DIV2;
     G4_PWR_CR5 &= ~G4_PWR_CR5_R1MODE;
-    G4_FLASH_ACR = (G4_FLASH_ACR & ~G4_FLASH_ACR_LATENCY_MASK) | 4U | G4_FLASH_ACR_PRFTEN |
-                   G4_FLASH_ACR_ICEN | G4_FLASH_ACR_DCEN; /* read-modify-write keeps DBG_SWEN */
+    G4_FLASH_ACR = (G4_FLASH_ACR & ~G4_FLASH_ACR_LATENCY_MASK) | 4U | G4_FLASH_ACR_PRFTEN | G4_FLASH_ACR_ICEN |
+                   G4_FLASH_ACR_DCEN; /* read-modify-write keeps DBG_SWEN */
     while ((G4_FLASH_ACR & G4_FLASH_ACR_LATENCY_MASK) != 4U) {
     }
     G4_RCC_CFGR = (G4_RCC_CFGR & ~G4_RCC_CFGR_SW_MASK) | G4_RCC_CFGR_SW_PLL;
@@ -250,7 +250,7 @@ void fj_g4_adc_init(void)
     while ((G4_ADC_ISR(G4_ADC1) & G4_ADC_ISR_ADRDY) == 0U) {
     }
     G4_ADC_SMPR1(G4_ADC1) = 0x3UL << (3U * FJ_G4_ADC_CHANNEL); /* 24.5 ADC clock cycles */
-    G4_ADC_SQR1(G4_ADC1) = FJ_G4_ADC_CHANNEL << 6;            /* one conversion: SQ1 = IN6 */
+    G4_ADC_SQR1(G4_ADC1) = FJ_G4_ADC_CHANNEL << 6;             /* one conversion: SQ1 = IN6 */
 }
 
 uint16_t fj_g4_adc_read(void)
@@ -267,8 +267,8 @@ uint16_t fj_g4_adc_read(void)
 /* ---- drive mode: PWM (RM0440 "Advanced-control timers": PWM mode, complementary outputs and
  *      dead-time insertion, break and dead-time register) ---- */
 
-#define FJ_G4_PWM_ARR 4250U /* centre-aligned: 170 MHz / (2 x 4250) = 20 kHz */
-#define FJ_G4_PWM_DEADTIME 85U /* x 5.88 ns = 500 ns */
+#define FJ_G4_PWM_ARR      4250U /* centre-aligned: 170 MHz / (2 x 4250) = 20 kHz */
+#define FJ_G4_PWM_DEADTIME 85U   /* x 5.88 ns = 500 ns */
 
 void fj_g4_pwm_init(void)
 {
@@ -280,17 +280,16 @@ void fj_g4_pwm_init(void)
     G4_TIM_PSC(G4_TIM1) = 0U;
     G4_TIM_ARR(G4_TIM1) = FJ_G4_PWM_ARR;
     G4_TIM_RCR(G4_TIM1) = 1U; /* one update per PWM period (at the underflow) */
-    G4_TIM_CCMR1(G4_TIM1) = G4_TIM_CCMR1_OC1M_PWM1 | G4_TIM_CCMR1_OC1PE | G4_TIM_CCMR1_OC2M_PWM1 |
-                            G4_TIM_CCMR1_OC2PE;
+    G4_TIM_CCMR1(G4_TIM1) = G4_TIM_CCMR1_OC1M_PWM1 | G4_TIM_CCMR1_OC1PE | G4_TIM_CCMR1_OC2M_PWM1 | G4_TIM_CCMR1_OC2PE;
     G4_TIM_CCR1(G4_TIM1) = FJ_G4_PWM_ARR / 2U;
     G4_TIM_CCR2(G4_TIM1) = FJ_G4_PWM_ARR / 2U;
     G4_TIM_CCER(G4_TIM1) = G4_TIM_CCER_CC1E | G4_TIM_CCER_CC1NE | G4_TIM_CCER_CC2E | G4_TIM_CCER_CC2NE;
     G4_TIM_EGR(G4_TIM1) = G4_TIM_EGR_UG;
     G4_TIM_CR1(G4_TIM1) |= G4_TIM_CR1_CEN; /* counting; the outputs stay off until MOE */
-    fj_g4_gpio_af(G4_GPIOA, 8U, 6U);  /* TIM1_CH1 */
-    fj_g4_gpio_af(G4_GPIOB, 13U, 6U); /* TIM1_CH1N */
-    fj_g4_gpio_af(G4_GPIOA, 9U, 6U);  /* TIM1_CH2 */
-    fj_g4_gpio_af(G4_GPIOB, 14U, 6U); /* TIM1_CH2N */
+    fj_g4_gpio_af(G4_GPIOA, 8U, 6U);       /* TIM1_CH1 */
+    fj_g4_gpio_af(G4_GPIOB, 13U, 6U);      /* TIM1_CH1N */
+    fj_g4_gpio_af(G4_GPIOA, 9U, 6U);       /* TIM1_CH2 */
+    fj_g4_gpio_af(G4_GPIOB, 14U, 6U);      /* TIM1_CH2N */
 }
 
 void fj_g4_pwm_apply(float volts, float vbus, bool enable)

@@ -24,7 +24,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
-#define FJ_G4_SYSCLK_HZ 170000000UL
+#define FJ_G4_SYSCLK_HZ    170000000UL
 #define FJ_G4_PRIO_CONTROL 2U
 
 /** HSI16 (0, default) or an HSE crystal of this many Hz (a multiple of 4 MHz: 8, 12, 16, 24 MHz). */

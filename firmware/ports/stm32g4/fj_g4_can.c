@@ -6,13 +6,13 @@
 #include "fj_g4_regs.h"
 
 /* 1 Mbit/s from 170 MHz: 170 MHz / 5 / (1 + 25 + 8) = 1 000 000 (see fj_g4_can.h). */
-#define FJ_G4_CAN_BRP 5U
+#define FJ_G4_CAN_BRP   5U
 #define FJ_G4_CAN_TSEG1 25U
 #define FJ_G4_CAN_TSEG2 8U
-#define FJ_G4_CAN_SJW 8U
+#define FJ_G4_CAN_SJW   8U
 
-typedef char fj_g4_can_bitrate_check[(FJ_G4_SYSCLK_HZ / FJ_G4_CAN_BRP / (1U + FJ_G4_CAN_TSEG1 + FJ_G4_CAN_TSEG2) ==
-                                      1000000UL) ? 1 : -1];
+typedef char fj_g4_can_bitrate_check
+    [(FJ_G4_SYSCLK_HZ / FJ_G4_CAN_BRP / (1U + FJ_G4_CAN_TSEG1 + FJ_G4_CAN_TSEG2) == 1000000UL) ? 1 : -1];
 
 static fj_can_frame_t txq[FJ_G4_CAN_TXQ];
 static uint32_t txq_head; /* next to send */

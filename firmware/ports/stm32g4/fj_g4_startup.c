@@ -35,33 +35,58 @@ typedef struct {
     fj_g4_vector_t irq[G4_IRQ_COUNT];
 } fj_g4_vector_table_t;
 
-#define D fj_g4_isr_default
+#define D  fj_g4_isr_default
 #define D8 D, D, D, D, D, D, D, D
 
 __attribute__((section(".vectors"), used)) static const fj_g4_vector_table_t fj_g4_vectors = {
     fj_ld_stack_top,
     {
-        fj_g4_isr_reset, /*  1 Reset */
-        D,               /*  2 NMI */
-        D,               /*  3 HardFault */
-        D,               /*  4 MemManage */
-        D,               /*  5 BusFault */
-        D,               /*  6 UsageFault */
-        0, 0, 0, 0,      /*  7 .. 10 reserved */
-        D,               /* 11 SVCall */
-        D,               /* 12 DebugMonitor */
-        0,               /* 13 reserved */
-        D,               /* 14 PendSV */
+        fj_g4_isr_reset,  /*  1 Reset */
+        D,                /*  2 NMI */
+        D,                /*  3 HardFault */
+        D,                /*  4 MemManage */
+        D,                /*  5 BusFault */
+        D,                /*  6 UsageFault */
+        0, 0, 0, 0,       /*  7 .. 10 reserved */
+        D,                /* 11 SVCall */
+        D,                /* 12 DebugMonitor */
+        0,                /* 13 reserved */
+        D,                /* 14 PendSV */
         fj_g4_isr_systick /* 15 SysTick */
     },
     {
-        D8, D8,                /*  0 .. 15 */
-        D, D, D, D, D,         /* 16 .. 20 */
-        fj_g4_isr_fdcan1_it0,  /* 21 FDCAN1_IT0 */
-        D, D,                  /* 22 .. 23 */
-        D8, D8, D8, D, D, D, D, D, D, /* 24 .. 53 */
-        fj_g4_isr_tim6_dac,    /* 54 TIM6_DAC */
-        D8, D8, D8, D8, D8, D, D, D, D, D, D, D /* 55 .. 101 */
+        D8,
+        D8, /*  0 .. 15 */
+        D,
+        D,
+        D,
+        D,
+        D,                    /* 16 .. 20 */
+        fj_g4_isr_fdcan1_it0, /* 21 FDCAN1_IT0 */
+        D,
+        D, /* 22 .. 23 */
+        D8,
+        D8,
+        D8,
+        D,
+        D,
+        D,
+        D,
+        D,
+        D,                  /* 24 .. 53 */
+        fj_g4_isr_tim6_dac, /* 54 TIM6_DAC */
+        D8,
+        D8,
+        D8,
+        D8,
+        D8,
+        D,
+        D,
+        D,
+        D,
+        D,
+        D,
+        D /* 55 .. 101 */
     },
 };
 

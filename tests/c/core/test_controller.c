@@ -95,10 +95,14 @@ static void test_check_names_each_positive_field(void)
     fj_controller_params_t p;
     fj_controller_params_default(&p);
     const field_ref_t fields[] = {
-        {"c1", &p.c1},         {"c2", &p.c2},         {"c3", &p.c3},          {"c4", &p.c4},
-        {"c5", &p.c5},         {"eta2", &p.eta2},     {"eta4", &p.eta4},      {"eta5", &p.eta5},
-        {"sigma2", &p.sigma2}, {"sigma4", &p.sigma4}, {"sigma5", &p.sigma5},  {"omega", &p.omega},
-        {"zeta", &p.zeta},     {"lpf_omega", &p.lpf_omega}, {"u_N", &p.u_N},
+        {"c1", &p.c1},         {"c2", &p.c2},
+        {"c3", &p.c3},         {"c4", &p.c4},
+        {"c5", &p.c5},         {"eta2", &p.eta2},
+        {"eta4", &p.eta4},     {"eta5", &p.eta5},
+        {"sigma2", &p.sigma2}, {"sigma4", &p.sigma4},
+        {"sigma5", &p.sigma5}, {"omega", &p.omega},
+        {"zeta", &p.zeta},     {"lpf_omega", &p.lpf_omega},
+        {"u_N", &p.u_N},
     };
     for (size_t i = 0U; i < sizeof fields / sizeof fields[0]; i++) {
         const float keep = *fields[i].value;
@@ -161,8 +165,8 @@ static void test_check_euler_stability_of_each_rate(void)
     fj_controller_params_t p;
     fj_controller_params_default(&p);
     const field_ref_t rates[] = {
-        {"c1", &p.c1},         {"c2", &p.c2},         {"c3", &p.c3},         {"c4", &p.c4},
-        {"c5", &p.c5},         {"sigma2", &p.sigma2}, {"sigma4", &p.sigma4}, {"sigma5", &p.sigma5},
+        {"c1", &p.c1}, {"c2", &p.c2},         {"c3", &p.c3},         {"c4", &p.c4},
+        {"c5", &p.c5}, {"sigma2", &p.sigma2}, {"sigma4", &p.sigma4}, {"sigma5", &p.sigma5},
     };
     for (size_t i = 0U; i < sizeof rates / sizeof rates[0]; i++) {
         const float keep = *rates[i].value;
@@ -218,8 +222,8 @@ static void test_check_scaled_bound_must_be_a_float(void)
     /* With scaling, v_max = u_N g2 g4 g5 must be a positive finite float. */
     fj_controller_params_t p;
     fj_controller_params_default(&p);
-    const fj_chain_gains_t huge = {1.0e20F, 1.0e20F, 1.0e10F};  /* 10 * 1e50 = inf */
-    const fj_chain_gains_t tiny = {1.0e-20F, 1.0e-20F, 1.0e-20F}; /* 1e-59 -> 0 */
+    const fj_chain_gains_t huge = {1.0e20F, 1.0e20F, 1.0e10F};       /* 10 * 1e50 = inf */
+    const fj_chain_gains_t tiny = {1.0e-20F, 1.0e-20F, 1.0e-20F};    /* 1e-59 -> 0 */
     FJ_CHECK(fj_controller_check(&p, 0.001F, &huge, NULL) == FJ_OK); /* unused without scaling */
     FJ_CHECK(fj_controller_check(&p, 0.001F, &tiny, NULL) == FJ_OK);
     p.scaling = true;
@@ -289,7 +293,6 @@ static void test_not_ready(void)
  * Then lambda_1 = Ts (tau(v) - v) = 1e-3 (100 tanh(-0.6885) + 68.85) = 0.00914824902, r stays 0
  * (x_{i+1,c} - alpha_i = 0). Tolerances: the inputs are float (0.6F = 0.6 + 2.4e-8, ...), and the
  * law multiplies them by up to ~1500 on the way to v, so v is within ~4e-5 of the decimal value. */
-
 
 #define HAND_TOL 2e-6
 
@@ -464,9 +467,12 @@ static void test_sigma_modification(void)
     FJ_CHECK(fj_controller_step(&a, 0.5F, 0.25F, hand_x, &u) == FJ_OK);
     FJ_CHECK(fj_controller_step(&b, 0.5F, 0.25F, hand_x, &u) == FJ_OK);
     for (size_t l = 0U; l < FJ_FLS_RULES; l++) {
-        FJ_CHECK_NEAR((double)b.theta2[l] - (double)a.theta2[l], 0.001 * 40.0 * (double)t2[l], 1e-6 * fabs((double)t2[l]) + 1e-12);
-        FJ_CHECK_NEAR((double)b.theta4[l] - (double)a.theta4[l], 0.001 * 30.0 * (double)t4[l], 1e-6 * fabs((double)t4[l]) + 1e-12);
-        FJ_CHECK_NEAR((double)b.theta5[l] - (double)a.theta5[l], 0.001 * 10.0 * (double)t5[l], 1e-6 * fabs((double)t5[l]) + 1e-12);
+        FJ_CHECK_NEAR((double)b.theta2[l] - (double)a.theta2[l], 0.001 * 40.0 * (double)t2[l],
+                      1e-6 * fabs((double)t2[l]) + 1e-12);
+        FJ_CHECK_NEAR((double)b.theta4[l] - (double)a.theta4[l], 0.001 * 30.0 * (double)t4[l],
+                      1e-6 * fabs((double)t4[l]) + 1e-12);
+        FJ_CHECK_NEAR((double)b.theta5[l] - (double)a.theta5[l], 0.001 * 10.0 * (double)t5[l],
+                      1e-6 * fabs((double)t5[l]) + 1e-12);
     }
 }
 
@@ -611,7 +617,8 @@ static void test_state_updates_follow_docs(void)
             for (int i = 0; i < 5; i++) {
                 lamd[i] = (double)s->lam[i];
                 ved[i] = (double)s->ve[i];
-                law_ok = law_ok && near_rel(ved[i], lamd[i] - (double)s->r[i], fabs(lamd[i]) + fabs((double)s->r[i])); /* (17) */
+                law_ok = law_ok &&
+                         near_rel(ved[i], lamd[i] - (double)s->r[i], fabs(lamd[i]) + fabs((double)s->r[i])); /* (17) */
                 law_ok = law_ok && near_rel((double)s->z[i], (double)x[i], fabs((double)x[i]));
             }
             for (int i = 0; i < 4; i++) {
@@ -625,7 +632,8 @@ static void test_state_updates_follow_docs(void)
             for (int i = 1; i < 4; i++) {
                 law_ok = law_ok && near_rel(L[i], (double)s->z[i] - xc[i - 1], fabs((double)s->z[i]) + fabs(xc[i - 1]));
             }
-            law_ok = law_ok && near_rel(L[4], (double)s->z[4] - xc[3] - lam, fabs((double)s->z[4]) + fabs(xc[3]) + fabs(lam));
+            law_ok = law_ok &&
+                     near_rel(L[4], (double)s->z[4] - xc[3] - lam, fabs((double)s->z[4]) + fabs(xc[3]) + fabs(lam));
             /* (23), (31), (38), (46), (55) */
             const double a1 = -cg[0] * L[0] + (double)y_r_dot;
             const double a2 = -cg[1] * L[1] - fls[0] - 0.5 * ved[1] - ved[0] + xcd[0];
@@ -633,12 +641,17 @@ static void test_state_updates_follow_docs(void)
             const double a4 = -cg[3] * L[3] - ved[2] - 0.5 * ved[3] - fls[1] + xcd[2];
             const double vv = -cg[4] * L[4] - ved[3] - fls[2] - ved[4] - lam + xcd[3];
             law_ok = law_ok && near_rel(al[0], a1, cg[0] * fabs(L[0]) + fabs((double)y_r_dot));
-            law_ok = law_ok && near_rel(al[1], a2, cg[1] * fabs(L[1]) + fabs(fls[0]) + fabs(ved[1]) + fabs(ved[0]) + fabs(xcd[0]));
+            law_ok = law_ok && near_rel(al[1], a2,
+                                        cg[1] * fabs(L[1]) + fabs(fls[0]) + fabs(ved[1]) + fabs(ved[0]) + fabs(xcd[0]));
             law_ok = law_ok && near_rel(al[2], a3, cg[2] * fabs(L[2]) + fabs(ved[1]) + fabs(xcd[1]));
-            law_ok = law_ok && near_rel(al[3], a4, cg[3] * fabs(L[3]) + fabs(ved[2]) + fabs(ved[3]) + fabs(fls[1]) + fabs(xcd[2]));
-            law_ok = law_ok && near_rel(v, vv, cg[4] * fabs(L[4]) + fabs(ved[3]) + fabs(fls[2]) + fabs(ved[4]) + fabs(lam) + fabs(xcd[3]));
+            law_ok = law_ok && near_rel(al[3], a4,
+                                        cg[3] * fabs(L[3]) + fabs(ved[2]) + fabs(ved[3]) + fabs(fls[1]) + fabs(xcd[2]));
+            law_ok = law_ok && near_rel(v, vv,
+                                        cg[4] * fabs(L[4]) + fabs(ved[3]) + fabs(fls[2]) + fabs(ved[4]) + fabs(lam) +
+                                            fabs(xcd[3]));
             /* (5): w = sat(v), u = w (no scaling). */
-            law_ok = law_ok && near_rel((double)s->w, fmin(fmax(v, -vm), vm), vm) && near_rel((double)u, (double)s->w, vm);
+            law_ok =
+                law_ok && near_rel((double)s->w, fmin(fmax(v, -vm), vm), vm) && near_rel((double)u, (double)s->w, vm);
             for (int j = 0; j < 3; j++) {
                 for (int l = 0; l < 5; l++) {
                     const double th = (double)th_before[j][l];
@@ -886,9 +899,9 @@ static bool same_state(const fj_controller_t *a, const fj_controller_t *b)
 {
     return same_bytes(a->r, b->r, sizeof a->r) && same_bytes(a->theta2, b->theta2, sizeof a->theta2) &&
            same_bytes(a->theta4, b->theta4, sizeof a->theta4) && same_bytes(a->theta5, b->theta5, sizeof a->theta5) &&
-           same_bytes(&a->lambda, &b->lambda, sizeof a->lambda) && same_bytes(&a->w_prev, &b->w_prev, sizeof a->w_prev) &&
-           same_bytes(a->cf, b->cf, sizeof a->cf) && same_bytes(&a->sig, &b->sig, sizeof a->sig) &&
-           (a->steps == b->steps);
+           same_bytes(&a->lambda, &b->lambda, sizeof a->lambda) &&
+           same_bytes(&a->w_prev, &b->w_prev, sizeof a->w_prev) && same_bytes(a->cf, b->cf, sizeof a->cf) &&
+           same_bytes(&a->sig, &b->sig, sizeof a->sig) && (a->steps == b->steps);
 }
 
 static void test_non_finite_inputs(void)

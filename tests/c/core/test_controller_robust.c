@@ -144,7 +144,8 @@ static void test_projection_freeze_and_lambda(void)
     bool boxed = true;
     bool moved = false;
     for (unsigned l = 0U; l < FJ_FLS_RULES; l++) {
-        boxed = boxed && (fabsf(c.theta2[l]) <= 0.01F) && (fabsf(c.theta4[l]) <= 0.01F) && (fabsf(c.theta5[l]) <= 0.01F);
+        boxed =
+            boxed && (fabsf(c.theta2[l]) <= 0.01F) && (fabsf(c.theta4[l]) <= 0.01F) && (fabsf(c.theta5[l]) <= 0.01F);
         moved = moved || (fabsf(c.theta2[l]) > 0.009F);
     }
     FJ_CHECK(boxed);

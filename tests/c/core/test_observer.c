@@ -116,8 +116,8 @@ static void test_tracks_model_with_disturbance(void)
     q.q_d2 = 1.0F;
     FJ_CHECK(fj_observer_init(&o, &m, &q, T_S) == FJ_OK);
     const double a1 = 1.5 / 4.0e-3, a2 = 1.5 / (4900.0 * 2.0e-6), b = 0.03 / (70.0 * 2.0e-6), ag = 0.098 / 4.0e-3;
-    const double d1 = 5.0; /* rad/s^2: a heavier link than the model's */
-    double x[4] = {0.1, 0.0, 0.1 + 0.065, 0.0};   /* q1, w1, th, om (link side) */
+    const double d1 = 5.0;                      /* rad/s^2: a heavier link than the model's */
+    double x[4] = {0.1, 0.0, 0.1 + 0.065, 0.0}; /* q1, w1, th, om (link side) */
     const double link_lsb = 6.283185307 / 4096.0, motor_lsb = link_lsb / 70.0;
     double sq_q1 = 0.0;
     double th_at_sample = 0.0;

@@ -164,8 +164,8 @@ static void test_table_names(void)
     FJ_CHECK(index_of("controller.c1") == 1U);
     /* Enum choices by name. */
     FJ_CHECK(strcmp(fj_param_info(index_of("controller.discretisation"))->choices, "euler,zoh,tustin") == 0);
-    FJ_CHECK(strcmp(fj_param_info(index_of("estimator.method"))->choices, "backward_euler,tustin,tracking_loop,observer") ==
-             0);
+    FJ_CHECK(strcmp(fj_param_info(index_of("estimator.method"))->choices,
+                    "backward_euler,tustin,tracking_loop,observer") == 0);
     FJ_CHECK(strcmp(fj_param_info(index_of("control.law"))->choices, "backstepping,pid") == 0);
 }
 
@@ -210,7 +210,8 @@ static void test_each_name_writes_its_member(void)
         FJ_CHECK(fj_param_set(&cfg_buf, i, value) == FJ_OK);
         /* Apply the same change by hand to the copy: the two must then be byte-identical,
          * i.e. the set touched exactly this member. */
-        unsigned char *hand = (unsigned char *)&before + ((unsigned char *)expected[k].member - (unsigned char *)&cfg_buf);
+        unsigned char *hand =
+            (unsigned char *)&before + ((unsigned char *)expected[k].member - (unsigned char *)&cfg_buf);
         switch (expected[k].type) {
         case FJ_PARAM_FLOAT:
             memcpy(hand, &value, sizeof value);
@@ -331,19 +332,19 @@ static void test_validate_integers(void)
 
 static void test_validate_range_ends(void)
 {
-    const uint32_t rate = index_of("control.rate_hz");   /* [10, 1e5], both closed */
-    const uint32_t c1 = index_of("controller.c1");       /* (0, 1e9] */
-    const uint32_t zeta = index_of("controller.zeta");   /* (0, 1] */
-    const uint32_t bits = index_of("sensors.adc_bits");  /* [2, 16] */
+    const uint32_t rate = index_of("control.rate_hz");    /* [10, 1e5], both closed */
+    const uint32_t c1 = index_of("controller.c1");        /* (0, 1e9] */
+    const uint32_t zeta = index_of("controller.zeta");    /* (0, 1] */
+    const uint32_t bits = index_of("sensors.adc_bits");   /* [2, 16] */
     const uint32_t blend = index_of("reference.blend_s"); /* [0, 3600] */
     FJ_CHECK(fj_param_validate(rate, 10.0F) == FJ_OK);
     FJ_CHECK(fj_param_validate(rate, 9.999999F) == FJ_ERR_RANGE);
     FJ_CHECK(fj_param_validate(rate, 100000.0F) == FJ_OK);
     FJ_CHECK(fj_param_validate(rate, 100000.01F) == FJ_ERR_RANGE);
-    FJ_CHECK(fj_param_validate(c1, 0.0F) == FJ_ERR_RANGE);   /* open */
+    FJ_CHECK(fj_param_validate(c1, 0.0F) == FJ_ERR_RANGE); /* open */
     FJ_CHECK(fj_param_validate(c1, -0.0F) == FJ_ERR_RANGE);
     FJ_CHECK(fj_param_validate(c1, FLT_MIN) == FJ_OK);
-    FJ_CHECK(fj_param_validate(c1, 1.0e9F) == FJ_OK);        /* closed */
+    FJ_CHECK(fj_param_validate(c1, 1.0e9F) == FJ_OK); /* closed */
     FJ_CHECK(fj_param_validate(c1, 1.1e9F) == FJ_ERR_RANGE);
     FJ_CHECK(fj_param_validate(zeta, 1.0F) == FJ_OK);
     FJ_CHECK(fj_param_validate(zeta, 1.0000001F) == FJ_ERR_RANGE);
@@ -352,7 +353,7 @@ static void test_validate_range_ends(void)
     FJ_CHECK(fj_param_validate(bits, 1.0F) == FJ_ERR_RANGE);
     FJ_CHECK(fj_param_validate(bits, 16.0F) == FJ_OK);
     FJ_CHECK(fj_param_validate(bits, 17.0F) == FJ_ERR_RANGE);
-    FJ_CHECK(fj_param_validate(blend, 0.0F) == FJ_OK);       /* closed min 0 */
+    FJ_CHECK(fj_param_validate(blend, 0.0F) == FJ_OK); /* closed min 0 */
     FJ_CHECK(fj_param_validate(blend, -1.0e-6F) == FJ_ERR_RANGE);
 }
 

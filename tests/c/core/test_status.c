@@ -5,8 +5,15 @@
 #include "fj_test.h"
 
 static const fj_status_t all_codes[] = {
-    FJ_OK,           FJ_ERR_NULL,          FJ_ERR_NOT_FINITE,  FJ_ERR_RANGE,  FJ_ERR_UNSTABLE,
-    FJ_ERR_UNKNOWN_PARAM, FJ_ERR_NOT_INTEGER, FJ_ERR_NUMERIC, FJ_ERR_NOT_READY,
+    FJ_OK,
+    FJ_ERR_NULL,
+    FJ_ERR_NOT_FINITE,
+    FJ_ERR_RANGE,
+    FJ_ERR_UNSTABLE,
+    FJ_ERR_UNKNOWN_PARAM,
+    FJ_ERR_NOT_INTEGER,
+    FJ_ERR_NUMERIC,
+    FJ_ERR_NOT_READY,
 };
 #define N_CODES (sizeof all_codes / sizeof all_codes[0])
 

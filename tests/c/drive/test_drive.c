@@ -308,11 +308,11 @@ static void test_malformed_frames_are_counted_and_change_nothing(void)
     for (size_t i = 0U; i < 6U; i++) {
         bad[i] = good;
     }
-    bad[0].dlc = 7U;                                  /* wrong DLC */
+    bad[0].dlc = 7U;                                       /* wrong DLC */
     bad[1].id = FJ_PROTO_CAN_ID(2U, FJ_CMD_STATE_REQUEST); /* another node's frame */
-    bad[2].id = FJ_PROTO_CAN_ID(NODE, 17U);           /* unknown command */
-    bad[3].data[0] ^= 0xFFU;                          /* wrong CRC */
-    bad[4].id |= 0x80000000U;                         /* extended-frame flag */
+    bad[2].id = FJ_PROTO_CAN_ID(NODE, 17U);                /* unknown command */
+    bad[3].data[0] ^= 0xFFU;                               /* wrong CRC */
+    bad[4].id |= 0x80000000U;                              /* extended-frame flag */
     bad[5].id = FJ_PROTO_CAN_ID(NODE, FJ_CMD_VOLTAGE_CMD); /* our own command, from someone else */
     for (size_t i = 0U; i < 6U; i++) {
         FJ_CHECK(fj_drive_receive(&drive, &bad[i]) == 0U);
@@ -422,7 +422,7 @@ static void test_numeric_fault_latches(void)
     /* Every value is in range, but a drive that believes J1 = 1e-37 has g2 = 2e35 (and, with
      * Kt = 1e-30, a finite G): a turned motor shaft then drives the law's signals past FLT_MAX. */
     fj_drive_config_t cfg = lab_config();
-    cfg.core.controller.variant = (uint32_t)FJ_VARIANT_PAPER; /* the robust model and the observer */
+    cfg.core.controller.variant = (uint32_t)FJ_VARIANT_PAPER;    /* the robust model and the observer */
     cfg.core.estimator.method = (uint32_t)FJ_EST_BACKWARD_EULER; /* would refuse such a plant */
     cfg.core.nominal.J1 = 1.0e-37F;
     cfg.core.nominal.Kt = 1.0e-30F;
@@ -684,13 +684,15 @@ static void test_receive_says_what_it_accepted(void)
     m.cmd = FJ_CMD_PARAM_REQUEST;
     m.u.param_request.op = (uint8_t)FJ_PARAM_OP_READ;
     rx = receive_msg(&host, &m);
-    FJ_CHECK(rx == (FJ_DRIVE_RX_ACCEPTED | FJ_DRIVE_RX_REQUEST | ((uint32_t)FJ_CMD_PARAM_REQUEST << FJ_DRIVE_RX_CMD_SHIFT)));
+    FJ_CHECK(rx ==
+             (FJ_DRIVE_RX_ACCEPTED | FJ_DRIVE_RX_REQUEST | ((uint32_t)FJ_CMD_PARAM_REQUEST << FJ_DRIVE_RX_CMD_SHIFT)));
     memset(&m, 0, sizeof m);
     m.cmd = FJ_CMD_REFERENCE;
     m.u.reference.field = (uint8_t)FJ_REF_FIELD_OMEGA;
     m.u.reference.omega = 1.0F;
     rx = receive_msg(&host, &m);
-    FJ_CHECK(rx == (FJ_DRIVE_RX_ACCEPTED | FJ_DRIVE_RX_REQUEST | ((uint32_t)FJ_CMD_REFERENCE << FJ_DRIVE_RX_CMD_SHIFT)));
+    FJ_CHECK(rx ==
+             (FJ_DRIVE_RX_ACCEPTED | FJ_DRIVE_RX_REQUEST | ((uint32_t)FJ_CMD_REFERENCE << FJ_DRIVE_RX_CMD_SHIFT)));
     FJ_CHECK(fj_drive_receive(&drive, NULL) == 0U);
     /* The accessors a port reads instead of the struct. */
     FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_READY);

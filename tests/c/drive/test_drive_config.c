@@ -173,7 +173,8 @@ static void test_apply_settings(void)
 {
     fj_drive_config_t cfg;
     fj_drive_config_default(&cfg);
-    const fj_drive_setting_t good[] = {{"controller.c1", 40.0F}, {"drive.telemetry_divider", 0.0F}, {"controller.variant", 1.0F}};
+    const fj_drive_setting_t good[] = {
+        {"controller.c1", 40.0F}, {"drive.telemetry_divider", 0.0F}, {"controller.variant", 1.0F}};
     FJ_CHECK(fj_drive_config_apply(&cfg, good, 3U, NULL) == FJ_OK);
     FJ_CHECK_NEAR(cfg.core.controller.c1, 40.0, 0.0);
     FJ_CHECK(cfg.drive.telemetry_divider == 0U);

@@ -28,14 +28,13 @@ static void test_sequences(void)
         fj_e2e_rx_init(&rx, q->max_delta);
         for (size_t k = 0; k < q->count; ++k) {
             const fjv_e2e_step_t *st = &fjv_e2e_steps[q->first + k];
-            const fj_e2e_status_t got =
-                fj_e2e_check(&rx, q->data_id, st->has_data ? st->data : NULL, st->len);
+            const fj_e2e_status_t got = fj_e2e_check(&rx, q->data_id, st->has_data ? st->data : NULL, st->len);
             FJ_CHECK_MSG(got == st->status, "%s step %u: %s, expected %s", q->name, (unsigned)k,
                          fj_e2e_status_name(got), fj_e2e_status_name(st->status));
             FJ_CHECK_MSG(rx.status == got, "%s step %u: state status", q->name, (unsigned)k);
             if (got == FJ_E2E_OK_SOME_LOST) {
-                FJ_CHECK_MSG(rx.lost == st->lost, "%s step %u: lost %u, expected %u", q->name,
-                             (unsigned)k, rx.lost, st->lost);
+                FJ_CHECK_MSG(rx.lost == st->lost, "%s step %u: lost %u, expected %u", q->name, (unsigned)k, rx.lost,
+                             st->lost);
             }
         }
     }
@@ -64,9 +63,8 @@ static void test_by_hand(void)
     FJ_CHECK_EQ_INT(rx.status, FJ_E2E_NO_NEW_DATA);
     unsigned seen = 0;
     const uint8_t counters[] = {15, 0, 0, 2, 3, 9, 10};
-    const fj_e2e_status_t want[] = {FJ_E2E_INITIAL, FJ_E2E_OK, FJ_E2E_REPEATED,
-                                    FJ_E2E_OK_SOME_LOST, FJ_E2E_OK, FJ_E2E_WRONG_SEQUENCE,
-                                    FJ_E2E_OK};
+    const fj_e2e_status_t want[] = {FJ_E2E_INITIAL,        FJ_E2E_OK, FJ_E2E_REPEATED, FJ_E2E_OK_SOME_LOST, FJ_E2E_OK,
+                                    FJ_E2E_WRONG_SEQUENCE, FJ_E2E_OK};
     for (size_t i = 0; i < sizeof counters; ++i) {
         fj_e2e_protect(id, counters[i], f, sizeof f);
         const fj_e2e_status_t s = fj_e2e_check(&rx, id, f, sizeof f);
@@ -81,8 +79,7 @@ static void test_by_hand(void)
     FJ_CHECK(fj_e2e_status_usable(FJ_E2E_OK) && fj_e2e_status_usable(FJ_E2E_OK_SOME_LOST) &&
              fj_e2e_status_usable(FJ_E2E_INITIAL));
     FJ_CHECK(!fj_e2e_status_usable(FJ_E2E_REPEATED) && !fj_e2e_status_usable(FJ_E2E_WRONG_CRC) &&
-             !fj_e2e_status_usable(FJ_E2E_WRONG_SEQUENCE) &&
-             !fj_e2e_status_usable(FJ_E2E_NO_NEW_DATA));
+             !fj_e2e_status_usable(FJ_E2E_WRONG_SEQUENCE) && !fj_e2e_status_usable(FJ_E2E_NO_NEW_DATA));
     FJ_CHECK(strcmp(fj_e2e_status_name(FJ_E2E_OK_SOME_LOST), "OK_SOME_LOST") == 0);
     FJ_CHECK(strcmp(fj_e2e_status_name((fj_e2e_status_t)0x7F), "?") == 0);
 
@@ -105,8 +102,7 @@ static void test_long_run_with_losses(void)
     for (unsigned i = 0; i < 1000; ++i) {
         uint8_t f[8] = {0, 0, (uint8_t)i, (uint8_t)(i >> 8U), 0, 0, 0, 0};
         fj_e2e_protect(id, fj_e2e_tx_next(&tx), f, sizeof f);
-        const fj_e2e_status_t s = (i % 7U == 3U) ? fj_e2e_check(&rx, id, NULL, 0)
-                                                 : fj_e2e_check(&rx, id, f, sizeof f);
+        const fj_e2e_status_t s = (i % 7U == 3U) ? fj_e2e_check(&rx, id, NULL, 0) : fj_e2e_check(&rx, id, f, sizeof f);
         if (s == FJ_E2E_OK_SOME_LOST) {
             lost += rx.lost;
         } else if ((s != FJ_E2E_OK) && (s != FJ_E2E_INITIAL) && (s != FJ_E2E_NO_NEW_DATA)) {

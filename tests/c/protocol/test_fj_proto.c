@@ -38,16 +38,14 @@ static bool msg_equal(const fj_proto_msg_t *a, const fj_proto_msg_t *b)
     }
     case FJ_CMD_VOLTAGE_CMD: {
         const fj_proto_voltage_cmd_t *x = &a->u.voltage_cmd, *y = &b->u.voltage_cmd;
-        return x->e2e_counter == y->e2e_counter && x->active == y->active &&
-               same_f(x->voltage, y->voltage) && x->step == y->step &&
-               x->sensor_counter == y->sensor_counter;
+        return x->e2e_counter == y->e2e_counter && x->active == y->active && same_f(x->voltage, y->voltage) &&
+               x->step == y->step && x->sensor_counter == y->sensor_counter;
     }
     case FJ_CMD_HEARTBEAT: {
         const fj_proto_heartbeat_t *x = &a->u.heartbeat, *y = &b->u.heartbeat;
-        return x->e2e_counter == y->e2e_counter && x->state == y->state &&
-               x->errors == y->errors && x->seq_echo == y->seq_echo &&
-               x->frames_rejected == y->frames_rejected && x->e2e_errors == y->e2e_errors &&
-               x->deadline_misses == y->deadline_misses;
+        return x->e2e_counter == y->e2e_counter && x->state == y->state && x->errors == y->errors &&
+               x->seq_echo == y->seq_echo && x->frames_rejected == y->frames_rejected &&
+               x->e2e_errors == y->e2e_errors && x->deadline_misses == y->deadline_misses;
     }
     case FJ_CMD_SENSOR_AUX:
         return a->u.sensor_aux.e2e_counter == b->u.sensor_aux.e2e_counter &&
@@ -55,32 +53,27 @@ static bool msg_equal(const fj_proto_msg_t *a, const fj_proto_msg_t *b)
     case FJ_CMD_REFERENCE: {
         const fj_proto_reference_t *x = &a->u.reference, *y = &b->u.reference;
         return x->e2e_counter == y->e2e_counter && x->field == y->field && x->kind == y->kind &&
-               same_f(x->amplitude, y->amplitude) && same_f(x->omega, y->omega) &&
-               same_f(x->phase, y->phase) && same_f(x->offset, y->offset) &&
-               same_f(x->blend_s, y->blend_s);
+               same_f(x->amplitude, y->amplitude) && same_f(x->omega, y->omega) && same_f(x->phase, y->phase) &&
+               same_f(x->offset, y->offset) && same_f(x->blend_s, y->blend_s);
     }
     case FJ_CMD_PARAM_REQUEST: {
         const fj_proto_param_request_t *x = &a->u.param_request, *y = &b->u.param_request;
-        return x->e2e_counter == y->e2e_counter && x->op == y->op &&
-               x->value_type == y->value_type && x->index == y->index &&
-               same_f(x->value_float, y->value_float) && x->value_int == y->value_int;
+        return x->e2e_counter == y->e2e_counter && x->op == y->op && x->value_type == y->value_type &&
+               x->index == y->index && same_f(x->value_float, y->value_float) && x->value_int == y->value_int;
     }
     case FJ_CMD_PARAM_RESPONSE: {
         const fj_proto_param_response_t *x = &a->u.param_response, *y = &b->u.param_response;
-        return x->e2e_counter == y->e2e_counter && x->op == y->op &&
-               x->value_type == y->value_type && x->index == y->index &&
-               same_f(x->value_float, y->value_float) && x->value_int == y->value_int &&
+        return x->e2e_counter == y->e2e_counter && x->op == y->op && x->value_type == y->value_type &&
+               x->index == y->index && same_f(x->value_float, y->value_float) && x->value_int == y->value_int &&
                x->status == y->status;
     }
     case FJ_CMD_TELEMETRY: {
         const fj_proto_telemetry_t *x = &a->u.telemetry, *y = &b->u.telemetry;
         return x->e2e_counter == y->e2e_counter && x->page == y->page && x->step == y->step &&
-               same_f(x->tracking_error, y->tracking_error) && same_f(x->y_ref, y->y_ref) &&
-               same_f(x->v, y->v) && same_f(x->lambda, y->lambda) &&
-               same_f(x->theta2_norm, y->theta2_norm) &&
-               same_f(x->theta4_norm, y->theta4_norm) &&
-               same_f(x->theta5_norm, y->theta5_norm) && x->period_us == y->period_us &&
-               x->compute_us == y->compute_us && x->latency_us == y->latency_us &&
+               same_f(x->tracking_error, y->tracking_error) && same_f(x->y_ref, y->y_ref) && same_f(x->v, y->v) &&
+               same_f(x->lambda, y->lambda) && same_f(x->theta2_norm, y->theta2_norm) &&
+               same_f(x->theta4_norm, y->theta4_norm) && same_f(x->theta5_norm, y->theta5_norm) &&
+               x->period_us == y->period_us && x->compute_us == y->compute_us && x->latency_us == y->latency_us &&
                x->jitter_us == y->jitter_us && x->deadline_misses == y->deadline_misses;
     }
     default:
@@ -105,10 +98,7 @@ typedef struct {
     uint8_t after[32];
 } guarded_t;
 
-static void guard_init(guarded_t *g)
-{
-    memset(g, 0xA5, sizeof *g);
-}
+static void guard_init(guarded_t *g) { memset(g, 0xA5, sizeof *g); }
 
 static bool guard_intact(const guarded_t *g)
 {
@@ -155,8 +145,7 @@ static void test_vectors(void)
             FJ_CHECK_MSG(guard_intact(&g), "%s: decoder wrote outside its output", v->name);
             /* decode -> encode gives the same bytes back */
             r = fj_proto_encode(&g.msg, &f);
-            FJ_CHECK_MSG(r == FJ_PROTO_OK && memcmp(f.data, want.data, 8) == 0,
-                         "%s: re-encode differs", v->name);
+            FJ_CHECK_MSG(r == FJ_PROTO_OK && memcmp(f.data, want.data, 8) == 0, "%s: re-encode differs", v->name);
             break;
         case FJV_DECODE_OK_E2E_FAILS: {
             r = fj_proto_decode(&want, v->node, &g.msg);
@@ -171,16 +160,15 @@ static void test_vectors(void)
         case FJV_REJECT: {
             n_rej++;
             r = fj_proto_decode(&want, v->node, &g.msg);
-            FJ_CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name,
-                         fj_proto_result_name(r), fj_proto_result_name(v->error));
+            FJ_CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name, fj_proto_result_name(r),
+                         fj_proto_result_name(v->error));
             FJ_CHECK_MSG(msg_untouched(&g) && guard_intact(&g), "%s: output written", v->name);
             /* the receive pipeline reports the same code (the CRC of these is valid) */
             fj_proto_rx_t rx;
             fj_proto_rx_init(&rx, v->node, 1);
             r = fj_proto_receive(&rx, &want, &g.msg, NULL);
             FJ_CHECK_MSG(r == v->error, "%s: receive got %s", v->name, fj_proto_result_name(r));
-            FJ_CHECK_MSG(rx.count[v->error] == 1U && rx.count[FJ_PROTO_OK] == 0U,
-                         "%s: not counted", v->name);
+            FJ_CHECK_MSG(rx.count[v->error] == 1U && rx.count[FJ_PROTO_OK] == 0U, "%s: not counted", v->name);
             FJ_CHECK_MSG(msg_untouched(&g), "%s: receive wrote its output", v->name);
             break;
         }
@@ -189,8 +177,8 @@ static void test_vectors(void)
             memset(&f, 0x5A, sizeof f);
             const fj_can_frame_t before = f;
             r = fj_proto_encode(&v->msg, &f);
-            FJ_CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name,
-                         fj_proto_result_name(r), fj_proto_result_name(v->error));
+            FJ_CHECK_MSG(r == v->error, "%s: got %s, expected %s", v->name, fj_proto_result_name(r),
+                         fj_proto_result_name(v->error));
             FJ_CHECK_MSG(memcmp(&f, &before, sizeof f) == 0, "%s: frame written", v->name);
             break;
         }
@@ -232,8 +220,8 @@ static void test_random_frames(void)
         if (fj_proto_decode(&f, FJ_PROTO_NODE_ANY, &g.msg) == FJ_PROTO_OK) {
             accepted++;
             fj_can_frame_t again;
-            if (fj_proto_encode(&g.msg, &again) != FJ_PROTO_OK ||
-                memcmp(again.data + 1, f.data + 1, 7) != 0 || again.id != f.id) {
+            if (fj_proto_encode(&g.msg, &again) != FJ_PROTO_OK || memcmp(again.data + 1, f.data + 1, 7) != 0 ||
+                again.id != f.id) {
                 roundtrip_bad++;
             }
         } else if (!msg_untouched(&g)) {
@@ -270,10 +258,8 @@ static void test_malformed_by_hand(void)
     for (unsigned node = 0; node < 64U; ++node) {
         fj_can_frame_t g = f;
         g.id = FJ_PROTO_CAN_ID(node, FJ_CMD_VOLTAGE_CMD);
-        FJ_CHECK_EQ_INT(fj_proto_classify(&g, 5, NULL),
-                        node == 5U ? FJ_PROTO_OK : FJ_PROTO_ERR_NODE);
-        FJ_CHECK_EQ_INT(fj_proto_classify(&g, FJ_PROTO_NODE_ANY, NULL),
-                        node == 0U ? FJ_PROTO_ERR_NODE : FJ_PROTO_OK);
+        FJ_CHECK_EQ_INT(fj_proto_classify(&g, 5, NULL), node == 5U ? FJ_PROTO_OK : FJ_PROTO_ERR_NODE);
+        FJ_CHECK_EQ_INT(fj_proto_classify(&g, FJ_PROTO_NODE_ANY, NULL), node == 0U ? FJ_PROTO_ERR_NODE : FJ_PROTO_OK);
     }
     fj_can_frame_t g = f;
     g.id |= 0x20000000U; /* SocketCAN error flag */

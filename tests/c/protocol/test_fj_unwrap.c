@@ -15,8 +15,7 @@ static void test_vectors(void)
         FJ_CHECK_EQ_INT(fj_unwrap_value(&u), 0);
         for (size_t k = 0; k < v->count; ++k) {
             const int32_t got = fj_unwrap_update(&u, fjv_unwrap_raw[v->first + k]);
-            FJ_CHECK_MSG(got == fjv_unwrap_expected[v->first + k], "%s step %u: %ld", v->name,
-                         (unsigned)k, (long)got);
+            FJ_CHECK_MSG(got == fjv_unwrap_expected[v->first + k], "%s step %u: %ld", v->name, (unsigned)k, (long)got);
             FJ_CHECK(fj_unwrap_value(&u) == got);
         }
     }
