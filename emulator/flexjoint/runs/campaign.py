@@ -30,10 +30,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from tqdm import tqdm
 
 from flexjoint.plant.arm import PlantParams
 from flexjoint.runs import scenario as scenario_mod
+from flexjoint.runs.progress import progress_bar
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -226,13 +226,7 @@ def _gather(client: Client, spec: CampaignSpec, draws: Sequence[Draw], progress:
 
     futures = {client.submit(run_plant, spec.scenario, [*spec.base_overrides(), *d.overrides()], pure=False): d for d in draws}
     records: dict[int, PlantRecord] = {}
-    with tqdm(
-        total=len(draws),
-        desc=f"campaign {Path(spec.scenario).stem}",
-        unit="plant",
-        leave=False,
-        disable=None if progress is None else not progress,
-    ) as bar:
+    with progress_bar(len(draws), f"campaign {Path(spec.scenario).stem}", "plant", progress) as bar:
         for future in as_completed(futures):
             draw = futures[future]
             records[draw.index] = _record(draw, future.result())

@@ -51,6 +51,7 @@ from flexjoint.osutil import prctl
 from flexjoint.plant.faults import FaultInjector
 from flexjoint.plant.timing import period_frames
 from flexjoint.runs.plant_side import PlantSide
+from flexjoint.runs.progress import progress_bar
 from flexjoint.runs.scenario import Scenario
 
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
@@ -379,7 +380,6 @@ class Emulator:
         """Runs the scenario's periods; returns the time series. ``disable_at_end``: disable the drive
         right after the last period, before its watchdog sees the Sensor frames stop (else, in real
         time, it latches SENSOR_TIMEOUT a few periods later, as it must)."""
-        from tqdm import tqdm
 
         n = self.scenario.periods
         side = self.side
@@ -394,15 +394,7 @@ class Emulator:
         u = 0.0
         self.interrupted = False
         with (
-            tqdm(
-                total=n,
-                desc=f"{'lockstep' if self.lockstep else 'realtime'} {self.scenario.name}",
-                unit="step",
-                unit_scale=True,
-                disable=None if progress is None else not progress,
-                mininterval=0.5,
-                leave=False,
-            ) as bar,
+            progress_bar(n, f"{'lockstep' if self.lockstep else 'realtime'} {self.scenario.name}", "step", progress) as bar,
             _schedule_friendly(not self.lockstep),
         ):
             t_start = time.monotonic() + self.Ts  # t_0: the first sample, one period from now

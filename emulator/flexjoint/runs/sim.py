@@ -16,11 +16,11 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm import tqdm
 
 from flexjoint import core
 from flexjoint.can.protocol import voltage_on_wire
 from flexjoint.runs.plant_side import PlantSide
+from flexjoint.runs.progress import progress_bar
 from flexjoint.runs.scenario import Scenario
 from flexjoint.runs.summary import RunSummary, summarize
 
@@ -49,15 +49,7 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
     wall0 = time.perf_counter()
     steps = 0
     interrupted = False
-    with tqdm(
-        total=n,
-        desc=f"sim {scenario.name}",
-        unit="step",
-        unit_scale=True,
-        disable=None if progress is None else not progress,
-        mininterval=0.5,
-        leave=False,
-    ) as bar:
+    with progress_bar(n, f"sim {scenario.name}", "step", progress) as bar:
         try:
             for k in range(n):
                 raw = side.sample(k)

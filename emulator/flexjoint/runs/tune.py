@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 
 from flexjoint.runs import campaign
 from flexjoint.runs import scenario as scenario_mod
+from flexjoint.runs.progress import progress_bar
 
 if TYPE_CHECKING:
     import optuna
@@ -226,7 +227,6 @@ def run(
 ) -> optuna.Study:
     """Runs ``spec.trials`` more trials of the study and writes ``out_dir``; everything is checked
     (the law, the plant set, the storage) before the cluster starts."""
-    from tqdm import tqdm
 
     spec.check()
     base, _ = campaign.prepare(spec.plants)
@@ -236,9 +236,7 @@ def run(
     supply_v = base.actuator.supply_v
     with (
         campaign.open_client(workers, scheduler) as client,
-        tqdm(
-            total=spec.trials, desc=f"tune {spec.study_name}", unit="trial", disable=None if progress is None else not progress
-        ) as bar,
+        progress_bar(spec.trials, f"tune {spec.study_name}", "trial", progress) as bar,
     ):
 
         def tick(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
