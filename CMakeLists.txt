@@ -5,6 +5,7 @@ project(flexjoint VERSION 0.1.0 LANGUAGES C)
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
+include(GNUInstallDirs)
 
 option(FJ_BUILD_TESTS "Build the C unit tests (ctest)" ON)
 option(FJ_BUILD_PYTHON_LIB "Build the shared library that the Python package loads" ON)
@@ -33,6 +34,12 @@ endif()
 # The QEMU Cortex-M4F target (cross builds) and its benchmark, which host builds compile too.
 add_subdirectory(firmware/ports/qemu-mps2)
 add_subdirectory(firmware/ports/stm32g4)
+
+# `cmake --install`: the libraries, headers, fj-drive and the package files that let another
+# firmware find_package(flexjoint) (or use pkg-config) and link the core (cmake/fj_install.cmake).
+if(NOT SKBUILD)
+  include(cmake/fj_install.cmake)
+endif()
 
 # On a cross build the tests run under QEMU (tests/c/cross.cmake).
 if(FJ_BUILD_TESTS)

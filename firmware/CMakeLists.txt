@@ -20,7 +20,8 @@ target_compile_options(fj_core_objects PRIVATE ${FJ_WARNINGS})
 find_library(FJ_LIBM m)
 
 add_library(fj_core STATIC $<TARGET_OBJECTS:fj_core_objects>)
-target_include_directories(fj_core PUBLIC core)
+target_include_directories(fj_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/core>
+                                          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/flexjoint>)
 if(FJ_LIBM)
-  target_link_libraries(fj_core PUBLIC ${FJ_LIBM})
+  target_link_libraries(fj_core PUBLIC $<BUILD_INTERFACE:${FJ_LIBM}> $<INSTALL_INTERFACE:m>)
 endif()

@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 APT_PACKAGES=(
-  build-essential cmake ninja-build python3-venv python3-dev   # host build, the Python bench
+  build-essential cmake ninja-build pkg-config python3-venv python3-dev  # host build, the Python bench, cmake --install consumers
   gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm     # Cortex-M4F build, tests under QEMU
   valgrind                                                     # callgrind counts (flexjoint bench)
   user-mode-linux kmod iproute2 can-utils util-linux           # vcan0 in a UML guest (docs/vcan.md)

@@ -27,7 +27,8 @@ add_library(fj_protocol STATIC
   fj_e2e.c
   fj_unwrap.c
   fj_proto.c)
-target_include_directories(fj_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(fj_protocol PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/flexjoint>)
 target_compile_options(fj_protocol PRIVATE ${FJ_WARNINGS})
 set_target_properties(fj_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
