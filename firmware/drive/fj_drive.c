@@ -12,13 +12,51 @@
 /* The largest voltage a VoltageCmd frame carries (protocol/flexjoint.dbc, VoltageCmd.voltage). */
 #define FJ_DRIVE_VOLTAGE_MAX 24.0F
 
-/* fj_drive_config_check plus what the bus adds: the voltage limit must fit the VoltageCmd frame. */
-static fj_status_t drive_check(const fj_drive_config_t *cfg, uint32_t *bad_index)
+/* The smallest bus voltage SensorAux carries (0.001 V): a reading within one step of the configured
+ * limit is that limit (12 V arrives as 12.000001 V or 11.999999 V), so it never moves a voltage. */
+#define FJ_DRIVE_BUS_VOLTAGE_LSB 0.001F
+
+void fj_drive_limits_default(fj_drive_limits_t *limits)
+{
+    if (limits != NULL) {
+        limits->supply_v = 12.0F;
+        limits->max_sensor_timeout_periods = 10U;
+        limits->sync_timeout_periods = 5U;
+        limits->max_rate_hz = 10000.0F;
+    }
+}
+
+static bool limits_valid(const fj_drive_limits_t *l)
+{
+    const bool supply = (l->supply_v > 0.0F) && (l->supply_v <= FJ_DRIVE_VOLTAGE_MAX); /* NaN fails both */
+    const bool rate = (l->max_rate_hz > 0.0F) && isfinite(l->max_rate_hz);
+    return supply && rate && (l->max_sensor_timeout_periods >= 1U) && (l->sync_timeout_periods >= 1U);
+}
+
+/* The first setting of cfg beyond the limits: its name, or NULL if none. */
+static const char *beyond_limits(const fj_drive_config_t *cfg, const fj_drive_limits_t *l)
+{
+    if (cfg->core.controller.u_N > l->supply_v) {
+        return "controller.u_N";
+    }
+    if (cfg->drive.sensor_timeout_periods > l->max_sensor_timeout_periods) {
+        return "drive.sensor_timeout_periods";
+    }
+    if (cfg->core.rate_hz > l->max_rate_hz) {
+        return "control.rate_hz";
+    }
+    return NULL;
+}
+
+/* fj_drive_config_check plus what the board and the bus add: the settings within the limits (the
+ * supply is at most the VoltageCmd frame's 24 V, so u_N fits the frame too). */
+static fj_status_t drive_check(const fj_drive_config_t *cfg, const fj_drive_limits_t *limits, uint32_t *bad_index)
 {
     const fj_status_t st = fj_drive_config_check(cfg, bad_index);
-    if ((st == FJ_OK) && (cfg->core.controller.u_N > FJ_DRIVE_VOLTAGE_MAX)) {
+    const char *beyond = (st == FJ_OK) ? beyond_limits(cfg, limits) : NULL;
+    if (beyond != NULL) {
         if (bad_index != NULL) {
-            (void)fj_drive_param_find("controller.u_N", bad_index);
+            (void)fj_drive_param_find(beyond, bad_index);
         }
         return FJ_ERR_RANGE;
     }
@@ -63,17 +101,26 @@ static uint32_t heartbeat_divider(const fj_drive_config_t *cfg)
     return (divider < 1.0F) ? 1U : ((divider < 4294967040.0F) ? (uint32_t)divider : 4294967040U);
 }
 
-fj_status_t fj_drive_init(fj_drive_t *drive, const fj_drive_config_t *cfg, uint32_t *bad_index)
+fj_status_t fj_drive_init(fj_drive_t *drive, const fj_drive_config_t *cfg, const fj_drive_limits_t *limits,
+                          uint32_t *bad_index)
 {
-    if ((drive == NULL) || (cfg == NULL)) {
+    if ((drive == NULL) || (cfg == NULL) || (limits == NULL)) {
         return FJ_ERR_NULL;
     }
     memset(drive, 0, sizeof *drive);
-    const fj_status_t st = drive_check(cfg, bad_index);
+    if (!limits_valid(limits)) {
+        if (bad_index != NULL) {
+            *bad_index = UINT32_MAX;
+        }
+        return FJ_ERR_RANGE;
+    }
+    const fj_status_t st = drive_check(cfg, limits, bad_index);
     if (st != FJ_OK) {
         return st;
     }
     drive->cfg = *cfg;
+    drive->limits = *limits;
+    drive->bus_voltage = -1.0F; /* no SensorAux yet: the configured supply */
     const uint8_t node = (uint8_t)cfg->drive.node;
     fj_proto_rx_init(&drive->rx, node, FJ_DRIVE_E2E_MAX_DELTA);
     fj_proto_tx_init(&drive->tx, node);
@@ -107,7 +154,7 @@ static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *
         break;
     case FJ_REQ_READY:
         if (s == FJ_STATE_DISABLED) {
-            if (drive_check(&d->cfg, NULL) == FJ_OK) {
+            if (drive_check(&d->cfg, &d->limits, NULL) == FJ_OK) {
                 enter(d, FJ_STATE_READY);
             } else {
                 fault(d, FJ_PROTO_FAULT_CONFIG);
@@ -121,9 +168,11 @@ static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *
     case FJ_REQ_ENABLE:
         if (s == FJ_STATE_READY) {
             /* READY accepts parameter writes: check the whole set again, u_N's frame limit included. */
-            if ((drive_check(&d->cfg, NULL) == FJ_OK) && (fj_loop_init(&d->loop, &d->cfg.core) == FJ_OK)) {
+            if ((drive_check(&d->cfg, &d->limits, NULL) == FJ_OK) && (fj_loop_init(&d->loop, &d->cfg.core) == FJ_OK)) {
                 d->periods_without_sensor = 0U;
                 d->watchdog_armed = false;
+                d->periods_without_sync = 0U;
+                d->sync_armed = false;
                 d->voltage = 0.0F;
                 enter(d, FJ_STATE_ENABLED);
             } else {
@@ -187,7 +236,15 @@ static void handle_param_request(fj_drive_t *d, const fj_proto_param_request_t *
             status = (uint8_t)FJ_PARAM_STATUS_READ_ONLY; /* the node is fixed at fj_drive_init */
         } else {
             const float value = (req->value_type == (uint8_t)FJ_PARAM_INT32) ? (float)req->value_int : req->value_float;
-            status = param_status(fj_drive_param_set(&d->cfg, req->index, value));
+            fj_drive_config_t next = d->cfg; /* written only if it stays within the board's limits */
+            fj_status_t st = fj_drive_param_set(&next, req->index, value);
+            if ((st == FJ_OK) && (beyond_limits(&next, &d->limits) != NULL)) {
+                st = FJ_ERR_RANGE; /* beyond a limit no frame can lift */
+            }
+            if (st == FJ_OK) {
+                d->cfg = next;
+            }
+            status = param_status(st);
         }
     }
     if (status != (uint8_t)FJ_PARAM_STATUS_OK) {
@@ -276,6 +333,8 @@ fj_drive_rx_t fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
     switch (msg.cmd) {
     case FJ_CMD_SYNC:
         drive->sync_step = msg.u.sync.step;
+        drive->periods_without_sync = 0U;
+        drive->sync_armed = (drive->state == FJ_STATE_ENABLED);
         rx |= FJ_DRIVE_RX_SYNC;
         break;
     case FJ_CMD_STATE_REQUEST:
@@ -291,8 +350,9 @@ fj_drive_rx_t fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
         drive->sensor_e2e_failed = false;
         rx |= FJ_DRIVE_RX_SAMPLE;
         break;
-    case FJ_CMD_SENSOR_AUX:
-        break; /* bus voltage: not used by the law (the supply limit is controller.u_N) */
+    case FJ_CMD_SENSOR_AUX: /* the measured supply: the applied limit follows it down, never above the board's */
+        drive->bus_voltage = msg.u.sensor_aux.bus_voltage;
+        break;
     case FJ_CMD_REFERENCE:
         handle_reference(drive, &msg.u.reference);
         rx |= FJ_DRIVE_RX_REQUEST;
@@ -340,7 +400,7 @@ static void control_period(fj_drive_t *d)
         fault(d, FJ_PROTO_FAULT_NUMERIC);
         return;
     }
-    d->voltage = u;
+    d->voltage = u; /* fj_drive_voltage() clamps it to the supply */
 }
 
 static bool emit(fj_drive_t *d, fj_proto_cmd_t cmd, fj_proto_msg_t *msg, fj_can_frame_t *out, size_t cap, size_t *n)
@@ -495,6 +555,34 @@ void fj_drive_fault(fj_drive_t *drive, uint16_t bits)
     }
 }
 
+bool fj_drive_sync_missed(fj_drive_t *drive)
+{
+    if (drive == NULL) {
+        return false;
+    }
+    if ((drive->state == FJ_STATE_ENABLED) && drive->sync_armed) {
+        drive->periods_without_sync++;
+        if (drive->periods_without_sync >= drive->limits.sync_timeout_periods) {
+            fault(drive, FJ_PROTO_FAULT_SYNC_TIMEOUT);
+        }
+    }
+    return drive->state == FJ_STATE_FAULT;
+}
+
+float fj_drive_voltage_limit(const fj_drive_t *drive)
+{
+    if (drive == NULL) {
+        return 0.0F;
+    }
+    const float u_N = drive->cfg.core.controller.u_N;
+    float limit = (u_N < drive->limits.supply_v) ? u_N : drive->limits.supply_v;
+    const float bus = drive->bus_voltage;
+    if ((bus >= 0.0F) && (bus < (limit - FJ_DRIVE_BUS_VOLTAGE_LSB))) {
+        limit = bus; /* a lower measured supply lowers it; a higher one never raises it */
+    }
+    return limit;
+}
+
 void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing)
 {
     if ((drive != NULL) && (timing != NULL)) {
@@ -519,7 +607,9 @@ float fj_drive_voltage(const fj_drive_t *drive)
     if ((drive == NULL) || (drive->state != FJ_STATE_ENABLED)) {
         return 0.0F;
     }
-    return drive->voltage;
+    const float limit = fj_drive_voltage_limit(drive); /* whatever the law computed */
+    const float v = drive->voltage;
+    return (v > limit) ? limit : ((v < -limit) ? -limit : v);
 }
 
 bool fj_drive_invariants_hold(const fj_drive_t *drive)
@@ -530,9 +620,10 @@ bool fj_drive_invariants_hold(const fj_drive_t *drive)
     const float v = drive->voltage;
     const bool state_valid = (uint32_t)drive->state <= (uint32_t)FJ_STATE_FAULT;
     const bool finite_and_bounded = isfinite(v) && (fabsf(v) <= drive->cfg.core.controller.u_N);
+    const bool within_limits = beyond_limits(&drive->cfg, &drive->limits) == NULL;
     const bool zero_unless_enabled = (drive->state == FJ_STATE_ENABLED) || !(fabsf(v) > 0.0F);
     const bool fault_has_reason = (drive->state != FJ_STATE_FAULT) || (drive->errors != 0U);
-    return state_valid && finite_and_bounded && zero_unless_enabled && fault_has_reason;
+    return state_valid && finite_and_bounded && within_limits && zero_unless_enabled && fault_has_reason;
 }
 
 fj_proto_state_t fj_drive_state(const fj_drive_t *drive) { return (drive != NULL) ? drive->state : FJ_STATE_DISABLED; }

@@ -10,8 +10,8 @@
  *     FAULT --FAULT_RESET--> DISABLED          (never FAULT -> ENABLED directly)
  *
  * - The output voltage is exactly 0 unless ENABLED.
- * - READY checks the whole configuration (fj_config_check, and u_N within the VoltageCmd frame's
- *   +/-24 V); ENABLE starts a fresh loop (all
+ * - READY checks the whole configuration (fj_config_check, and the board's limits below, whose
+ *   supply is within the VoltageCmd frame's +/-24 V); ENABLE starts a fresh loop (all
  *   controller states at 0, k = 0), so every enable starts the law as the paper does.
  * - State requests are events: each StateRequest frame is acted on once. A repeated frame (same
  *   alive counter) fails E2E and does nothing, so a fault reset is edge-triggered.
@@ -23,6 +23,15 @@
  *   Sensor frame after ENABLE: until then no period runs the law and the voltage stays 0 V.
  * - Every frame that is rejected (wrong DLC, node, command, E2E, range) is counted and changes
  *   nothing else; the voltage stays as it was.
+ * - Limits (fj_drive_limits_t) are the board's, fixed at fj_drive_init, never the bus's: no
+ *   parameter write can set controller.u_N above the supply, drive.sensor_timeout_periods above
+ *   its maximum or control.rate_hz above the maximum rate (such a write is refused with
+ *   OUT_OF_RANGE, and a READY or ENABLE request finds the set within them). The applied voltage
+ *   is clamped to min(u_N, supply, the measured bus voltage of the last SensorAux frame).
+ * - Sync watchdog (lockstep): a port that runs periods on Sync frames calls
+ *   fj_drive_sync_missed() once per period of its own timer that passes without a Sync; while
+ *   ENABLED, limits.sync_timeout_periods of them in a row latch FJ_PROTO_FAULT_SYNC_TIMEOUT. It
+ *   arms at the first Sync after ENABLE (until then no period runs: 0 V).
  *
  * The API is reactive (libcanard style): the port hands received frames to fj_drive_receive(),
  * calls fj_drive_tick() once per control period (from its timer, or for each Sync frame in
@@ -50,6 +59,17 @@ extern "C" {
 /** Frames one tick may emit at most: Heartbeat, ParamResponse, Telemetry, VoltageCmd. */
 #define FJ_DRIVE_MAX_TX 4U
 
+/** The board's limits: fixed when the drive starts (fj_drive_init), never written over CAN. */
+typedef struct {
+    float supply_v;                      /**< the power stage's supply: |u| never above it, V, (0, 24] */
+    uint32_t max_sensor_timeout_periods; /**< drive.sensor_timeout_periods at most, >= 1 */
+    uint32_t sync_timeout_periods;       /**< lockstep: periods without a Sync while ENABLED -> SYNC_TIMEOUT, >= 1 */
+    float max_rate_hz;                   /**< control.rate_hz at most, Hz, > 0 */
+} fj_drive_limits_t;
+
+/** Safe defaults: a 12 V supply, sensor timeout at most 10 periods, Sync timeout 5 periods, 10 kHz. */
+void fj_drive_limits_default(fj_drive_limits_t *limits);
+
 /** Loop timing that only the port can measure, reported on Telemetry pages 7..9. */
 typedef struct {
     uint16_t period_us, compute_us; /**< last period and its compute time */
@@ -76,7 +96,11 @@ typedef enum {
  * to hosts in other languages.
  */
 typedef struct {
-    fj_drive_config_t cfg; /**< the live parameter set (ParamRequest writes it) */
+    fj_drive_config_t cfg;    /**< the live parameter set (ParamRequest writes it) */
+    fj_drive_limits_t limits; /**< the board's, fixed at init */
+    float bus_voltage;        /**< last measured supply (SensorAux), V; < 0: none yet */
+    uint32_t periods_without_sync;
+    bool sync_armed; /**< a Sync arrived since ENABLE */
     fj_loop_t loop;
     fj_proto_rx_t rx;
     fj_proto_tx_t tx;
@@ -119,11 +143,13 @@ typedef uint32_t fj_drive_rx_t;
 #define FJ_DRIVE_RX_CMD(rx)   (((rx) >> FJ_DRIVE_RX_CMD_SHIFT) & 0xFFU) /**< the accepted command */
 
 /**
- * Starts a drive in DISABLED with a copy of cfg (checked: an invalid set is refused with its
- * status and the culprit's wire index (fj_drive_config.h) in *bad_index, if not NULL). The node
- * is cfg->drive.node.
+ * Starts a drive in DISABLED with a copy of cfg and the board's limits (both checked: an invalid
+ * set, or one beyond the limits, is refused with its status and the culprit's wire index
+ * (fj_drive_config.h) in *bad_index, if not NULL; invalid limits give FJ_ERR_RANGE and
+ * *bad_index UINT32_MAX). The node is cfg->drive.node.
  */
-fj_status_t fj_drive_init(fj_drive_t *drive, const fj_drive_config_t *cfg, uint32_t *bad_index);
+fj_status_t fj_drive_init(fj_drive_t *drive, const fj_drive_config_t *cfg, const fj_drive_limits_t *limits,
+                          uint32_t *bad_index);
 
 /** Hands one received frame to the drive. Bad frames are counted and ignored (result 0); otherwise
  *  the result says what was accepted (fj_drive_rx_t): a port in lockstep runs a period only for an
@@ -156,6 +182,15 @@ void fj_drive_set_sample(fj_drive_t *drive, const fj_sensor_sample_t *sample);
  *  like the drive's own, 0 V at once. bits = 0 is ignored. */
 void fj_drive_fault(fj_drive_t *drive, uint16_t bits);
 
+/** Lockstep: one period of the port's own timer (1 / rate_hz) passed without a Sync. While ENABLED
+ *  and armed (a Sync since ENABLE), limits.sync_timeout_periods calls in a row latch
+ *  FJ_PROTO_FAULT_SYNC_TIMEOUT (0 V); an accepted Sync restarts the count. Returns true when the
+ *  drive is in FAULT afterwards (the port sends fj_drive_poll()'s Heartbeat). */
+bool fj_drive_sync_missed(fj_drive_t *drive);
+
+/** The largest |voltage| the drive applies now: min(u_N, supply, measured bus voltage); 0 for NULL. */
+float fj_drive_voltage_limit(const fj_drive_t *drive);
+
 /** The port reports its loop timing (Telemetry pages 7..9 from then on; Heartbeat counts misses). */
 void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing);
 
@@ -163,7 +198,8 @@ void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing);
  *  stays latched. */
 void fj_drive_shutdown(fj_drive_t *drive);
 
-/** The voltage the power stage must apply now: exactly 0 unless ENABLED, finite, |u| <= u_N. */
+/** The voltage the power stage must apply now: exactly 0 unless ENABLED, finite, |u| <=
+ *  fj_drive_voltage_limit() (clamped to it, whatever the law computed). */
 float fj_drive_voltage(const fj_drive_t *drive);
 
 /** The drive's state (Heartbeat.state); FJ_STATE_DISABLED for NULL. */
@@ -189,7 +225,8 @@ uint32_t fj_drive_requests_refused(const fj_drive_t *drive);
 /** sizeof(fj_drive_t), for hosts that allocate it from another language. */
 size_t fj_drive_size(void);
 
-/** Self-check (o1heap style): state valid, voltage 0 unless ENABLED, finite and within u_N. */
+/** Self-check (o1heap style): state valid, voltage 0 unless ENABLED, finite and within u_N and the
+ *  supply, the configuration within the limits. */
 bool fj_drive_invariants_hold(const fj_drive_t *drive);
 
 #ifdef __cplusplus

@@ -4,8 +4,10 @@
  * - fj_drive_invariants_hold() and fj_controller_invariants_hold() of its law;
  * - the node in the configuration (parameter drive.node, readable over the bus) is the node the
  *   drive receives and sends as;
- * - fj_drive_voltage() is finite, |u| <= controller.u_N and <= 24 V (what a VoltageCmd can carry),
- *   and exactly 0 unless the state is ENABLED;
+ * - fj_drive_voltage() is finite, |u| <= controller.u_N, <= the board's supply (fj_drive_limits_t),
+ *   <= the voltage limit a SensorAux frame measured and <= 24 V (what a VoltageCmd can carry), and
+ *   exactly 0 unless the state is ENABLED; the configuration stays within the board's limits,
+ *   whatever parameter was written;
  * - a tick returns at most cap frames, every one of them decodes, and (cap >= 1) the last one is the
  *   VoltageCmd, active exactly when ENABLED, carrying the drive's voltage to the millivolt;
  * - a frame for another node, or with a bad identifier, changes nothing but the rejection counters
@@ -32,7 +34,8 @@
  *     SHUTDOWN
  *     RUN        periods u8 (% 64), dlink i8, dmotor i8, code u16
  *                                                     lockstep periods (Sensor, Sync, tick) with
- *                                                     counts moving by dlink, dmotor per period */
+ *                                                     counts moving by dlink, dmotor per period
+ *     SYNC_MISSED n u8 (% 16)                         n periods of the port's timer without a Sync */
 #include <stdbool.h>
 #include <stdint.h>
 #include <string.h>
@@ -57,6 +60,7 @@ enum {
     OP_TIMING,
     OP_SHUTDOWN,
     OP_RUN,
+    OP_SYNC_MISSED,
     OP_COUNT
 };
 
@@ -64,7 +68,8 @@ enum {
 #define OUT_SLOTS         6U
 
 static fj_drive_t drive;
-static fj_proto_tx_t host; /* our side of the bus: host and plant, with valid E2E counters */
+static fj_drive_limits_t limits; /* fj_drive_limits_default: a 12 V board */
+static fj_proto_tx_t host;       /* our side of the bus: host and plant, with valid E2E counters */
 static fj_proto_rx_t monitor;
 
 static void base_config(fj_drive_config_t *cfg, uint8_t flags)
@@ -91,6 +96,10 @@ static void check_voltage(void)
     FJ_FUZZ_CHECK(isfinite(u));
     FJ_FUZZ_CHECK(fabsf(u) <= drive.cfg.core.controller.u_N);
     FJ_FUZZ_CHECK(fabsf(u) <= VOLTAGE_FRAME_MAX);
+    FJ_FUZZ_CHECK((fabsf(u) <= limits.supply_v) && (fabsf(u) <= fj_drive_voltage_limit(&drive)));
+    FJ_FUZZ_CHECK(drive.cfg.core.controller.u_N <= limits.supply_v);
+    FJ_FUZZ_CHECK(drive.cfg.drive.sensor_timeout_periods <= limits.max_sensor_timeout_periods);
+    FJ_FUZZ_CHECK(drive.cfg.core.rate_hz <= limits.max_rate_hz);
     if (fj_drive_state(&drive) != FJ_STATE_ENABLED) {
         FJ_FUZZ_CHECK(fj_fuzz_is_zero(u));
     }
@@ -230,10 +239,11 @@ static void init_drive(fj_fuzz_in_t *in)
         (void)fj_drive_param_set(&cfg, index, value);
     }
     uint32_t bad = 0U;
-    if (fj_drive_init(&drive, &cfg, &bad) != FJ_OK) {
+    fj_drive_limits_default(&limits);
+    if (fj_drive_init(&drive, &cfg, &limits, &bad) != FJ_OK) {
         FJ_FUZZ_CHECK(bad < fj_drive_param_count());
         base_config(&cfg, flags);
-        FJ_FUZZ_CHECK(fj_drive_init(&drive, &cfg, NULL) == FJ_OK);
+        FJ_FUZZ_CHECK(fj_drive_init(&drive, &cfg, &limits, NULL) == FJ_OK);
     }
     fj_proto_tx_init(&host, (uint8_t)cfg.drive.node);
     fj_proto_rx_init(&monitor, (uint8_t)cfg.drive.node, 15U);
@@ -371,6 +381,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 step++;
                 sync(step);
                 tick(FJ_DRIVE_MAX_TX);
+            }
+            break;
+        }
+        case OP_SYNC_MISSED: {
+            const uint32_t n = fj_fuzz_u8(&in) % 16U;
+            for (uint32_t k = 0U; k < n; k++) {
+                const bool faulted = fj_drive_sync_missed(&drive);
+                FJ_FUZZ_CHECK(faulted == (fj_drive_state(&drive) == FJ_STATE_FAULT));
+                check_voltage();
             }
             break;
         }

@@ -13,7 +13,14 @@
  *                        fallback (ppoll up to the deadline on CLOCK_MONOTONIC) so that a silent
  *                        bus still ticks and trips the watchdog;
  *   --free-running       a fixed-rate loop on absolute deadlines only;
- *   --lockstep           one period per Sync frame: the emulator owns time.
+ *   --lockstep           one period per Sync frame: the emulator owns time. The drive's own period
+ *                        timer still runs while waiting: each expiry without a Sync is one
+ *                        fj_drive_sync_missed(), and --sync-timeout-periods of them in a row while
+ *                        ENABLED latch SYNC_TIMEOUT. An expiry re-arms one period from when it was
+ *                        seen, so a stalled host (a UML guest stops for tens of ms) counts one.
+ *
+ * The board's limits (fj_drive_limits_t: the supply, the largest sensor timeout and rate, the Sync
+ * timeout) come from the command line, never from the bus.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -46,7 +53,7 @@ typedef struct {
     loop_clock_t clock;
     double duration_s;        /* 0: until SIGINT/SIGTERM */
     const char *stats_path;   /* JSON statistics at exit, or NULL */
-    uint64_t sync_timeout_ns; /* lockstep: no Sync for this long while ENABLED -> FAULT */
+    fj_drive_limits_t limits; /* the board's: --supply-v, --max-sensor-timeout, --sync-timeout-periods, --max-rate */
 } options_t;
 
 static volatile sig_atomic_t stop_requested;
@@ -107,6 +114,8 @@ typedef struct {
     histogram_t lateness; /* wake-up after the deadline (free-running / fallback) */
     uint64_t ticks, deadline_misses, sensor_ticks, fallback_ticks;
     uint64_t frames_rx, frames_tx, tx_errors;
+    uint64_t sync_missed;     /* lockstep, ENABLED: timer periods that passed without a Sync */
+    uint64_t sync_missed_max; /* the longest run of them */
 } stats_t;
 
 static stats_t stats;
@@ -130,6 +139,8 @@ static void write_stats(FILE *f, const fj_drive_t *d)
             "  \"frames_rejected\": %" PRIu32 ", \"requests_refused\": %" PRIu32 ", \"state\": %d, \"errors\": %u,\n",
             fj_drive_frames_rejected(d), fj_drive_requests_refused(d), (int)fj_drive_state(d),
             (unsigned)fj_drive_errors(d));
+    fprintf(f, "  \"sync_missed\": %" PRIu64 ", \"sync_missed_max\": %" PRIu64 ",\n", stats.sync_missed,
+            stats.sync_missed_max);
     fprintf(f, "  \"units\": \"us\",\n");
     print_hist(f, "latency_us", &stats.latency, false);
     print_hist(f, "compute_us", &stats.compute, false);
@@ -160,6 +171,32 @@ static int set_node(fj_drive_config_t *cfg, const char *text)
                 (double)info->max);
         return -1;
     }
+    return 0;
+}
+
+/* A whole number >= 1 for option opt. */
+static int parse_count(const char *opt, const char *text, uint32_t *out)
+{
+    char *end = NULL;
+    const unsigned long n = strtoul(text, &end, 10);
+    if ((end == text) || (*end != '\0') || (text[0] == '-') || (n < 1UL) || (n > 1000000UL)) {
+        fprintf(stderr, "fj-drive: %s %s: must be a whole number in [1, 1000000]\n", opt, text);
+        return -1;
+    }
+    *out = (uint32_t)n;
+    return 0;
+}
+
+/* A number in (0, max] for option opt. */
+static int parse_positive(const char *opt, const char *text, double max, float *out)
+{
+    char *end = NULL;
+    const double v = strtod(text, &end);
+    if ((end == text) || (*end != '\0') || !(v > 0.0) || !(v <= max)) {
+        fprintf(stderr, "fj-drive: %s %s: must be a number in (0, %g]\n", opt, text, max);
+        return -1;
+    }
+    *out = (float)v;
     return 0;
 }
 
@@ -338,26 +375,41 @@ static void run(int s, fj_drive_t *d, const options_t *o)
     const uint64_t end = (o->duration_s > 0.0) ? now + (uint64_t)(o->duration_s * 1e9) : UINT64_MAX;
     uint64_t last_tick = 0U;
     uint64_t deadline = now + period_ns;
+    uint64_t sync_deadline = now + period_ns; /* lockstep: the next expiry of our period timer */
+    uint64_t missed_run = 0U;                 /* lockstep: expiries since the last Sync */
     struct pollfd pfd = {s, POLLIN, 0};
     while (!stop_requested && (now < end)) {
         if (fj_drive_state(d) != FJ_STATE_ENABLED) { /* a ParamRequest may have set control.rate_hz */
             period_ns = period_ns_of(d);
         }
         if (o->clock == CLOCK_LOCKSTEP) {
-            const int ready = poll(&pfd, 1, 100);
+            /* Frames until the next expiry of our own period timer (only while ENABLED: else a
+             * tenth of a second, just to see stop_requested). */
+            const bool enabled = fj_drive_state(d) == FJ_STATE_ENABLED;
+            if (!enabled) {
+                sync_deadline = now + 100000000ULL;
+            }
+            const struct timespec left = ts_of((sync_deadline > now) ? (sync_deadline - now) : 0U);
+            const int ready = ppoll(&pfd, 1, &left, NULL);
             now = now_ns();
             if (ready > 0) {
                 const rx_result_t r = drain(s, d);
                 if (r.sync) { /* the emulator's step: sensors for it came just before */
                     now = tick(s, d, now, (r.sensor || sample_pending) ? now : 0U, &last_tick, false);
+                    sync_deadline = now + period_ns;
+                    missed_run = 0U;
+                    continue;
                 }
             }
-            /* While ENABLED, time comes only from Sync frames: a silent emulator is a fault too. */
-            if ((fj_drive_state(d) == FJ_STATE_ENABLED) && (last_tick != 0U) &&
-                (now - last_tick > o->sync_timeout_ns)) {
-                fj_drive_fault(d, FJ_PROTO_FAULT_SYNC_TIMEOUT);
-                fj_can_frame_t out[FJ_DRIVE_MAX_TX];
-                send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));
+            if (enabled && (now >= sync_deadline)) { /* a period of ours without a Sync */
+                sync_deadline = now + period_ns;     /* re-armed from now: a stall counts once */
+                stats.sync_missed++;
+                missed_run++;
+                stats.sync_missed_max = (missed_run > stats.sync_missed_max) ? missed_run : stats.sync_missed_max;
+                if (fj_drive_sync_missed(d)) { /* SYNC_TIMEOUT: its Heartbeat now */
+                    fj_can_frame_t out[FJ_DRIVE_MAX_TX];
+                    send_frames(s, out, fj_drive_poll(d, out, FJ_DRIVE_MAX_TX));
+                }
             }
             continue;
         }
@@ -410,28 +462,43 @@ static void run(int s, fj_drive_t *d, const options_t *o)
     }
 }
 
-static void usage(FILE *f)
+/* Lockstep: the default Sync timeout, in periods of the drive's own timer. Measured (10 s lab runs
+ * in a UML guest on a shared 2-core host, protocol/README.md): at most 2 expiries in a row idle,
+ * 16 under load (a 31.6 ms gap between Syncs), so the issue's bar of 5 would fault healthy runs
+ * there; 100 (0.1 s at 1 kHz, 20 x less than the 2 s before). A real-time host may give 5. */
+#define SYNC_TIMEOUT_PERIODS_DEFAULT 100U
+
+static void usage(FILE *f, const fj_drive_limits_t *l)
 {
-    fprintf(f, "usage: fj-drive [options]\n"
-               "The flexjoint drive on a SocketCAN interface: the firmware's state machine, watchdog,\n"
-               "parameter service and control law, exchanging Sensor/VoltageCmd/Heartbeat frames\n"
-               "(protocol/README.md). It starts DISABLED with the firmware's default parameters; a host\n"
-               "writes parameters with ParamRequest frames while it is not ENABLED (flexjoint hil does)\n"
-               "and enables it with StateRequest frames.\n\n"
-               "  --can IFACE        CAN interface (default vcan0)\n"
-               "  --node N           CAN node id 1..63 (default 1; drive.node is read-only over CAN)\n"
-               "  --realtime         (default) run a period on each Sensor frame, with a fallback\n"
-               "                     deadline of 1.5 periods so a silent bus still trips the watchdog\n"
-               "  --free-running     run periods on absolute deadlines only (clock_nanosleep)\n"
-               "  --lockstep         run one period per Sync frame (the emulator owns time)\n"
-               "  --sync-timeout S   lockstep: no Sync for S seconds while ENABLED latches\n"
-               "                     SYNC_TIMEOUT (default 2)\n"
-               "  --duration S       stop after S seconds (default: run until SIGINT/SIGTERM)\n"
-               "  --stats FILE       write loop statistics (JSON) at exit; '-' for stdout\n"
-               "  --list-params      print every parameter (index, name, range, meaning) and exit\n"
-               "  --help             this text\n\n"
-               "SIGINT/SIGTERM: 0 V, a final VoltageCmd and Heartbeat, statistics, exit 0.\n"
-               "Exit codes: 0 ok, 2 bad arguments, 3 CAN interface unavailable.\n");
+    fprintf(f,
+            "usage: fj-drive [options]\n"
+            "The flexjoint drive on a SocketCAN interface: the firmware's state machine, watchdog,\n"
+            "parameter service and control law, exchanging Sensor/VoltageCmd/Heartbeat frames\n"
+            "(protocol/README.md). It starts DISABLED with the firmware's default parameters; a host\n"
+            "writes parameters with ParamRequest frames while it is not ENABLED (flexjoint hil does)\n"
+            "and enables it with StateRequest frames.\n\n"
+            "  --can IFACE        CAN interface (default vcan0)\n"
+            "  --node N           CAN node id 1..63 (default 1; drive.node is read-only over CAN)\n"
+            "  --realtime         (default) run a period on each Sensor frame, with a fallback\n"
+            "                     deadline of 1.5 periods so a silent bus still trips the watchdog\n"
+            "  --free-running     run periods on absolute deadlines only (clock_nanosleep)\n"
+            "  --lockstep         run one period per Sync frame (the emulator owns time)\n"
+            "  --sync-timeout-periods N\n"
+            "                     lockstep: N periods of the drive's own timer without a Sync\n"
+            "                     while ENABLED latch SYNC_TIMEOUT (default %u)\n"
+            "  --supply-v V       the power stage's supply: no command above it, whatever\n"
+            "                     controller.u_N is written (default %g; at most 24)\n"
+            "  --max-sensor-timeout N\n"
+            "                     the largest drive.sensor_timeout_periods a write may set (default %u)\n"
+            "  --max-rate HZ      the largest control.rate_hz a write may set (default %g)\n"
+            "  --duration S       stop after S seconds (default: run until SIGINT/SIGTERM)\n"
+            "  --stats FILE       write loop statistics (JSON) at exit; '-' for stdout\n"
+            "  --list-params      print every parameter (index, name, range, meaning) and exit\n"
+            "  --help             this text\n\n"
+            "SIGINT/SIGTERM: 0 V, a final VoltageCmd and Heartbeat, statistics, exit 0.\n"
+            "Exit codes: 0 ok, 2 bad arguments, 3 CAN interface unavailable.\n",
+            (unsigned)l->sync_timeout_periods, (double)l->supply_v, (unsigned)l->max_sensor_timeout_periods,
+            (double)l->max_rate_hz);
 }
 
 static void list_params(void)
@@ -445,14 +512,16 @@ static void list_params(void)
 
 int main(int argc, char **argv)
 {
-    options_t o = {"vcan0", CLOCK_REALTIME_SYNC, 0.0, NULL, 2000000000ULL};
+    options_t o = {"vcan0", CLOCK_REALTIME_SYNC, 0.0, NULL, {0.0F, 0U, 0U, 0.0F}};
+    fj_drive_limits_default(&o.limits);
+    o.limits.sync_timeout_periods = SYNC_TIMEOUT_PERIODS_DEFAULT;
     fj_drive_config_t cfg;
     fj_drive_config_default(&cfg);
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         const bool has_value = (i + 1) < argc;
         if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
-            usage(stdout);
+            usage(stdout, &o.limits);
             return 0;
         } else if (strcmp(a, "--list-params") == 0) {
             list_params();
@@ -471,8 +540,22 @@ int main(int argc, char **argv)
             }
         } else if (strcmp(a, "--duration") == 0 && has_value) {
             o.duration_s = strtod(argv[++i], NULL);
-        } else if (strcmp(a, "--sync-timeout") == 0 && has_value) {
-            o.sync_timeout_ns = (uint64_t)(strtod(argv[++i], NULL) * 1e9);
+        } else if (strcmp(a, "--sync-timeout-periods") == 0 && has_value) {
+            if (parse_count(a, argv[++i], &o.limits.sync_timeout_periods) != 0) {
+                return 2;
+            }
+        } else if (strcmp(a, "--max-sensor-timeout") == 0 && has_value) {
+            if (parse_count(a, argv[++i], &o.limits.max_sensor_timeout_periods) != 0) {
+                return 2;
+            }
+        } else if (strcmp(a, "--supply-v") == 0 && has_value) {
+            if (parse_positive(a, argv[++i], 24.0, &o.limits.supply_v) != 0) {
+                return 2;
+            }
+        } else if (strcmp(a, "--max-rate") == 0 && has_value) {
+            if (parse_positive(a, argv[++i], 100000.0, &o.limits.max_rate_hz) != 0) {
+                return 2;
+            }
         } else if (strcmp(a, "--stats") == 0 && has_value) {
             o.stats_path = argv[++i];
         } else {
@@ -482,7 +565,12 @@ int main(int argc, char **argv)
     }
     static fj_drive_t drive; /* about 3 KiB: static, not on the stack */
     uint32_t bad = 0U;
-    const fj_status_t st = fj_drive_init(&drive, &cfg, &bad);
+    const fj_status_t st = fj_drive_init(&drive, &cfg, &o.limits, &bad);
+    if ((st != FJ_OK) && (bad == UINT32_MAX)) {
+        fprintf(stderr, "fj-drive: the limits (--supply-v, --max-sensor-timeout, --max-rate) do not hold: %s\n",
+                fj_status_str(st));
+        return 2;
+    }
     if (st != FJ_OK) {
         float v = 0.0F;
         (void)fj_drive_param_get(&cfg, bad, &v);
@@ -505,8 +593,8 @@ int main(int argc, char **argv)
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
         fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n", strerror(errno));
     }
-    fprintf(stderr, "fj-drive: node %u on %s, %g Hz, %s\n", (unsigned)fj_drive_node(&drive), o.iface,
-            (double)fj_drive_rate_hz(&drive),
+    fprintf(stderr, "fj-drive: node %u on %s, %g Hz, supply %g V, %s\n", (unsigned)fj_drive_node(&drive), o.iface,
+            (double)fj_drive_rate_hz(&drive), (double)o.limits.supply_v,
             (o.clock == CLOCK_LOCKSTEP) ? "lockstep" : ((o.clock == CLOCK_FREE_RUNNING) ? "free-running" : "realtime"));
     run(s, &drive, &o);
     /* Orderly stop: 0 V, a last VoltageCmd and Heartbeat. */

@@ -14,8 +14,10 @@
  *         and TIM6 runs one 1.5 periods after the last one if none comes (then every period), so
  *         a silent bus still ticks and trips the drive's watchdog;
  *       - lockstep (fj-drive --lockstep), chosen by the bus: once Sync frames arrive, one period
- *         per Sync frame and none from TIM6; no Sync for FJ_G4_SYNC_TIMEOUT_MS ends it (while
- *         ENABLED with the SYNC_TIMEOUT fault, as fj-drive's --sync-timeout). The first Sync of a
+ *         per Sync frame, and TIM6 restarted one period on from each: every TIM6 period without
+ *         a Sync is fj_drive_sync_missed(), so FJ_G4_SYNC_TIMEOUT_PERIODS of them while ENABLED
+ *         latch SYNC_TIMEOUT (as fj-drive's --sync-timeout-periods); no Sync for
+ *         FJ_G4_LOCKSTEP_END_MS returns to realtime. The first Sync of a
  *         lockstep run comes right after a Sensor frame that already ran a realtime period, so
  *         that step is answered twice; the emulator counts the first answer as stale.
  *
@@ -45,7 +47,7 @@
 #define FJ_STM32G4_DRIVE_MODE 0
 #endif
 
-#define FJ_G4_SYNC_TIMEOUT_MS 2000U
+#define FJ_G4_LOCKSTEP_END_MS 2000U
 
 typedef struct {
     uint32_t period_us; /* 1 / control.rate_hz */
@@ -183,6 +185,7 @@ void fj_g4_isr_fdcan1_it0(void)
             port.lockstep = true;
             port.last_sync_ms = fj_g4_millis();
             control_period((sensor || port.sample_pending) ? fj_g4_micros() : 0U);
+            fj_g4_timer_restart(port.period_us); /* the Sync watchdog: one period of ours from now */
         } else if (sensor && !port.lockstep) {
             control_period(sensor_rx_us);
             fj_g4_timer_restart(port.period_us + port.period_us / 2U);
@@ -205,13 +208,13 @@ void fj_g4_isr_tim6_dac(void)
         }
         return;
     }
-    if (port.lockstep) { /* time is the emulator's; only watch that it keeps coming */
-        if ((fj_g4_millis() - port.last_sync_ms) > FJ_G4_SYNC_TIMEOUT_MS) {
-            port.lockstep = false;
-            if (fj_drive_state(&drive) == FJ_STATE_ENABLED) {
-                fj_drive_fault(&drive, FJ_PROTO_FAULT_SYNC_TIMEOUT);
-                send_due_frames();
-            }
+    if (port.lockstep) { /* time is the emulator's; a period of ours without a Sync counts */
+        if (fj_drive_sync_missed(&drive)) {
+            send_due_frames(); /* SYNC_TIMEOUT's Heartbeat (nothing when it was sent already) */
+        }
+        fj_g4_timer_set_period(port.period_us);
+        if ((fj_g4_millis() - port.last_sync_ms) > FJ_G4_LOCKSTEP_END_MS) {
+            port.lockstep = false; /* no emulator any more: realtime from the next Sensor frame */
         }
         return;
     }
@@ -221,6 +224,10 @@ void fj_g4_isr_tim6_dac(void)
 }
 
 /* The compiled-in settings (fj_g4_config.h) over the defaults; *bad_index: the failing setting's position. */
+/* The board's limits, from fj_g4_config.h and the power stage's supply. */
+static const fj_drive_limits_t board_limits = {FJ_STM32G4_VBUS_V, FJ_G4_MAX_SENSOR_TIMEOUT_PERIODS,
+                                               FJ_G4_SYNC_TIMEOUT_PERIODS, FJ_G4_MAX_RATE_HZ};
+
 static fj_status_t load_config(fj_drive_config_t *cfg, uint32_t *bad_index)
 {
     fj_drive_config_default(cfg);
@@ -237,13 +244,13 @@ int main(void)
     uint32_t bad_index = 0U;
     fj_status_t st = load_config(&cfg, &bad_index);
     if (st == FJ_OK) {
-        st = fj_drive_init(&drive, &cfg, &bad_index);
+        st = fj_drive_init(&drive, &cfg, &board_limits, &bad_index);
     }
     if (st != FJ_OK) {
         /* Built-in settings that do not hold: run with the defaults and a latched CONFIG fault,
          * so that the host sees why in the first Heartbeat (a debugger: st and bad_index). */
         fj_drive_config_default(&cfg);
-        if (fj_drive_init(&drive, &cfg, NULL) != FJ_OK) {
+        if (fj_drive_init(&drive, &cfg, &board_limits, NULL) != FJ_OK) {
             for (;;) {
                 fj_g4_led_set(((fj_g4_millis() / 50U) & 1U) != 0U);
             }

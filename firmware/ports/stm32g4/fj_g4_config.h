@@ -15,6 +15,19 @@
 
 #include "fj_drive_config.h"
 
+/* The board's limits (fj_drive_limits_t), fixed in the image: no parameter written over CAN lifts
+ * them. The supply is the power stage's (FJ_STM32G4_VBUS_V, the CMake cache variable of that name);
+ * the others may be given with -D at build time. */
+#ifndef FJ_G4_MAX_SENSOR_TIMEOUT_PERIODS
+#define FJ_G4_MAX_SENSOR_TIMEOUT_PERIODS 10U
+#endif
+#ifndef FJ_G4_SYNC_TIMEOUT_PERIODS
+#define FJ_G4_SYNC_TIMEOUT_PERIODS 5U /* lockstep: TIM6 periods without a Sync while ENABLED */
+#endif
+#ifndef FJ_G4_MAX_RATE_HZ
+#define FJ_G4_MAX_RATE_HZ 10000.0F
+#endif
+
 extern const fj_drive_setting_t fj_g4_settings[];
 extern const uint32_t fj_g4_settings_count;
 

@@ -29,6 +29,7 @@ static fj_proto_tx_t host;
 static fj_proto_tx_t plant;
 static fj_proto_rx_t monitor; /* decodes what the drive sends */
 static fj_drive_t drive;
+static fj_drive_limits_t limits; /* the board's: fj_drive_limits_default (12 V), set in main */
 static fj_can_frame_t sent[FJ_DRIVE_MAX_TX];
 static size_t n_sent;
 
@@ -45,7 +46,7 @@ static fj_drive_config_t lab_config(void)
 
 static void start(const fj_drive_config_t *cfg)
 {
-    FJ_CHECK(fj_drive_init(&drive, cfg, NULL) == FJ_OK);
+    FJ_CHECK(fj_drive_init(&drive, cfg, &limits, NULL) == FJ_OK);
     fj_proto_tx_init(&host, NODE);
     fj_proto_tx_init(&plant, NODE);
     fj_proto_rx_init(&monitor, NODE, 15U);
@@ -139,9 +140,9 @@ static void test_init_rejects_an_invalid_configuration(void)
     fj_drive_config_t cfg = lab_config();
     cfg.core.rate_hz = 20.0F; /* c3 Ts = 3.2: the Euler updates would be unstable */
     uint32_t bad = 0U;
-    FJ_CHECK(fj_drive_init(&drive, &cfg, &bad) == FJ_ERR_UNSTABLE);
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &limits, &bad) == FJ_ERR_UNSTABLE);
     FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "controller.c3") == 0);
-    FJ_CHECK(fj_drive_init(NULL, &cfg, NULL) == FJ_ERR_NULL);
+    FJ_CHECK(fj_drive_init(NULL, &cfg, &limits, NULL) == FJ_ERR_NULL);
     FJ_CHECK(!fj_drive_invariants_hold(NULL));
     FJ_CHECK(same_float(fj_drive_voltage(NULL), 0.0F));
 }
@@ -565,16 +566,176 @@ static void test_voltage_limit_must_fit_the_frame(void)
 {
     fj_drive_config_t cfg = lab_config();
     cfg.core.controller.u_N = 30.0F; /* a valid law, but VoltageCmd carries +/-24 V */
+    fj_drive_limits_t wide = limits;
+    wide.supply_v = 30.0F; /* no board may claim more than the frame carries */
     uint32_t bad = 0U;
-    FJ_CHECK(fj_drive_init(&drive, &cfg, &bad) == FJ_ERR_RANGE);
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &wide, &bad) == FJ_ERR_RANGE);
+    FJ_CHECK(bad == UINT32_MAX);
+    wide.supply_v = 24.0F;
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &wide, &bad) == FJ_ERR_RANGE);
     FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "controller.u_N") == 0);
-    FJ_CHECK(fj_drive_init(&drive, NULL, NULL) == FJ_ERR_NULL);
+    FJ_CHECK(fj_drive_init(&drive, NULL, &limits, NULL) == FJ_ERR_NULL);
+    FJ_CHECK(fj_drive_init(&drive, &cfg, NULL, NULL) == FJ_ERR_NULL);
+}
+
+/* The limits themselves: each one out of its range is refused (*bad_index UINT32_MAX). */
+static void test_limits_are_checked(void)
+{
+    const fj_drive_config_t cfg = lab_config();
+    fj_drive_limits_t l = limits;
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &l, NULL) == FJ_OK);
+    const float supplies[] = {0.0F, -1.0F, NAN, 24.5F};
+    for (size_t i = 0U; i < sizeof supplies / sizeof supplies[0]; i++) {
+        l = limits;
+        l.supply_v = supplies[i];
+        FJ_CHECK(fj_drive_init(&drive, &cfg, &l, NULL) == FJ_ERR_RANGE);
+    }
+    const float rates[] = {0.0F, INFINITY, NAN};
+    for (size_t i = 0U; i < sizeof rates / sizeof rates[0]; i++) {
+        l = limits;
+        l.max_rate_hz = rates[i];
+        FJ_CHECK(fj_drive_init(&drive, &cfg, &l, NULL) == FJ_ERR_RANGE);
+    }
+    l = limits;
+    l.max_sensor_timeout_periods = 0U;
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &l, NULL) == FJ_ERR_RANGE);
+    l = limits;
+    l.sync_timeout_periods = 0U;
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &l, NULL) == FJ_ERR_RANGE);
+    fj_drive_limits_default(NULL); /* ignored */
+    fj_drive_limits_default(&l);
+    FJ_CHECK(same_float(l.supply_v, 12.0F) && (l.max_sensor_timeout_periods == 10U));
+    FJ_CHECK((l.sync_timeout_periods == 5U) && same_float(l.max_rate_hz, 10000.0F));
+}
+
+/* Issue 14: what an attacker wrote while DISABLED (u_N 24 V on a 12 V supply, a 1000-period
+ * sensor timeout, a rate beyond the board's) is refused, and the set stays as it was. */
+static void test_no_write_lifts_a_limit(void)
+{
+    fj_drive_config_t cfg = lab_config();
+    uint32_t bad = 0U;
+    cfg.core.controller.u_N = 13.0F; /* above the 12 V supply */
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &limits, &bad) == FJ_ERR_RANGE);
+    FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "controller.u_N") == 0);
     cfg = lab_config();
-    start(&cfg); /* the same limit written later is caught at READY */
-    (void)param(FJ_PARAM_OP_WRITE, "controller.u_N", 0U, FJ_PARAM_FLOAT32, 30.0F, 0);
+    cfg.drive.sensor_timeout_periods = 11U;
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &limits, &bad) == FJ_ERR_RANGE);
+    FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "drive.sensor_timeout_periods") == 0);
+    cfg = lab_config();
+    cfg.core.rate_hz = 20000.0F;
+    FJ_CHECK(fj_drive_init(&drive, &cfg, &limits, &bad) == FJ_ERR_RANGE);
+    FJ_CHECK(strcmp(fj_drive_param_info(bad)->name, "control.rate_hz") == 0);
+    cfg = lab_config();
+    start(&cfg);
+    const uint32_t refused = fj_drive_requests_refused(&drive);
+    fj_proto_param_response_t r = param(FJ_PARAM_OP_WRITE, "controller.u_N", 0U, FJ_PARAM_FLOAT32, 24.0F, 0);
+    FJ_CHECK((r.value_type == (uint8_t)FJ_PARAM_ERROR) && (r.status == (uint8_t)FJ_PARAM_STATUS_OUT_OF_RANGE));
+    r = param(FJ_PARAM_OP_WRITE, "drive.sensor_timeout_periods", 0U, FJ_PARAM_INT32, 0.0F, 1000);
+    FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_OUT_OF_RANGE);
+    r = param(FJ_PARAM_OP_WRITE, "control.rate_hz", 0U, FJ_PARAM_FLOAT32, 10001.0F, 0);
+    FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_OUT_OF_RANGE);
+    FJ_CHECK(fj_drive_requests_refused(&drive) == refused + 3U);
+    FJ_CHECK(same_float(drive.cfg.core.controller.u_N, cfg.core.controller.u_N));
+    FJ_CHECK(drive.cfg.drive.sensor_timeout_periods == cfg.drive.sensor_timeout_periods);
+    FJ_CHECK(same_float(drive.cfg.core.rate_hz, cfg.core.rate_hz));
+    r = param(FJ_PARAM_OP_WRITE, "controller.u_N", 0U, FJ_PARAM_FLOAT32, 11.0F, 0); /* within: taken */
+    FJ_CHECK((r.status == (uint8_t)FJ_PARAM_STATUS_OK) && same_float(r.value_float, 11.0F));
+    r = param(FJ_PARAM_OP_WRITE, "drive.sensor_timeout_periods", 0U, FJ_PARAM_INT32, 0.0F, 10);
+    FJ_CHECK((r.status == (uint8_t)FJ_PARAM_STATUS_OK) && (r.value_int == 10));
     request(FJ_REQ_READY, 1U);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_READY);
+}
+
+static void sensor_aux(float bus_voltage)
+{
+    fj_proto_msg_t m;
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_SENSOR_AUX;
+    m.u.sensor_aux.bus_voltage = bus_voltage;
+    send(&plant, &m);
+}
+
+/* The applied limit follows the measured supply down, never above the board's; the law's own
+ * voltage is clamped whatever its sign. */
+static void test_bus_voltage_lowers_the_limit(void)
+{
+    const fj_drive_config_t cfg = lab_config();
+    start(&cfg);
+    FJ_CHECK(same_float(fj_drive_voltage_limit(&drive), 12.0F)); /* min(u_N 12, supply 12), none measured */
+    FJ_CHECK(same_float(fj_drive_voltage_limit(NULL), 0.0F));
+    sensor_aux(12.0F); /* the lab's supply as SensorAux carries it: no change */
+    FJ_CHECK(same_float(fj_drive_voltage_limit(&drive), 12.0F));
+    sensor_aux(11.9995F); /* within the frame's resolution of the limit: the limit */
+    FJ_CHECK(same_float(fj_drive_voltage_limit(&drive), 12.0F));
+    sensor_aux(30.0F); /* a higher supply never raises it */
+    FJ_CHECK(same_float(fj_drive_voltage_limit(&drive), 12.0F));
+    enable();
+    bool positive = false;
+    bool negative = false;
+    for (int k = 0; (k < 400) && !(positive && negative); k++) {
+        sensor((k < 200) ? 600 : -600, 0, 2048U);
+        sensor_aux(12.0F);
+        tick();
+        const float law = drive.voltage;
+        sensor_aux(0.25F);
+        FJ_CHECK(fabsf(fj_drive_voltage_limit(&drive) - 0.25F) < 1e-6F);
+        const float u = fj_drive_voltage(&drive);
+        FJ_CHECK(fabsf(u) <= fj_drive_voltage_limit(&drive));
+        if (law > 0.25F) {
+            positive = true;
+            FJ_CHECK(same_float(u, fj_drive_voltage_limit(&drive)));
+        } else if (law < -0.25F) {
+            negative = true;
+            FJ_CHECK(same_float(u, -fj_drive_voltage_limit(&drive)));
+        } else {
+            FJ_CHECK(same_float(u, law));
+        }
+        tick(); /* the VoltageCmd carries the clamped voltage */
+        FJ_CHECK(fabsf(last_voltage_cmd().voltage) <= 0.2506F);
+    }
+    FJ_CHECK(positive && negative);
+}
+
+static void sync_frame(uint16_t step)
+{
+    fj_proto_msg_t m;
+    memset(&m, 0, sizeof m);
+    m.cmd = FJ_CMD_SYNC;
+    m.u.sync.step = step;
+    send(&plant, &m);
+}
+
+/* Lockstep: limits.sync_timeout_periods periods of the port's timer without a Sync fault the
+ * drive, counted from the first Sync after ENABLE; each Sync restarts the count. */
+static void test_sync_loss_faults_in_periods(void)
+{
+    const fj_drive_config_t cfg = lab_config();
+    start(&cfg);
+    FJ_CHECK(!fj_drive_sync_missed(NULL));
+    for (int k = 0; k < 20; k++) {
+        FJ_CHECK(!fj_drive_sync_missed(&drive)); /* DISABLED: nothing to watch */
+    }
+    sync_frame(1U); /* a Sync while not ENABLED does not arm it */
+    enable();
+    for (int k = 0; k < 20; k++) {
+        FJ_CHECK(!fj_drive_sync_missed(&drive)); /* no Sync since ENABLE yet: 0 V, not armed */
+    }
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
+    for (uint16_t step = 2U; step < 40U; step++) {
+        sensor(20, 0, 2048U);
+        sync_frame(step);
+        tick();
+        for (uint32_t m = 0U; m + 1U < limits.sync_timeout_periods; m++) { /* late, but in time */
+            FJ_CHECK(!fj_drive_sync_missed(&drive));
+        }
+    }
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
+    FJ_CHECK(fabsf(fj_drive_voltage(&drive)) > 0.0F);
+    FJ_CHECK(fj_drive_sync_missed(&drive)); /* the count reached: SYNC_TIMEOUT, 0 V */
     FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
-    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_CONFIG);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_SYNC_TIMEOUT);
+    FJ_CHECK(same_float(fj_drive_voltage(&drive), 0.0F));
+    FJ_CHECK(fj_drive_sync_missed(&drive)); /* stays latched */
 }
 
 static void test_transmit_room(void)
@@ -711,7 +872,7 @@ static void test_receive_says_what_it_accepted(void)
     FJ_CHECK(fj_drive_requests_refused(NULL) == 0U);
     fj_drive_config_t bad = cfg;
     bad.core.rate_hz = -1.0F;
-    FJ_CHECK(fj_drive_init(&drive, &bad, NULL) != FJ_OK); /* a refused set leaves no period */
+    FJ_CHECK(fj_drive_init(&drive, &bad, &limits, NULL) != FJ_OK); /* a refused set leaves no period */
     FJ_CHECK(fj_drive_period_us(&drive) == 0U);
 }
 
@@ -742,6 +903,9 @@ static void test_invariants_detect_corruption(void)
     bad.voltage = NAN;
     FJ_CHECK(!fj_drive_invariants_hold(&bad));
     bad.voltage = 100.0F; /* beyond u_N */
+    FJ_CHECK(!fj_drive_invariants_hold(&bad));
+    bad = drive;
+    bad.cfg.core.controller.u_N = 20.0F; /* beyond the supply */
     FJ_CHECK(!fj_drive_invariants_hold(&bad));
     bad = drive;
     bad.state = FJ_STATE_FAULT; /* a fault without a reason */
@@ -875,14 +1039,15 @@ static void test_found_by_the_fuzzers(void)
     cfg.drive.heartbeat_hz = 1.0e-30F;
     start(&cfg);
     FJ_CHECK(drive.heartbeat_divider == 4294967040U);
-    /* u_N beyond what a VoltageCmd carries, written while READY, is caught at ENABLE. */
+    /* u_N beyond what a VoltageCmd carries, written while READY: refused at the write now (beyond
+     * the supply), so ENABLE finds the set it had. */
     cfg = lab_config();
     start(&cfg);
     request(FJ_REQ_READY, 1U);
-    (void)param(FJ_PARAM_OP_WRITE, "controller.u_N", 0U, FJ_PARAM_FLOAT32, 30.0F, 0);
+    const fj_proto_param_response_t r = param(FJ_PARAM_OP_WRITE, "controller.u_N", 0U, FJ_PARAM_FLOAT32, 30.0F, 0);
+    FJ_CHECK(r.status == (uint8_t)FJ_PARAM_STATUS_OUT_OF_RANGE);
     request(FJ_REQ_ENABLE, 2U);
-    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
-    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_CONFIG);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
     /* The PID baseline with a gear ratio so small that q2/N overflows: a NUMERIC fault at 0 V,
      * not a NaN voltage. */
     cfg = lab_config();
@@ -912,6 +1077,7 @@ static void test_found_by_the_fuzzers(void)
 
 int main(void)
 {
+    fj_drive_limits_default(&limits);
     FJ_RUN(test_init_rejects_an_invalid_configuration);
     FJ_RUN(test_starts_disabled_and_announces_itself);
     FJ_RUN(test_normal_transitions);
@@ -929,6 +1095,10 @@ int main(void)
     FJ_RUN(test_heartbeat_rate_and_telemetry);
     FJ_RUN(test_random_frames_never_break_the_invariants);
     FJ_RUN(test_voltage_limit_must_fit_the_frame);
+    FJ_RUN(test_limits_are_checked);
+    FJ_RUN(test_no_write_lifts_a_limit);
+    FJ_RUN(test_bus_voltage_lowers_the_limit);
+    FJ_RUN(test_sync_loss_faults_in_periods);
     FJ_RUN(test_transmit_room);
     FJ_RUN(test_heartbeat_faster_than_the_loop_is_every_period);
     FJ_RUN(test_other_frames);
