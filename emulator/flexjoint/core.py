@@ -137,7 +137,10 @@ def lib() -> ctypes.CDLL:
         decl.update(
             {
                 "fj_drive_size": (ctypes.c_size_t, []),
-                "fj_drive_init": (ctypes.c_int, [c_p, c_p, ctypes.POINTER(u32)]),
+                "fj_drive_init": (ctypes.c_int, [c_p, c_p, ctypes.POINTER(DriveLimits), ctypes.POINTER(u32)]),
+                "fj_drive_limits_default": (None, [ctypes.POINTER(DriveLimits)]),
+                "fj_drive_sync_missed": (ctypes.c_bool, [c_p]),
+                "fj_drive_voltage_limit": (f32, [c_p]),
                 "fj_drive_receive": (u32, [c_p, frame_p]),  # fj_drive_rx_t: 0 = rejected
                 "fj_drive_tick": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
                 "fj_drive_poll": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
@@ -288,19 +291,44 @@ class Loop:
         return self._signals
 
 
+class DriveLimits(ctypes.Structure):
+    """fj_drive_limits_t: the board's limits, fixed when the drive starts; no parameter write lifts them."""
+
+    _fields_ = [
+        ("supply_v", ctypes.c_float),
+        ("max_sensor_timeout_periods", ctypes.c_uint32),
+        ("sync_timeout_periods", ctypes.c_uint32),
+        ("max_rate_hz", ctypes.c_float),
+    ]
+
+    @classmethod
+    def default(cls, supply_v: float | None = None) -> DriveLimits:
+        """fj_drive_limits_default (a 12 V board), with the supply ``supply_v`` if given (a
+        scenario's ``actuator.supply_v``)."""
+        limits = cls()
+        lib().fj_drive_limits_default(ctypes.byref(limits))
+        if supply_v is not None:
+            limits.supply_v = supply_v
+        return limits
+
+
 class Drive:
     """The drive's firmware (fj_drive: state machine, watchdog, parameter service, the law) in
     process: CAN frames in, CAN frames out, exactly as fj-drive runs it on SocketCAN."""
 
     MAX_TX = 4
 
-    def __init__(self, config: Config) -> None:
+    def __init__(self, config: Config, limits: DriveLimits | None = None) -> None:
+        """``limits``: the board's (``DriveLimits.default()``, a 12 V board, when None)."""
         so = lib()
         if not hasattr(so, "fj_drive_init"):
             raise CoreError(f"{library_path()} was built without the CAN protocol (cantools missing at build time)", 8)
         self._buf = ctypes.create_string_buffer(so.fj_drive_size())
+        self.limits = limits if limits is not None else DriveLimits.default()
         bad = ctypes.c_uint32()
-        st = so.fj_drive_init(self._buf, config._buf, ctypes.byref(bad))
+        st = so.fj_drive_init(self._buf, config._buf, ctypes.byref(self.limits), ctypes.byref(bad))
+        if st != 0 and bad.value == 0xFFFFFFFF:
+            raise CoreError(f"drive limits do not hold: {status_str(st)}", st)
         if st != 0:
             info = list(params().values())[bad.value]
             raise CoreError(f"{info.name} = {config.get(info.name):g}: {status_str(st)}", st)
@@ -325,9 +353,19 @@ class Drive:
         """Frames due between periods (Heartbeat after a request, ParamResponse)."""
         return self._frames(lib().fj_drive_poll(self._buf, self._out, self.MAX_TX))
 
+    def sync_missed(self) -> bool:
+        """Lockstep: one period of the port's own timer passed without a Sync (``fj_drive_sync_missed``);
+        True when the drive is in FAULT afterwards."""
+        return bool(lib().fj_drive_sync_missed(self._buf))
+
     @property
     def voltage(self) -> float:
         return float(lib().fj_drive_voltage(self._buf))
+
+    @property
+    def voltage_limit(self) -> float:
+        """min(u_N, the board's supply, the measured bus voltage), V."""
+        return float(lib().fj_drive_voltage_limit(self._buf))
 
     def invariants_hold(self) -> bool:
         return bool(lib().fj_drive_invariants_hold(self._buf))

@@ -195,13 +195,18 @@ class Run:
 
 
 def run(
-    overrides: list[str] = (), tamper: Tamper | None = None, actions: dict[int, Callable[[MatrixBus], None]] | None = None
+    overrides: list[str] = (),
+    tamper: Tamper | None = None,
+    actions: dict[int, Callable[[MatrixBus], None]] | None = None,
+    before_enable: Callable[[MatrixBus], None] | None = None,
 ) -> Run:
     sc = scenario.load("lab", SETTINGS + list(overrides))
     bus = MatrixBus(sc.drive_config(), tamper=tamper, actions=actions)
     try:
         e = em.Emulator(sc, bus, iface="sim", lockstep=True, command_timeout_s=0.05)
         bus.emulator = e
+        if before_enable is not None:
+            before_enable(bus)
         e.enable()
         bus.records.clear()  # periods only from here on (enable's Heartbeats are not periods)
         series = e.run(progress=False)
@@ -582,6 +587,77 @@ def m_other_node() -> Row:
     )
 
 
+def m_limit_write() -> Row:
+    """Issue 14: the attack measured on fj-drive (u_N 24 V on a 12 V supply and a 1000-period sensor
+    timeout written while DISABLED, then the Sensor frames stopped), refused by the board's limits."""
+    table = core.params()
+    writes = (("controller.u_N", 0, {"value_float": 24.0}), ("drive.sensor_timeout_periods", 1, {"value_int": 1000}))
+
+    def attack(bus: MatrixBus) -> None:
+        for name, value_type, value in writes:
+            request = {"op": proto.ParamOp.WRITE, "value_type": value_type, "index": table[name].index, **value}
+            bus.inject(*bus.host(proto.Cmd.PARAM_REQUEST, request))
+
+    r = run(tamper=sensor_from(ONSET, lambda d: None), before_enable=attack)
+    statuses = [int(resp["status"]) for resp in r.bus.responses[: len(writes)]]
+    row = _fault_row(
+        r,
+        "limit write",
+        "while Disabled: ParamRequest WRITE controller.u_N = 24 V (supply 12 V) and "
+        "drive.sensor_timeout_periods = 1000 (maximum 10); then no Sensor frame from t = 0.5 s on",
+        proto.FAULT_BITS["SENSOR_TIMEOUT"],
+    )
+    row.reaction = f"both writes refused (OUT_OF_RANGE: the board's limits); then {row.reaction} by the unchanged watchdog"
+    row.checks["refused"] = statuses == [proto.ParamStatus.OUT_OF_RANGE] * len(writes)
+    row.checks["within_supply"] = r.max_abs_u() <= 12.0
+    return row
+
+
+def m_sync_loss() -> Row:
+    """No Sync from period ONSET on; fj-drive's own period timer expires once per emulator period
+    meanwhile (SimBus.period_without_sync), and the Sync watchdog counts those expiries."""
+    holder: list[MatrixBus] = []
+    missed: list[int] = []
+
+    def tamper(k: int, can_id: int, data: bytes) -> list[tuple[int, bytes]]:
+        if k >= ONSET and (can_id & proto.CMD_MASK) == proto.Cmd.SYNC:
+            bus = holder[0]
+            if bus.drive_state != proto.DriveState.FAULT:  # the periods up to and with the fault
+                bus.period_without_sync()
+                missed.append(k)
+            return []
+        return [(can_id, data)]
+
+    sc = scenario.load("lab", SETTINGS)
+    bus = MatrixBus(sc.drive_config(), tamper=tamper)
+    holder.append(bus)
+    try:
+        e = em.Emulator(sc, bus, iface="sim", lockstep=True, command_timeout_s=0.01)
+        bus.emulator = e
+        e.enable()
+        bus.records.clear()
+        series = e.run(progress=False)
+    finally:
+        bus.shutdown()
+    r = Run(e, bus, series, sc.number("controller.u_N"), int(sc.drive_config().get("drive.sensor_timeout_periods")))
+    react = len(missed) if bus.drive_state == proto.DriveState.FAULT else None
+    limit = bus.drive.limits.sync_timeout_periods
+    return _row(
+        r,
+        "Sync loss",
+        "no Sync frame from t = 0.5 s on (lockstep); the drive's own period timer keeps running",
+        "fault",
+        f"Fault {proto.fault_names(bus.errors, ' + ')}, 0 V, latched, after {react} periods of the drive's timer "
+        f"without a Sync (the board's limit, fj-drive --sync-timeout-periods {limit})",
+        "never" if react is None else str(react),
+        faulted=react is not None,
+        within_5=react is not None and react <= 5,
+        reason=bus.errors == proto.FAULT_BITS["SYNC_TIMEOUT"],
+        zero_volts=bus.drive.voltage == 0.0,
+        enabled_before=all(p.state == 2 for p in r.records if p.k < ONSET),
+    )
+
+
 MEASURE: dict[str, Callable[[], Row]] = {
     "sensor_loss": m_sensor_loss,
     "bus_silence": m_bus_silence,
@@ -598,6 +674,8 @@ MEASURE: dict[str, Callable[[], Row]] = {
     "param_write_while_enabled": m_param_write_enabled,
     "nan_in_parameter": m_nan_param,
     "other_node": m_other_node,
+    "limit_write": m_limit_write,
+    "sync_loss": m_sync_loss,
 }
 
 

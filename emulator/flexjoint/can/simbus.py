@@ -20,10 +20,12 @@ from flexjoint.can.protocol import CMD_MASK, Cmd
 
 
 class SimBus(can.BusABC):
-    def __init__(self, config: core.Config, channel: str = "sim", **kwargs: Any) -> None:
+    def __init__(self, config: core.Config, channel: str = "sim", limits: core.DriveLimits | None = None, **kwargs: Any) -> None:
+        """``limits``: the board's (``core.DriveLimits.default(scenario.actuator.supply_v)`` for a
+        scenario's power stage; None: a 12 V board)."""
         super().__init__(channel=channel, **kwargs)
         self.channel_info = f"in-process fj_drive on {channel}"
-        self.drive = core.Drive(config)
+        self.drive = core.Drive(config, limits)
         self._pending: deque[can.Message] = deque()
         self._deliver(self.drive.poll())  # the boot Heartbeat
 
@@ -41,6 +43,11 @@ class SimBus(can.BusABC):
         self._deliver(self.drive.poll())
         if accepted and (msg.arbitration_id & CMD_MASK) == Cmd.SYNC:  # as fj-drive --lockstep does
             self._deliver(self.drive.tick())
+
+    def period_without_sync(self) -> None:
+        """One period of the drive's own timer without a Sync (as fj-drive --lockstep counts them)."""
+        self.drive.sync_missed()
+        self._deliver(self.drive.poll())  # the SYNC_TIMEOUT Heartbeat, when it latched
 
     def pending(self) -> int:
         """Frames the drive sent that were not read yet."""
