@@ -12,10 +12,12 @@ from flexjoint.commands import COMMANDS
 from flexjoint.commands.common import EXIT_USAGE
 from flexjoint.runs.campaign import CampaignError
 from flexjoint.runs.emulator import EmulatorError
+from flexjoint.runs.outputs import OutputError, record_command
 from flexjoint.runs.scenario import ScenarioError
 
-ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError)
-"""What a command reports as ``flexjoint: error: ...`` with exit status 2 (bad input, a missing tool)."""
+ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError, OutputError)
+"""What a command reports as ``flexjoint: error: ...`` with exit status 2 (bad input, a missing tool, an
+output folder that is not ours to replace)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,6 +37,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if extra and not getattr(args, "takes_any", False):  # in the words of the command's own parser
         subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         subparsers.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    record_command(argv)  # named in the marker of every folder the command writes
     args.argv = argv  # a command that reruns itself elsewhere (hil in a UML guest) needs them as given
     try:
         return int(args.run(args))

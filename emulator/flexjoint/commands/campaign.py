@@ -30,7 +30,9 @@ def add_parser(sub: Subparsers) -> None:
     p.add_argument("--with-nominal", action="store_true", help="add the scenario's own arm")
     p.add_argument("--law", default=None, help="backstepping or pid (default: the scenario's control.law)")
     add_cluster_args(p)
-    p.add_argument("--out", metavar="DIR", help="output folder (default: out/campaign-SCENARIO); replaced as a whole")
+    p.add_argument(
+        "--out", metavar="DIR", help="output folder (default: out/campaign-SCENARIO); replaced as a whole, if flexjoint wrote it"
+    )
     p.set_defaults(run=run)
 
 

@@ -29,7 +29,13 @@ def progress_of(args: argparse.Namespace) -> bool | None:
 
 
 def out_dir(args: argparse.Namespace, default: str) -> Path:
-    return Path(args.out) if args.out else Path("out") / default
+    """``--out`` (or ``out/DEFAULT``), checked before anything runs: absent, empty or a folder that
+    flexjoint wrote (its ``.flexjoint-run`` marker), and writable (``outputs.OutputError`` otherwise)."""
+    from flexjoint.runs import outputs
+
+    path = Path(args.out) if args.out else Path("out") / default
+    outputs.check_out_dir(path)
+    return path
 
 
 def scenario_args(p: argparse.ArgumentParser) -> None:

@@ -29,7 +29,9 @@ def add_parser(sub: Subparsers) -> None:
     p.add_argument("--campaign-seed", type=int, default=1, help="seed of those draws (default 1)")
     p.add_argument("--spread", type=float, default=0.3, help="their spread, as in flexjoint campaign (default 0.3)")
     add_cluster_args(p)
-    p.add_argument("--out", metavar="DIR", help="output folder (default: out/compare-SCENARIO)")
+    p.add_argument(
+        "--out", metavar="DIR", help="output folder (default: out/compare-SCENARIO); replaced as a whole, if flexjoint wrote it"
+    )
     p.set_defaults(run=run)
 
 
@@ -47,9 +49,9 @@ def run(args: argparse.Namespace) -> int:
         seed=args.campaign_seed,
         spread=args.spread,
     )  # checked before the first run
+    out = out_dir(args, f"compare-{Path(args.scenario).stem}")
     results = compare.run(args.scenario, args.overrides, progress, overlays=args.overlays, rows=rows)
     spreads = compare.run_campaigns(specs, workers=args.workers, scheduler=args.scheduler, progress=progress)
-    out = out_dir(args, f"compare-{Path(args.scenario).stem}")
     compare.write(out, args.scenario, results, rows, spreads)
     print(compare.table(results, rows, spreads))
     print(f"wrote {out}/compare.md, compare.json, compare.png")

@@ -48,7 +48,11 @@ def add_parser(sub: Subparsers) -> None:
             action="store_false",
             help="paced by the monotonic clock at the control rate; misses and latency counted",
         )
-        p.add_argument("--out", metavar="DIR", help=f"output folder (default: out/{name}-SCENARIO)")
+        p.add_argument(
+            "--out",
+            metavar="DIR",
+            help=f"output folder (default: out/{name}-SCENARIO); replaced as a whole, if flexjoint wrote it",
+        )
         p.add_argument(
             "--lcm",
             metavar="URL",
@@ -76,12 +80,12 @@ def run(args: argparse.Namespace) -> int:
     from flexjoint.runs import hil
 
     scenario = load_scenario(args)  # validated before anything starts
+    out = out_dir(args, f"{args.command}-{scenario.name}")  # so is the output folder
     elsewhere = vcan_run.bus_or_guest(
         args.can, args.argv, timeout_s=120.0 + 20.0 * scenario.duration_s, no_bus_status=EXIT_FAILED
     )
     if elsewhere is not None:
         return elsewhere
-    out = out_dir(args, f"{args.command}-{scenario.name}")
     summary = hil.run(
         scenario,
         out,

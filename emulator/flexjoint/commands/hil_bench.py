@@ -27,7 +27,11 @@ def add_parser(sub: Subparsers) -> None:
         metavar="S",
         help="seconds of the lab scenario per run (default 20, as the issues ask)",
     )
-    p.add_argument("--out", default="out/hil-bench", help="output folder (default out/hil-bench)")
+    p.add_argument(
+        "--out",
+        default="out/hil-bench",
+        help="output folder (default out/hil-bench); written in place, if new, empty or written by flexjoint",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(run=run)
 
@@ -36,11 +40,15 @@ def run(args: argparse.Namespace) -> int:
     if not 1.0 <= args.duration <= 600.0:
         print("flexjoint hil-bench: error: --duration must be in [1, 600] s", file=sys.stderr)
         return EXIT_USAGE
+    try:
+        outputs.check_out_dir(Path(args.out))
+    except outputs.OutputError as err:
+        print(f"flexjoint hil-bench: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
     elsewhere = vcan_run.bus_or_guest("vcan0", args.argv, timeout_s=180.0 + 4.0 * args.duration, no_bus_status=EXIT_USAGE)
     if elsewhere is not None:
         return elsewhere
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = outputs.claim_dir(Path(args.out))  # written in place (bench.json, bench.md, a run folder per mode)
     result = hilbench.measure(args.duration, out, progress=not args.no_progress)
     outputs.write_json(out / "bench.json", result)
     text = hilbench.table(result)

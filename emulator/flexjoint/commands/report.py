@@ -21,9 +21,10 @@ def add_parser(sub: Subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from flexjoint.runs import report
+    from flexjoint.runs import outputs, report
 
-    summary = report.from_log(Path(args.log), Path(args.out) if args.out else None)
+    out = outputs.check_out_dir(Path(args.out)) if args.out else None  # before the log is read
+    summary = report.from_log(Path(args.log), out)
     print_summary(summary)
     print(f"  log: {summary['log_messages']}, missing ticks {summary['missing_ticks']}")
     return EXIT_OK

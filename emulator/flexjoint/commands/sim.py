@@ -24,7 +24,9 @@ def add_parser(sub: Subparsers) -> None:
         "and writes summary.json, timeseries.npz, scenario.toml and the paper's figures.",
     )
     scenario_args(p)
-    p.add_argument("--out", metavar="DIR", help="output folder (default: out/SCENARIO); replaced as a whole")
+    p.add_argument(
+        "--out", metavar="DIR", help="output folder (default: out/SCENARIO); replaced as a whole, if flexjoint wrote it"
+    )
     p.set_defaults(run=run)
 
 

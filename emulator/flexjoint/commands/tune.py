@@ -11,6 +11,7 @@ from flexjoint.commands.common import (
     Subparsers,
     add_cluster_args,
     add_draw_args,
+    out_dir,
     progress_of,
     scenario_args,
     spec_from_args,
@@ -41,7 +42,11 @@ def add_parser(sub: Subparsers) -> None:
     )
     p.add_argument("--study-name", default=None, help="default SCENARIO-LAW")
     add_cluster_args(p)
-    p.add_argument("--out", metavar="DIR", help="output folder (default: out/tune-SCENARIO-LAW)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="output folder (default: out/tune-SCENARIO-LAW); written in place, if new, empty or written by flexjoint",
+    )
     p.set_defaults(run=run)
 
 
@@ -50,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
 
     law = args.law or str(load(args.scenario, args.overrides, args.overlays)["control.law"])
     stem = Path(args.scenario).stem
-    out = Path(args.out) if args.out else Path("out") / f"tune-{stem}-{law}"
+    out = out_dir(args, f"tune-{stem}-{law}")
     plants = spec_from_args(args, law=law, with_nominal=True)
     spec = tune.TuneSpec(
         plants=plants,

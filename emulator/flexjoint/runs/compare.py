@@ -134,8 +134,19 @@ def write(
     spreads: dict[str, campaign.CampaignSummary] | None = None,
 ) -> None:
     """``compare.md``, ``compare.json`` (each variant's summary, its overrides and, with campaigns, the
-    campaign's summary under ``campaign``) and ``compare.png``."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    campaign's summary under ``campaign``) and ``compare.png``, into ``out_dir`` as a whole
+    (``outputs.atomic_dir``)."""
+    with outputs.atomic_dir(out_dir) as tmp:
+        _write(tmp, name, results, rows, spreads)
+
+
+def _write(
+    out_dir: Path,
+    name: str,
+    results: dict[str, sim.SimResult],
+    rows: Sequence[Variant],
+    spreads: dict[str, campaign.CampaignSummary] | None,
+) -> None:
     fig, (ae, au) = outputs.pyplot().subplots(2, 1, figsize=(9, 7), sharex=True)
     for label, r in results.items():
         s = r.series

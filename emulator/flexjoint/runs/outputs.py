@@ -5,14 +5,22 @@
 ``run.lcm`` (an LCM event log of the run: lcm-logplayer, lcm-spy, ``flexjoint report``) and the
 figures of the paper's Figs. 4-10. A folder is written in full or not at all: everything goes to a
 temporary sibling folder first, which then replaces the target.
+
+Nothing is lost: every folder written here carries a marker file (``.flexjoint-run``: the command and
+the package's version), and an existing folder is replaced only when it carries one or is empty; any
+other folder, a file or a place that cannot be written is refused (``OutputError``) before a run
+starts (``check_out_dir``) and again just before the replacement.
 """
 
 from __future__ import annotations
 
 import contextlib
+import importlib.metadata
 import json
 import math
+import os
 import shutil
+import sys
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -26,6 +34,82 @@ from flexjoint.runs.summary import RunSummary
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
+
+
+MARKER = ".flexjoint-run"
+"""The file that marks a folder as written by flexjoint (and so replaceable by a later run)."""
+
+_command: list[str] = []
+"""The command line that writes the folders of this process (``record_command``; else ``sys.argv``)."""
+
+
+class OutputError(ValueError):
+    """An output folder that must not be replaced or cannot be written."""
+
+
+def record_command(argv: list[str]) -> None:
+    """The command line to name in the marker of every folder this process writes (``cli.main``)."""
+    _command[:] = ["flexjoint", *argv]
+
+
+def marker_text() -> str:
+    """The marker's content: who wrote the folder, with which command and version."""
+    try:
+        version = importlib.metadata.version("flexjoint")
+    except importlib.metadata.PackageNotFoundError:
+        version = "unknown"
+    command = _command or ["flexjoint", *sys.argv[1:]]
+    return json.dumps({"written_by": "flexjoint", "version": version, "command": command}) + "\n"
+
+
+def _replaceable(out: Path, shown: Path) -> None:
+    """Raises OutputError unless ``out`` is absent, empty or a folder flexjoint wrote."""
+    if not (out.exists() or out.is_symlink()):
+        return
+    if not out.is_dir():
+        raise OutputError(f"--out {shown}: is a file, not a folder; refusing to replace it")
+    try:
+        ours = (out / MARKER).is_file() or not any(out.iterdir())
+    except OSError as err:
+        raise OutputError(f"--out {shown}: cannot read it ({err.strerror})") from None
+    if not ours:
+        raise OutputError(
+            f"--out {shown}: exists and was not written by flexjoint (no {MARKER} in it); "
+            "refusing to replace it: remove it or choose another folder"
+        )
+
+
+def check_out_dir(out_dir: Path) -> Path:
+    """``out_dir`` resolved, once it is known that a run may write it: absent, empty or marked as
+    flexjoint's (else ``OutputError``), and its nearest existing parent a folder where a temporary
+    sibling can be made (tried, and removed again: nothing is left behind)."""
+    try:
+        out = out_dir.resolve()
+    except (OSError, RuntimeError) as err:
+        raise OutputError(f"--out {out_dir}: {err}") from None
+    _replaceable(out, out_dir)
+    parent = out.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"--out {out_dir}: {parent} is a file, not a folder")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    except OSError as err:
+        raise OutputError(f"--out {out_dir}: cannot write in {parent} ({err.strerror})") from None
+    return out
+
+
+def claim_dir(out_dir: Path) -> Path:
+    """For a folder written in place (a tune study, the hil-bench folder): checked as ``check_out_dir``,
+    created, and marked as flexjoint's."""
+    out = check_out_dir(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / MARKER).write_text(marker_text())
+    except OSError as err:
+        raise OutputError(f"--out {out_dir}: cannot write it ({err.strerror})") from None
+    return out
 
 
 def _json_default(value: object) -> object:
@@ -104,16 +188,33 @@ def write_run(
 
 @contextlib.contextmanager
 def atomic_dir(out_dir: Path) -> Iterator[Path]:
-    """A temporary sibling folder of ``out_dir`` to write into; on success it replaces ``out_dir``
-    as a whole, on any error it is removed and ``out_dir`` stays as it was."""
-    out_dir = out_dir.resolve()
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    """A temporary sibling folder of ``out_dir`` to write into, with the marker in it; on success it
+    replaces ``out_dir`` as a whole (only an absent, empty or marked one: ``OutputError`` otherwise,
+    checked again at the end), on any error it is removed and ``out_dir`` stays as it was."""
+    shown = out_dir
+    out_dir = check_out_dir(out_dir)
     try:
+        out_dir.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    except OSError as err:
+        raise OutputError(f"--out {shown}: cannot write it ({err.strerror})") from None
+    try:
+        (tmp / MARKER).write_text(marker_text())
         yield tmp
+        _replaceable(out_dir, shown)  # still ours: nothing else took the name meanwhile
+        old = None
         if out_dir.exists():
-            shutil.rmtree(out_dir)
-        tmp.rename(out_dir)
+            old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old.", dir=out_dir.parent))
+            out_dir.rename(old / "previous")  # the old run stays until the new one is in place
+        try:
+            tmp.rename(out_dir)
+        except BaseException:
+            if old is not None:
+                (old / "previous").rename(out_dir)
+                old.rmdir()
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

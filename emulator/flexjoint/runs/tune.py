@@ -230,8 +230,10 @@ def run(
 
     spec.check()
     base, _ = campaign.prepare(spec.plants)
-    if spec.storage == default_storage(out_dir):
-        out_dir.mkdir(parents=True, exist_ok=True)
+    from flexjoint.runs import outputs
+
+    if spec.storage == default_storage(out_dir):  # a rerun adds trials to the study in it: in place, marked
+        outputs.claim_dir(out_dir)
     study = _study(spec, base)
     supply_v = base.actuator.supply_v
     with (
@@ -281,11 +283,12 @@ def best_toml(spec: TuneSpec, study: optuna.Study) -> str:
 
 def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
     """``best.toml``, ``trials.csv`` and ``history.png`` into ``out_dir`` (beside a default study.db)."""
+    from flexjoint.runs import outputs
     from flexjoint.runs.outputs import pyplot, save_figure
 
     plt = pyplot()
 
-    out_dir.mkdir(parents=True, exist_ok=True)
+    outputs.claim_dir(out_dir)
     (out_dir / "best.toml").write_text(best_toml(spec, study))
     trials = study.trials
     attr_keys = sorted({k for t in trials for k in t.user_attrs})
