@@ -3,21 +3,25 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
 from flexjoint import core
 from flexjoint.commands import COMMANDS
 from flexjoint.commands.common import EXIT_USAGE
+from flexjoint.lcm.log import LogError
+from flexjoint.lcm.types import LcmUrlError
 from flexjoint.runs.campaign import CampaignError
 from flexjoint.runs.emulator import EmulatorError
 from flexjoint.runs.outputs import OutputError, record_command
 from flexjoint.runs.scenario import ScenarioError
 
-ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError, OutputError)
+ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError, OutputError, LogError, LcmUrlError)
 """What a command reports as ``flexjoint: error: ...`` with exit status 2 (bad input, a missing tool, an
-output folder that is not ours to replace)."""
+output folder that is not ours to replace, a log that does not read, an LCM URL that does not open)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,6 +51,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("flexjoint: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # flexjoint ... | head: the reader left; say nothing more
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

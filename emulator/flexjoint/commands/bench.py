@@ -35,7 +35,13 @@ def add_parser(sub: Subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """``flexjoint bench``: 0 when every bound holds, 1 when one fails, 2 when a tool or build fails."""
+    """``flexjoint bench``: 0 when every bound holds, 1 when one fails, 2 on bad use or when a tool or build fails."""
+    if args.steps < 1:
+        print(f"flexjoint bench: error: --steps must be at least 1 (got {args.steps})", file=sys.stderr)
+        return 2
+    if args.json and not Path(args.json).resolve().parent.is_dir():
+        print(f"flexjoint bench: error: --json {args.json}: its folder does not exist", file=sys.stderr)
+        return 2
     try:
         fig = bench.measure(
             steps=args.steps,

@@ -13,6 +13,7 @@ from typing import Any
 from flexjoint.can import protocol as proto
 from flexjoint.commands.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, Subparsers
 from flexjoint.lcm import bridge
+from flexjoint.lcm import types as lcm_types
 from flexjoint.lcm.types import DEFAULT_URL
 
 
@@ -68,21 +69,24 @@ def add_parser(sub: Subparsers) -> None:
 def _open(args: argparse.Namespace) -> tuple[bridge.Bridge, Any] | bridge.OpenError:
     """(bridge, bus), or why something cannot be opened."""
     import can
-    import lcm
 
     try:
         codec = proto.Codec(Path(args.dbc) if args.dbc else None)
     except (OSError, ValueError) as err:  # missing file, not our DBC, cantools parse errors
         return bridge.OpenError(EXIT_USAGE, f"DBC: {err}")
+    try:
+        lcm_types.check_url(args.lcm)
+    except lcm_types.LcmUrlError as err:
+        return bridge.OpenError(EXIT_USAGE, str(err))
     try:  # the bus first: nothing joins a network when there is no bus to bridge
         bus = can.Bus(interface=args.interface, channel=args.can)
     except (can.CanError, OSError, ValueError, ImportError) as err:
         return bridge.OpenError(EXIT_FAILED, f"cannot open CAN {args.can} ({args.interface}): {err}")
     try:
-        lc = lcm.LCM(args.lcm)
-    except (RuntimeError, OSError) as err:
+        lc = lcm_types.open_lcm(args.lcm)
+    except lcm_types.LcmUrlError as err:
         bus.shutdown()
-        return bridge.OpenError(EXIT_USAGE, f"LCM URL {args.lcm}: {err}")
+        return bridge.OpenError(EXIT_USAGE, str(err))
     return bridge.Bridge(lc, codec, args.max_delta), bus
 
 

@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         )
         rep = busload.bus_load(frames, args.bitrate, args.stuffing)
     except (ValueError, OSError) as e:
-        print(f"flexjoint busload: {e}", file=sys.stderr)
+        print(f"flexjoint busload: error: {e}", file=sys.stderr)
         return 2
     over = args.limit is not None and 100.0 * rep.load > args.limit
     if args.json:

@@ -16,7 +16,7 @@ from flexjoint.commands.common import (
     progress_of,
     scenario_args,
 )
-from flexjoint.lcm.types import DEFAULT_BUNDLE_TICKS, DEFAULT_URL
+from flexjoint.lcm.types import DEFAULT_BUNDLE_TICKS, DEFAULT_URL, check_url
 
 COMMANDS = (
     ("hil", True, "the main job: fj-drive (the firmware, Linux port) and the emulator over SocketCAN"),
@@ -81,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args)  # validated before anything starts
     out = out_dir(args, f"{args.command}-{scenario.name}")  # so is the output folder
+    if args.lcm:
+        check_url(args.lcm)  # and the --lcm URL
     elsewhere = vcan_run.bus_or_guest(
         args.can, args.argv, timeout_s=120.0 + 20.0 * scenario.duration_s, no_bus_status=EXIT_FAILED
     )

@@ -22,8 +22,9 @@ def add_parser(sub: Subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from flexjoint.lcm.types import java_types_jar, lcm_jar
+    from flexjoint.lcm.types import check_url, java_types_jar, lcm_jar
 
+    check_url(args.url)  # before the jar is built
     classpath = f"{lcm_jar()}{os.pathsep}{java_types_jar()}"
     if args.print_classpath:
         print(classpath)

@@ -37,6 +37,7 @@ from flexjoint.lcm.types import (
     can_frame_message,
     heartbeat_message,
     heartbeats,
+    open_lcm,
     types,
     utime_of,
 )
@@ -55,12 +56,10 @@ class Publisher:
     """
 
     def __init__(self, url: str = DEFAULT_URL, bundle_ticks: int = DEFAULT_BUNDLE_TICKS, lc: Any = None) -> None:
-        import lcm
-
         if bundle_ticks < 1:
             raise ValueError(f"ticks per bundle must be at least 1 (got {bundle_ticks})")
         self.url = url
-        self.lc = lc if lc is not None else lcm.LCM(url)
+        self.lc = lc if lc is not None else open_lcm(url)
         self.T = types()
         self.bundle_ticks = bundle_ticks
         self.sent_by_channel: dict[str, int] = {}

@@ -5,6 +5,7 @@ period; ``tick_t.step`` has no gaps in a complete log.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,7 @@ from flexjoint.lcm.types import (
     CH_TICK_BUNDLE,
     NAN,
     DriveFaultWatch,
+    c_stderr,
     can_frame_message,
     heartbeat_message,
     heartbeats,
@@ -28,12 +30,30 @@ from flexjoint.lcm.types import (
 )
 
 
-def first_heartbeat_fault(path: Path) -> tuple[int, float] | None:
-    """``(errors, t)`` of the first Heartbeat in an event log that reports fault bits, or None."""
+class LogError(ValueError):
+    """An event log that cannot be read: missing, unreadable, not an LCM log, or a message in it that
+    does not decode."""
+
+
+def events(path: Path) -> list[Any]:
+    """Every event of an event log, in file order, or a LogError that says why it cannot be read.
+    Reading stops at the first event whose header is broken (the LCM library's own rule; it says so
+    on stderr, which is captured here)."""
     import lcm
 
+    with c_stderr():
+        try:
+            return list(lcm.EventLog(str(path), "r"))
+        except OSError as err:
+            raise LogError(f"{path}: cannot read it ({err.strerror or err})") from None
+        except (RuntimeError, ValueError) as err:
+            raise LogError(f"{path}: not an LCM event log ({err})") from None
+
+
+def first_heartbeat_fault(path: Path) -> tuple[int, float] | None:
+    """``(errors, t)`` of the first Heartbeat in an event log that reports fault bits, or None."""
     T = types()
-    for event in lcm.EventLog(str(path), "r"):
+    for event in events(path):
         if event.channel == CH_HEARTBEAT:
             hb = T.heartbeat_t.decode(event.data)
             if hb.errors:
@@ -119,19 +139,21 @@ def write_log(
 
 
 def read_log(path: Path) -> tuple[str, str, dict[str, np.ndarray], dict[str, int]]:
-    """(scenario name, scenario TOML, series, messages per channel) from an event log."""
-    import lcm
-
+    """(scenario name, scenario TOML, series, messages per channel) from an event log; a LogError
+    for a log that cannot be read or a message that does not decode."""
     T = types()
     name, toml_text = "", ""
     ticks: list[Any] = []
     counts: dict[str, int] = {}
-    for event in lcm.EventLog(str(path), "r"):
+    for n, event in enumerate(events(path)):
         counts[event.channel] = counts.get(event.channel, 0) + 1
-        ticks += logged_ticks(event.channel, event.data)
-        if event.channel == CH_SCENARIO:
-            s = T.scenario_t.decode(event.data)
-            name, toml_text = s.name, s.toml
+        try:
+            ticks += logged_ticks(event.channel, event.data)
+            if event.channel == CH_SCENARIO:
+                s = T.scenario_t.decode(event.data)
+                name, toml_text = s.name, s.toml
+        except (ValueError, struct.error, UnicodeDecodeError) as err:
+            raise LogError(f"{path}: event {n} on {event.channel} does not decode ({err}): a corrupt log") from None
     ticks = sorted({m.step: m for m in ticks}.values(), key=lambda m: m.step)  # a tick logged twice counts once
     series: dict[str, np.ndarray] = {"t": np.array([m.t for m in ticks])}
     for i, key in enumerate(("q1", "q1_dot", "q2", "q2_dot", "i")):
@@ -170,11 +192,9 @@ def logged_ticks(channel: str, data: bytes) -> list[Any]:
 
 def census(path: Path) -> tuple[dict[str, int], np.ndarray]:
     """(events per channel, tick steps in file order, bundles unpacked) of an event log."""
-    import lcm
-
     counts: dict[str, int] = {}
     steps: list[int] = []
-    for event in lcm.EventLog(str(path), "r"):
+    for event in events(path):
         counts[event.channel] = counts.get(event.channel, 0) + 1
         steps += [m.step for m in logged_ticks(event.channel, event.data)]
     return counts, np.array(steps, dtype=np.int64)

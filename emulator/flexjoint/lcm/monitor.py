@@ -8,16 +8,14 @@ import numpy as np
 
 from flexjoint.can.protocol import STATE_NAMES
 from flexjoint.lcm.log import gaps, logged_ticks
-from flexjoint.lcm.types import CH_HEARTBEAT, CH_TICK, CH_TICK_BUNDLE, DEFAULT_URL, types
+from flexjoint.lcm.types import CH_HEARTBEAT, CH_TICK, CH_TICK_BUNDLE, DEFAULT_URL, open_lcm, types
 
 
 class Monitor:
     """Subscribes to ticks (single or bundled) and heartbeats; keeps the latest values and counts what it lost."""
 
     def __init__(self, url: str = DEFAULT_URL, handler_delay_s: float = 0.0, lc: Any = None) -> None:
-        import lcm
-
-        self.lc = lc if lc is not None else lcm.LCM(url)
+        self.lc = lc if lc is not None else open_lcm(url)
         self.T = types()
         self.received = 0
         self.first_step: int | None = None
@@ -51,7 +49,7 @@ class Monitor:
         return gaps(np.fromiter(self.steps, dtype=np.int64)) if self.steps else 0
 
     def spin(self, timeout_s: float) -> int:
-        return self.lc.handle_timeout(int(timeout_s * 1000))
+        return int(self.lc.handle_timeout(int(timeout_s * 1000)))
 
     def line(self) -> str:
         if self.last is None:

@@ -8,9 +8,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib
+import os
 import shutil
 import subprocess
 import sys
@@ -31,6 +33,55 @@ CH_SIGNALS_PREFIX = "FJ_SIGNALS_"
 DEFAULT_BUNDLE_TICKS = 10
 """Control periods per live message (``--lcm-bundle``); 1 sends one FJ_TICK per period, one FJ_CAN per frame."""
 NAN = float("nan")
+
+
+class LcmUrlError(ValueError):
+    """An LCM URL that does not open (an unknown provider, a bad address)."""
+
+
+@contextlib.contextmanager
+def c_stderr() -> Iterator[list[str]]:
+    """Captures what C code writes to file descriptor 2 meanwhile (the LCM library prints its errors
+    there, e.g. ``Error: LCM provider "bogus" not found``) into the list it yields, stripped, one
+    item per line, so that a command can say it in its own one line instead."""
+    lines: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as capture:
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            lines += [line.strip() for line in capture.read().decode(errors="replace").splitlines() if line.strip()]
+
+
+LCM_PROVIDERS = ("udpm", "mpudpm", "tcpq", "memq", "file")
+"""The transports of the LCM library (``lcm_create``'s providers)."""
+
+
+def check_url(url: str) -> str:
+    """``url`` if it names an LCM provider (``udpm://...``, ``file://...``), else an LcmUrlError: a
+    check a command can make before it starts anything (a guest, a run) without opening the URL."""
+    provider, sep, _ = url.partition("://")
+    if not sep or provider not in LCM_PROVIDERS:
+        raise LcmUrlError(f"LCM URL {url}: must be PROVIDER://... with PROVIDER one of {', '.join(LCM_PROVIDERS)}")
+    return url
+
+
+def open_lcm(url: str) -> Any:
+    """``lcm.LCM(url)``, or an LcmUrlError with the library's own reason in one line."""
+    import lcm
+
+    with c_stderr() as said:
+        try:
+            return lcm.LCM(url)
+        except (RuntimeError, OSError, ValueError) as err:
+            failed: Exception = err
+    reason = "; ".join(line.removeprefix("Error: ") for line in said) or str(failed)
+    raise LcmUrlError(f"LCM URL {url} does not open: {reason}") from None
 
 
 def lcm_file() -> Path:

@@ -59,6 +59,11 @@ Variant = tuple[str, tuple[str, ...]]
 """A row of ``flexjoint compare``: its label and the ``--set`` items that make it."""
 
 
+MAX_PERIODS = 1_000_000
+"""The longest run, in control periods (1000 s at 1 kHz): every period's series stay in memory,
+about 200 bytes a period, so a run is bounded to some 200 MB."""
+
+
 class ScenarioError(ValueError):
     """A scenario that cannot run, with a message naming the setting."""
 
@@ -334,10 +339,23 @@ def _typed(name: str, values: dict[str, object], variants: tuple[Variant, ...]) 
     end = _number("scenario.window_end_s", values["scenario.window_end_s"], 0.0, inclusive=False)
     if not 0.0 <= start < end <= duration:
         raise ScenarioError(f"scenario window [{start:g}, {end:g}] s must lie inside [0, {duration:g}] s")
+    rate = values["control.rate_hz"]
+    if isinstance(rate, (int, float)) and not isinstance(rate, bool) and math.isfinite(rate) and rate > 0:
+        if duration * rate > MAX_PERIODS:  # the drive's table checks the rate itself
+            raise ScenarioError(
+                f"scenario.duration_s = {duration:g} s is {duration * rate:.3g} control periods at "
+                f"control.rate_hz = {rate:g}: at most {MAX_PERIODS} periods a run ({MAX_PERIODS / rate:g} s at that rate)"
+            )
     actuator = ActuatorSettings(
         _number("actuator.supply_v", values["actuator.supply_v"], 0.0, inclusive=False),
         _number("actuator.delay_s", values["actuator.delay_s"], 0.0, inclusive=True),
     )
+    u_n = values.get("controller.u_N")
+    if isinstance(u_n, (int, float)) and not isinstance(u_n, bool) and u_n > actuator.supply_v:  # NaN: the drive's table
+        raise ScenarioError(
+            f"controller.u_N = {u_n:g} V exceeds actuator.supply_v = {actuator.supply_v:g} V: "
+            "the drive cannot command more than its power stage's supply"
+        )
     bitrate = values["bus.bitrate"]
     if isinstance(bitrate, bool) or not isinstance(bitrate, int) or not 10_000 <= bitrate <= 1_000_000:
         raise ScenarioError(f"bus.bitrate = {bitrate!r}: must be an integer number of bit/s in [10000, 1000000] (classic CAN)")
