@@ -70,6 +70,8 @@ def print_summary(summary: RunSummary) -> None:
     rows = [
         ("scenario", summary["scenario"]),
         ("verdict", summary["verdict"]),
+        *([("completed", f"no: {summary['stop_reason']} at {summary['simulated_s']:.3f} s")] if not summary["completed"] else []),
+        *([("drive fault", summary["first_drive_error"])] if summary["first_drive_error"] else []),
         ("RMS error [rad]", f"{summary['rms_error_rad']:.5f}  over t in {summary['window_s']} s"),
         ("max error [rad]", f"{summary['max_error_rad']:.5f}"),
         ("max |u| [V]", f"{summary['max_abs_voltage_v']:.3f}  (in window: {summary['max_abs_voltage_in_window_v']:.3f})"),

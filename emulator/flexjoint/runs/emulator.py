@@ -36,7 +36,7 @@ import math
 import struct
 import sys
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,6 +57,10 @@ from flexjoint.runs.scenario import Scenario
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
 RETRY_S = 0.1  # realtime: a ParamRequest without an answer this long is sent again (Emulator.configure)
+REQUEST_BACKOFF_S = (0.1, 0.2, 0.4, 0.8)
+"""A StateRequest without its Heartbeat this long is sent again (a new seq), the waits growing to the
+last one and bounded by the request's timeout (``Emulator.request``): one stray frame that shifts the
+drive's E2E counter costs a retry, not the run."""
 FLUSH_MAX_FRAMES = 4096  # realtime: frames read before configuring at most (a bound, should the drive babble)
 T = TypeVar("T")
 
@@ -209,6 +213,9 @@ class Emulator:
         self._wall0 = time.monotonic()
         self.rx_wall = 0.0  # realtime: monotonic time the last frame was read
         self.silent = False  # the last receive() timed out without any frame
+        self.state_request_retries = 0  # StateRequests sent again for want of an answer
+        self.interrupted = False
+        self.stop_reason: str | None = None  # why the run ended before its last period, if not Ctrl-C
 
     # ---- frames ----
 
@@ -275,15 +282,42 @@ class Emulator:
 
     # ---- state machine of the drive, through the protocol ----
 
-    def request(self, request: proto.Request, expect: proto.DriveState | None, timeout: float = 2.0) -> None:
-        """Sends a StateRequest and waits for the Heartbeat that echoes it."""
-        self._seq = (self._seq + 1) % 256
-        self.send(proto.Cmd.STATE_REQUEST, {"request": request, "seq": self._seq})
+    def await_heartbeat(self, timeout: float, alive: Callable[[], bool] | None = None) -> bool:
+        """Waits up to ``timeout`` for the drive's first Heartbeat (it announces itself at start);
+        False if none came (it may have spoken before this socket opened: the state requests ask it
+        again). ``alive``: whether the drive's process still runs, checked every 50 ms; once it is not,
+        the wait ends (False)."""
         end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            frame = self.receive(max(0.0, end - time.monotonic()))
-            if frame is not None and frame.cmd == proto.Cmd.HEARTBEAT and self.seq_echo == self._seq:
+        while (left := end - time.monotonic()) > 0:
+            if alive is not None and not alive():
+                return False
+            frame = self.receive(min(left, 0.05))
+            if frame is not None and frame.cmd == proto.Cmd.HEARTBEAT:
+                return True
+        return False
+
+    def request(self, request: proto.Request, expect: proto.DriveState | None, timeout: float = 2.0) -> None:
+        """Sends a StateRequest and waits for the Heartbeat that echoes it; without one it sends the
+        request again with a new seq after a bounded back-off (``REQUEST_BACKOFF_S``) until ``timeout``.
+        A Heartbeat echoing any of these seqs answers it."""
+        end = time.monotonic() + timeout
+        sent: set[int] = set()
+        for attempt in itertools.count():
+            now = time.monotonic()
+            if now >= end:
+                break
+            self._seq = (self._seq + 1) % 256
+            sent.add(self._seq)
+            self.state_request_retries += 1 if attempt else 0
+            self.send(proto.Cmd.STATE_REQUEST, {"request": request, "seq": self._seq})
+            resend = min(end, now + REQUEST_BACKOFF_S[min(attempt, len(REQUEST_BACKOFF_S) - 1)])
+            while (left := resend - time.monotonic()) > 0:
+                frame = self.receive(left)
+                if frame is None or frame.cmd != proto.Cmd.HEARTBEAT or self.seq_echo not in sent:
+                    continue
                 if expect is not None and self.drive_state != expect:
+                    if self.seq_echo != self._seq:
+                        continue  # an earlier try's answer: the latest one decides
                     raise EmulatorError(
                         f"drive node {self.node} answered request {request} with state "
                         f"{proto.STATE_NAMES.get(self.drive_state, self.drive_state)} (errors 0x{self.drive_errors:04X}), "
@@ -291,7 +325,8 @@ class Emulator:
                     )
                 return
         raise EmulatorError(
-            f"no Heartbeat from drive node {self.node} within {timeout:g} s (is fj-drive running on {self.log.iface}?)"
+            f"no Heartbeat from drive node {self.node} answering {request.name} within {timeout:g} s "
+            f"({len(sent)} tries; is fj-drive running on {self.log.iface}?)"
         )
 
     def configure(self, settings: Mapping[str, object] | None = None, timeout: float = 2.0) -> None:
@@ -441,13 +476,17 @@ class Emulator:
                         )
                     steps = k + 1
                     if consecutive_timeouts >= self.max_consecutive_timeouts:
+                        self.stop_reason = f"no VoltageCmd from the drive for {consecutive_timeouts} periods"
                         break
                     if k % 1000 == 999:
                         bar.update(1000)
-            except KeyboardInterrupt:  # Ctrl-C: keep what ran; outputs and the LCM log are written
+            except KeyboardInterrupt:  # Ctrl-C (or SIGTERM, runs.hil): keep what ran; outputs and the LCM log are written
                 self.interrupted = True
             if disable_at_end:
-                self.disable()
+                try:
+                    self.disable()
+                except EmulatorError as err:  # a drive that died: what ran is kept all the same
+                    self.stop_reason = self.stop_reason or f"the drive did not answer the final DISABLE ({err})"
         s = side.series(steps)
         s["drive.u"] = commanded[:steps]
         s["drive.status"] = status[:steps]

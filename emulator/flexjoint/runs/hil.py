@@ -16,16 +16,23 @@ arrives with the real ``lcm-logger`` into ``live.lcm`` beside the complete ``run
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import signal
 import subprocess
 import tempfile
+import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from types import FrameType
+
+import numpy as np
 
 from flexjoint.can.busload import frame_bits_exact
+from flexjoint.can.protocol import fault_names
 from flexjoint.lcm import live as lcmlive
 from flexjoint.lcm import types as lcm_types
 from flexjoint.resources import source_root
@@ -88,6 +95,54 @@ def first_drive_error(frames: list[tuple[float, int, bytes, bool]], command_time
     return "drive in FAULT without fault bits in its Heartbeats"
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (or SIGHUP) of flexjoint during a run over CAN: unwinds as Ctrl-C does, so that what
+    ran is written and every child (fj-drive, lcm-logger) is stopped and the temp folders removed."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt(caught: list[str]) -> Iterator[None]:
+    """While the run lasts (main thread only), SIGTERM and SIGHUP raise ``Terminated``; ``caught``
+    gets the name of every signal that ended it, SIGINT included."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        caught.append(signal.Signals(signum).name)
+        raise Terminated(signum)
+
+    def on_sigint(signum: int, frame: FrameType | None) -> None:
+        caught.append("SIGINT")
+        signal.default_int_handler(signum, frame)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGHUP)}
+    old[signal.SIGINT] = signal.signal(signal.SIGINT, on_sigint)
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def _stop_drive(drive: subprocess.Popen[bytes]) -> int | None:
+    """SIGTERM to fj-drive (0 V, a last Heartbeat, its statistics), SIGKILL after 5 s; returns the
+    exit status it had already (it died during the run) or None."""
+    died = drive.poll()
+    if died is None:
+        drive.send_signal(signal.SIGTERM)
+        try:
+            drive.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            drive.kill()
+            drive.wait()
+    return died
+
+
 def _start_live_log(url: str, folder: Path, scenario: Scenario, bundle_ticks: int) -> tuple[lcmlive.LiveLog, lcmlive.Publisher]:
     """lcm-logger on ``url`` into ``folder/live.lcm`` (recording), and a Publisher that has sent the
     scenario first, so that live.lcm alone can be scored (``flexjoint report live.lcm``)."""
@@ -123,10 +178,12 @@ def run(
     import can
 
     exe = drive_binary() if start_drive else None
-    with tempfile.TemporaryDirectory(prefix="flexjoint-hil-") as tmp:
+    caught: list[str] = []
+    with _terminate_as_interrupt(caught), tempfile.TemporaryDirectory(prefix="flexjoint-hil-") as tmp:
         stats_path = Path(tmp) / "drive_stats.json"
         drive_log = Path(tmp) / "fj-drive.log"
-        drive = None
+        drive: subprocess.Popen[bytes] | None = None
+        drive_died: int | None = None
         if exe is not None:
             with drive_log.open("w") as log_file:
                 drive = subprocess.Popen(
@@ -154,7 +211,8 @@ def run(
                 live, publisher = _start_live_log(lcm_url, Path(tmp), scenario, lcm_bundle)
             emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher)
             if drive is not None:
-                time.sleep(0.2)  # the drive opens its socket
+                started = drive
+                emulator.await_heartbeat(2.0, alive=lambda: started.poll() is None)  # its announcement
                 if drive.poll() is not None:
                     raise EmulatorError(f"fj-drive exited at start ({drive.returncode}):\n{drive_log.read_text()}")
             emulator.configure()  # DISABLED: the scenario's parameters over CAN
@@ -167,11 +225,7 @@ def run(
             cost_after = syscall_cost_us()
         finally:
             if drive is not None:
-                drive.send_signal(signal.SIGTERM)
-                try:
-                    drive.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    drive.kill()
+                drive_died = _stop_drive(drive)
             bus.shutdown()
             if live is not None and publisher is not None:
                 publisher.close()
@@ -181,10 +235,23 @@ def run(
         live_counts = lcmlive.live_loss(publisher, live) if live is not None and publisher is not None else None
         live_log = live.path.read_bytes() if live is not None else b""
 
-    summary = summarize(scenario, series, wall_s=wall, saturated_fraction=emulator.side.actuator.saturated_fraction)
     report = emulator.report()
-    if summary["drive_errors"]:
-        summary["first_drive_error"] = first_drive_error(emulator.log.frames, report["command_timeouts"])
+    stop_reason = emulator.stop_reason
+    if emulator.interrupted:
+        stop_reason = f"interrupted by {caught[0] if caught else 'SIGINT'}"
+    elif drive_died is not None:
+        stop_reason = f"fj-drive exited ({drive_died}) during the run" + (f": {stop_reason}" if stop_reason else "")
+    summary = summarize(
+        scenario,
+        series,
+        wall_s=wall,
+        saturated_fraction=emulator.side.actuator.saturated_fraction,
+        interrupted=emulator.interrupted,
+        stop_reason=stop_reason,
+        drive_fault=first_drive_error(emulator.log.frames, report["command_timeouts"])
+        if np.count_nonzero(series["drive.status"])
+        else None,
+    )
     summary.update(
         {
             "mode": report["mode"],
@@ -212,8 +279,12 @@ def run(
             "lcm_published": publisher.sent if publisher is not None else 0,
             "syscall_us": {"before": round(cost_before, 1), "after": round(cost_after, 1)},
             "lcm_live": live_counts,
-            "interrupted": emulator.interrupted,
             "drive_stats": drive_stats,
+            "drive_last_fault": f"{fault_names(report['drive_errors'])} (errors 0x{report['drive_errors']:04X}, its last Heartbeat)"
+            if report["drive_errors"]
+            else None,
+            "drive_exit_status": drive_died,
+            "state_request_retries": emulator.state_request_retries,
         }
     )
 

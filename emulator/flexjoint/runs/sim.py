@@ -72,6 +72,7 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
     for j, name in enumerate(names):
         series[f"drive.{name}"] = drive[:steps, j]
     series["drive.status"] = status[:steps]
-    summary = summarize(scenario, series, wall_s=wall, saturated_fraction=side.actuator.saturated_fraction)
-    summary["interrupted"] = interrupted
+    summary = summarize(
+        scenario, series, wall_s=wall, saturated_fraction=side.actuator.saturated_fraction, interrupted=interrupted
+    )
     return SimResult(scenario, series, summary)

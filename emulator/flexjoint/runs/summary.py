@@ -60,6 +60,7 @@ class RunSummary(_RunFields, total=False):
     wall_time_s: float
     realtime_factor: float
     interrupted: bool
+    stop_reason: str | None
     # a run over a bus (runs.hil)
     mode: str
     latency_us: dict[str, Any]
@@ -78,6 +79,9 @@ class RunSummary(_RunFields, total=False):
     syscall_us: dict[str, float]
     lcm_live: dict[str, Any] | None
     drive_stats: dict[str, Any]
+    drive_last_fault: str | None
+    drive_exit_status: int | None
+    state_request_retries: int
     # a report from a log (runs.report)
     log_messages: dict[str, int]
     missing_ticks: int
@@ -119,7 +123,19 @@ def step_rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.diff(x) ** 2))) if len(x) > 1 else math.nan
 
 
-def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, saturated_fraction: float) -> RunSummary:
+def summarize(
+    scenario: Scenario,
+    s: dict[str, np.ndarray],
+    wall_s: float,
+    saturated_fraction: float,
+    interrupted: bool = False,
+    stop_reason: str | None = None,
+    drive_fault: str | None = None,
+) -> RunSummary:
+    """The summary of a run's series (docs/outputs.md). ``interrupted``: Ctrl-C or SIGTERM ended it;
+    ``stop_reason``: what else ended it early (the drive died, ...); ``drive_fault``: the drive's fault
+    in words where the series' status column cannot say it (runs over CAN: its Heartbeat's bits).
+    A run that did not complete is not scored, and its verdict says why instead."""
     start, end = scenario.window_s
     t = s["t"]
     e = s["truth.q1"] - s["drive.y_r"].astype(np.float64)
@@ -141,7 +157,19 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
     supply = scenario.actuator.supply_v
     feasible = need["peak_voltage_v"] <= supply
     tracks = completed and finite and rms <= 0.05 * max(abs(scenario.number("reference.amplitude")), 1e-9)
-    if tracks:
+    first_error = (
+        (drive_fault or core.status_str(int(s["drive.status"][np.flatnonzero(s["drive.status"])[0]]))) if drive_errors else None
+    )
+    simulated = float(len(t) / scenario.rate_hz)
+    if interrupted:
+        stop_reason = stop_reason or "interrupted (Ctrl-C or SIGTERM)"
+    elif stop_reason is None:
+        stop_reason = f"the drive faulted: {first_error}" if first_error is not None else "stopped early"
+    if not completed:
+        verdict = f"not scored: {stop_reason} at {simulated:.3f} s of {scenario.duration_s:g} s"
+        if first_error is not None and first_error not in stop_reason:
+            verdict += f"; drive fault: {first_error}"
+    elif tracks:
         verdict = f"tracks: RMS error {rms:.4f} rad over [{start:g}, {end:g}] s"
     elif not feasible:
         verdict = (
@@ -150,13 +178,17 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
         )
     else:
         verdict = f"does not track (RMS error {rms:.3f} rad) although {need['peak_voltage_v']:.2f} V peak would suffice"
+    if completed and first_error is not None:
+        verdict += f"; drive fault: {first_error}"
     sat_end = float(t[saturated][-1]) if np.any(saturated) else 0.0
     return {
         "scenario": scenario.name,
         "description": scenario.run.description,
         "duration_s": scenario.duration_s,
         "completed": completed,
-        "simulated_s": float(len(t) / scenario.rate_hz),
+        "simulated_s": simulated,
+        "interrupted": interrupted,
+        "stop_reason": None if completed else stop_reason,
         "control_rate_hz": scenario.rate_hz,
         "window_s": [start, end],
         "rms_error_rad": rms,
@@ -171,9 +203,7 @@ def summarize(scenario: Scenario, s: dict[str, np.ndarray], wall_s: float, satur
         "voltage_hf_rms_v": voltage_hf,
         "bounded": bool(completed and finite and drive_errors == 0),
         "drive_errors": drive_errors,
-        "first_drive_error": core.status_str(int(s["drive.status"][np.flatnonzero(s["drive.status"])[0]]))
-        if drive_errors
-        else None,
+        "first_drive_error": first_error,
         "max_abs_state": {name: float(np.max(np.abs(s[f"truth.{name}"]))) for name in TRUTH_NAMES},
         "theta_norms": theta,
         "tracking_needs": need,
