@@ -4,6 +4,7 @@ Each prints one JSON line with what it measured."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -153,6 +154,64 @@ def raw_link() -> dict[str, object]:
     return out
 
 
+def _children_named(name: str) -> list[int]:
+    """Pids of the processes called ``name`` (their /proc/PID/comm)."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        try:
+            if proc.name.isdigit() and (proc / "comm").read_text().strip() == name:
+                pids.append(int(proc.name))
+        except OSError:
+            continue
+    return pids
+
+
+def stopped_hil() -> dict[str, object]:
+    """``flexjoint hil lab --lcm`` ended by SIGTERM of flexjoint, then one whose fj-drive is SIGKILLed:
+    each leaves its run folder (completed false, the reason), and no fj-drive, lcm-logger or temp folder."""
+    out: dict[str, object] = {}
+    work = Path(tempfile.mkdtemp())
+    temp_before = {p.name for p in Path(tempfile.gettempdir()).glob("flexjoint-hil-*")}
+    for case in ("sigterm", "kill_drive"):
+        folder = work / case
+        run = subprocess.Popen(
+            [sys.executable, "-m", "flexjoint", "hil", "lab", "--lcm", "--no-progress", "--out", str(folder)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        deadline = time.monotonic() + 60
+        while not _children_named("fj-drive") and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(4.0)  # configured, enabled and running by now
+        if case == "sigterm":
+            run.send_signal(signal.SIGTERM)
+        else:
+            for pid in _children_named("fj-drive"):
+                os.kill(pid, signal.SIGKILL)
+        _, err = run.communicate(timeout=60)
+        summary = json.loads((folder / "summary.json").read_text()) if (folder / "summary.json").exists() else {}
+        out[case] = {
+            "exit": run.returncode,
+            "stderr": err[-400:],
+            "completed": summary.get("completed"),
+            "interrupted": summary.get("interrupted"),
+            "stop_reason": summary.get("stop_reason"),
+            "simulated_s": summary.get("simulated_s"),
+            "drive_exit_status": summary.get("drive_exit_status"),
+            "run_lcm": (folder / "run.lcm").exists(),
+            "left_fj_drive": len(_children_named("fj-drive")),
+            "left_lcm_logger": len(_children_named("lcm-logger")),
+        }
+    out["temp_left"] = sorted({p.name for p in Path(tempfile.gettempdir()).glob("flexjoint-hil-*")} - temp_before)
+    return out
+
+
 if __name__ == "__main__":
-    checks = {"killed_emulator": killed_emulator, "configured_over_can": configured_over_can, "raw_link": raw_link}
+    checks = {
+        "killed_emulator": killed_emulator,
+        "configured_over_can": configured_over_can,
+        "raw_link": raw_link,
+        "stopped_hil": stopped_hil,
+    }
     print(json.dumps(checks[sys.argv[1]]()))

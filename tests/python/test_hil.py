@@ -123,6 +123,19 @@ def test_a_killed_emulator_faults_the_drive_within_5_periods() -> None:
     assert result["voltage_at_fault"] == 0.0
 
 
+def test_a_stopped_hil_leaves_its_run_folder_and_no_process_behind() -> None:
+    r = hil_check("stopped_hil")
+    term, killed = r["sigterm"], r["kill_drive"]
+    assert isinstance(term, dict) and isinstance(killed, dict)
+    assert term["completed"] is False and term["interrupted"] is True and term["stop_reason"] == "interrupted by SIGTERM"
+    assert term["run_lcm"] and term["simulated_s"] and "Traceback" not in term["stderr"]
+    assert killed["completed"] is False and killed["drive_exit_status"] == -9 and killed["run_lcm"]
+    assert "fj-drive exited (-9)" in str(killed["stop_reason"]) and "Traceback" not in killed["stderr"]
+    for case in (term, killed):
+        assert case["left_fj_drive"] == 0 and case["left_lcm_logger"] == 0
+    assert r["temp_left"] == []
+
+
 def test_fj_drive_is_configured_over_can_and_follows_a_written_rate() -> None:
     r = hil_check("configured_over_can")
     assert r["written"] == r["settings"] - 1 and r["mismatched"] == []  # all but drive.node, stored as written
