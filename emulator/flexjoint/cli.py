@@ -3,19 +3,25 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
 from flexjoint import core
 from flexjoint.commands import COMMANDS
 from flexjoint.commands.common import EXIT_USAGE
+from flexjoint.lcm.log import LogError
+from flexjoint.lcm.types import LcmUrlError
 from flexjoint.runs.campaign import CampaignError
 from flexjoint.runs.emulator import EmulatorError
+from flexjoint.runs.outputs import OutputError, record_command
 from flexjoint.runs.scenario import ScenarioError
 
-ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError)
-"""What a command reports as ``flexjoint: error: ...`` with exit status 2 (bad input, a missing tool)."""
+ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError, OutputError, LogError, LcmUrlError)
+"""What a command reports as ``flexjoint: error: ...`` with exit status 2 (bad input, a missing tool, an
+output folder that is not ours to replace, a log that does not read, an LCM URL that does not open)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,6 +41,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if extra and not getattr(args, "takes_any", False):  # in the words of the command's own parser
         subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         subparsers.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+    record_command(argv)  # named in the marker of every folder the command writes
     args.argv = argv  # a command that reruns itself elsewhere (hil in a UML guest) needs them as given
     try:
         return int(args.run(args))
@@ -44,6 +51,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("flexjoint: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # flexjoint ... | head: the reader left; say nothing more
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -29,7 +29,13 @@ def progress_of(args: argparse.Namespace) -> bool | None:
 
 
 def out_dir(args: argparse.Namespace, default: str) -> Path:
-    return Path(args.out) if args.out else Path("out") / default
+    """``--out`` (or ``out/DEFAULT``), checked before anything runs: absent, empty or a folder that
+    flexjoint wrote (its ``.flexjoint-run`` marker), and writable (``outputs.OutputError`` otherwise)."""
+    from flexjoint.runs import outputs
+
+    path = Path(args.out) if args.out else Path("out") / default
+    outputs.check_out_dir(path)
+    return path
 
 
 def scenario_args(p: argparse.ArgumentParser) -> None:
@@ -64,6 +70,8 @@ def print_summary(summary: RunSummary) -> None:
     rows = [
         ("scenario", summary["scenario"]),
         ("verdict", summary["verdict"]),
+        *([("completed", f"no: {summary['stop_reason']} at {summary['simulated_s']:.3f} s")] if not summary["completed"] else []),
+        *([("drive fault", summary["first_drive_error"])] if summary["first_drive_error"] else []),
         ("RMS error [rad]", f"{summary['rms_error_rad']:.5f}  over t in {summary['window_s']} s"),
         ("max error [rad]", f"{summary['max_error_rad']:.5f}"),
         ("max |u| [V]", f"{summary['max_abs_voltage_v']:.3f}  (in window: {summary['max_abs_voltage_in_window_v']:.3f})"),

@@ -16,7 +16,7 @@ from flexjoint.commands.common import (
     progress_of,
     scenario_args,
 )
-from flexjoint.lcm.types import DEFAULT_BUNDLE_TICKS, DEFAULT_URL
+from flexjoint.lcm.types import DEFAULT_BUNDLE_TICKS, DEFAULT_URL, check_url
 
 COMMANDS = (
     ("hil", True, "the main job: fj-drive (the firmware, Linux port) and the emulator over SocketCAN"),
@@ -48,7 +48,11 @@ def add_parser(sub: Subparsers) -> None:
             action="store_false",
             help="paced by the monotonic clock at the control rate; misses and latency counted",
         )
-        p.add_argument("--out", metavar="DIR", help=f"output folder (default: out/{name}-SCENARIO)")
+        p.add_argument(
+            "--out",
+            metavar="DIR",
+            help=f"output folder (default: out/{name}-SCENARIO); replaced as a whole, if flexjoint wrote it",
+        )
         p.add_argument(
             "--lcm",
             metavar="URL",
@@ -76,12 +80,14 @@ def run(args: argparse.Namespace) -> int:
     from flexjoint.runs import hil
 
     scenario = load_scenario(args)  # validated before anything starts
+    out = out_dir(args, f"{args.command}-{scenario.name}")  # so is the output folder
+    if args.lcm:
+        check_url(args.lcm)  # and the --lcm URL
     elsewhere = vcan_run.bus_or_guest(
         args.can, args.argv, timeout_s=120.0 + 20.0 * scenario.duration_s, no_bus_status=EXIT_FAILED
     )
     if elsewhere is not None:
         return elsewhere
-    out = out_dir(args, f"{args.command}-{scenario.name}")
     summary = hil.run(
         scenario,
         out,
