@@ -34,8 +34,10 @@ int main(void)
 #ifdef WITH_DRIVE
     fj_drive_config_t dcfg;
     fj_drive_config_default(&dcfg);
+    fj_drive_limits_t limits;
+    fj_drive_limits_default(&limits);
     static fj_drive_t drive;
-    if (fj_drive_init(&drive, &dcfg, NULL) != FJ_OK || fj_drive_state(&drive) != FJ_STATE_DISABLED) {
+    if (fj_drive_init(&drive, &dcfg, &limits, NULL) != FJ_OK || fj_drive_state(&drive) != FJ_STATE_DISABLED) {
         return 2;
     }
 #endif
