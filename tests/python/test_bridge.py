@@ -24,6 +24,7 @@ from flexjoint.can import protocol as proto
 from flexjoint.lcm import bridge
 from flexjoint.lcm import types as lcm_types
 from flexjoint.runs import hil
+from guest import check_in_guest
 
 ROOT = Path(__file__).resolve().parents[2]
 HEARTBEAT = {"state": 2, "errors": 0, "seq_echo": 5, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
@@ -205,25 +206,7 @@ def test_hil_names_the_drive_fault_bits_as_its_first_drive_error() -> None:
 @pytest.mark.vcan
 def test_bridge_on_vcan_publishes_over_udpm_what_the_bus_carried() -> None:
     """Inside UML: frames sent with cansend-like python-can on vcan0, the bridge, lcm-logger on udpm."""
-    done = subprocess.run(
-        [
-            str(ROOT / "tools" / "vcan-run"),
-            "--timeout",
-            "120",
-            "--",
-            sys.executable,
-            str(ROOT / "tests" / "python" / "lcm_checks.py"),
-            "bridge",
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=180,
-        check=False,
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    r = json.loads(done.stdout.strip().splitlines()[-1])
-    print(r)
+    r = check_in_guest("lcm_checks.py", "bridge")
     counts = r["bridge"]
     assert counts["frames"] == r["sent"] and counts["decoded"] == r["sent_good"]
     assert counts["rejected_by_reason"] == {"WRONG_CRC": 1, "CMD": 1}

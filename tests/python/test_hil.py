@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from flexjoint.runs import scenario, sim
+from guest import check_in_guest
 
 pytestmark = pytest.mark.vcan
 
@@ -86,25 +87,7 @@ def test_hil_realtime_runs_and_reports_its_timing(tmp_path: Path) -> None:
 
 def hil_check(name: str) -> dict[str, object]:
     """Runs ``hil_checks.py NAME`` where vcan0 exists; its JSON result."""
-    done = subprocess.run(
-        [
-            str(ROOT / "tools" / "vcan-run"),
-            "--timeout",
-            "120",
-            "--",
-            sys.executable,
-            str(ROOT / "tests" / "python" / "hil_checks.py"),
-            name,
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=180,
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    result: dict[str, object] = json.loads(done.stdout.strip().splitlines()[-1])
-    print(result)
-    return result
+    return check_in_guest("hil_checks.py", name)
 
 
 def test_the_raw_socket_link_on_vcan() -> None:

@@ -20,6 +20,7 @@ from flexjoint.lcm import log as lcm_log
 from flexjoint.lcm import monitor as lcm_monitor
 from flexjoint.lcm import types as lcm_types
 from flexjoint.runs import report
+from guest import check_in_guest
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
@@ -104,23 +105,7 @@ def test_cli_rejects_a_log_that_is_not_a_run(tmp_path: Path, capsys: pytest.Capt
 
 
 def _in_guest(check: str) -> dict[str, object]:
-    done = subprocess.run(
-        [
-            str(ROOT / "tools" / "vcan-run"),
-            "--timeout",
-            "120",
-            "--",
-            sys.executable,
-            str(ROOT / "tests" / "python" / "lcm_checks.py"),
-            check,
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=180,
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return check_in_guest("lcm_checks.py", check)
 
 
 @pytest.mark.vcan
