@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import importlib.metadata
 import os
 import sys
 from collections.abc import Sequence
@@ -24,10 +25,19 @@ ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError, OutputErr
 output folder that is not ours to replace, a log that does not read, an LCM URL that does not open)."""
 
 
+def package_version() -> str:
+    """The installed package's version (pyproject.toml), or "unknown" outside an installation."""
+    try:
+        return importlib.metadata.version("flexjoint")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="flexjoint", description="The flexjoint command line: flexjoint COMMAND --help explains every flag of a command."
     )
+    parser.add_argument("--version", action="version", version=f"flexjoint {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"flexjoint.commands.{name}").add_parser(sub)

@@ -64,9 +64,10 @@ typedef struct {
      *  DEADLINE */
     uint16_t errors;
     uint8_t seq_echo; /**< seq of the last accepted StateRequest */
-    uint8_t frames_rejected; /**< frames rejected by the decoder, wrapping count */
-    uint8_t e2e_errors; /**< E2E failures (wrong CRC, repeated, wrong sequence), wrapping count */
-    uint8_t deadline_misses; /**< control deadline misses, wrapping count */
+    uint8_t frames_rejected; /**< frames rejected by the decoder, saturating at 255 */
+    /** E2E failures (wrong CRC, repeated, wrong sequence), saturating at 255 */
+    uint8_t e2e_errors;
+    uint8_t deadline_misses; /**< control deadline misses, saturating at 255 */
 } fj_proto_heartbeat_t;
 
 /** SensorAux: slow plant-side measurements (100 Hz). */
@@ -133,7 +134,7 @@ typedef struct {
     uint16_t latency_us; /**< page TIMING_B: last sensor-to-command latency, saturating [us] */
     /** page TIMING_B: largest |period - nominal| since the previous TIMING_B page [us] */
     uint16_t jitter_us;
-    uint32_t deadline_misses; /**< page DEADLINES: total deadline misses, wrapping */
+    uint32_t deadline_misses; /**< page DEADLINES: total deadline misses, saturating at 2^32 - 1 */
 } fj_proto_telemetry_t;
 
 /** Any frame: node and command select the member of u. */
