@@ -216,3 +216,44 @@ def test_the_bus_load_of_a_run_over_can_is_a_share_of_the_scenarios_bitrate() ->
     fast = hil.bus_load(e.log.frames, duration, 1_000_000)
     assert slow["bitrate"] == 125_000 and slow["bits"] == fast["bits"]
     assert slow["fraction"] == pytest.approx(8 * fast["fraction"])
+
+
+def test_run_log_of_an_emulator_run_is_in_time_order_with_the_drive_state_of_its_heartbeats(tmp_path) -> None:
+    import lcm
+
+    from flexjoint.lcm import log as lcm_log
+    from flexjoint.lcm import types as lcm_types
+
+    e, series = run_on_simbus([])
+    path = tmp_path / "run.lcm"
+    lcm_log.write_log(path, "lab", "", series, e.log.frames, e.faults.log, e.tick_round_trip_us)
+    assert all(np.all(np.isfinite(v)) for v in series.values())  # a bounded run: the summary checks that
+    T = lcm_types.types()
+    events = list(lcm.EventLog(str(path), "r"))
+    utimes = [ev.timestamp for ev in events]
+    assert utimes == sorted(utimes)  # every channel interleaved in time order
+    assert events[0].channel == lcm_types.CH_SCENARIO
+    state, ticks, beats = -1, [], 0
+    for ev in events:
+        if ev.channel == lcm_types.CH_HEARTBEAT:
+            state, beats = T.heartbeat_t.decode(ev.data).state, beats + 1
+        elif ev.channel == lcm_types.CH_TICK:
+            m = T.tick_t.decode(ev.data)
+            assert m.utime == ev.timestamp
+            assert m.drive_state == state, m.step  # the last Heartbeat at or before the tick
+            ticks.append(m)
+    assert beats > 10 and [m.step for m in ticks] == list(range(2000))
+    assert {m.drive_state for m in ticks} == {2}  # ENABLED throughout
+    timed = [m for m in ticks if m.latency_us == m.latency_us]
+    assert [m.step for m in timed] == list(range(0, 2000, em.ROUND_TRIP_EVERY))  # the sampled round trips
+    assert all(m.latency_us > 0 for m in timed)
+    # a frame's tick comes after the frames of its period: the VoltageCmd answering step k precedes tick k
+    last_cmd_step, order = -1, []
+    for ev in events:
+        if ev.channel == lcm_types.CH_CAN:
+            f = T.can_frame_t.decode(ev.data)
+            if not f.tx and (f.id & proto.CMD_MASK) == proto.Cmd.VOLTAGE_CMD:
+                last_cmd_step += 1
+        elif ev.channel == lcm_types.CH_TICK:
+            order.append(last_cmd_step - T.tick_t.decode(ev.data).step)
+    assert set(order) == {0}

@@ -44,6 +44,8 @@ def test_sim_log_has_every_tick_and_report_reproduces_the_summary(tmp_path: Path
     out = tmp_path / "run"
     assert cli.main(["sim", "lab", "--no-progress", "--out", str(out), *SHORT]) == 0
     summary = json.loads((out / "summary.json").read_text())
+    utimes = [e.timestamp for e in lcm.EventLog(str(out / "run.lcm"), "r")]
+    assert utimes == sorted(utimes)  # in time order: lcm-logplayer replays it at the run's pace
     steps = [
         lcm_types.types().tick_t.decode(e.data).step
         for e in lcm.EventLog(str(out / "run.lcm"), "r")
@@ -235,3 +237,42 @@ def test_run_log_holds_heartbeats_and_each_change_of_the_drive_fault_bits(tmp_pa
         ("drive_fault_cleared", 0.4),
     ]
     assert "set=SYNC_TIMEOUT" in faults[1].detail and "cleared=SENSOR_TIMEOUT|SYNC_TIMEOUT" in faults[2].detail
+
+
+def test_run_log_ticks_carry_the_state_of_the_last_heartbeat_at_or_before_them(tmp_path: Path) -> None:
+    """A hil-style log: frames and ticks in one time order, the scenario first, a period's frames
+    before its tick; drive_state -1 only before the first Heartbeat."""
+    import numpy as np
+
+    drive = proto.Sender(1)
+    beat = {"state": 1, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+    frames = [(0.1, *drive.encode(proto.Cmd.HEARTBEAT, beat), False)]
+    frames += [(0.3, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"state": 2}), False)]
+    n = 5
+    series = {
+        "t": np.arange(n) * 0.1,
+        **{f"truth.{k}": np.zeros(n) for k in ("q1", "q1_dot", "q2", "q2_dot", "i")},
+        "truth.u_applied": np.zeros(n),
+        "drive.u": np.zeros(n),
+        "drive.status": np.zeros(n, dtype=np.int32),
+    }
+    timed = np.array([80.0, np.nan, np.nan, 95.0, np.nan])
+    lcm_log.write_log(tmp_path / "run.lcm", "x", "", series, frames, round_trip_us=timed)  # type: ignore[arg-type]
+    T = lcm_types.types()
+    events = list(lcm.EventLog(str(tmp_path / "run.lcm"), "r"))
+    assert [(e.channel, e.timestamp) for e in events] == [
+        ("FJ_SCENARIO", 0),
+        ("FJ_TICK", 0),
+        ("FJ_CAN", 100000),
+        ("FJ_HEARTBEAT", 100000),
+        ("FJ_TICK", 100000),
+        ("FJ_TICK", 200000),
+        ("FJ_CAN", 300000),
+        ("FJ_HEARTBEAT", 300000),
+        ("FJ_TICK", 300000),
+        ("FJ_TICK", 400000),
+    ]
+    ticks = [T.tick_t.decode(e.data) for e in events if e.channel == lcm_types.CH_TICK]
+    assert [m.drive_state for m in ticks] == [-1, 1, 1, 2, 2]
+    assert [m.latency_us for m in ticks][::3] == [80.0, 95.0]
+    assert all(m.latency_us != m.latency_us for m in ticks[1:3] + ticks[4:])  # NaN where not timed

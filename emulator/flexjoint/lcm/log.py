@@ -61,8 +61,36 @@ def first_heartbeat_fault(path: Path) -> tuple[int, float] | None:
     return None
 
 
-def tick_messages(series: dict[str, np.ndarray], round_trip_us: np.ndarray | None = None) -> Iterator[Any]:
-    """One tick_t per control period of a run's series (sim or over CAN)."""
+def tick_utimes(series: dict[str, np.ndarray]) -> np.ndarray:
+    """The log time (LCM utime) of each control period's tick: the emulator's log clock at the end of
+    the period's exchange (``emulator.log_t``: the time base of its frames; simulated time in
+    lockstep, wall time since the emulator started in realtime), else ``t``."""
+    t = series["emulator.log_t"] if "emulator.log_t" in series else series["t"]
+    return np.array([utime_of(float(x)) for x in t], dtype=np.int64)
+
+
+def heartbeat_states(utimes: np.ndarray, frames: list[tuple[float, int, bytes, bool]] | None) -> np.ndarray:
+    """Per tick (at ``utimes``): the state of the drive's last Heartbeat among ``frames`` at or before
+    it, -1 before the first one (and for runs without Heartbeats)."""
+    beats = [(utime_of(t), int(sig["state"])) for t, _node, sig in heartbeats(frames or [])]
+    if not beats:
+        return np.full(len(utimes), -1, dtype=np.int64)
+    at = np.array([b[0] for b in beats], dtype=np.int64)
+    order = np.argsort(at, kind="stable")  # recorded order within equal times: the later one counts
+    at, states = at[order], np.array([b[1] for b in beats], dtype=np.int64)[order]
+    last = np.searchsorted(at, utimes, side="right") - 1
+    return np.where(last >= 0, states[np.maximum(last, 0)], -1)
+
+
+def tick_messages(
+    series: dict[str, np.ndarray],
+    round_trip_us: np.ndarray | None = None,
+    frames: list[tuple[float, int, bytes, bool]] | None = None,
+) -> Iterator[Any]:
+    """One tick_t per control period of a run's series (sim or over CAN). ``drive_state``: the
+    series' ``drive.state`` if it has one, else the last Heartbeat among ``frames`` at or before the
+    tick (-1 before the first); ``latency_us``: ``round_trip_us`` per period (the emulator's sampled
+    Sensor -> VoltageCmd round trip), NaN where it has none and in sim runs."""
     T = types()
     n = len(series["t"])
 
@@ -75,10 +103,12 @@ def tick_messages(series: dict[str, np.ndarray], round_trip_us: np.ndarray | Non
     r = [col(f"drive.r{i}") for i in range(1, 6)]
     theta = [col(f"drive.theta{j}_norm") for j in (2, 4, 5)]
     v, lam, y_r, y_r_dot = col("drive.v"), col("drive.lambda"), col("drive.y_r"), col("drive.y_r_dot")
-    state = col("drive.state") if "drive.state" in series else np.full(n, -1)
+    utimes = tick_utimes(series)
+    state = series["drive.state"] if "drive.state" in series else heartbeat_states(utimes, frames)
+    latency = round_trip_us if round_trip_us is not None and len(round_trip_us) == n else np.full(n, NAN)
     for k in range(n):
         m = T.tick_t()
-        m.utime, m.step, m.t = utime_of(float(series["t"][k])), k, float(series["t"][k])
+        m.utime, m.step, m.t = int(utimes[k]), k, float(series["t"][k])
         m.y_r, m.y_r_dot = float(y_r[k]), float(y_r_dot[k])
         m.x_meas = [float(a[k]) for a in meas]
         m.x_true = [float(a[k]) for a in truth]
@@ -88,8 +118,13 @@ def tick_messages(series: dict[str, np.ndarray], round_trip_us: np.ndarray | Non
         m.drive_state = int(state[k])
         m.drive_errors = 0
         m.status = int(series["drive.status"][k])
-        m.latency_us = float(round_trip_us[k]) if round_trip_us is not None else NAN
+        m.latency_us = float(latency[k])
         yield m
+
+
+SCENARIO_RANK, EVENT_RANK, TICK_RANK = 0, 1, 2
+"""The order of events at the same log time: the scenario, then a period's frames (each Heartbeat
+and fault right after the frame it came from; injected faults), then the period's tick."""
 
 
 def write_log(
@@ -99,40 +134,47 @@ def write_log(
     series: dict[str, np.ndarray],
     frames: list[tuple[float, int, bytes, bool]] | None = None,
     faults: list[dict[str, Any]] | None = None,
+    round_trip_us: np.ndarray | None = None,
 ) -> dict[str, int]:
-    """Writes a run's event log (lcm-logger format); returns the message count per channel."""
+    """Writes a run's event log (lcm-logger format) in time order: event utimes never decrease across
+    channels, equal times in the order of ``SCENARIO_RANK`` < ``EVENT_RANK`` < ``TICK_RANK`` and
+    otherwise as recorded; returns the message count per channel. ``round_trip_us``: per period, the
+    round trip the emulator timed (``Emulator.tick_round_trip_us``), for ``tick_t.latency_us``."""
     import lcm
 
     T = types()
     counts = {CH_SCENARIO: 0, CH_TICK: 0, CH_CAN: 0, CH_FAULT: 0}
-    log = lcm.EventLog(str(path), "w", overwrite=True)
-    try:
-        s = T.scenario_t()
-        s.utime, s.name, s.toml = 0, scenario_name, scenario_toml
-        log.write_event(0, CH_SCENARIO, s.encode())
-        counts[CH_SCENARIO] += 1
-        for m in tick_messages(series):
-            log.write_event(m.utime, CH_TICK, m.encode())
-            counts[CH_TICK] += 1
-        for t, can_id, data, tx in frames or []:
-            f = can_frame_message(utime_of(t), can_id, data, tx)
-            log.write_event(f.utime, CH_CAN, f.encode())
-            counts[CH_CAN] += 1
-        watch = DriveFaultWatch()
-        for t, node, sig in heartbeats(frames or []):
+    pending: list[tuple[int, int, int, str, bytes]] = []  # (utime, rank, order recorded, channel, data)
+
+    def add(utime: int, rank: int, channel: str, data: bytes) -> None:
+        pending.append((utime, rank, len(pending), channel, data))
+        counts[channel] = counts.get(channel, 0) + 1
+
+    s = T.scenario_t()
+    s.utime, s.name, s.toml = 0, scenario_name, scenario_toml
+    add(0, SCENARIO_RANK, CH_SCENARIO, s.encode())
+    for m in tick_messages(series, round_trip_us, frames):
+        add(m.utime, TICK_RANK, CH_TICK, m.encode())
+    watch = DriveFaultWatch()
+    for t, can_id, data, tx in frames or []:
+        f = can_frame_message(utime_of(t), can_id, data, tx)
+        add(f.utime, EVENT_RANK, CH_CAN, f.encode())
+        for _t, node, sig in heartbeats([(t, can_id, data, tx)]):
             h = heartbeat_message(utime_of(t), sig)
-            log.write_event(h.utime, CH_HEARTBEAT, h.encode())
-            counts[CH_HEARTBEAT] = counts.get(CH_HEARTBEAT, 0) + 1
+            add(h.utime, EVENT_RANK, CH_HEARTBEAT, h.encode())
             change = watch.update(h.utime, node, h.errors)
             if change is not None:
-                log.write_event(change.utime, CH_FAULT, change.encode())
-                counts[CH_FAULT] += 1
-        for event in faults or []:
-            f = T.fault_t()
-            f.utime, f.t, f.fault = utime_of(float(event["t"])), float(event["t"]), str(event["fault"])
-            f.detail = ", ".join(f"{k}={v}" for k, v in event.items() if k not in ("t", "fault"))
-            log.write_event(f.utime, CH_FAULT, f.encode())
-            counts[CH_FAULT] += 1
+                add(change.utime, EVENT_RANK, CH_FAULT, change.encode())
+    for event in faults or []:
+        f = T.fault_t()
+        f.utime, f.t, f.fault = utime_of(float(event["t"])), float(event["t"]), str(event["fault"])
+        f.detail = ", ".join(f"{k}={v}" for k, v in event.items() if k not in ("t", "fault"))
+        add(f.utime, EVENT_RANK, CH_FAULT, f.encode())
+    pending.sort(key=lambda e: (e[0], e[1], e[2]))
+    log = lcm.EventLog(str(path), "w", overwrite=True)
+    try:
+        for utime, _rank, _order, channel, data in pending:
+            log.write_event(utime, channel, data)
     finally:
         log.close()
     return counts

@@ -206,6 +206,10 @@ class Emulator:
         self.drive_errors = 0
         self.seq_echo = -1
         self.theta = {2: 0.0, 4: 0.0, 5: 0.0}
+        self.step_round_trip_us = math.nan  # the round trip timed in the current period, if any
+        # After run(): the round trip timed in each period, NaN where none was (tick_t.latency_us in
+        # run.lcm); not in the series, whose values are all finite in a bounded run.
+        self.tick_round_trip_us: np.ndarray = np.full(0, math.nan)
         self._seq = 0
         # Log time: simulated time in lockstep; in realtime the wall time since start, read once
         # per wake-up and per received frame (a clock read is a system call in a UML guest).
@@ -424,6 +428,8 @@ class Emulator:
         commanded = np.full(n, 0.0)
         status = np.full(n, 0, dtype=np.int32)
         theta = np.full((n, 3), 0.0)
+        log_t = np.full(n, 0.0)  # the log clock at the end of each period's exchange (its tick in run.lcm)
+        round_trip = np.full(n, math.nan)  # the round trip timed in that period, NaN where none was
         steps = 0
         consecutive_timeouts = 0
         u = 0.0
@@ -436,6 +442,7 @@ class Emulator:
             try:
                 for k in range(n):
                     t_k = t_start + k * self.Ts  # wall time of sample k (realtime)
+                    self.step_round_trip_us = math.nan
                     if self.lockstep:
                         self._clock = k * self.Ts
                     else:
@@ -461,6 +468,8 @@ class Emulator:
                     commanded[k] = u
                     status[k] = 1 if (self.drive_state == proto.DriveState.FAULT or consecutive_timeouts > 0) else 0
                     theta[k] = (self.theta[2], self.theta[4], self.theta[5])
+                    log_t[k] = self._clock
+                    round_trip[k] = self.step_round_trip_us
                     if self.publisher is not None:
                         t_k = k * self.Ts
                         self.publisher.tick(
@@ -493,6 +502,8 @@ class Emulator:
         s["drive.y_r"] = y_r[:steps]
         for i, j in enumerate((2, 4, 5)):
             s[f"drive.theta{j}_norm"] = theta[:steps, i]
+        s["emulator.log_t"] = log_t[:steps]
+        self.tick_round_trip_us = round_trip[:steps]
         return s
 
     def drive_reference(self, periods: int) -> np.ndarray:
@@ -546,7 +557,8 @@ class Emulator:
             frame = self.receive(self.command_timeout_s, precise=False)
             if frame is not None and frame.cmd == proto.Cmd.VOLTAGE_CMD and int(frame.signals["step"]) == k % (1 << 16):
                 if timed:
-                    self.counters.round_trip_us.append((time.monotonic() - sent) * 1e6)
+                    self.step_round_trip_us = (time.monotonic() - sent) * 1e6
+                    self.counters.round_trip_us.append(self.step_round_trip_us)
                 v = self._voltage_of(frame)
                 if v is not None:
                     return v
@@ -600,7 +612,8 @@ class Emulator:
             v = self._voltage_of(frame)
             if v is None:
                 continue
-            self.counters.round_trip_us.append((self.rx_wall - sent) * 1e6)
+            self.step_round_trip_us = (self.rx_wall - sent) * 1e6
+            self.counters.round_trip_us.append(self.step_round_trip_us)
             self.side.command(k, v, offset_s=self.rx_wall - t_k + self.side.timing.frame_s)
             return v
         if k > 0:

@@ -296,6 +296,13 @@ def run(
             (folder / "live.lcm").write_bytes(live_log)
 
     outputs.write_run(
-        out_dir, scenario, series, summary, extra=extra, frames=emulator.log.frames, faults=report["faults_injected"]
+        out_dir,
+        scenario,
+        series,
+        summary,
+        extra=extra,
+        frames=emulator.log.frames,
+        faults=report["faults_injected"],
+        round_trip_us=emulator.tick_round_trip_us,
     )
     return summary

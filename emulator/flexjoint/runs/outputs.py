@@ -170,8 +170,10 @@ def write_run(
     extra: Callable[[Path], None] | None = None,
     frames: list[tuple[float, int, bytes, bool]] | None = None,
     faults: list[dict[str, object]] | None = None,
+    round_trip_us: np.ndarray | None = None,
 ) -> None:
-    """Writes a run's folder atomically (see the module docstring)."""
+    """Writes a run's folder atomically (see the module docstring); ``frames``, ``faults`` and
+    ``round_trip_us`` (per period, NaN where not timed) of runs over CAN go into run.lcm."""
     from flexjoint.lcm import log as lcm_log
 
     with atomic_dir(out_dir) as tmp:
@@ -179,7 +181,9 @@ def write_run(
         np.savez(tmp / "timeseries.npz", **arrays)
         (tmp / "scenario.toml").write_text(scenario_toml(scenario))
         record: dict[str, object] = {**summary}
-        record["lcm_log"] = lcm_log.write_log(tmp / "run.lcm", scenario.name, scenario_toml(scenario), series, frames, faults)
+        record["lcm_log"] = lcm_log.write_log(
+            tmp / "run.lcm", scenario.name, scenario_toml(scenario), series, frames, faults, round_trip_us
+        )
         record["figures"] = plot_run(tmp, series, summary)
         if extra is not None:
             extra(tmp)
