@@ -492,6 +492,8 @@ class Emulator:
             except KeyboardInterrupt:  # Ctrl-C (or SIGTERM, runs.hil): keep what ran; outputs and the LCM log are written
                 self.interrupted = True
             if disable_at_end:
+                if self.lockstep:  # after the last period: its frames are not logged with that period's
+                    self._clock = steps * self.Ts
                 try:
                     self.disable()
                 except EmulatorError as err:  # a drive that died: what ran is kept all the same
