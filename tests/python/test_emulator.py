@@ -257,3 +257,28 @@ def test_run_log_of_an_emulator_run_is_in_time_order_with_the_drive_state_of_its
         elif ev.channel == lcm_types.CH_TICK:
             order.append(last_cmd_step - T.tick_t.decode(ev.data).step)
     assert set(order) == {0}
+
+
+def test_the_final_disable_is_logged_after_the_last_tick(tmp_path) -> None:
+    import lcm
+
+    from flexjoint.lcm import log as lcm_log
+    from flexjoint.lcm import types as lcm_types
+
+    sc = scenario.load("lab", SHORT)
+    bus = SimBus(core.Config())
+    try:
+        e = em.Emulator(sc, bus, iface="sim", lockstep=True, command_timeout_s=0.05)
+        e.configure()
+        e.enable()
+        series = e.run(progress=False, disable_at_end=True)
+    finally:
+        bus.shutdown()
+    lcm_log.write_log(tmp_path / "run.lcm", "lab", "", series, e.log.frames, None, e.tick_round_trip_us)
+    T = lcm_types.types()
+    events = list(lcm.EventLog(str(tmp_path / "run.lcm"), "r"))
+    ticks = [i for i, ev in enumerate(events) if ev.channel == lcm_types.CH_TICK]
+    assert T.tick_t.decode(events[ticks[-1]].data).drive_state == 2  # ENABLED in its last period
+    after = [T.heartbeat_t.decode(ev.data).state for ev in events[ticks[-1] :] if ev.channel == lcm_types.CH_HEARTBEAT]
+    assert after == [0]  # the DISABLE's answer, at n Ts
+    assert events[-1].timestamp == 2_000_000
