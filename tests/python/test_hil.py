@@ -66,18 +66,24 @@ def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
 
 def test_hil_realtime_runs_and_reports_its_timing(tmp_path: Path) -> None:
     done = flexjoint("hil", "lab", "--realtime", "--no-progress", "--out", str(tmp_path), *SHORT)
-    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.returncode in (0, 1), done.stderr[-3000:]  # 1: not bounded (the drive faulted), judged below
     s = json.loads((tmp_path / "summary.json").read_text())
     for key in ("p50", "p99", "max"):
         assert s["latency_us"][key] >= 0 and s["emulator_lateness_us"][key] == s["emulator_lateness_us"][key]
     assert s["deadline_misses"]["drive"] is not None and s["deadline_misses"]["emulator"] >= 0
-    assert s["mode"] == "realtime" and s["completed"]
-    # The loop holds 1 kHz: the drive is never in Fault (a stall beyond its 4-period watchdog would
-    # trip it), ends DISABLED by the request after the last period, and the arm tracks (sim: 0.0263
-    # rad over [1, 2] s, still in the start-up transient; a loop that lost its schedule: 0.2 to 0.8).
-    # The 20 s bar (0.03 rad over [5, 20] s) is measured by flexjoint hil-bench.
-    assert s["bounded"] and s["drive_final_state"] == "DISABLED", s["first_drive_error"]
-    assert s["rms_error_rad"] < 0.06 and s["max_abs_voltage_v"] <= 12.0
+    assert s["mode"] == "realtime" and s["completed"] and s["max_abs_voltage_v"] <= 12.0
+    window_us = 5 * 1000.0  # the lab drive's watchdog: Fault within 5 periods of the last Sensor frame
+    if s["bounded"]:
+        # The loop held 1 kHz: never in Fault, DISABLED by the request after the last period, and the
+        # arm tracks (sim: 0.0263 rad over [1, 2] s, still in the start-up transient; a loop that lost
+        # its schedule: 0.2 to 0.8). The 20 s bar (0.03 rad over [5, 20] s) is hil-bench's.
+        assert s["drive_final_state"] == "DISABLED" and s["rms_error_rad"] < 0.06
+    else:
+        # The host stalled the emulator beyond the drive's watchdog (measured, the emulator's own
+        # lateness): the drive must then have faulted on the missing Sensor frames, at 0 V, as it
+        # would on a real bus; hil-bench reports such a host's floor.
+        assert s["emulator_lateness_us"]["max"] > window_us, (s["first_drive_error"], s["emulator_lateness_us"])
+        assert "SENSOR_TIMEOUT" in str(s["first_drive_error"]) and s["drive_final_state"] == "FAULT"
     print(
         f"realtime over vcan: RMS {s['rms_error_rad']:.4f} rad, drive latency {s['latency_us']}, "
         f"emulator lateness {s['emulator_lateness_us']}, misses {s['deadline_misses']}, "
