@@ -7,6 +7,7 @@ set(FJ_CORE_SOURCES
   core/fj_velocity.c
   core/fj_matrix.c
   core/fj_observer.c
+  core/fj_trig.c
   core/fj_reference.c
   core/fj_params.c
   core/fj_loop.c

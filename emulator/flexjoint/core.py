@@ -36,16 +36,18 @@ class CoreError(ValueError):
 
 
 class _ParamInfo(ctypes.Structure):
+    """fj_param_info_t (fj_params.h), as the host build has it (with unit and doc)."""
+
     _fields_ = [
         ("name", ctypes.c_char_p),
-        ("offset", ctypes.c_size_t),
-        ("type", ctypes.c_int),
         ("min", ctypes.c_float),
         ("max", ctypes.c_float),
-        ("flags", ctypes.c_uint32),
         ("choices", ctypes.c_char_p),
         ("unit", ctypes.c_char_p),
         ("doc", ctypes.c_char_p),
+        ("offset", ctypes.c_uint16),
+        ("type", ctypes.c_uint8),
+        ("flags", ctypes.c_uint8),
     ]
 
 
@@ -380,7 +382,14 @@ class _ReferenceParams(ctypes.Structure):
 class _Reference(ctypes.Structure):
     """fj_reference_t."""
 
-    _fields_ = [("p", _ReferenceParams), ("y0", ctypes.c_float), ("started", ctypes.c_bool)]
+    _fields_ = [
+        ("p", _ReferenceParams),
+        ("turns", ctypes.c_uint64),
+        ("turns_inc", ctypes.c_uint64),
+        ("Ts", ctypes.c_float),
+        ("k", ctypes.c_uint32),
+        ("y0", ctypes.c_float),
+    ]
 
 
 REFERENCE_FIELDS = tuple(name for name, _ in _ReferenceParams._fields_)
@@ -388,24 +397,23 @@ REFERENCE_FIELDS = tuple(name for name, _ in _ReferenceParams._fields_)
 
 
 def reference(settings: dict[str, float], rate_hz: float, periods: int, y0: float) -> np.ndarray:
-    """The drive's reference y_r at its control steps k = 0 .. periods-1 (float32, as fj_loop evaluates
-    it: t = (float)k * (1.0F / rate_hz)), by the C core's own fj_reference; ``settings``: the
-    ``reference.*`` values; ``y0``: the link angle of the first step, where the start-up blend begins."""
+    """The drive's reference y_r at its control steps k = 0 .. periods-1 (float32, as fj_loop steps it
+    with Ts = 1.0F / rate_hz), by the C core's own fj_reference; ``settings``: the ``reference.*``
+    values; ``y0``: the link angle of the first step, where the start-up blend begins."""
     so = lib()
-    init, evaluate = so.fj_reference_init, so.fj_reference_eval
-    init.restype, init.argtypes = ctypes.c_int, [ctypes.POINTER(_Reference), ctypes.POINTER(_ReferenceParams)]
+    init, step = so.fj_reference_init, so.fj_reference_step
     f32, f32_p = ctypes.c_float, ctypes.POINTER(ctypes.c_float)
-    evaluate.restype, evaluate.argtypes = None, [ctypes.POINTER(_Reference), f32, f32, f32_p, f32_p]
+    init.restype, init.argtypes = ctypes.c_int, [ctypes.POINTER(_Reference), ctypes.POINTER(_ReferenceParams), f32]
+    step.restype, step.argtypes = None, [ctypes.POINTER(_Reference), f32, f32_p, f32_p]
     params = _ReferenceParams(*(settings[f"reference.{name}"] for name in REFERENCE_FIELDS))
     ref = _Reference()
-    st = init(ctypes.byref(ref), ctypes.byref(params))
+    st = init(ctypes.byref(ref), ctypes.byref(params), float(np.float32(1.0) / np.float32(rate_hz)))
     if st != 0:
         raise CoreError(f"fj_reference_init: {status_str(st)}", st)
-    Ts = np.float32(1.0) / np.float32(rate_hz)
     y, y_dot = ctypes.c_float(), ctypes.c_float()
     out = np.empty(periods, dtype=np.float32)
     for k in range(periods):
-        evaluate(ctypes.byref(ref), float(np.float32(k) * Ts), y0, ctypes.byref(y), ctypes.byref(y_dot))
+        step(ctypes.byref(ref), y0, ctypes.byref(y), ctypes.byref(y_dot))
         out[k] = y.value
     return out
 

@@ -5,6 +5,8 @@
 #include <stddef.h>
 #include <string.h>
 
+#include "fj_trig.h"
+
 void fj_controller_params_default(fj_controller_params_t *p)
 {
     if (p == NULL) {
@@ -215,16 +217,17 @@ static float theta_update(float theta, float rate, float Ts, bool robust, bool f
     return frozen ? theta : sat(theta + Ts * rate, theta_max);
 }
 
-static float tau(float v, float v_max) /* (6) */ { return v_max * tanhf(v / v_max); }
+static float tau(float v, float v_max) /* (6) */ { return v_max * fj_tanh(v / v_max); }
 
+/* 0 * a is +-0 for every finite a and NaN for an infinite or NaN one, so the sum is finite exactly
+ * when all are: one test per array, no branch per element. */
 static bool all_finite(const float *a, size_t n)
 {
+    float acc = 0.0F;
     for (size_t i = 0U; i < n; i++) {
-        if (!isfinite(a[i])) {
-            return false;
-        }
+        acc += 0.0F * a[i];
     }
-    return true;
+    return isfinite(acc);
 }
 
 /* The robust variant's nominal terms (docs/controller.md): what steps 2, 4 and 5 cancel, and the
@@ -245,9 +248,11 @@ static void robust_terms(const fj_controller_t *c, const float x[5], const float
 {
     const fj_controller_model_t *m = &c->m;
     const float twist = x[0] - x[2] * m->inv_N; /* x1 - x3/N, the spring's deflection */
-    const float cos_x1 = cosf(x[0]);
+    float sin_x1;
+    float cos_x1;
+    fj_sincos(x[0], &sin_x1, &cos_x1);
     t->ff2 = -m->a1 * x[0] - m->f1 * x[1] - m->ag * cos_x1;
-    t->ff2_dot = -m->a1 * x[1] - m->f1 * (z[2] + t->ff2) + m->ag * sinf(x[0]) * x[1];
+    t->ff2_dot = -m->a1 * x[1] - m->f1 * (z[2] + t->ff2) + m->ag * sin_x1 * x[1];
     t->ff4 = m->b4 * twist - m->f2 * z[3];
     t->ff4_dot = m->b4 * (x[1] - x[3] * m->inv_N) - m->f2 * (z[4] + t->ff4);
     t->ff5 = c->p.ff5 * (-m->rl * z[4] - m->eb * z[3]);
@@ -264,6 +269,9 @@ static void robust_terms(const fj_controller_t *c, const float x[5], const float
         phi5[1] = m->eb * z[3];
         phi5[2] = c->w_prev;
         phi5[3] = c->G;
+        phi2[4] = 0.0F; /* four regressors: the fifth of the paper's five rules stays 0 */
+        phi4[4] = 0.0F;
+        phi5[4] = 0.0F;
     }
 }
 
@@ -302,12 +310,13 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     fj_filter2_t lpf_x3 = c->lpf_x3;
     fj_filter2_t lpf_x5 = c->lpf_x5;
     fj_filter2_t lpf_u = c->lpf_u;
-    float phi2[FJ_FLS_RULES] = {0};
-    float phi4[FJ_FLS_RULES] = {0};
-    float phi5[FJ_FLS_RULES] = {0};
-    fj_terms_t t = {0.0F, 0.0F, 0.0F, 0.0F, 0.0F};
+    float phi2[FJ_FLS_RULES];
+    float phi4[FJ_FLS_RULES];
+    float phi5[FJ_FLS_RULES];
+    fj_terms_t t;
     float lpf_rate; /* the LPFs' derivative outputs are not used */
     const bool robust = (p->variant == (uint32_t)FJ_VARIANT_ROBUST);
+    const bool paper_fls = !robust && p->fls;
 
     /* Unit-gain coordinates (NOTES.md): z = (x1, x2, g2 x3, g2 x4, g2 g4 x5). */
     s.z[0] = x[0];
@@ -320,14 +329,33 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.theta_norm[0] = fj_fuzzy_norm(c->theta2);
     s.theta_norm[1] = fj_fuzzy_norm(c->theta4);
     s.theta_norm[2] = fj_fuzzy_norm(c->theta5);
-    /* The approximators' inputs are all known now (uf is fed one sample late, docs/controller.md). */
-    fj_filter2_step(&lpf_x3, &c->lpf_coef, s.z[2], false, &s.x3f, &lpf_rate);
-    fj_filter2_step(&lpf_x5, &c->lpf_coef, s.z[4], false, &s.x5f, &lpf_rate);
-    fj_filter2_step(&lpf_u, &c->lpf_coef, c->w_prev, false, &s.uf, &lpf_rate);
+    /* The approximators' inputs are all known now (uf is fed one sample late, docs/controller.md).
+     * The LPFs feed only the paper's basis: with the robust variant or the FLS off they stay at 0. */
+    s.x3f = 0.0F;
+    s.x5f = 0.0F;
+    s.uf = 0.0F;
+    if (paper_fls) {
+        fj_filter2_step(&lpf_x3, &c->lpf_coef, s.z[2], false, &s.x3f, &lpf_rate);
+        fj_filter2_step(&lpf_x5, &c->lpf_coef, s.z[4], false, &s.x5f, &lpf_rate);
+        fj_filter2_step(&lpf_u, &c->lpf_coef, c->w_prev, false, &s.uf, &lpf_rate);
+    }
     if (robust) {
         robust_terms(c, x, s.z, phi2, phi4, phi5, &t);
-    } else if (p->fls) {
+    } else {
+        t.ff2 = 0.0F;
+        t.ff2_dot = 0.0F;
+        t.ff4 = 0.0F;
+        t.ff4_dot = 0.0F;
+        t.ff5 = 0.0F;
+    }
+    if (paper_fls) {
         paper_basis(&s, phi2, phi4, phi5);
+    } else if (!(robust && p->fls)) {
+        for (size_t l = 0U; l < FJ_FLS_RULES; l++) { /* FLS off: phi = theta = 0 */
+            phi2[l] = 0.0F;
+            phi4[l] = 0.0F;
+            phi5[l] = 0.0F;
+        }
     }
     const float fls2 = fj_fuzzy_dot(c->theta2, phi2); /* 0 with FLS off: phi = theta = 0 */
     const float fls4 = fj_fuzzy_dot(c->theta4, phi4);

@@ -3,6 +3,8 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "fj_trig.h"
+
 static bool is_positive(float x) { return isfinite(x) && (x > 0.0F); }
 
 fj_status_t fj_filter2_design(fj_filter2_coef_t *coef, float omega, float zeta, float T, fj_disc_t disc)
@@ -46,8 +48,8 @@ fj_status_t fj_filter2_design(fj_filter2_coef_t *coef, float omega, float zeta, 
             c = 1.0F - 0.5F * x * x;
             s = T * (1.0F - x * x / 6.0F);
         } else {
-            c = cosf(x);
-            s = sinf(x) / wd;
+            fj_sincos(x, &s, &c);
+            s /= wd;
         }
         const float e = expf(-zeta * omega * T);
         const float m00 = zeta * omega;

@@ -131,18 +131,21 @@ static uint32_t controller_field_index(const char *field)
 {
     static const char prefix[] = "controller.";
     char name[40];
-    if ((field == NULL) || (strcmp(field, "Ts") == 0)) {
+    if ((field == NULL) || fj_name_equal(field, "Ts")) {
         return param_index("control.rate_hz");
     }
     if (field[0] == 'g') { /* g2, g4, g5 come from the nominal plant */
         return param_index((field[1] == '2') ? "nominal.K" : ((field[1] == '4') ? "nominal.Kt" : "nominal.L"));
     }
-    const size_t len = strlen(field);
-    if (len + sizeof prefix > sizeof name) {
+    memcpy(name, prefix, sizeof prefix - 1U);
+    size_t i = 0U;
+    for (; (field[i] != '\0') && (sizeof prefix + i < sizeof name); i++) {
+        name[sizeof prefix - 1U + i] = field[i];
+    }
+    if (field[i] != '\0') { /* longer than any parameter's name */
         return param_index("control.rate_hz");
     }
-    memcpy(name, prefix, sizeof prefix - 1U);
-    memcpy(name + sizeof prefix - 1U, field, len + 1U);
+    name[sizeof prefix - 1U + i] = '\0';
     return param_index(name);
 }
 
@@ -243,7 +246,7 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
         st = fj_pid_init(&loop->pid, &cfg->pid, cfg->nominal.N, cfg->controller.u_N, Ts);
     }
     if (st == FJ_OK) {
-        st = fj_reference_init(&loop->ref, &cfg->reference);
+        st = fj_reference_init(&loop->ref, &cfg->reference, Ts);
     }
     if (st == FJ_OK) {
         st = fj_velocity_init(&loop->vel_link, cfg->estimator.omega_link, Ts, velocity_method(cfg));
@@ -258,6 +261,18 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
     loop->last_status = st;
     loop->ready = (st == FJ_OK);
     return st;
+}
+
+/* b - a counts as a float: exact from integer counts (int64 cannot overflow for any two int32),
+ * converted without the soft-float int64 helper (__aeabi_l2f); a difference beyond int32 (a jump of
+ * 2^31 counts, never a real encoder's) is the difference of the two counts as floats. */
+static float count_delta(int32_t b, int32_t a)
+{
+    const int64_t d = (int64_t)b - (int64_t)a;
+    if ((d >= (int64_t)INT32_MIN) && (d <= (int64_t)INT32_MAX)) {
+        return (float)(int32_t)d;
+    }
+    return (float)b - (float)a;
 }
 
 fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *u)
@@ -287,15 +302,14 @@ fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *
         memcpy(loop->x, x_hat, sizeof x_hat);
         fj_observer_disturbance(&loop->obs, loop->d_hat);
     } else if (loop->k > 0U) {
-        /* Increments from integer counts are exact; int64 cannot overflow for any two int32. */
-        const int64_t d_link = (int64_t)raw->link_counts - (int64_t)loop->prev_link_counts;
-        const int64_t d_motor = (int64_t)raw->motor_counts - (int64_t)loop->prev_motor_counts;
-        loop->x[1] = fj_velocity_step(&loop->vel_link, (float)d_link * loop->rad_per_count_link);
-        loop->x[3] = fj_velocity_step(&loop->vel_motor, (float)d_motor * loop->rad_per_count_motor);
+        loop->x[1] = fj_velocity_step(&loop->vel_link,
+                                      count_delta(raw->link_counts, loop->prev_link_counts) * loop->rad_per_count_link);
+        loop->x[3] = fj_velocity_step(&loop->vel_motor, count_delta(raw->motor_counts, loop->prev_motor_counts) *
+                                                            loop->rad_per_count_motor);
     }
     loop->prev_link_counts = raw->link_counts;
     loop->prev_motor_counts = raw->motor_counts;
-    fj_reference_eval(&loop->ref, loop->t, loop->x[0], &loop->y_r, &loop->y_r_dot);
+    fj_reference_step(&loop->ref, loop->x[0], &loop->y_r, &loop->y_r_dot);
     fj_status_t st = FJ_ERR_RANGE;
     if (current_ok) {
         st = (loop->cfg.law == (uint32_t)FJ_LAW_PID)

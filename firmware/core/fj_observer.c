@@ -1,6 +1,7 @@
 #include "fj_observer.h"
 
 #include "fj_matrix.h"
+#include "fj_trig.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -32,6 +33,9 @@ static fj_status_t check(const fj_observer_model_t *m, const fj_observer_noise_t
     return FJ_OK;
 }
 
+/* The larger of a and b, NaN if either is (as the convergence test below needs). */
+static float larger(float a, float b) { return (isnan(a) || (a > b)) ? a : b; }
+
 /* K = P H' S^-1 for the measurements q1 and th; true when every row of K moved by at most RICCATI_TOL of
  * that row's size since the last iteration. */
 static bool gain_update(fj_observer_t *o, float P[FJ_OBS_N][FJ_OBS_N], const float S_inv[3], bool *finite)
@@ -40,8 +44,8 @@ static bool gain_update(fj_observer_t *o, float P[FJ_OBS_N][FJ_OBS_N], const flo
     for (size_t r = 0U; r < FJ_OBS_N; r++) {
         const float k0 = P[r][Q1] * S_inv[0] + P[r][TH] * S_inv[1];
         const float k1 = P[r][Q1] * S_inv[1] + P[r][TH] * S_inv[2];
-        const float change = fmaxf(fabsf(k0 - o->Kk[r][0]), fabsf(k1 - o->Kk[r][1]));
-        const float size = fmaxf(fabsf(k0), fabsf(k1));
+        const float change = larger(fabsf(k0 - o->Kk[r][0]), fabsf(k1 - o->Kk[r][1]));
+        const float size = larger(fabsf(k0), fabsf(k1));
         converged = converged && (change <= RICCATI_TOL * size);
         *finite = *finite && isfinite(size) && isfinite(change);
         o->Kk[r][0] = k0;
@@ -190,7 +194,10 @@ void fj_observer_step(fj_observer_t *o, float q1, float q2, float i, float x_hat
         }
     }
     o->i_prev = i;
-    const float g_now = -o->ag * cosf(o->x[Q1]);
+    float sin_q1;
+    float cos_q1;
+    fj_sincos(o->x[Q1], &sin_q1, &cos_q1);
+    const float g_now = -o->ag * cos_q1;
     o->g_prev = g_now;
     float ahead[4];
     for (size_t r = 0U; r < 4U; r++) {

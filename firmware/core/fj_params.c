@@ -1,5 +1,7 @@
 #include "fj_params.h"
 
+#include "fj_trig.h"
+
 #include <math.h>
 #include <stdbool.h>
 #include <string.h>
@@ -146,13 +148,25 @@ uint32_t fj_param_count(void) { return PARAM_COUNT; }
 
 const fj_param_info_t *fj_param_info(uint32_t index) { return (index < PARAM_COUNT) ? &params[index] : NULL; }
 
+bool fj_name_equal(const char *a, const char *b)
+{
+    size_t i = 0U;
+    while ((a[i] == b[i]) && (a[i] != '\0')) {
+        i++;
+    }
+    return a[i] == b[i];
+}
+
+/* Offsets are stored as 16 bits (fj_param_info_t). */
+typedef char fj_config_fits_16_bit_offsets[(sizeof(fj_config_t) <= 65535U) ? 1 : -1];
+
 fj_status_t fj_param_find(const char *name, uint32_t *index)
 {
     if ((name == NULL) || (index == NULL)) {
         return FJ_ERR_NULL;
     }
     for (uint32_t i = 0U; i < PARAM_COUNT; i++) {
-        if (strcmp(params[i].name, name) == 0) {
+        if (fj_name_equal(params[i].name, name)) {
             *index = i;
             return FJ_OK;
         }
@@ -168,7 +182,7 @@ fj_status_t fj_param_check(const fj_param_info_t *info, float value)
     if (!isfinite(value)) {
         return FJ_ERR_NOT_FINITE;
     }
-    if ((info->type != FJ_PARAM_FLOAT) && (floorf(value) < value)) {
+    if ((info->type != FJ_PARAM_FLOAT) && (fj_floor(value) < value)) {
         return FJ_ERR_NOT_INTEGER;
     }
     const bool low = ((info->flags & FJ_PARAM_MIN_OPEN) != 0U) ? (value <= info->min) : (value < info->min);
@@ -179,7 +193,7 @@ fj_status_t fj_param_check(const fj_param_info_t *info, float value)
 void fj_param_store(const fj_param_info_t *info, void *base, float value)
 {
     unsigned char *field = (unsigned char *)base + info->offset;
-    switch (info->type) {
+    switch ((fj_param_type_t)info->type) {
     case FJ_PARAM_FLOAT:
         memcpy(field, &value, sizeof value);
         break;
@@ -201,7 +215,7 @@ float fj_param_load(const fj_param_info_t *info, const void *base)
 {
     const unsigned char *field = (const unsigned char *)base + info->offset;
     float value = 0.0F;
-    switch (info->type) {
+    switch ((fj_param_type_t)info->type) {
     case FJ_PARAM_FLOAT:
         memcpy(&value, field, sizeof value);
         break;

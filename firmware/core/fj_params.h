@@ -10,6 +10,7 @@
 #ifndef FJ_PARAMS_H
 #define FJ_PARAMS_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -26,18 +27,19 @@ typedef enum { FJ_PARAM_FLOAT = 0, FJ_PARAM_UINT = 1, FJ_PARAM_BOOL = 2, FJ_PARA
 #define FJ_PARAM_MIN_OPEN 1U /**< value must be > min (else >= min) */
 #define FJ_PARAM_MAX_OPEN 2U /**< value must be < max (else <= max) */
 
+/* 20 bytes an entry on a 32-bit MCU (without the text): the narrow fields last, packed together. */
 typedef struct {
     const char *name; /**< "section.field", e.g. "controller.c1" */
-    size_t offset;    /**< offset of the field in its table's struct (fj_config_t for this one) */
-    fj_param_type_t type;
     float min;
     float max;
-    uint32_t flags;       /**< FJ_PARAM_MIN_OPEN | FJ_PARAM_MAX_OPEN */
     const char *choices;  /**< FJ_PARAM_ENUM: comma-separated names of 0, 1, ...; else "" */
 #ifndef FJ_PARAMS_NO_TEXT /* a drive's image keeps no text it does not serve (fj_params.c) */
     const char *unit;     /**< "" when dimensionless */
     const char *doc;      /**< one line, with the paper's equation number where there is one */
 #endif
+    uint16_t offset; /**< offset of the field in its table's struct (fj_config_t for this one) */
+    uint8_t type;    /**< fj_param_type_t */
+    uint8_t flags;   /**< FJ_PARAM_MIN_OPEN | FJ_PARAM_MAX_OPEN */
 } fj_param_info_t;
 
 /* Units and one-line docs serve hosts (fj-drive --list-params, `flexjoint params`); a drive's image
@@ -46,12 +48,12 @@ typedef struct {
 #ifdef FJ_PARAMS_NO_TEXT
 #define FJ_PARAM_ENTRY(name, offset, type, min, max, flags, unit, choices, doc)                                        \
     {                                                                                                                  \
-        name, offset, type, min, max, flags, choices                                                                   \
+        name, min, max, choices, (uint16_t)(offset), (uint8_t)(type), (uint8_t)(flags)                                 \
     }
 #else
 #define FJ_PARAM_ENTRY(name, offset, type, min, max, flags, unit, choices, doc)                                        \
     {                                                                                                                  \
-        name, offset, type, min, max, flags, choices, unit, doc                                                        \
+        name, min, max, choices, unit, doc, (uint16_t)(offset), (uint8_t)(type), (uint8_t)(flags)                      \
     }
 #endif
 
@@ -69,6 +71,10 @@ uint32_t fj_param_count(void);
 
 /** Entry at index, or NULL when index >= fj_param_count(). */
 const fj_param_info_t *fj_param_info(uint32_t index);
+
+/** a and b are the same name (both non-NULL). The tables' lookups use it rather than strcmp, whose
+ *  word-at-a-time version in the MCU's C library is 732 bytes of flash for a few lookups at init. */
+bool fj_name_equal(const char *a, const char *b);
 
 /** Index of the parameter with this exact name, or FJ_ERR_UNKNOWN_PARAM. */
 fj_status_t fj_param_find(const char *name, uint32_t *index);

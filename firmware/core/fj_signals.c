@@ -1,6 +1,6 @@
 #include "fj_signals.h"
 
-#include <string.h>
+#include "fj_params.h"
 
 /* The order is the telemetry index: append only, never reorder. */
 static const fj_signal_info_t signals[] = {
@@ -70,7 +70,7 @@ fj_status_t fj_signal_find(const char *name, uint32_t *index)
         return FJ_ERR_NULL;
     }
     for (uint32_t i = 0U; i < SIGNAL_COUNT; i++) {
-        if (strcmp(signals[i].name, name) == 0) {
+        if (fj_name_equal(signals[i].name, name)) {
             *index = i;
             return FJ_OK;
         }

@@ -39,7 +39,8 @@ def test_controller_step_within_2500_instructions(figures) -> None:
 def test_core_within_16_kib_of_flash(figures) -> None:
     sizes = figures["sizes"]
     assert sum(sizes["core_objects_flash_bytes"].values()) == sizes["core_flash_bytes"]
-    assert sizes["core_flash_bytes"] <= bench.BOUNDS["core_flash_bytes"], bench.report(figures)
+    # the bar counts what a drive links: the core's objects and the libm and libgcc code they pull in
+    assert sizes["linked_core_flash_bytes"] <= bench.BOUNDS["linked_core_flash_bytes"], bench.report(figures)
 
 
 def test_one_drive_within_2_kib_of_ram(figures) -> None:

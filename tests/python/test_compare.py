@@ -37,8 +37,12 @@ def test_pid_baseline_is_a_real_contender(lab_compare) -> None:
 
 
 def test_the_paper_row_reproduces_issue_2(lab_compare) -> None:
-    """The paper's exact law with P1 on lab: RMS 0.0232 rad (issue 2, NOTES.md), to 4 digits."""
-    assert round(lab_compare["the paper's exact law (gains P1)"].summary["rms_error_rad"], 4) == 0.0232
+    """The paper's exact law with P1 on lab: RMS 0.0232 rad (issue 2, NOTES.md), within 0.5 %.
+
+    The law chatters between the rails, so its RMS follows the last bits of its inputs: y_r from
+    libm's sinf at a float t gave 0.023156, from the exact phase of fj_reference 0.023114 (the two
+    differ by about 1e-6 rad); picolibc's and glibc's sinf already made u differ in most steps."""
+    assert lab_compare["the paper's exact law (gains P1)"].summary["rms_error_rad"] == pytest.approx(0.0232, rel=0.005)
 
 
 def test_adaptation_pays_off_on_the_nominal_arm(lab_compare) -> None:

@@ -46,7 +46,7 @@ __all__ = ["BOUNDS", "BenchError", "source_root", "missing_tools", "measure", "v
 
 BOUNDS = {
     "controller_step_insns": 2500,  # issue 7: the law's step on Cortex-M4F, worst step of the run
-    "core_flash_bytes": 16 * 1024,  # issue 7: the core's flash (libfj_core.a, text + data)
+    "linked_core_flash_bytes": 16 * 1024,  # the core's flash as a drive links it, with libm and libgcc
     "ram_per_drive_bytes": 2 * 1024,  # issue 7: sizeof(fj_loop_t) + the core's static RAM
     "u_diff_v": 1e-3,  # ARM vs host with the C libraries' libm: |u_arm - u_host|
 }
@@ -499,9 +499,10 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
             f"fj_controller_step, worst of {f['steps']} steps: {ctrl_max} <= {BOUNDS['controller_step_insns']} instructions",
         ),
         (
-            "core_flash_bytes",
-            s["core_flash_bytes"] <= BOUNDS["core_flash_bytes"],
-            f"libfj_core.a text + data: {s['core_flash_bytes']} <= {BOUNDS['core_flash_bytes']} B",
+            "linked_core_flash_bytes",
+            s["linked_core_flash_bytes"] <= BOUNDS["linked_core_flash_bytes"],
+            f"the core as a drive links it (with libm, libgcc): {s['linked_core_flash_bytes']} <= "
+            f"{BOUNDS['linked_core_flash_bytes']} B",
         ),
         (
             "ram_per_drive_bytes",

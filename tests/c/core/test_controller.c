@@ -495,7 +495,8 @@ static void test_filtered_fls_inputs(void)
      * lpf_omega, LPFs starting at rest. With ZOH the filter is exact for inputs held over each
      * sample, so for constant z3, z5 the outputs are the continuous step response y(t) of
      * w^2/(s^2 + sqrt2 w s + w^2) at t = k Ts, and uf - fed 0 at k = 0, then the constant saturated
-     * w - is w y((k - 1) Ts): one sample late. */
+     * w - is w y((k - 1) Ts): one sample late. The LPFs run only for the paper's FLS: adaptation
+     * at a negligible rate keeps theta (and so the law) at 0. With the FLS off they stay at 0. */
     fj_controller_params_t p;
     fj_controller_params_default(&p);
     p.discretisation = (uint32_t)FJ_DISC_ZOH;
@@ -503,8 +504,20 @@ static void test_filtered_fls_inputs(void)
     p.u_N = 2.0F;
     p.fls = false;
     fj_controller_t c;
-    FJ_CHECK(fj_controller_init(&c, &p, 0.001F, &unit_gains) == FJ_OK);
     const float x[5] = {0.0F, 0.0F, 0.5F, 0.0F, 0.25F};
+    FJ_CHECK(fj_controller_init(&c, &p, 0.001F, &unit_gains) == FJ_OK);
+    for (int k = 0; k < 3; k++) {
+        float u = 0.0F;
+        FJ_CHECK(fj_controller_step(&c, 0.0F, 0.0F, x, &u) == FJ_OK);
+        FJ_CHECK_NEAR(c.sig.x3f, 0.0, 0.0);
+        FJ_CHECK_NEAR(c.sig.x5f, 0.0, 0.0);
+        FJ_CHECK_NEAR(c.sig.uf, 0.0, 0.0);
+    }
+    p.fls = true;
+    p.eta2 = 1e-20F;
+    p.eta4 = 1e-20F;
+    p.eta5 = 1e-20F;
+    FJ_CHECK(fj_controller_init(&c, &p, 0.001F, &unit_gains) == FJ_OK);
     const double w = 20.0;
     const double zs = 1.0 / sqrt(2.0);
     const double wd = w * sqrt(1.0 - zs * zs);

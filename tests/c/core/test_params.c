@@ -180,6 +180,18 @@ static void test_find_errors(void)
     FJ_CHECK(i == 77U);
     FJ_CHECK(fj_param_find(NULL, &i) == FJ_ERR_NULL);
     FJ_CHECK(fj_param_find("controller.c1", NULL) == FJ_ERR_NULL);
+    FJ_CHECK(fj_param_find("controller.c", &i) == FJ_ERR_UNKNOWN_PARAM); /* a prefix is not a name */
+}
+
+static void test_name_equal(void)
+{
+    FJ_CHECK(fj_name_equal("", ""));
+    FJ_CHECK(fj_name_equal("nominal.K", "nominal.K"));
+    FJ_CHECK(!fj_name_equal("nominal.K", "nominal.Kt"));
+    FJ_CHECK(!fj_name_equal("nominal.Kt", "nominal.K"));
+    FJ_CHECK(!fj_name_equal("a", ""));
+    FJ_CHECK(!fj_name_equal("", "a"));
+    FJ_CHECK(!fj_name_equal("ab", "ac"));
 }
 
 /* A valid non-default value for each entry: the documented maximum (closed) for integers, or a
@@ -403,6 +415,7 @@ int main(void)
 {
     FJ_RUN(test_table_names);
     FJ_RUN(test_find_errors);
+    FJ_RUN(test_name_equal);
     FJ_RUN(test_each_name_writes_its_member);
     FJ_RUN(test_round_trip_per_type);
     FJ_RUN(test_default_config_is_valid);
