@@ -442,6 +442,7 @@ def gen_py() -> str:
     )
     wrapped = sorted((f.name, s.name) for f in T.FRAMES for s in f.signals if s.wrap)
     finite = sorted((f.name, s.name) for f in T.FRAMES for s in f.signals if s.finite)
+    bit_fields = sorted(((f.name, s.name), (s.start, s.length)) for f in T.FRAMES for s in f.signals if s.bits)
     out += [
         "",
         "",
@@ -449,6 +450,8 @@ def gen_py() -> str:
         f"_WRAPPED = frozenset({{{', '.join(repr(t) for t in wrapped)}}})",
         "# Float signals that must be finite (the DBC gives them no range).",
         f"_FINITE = frozenset({{{', '.join(repr(t) for t in finite)}}})",
+        "# Integer fields the DBC shows as one signal per bit (make_dbc.dbc_signals): (start bit, length).",
+        f"_BIT_FIELDS: dict[tuple[str, str], tuple[int, int]] = {{{', '.join(f'{t!r}: {v!r}' for t, v in bit_fields)}}}",
         PY_END,
     ]
     return "\n".join(out)

@@ -6,7 +6,9 @@ every CAN tool reads), and protocol/tools/gen_proto.py writes from it the C (fj_
 fj_proto_frames.h, fj_proto_table.h) and the enumerations of emulator/flexjoint/can/protocol.py. The
 fields of ``Sig`` after ``comment`` say what the DBC cannot: how a signal lives in C and Python.
 The checked-in DBC is for node 1; ``--node N`` writes the same frame set for another node so
-that ``candump vcan0 | cantools decode node3.dbc`` works on a bus with several drives.
+that ``candump vcan0 | cantools decode node3.dbc`` works on a bus with several drives. In the DBC
+every signal is named ``Message_signal`` (``dbc_name``: one namespace, as ARXML needs) and a field
+of flags (``bits``) is drawn as one-bit signals (``dbc_signals``); C and Python keep the table's names.
 
     python3 protocol/tools/make_dbc.py                 # rewrite protocol/flexjoint.dbc (node 1)
     python3 protocol/tools/make_dbc.py --node 3 -o node3.dbc
@@ -22,7 +24,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -77,6 +79,10 @@ class Sig:
     wrap: bool = False  # any integer is sent modulo 2^length; no range check
     finite: bool = False  # float that must be finite (no DBC range says so)
     zero_else: bool = False  # C: the member must be 0 unless its layout is selected
+    # DBC only: an integer field of named flags, shown as one one-bit signal per flag and one for
+    # each run of unnamed bits, so that CAN tools decode every flag by name; C and Python keep the
+    # one integer (the Python codec merges the bits back: _BIT_FIELDS of can/protocol.py)
+    bits: list[tuple[str, int, str]] | None = None
 
 
 @dataclass
@@ -306,6 +312,7 @@ FRAMES: list[Frame] = [
                 minimum=0,
                 maximum=65535,
                 comment="latched error bits: " + ", ".join(f"0x{bit:04X} {name}" for name, bit, _ in FAULT_BITS),
+                bits=FAULT_BITS,
             ),
             Sig("seq_echo", 32, 8, minimum=0, maximum=255, comment="seq of the last accepted StateRequest"),
             Sig("frames_rejected", 40, 8, minimum=0, maximum=255, comment="frames rejected by the decoder, saturating at 255"),
@@ -528,6 +535,64 @@ FRAMES: list[Frame] = [
 ]
 
 
+def dbc_name(f: Frame, s: Sig) -> str:
+    """A signal's name in the DBC: ``Frame_signal`` (``Sync_e2e_crc``), unique in the whole database
+    as ARXML needs (a cluster's signals share one namespace there); C and Python use ``s.name``."""
+    return f"{f.name}_{s.name}"
+
+
+def _runs(bits: list[int]) -> list[list[int]]:
+    """Consecutive runs of sorted bit numbers: [0, 1, 5] -> [[0, 1], [5]]."""
+    runs: list[list[int]] = []
+    for i in bits:
+        if runs and runs[-1][-1] == i - 1:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    return runs
+
+
+def dbc_signals(s: Sig) -> list[Sig]:
+    """What the DBC shows of a signal: the signal itself or, for a field of flags (``bits``), one
+    one-bit signal per named flag (``errors_SENSOR_TIMEOUT``) and one per run of unnamed bits
+    (``errors_unassigned``), in bit order; together they cover exactly the field's bits."""
+    if s.bits is None:
+        return [s]
+    digits = (s.length + 3) // 4
+    named: dict[int, tuple[str, str]] = {}
+    for name, mask, text in s.bits:
+        if mask <= 0 or mask & (mask - 1) or mask >> s.length:
+            raise ValueError(f"{s.name}.{name}: 0x{mask:X} is not one bit of a {s.length}-bit field")
+        named[mask.bit_length() - 1] = (name, text)
+    out = [
+        Sig(
+            f"{s.name}_{name}",
+            s.start + i,
+            1,
+            minimum=0,
+            maximum=1,
+            mux_ids=s.mux_ids,
+            comment=f"{s.name} & 0x{1 << i:0{digits}X}: {text}",
+        )
+        for i, (name, text) in named.items()
+    ]
+    runs = _runs([i for i in range(s.length) if i not in named])
+    for k, run in enumerate(runs):
+        mask = ((1 << len(run)) - 1) << run[0]
+        out.append(
+            Sig(
+                f"{s.name}_unassigned" + (str(k + 1) if len(runs) > 1 else ""),
+                s.start + run[0],
+                len(run),
+                minimum=0,
+                maximum=(1 << len(run)) - 1,
+                mux_ids=s.mux_ids,
+                comment=f"{s.name} & 0x{mask:0{digits}X}: no flag assigned (0)",
+            )
+        )
+    return sorted(out, key=lambda b: b.start)
+
+
 def _signal(s: Sig, receivers: list[str], mux_name: str | None) -> Any:
     from cantools.database.can import Signal
     from cantools.database.conversion import BaseConversion
@@ -537,7 +602,7 @@ def _signal(s: Sig, receivers: list[str], mux_name: str | None) -> Any:
         choices = OrderedDict(sorted(s.choices.items()))
     conv = BaseConversion.factory(scale=s.scale, offset=s.offset, choices=choices, is_float=s.is_float)
     return Signal(
-        name=s.name,
+        name=s.name,  # already the DBC's name (dbc_name)
         start=s.start,
         length=s.length,
         byte_order="little_endian",
@@ -561,9 +626,19 @@ def build(node: int = NODE_DEFAULT) -> Database:
         raise ValueError(f"node must be 1..{NODE_MAX}")
     messages = []
     for f in FRAMES:
-        mux = next((s.name for s in f.signals if s.is_mux), None)
-        sigs = [_signal(s, f.receivers, mux) for s in e2e_header() + f.signals]
+        mux = next((dbc_name(f, s) for s in f.signals if s.is_mux), None)
+        sigs = [
+            _signal(replace(shown, name=dbc_name(f, shown)), f.receivers, mux)
+            for s in e2e_header() + f.signals
+            for shown in dbc_signals(s)
+        ]
         comment = f"cmd 0x{f.cmd:02X}, node {node}. {f.comment}"
+        for s in f.signals:
+            if s.bits is not None:
+                comment += (
+                    f" {s.name} ({s.length} bits from bit {s.start}; {s.comment.split(':')[0] if s.comment else 'flags'})"
+                    f" is shown as one signal per bit, {dbc_name(f, s)}_*."
+                )
         messages.append(
             Message(
                 frame_id=(node << NODE_SHIFT) | f.cmd,
@@ -636,9 +711,20 @@ def is_current(path: Path, node: int = NODE_DEFAULT) -> bool:
     return signature(have) == signature(build(node)) and have.version == build(node).version
 
 
+def node_id(text: str) -> int:
+    """``--node``: a drive's node id, 1..63 (argparse says so in one line otherwise)."""
+    try:
+        node = int(text)
+    except ValueError:
+        node = -1
+    if not 1 <= node <= NODE_MAX:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a node id 1..{NODE_MAX}")
+    return node
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--node", type=int, default=NODE_DEFAULT, help="node id 1..63 whose IDs the DBC lists (default 1)")
+    ap.add_argument("--node", type=node_id, default=NODE_DEFAULT, help="node id 1..63 whose IDs the DBC lists (default 1)")
     ap.add_argument(
         "-o", "--output", type=Path, default=None, help="output file (default protocol/flexjoint.dbc; '-' for stdout)"
     )

@@ -94,9 +94,9 @@ def test_dbc_loads_strictly_and_matches_the_command_table() -> None:
     assert sorted(m.frame_id for m in db.messages) == [can_id(1, c) for c in Cmd]
     for m in db.messages:
         assert m.length == 8 and not m.is_extended_frame
-        names = [s.name for s in m.signals]
-        assert "e2e_crc" in names and "e2e_counter" in names
-        crc, ctr = m.get_signal_by_name("e2e_crc"), m.get_signal_by_name("e2e_counter")
+        # every signal is named Message_signal: one namespace for the whole database (ARXML)
+        assert all(s.name.startswith(f"{m.name}_") for s in m.signals)
+        crc, ctr = m.get_signal_by_name(f"{m.name}_e2e_crc"), m.get_signal_by_name(f"{m.name}_e2e_counter")
         assert (crc.start, crc.length, ctr.start, ctr.length) == (0, 8, 8, 4)
         assert all(s.byte_order == "little_endian" for s in m.signals)
 
@@ -141,7 +141,7 @@ def test_generated_code_is_what_the_table_gives() -> None:
 )
 def test_enumerations_are_the_dbc_choices(enum: Any, frame: str, signal: str) -> None:
     db = cantools.database.load_file(str(DBC), strict=True)
-    choices = {int(k): str(v) for k, v in db.get_message_by_name(frame).get_signal_by_name(signal).choices.items()}
+    choices = {int(k): str(v) for k, v in db.get_message_by_name(frame).get_signal_by_name(f"{frame}_{signal}").choices.items()}
     off_wire = {0: "OK"} if enum is P.ParamStatus else {}  # status OK never travels
     assert {e.value: e.name for e in enum} == {**off_wire, **choices}
 

@@ -26,6 +26,7 @@ Example::
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 import numbers
@@ -260,6 +261,8 @@ class FaultBit(IntFlag):
 _WRAPPED = frozenset({('Sensor', 'link_counts'), ('Sensor', 'motor_counts')})
 # Float signals that must be finite (the DBC gives them no range).
 _FINITE = frozenset({('ParamRequest', 'value_float'), ('ParamResponse', 'value_float')})
+# Integer fields the DBC shows as one signal per bit (make_dbc.dbc_signals): (start bit, length).
+_BIT_FIELDS: dict[tuple[str, str], tuple[int, int]] = {('Heartbeat', 'errors'): (16, 16)}
 # ---- end of generated code ----
 # fmt: on
 
@@ -582,6 +585,48 @@ class _MsgInfo:
         return int((word >> self.mux.start) & ((1 << self.mux.length) - 1))
 
 
+def _code_message(msg: Any) -> Any:
+    """A DBC message as the code names it: the DBC's signal names are ``Message_signal``
+    (``Sync_e2e_crc``: unique in the database, as ARXML needs) and are used without that prefix,
+    and a field the DBC shows as one signal per bit (``_BIT_FIELDS``: ``Heartbeat_errors_*``) is
+    the one integer it is on the wire (``errors``). A DBC with plain names loads the same."""
+    fields = {name: span for (m, name), span in _BIT_FIELDS.items() if m == msg.name}
+
+    def code_name(name: str | None) -> str | None:
+        return None if name is None else name.removeprefix(msg.name + "_")
+
+    signals = []
+    for s in msg.signals:
+        if not any(start <= s.start < start + length for start, length in fields.values()):
+            plain = copy.copy(s)
+            plain.name, plain.multiplexer_signal = code_name(s.name), code_name(s.multiplexer_signal)
+            signals.append(plain)
+    for name, (start, length) in fields.items():
+        members = [s for s in msg.signals if start <= s.start < start + length]
+        signals.append(
+            Signal(
+                name,
+                start,
+                length,
+                minimum=0,
+                maximum=(1 << length) - 1,
+                receivers=members[0].receivers if members else [],
+                multiplexer_ids=members[0].multiplexer_ids if members else None,
+                multiplexer_signal=code_name(members[0].multiplexer_signal) if members else None,
+            )
+        )
+    return cantools.database.can.Message(
+        frame_id=msg.frame_id,
+        name=msg.name,
+        length=msg.length,
+        signals=signals,
+        senders=msg.senders,
+        cycle_time=msg.cycle_time,
+        comment=msg.comment,
+        strict=True,
+    )
+
+
 def _in_dbc_range(sig: Signal, value: float) -> bool:
     if sig.minimum is not None and not value >= sig.minimum:
         return False
@@ -614,7 +659,7 @@ class Codec:
             node, cmd = split_id(m.frame_id)
             if m.is_extended_frame or m.length != DLC or node != NODE_DEFAULT:
                 raise ValueError(f"{self.dbc_path}: {m.name} is not an 8-byte node-1 frame")
-            self._info[cmd] = _MsgInfo(m)
+            self._info[cmd] = _MsgInfo(_code_message(m))
         missing = [c.name for c in Cmd if c.value not in self._info]
         if missing:
             raise ValueError(f"{self.dbc_path}: no message for {missing}")
