@@ -83,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
     out = out_dir(args, f"{args.command}-{scenario.name}")  # so is the output folder
     if args.lcm:
         check_url(args.lcm)  # and the --lcm URL
+    if args.start_drive:
+        hil.drive_binary()  # and fj-drive is there (built in a source tree) before any guest boots
     elsewhere = vcan_run.bus_or_guest(
         args.can, args.argv, timeout_s=120.0 + 20.0 * scenario.duration_s, no_bus_status=EXIT_FAILED
     )

@@ -35,7 +35,7 @@ from flexjoint.can.busload import frame_bits_exact
 from flexjoint.can.protocol import fault_names
 from flexjoint.lcm import live as lcmlive
 from flexjoint.lcm import types as lcm_types
-from flexjoint.resources import source_root
+from flexjoint.resources import package_program, source_root
 from flexjoint.runs import outputs
 from flexjoint.runs.emulator import Emulator, EmulatorError
 from flexjoint.runs.scenario import Scenario
@@ -43,13 +43,25 @@ from flexjoint.runs.summary import RunSummary, summarize
 
 
 def drive_binary(build: bool = True) -> Path:
-    """``fj-drive``: $FLEXJOINT_DRIVE, else the repository's dev build (built here when missing)."""
+    """``fj-drive``: $FLEXJOINT_DRIVE; else, in a source checkout, the dev build (built or brought up
+    to date here unless ``build`` is False), so that a changed firmware is the one that runs; else the
+    copy an installed wheel carries (``flexjoint/bin/fj-drive``). ``EmulatorError`` (one line) when
+    there is none."""
     override = os.environ.get("FLEXJOINT_DRIVE")
     if override:
-        return Path(override)
+        exe = Path(override)
+        if not (exe.is_file() and os.access(exe, os.X_OK)):
+            raise EmulatorError(f"FLEXJOINT_DRIVE={override}: no executable fj-drive there")
+        return exe
     root = source_root()
     if root is None:
-        raise EmulatorError("fj-drive not found: set FLEXJOINT_DRIVE to its path (no source tree here to build it)")
+        installed = package_program("fj-drive")
+        if installed is None:
+            raise EmulatorError(
+                "fj-drive not found: this flexjoint installation carries none in flexjoint/bin "
+                "(reinstall it from a wheel built on Linux, or set FLEXJOINT_DRIVE to its path)"
+            )
+        return installed
     exe = root / "build" / "dev" / "firmware" / "ports" / "linux" / "fj-drive"
     if build:
         for cmd in (["cmake", "--preset", "dev"], ["cmake", "--build", "--preset", "dev", "--target", "fj-drive"]):
@@ -57,7 +69,7 @@ def drive_binary(build: bool = True) -> Path:
             if done.returncode != 0:
                 raise EmulatorError(f"building fj-drive failed ({' '.join(cmd)}):\n{done.stdout}{done.stderr}")
     if not exe.exists():
-        raise EmulatorError(f"fj-drive was not built at {exe}")
+        raise EmulatorError(f"fj-drive was not built at {exe} (cmake --build --preset dev --target fj-drive)")
     return exe
 
 
