@@ -25,7 +25,7 @@ import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -184,7 +184,7 @@ def write_run(
         record["lcm_log"] = lcm_log.write_log(
             tmp / "run.lcm", scenario.name, scenario_toml(scenario), series, frames, faults, round_trip_us
         )
-        record["figures"] = plot_run(tmp, series, summary)
+        record["figures"] = plot_run(tmp, series, summary, u_limit=scenario.number("controller.u_N"))
         if extra is not None:
             extra(tmp)
         write_json(tmp / "summary.json", record)
@@ -242,9 +242,15 @@ def save_figure(fig: Figure, path: Path) -> str:
     return path.name
 
 
-def _states_figure(path: Path, s: dict[str, np.ndarray], title: str, rows: list[tuple[str, str, str]]) -> str:
+def _panels(rows: int, **kwargs: Any) -> tuple[Figure, Any]:
+    """A figure of ``rows`` panels one above the other (pyplot's ``subplots``, typed)."""
+    fig, axes = pyplot().subplots(rows, 1, **kwargs)
+    return cast("Figure", fig), axes
+
+
+def _states_figure(s: dict[str, np.ndarray], title: str, rows: list[tuple[str, str, str]]) -> Figure:
     """One panel per state: the true value and what the drive measured or estimated."""
-    fig, axes = pyplot().subplots(len(rows), 1, figsize=(8, 2.4 * len(rows)), sharex=True)
+    fig, axes = _panels(len(rows), figsize=(8, 2.4 * len(rows)), sharex=True)
     for ax, (truth, drive, label) in zip(axes, rows, strict=True):
         ax.plot(s["t"], s[f"truth.{truth}"], label="true")
         if f"drive.{drive}" in s:  # runs over CAN see the drive only through its frames
@@ -253,58 +259,129 @@ def _states_figure(path: Path, s: dict[str, np.ndarray], title: str, rows: list[
         ax.legend(loc="upper right", fontsize=8)
     axes[0].set_title(title, fontsize=9)
     axes[-1].set_xlabel("t, s")
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_run(folder: Path, s: dict[str, np.ndarray], summary: RunSummary) -> list[str]:
-    """The paper's Figs. 4-10 for one run; returns the file names."""
+def zoom_span(t: np.ndarray, window_s: tuple[float, float], length_s: float = 1.0) -> tuple[float, float]:
+    """The last ``length_s`` of the scored window (within the run): where Fig. 7 zooms in on the
+    voltage's period-to-period steps."""
+    end = min(float(window_s[1]), float(t[-1]))
+    start = max(float(window_s[0]), float(t[0]), end - length_s)
+    return start, end
+
+
+def amplitude_spectrum(t: np.ndarray, u: np.ndarray, span: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided amplitude spectrum of ``u`` over ``span`` (s): frequencies in Hz and the amplitude
+    in V of a sine at each (mean removed, Hann window, amplitude-corrected)."""
+    inside = (t >= span[0]) & (t <= span[1])
+    x = np.asarray(u[inside], dtype=float)
+    if x.size < 4:
+        return np.zeros(0), np.zeros(0)
+    dt = float(np.median(np.diff(t[inside])))
+    w = np.hanning(x.size)
+    amp = np.abs(np.fft.rfft((x - x.mean()) * w)) * 2.0 / float(w.sum())
+    return np.fft.rfftfreq(x.size, dt), amp
+
+
+def _limit_lines(ax: Any, u_limit: float | None, label: bool = True) -> None:
+    if u_limit is not None:
+        for sign in (1.0, -1.0):
+            ax.axhline(
+                sign * u_limit, color="C3", ls="--", lw=0.8, label=f"±u_N = ±{u_limit:g} V" if label and sign > 0 else None
+            )
+
+
+def _voltage_figure(s: dict[str, np.ndarray], summary: RunSummary, u_limit: float | None) -> Figure:
+    """Fig. 7: the applied voltage over the run against the limits ±u_N; a zoom on the last second
+    of the scored window, period by period, where chatter shows; its amplitude spectrum over the
+    whole window."""
+    t, u = s["t"], s["truth.u_applied"]
+    w0, w1 = summary["window_s"]
+    fig, (ax, az, af) = _panels(3, figsize=(8, 8.5), gridspec_kw={"height_ratios": [1.2, 1, 1]})
+    ax.plot(t, u, lw=0.6, label="u applied")
+    _limit_lines(ax, u_limit)
+    ax.axvspan(w0, w1, color="0.92", zorder=0, label="scored window")
+    ax.set_ylabel("u(v), V")
+    ax.set_xlabel("t, s")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"Fig. 7: applied voltage (saturated {100 * float(summary['saturated_fraction']):.1f} % of periods)", fontsize=9)
+
+    z0, z1 = zoom_span(t, (w0, w1))
+    inside = (t >= z0) & (t <= z1)
+    az.plot(t[inside], u[inside], lw=0.8, drawstyle="steps-post", label="u applied, per period")
+    if u_limit is not None and inside.any() and float(np.max(np.abs(u[inside]))) > 0.5 * u_limit:
+        _limit_lines(az, u_limit)
+    az.set_ylabel("u(v), V")
+    az.set_xlabel("t, s")
+    az.legend(loc="upper right", fontsize=8)
+    az.set_title(f"zoom on the last second of the window: {z0:.2f} to {z1:.2f} s", fontsize=9)
+
+    freq, amp = amplitude_spectrum(t, u, (w0, w1))
+    if freq.size > 1:
+        af.semilogy(freq[1:], np.maximum(amp[1:], 1e-9), lw=0.7)
+        af.axvline(50.0, color="0.5", ls=":", lw=0.8, label="50 Hz (voltage_hf_rms_v: the part above)")
+        af.legend(loc="upper right", fontsize=8)
+    af.set_xlabel("f, Hz")
+    af.set_ylabel("|U(f)|, V")
+    af.set_title(f"amplitude spectrum of u over the scored window [{w0:g}, {w1:g}] s (mean removed, Hann)", fontsize=9)
+    return fig
+
+
+def _theta_figure(s: dict[str, np.ndarray]) -> Figure:
+    """Figs. 8-10: the norms of the adaptive parameter vectors, on log axes (they span decades;
+    theta2 = 0 is the nominal arm). A norm that is never positive (a law without adaptation) stays
+    on a linear axis and says so."""
+    t = s["t"]
+    fig, axes = _panels(3, figsize=(8, 6), sharex=True)
+    for ax, j in zip(axes, (2, 4, 5), strict=True):
+        norm = s[f"drive.theta{j}_norm"]
+        ax.plot(t, norm)
+        ax.set_ylabel(f"‖θ{j}‖, mixed units")
+        positive = norm[np.isfinite(norm) & (norm > 0)]
+        if positive.size:
+            ax.set_yscale("log")  # the start-up from 0 is cut at 3 decades below the peak
+            ax.set_ylim(bottom=max(float(positive.min()), 1e-3 * float(positive.max())))
+        else:
+            ax.text(0.5, 0.5, "never > 0 (no adaptation in this run)", transform=ax.transAxes, ha="center", fontsize=8)
+    axes[0].set_title("Figs. 8-10: norms of the adaptive parameters", fontsize=9)
+    axes[-1].set_xlabel("t, s")
+    return fig
+
+
+def run_figures(s: dict[str, np.ndarray], summary: RunSummary, u_limit: float | None = None) -> dict[str, Figure]:
+    """The paper's Figs. 4-10 of one run by file name, not yet saved (``plot_run`` saves them);
+    ``u_limit`` is the drive's voltage limit u_N, drawn on the voltage plots."""
     t = s["t"]
     title = f"{summary['scenario']}: {summary['verdict']}"
-    names = []
+    figures: dict[str, Figure] = {}
 
-    fig, (ax, ae) = pyplot().subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    fig, (ax, ae) = _panels(2, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     ax.plot(t, s["truth.q1"], label="y = q1 (true)")
     ax.plot(t, s["drive.y_r"], "--", label="y_r")
-    ax.set_ylabel("rad")
+    ax.set_ylabel("y, y_r, rad")
     ax.legend(loc="upper right")
     ax.set_title("Fig. 4: tracking\n" + title, fontsize=9)
     ae.plot(t, s["truth.q1"] - s["drive.y_r"], color="C3")
     w0, w1 = summary["window_s"]
     ae.axvspan(w0, w1, color="0.9", zorder=0, label="scored window")
-    ae.set_ylabel("error, rad")
+    ae.set_ylabel("y - y_r, rad")
     ae.set_xlabel("t, s")
     ae.legend(loc="upper right")
-    names.append(save_figure(fig, folder / "fig4_tracking.png"))
+    figures["fig4_tracking.png"] = fig
 
-    names.append(
-        _states_figure(
-            folder / "fig5_states_x1_x3.png",
-            s,
-            "Fig. 5: states x1, x2, x3",
-            [("q1", "x1", "x1 = q1, rad"), ("q1_dot", "x2", "x2 = q1', rad/s"), ("q2", "x3", "x3 = q2, rad")],
-        )
+    figures["fig5_states_x1_x3.png"] = _states_figure(
+        s,
+        "Fig. 5: states x1, x2, x3",
+        [("q1", "x1", "x1 = q1, rad"), ("q1_dot", "x2", "x2 = q1', rad/s"), ("q2", "x3", "x3 = q2, rad")],
     )
-    names.append(
-        _states_figure(
-            folder / "fig6_states_x4_x5.png",
-            s,
-            "Fig. 6: states x4, x5",
-            [("q2_dot", "x4", "x4 = q2', rad/s"), ("i", "x5", "x5 = i, A")],
-        )
+    figures["fig6_states_x4_x5.png"] = _states_figure(
+        s, "Fig. 6: states x4, x5", [("q2_dot", "x4", "x4 = q2', rad/s"), ("i", "x5", "x5 = i, A")]
     )
+    figures["fig7_voltage.png"] = _voltage_figure(s, summary, u_limit)
+    figures["fig8_10_theta_norms.png"] = _theta_figure(s)
+    return figures
 
-    fig, ax = pyplot().subplots(figsize=(8, 3.5))
-    ax.plot(t, s["truth.u_applied"], lw=0.7)
-    ax.set_ylabel("u(v), V")
-    ax.set_xlabel("t, s")
-    ax.set_title(f"Fig. 7: applied voltage (saturated {100 * float(summary['saturated_fraction']):.1f} % of periods)", fontsize=9)
-    names.append(save_figure(fig, folder / "fig7_voltage.png"))
 
-    fig, axes = pyplot().subplots(3, 1, figsize=(8, 6), sharex=True)
-    for ax, j in zip(axes, (2, 4, 5), strict=True):
-        ax.plot(t, s[f"drive.theta{j}_norm"])
-        ax.set_ylabel(f"|theta{j}|")
-    axes[0].set_title("Figs. 8-10: norms of the adaptive parameters", fontsize=9)
-    axes[-1].set_xlabel("t, s")
-    names.append(save_figure(fig, folder / "fig8_10_theta_norms.png"))
-    return names
+def plot_run(folder: Path, s: dict[str, np.ndarray], summary: RunSummary, u_limit: float | None = None) -> list[str]:
+    """The paper's Figs. 4-10 for one run, written into ``folder``; returns the file names."""
+    return [save_figure(fig, folder / name) for name, fig in run_figures(s, summary, u_limit).items()]
