@@ -12,6 +12,7 @@ of flags (``bits``) is drawn as one-bit signals (``dbc_signals``); C and Python 
 
     python3 protocol/tools/make_dbc.py                 # rewrite protocol/flexjoint.dbc (node 1)
     python3 protocol/tools/make_dbc.py --node 3 -o node3.dbc
+    python3 protocol/tools/make_dbc.py --nodes 1-4 -o bus.dbc   # drives 1..4 in one DBC (Node2_Heartbeat, ...)
     python3 protocol/tools/make_dbc.py --check         # exit 1 if the checked-in DBC differs
 
 Layout rules (see protocol/README.md): 11-bit ID = node_id << 5 | cmd, DLC 8, Intel byte order,
@@ -535,10 +536,11 @@ FRAMES: list[Frame] = [
 ]
 
 
-def dbc_name(f: Frame, s: Sig) -> str:
-    """A signal's name in the DBC: ``Frame_signal`` (``Sync_e2e_crc``), unique in the whole database
-    as ARXML needs (a cluster's signals share one namespace there); C and Python use ``s.name``."""
-    return f"{f.name}_{s.name}"
+def dbc_name(message: str, s: Sig) -> str:
+    """A signal's name in the DBC: ``Message_signal`` (``Sync_e2e_crc``), unique in the whole
+    database as ARXML needs (a cluster's signals share one namespace there); C and Python use
+    ``s.name``."""
+    return f"{message}_{s.name}"
 
 
 def _runs(bits: list[int]) -> list[list[int]]:
@@ -619,38 +621,45 @@ def _signal(s: Sig, receivers: list[str], mux_name: str | None) -> Any:
     )
 
 
-def build(node: int = NODE_DEFAULT) -> Database:
+def build(node: int = NODE_DEFAULT, nodes: list[int] | None = None) -> Database:
+    """The frames of one drive, ``node``, named as in the protocol (``Heartbeat``); or, with
+    ``nodes``, of several drives on one bus: each frame once per node, named ``Node<N>_<frame>``
+    (``Node2_Heartbeat``, as ODrive's DBC has ``Axis<N>_`` messages), so that one DBC decodes them
+    all."""
     from cantools.database.can import Database, Message, Node
 
-    if not 1 <= node <= NODE_MAX:
-        raise ValueError(f"node must be 1..{NODE_MAX}")
+    for n in [node] if nodes is None else nodes:
+        if not 1 <= n <= NODE_MAX:
+            raise ValueError(f"node must be 1..{NODE_MAX}")
     messages = []
-    for f in FRAMES:
-        mux = next((dbc_name(f, s) for s in f.signals if s.is_mux), None)
-        sigs = [
-            _signal(replace(shown, name=dbc_name(f, shown)), f.receivers, mux)
-            for s in e2e_header() + f.signals
-            for shown in dbc_signals(s)
-        ]
-        comment = f"cmd 0x{f.cmd:02X}, node {node}. {f.comment}"
-        for s in f.signals:
-            if s.bits is not None:
-                comment += (
-                    f" {s.name} ({s.length} bits from bit {s.start}; {s.comment.split(':')[0] if s.comment else 'flags'})"
-                    f" is shown as one signal per bit, {dbc_name(f, s)}_*."
+    for n in [node] if nodes is None else nodes:
+        for f in FRAMES:
+            name = f.name if nodes is None else f"Node{n}_{f.name}"
+            mux = next((dbc_name(name, s) for s in f.signals if s.is_mux), None)
+            sigs = [
+                _signal(replace(shown, name=dbc_name(name, shown)), f.receivers, mux)
+                for s in e2e_header() + f.signals
+                for shown in dbc_signals(s)
+            ]
+            comment = f"cmd 0x{f.cmd:02X}, node {n}. {f.comment}"
+            for s in f.signals:
+                if s.bits is not None:
+                    comment += (
+                        f" {s.name} ({s.length} bits from bit {s.start}; {s.comment.split(':')[0] if s.comment else 'flags'})"
+                        f" is shown as one signal per bit, {dbc_name(name, s)}_*."
+                    )
+            messages.append(
+                Message(
+                    frame_id=(n << NODE_SHIFT) | f.cmd,
+                    name=name,
+                    length=DLC,
+                    signals=sigs,
+                    senders=[f.sender],
+                    cycle_time=f.cycle_ms,
+                    comment=comment,
+                    strict=True,
                 )
-        messages.append(
-            Message(
-                frame_id=(node << NODE_SHIFT) | f.cmd,
-                name=f.name,
-                length=DLC,
-                signals=sigs,
-                senders=[f.sender],
-                cycle_time=f.cycle_ms,
-                comment=comment,
-                strict=True,
             )
-        )
     nodes = [
         Node(DRIVE, "flexjoint drive (firmware)"),
         Node(PLANT, "plant emulator: power stage, sensors, simulation time"),
@@ -659,10 +668,10 @@ def build(node: int = NODE_DEFAULT) -> Database:
     return Database(messages=messages, nodes=nodes, version="flexjoint-1")
 
 
-def dump(node: int = NODE_DEFAULT) -> str:
+def dump(node: int = NODE_DEFAULT, nodes: list[int] | None = None) -> str:
     import cantools
 
-    text = build(node).as_dbc_string().replace("\r\n", "\n")  # LF like every other file
+    text = build(node, nodes).as_dbc_string().replace("\r\n", "\n")  # LF like every other file
     # Round trip through the loader: what we write must be what cantools reads.
     cantools.database.load_string(text, database_format="dbc", strict=True)
     return text
@@ -701,14 +710,15 @@ def signature(db: Database) -> list[tuple[object, ...]]:
     return out
 
 
-def is_current(path: Path, node: int = NODE_DEFAULT) -> bool:
-    """True if the DBC at path says what the generator says (for that node)."""
+def is_current(path: Path, node: int = NODE_DEFAULT, nodes: list[int] | None = None) -> bool:
+    """True if the DBC at path says what the generator says (for that node, or those nodes)."""
     import cantools
 
     if not path.exists():
         return False
     have = cantools.database.load_file(str(path), database_format="dbc", strict=True)
-    return signature(have) == signature(build(node)) and have.version == build(node).version
+    want = build(node, nodes)
+    return signature(have) == signature(want) and have.version == want.version
 
 
 def node_id(text: str) -> int:
@@ -722,9 +732,33 @@ def node_id(text: str) -> int:
     return node
 
 
+def node_list(text: str) -> list[int]:
+    """``--nodes``: node ids and ranges, ``1-4`` or ``1,3,5`` (each 1..63, none twice)."""
+    out: list[int] = []
+    for part in text.split(","):
+        lo, dash, hi = part.partition("-")
+        try:
+            first, last = int(lo), int(hi if dash else lo)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: node ids 1..{NODE_MAX} as 1-4 or 1,3,5") from None
+        if not 1 <= first <= last <= NODE_MAX:
+            raise argparse.ArgumentTypeError(f"{text!r}: {part!r} is not in 1..{NODE_MAX}")
+        out += range(first, last + 1)
+    if len(set(out)) != len(out):
+        raise argparse.ArgumentTypeError(f"{text!r}: a node is listed twice")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--node", type=node_id, default=NODE_DEFAULT, help="node id 1..63 whose IDs the DBC lists (default 1)")
+    which = ap.add_mutually_exclusive_group()
+    which.add_argument("--node", type=node_id, default=NODE_DEFAULT, help="node id 1..63 whose IDs the DBC lists (default 1)")
+    which.add_argument(
+        "--nodes",
+        type=node_list,
+        metavar="LIST",
+        help="several drives on one bus (1-4, or 1,3,5): each frame once per node, named Node<N>_<frame>; needs -o",
+    )
     ap.add_argument(
         "-o", "--output", type=Path, default=None, help="output file (default protocol/flexjoint.dbc; '-' for stdout)"
     )
@@ -734,10 +768,12 @@ def main(argv: list[str] | None = None) -> int:
         help="do not write; exit 1 if the output file's frames and signals differ from the generator's (formatting aside)",
     )
     args = ap.parse_args(argv)
-    text = dump(args.node)
+    if args.nodes is not None and args.output is None:
+        ap.error("--nodes needs -o FILE (protocol/flexjoint.dbc is node 1's alone)")
+    text = dump(args.node, args.nodes)
     out = args.output if args.output is not None else DBC_PATH
     if args.check:
-        same = is_current(out, args.node)
+        same = is_current(out, args.node, args.nodes)
         print(f"{out}: {'up to date' if same else 'DIFFERS from generator'}")
         return 0 if same else 1
     if str(out) == "-":

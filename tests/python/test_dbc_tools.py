@@ -160,6 +160,40 @@ def test_node_option_writes_that_nodes_ids(tmp_path: Path) -> None:
     assert make_dbc().is_current(out, 3) and not make_dbc().is_current(out, 1)
 
 
+def test_nodes_option_writes_one_dbc_for_a_bus_of_drives(tmp_path: Path) -> None:
+    """--nodes 1-3: every frame of every drive, named Node<N>_<frame>; a Heartbeat of drive 2
+    through `cantools decode` is that drive's, its faults by name."""
+    out = tmp_path / "bus.dbc"
+    subprocess.run([sys.executable, str(MAKE_DBC), "--nodes", "1-3", "-o", str(out)], check=True)
+    bus = cantools.database.load_file(str(out), strict=True)
+    assert sorted(m.frame_id for m in bus.messages) == sorted(P.can_id(n, c) for n in (1, 2, 3) for c in P.Cmd)
+    assert bus.get_message_by_frame_id(P.can_id(2, P.Cmd.HEARTBEAT)).name == "Node2_Heartbeat"
+    names = [s.name for m in bus.messages for s in m.signals]
+    assert len(names) == len(set(names))
+    can_id, data = P.Sender(2).encode(
+        P.Cmd.HEARTBEAT,
+        {
+            "state": 3,
+            "errors": int(P.FaultBit.CONFIG),
+            "seq_echo": 0,
+            "frames_rejected": 0,
+            "e2e_errors": 0,
+            "deadline_misses": 0,
+        },
+    )
+    decoded = bus.decode_message(can_id, data)
+    assert [k for k, v in decoded.items() if "_errors_" in k and v] == ["Node2_Heartbeat_errors_CONFIG"]
+    assert make_dbc().is_current(out, nodes=[1, 2, 3])
+
+
+@pytest.mark.parametrize("args", [["--nodes", "1,1", "-o", "x.dbc"], ["--nodes", "2-1", "-o", "x.dbc"], ["--nodes", "1-3"]])
+def test_nodes_option_refuses_a_bad_list_in_one_line(args: list[str], tmp_path: Path) -> None:
+    done = subprocess.run([sys.executable, str(MAKE_DBC), *args], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 2 and "--nodes" in done.stderr.splitlines()[-1] and "Traceback" not in done.stderr
+    assert not (tmp_path / "x.dbc").exists()
+    assert make_dbc().is_current(DBC)  # the checked-in DBC untouched
+
+
 @pytest.mark.parametrize("node", ["0", "64", "x"])
 def test_node_option_refuses_a_bad_node_in_one_line(node: str, tmp_path: Path) -> None:
     out = tmp_path / "bad.dbc"
