@@ -1,4 +1,5 @@
-# The CAN protocol codec library (fj_protocol): E2E protection, count unwrapping, and the frame
+# The CAN protocol codec library (fj_protocol): E2E protection, count unwrapping, authentication
+# (fj_siphash: SipHash-2-4; fj_secoc: MAC and freshness, docs/authentication.md), and the frame
 # codec, one generic pack/unpack (fj_proto.c) on the frame table fj_proto_table.h. The table,
 # fj_proto_ids.h and fj_proto_frames.h are generated from protocol/tools/make_dbc.py's table by
 # protocol/tools/gen_proto.py and committed: building the library needs no Python (the test
@@ -26,7 +27,9 @@ endif()
 add_library(fj_protocol STATIC
   fj_e2e.c
   fj_unwrap.c
-  fj_proto.c)
+  fj_proto.c
+  fj_siphash.c
+  fj_secoc.c)
 target_include_directories(fj_protocol PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/flexjoint>)
 target_compile_options(fj_protocol PRIVATE ${FJ_WARNINGS})

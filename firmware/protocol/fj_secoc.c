@@ -1,0 +1,247 @@
+/* fj_secoc: authenticated frames and their freshness manager; see fj_secoc.h. */
+#include "fj_secoc.h"
+
+#include <string.h>
+
+#define FJ_SECOC_ID_BYTES    2U
+#define FJ_SECOC_FRESH_BYTES 4U
+#define FJ_SECOC_AUTH_MAX    (FJ_SECOC_ID_BYTES + FJ_SECOC_MAX_PAYLOAD + FJ_SECOC_FRESH_BYTES)
+
+static void store_le32(uint8_t *p, uint32_t v)
+{
+    for (unsigned i = 0U; i < 4U; ++i) {
+        p[i] = (uint8_t)(v >> (8U * i));
+    }
+}
+
+static uint32_t load_le32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8U) | ((uint32_t)p[2] << 16U) | ((uint32_t)p[3] << 24U);
+}
+
+uint32_t fj_secoc_mac(const fj_siphash_key_t *key, uint16_t can_id, const uint8_t *payload, size_t len,
+                      uint32_t freshness)
+{
+    if ((key == NULL) || (len > FJ_SECOC_MAX_PAYLOAD) || ((payload == NULL) && (len > 0U))) {
+        return 0U;
+    }
+    uint8_t msg[FJ_SECOC_AUTH_MAX];
+    msg[0] = (uint8_t)(can_id & 0xFFU);
+    msg[1] = (uint8_t)(can_id >> 8U);
+    if (len > 0U) {
+        memcpy(&msg[FJ_SECOC_ID_BYTES], payload, len);
+    }
+    store_le32(&msg[FJ_SECOC_ID_BYTES + len], freshness);
+    const uint64_t h = fj_siphash24(key, msg, FJ_SECOC_ID_BYTES + len + FJ_SECOC_FRESH_BYTES);
+    return (uint32_t)(h >> (64U - FJ_SECOC_MAC_BITS));
+}
+
+static void write_trailer(uint8_t trailer[FJ_SECOC_TRAILER_BYTES], uint32_t freshness, uint32_t mac)
+{
+    const uint32_t fv = freshness & (FJ_SECOC_FV_MOD - 1U);
+    const uint32_t word = (fv << FJ_SECOC_MAC_BITS) | (mac & FJ_SECOC_MAC_MASK);
+    for (unsigned i = 0U; i < FJ_SECOC_TRAILER_BYTES; ++i) {
+        trailer[i] = (uint8_t)(word >> (8U * (3U - i)));
+    }
+}
+
+static uint32_t trailer_word(const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
+{
+    return ((uint32_t)trailer[0] << 24U) | ((uint32_t)trailer[1] << 16U) | ((uint32_t)trailer[2] << 8U) |
+           (uint32_t)trailer[3];
+}
+
+/* True when the trailer's MAC is the MAC of (can_id, payload, freshness): one word comparison. */
+static bool mac_matches(const fj_siphash_key_t *key, uint16_t can_id, const uint8_t *payload, size_t len,
+                        uint32_t freshness, const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
+{
+    const uint32_t diff =
+        (fj_secoc_mac(key, can_id, payload, len, freshness) ^ trailer_word(trailer)) & FJ_SECOC_MAC_MASK;
+    return diff == 0U;
+}
+
+void fj_secoc_tx_init(fj_secoc_tx_t *tx, const uint8_t key[FJ_SIPHASH_KEY_BYTES], uint32_t last)
+{
+    if ((tx == NULL) || (key == NULL)) {
+        return;
+    }
+    fj_siphash_key_init(&tx->key, key);
+    tx->last = last;
+}
+
+void fj_secoc_tx_wipe(fj_secoc_tx_t *tx)
+{
+    if (tx != NULL) {
+        fj_siphash_key_wipe(&tx->key);
+    }
+}
+
+fj_secoc_status_t fj_secoc_protect(fj_secoc_tx_t *tx, uint16_t can_id, const uint8_t *payload, size_t len,
+                                   uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
+{
+    if ((tx == NULL) || (trailer == NULL) || (len > FJ_SECOC_MAX_PAYLOAD) || ((payload == NULL) && (len > 0U))) {
+        return FJ_SECOC_BAD_LENGTH;
+    }
+    if (tx->last == UINT32_MAX) {
+        return FJ_SECOC_EXHAUSTED;
+    }
+    tx->last++;
+    write_trailer(trailer, tx->last, fj_secoc_mac(&tx->key, can_id, payload, len, tx->last));
+    return FJ_SECOC_OK;
+}
+
+fj_secoc_status_t fj_secoc_tx_answer(fj_secoc_tx_t *tx, uint16_t request_id, const uint8_t *request, size_t request_len,
+                                     const uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES], uint16_t sync_id,
+                                     uint8_t sync[FJ_SECOC_SYNC_BYTES], uint8_t sync_trailer[FJ_SECOC_TRAILER_BYTES])
+{
+    if ((tx == NULL) || (request == NULL) || (request_trailer == NULL) || (sync == NULL) || (sync_trailer == NULL) ||
+        (request_len != FJ_SECOC_SYNC_BYTES)) {
+        return FJ_SECOC_BAD_LENGTH;
+    }
+    if (((trailer_word(request_trailer) >> FJ_SECOC_MAC_BITS) != 0U) ||
+        !mac_matches(&tx->key, request_id, request, request_len, 0U, request_trailer)) {
+        return FJ_SECOC_BAD_MAC;
+    }
+    const uint32_t nonce = load_le32(&request[0]);
+    const uint32_t highest = load_le32(&request[4]);
+    const uint32_t from = (highest > tx->last) ? highest : tx->last;
+    if (from == UINT32_MAX) {
+        return FJ_SECOC_EXHAUSTED;
+    }
+    tx->last = from + 1U;
+    store_le32(&sync[0], tx->last);
+    store_le32(&sync[4], nonce);
+    write_trailer(sync_trailer, tx->last, fj_secoc_mac(&tx->key, sync_id, sync, FJ_SECOC_SYNC_BYTES, tx->last));
+    return FJ_SECOC_OK;
+}
+
+void fj_secoc_rx_init(fj_secoc_rx_t *rx, const uint8_t key[FJ_SIPHASH_KEY_BYTES], uint8_t window)
+{
+    if ((rx == NULL) || (key == NULL)) {
+        return;
+    }
+    fj_siphash_key_init(&rx->key, key);
+    uint8_t w = window;
+    if (w < 1U) {
+        w = 1U;
+    }
+    if (w > FJ_SECOC_WINDOW_MAX) {
+        w = (uint8_t)FJ_SECOC_WINDOW_MAX;
+    }
+    rx->window = w;
+    rx->highest = 0U;
+    rx->nonce = 0U;
+    rx->synced = false;
+    rx->armed = false;
+    rx->status = FJ_SECOC_NOT_SYNCED;
+}
+
+void fj_secoc_rx_wipe(fj_secoc_rx_t *rx)
+{
+    if (rx != NULL) {
+        fj_siphash_key_wipe(&rx->key);
+    }
+}
+
+static fj_secoc_status_t verify(fj_secoc_rx_t *rx, uint16_t can_id, const uint8_t *payload, size_t len,
+                                const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
+{
+    if ((trailer == NULL) || (len > FJ_SECOC_MAX_PAYLOAD) || ((payload == NULL) && (len > 0U))) {
+        return FJ_SECOC_BAD_LENGTH;
+    }
+    if (!rx->synced) {
+        return FJ_SECOC_NOT_SYNCED;
+    }
+    /* F - H in 1 .. 16: the one value above H with the frame's low bits. */
+    const uint32_t fv = trailer_word(trailer) >> FJ_SECOC_MAC_BITS;
+    const uint32_t next = rx->highest + 1U; /* wraps to 0 only when H is 2^32 - 1: caught below */
+    const uint32_t delta = ((fv - next) & (FJ_SECOC_FV_MOD - 1U)) + 1U;
+    if ((delta > rx->window) || (rx->highest > (UINT32_MAX - delta))) {
+        return FJ_SECOC_STALE;
+    }
+    const uint32_t freshness = rx->highest + delta;
+    if (!mac_matches(&rx->key, can_id, payload, len, freshness, trailer)) {
+        return FJ_SECOC_BAD_MAC;
+    }
+    rx->highest = freshness;
+    return FJ_SECOC_OK;
+}
+
+fj_secoc_status_t fj_secoc_verify(fj_secoc_rx_t *rx, uint16_t can_id, const uint8_t *payload, size_t len,
+                                  const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
+{
+    if (rx == NULL) {
+        return FJ_SECOC_BAD_LENGTH;
+    }
+    rx->status = verify(rx, can_id, payload, len, trailer);
+    return rx->status;
+}
+
+void fj_secoc_rx_challenge(fj_secoc_rx_t *rx, uint32_t nonce, uint16_t request_id, uint8_t request[FJ_SECOC_SYNC_BYTES],
+                           uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES])
+{
+    if ((rx == NULL) || (request == NULL) || (request_trailer == NULL)) {
+        return;
+    }
+    rx->nonce = nonce;
+    rx->armed = true;
+    store_le32(&request[0], nonce);
+    store_le32(&request[4], rx->synced ? rx->highest : 0U);
+    write_trailer(request_trailer, 0U, fj_secoc_mac(&rx->key, request_id, request, FJ_SECOC_SYNC_BYTES, 0U));
+}
+
+static fj_secoc_status_t sync_check(fj_secoc_rx_t *rx, uint16_t sync_id, const uint8_t *sync, size_t len,
+                                    const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
+{
+    if ((sync == NULL) || (trailer == NULL) || (len != FJ_SECOC_SYNC_BYTES)) {
+        return FJ_SECOC_BAD_LENGTH;
+    }
+    if (!rx->armed || (load_le32(&sync[4]) != rx->nonce)) {
+        return FJ_SECOC_BAD_CHALLENGE;
+    }
+    const uint32_t freshness = load_le32(&sync[0]);
+    const uint32_t fv = trailer_word(trailer) >> FJ_SECOC_MAC_BITS;
+    if ((fv != (freshness & (FJ_SECOC_FV_MOD - 1U))) ||
+        !mac_matches(&rx->key, sync_id, sync, len, freshness, trailer)) {
+        return FJ_SECOC_BAD_MAC;
+    }
+    if (rx->synced && (freshness <= rx->highest)) {
+        return FJ_SECOC_STALE;
+    }
+    rx->highest = freshness;
+    rx->synced = true;
+    rx->armed = false;
+    return FJ_SECOC_OK;
+}
+
+fj_secoc_status_t fj_secoc_rx_sync(fj_secoc_rx_t *rx, uint16_t sync_id, const uint8_t *sync, size_t len,
+                                   const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
+{
+    if (rx == NULL) {
+        return FJ_SECOC_BAD_LENGTH;
+    }
+    rx->status = sync_check(rx, sync_id, sync, len, trailer);
+    return rx->status;
+}
+
+const char *fj_secoc_status_name(fj_secoc_status_t status)
+{
+    switch (status) {
+    case FJ_SECOC_OK:
+        return "OK";
+    case FJ_SECOC_BAD_MAC:
+        return "BAD_MAC";
+    case FJ_SECOC_STALE:
+        return "STALE";
+    case FJ_SECOC_NOT_SYNCED:
+        return "NOT_SYNCED";
+    case FJ_SECOC_BAD_LENGTH:
+        return "BAD_LENGTH";
+    case FJ_SECOC_BAD_CHALLENGE:
+        return "BAD_CHALLENGE";
+    case FJ_SECOC_EXHAUSTED:
+        return "EXHAUSTED";
+    default:
+        return "?";
+    }
+}
