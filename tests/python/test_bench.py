@@ -84,3 +84,19 @@ def test_main_reports_and_exits_zero(capsys: pytest.CaptureFixture[str], figures
     assert cli.main(["bench", "--no-build", "--quiet", "--steps", "200"]) == 0  # the builds of the fixture
     out = capsys.readouterr().out
     assert "instructions per step on Cortex-M4F" in out and "acceptance" in out
+
+
+def test_authentication_per_frame_fits_the_tick_budget(figures) -> None:
+    mac = figures["mac"]
+    per_frame = mac["per_frame_insns"]
+    for name, stats in per_frame.items():
+        assert stats["n"] == mac["frames"]
+        assert stats["min"] == stats["max"], name  # the same count for every message: no data-dependent branch
+    # the whole per-frame work costs more than the primitive alone, and the comparison costs far more
+    assert 0 < per_frame["siphash24"]["max"] < per_frame["secoc_verify"]["max"] < per_frame["aes_cmac"]["max"]
+    assert mac["tick_insns"] == per_frame["secoc_verify"]["max"] + per_frame["secoc_protect"]["max"]
+    assert mac["tick_insns"] <= bench.BOUNDS["secoc_tick_insns"], bench.report(figures)
+    assert mac["verified"] == {"arm": mac["frames"], "host": mac["frames"]}
+    assert mac["same_on_host"] is True
+    assert 0 < mac["flash_bytes"]["fj_siphash"] < mac["flash_bytes"]["siphash24"]
+    assert mac["flash_bytes"]["aes_cmac"] > 256  # at least its S-box

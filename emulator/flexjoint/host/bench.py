@@ -19,6 +19,11 @@ settings on a synthetic integer sensor sequence), once built for Cortex-M4F and 
   and profiles the latter by function;
 * host: nanoseconds per ``fj_loop_step`` (best of several runs, processor time) and callgrind's
   instruction counts of both functions;
+* authentication per frame on Cortex-M4F (``bench.c``'s ``mac=N``, docs/authentication.md): the
+  instructions of SipHash-2-4 over a frame's 14 bytes (CAN ID, 8 payload bytes, 32-bit
+  freshness), of ``fj_secoc_protect`` and ``fj_secoc_verify`` (the whole per-frame work) and of
+  AES-128-CMAC over the same bytes (``bench_aes_cmac.c``, the comparison), each key set-up once,
+  with the flash of each candidate's objects; the MACs agree between Cortex-M4F and the host;
 * ARM against host: the float32 bits of every signal after every step. With the C libraries'
   ``expf``/``sinf``/``cosf``/``tanhf`` (glibc, picolibc) they may differ in the last bit, so the
   check there is a stated bound on ``u``; with ``bench_libm.c`` on both (``fj_bench_portable``)
@@ -49,11 +54,16 @@ BOUNDS = {
     "core_flash_bytes": 16 * 1024,  # issue 7: the core's flash (libfj_core.a, text + data)
     "ram_per_drive_bytes": 2 * 1024,  # issue 7: sizeof(fj_loop_t) + the core's static RAM
     "u_diff_v": 1e-3,  # ARM vs host with the C libraries' libm: |u_arm - u_host|
+    "secoc_tick_insns": 4500 - (4358 - 1000),  # issue 17: one verify + one protect per enabled tick
 }
-"""The acceptance bounds. ``u_diff_v``: 1 mV is a sixth of one step of a 12-bit PWM over +/-12 V."""
+"""The acceptance bounds. ``u_diff_v``: 1 mV is a sixth of one step of a 12-bit PWM over +/-12 V.
+``secoc_tick_insns``: issue 17's tick budget with authentication (4,500 instructions) minus today's
+tick with E2E only (4,358) less the 1,000 the performance work is to take out: what a tick may spend
+on verifying one frame (the Sensor frame in HIL) and securing one (VoltageCmd)."""
 
 ARM_PRESET, HOST_PRESET = "cortex-m4f", "release"
 DEFAULT_STEPS = 5000
+MAC_FRAMES = 200  # frames per authentication candidate (every one costs the same: no data-dependent branch)
 REQUIRED_TOOLS = ("arm-none-eabi-gcc", "qemu-system-arm")
 OTHER_TOOLS = ("cmake", "ninja", "cc", "arm-none-eabi-size", "arm-none-eabi-nm", "arm-none-eabi-objdump")
 PORT = "firmware/ports/qemu-mps2"
@@ -368,6 +378,77 @@ def _count_insns(r: _Runner, steps: int) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------------------------------
+# authentication per frame
+
+_MAC_PASSES = ("siphash24", "secoc_protect", "secoc_verify", "aes_cmac")
+_MAC_OBJECTS = {
+    "siphash24": ("fj_siphash.c.obj", "fj_secoc.c.obj"),  # the library's primitive and freshness manager
+    "aes_cmac": ("bench_aes_cmac.c.obj",),  # the comparison, in the bench program only
+}
+
+
+def _count_mac_insns(r: _Runner, frames: int) -> dict[str, Any]:
+    """bench.c mac=N under the counting plugin: the key set-ups, then N windows per candidate."""
+    elf = _arm_elf("fj_bench")
+    (r.root / LOG_DIR).mkdir(parents=True, exist_ok=True)
+    mark = _symbol(r, elf, "fj_bench_mark")
+    log = f"{LOG_DIR}/insn-mac.log"
+    args = [f"mac={frames}"]
+    arm = _parse_mac(r.run(_qemu(elf, args, f"mark=0x{mark:x}", log)).stdout)
+    windows, _ = _windows(r.root / log)
+    if len(windows) != 3 + len(_MAC_PASSES) * frames:
+        raise BenchError(f"{log}: {len(windows)} windows, expected {3 + len(_MAC_PASSES) * frames}")
+    empty = windows[0]
+    per_frame = {
+        name: _stats([w - empty for w in windows[3 + i * frames : 3 + (i + 1) * frames]]) for i, name in enumerate(_MAC_PASSES)
+    }
+    host = _parse_mac(r.run([_host_exe("fj_bench"), *args]).stdout)
+    return {
+        "frames": frames,
+        "message_bytes": 14,
+        "setup_insns": {"siphash24": windows[1] - empty, "aes_cmac": windows[2] - empty},
+        "per_frame_insns": per_frame,
+        "tick_insns": per_frame["secoc_verify"]["max"] + per_frame["secoc_protect"]["max"],
+        "flash_bytes": _mac_flash(r),
+        "state_bytes": {"fj_secoc_rx_t": arm["sizeof_fj_secoc_rx_t"], "bench_cmac_t": arm["sizeof_bench_cmac_t"]},
+        "verified": {"arm": arm["secoc_verified"], "host": host["secoc_verified"]},
+        "same_on_host": all(arm[k] == host[k] for k in ("siphash_hash", "cmac_hash")),
+    }
+
+
+def _parse_mac(text: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for line in text.splitlines():
+        p = line.split()
+        if len(p) == 2:
+            out[p[0]] = int(p[1], 0)
+    if "secoc_verified" not in out:
+        raise BenchError("the bench printed no authentication result:\n" + "\n".join(text.splitlines()[-15:]))
+    return out
+
+
+def _mac_flash(r: _Runner) -> dict[str, int]:
+    """text + data of each candidate's objects in the Cortex-M4F build (arm-none-eabi-size)."""
+    objs = {
+        "fj_siphash.c.obj": f"{_arm_dir()}/firmware/protocol/libfj_protocol.a",
+        "fj_secoc.c.obj": f"{_arm_dir()}/firmware/protocol/libfj_protocol.a",
+        "bench_aes_cmac.c.obj": f"{_arm_dir()}/{PORT}/CMakeFiles/fj_bench.dir/bench_aes_cmac.c.obj",
+    }
+    sizes: dict[str, int] = {}
+    for path in sorted(set(objs.values())):
+        for t, d, _, name in _size_rows(r, [path]):
+            member = Path(name.split(" ")[0]).name
+            if member in objs:
+                sizes[member] = t + d
+    missing = sorted(set(objs) - set(sizes))
+    if missing:
+        raise BenchError(f"arm-none-eabi-size found no {', '.join(missing)} in the {ARM_PRESET} build")
+    out = {cand: sum(sizes[o] for o in names) for cand, names in _MAC_OBJECTS.items()}
+    out["fj_siphash"] = sizes["fj_siphash.c.obj"]
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
 # host
 
 
@@ -477,6 +558,7 @@ def measure(
     figures: dict[str, Any] = {"scenario": "lab", "steps": steps}
     figures["sizes"] = _sizes(r)
     figures["arm"] = _count_insns(r, steps)
+    figures["mac"] = _count_mac_insns(r, MAC_FRAMES)
     figures["compare"] = _compare(r, steps)
     figures["host"] = _host_timing(r, steps)
     figures["bounds"] = dict(BOUNDS)
@@ -487,8 +569,8 @@ def measure(
 
 def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
     """(name, holds, explanation) for every acceptance check."""
-    s, a, c = f["sizes"], f["arm"], f["compare"]
-    assert isinstance(s, dict) and isinstance(a, dict) and isinstance(c, dict)
+    s, a, c, m = f["sizes"], f["arm"], f["compare"], f["mac"]
+    assert isinstance(s, dict) and isinstance(a, dict) and isinstance(c, dict) and isinstance(m, dict)
     ctrl_max = a["controller_step_insns"]["max"]
     ram = c["sizeof_fj_loop_t"]["arm"] + s["core_static_ram_bytes"]
     cfg = c["config_hash"]
@@ -539,6 +621,18 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
             c["u_max_abs_diff_v"] <= BOUNDS["u_diff_v"],
             f"fj_bench (picolibc vs {'glibc' if sys.platform.startswith('linux') else 'host libm'}): "
             f"max |u_arm - u_host| = {c['u_max_abs_diff_v']:.3g} V <= {BOUNDS['u_diff_v']:g} V",
+        ),
+        (
+            "secoc_tick_insns",
+            m["tick_insns"] <= BOUNDS["secoc_tick_insns"],
+            f"authentication per enabled tick (fj_secoc_verify + fj_secoc_protect, worst of {m['frames']} frames): "
+            f"{m['tick_insns']} <= {BOUNDS['secoc_tick_insns']} instructions",
+        ),
+        (
+            "secoc_same_on_host",
+            bool(m["same_on_host"]) and m["verified"] == {"arm": m["frames"], "host": m["frames"]},
+            f"SipHash-2-4 and AES-CMAC give the same MACs on Cortex-M4F and the host; {m['verified']['arm']} of "
+            f"{m['frames']} secured frames verified OK",
         ),
     ]
     return out
@@ -601,6 +695,26 @@ def report(f: dict[str, Any]) -> str:
             f"{c['u_steps_differing']} of {f['steps']} steps, max |du| = {c['u_max_abs_diff_v']:.3g} V"
         )
     lines.append(f"  bench_libm.c on both        {'identical' if c['portable_identical'] else 'DIFFER'}")
+    m = f["mac"]
+    assert isinstance(m, dict)
+    pf, fl = m["per_frame_insns"], m["flash_bytes"]
+
+    def mac_row(name: str) -> str:
+        x = pf[name]
+        return f"min {x['min']}, max {x['max']}"
+
+    lines += [
+        "",
+        f"authentication per frame on Cortex-M4F ({m['message_bytes']} bytes: CAN ID 2, payload 8, freshness 4; "
+        f"{m['frames']} frames each; docs/authentication.md)",
+        f"  SipHash-2-4 (fj_siphash24)              {mac_row('siphash24')}; key set-up {m['setup_insns']['siphash24']}; "
+        f"flash {fl['fj_siphash']} B",
+        f"  fj_secoc_protect (MAC, trailer, count)  {mac_row('secoc_protect')}",
+        f"  fj_secoc_verify (freshness, MAC)        {mac_row('secoc_verify')}; state {m['state_bytes']['fj_secoc_rx_t']} B; "
+        f"flash with fj_secoc {fl['siphash24']} B",
+        f"  AES-128-CMAC (bench_aes_cmac.c)         {mac_row('aes_cmac')}; key set-up {m['setup_insns']['aes_cmac']}; "
+        f"flash {fl['aes_cmac']} B; state {m['state_bytes']['bench_cmac_t']} B",
+    ]
     lines += ["", "acceptance"]
     for _name, ok, text in verdicts(f):
         lines.append(f"  {'ok  ' if ok else 'FAIL'}  {text}")

@@ -11,17 +11,19 @@
 
 # fj_bench: bench.c with the C library's expf, sinf, cosf, tanhf. fj_bench_portable: the same with
 # bench_libm.c's, on both machines (link-time --wrap of every elementary function the core calls),
-# so that the host and Cortex-M4F must agree bit for bit (bench_libm.c says why).
+# so that the host and Cortex-M4F must agree bit for bit (bench_libm.c says why). Both carry the
+# authentication benchmark (bench.c's mac=N: fj_protocol's SipHash-2-4 and fj_secoc, against
+# bench_aes_cmac.c's AES-128-CMAC, kept here only as the comparison of docs/authentication.md).
 function(fj_add_bench)
   set(lab ${CMAKE_CURRENT_BINARY_DIR}/fj_bench_lab_settings.c) # the lab scenario's settings
   fj_scenario_settings(OUT ${lab} SYMBOL fj_lab_settings SCENARIO lab)
-  add_executable(fj_bench bench.c ${lab})
-  add_executable(fj_bench_portable bench.c bench_libm.c ${lab})
+  add_executable(fj_bench bench.c bench_aes_cmac.c ${lab})
+  add_executable(fj_bench_portable bench.c bench_aes_cmac.c bench_libm.c ${lab})
   target_compile_definitions(fj_bench_portable PRIVATE FJ_BENCH_PORTABLE_LIBM=1)
   target_link_options(fj_bench_portable PRIVATE
     "LINKER:--wrap=expf,--wrap=sinf,--wrap=cosf,--wrap=sincosf,--wrap=tanhf")
   foreach(t fj_bench fj_bench_portable)
-    target_link_libraries(${t} PRIVATE fj_core fj_drive_config ${ARGN})
+    target_link_libraries(${t} PRIVATE fj_core fj_drive_config fj_protocol ${ARGN})
     target_compile_options(${t} PRIVATE ${FJ_WARNINGS})
   endforeach()
 endfunction()

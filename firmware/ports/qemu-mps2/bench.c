@@ -27,6 +27,14 @@
  *              (about 20 integer operations) and the u hash only
  *   trace=1    print "trace K U" after every step, u's float32 bits in hex; trace=2 adds every
  *              signal (how `flexjoint bench` finds where and by how much two machines differ)
+ *   mac=N      instead of the steps, the cost of authenticating N frames (docs/authentication.md):
+ *              windows, in this order, of the empty bracket; fj_secoc_rx_init (the SipHash key);
+ *              bench_cmac_init (AES key expansion and CMAC subkeys); then N each of SipHash-2-4
+ *              over 14 bytes (CAN ID 2 + payload 8 + freshness 4), fj_secoc_protect and
+ *              fj_secoc_verify of an 8-byte payload (the whole per-frame work, trailer included),
+ *              and AES-CMAC over the same 14 bytes (bench_aes_cmac.c, the comparison); it prints
+ *              mac_frames, the FNV-1a hashes of the SipHash values and of the CMAC tags (equal on
+ *              both machines) and how many frames verified OK (N)
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -34,10 +42,13 @@
 #include <string.h>
 #include <time.h>
 
+#include "bench_aes_cmac.h"
 #include "fj_drive_config.h"
 #include "fj_loop.h"
 #include "fj_params.h"
+#include "fj_secoc.h"
 #include "fj_signals.h"
+#include "fj_siphash.h"
 
 #define BENCH_DEFAULT_STEPS 5000UL
 #define BENCH_MAX_SIGNALS   64U
@@ -236,6 +247,82 @@ static int run(fj_loop_t *loop, const fj_config_t *cfg, unsigned long steps, int
     return 0;
 }
 
+/* mac=N: the authentication candidates on N frames of the shape the drive's frames will have. */
+static int run_mac(unsigned long frames)
+{
+    static const uint8_t key[16] = {0x0f, 0x1e, 0x2d, 0x3c, 0x4b, 0x5a, 0x69, 0x78,
+                                    0x87, 0x96, 0xa5, 0xb4, 0xc3, 0xd2, 0xe1, 0xf0};
+    static bench_cmac_t cmac;
+    fj_secoc_tx_t tx;
+    fj_secoc_rx_t rx;
+    uint8_t msg[14];
+    uint8_t tag[16];
+    uint8_t trailer[FJ_SECOC_TRAILER_BYTES];
+    uint32_t rng = 0x2545F491UL;
+    uint32_t sip_hash = (uint32_t)FNV_OFFSET;
+    uint32_t cmac_hash = (uint32_t)FNV_OFFSET;
+    unsigned long ok = 0UL;
+
+    fj_secoc_tx_init(&tx, key, 0U);
+    fj_bench_mark(); /* the empty window */
+    fj_bench_mark();
+    fj_bench_mark();
+    fj_secoc_rx_init(&rx, key, 8U);
+    fj_bench_mark();
+    fj_bench_mark();
+    bench_cmac_init(&cmac, key);
+    fj_bench_mark();
+    rx.synced = true; /* as after a resync */
+    for (int pass = 0; pass < 4; pass++) {
+        rx.highest = tx.last;
+        for (unsigned long k = 0UL; k < frames; k++) {
+            for (unsigned i = 0U; i < sizeof msg; i++) {
+                msg[i] = (uint8_t)xorshift32(&rng);
+            }
+            if (pass == 2) { /* the frame verify checks: the sender's next one */
+                (void)fj_secoc_protect(&tx, 0x022U, &msg[2], 8U, trailer);
+            }
+            uint64_t h = 0U;
+            fj_secoc_status_t st = FJ_SECOC_OK;
+            fj_bench_mark();
+            switch (pass) {
+            case 0:
+                h = fj_siphash24(&rx.key, msg, sizeof msg);
+                break;
+            case 1:
+                st = fj_secoc_protect(&tx, 0x022U, &msg[2], 8U, trailer);
+                break;
+            case 2:
+                st = fj_secoc_verify(&rx, 0x022U, &msg[2], 8U, trailer);
+                break;
+            default:
+                bench_cmac(&cmac, msg, sizeof msg, tag);
+                break;
+            }
+            fj_bench_mark();
+            if (pass == 0) {
+                sip_hash = fnv_word(fnv_word(sip_hash, (uint32_t)h), (uint32_t)(h >> 32U));
+            } else if (pass == 2) {
+                ok += (st == FJ_SECOC_OK) ? 1UL : 0UL;
+            } else if (pass == 3) {
+                for (unsigned i = 0U; i < sizeof tag; i += 4U) {
+                    const uint32_t w = (uint32_t)tag[i] | ((uint32_t)tag[i + 1U] << 8U) |
+                                       ((uint32_t)tag[i + 2U] << 16U) | ((uint32_t)tag[i + 3U] << 24U);
+                    cmac_hash = fnv_word(cmac_hash, w);
+                }
+            }
+        }
+    }
+    printf("fj_bench mac frames=%lu\n", frames);
+    printf("mac_frames %lu\n", frames);
+    printf("siphash_hash 0x%08lx\n", (unsigned long)sip_hash);
+    printf("cmac_hash 0x%08lx\n", (unsigned long)cmac_hash);
+    printf("secoc_verified %lu\n", ok);
+    printf("sizeof_fj_secoc_rx_t %lu\n", (unsigned long)sizeof(fj_secoc_rx_t));
+    printf("sizeof_bench_cmac_t %lu\n", (unsigned long)sizeof(bench_cmac_t));
+    return (ok == frames) ? 0 : 1;
+}
+
 static unsigned long arg_value(int argc, char **argv, const char *key, unsigned long fallback)
 {
     const size_t len = strlen(key);
@@ -257,8 +344,12 @@ int main(int argc, char **argv)
     const unsigned long repeat = arg_value(argc, argv, "repeat", 5UL);
     const unsigned long timed = arg_value(argc, argv, "time", 0UL);
     const unsigned long trace = arg_value(argc, argv, "trace", 0UL);
+    const unsigned long mac = arg_value(argc, argv, "mac", 0UL);
     double best_s = -1.0;
 
+    if (mac != 0UL) {
+        return run_mac(mac);
+    }
     if (configure(&cfg) != 0) {
         return 1;
     }
