@@ -98,5 +98,6 @@ def test_authentication_per_frame_fits_the_tick_budget(figures) -> None:
     assert mac["tick_insns"] <= bench.BOUNDS["secoc_tick_insns"], bench.report(figures)
     assert mac["verified"] == {"arm": mac["frames"], "host": mac["frames"]}
     assert mac["same_on_host"] is True
-    assert 0 < mac["flash_bytes"]["fj_siphash"] < mac["flash_bytes"]["siphash24"]
-    assert mac["flash_bytes"]["aes_cmac"] > 256  # at least its S-box
+    flash = mac["flash_bytes"]
+    assert set(flash) == {"fj_siphash", "fj_secoc", "bench_aes_cmac"} and min(flash.values()) > 0
+    assert flash["bench_aes_cmac"] > 256  # at least its S-box

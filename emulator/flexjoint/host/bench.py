@@ -381,10 +381,6 @@ def _count_insns(r: _Runner, steps: int) -> dict[str, Any]:
 # authentication per frame
 
 _MAC_PASSES = ("siphash24", "secoc_protect", "secoc_verify", "aes_cmac")
-_MAC_OBJECTS = {
-    "siphash24": ("fj_siphash.c.obj", "fj_secoc.c.obj"),  # the library's primitive and freshness manager
-    "aes_cmac": ("bench_aes_cmac.c.obj",),  # the comparison, in the bench program only
-}
 
 
 def _count_mac_insns(r: _Runner, frames: int) -> dict[str, Any]:
@@ -428,24 +424,24 @@ def _parse_mac(text: str) -> dict[str, Any]:
 
 
 def _mac_flash(r: _Runner) -> dict[str, int]:
-    """text + data of each candidate's objects in the Cortex-M4F build (arm-none-eabi-size)."""
+    """text + data of each object in the Cortex-M4F build (arm-none-eabi-size): the library's primitive
+    and freshness manager, and the bench program's AES-CMAC."""
+    lib = f"{_arm_dir()}/firmware/protocol/libfj_protocol.a"
     objs = {
-        "fj_siphash.c.obj": f"{_arm_dir()}/firmware/protocol/libfj_protocol.a",
-        "fj_secoc.c.obj": f"{_arm_dir()}/firmware/protocol/libfj_protocol.a",
-        "bench_aes_cmac.c.obj": f"{_arm_dir()}/{PORT}/CMakeFiles/fj_bench.dir/bench_aes_cmac.c.obj",
+        "fj_siphash": lib,
+        "fj_secoc": lib,
+        "bench_aes_cmac": f"{_arm_dir()}/{PORT}/CMakeFiles/fj_bench.dir/bench_aes_cmac.c.obj",
     }
     sizes: dict[str, int] = {}
     for path in sorted(set(objs.values())):
         for t, d, _, name in _size_rows(r, [path]):
-            member = Path(name.split(" ")[0]).name
-            if member in objs:
-                sizes[member] = t + d
+            obj = Path(name.split(" ")[0]).name.removesuffix(".c.obj")
+            if obj in objs:
+                sizes[obj] = t + d
     missing = sorted(set(objs) - set(sizes))
     if missing:
         raise BenchError(f"arm-none-eabi-size found no {', '.join(missing)} in the {ARM_PRESET} build")
-    out = {cand: sum(sizes[o] for o in names) for cand, names in _MAC_OBJECTS.items()}
-    out["fj_siphash"] = sizes["fj_siphash.c.obj"]
-    return out
+    return sizes
 
 
 # --------------------------------------------------------------------------------------------------
@@ -708,12 +704,12 @@ def report(f: dict[str, Any]) -> str:
         f"authentication per frame on Cortex-M4F ({m['message_bytes']} bytes: CAN ID 2, payload 8, freshness 4; "
         f"{m['frames']} frames each; docs/authentication.md)",
         f"  SipHash-2-4 (fj_siphash24)              {mac_row('siphash24')}; key set-up {m['setup_insns']['siphash24']}; "
-        f"flash {fl['fj_siphash']} B",
+        f"flash {fl['fj_siphash']} B (fj_siphash.c)",
         f"  fj_secoc_protect (MAC, trailer, count)  {mac_row('secoc_protect')}",
         f"  fj_secoc_verify (freshness, MAC)        {mac_row('secoc_verify')}; state {m['state_bytes']['fj_secoc_rx_t']} B; "
-        f"flash with fj_secoc {fl['siphash24']} B",
+        f"flash {fl['fj_secoc']} B (fj_secoc.c)",
         f"  AES-128-CMAC (bench_aes_cmac.c)         {mac_row('aes_cmac')}; key set-up {m['setup_insns']['aes_cmac']}; "
-        f"flash {fl['aes_cmac']} B; state {m['state_bytes']['bench_cmac_t']} B",
+        f"flash {fl['bench_aes_cmac']} B; state {m['state_bytes']['bench_cmac_t']} B",
     ]
     lines += ["", "acceptance"]
     for _name, ok, text in verdicts(f):
