@@ -194,6 +194,7 @@ def sequences() -> list[dict[str, Any]]:
     old = s.answer(request)
     s.sync(_forged_sync(5, 0x22222222), Status.BAD_CHALLENGE)  # another nonce
     s.sync((_flip(old[0], 0, 0x02), old[1]), Status.BAD_MAC)  # freshness changed, MAC not
+    s.sync((_flip(old[0], 0, 0x10), old[1]), Status.BAD_MAC)  # F + 16: the FV field agrees, the MAC not
     s.sync((old[0], _flip(old[1], 0, 0x10)), Status.BAD_MAC)  # FV field not F's low bits
     s.sync(old, Status.OK)
     s.sync(old, Status.BAD_CHALLENGE)  # used up: no challenge armed
@@ -209,6 +210,7 @@ def sequences() -> list[dict[str, Any]]:
     request = s.challenge(0xABCDEF01)
     s.answer((request[0], _flip(request[1], 2)), Status.BAD_MAC)
     s.answer((_flip(request[0], 4), request[1]), Status.BAD_MAC)  # a raised H, MAC not
+    s.answer((request[0], _fv_plus(request[1], 1)), Status.BAD_MAC)  # a request carries FV 0
     s.sync(s.answer(request), Status.OK)
     for _ in range(3):
         s.send(SENSOR, sensor)

@@ -196,8 +196,9 @@ static void test_bad_arguments(void)
     FJ_CHECK(fj_secoc_protect(&tx, 1U, NULL, 1U, t) == FJ_SECOC_BAD_LENGTH);
     FJ_CHECK(fj_secoc_protect(&tx, 1U, p, 1U, NULL) == FJ_SECOC_BAD_LENGTH);
     FJ_CHECK(fj_secoc_protect(NULL, 1U, p, 1U, t) == FJ_SECOC_BAD_LENGTH);
-    FJ_CHECK(tx.last == 5U);                                         /* nothing counted */
-    FJ_CHECK(fj_secoc_protect(&tx, 1U, NULL, 0U, t) == FJ_SECOC_OK); /* an empty payload is fine */
+    FJ_CHECK(tx.last == 5U);                                                /* nothing counted */
+    FJ_CHECK(fj_secoc_protect(&tx, 1U, NULL, 0U, t) == FJ_SECOC_OK);        /* an empty payload is fine */
+    FJ_CHECK(fj_secoc_verify(&rx, 1U, NULL, 0U, t) == FJ_SECOC_NOT_SYNCED); /* an empty payload is fine */
     FJ_CHECK(fj_secoc_verify(&rx, 1U, p, sizeof p, t) == FJ_SECOC_BAD_LENGTH);
     FJ_CHECK(fj_secoc_verify(&rx, 1U, NULL, 1U, t) == FJ_SECOC_BAD_LENGTH);
     FJ_CHECK(fj_secoc_verify(&rx, 1U, p, 1U, NULL) == FJ_SECOC_BAD_LENGTH);
@@ -212,6 +213,22 @@ static void test_bad_arguments(void)
     fj_secoc_rx_challenge(&rx, 1U, 2U, NULL, t);                             /* ignored */
     FJ_CHECK(!rx.armed);
     fj_secoc_rx_challenge(NULL, 1U, 2U, out, t);
+    FJ_CHECK(fj_secoc_tx_answer(&tx, 1U, NULL, 8U, t, 2U, out, t) == FJ_SECOC_BAD_LENGTH);
+    FJ_CHECK(fj_secoc_tx_answer(&tx, 1U, p, 8U, NULL, 2U, out, t) == FJ_SECOC_BAD_LENGTH);
+    FJ_CHECK(fj_secoc_tx_answer(&tx, 1U, p, 8U, t, 2U, out, NULL) == FJ_SECOC_BAD_LENGTH);
+    FJ_CHECK(fj_secoc_rx_sync(&rx, 1U, p, 8U, NULL) == FJ_SECOC_BAD_LENGTH);
+    fj_secoc_rx_challenge(&rx, 1U, 2U, out, NULL); /* ignored */
+    FJ_CHECK(!rx.armed);
+    FJ_CHECK(tx.last == 6U); /* no refused answer moved the counter */
+    tx.last = 77U;
+    fj_secoc_tx_init(&tx, NULL, 0U); /* no key: nothing changes */
+    FJ_CHECK(tx.last == 77U);
+    rx.window = 3U;
+    fj_secoc_rx_init(&rx, NULL, 8U);
+    FJ_CHECK(rx.window == 3U);
+    fj_siphash_key_t k = {1U, 2U};
+    fj_siphash_key_init(&k, NULL);
+    FJ_CHECK(k.k0 == 1U && k.k1 == 2U);
     fj_secoc_tx_init(NULL, key_a, 0U);
     fj_secoc_rx_init(NULL, key_a, 8U);
     fj_secoc_tx_wipe(NULL);
