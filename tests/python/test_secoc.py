@@ -1,12 +1,15 @@
 """Authenticated frames in Python (flexjoint.can.secoc) against protocol/vectors/siphash.json (the
 published SipHash-2-4 vectors) and secoc.json (MACs and frame sequences with the verdict of every
-step), which the C tests (tests/c/protocol/test_fj_secoc.c) run against firmware/protocol too; and
-the C headers' constants and status numbers against the twin's.
+step), which the C tests (tests/c/protocol/test_fj_secoc.c) run against firmware/protocol too; the
+C headers' constants and status numbers against the twin's; and the C library (through the core's
+shared library) against the twin on random messages and random traffic.
 """
 
 from __future__ import annotations
 
+import ctypes
 import json
+import random
 import re
 import struct
 from pathlib import Path
@@ -15,6 +18,7 @@ from typing import Any
 import pytest
 
 import secoc_vectors  # beside the tests (conftest.py puts this folder on the path)
+from flexjoint import core
 from flexjoint.can import secoc
 from flexjoint.can.secoc import Receiver, SecocError, Sender, Status
 
@@ -171,3 +175,91 @@ def test_constants_and_statuses_match_the_c_header() -> None:
     assert d["FJ_SECOC_SYNC_BYTES"] == secoc.SYNC_BYTES and d["FJ_SECOC_WINDOW_MAX"] == secoc.WINDOW_MAX
     c_status = {m[1]: int(m[2]) for m in re.finditer(r"FJ_SECOC_(\w+) = (\d+)", HEADER.read_text())}
     assert c_status == {s.name: int(s) for s in Status}
+
+
+# ---------------------------------------------------------------------- C against Python, at random
+
+
+class _Key(ctypes.Structure):
+    _fields_ = [("k0", ctypes.c_uint64), ("k1", ctypes.c_uint64)]
+
+
+class _Tx(ctypes.Structure):  # fj_secoc_tx_t
+    _fields_ = [("key", _Key), ("last", ctypes.c_uint32)]
+
+
+class _Rx(ctypes.Structure):  # fj_secoc_rx_t
+    _fields_ = [
+        ("key", _Key),
+        ("highest", ctypes.c_uint32),
+        ("nonce", ctypes.c_uint32),
+        ("window", ctypes.c_uint8),
+        ("synced", ctypes.c_bool),
+        ("armed", ctypes.c_bool),
+        ("status", ctypes.c_int),
+    ]
+
+
+def _c() -> ctypes.CDLL:
+    """The C core's library (firmware/ports/python links fj_protocol into it) with fj_secoc declared."""
+    so = core.lib()
+    u8p, u16, u32, size = ctypes.c_char_p, ctypes.c_uint16, ctypes.c_uint32, ctypes.c_size_t
+    so.fj_siphash24.restype, so.fj_siphash24.argtypes = ctypes.c_uint64, [ctypes.POINTER(_Key), u8p, size]
+    so.fj_siphash_key_init.restype, so.fj_siphash_key_init.argtypes = None, [ctypes.POINTER(_Key), u8p]
+    so.fj_secoc_tx_init.restype, so.fj_secoc_tx_init.argtypes = None, [ctypes.POINTER(_Tx), u8p, u32]
+    so.fj_secoc_rx_init.restype, so.fj_secoc_rx_init.argtypes = None, [ctypes.POINTER(_Rx), u8p, ctypes.c_uint8]
+    buf = ctypes.c_char * 4
+    so.fj_secoc_protect.restype = ctypes.c_int
+    so.fj_secoc_protect.argtypes = [ctypes.POINTER(_Tx), u16, u8p, size, buf]
+    so.fj_secoc_verify.restype = ctypes.c_int
+    so.fj_secoc_verify.argtypes = [ctypes.POINTER(_Rx), u16, u8p, size, u8p]
+    return so
+
+
+def test_c_and_python_siphash_agree_on_random_messages() -> None:
+    so, rng = _c(), random.Random(14)
+    for _ in range(500):
+        key, msg = rng.randbytes(16), rng.randbytes(rng.randrange(0, 100))
+        k = _Key()
+        so.fj_siphash_key_init(ctypes.byref(k), key)
+        assert so.fj_siphash24(ctypes.byref(k), msg, len(msg)) == secoc.siphash24(key, msg)
+
+
+def test_c_and_python_agree_on_random_traffic() -> None:
+    """One sender, one receiver each side; frames lost, repeated, replayed, tampered or forged at random."""
+    so, rng = _c(), random.Random(17)
+    assert ctypes.sizeof(_Rx) == 32  # the layout of fj_secoc_rx_t on 32- and 64-bit targets alike
+    seen: set[Status] = set()
+    for run in range(20):
+        key, window, last = rng.randbytes(16), rng.randrange(1, 17), rng.choice([0, 100, 0xFFFFFFE0])
+        ctx, crx = _Tx(), _Rx()
+        so.fj_secoc_tx_init(ctypes.byref(ctx), key, last)
+        so.fj_secoc_rx_init(ctypes.byref(crx), key, window)
+        ptx, prx = Sender(key, last), Receiver(key, window)
+        crx.synced, crx.highest = True, last  # as after a resync (the vectors test the exchange)
+        prx.synced, prx.highest = True, last
+        sent: list[tuple[int, bytes, bytes]] = []
+        for k in range(300):
+            can_id, payload = rng.choice([0x021, 0x022, 0x023, 0x7FF]), rng.randbytes(rng.randrange(0, 13))
+            trailer = ctypes.create_string_buffer(4)
+            cst = so.fj_secoc_protect(ctypes.byref(ctx), can_id, payload, len(payload), trailer)
+            try:
+                pt = ptx.protect(can_id, payload)
+                pst = Status.OK
+            except SecocError as e:
+                pt, pst = b"", e.status
+            assert cst == pst and ctx.last == ptx.last, (run, k)
+            seen.add(pst)
+            if pst is Status.OK:
+                assert trailer.raw == pt
+                sent.append((can_id, payload, pt))
+            fate = rng.random()
+            if not sent or fate < 0.15:
+                continue  # lost
+            frame = sent[-1] if fate < 0.8 else rng.choice(sent)  # delivered, or an older one replayed
+            if fate > 0.95:  # tampered or forged
+                frame = (frame[0], frame[1], bytes([frame[2][0] ^ (1 << rng.randrange(8))]) + frame[2][1:])
+            c_status = so.fj_secoc_verify(ctypes.byref(crx), frame[0], frame[1], len(frame[1]), frame[2])
+            assert c_status == prx.verify(*frame) and crx.highest == prx.highest, (run, k)
+            seen.add(Status(c_status))
+    assert seen == {Status.OK, Status.STALE, Status.BAD_MAC, Status.EXHAUSTED}
