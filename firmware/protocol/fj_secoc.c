@@ -91,11 +91,12 @@ fj_secoc_status_t fj_secoc_protect(fj_secoc_tx_t *tx, uint16_t can_id, const uin
 }
 
 fj_secoc_status_t fj_secoc_tx_answer(fj_secoc_tx_t *tx, uint16_t request_id, const uint8_t *request, size_t request_len,
-                                     const uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES], uint16_t sync_id,
-                                     uint8_t sync[FJ_SECOC_SYNC_BYTES], uint8_t sync_trailer[FJ_SECOC_TRAILER_BYTES])
+                                     const uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES], uint16_t resync_id,
+                                     uint8_t resync[FJ_SECOC_RESYNC_BYTES],
+                                     uint8_t resync_trailer[FJ_SECOC_TRAILER_BYTES])
 {
-    if ((tx == NULL) || (request == NULL) || (request_trailer == NULL) || (sync == NULL) || (sync_trailer == NULL) ||
-        (request_len != FJ_SECOC_SYNC_BYTES)) {
+    if ((tx == NULL) || (request == NULL) || (request_trailer == NULL) || (resync == NULL) ||
+        (resync_trailer == NULL) || (request_len != FJ_SECOC_RESYNC_BYTES)) {
         return FJ_SECOC_BAD_LENGTH;
     }
     if (((trailer_word(request_trailer) >> FJ_SECOC_MAC_BITS) != 0U) ||
@@ -109,9 +110,9 @@ fj_secoc_status_t fj_secoc_tx_answer(fj_secoc_tx_t *tx, uint16_t request_id, con
         return FJ_SECOC_EXHAUSTED;
     }
     tx->last = from + 1U;
-    store_le32(&sync[0], tx->last);
-    store_le32(&sync[4], nonce);
-    write_trailer(sync_trailer, tx->last, fj_secoc_mac(&tx->key, sync_id, sync, FJ_SECOC_SYNC_BYTES, tx->last));
+    store_le32(&resync[0], tx->last);
+    store_le32(&resync[4], nonce);
+    write_trailer(resync_trailer, tx->last, fj_secoc_mac(&tx->key, resync_id, resync, FJ_SECOC_RESYNC_BYTES, tx->last));
     return FJ_SECOC_OK;
 }
 
@@ -177,8 +178,8 @@ fj_secoc_status_t fj_secoc_verify(fj_secoc_rx_t *rx, uint16_t can_id, const uint
     return rx->status;
 }
 
-void fj_secoc_rx_challenge(fj_secoc_rx_t *rx, uint32_t nonce, uint16_t request_id, uint8_t request[FJ_SECOC_SYNC_BYTES],
-                           uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES])
+void fj_secoc_rx_challenge(fj_secoc_rx_t *rx, uint32_t nonce, uint16_t request_id,
+                           uint8_t request[FJ_SECOC_RESYNC_BYTES], uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES])
 {
     if ((rx == NULL) || (request == NULL) || (request_trailer == NULL)) {
         return;
@@ -187,22 +188,22 @@ void fj_secoc_rx_challenge(fj_secoc_rx_t *rx, uint32_t nonce, uint16_t request_i
     rx->armed = true;
     store_le32(&request[0], nonce);
     store_le32(&request[4], rx->synced ? rx->highest : 0U);
-    write_trailer(request_trailer, 0U, fj_secoc_mac(&rx->key, request_id, request, FJ_SECOC_SYNC_BYTES, 0U));
+    write_trailer(request_trailer, 0U, fj_secoc_mac(&rx->key, request_id, request, FJ_SECOC_RESYNC_BYTES, 0U));
 }
 
-static fj_secoc_status_t sync_check(fj_secoc_rx_t *rx, uint16_t sync_id, const uint8_t *sync, size_t len,
-                                    const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
+static fj_secoc_status_t resync_check(fj_secoc_rx_t *rx, uint16_t resync_id, const uint8_t *resync, size_t len,
+                                      const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
 {
-    if ((sync == NULL) || (trailer == NULL) || (len != FJ_SECOC_SYNC_BYTES)) {
+    if ((resync == NULL) || (trailer == NULL) || (len != FJ_SECOC_RESYNC_BYTES)) {
         return FJ_SECOC_BAD_LENGTH;
     }
-    if (!rx->armed || (load_le32(&sync[4]) != rx->nonce)) {
+    if (!rx->armed || (load_le32(&resync[4]) != rx->nonce)) {
         return FJ_SECOC_BAD_CHALLENGE;
     }
-    const uint32_t freshness = load_le32(&sync[0]);
+    const uint32_t freshness = load_le32(&resync[0]);
     const uint32_t fv = trailer_word(trailer) >> FJ_SECOC_MAC_BITS;
     if ((fv != (freshness & (FJ_SECOC_FV_MOD - 1U))) ||
-        !mac_matches(&rx->key, sync_id, sync, len, freshness, trailer)) {
+        !mac_matches(&rx->key, resync_id, resync, len, freshness, trailer)) {
         return FJ_SECOC_BAD_MAC;
     }
     if (rx->synced && (freshness <= rx->highest)) {
@@ -214,13 +215,13 @@ static fj_secoc_status_t sync_check(fj_secoc_rx_t *rx, uint16_t sync_id, const u
     return FJ_SECOC_OK;
 }
 
-fj_secoc_status_t fj_secoc_rx_sync(fj_secoc_rx_t *rx, uint16_t sync_id, const uint8_t *sync, size_t len,
-                                   const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
+fj_secoc_status_t fj_secoc_rx_resync(fj_secoc_rx_t *rx, uint16_t resync_id, const uint8_t *resync, size_t len,
+                                     const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
 {
     if (rx == NULL) {
         return FJ_SECOC_BAD_LENGTH;
     }
-    rx->status = sync_check(rx, sync_id, sync, len, trailer);
+    rx->status = resync_check(rx, resync_id, resync, len, trailer);
     return rx->status;
 }
 

@@ -34,13 +34,13 @@
  * Resync, authenticated both ways and bound to a challenge so that no recorded exchange can be
  * replayed (the receiver arms one challenge at a time; the nonce is the caller's, e.g. from the
  * MCU's TRNG, and must not repeat under a key):
- *   1. receiver, fj_secoc_rx_challenge: SyncRequest payload = nonce (4 bytes LE) || H (4 bytes LE,
+ *   1. receiver, fj_secoc_rx_challenge: ResyncRequest payload = nonce (4 bytes LE) || H (4 bytes LE,
  *      0 if not synced), trailer with FV 0 and the MAC over (request ID, payload, F = 0);
  *   2. sender, fj_secoc_tx_answer: checks that MAC, moves its counter to max(last, H) + 1 and
- *      sends it in Sync: payload = F (4 bytes LE) || nonce (4 bytes LE), trailer as any frame
- *      (FV = F's low bits, MAC over F). A replayed old request can only move the counter to a
- *      value it has passed already;
- *   3. receiver, fj_secoc_rx_sync: BAD_LENGTH (payload not 8 bytes), BAD_CHALLENGE (no challenge
+ *      sends it in Resync: payload = F (4 bytes LE) || nonce (4 bytes LE), trailer as any frame
+ *      (FV = F's low bits, MAC over F). A replayed old request costs the sender one counter
+ *      value and cannot move it back;
+ *   3. receiver, fj_secoc_rx_resync: BAD_LENGTH (payload not 8 bytes), BAD_CHALLENGE (no challenge
  *      armed, or another nonce), BAD_MAC (MAC, or FV not F's low bits), STALE (synced and
  *      F <= H), else OK: H = F, synced, challenge used up.
  *
@@ -63,7 +63,7 @@
 #define FJ_SECOC_MAC_BITS      28U /**< truncated MAC bits carried in a frame */
 #define FJ_SECOC_TRAILER_BYTES 4U  /**< FV + MAC after the payload */
 #define FJ_SECOC_MAX_PAYLOAD   60U /**< a 64-byte CAN FD frame minus the trailer */
-#define FJ_SECOC_SYNC_BYTES    8U  /**< payload of SyncRequest and Sync */
+#define FJ_SECOC_RESYNC_BYTES  8U  /**< payload of ResyncRequest and Resync */
 #define FJ_SECOC_WINDOW_MAX    16U /**< largest receiver window (any FV) */
 #define FJ_SECOC_MAC_MASK      0x0FFFFFFFUL
 
@@ -72,8 +72,8 @@ typedef enum {
     FJ_SECOC_BAD_MAC = 1,       /**< MAC mismatch: forged, corrupted, or another key */
     FJ_SECOC_STALE = 2,         /**< freshness not ahead of the highest accepted within the window */
     FJ_SECOC_NOT_SYNCED = 3,    /**< the receiver has no freshness yet: resync first */
-    FJ_SECOC_BAD_LENGTH = 4,    /**< payload too long (or a sync payload not 8 bytes), or NULL */
-    FJ_SECOC_BAD_CHALLENGE = 5, /**< a Sync that answers no armed challenge */
+    FJ_SECOC_BAD_LENGTH = 4,    /**< payload too long (or a resync payload not 8 bytes), or NULL */
+    FJ_SECOC_BAD_CHALLENGE = 5, /**< a Resync that answers no armed challenge */
     FJ_SECOC_EXHAUSTED = 6      /**< the sender's counter is at 2^32 - 1: a new key is needed */
 } fj_secoc_status_t;
 
@@ -91,7 +91,7 @@ typedef struct {
     uint8_t window;   /**< largest accepted F - highest, 1 .. 16 */
     bool synced;
     bool armed;
-    fj_secoc_status_t status; /**< result of the last verify or sync */
+    fj_secoc_status_t status; /**< result of the last verify or resync */
 } fj_secoc_rx_t;
 
 /** The 28-bit MAC of (can_id, payload[0 .. len-1], freshness); 0 for a NULL argument. */
@@ -112,13 +112,14 @@ fj_secoc_status_t fj_secoc_protect(fj_secoc_tx_t *tx, uint16_t can_id, const uin
                                    uint8_t trailer[FJ_SECOC_TRAILER_BYTES]);
 
 /**
- * Answers a SyncRequest (request_id, request[8], request_trailer) with a Sync frame under sync_id
- * (sync[8], sync_trailer): OK, BAD_LENGTH, BAD_MAC (the request is not authentic: nothing is
+ * Answers a ResyncRequest (request_id, request[8], request_trailer) with a Resync frame under resync_id
+ * (resync[8], resync_trailer): OK, BAD_LENGTH, BAD_MAC (the request is not authentic: nothing is
  * written, the counter is unchanged) or EXHAUSTED.
  */
 fj_secoc_status_t fj_secoc_tx_answer(fj_secoc_tx_t *tx, uint16_t request_id, const uint8_t *request, size_t request_len,
-                                     const uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES], uint16_t sync_id,
-                                     uint8_t sync[FJ_SECOC_SYNC_BYTES], uint8_t sync_trailer[FJ_SECOC_TRAILER_BYTES]);
+                                     const uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES], uint16_t resync_id,
+                                     uint8_t resync[FJ_SECOC_RESYNC_BYTES],
+                                     uint8_t resync_trailer[FJ_SECOC_TRAILER_BYTES]);
 
 /** Starts a receiver, not synced, no challenge armed; window is clamped to 1 .. 16. */
 void fj_secoc_rx_init(fj_secoc_rx_t *rx, const uint8_t key[FJ_SIPHASH_KEY_BYTES], uint8_t window);
@@ -131,15 +132,15 @@ fj_secoc_status_t fj_secoc_verify(fj_secoc_rx_t *rx, uint16_t can_id, const uint
                                   const uint8_t trailer[FJ_SECOC_TRAILER_BYTES]);
 
 /**
- * Arms the challenge nonce (replacing any armed one) and writes the SyncRequest under
+ * Arms the challenge nonce (replacing any armed one) and writes the ResyncRequest under
  * request_id (request[8], request_trailer). The receiver's state is otherwise unchanged.
  */
-void fj_secoc_rx_challenge(fj_secoc_rx_t *rx, uint32_t nonce, uint16_t request_id, uint8_t request[FJ_SECOC_SYNC_BYTES],
-                           uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES]);
+void fj_secoc_rx_challenge(fj_secoc_rx_t *rx, uint32_t nonce, uint16_t request_id,
+                           uint8_t request[FJ_SECOC_RESYNC_BYTES], uint8_t request_trailer[FJ_SECOC_TRAILER_BYTES]);
 
-/** Checks a Sync frame against the armed challenge; see the resync steps above. */
-fj_secoc_status_t fj_secoc_rx_sync(fj_secoc_rx_t *rx, uint16_t sync_id, const uint8_t *sync, size_t len,
-                                   const uint8_t trailer[FJ_SECOC_TRAILER_BYTES]);
+/** Checks a Resync frame against the armed challenge; see the resync steps above. */
+fj_secoc_status_t fj_secoc_rx_resync(fj_secoc_rx_t *rx, uint16_t resync_id, const uint8_t *resync, size_t len,
+                                     const uint8_t trailer[FJ_SECOC_TRAILER_BYTES]);
 
 /** A short name, e.g. "BAD_MAC"; "?" for a value that is not a status. Never NULL. */
 const char *fj_secoc_status_name(fj_secoc_status_t status);

@@ -25,7 +25,7 @@ from flexjoint.can.secoc import Status
 PATH = Path(__file__).resolve().parents[2] / "protocol" / "vectors" / "secoc.json"
 KEY = bytes.fromhex("0f1e2d3c4b5a69788796a5b4c3d2e1f0")
 SENSOR, VOLTAGE, STATE_REQ = 0x022, 0x023, 0x021  # IDs of node 1's frames (protocol/README.md)
-SYNC_REQ, SYNC = 0x7F0, 0x7F1  # resync frames (proposed, docs/authentication.md)
+RESYNC_REQ, RESYNC = 0x7F0, 0x7F1  # resync frames (proposed, docs/authentication.md)
 
 
 class Sequence:
@@ -70,39 +70,45 @@ class Sequence:
         return frame
 
     def challenge(self, nonce: int) -> tuple[bytes, bytes]:
-        request = self.rx.challenge(nonce, SYNC_REQ)
-        self._step(op="challenge", can_id=SYNC_REQ, nonce=nonce, payload=request[0].hex(), trailer=request[1].hex())
+        request = self.rx.challenge(nonce, RESYNC_REQ)
+        self._step(op="challenge", can_id=RESYNC_REQ, nonce=nonce, payload=request[0].hex(), trailer=request[1].hex())
         return request
 
     def answer(self, request: tuple[bytes, bytes], status: Status = Status.OK) -> tuple[bytes, bytes]:
         try:
-            sync = self.tx.answer(SYNC_REQ, request[0], request[1], SYNC)
+            resync = self.tx.answer(RESYNC_REQ, request[0], request[1], RESYNC)
             got = Status.OK
         except secoc.SecocError as e:
-            sync, got = (b"", b""), e.status
+            resync, got = (b"", b""), e.status
         assert got == status, (self.doc["name"], "answer", got, status)
         self._step(
             op="answer",
-            can_id=SYNC_REQ,
+            can_id=RESYNC_REQ,
             payload=request[0].hex(),
             trailer=request[1].hex(),
-            sync_id=SYNC,
-            out=sync[0].hex(),
-            out_trailer=sync[1].hex(),
+            resync_id=RESYNC,
+            out=resync[0].hex(),
+            out_trailer=resync[1].hex(),
             status=status.name,
             last=self.tx.last,
         )
-        return sync
+        return resync
 
-    def sync(self, sync: tuple[bytes, bytes], status: Status) -> None:
-        got = self.rx.sync(SYNC, *sync)
-        assert got == status, (self.doc["name"], "sync", got, status)
+    def receive_resync(self, resync: tuple[bytes, bytes], status: Status) -> None:
+        got = self.rx.resync(RESYNC, *resync)
+        assert got == status, (self.doc["name"], "resync", got, status)
         self._step(
-            op="sync", can_id=SYNC, payload=sync[0].hex(), trailer=sync[1].hex(), status=status.name, highest=self.rx.highest
+            op="resync",
+            can_id=RESYNC,
+            payload=resync[0].hex(),
+            trailer=resync[1].hex(),
+            status=status.name,
+            highest=self.rx.highest,
         )
 
-    def resync(self, nonce: int) -> None:
-        self.sync(self.answer(self.challenge(nonce)), Status.OK)
+    def exchange(self, nonce: int) -> None:
+        """The whole resync: challenge, answer, Resync received OK."""
+        self.receive_resync(self.answer(self.challenge(nonce)), Status.OK)
 
 
 def _flip(data: bytes, index: int, mask: int = 0x01) -> bytes:
@@ -117,10 +123,10 @@ def _fv_plus(trailer: bytes, k: int) -> bytes:
     return bytes([(fv << 4) | (trailer[0] & 0x0F)]) + trailer[1:]
 
 
-def _forged_sync(freshness: int, nonce: int) -> tuple[bytes, bytes]:
-    """A Sync with a valid MAC (made with the key, as only a key holder could)."""
+def _forged_resync(freshness: int, nonce: int) -> tuple[bytes, bytes]:
+    """A Resync with a valid MAC (made with the key, as only a key holder could)."""
     payload = struct.pack("<II", freshness, nonce)
-    word = ((freshness % secoc.FV_MOD) << secoc.MAC_BITS) | secoc.mac(KEY, SYNC, payload, freshness)
+    word = ((freshness % secoc.FV_MOD) << secoc.MAC_BITS) | secoc.mac(KEY, RESYNC, payload, freshness)
     return payload, struct.pack(">I", word)
 
 
@@ -132,14 +138,14 @@ def sequences() -> list[dict[str, Any]]:
     s = Sequence("not_synced_until_resync", "data frames before any resync are NOT_SYNCED; after it, in order")
     first = s.protect(SENSOR, sensor)
     s.verify(SENSOR, *first, Status.NOT_SYNCED)
-    s.resync(0x1234ABCD)
+    s.exchange(0x1234ABCD)
     for k in range(3):
         s.send(SENSOR, _flip(sensor, 7, k))
     s.send(VOLTAGE, volts)  # one counter per direction, whatever the ID
     out.append(s.doc)
 
     s = Sequence("replay_refused", "a frame accepted once is STALE when it comes again, the last one or earlier ones")
-    s.resync(7)
+    s.exchange(7)
     frames = [s.send(SENSOR, _flip(sensor, 6, k)) for k in range(5)]
     s.verify(SENSOR, *frames[-1], Status.STALE)
     s.verify(SENSOR, *frames[1], Status.STALE)
@@ -149,7 +155,7 @@ def sequences() -> list[dict[str, Any]]:
     s = Sequence(
         "lost_frames_within_window", "with window 8, up to 7 lost frames in a row are OK; 8 lost are STALE, until a resync"
     )
-    s.resync(99)
+    s.exchange(99)
     s.send(SENSOR, sensor)
     for _ in range(7):
         s.protect(SENSOR, sensor)  # lost on the bus
@@ -158,12 +164,12 @@ def sequences() -> list[dict[str, Any]]:
         s.protect(SENSOR, sensor)
     s.send(SENSOR, sensor, Status.STALE)
     s.send(SENSOR, sensor, Status.STALE)  # still too far: the receiver does not move
-    s.resync(100)
+    s.exchange(100)
     s.send(SENSOR, sensor)
     out.append(s.doc)
 
     s = Sequence("bad_mac_does_not_desync", "a tampered or forged frame is BAD_MAC and leaves the receiver where it was")
-    s.resync(0xCAFEF00D)
+    s.exchange(0xCAFEF00D)
     s.send(SENSOR, sensor)
     payload, trailer = s.protect(SENSOR, sensor)
     s.verify(SENSOR, _flip(payload, 2), trailer, Status.BAD_MAC)  # a payload bit
@@ -180,7 +186,7 @@ def sequences() -> list[dict[str, Any]]:
         "the 4-bit value wraps every 16 frames; the receiver follows across the wrap and lost frames",
         last=9,
     )
-    s.resync(5)
+    s.exchange(5)
     for k in range(20):
         frame = s.protect(SENSOR, bytes([k]) + sensor[1:])
         if k % 5 != 4:  # every fifth frame lost
@@ -188,30 +194,31 @@ def sequences() -> list[dict[str, Any]]:
     out.append(s.doc)
 
     s = Sequence(
-        "resync_rules", "a Sync counts only as the answer to the armed challenge, with a valid MAC, ahead of the highest accepted"
+        "resync_rules",
+        "a Resync counts only as the answer to the armed challenge, with a valid MAC, ahead of the highest accepted",
     )
     request = s.challenge(0x11111111)
     old = s.answer(request)
-    s.sync(_forged_sync(5, 0x22222222), Status.BAD_CHALLENGE)  # another nonce
-    s.sync((_flip(old[0], 0, 0x02), old[1]), Status.BAD_MAC)  # freshness changed, MAC not
-    s.sync((_flip(old[0], 0, 0x10), old[1]), Status.BAD_MAC)  # F + 16: the FV field agrees, the MAC not
-    s.sync((old[0], _flip(old[1], 0, 0x10)), Status.BAD_MAC)  # FV field not F's low bits
-    s.sync(old, Status.OK)
-    s.sync(old, Status.BAD_CHALLENGE)  # used up: no challenge armed
+    s.receive_resync(_forged_resync(5, 0x22222222), Status.BAD_CHALLENGE)  # another nonce
+    s.receive_resync((_flip(old[0], 0, 0x02), old[1]), Status.BAD_MAC)  # freshness changed, MAC not
+    s.receive_resync((_flip(old[0], 0, 0x10), old[1]), Status.BAD_MAC)  # F + 16: the FV field agrees, the MAC not
+    s.receive_resync((old[0], _flip(old[1], 0, 0x10)), Status.BAD_MAC)  # FV field not F's low bits
+    s.receive_resync(old, Status.OK)
+    s.receive_resync(old, Status.BAD_CHALLENGE)  # used up: no challenge armed
     s.send(SENSOR, sensor)
     s.send(SENSOR, sensor)
     s.challenge(0x33333333)
-    s.sync(old, Status.BAD_CHALLENGE)  # a recorded exchange does not answer a new challenge
-    s.sync(_forged_sync(2, 0x33333333), Status.STALE)  # behind the highest accepted (3)
-    s.resync(0x44444444)
+    s.receive_resync(old, Status.BAD_CHALLENGE)  # a recorded exchange does not answer a new challenge
+    s.receive_resync(_forged_resync(2, 0x33333333), Status.STALE)  # behind the highest accepted (3)
+    s.exchange(0x44444444)
     out.append(s.doc)
 
-    s = Sequence("request_authenticated", "the sender answers only an authentic SyncRequest; an old one cannot move it back")
+    s = Sequence("request_authenticated", "the sender answers only an authentic ResyncRequest; an old one cannot move it back")
     request = s.challenge(0xABCDEF01)
     s.answer((request[0], _flip(request[1], 2)), Status.BAD_MAC)
     s.answer((_flip(request[0], 4), request[1]), Status.BAD_MAC)  # a raised H, MAC not
     s.answer((request[0], _fv_plus(request[1], 1)), Status.BAD_MAC)  # a request carries FV 0
-    s.sync(s.answer(request), Status.OK)
+    s.receive_resync(s.answer(request), Status.OK)
     for _ in range(3):
         s.send(SENSOR, sensor)
     s.answer(request)  # replayed request: the counter goes on from its own last, not from H = 0
@@ -221,20 +228,20 @@ def sequences() -> list[dict[str, Any]]:
     s = Sequence(
         "sender_moves_to_receiver", "a sender that restarted behind the receiver continues after the receiver's highest", last=0
     )
-    s.resync(1)
+    s.exchange(1)
     for _ in range(4):
         s.send(SENSOR, sensor)
     s.tx.last = 0  # the sender restarted without its counter
     s.doc["steps"].append({"op": "tx_restart", "last": 0})
     s.send(SENSOR, sensor, Status.STALE)
-    s.resync(2)
+    s.exchange(2)
     s.send(SENSOR, sensor)
     out.append(s.doc)
 
     s = Sequence(
         "exhausted", "the last freshness value is used once; then the sender stops and the receiver refuses", last=0xFFFFFFF0
     )
-    s.resync(3)  # Sync uses 0xFFFFFFF1
+    s.exchange(3)  # Resync uses 0xFFFFFFF1
     for _ in range(14):
         s.send(SENSOR, sensor)
     s.protect(SENSOR, sensor, Status.EXHAUSTED)
@@ -260,8 +267,8 @@ def document() -> dict[str, Any]:
         "description": "Authenticated frames (firmware/protocol/fj_secoc.h): 28-bit MACs over CAN ID || payload || "
         "freshness under 'key', and sequences of one sender (initial 'tx_last') and one receiver ('window') under "
         "that key. Ops: protect (the sender's trailer, or its refusal, and its last afterwards), verify (the "
-        "receiver's verdict and highest afterwards), challenge (the receiver's SyncRequest for a nonce), answer "
-        "(the sender's Sync for a request, or its refusal), sync (the receiver's verdict on a Sync), tx_restart (the "
+        "receiver's verdict and highest afterwards), challenge (the receiver's ResyncRequest for a nonce), answer "
+        "(the sender's Resync for a request, or its refusal), resync (the receiver's verdict on a Resync), tx_restart (the "
         "sender's counter set to last). Written by tests/python/secoc_vectors.py.",
         "key": KEY.hex(),
         "macs": macs(),

@@ -87,14 +87,14 @@ def _run(seq: dict[str, Any]) -> list[str]:
                 bad.append(f"{seq['name']} step {k}: request {request[0].hex()}")
         elif op == "answer":
             try:
-                out, out_trailer = tx.answer(st["can_id"], payload, trailer, st["sync_id"])
+                out, out_trailer = tx.answer(st["can_id"], payload, trailer, st["resync_id"])
                 got = {"status": "OK", "out": out.hex(), "out_trailer": out_trailer.hex()}
             except SecocError as e:
                 got = {"status": e.status.name, "out": "", "out_trailer": ""}
             got["last"] = tx.last
             want.pop("trailer")
-        elif op == "sync":
-            got = {"status": rx.sync(st["can_id"], payload, trailer).name, "highest": rx.highest}
+        elif op == "resync":
+            got = {"status": rx.resync(st["can_id"], payload, trailer).name, "highest": rx.highest}
             want.pop("trailer")
         elif op == "tx_restart":
             tx.last = st["last"]
@@ -115,7 +115,7 @@ def test_sequences_cover_every_verdict_and_operation() -> None:
     statuses = {st["status"] for seq in SECOC["sequences"] for st in seq["steps"] if "status" in st}
     assert statuses == {s.name for s in Status} - {"BAD_LENGTH"}  # BAD_LENGTH: the C and Python unit checks
     ops = {st["op"] for seq in SECOC["sequences"] for st in seq["steps"]}
-    assert ops == {"protect", "verify", "challenge", "answer", "sync", "tx_restart"}
+    assert ops == {"protect", "verify", "challenge", "answer", "resync", "tx_restart"}
     names = {seq["name"] for seq in SECOC["sequences"]}
     for required in ("replay_refused", "bad_mac_does_not_desync", "wrap_of_truncated_value", "resync_rules"):
         assert required in names
@@ -141,7 +141,7 @@ def test_bad_lengths_and_limits() -> None:
     assert e.value.status is Status.BAD_LENGTH and tx.last == 0
     assert rx.verify(0x22, b"", b"\x00\x00\x00") is Status.BAD_LENGTH
     assert rx.verify(0x22, bytes(61), bytes(4)) is Status.BAD_LENGTH
-    assert rx.sync(0x7F1, bytes(7), bytes(4)) is Status.BAD_LENGTH
+    assert rx.resync(0x7F1, bytes(7), bytes(4)) is Status.BAD_LENGTH
     with pytest.raises(SecocError) as e:
         tx.answer(0x7F0, bytes(7), bytes(4), 0x7F1)
     assert e.value.status is Status.BAD_LENGTH
@@ -157,8 +157,8 @@ def test_another_key_cannot_resync_or_send() -> None:
     with pytest.raises(SecocError) as e:
         intruder.answer(0x7F0, *request, 0x7F1)
     assert e.value.status is Status.BAD_MAC
-    sync = Sender(KEY).answer(0x7F0, *request, 0x7F1)
-    assert rx.sync(0x7F1, *sync) is Status.OK
+    resync = Sender(KEY).answer(0x7F0, *request, 0x7F1)
+    assert rx.resync(0x7F1, *resync) is Status.OK
     intruder.last = rx.highest
     assert rx.verify(0x22, b"x", intruder.protect(0x22, b"x")) is Status.BAD_MAC
 
@@ -172,7 +172,7 @@ def test_constants_and_statuses_match_the_c_header() -> None:
     d = _c_defines()
     assert d["FJ_SECOC_FV_BITS"] == secoc.FV_BITS and d["FJ_SECOC_MAC_BITS"] == secoc.MAC_BITS
     assert d["FJ_SECOC_TRAILER_BYTES"] == secoc.TRAILER_BYTES and d["FJ_SECOC_MAX_PAYLOAD"] == secoc.MAX_PAYLOAD
-    assert d["FJ_SECOC_SYNC_BYTES"] == secoc.SYNC_BYTES and d["FJ_SECOC_WINDOW_MAX"] == secoc.WINDOW_MAX
+    assert d["FJ_SECOC_RESYNC_BYTES"] == secoc.RESYNC_BYTES and d["FJ_SECOC_WINDOW_MAX"] == secoc.WINDOW_MAX
     c_status = {m[1]: int(m[2]) for m in re.finditer(r"FJ_SECOC_(\w+) = (\d+)", HEADER.read_text())}
     assert c_status == {s.name: int(s) for s in Status}
 

@@ -12,14 +12,14 @@ threat model and lengths are in ``docs/authentication.md``.
 * :func:`mac`: the 28-bit MAC over CAN ID (2 bytes LE) || payload || freshness (4 bytes LE).
 * :class:`Sender` and :class:`Receiver`: one direction's 32-bit freshness counter, the 4-byte
   trailer (4 bits of freshness, 28 of MAC), reconstruction within a window, and the resync
-  (:meth:`Receiver.challenge`, :meth:`Sender.answer`, :meth:`Receiver.sync`).
+  (:meth:`Receiver.challenge`, :meth:`Sender.answer`, :meth:`Receiver.resync`).
 
 Example::
 
     tx, rx = Sender(key), Receiver(key, window=8)
     request = rx.challenge(nonce=0x1234, request_id=0x7F0)
-    sync = tx.answer(0x7F0, *request, sync_id=0x7F1)
-    rx.sync(0x7F1, *sync)                 # Status.OK
+    resync = tx.answer(0x7F0, *request, resync_id=0x7F1)
+    rx.resync(0x7F1, *resync)             # Status.OK
     trailer = tx.protect(0x021, payload)
     rx.verify(0x021, payload, trailer)    # Status.OK; the same frame again: Status.STALE
 """
@@ -35,7 +35,7 @@ __all__ = [
     "MAC_BITS",
     "TRAILER_BYTES",
     "MAX_PAYLOAD",
-    "SYNC_BYTES",
+    "RESYNC_BYTES",
     "WINDOW_MAX",
     "Status",
     "SecocError",
@@ -52,7 +52,7 @@ MAC_BITS = 28
 MAC_MASK = (1 << MAC_BITS) - 1
 TRAILER_BYTES = 4
 MAX_PAYLOAD = 60
-SYNC_BYTES = 8
+RESYNC_BYTES = 8
 WINDOW_MAX = 16
 U32_MAX = 0xFFFFFFFF
 _M64 = 0xFFFFFFFFFFFFFFFF
@@ -159,20 +159,20 @@ class Sender:
         self.last += 1
         return _trailer(self.last, mac(self._key, can_id, payload, self.last))
 
-    def answer(self, request_id: int, request: bytes, request_trailer: bytes, sync_id: int) -> tuple[bytes, bytes]:
-        """The Sync frame (payload, trailer) answering an authentic SyncRequest."""
-        if len(request) != SYNC_BYTES or len(request_trailer) != TRAILER_BYTES:
-            raise SecocError(Status.BAD_LENGTH, f"a SyncRequest has {SYNC_BYTES} bytes and a {TRAILER_BYTES}-byte trailer")
+    def answer(self, request_id: int, request: bytes, request_trailer: bytes, resync_id: int) -> tuple[bytes, bytes]:
+        """The Resync frame (payload, trailer) answering an authentic ResyncRequest."""
+        if len(request) != RESYNC_BYTES or len(request_trailer) != TRAILER_BYTES:
+            raise SecocError(Status.BAD_LENGTH, f"a ResyncRequest has {RESYNC_BYTES} bytes and a {TRAILER_BYTES}-byte trailer")
         word = _trailer_word(request_trailer)
         if (word >> MAC_BITS) != 0 or (word & MAC_MASK) != mac(self._key, request_id, request, 0):
-            raise SecocError(Status.BAD_MAC, "the SyncRequest is not authentic")
+            raise SecocError(Status.BAD_MAC, "the ResyncRequest is not authentic")
         nonce, highest = struct.unpack("<II", request)
         start = max(highest, self.last)
         if start == U32_MAX:
             raise SecocError(Status.EXHAUSTED, "the freshness counter is exhausted: provision a new key")
         self.last = start + 1
-        sync = struct.pack("<II", self.last, nonce)
-        return sync, _trailer(self.last, mac(self._key, sync_id, sync, self.last))
+        resync = struct.pack("<II", self.last, nonce)
+        return resync, _trailer(self.last, mac(self._key, resync_id, resync, self.last))
 
 
 class Receiver:
@@ -210,27 +210,27 @@ class Receiver:
         return self.status
 
     def challenge(self, nonce: int, request_id: int) -> tuple[bytes, bytes]:
-        """Arms ``nonce`` and returns the SyncRequest (payload, trailer)."""
+        """Arms ``nonce`` and returns the ResyncRequest (payload, trailer)."""
         self.nonce = nonce & U32_MAX
         self.armed = True
         request = struct.pack("<II", self.nonce, self.highest if self.synced else 0)
         return request, _trailer(0, mac(self._key, request_id, request, 0))
 
-    def _sync(self, sync_id: int, sync: bytes, trailer: bytes) -> Status:
-        if len(sync) != SYNC_BYTES or len(trailer) != TRAILER_BYTES:
+    def _resync(self, resync_id: int, resync: bytes, trailer: bytes) -> Status:
+        if len(resync) != RESYNC_BYTES or len(trailer) != TRAILER_BYTES:
             return Status.BAD_LENGTH
-        freshness, nonce = struct.unpack("<II", sync)
+        freshness, nonce = struct.unpack("<II", resync)
         if not self.armed or nonce != self.nonce:
             return Status.BAD_CHALLENGE
         word = _trailer_word(trailer)
-        if (word >> MAC_BITS) != freshness % FV_MOD or (word & MAC_MASK) != mac(self._key, sync_id, sync, freshness):
+        if (word >> MAC_BITS) != freshness % FV_MOD or (word & MAC_MASK) != mac(self._key, resync_id, resync, freshness):
             return Status.BAD_MAC
         if self.synced and freshness <= self.highest:
             return Status.STALE
         self.highest, self.synced, self.armed = freshness, True, False
         return Status.OK
 
-    def sync(self, sync_id: int, sync: bytes, trailer: bytes) -> Status:
-        """Checks a Sync frame against the armed challenge."""
-        self.status = self._sync(sync_id, bytes(sync), bytes(trailer))
+    def resync(self, resync_id: int, resync: bytes, trailer: bytes) -> Status:
+        """Checks a Resync frame against the armed challenge."""
+        self.status = self._resync(resync_id, bytes(resync), bytes(trailer))
         return self.status

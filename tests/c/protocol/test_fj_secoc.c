@@ -61,7 +61,7 @@ static int same(const uint8_t *a, const uint8_t *b, size_t n) { return memcmp(a,
 static void run_step(const fjv_secoc_seq_t *seq, size_t k, const fjv_secoc_step_t *st, fj_secoc_tx_t *tx,
                      fj_secoc_rx_t *rx)
 {
-    uint8_t out[FJ_SECOC_SYNC_BYTES] = {0};
+    uint8_t out[FJ_SECOC_RESYNC_BYTES] = {0};
     uint8_t trailer[FJ_SECOC_TRAILER_BYTES] = {0};
     fj_secoc_status_t s = FJ_SECOC_OK;
     switch (st->op) {
@@ -83,13 +83,13 @@ static void run_step(const fjv_secoc_seq_t *seq, size_t k, const fjv_secoc_step_
                      "%s step %u: request", seq->name, (unsigned)k);
         break;
     case FJV_ANSWER:
-        s = fj_secoc_tx_answer(tx, st->can_id, st->payload, st->len, st->trailer, st->sync_id, out, trailer);
+        s = fj_secoc_tx_answer(tx, st->can_id, st->payload, st->len, st->trailer, st->resync_id, out, trailer);
         FJ_CHECK_MSG((s != FJ_SECOC_OK) || (same(out, st->out, sizeof out) && same(trailer, st->out_trailer, 4U)),
-                     "%s step %u: sync", seq->name, (unsigned)k);
+                     "%s step %u: Resync", seq->name, (unsigned)k);
         FJ_CHECK_MSG(tx->last == st->after, "%s step %u: last %lu", seq->name, (unsigned)k, (unsigned long)tx->last);
         break;
-    case FJV_SYNC:
-        s = fj_secoc_rx_sync(rx, st->can_id, st->payload, st->len, st->trailer);
+    case FJV_RESYNC:
+        s = fj_secoc_rx_resync(rx, st->can_id, st->payload, st->len, st->trailer);
         FJ_CHECK_MSG(rx->highest == st->after, "%s step %u: highest %lu", seq->name, (unsigned)k,
                      (unsigned long)rx->highest);
         break;
@@ -123,12 +123,12 @@ static const uint8_t key_a[16] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14,
 static const uint8_t key_b[16] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 17};
 
 /* Brings rx in sync with tx through one challenge exchange. */
-static fj_secoc_status_t resync(fj_secoc_tx_t *tx, fj_secoc_rx_t *rx, uint32_t nonce)
+static fj_secoc_status_t exchange(fj_secoc_tx_t *tx, fj_secoc_rx_t *rx, uint32_t nonce)
 {
-    uint8_t req[8], req_t[4], sync[8], sync_t[4];
+    uint8_t req[8], req_t[4], resync[8], resync_t[4];
     fj_secoc_rx_challenge(rx, nonce, 0x7F0U, req, req_t);
-    const fj_secoc_status_t s = fj_secoc_tx_answer(tx, 0x7F0U, req, 8U, req_t, 0x7F1U, sync, sync_t);
-    return (s == FJ_SECOC_OK) ? fj_secoc_rx_sync(rx, 0x7F1U, sync, 8U, sync_t) : s;
+    const fj_secoc_status_t s = fj_secoc_tx_answer(tx, 0x7F0U, req, 8U, req_t, 0x7F1U, resync, resync_t);
+    return (s == FJ_SECOC_OK) ? fj_secoc_rx_resync(rx, 0x7F1U, resync, 8U, resync_t) : s;
 }
 
 static void test_another_key_is_refused(void)
@@ -139,8 +139,8 @@ static void test_another_key_is_refused(void)
     fj_secoc_tx_init(&tx, key_a, 0U);
     fj_secoc_tx_init(&intruder, key_b, 0U);
     fj_secoc_rx_init(&rx, key_a, 8U);
-    FJ_CHECK(resync(&intruder, &rx, 42U) == FJ_SECOC_BAD_MAC); /* the request's MAC fails at the intruder */
-    FJ_CHECK(resync(&tx, &rx, 43U) == FJ_SECOC_OK);
+    FJ_CHECK(exchange(&intruder, &rx, 42U) == FJ_SECOC_BAD_MAC); /* the request's MAC fails at the intruder */
+    FJ_CHECK(exchange(&tx, &rx, 43U) == FJ_SECOC_OK);
     const uint8_t p[8] = {0x10, 0x20, 0x30, 0x40, 0x50, 0x60, 0x70, 0x80};
     uint8_t t[4];
     intruder.last = tx.last; /* even with the right freshness */
@@ -172,7 +172,7 @@ static void test_window_clamped(void)
     FJ_CHECK_EQ_INT(rx.window, 16);
     /* window 16: any FV is a candidate; 15 lost frames are still OK, the last accepted is BAD_MAC */
     fj_secoc_tx_init(&tx, key_a, 1000U);
-    FJ_CHECK(resync(&tx, &rx, 7U) == FJ_SECOC_OK);
+    FJ_CHECK(exchange(&tx, &rx, 7U) == FJ_SECOC_OK);
     FJ_CHECK(fj_secoc_protect(&tx, 0x22U, p, 1U, t) == FJ_SECOC_OK);
     FJ_CHECK(fj_secoc_verify(&rx, 0x22U, p, 1U, t) == FJ_SECOC_OK);
     FJ_CHECK(fj_secoc_verify(&rx, 0x22U, p, 1U, t) == FJ_SECOC_BAD_MAC);
@@ -206,17 +206,17 @@ static void test_bad_arguments(void)
     FJ_CHECK(fj_secoc_tx_answer(&tx, 1U, p, 7U, t, 2U, out, t) == FJ_SECOC_BAD_LENGTH);
     FJ_CHECK(fj_secoc_tx_answer(NULL, 1U, p, 8U, t, 2U, out, t) == FJ_SECOC_BAD_LENGTH);
     FJ_CHECK(fj_secoc_tx_answer(&tx, 1U, p, 8U, t, 2U, NULL, t) == FJ_SECOC_BAD_LENGTH);
-    FJ_CHECK(fj_secoc_rx_sync(&rx, 1U, p, 9U, t) == FJ_SECOC_BAD_LENGTH);
-    FJ_CHECK(fj_secoc_rx_sync(&rx, 1U, NULL, 8U, t) == FJ_SECOC_BAD_LENGTH);
-    FJ_CHECK(fj_secoc_rx_sync(NULL, 1U, p, 8U, t) == FJ_SECOC_BAD_LENGTH);
-    FJ_CHECK(fj_secoc_rx_sync(&rx, 1U, p, 8U, t) == FJ_SECOC_BAD_CHALLENGE); /* none armed */
-    fj_secoc_rx_challenge(&rx, 1U, 2U, NULL, t);                             /* ignored */
+    FJ_CHECK(fj_secoc_rx_resync(&rx, 1U, p, 9U, t) == FJ_SECOC_BAD_LENGTH);
+    FJ_CHECK(fj_secoc_rx_resync(&rx, 1U, NULL, 8U, t) == FJ_SECOC_BAD_LENGTH);
+    FJ_CHECK(fj_secoc_rx_resync(NULL, 1U, p, 8U, t) == FJ_SECOC_BAD_LENGTH);
+    FJ_CHECK(fj_secoc_rx_resync(&rx, 1U, p, 8U, t) == FJ_SECOC_BAD_CHALLENGE); /* none armed */
+    fj_secoc_rx_challenge(&rx, 1U, 2U, NULL, t);                               /* ignored */
     FJ_CHECK(!rx.armed);
     fj_secoc_rx_challenge(NULL, 1U, 2U, out, t);
     FJ_CHECK(fj_secoc_tx_answer(&tx, 1U, NULL, 8U, t, 2U, out, t) == FJ_SECOC_BAD_LENGTH);
     FJ_CHECK(fj_secoc_tx_answer(&tx, 1U, p, 8U, NULL, 2U, out, t) == FJ_SECOC_BAD_LENGTH);
     FJ_CHECK(fj_secoc_tx_answer(&tx, 1U, p, 8U, t, 2U, out, NULL) == FJ_SECOC_BAD_LENGTH);
-    FJ_CHECK(fj_secoc_rx_sync(&rx, 1U, p, 8U, NULL) == FJ_SECOC_BAD_LENGTH);
+    FJ_CHECK(fj_secoc_rx_resync(&rx, 1U, p, 8U, NULL) == FJ_SECOC_BAD_LENGTH);
     fj_secoc_rx_challenge(&rx, 1U, 2U, out, NULL); /* ignored */
     FJ_CHECK(!rx.armed);
     FJ_CHECK(tx.last == 6U); /* no refused answer moved the counter */
