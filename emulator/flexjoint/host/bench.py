@@ -54,12 +54,12 @@ BOUNDS = {
     "linked_core_flash_bytes": 16 * 1024,  # the core's flash as a drive links it, with libm and libgcc
     "ram_per_drive_bytes": 2 * 1024,  # issue 7: sizeof(fj_loop_t) + the core's static RAM
     "u_diff_v": 1e-3,  # ARM vs host with the C libraries' libm: |u_arm - u_host|
-    "secoc_tick_insns": 4500 - (4358 - 1000),  # issue 17: one verify + one protect per enabled tick
+    "secoc_tick_insns": 4500 - 3000,  # issue 17: one verify + one protect per enabled tick
 }
 """The acceptance bounds. ``u_diff_v``: 1 mV is a sixth of one step of a 12-bit PWM over +/-12 V.
-``secoc_tick_insns``: issue 17's tick budget with authentication (4,500 instructions) minus today's
-tick with E2E only (4,358) less the 1,000 the performance work is to take out: what a tick may spend
-on verifying one frame (the Sensor frame in HIL) and securing one (VoltageCmd)."""
+``secoc_tick_insns``: the difference of issue 17's two bars on the enabled drive tick's p99, 4,500
+instructions with authentication and 3,000 with E2E only: what a tick may spend on verifying one
+frame (the Sensor frame in HIL) and securing one (VoltageCmd)."""
 
 ARM_PRESET, HOST_PRESET = "cortex-m4f", "release"
 DEFAULT_STEPS = 5000
