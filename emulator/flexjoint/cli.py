@@ -14,15 +14,16 @@ from flexjoint import core
 from flexjoint.commands import COMMANDS
 from flexjoint.commands.common import EXIT_USAGE
 from flexjoint.lcm.log import LogError
-from flexjoint.lcm.types import LcmUrlError
+from flexjoint.lcm.types import LcmMissingError, LcmUrlError
 from flexjoint.runs.campaign import CampaignError
 from flexjoint.runs.emulator import EmulatorError
 from flexjoint.runs.outputs import OutputError, record_command
 from flexjoint.runs.scenario import ScenarioError
 
-ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError, OutputError, LogError, LcmUrlError)
+ERRORS = (ScenarioError, core.CoreError, EmulatorError, CampaignError, OutputError, LogError, LcmUrlError, LcmMissingError)
 """What a command reports as ``flexjoint: error: ...`` with exit status 2 (bad input, a missing tool, an
-output folder that is not ours to replace, a log that does not read, an LCM URL that does not open)."""
+output folder that is not ours to replace, a log that does not read, an LCM URL that does not open, a
+part of LCM that is not installed)."""
 
 
 def package_version() -> str:

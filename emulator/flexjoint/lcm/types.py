@@ -39,6 +39,10 @@ class LcmUrlError(ValueError):
     """An LCM URL that does not open (an unknown provider, a bad address)."""
 
 
+class LcmMissingError(FileNotFoundError):
+    """A part of LCM or of our types that is not installed (lcm-gen, lcm.jar, flexjoint.lcm)."""
+
+
 @contextlib.contextmanager
 def c_stderr() -> Iterator[list[str]]:
     """Captures what C code writes to file descriptor 2 meanwhile (the LCM library prints its errors
@@ -88,14 +92,14 @@ def lcm_file() -> Path:
     for c in data_file("flexjoint.lcm", "protocol/lcm/flexjoint.lcm"):
         if c.is_file():
             return c
-    raise FileNotFoundError("protocol/lcm/flexjoint.lcm not found")
+    raise LcmMissingError("protocol/lcm/flexjoint.lcm not found")
 
 
 def _tool(name: str) -> str:
     for candidate in (Path(sys.executable).parent / name, shutil.which(name)):
         if candidate and Path(candidate).exists():
             return str(candidate)
-    raise FileNotFoundError(f"{name} not found: pip install lcm")
+    raise LcmMissingError(f"{name} not found: pip install lcm")
 
 
 def cache_dir(kind: str) -> Path:
@@ -130,7 +134,7 @@ def lcm_jar() -> Path:
     for c in (root / "share" / "java" / "lcm.jar", Path(sys.prefix) / "share" / "java" / "lcm.jar"):
         if c.exists():
             return c
-    raise FileNotFoundError("lcm.jar not found (pip install lcm ships it under site-packages/share/java)")
+    raise LcmMissingError("lcm.jar not found (pip install lcm ships it under site-packages/share/java)")
 
 
 def java_types_jar() -> Path:
