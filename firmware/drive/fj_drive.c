@@ -139,6 +139,17 @@ fj_status_t fj_drive_init(fj_drive_t *drive, const fj_drive_config_t *cfg, const
     return FJ_OK;
 }
 
+/* drive.host_timeout_ms in whole periods of control.rate_hz, rounded up, at least 1; 0 = off. */
+static uint32_t host_timeout_periods(const fj_drive_config_t *cfg)
+{
+    const float ms = cfg->drive.host_timeout_ms;
+    if (!(ms > 0.0F)) {
+        return 0U;
+    }
+    const float periods = ceilf(ms * cfg->core.rate_hz / 1000.0F); /* <= 60 s x 100 kHz: fits */
+    return (periods < 1.0F) ? 1U : (uint32_t)periods;
+}
+
 static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *req)
 {
     const fj_proto_state_t s = d->state;
@@ -173,6 +184,8 @@ static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *
                 d->watchdog_armed = false;
                 d->periods_without_sync = 0U;
                 d->sync_armed = false;
+                d->periods_without_host = 0U;
+                d->host_timeout_periods = host_timeout_periods(&d->cfg);
                 d->voltage = 0.0F;
                 enter(d, FJ_STATE_ENABLED);
             } else {
@@ -330,6 +343,9 @@ fj_drive_rx_t fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
         return 0U;
     }
     fj_drive_rx_t rx = FJ_DRIVE_RX_ACCEPTED | ((uint32_t)msg.cmd << FJ_DRIVE_RX_CMD_SHIFT);
+    if ((msg.cmd == FJ_CMD_STATE_REQUEST) || (msg.cmd == FJ_CMD_REFERENCE) || (msg.cmd == FJ_CMD_PARAM_REQUEST)) {
+        drive->periods_without_host = 0U; /* the host is alive (host timeout) */
+    }
     switch (msg.cmd) {
     case FJ_CMD_SYNC:
         drive->sync_step = msg.u.sync.step;
@@ -375,6 +391,13 @@ static void control_period(fj_drive_t *d)
 {
     if (d->state != FJ_STATE_ENABLED) {
         return;
+    }
+    if (d->host_timeout_periods > 0U) {
+        d->periods_without_host++;
+        if (d->periods_without_host >= d->host_timeout_periods) {
+            fault(d, FJ_PROTO_FAULT_HOST_TIMEOUT);
+            return;
+        }
     }
     if (!d->sensor_new) {
         if (!d->watchdog_armed) {

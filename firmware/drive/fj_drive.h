@@ -28,6 +28,11 @@
  *   its maximum or control.rate_hz above the maximum rate (such a write is refused with
  *   OUT_OF_RANGE, and a READY or ENABLE request finds the set within them). The applied voltage
  *   is clamped to min(u_N, supply, the measured bus voltage of the last SensorAux frame).
+ * - Host timeout (moteus's watchdog_timeout): with drive.host_timeout_ms > 0, an ENABLED drive that
+ *   receives no valid StateRequest, Reference or ParamRequest for that long (rounded up to whole
+ *   periods, at least one) latches FJ_PROTO_FAULT_HOST_TIMEOUT at 0 V: a host that dies while the
+ *   bus still acknowledges stops the motor, even where the sensors are the board's own. A host
+ *   keeps it alive with any of those frames (a StateRequest NONE does nothing else).
  * - Sync watchdog (lockstep): a port that runs periods on Sync frames calls
  *   fj_drive_sync_missed() once per period of its own timer that passes without a Sync; while
  *   ENABLED, limits.sync_timeout_periods of them in a row latch FJ_PROTO_FAULT_SYNC_TIMEOUT. It
@@ -100,7 +105,9 @@ typedef struct {
     fj_drive_limits_t limits; /**< the board's, fixed at init */
     float bus_voltage;        /**< last measured supply (SensorAux), V; < 0: none yet */
     uint32_t periods_without_sync;
-    bool sync_armed; /**< a Sync arrived since ENABLE */
+    bool sync_armed;               /**< a Sync arrived since ENABLE */
+    uint32_t periods_without_host; /**< ENABLED periods since the last StateRequest, Reference or ParamRequest */
+    uint32_t host_timeout_periods; /**< drive.host_timeout_ms in periods at ENABLE; 0 = off */
     fj_loop_t loop;
     fj_proto_rx_t rx;
     fj_proto_tx_t tx;

@@ -4,9 +4,7 @@
 
 #define DRV(member) offsetof(fj_drive_params_t, member)
 
-/* The drive's own parameters, wire indices FJ_DRIVE_PARAM_FIRST .. +3 (where they stood before the
- * core and drive tables were split); never reorder. A fifth one needs a range of its own after the
- * core's last index in locate(), or the core's indices from 51 on would move. */
+/* The drive's own parameters, in the order of their wire segments below; never reorder. */
 static const fj_param_info_t drive_params[] = {
     FJ_PARAM_ENTRY("drive.node", DRV(node), FJ_PARAM_UINT, 1.0F, 63.0F, 0U, "", "",
                    "CAN node id (IDs are node << 5 | cmd)"),
@@ -16,26 +14,73 @@ static const fj_param_info_t drive_params[] = {
                    "Heartbeat rate (and on every state change)"),
     FJ_PARAM_ENTRY("drive.telemetry_divider", DRV(telemetry_divider), FJ_PARAM_UINT, 0.0F, 100000.0F, 0U, "periods", "",
                    "one Telemetry frame every N periods while Enabled; 0 = off"),
+    FJ_PARAM_ENTRY("drive.host_timeout_ms", DRV(host_timeout_ms), FJ_PARAM_FLOAT, 0.0F, 60000.0F, 0U, "ms", "",
+                   "Enabled without a host frame (StateRequest, Reference, ParamRequest) this long: Fault; 0 = off"),
 };
 
 #define DRIVE_COUNT ((uint32_t)(sizeof drive_params / sizeof drive_params[0]))
-#define DRIVE_END   (FJ_DRIVE_PARAM_FIRST + DRIVE_COUNT)
 
-/* Wire index -> the entry and the struct it lives in: [0, 47) core 0..46, [47, 51) the drive's,
- * [51, ...) core 47... *core_index is the core's index (drive entries: UINT32_MAX). */
+/* The wire table: consecutive wire indices, each segment a run of one table's entries. Append only. */
+typedef struct {
+    bool drive;           /* drive_params, else the core's table */
+    uint16_t entry_first; /* its first entry in that table */
+    uint16_t count;
+} segment_t;
+
+static const segment_t segments[] = {
+    {false, 0U, 47U},  /* wire 0..46: controller, nominal, reference, sensors, estimator (part) */
+    {true, 0U, 4U},    /* wire 47..50: drive.node .. drive.telemetry_divider */
+    {false, 47U, 18U}, /* wire 51..68: the core's entries of the observer, robust law and PID */
+    {true, 4U, 1U},    /* wire 69: drive.host_timeout_ms */
+};
+
+#define SEGMENT_COUNT ((uint32_t)(sizeof segments / sizeof segments[0]))
+
+/* Wire index -> the entry and the struct it lives in; *core_index is the core's index (drive
+ * entries: UINT32_MAX). NULL beyond the table. */
 static const fj_param_info_t *locate(uint32_t index, uint32_t *core_index)
 {
     *core_index = UINT32_MAX;
-    if ((index >= FJ_DRIVE_PARAM_FIRST) && (index < DRIVE_END)) {
-        return &drive_params[index - FJ_DRIVE_PARAM_FIRST];
+    uint32_t first = 0U;
+    for (uint32_t i = 0U; i < SEGMENT_COUNT; i++) {
+        const segment_t *seg = &segments[i];
+        if (index < first + seg->count) {
+            const uint32_t entry = seg->entry_first + (index - first);
+            if (seg->drive) {
+                return &drive_params[entry];
+            }
+            *core_index = entry;
+            return fj_param_info(entry);
+        }
+        first += seg->count;
     }
-    *core_index = (index < FJ_DRIVE_PARAM_FIRST) ? index : (index - DRIVE_COUNT);
-    return fj_param_info(*core_index);
+    return NULL;
 }
 
 uint32_t fj_drive_param_of_core(uint32_t core_index)
 {
-    return (core_index < FJ_DRIVE_PARAM_FIRST) ? core_index : (core_index + DRIVE_COUNT);
+    uint32_t first = 0U;
+    for (uint32_t i = 0U; i < SEGMENT_COUNT; i++) {
+        const segment_t *seg = &segments[i];
+        if (!seg->drive && (core_index >= seg->entry_first) && (core_index < seg->entry_first + seg->count)) {
+            return first + (core_index - seg->entry_first);
+        }
+        first += seg->count;
+    }
+    return UINT32_MAX; /* not on the wire (a core entry newer than the segments) */
+}
+
+static uint32_t wire_of_drive(uint32_t entry)
+{
+    uint32_t first = 0U;
+    for (uint32_t i = 0U; i < SEGMENT_COUNT; i++) {
+        const segment_t *seg = &segments[i];
+        if (seg->drive && (entry >= seg->entry_first) && (entry < seg->entry_first + seg->count)) {
+            return first + (entry - seg->entry_first);
+        }
+        first += seg->count;
+    }
+    return UINT32_MAX;
 }
 
 void fj_drive_config_default(fj_drive_config_t *cfg)
@@ -49,9 +94,17 @@ void fj_drive_config_default(fj_drive_config_t *cfg)
     cfg->drive.sensor_timeout_periods = 3U;
     cfg->drive.heartbeat_hz = 10.0F;
     cfg->drive.telemetry_divider = 4U;
+    cfg->drive.host_timeout_ms = 0.0F;
 }
 
-uint32_t fj_drive_param_count(void) { return fj_param_count() + DRIVE_COUNT; }
+uint32_t fj_drive_param_count(void)
+{
+    uint32_t n = 0U;
+    for (uint32_t i = 0U; i < SEGMENT_COUNT; i++) {
+        n += segments[i].count;
+    }
+    return n;
+}
 
 const fj_param_info_t *fj_drive_param_info(uint32_t index)
 {
@@ -66,12 +119,16 @@ fj_status_t fj_drive_param_find(const char *name, uint32_t *index)
     }
     uint32_t core_index = 0U;
     if (fj_param_find(name, &core_index) == FJ_OK) {
-        *index = fj_drive_param_of_core(core_index);
+        const uint32_t wire = fj_drive_param_of_core(core_index);
+        if (wire == UINT32_MAX) {
+            return FJ_ERR_UNKNOWN_PARAM;
+        }
+        *index = wire;
         return FJ_OK;
     }
     for (uint32_t i = 0U; i < DRIVE_COUNT; i++) {
-        if (strcmp(drive_params[i].name, name) == 0) {
-            *index = FJ_DRIVE_PARAM_FIRST + i;
+        if (fj_name_equal(drive_params[i].name, name)) {
+            *index = wire_of_drive(i);
             return FJ_OK;
         }
     }

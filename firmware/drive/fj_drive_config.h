@@ -3,11 +3,11 @@
  * drive's own settings around it (bus node, watchdog, reporting), and the one parameter table the
  * drive's CAN parameter service and the Python bench serve.
  *
- * The wire index of a parameter (ParamRequest.index, protocol/vectors) never changes: the core's
- * entries 0..46 are wire indices 0..46, the drive's four are 47..50 (where they sat when both lived
- * in one table), and the core's entries from 47 on are wire indices 51 on. A new core parameter is
- * appended to the core's table (its wire index follows); a new drive parameter needs a new segment
- * after the last core index of its day (fj_drive_config.c).
+ * The wire index of a parameter (ParamRequest.index, protocol/vectors) never changes. The wire
+ * table is a list of segments (fj_drive_config.c): the core's entries 0..46 are wire indices 0..46,
+ * the drive's first four 47..50 (where they sat when both lived in one table), the core's 47..64 are
+ * 51..68, and the drive's fifth (drive.host_timeout_ms) is 69. A new parameter of either table gets a
+ * new segment at the end; a test checks that every entry of both tables has exactly one index.
  *
  * Needs only the core (no protocol): hosts and benchmarks that configure a drive link it alone.
  */
@@ -31,6 +31,8 @@ typedef struct {
     uint32_t sensor_timeout_periods; /**< periods without a valid new Sensor frame before Fault */
     float heartbeat_hz;              /**< Heartbeat rate (also sent on every state change) */
     uint32_t telemetry_divider;      /**< one Telemetry frame every this many periods; 0 = off */
+    float host_timeout_ms;           /**< ENABLED and no StateRequest, Reference or ParamRequest for this
+                                          long: HOST_TIMEOUT at 0 V (moteus's watchdog_timeout); 0 = off */
 } fj_drive_params_t;
 
 /** core is the first member: a pointer to an fj_drive_config_t, converted, points to its core (a
@@ -44,7 +46,8 @@ typedef struct {
 #define FJ_DRIVE_PARAM_FIRST 47U
 
 /** fj_config_default() and the drive's defaults: node 1, watchdog 3 periods, Heartbeat 10 Hz,
- *  Telemetry every 4 periods. */
+ *  Telemetry every 4 periods, no host timeout (a board that drives a motor on its own sensors sets
+ *  one: firmware/ports/stm32g4). */
 void fj_drive_config_default(fj_drive_config_t *cfg);
 
 /** Every parameter in range, in wire order, then fj_config_check(): *bad_index (if not NULL) is

@@ -127,6 +127,7 @@ typedef enum {
 #define FJ_PROTO_FAULT_CONFIG 0x0040U /**< invalid parameter set */
 #define FJ_PROTO_FAULT_CAN_TX 0x0080U /**< transmit failure */
 #define FJ_PROTO_FAULT_DEADLINE 0x0100U /**< too many control deadline misses */
+#define FJ_PROTO_FAULT_HOST_TIMEOUT 0x0200U /**< no StateRequest, Reference or ParamRequest for drive.host_timeout_ms while Enabled */
 
 /* clang-format on */
 #endif /* FJ_PROTO_IDS_H */

@@ -123,6 +123,7 @@ FAULT_BITS: list[tuple[str, int, str]] = [
     ("CONFIG", 0x0040, "invalid parameter set"),
     ("CAN_TX", 0x0080, "transmit failure"),
     ("DEADLINE", 0x0100, "too many control deadline misses"),
+    ("HOST_TIMEOUT", 0x0200, "no StateRequest, Reference or ParamRequest for drive.host_timeout_ms while Enabled"),
 ]
 
 # Why a receiver rejects a frame (checked in this order, NULL aside; see protocol/README.md).

@@ -255,6 +255,7 @@ class FaultBit(IntFlag):
     CONFIG = 0x0040
     CAN_TX = 0x0080
     DEADLINE = 0x0100
+    HOST_TIMEOUT = 0x0200
 
 
 # Integer signals that travel modulo 2**length (any int accepted when encoding).

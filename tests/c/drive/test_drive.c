@@ -1032,6 +1032,73 @@ static void test_board_samples_drive_the_loop(void)
     FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
 }
 
+static void test_host_timeout_stops_a_drive_on_its_own_samples(void)
+{
+    /* drive mode: the board's own samples keep arriving, the host goes silent */
+    fj_drive_config_t cfg = lab_config(); /* 1 kHz */
+    cfg.drive.host_timeout_ms = 4.5F;     /* 5 periods, rounded up */
+    start(&cfg);
+    enable();
+    const fj_sensor_sample_t sample = {20, 1400, 2048U};
+    for (int k = 0; k < 4; k++) {
+        fj_drive_set_sample(&drive, &sample);
+        tick();
+        FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
+    }
+    request(FJ_REQ_NONE, 7U); /* a keep-alive: changes nothing else */
+    for (int k = 0; k < 4; k++) {
+        fj_drive_set_sample(&drive, &sample);
+        tick();
+        FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
+    }
+    FJ_CHECK(fabsf(fj_drive_voltage(&drive)) > 0.0F);
+    fj_drive_set_sample(&drive, &sample);
+    tick(); /* the fifth period without the host: FAULT at 0 V in this very VoltageCmd */
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_HOST_TIMEOUT);
+    FJ_CHECK(!last_voltage_cmd().active && same_float(last_voltage_cmd().voltage, 0.0F));
+    /* Reference and ParamRequest frames keep it alive too; 0 turns it off */
+    cfg.drive.host_timeout_ms = 0.0F;
+    start(&cfg);
+    enable();
+    for (int k = 0; k < 100; k++) {
+        fj_drive_set_sample(&drive, &sample);
+        tick();
+    }
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
+    /* 1.5 ms at 1 kHz: 2 periods; a ParamRequest and a Reference frame keep it alive like a StateRequest */
+    cfg.drive.host_timeout_ms = 1.5F;
+    start(&cfg);
+    enable();
+    fj_proto_msg_t param;
+    memset(&param, 0, sizeof param);
+    param.cmd = FJ_CMD_PARAM_REQUEST;
+    param.u.param_request.op = (uint8_t)FJ_PARAM_OP_READ;
+    fj_proto_msg_t ref;
+    memset(&ref, 0, sizeof ref);
+    ref.cmd = FJ_CMD_REFERENCE;
+    ref.u.reference.field = (uint8_t)FJ_REF_FIELD_AMPLITUDE;
+    ref.u.reference.amplitude = 0.5F;
+    fj_drive_set_sample(&drive, &sample);
+    tick();
+    send(&host, &param);
+    fj_drive_set_sample(&drive, &sample);
+    tick();
+    send(&host, &ref);
+    fj_drive_set_sample(&drive, &sample);
+    tick();
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
+    fj_drive_set_sample(&drive, &sample);
+    tick();
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_HOST_TIMEOUT);
+    cfg.drive.host_timeout_ms = 0.001F; /* less than a period: one period */
+    start(&cfg);
+    enable();
+    fj_drive_set_sample(&drive, &sample);
+    tick();
+    FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_HOST_TIMEOUT);
+}
+
 static void test_found_by_the_fuzzers(void)
 {
     /* A vanishing heartbeat rate makes the divider infinite: it is capped, never cast as infinity. */
@@ -1109,6 +1176,7 @@ int main(void)
     FJ_RUN(test_poll_answers_between_periods);
     FJ_RUN(test_watchdog_arms_at_the_first_sample);
     FJ_RUN(test_board_samples_drive_the_loop);
+    FJ_RUN(test_host_timeout_stops_a_drive_on_its_own_samples);
     FJ_RUN(test_found_by_the_fuzzers);
     return FJ_TEST_END();
 }

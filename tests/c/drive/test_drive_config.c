@@ -1,5 +1,5 @@
 /* Black-box tests of fj_drive_config: the drive's settings and the one table the parameter service
- * serves by wire index (the core's entries with the drive's four between 46 and 47).
+ * serves by wire index (the core's entries with the drive's first four between 46 and 47, its fifth last).
  *
  * No branch of fj_drive_config.c is left untaken. */
 #include <math.h>
@@ -80,6 +80,7 @@ static const char *const wire_names[] = {
     "estimator.obs_r_link",
     "estimator.obs_r_motor",
     "estimator.obs_delay_s",
+    "drive.host_timeout_ms",
 };
 
 #define N_WIRE (sizeof wire_names / sizeof wire_names[0])
@@ -87,7 +88,7 @@ static const char *const wire_names[] = {
 static void test_wire_order_is_fixed(void)
 {
     FJ_CHECK(fj_drive_param_count() == N_WIRE);
-    FJ_CHECK(fj_drive_param_count() == fj_param_count() + 4U);
+    FJ_CHECK(fj_drive_param_count() == fj_param_count() + 5U); /* every entry of both tables once */
     for (uint32_t i = 0U; i < N_WIRE; i++) {
         const fj_param_info_t *info = fj_drive_param_info(i);
         FJ_CHECK((info != NULL) && (strcmp(info->name, wire_names[i]) == 0));
@@ -102,6 +103,8 @@ static void test_wire_order_is_fixed(void)
     FJ_CHECK(fj_drive_param_of_core(46U) == 46U);
     FJ_CHECK(fj_drive_param_of_core(47U) == 51U);
     FJ_CHECK(strcmp(fj_param_info(47U)->name, fj_drive_param_info(51U)->name) == 0);
+    FJ_CHECK(fj_drive_param_of_core(fj_param_count() - 1U) == 68U);
+    FJ_CHECK(fj_drive_param_of_core(fj_param_count()) == UINT32_MAX); /* no such core entry on the wire */
 }
 
 static void test_find_errors(void)
@@ -122,6 +125,7 @@ static void test_defaults_set_and_get(void)
     FJ_CHECK(cfg.drive.sensor_timeout_periods == 3U);
     FJ_CHECK_NEAR(cfg.drive.heartbeat_hz, 10.0, 0.0);
     FJ_CHECK(cfg.drive.telemetry_divider == 4U);
+    FJ_CHECK_NEAR(cfg.drive.host_timeout_ms, 0.0, 0.0); /* off unless a board or a host sets one */
     FJ_CHECK(fj_drive_config_check(&cfg, NULL) == FJ_OK);
     FJ_CHECK(fj_drive_config_size() == sizeof(fj_drive_config_t));
     uint32_t i = 0U;
@@ -136,6 +140,11 @@ static void test_defaults_set_and_get(void)
     FJ_CHECK(fj_drive_param_set(&cfg, i, 2.5F) == FJ_ERR_NOT_INTEGER);
     FJ_CHECK(cfg.drive.sensor_timeout_periods == 4U);
     FJ_CHECK(fj_drive_param_validate(i, 5.0F) == FJ_OK);
+    FJ_CHECK(fj_drive_param_find("drive.host_timeout_ms", &i) == FJ_OK); /* the drive's second segment */
+    FJ_CHECK(i == 69U);
+    FJ_CHECK(fj_drive_param_set(&cfg, i, 250.0F) == FJ_OK);
+    FJ_CHECK_NEAR(cfg.drive.host_timeout_ms, 250.0, 0.0);
+    FJ_CHECK(fj_drive_param_set(&cfg, i, -1.0F) == FJ_ERR_RANGE);
     FJ_CHECK(fj_drive_param_find("controller.ff5", &i) == FJ_OK);
     FJ_CHECK(i > FJ_DRIVE_PARAM_FIRST);
     FJ_CHECK(fj_drive_param_set(&cfg, i, 0.25F) == FJ_OK);
