@@ -102,3 +102,15 @@ def test_authentication_per_frame_fits_the_tick_budget(figures) -> None:
     flash = mac["flash_bytes"]
     assert set(flash) == {"fj_siphash", "fj_secoc", "bench_aes_cmac"} and min(flash.values()) > 0
     assert flash["bench_aes_cmac"] > 256  # at least its S-box
+
+
+def test_the_whole_drive_tick_is_measured(figures) -> None:
+    tick = figures["tick"]
+    t = tick["tick_insns"]
+    assert t["n"] == tick["periods"] == figures["steps"]
+    assert t["min"] <= t["p50"] <= t["p99"] <= t["max"]
+    # a tick holds the loop's step, and more: the Sensor frame's decoding, the VoltageCmd's encoding, E2E
+    assert t["min"] > figures["arm"]["loop_step_insns"]["min"]
+    # one VoltageCmd a period, a Telemetry page every 4th (lab), a Heartbeat at 10 Hz
+    assert tick["frames_out"] == tick["periods"] + tick["periods"] // 4 + tick["periods"] // 100
+    assert "crc8_update" not in tick["profile_insns_per_tick"]  # the table-driven CRC is inlined

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from guest import check_in_guest
 
 pytestmark = pytest.mark.vcan

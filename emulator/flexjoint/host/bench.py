@@ -377,6 +377,36 @@ def _count_insns(r: _Runner, steps: int) -> dict[str, Any]:
     }
 
 
+def _percentile(values: Sequence[int], q: int) -> int:
+    """The q-th percentile (0..100) by the nearest-rank method: a value that occurred."""
+    ordered = sorted(values)
+    rank = -(-len(ordered) * q // 100)  # ceil(n q / 100)
+    return ordered[max(0, min(len(ordered) - 1, rank - 1))]
+
+
+def _count_tick_insns(r: _Runner, periods: int) -> dict[str, Any]:
+    """bench.c tick=N under the counting plugin: one window per enabled period of the whole drive."""
+    elf = _arm_elf("fj_bench")
+    (r.root / LOG_DIR).mkdir(parents=True, exist_ok=True)
+    mark = _symbol(r, elf, "fj_bench_mark")
+    log = f"{LOG_DIR}/insn-tick.log"
+    out = _parse_ints(
+        r.run(_qemu(elf, [f"tick={periods}"], f"mark=0x{mark:x},profile=1", log)).stdout, "tick_enabled", "drive tick"
+    )
+    windows, profile = _windows(r.root / log)
+    if len(windows) != periods + 1 or out.get("tick_enabled") != 1:
+        raise BenchError(f"{log}: {len(windows)} windows (expected {periods + 1}), enabled {out.get('tick_enabled')}")
+    ticks = [w - windows[0] for w in windows[1:]]
+    for name in ("run_tick", "fj_bench_mark", "input_next", "fj_proto_tx_encode", "xorshift32", "main"):
+        profile.pop(name, None)  # outside the windows: the frames' encoding and the bracketing
+    return {
+        "periods": periods,
+        "frames_out": out["tick_frames_out"],
+        "tick_insns": {**_stats(ticks), "p50": _percentile(ticks, 50), "p99": _percentile(ticks, 99)},
+        "profile_insns_per_tick": {k: v / periods for k, v in sorted(profile.items(), key=lambda kv: -kv[1])[:12]},
+    }
+
+
 # --------------------------------------------------------------------------------------------------
 # authentication per frame
 
@@ -412,15 +442,20 @@ def _count_mac_insns(r: _Runner, frames: int) -> dict[str, Any]:
     }
 
 
-def _parse_mac(text: str) -> dict[str, Any]:
+def _parse_ints(text: str, required: str, what: str) -> dict[str, Any]:
+    """The bench's "key integer" lines; ``required`` must be among them."""
     out: dict[str, Any] = {}
     for line in text.splitlines():
         p = line.split()
         if len(p) == 2:
             out[p[0]] = int(p[1], 0)
-    if "secoc_verified" not in out:
-        raise BenchError("the bench printed no authentication result:\n" + "\n".join(text.splitlines()[-15:]))
+    if required not in out:
+        raise BenchError(f"the bench printed no {what} result:\n" + "\n".join(text.splitlines()[-15:]))
     return out
+
+
+def _parse_mac(text: str) -> dict[str, Any]:
+    return _parse_ints(text, "secoc_verified", "authentication")
 
 
 def _mac_flash(r: _Runner) -> dict[str, int]:
@@ -555,6 +590,7 @@ def measure(
     figures["sizes"] = _sizes(r)
     figures["arm"] = _count_insns(r, steps)
     figures["mac"] = _count_mac_insns(r, MAC_FRAMES)
+    figures["tick"] = _count_tick_insns(r, steps)
     figures["compare"] = _compare(r, steps)
     figures["host"] = _host_timing(r, steps)
     figures["bounds"] = dict(BOUNDS)
@@ -653,6 +689,9 @@ def report(f: dict[str, Any]) -> str:
     extras = ", ".join(f"{k} {v}" for k, v in list(s["linked_extras_bytes"].items())[:6])
     img = s["qemu_image"]
     prof = ", ".join(f"{k} {v:.0f}" for k, v in list(a["profile_insns_per_step"].items())[:8])
+    t = f["tick"]
+    ti = t["tick_insns"]
+    tprof = ", ".join(f"{k} {v:.0f}" for k, v in list(t["profile_insns_per_tick"].items())[:8])
     lines += [
         "",
         "flash and RAM (arm-none-eabi-size)",
@@ -670,6 +709,12 @@ def report(f: dict[str, Any]) -> str:
         f"  fj_controller_step (the law, 3 FLSs, filters, adaptive laws, saturation)  {st(a['controller_step_insns'])}",
         f"  fj_loop_step (+ decoding, speed estimators, reference)                     {st(a['loop_step_insns'])}",
         f"  fj_loop_step by function (self, per step): {prof}",
+        "",
+        f"the whole enabled drive tick on Cortex-M4F ({t['periods']} periods: fj_drive_receive of a Sensor frame, "
+        "fj_drive_tick; E2E both ways, no authentication yet)",
+        f"  instructions per period     p50 {ti['p50']}, p99 {ti['p99']}, max {ti['max']}, mean {ti['mean']:.0f}; "
+        f"{t['frames_out']} frames sent",
+        f"  by function (self, per period): {tprof}",
         "",
         f"host ({h['machine']})",
         f"  fj_loop_step                {h['ns_per_loop_step']:.0f} ns (best of {HOST_REPEAT} runs, processor time)",

@@ -23,7 +23,7 @@ function(fj_add_bench)
   target_link_options(fj_bench_portable PRIVATE
     "LINKER:--wrap=expf,--wrap=sinf,--wrap=cosf,--wrap=sincosf,--wrap=tanhf")
   foreach(t fj_bench fj_bench_portable)
-    target_link_libraries(${t} PRIVATE fj_core fj_drive_config fj_protocol ${ARGN})
+    target_link_libraries(${t} PRIVATE fj_core fj_drive_config fj_protocol fj_drive ${ARGN})
     target_compile_options(${t} PRIVATE ${FJ_WARNINGS})
   endforeach()
 endfunction()

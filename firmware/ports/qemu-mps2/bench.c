@@ -35,6 +35,13 @@
  *              and AES-CMAC over the same 14 bytes (bench_aes_cmac.c, the comparison); it prints
  *              mac_frames, the FNV-1a hashes of the SipHash values and of the CMAC tags (equal on
  *              both machines) and how many frames verified OK (N)
+ *   tick=N     instead of the steps, N enabled periods of the whole drive (fj_drive.h) as a port
+ *              runs them: each window is fj_drive_receive() of one Sensor frame (E2E-checked,
+ *              unwrapped) and fj_drive_tick() (the loop step, the watchdogs, the Heartbeat and
+ *              Telemetry frames when due, the VoltageCmd, all E2E-protected), after the empty
+ *              window; the frames come from the same synthetic sensor sequence, encoded outside the
+ *              windows; it prints tick_periods, tick_frames_out and tick_enabled (1 if the drive was
+ *              still ENABLED after the last period)
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -43,6 +50,7 @@
 #include <time.h>
 
 #include "bench_aes_cmac.h"
+#include "fj_drive.h"
 #include "fj_drive_config.h"
 #include "fj_loop.h"
 #include "fj_params.h"
@@ -323,6 +331,68 @@ static int run_mac(unsigned long frames)
     return (ok == frames) ? 0 : 1;
 }
 
+/* tick=N: the whole enabled drive, one Sensor frame in and one period out per window. */
+static int run_tick(const fj_drive_config_t *cfg, unsigned long periods)
+{
+    static fj_drive_t drive;
+    fj_drive_limits_t limits;
+    fj_drive_limits_default(&limits);
+    uint32_t bad = 0U;
+    if (fj_drive_init(&drive, cfg, &limits, &bad) != FJ_OK) {
+        printf("error fj_drive_init: wire index %lu\n", (unsigned long)bad);
+        return 1;
+    }
+    const uint8_t node = (uint8_t)cfg->drive.node;
+    fj_proto_tx_t host;
+    fj_proto_tx_t plant;
+    fj_proto_tx_init(&host, node);
+    fj_proto_tx_init(&plant, node);
+    fj_can_frame_t frame;
+    fj_can_frame_t out[FJ_DRIVE_MAX_TX];
+    fj_proto_msg_t msg;
+    const fj_proto_request_t requests[] = {FJ_REQ_READY, FJ_REQ_ENABLE};
+    for (unsigned i = 0U; i < 2U; i++) {
+        memset(&msg, 0, sizeof msg);
+        msg.node = node;
+        msg.cmd = FJ_CMD_STATE_REQUEST;
+        msg.u.state_request.request = (uint8_t)requests[i];
+        msg.u.state_request.seq = (uint8_t)(i + 1U);
+        if (fj_proto_tx_encode(&host, &msg, &frame) != FJ_PROTO_OK) {
+            return 1;
+        }
+        (void)fj_drive_receive(&drive, &frame);
+        (void)fj_drive_tick(&drive, out, FJ_DRIVE_MAX_TX);
+    }
+    bench_input_t in;
+    input_init(&in);
+    unsigned long frames_out = 0UL;
+    fj_bench_mark(); /* the empty window */
+    fj_bench_mark();
+    for (unsigned long k = 0UL; k < periods; k++) {
+        const fj_sensor_sample_t raw = input_next(&in);
+        memset(&msg, 0, sizeof msg);
+        msg.node = node;
+        msg.cmd = FJ_CMD_SENSOR;
+        msg.u.sensor.link_counts = raw.link_counts;
+        msg.u.sensor.motor_counts = raw.motor_counts;
+        msg.u.sensor.current_code = raw.current_code;
+        if (fj_proto_tx_encode(&plant, &msg, &frame) != FJ_PROTO_OK) {
+            return 1;
+        }
+        fj_bench_mark();
+        (void)fj_drive_receive(&drive, &frame);
+        const size_t n = fj_drive_tick(&drive, out, FJ_DRIVE_MAX_TX);
+        fj_bench_mark();
+        frames_out += (unsigned long)n;
+    }
+    const int enabled = (fj_drive_state(&drive) == FJ_STATE_ENABLED) ? 1 : 0;
+    printf("fj_bench tick periods=%lu\n", periods);
+    printf("tick_periods %lu\n", periods);
+    printf("tick_frames_out %lu\n", frames_out);
+    printf("tick_enabled %d\n", enabled);
+    return (enabled != 0) ? 0 : 1;
+}
+
 static unsigned long arg_value(int argc, char **argv, const char *key, unsigned long fallback)
 {
     const size_t len = strlen(key);
@@ -345,6 +415,7 @@ int main(int argc, char **argv)
     const unsigned long timed = arg_value(argc, argv, "time", 0UL);
     const unsigned long trace = arg_value(argc, argv, "trace", 0UL);
     const unsigned long mac = arg_value(argc, argv, "mac", 0UL);
+    const unsigned long tick = arg_value(argc, argv, "tick", 0UL);
     double best_s = -1.0;
 
     if (mac != 0UL) {
@@ -352,6 +423,9 @@ int main(int argc, char **argv)
     }
     if (configure(&cfg) != 0) {
         return 1;
+    }
+    if (tick != 0UL) {
+        return run_tick(&cfg, tick);
     }
     for (unsigned long r = 0UL; (timed != 0UL) && (r < repeat); r++) {
         const clock_t t0 = clock();

@@ -20,6 +20,38 @@ static void test_crc_vectors(void)
     FJ_CHECK_EQ_INT(fj_crc8_sae_j1850(NULL, 3), 0x00);
 }
 
+/* The CRC bit by bit (poly 0x1D, MSB first), as the standard defines it: fj_e2e.c's table must agree. */
+static uint8_t crc8_bitwise(const uint8_t *data, size_t len)
+{
+    uint8_t c = 0xFFU;
+    for (size_t i = 0U; i < len; ++i) {
+        c = (uint8_t)(c ^ data[i]);
+        for (unsigned b = 0U; b < 8U; ++b) {
+            c = ((c & 0x80U) != 0U) ? (uint8_t)((uint8_t)(c << 1U) ^ 0x1DU) : (uint8_t)(c << 1U);
+        }
+    }
+    return (uint8_t)(c ^ 0xFFU);
+}
+
+static void test_table_equals_the_bitwise_crc(void)
+{
+    for (unsigned b = 0U; b < 256U; ++b) { /* one byte: every entry of the table once */
+        const uint8_t one = (uint8_t)b;
+        FJ_CHECK_MSG(fj_crc8_sae_j1850(&one, 1U) == crc8_bitwise(&one, 1U), "byte 0x%02x", b);
+    }
+    uint32_t x = 0x2545F491UL;
+    uint8_t buf[8];
+    for (unsigned n = 0U; n < 2000U; ++n) { /* and random frames */
+        for (unsigned i = 0U; i < sizeof buf; ++i) {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            buf[i] = (uint8_t)x;
+        }
+        FJ_CHECK(fj_crc8_sae_j1850(buf, sizeof buf) == crc8_bitwise(buf, sizeof buf));
+    }
+}
+
 static void test_sequences(void)
 {
     for (size_t s = 0; s < FJV_E2E_SEQ_COUNT; ++s) {
@@ -116,6 +148,7 @@ static void test_long_run_with_losses(void)
 int main(void)
 {
     FJ_RUN(test_crc_vectors);
+    FJ_RUN(test_table_equals_the_bitwise_crc);
     FJ_RUN(test_sequences);
     FJ_RUN(test_by_hand);
     FJ_RUN(test_long_run_with_losses);
