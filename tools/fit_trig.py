@@ -12,31 +12,31 @@ against float64 on a fine grid.
     python3 tools/fit_trig.py
 """
 
+from collections.abc import Callable
+
 import numpy as np
 
 
-def fit() -> tuple[np.ndarray, np.ndarray]:
-    a = np.pi / 4
+def _fit(f: Callable[[np.ndarray], np.ndarray], lead: int, a: float, terms: int, relative: bool) -> np.ndarray:
+    """Coefficients c of f(x) = [x^lead-term part] + x^lead (c0 + c1 x^2 + ...) on (0, a], least squares
+    at 2000 Chebyshev nodes, weighted for relative (or absolute) error, rounded to float32."""
     n = 2000
     xs = a * (np.cos(np.pi * (np.arange(n) + 0.5) / n) + 1) / 2
     xs = xs[xs > 1e-4]
-    powers = np.stack([xs ** (2 * i) for i in range(3)], 1)
-    w_sin = xs**3 / np.sin(xs)
-    s, *_ = np.linalg.lstsq(powers * w_sin[:, None], (np.sin(xs) - xs) / xs**3 * w_sin, rcond=None)
-    w_cos = xs**4
-    c, *_ = np.linalg.lstsq(powers * w_cos[:, None], (np.cos(xs) - 1 + xs**2 / 2) / xs**4 * w_cos, rcond=None)
-    return s.astype(np.float32), c.astype(np.float32)
+    known = xs if lead == 3 else 1 - xs**2 / 2  # sin x and tanh x start with x, cos x with 1 - x^2/2
+    powers = np.stack([xs ** (2 * i) for i in range(terms)], 1)
+    w = xs**lead / (f(xs) if relative else 1.0)
+    c, *_ = np.linalg.lstsq(powers * w[:, None], (f(xs) - known) / xs**lead * w, rcond=None)
+    return c.astype(np.float32)
+
+
+def fit() -> tuple[np.ndarray, np.ndarray]:
+    """sin (relative error) and cos (absolute) on [0, pi/4]."""
+    return _fit(np.sin, 3, np.pi / 4, 3, True), _fit(np.cos, 4, np.pi / 4, 3, False)
 
 
 def fit_tanh() -> np.ndarray:
-    a = 0.55
-    n = 2000
-    xs = a * (np.cos(np.pi * (np.arange(n) + 0.5) / n) + 1) / 2
-    xs = xs[xs > 1e-4]
-    powers = np.stack([xs ** (2 * i) for i in range(5)], 1)
-    w = xs**3 / np.tanh(xs)
-    t, *_ = np.linalg.lstsq(powers * w[:, None], (np.tanh(xs) - xs) / xs**3 * w, rcond=None)
-    return t.astype(np.float32)
+    return _fit(np.tanh, 3, 0.55, 5, True)
 
 
 def main() -> None:
