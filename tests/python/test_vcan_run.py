@@ -1,15 +1,20 @@
 """tools/vcan-run: a real vcan0 (native, or a booted User-Mode Linux guest here), exit codes,
-separate stdout/stderr, timeout without stray processes, cwd and environment, LCM over udpm."""
+separate stdout/stderr, timeout without stray processes, cwd and environment, LCM over udpm, an
+interactive shell on a terminal."""
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import select
 import shutil
 import socket
+import struct
 import subprocess
 import sys
 import tempfile
+import termios
 import time
 from pathlib import Path
 
@@ -43,6 +48,59 @@ def run(
     return subprocess.run(
         [str(TOOL), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
     )
+
+
+def _stray(marker: Path) -> list[str]:
+    """Processes whose command line names marker (the guest's run directory lies under it)."""
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if str(marker).encode() in cmdline.read_bytes():
+                found.append(cmdline.parent.name)
+        except OSError:
+            pass
+    return found
+
+
+class Terminal:
+    """A command on a pty of ours, as in a terminal emulator: it leads a session whose controlling
+    terminal is the pty; we type into the master side and read what it shows."""
+
+    def __init__(self, args: list[str], env: dict[str, str], rows: int = 30, cols: int = 100) -> None:
+        self.master, slave = os.openpty()
+        self.resize(rows, cols)
+        self.modes = termios.tcgetattr(slave)
+        self.proc = subprocess.Popen(
+            args,
+            stdin=slave,
+            stdout=slave,
+            stderr=slave,
+            env=env,
+            start_new_session=True,
+            preexec_fn=lambda: fcntl.ioctl(0, termios.TIOCSCTTY, 0),
+        )
+        os.close(slave)
+        self.shown = b""
+
+    def resize(self, rows: int, cols: int) -> None:
+        fcntl.ioctl(self.master, termios.TIOCSWINSZ, struct.pack("HHHH", rows, cols, 0, 0))
+
+    def type(self, text: str) -> None:
+        os.write(self.master, text.encode())
+
+    def wait_for(self, text: str, timeout: float = 60) -> str:
+        """What it shows from now up to and including text; fails if text does not show in time."""
+        start, end = len(self.shown), time.monotonic() + timeout
+        while text.encode() not in self.shown[start:]:
+            left = end - time.monotonic()
+            assert left > 0, f"{text!r} did not show; it shows {self.shown[-2000:]!r}"
+            if select.select([self.master], [], [], left)[0]:
+                try:
+                    self.shown += os.read(self.master, 1 << 16)
+                except OSError:  # EIO: the command has ended
+                    raise AssertionError(f"{text!r} did not show before the end; it showed {self.shown[-2000:]!r}") from None
+        at = self.shown.index(text.encode(), start) + len(text)
+        return self.shown[start:at].decode(errors="replace")
 
 
 def _python_with(module: str) -> str | None:
@@ -122,15 +180,49 @@ def test_timeout_gives_124_and_leaves_no_process(tmp_path: Path) -> None:
     elapsed = time.monotonic() - start
     assert r.returncode == 124 and "timed out" in r.stderr
     assert elapsed < 15
-    stray = []
-    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
-        try:
-            if str(tmp_path).encode() in cmdline.read_bytes():
-                stray.append(cmdline.parent.name)
-        except OSError:
-            pass
-    assert stray == []
+    assert _stray(tmp_path) == []
     assert list(tmp_path.iterdir()) == []  # its run directory is gone too
+
+
+def test_a_shell_on_a_terminal_is_interactive(tmp_path: Path) -> None:
+    """`flexjoint vcan-run -- bash` in a terminal: the shell gets one in the guest (its size, and
+    the size after a resize), runs what we type against vcan0, Ctrl-C stops its command and not
+    the guest, `exit 3` comes back as 3, our terminal's modes are as before, nothing is left."""
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    term = Terminal([sys.executable, "-m", "flexjoint", "vcan-run", "--", "bash", "--norc"], env, rows=30, cols=100)
+    try:
+        term.wait_for("# ", timeout=120)  # root's prompt
+        term.type("stty size; ip -details link show vcan0; echo listed-$?\r")
+        shown = term.wait_for("listed-0")
+        assert "\r30 100\r\n" in shown  # (after bash's bracketed-paste mode switch)
+        assert "vcan0: <NOARP,UP,LOWER_UP>" in shown and "link/can" in shown and "\n    vcan " in shown
+        term.type("candump -n 1 vcan0 & sleep 0.5; cansend vcan0 123#BEEF; wait; echo dumped-$?\r")
+        assert "vcan0  123   [2]  BE EF" in term.wait_for("dumped-0")
+        term.resize(40, 120)
+        time.sleep(0.5)  # SIGWINCH: to vcan-run, to UML's watcher, to the guest's shell
+        term.type("stty size\r")
+        assert "\r40 120\r\n" in term.wait_for("40 120\r\n")
+        term.type("sleep 60; echo not-interrupted\r")
+        term.wait_for("sleep 60; echo not-interrupted\r\n")  # its echo: bash runs it now
+        time.sleep(1)
+        started = time.monotonic()
+        term.type("\x03")
+        term.wait_for("# ")  # the prompt again, well before 60 s
+        assert time.monotonic() - started < 20
+        term.type("echo alive-$((6 * 7))\r")
+        term.wait_for("alive-42")
+        assert term.proc.poll() is None
+        term.type("exit 3\r")
+        assert term.proc.wait(timeout=60) == 3
+        assert termios.tcgetattr(term.master) == term.modes  # raw while it ran, restored at its end
+        assert b"not-interrupted" not in term.shown.replace(b"echo not-interrupted", b"")
+    finally:
+        if term.proc.poll() is None:
+            term.proc.kill()
+            term.proc.wait()
+        os.close(term.master)
+    assert _stray(tmp_path) == []
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_lcm_udpm_multicast_on_loopback() -> None:
