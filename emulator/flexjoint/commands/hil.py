@@ -77,7 +77,6 @@ def add_parser(sub: Subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from flexjoint.host import vcan_run
-    from flexjoint.runs import hil
 
     scenario = load_scenario(args)  # validated before anything starts
     out = out_dir(args, f"{args.command}-{scenario.name}")  # so is the output folder
@@ -88,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
     )
     if elsewhere is not None:
         return elsewhere
+    from flexjoint.runs import hil  # here: a rerun in the guest says so without waiting for it
+
     summary = hil.run(
         scenario,
         out,
@@ -98,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
         lcm_url=args.lcm,
         lcm_bundle=args.lcm_bundle,
     )
+    if summary["first_drive_error"]:  # the headline of a faulted run, before the table
+        print(f"{args.command} {scenario.name}: {summary['first_drive_error']}")
     print_summary(summary)
     keys = ["mode", "latency_us", "deadline_misses", "command_timeouts", "late_commands", "bus_load", "syscall_us"]
     if summary["mode"] == "realtime":

@@ -713,10 +713,30 @@ def can_available(iface: str) -> bool:
 
 
 def reexec_with_vcan(argv: list[str], timeout_s: float) -> int:
-    """Runs ``flexjoint ARGV`` again where vcan0 exists (tools/vcan-run); returns its exit code."""
-    os.environ[INSIDE_ENV] = "1"
-    print("flexjoint: no CAN interface here; running inside a User-Mode Linux guest with vcan0", file=sys.stderr)
-    return main(["--timeout", f"{timeout_s:g}", "--", sys.executable, "-m", "flexjoint", *argv])
+    """Runs ``flexjoint ARGV`` again where vcan0 exists (tools/vcan-run); returns its exit code. Its
+    output streams as it comes (python -u); on a terminal it has one (progress bar), else progress
+    comes as lines (``FLEXJOINT_PROGRESS=lines``)."""
+    from flexjoint.runs.progress import LINES_ENV
+
+    print("flexjoint: no CAN interface here; booting a User-Mode Linux guest with vcan0 to run in", file=sys.stderr, flush=True)
+    # for the guest only: this process may run more commands
+    with _environ({INSIDE_ENV: "1", LINES_ENV: os.environ.get(LINES_ENV, "lines")}):
+        return main(["--timeout", f"{timeout_s:g}", "--", sys.executable, "-u", "-m", "flexjoint", *argv])
+
+
+@contextlib.contextmanager
+def _environ(values: dict[str, str]) -> Iterator[None]:
+    """``os.environ`` with ``values`` for the block, as it was after."""
+    before = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def bus_or_guest(iface: str, argv: list[str], timeout_s: float, no_bus_status: int) -> int | None:
@@ -724,6 +744,8 @@ def bus_or_guest(iface: str, argv: list[str], timeout_s: float, no_bus_status: i
     with vcan0 and its exit code is returned; where that cannot help (another interface than vcan0,
     or already inside the guest) a message says so and ``no_bus_status`` is returned."""
     if can_available(iface):
+        if os.environ.get(INSIDE_ENV):  # rerun here by reexec_with_vcan: the guest is up
+            print(f"flexjoint: {iface} is up in the guest", file=sys.stderr, flush=True)
         return None
     if os.environ.get(INSIDE_ENV) or iface != "vcan0":
         print(f"flexjoint: error: no CAN interface {iface}", file=sys.stderr)
