@@ -103,6 +103,29 @@ class Terminal:
         return self.shown[start:at].decode(errors="replace")
 
 
+def test_ctrl_c_while_the_guest_boots_stops_vcan_run(tmp_path: Path) -> None:
+    """Before the command runs, Ctrl-C is vcan-run's: it stops the guest, 130, terminal restored."""
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    term = Terminal([str(TOOL), "--", "sh", "-c", "echo ran"], env)
+    try:
+        deadline = time.monotonic() + 30
+        while termios.tcgetattr(term.master)[3] & termios.ICANON:  # until vcan-run made it raw
+            assert time.monotonic() < deadline and term.proc.poll() is None
+            time.sleep(0.01)
+        term.type("\x03")
+        assert term.proc.wait(timeout=30) == 130
+        assert "stopped by signal 2" in term.wait_for("stopped by signal 2", timeout=5)
+        assert b"ran" not in term.shown
+        assert termios.tcgetattr(term.master) == term.modes
+    finally:
+        if term.proc.poll() is None:
+            term.proc.kill()
+            term.proc.wait()
+        os.close(term.master)
+    assert _stray(tmp_path) == []
+    assert list(tmp_path.iterdir()) == []
+
+
 def _python_with(module: str) -> str | None:
     for py in (sys.executable, shutil.which("python3")):
         if py and subprocess.run([py, "-c", f"import {module}"], capture_output=True).returncode == 0:

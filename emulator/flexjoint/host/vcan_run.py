@@ -325,7 +325,8 @@ def guest_init(rundir: Path, cwd: str, env: dict[str, str], command: Sequence[st
     assignments = " ".join(q(f"{k}={v}") for k, v in sorted(env.items()))
     modules = " ".join(CAN_MODULES)
     if interactive:
-        start, redirect = "setsid --ctty ", f"< /dev/tty{GUEST_TTY} > /dev/tty{GUEST_TTY} 2>&1"
+        start = ': > "$R/started"; setsid --ctty '  # from now on keys are the command's
+        redirect = f"< /dev/tty{GUEST_TTY} > /dev/tty{GUEST_TTY} 2>&1"
     else:
         start, redirect = "", '< /dev/null > "$R/stdout" 2> "$R/stderr"'
     return f"""#!/bin/sh
@@ -343,7 +344,7 @@ M={UML_MODULES}/$(uname -r)/kernel
 }} 2> "$R/setup.log" || fail "network setup in the guest failed: $(cat "$R/setup.log")"
 D={q(cwd)}
 cd "$D" || fail "cannot cd to $D in the guest"
-env -i {assignments} {start}/bin/sh -c 'exec "$@"' sh {" ".join(q(a) for a in command)} \\
+{start}env -i {assignments} /bin/sh -c 'exec "$@"' sh {" ".join(q(a) for a in command)} \\
   {redirect}
 echo $? > "$R/status"
 sync
@@ -384,10 +385,11 @@ class _TerminalRelay:
     """The guest command's terminal: a host pty whose slave UML serves as the guest's con1 (raw on
     the host side; the guest's tty does echo, line editing and Ctrl-C), relayed to our terminal,
     which is raw meanwhile. Window size changes are passed on (SIGWINCH); on exit our terminal's
-    modes are restored."""
+    modes are restored. Until the file ``started`` exists (the guest's init makes it just before
+    the command starts), Ctrl-C is ours: it stops vcan-run as SIGINT would."""
 
-    def __init__(self, fd_in: int = 0, fd_out: int = 1) -> None:
-        self.fd_in, self.fd_out = fd_in, fd_out
+    def __init__(self, started: Path, fd_in: int = 0, fd_out: int = 1) -> None:
+        self.started, self.fd_in, self.fd_out = started, fd_in, fd_out
         self.master, self.slave = os.openpty()
         self.saved: list[Any] | None = None  # termios.tcgetattr's
         self.old_winch: Callable[[int, FrameType | None], object] | int | None = None
@@ -437,6 +439,8 @@ class _TerminalRelay:
         if self.fd_in in ready:
             data = self._read(self.fd_in, 4096)
             self.reading = bool(data)
+            if b"\x03" in data and not self.started.exists():  # Ctrl-C while the guest boots
+                raise _Interrupted(signal.SIGINT)
             self._write(self.master, data)
         if self.master in ready:
             data = self._read(self.master, 1 << 16)
@@ -665,7 +669,10 @@ def run_uml(opts: Options) -> int:
         console = rundir / "console.log"
         sys.stdout.flush()
         sys.stderr.flush()
-        with open(console, "wb") as log, _TerminalRelay() if opts.interactive else contextlib.nullcontext() as relay:
+        with (
+            open(console, "wb") as log,
+            _TerminalRelay(rundir / "started") if opts.interactive else contextlib.nullcontext() as relay,
+        ):
             if relay is not None:
                 cmd.append(f"con{GUEST_TTY}=fd:{relay.slave}")
             rc = _supervise(
