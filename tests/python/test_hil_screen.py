@@ -1,6 +1,6 @@
-"""What ``flexjoint hil`` shows while it runs, read through pipes as a CI log does (issue 15): its
+"""What ``flexjoint hil`` shows while it runs (issue 15): read through pipes as a CI log does, its
 first line at once, the run's output as it comes (not all at its end), progress as lines, and a
-faulted run's summary that names the drive's fault first.
+faulted run's summary that names the drive's fault first; on a terminal, tqdm's bar.
 
 Where this kernel has no vcan, the run is in a User-Mode Linux guest (tools/vcan-run)."""
 
@@ -18,6 +18,7 @@ from typing import IO
 import pytest
 
 from flexjoint.host.vcan_run import can_available
+from terminal import Terminal
 
 pytestmark = [pytest.mark.vcan, pytest.mark.slow]
 
@@ -102,3 +103,18 @@ def test_a_faulted_run_streams_progress_and_names_its_fault_first(tmp_path: Path
         assert "booting a User-Mode Linux guest" in lines[0][2], shown
         guest_up = [t for t, n, text in lines if n == "err" and text == "flexjoint: vcan0 is up in the guest"]
         assert len(guest_up) == 1 and guest_up[0] < started[0], shown
+
+
+def test_on_a_terminal_the_run_draws_its_bar(tmp_path: Path) -> None:
+    short = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
+    env = {k: v for k, v in os.environ.items() if k != "FLEXJOINT_PROGRESS"}
+    term = Terminal([sys.executable, "-m", "flexjoint", "hil", "lab", "--out", str(tmp_path / "run"), *short], env)
+    try:
+        shown = term.wait_for("wrote ", timeout=300)
+        assert term.proc.wait(timeout=60) == 0, shown
+    finally:
+        term.close()
+    # tqdm's bar, redrawn in place on one line and cleared at the end: no progress lines
+    assert "\rlockstep lab:   0%|" in shown and "| 3.00k/3.00k [" in shown, shown
+    assert "steps, " not in shown, shown
+    assert "\r  scenario         lab\r\n" in shown and "\r\n  verdict          tracks" in shown, shown

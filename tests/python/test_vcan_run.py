@@ -4,13 +4,10 @@ interactive shell on a terminal."""
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
-import select
 import shutil
 import socket
-import struct
 import subprocess
 import sys
 import tempfile
@@ -19,6 +16,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from terminal import Terminal
 
 ROOT = Path(__file__).resolve().parents[2]
 TOOL = ROOT / "tools" / "vcan-run"
@@ -62,47 +61,6 @@ def _stray(marker: Path) -> list[str]:
     return found
 
 
-class Terminal:
-    """A command on a pty of ours, as in a terminal emulator: it leads a session whose controlling
-    terminal is the pty; we type into the master side and read what it shows."""
-
-    def __init__(self, args: list[str], env: dict[str, str], rows: int = 30, cols: int = 100) -> None:
-        self.master, slave = os.openpty()
-        self.resize(rows, cols)
-        self.modes = termios.tcgetattr(slave)
-        self.proc = subprocess.Popen(
-            args,
-            stdin=slave,
-            stdout=slave,
-            stderr=slave,
-            env=env,
-            start_new_session=True,
-            preexec_fn=lambda: fcntl.ioctl(0, termios.TIOCSCTTY, 0),
-        )
-        os.close(slave)
-        self.shown = b""
-
-    def resize(self, rows: int, cols: int) -> None:
-        fcntl.ioctl(self.master, termios.TIOCSWINSZ, struct.pack("HHHH", rows, cols, 0, 0))
-
-    def type(self, text: str) -> None:
-        os.write(self.master, text.encode())
-
-    def wait_for(self, text: str, timeout: float = 60) -> str:
-        """What it shows from now up to and including text; fails if text does not show in time."""
-        start, end = len(self.shown), time.monotonic() + timeout
-        while text.encode() not in self.shown[start:]:
-            left = end - time.monotonic()
-            assert left > 0, f"{text!r} did not show; it shows {self.shown[-2000:]!r}"
-            if select.select([self.master], [], [], left)[0]:
-                try:
-                    self.shown += os.read(self.master, 1 << 16)
-                except OSError:  # EIO: the command has ended
-                    raise AssertionError(f"{text!r} did not show before the end; it showed {self.shown[-2000:]!r}") from None
-        at = self.shown.index(text.encode(), start) + len(text)
-        return self.shown[start:at].decode(errors="replace")
-
-
 def test_ctrl_c_while_the_guest_boots_stops_vcan_run(tmp_path: Path) -> None:
     """Before the command runs, Ctrl-C is vcan-run's: it stops the guest, 130, terminal restored."""
     env = {**os.environ, "TMPDIR": str(tmp_path)}
@@ -118,10 +76,7 @@ def test_ctrl_c_while_the_guest_boots_stops_vcan_run(tmp_path: Path) -> None:
         assert b"ran" not in term.shown
         assert termios.tcgetattr(term.master) == term.modes
     finally:
-        if term.proc.poll() is None:
-            term.proc.kill()
-            term.proc.wait()
-        os.close(term.master)
+        term.close()
     assert _stray(tmp_path) == []
     assert list(tmp_path.iterdir()) == []
 
@@ -240,10 +195,7 @@ def test_a_shell_on_a_terminal_is_interactive(tmp_path: Path) -> None:
         assert termios.tcgetattr(term.master) == term.modes  # raw while it ran, restored at its end
         assert b"not-interrupted" not in term.shown.replace(b"echo not-interrupted", b"")
     finally:
-        if term.proc.poll() is None:
-            term.proc.kill()
-            term.proc.wait()
-        os.close(term.master)
+        term.close()
     assert _stray(tmp_path) == []
     assert list(tmp_path.iterdir()) == []
 
