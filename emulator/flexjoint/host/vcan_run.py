@@ -391,9 +391,11 @@ class _TerminalRelay:
     def __init__(self, started: Path, fd_in: int = 0, fd_out: int = 1) -> None:
         self.started, self.fd_in, self.fd_out = started, fd_in, fd_out
         self.master, self.slave = os.openpty()
+        os.set_blocking(self.master, False)
         self.saved: list[Any] | None = None  # termios.tcgetattr's
         self.old_winch: Callable[[int, FrameType | None], object] | int | None = None
         self.reading = True  # our terminal not at its end
+        self.typed = b""  # keys read, not yet taken by the pty
         self.writing = True  # nor gone
         self.copy_size()
 
@@ -433,21 +435,30 @@ class _TerminalRelay:
             pass
 
     def _copy(self, timeout: float) -> bool:
-        """One chunk either way, waiting up to ``timeout`` s for it; False if none came. A terminal
-        that is gone (EIO) reads as its end and takes output no more."""
-        ready, _, _ = select.select([self.master, *([self.fd_in] if self.reading else [])], [], [], timeout)
+        """One chunk either way, waiting up to ``timeout`` s for it; False if none came. Keys wait
+        here while the guest takes none (we read no more of them meanwhile, and never block on
+        it). A terminal that is gone (EIO) reads as its end and takes output no more."""
+        keys = [self.fd_in] if self.reading and not self.typed else []
+        ready, writable, _ = select.select([self.master, *keys], [self.master] if self.typed else [], [], timeout)
         if self.fd_in in ready:
             data = self._read(self.fd_in, 4096)
             self.reading = bool(data)
             if b"\x03" in data and not self.started.exists():  # Ctrl-C while the guest boots
                 raise _Interrupted(signal.SIGINT)
-            self._write(self.master, data)
+            self.typed = data
+        if self.typed:
+            try:
+                self.typed = self.typed[os.write(self.master, self.typed) :]
+            except BlockingIOError:  # the guest's input is full: later
+                pass
+            except OSError:
+                self.typed = b""
         if self.master in ready:
             data = self._read(self.master, 1 << 16)
             if self.writing:
                 self.writing = self._write(self.fd_out, data)
             return bool(data)
-        return bool(ready)
+        return bool(ready or writable)
 
     @staticmethod
     def _read(fd: int, n: int) -> bytes:
