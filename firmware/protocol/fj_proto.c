@@ -36,12 +36,16 @@ static bool in_layout(const fj_sig_desc_t *s, uint32_t selected)
     return (s->mux == FJ_MUX_ALWAYS) || ((uint32_t)s->mux == selected);
 }
 
-static uint64_t field_mask(const fj_sig_desc_t *s) { return (((uint64_t)1U << s->length) - 1U) << s->start; }
-
-static uint32_t field_bits(const fj_sig_desc_t *s, uint64_t word)
+/* The low s->length bits (1 .. 32) set: 32-bit operations, cheaper than 64-bit variable shifts on a
+ * 32-bit MCU (the codec is a fifth of a drive tick on Cortex-M4F: flexjoint bench). */
+static uint32_t low_bits(const fj_sig_desc_t *s)
 {
-    return (uint32_t)((word & field_mask(s)) >> s->start);
+    return (s->length >= 32U) ? (uint32_t)0xFFFFFFFFU : (((uint32_t)1U << s->length) - 1U);
 }
+
+static uint64_t field_mask(const fj_sig_desc_t *s) { return (uint64_t)low_bits(s) << s->start; }
+
+static uint32_t field_bits(const fj_sig_desc_t *s, uint64_t word) { return (uint32_t)(word >> s->start) & low_bits(s); }
 
 static bool float_ok(const fj_sig_desc_t *s, float x)
 {
@@ -180,20 +184,26 @@ static fj_proto_result_t from_wire(const fj_sig_desc_t *s, uint32_t bits, uint8_
     return FJ_PROTO_OK;
 }
 
-static uint64_t load_word(const uint8_t *d)
+/* The frame's 8 bytes as a little-endian word, in two 32-bit halves (no 64-bit shifts per byte). */
+static uint32_t load_le32(const uint8_t *d)
 {
-    uint64_t w = 0U;
-    for (size_t i = DLC; i > 0U; --i) {
-        w = (w << 8U) | d[i - 1U];
-    }
-    return w;
+    return (uint32_t)d[0] | ((uint32_t)d[1] << 8U) | ((uint32_t)d[2] << 16U) | ((uint32_t)d[3] << 24U);
+}
+
+static uint64_t load_word(const uint8_t *d) { return ((uint64_t)load_le32(&d[4]) << 32U) | load_le32(d); }
+
+static void store_le32(uint32_t v, uint8_t *d)
+{
+    d[0] = (uint8_t)v;
+    d[1] = (uint8_t)(v >> 8U);
+    d[2] = (uint8_t)(v >> 16U);
+    d[3] = (uint8_t)(v >> 24U);
 }
 
 static void store_word(uint64_t w, uint8_t *d)
 {
-    for (size_t i = 0U; i < DLC; ++i) {
-        d[i] = (uint8_t)(w >> (8U * i));
-    }
+    store_le32((uint32_t)w, d);
+    store_le32((uint32_t)(w >> 32U), &d[4]);
 }
 
 /* The members of msg's layout packed into d (counter and CRC left to fj_e2e_protect). */
@@ -220,7 +230,7 @@ static fj_proto_result_t pack(const fj_proto_msg_t *msg, uint8_t *d)
         } else if (to_wire(s, p, &bits) != FJ_PROTO_OK) {
             return FJ_PROTO_ERR_RANGE;
         } else {
-            w |= ((uint64_t)bits << s->start) & field_mask(s);
+            w |= (uint64_t)(bits & low_bits(s)) << s->start;
         }
     }
     store_word(w, d);
