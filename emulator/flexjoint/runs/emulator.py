@@ -33,10 +33,9 @@ import ctypes
 import gc
 import itertools
 import math
-import struct
 import sys
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +45,8 @@ import numpy as np
 
 from flexjoint import core
 from flexjoint.can import protocol as proto
-from flexjoint.can.link import link_for
+from flexjoint.can.client import DriveClient, DriveError
+from flexjoint.can.link import Received, link_for
 from flexjoint.osutil import prctl
 from flexjoint.plant.faults import FaultInjector
 from flexjoint.plant.timing import period_frames
@@ -56,12 +56,6 @@ from flexjoint.runs.scenario import Scenario
 
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
-RETRY_S = 0.1  # realtime: a ParamRequest without an answer this long is sent again (Emulator.configure)
-REQUEST_BACKOFF_S = (0.1, 0.2, 0.4, 0.8)
-"""A StateRequest without its Heartbeat this long is sent again (a new seq), the waits growing to the
-last one and bounded by the request's timeout (``Emulator.request``): one stray frame that shifts the
-drive's E2E counter costs a retry, not the run."""
-FLUSH_MAX_FRAMES = 4096  # realtime: frames read before configuring at most (a bound, should the drive babble)
 T = TypeVar("T")
 
 
@@ -89,8 +83,9 @@ class EmulatorReport(TypedDict):
     faults_injected: list[dict[str, object]]
 
 
-class EmulatorError(RuntimeError):
-    """The drive did not do what the protocol asks (no answer, refused, faulted)."""
+EmulatorError = DriveError
+"""The drive did not do what the protocol asks (no answer, refused, faulted): ``client.DriveError``,
+raised by the exchanges the emulator shares with ``flexjoint drive``."""
 
 
 class Chunked(Generic[T]):
@@ -171,8 +166,10 @@ def _percentiles(values: Chunked[float]) -> dict[str, float]:
     return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
 
 
-class Emulator:
-    """One plant on one bus, talking to the drive ``scenario['drive.node']``."""
+class Emulator(DriveClient):
+    """One plant on one bus, talking to the drive ``scenario['drive.node']``: a ``DriveClient`` (the
+    state requests and the parameter service) that logs and counts every frame, injects the
+    scenario's faults into what it sends and runs the plant's side of each period."""
 
     def __init__(
         self,
@@ -185,12 +182,8 @@ class Emulator:
         faults: FaultInjector | None = None,
         publisher: Any = None,
     ) -> None:
+        super().__init__(link_for(bus), scenario.integer("drive.node"), iface, lockstep, max_delta=3)
         self.scenario = scenario
-        self.link = link_for(bus)
-        self.lockstep = lockstep
-        self.node = scenario.integer("drive.node")
-        self.sender = proto.Sender(self.node)
-        self.receiver = proto.Receiver(self.node, max_delta=3, codec=self.sender.codec)
         self.log = FrameLog(iface)
         self.counters = Counters()
         self.faults = faults if faults is not None else FaultInjector.from_scenario(scenario)
@@ -202,22 +195,16 @@ class Emulator:
         # Before the drive is enabled: once it is, a real-time drive faults on a late first Sensor frame.
         self.y_r = self.drive_reference(scenario.periods)
         self.Ts = 1.0 / scenario.rate_hz
-        self.drive_state = -1
-        self.drive_errors = 0
-        self.seq_echo = -1
         self.theta = {2: 0.0, 4: 0.0, 5: 0.0}
         self.step_round_trip_us = math.nan  # the round trip timed in the current period, if any
         # After run(): the round trip timed in each period, NaN where none was (tick_t.latency_us in
         # run.lcm); not in the series, whose values are all finite in a bounded run.
         self.tick_round_trip_us: np.ndarray = np.full(0, math.nan)
-        self._seq = 0
         # Log time: simulated time in lockstep; in realtime the wall time since start, read once
         # per wake-up and per received frame (a clock read is a system call in a UML guest).
         self._clock = 0.0
         self._wall0 = time.monotonic()
         self.rx_wall = 0.0  # realtime: monotonic time the last frame was read
-        self.silent = False  # the last receive() timed out without any frame
-        self.state_request_retries = 0  # StateRequests sent again for want of an answer
         self.interrupted = False
         self.stop_reason: str | None = None  # why the run ended before its last period, if not Ctrl-C
 
@@ -232,12 +219,9 @@ class Emulator:
         self._clock = now - self._wall0
         return now
 
-    def send(self, cmd: proto.Cmd, signals: dict[str, Any]) -> None:
-        self._transmit_all(self._frames_of(cmd, signals))
-
-    def _frames_of(self, cmd: proto.Cmd, signals: dict[str, Any]) -> list[tuple[int, bytes]]:
+    def _frames_of(self, cmd: proto.Cmd, signals: Mapping[str, Any]) -> list[tuple[int, bytes]]:
         """What really goes on the bus for one frame of ours (fault injection may change it)."""
-        can_id, data = self.sender.encode(cmd, signals)
+        can_id, data = self.encode(cmd, signals)
         return self.faults.outgoing(self._now(), cmd, can_id, data)
 
     def _transmit_all(self, frames: list[tuple[int, bytes]]) -> None:
@@ -248,170 +232,33 @@ class Emulator:
                 self.publisher.frame(self._now(), can_id, data, True)
         self.counters.frames_sent += len(frames)
 
-    def _has_pending(self) -> bool:
-        """Frames already waiting are read before any timeout is declared (a slow host is not a
-        silent drive)."""
-        return self.link.pending()
-
-    def receive(self, timeout: float, precise: bool = True) -> proto.Frame | None:
-        """One frame from the drive (decoded, E2E-checked), or None on timeout or a bad frame.
-        ``precise`` False: the timeout is only a bound (a cheaper wait, ``link.py``)."""
-        raw = self.link.recv(timeout) if precise else self.link.wait(timeout)
-        self.silent = raw is None
-        if raw is None:
-            return None
-        can_id, data = raw.can_id, raw.data
+    def _on_received(self, raw: Received) -> None:
         if not self.lockstep:
             self.rx_wall = self._tick_clock()
         self.counters.frames_received += 1
-        self.log.add(self._now(), can_id, data, False)
+        self.log.add(self._now(), raw.can_id, raw.data, False)
         if self.publisher is not None:
-            self.publisher.frame(self._now(), can_id, data, False)
-        got = self.receiver.receive(can_id, data, extended=raw.extended, remote=raw.remote)
-        if got.frame is None:
-            reason = got.status.name if got.result == proto.ErrorCode.E2E else got.result.name
-            self.counters.reject(reason)
-            return None
-        frame = got.frame
-        if frame.cmd == proto.Cmd.HEARTBEAT:
-            self.drive_state = int(frame.signals["state"])
-            self.drive_errors = int(frame.signals["errors"])
-            self.seq_echo = int(frame.signals["seq_echo"])
-        elif frame.cmd == proto.Cmd.TELEMETRY:
+            self.publisher.frame(self._now(), raw.can_id, raw.data, False)
+
+    def _on_rejected(self, reason: str) -> None:
+        self.counters.reject(reason)
+
+    def handle(self, frame: proto.Frame) -> None:
+        """The Heartbeat (``DriveClient.handle``) and the adaptive weights' norms of Telemetry."""
+        super().handle(frame)
+        if frame.cmd == proto.Cmd.TELEMETRY:
             page = int(frame.signals["page"])
             for j, page_no in ((2, 4), (4, 5), (5, 6)):
                 if page == page_no:
                     self.theta[j] = float(frame.signals[f"theta{j}_norm"])
-        return frame
 
-    # ---- state machine of the drive, through the protocol ----
-
-    def await_heartbeat(self, timeout: float, alive: Callable[[], bool] | None = None) -> bool:
-        """Waits up to ``timeout`` for the drive's first Heartbeat (it announces itself at start);
-        False if none came (it may have spoken before this socket opened: the state requests ask it
-        again). ``alive``: whether the drive's process still runs, checked every 50 ms; once it is not,
-        the wait ends (False)."""
-        end = time.monotonic() + timeout
-        while (left := end - time.monotonic()) > 0:
-            if alive is not None and not alive():
-                return False
-            frame = self.receive(min(left, 0.05))
-            if frame is not None and frame.cmd == proto.Cmd.HEARTBEAT:
-                return True
-        return False
-
-    def request(self, request: proto.Request, expect: proto.DriveState | None, timeout: float = 2.0) -> None:
-        """Sends a StateRequest and waits for the Heartbeat that echoes it; without one it sends the
-        request again with a new seq after a bounded back-off (``REQUEST_BACKOFF_S``) until ``timeout``.
-        A Heartbeat echoing any of these seqs answers it."""
-        end = time.monotonic() + timeout
-        sent: set[int] = set()
-        for attempt in itertools.count():
-            now = time.monotonic()
-            if now >= end:
-                break
-            self._seq = (self._seq + 1) % 256
-            sent.add(self._seq)
-            self.state_request_retries += 1 if attempt else 0
-            self.send(proto.Cmd.STATE_REQUEST, {"request": request, "seq": self._seq})
-            resend = min(end, now + REQUEST_BACKOFF_S[min(attempt, len(REQUEST_BACKOFF_S) - 1)])
-            while (left := resend - time.monotonic()) > 0:
-                frame = self.receive(left)
-                if frame is None or frame.cmd != proto.Cmd.HEARTBEAT or self.seq_echo not in sent:
-                    continue
-                if expect is not None and self.drive_state != expect:
-                    if self.seq_echo != self._seq:
-                        continue  # an earlier try's answer: the latest one decides
-                    raise EmulatorError(
-                        f"drive node {self.node} answered request {request} with state "
-                        f"{proto.STATE_NAMES.get(self.drive_state, self.drive_state)} (errors 0x{self.drive_errors:04X}), "
-                        f"expected {expect.name}"
-                    )
-                return
-        raise EmulatorError(
-            f"no Heartbeat from drive node {self.node} answering {request.name} within {timeout:g} s "
-            f"({len(sent)} tries; is fj-drive running on {self.log.iface}?)"
-        )
+    # ---- the drive's configuration ----
 
     def configure(self, settings: Mapping[str, object] | None = None, timeout: float = 2.0) -> None:
         """Writes the drive's parameters (default: the scenario's ``drive_settings``) through its
-        parameter service, as a host tool configures a flashed board: one ParamRequest WRITE at a time,
-        each confirmed by the ParamResponse with its index, the value the drive stored being the one
-        written (as float32). Call while the drive is DISABLED or READY (it refuses writes while
-        ENABLED). ``drive.node`` is skipped: read-only over CAN, it is the node this emulator talks to.
-        Raises EmulatorError naming the parameter on a refusal, a wrong echo or no answer in ``timeout``.
-
-        In real time a drive that is not ENABLED still runs its periods and sends a VoltageCmd (0 V)
-        in each, so frames queue up in our socket from the moment it is open; what is waiting is read
-        before each request (a full receive queue drops the answer), and a request is repeated every
-        ``RETRY_S`` without an answer (a write is idempotent). In lockstep the drive sends nothing unasked: one
-        request each, so the frame log stays the same run to run."""
-        table = core.params()
-        for name, value in (self.scenario.drive_settings() if settings is None else settings).items():
-            if name == "drive.node":
-                continue
-            if name not in table:
-                raise EmulatorError(f"{name}: not a parameter of the drive (flexjoint params)")
-            try:
-                wire = core.to_wire(table[name], value)
-            except core.CoreError as err:
-                raise EmulatorError(str(err)) from None
-            self.write_param(table[name], wire, timeout)
-
-    def write_param(self, info: core.ParamInfo, wire: float, timeout: float = 2.0) -> None:
-        """One ParamRequest WRITE of ``wire`` (``core.to_wire``): FLOAT32 for a float parameter, INT32 for
-        a whole value of a uint, bool or enum one (a fraction goes as FLOAT32, for the drive to refuse
-        as NOT_INTEGER); waits for its ParamResponse, repeating the request every ``RETRY_S`` in real
-        time (``configure``). Frames meanwhile (Heartbeats, VoltageCmd) are handled as usual."""
-        integer = info.type != core.FJ_PARAM_FLOAT and wire.is_integer() and abs(wire) < 2.0**31
-        signals: dict[str, Any] = {"op": proto.ParamOp.WRITE, "index": info.index}
-        if integer:
-            signals.update(value_type=proto.ValueType.INT32, value_int=int(wire))
-        else:
-            signals.update(value_type=proto.ValueType.FLOAT32, value_float=wire)
-        if not self.lockstep:
-            self._read_pending()
-        end = time.monotonic() + timeout
-        while (now := time.monotonic()) < end:
-            self.send(proto.Cmd.PARAM_REQUEST, signals)
-            resend = end if self.lockstep else min(end, now + RETRY_S)
-            while (left := resend - time.monotonic()) > 0:
-                frame = self.receive(left)
-                if frame is None or frame.cmd != proto.Cmd.PARAM_RESPONSE or int(frame.signals["index"]) != info.index:
-                    continue
-                value_type = int(frame.signals["value_type"])
-                if value_type == proto.ValueType.ERROR:
-                    raise EmulatorError(
-                        f"drive node {self.node} refused {info.name} = {wire:g} "
-                        f"(parameter {info.index}): {_param_status(int(frame.signals['status']))}"
-                    )
-                stored = float(
-                    frame.signals["value_int"] if value_type == proto.ValueType.INT32 else frame.signals["value_float"]
-                )
-                if stored != struct.unpack("<f", struct.pack("<f", wire))[0]:
-                    raise EmulatorError(
-                        f"drive node {self.node} stored {info.name} = {stored:g} "
-                        f"(parameter {info.index}), not the {wire:g} written"
-                    )
-                return
-        raise EmulatorError(
-            f"no ParamResponse from drive node {self.node} for {info.name} (parameter "
-            f"{info.index}) within {timeout:g} s (is fj-drive running on {self.log.iface}?)"
-        )
-
-    def _read_pending(self) -> None:
-        """Reads (and logs, and handles) the frames waiting in the socket, up to ``FLUSH_MAX_FRAMES``."""
-        for _ in range(FLUSH_MAX_FRAMES):
-            if not self._has_pending():
-                return
-            self.receive(0.0)
-
-    def enable(self) -> None:
-        self.request(proto.Request.READY, expect=proto.DriveState.READY)
-        self.request(proto.Request.ENABLE, expect=proto.DriveState.ENABLED)
-
-    def disable(self) -> None:
-        self.request(proto.Request.DISABLE, expect=None)
+        parameter service (``DriveClient.configure``), before a run: the one way any drive is
+        configured, fj-drive as a flashed board."""
+        super().configure(self.scenario.drive_settings() if settings is None else settings, timeout)
 
     # ---- the run ----
 
@@ -643,14 +490,6 @@ class Emulator:
             "drive_errors": self.drive_errors,
             "faults_injected": self.faults.log,
         }
-
-
-def _param_status(code: int) -> str:
-    """A ParamResponse status by name (ParamStatus), or its number if the drive sent another."""
-    try:
-        return proto.ParamStatus(code).name
-    except ValueError:
-        return str(code)
 
 
 @contextmanager
