@@ -16,6 +16,7 @@ other than the one asked for.
 from __future__ import annotations
 
 import itertools
+import random
 import struct
 import time
 from collections.abc import Callable, Mapping
@@ -126,17 +127,23 @@ class DriveClient:
 
     # ---- frames ----
 
-    def encode(self, cmd: proto.Cmd, signals: Mapping[str, Any]) -> tuple[int, bytes]:
+    def encode(self, cmd: proto.Cmd, signals: Mapping[str, Any], counter: int | None = None) -> tuple[int, bytes]:
         """The one place a frame for the drive is built: ``(can_id, data)`` with its alive counter
-        and CRC (``protocol.Sender``)."""
-        return self.sender.encode(cmd, signals)
+        (the next of this ID, ``protocol.Sender``, or ``counter``) and CRC."""
+        if counter is None:
+            return self.sender.encode(cmd, signals)
+        data = self.sender.codec.encode(cmd, {**signals, "e2e_counter": counter}, node=self.node)
+        return proto.can_id(self.node, cmd), data
 
     def _frames_of(self, cmd: proto.Cmd, signals: Mapping[str, Any]) -> list[tuple[int, bytes]]:
         """What goes on the bus for one frame of ours (the emulator's fault injection may change it)."""
         return [self.encode(cmd, signals)]
 
-    def send(self, cmd: proto.Cmd, signals: Mapping[str, Any]) -> None:
-        self._transmit_all(self._frames_of(cmd, signals))
+    def send(self, cmd: proto.Cmd, signals: Mapping[str, Any], counter: int | None = None) -> list[tuple[int, bytes]]:
+        """Sends one frame (``counter``: with this alive counter, as it is); returns what went on the bus."""
+        frames = self._frames_of(cmd, signals) if counter is None else [self.encode(cmd, signals, counter)]
+        self._transmit_all(frames)
+        return frames
 
     def _transmit_all(self, frames: list[tuple[int, bytes]]) -> None:
         self.link.send_all(frames)
@@ -210,7 +217,7 @@ class DriveClient:
             now = time.monotonic()
             if now >= end:
                 break
-            self._seq = (self._seq + 1) % 256
+            self._seq = self._next_seq()
             sent.add(self._seq)
             self.state_request_retries += 1 if attempt else 0
             self.send(proto.Cmd.STATE_REQUEST, {"request": request, "seq": self._seq})
@@ -232,6 +239,10 @@ class DriveClient:
             f"no Heartbeat from drive node {self.node} answering {request.name} within {timeout:g} s "
             f"({len(sent)} tries; is fj-drive running on {self.iface}?)"
         )
+
+    def _next_seq(self) -> int:
+        """The seq of the next StateRequest."""
+        return (self._seq + 1) % 256
 
     def ping(self, timeout: float = 2.0) -> Heartbeat:
         """The drive's Heartbeat in answer to a StateRequest NONE (which changes nothing)."""
@@ -365,3 +376,53 @@ def _value_of(frame: proto.Frame) -> float:
     if int(frame.signals["value_type"]) == proto.ValueType.INT32:
         return float(frame.signals["value_int"])
     return float(frame.signals["value_float"])
+
+
+class SessionClient(DriveClient):
+    """A ``DriveClient`` for one short session (a ``flexjoint drive`` command): its alive counters
+    start at 0 while the drive's E2E receiver remembers the last counter of the previous session's
+    frames, so the first frame of an ID would most likely be a WRONG_SEQUENCE, rejected (it
+    resynchronises the drive's counter: the next is accepted). So before the first frame of each ID
+    it sends a harmless frame of that ID, :func:`aligning_frame`, whose fate does not matter: the
+    frames after it are in sequence. Frames without a harmless twin go as they are.
+
+    Likewise the drive's Heartbeats echo the seq of the last StateRequest it took, another session's
+    until this one's is taken: the seqs start at a random value, what waits in the socket is read
+    before a request (a queued Heartbeat is no answer) and a seq the drive echoes is never used."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._aligned: set[proto.Cmd] = set()
+        self._seq = random.randrange(256)
+
+    def request(self, request: proto.Request, expect: proto.DriveState | None, timeout: float = 2.0) -> None:
+        if not self.lockstep:
+            self._read_pending()
+        super().request(request, expect, timeout)
+
+    def _next_seq(self) -> int:
+        seq = (self._seq + 1) % 256
+        return (seq + 1) % 256 if seq == self.seq_echo else seq
+
+    def _frames_of(self, cmd: proto.Cmd, signals: Mapping[str, Any]) -> list[tuple[int, bytes]]:
+        frames: list[tuple[int, bytes]] = []
+        if cmd not in self._aligned:
+            self._aligned.add(cmd)
+            twin = aligning_frame(cmd, signals)
+            if twin is not None:
+                frames.append(self.encode(cmd, twin))
+        return [*frames, self.encode(cmd, signals)]
+
+
+def aligning_frame(cmd: proto.Cmd, signals: Mapping[str, Any]) -> dict[str, Any] | None:
+    """A frame of ``cmd`` that changes nothing on the drive, to send before ``signals``: a ping
+    (StateRequest NONE, with a seq the request does not wait for), a READ of the same parameter, the
+    same Reference field staged again (a COMMIT has none); None for the other frames."""
+    if cmd == proto.Cmd.STATE_REQUEST:
+        return {"request": proto.Request.NONE, "seq": (int(signals.get("seq", 0)) - 1) % 256}
+    if cmd == proto.Cmd.PARAM_REQUEST:
+        index = signals.get("index", 0)
+        return {"op": proto.ParamOp.READ, "index": index, "value_type": proto.ValueType.FLOAT32, "value_float": 0.0}
+    if cmd == proto.Cmd.REFERENCE and signals.get("field", proto.RefField.COMMIT) != proto.RefField.COMMIT:
+        return dict(signals)
+    return None

@@ -17,5 +17,7 @@ COMMANDS = (
     "hil_bench",
     "vcan_run",
     "bridge",
+    "drive",
+    "decode",
 )
 """The modules of this package, in the order ``flexjoint --help`` lists them."""
