@@ -75,6 +75,29 @@ CASES: list[tuple[str, list[str], int]] = [
     ("bridge", ["--dbc", f"{TMP}/missing.dbc"], 2),
     ("bridge", ["--interface", "virtual", "--lcm", "bogus://x"], 2),
     ("bridge", ["--duration", "x"], 2),
+    ("drive", ["--no-such-option"], 2),
+    ("drive", ["--node", "0", "status"], 2),
+    ("drive", ["--timeout", "-1", "status"], 2),
+    ("drive", ["--can", "no-such-can9", "status"], 2),  # no such interface (or no SocketCAN at all)
+    ("drive", ["--interface", "virtual", "--can", "nobody-here", "--timeout", "0.1", "status"], 2),  # no drive answers
+    ("drive", ["--interface", "sim", "param", "get", "no.such"], 2),
+    ("drive", ["--interface", "sim", "param", "set", "controller.c1", "abc"], 2),
+    ("drive", ["--interface", "sim", "param", "set", "controller.zeta", "5"], 2),  # refused: OUT_OF_RANGE
+    ("drive", ["--interface", "sim", "config", "restore", f"{TMP}/missing.toml"], 2),
+    ("drive", ["--interface", "sim", "config", "restore", f"{TMP}/bad.toml"], 2),
+    ("drive", ["--interface", "sim", "config", "dump", f"{TMP}/a-file"], 2),  # exists: not replaced
+    ("drive", ["--interface", "sim", "config", "dump", f"{TMP}/no/such/folder/x.toml"], 2),
+    ("drive", ["--interface", "sim", "reference", "sine", "--amplitude", "50", "--omega", "1"], 2),
+    ("drive", ["--interface", "sim", "reference", "sine", "--amplitude", "nan", "--omega", "1"], 2),
+    ("drive", ["--interface", "sim", "send", "Sync", "time_us=0", "step=0"], 2),  # moves a motor
+    ("drive", ["--interface", "sim", "send", "StateRequest", "seq"], 2),
+    ("drive", ["--interface", "sim", "status", "--watch", "--interval", "0"], 2),
+    ("decode", [f"{TMP}/missing.log"], 2),
+    ("decode", [f"{TMP}/a-file"], 2),  # no log format by that name
+    ("decode", [f"{TMP}/garbage.log"], 2),
+    ("decode", ["--max-delta", "0", f"{TMP}/garbage.log"], 2),
+    ("decode", ["--dbc", f"{TMP}/missing.dbc", f"{TMP}/garbage.log"], 2),
+    ("decode", ["--no-such-option"], 2),
 ]
 
 
@@ -93,6 +116,7 @@ def bad_files(tmp_path: Path) -> Path:
     (tmp_path / "a-file").write_text("not a folder, not a log\n")
     (tmp_path / "bad.toml").write_text("[scenario\nduration_s = \n")
     (tmp_path / "garbage.lcm").write_bytes(b"\xed\xa1\xda\x01" + b"\xff" * 64)
+    (tmp_path / "garbage.log").write_text("not a candump -L line\n")
     (tmp_path / "foreign" / "sub").mkdir(parents=True)
     (tmp_path / "foreign" / "sub" / "f").write_text("x\n")
     return tmp_path
