@@ -87,6 +87,7 @@ CASES: list[tuple[str, list[str], int]] = [
     ("drive", ["--interface", "sim", "config", "restore", f"{TMP}/bad.toml"], 2),
     ("drive", ["--interface", "sim", "config", "dump", f"{TMP}/a-file"], 2),  # exists: not replaced
     ("drive", ["--interface", "sim", "config", "dump", f"{TMP}/no/such/folder/x.toml"], 2),
+    ("drive", ["--interface", "sim", "config", "dump", "/proc/flexjoint-dump.toml"], 2),  # not writable
     ("drive", ["--interface", "sim", "reference", "sine", "--amplitude", "50", "--omega", "1"], 2),
     ("drive", ["--interface", "sim", "reference", "sine", "--amplitude", "nan", "--omega", "1"], 2),
     ("drive", ["--interface", "sim", "send", "Sync", "time_us=0", "step=0"], 2),  # moves a motor

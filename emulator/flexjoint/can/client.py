@@ -390,8 +390,16 @@ class SessionClient(DriveClient):
     until this one's is taken: the seqs start at a random value, what waits in the socket is read
     before a request (a queued Heartbeat is no answer) and a seq the drive echoes is never used."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
+    def __init__(
+        self,
+        link: Link,
+        node: int,
+        iface: str,
+        lockstep: bool,
+        max_delta: int = DEFAULT_MAX_DELTA,
+        codec: proto.Codec | None = None,
+    ) -> None:
+        super().__init__(link, node, iface, lockstep, max_delta, codec)
         self._aligned: set[proto.Cmd] = set()
         self._seq = random.randrange(256)
 

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import IO, Any, TextIO, cast
 
 from flexjoint.can import protocol as proto
+from flexjoint.can.client import DEFAULT_MAX_DELTA
 
 UNKNOWN = "UNKNOWN"
 """The status of a frame of no flexjoint message (its ID is not one of ours)."""
@@ -109,7 +110,7 @@ def _value(v: float | int) -> str:
 class Decoder:
     """Checks frames in log order: one ``protocol.Receiver`` per node (E2E state per ID), as the bridge."""
 
-    def __init__(self, codec: proto.Codec | None = None, max_delta: int = 3) -> None:
+    def __init__(self, codec: proto.Codec | None = None, max_delta: int = DEFAULT_MAX_DELTA) -> None:
         self.codec = codec if codec is not None else proto.Codec()
         self.max_delta = max_delta
         self._receivers: dict[int, proto.Receiver] = {}

@@ -16,6 +16,7 @@ from typing import Any
 from flexjoint import core
 from flexjoint.can import client as cl
 from flexjoint.can import protocol as proto
+from flexjoint.can.link import link_for
 from flexjoint.commands.common import EXIT_OK, EXIT_USAGE, Subparsers
 
 SIM = "sim"
@@ -137,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(err))
     try:
         iface = args.can if args.interface == "socketcan" else f"{args.can} ({args.interface})"
-        client = cl.SessionClient(_link(bus), args.node, iface, lockstep=args.interface == SIM)
+        client = cl.SessionClient(link_for(bus), args.node, iface, lockstep=args.interface == SIM)
         status: int = args.act(client, args)
         return status
     except (ToolError, proto.ProtocolError) as err:
@@ -196,12 +197,6 @@ def _shutdown_sim_buses() -> None:
     for bus in SIM_BUSES.values():
         bus.shutdown()
     SIM_BUSES.clear()
-
-
-def _link(bus: Any) -> Any:
-    from flexjoint.can.link import link_for
-
-    return link_for(bus)
 
 
 def _where(client: cl.DriveClient) -> str:
@@ -300,13 +295,18 @@ def _config_dump(client: cl.DriveClient, args: argparse.Namespace) -> int:
     if target is None:
         sys.stdout.write(text)
         return EXIT_OK
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")  # whole or not at all
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")  # whole or not at all
+    except OSError as err:
+        raise ToolError(f"config dump {target}: {err.strerror or err}") from None
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as err:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            raise ToolError(f"config dump {target}: {err.strerror or err}") from None
         raise
     print(f"{_where(client)}: {len(values)} parameters written to {target}")
     return EXIT_OK
