@@ -230,9 +230,9 @@ class DriveClient:
                     if self.seq_echo != self._seq:
                         continue  # an earlier try's answer: the latest one decides
                     raise DriveError(
-                        f"drive node {self.node} answered request {request} with state "
-                        f"{state_name(self.drive_state)} (errors 0x{self.drive_errors:04X}), "
-                        f"expected {expect.name}"
+                        f"drive node {self.node} answered request {request.name} with state "
+                        f"{state_name(self.drive_state)}, faults {proto.fault_names(self.drive_errors)} "
+                        f"(errors 0x{self.drive_errors:04X}), expected {expect.name}"
                     )
                 return
         raise DriveError(
