@@ -87,7 +87,8 @@ def test_a_configuration_is_dumped_and_restored_only_while_disabled(sim, tmp_pat
     ok(tool("param", "set", "controller.c1", "42"))
     ok(tool("param", "set", "estimator.method", "observer"))
     dump = tmp_path / "drive.toml"
-    assert "69 parameters written to" in ok(tool("config", "dump", str(dump)))
+    every = len(core.params())
+    assert f"{every} parameters written to" in ok(tool("config", "dump", str(dump)))
     text = dump.read_text()
     assert "[controller]\n" in text and "c1 = 42.0\n" in text and 'method = "observer"\n' in text
     refused(tool("config", "dump", str(dump)), "exists (give another name, or --force")
@@ -97,7 +98,7 @@ def test_a_configuration_is_dumped_and_restored_only_while_disabled(sim, tmp_pat
     channel = "test-drive-restore-target"
     try:
         assert cli.main(["drive", "--interface", "sim", "--can", channel, "config", "restore", str(dump)]) == 0
-        assert "68 parameters restored" in capsys.readouterr().out  # drive.node skipped: read-only over CAN
+        assert f"{every - 1} parameters restored" in capsys.readouterr().out  # drive.node skipped: read-only over CAN
         again = tmp_path / "again.toml"
         assert cli.main(["drive", "--interface", "sim", "--can", channel, "config", "dump", str(again)]) == 0
         assert again.read_text().split("\n", 1)[1] == text.split("\n", 1)[1]  # all but the header naming the bus
@@ -116,7 +117,7 @@ def test_a_configuration_is_dumped_and_restored_only_while_disabled(sim, tmp_pat
     refused(tool("config", "restore", str(bad)), "plant.J1 is not a parameter of the drive")
     refused(tool("config", "restore", str(tmp_path / "missing.toml")), "missing.toml")
     assert ok(tool("param", "get", "controller.c1")) == "controller.c1 = 43.0\n"  # nothing was written
-    assert "68 parameters restored" in ok(tool("config", "restore", str(dump)))
+    assert f"{every - 1} parameters restored" in ok(tool("config", "restore", str(dump)))
     assert ok(tool("param", "get", "controller.c1")) == "controller.c1 = 42.0\n"
 
 
