@@ -22,8 +22,9 @@ ALLOWED: dict[str, set[str]] = {
     "lcm": {"core", "can", "resources"},
     "runs": BASE | {"can", "plant", "lcm"},
     "host": BASE | {"can", "plant", "lcm", "runs"},
-    "commands": BASE | {"can", "plant", "lcm", "runs", "host"},
-    "cli": BASE | {"can", "plant", "lcm", "runs", "host", "commands"},
+    "pil": BASE | {"can", "plant", "lcm", "runs"},
+    "commands": BASE | {"can", "plant", "lcm", "runs", "host", "pil"},
+    "cli": BASE | {"can", "plant", "lcm", "runs", "host", "pil", "commands"},
     "__main__": {"cli"},
 }
 """Room -> the rooms it may import besides itself."""

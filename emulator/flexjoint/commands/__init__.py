@@ -5,6 +5,7 @@ parser to the subparsers of ``flexjoint`` and sets its ``run(args) -> exit statu
 COMMANDS = (
     "sim",
     "hil",
+    "pil",
     "report",
     "lcm_spy",
     "monitor",

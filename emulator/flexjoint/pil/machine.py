@@ -1,0 +1,406 @@
+"""The STM32G474 around the image: Unicorn's Cortex-M4 executes the instructions; this module gives it
+the memory map, the peripheral models (memory-mapped through Unicorn's MMIO callbacks, page by
+page), the exception model of ARMv7-M and the image's time.
+
+Memory (RM0440 "Memory and bus architecture"): 512 KiB flash at 0x08000000 (read and execute only),
+128 KiB SRAM at 0x20000000, the peripherals of ``board.py`` and the System Control Space at
+0xE000E000. Any other address is an unmodelled access: the run stops there with the address and the
+instruction (``PilError``).
+
+Time: lockstep, owned by the machine. The image's clock (``Clock.now``, SYSCLK cycles) advances by
+``CYCLES_PER_INSTRUCTION`` per executed instruction; while the core sleeps (WFI with no interrupt to
+take) it jumps to the next event of a model (a timer overflow, SysTick, a frame's arrival or the
+end of a transmission). The core runs in slices that end at the next event, at most ``SLICE_MAX``
+instructions each (Unicorn's instruction count), so an event is handled at the instruction it falls
+on, and a register that a slice reads (SysTick's CVR, a timer's CNT) sees the time of its slice's
+start: within ``SLICE_MAX`` cycles (12 us).
+
+Exceptions (ARMv7-M "Exception model"): between slices the most urgent pending and enabled
+exception whose priority is above the running one (PRIMASK clear) is entered: the basic or, with
+CONTROL.FPCA, the extended frame (S0-S15, FPSCR; no lazy stacking) is pushed on the main stack,
+8-byte aligned (xPSR bit 9), LR gets the EXC_RETURN value and PC the vector read at VTOR. An
+exception is not entered inside an IT block (the core steps to its end first). The return is the
+image branching to EXC_RETURN: the top page of the address space is mapped and its last 32 bytes
+hooked, where the frame is popped and the exception deactivated (a level still high makes it
+pending again, and the next pending exception is taken at once: tail-chaining without its timing).
+WFI (found in the image's code) with nothing to take puts the core to sleep: Unicorn is sent onto a
+sled of NOPs for the rest of its slice, whose length there gives the instructions not executed.
+Not modelled: fault exceptions (a fault stops the run with the instruction), PSP and unprivileged
+thread mode, BASEPRI and FAULTMASK, SVC and PendSV, the sleep-on-exit bit, wait states and the
+ART cache (in the CPI).
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Protocol
+
+import capstone
+from unicorn import (
+    UC_ARCH_ARM,
+    UC_HOOK_CODE,
+    UC_HOOK_INTR,
+    UC_HOOK_MEM_FETCH_UNMAPPED,
+    UC_HOOK_MEM_READ_UNMAPPED,
+    UC_HOOK_MEM_WRITE_PROT,
+    UC_HOOK_MEM_WRITE_UNMAPPED,
+    UC_MODE_MCLASS,
+    UC_MODE_THUMB,
+    UC_PROT_ALL,
+    UC_PROT_EXEC,
+    UC_PROT_READ,
+)
+from unicorn import arm_const as r
+from unicorn.arm_const import UC_CPU_ARM_CORTEX_M4
+from unicorn.unicorn_py3.unicorn import Uc, UcContext, UcError
+
+from flexjoint.pil.errors import PilError
+from flexjoint.pil.image import Image
+from flexjoint.pil.peripherals.base import Clock, Peripheral, Unmodelled
+from flexjoint.pil.peripherals.system import Scs
+
+FLASH_BASE, FLASH_SIZE = 0x0800_0000, 512 * 1024
+SRAM_BASE, SRAM_SIZE = 0x2000_0000, 128 * 1024
+SCS_BASE = 0xE000_E000
+SLED_BASE, SLED_SIZE = 0x3000_0000, 0x1_0000  # unused by the STM32G4 (reserved in its memory map)
+RETURN_PAGE = 0x3001_0000  # stands for EXC_RETURN 0xFFFFFFxx: RETURN_PAGE + xx (see the module's text)
+CYCLES_PER_INSTRUCTION = 1
+"""One cycle per instruction: the Cortex-M4's rate for most of its instructions with the flash behind
+the ART accelerator (docs/pil.md). Loads, branches, divides and wait states make a real board's CPI
+higher (about 1.2 to 1.5 for this kind of code): the cycle figures are a lower bound."""
+SLICE_MAX = 2048
+NOP = struct.pack("<H", 0xBF00)
+WFI_OPCODES = (0xBF30, 0xBF20)  # WFI, WFE (16-bit encodings)
+_FRAME_REGS = (
+    r.UC_ARM_REG_R0,
+    r.UC_ARM_REG_R1,
+    r.UC_ARM_REG_R2,
+    r.UC_ARM_REG_R3,
+    r.UC_ARM_REG_R12,
+    r.UC_ARM_REG_LR,
+    r.UC_ARM_REG_PC,
+    r.UC_ARM_REG_XPSR,
+)
+_EXC_NAMES = {2: "NMI", 3: "HardFault", 4: "MemManage", 5: "BusFault", 6: "UsageFault", 11: "SVCall", 14: "PendSV", 15: "SysTick"}
+
+
+class EventSource(Protocol):
+    """Anything with a time behaviour: peripherals and the CAN wire."""
+
+    def next_event(self) -> int | None: ...
+    def run_events(self, now: int) -> None: ...
+    def irq_levels(self) -> Mapping[int, bool]: ...
+
+
+class Region:
+    """An address range served by a model: ``read(offset, size)`` and ``write(offset, size, value)``."""
+
+    def __init__(
+        self, base: int, size: int, name: str, read: Callable[[int, int], int], write: Callable[[int, int, int], None]
+    ) -> None:
+        self.base, self.size, self.name, self.read, self.write = base, size, name, read, write
+
+
+def exception_name(number: int) -> str:
+    return _EXC_NAMES.get(number, f"IRQ {number - 16}" if number >= 16 else f"exception {number}")
+
+
+class Machine:
+    """The image on the emulated board. ``peripherals``: the models with registers (their base and
+    size); ``regions``: other memory-mapped models (the FDCAN message RAM); ``sources``: further
+    event sources (the CAN wire)."""
+
+    def __init__(
+        self,
+        image: Image,
+        clock: Clock,
+        scs: Scs,
+        peripherals: Sequence[Peripheral],
+        regions: Sequence[Region] = (),
+        sources: Sequence[EventSource] = (),
+    ) -> None:
+        self.image = image
+        self.clock = clock
+        self.scs = scs
+        self.instructions = 0
+        self.exceptions_taken = 0
+        self.sleeping = False
+        self._sleep_pc = 0
+        self._phantom = 0  # hooked pseudo-instructions (exception returns) the count included
+        self._fault: str | None = None
+        self._contexts: list[UcContext] = []  # the interrupted contexts of the active exceptions
+        self._cs = capstone.Cs(capstone.CS_ARCH_ARM, capstone.CS_MODE_THUMB | capstone.CS_MODE_MCLASS)
+        self.uc = uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS)
+        uc.ctl_set_cpu_model(UC_CPU_ARM_CORTEX_M4)
+        check_board(image)
+        uc.mem_map(FLASH_BASE, FLASH_SIZE, UC_PROT_READ | UC_PROT_EXEC)
+        uc.mem_map(SRAM_BASE, SRAM_SIZE, UC_PROT_ALL)
+        for seg in image.segments:
+            uc.mem_write(seg.address, seg.data)
+        uc.mem_map(SLED_BASE, SLED_SIZE, UC_PROT_READ | UC_PROT_EXEC)
+        uc.mem_write(SLED_BASE, NOP * (SLED_SIZE // 2))
+        uc.mem_map(RETURN_PAGE, 0x1000, UC_PROT_READ | UC_PROT_EXEC)
+        uc.mem_write(RETURN_PAGE, NOP * 0x800)
+        all_regions = [Region(p.base, p.size, p.name, p.read, p.write) for p in (scs, *peripherals)] + list(regions)
+        self._map_regions(all_regions)
+        self.sources: list[EventSource] = [scs, *peripherals, *sources]
+        self._irq_sources = [p for p in self.sources if p.irq_levels()]
+        uc.hook_add(UC_HOOK_CODE, self._on_exc_return, begin=RETURN_PAGE, end=RETURN_PAGE + 0xFF)
+        for addr in self._wfi_addresses():
+            uc.hook_add(UC_HOOK_CODE, self._on_wfi, begin=addr, end=addr)
+        uc.hook_add(
+            UC_HOOK_MEM_READ_UNMAPPED | UC_HOOK_MEM_WRITE_UNMAPPED | UC_HOOK_MEM_FETCH_UNMAPPED | UC_HOOK_MEM_WRITE_PROT,
+            self._on_bad_access,
+        )
+        uc.hook_add(UC_HOOK_INTR, self._on_cpu_exception)
+        self._reset()
+
+    # ---- set-up ----
+
+    def _map_regions(self, regions: Iterable[Region]) -> None:
+        pages: dict[int, list[Region]] = {}
+        for reg in regions:
+            for page in range(reg.base & ~0xFFF, reg.base + reg.size, 0x1000):
+                pages.setdefault(page, []).append(reg)
+        for page, regs in pages.items():
+            self.uc.mmio_map(page, 0x1000, self._mmio_read, regs, self._mmio_write, regs)
+
+    def _wfi_addresses(self) -> list[int]:
+        found = []
+        for seg in self.image.segments:
+            if not FLASH_BASE <= seg.address < FLASH_BASE + FLASH_SIZE:
+                continue
+            for off in range(0, len(seg.data) - 1, 2):
+                if int.from_bytes(seg.data[off : off + 2], "little") in WFI_OPCODES:
+                    found.append(seg.address + off)
+        return found
+
+    def _reset(self) -> None:
+        sp, reset = self.image.word(FLASH_BASE), self.image.word(FLASH_BASE + 4)
+        assert sp is not None and reset is not None  # check_board
+        self.uc.reg_write(r.UC_ARM_REG_MSP, sp)
+        self.uc.reg_write(r.UC_ARM_REG_SP, sp)
+        self.uc.reg_write(r.UC_ARM_REG_PC, reset | 1)
+        self.uc.reg_write(r.UC_ARM_REG_LR, 0xFFFF_FFFF)
+
+    # ---- errors ----
+
+    def where(self, pc: int | None = None) -> str:
+        """``0xADDR (function+0xOFF): mnemonic operands`` of the instruction at ``pc`` (default: PC)."""
+        pc = self.uc.reg_read(r.UC_ARM_REG_PC) if pc is None else pc
+        try:
+            code = bytes(self.uc.mem_read(pc & ~1, 4))
+            insn = next(self._cs.disasm(code, pc & ~1, 1), None)
+            text = f"{insn.mnemonic} {insn.op_str}".strip() if insn is not None else f"undecodable {code.hex()}"
+        except UcError:
+            text = "no code there"
+        sym = self.image.symbol_at(pc)
+        return f"0x{pc & ~1:08X}{f' ({sym})' if sym else ''}: {text}"
+
+    def _fail(self, message: str) -> None:
+        if self._fault is None:
+            self._fault = f"{message}, by the instruction at {self.where()}"
+        self.uc.emu_stop()
+
+    def _on_bad_access(self, uc: Uc, access: int, address: int, size: int, value: int, _data: object) -> bool:
+        kinds = {UC_HOOK_MEM_WRITE_PROT: "write to flash"}
+        if access in (19, 20, 21):  # UC_MEM_READ_UNMAPPED, WRITE_UNMAPPED, FETCH_UNMAPPED
+            what = {19: "read", 20: f"write of 0x{value:X}", 21: "instruction fetch"}[access]
+            self._fail(f"unmodelled access: {size}-byte {what} at 0x{address:08X} (no model of this address)")
+        else:
+            self._fail(f"unmodelled access: {kinds.get(access, 'write to read-only memory')} at 0x{address:08X}")
+        return False
+
+    def _on_cpu_exception(self, uc: Uc, intno: int, _data: object) -> None:
+        self._fail(f"the core raised CPU exception {intno} (a fault, SVC or BKPT: not modelled)")
+
+    def _mmio_read(self, uc: Uc, offset: int, size: int, regs: list[Region]) -> int:
+        addr = self._page_address(regs, offset)
+        for reg in regs:
+            if reg.base <= addr < reg.base + reg.size:
+                try:
+                    return reg.read(addr - reg.base, size)
+                except Unmodelled as err:
+                    self._fail(f"unmodelled access: {size}-byte {err} (0x{addr:08X})")
+                    return 0
+        self._fail(f"unmodelled access: {size}-byte read at 0x{addr:08X} (no model of this address)")
+        return 0
+
+    def _mmio_write(self, uc: Uc, offset: int, size: int, value: int, regs: list[Region]) -> None:
+        addr = self._page_address(regs, offset)
+        for reg in regs:
+            if reg.base <= addr < reg.base + reg.size:
+                try:
+                    reg.write(addr - reg.base, size, value)
+                except Unmodelled as err:
+                    self._fail(f"unmodelled access: {size}-byte {err} (0x{addr:08X})")
+                return
+        self._fail(f"unmodelled access: {size}-byte write of 0x{value:X} at 0x{addr:08X} (no model of this address)")
+
+    @staticmethod
+    def _page_address(regs: list[Region], offset: int) -> int:
+        return (regs[0].base & ~0xFFF) + offset
+
+    # ---- exceptions ----
+
+    def _push_frame(self, exception: int) -> UcContext:
+        """Exception entry; returns the interrupted context (Unicorn's copy of the core's state)."""
+        uc = self.uc
+        saved = uc.context_save()
+        r0, r1, r2, r3, r12, lr, pc, xpsr, sp, control = uc.reg_read_batch(_FRAME_REGS + (r.UC_ARM_REG_SP, r.UC_ARM_REG_CONTROL))
+        extended = bool(control & 0x4)
+        size = 0x68 if extended else 0x20
+        frame = (sp - size) & ~7
+        xpsr = (xpsr & ~0x3FF) | (self.scs.active[-2] if len(self.scs.active) > 1 else 0) | ((1 << 9) if (sp - size) & 4 else 0)
+        words = [r0, r1, r2, r3, r12, lr, pc, xpsr]  # the extended frame's FP words: space only (see above)
+        try:
+            uc.mem_write(frame, struct.pack(f"<{len(words)}I", *words))
+        except UcError:
+            raise PilError(
+                f"stack overflow: the exception frame of {exception_name(exception)} at 0x{frame:08X} is outside SRAM"
+            ) from None
+        exc_return = (0xFFFF_FFE1 if extended else 0xFFFF_FFF1) | (0 if len(self.scs.active) > 1 else 0x8)
+        vtor = self.scs.regs[0xD08]
+        vector = struct.unpack("<I", bytes(uc.mem_read((vtor if vtor else FLASH_BASE) + 4 * exception, 4)))[0]
+        uc.reg_write_batch(
+            [
+                (r.UC_ARM_REG_SP, frame),
+                (r.UC_ARM_REG_LR, RETURN_PAGE + (exc_return & 0xFF)),
+                (r.UC_ARM_REG_CONTROL, control & ~0x4),
+            ]
+        )
+        uc.reg_write(r.UC_ARM_REG_PC, vector | 1)  # alone: inside a hook only this write redirects the core
+        return saved
+
+    def _take(self, in_hook: bool = False) -> bool:
+        """Enters the exception to take now, if any; True if one was entered. ``in_hook``: at an
+        exception return (no IT block is open there)."""
+        exc = self.scs.highest_pending()
+        if exc is None or self.scs.priority(exc) >= self.scs.execution_priority() or self.uc.reg_read(r.UC_ARM_REG_PRIMASK) & 1:
+            return False
+        while not in_hook and not self.sleeping and self._maybe_in_it_block():
+            self._run_slice(1)  # not inside an IT block: step to its end
+        if self.sleeping:
+            self.sleeping = False
+            self.uc.reg_write(r.UC_ARM_REG_PC, self._sleep_pc | 1)
+        self.scs.activate(exc)
+        self._contexts.append(self._push_frame(exc))
+        self.exceptions_taken += 1
+        return True
+
+    def _maybe_in_it_block(self) -> bool:
+        """Whether PC may be inside an IT block: an IT instruction (0xBFxy, mask y != 0) among the 8
+        halfwords before it (Unicorn does not expose ITSTATE on M-class; a false alarm costs a step)."""
+        pc = self.uc.reg_read(r.UC_ARM_REG_PC) & ~1
+        if not FLASH_BASE + 16 <= pc < FLASH_BASE + FLASH_SIZE:
+            return False
+        before = struct.unpack("<8H", bytes(self.uc.mem_read(pc - 16, 16)))
+        return any(hw & 0xFF00 == 0xBF00 and hw & 0xF for hw in before)
+
+    def _on_exc_return(self, uc: Uc, address: int, _size: int, _data: object) -> None:
+        self._phantom += 1
+        exc_return = 0xFFFF_FF00 | (address & 0xFF) | 1
+        if not self.scs.active:
+            self._fail(f"a branch to 0x{exc_return:08X} (EXC_RETURN) in thread mode")
+            return
+        self.scs.deactivate()
+        saved = self._contexts.pop()
+        uc.context_restore(saved)  # r0-r3, r12, lr, pc, xPSR, s0-s15, FPSCR as stacked; SP as before entry
+        uc.reg_write(r.UC_ARM_REG_PC, saved.reg_read(r.UC_ARM_REG_PC) | 1)
+        self._latch(self._levels())
+        self._take(in_hook=True)
+
+    def _on_wfi(self, uc: Uc, address: int, _size: int, _data: object) -> None:
+        exc = self.scs.highest_pending()
+        if exc is not None and self.scs.priority(exc) < self.scs.execution_priority():
+            uc.reg_write(r.UC_ARM_REG_PC, (address + 2) | 1)  # an interrupt is pending: WFI does not sleep
+            return
+        self._sleep_pc = address + 2
+        uc.reg_write(r.UC_ARM_REG_PC, SLED_BASE | 1)
+
+    # ---- time ----
+
+    def _levels(self) -> list[tuple[int, bool]]:
+        return [item for src in self._irq_sources for item in src.irq_levels().items()]
+
+    def _latch(self, levels: Iterable[tuple[int, bool]]) -> None:
+        for irq, level in levels:
+            self.scs.latch(irq, level)
+
+    def _events(self) -> int | None:
+        """Handles the events due now, latches the interrupt requests; returns the next event's cycle."""
+        now = self.clock.now
+        nxt: int | None = None
+        for src in self.sources:
+            t = src.next_event()
+            if t is not None and t <= now:
+                src.run_events(now)
+                t = src.next_event()
+            if t is not None and (nxt is None or t < nxt):
+                nxt = t
+        self._latch(self._levels())
+        return nxt
+
+    def next_event(self) -> int | None:
+        times = [t for t in (s.next_event() for s in self.sources) if t is not None]
+        return min(times) if times else None
+
+    def _run_slice(self, count: int) -> int:
+        """Runs up to ``count`` instructions; returns how many the image executed."""
+        uc = self.uc
+        self._phantom = 0
+        pc = uc.reg_read(r.UC_ARM_REG_PC)
+        try:
+            uc.emu_start(pc | 1, 0xFFFF_FFFF_FFFF, count=count)
+        except UcError as err:
+            if self._fault is None:
+                self._fault = f"the image stopped: {err}, at the instruction {self.where()}"
+        if self._fault is not None:
+            raise PilError(self._fault)
+        executed = count - self._phantom
+        pc = uc.reg_read(r.UC_ARM_REG_PC)
+        if SLED_BASE <= pc < SLED_BASE + SLED_SIZE:
+            executed -= (pc - SLED_BASE) // 2  # the NOPs run after the WFI (which counts as executed)
+            self.sleeping = True
+            uc.reg_write(r.UC_ARM_REG_PC, self._sleep_pc | 1)
+        self.instructions += executed
+        self.clock.now += executed * CYCLES_PER_INSTRUCTION
+        return executed
+
+    def run_until(self, t_end: int, stop: Callable[[], bool] = lambda: False) -> None:
+        """Runs the image until cycle ``t_end`` or until ``stop()`` holds (checked after each event)."""
+        while True:
+            nxt = self._events()
+            if stop() or self.clock.now >= t_end:
+                return
+            self._take()
+            horizon = t_end if nxt is None else min(nxt, t_end)
+            if self.sleeping:
+                self.clock.now = max(self.clock.now, horizon)
+                continue
+            self._run_slice(max(1, min(SLICE_MAX, (horizon - self.clock.now) // CYCLES_PER_INSTRUCTION)))
+
+    def run_to_idle(self, max_cycles: int) -> bool:
+        """Runs until the core first sleeps (the end of the image's start-up); False if not within ``max_cycles``."""
+        end = self.clock.now + max_cycles
+        self.run_until(end, stop=lambda: self.sleeping)
+        return self.sleeping
+
+
+def check_board(image: Image) -> None:
+    """PilError unless ``image`` is for this board: every segment in the STM32G474's flash or SRAM,
+    an initial stack pointer in SRAM and a Thumb reset vector in flash at 0x08000000."""
+    for seg in image.segments:
+        end = seg.address + len(seg.data)
+        in_flash = FLASH_BASE <= seg.address and end <= FLASH_BASE + FLASH_SIZE
+        if not in_flash:
+            raise PilError(
+                f"image {image.path}: not an STM32G474 image: a segment loads at 0x{seg.address:08X}, outside the "
+                f"flash (0x{FLASH_BASE:08X}, {FLASH_SIZE // 1024} KiB) where this board's images live"
+            )
+    sp, reset = image.word(FLASH_BASE), image.word(FLASH_BASE + 4)
+    if sp is None or reset is None or not SRAM_BASE < sp <= SRAM_BASE + SRAM_SIZE:
+        raise PilError(f"image {image.path}: not an STM32G474 image: no initial stack pointer in SRAM at 0x{FLASH_BASE:08X}")
+    if not reset & 1 or not FLASH_BASE <= reset < FLASH_BASE + FLASH_SIZE:
+        raise PilError(f"image {image.path}: not an STM32G474 image: the reset vector 0x{reset:08X} is not Thumb code in flash")

@@ -1,0 +1,166 @@
+"""``flexjoint pil``: the board's image in the machine, closed loop with the plant emulator over the
+emulated FDCAN1, in lockstep; written and scored as ``flexjoint hil`` writes and scores a run.
+
+Steps: find (or build) the image; load it onto the board (``board.build``) and run it from reset to
+its idle loop; the emulator (``runs.emulator.Emulator``, on a ``PilBus``) writes the scenario's
+parameters over CAN, enables the drive, runs the scenario and disables it, as ``flexjoint hil`` does
+with ``fj-drive``; the run folder gets ``summary.json`` (with the image's instructions per period),
+``candump.log``, ``timeseries.npz``, ``run.lcm`` and the figures (``runs.outputs``).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import time
+from pathlib import Path
+from typing import TypedDict, cast
+
+import numpy as np
+
+from flexjoint.can import protocol as proto
+from flexjoint.pil import image as elf
+from flexjoint.pil.board import build
+from flexjoint.pil.bus import PilBus, Wire
+from flexjoint.pil.errors import PilError
+from flexjoint.pil.machine import CYCLES_PER_INSTRUCTION
+from flexjoint.pil.peripherals.base import SYSCLK_HZ
+from flexjoint.resources import source_root
+from flexjoint.runs import outputs
+from flexjoint.runs.emulator import Emulator
+from flexjoint.runs.hil import first_drive_error
+from flexjoint.runs.scenario import Scenario
+from flexjoint.runs.summary import RunSummary, summarize
+
+IMAGES = {"hil": "fj-drive-stm32g4", "drive": "fj-drive-stm32g4-drive"}
+IMAGE_DIR = "build/stm32g4/firmware/ports/stm32g4"
+ENABLE_TIMEOUT_S = 120.0
+"""Wall time the emulator waits for ENABLE's Heartbeat: the image computes its observer's gains in the
+FDCAN1 interrupt on ENABLE (about 27 million instructions, 0.16 s on the board), which the machine
+takes tens of seconds of this host to emulate."""
+BOOT_MAX_S = 1.0  # from reset to the idle loop, image time (the observer's gains take about 20 ms)
+
+
+class PilFigures(TypedDict):
+    """The image's own figures of a run (``summary["pil"]``)."""
+
+    image: str
+    instructions_per_period: dict[str, float]
+    cycles_per_period_at_170mhz_us: dict[str, float]
+    cpu_load: float
+    cycles_per_instruction: int
+    instructions: int
+    exceptions_taken: int
+    sysclk_configured_hz: float
+    late_bursts: int
+    frames_lost_in_fdcan: int
+    emulated_mips: float
+
+
+class PilSummary(RunSummary, total=False):
+    """``summary.json`` of a pil run: a run over a bus, and the image's figures."""
+
+    pil: PilFigures
+
+
+def default_image(mode: str, build_it: bool = True) -> Path:
+    """The mode's image in the checkout's ``stm32g4`` build (built here, as ``flexjoint bench`` builds
+    its QEMU image, when it is missing)."""
+    root = source_root()
+    if root is None:
+        raise PilError("no source tree to build the stm32g4 image in: give the image with --image FILE")
+    path = root / IMAGE_DIR / f"{IMAGES[mode]}.elf"
+    if not path.exists() and build_it:
+        for cmd in (["cmake", "--preset", "stm32g4"], ["cmake", "--build", "--preset", "stm32g4", "--target", IMAGES[mode]]):
+            done = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
+            if done.returncode != 0:
+                tail = (done.stdout + done.stderr).strip().splitlines()[-1:] or ["no output"]
+                raise PilError(f"building the stm32g4 image failed ({' '.join(cmd)}): {tail[0]}")
+    if not path.exists():
+        raise PilError(f"the stm32g4 image was not built at {path}")
+    return path
+
+
+class PilEmulator(Emulator):
+    """The emulator, waiting as long as the emulated image needs for its answers (``ENABLE_TIMEOUT_S``)."""
+
+    def enable(self) -> None:
+        self.request(proto.Request.READY, expect=proto.DriveState.READY, timeout=ENABLE_TIMEOUT_S)
+        self.request(proto.Request.ENABLE, expect=proto.DriveState.ENABLED, timeout=ENABLE_TIMEOUT_S)
+
+
+def _percentiles(values: np.ndarray) -> dict[str, float]:
+    if not len(values):
+        return {"p50": float("nan"), "p99": float("nan"), "max": float("nan")}
+    return {"p50": float(np.percentile(values, 50)), "p99": float(np.percentile(values, 99)), "max": float(values.max())}
+
+
+def run(scenario: Scenario, out_dir: Path, image_path: Path, progress: bool | None = None) -> PilSummary:
+    """One closed-loop run of the image in ``image_path`` (a HIL-mode image: its sensors and voltage
+    over CAN) against the scenario's plant."""
+    image = elf.load(image_path)
+    frame_cycles = max(1, round(scenario.timing().frame_s * SYSCLK_HZ))
+    wire = Wire()
+    bus = PilBus(wire, frame_cycles)
+    board = build(image, frame_cycles, bus.on_transmit, [wire])
+    wire.deliver = board.fdcan.deliver
+    bus.machine = machine = board.machine
+    if not machine.run_to_idle(int(BOOT_MAX_S * SYSCLK_HZ)):
+        raise PilError(
+            f"the image did not reach its idle loop (WFI) within {BOOT_MAX_S * 1e3:g} ms of reset; it is at {machine.where()}"
+        )
+    emulator = PilEmulator(scenario, bus, iface="pil", lockstep=True)
+    emulator.configure()  # DISABLED: the scenario's parameters over CAN, as to any drive
+    emulator.enable()
+    insns0 = machine.instructions
+    t0 = time.monotonic()
+    series = emulator.run(progress=progress, disable_at_end=True)
+    wall = time.monotonic() - t0
+    bus.shutdown()
+
+    per_period = np.diff(np.asarray(bus.sync_instructions, dtype=float))
+    insn = _percentiles(per_period)
+    report = emulator.report()
+    base = summarize(
+        scenario,
+        series,
+        wall_s=wall,
+        saturated_fraction=emulator.side.actuator.saturated_fraction,
+        interrupted=emulator.interrupted,
+        stop_reason=emulator.stop_reason,
+        drive_fault=first_drive_error(emulator.log.frames, report["command_timeouts"])
+        if np.count_nonzero(series["drive.status"])
+        else None,
+    )
+    figures: PilFigures = {
+        "image": str(image_path),
+        "instructions_per_period": insn,
+        "cycles_per_period_at_170mhz_us": {k: v * CYCLES_PER_INSTRUCTION / SYSCLK_HZ * 1e6 for k, v in insn.items()},
+        "cpu_load": insn["p50"] * CYCLES_PER_INSTRUCTION / (SYSCLK_HZ / scenario.rate_hz),
+        "cycles_per_instruction": CYCLES_PER_INSTRUCTION,
+        "instructions": machine.instructions,
+        "exceptions_taken": machine.exceptions_taken,
+        "sysclk_configured_hz": board.rcc.sysclk_hz(),
+        "late_bursts": bus.late_bursts,
+        "frames_lost_in_fdcan": board.fdcan.lost,
+        "emulated_mips": (machine.instructions - insns0) / wall / 1e6 if wall > 0 else 0.0,
+    }
+    summary = cast(PilSummary, base)
+    summary.update(
+        {
+            "mode": "lockstep",
+            "frames": dict(report["frames"]),
+            "command_timeouts": report["command_timeouts"],
+            "stale_commands": report["stale_commands"],
+            "drive_final_state": report["drive_state"],
+            "drive_errors_bits": report["drive_errors"],
+            "pil": figures,
+        }
+    )
+
+    def extra(folder: Path) -> None:
+        emulator.log.write(folder / "candump.log")
+
+    outputs.write_run(
+        out_dir, scenario, series, summary, extra=extra, frames=emulator.log.frames, faults=report["faults_injected"]
+    )
+    return summary
