@@ -101,21 +101,23 @@ def run(scenario: Scenario, out_dir: Path, image_path: Path, progress: bool | No
     frame_cycles = max(1, round(scenario.timing().frame_s * SYSCLK_HZ))
     wire = Wire()
     bus = PilBus(wire, frame_cycles)
-    board = build(image, frame_cycles, bus.on_transmit, [wire])
-    wire.deliver = board.fdcan.deliver
-    bus.machine = machine = board.machine
-    if not machine.run_to_idle(int(BOOT_MAX_S * SYSCLK_HZ)):
-        raise PilError(
-            f"the image did not reach its idle loop (WFI) within {BOOT_MAX_S * 1e3:g} ms of reset; it is at {machine.where()}"
-        )
-    emulator = PilEmulator(scenario, bus, iface="pil", lockstep=True)
-    emulator.configure()  # DISABLED: the scenario's parameters over CAN, as to any drive
-    emulator.enable()
-    insns0 = machine.instructions
-    t0 = time.monotonic()
-    series = emulator.run(progress=progress, disable_at_end=True)
-    wall = time.monotonic() - t0
-    bus.shutdown()
+    try:
+        board = build(image, frame_cycles, bus.on_transmit, [wire])
+        wire.deliver = board.fdcan.deliver
+        bus.machine = machine = board.machine
+        if not machine.run_to_idle(int(BOOT_MAX_S * SYSCLK_HZ)):
+            raise PilError(
+                f"the image did not reach its idle loop (WFI) within {BOOT_MAX_S:g} s of reset; it is at {machine.where()}"
+            )
+        emulator = PilEmulator(scenario, bus, iface="pil", lockstep=True)
+        emulator.configure()  # DISABLED: the scenario's parameters over CAN, as to any drive
+        emulator.enable()
+        insns0 = machine.instructions
+        t0 = time.monotonic()
+        series = emulator.run(progress=progress, disable_at_end=True)
+        wall = time.monotonic() - t0
+    finally:
+        bus.shutdown()
 
     per_period = np.diff(np.asarray(bus.sync_instructions, dtype=float))
     insn = _percentiles(per_period)
