@@ -16,18 +16,22 @@ on, and a register that a slice reads (SysTick's CVR, a timer's CNT) sees the ti
 start: within ``SLICE_MAX`` cycles (12 us).
 
 Exceptions (ARMv7-M "Exception model"): between slices the most urgent pending and enabled
-exception whose priority is above the running one (PRIMASK clear) is entered: the basic or, with
-CONTROL.FPCA, the extended frame (S0-S15, FPSCR; no lazy stacking) is pushed on the main stack,
-8-byte aligned (xPSR bit 9), LR gets the EXC_RETURN value and PC the vector read at VTOR. An
-exception is not entered inside an IT block (the core steps to its end first). The return is the
-image branching to EXC_RETURN: the top page of the address space is mapped and its last 32 bytes
-hooked, where the frame is popped and the exception deactivated (a level still high makes it
-pending again, and the next pending exception is taken at once: tail-chaining without its timing).
-WFI (found in the image's code) with nothing to take puts the core to sleep: Unicorn is sent onto a
-sled of NOPs for the rest of its slice, whose length there gives the instructions not executed.
+exception whose priority is above the running one (PRIMASK clear) is entered: the basic frame is
+written to the main stack (with CONTROL.FPCA the extended frame's space is taken, its FP words not
+written), 8-byte aligned (xPSR bit 9); LR gets the EXC_RETURN value and PC the vector read at VTOR.
+An exception is not entered inside an IT block (Unicorn does not expose ITSTATE on M-class: the core
+steps past any IT instruction just before PC). The return: Unicorn's QEMU core stops on a branch to
+an architectural EXC_RETURN value, so LR holds an address of ours standing for it (``RETURN_PAGE``
++ its low byte), hooked: there the exception is deactivated and the interrupted state restored as
+it was at entry (Unicorn's context: what the frame holds, and the callee-saved registers a C handler
+preserves), a request still high pends its interrupt again and the next pending exception is
+taken at once (tail-chaining without its timing). WFI (found in the image's code) with nothing to
+take puts the core to sleep: Unicorn is sent onto a sled of NOPs for the rest of its slice, whose
+length there gives the instructions not executed.
+
 Not modelled: fault exceptions (a fault stops the run with the instruction), PSP and unprivileged
-thread mode, BASEPRI and FAULTMASK, SVC and PendSV, the sleep-on-exit bit, wait states and the
-ART cache (in the CPI).
+thread mode, BASEPRI and FAULTMASK, SVC and PendSV, the sleep-on-exit bit, wait states and the ART
+cache (in the CPI).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 TIM5)", "Advanced-control timers (TIM1/TIM8/TIM20)"), which share their register offsets.
 
 Modelled: the up-counter of every timer clocked at 170 MHz / (PSC + 1) while CR1.CEN is set, ARR
-applied at once (no ARPE preload) or at the update event (ARPE), PSC loaded at an update event (an
+applied at once (ARPE's preload is not modelled), PSC loaded at an update event (an
 overflow or EGR.UG), the update flag SR.UIF on overflow (and on UG unless CR1.URS), and the update
 interrupt request UIF & DIER.UIE. CNT reads the counter at the machine's time. The capture/compare,
 encoder, slave-mode, repetition and break registers are storage, for the drive mode and later
