@@ -111,3 +111,17 @@ def test_pil_lab_tracks_as_sim_does(hil_image: Path, tmp_path: Path, capsys: pyt
     assert (tmp_path / "pil" / "candump.log").read_text().count("\n") == run["frames"]["sent"] + run["frames"]["received"]
     for name in ("timeseries.npz", "run.lcm", "fig4_tracking.png"):
         assert (tmp_path / "pil" / name).exists()
+
+
+@pytest.mark.slow
+def test_pil_lab_drive_mode_tracks(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The drive-mode image (its encoders, current ADC and PWM wired to the plant, its own TIM6 clocking
+    the loop) tracks ``lab`` within 5 % of ``flexjoint sim lab``'s RMS error."""
+    assert cli.main(["sim", "lab", "--out", str(tmp_path / "sim"), "--no-progress"]) == 0
+    assert cli.main(["pil", "lab", "--mode", "drive", "--out", str(tmp_path / "pil"), "--no-progress"]) == 0
+    sim = json.loads((tmp_path / "sim" / "summary.json").read_text())
+    run = json.loads((tmp_path / "pil" / "summary.json").read_text())
+    assert run["tracks"] and run["completed"] and run["pil"]["image_mode"] == "drive"
+    assert run["pil"]["image"].endswith("fj-drive-stm32g4-drive.elf")
+    assert abs(run["rms_error_rad"] / sim["rms_error_rad"] - 1.0) < 0.05, (run["rms_error_rad"], sim["rms_error_rad"])
+    assert 1000 < run["pil"]["instructions_per_period"]["p50"] < 170_000

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import pytest
 
+from flexjoint.pil.drive import pwm_volts
 from flexjoint.pil.fdcan import IR_RF0L, IR_RF0N, IR_TC, IRQ_IT0, RF0, TXB, Fdcan, WireFrame
+from flexjoint.pil.peripherals.adc import Adc12
 from flexjoint.pil.peripherals.base import Clock, Unmodelled
 from flexjoint.pil.peripherals.gpio import Gpio
 from flexjoint.pil.peripherals.rcc import Flash, Pwr, Rcc
 from flexjoint.pil.peripherals.system import IRQ_BASE, SYSTICK, Scs
-from flexjoint.pil.peripherals.timers import BASIC, Timer
+from flexjoint.pil.peripherals.timers import ADVANCED, BASIC, GENERAL, Timer
 
 
 def test_reset_values() -> None:
@@ -168,3 +170,50 @@ def test_fdcan_transmits_from_its_tx_fifo() -> None:
 def test_fdcan_message_ram_is_word_access_only() -> None:
     with pytest.raises(Unmodelled, match="32-bit"):
         _fdcan([]).ram_read(0x0B2, 2)
+
+
+def test_adc1_as_the_drive_mode_reads_it() -> None:
+    """fj_g4_adc_init / fj_g4_adc_read: out of deep power-down, regulator, calibration (ADCAL clears),
+    ADEN -> ADRDY, SQ1 = IN6; ADSTART converts the input, EOC until DR is read."""
+    adc = Adc12(0x5000_0000, Clock())
+    assert adc.read(0x08, 4) == 1 << 29  # ADC_CR: DEEPPWD
+    adc.write(0x308, 4, 0x3 << 16)  # ADC12_CCR: CKMODE HCLK/4
+    adc.write(0x08, 4, 0)
+    adc.write(0x08, 4, 1 << 28)
+    adc.write(0x08, 4, 1 << 28 | 1 << 31)
+    assert not adc.read(0x08, 4) & 1 << 31  # calibration done
+    adc.write(0x00, 4, 1)
+    adc.write(0x08, 4, 1 << 28 | 1)
+    assert adc.read(0x00, 4) & 1  # ADRDY
+    adc.write(0x30, 4, 6 << 6)
+    adc.inputs[6] = 2123
+    adc.write(0x08, 4, 1 << 28 | 1 | 1 << 2)
+    assert adc.read(0x00, 4) & 1 << 2 and not adc.read(0x08, 4) & 1 << 2  # EOC; ADSTART cleared
+    assert adc.read(0x40, 4) == 2123 and not adc.read(0x00, 4) & 1 << 2  # reading DR clears EOC
+
+
+def test_encoder_mode_counts_the_inputs_position() -> None:
+    """encoder_timer(): CR1 = 0, SMCR.SMS = 011, CNT = 0, CEN; CNT follows the inputs' position,
+    16 bits on TIM3."""
+    tim3 = Timer("TIM3", 0x4000_0400, Clock(), GENERAL)
+    tim3.position = 500
+    tim3.write(0x00, 4, 0)
+    tim3.write(0x08, 4, 0x3)
+    tim3.write(0x24, 4, 0)
+    tim3.write(0x00, 4, 1)
+    tim3.position = 500 - 7
+    assert tim3.read(0x24, 4) == 0x1_0000 - 7 and tim3.next_event() is None
+
+
+def test_pwm_volts_from_tim1() -> None:
+    """fj_g4_pwm_apply(6 V, 12 V): CCR1 = 4250 x 0.75, CCR2 = 4250 x 0.25, MOE: +6 V; MOE off: 0 V."""
+    tim1 = Timer("TIM1", 0x4001_2C00, Clock(), ADVANCED)
+    seen: list[float] = []
+    tim1.on_output = lambda t: seen.append(pwm_volts(t, 12.0))
+    tim1.write(0x2C, 4, 4250)
+    tim1.write(0x34, 4, 3188)
+    tim1.write(0x38, 4, 1063)
+    tim1.write(0x44, 4, 85 | 1 << 10 | 1 << 11 | 1 << 15)
+    assert seen[-1] == pytest.approx(6.0, abs=2e-3) and seen[0] == 0.0  # no voltage before MOE
+    tim1.write(0x44, 4, 85 | 1 << 10 | 1 << 11)
+    assert seen[-1] == 0.0

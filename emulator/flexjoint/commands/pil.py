@@ -32,9 +32,10 @@ def add_parser(sub: Subparsers) -> None:
     scenario_args(p)
     p.add_argument(
         "--mode",
-        choices=("hil",),
+        choices=("hil", "drive"),
         default="hil",
-        help="the image's mode: hil (fj-drive-stm32g4: sensors and voltage over CAN; the only one modelled yet)",
+        help="the image's mode: hil (fj-drive-stm32g4: sensors and voltage over CAN, the default) or drive "
+        "(fj-drive-stm32g4-drive: the board's encoders, current ADC and PWM wired to the plant)",
     )
     p.add_argument(
         "--image",
@@ -54,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args)  # validated before anything starts
     out = out_dir(args, f"pil-{scenario.name}")
     image = args.image if args.image is not None else pil.default_image(args.mode)
-    summary = pil.run(scenario, out, image, progress=progress_of(args))
+    summary = pil.run(scenario, out, image, mode=args.mode, progress=progress_of(args))
     print_summary(summary)
     figures = summary["pil"]
     insn = figures["instructions_per_period"]

@@ -17,26 +17,23 @@ from typing import TypedDict, cast
 
 import numpy as np
 
-from flexjoint.can import protocol as proto
+from flexjoint.pil import drive
 from flexjoint.pil import image as elf
 from flexjoint.pil.board import build
 from flexjoint.pil.bus import PilBus, Wire
 from flexjoint.pil.errors import PilError
 from flexjoint.pil.machine import CYCLES_PER_INSTRUCTION
 from flexjoint.pil.peripherals.base import SYSCLK_HZ
+from flexjoint.pil.session import PilEmulator
 from flexjoint.resources import source_root
 from flexjoint.runs import outputs
-from flexjoint.runs.emulator import Emulator
+from flexjoint.runs.emulator import EmulatorError
 from flexjoint.runs.hil import first_drive_error
 from flexjoint.runs.scenario import Scenario
 from flexjoint.runs.summary import RunSummary, summarize
 
 IMAGES = {"hil": "fj-drive-stm32g4", "drive": "fj-drive-stm32g4-drive"}
 IMAGE_DIR = "build/stm32g4/firmware/ports/stm32g4"
-ENABLE_TIMEOUT_S = 120.0
-"""Wall time the emulator waits for ENABLE's Heartbeat: the image computes its observer's gains in the
-FDCAN1 interrupt on ENABLE (about 27 million instructions, 0.16 s on the board), which the machine
-takes tens of seconds of this host to emulate."""
 BOOT_MAX_S = 1.0  # from reset to the idle loop, image time (the observer's gains take about 20 ms)
 
 
@@ -44,6 +41,7 @@ class PilFigures(TypedDict):
     """The image's own figures of a run (``summary["pil"]``)."""
 
     image: str
+    image_mode: str
     instructions_per_period: dict[str, float]
     cycles_per_period_at_170mhz_us: dict[str, float]
     cpu_load: float
@@ -80,23 +78,15 @@ def default_image(mode: str, build_it: bool = True) -> Path:
     return path
 
 
-class PilEmulator(Emulator):
-    """The emulator, waiting as long as the emulated image needs for its answers (``ENABLE_TIMEOUT_S``)."""
-
-    def enable(self) -> None:
-        self.request(proto.Request.READY, expect=proto.DriveState.READY, timeout=ENABLE_TIMEOUT_S)
-        self.request(proto.Request.ENABLE, expect=proto.DriveState.ENABLED, timeout=ENABLE_TIMEOUT_S)
-
-
 def _percentiles(values: np.ndarray) -> dict[str, float]:
     if not len(values):
         return {"p50": float("nan"), "p99": float("nan"), "max": float("nan")}
     return {"p50": float(np.percentile(values, 50)), "p99": float(np.percentile(values, 99)), "max": float(values.max())}
 
 
-def run(scenario: Scenario, out_dir: Path, image_path: Path, progress: bool | None = None) -> PilSummary:
-    """One closed-loop run of the image in ``image_path`` (a HIL-mode image: its sensors and voltage
-    over CAN) against the scenario's plant."""
+def run(scenario: Scenario, out_dir: Path, image_path: Path, mode: str = "hil", progress: bool | None = None) -> PilSummary:
+    """One closed-loop run of the image in ``image_path`` against the scenario's plant: ``mode`` hil
+    (the image's sensors and voltage over CAN) or drive (its encoders, ADC and PWM: ``drive.py``)."""
     image = elf.load(image_path)
     frame_cycles = max(1, round(scenario.timing().frame_s * SYSCLK_HZ))
     wire = Wire()
@@ -110,16 +100,26 @@ def run(scenario: Scenario, out_dir: Path, image_path: Path, progress: bool | No
                 f"the image did not reach its idle loop (WFI) within {BOOT_MAX_S:g} s of reset; it is at {machine.where()}"
             )
         emulator = PilEmulator(scenario, bus, iface="pil", lockstep=True)
+        if mode == "drive":
+            drive.present_sensors(board, emulator)  # what the image's own periods read until the run
         emulator.configure()  # DISABLED: the scenario's parameters over CAN, as to any drive
         emulator.enable()
         insns0 = machine.instructions
         t0 = time.monotonic()
-        series = emulator.run(progress=progress, disable_at_end=True)
+        if mode == "drive":
+            series, starts = drive.run_periods(emulator, board, bus, progress=progress)
+            try:
+                emulator.disable()
+            except EmulatorError as err:
+                emulator.stop_reason = emulator.stop_reason or f"the drive did not answer the final DISABLE ({err})"
+        else:
+            series = emulator.run(progress=progress, disable_at_end=True)
+            starts = bus.sync_instructions
         wall = time.monotonic() - t0
     finally:
         bus.shutdown()
 
-    per_period = np.diff(np.asarray(bus.sync_instructions, dtype=float))
+    per_period = np.diff(np.asarray(starts, dtype=float))
     insn = _percentiles(per_period)
     report = emulator.report()
     base = summarize(
@@ -135,6 +135,7 @@ def run(scenario: Scenario, out_dir: Path, image_path: Path, progress: bool | No
     )
     figures: PilFigures = {
         "image": str(image_path),
+        "image_mode": mode,
         "instructions_per_period": insn,
         "cycles_per_period_at_170mhz_us": {k: v * CYCLES_PER_INSTRUCTION / SYSCLK_HZ * 1e6 for k, v in insn.items()},
         "cpu_load": insn["p50"] * CYCLES_PER_INSTRUCTION / (SYSCLK_HZ / scenario.rate_hz),

@@ -6,12 +6,14 @@ applied at once (ARPE's preload is not modelled), PSC loaded at an update event 
 overflow or EGR.UG), the update flag SR.UIF on overflow (and on UG unless CR1.URS), and the update
 interrupt request UIF & DIER.UIE. CNT reads the counter at the machine's time. The capture/compare,
 encoder, slave-mode, repetition and break registers are storage, for the drive mode and later
-stages (the TIM1 break path) to give them behaviour.
+stages (the TIM1 break path) to give them behaviour, except two: in encoder mode (SMCR.SMS =
+001..011) CNT is the encoder inputs' position (``position``, set by the run; a CNT write sets the
+offset), and a write of CCR1, CCR2 or BDTR tells ``on_output`` (the run reads the PWM from them).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 from flexjoint.pil.peripherals.base import Clock, Peripheral
 
@@ -43,6 +45,13 @@ class Timer(Peripheral):
         self.psc_active = 0  # the prescaler in use (PSC is preloaded)
         self._cnt0 = 0  # CNT at cycle _t0
         self._t0 = 0
+        self.position = 0  # encoder mode: the counts of the encoder's inputs (set by the run)
+        self._encoder_offset = 0  # CNT - position, set by a CNT write in encoder mode
+        self.on_output: Callable[[Timer], None] | None = None  # a compare or BDTR write (PWM outputs changed)
+
+    def encoder_mode(self) -> bool:
+        """SMCR.SMS = 001, 010 or 011: the counter follows TI1/TI2 edges (encoder interface mode)."""
+        return (self.regs.get(SMCR, 0) & 0x7) in (1, 2, 3) and not self.regs.get(SMCR, 0) >> 16 & 1
 
     # ---- the counter ----
 
@@ -50,7 +59,9 @@ class Timer(Peripheral):
         return self.psc_active + 1
 
     def count(self) -> int:
-        """CNT now (stopped: as last set)."""
+        """CNT now (stopped: as last set; in encoder mode the encoder's position)."""
+        if self.encoder_mode():
+            return (self.position + self._encoder_offset) & self.mask if self.regs[CR1] & CEN else self._cnt0
         if not self.regs[CR1] & CEN:
             return self._cnt0
         arr = self.regs[ARR] & self.mask
@@ -61,7 +72,7 @@ class Timer(Peripheral):
         self._cnt0, self._t0 = value & self.mask, self.clock.now
 
     def next_event(self) -> int | None:
-        if not self.regs[CR1] & CEN:
+        if not self.regs[CR1] & CEN or self.encoder_mode():
             return None
         arr = self.regs[ARR] & self.mask
         to_go = arr - self._cnt0 + 1 if self._cnt0 <= arr else (self.mask - self._cnt0 + 1) + arr + 1
@@ -95,10 +106,16 @@ class Timer(Peripheral):
         if offset == CR1:
             if (value ^ old) & CEN:  # starting or stopping: keep the count where it is
                 self._set_count(self.count() if old & CEN else self._cnt0)
+                self._encoder_offset = self._cnt0 - self.position
             return value
         if offset == CNT:
             self._set_count(value)
+            self._encoder_offset = (value & self.mask) - self.position
             return value & self.mask
+        if offset in (CCR1, CCR2, BDTR) and self.on_output is not None:
+            self.regs[offset] = value
+            self.on_output(self)
+            return value
         if offset == SR:
             return old & value  # rc_w0: writing 0 clears a flag, 1 leaves it
         if offset == EGR:
