@@ -23,11 +23,12 @@ def add_parser(sub: Subparsers) -> None:
     p = sub.add_parser(
         "pil",
         help="processor in the loop: the STM32G474 image in a Cortex-M4 emulator, against the plant over emulated CAN",
-        description="Runs the board's flashable image (firmware/ports/stm32g4, HIL mode) instruction by "
-        "instruction in Unicorn's Cortex-M4 with models of its peripherals (docs/pil.md); the plant "
-        "emulator configures and enables it over the emulated FDCAN1 and closes the loop in lockstep, "
-        "as flexjoint hil does with fj-drive. Writes summary.json (with the image's instructions per "
-        "control period), candump.log, timeseries.npz, run.lcm and the figures.",
+        description="Runs the board's flashable image (firmware/ports/stm32g4) instruction by instruction "
+        "in Unicorn's Cortex-M4 with models of its peripherals (docs/pil.md); the plant emulator "
+        "configures and enables it over the emulated FDCAN1, as flexjoint hil does with fj-drive, and "
+        "closes the loop in lockstep: over CAN (--mode hil) or through the board's encoders, current "
+        "ADC and PWM (--mode drive). Writes summary.json (with the image's instructions per control "
+        "period), candump.log, timeseries.npz, run.lcm and the figures.",
     )
     scenario_args(p)
     p.add_argument(

@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import heapq
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import can
 
 from flexjoint.can.protocol import CMD_MASK, Cmd, Codec, DecodeError, split_id
 from flexjoint.pil.fdcan import WireFrame
+from flexjoint.pil.machine import Machine
 from flexjoint.pil.peripherals.base import SYSCLK_HZ
 
 
@@ -30,7 +31,7 @@ class Wire:
     def __init__(self) -> None:
         self._queue: list[tuple[int, int, WireFrame]] = []
         self._seq = 0
-        self.deliver: Any = None  # Fdcan.deliver, set once the board exists
+        self.deliver: Callable[[WireFrame], None] = lambda frame: None  # Fdcan.deliver, once the board exists
 
     def put(self, at: int, frame: WireFrame) -> None:
         heapq.heappush(self._queue, (at, self._seq, frame))
@@ -55,7 +56,7 @@ class PilBus(can.BusABC):
         self.channel_info = f"FDCAN1 of the emulated STM32G474 on {channel}"
         self.wire = wire
         self.frame_cycles = frame_cycles
-        self.machine: Any = None  # machine.Machine, set once the board exists
+        self.machine: Machine | None = None  # set once the board exists
         self._outbox: list[WireFrame] = []
         self._rx: deque[can.Message] = deque()
         self._codec = Codec()
@@ -88,10 +89,16 @@ class PilBus(can.BusABC):
         except (DecodeError, KeyError):
             return None
 
+    def _board(self) -> Machine:
+        if self.machine is None:
+            raise RuntimeError("PilBus used before its board was built")
+        return self.machine
+
     def _put_on_wire(self) -> None:
         if not self._outbox:
             return
-        now = self.machine.clock.now
+        machine = self._board()
+        now = machine.clock.now
         start = now
         for frame in self._outbox:
             time_us = self._sync_time_us(frame)
@@ -103,9 +110,9 @@ class PilBus(can.BusABC):
             if start < now:
                 self.late_bursts += 1
                 start = now
-            self.machine.run_until(start)  # the image runs (or sleeps) until the burst starts
+            machine.run_until(start)  # the image runs (or sleeps) until the burst starts
             self.sync_cycles.append(start)
-            self.sync_instructions.append(self.machine.instructions)
+            self.sync_instructions.append(machine.instructions)
             break
         for i, frame in enumerate(self._outbox):
             self.wire.put(start + (i + 1) * self.frame_cycles, frame)
@@ -115,7 +122,8 @@ class PilBus(can.BusABC):
         self._put_on_wire()
         if not self._rx:
             wait = 1.0 if timeout is None else max(timeout, 0.0)
-            self.machine.run_until(self.machine.clock.now + int(wait * SYSCLK_HZ), stop=lambda: bool(self._rx))
+            machine = self._board()
+            machine.run_until(machine.clock.now + int(wait * SYSCLK_HZ), stop=lambda: bool(self._rx))
         return (self._rx.popleft() if self._rx else None), False
 
     def pending(self) -> int:

@@ -23,6 +23,7 @@ import numpy as np
 from flexjoint.can import protocol as proto
 from flexjoint.pil.board import Board
 from flexjoint.pil.bus import PilBus
+from flexjoint.pil.errors import PilError
 from flexjoint.pil.peripherals.base import SYSCLK_HZ
 from flexjoint.pil.peripherals.timers import ARR, BDTR, CCR1, CCR2, Timer
 from flexjoint.pil.session import PilEmulator
@@ -69,7 +70,7 @@ def run_periods(
     y_refs: list[tuple[int, float]] = []  # (period, the drive's y_r from a Telemetry Y_REF page in it)
     nxt = tim6.next_event()
     if nxt is None:
-        raise RuntimeError("TIM6 is not running: not a drive-mode image")
+        raise PilError("TIM6 is not running after ENABLE: not a drive-mode image (--mode drive runs fj-drive-stm32g4-drive.elf)")
     machine.run_until(nxt)
     t0 = nxt
     steps = 0

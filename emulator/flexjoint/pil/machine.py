@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Protocol
 
 import capstone
@@ -49,6 +50,9 @@ from unicorn import (
     UC_HOOK_MEM_READ_UNMAPPED,
     UC_HOOK_MEM_WRITE_PROT,
     UC_HOOK_MEM_WRITE_UNMAPPED,
+    UC_MEM_FETCH_UNMAPPED,
+    UC_MEM_READ_UNMAPPED,
+    UC_MEM_WRITE_UNMAPPED,
     UC_MODE_MCLASS,
     UC_MODE_THUMB,
     UC_PROT_ALL,
@@ -97,13 +101,15 @@ class EventSource(Protocol):
     def irq_levels(self) -> Mapping[int, bool]: ...
 
 
+@dataclass(frozen=True)
 class Region:
     """An address range served by a model: ``read(offset, size)`` and ``write(offset, size, value)``."""
 
-    def __init__(
-        self, base: int, size: int, name: str, read: Callable[[int, int], int], write: Callable[[int, int, int], None]
-    ) -> None:
-        self.base, self.size, self.name, self.read, self.write = base, size, name, read, write
+    base: int
+    size: int
+    name: str
+    read: Callable[[int, int], int]
+    write: Callable[[int, int, int], None]
 
 
 def exception_name(number: int) -> str:
@@ -208,12 +214,15 @@ class Machine:
         self.uc.emu_stop()
 
     def _on_bad_access(self, uc: Uc, access: int, address: int, size: int, value: int, _data: object) -> bool:
-        kinds = {UC_HOOK_MEM_WRITE_PROT: "write to flash"}
-        if access in (19, 20, 21):  # UC_MEM_READ_UNMAPPED, WRITE_UNMAPPED, FETCH_UNMAPPED
-            what = {19: "read", 20: f"write of 0x{value:X}", 21: "instruction fetch"}[access]
-            self._fail(f"unmodelled access: {size}-byte {what} at 0x{address:08X} (no model of this address)")
-        else:
-            self._fail(f"unmodelled access: {kinds.get(access, 'write to read-only memory')} at 0x{address:08X}")
+        what = {
+            UC_MEM_READ_UNMAPPED: f"{size}-byte read",
+            UC_MEM_WRITE_UNMAPPED: f"{size}-byte write of 0x{value:X}",
+            UC_MEM_FETCH_UNMAPPED: "instruction fetch",
+        }.get(access)
+        if what is not None:
+            self._fail(f"unmodelled access: {what} at 0x{address:08X} (no model of this address)")
+        else:  # UC_MEM_WRITE_PROT: flash (and the machine's own code pages) are read and execute only
+            self._fail(f"unmodelled access: {size}-byte write of 0x{value:X} to read-only memory at 0x{address:08X}")
         return False
 
     def _on_cpu_exception(self, uc: Uc, intno: int, _data: object) -> None:
