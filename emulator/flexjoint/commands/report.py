@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from flexjoint.commands.common import EXIT_OK, Subparsers, print_summary
+from flexjoint.commands.common import Subparsers, print_summary
 
 
 def add_parser(sub: Subparsers) -> None:
@@ -13,7 +13,10 @@ def add_parser(sub: Subparsers) -> None:
         "report",
         help="the summary and figures of a run from its LCM log alone",
         description="Reads an LCM event log (a run's run.lcm, or one recorded by lcm-logger) and computes "
-        "the summary.json fields and the paper's figures from it.",
+        "the summary.json fields and the paper's figures from it, and checks the log: truncation, corrupt "
+        "or undecodable events, implausible and missing ticks (log_integrity). Exit status: 0 an intact log "
+        "of a complete run, 1 a damaged log or missing ticks (the summary says what was found), "
+        "2 a log that cannot be read (docs/outputs.md).",
     )
     p.add_argument("log", help="LCM event log")
     p.add_argument("--out", metavar="DIR", help="write summary.json and figures there (default: print only)")
@@ -27,4 +30,5 @@ def run(args: argparse.Namespace) -> int:
     summary = report.from_log(Path(args.log), out)
     print_summary(summary)
     print(f"  log: {summary['log_messages']}, missing ticks {summary['missing_ticks']}")
-    return EXIT_OK
+    print(f"  log integrity: {summary['log_integrity']['text']}")
+    return report.exit_status(summary)

@@ -5,8 +5,10 @@ period; ``tick_t.step`` has no gaps in a complete log.
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +18,9 @@ from flexjoint.lcm.types import (
     CH_CAN,
     CH_FAULT,
     CH_HEARTBEAT,
+    CH_PROBE,
     CH_SCENARIO,
+    CH_SIGNALS_PREFIX,
     CH_TICK,
     CH_TICK_BUNDLE,
     NAN,
@@ -48,17 +52,6 @@ def events(path: Path) -> list[Any]:
             raise LogError(f"{path}: cannot read it ({err.strerror or err})") from None
         except (RuntimeError, ValueError) as err:
             raise LogError(f"{path}: not an LCM event log ({err})") from None
-
-
-def first_heartbeat_fault(path: Path) -> tuple[int, float] | None:
-    """``(errors, t)`` of the first Heartbeat in an event log that reports fault bits, or None."""
-    T = types()
-    for event in events(path):
-        if event.channel == CH_HEARTBEAT:
-            hb = T.heartbeat_t.decode(event.data)
-            if hb.errors:
-                return int(hb.errors) & 0xFFFF, hb.utime * 1e-6
-    return None
 
 
 def tick_utimes(series: dict[str, np.ndarray]) -> np.ndarray:
@@ -180,23 +173,259 @@ def write_log(
     return counts
 
 
-def read_log(path: Path) -> tuple[str, str, dict[str, np.ndarray], dict[str, int]]:
-    """(scenario name, scenario TOML, series, messages per channel) from an event log; a LogError
-    for a log that cannot be read or a message that does not decode."""
+LOG_SYNC = 0xEDA1DA01
+"""The sync word that starts every event of an lcm-logger event log."""
+_EVENT_HEADER = struct.Struct(">Iqqii")
+"""An event's header, big-endian: sync word, event number, utime, channel length, data length; then the
+channel name and the data (the format of the LCM library's ``eventlog.c``; it has no checksum)."""
+MAX_CHANNEL_LEN = 255
+"""The longest channel name a header may announce (a generous bound: ours are at most 30 bytes)."""
+
+
+@dataclass(frozen=True)
+class LoggedEvent:
+    """One event whose header was read whole: where it starts in the file, its header and data."""
+
+    offset: int
+    eventnum: int
+    utime: int
+    channel: str
+    data: bytes
+
+
+@dataclass
+class LogIntegrity:
+    """What reading an event log found (``flexjoint report``'s ``log_integrity``). The format has no
+    checksum, so damage is found where it breaks the framing (sync word, lengths, the event numbers'
+    sequence, times that go back), the types (a payload that does not decode as its channel's type, or
+    does not re-encode to the same bytes) or a tick's plausibility (``check_ticks``). Offsets are bytes
+    from the start of the file; ``first_problem`` names the first finding, at ``first_offset``."""
+
+    size_bytes: int = 0
+    events: int = 0
+    truncated_at: int | None = None
+    corrupt_headers: int = 0
+    skipped_bytes: int = 0
+    undecodable_events: int = 0
+    implausible_ticks: int = 0
+    foreign_events: int = 0
+    ticks: int = 0
+    ticks_expected: int | None = None
+    missing_ticks: int = 0
+    first_offset: int | None = None
+    first_problem: str | None = None
+
+    def found(self, offset: int, problem: str) -> None:
+        """Keeps the first finding (by file offset)."""
+        if self.first_offset is None or offset < self.first_offset:
+            self.first_offset, self.first_problem = offset, problem
+
+    @property
+    def damaged(self) -> bool:
+        """The log's bytes are not what a complete writer left: truncated, corrupt or undecodable events,
+        implausible ticks (missing ticks alone are not damage: an interrupted run logs fewer)."""
+        return bool(self.truncated_at is not None or self.corrupt_headers or self.undecodable_events or self.implausible_ticks)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The record of ``summary.json``'s ``log_integrity``: ``damaged``, the fields, ``text``."""
+        return {"damaged": self.damaged, **dataclasses.asdict(self), "text": self.text()}
+
+    def text(self) -> str:
+        """One line for the screen."""
+        if not self.damaged and not self.missing_ticks:
+            return f"intact: {self.events} events, {self.ticks} ticks, none missing"
+        parts = [
+            *([f"truncated at byte {self.truncated_at}"] if self.truncated_at is not None else []),
+            *([f"{self.corrupt_headers} corrupt headers ({self.skipped_bytes} bytes skipped)"] if self.corrupt_headers else []),
+            *([f"{self.undecodable_events} events that do not decode"] if self.undecodable_events else []),
+            *([f"{self.implausible_ticks} implausible ticks"] if self.implausible_ticks else []),
+            f"{self.missing_ticks} of {self.ticks_expected} ticks missing",
+        ]
+        first = f"; first at byte {self.first_offset}: {self.first_problem}" if self.first_problem else ""
+        return ("DAMAGED: " if self.damaged else "incomplete: ") + ", ".join(parts) + first
+
+
+def scan(path: Path) -> tuple[list[LoggedEvent], LogIntegrity]:
+    """Every event of an event log whose header reads whole, and what was wrong with the rest. A corrupt
+    header (no sync word, a length beyond the file or a channel name that cannot be one, an event
+    number out of sequence, a time before the previous event's) is skipped up to the next sync word
+    after it; an event cut off by the end of the file is a truncation. A LogError for a file that
+    cannot be read or holds no event at all."""
+    try:
+        raw = path.read_bytes()
+    except OSError as err:
+        raise LogError(f"{path}: cannot read it ({err.strerror or err})") from None
+    found = LogIntegrity(size_bytes=len(raw))
+    out: list[LoggedEvent] = []
+    sync = _EVENT_HEADER.pack(LOG_SYNC, 0, 0, 0, 0)[:4]
+    pos, last_num, last_utime, skipped = 0, -1, 0, 0
+
+    def resync(at: int, problem: str) -> int:
+        found.corrupt_headers += 1
+        found.found(at, problem)
+        nxt = raw.find(sync, at + 1)
+        nxt = len(raw) if nxt < 0 else nxt
+        found.skipped_bytes += nxt - at
+        return nxt
+
+    while pos < len(raw):
+        if len(raw) - pos < _EVENT_HEADER.size:
+            if sync.startswith(raw[pos : pos + 4]):
+                found.truncated_at = pos
+                found.found(pos, f"the file ends inside an event header ({len(raw) - pos} of {_EVENT_HEADER.size} bytes)")
+                break
+            pos = resync(pos, "bytes after the last event that are not an event")
+            continue
+        magic, num, utime, chlen, datalen = _EVENT_HEADER.unpack_from(raw, pos)
+        if magic != LOG_SYNC:
+            pos = resync(pos, f"bad sync word 0x{magic:08X}")
+            continue
+        end = pos + _EVENT_HEADER.size + chlen + datalen
+        if not 0 < chlen <= MAX_CHANNEL_LEN or datalen < 0:
+            pos = resync(pos, f"impossible lengths (channel {chlen}, data {datalen} bytes)")
+            continue
+        if end > len(raw):
+            if raw.find(sync, pos + 1) >= 0:
+                pos = resync(pos, f"event {num}: a length beyond the file ({datalen} data bytes)")
+                continue
+            found.truncated_at = pos
+            found.found(pos, f"event {num} is cut off by the end of the file ({end - len(raw)} bytes short)")
+            break
+        name = raw[pos + _EVENT_HEADER.size : pos + _EVENT_HEADER.size + chlen]
+        if not all(0x21 <= c < 0x7F for c in name):
+            pos = resync(pos, f"event {num}: a channel name that is not printable ASCII")
+            continue
+        if out and num != last_num + 1 and skipped == found.skipped_bytes:  # after a skip, any number may follow
+            found.corrupt_headers += 1
+            found.found(pos, f"event number {num} after {last_num}")
+            num = last_num + 1  # the number it should have: the next event's is checked against that
+        if utime < last_utime:
+            found.corrupt_headers += 1
+            found.found(pos, f"event {num}: utime {utime} before the previous event's {last_utime}")
+        out.append(LoggedEvent(pos, num, utime, name.decode("ascii"), raw[end - datalen : end]))
+        last_num, last_utime, skipped = num, utime, found.skipped_bytes
+        pos = end
+    found.events = len(out)
+    if not out:
+        raise LogError(f"{path}: not an LCM event log (no event in its {len(raw)} bytes)")
+    return out, found
+
+
+def decoded(event: LoggedEvent) -> Any:
+    """The message of one of our events (its channel's type), None for a channel that is not ours;
+    ValueError when the data does not decode as that type or does not re-encode to the same bytes."""
     T = types()
-    name, toml_text = "", ""
-    ticks: list[Any] = []
-    counts: dict[str, int] = {}
-    for n, event in enumerate(events(path)):
-        counts[event.channel] = counts.get(event.channel, 0) + 1
+    kind = {
+        CH_TICK: T.tick_t,
+        CH_TICK_BUNDLE: T.tick_bundle_t,
+        CH_CAN: T.can_frame_t,
+        CH_HEARTBEAT: T.heartbeat_t,
+        CH_FAULT: T.fault_t,
+        CH_SCENARIO: T.scenario_t,
+    }.get(event.channel)
+    if kind is None and event.channel.startswith(CH_SIGNALS_PREFIX):
+        kind = T.can_signals_t
+    if kind is None:
+        return None
+    try:
+        message = kind.decode(event.data)
+        same = message.encode() == event.data
+    except (ValueError, struct.error, UnicodeError, OverflowError) as err:
+        raise ValueError(str(err) or type(err).__name__) from None
+    if not same:
+        raise ValueError(f"does not re-encode as {kind.__name__} to the same {len(event.data)} bytes")
+    return message
+
+
+@dataclass
+class RunLog:
+    """What ``read_log`` read: the scenario, the ticks (with the offset of their event), the drive's
+    first Heartbeat fault, the events per channel, and what was wrong with the file."""
+
+    name: str
+    toml: str
+    ticks: list[tuple[int, Any]]
+    counts: dict[str, int]
+    first_fault: tuple[int, float] | None
+    integrity: LogIntegrity
+
+
+def read_log(path: Path) -> RunLog:
+    """An event log, read event by event (``scan``, ``decoded``): damage is counted in ``integrity``,
+    never raised; a LogError for a file that cannot be read or holds no event."""
+    events_read, integrity = scan(path)
+    log = RunLog("", "", [], {}, None, integrity)
+    for event in events_read:
+        log.counts[event.channel] = log.counts.get(event.channel, 0) + 1
+        if event.channel == CH_PROBE:
+            continue
         try:
-            ticks += logged_ticks(event.channel, event.data)
-            if event.channel == CH_SCENARIO:
-                s = T.scenario_t.decode(event.data)
-                name, toml_text = s.name, s.toml
-        except (ValueError, struct.error, UnicodeDecodeError) as err:
-            raise LogError(f"{path}: event {n} on {event.channel} does not decode ({err}): a corrupt log") from None
-    ticks = sorted({m.step: m for m in ticks}.values(), key=lambda m: m.step)  # a tick logged twice counts once
+            message = decoded(event)
+        except ValueError as err:
+            integrity.undecodable_events += 1
+            integrity.found(event.offset, f"event {event.eventnum} on {event.channel} does not decode ({err})")
+            continue
+        if message is None:
+            integrity.foreign_events += 1
+        elif event.channel == CH_SCENARIO and not log.toml:
+            log.name, log.toml = message.name, message.toml
+        elif event.channel == CH_TICK:
+            log.ticks.append((event.offset, message))
+        elif event.channel == CH_TICK_BUNDLE:
+            log.ticks += [(event.offset, m) for m in message.ticks]
+        elif event.channel == CH_HEARTBEAT and message.errors and log.first_fault is None:
+            log.first_fault = int(message.errors) & 0xFFFF, message.utime * 1e-6
+    return log
+
+
+def _tick_values(m: Any) -> list[float]:
+    """A tick's float fields (``latency_us`` aside: NaN wherever the emulator did not time a period)."""
+    return [m.t, m.y_r, m.y_r_dot, *m.x_meas, *m.x_true, m.v, m.u_cmd, m.u_applied, m.lambda_aux, *m.alpha, *m.r, *m.theta_norm]
+
+
+def check_ticks(log: RunLog, rate_hz: float, periods: int, supply_v: float) -> list[Any]:
+    """The plausible ticks of a log, one per step, in step order; counts the others in
+    ``log.integrity``: a step outside the run's ``periods``, a time that is not step / ``rate_hz``, an
+    applied voltage beyond the supply, a value that is not finite where it is finite in most periods
+    without a drive error (a source that cannot see a value logs NaN in every period), a step logged
+    twice with different values (neither copy is kept). Sets ``ticks``, ``ticks_expected`` and
+    ``missing_ticks`` (steps of the run without a plausible tick)."""
+    found = log.integrity
+    values = np.array([_tick_values(m) for _offset, m in log.ticks], dtype=np.float64).reshape(len(log.ticks), -1)
+    finite = np.isfinite(values)
+    ok = np.array([m.status == 0 for _offset, m in log.ticks], dtype=bool)
+    usually_finite = np.mean(finite[ok], axis=0) > 0.5 if np.any(ok) else np.zeros(values.shape[1], dtype=bool)
+    by_step: dict[int, Any] = {}
+    bad: set[int] = set()
+    for row, (offset, m) in enumerate(log.ticks):
+        odd = np.flatnonzero(usually_finite & ~finite[row]) if ok[row] else np.array([], dtype=np.int64)
+        problem = (
+            f"step {m.step} outside the run's {periods} periods"
+            if not 0 <= m.step < periods
+            else f"step {m.step} at t = {m.t!r} s, not step / {rate_hz:g} Hz"
+            if not abs(m.t * rate_hz - m.step) <= 1e-6 * max(1, m.step)
+            else f"step {m.step}: applied voltage {m.u_applied!r} V beyond the {supply_v:g} V supply"
+            if not abs(m.u_applied) <= supply_v * (1.0 + 1e-9)
+            else f"step {m.step}: {len(odd)} values not finite that are finite in most periods"
+            if len(odd)
+            else f"step {m.step} logged twice with different values"
+            if m.step in by_step and by_step[m.step].encode() != m.encode()
+            else None
+        )
+        if problem is not None:
+            found.implausible_ticks += 1
+            found.found(offset, problem)
+            if m.step in by_step:
+                bad.add(m.step)  # neither copy can be trusted
+            continue
+        by_step.setdefault(m.step, m)
+    ticks = [by_step[k] for k in sorted(by_step) if k not in bad]
+    found.ticks, found.ticks_expected, found.missing_ticks = len(ticks), periods, periods - len(ticks)
+    return ticks
+
+
+def tick_series(ticks: list[Any]) -> dict[str, np.ndarray]:
+    """A run's series (as ``timeseries.npz`` names them) from its ticks, in the order given."""
     series: dict[str, np.ndarray] = {"t": np.array([m.t for m in ticks])}
     for i, key in enumerate(("q1", "q1_dot", "q2", "q2_dot", "i")):
         series[f"truth.{key}"] = np.array([m.x_true[i] for m in ticks])
@@ -211,7 +440,7 @@ def read_log(path: Path) -> tuple[str, str, dict[str, np.ndarray], dict[str, int
     for i, j in enumerate((2, 4, 5)):
         series[f"drive.theta{j}_norm"] = np.array([m.theta_norm[i] for m in ticks])
     series["step"] = np.array([m.step for m in ticks], dtype=np.int64)
-    return name, toml_text, series, counts
+    return series
 
 
 def gaps(steps: np.ndarray) -> int:

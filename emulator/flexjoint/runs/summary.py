@@ -85,6 +85,7 @@ class RunSummary(_RunFields, total=False):
     # a report from a log (runs.report)
     log_messages: dict[str, int]
     missing_ticks: int
+    log_integrity: dict[str, Any]
 
 
 def required_voltage(scenario: Scenario) -> TrackingNeeds:
