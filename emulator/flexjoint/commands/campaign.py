@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from flexjoint.commands.common import (
+    EXIT_FAILED,
     EXIT_OK,
     Subparsers,
     add_cluster_args,
@@ -41,7 +42,13 @@ def run(args: argparse.Namespace) -> int:
 
     spec = spec_from_args(args, with_nominal=args.with_nominal)
     out = out_dir(args, f"campaign-{Path(args.scenario).stem}")
-    result = campaign.run_campaign(spec, workers=args.workers, scheduler=args.scheduler, progress=progress_of(args))
+    try:
+        result = campaign.run_campaign(spec, workers=args.workers, scheduler=args.scheduler, progress=progress_of(args))
+    except campaign.CampaignInterrupted as stopped:  # the cluster is stopped: keep the plants done
+        campaign.write(out, stopped.result)
+        campaign.print_summary(stopped.result.summary)
+        print(f"  wrote {out}/campaign.json, campaign.csv (the plants done; no figures)")
+        return EXIT_FAILED
     campaign.write(out, result)
     campaign.print_summary(result.summary)
     print(f"  wrote {out}/campaign.json, campaign.csv, rms_vs_params.png, rms_hist.png, worst_plant.png")

@@ -11,7 +11,8 @@ results are ordered by plant index, so they never depend on how many workers ran
 
 ``run_campaign`` is the library API (``flexjoint tune`` and ``flexjoint compare`` reuse it, with one
 client for all their campaigns: ``open_client``); ``write`` leaves ``campaign.json``,
-``campaign.csv`` and three figures (docs/campaigns.md).
+``campaign.csv`` and three figures (docs/campaigns.md). Ctrl-C or SIGTERM stops the cluster and raises
+``CampaignInterrupted`` with the plants done so far, which ``write`` leaves as a partial folder.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import numpy as np
 
 from flexjoint.plant.arm import PlantParams
 from flexjoint.runs import scenario as scenario_mod
+from flexjoint.runs import signals
 from flexjoint.runs.progress import progress_bar
 
 if TYPE_CHECKING:
@@ -137,13 +139,23 @@ class CampaignSpec:
 
 @dataclass
 class CampaignResult:
-    """A finished campaign: its spec, base scenario, arms, one record per arm and the summary."""
+    """A campaign: its spec, base scenario, arms, one record per arm run (all of them, unless it was
+    interrupted: ``summary["completed"]`` false) and the summary."""
 
     spec: CampaignSpec
     scenario: scenario_mod.Scenario
     draws: list[Draw]
     plants: list[PlantRecord]
     summary: CampaignSummary
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """Ctrl-C, SIGTERM or SIGHUP during a campaign, once its cluster is stopped: ``result`` holds the
+    plants done so far (in index order) and a summary with ``completed`` false and the reason."""
+
+    def __init__(self, result: CampaignResult) -> None:
+        super().__init__(result.summary["stop_reason"])
+        self.result = result
 
 
 def flat_overrides(overlays: Iterable[Path | str], overrides: Iterable[str]) -> list[str]:
@@ -175,7 +187,14 @@ def prepare(spec: CampaignSpec) -> tuple[scenario_mod.Scenario, list[Draw]]:
 def open_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Client]:
     """A Dask client: on the cluster of ``scheduler`` (``tcp://HOST:8786``, started with ``dask scheduler``
     and ``dask worker``), else on an embedded ``LocalCluster`` of ``workers`` single-threaded processes
-    (default: one per CPU)."""
+    (default: one per CPU). While it is open, SIGTERM and SIGHUP unwind as Ctrl-C does, so the embedded
+    cluster and its worker processes are stopped whichever of them ends the command."""
+    with signals.terminate_as_interrupt(), _client(workers, scheduler) as client:
+        yield client
+
+
+@contextlib.contextmanager
+def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -221,17 +240,25 @@ def _record(draw: Draw, metrics: PlantRecord) -> PlantRecord:
     }
 
 
-def _gather(client: Client, spec: CampaignSpec, draws: Sequence[Draw], progress: bool | None) -> list[PlantRecord]:
+def _gather(
+    client: Client, spec: CampaignSpec, draws: Sequence[Draw], progress: bool | None, records: dict[int, PlantRecord]
+) -> None:
+    """Runs every draw on ``client``, each record into ``records`` (by plant index) as it finishes; on
+    Ctrl-C or SIGTERM it re-raises, after cancelling the plants not finished on a shared cluster."""
     from distributed import as_completed
 
     futures = {client.submit(run_plant, spec.scenario, [*spec.base_overrides(), *d.overrides()], pure=False): d for d in draws}
-    records: dict[int, PlantRecord] = {}
-    with progress_bar(len(draws), f"campaign {Path(spec.scenario).stem}", "plant", progress) as bar:
-        for future in as_completed(futures):
-            draw = futures[future]
-            records[draw.index] = _record(draw, future.result())
-            bar.update(1)
-    return [records[d.index] for d in draws]
+    try:
+        with progress_bar(len(draws), f"campaign {Path(spec.scenario).stem}", "plant", progress) as bar:
+            for future in as_completed(futures):
+                draw = futures[future]
+                records[draw.index] = _record(draw, future.result())
+                bar.update(1)
+    except KeyboardInterrupt:
+        if client.cluster is None:  # a shared cluster: drop our tasks (an embedded one is closed with them)
+            with contextlib.suppress(Exception):
+                client.cancel(list(futures), force=True)
+        raise
 
 
 def _nan_as_inf(value: float) -> float:
@@ -261,22 +288,34 @@ def _by_rms(plants: Sequence[PlantRecord]) -> list[int]:
 
 
 def summarize(
-    spec: CampaignSpec, base: scenario_mod.Scenario, plants: Sequence[PlantRecord], workers: int, wall_s: float
+    spec: CampaignSpec,
+    base: scenario_mod.Scenario,
+    plants: Sequence[PlantRecord],
+    workers: int,
+    wall_s: float,
+    stop_reason: str | None = None,
+    asked: int | None = None,
 ) -> CampaignSummary:
     """The campaign's summary. RMS and max error, voltage steps and high-frequency voltage: median,
     p95 and max over the plants, where a diverged run's NaN counts as +inf (so p95 and max are +inf,
     null in JSON, as soon as enough plants diverge). ``saturated_fraction_in_window`` is the median
-    plant's (by RMS error; the lower middle one for an even count)."""
+    plant's (by RMS error; the lower middle one for an even count). ``stop_reason``: why the campaign
+    ended before all its ``asked`` plants ran (then ``completed`` is false; with no plant done the
+    statistics are NaN, null in JSON)."""
     order = _by_rms(plants)
-    median_plant = order[(len(order) - 1) // 2]
+    mid = plants[order[(len(order) - 1) // 2]] if plants else None
+    none = dict.fromkeys(("median", "p95", "max"), math.nan)
     summary: CampaignSummary = {
         "scenario": base.name,
-        **{m: spread_stats([float(p[m]) for p in plants]) for m in SPREAD_METRICS},
-        "saturated_fraction_in_window": plants[median_plant]["saturated_fraction_in_window"],
-        "median_plant": plants[median_plant]["index"],
-        "worst_plant": plants[order[-1]]["index"],
+        "completed": stop_reason is None,
+        "stop_reason": stop_reason,
+        **{m: spread_stats([float(p[m]) for p in plants]) if plants else none for m in SPREAD_METRICS},
+        "saturated_fraction_in_window": mid["saturated_fraction_in_window"] if mid is not None else math.nan,
+        "median_plant": mid["index"] if mid is not None else None,
+        "worst_plant": plants[order[-1]]["index"] if plants else None,
         "diverged": sum(bool(p["diverged"]) for p in plants),
         "plants": len(plants),
+        "plants_asked": len(plants) if asked is None else asked,
         "corners": spec.corners,
         "with_nominal": spec.with_nominal,
         "spread": spec.spread,
@@ -301,24 +340,43 @@ def run_campaign(
     campaign alone). Every plant is validated first; ``progress``: a bar over the finished plants."""
     base, draws = prepare(spec)
     wall0 = time.perf_counter()
-    with contextlib.nullcontext(client) if client is not None else open_client(workers, scheduler) as c:
-        plants = _gather(c, spec, draws, progress)
-        n_workers = len(c.scheduler_info()["workers"])
+    records: dict[int, PlantRecord] = {}
+    n_workers = 0
+    try:
+        with (
+            signals.terminate_as_interrupt(),
+            contextlib.nullcontext(client) if client is not None else open_client(workers, scheduler) as c,
+        ):
+            n_workers = len(c.scheduler_info()["workers"])
+            _gather(c, spec, draws, progress, records)
+            n_workers = len(c.scheduler_info()["workers"])
+    except KeyboardInterrupt as err:  # the embedded cluster is stopped, a shared one has no task of ours left
+        done = [records[d.index] for d in draws if d.index in records]
+        summary = summarize(spec, base, done, n_workers, time.perf_counter() - wall0, signals.reason(err), len(draws))
+        raise CampaignInterrupted(CampaignResult(spec, base, draws, done, summary)) from None
+    plants = [records[d.index] for d in draws]
     summary = summarize(spec, base, plants, n_workers, time.perf_counter() - wall0)
     return CampaignResult(spec, base, draws, plants, summary)
 
 
+def csv_fields(spec: CampaignSpec) -> list[str]:
+    """The columns of ``campaign.csv`` (the keys of every plant record, in order)."""
+    return ["index", "corner", "nominal", *spec.varied, *RUN_METRICS, "bounded", "diverged"]
+
+
 def write(out_dir: Path, result: CampaignResult) -> None:
-    """``campaign.json``, ``campaign.csv`` and the figures, into ``out_dir`` as a whole (or not at all)."""
+    """``campaign.json``, ``campaign.csv`` and the figures, into ``out_dir`` as a whole (or not at all);
+    an interrupted campaign's folder has the plants done so far and no figures."""
     from flexjoint.runs import outputs
 
     with outputs.atomic_dir(out_dir) as tmp:
         outputs.write_json(tmp / "campaign.json", {"summary": result.summary, "plants": result.plants})
         with open(tmp / "campaign.csv", "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(result.plants[0]))
+            writer = csv.DictWriter(f, fieldnames=csv_fields(result.spec))
             writer.writeheader()
             writer.writerows(result.plants)
-        _plot(tmp, result)
+        if result.summary["completed"]:
+            _plot(tmp, result)
 
 
 def _plot(folder: Path, result: CampaignResult) -> None:
@@ -394,7 +452,10 @@ def _fmt_stats(stats: dict[str, float], fmt: str, unit: str = "") -> str:
 
 def print_summary(summary: CampaignSummary) -> None:
     """The summary as a short table on screen."""
+    done, asked = summary["plants"], summary["plants_asked"]
+    stopped = [("completed", f"no: {summary['stop_reason']} after {done} of {asked} plants")] if not summary["completed"] else []
     rows = [
+        *stopped,
         (
             "campaign",
             f"{summary['scenario']}, law {summary['law']}: {summary['plants']} plants, +-{100 * float(summary['spread']):g} % "
@@ -408,7 +469,7 @@ def print_summary(summary: CampaignSummary) -> None:
             "saturated",
             f"{100 * float(summary['saturated_fraction_in_window']):.2f} % of the window (median plant #{summary['median_plant']})",
         ),
-        ("diverged", f"{summary['diverged']} of {summary['plants']} (worst plant #{summary['worst_plant']})"),
+        ("diverged", f"{summary['diverged']} of {done} (worst plant #{summary['worst_plant']})"),
         ("wall time", f"{float(summary['wall_time_s']):.1f} s on {summary['workers']} workers"),
     ]
     width = max(len(k) for k, _ in rows)

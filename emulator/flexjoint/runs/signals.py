@@ -1,0 +1,45 @@
+"""SIGTERM and SIGHUP unwound as Ctrl-C is, for the commands that must leave their evidence and stop
+their children when they are stopped (a campaign's Dask cluster and its worker processes).
+
+``runs/hil.py`` has its own copy of this (``_terminate_as_interrupt``) from before; it could use this one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+from types import FrameType
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP of flexjoint: unwinds as Ctrl-C does (``signum``: the signal)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def reason(err: KeyboardInterrupt) -> str:
+    """``interrupted by SIGINT`` (Ctrl-C), ``interrupted by SIGTERM``, ...: what ended a run early."""
+    return f"interrupted by {signal.Signals(err.signum).name if isinstance(err, Terminated) else 'SIGINT'}"
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """While the block runs (in the main thread; elsewhere signals cannot be handled), SIGTERM and
+    SIGHUP raise ``Terminated``, a KeyboardInterrupt, so ``finally`` and ``with`` blocks run."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        raise Terminated(signum)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
