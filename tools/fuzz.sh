@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 
 SECS="${1:-60}"
 case "$SECS" in ''|*[!0-9]*) echo "usage: tools/fuzz.sh [SECONDS per target]" >&2; exit 2 ;; esac
-read -r -a TARGETS <<<"${FJ_FUZZ_TARGETS:-fuzz_proto_decode fuzz_drive fuzz_params}"
+read -r -a TARGETS <<<"${FJ_FUZZ_TARGETS:-fuzz_proto_decode fuzz_drive fuzz_params fuzz_linux_port fuzz_linux_args fuzz_g4_can}"
 BUILD_DIR=build/fuzz
 
 if ! command -v clang >/dev/null 2>&1; then

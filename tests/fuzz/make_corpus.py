@@ -5,7 +5,7 @@
     .venv/bin/python tests/fuzz/make_corpus.py --check  # fail if the committed files differ
 
 The input formats are documented at the top of each target (fuzz_proto_decode.c, fuzz_drive.c,
-fuzz_params.c); the opcodes below must match fuzz_drive.c's enum. Frames are built with the Python
+fuzz_params.c, fuzz_linux_port.c, fuzz_linux_args.c, fuzz_g4_can.c); the opcodes below must match the targets' enums. Frames are built with the Python
 codec (flexjoint.can.protocol), parameter indices come from the core's table (flexjoint.core), and the
 decoder's corpus is protocol/vectors/frames.json, the vectors both codecs are tested with.
 """
@@ -201,6 +201,123 @@ def params_corpus(idx: dict[str, int]) -> dict[str, bytes]:
     }
 
 
+# ------------------------------------------------------------------------------ linux port
+
+# fuzz_linux_port.c opcodes
+(LP_FRAMES, LP_TICK, LP_CLOCK, LP_SYNC, LP_LATE, LP_DEADLINE, LP_SEND_FAIL) = range(7)
+WHOLE, SHORT_READ, FD_READ = 0, 1, 2  # the read's size, bits 1-2 of a frame's kind
+
+
+def linux_port_corpus() -> dict[str, bytes]:
+    """fj-drive's port on the frames of a session: our frames are sent as "ours" (kind bit 0), so the
+    target gives them the drive's node and valid E2E counters and CRCs."""
+    sys.path.insert(0, str(ROOT / "emulator"))
+    from flexjoint.can import protocol as proto
+
+    codec = proto.Codec()
+
+    def ours(cmd: proto.Cmd, signals: dict[str, int], read: int = WHOLE) -> bytes:
+        data = codec.encode(cmd, {**signals, "e2e_counter": 0}, node=1)
+        return bytes([1 | read << 1]) + frame_record(int(cmd), 8, data)
+
+    def frames(*records: bytes) -> bytes:
+        return bytes([LP_FRAMES, len(records)]) + b"".join(records)
+
+    def tick(flags: int = 1, step_ns: int = 20_000) -> bytes:
+        return bytes([LP_TICK, flags]) + u32(step_ns)
+
+    def state(request: int, seq: int) -> bytes:
+        return ours(proto.Cmd.STATE_REQUEST, {"request": request, "seq": seq})
+
+    def period(k: int) -> bytes:  # one lockstep period: Sensor, Sync, the tick
+        sensor = ours(proto.Cmd.SENSOR, {"current_code": 2048, "link_counts": k, "motor_counts": 70 * k})
+        sync = ours(proto.Cmd.SYNC, {"time_us": 1000 * k, "step": k})
+        return frames(sensor, sync) + tick(1) + bytes([LP_CLOCK]) + u32(1_000_000)
+
+    enable = frames(state(READY, 1)) + tick(0) + frames(state(ENABLE, 2)) + tick(0)
+    lockstep = enable + b"".join(period(k) for k in range(1, 9))
+    realtime = enable + b"".join(
+        period(k) + bytes([LP_LATE, 0]) + u32(300_000) + bytes([LP_DEADLINE, 0, 1]) + u32(1_500_000) for k in range(1, 5)
+    )
+    stalled = enable + period(1) + b"".join(bytes([LP_CLOCK]) + u32(1_000_000) + bytes([LP_SYNC, 1]) for _ in range(6))
+    batch = frames(*(ours(proto.Cmd.SENSOR, {"current_code": 2048, "link_counts": k, "motor_counts": k}) for k in range(20)))
+    odd_reads = frames(
+        ours(proto.Cmd.SYNC, {"time_us": 0, "step": 0}, SHORT_READ),
+        ours(proto.Cmd.SYNC, {"time_us": 0, "step": 0}, FD_READ),
+        bytes([0]) + frame_record(0x7FF, 15, bytes(range(8))),  # a DLC above 8, not ours
+        bytes([0]) + frame_record(CAN_EFF_FLAG | 0x21, 8, bytes(8)),
+    )
+    send_fail = enable + bytes([LP_SEND_FAIL, 2]) + period(1) + bytes([LP_SEND_FAIL, 255]) + period(2)
+    timing = enable + tick(3, 0xFFFFFFFF) + bytes([LP_CLOCK, 0, 0, 0, 0]) + u32(0xFFFFFFFF) + tick(3, 7)
+    return {
+        "lockstep_session": bytes([1]) + lockstep,
+        "realtime_session": bytes([1]) + realtime,
+        "sync_stall": bytes([0]) + stalled,
+        "full_batches": bytes([0]) + batch,
+        "odd_reads": bytes([0]) + odd_reads,
+        "send_failures": bytes([1]) + send_fail,
+        "huge_times": bytes([0]) + timing,
+    }
+
+
+def linux_args_corpus() -> dict[str, bytes]:
+    """fj-drive's command lines: the ones flexjoint hil gives it, and a few it must refuse."""
+
+    def argv(*args: str) -> bytes:
+        return b"\0".join(a.encode() for a in args)
+
+    return {
+        "hil_lockstep": argv("--can", "vcan0", "--node", "1", "--lockstep", "--stats", "out/stats.json"),
+        "limits": argv("--supply-v", "12", "--max-sensor-timeout", "50", "--max-rate", "5000", "--sync-timeout-periods", "5"),
+        "free_running": argv("--free-running", "--duration", "2", "--stats", "-"),
+        "realtime_node": argv("--realtime", "--node", "63", "--duration", "0"),
+        "bad_node": argv("--node", "64"),
+        "bad_number": argv("--supply-v", "nan"),
+        "incomplete": argv("--can"),
+        "help": argv("--help"),
+        "list": argv("--list-params"),
+    }
+
+
+# ---------------------------------------------------------------------------- stm32g4 CAN
+
+# fuzz_g4_can.c opcodes, and the FDCAN element bits it reads (RM0440)
+(G4_PUSH, G4_RECEIVE, G4_STATUS, G4_SEND, G4_TXFIFO, G4_SERVICE) = range(6)
+E0_XTD, E0_RTR, E1_FDF = 1 << 30, 1 << 29, 1 << 21
+
+
+def g4_can_corpus() -> dict[str, bytes]:
+    """Rx FIFO 0 elements as FDCAN1 would store our frames (and the kinds its filters reject), sends
+    through the Tx FIFO, interrupt flags."""
+    sys.path.insert(0, str(ROOT / "emulator"))
+    from flexjoint.can import protocol as proto
+
+    codec = proto.Codec()
+
+    def element(std_id: int, dlc: int, data: bytes, r0_flags: int = 0, r1_flags: int = 0) -> bytes:
+        d = (data + bytes(8))[:8]
+        return bytes([G4_PUSH]) + u32(std_id << 18 | r0_flags) + u32(dlc << 16 | r1_flags) + d[:4] + d[4:]
+
+    sensor = codec.encode(proto.Cmd.SENSOR, {"current_code": 2048, "link_counts": 1, "motor_counts": 70, "e2e_counter": 0})
+    sync = codec.encode(proto.Cmd.SYNC, {"time_us": 1000, "step": 1, "e2e_counter": 1})
+    ours = element(proto.can_id(1, proto.Cmd.SENSOR), 8, sensor) + element(proto.can_id(1, proto.Cmd.SYNC), 8, sync)
+    receive = bytes([G4_RECEIVE, 4])
+    send = bytes([G4_SEND]) + frame_record(proto.can_id(1, proto.Cmd.VOLTAGE_CMD), 8, bytes(range(8)))
+    return {
+        "sensor_and_sync": bytes([0]) + ours + receive,
+        "rejected_kinds": bytes([0])
+        + element(0x21, 8, bytes(8), E0_XTD)
+        + element(0x22, 0, b"", E0_RTR)
+        + element(0x23, 15, bytes(range(8)), 0, E1_FDF)
+        + receive
+        + element(0x24, 15, bytes(range(8)))
+        + receive,
+        "fifo_full_and_status": bytes([5]) + ours + ours + bytes([G4_STATUS]) + u32(0x300) + receive + receive,
+        "send_and_pump": bytes([0]) + send * 5 + bytes([G4_TXFIFO, 3, 2]) + send * 14 + bytes([G4_TXFIFO, 1, 0]),
+        "service_bus_off": bytes([0]) + bytes([G4_SERVICE]) + u32((1 << 19) | (1 << 2)) + u32(1 << 7) + ours + receive,
+    }
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--check", action="store_true", help="compare with the committed corpus instead of writing")
@@ -210,7 +327,8 @@ def main() -> int:
 
     idx = {name: info.index for name, info in core.params().items()}
     corpora = {"fuzz_proto_decode": proto_decode_corpus(), "fuzz_drive": drive_corpus(idx),
-               "fuzz_params": params_corpus(idx)}
+               "fuzz_params": params_corpus(idx), "fuzz_linux_port": linux_port_corpus(),
+               "fuzz_linux_args": linux_args_corpus(), "fuzz_g4_can": g4_can_corpus()}
     stale = []
     for target, files in corpora.items():
         d = CORPUS / target

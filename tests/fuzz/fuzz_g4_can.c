@@ -1,0 +1,251 @@
+/* fuzz_g4_can: the STM32G4 port's CAN driver (firmware/ports/stm32g4/fj_g4_can.c, built for the host
+ * as it is, its registers behind the shim tests/fuzz/g4_host/fj_g4_regs.h) on fuzzed FDCAN Rx FIFO 0
+ * elements in message RAM (RM0440: word 0 ESI XTD RTR ID[28:0], a standard ID in bits 28:18; word 1
+ * FDF BRS DLC[19:16] and the timestamp; then the data), fuzzed FIFO status words, Tx FIFO states
+ * and interrupt flags. The shim models what the driver relies on: RXF0S from the fake FIFO (fill
+ * level, get index), an acknowledge (RXF0A) pops the element it names, TXFQS from the fuzzed Tx
+ * FIFO state, IR and PSR as given.
+ *
+ * Invariants:
+ * - every register the driver touches is in the FDCAN1 block, its message RAM, RCC or GPIOA;
+ * - fj_g4_can_receive acknowledges exactly the element at the get index, once, and returns false
+ *   only with an empty FIFO; a frame it returns is a classic standard data frame of an element
+ *   (no XTD, RTR or FDF), with that element's 11-bit ID, DLC (0..15) and its first min(DLC, 8) data
+ *   bytes, the rest 0; stats.rx counts the elements taken;
+ * - fj_g4_can_send queues at most FJ_G4_CAN_TXQ frames (the others refused and counted); pump
+ *   writes a Tx element only inside the Tx buffers, with the frame's ID and a DLC <= 8, and requests
+ *   exactly that element (TXBAR); frames leave in the order they were queued.
+ *
+ * Input: byte 0 node (% 63 + 1; fj_g4_can_init), then ops (% OP_COUNT):
+ *   PUSH     r0 u32, r1 u32, data u32 x 2   an element into Rx FIFO 0 (dropped when it holds 3)
+ *   RECEIVE  n u8 (% 8)                     up to n calls of fj_g4_can_receive
+ *   STATUS   raw u32                        RXF0S reads once as raw with fill level 0 (any get index):
+ *                                           the driver takes nothing, whatever the FIFO holds
+ *   SEND     id u32, dlc u8, data[8]        fj_g4_can_send
+ *   TXFIFO   free u8 (bit 7: full), put u8  the Tx FIFO's state (free level % 4, put index % 3: the
+ *                                           3-element FIFO never reports 3), then fj_g4_can_pump
+ *   SERVICE  ir u32, psr u32                fj_g4_can_service with these flags */
+#include <stdbool.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "fj_fuzz.h"
+#include "fj_g4_board.h"
+#include "fj_g4_can.h"
+#include "fj_g4_regs.h"
+
+enum { OP_PUSH, OP_RECEIVE, OP_STATUS, OP_SEND, OP_TXFIFO, OP_SERVICE, OP_COUNT };
+
+#define FDCAN_BASE  G4_FDCAN1
+#define SRAM_BASE   G4_SRAMCAN1
+#define RCC_BASE    0x40021000UL
+#define GPIOA_BASE  0x48000000UL
+#define BLOCK_WORDS 256U
+#define NO_ACK      0xFFFFFFFFUL
+
+static uint32_t fdcan[BLOCK_WORDS], sram[G4_SRAMCAN_WORDS], rcc[BLOCK_WORDS], gpioa[BLOCK_WORDS];
+static uint32_t scratch; /* what a read of RXF0S returns, rebuilt at every access */
+
+typedef struct {
+    uint32_t r0, r1, d0, d1;
+} element_t;
+
+static element_t fifo[3];
+static uint32_t fifo_get, fifo_count, acks;
+static bool raw_status_once;
+static uint32_t raw_status;
+
+static void fifo_sync(void)
+{
+    const uint32_t ack = fdcan[(0x094UL) / 4U];
+    if (ack != NO_ACK) { /* the driver acknowledged an element: it must be the one at the get index */
+        FJ_FUZZ_CHECK(fifo_count > 0U && ack == fifo_get);
+        fifo_get = (fifo_get + 1U) % 3U;
+        fifo_count--;
+        acks++;
+        fdcan[(0x094UL) / 4U] = NO_ACK;
+    }
+    fdcan[(0x090UL) / 4U] = fifo_count | (fifo_get << 8);
+}
+
+volatile uint32_t *fj_g4_host_reg(unsigned long addr)
+{
+    FJ_FUZZ_CHECK((addr & 3UL) == 0UL);
+    if (addr >= FDCAN_BASE && addr < FDCAN_BASE + 4UL * BLOCK_WORDS) {
+        fifo_sync();
+        if ((addr == FDCAN_BASE + 0x090UL) && raw_status_once) {
+            raw_status_once = false;
+            scratch = raw_status;
+            return &scratch;
+        }
+        return &fdcan[(addr - FDCAN_BASE) / 4UL];
+    }
+    if (addr >= SRAM_BASE && addr < SRAM_BASE + 4UL * G4_SRAMCAN_WORDS) {
+        return &sram[(addr - SRAM_BASE) / 4UL];
+    }
+    if (addr >= RCC_BASE && addr < RCC_BASE + 4UL * BLOCK_WORDS) {
+        return &rcc[(addr - RCC_BASE) / 4UL];
+    }
+    FJ_FUZZ_CHECK(addr >= GPIOA_BASE && addr < GPIOA_BASE + 4UL * BLOCK_WORDS);
+    return &gpioa[(addr - GPIOA_BASE) / 4UL];
+}
+
+void fj_g4_gpio_af(uint32_t port, uint32_t pin, uint32_t af)
+{
+    FJ_FUZZ_CHECK(port == G4_GPIOA && pin < 16U && af < 16U);
+}
+
+static void place(uint32_t slot, const element_t *e)
+{
+    const uint32_t base = (G4_SRAMCAN_RF0 + slot * G4_SRAMCAN_ELEMENT) / 4U;
+    sram[base] = e->r0;
+    sram[base + 1U] = e->r1;
+    sram[base + 2U] = e->d0;
+    sram[base + 3U] = e->d1;
+}
+
+static void receive_once(bool status_empty)
+{
+    const uint32_t rx_before = fj_g4_can_stats()->rx;
+    const uint32_t acks_before = acks;
+    const bool had = fifo_count > 0U;
+    element_t ahead[3];
+    for (uint32_t i = 0U; i < 3U; i++) {
+        ahead[i] = fifo[(fifo_get + i) % 3U];
+    }
+    fj_can_frame_t f;
+    memset(&f, 0xA5, sizeof f);
+    const bool got = fj_g4_can_receive(&f);
+    fifo_sync(); /* the acknowledge of its last element, if it wrote one */
+    const uint32_t taken = acks - acks_before;
+    FJ_FUZZ_CHECK(fj_g4_can_stats()->rx - rx_before == taken);
+    FJ_FUZZ_CHECK(got || fifo_count == 0U || status_empty);
+    FJ_FUZZ_CHECK(!status_empty || (!got && taken == 0U)); /* a status with fill level 0: nothing taken */
+    FJ_FUZZ_CHECK(!got || had);
+    for (uint32_t i = 0U; i + 1U < taken; i++) { /* skipped ones: extended, remote or FD */
+        FJ_FUZZ_CHECK((ahead[i].r0 & (G4_FDCAN_E0_XTD | G4_FDCAN_E0_RTR)) != 0U ||
+                      (ahead[i].r1 & G4_FDCAN_E1_FDF) != 0U);
+    }
+    if (got) {
+        const element_t *e = &ahead[taken - 1U];
+        FJ_FUZZ_CHECK((e->r0 & (G4_FDCAN_E0_XTD | G4_FDCAN_E0_RTR)) == 0U && (e->r1 & G4_FDCAN_E1_FDF) == 0U);
+        FJ_FUZZ_CHECK(f.id == ((e->r0 >> G4_FDCAN_E0_STDID_SHIFT) & 0x7FFU) && f.dlc <= 15U);
+        FJ_FUZZ_CHECK(f.dlc == ((e->r1 >> G4_FDCAN_E1_DLC_SHIFT) & 0xFU));
+        uint8_t want[8];
+        for (uint32_t i = 0U; i < 4U; i++) {
+            want[i] = (uint8_t)(e->d0 >> (8U * i));
+            want[4U + i] = (uint8_t)(e->d1 >> (8U * i));
+        }
+        for (uint32_t i = 0U; i < 8U; i++) {
+            FJ_FUZZ_CHECK(f.data[i] == ((i < f.dlc) ? want[i] : 0U));
+        }
+    }
+}
+
+/* The frames queued in order, as the Tx elements must carry them. */
+static fj_can_frame_t sent_order[64];
+static uint32_t queued, checked;
+
+static void pump_checked(uint32_t free_slots, uint32_t put)
+{
+    const uint32_t tx_before = fj_g4_can_stats()->tx;
+    fdcan[(0x0CCUL) / 4U] = 0U; /* TXBAR */
+    fdcan[(0x0C4UL) / 4U] = (free_slots == 0U) ? G4_FDCAN_TXFQS_TFQF : (put << 16) | free_slots;
+    fj_g4_can_pump();
+    const uint32_t moved = fj_g4_can_stats()->tx - tx_before;
+    if (moved > 0U) { /* the last one moved went to the put index (TXFQS is not advanced here) */
+        const uint32_t index = put;
+        FJ_FUZZ_CHECK(fdcan[(0x0CCUL) / 4U] == G4_BIT(index));
+        const uint32_t base = (G4_SRAMCAN_TXB + index * G4_SRAMCAN_ELEMENT) / 4U;
+        FJ_FUZZ_CHECK(base + 3U < G4_SRAMCAN_WORDS);
+        const fj_can_frame_t *want = &sent_order[(checked + moved - 1U) % 64U];
+        FJ_FUZZ_CHECK(sram[base] == ((want->id & 0x7FFU) << G4_FDCAN_E0_STDID_SHIFT));
+        FJ_FUZZ_CHECK(((sram[base + 1U] >> G4_FDCAN_E1_DLC_SHIFT) & 0xFU) <= 8U);
+    }
+    checked += moved;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    fj_fuzz_in_t in = {data, size, 0U};
+    memset(fdcan, 0, sizeof fdcan);
+    memset(sram, 0xEE, sizeof sram); /* init must clear it */
+    fdcan[(0x094UL) / 4U] = NO_ACK;
+    fifo_get = fifo_count = acks = 0U;
+    raw_status_once = false;
+    queued = checked = 0U;
+    fdcan[(0x0C4UL) / 4U] = G4_FDCAN_TXFQS_TFQF;           /* no Tx element free until TXFIFO says so */
+    fj_g4_can_init((uint8_t)(fj_fuzz_u8(&in) % 63U + 1U)); /* also empties the driver's Tx queue */
+    for (uint32_t i = G4_SRAMCAN_FLS / 4U + 1U; i < G4_SRAMCAN_WORDS; i++) {
+        FJ_FUZZ_CHECK(sram[i] == 0U); /* message RAM cleared, but for the one filter */
+    }
+    FJ_FUZZ_CHECK((fdcan[0x018UL / 4U] & G4_FDCAN_CCCR_INIT) == 0U); /* on the bus */
+    const fj_g4_can_stats_t before = *fj_g4_can_stats();
+    while (fj_fuzz_more(&in)) {
+        switch (fj_fuzz_u8(&in) % OP_COUNT) {
+        case OP_PUSH: {
+            element_t e;
+            e.r0 = fj_fuzz_u32(&in);
+            e.r1 = fj_fuzz_u32(&in);
+            e.d0 = fj_fuzz_u32(&in);
+            e.d1 = fj_fuzz_u32(&in);
+            if (fifo_count < 3U) {
+                const uint32_t slot = (fifo_get + fifo_count) % 3U;
+                fifo[slot] = e;
+                place(slot, &e);
+                fifo_count++;
+            }
+            break;
+        }
+        case OP_RECEIVE: {
+            const uint8_t n = (uint8_t)(fj_fuzz_u8(&in) % 8U);
+            for (uint8_t i = 0U; i < n; i++) {
+                receive_once(false);
+            }
+            break;
+        }
+        case OP_STATUS:
+            raw_status = fj_fuzz_u32(&in) & ~0xFUL; /* a get index the FIFO may not have; fill level 0 */
+            raw_status_once = true;
+            receive_once(true);
+            raw_status_once = false;
+            break;
+        case OP_SEND: {
+            fj_can_frame_t f;
+            f.id = fj_fuzz_u32(&in);
+            f.dlc = fj_fuzz_u8(&in);
+            for (size_t i = 0U; i < 8U; i++) {
+                f.data[i] = fj_fuzz_u8(&in);
+            }
+            const uint32_t dropped = fj_g4_can_stats()->tx_dropped;
+            const uint32_t tx = fj_g4_can_stats()->tx;
+            fdcan[(0x0C4UL) / 4U] = G4_FDCAN_TXFQS_TFQF; /* full: the frame stays queued */
+            const bool ok = fj_g4_can_send(&f);
+            FJ_FUZZ_CHECK(ok == (fj_g4_can_stats()->tx_dropped == dropped) && fj_g4_can_stats()->tx == tx);
+            if (ok) {
+                sent_order[queued % 64U] = f;
+                queued++;
+            }
+            FJ_FUZZ_CHECK(queued - checked <= FJ_G4_CAN_TXQ);
+            break;
+        }
+        case OP_TXFIFO: {
+            const uint8_t free_slots = fj_fuzz_u8(&in);
+            const uint8_t put = fj_fuzz_u8(&in);
+            pump_checked(((free_slots & 0x80U) != 0U) ? 0U : (uint32_t)(free_slots % 4U), put % 3U); /* TFQPI < 3 */
+            break;
+        }
+        case OP_SERVICE: {
+            const uint32_t ir = fj_fuzz_u32(&in);
+            fdcan[(0x044UL) / 4U] = fj_fuzz_u32(&in); /* PSR */
+            fdcan[(0x050UL) / 4U] = ir;
+            FJ_FUZZ_CHECK(fj_g4_can_service() == ir);
+            break;
+        }
+        default:
+            break;
+        }
+    }
+    FJ_FUZZ_CHECK(fj_g4_can_stats()->rx - before.rx == acks);
+    return 0;
+}

@@ -1,0 +1,274 @@
+/* fuzz_linux_port: fj-drive's port logic (firmware/ports/linux/fj_linux.c) on fuzzed frames and
+ * fuzzed timing, through a fake fj_linux_io_t: the receive path (fj_linux_drain: struct can_frame as
+ * the kernel gives them, in batches, reads of any size), control periods (fj_linux_tick with its
+ * statistics and the timing the drive reports), the lockstep Sync timer and the real-time deadlines.
+ *
+ * Invariants, after every op:
+ * - fj_drive_invariants_hold(); fj_drive_voltage() finite and exactly 0 unless ENABLED;
+ * - drain hands the drive exactly the whole-sized reads (frames_rx), reads until a short batch, and
+ *   reports a Sync or a new Sensor only when the drive accepted one;
+ * - every frame the port sends has a DLC <= 8; frames_tx + tx_errors is every frame handed to send;
+ *   a tick sends at most FJ_DRIVE_MAX_TX frames;
+ * - the histograms count what was added (compute == ticks, latency <= ticks, period == ticks - 1);
+ *   every percentile is a bin (< FJ_LINUX_HIST_BINS); ticks count one per fj_linux_tick;
+ * - the Sync timer expires exactly when enabled and now >= its deadline, and re-arms it to now +
+ *   period; the next real-time deadline is never before now (no burst of catch-up ticks) unless the
+ *   clock is about to wrap.
+ *
+ * Input: byte 0 configuration (bit 0: lab gains), then ops, each an opcode byte (% OP_COUNT):
+ *   FRAMES    n u8 (% 40), then n x (kind u8, id u32, dlc u8, data[8]): kind bit 0 = our node with a
+ *             valid E2E CRC and counter (cmd = id % 32), bits 1-2 = the read's size (0: whole,
+ *             1: short by one, 2: a CAN FD frame's 72 bytes, 3: 0); then fj_linux_drain
+ *   TICK      flags u8 (bit 0: stamped by a Sensor frame, bit 1: report timing), step u32 ns
+ *             (the clock's advance per read)
+ *   CLOCK     step u32 ns, or (step 0) a jump of u32 << 20 ns
+ *   SYNC      flags u8 (bit 0: enabled)
+ *   LATE      mode u8 (% 3), back u32 (the deadline, ns before or after now)
+ *   DEADLINE  mode u8 (% 3), flags u8 (bit 0: sensor tick), deadline u32 (ns after now, or before)
+ *   SEND_FAIL fails u8 (the next sends report at most fails % 8 frames sent, 255: an error) */
+#include <stdbool.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "fj_drive.h"
+#include "fj_e2e.h"
+#include "fj_fuzz.h"
+#include "fj_lab_config.h"
+#include "fj_linux.h"
+
+enum { OP_FRAMES, OP_TICK, OP_CLOCK, OP_SYNC, OP_LATE, OP_DEADLINE, OP_SEND_FAIL, OP_COUNT };
+
+#define MAX_QUEUE 64U
+
+typedef struct {
+    struct can_frame frames[MAX_QUEUE];
+    unsigned int len[MAX_QUEUE];
+    unsigned int queued, next, reads;
+    uint64_t now, step;
+    uint64_t sent_max;
+    int send_limit; /* -1: every frame goes out */
+} fake_t;
+
+static fake_t fake;
+static fj_drive_t drive;
+static fj_linux_port_t port;
+static fj_proto_tx_t host;
+
+static int fake_recv(void *ctx, struct can_frame *f, unsigned int *len, unsigned int max)
+{
+    fake_t *k = ctx;
+    FJ_FUZZ_CHECK(max == FJ_LINUX_RX_BATCH);
+    k->reads++;
+    unsigned int n = 0U;
+    while ((n < max) && (k->next < k->queued)) {
+        f[n] = k->frames[k->next];
+        len[n] = k->len[k->next];
+        n++;
+        k->next++;
+    }
+    k->now += k->step;
+    return (n == 0U) ? -1 : (int)n; /* an empty queue: recvmmsg's -1 (EAGAIN) */
+}
+
+static int fake_send(void *ctx, const struct can_frame *f, unsigned int n)
+{
+    fake_t *k = ctx;
+    FJ_FUZZ_CHECK(n >= 1U && n <= FJ_DRIVE_MAX_TX);
+    for (unsigned int i = 0U; i < n; i++) {
+        FJ_FUZZ_CHECK(f[i].can_dlc <= 8U);
+    }
+    k->sent_max = (n > k->sent_max) ? n : k->sent_max;
+    if (k->send_limit < 0) {
+        return (int)n;
+    }
+    if (k->send_limit == 255) {
+        return -1;
+    }
+    return (k->send_limit < (int)n) ? k->send_limit : (int)n;
+}
+
+static uint64_t fake_now(void *ctx)
+{
+    fake_t *k = ctx;
+    k->now += k->step;
+    return k->now;
+}
+
+static void check_drive(void)
+{
+    FJ_FUZZ_CHECK(fj_drive_invariants_hold(&drive));
+    const float u = fj_drive_voltage(&drive);
+    FJ_FUZZ_CHECK(isfinite(u));
+    FJ_FUZZ_CHECK((fj_drive_state(&drive) == FJ_STATE_ENABLED) || fj_fuzz_is_zero(u));
+}
+
+static void check_stats(void)
+{
+    const fj_linux_stats_t *s = &port.stats;
+    FJ_FUZZ_CHECK(s->compute.count == s->ticks);
+    FJ_FUZZ_CHECK(s->latency.count <= s->ticks);
+    FJ_FUZZ_CHECK(s->period.count == ((s->ticks > 0U) ? s->ticks - 1U : 0U));
+    FJ_FUZZ_CHECK(s->sync_missed_max <= s->sync_missed);
+}
+
+static void check_percentiles(void) /* at the end: a percentile walks 20000 bins */
+{
+    const fj_linux_stats_t *s = &port.stats;
+    const fj_linux_hist_t *h[] = {&s->latency, &s->compute, &s->period, &s->lateness};
+    for (size_t i = 0U; i < sizeof h / sizeof h[0]; i++) {
+        FJ_FUZZ_CHECK(fj_linux_hist_percentile(h[i], 0.5) < FJ_LINUX_HIST_BINS);
+        FJ_FUZZ_CHECK(fj_linux_hist_percentile(h[i], 0.99) < FJ_LINUX_HIST_BINS);
+    }
+}
+
+static void queue_frame(fj_fuzz_in_t *in)
+{
+    const uint8_t kind = fj_fuzz_u8(in);
+    struct can_frame f;
+    memset(&f, 0, sizeof f);
+    f.can_id = fj_fuzz_u32(in);
+    f.can_dlc = fj_fuzz_u8(in);
+    for (size_t i = 0U; i < 8U; i++) {
+        f.data[i] = fj_fuzz_u8(in);
+    }
+    if ((kind & 1U) != 0U) { /* ours, E2E-valid: reaches the decoders and the drive's state machine */
+        const uint32_t cmd = f.can_id & FJ_PROTO_CMD_MASK;
+        f.can_id = FJ_PROTO_CAN_ID(fj_drive_node(&drive), cmd);
+        f.can_dlc = FJ_PROTO_DLC;
+        const uint8_t counter = (cmd < FJ_PROTO_CMD_COUNT) ? fj_e2e_tx_next(&host.tx[cmd]) : 0U;
+        fj_e2e_protect((uint16_t)f.can_id, counter, f.data, FJ_PROTO_DLC);
+    }
+    static const unsigned int sizes[4] = {(unsigned int)sizeof(struct can_frame),
+                                          (unsigned int)sizeof(struct can_frame) - 1U, 72U, 0U};
+    if (fake.queued < MAX_QUEUE) {
+        fake.frames[fake.queued] = f;
+        fake.len[fake.queued] = sizes[(kind >> 1U) & 3U];
+        fake.queued++;
+    }
+}
+
+static void drain(void)
+{
+    unsigned int whole = 0U;
+    for (unsigned int i = fake.next; i < fake.queued; i++) {
+        whole += (fake.len[i] == (unsigned int)sizeof(struct can_frame)) ? 1U : 0U;
+    }
+    const unsigned int pending = fake.queued - fake.next;
+    const uint64_t rx_before = port.stats.frames_rx;
+    const uint32_t rejected_before = fj_drive_frames_rejected(&drive);
+    fake.reads = 0U;
+    const fj_linux_rx_t r = fj_linux_drain(&port);
+    FJ_FUZZ_CHECK(port.stats.frames_rx - rx_before == whole);
+    FJ_FUZZ_CHECK(fake.next == fake.queued);                       /* read until the queue was empty */
+    FJ_FUZZ_CHECK(fake.reads == pending / FJ_LINUX_RX_BATCH + 1U); /* full batches, then a short one */
+    FJ_FUZZ_CHECK(!r.sensor || port.sample_pending);
+    if (whole == 0U) {
+        FJ_FUZZ_CHECK(!r.sensor && !r.sync && fj_drive_frames_rejected(&drive) == rejected_before);
+    }
+    fake.queued = 0U;
+    fake.next = 0U;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    fj_fuzz_in_t in = {data, size, 0U};
+    memset(&fake, 0, sizeof fake);
+    fake.now = 1000000000ULL;
+    fake.send_limit = -1;
+    static fj_drive_t initialised[2]; /* the default and the lab configuration, initialised once: the
+                                         observer's init takes milliseconds, the port is what is fuzzed */
+    static bool ready = false;
+    if (!ready) {
+        for (size_t i = 0U; i < 2U; i++) {
+            fj_drive_config_t cfg;
+            fj_drive_config_default(&cfg);
+            if (i == 1U) {
+                fj_apply_lab_drive_config(&cfg);
+            }
+            fj_drive_limits_t limits;
+            fj_drive_limits_default(&limits);
+            FJ_FUZZ_CHECK(fj_drive_init(&initialised[i], &cfg, &limits, NULL) == FJ_OK);
+        }
+        ready = true;
+    }
+    drive = initialised[fj_fuzz_u8(&in) & 1U];
+    fj_proto_tx_init(&host, fj_drive_node(&drive));
+    const fj_linux_io_t io = {&fake, fake_recv, fake_send, fake_now};
+    fj_linux_port_init(&port, &drive, &io);
+    while (fj_fuzz_more(&in)) {
+        const uint8_t op = (uint8_t)(fj_fuzz_u8(&in) % OP_COUNT);
+        const uint64_t handed_before = port.stats.frames_tx + port.stats.tx_errors;
+        const uint64_t period_ns = fj_linux_period_ns(&drive);
+        switch (op) {
+        case OP_FRAMES: {
+            const uint8_t n = (uint8_t)(fj_fuzz_u8(&in) % 40U);
+            for (uint8_t i = 0U; i < n; i++) {
+                queue_frame(&in);
+            }
+            drain();
+            break;
+        }
+        case OP_TICK: {
+            const uint8_t flags = fj_fuzz_u8(&in);
+            fake.step = fj_fuzz_u32(&in);
+            const uint64_t ticks = port.stats.ticks;
+            const uint64_t t0 = fake.now;
+            const uint64_t t1 = fj_linux_tick(&port, t0, ((flags & 1U) != 0U) ? t0 : 0U, (flags & 2U) != 0U);
+            FJ_FUZZ_CHECK(port.stats.ticks == ticks + 1U && t1 == fake.now && !port.sample_pending);
+            FJ_FUZZ_CHECK(port.last_tick_ns == t0);
+            fake.step = 0U;
+            break;
+        }
+        case OP_CLOCK: {
+            const uint32_t step = fj_fuzz_u32(&in);
+            fake.now += (step != 0U) ? step : ((uint64_t)fj_fuzz_u32(&in) << 20U);
+            break;
+        }
+        case OP_SYNC: {
+            const bool enabled = (fj_fuzz_u8(&in) & 1U) != 0U;
+            const uint64_t deadline = port.sync_deadline;
+            const bool expired = fj_linux_sync_timer(&port, enabled, fake.now, period_ns);
+            FJ_FUZZ_CHECK(expired == (enabled && fake.now >= deadline));
+            FJ_FUZZ_CHECK(port.sync_deadline == (expired ? fake.now + period_ns : deadline));
+            break;
+        }
+        case OP_LATE: {
+            const fj_linux_clock_t mode = (fj_linux_clock_t)(fj_fuzz_u8(&in) % 3U);
+            const uint32_t back = fj_fuzz_u32(&in);
+            const uint64_t count = port.stats.lateness.count;
+            fj_linux_late(&port, mode, fake.now, fake.now - back, period_ns);
+            FJ_FUZZ_CHECK(port.stats.lateness.count == count + 1U);
+            break;
+        }
+        case OP_DEADLINE: {
+            const fj_linux_clock_t mode = (fj_linux_clock_t)(fj_fuzz_u8(&in) % 3U);
+            const bool sensor_tick = (fj_fuzz_u8(&in) & 1U) != 0U;
+            const uint32_t off = fj_fuzz_u32(&in);
+            const uint64_t deadline = ((off & 1U) != 0U) ? fake.now + off : fake.now - off;
+            const uint64_t next = fj_linux_next_deadline(mode, sensor_tick, deadline, fake.now, fake.now, period_ns);
+            FJ_FUZZ_CHECK(next >= fake.now); /* never behind the clock: no catch-up burst */
+            break;
+        }
+        case OP_SEND_FAIL: {
+            const uint8_t fails = fj_fuzz_u8(&in);
+            fake.send_limit = (fails == 255U) ? 255 : (int)(fails % 8U);
+            break;
+        }
+        default:
+            break;
+        }
+        FJ_FUZZ_CHECK(fake.sent_max <= FJ_DRIVE_MAX_TX);
+        FJ_FUZZ_CHECK(port.stats.frames_tx + port.stats.tx_errors >= handed_before);
+        check_drive();
+        check_stats();
+    }
+    check_percentiles();
+    static FILE *sink = NULL;
+    if (sink == NULL) {
+        sink = fopen("/dev/null", "w");
+    }
+    if (sink != NULL) {
+        fj_linux_write_stats(sink, &port.stats, &drive);
+    }
+    return 0;
+}
