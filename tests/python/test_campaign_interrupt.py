@@ -82,7 +82,7 @@ def test_a_signalled_campaign_keeps_its_plants_and_stops_its_cluster(tmp_path: P
     assert [int(r["index"]) for r in rows] == [p["index"] for p in plants]
     assert all(p["rms_error_rad"] is not None and not p["diverged"] for p in plants)
     assert sorted(f.name for f in out.iterdir()) == [".flexjoint-run", "campaign.csv", "campaign.json"]  # no figures
-    assert f"completed        no: {reason} after {len(plants)} of {PLANTS} plants" in screen
+    assert f"completed no: {reason} after {len(plants)} of {PLANTS} plants" in " ".join(screen.split())
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "tmp"]  # no temporary sibling of out left
     assert [p.name for p in tmp.rglob("*") if p.is_dir() and p.name != "dask-scratch-space"] == []  # no worker folder
     _gone, alive = psutil.wait_procs(children, timeout=10)  # exiting ones may take a moment after their parent
@@ -113,10 +113,15 @@ def _interrupted_after(monkeypatch: pytest.MonkeyPatch, n: int, err: KeyboardInt
 
 
 @pytest.mark.parametrize("done", [0, 2])
-def test_an_interrupted_campaign_writes_what_ran(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, done: int) -> None:
+def test_an_interrupted_campaign_writes_what_ran(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], done: int
+) -> None:
     _interrupted_after(monkeypatch, done, signals.Terminated(signal.SIGTERM))
     out = tmp_path / "out"
     assert cli.main(["campaign", "lab", "--plants", "5", "--no-progress", *SHORT, "--out", str(out)]) == 1
+    screen = capsys.readouterr().out
+    assert f"completed no: interrupted by SIGTERM after {done} of 5 plants" in " ".join(screen.split())
+    assert ("RMS error" in screen) == (done > 0) and "nan" not in screen
     data, rows = _records(out)
     assert data["summary"]["completed"] is False and data["summary"]["stop_reason"] == "interrupted by SIGTERM"
     assert data["summary"]["plants"] == len(data["plants"]) == len(rows) == done

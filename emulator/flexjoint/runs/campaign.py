@@ -454,24 +454,30 @@ def print_summary(summary: CampaignSummary) -> None:
     """The summary as a short table on screen."""
     done, asked = summary["plants"], summary["plants_asked"]
     stopped = [("completed", f"no: {summary['stop_reason']} after {done} of {asked} plants")] if not summary["completed"] else []
-    rows = [
-        *stopped,
-        (
-            "campaign",
-            f"{summary['scenario']}, law {summary['law']}: {summary['plants']} plants, +-{100 * float(summary['spread']):g} % "
-            f"of {' '.join(str(n).removeprefix('plant.') for n in summary['vary'])} (seed {summary['seed']})",
-        ),
-        ("RMS error [rad]", _fmt_stats(summary["rms_error_rad"], ".4g")),
-        ("max error [rad]", _fmt_stats(summary["max_error_rad"], ".4g")),
-        ("voltage steps", _fmt_stats(summary["voltage_step_rms_v"], ".3g", " V") + " RMS per period"),
-        ("voltage > 50 Hz", _fmt_stats(summary["voltage_hf_rms_v"], ".3g", " V") + " RMS"),
-        (
-            "saturated",
-            f"{100 * float(summary['saturated_fraction_in_window']):.2f} % of the window (median plant #{summary['median_plant']})",
-        ),
-        ("diverged", f"{summary['diverged']} of {done} (worst plant #{summary['worst_plant']})"),
-        ("wall time", f"{float(summary['wall_time_s']):.1f} s on {summary['workers']} workers"),
-    ]
+    head = (
+        "campaign",
+        f"{summary['scenario']}, law {summary['law']}: {summary['plants']} plants, +-{100 * float(summary['spread']):g} % "
+        f"of {' '.join(str(n).removeprefix('plant.') for n in summary['vary'])} (seed {summary['seed']})",
+    )
+    wall = ("wall time", f"{float(summary['wall_time_s']):.1f} s on {summary['workers']} workers")
+    rows = (
+        [*stopped, head, wall]
+        if done == 0
+        else [  # no plant done: no statistics to show
+            *stopped,
+            head,
+            ("RMS error [rad]", _fmt_stats(summary["rms_error_rad"], ".4g")),
+            ("max error [rad]", _fmt_stats(summary["max_error_rad"], ".4g")),
+            ("voltage steps", _fmt_stats(summary["voltage_step_rms_v"], ".3g", " V") + " RMS per period"),
+            ("voltage > 50 Hz", _fmt_stats(summary["voltage_hf_rms_v"], ".3g", " V") + " RMS"),
+            (
+                "saturated",
+                f"{100 * float(summary['saturated_fraction_in_window']):.2f} % of the window (median plant #{summary['median_plant']})",
+            ),
+            ("diverged", f"{summary['diverged']} of {done} (worst plant #{summary['worst_plant']})"),
+            wall,
+        ]
+    )
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"  {key:<{width}}  {value}")
