@@ -287,6 +287,40 @@ static void paper_basis(const fj_controller_signals_t *s, float phi2[FJ_FLS_RULE
     fj_fuzzy_basis(in5, 6U, phi5);
 }
 
+/* The approximators' inputs and regressors, and the robust variant's nominal terms, of this step (uf
+ * is fed one sample late, docs/controller.md). The LPFs (on copies, lpf = x3, x5, u) feed only the
+ * paper's basis: with the robust variant or the FLS off they are not stepped and read 0. */
+static void approximators(const fj_controller_t *c, const float x[5], fj_controller_signals_t *s, fj_filter2_t lpf[3],
+                          float phi2[FJ_FLS_RULES], float phi4[FJ_FLS_RULES], float phi5[FJ_FLS_RULES], fj_terms_t *t)
+{
+    const bool robust = (c->p.variant == (uint32_t)FJ_VARIANT_ROBUST);
+    s->x3f = 0.0F;
+    s->x5f = 0.0F;
+    s->uf = 0.0F;
+    if (robust) {
+        robust_terms(c, x, s->z, phi2, phi4, phi5, t);
+    } else {
+        t->ff2 = 0.0F;
+        t->ff2_dot = 0.0F;
+        t->ff4 = 0.0F;
+        t->ff4_dot = 0.0F;
+        t->ff5 = 0.0F;
+    }
+    if (!robust && c->p.fls) {
+        float rate; /* the LPFs' derivative outputs are not used */
+        fj_filter2_step(&lpf[0], &c->lpf_coef, s->z[2], false, &s->x3f, &rate);
+        fj_filter2_step(&lpf[1], &c->lpf_coef, s->z[4], false, &s->x5f, &rate);
+        fj_filter2_step(&lpf[2], &c->lpf_coef, c->w_prev, false, &s->uf, &rate);
+        paper_basis(s, phi2, phi4, phi5);
+    } else if (!c->p.fls) {
+        for (size_t l = 0U; l < FJ_FLS_RULES; l++) { /* FLS off: phi = theta = 0 */
+            phi2[l] = 0.0F;
+            phi4[l] = 0.0F;
+            phi5[l] = 0.0F;
+        }
+    }
+}
+
 fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, const float x[5], float *u)
 {
     if (u == NULL) {
@@ -307,16 +341,11 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     /* Filters advance on copies so that a failed step leaves every state as it was. */
     fj_filter2_t cf[4];
     memcpy(cf, c->cf, sizeof cf);
-    fj_filter2_t lpf_x3 = c->lpf_x3;
-    fj_filter2_t lpf_x5 = c->lpf_x5;
-    fj_filter2_t lpf_u = c->lpf_u;
     float phi2[FJ_FLS_RULES];
     float phi4[FJ_FLS_RULES];
     float phi5[FJ_FLS_RULES];
     fj_terms_t t;
-    float lpf_rate; /* the LPFs' derivative outputs are not used */
     const bool robust = (p->variant == (uint32_t)FJ_VARIANT_ROBUST);
-    const bool paper_fls = !robust && p->fls;
 
     /* Unit-gain coordinates (NOTES.md): z = (x1, x2, g2 x3, g2 x4, g2 g4 x5). */
     s.z[0] = x[0];
@@ -329,34 +358,8 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.theta_norm[0] = fj_fuzzy_norm(c->theta2);
     s.theta_norm[1] = fj_fuzzy_norm(c->theta4);
     s.theta_norm[2] = fj_fuzzy_norm(c->theta5);
-    /* The approximators' inputs are all known now (uf is fed one sample late, docs/controller.md).
-     * The LPFs feed only the paper's basis: with the robust variant or the FLS off they stay at 0. */
-    s.x3f = 0.0F;
-    s.x5f = 0.0F;
-    s.uf = 0.0F;
-    if (paper_fls) {
-        fj_filter2_step(&lpf_x3, &c->lpf_coef, s.z[2], false, &s.x3f, &lpf_rate);
-        fj_filter2_step(&lpf_x5, &c->lpf_coef, s.z[4], false, &s.x5f, &lpf_rate);
-        fj_filter2_step(&lpf_u, &c->lpf_coef, c->w_prev, false, &s.uf, &lpf_rate);
-    }
-    if (robust) {
-        robust_terms(c, x, s.z, phi2, phi4, phi5, &t);
-    } else {
-        t.ff2 = 0.0F;
-        t.ff2_dot = 0.0F;
-        t.ff4 = 0.0F;
-        t.ff4_dot = 0.0F;
-        t.ff5 = 0.0F;
-    }
-    if (paper_fls) {
-        paper_basis(&s, phi2, phi4, phi5);
-    } else if (!(robust && p->fls)) {
-        for (size_t l = 0U; l < FJ_FLS_RULES; l++) { /* FLS off: phi = theta = 0 */
-            phi2[l] = 0.0F;
-            phi4[l] = 0.0F;
-            phi5[l] = 0.0F;
-        }
-    }
+    fj_filter2_t lpf[3] = {c->lpf_x3, c->lpf_x5, c->lpf_u};
+    approximators(c, x, &s, lpf, phi2, phi4, phi5, &t);
     const float fls2 = fj_fuzzy_dot(c->theta2, phi2); /* 0 with FLS off: phi = theta = 0 */
     const float fls4 = fj_fuzzy_dot(c->theta4, phi4);
     const float fls5 = fj_fuzzy_dot(c->theta5, phi5);
@@ -440,9 +443,9 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     }
     /* Commit. */
     memcpy(c->cf, cf, sizeof cf);
-    c->lpf_x3 = lpf_x3;
-    c->lpf_x5 = lpf_x5;
-    c->lpf_u = lpf_u;
+    c->lpf_x3 = lpf[0];
+    c->lpf_x5 = lpf[1];
+    c->lpf_u = lpf[2];
     memcpy(c->r, r_next, sizeof r_next);
     memcpy(c->theta2, theta2, sizeof theta2);
     memcpy(c->theta4, theta4, sizeof theta4);
