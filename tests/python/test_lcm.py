@@ -15,6 +15,7 @@ import pytest
 
 from flexjoint import cli
 from flexjoint.can import protocol as proto
+from flexjoint.commands import lcm_spy
 from flexjoint.lcm import live as lcm_live
 from flexjoint.lcm import log as lcm_log
 from flexjoint.lcm import monitor as lcm_monitor
@@ -86,6 +87,27 @@ def test_java_types_build_and_decode_what_python_encodes(tmp_path: Path) -> None
         check=True,
     )
     assert done.stdout.split() == ["42", "0.25", "0.5", "1.5", "2"]
+
+
+def test_lcm_spy_classpath_resolves_every_class_lcm_spy_and_its_charts_need(capsys: pytest.CaptureFixture[str]) -> None:
+    """flexjoint lcm-spy starts Java as LCM's launcher does: every class lcm.jar (lcm.spy.Spy and its
+    charts) and jchart2d refer to is found on the classpath (jdeps names none missing)."""
+    assert cli.main(["lcm-spy", "--print-classpath"]) == 0
+    jars = capsys.readouterr().out.strip().split(os.pathsep)
+    assert all(Path(j).is_file() for j in jars), jars
+    names = [Path(j).name for j in jars]
+    for needed in ("lcm.jar", lcm_spy.CHART_JAR, *lcm_spy.CHART_DEPENDENCIES, lcm_types.java_types_jar().name):
+        assert needed in names, names
+    checked = [j for j in jars if Path(j).name in ("lcm.jar", lcm_spy.CHART_JAR)]
+    done = subprocess.run(
+        ["jdeps", "--missing-deps", "-cp", os.pathsep.join(jars), *checked], capture_output=True, text=True, check=True
+    )
+    assert done.stdout.strip() == "", done.stdout
+    without_deps = os.pathsep.join(j for j in jars if Path(j).name not in lcm_spy.CHART_DEPENDENCIES)
+    missing = subprocess.run(["jdeps", "--missing-deps", "-cp", without_deps, *checked], capture_output=True, text=True)
+    assert "com.jidesoft" in missing.stdout and "org.apache.xmlgraphics" in missing.stdout  # the check sees a gap
+    command = lcm_spy.java_command(os.pathsep.join(jars), lcm_types.DEFAULT_URL)
+    assert "-Djava.net.preferIPv4Stack=true" in command and command[-2:] == ["lcm.spy.Spy", f"--lcm-url={lcm_types.DEFAULT_URL}"]
 
 
 def test_python_decodes_what_the_generated_c_types_encode(tmp_path: Path) -> None:
