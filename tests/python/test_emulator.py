@@ -12,6 +12,7 @@ import pytest
 from flexjoint import core
 from flexjoint.can import protocol as proto
 from flexjoint.can.simbus import SimBus
+from flexjoint.plant.timing import period_frames
 from flexjoint.runs import emulator as em
 from flexjoint.runs import scenario, sim
 from flexjoint.runs import summary as summary_mod
@@ -51,7 +52,48 @@ def test_lockstep_logs_are_byte_identical_run_to_run() -> None:
     second, _ = run_on_simbus([])
     assert len(first.log.lines) > 4000
     assert first.log.lines == second.log.lines
-    assert first.log.lines[0].startswith("(0000000000.000000) sim 027#")  # candump -L format; a ParamRequest
+    assert first.log.lines[0].startswith("(0.000000) sim 027#")  # candump -L format; a ParamRequest
+    assert first.log.lines[0].endswith(" T") and first.log.lines[1].endswith(" R")  # ours sent, the drive's answer
+
+
+@pytest.mark.parametrize("bitrate", [1_000_000, 125_000])
+def test_lockstep_log_stamps_each_frame_at_its_end_of_transmission_with_its_direction(tmp_path, bitrate: int) -> None:
+    """candump.log as python-can writes and reads it (R/T flags); in lockstep each frame ends one
+    frame time after the one before it, from t_k on (the timing model), so the Sensor-to-VoltageCmd
+    time read from the log is the modelled one, not 0."""
+    e, series = run_on_simbus(
+        [f"bus.bitrate={bitrate}", "scenario.duration_s=0.05", "scenario.window_start_s=0", "scenario.window_end_s=0.05"]
+    )
+    e.log.write(tmp_path / "candump.log")
+    messages = list(can.LogReader(tmp_path / "candump.log"))
+    assert len(messages) == len(e.log)
+    frame_s = e.side.timing.frame_s
+    assert frame_s == pytest.approx(135 / bitrate)
+    times = [m.timestamp for m in messages]
+    assert times == sorted(times)
+    cmd = [m.arbitration_id & proto.CMD_MASK for m in messages]
+    assert {
+        m.is_rx for c, m in zip(cmd, messages, strict=True) if c in (proto.Cmd.SENSOR, proto.Cmd.SYNC, proto.Cmd.PARAM_REQUEST)
+    } == {False}
+    assert {m.is_rx for c, m in zip(cmd, messages, strict=True) if c in (proto.Cmd.VOLTAGE_CMD, proto.Cmd.HEARTBEAT)} == {True}
+    first = next(i for i, m in enumerate(messages) if m.timestamp > 0)  # the configuration, before t_0, is at 0
+    assert cmd[first - 1] == proto.Cmd.HEARTBEAT and cmd[first] == proto.Cmd.SENSOR
+    run = messages[first:]
+    bus_end = 0.0
+    for m in run:  # one frame at a time on the bus, each frame_s long, none before its period's t_k
+        k = int((m.timestamp - frame_s) / e.Ts + 1e-9)
+        bus_end = max(bus_end, k * e.Ts) + frame_s
+        assert m.timestamp == pytest.approx(bus_end, abs=1e-6)
+    answers = [m.timestamp for c, m in zip(cmd[first:], run, strict=True) if c == proto.Cmd.VOLTAGE_CMD]
+    assert len(answers) == 50
+    np.testing.assert_allclose(series["emulator.log_t"], answers, atol=1e-6)  # each tick at its exchange's end
+    if bitrate == 1_000_000:  # a free bus at each t_k: the answer ends where the model puts the command
+        for k in range(50):  # its frames, then those of the drive read before the answer (last period's Telemetry)
+            period = [c for c, m in zip(cmd[first:], run, strict=True) if k * e.Ts < m.timestamp <= answers[k]]
+            assert period[: len(period_frames(k, True))] == list(period_frames(k, True)) and period[-1] == proto.Cmd.VOLTAGE_CMD
+            assert answers[k] - k * e.Ts == pytest.approx(
+                e.side.timing.command_offset_s(k) + (len(period) - len(period_frames(k, True)) - 1) * frame_s, abs=1e-6
+            )
 
 
 FAULT_CASES = [
@@ -280,5 +322,5 @@ def test_the_final_disable_is_logged_after_the_last_tick(tmp_path) -> None:
     ticks = [i for i, ev in enumerate(events) if ev.channel == lcm_types.CH_TICK]
     assert T.tick_t.decode(events[ticks[-1]].data).drive_state == 2  # ENABLED in its last period
     after = [T.heartbeat_t.decode(ev.data).state for ev in events[ticks[-1] :] if ev.channel == lcm_types.CH_HEARTBEAT]
-    assert after == [0]  # the DISABLE's answer, at n Ts
-    assert events[-1].timestamp == 2_000_000
+    assert after == [0]  # the DISABLE's answer, after n Ts
+    assert events[-1].timestamp == 2_000_000 + round(2 * e.side.timing.frame_s * 1e6)  # the request, then it

@@ -31,6 +31,7 @@ from __future__ import annotations
 import copy
 import ctypes
 import gc
+import io
 import itertools
 import math
 import struct
@@ -121,14 +122,35 @@ class Chunked(Generic[T]):
 
 class FrameLog:
     """All frames seen by the emulator, in order: ``(t, can_id, data, tx)``. ``lines`` gives them in
-    candump log format (``candump -L``): ``(seconds.micro) IFACE ID#DATA``."""
+    the candump log format as python-can's ``CanutilsLogWriter`` writes it (``candump -L`` with the
+    direction flag): ``(seconds.micro) IFACE ID#DATA R`` for a frame received, ``T`` for one sent;
+    ``can.LogReader`` reads it back with ``is_rx``."""
 
     def __init__(self, iface: str) -> None:
         self.iface = iface
         self._frames: Chunked[tuple[float, int, bytes, bool]] = Chunked()
+        self._stream: Any = None  # a CanutilsLogWriter appending each frame as it comes (stream_to)
 
     def add(self, t: float, can_id: int, data: bytes, tx: bool) -> None:
         self._frames.append((t, can_id, data, tx))
+        if self._stream is not None:
+            self._stream.on_message_received(_message(t, can_id, data, tx))
+
+    def stream_to(self, path: Path) -> None:
+        """From now on each frame also goes to ``path`` as it comes (the frames so far first), through
+        the file's buffer (a write every few hundred frames): the evidence of a run that is killed
+        before it can write its folder (``runs.hil``). :meth:`close_stream` ends it."""
+        import can
+
+        self.close_stream()
+        self._stream = can.CanutilsLogWriter(path, channel=self.iface)
+        for t, can_id, data, tx in self._frames:
+            self._stream.on_message_received(_message(t, can_id, data, tx))
+
+    def close_stream(self) -> None:
+        if self._stream is not None:
+            self._stream.stop()
+            self._stream = None
 
     def __len__(self) -> int:
         return len(self._frames)
@@ -139,11 +161,27 @@ class FrameLog:
 
     @property
     def lines(self) -> list[str]:
-        return [f"({t:017.6f}) {self.iface} {i:03X}#{d.hex().upper()}" for t, i, d, _ in self.frames]
+        return self.text().splitlines()
+
+    def text(self) -> str:
+        """The whole log in candump format (``CanutilsLogWriter``)."""
+        import can
+
+        out = io.StringIO()
+        writer = can.CanutilsLogWriter(out, channel=self.iface)
+        for t, can_id, data, tx in self._frames:
+            writer.on_message_received(_message(t, can_id, data, tx))
+        return out.getvalue()
 
     def write(self, path: Path) -> None:
-        lines = self.lines
-        path.write_text("\n".join(lines) + ("\n" if lines else ""))
+        path.write_text(self.text())
+
+
+def _message(t: float, can_id: int, data: bytes, tx: bool) -> Any:
+    """A frame of the log as a ``can.Message`` (``is_rx``: not sent by the emulator)."""
+    import can
+
+    return can.Message(timestamp=t, arbitration_id=can_id, data=data, is_extended_id=can_id > 0x7FF, is_rx=not tx)
 
 
 @dataclass
@@ -214,6 +252,8 @@ class Emulator:
         # Log time: simulated time in lockstep; in realtime the wall time since start, read once
         # per wake-up and per received frame (a clock read is a system call in a UML guest).
         self._clock = 0.0
+        self._bus_timed = False  # lockstep, from the first period on: frames stamped by the timing model
+        self._bus_end = 0.0  # lockstep: the end of transmission of the last frame logged
         self._wall0 = time.monotonic()
         self.rx_wall = 0.0  # realtime: monotonic time the last frame was read
         self.silent = False  # the last receive() timed out without any frame
@@ -225,6 +265,16 @@ class Emulator:
 
     def _now(self) -> float:
         return self._clock
+
+    def _stamp(self) -> float:
+        """The log time of a frame put on or read from the bus now: in lockstep during the run, its
+        end of transmission in the timing model (the bus carries one frame at a time, each
+        ``frame_s`` long, from t_k on, in the order the emulator sent and read them); else the
+        log clock."""
+        if not self._bus_timed:
+            return self._clock
+        self._bus_end = max(self._bus_end, self._clock) + self.side.timing.frame_s
+        return self._bus_end
 
     def _tick_clock(self) -> float:
         """Realtime only: reads the monotonic clock into the log time; returns it (monotonic)."""
@@ -243,9 +293,10 @@ class Emulator:
     def _transmit_all(self, frames: list[tuple[int, bytes]]) -> None:
         self.link.send_all(frames)
         for can_id, data in frames:
-            self.log.add(self._now(), can_id, data, True)
+            t = self._stamp()
+            self.log.add(t, can_id, data, True)
             if self.publisher is not None:
-                self.publisher.frame(self._now(), can_id, data, True)
+                self.publisher.frame(t, can_id, data, True)
         self.counters.frames_sent += len(frames)
 
     def _has_pending(self) -> bool:
@@ -264,9 +315,10 @@ class Emulator:
         if not self.lockstep:
             self.rx_wall = self._tick_clock()
         self.counters.frames_received += 1
-        self.log.add(self._now(), can_id, data, False)
+        t = self._stamp()
+        self.log.add(t, can_id, data, False)
         if self.publisher is not None:
-            self.publisher.frame(self._now(), can_id, data, False)
+            self.publisher.frame(t, can_id, data, False)
         got = self.receiver.receive(can_id, data, extended=raw.extended, remote=raw.remote)
         if got.frame is None:
             reason = got.status.name if got.result == proto.ErrorCode.E2E else got.result.name
@@ -434,6 +486,7 @@ class Emulator:
         consecutive_timeouts = 0
         u = 0.0
         self.interrupted = False
+        self._bus_timed = self.lockstep
         with (
             progress_bar(n, f"{'lockstep' if self.lockstep else 'realtime'} {self.scenario.name}", "step", progress) as bar,
             _schedule_friendly(not self.lockstep),
@@ -468,7 +521,7 @@ class Emulator:
                     commanded[k] = u
                     status[k] = 1 if (self.drive_state == proto.DriveState.FAULT or consecutive_timeouts > 0) else 0
                     theta[k] = (self.theta[2], self.theta[4], self.theta[5])
-                    log_t[k] = self._clock
+                    log_t[k] = max(self._clock, self._bus_end) if self.lockstep else self._clock
                     round_trip[k] = self.step_round_trip_us
                     if self.publisher is not None:
                         t_k = k * self.Ts
