@@ -154,6 +154,14 @@ def raw_link() -> dict[str, object]:
     return out
 
 
+def _lines(path: Path) -> int:
+    """Lines in a file written as a run goes (0 before it exists)."""
+    try:
+        return path.read_text().count("\n")
+    except OSError:
+        return 0
+
+
 def _children_named(name: str) -> list[int]:
     """Pids of the processes called ``name`` (their /proc/PID/comm)."""
     pids = []
@@ -180,10 +188,9 @@ def stopped_hil() -> dict[str, object]:
             stderr=subprocess.PIPE,
             text=True,
         )
-        deadline = time.monotonic() + 60
-        while not _children_named("fj-drive") and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(4.0)  # configured, enabled and running by now
+        deadline = time.monotonic() + 90
+        while _lines(folder / "candump.log") < 2000 and time.monotonic() < deadline:  # running (written as it goes)
+            time.sleep(0.1)
         if case == "sigterm":
             run.send_signal(signal.SIGTERM)
         else:

@@ -1,7 +1,8 @@
 """Interrupted or faulted runs leave their evidence and say why (issue 14, part 3): ``completed: false``,
 ``interrupted``, a ``stop_reason`` and a verdict that names it (not "does not track (RMS nan)"); a
 faulted run's verdict and screen name the drive's fault; the emulator retries a StateRequest that
-got no answer and keeps what ran when the drive goes silent. The runs over vcan: test_hil.py."""
+got no answer and keeps what ran when the drive goes silent; a SIGKILL of flexjoint during ``hil``
+leaves its run folder and no child. The other runs over vcan: test_hil.py."""
 
 from __future__ import annotations
 
@@ -17,9 +18,10 @@ from flexjoint.can import protocol as proto
 from flexjoint.can.simbus import SimBus
 from flexjoint.commands.common import print_summary
 from flexjoint.runs import emulator as em
-from flexjoint.runs import scenario, sim
+from flexjoint.runs import hil, scenario, sim
 from flexjoint.runs.plant_side import PlantSide
 from flexjoint.runs.summary import summarize
+from guest import check_in_guest
 
 SHORT = ["scenario.duration_s=1", "scenario.window_start_s=0", "scenario.window_end_s=1"]
 
@@ -132,3 +134,22 @@ def test_a_silent_drive_ends_the_run_with_what_ran_and_the_reason() -> None:
     s = summarize(e.scenario, series, 1.0, 0.0, stop_reason=e.stop_reason)
     assert s["completed"] is False and s["verdict"].startswith("not scored: no VoltageCmd"), s["verdict"]
     assert np.all(np.isfinite(series["truth.q1"]))
+
+
+@pytest.mark.vcan
+def test_a_sigkilled_hil_leaves_its_run_folder_and_takes_its_children_with_it() -> None:
+    """SIGKILL of flexjoint itself during ``hil --lcm`` (nothing of it runs after): the run folder,
+    written as the run starts, says it did not complete; candump.log and live.lcm hold what ran (written
+    as it went); fj-drive and lcm-logger die with it (PR_SET_PDEATHSIG); no temp folder is left."""
+    r = check_in_guest("interrupted_checks.py", "killed_hil", timeout_s=240)
+    assert r["exit"] == -9
+    summary = r["summary"]
+    assert summary["completed"] is False and summary["stop_reason"] == hil.STOP_UNKNOWN
+    assert summary["verdict"].startswith("not scored:")
+    assert {"summary.json", "scenario.toml", "candump.log", "fj-drive.log", "live.lcm", ".flexjoint-run"} <= set(r["files"])
+    assert r["candump_lines"] >= 2000 and r["candump_frames"] == r["candump_lines"]  # python-can reads every line
+    channels = r["live_lcm_channels"]
+    assert channels.get("FJ_SCENARIO") == 1 and channels.get("FJ_TICK_BUNDLE", 0) > 10  # the logger closed it cleanly
+    assert r["drive_stats"]["ticks"] > 0  # fj-drive got SIGTERM: 0 V, its statistics, exit
+    assert r["left_fj_drive"] == 0 and r["left_lcm_logger"] == 0 and r["children_gone_s"] < 5
+    assert r["siblings"] == ["run"] and r["temp_new"] == []

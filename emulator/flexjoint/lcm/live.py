@@ -16,6 +16,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -165,7 +166,8 @@ class LiveLog:
 
     The logger runs in its own session, so a Ctrl-C at the terminal does not cut its log short: the
     run stops it itself (SIGINT, which makes lcm-logger close its file cleanly) once the file has
-    stopped growing, i.e. everything still queued has been written.
+    stopped growing, i.e. everything still queued has been written. Should the run's process die
+    without stopping it (SIGKILL), ``runs.hil`` has the kernel send the logger that SIGINT.
     """
 
     url: str
@@ -178,7 +180,9 @@ class LiveLog:
     def output(self) -> Path:
         return self.path.with_suffix(".logger.txt")
 
-    def start(self) -> None:
+    def start(self, preexec_fn: Callable[[], None] | None = None) -> None:
+        """Starts the logger; ``preexec_fn`` runs in it before it starts (``runs.hil``: it gets SIGINT
+        when the run's process dies)."""
         with self.output.open("wb") as out:
             self.process = subprocess.Popen(
                 [
@@ -194,6 +198,7 @@ class LiveLog:
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
                 start_new_session=True,
+                preexec_fn=preexec_fn,
             )
 
     def _channels(self) -> dict[str, int]:

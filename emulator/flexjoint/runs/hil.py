@@ -22,7 +22,6 @@ import math
 import os
 import signal
 import subprocess
-import tempfile
 import threading
 import time
 from collections.abc import Iterator
@@ -35,6 +34,7 @@ from flexjoint.can.busload import frame_bits_exact
 from flexjoint.can.protocol import fault_names
 from flexjoint.lcm import live as lcmlive
 from flexjoint.lcm import types as lcm_types
+from flexjoint.osutil import die_with_parent
 from flexjoint.resources import source_root
 from flexjoint.runs import outputs
 from flexjoint.runs.emulator import Emulator, EmulatorError
@@ -151,7 +151,7 @@ def _start_live_log(url: str, folder: Path, scenario: Scenario, bundle_ticks: in
     except (RuntimeError, ValueError) as err:  # lcm: "Couldn't create LCM"; a bad bundle size
         raise EmulatorError(f"--lcm {url}: {err}") from err
     live = lcmlive.LiveLog(url, folder / "live.lcm")
-    live.start()
+    live.start(preexec_fn=die_with_parent(signal.SIGINT))
     try:
         live.wait_recording(publisher.lc)
     except lcmlive.LoggerError as err:
@@ -159,6 +159,35 @@ def _start_live_log(url: str, folder: Path, scenario: Scenario, bundle_ticks: in
         raise EmulatorError(str(err)) from err
     publisher.scenario(scenario.name, outputs.scenario_toml(scenario))
     return live, publisher
+
+
+STOP_UNKNOWN = "flexjoint ended before the run did (killed by SIGKILL, or still running)"
+
+
+def _start_folder(out_dir: Path, scenario: Scenario) -> Path:
+    """The run folder as the run starts (it replaces the previous one, as the final one would): the
+    scenario and a summary that says the run did not complete, ``STOP_UNKNOWN``. The run writes into
+    it as it goes (``candump.log``, ``fj-drive.log``, ``live.lcm``: no temporary folder), so a
+    flexjoint killed by SIGKILL leaves this folder as its evidence; the complete folder replaces it
+    at the end. Returns the folder (resolved)."""
+    with outputs.atomic_dir(out_dir) as tmp:
+        (tmp / "scenario.toml").write_text(outputs.scenario_toml(scenario))
+        _write_early_summary(tmp, scenario, STOP_UNKNOWN)
+    return out_dir.resolve()
+
+
+def _write_early_summary(folder: Path, scenario: Scenario, stop_reason: str) -> None:
+    """The summary of a run folder that the run itself did not complete."""
+    outputs.write_json(
+        folder / "summary.json",
+        {
+            "scenario": scenario.name,
+            "completed": False,
+            "interrupted": True,
+            "stop_reason": stop_reason,
+            "verdict": f"not scored: {stop_reason}",
+        },
+    )
 
 
 def run(
@@ -179,61 +208,76 @@ def run(
 
     exe = drive_binary() if start_drive else None
     caught: list[str] = []
-    with _terminate_as_interrupt(caught), tempfile.TemporaryDirectory(prefix="flexjoint-hil-") as tmp:
-        stats_path = Path(tmp) / "drive_stats.json"
-        drive_log = Path(tmp) / "fj-drive.log"
-        drive: subprocess.Popen[bytes] | None = None
-        drive_died: int | None = None
-        if exe is not None:
-            with drive_log.open("w") as log_file:
-                drive = subprocess.Popen(
-                    [
-                        str(exe),
-                        "--node",
-                        str(scenario.integer("drive.node")),
-                        "--can",
-                        iface,
-                        "--lockstep" if lockstep else "--realtime",
-                        "--stats",
-                        str(stats_path),
-                    ],
-                    stdout=log_file,
-                    stderr=subprocess.STDOUT,
-                )
-        bus = can.Bus(interface="socketcan", channel=iface)
-        live: lcmlive.LiveLog | None = None
-        publisher: lcmlive.Publisher | None = None
-        wall = 0.0
-        setup_frames = 0
-        cost_before = cost_after = math.nan
+    with _terminate_as_interrupt(caught):
+        work = _start_folder(out_dir, scenario)
         try:
-            if lcm_url:
-                live, publisher = _start_live_log(lcm_url, Path(tmp), scenario, lcm_bundle)
-            emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher)
-            if drive is not None:
-                started = drive
-                emulator.await_heartbeat(2.0, alive=lambda: started.poll() is None)  # its announcement
-                if drive.poll() is not None:
-                    raise EmulatorError(f"fj-drive exited at start ({drive.returncode}):\n{drive_log.read_text()}")
-            emulator.configure()  # DISABLED: the scenario's parameters over CAN
-            emulator.enable()
-            setup_frames = len(emulator.log)  # the configuration and enable exchange, not in the bus load
-            cost_before = syscall_cost_us()
-            t0 = time.monotonic()
-            series = emulator.run(progress=progress, disable_at_end=True)
-            wall = time.monotonic() - t0
-            cost_after = syscall_cost_us()
-        finally:
-            if drive is not None:
-                drive_died = _stop_drive(drive)
-            bus.shutdown()
-            if live is not None and publisher is not None:
-                publisher.close()
-                live.stop()
-        drive_stats = json.loads(stats_path.read_text()) if stats_path.exists() else {}
-        drive_output = drive_log.read_text() if drive_log.exists() else ""
-        live_counts = lcmlive.live_loss(publisher, live) if live is not None and publisher is not None else None
-        live_log = live.path.read_bytes() if live is not None else b""
+            stats_path = work / "drive_stats.json"
+            drive_log = work / "fj-drive.log"
+            drive: subprocess.Popen[bytes] | None = None
+            drive_died: int | None = None
+            if exe is not None:
+                with drive_log.open("w") as log_file:
+                    drive = subprocess.Popen(
+                        [
+                            str(exe),
+                            "--node",
+                            str(scenario.integer("drive.node")),
+                            "--can",
+                            iface,
+                            "--lockstep" if lockstep else "--realtime",
+                            "--stats",
+                            str(stats_path),
+                        ],
+                        stdout=log_file,
+                        stderr=subprocess.STDOUT,
+                        preexec_fn=die_with_parent(signal.SIGTERM),  # flexjoint SIGKILLed: 0 V, its statistics, exit
+                    )
+            bus = can.Bus(interface="socketcan", channel=iface)
+            live: lcmlive.LiveLog | None = None
+            publisher: lcmlive.Publisher | None = None
+            wall = 0.0
+            setup_frames = 0
+            cost_before = cost_after = math.nan
+            emulator: Emulator | None = None
+            try:
+                if lcm_url:
+                    live, publisher = _start_live_log(lcm_url, work, scenario, lcm_bundle)
+                emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher)
+                emulator.log.stream_to(work / "candump.log")
+                if drive is not None:
+                    started = drive
+                    emulator.await_heartbeat(2.0, alive=lambda: started.poll() is None)  # its announcement
+                    if drive.poll() is not None:
+                        raise EmulatorError(f"fj-drive exited at start ({drive.returncode}):\n{drive_log.read_text()}")
+                emulator.configure()  # DISABLED: the scenario's parameters over CAN
+                emulator.enable()
+                setup_frames = len(emulator.log)  # the configuration and enable exchange, not in the bus load
+                cost_before = syscall_cost_us()
+                t0 = time.monotonic()
+                series = emulator.run(progress=progress, disable_at_end=True)
+                wall = time.monotonic() - t0
+                cost_after = syscall_cost_us()
+            finally:
+                if drive is not None:
+                    drive_died = _stop_drive(drive)
+                bus.shutdown()
+                if emulator is not None:
+                    emulator.log.close_stream()
+                if live is not None and publisher is not None:
+                    publisher.close()
+                    live.stop()
+            drive_stats = json.loads(stats_path.read_text()) if stats_path.exists() else {}
+            drive_output = drive_log.read_text() if drive_log.exists() else ""
+            live_counts = lcmlive.live_loss(publisher, live) if live is not None and publisher is not None else None
+            live_log = live.path.read_bytes() if live is not None else b""
+        except BaseException as err:  # the run did not get as far as its own folder: say why in this one
+            if isinstance(err, KeyboardInterrupt):
+                why = f"interrupted by {caught[0] if caught else 'SIGINT'} before the run began"
+            else:
+                why = str(err) or type(err).__name__
+            _write_early_summary(work, scenario, why)
+            raise
+    assert emulator is not None  # else the run raised
 
     report = emulator.report()
     stop_reason = emulator.stop_reason
