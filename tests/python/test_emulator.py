@@ -324,3 +324,22 @@ def test_the_final_disable_is_logged_after_the_last_tick(tmp_path) -> None:
     after = [T.heartbeat_t.decode(ev.data).state for ev in events[ticks[-1] :] if ev.channel == lcm_types.CH_HEARTBEAT]
     assert after == [0]  # the DISABLE's answer, after n Ts
     assert events[-1].timestamp == 2_000_000 + round(2 * e.side.timing.frame_s * 1e6)  # the request, then it
+
+
+def test_the_series_of_a_run_over_can_holds_what_the_drive_received_and_reported() -> None:
+    """hil's timeseries.npz has the drive's side too, as sim's has: drive.x1, x3, x5 are the Sensor
+    frames decoded as the drive decodes them, drive.v and drive.lambda the values of its Telemetry
+    pages, held from the page that brought them (sim's values of those periods, float32 on the wire)."""
+    e, series = run_on_simbus([])
+    reference = sim.run(scenario.load("lab", SHORT), progress=False).series
+    for x in ("x1", "x3", "x5"):
+        assert len(series[f"drive.{x}"]) == len(series["t"]) and np.all(np.isfinite(series[f"drive.{x}"]))
+    lsb = 2 * np.pi / 4096  # lab's encoders
+    assert np.max(np.abs(series["drive.x1"] - series["truth.q1"])) <= lsb
+    assert np.max(np.abs(series["drive.x3"] - series["truth.q2"])) <= lsb
+    np.testing.assert_array_equal(series["drive.x5"].astype(np.float32), reference["drive.x5"])  # the measured current
+    for name in ("v", "lambda"):
+        held = series[f"drive.{name}"]
+        reported = held[np.flatnonzero(np.diff(held, prepend=0.0))]  # each new page's value
+        assert len(reported) > 20, name
+        assert np.all(np.isin(reported.astype(np.float32), reference[f"drive.{name}"])), name  # values the core computed

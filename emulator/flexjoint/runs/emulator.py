@@ -55,6 +55,9 @@ from flexjoint.runs.plant_side import PlantSide
 from flexjoint.runs.progress import progress_bar
 from flexjoint.runs.scenario import Scenario
 
+TELEMETRY_SIGNALS = {2: "v", 3: "lambda"}
+"""Telemetry pages whose signal goes into the series (``drive.v``, ``drive.lambda``), held from the
+page that brought it (the theta norms' pages too: ``drive.theta*_norm``)."""
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
 RETRY_S = 0.1  # realtime: a ParamRequest without an answer this long is sent again (Emulator.configure)
@@ -244,6 +247,8 @@ class Emulator:
         self.drive_errors = 0
         self.seq_echo = -1
         self.theta = {2: 0.0, 4: 0.0, 5: 0.0}
+        self.telemetry = dict.fromkeys(TELEMETRY_SIGNALS.values(), 0.0)  # the latest page of each, held
+        self.sensed = (0.0, 0.0, 0.0)  # x1, x3, x5 of the last Sensor frame, decoded as the drive does
         self.step_round_trip_us = math.nan  # the round trip timed in the current period, if any
         # After run(): the round trip timed in each period, NaN where none was (tick_t.latency_us in
         # run.lcm); not in the series, whose values are all finite in a bounded run.
@@ -334,6 +339,9 @@ class Emulator:
             for j, page_no in ((2, 4), (4, 5), (5, 6)):
                 if page == page_no:
                     self.theta[j] = float(frame.signals[f"theta{j}_norm"])
+            if page in TELEMETRY_SIGNALS:
+                name = TELEMETRY_SIGNALS[page]
+                self.telemetry[name] = float(frame.signals[name])
         return frame
 
     # ---- state machine of the drive, through the protocol ----
@@ -480,6 +488,8 @@ class Emulator:
         commanded = np.full(n, 0.0)
         status = np.full(n, 0, dtype=np.int32)
         theta = np.full((n, 3), 0.0)
+        sensed = np.full((n, 3), 0.0)
+        telemetry = np.full((n, len(TELEMETRY_SIGNALS)), 0.0)
         log_t = np.full(n, 0.0)  # the log clock at the end of each period's exchange (its tick in run.lcm)
         round_trip = np.full(n, math.nan)  # the round trip timed in that period, NaN where none was
         steps = 0
@@ -521,6 +531,8 @@ class Emulator:
                     commanded[k] = u
                     status[k] = 1 if (self.drive_state == proto.DriveState.FAULT or consecutive_timeouts > 0) else 0
                     theta[k] = (self.theta[2], self.theta[4], self.theta[5])
+                    sensed[k] = self.sensed
+                    telemetry[k] = tuple(self.telemetry.values())
                     log_t[k] = max(self._clock, self._bus_end) if self.lockstep else self._clock
                     round_trip[k] = self.step_round_trip_us
                     if self.publisher is not None:
@@ -557,6 +569,10 @@ class Emulator:
         s["drive.y_r"] = y_r[:steps]
         for i, j in enumerate((2, 4, 5)):
             s[f"drive.theta{j}_norm"] = theta[:steps, i]
+        for i, x in enumerate(("x1", "x3", "x5")):
+            s[f"drive.{x}"] = sensed[:steps, i]
+        for i, name in enumerate(self.telemetry):
+            s[f"drive.{name}"] = telemetry[:steps, i]
         s["emulator.log_t"] = log_t[:steps]
         self.tick_round_trip_us = round_trip[:steps]
         return s
@@ -575,6 +591,12 @@ class Emulator:
         for cmd in period_frames(k, self.lockstep):
             if cmd == proto.Cmd.SENSOR:
                 raw = self.faults.sensors(self._now(), self.side.sample(k))
+                sensors = self.side.sensors
+                self.sensed = (
+                    sensors.decode_link(raw.link_counts),
+                    sensors.decode_motor(raw.motor_counts),
+                    sensors.decode_current(raw.current_code),
+                )
                 signals: dict[str, Any] = {
                     "current_code": raw.current_code,
                     "link_counts": raw.link_counts,
