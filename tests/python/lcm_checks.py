@@ -107,11 +107,135 @@ def bridge(n: int, pace_s: float) -> dict[str, object]:
     }
 
 
+def _udp_counters() -> dict[str, int]:
+    """The guest's UDP counters (/proc/net/snmp): datagrams delivered, receive buffer errors, ..."""
+    names, values = [line.split()[1:] for line in Path("/proc/net/snmp").read_text().splitlines() if line.startswith("Udp:")]
+    return {n: int(v) for n, v in zip(names, values, strict=True)}
+
+
+def replay(speed: float) -> dict[str, object]:
+    """A 5 s run.lcm (``flexjoint sim lab``, 5,001 events) replayed at ``speed`` by the real
+    lcm-logplayer on udpm into the real lcm-logger: how long the replay took, whether the copy holds
+    every message in order, and what the guest's UDP counters saw."""
+    from flexjoint import cli
+
+    with tempfile.TemporaryDirectory(dir="/dev/shm") as tmp:
+        window = ["--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=5"]
+        sim = ["sim", "lab", "--no-progress", "--out", f"{tmp}/run", "--set", "scenario.duration_s=5", *window]
+        assert cli.main(sim) == 0
+        original = [(e.timestamp, e.channel, e.data) for e in lcm.EventLog(f"{tmp}/run/run.lcm", "r")]
+        live = lcm_live.LiveLog(URL, Path(tmp) / "copy.lcm")
+        live.start()
+        live.wait_recording(lcm.LCM(URL))
+        player = lcm_live.logger_binary().parent / "lcm-logplayer"
+        udp_before = _udp_counters()
+        t0 = time.monotonic()
+        done = subprocess.run(
+            [str(player), f"--speed={speed:g}", "--lcm-url", URL, f"{tmp}/run/run.lcm"], capture_output=True, text=True
+        )
+        replay_s = time.monotonic() - t0
+        live.stop()
+        udp = {k: v - udp_before[k] for k, v in _udp_counters().items()}
+        copy = [(e.timestamp, e.channel, e.data) for e in lcm.EventLog(str(live.path), "r") if e.channel != lcm_types.CH_PROBE]
+    return {
+        "player_exit": done.returncode,
+        "player_output": (done.stdout + done.stderr)[-300:],
+        "logger_problem": live.problem,
+        "log_span_s": (original[-1][0] - original[0][0]) * 1e-6,
+        "replay_s": round(replay_s, 3),
+        "copy_span_s": (copy[-1][0] - copy[0][0]) * 1e-6 if copy else 0.0,
+        "events": len(original),
+        "copied": len(copy),
+        "same_messages_in_order": [(c, d) for _, c, d in original] == [(c, d) for _, c, d in copy],
+        "udp": udp,
+        "utimes_non_decreasing": all(a[0] <= b[0] for a, b in zip(original, original[1:], strict=False)),
+    }
+
+
+def bridge_overflow(n: int) -> dict[str, object]:
+    """A Bridge whose RxQueue (the smallest receive buffer) is not read while bursts of Sensor frames
+    with consecutive alive counters go out: the kernel drops most of each; read after each burst,
+    every frame is either bridged or counted as dropped, and the gaps are no protocol fault."""
+    import can
+
+    from flexjoint.can.rxqueue import RxQueue
+    from flexjoint.lcm import bridge as lcm_bridge
+
+    queue = RxQueue("vcan0", rcvbuf=1)  # the kernel's minimum
+    b = lcm_bridge.Bridge(lcm.LCM("memq://"))
+    tx = proto.Sender(1)
+    sensor = {"current_code": 2048, "link_counts": 5, "motor_counts": -5}
+    bursts = 4
+    with can.Bus(interface="socketcan", channel="vcan0") as bus:
+        for _ in range(bursts):  # each burst overflows the queue; the next read sees the gap before it
+            for _ in range(n // bursts):
+                bus.send(tx.message(proto.Cmd.SENSOR, sensor))
+            b.run(queue, duration_s=0.3)
+    queue.shutdown()
+    return {"sent": n // bursts * bursts, "rcvbuf": queue.rcvbuf, **b.counts.as_dict()}
+
+
+def bridge_beside_hil(duration_s: float) -> dict[str, object]:
+    """`flexjoint bridge` on vcan0 beside `flexjoint hil lab --realtime --lcm` (1 kHz): the bridge's
+    counts against the frames that were on the bus (those the emulator sent and fj-drive's count of
+    its own)."""
+    with tempfile.TemporaryDirectory(dir="/dev/shm") as tmp:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "flexjoint", "bridge", "--can", "vcan0", "--json"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        assert proc.stderr is not None and proc.stderr.readline().startswith("flexjoint bridge: vcan0")
+        window = ["--set", "scenario.window_start_s=1", "--set", f"scenario.window_end_s={duration_s:g}"]
+        run = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "flexjoint",
+                "hil",
+                "lab",
+                "--realtime",
+                "--lcm",
+                "--no-progress",
+                "--out",
+                f"{tmp}/run",
+                "--set",
+                f"scenario.duration_s={duration_s:g}",
+                *window,
+            ],
+            capture_output=True,
+            text=True,
+        )
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=30)
+        summary = json.loads(Path(f"{tmp}/run/summary.json").read_text())
+    frames = summary.get("frames") or {}
+    return {
+        "hil_exit": run.returncode,
+        "hil_stderr": run.stderr[-500:],
+        "on_the_bus": (frames.get("sent") or 0) + (frames.get("drive_tx") or 0),  # the emulator's and the drive's
+        "hil_frames": frames,
+        "hil_completed": summary["completed"],
+        "hil_stop_reason": summary["stop_reason"],
+        "lcm_live_lost": (summary.get("lcm_live") or {}).get("lost"),
+        "bridge": json.loads(out.splitlines()[-1]),
+    }
+
+
 if __name__ == "__main__":
     if sys.argv[1] == "bridge":  # paced gently (a UML guest under load stalls); `bridge N 0`: as fast as it can
         print(
             json.dumps(bridge(int(sys.argv[2]) if len(sys.argv) > 2 else 100, float(sys.argv[3]) if len(sys.argv) > 3 else 0.01))
         )
+    elif sys.argv[1] == "replay":
+        # a quarter speed by default: at 1x the guest's lcm-logger keeps 65 to 87 % of 1,000 messages/s (docs/lcm.md)
+        print(json.dumps(replay(float(sys.argv[2]) if len(sys.argv) > 2 else 0.25)))
+    elif sys.argv[1] == "bridge_overflow":
+        print(json.dumps(bridge_overflow(int(sys.argv[2]) if len(sys.argv) > 2 else 3000)))
+    elif sys.argv[1] == "bridge_beside_hil":
+        print(json.dumps(bridge_beside_hil(float(sys.argv[2]) if len(sys.argv) > 2 else 5.0)))
     elif sys.argv[1] == "subscriber":
         subscriber(sys.argv[2], sys.argv[3])
     elif sys.argv[1] == "overload":

@@ -213,3 +213,27 @@ def test_bridge_on_vcan_publishes_over_udpm_what_the_bus_carried() -> None:
     assert r["logged"]["FJ_CAN"] == r["sent"]  # every frame reached the logger over udpm
     assert r["voltages_logged"] == r["voltages_sent"]  # decoded values equal what was encoded
     assert r["logged"]["FJ_HEARTBEAT"] == 2 and r["faults_logged"] == ["drive_fault"]
+
+
+@pytest.mark.vcan
+def test_bridge_counts_what_the_kernel_dropped_and_takes_no_gap_for_a_protocol_fault() -> None:
+    """Inside UML: bursts of Sensor frames with consecutive alive counters overflow the bridge's socket
+    (the smallest buffer, not read meanwhile): each frame is bridged or counted as dropped by the
+    kernel (SO_RXQ_OVFL), and the counter gaps after the drops are neither WRONG_SEQUENCE nor lost."""
+    r = check_in_guest("lcm_checks.py", "bridge_overflow")
+    assert r["kernel_dropped"] > 0 and r["frames"] > 4  # some read after each burst, most dropped
+    assert r["frames"] + r["kernel_dropped"] == r["sent"]
+    assert r["rejected_by_reason"] == {} and r["e2e_lost"] == 0 and r["decoded"] == r["frames"]
+
+
+@pytest.mark.vcan
+@pytest.mark.slow
+def test_bridge_beside_a_1khz_realtime_hil_accounts_for_every_frame() -> None:
+    """Inside UML: flexjoint bridge beside flexjoint hil lab --realtime --lcm (1 kHz, 5 s): every frame
+    on the bus (the emulator's and fj-drive's own counts) was bridged or counted as dropped by the
+    kernel, and none is taken for a protocol fault."""
+    r = check_in_guest("lcm_checks.py", "bridge_beside_hil", timeout_s=500)
+    counts = r["bridge"]
+    assert r["hil_exit"] in (0, 1), r["hil_stderr"]  # the run ran (1: ran, did not track on a loaded host)
+    assert counts["frames"] + counts["kernel_dropped"] == r["on_the_bus"]
+    assert counts["rejected_by_reason"] == {} and counts["e2e_lost"] == 0

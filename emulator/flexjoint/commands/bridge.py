@@ -11,6 +11,7 @@ from types import FrameType
 from typing import Any
 
 from flexjoint.can import protocol as proto
+from flexjoint.can.rxqueue import RxQueue
 from flexjoint.commands.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, Subparsers
 from flexjoint.lcm import bridge
 from flexjoint.lcm import types as lcm_types
@@ -34,6 +35,8 @@ def add_parser(sub: Subparsers) -> None:
         "  ID (not an 11-bit data frame), NODE (node 0), CMD (unknown command), DLC (not 8 bytes),\n"
         "  RANGE (a value out of its DBC range), RESERVED (unused bits set); E2E: WRONG_CRC, REPEATED,\n"
         "  WRONG_SEQUENCE (counter jump above --max-delta). Smaller jumps count as e2e lost.\n"
+        "On socketcan, frames the kernel dropped because the bridge fell behind count as dropped (its\n"
+        "socket's SO_RXQ_OVFL), never as protocol faults: the alive counters start again after them.\n"
         "On exit (Ctrl-C, SIGTERM, --duration) it prints frames, decoded, rejected by reason and\n"
         "published by channel. Exit status: 0 after a stop; 1 the bus cannot be opened; 2 bad arguments,\n"
         "DBC or LCM URL. On a kernel without SocketCAN: flexjoint vcan-run -- flexjoint bridge ...",
@@ -79,7 +82,10 @@ def _open(args: argparse.Namespace) -> tuple[bridge.Bridge, Any] | bridge.OpenEr
     except lcm_types.LcmUrlError as err:
         return bridge.OpenError(EXIT_USAGE, str(err))
     try:  # the bus first: nothing joins a network when there is no bus to bridge
-        bus = can.Bus(interface=args.interface, channel=args.can)
+        if args.interface == "socketcan":  # a raw socket that reports the kernel's drops (lcm/bridge.py)
+            bus: Any = RxQueue(args.can)
+        else:
+            bus = can.Bus(interface=args.interface, channel=args.can)
     except (can.CanError, OSError, ValueError, ImportError) as err:
         return bridge.OpenError(EXIT_FAILED, f"cannot open CAN {args.can} ({args.interface}): {err}")
     try:

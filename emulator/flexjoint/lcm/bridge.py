@@ -19,10 +19,17 @@ fails E2E is published raw only and counted by reason: the protocol's error code
 ``REPEATED``, ``WRONG_SEQUENCE``). On exit (Ctrl-C, SIGTERM, ``--duration``) it prints the counts
 and exits 0.
 
+On SocketCAN it reads through ``can.rxqueue.RxQueue`` (a raw socket with a large receive buffer,
+read in batches, that reports what the kernel dropped): frames the kernel dropped because the
+bridge fell behind are counted as ``kernel_dropped``, and the alive counters of every node start
+again after such a gap (its next frames are INITIAL), so a gap the kernel explains is never taken
+for a protocol fault (WRONG_SEQUENCE, REPEATED) nor counted as ``e2e_lost``. Other buses (python-can's
+``virtual``, a serial adapter) are read through python-can, whose drops, if any, nobody reports.
+
 Example (inside ``flexjoint vcan-run -- bash`` on a kernel without SocketCAN)::
 
     flexjoint bridge --can vcan0 --duration 10 &
-    flexjoint hil lab --set scenario.duration_s=5
+    flexjoint hil lab --set scenario.duration_s=5 --set scenario.window_start_s=1 --set scenario.window_end_s=5
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 from flexjoint.can import protocol as proto
+from flexjoint.can.rxqueue import RxFrame, RxQueue
 from flexjoint.lcm import types as lcm_types
 
 DEFAULT_MAX_DELTA = 3
@@ -55,6 +63,7 @@ class BridgeCounts:
     decoded: int = 0
     rejected: dict[str, int] = field(default_factory=dict)
     e2e_lost: int = 0  # frames missing according to the alive counters (from OK_SOME_LOST)
+    kernel_dropped: int = 0  # frames the kernel dropped from the bridge's full receive queue (SocketCAN)
     published: dict[str, int] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, object]:
@@ -64,6 +73,7 @@ class BridgeCounts:
             "rejected": sum(self.rejected.values()),
             "rejected_by_reason": dict(sorted(self.rejected.items())),
             "e2e_lost": self.e2e_lost,
+            "kernel_dropped": self.kernel_dropped,
             "published": sum(self.published.values()),
             "published_by_channel": dict(sorted(self.published.items())),
         }
@@ -79,6 +89,7 @@ class BridgeCounts:
             f"  decoded     {self.decoded}",
             f"  rejected    {sum(self.rejected.values())}" + (f"  ({reasons})" if reasons else ""),
             f"  e2e lost    {self.e2e_lost}  (frames missing by the alive counters)",
+            f"  dropped     {self.kernel_dropped}  (by the kernel: the bridge's receive queue was full)",
             f"  published   {sum(self.published.values())}  ("
             + (", ".join(f"{k} {v}" for k, v in sorted(channels.items())) or "none")
             + ")",
@@ -112,15 +123,26 @@ class Bridge:
 
     def handle(self, msg: Any) -> proto.Received:
         """Publishes one ``can.Message`` raw, and decoded when it passes the checks; returns the outcome."""
-        utime = lcm_types.utime_of(msg.timestamp or time.time())
-        data = bytes(msg.data)
-        cmd = msg.arbitration_id & proto.CMD_MASK
+        return self.handle_frame(_frame_of(msg))
+
+    def kernel_dropped(self, total: int) -> None:
+        """The kernel's drop count of the bus socket is ``total`` now: the frames dropped since the last
+        count are counted, and every alive counter starts again (the next frame of each is INITIAL)."""
+        if total > self.counts.kernel_dropped:
+            self.counts.kernel_dropped = total
+            self._receivers.clear()
+
+    def handle_frame(self, f: RxFrame) -> proto.Received:
+        """:meth:`handle` of a frame read from an ``RxQueue`` (its drop count first)."""
+        self.kernel_dropped(f.dropped)
+        utime = lcm_types.utime_of(f.timestamp or time.time())
+        cmd = f.can_id & proto.CMD_MASK
         tx = not self._from_drive.get(cmd, False)  # unknown commands: not the drive's
         self.counts.frames += 1
-        self._publish(lcm_types.CH_CAN, lcm_types.can_frame_message(utime, msg.arbitration_id, data, tx))
-        receiver = self._receiver(msg.arbitration_id)
+        self._publish(lcm_types.CH_CAN, lcm_types.can_frame_message(utime, f.can_id, f.data, tx))
+        receiver = self._receiver(f.can_id)
         lost_before = receiver.e2e_lost
-        got = receiver.receive_message(msg)
+        got = receiver.receive(f.can_id, f.data, extended=f.extended, remote=f.remote)
         self.counts.e2e_lost += receiver.e2e_lost - lost_before
         if got.frame is None:
             reason = got.status.name if got.result == proto.ErrorCode.E2E else got.result.name
@@ -147,13 +169,40 @@ class Bridge:
                 self._publish(lcm_types.CH_FAULT, change)
 
     def run(self, bus: Any, duration_s: float = 0.0, should_stop: Callable[[], bool] = lambda: False) -> BridgeCounts:
-        """Reads ``bus`` until ``should_stop()``, ``duration_s`` (0: no limit) or Ctrl-C (propagated)."""
+        """Reads ``bus`` (an ``RxQueue``, or any python-can bus) until ``should_stop()``, ``duration_s``
+        (0: no limit) or Ctrl-C (propagated); an RxQueue's last drop count is taken at the end."""
+        source = bus if isinstance(bus, RxQueue) else BusReader(bus)
         end = time.monotonic() + duration_s if duration_s > 0 else float("inf")
-        while not should_stop():
-            left = end - time.monotonic()
-            if left <= 0:
-                break
-            msg = bus.recv(min(0.1, left))
-            if msg is not None:
-                self.handle(msg)
+        try:
+            while not should_stop():
+                left = end - time.monotonic()
+                if left <= 0:
+                    break
+                for frame in source.read(min(0.1, left)):
+                    self.handle_frame(frame)
+        finally:
+            if isinstance(source, RxQueue):
+                self.kernel_dropped(source.kernel_drops())
         return self.counts
+
+
+def _frame_of(msg: Any) -> RxFrame:
+    return RxFrame(
+        msg.timestamp,
+        msg.arbitration_id,
+        bytes(msg.data),
+        bool(msg.is_extended_id),
+        bool(msg.is_remote_frame) or bool(msg.is_error_frame),
+        0,
+    )
+
+
+class BusReader:
+    """A python-can bus read as an ``RxQueue`` is (one frame a call; no drop count)."""
+
+    def __init__(self, bus: Any) -> None:
+        self.bus = bus
+
+    def read(self, timeout: float) -> list[RxFrame]:
+        msg = self.bus.recv(timeout)
+        return [] if msg is None else [_frame_of(msg)]
