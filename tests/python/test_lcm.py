@@ -218,6 +218,9 @@ def test_hil_lcm_live_log_has_every_tick_and_report_reproduces_the_run(tmp_path:
     assert sorted(m.step for b in bundles for m in b.ticks) == list(range(3000))
     assert sum(b.n_frames for b in bundles) == len((out / "candump.log").read_text().splitlines())
     assert [e.channel for e in events if e.channel == lcm_types.CH_SCENARIO] == [lcm_types.CH_SCENARIO]
+    run_log = list(lcm.EventLog(str(out / "run.lcm"), "r"))  # the run's own log, frames stamped by the timing model
+    assert [e.timestamp for e in run_log] == sorted(e.timestamp for e in run_log)  # non-decreasing: logplayer's pace
+    assert sum(e.channel == lcm_types.CH_CAN for e in run_log) == sum(b.n_frames for b in bundles)
     # flexjoint report on live.lcm alone gives the run's numbers
     again = subprocess.run(
         [sys.executable, "-m", "flexjoint", "report", str(out / "live.lcm"), "--out", str(tmp_path / "report")],
