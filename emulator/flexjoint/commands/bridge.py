@@ -37,8 +37,8 @@ def add_parser(sub: Subparsers) -> None:
         "  WRONG_SEQUENCE (counter jump above --max-delta). Smaller jumps count as e2e lost.\n"
         "On socketcan, frames the kernel dropped because the bridge fell behind count as dropped (its\n"
         "socket's SO_RXQ_OVFL), never as protocol faults: the alive counters start again after them.\n"
-        "On exit (Ctrl-C, SIGTERM, --duration) it prints frames, decoded, rejected by reason and\n"
-        "published by channel. Exit status: 0 after a stop; 1 the bus cannot be opened; 2 bad arguments,\n"
+        "On exit (Ctrl-C, SIGTERM, --duration) it prints frames, decoded, rejected by reason, e2e lost,\n"
+        "dropped and published by channel. Exit status: 0 after a stop; 1 the bus cannot be opened; 2 bad arguments,\n"
         "DBC or LCM URL. On a kernel without SocketCAN: flexjoint vcan-run -- flexjoint bridge ...",
     )
     p.add_argument("--can", default="vcan0", metavar="IFACE", help="CAN channel to read (default vcan0)")
