@@ -39,7 +39,8 @@ def test_controller_step_within_2500_instructions(figures) -> None:
 def test_core_within_16_kib_of_flash(figures) -> None:
     sizes = figures["sizes"]
     assert sum(sizes["core_objects_flash_bytes"].values()) == sizes["core_flash_bytes"]
-    assert sizes["core_flash_bytes"] <= bench.BOUNDS["core_flash_bytes"], bench.report(figures)
+    # the bar counts what a drive links: the core's objects and the libm and libgcc code they pull in
+    assert sizes["linked_core_flash_bytes"] <= bench.BOUNDS["linked_core_flash_bytes"], bench.report(figures)
 
 
 def test_one_drive_within_2_kib_of_ram(figures) -> None:
@@ -84,3 +85,32 @@ def test_main_reports_and_exits_zero(capsys: pytest.CaptureFixture[str], figures
     assert cli.main(["bench", "--no-build", "--quiet", "--steps", "200"]) == 0  # the builds of the fixture
     out = capsys.readouterr().out
     assert "instructions per step on Cortex-M4F" in out and "acceptance" in out
+
+
+def test_authentication_per_frame_fits_the_tick_budget(figures) -> None:
+    mac = figures["mac"]
+    per_frame = mac["per_frame_insns"]
+    for name, stats in per_frame.items():
+        assert stats["n"] == mac["frames"]
+        assert stats["min"] == stats["max"], name  # the same count for every message: no data-dependent branch
+    # the whole per-frame work costs more than the primitive alone, and the comparison costs far more
+    assert 0 < per_frame["siphash24"]["max"] < per_frame["secoc_verify"]["max"] < per_frame["aes_cmac"]["max"]
+    assert mac["tick_insns"] == per_frame["secoc_verify"]["max"] + per_frame["secoc_protect"]["max"]
+    assert mac["tick_insns"] <= bench.BOUNDS["secoc_tick_insns"], bench.report(figures)
+    assert mac["verified"] == {"arm": mac["frames"], "host": mac["frames"]}
+    assert mac["same_on_host"] is True
+    flash = mac["flash_bytes"]
+    assert set(flash) == {"fj_siphash", "fj_secoc", "bench_aes_cmac"} and min(flash.values()) > 0
+    assert flash["bench_aes_cmac"] > 256  # at least its S-box
+
+
+def test_the_whole_drive_tick_is_measured(figures) -> None:
+    tick = figures["tick"]
+    t = tick["tick_insns"]
+    assert t["n"] == tick["periods"] == figures["steps"]
+    assert t["min"] <= t["p50"] <= t["p99"] <= t["max"]
+    # a tick holds the loop's step, and more: the Sensor frame's decoding, the VoltageCmd's encoding, E2E
+    assert t["min"] > figures["arm"]["loop_step_insns"]["min"]
+    # one VoltageCmd a period, a Telemetry page every 4th (lab), a Heartbeat at 10 Hz
+    assert tick["frames_out"] == tick["periods"] + tick["periods"] // 4 + tick["periods"] // 100
+    assert "crc8_update" not in tick["profile_insns_per_tick"]  # the table-driven CRC is inlined

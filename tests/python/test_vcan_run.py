@@ -1,5 +1,6 @@
 """tools/vcan-run: a real vcan0 (native, or a booted User-Mode Linux guest here), exit codes,
-separate stdout/stderr, timeout without stray processes, cwd and environment, LCM over udpm."""
+separate stdout/stderr, timeout without stray processes, cwd and environment, LCM over udpm, an
+interactive shell on a terminal."""
 
 from __future__ import annotations
 
@@ -10,10 +11,13 @@ import socket
 import subprocess
 import sys
 import tempfile
+import termios
 import time
 from pathlib import Path
 
 import pytest
+
+from terminal import Terminal
 
 ROOT = Path(__file__).resolve().parents[2]
 TOOL = ROOT / "tools" / "vcan-run"
@@ -43,6 +47,38 @@ def run(
     return subprocess.run(
         [str(TOOL), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
     )
+
+
+def _stray(marker: Path) -> list[str]:
+    """Processes whose command line names marker (the guest's run directory lies under it)."""
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if str(marker).encode() in cmdline.read_bytes():
+                found.append(cmdline.parent.name)
+        except OSError:
+            pass
+    return found
+
+
+def test_ctrl_c_while_the_guest_boots_stops_vcan_run(tmp_path: Path) -> None:
+    """Before the command runs, Ctrl-C is vcan-run's: it stops the guest, 130, terminal restored."""
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    term = Terminal([str(TOOL), "--", "sh", "-c", "echo ran"], env)
+    try:
+        deadline = time.monotonic() + 30
+        while termios.tcgetattr(term.master)[3] & termios.ICANON:  # until vcan-run made it raw
+            assert time.monotonic() < deadline and term.proc.poll() is None
+            time.sleep(0.01)
+        term.type("\x03")
+        assert term.proc.wait(timeout=30) == 130
+        assert "stopped by signal 2" in term.wait_for("stopped by signal 2", timeout=5)
+        assert b"ran" not in term.shown
+        assert termios.tcgetattr(term.master) == term.modes
+    finally:
+        term.close()
+    assert _stray(tmp_path) == []
+    assert list(tmp_path.iterdir()) == []
 
 
 def _python_with(module: str) -> str | None:
@@ -122,15 +158,46 @@ def test_timeout_gives_124_and_leaves_no_process(tmp_path: Path) -> None:
     elapsed = time.monotonic() - start
     assert r.returncode == 124 and "timed out" in r.stderr
     assert elapsed < 15
-    stray = []
-    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
-        try:
-            if str(tmp_path).encode() in cmdline.read_bytes():
-                stray.append(cmdline.parent.name)
-        except OSError:
-            pass
-    assert stray == []
+    assert _stray(tmp_path) == []
     assert list(tmp_path.iterdir()) == []  # its run directory is gone too
+
+
+def test_a_shell_on_a_terminal_is_interactive(tmp_path: Path) -> None:
+    """`flexjoint vcan-run -- bash` in a terminal: the shell gets one in the guest (its size, and
+    the size after a resize), runs what we type against vcan0, Ctrl-C stops its command and not
+    the guest, `exit 3` comes back as 3, our terminal's modes are as before, nothing is left."""
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    term = Terminal([sys.executable, "-m", "flexjoint", "vcan-run", "--", "bash", "--norc"], env, rows=30, cols=100)
+    try:
+        term.wait_for("# ", timeout=120)  # root's prompt
+        term.type("stty size; ip -details link show vcan0; echo listed-$?\r")
+        shown = term.wait_for("listed-0")
+        assert "\r30 100\r\n" in shown  # (after bash's bracketed-paste mode switch)
+        assert "vcan0: <NOARP,UP,LOWER_UP>" in shown and "link/can" in shown and "\n    vcan " in shown
+        term.type("candump -n 1 vcan0 & sleep 0.5; cansend vcan0 123#BEEF; wait; echo dumped-$?\r")
+        assert "vcan0  123   [2]  BE EF" in term.wait_for("dumped-0")
+        term.resize(40, 120)
+        time.sleep(0.5)  # SIGWINCH: to vcan-run, to UML's watcher, to the guest's shell
+        term.type("stty size\r")
+        assert "\r40 120\r\n" in term.wait_for("40 120\r\n")
+        term.type("sleep 60; echo not-interrupted\r")
+        term.wait_for("sleep 60; echo not-interrupted\r\n")  # its echo: bash runs it now
+        time.sleep(1)
+        started = time.monotonic()
+        term.type("\x03")
+        term.wait_for("# ")  # the prompt again, well before 60 s
+        assert time.monotonic() - started < 20
+        term.type("echo alive-$((6 * 7))\r")
+        term.wait_for("alive-42")
+        assert term.proc.poll() is None
+        term.type("exit 3\r")
+        assert term.proc.wait(timeout=60) == 3
+        assert termios.tcgetattr(term.master) == term.modes  # raw while it ran, restored at its end
+        assert b"not-interrupted" not in term.shown.replace(b"echo not-interrupted", b"")
+    finally:
+        term.close()
+    assert _stray(tmp_path) == []
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_lcm_udpm_multicast_on_loopback() -> None:
