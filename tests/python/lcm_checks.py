@@ -124,7 +124,7 @@ def replay(speed: float) -> dict[str, object]:
         sim = ["sim", "lab", "--no-progress", "--out", f"{tmp}/run", "--set", "scenario.duration_s=5", *window]
         assert cli.main(sim) == 0
         original = [(e.timestamp, e.channel, e.data) for e in lcm.EventLog(f"{tmp}/run/run.lcm", "r")]
-        live = lcm_live.LiveLog(URL, Path(tmp) / "copy.lcm")
+        live = lcm_live.LiveLog(URL, Path(tmp) / "copy.lcm", flush_ms=1000)  # fewer flushes: fewer stalls of the logger
         live.start()
         live.wait_recording(lcm.LCM(URL))
         player = lcm_live.logger_binary().parent / "lcm-logplayer"
@@ -230,7 +230,7 @@ if __name__ == "__main__":
             json.dumps(bridge(int(sys.argv[2]) if len(sys.argv) > 2 else 100, float(sys.argv[3]) if len(sys.argv) > 3 else 0.01))
         )
     elif sys.argv[1] == "replay":
-        # a quarter speed by default: at 1x the guest's lcm-logger keeps 65 to 87 % of 1,000 messages/s (docs/lcm.md)
+        # a quarter speed by default: at 1x the guest's lcm-logger does not always keep every one of 1,000 messages/s
         print(json.dumps(replay(float(sys.argv[2]) if len(sys.argv) > 2 else 0.25)))
     elif sys.argv[1] == "bridge_overflow":
         print(json.dumps(bridge_overflow(int(sys.argv[2]) if len(sys.argv) > 2 else 3000)))

@@ -141,9 +141,9 @@ def test_live_ticks_arrive_over_udpm_multicast_on_loopback() -> None:
 @pytest.mark.vcan
 def test_lcm_logplayer_replays_a_run_log_at_its_pace_and_lcm_logger_records_every_message() -> None:
     """A 5 s run.lcm (events in time order) through the real lcm-logplayer and lcm-logger over udpm
-    in the guest, at a quarter of its speed (faster, the guest's lcm-logger drops some of 1,000 or
-    500 messages/s in user space when the guest stalls: docs/lcm.md): it takes the log's span over
-    the speed, and the copy holds every message, in order."""
+    in the guest, at a quarter of its speed (at full speed the guest's lcm-logger does not always keep
+    every one of 1,000 messages/s: docs/lcm.md): it takes the log's span over the speed, and the copy
+    holds every message, in order."""
     r = _in_guest("replay")
     assert r["player_exit"] == 0 and not r["logger_problem"]
     assert r["utimes_non_decreasing"] and r["log_span_s"] == pytest.approx(5.0, abs=0.002)
