@@ -15,6 +15,7 @@ import pytest
 
 from flexjoint import cli
 from flexjoint.can import protocol as proto
+from flexjoint.commands import lcm_spy
 from flexjoint.lcm import live as lcm_live
 from flexjoint.lcm import log as lcm_log
 from flexjoint.lcm import monitor as lcm_monitor
@@ -88,6 +89,27 @@ def test_java_types_build_and_decode_what_python_encodes(tmp_path: Path) -> None
     assert done.stdout.split() == ["42", "0.25", "0.5", "1.5", "2"]
 
 
+def test_lcm_spy_classpath_resolves_every_class_lcm_spy_and_its_charts_need(capsys: pytest.CaptureFixture[str]) -> None:
+    """flexjoint lcm-spy starts Java as LCM's launcher does: every class lcm.jar (lcm.spy.Spy and its
+    charts) and jchart2d refer to is found on the classpath (jdeps names none missing)."""
+    assert cli.main(["lcm-spy", "--print-classpath"]) == 0
+    jars = capsys.readouterr().out.strip().split(os.pathsep)
+    assert all(Path(j).is_file() for j in jars), jars
+    names = [Path(j).name for j in jars]
+    for needed in ("lcm.jar", lcm_spy.CHART_JAR, *lcm_spy.CHART_DEPENDENCIES, lcm_types.java_types_jar().name):
+        assert needed in names, names
+    checked = [j for j in jars if Path(j).name in ("lcm.jar", lcm_spy.CHART_JAR)]
+    done = subprocess.run(
+        ["jdeps", "--missing-deps", "-cp", os.pathsep.join(jars), *checked], capture_output=True, text=True, check=True
+    )
+    assert done.stdout.strip() == "", done.stdout
+    without_deps = os.pathsep.join(j for j in jars if Path(j).name not in lcm_spy.CHART_DEPENDENCIES)
+    missing = subprocess.run(["jdeps", "--missing-deps", "-cp", without_deps, *checked], capture_output=True, text=True)
+    assert "com.jidesoft" in missing.stdout and "org.apache.xmlgraphics" in missing.stdout  # the check sees a gap
+    command = lcm_spy.java_command(os.pathsep.join(jars), lcm_types.DEFAULT_URL)
+    assert "-Djava.net.preferIPv4Stack=true" in command and command[-2:] == ["lcm.spy.Spy", f"--lcm-url={lcm_types.DEFAULT_URL}"]
+
+
 def test_python_decodes_what_the_generated_c_types_encode(tmp_path: Path) -> None:
     """C, Python and Java all come from one .lcm file; here C encodes (tests/c/lcm) and Python decodes."""
     exe = ROOT / "build" / "dev" / "tests" / "c" / "lcm" / "test_lcm_types"
@@ -114,6 +136,20 @@ def _in_guest(check: str) -> dict[str, object]:
 def test_live_ticks_arrive_over_udpm_multicast_on_loopback() -> None:
     r = _in_guest("steady")
     assert r["received"] == r["published"] and r["lost"] == 0
+
+
+@pytest.mark.vcan
+def test_lcm_logplayer_replays_a_run_log_at_its_pace_and_lcm_logger_records_every_message() -> None:
+    """A 5 s run.lcm (events in time order) through the real lcm-logplayer and lcm-logger over udpm
+    in the guest, at a quarter of its speed (at full speed the guest's lcm-logger does not always keep
+    every one of 1,000 messages/s: docs/lcm.md): it takes the log's span over the speed, and the copy
+    holds every message, in order."""
+    r = _in_guest("replay")
+    assert r["player_exit"] == 0 and not r["logger_problem"]
+    assert r["utimes_non_decreasing"] and r["log_span_s"] == pytest.approx(5.0, abs=0.002)
+    assert r["copied"] == r["events"] and r["same_messages_in_order"]
+    assert r["log_span_s"] / 0.25 <= r["replay_s"] <= r["log_span_s"] / 0.25 * 1.1  # its pace, not faster, little later
+    assert r["copy_span_s"] == pytest.approx(r["log_span_s"] / 0.25, rel=0.05)
 
 
 @pytest.mark.vcan
@@ -182,6 +218,9 @@ def test_hil_lcm_live_log_has_every_tick_and_report_reproduces_the_run(tmp_path:
     assert sorted(m.step for b in bundles for m in b.ticks) == list(range(3000))
     assert sum(b.n_frames for b in bundles) == len((out / "candump.log").read_text().splitlines())
     assert [e.channel for e in events if e.channel == lcm_types.CH_SCENARIO] == [lcm_types.CH_SCENARIO]
+    run_log = list(lcm.EventLog(str(out / "run.lcm"), "r"))  # the run's own log, frames stamped by the timing model
+    assert [e.timestamp for e in run_log] == sorted(e.timestamp for e in run_log)  # non-decreasing: logplayer's pace
+    assert sum(e.channel == lcm_types.CH_CAN for e in run_log) == sum(b.n_frames for b in bundles)
     # flexjoint report on live.lcm alone gives the run's numbers
     again = subprocess.run(
         [sys.executable, "-m", "flexjoint", "report", str(out / "live.lcm"), "--out", str(tmp_path / "report")],

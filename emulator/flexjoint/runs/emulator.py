@@ -31,6 +31,7 @@ from __future__ import annotations
 import copy
 import ctypes
 import gc
+import io
 import itertools
 import math
 import sys
@@ -54,6 +55,9 @@ from flexjoint.runs.plant_side import PlantSide
 from flexjoint.runs.progress import progress_bar
 from flexjoint.runs.scenario import Scenario
 
+TELEMETRY_SIGNALS = {2: "v", 3: "lambda"}
+"""Telemetry pages whose signal goes into the series (``drive.v``, ``drive.lambda``), held from the
+page that brought it (the theta norms' pages too: ``drive.theta*_norm``)."""
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
 T = TypeVar("T")
@@ -116,14 +120,35 @@ class Chunked(Generic[T]):
 
 class FrameLog:
     """All frames seen by the emulator, in order: ``(t, can_id, data, tx)``. ``lines`` gives them in
-    candump log format (``candump -L``): ``(seconds.micro) IFACE ID#DATA``."""
+    the candump log format as python-can's ``CanutilsLogWriter`` writes it (``candump -L`` with the
+    direction flag): ``(seconds.micro) IFACE ID#DATA R`` for a frame received, ``T`` for one sent;
+    ``can.LogReader`` reads it back with ``is_rx``."""
 
     def __init__(self, iface: str) -> None:
         self.iface = iface
         self._frames: Chunked[tuple[float, int, bytes, bool]] = Chunked()
+        self._stream: Any = None  # a CanutilsLogWriter appending each frame as it comes (stream_to)
 
     def add(self, t: float, can_id: int, data: bytes, tx: bool) -> None:
         self._frames.append((t, can_id, data, tx))
+        if self._stream is not None:
+            self._stream.on_message_received(_message(t, can_id, data, tx))
+
+    def stream_to(self, path: Path) -> None:
+        """From now on each frame also goes to ``path`` as it comes (the frames so far first), through
+        the file's buffer (a write every few hundred frames): the evidence of a run that is killed
+        before it can write its folder (``runs.hil``). :meth:`close_stream` ends it."""
+        import can
+
+        self.close_stream()
+        self._stream = can.CanutilsLogWriter(path, channel=self.iface)
+        for t, can_id, data, tx in self._frames:
+            self._stream.on_message_received(_message(t, can_id, data, tx))
+
+    def close_stream(self) -> None:
+        if self._stream is not None:
+            self._stream.stop()
+            self._stream = None
 
     def __len__(self) -> int:
         return len(self._frames)
@@ -134,11 +159,27 @@ class FrameLog:
 
     @property
     def lines(self) -> list[str]:
-        return [f"({t:017.6f}) {self.iface} {i:03X}#{d.hex().upper()}" for t, i, d, _ in self.frames]
+        return self.text().splitlines()
+
+    def text(self) -> str:
+        """The whole log in candump format (``CanutilsLogWriter``)."""
+        import can
+
+        out = io.StringIO()
+        writer = can.CanutilsLogWriter(out, channel=self.iface)
+        for t, can_id, data, tx in self._frames:
+            writer.on_message_received(_message(t, can_id, data, tx))
+        return out.getvalue()
 
     def write(self, path: Path) -> None:
-        lines = self.lines
-        path.write_text("\n".join(lines) + ("\n" if lines else ""))
+        path.write_text(self.text())
+
+
+def _message(t: float, can_id: int, data: bytes, tx: bool) -> Any:
+    """A frame of the log as a ``can.Message`` (``is_rx``: not sent by the emulator)."""
+    import can
+
+    return can.Message(timestamp=t, arbitration_id=can_id, data=data, is_extended_id=can_id > 0x7FF, is_rx=not tx)
 
 
 @dataclass
@@ -196,6 +237,8 @@ class Emulator(DriveClient):
         self.y_r = self.drive_reference(scenario.periods)
         self.Ts = 1.0 / scenario.rate_hz
         self.theta = {2: 0.0, 4: 0.0, 5: 0.0}
+        self.telemetry = dict.fromkeys(TELEMETRY_SIGNALS.values(), 0.0)  # the latest page of each, held
+        self.sensed = (0.0, 0.0, 0.0)  # x1, x3, x5 of the last Sensor frame, decoded as the drive does
         self.step_round_trip_us = math.nan  # the round trip timed in the current period, if any
         # After run(): the round trip timed in each period, NaN where none was (tick_t.latency_us in
         # run.lcm); not in the series, whose values are all finite in a bounded run.
@@ -203,6 +246,8 @@ class Emulator(DriveClient):
         # Log time: simulated time in lockstep; in realtime the wall time since start, read once
         # per wake-up and per received frame (a clock read is a system call in a UML guest).
         self._clock = 0.0
+        self._bus_timed = False  # lockstep, from the first period on: frames stamped by the timing model
+        self._bus_end = 0.0  # lockstep: the end of transmission of the last frame logged
         self._wall0 = time.monotonic()
         self.rx_wall = 0.0  # realtime: monotonic time the last frame was read
         self.interrupted = False
@@ -212,6 +257,16 @@ class Emulator(DriveClient):
 
     def _now(self) -> float:
         return self._clock
+
+    def _stamp(self) -> float:
+        """The log time of a frame put on or read from the bus now: in lockstep during the run, its
+        end of transmission in the timing model (the bus carries one frame at a time, each
+        ``frame_s`` long, from t_k on, in the order the emulator sent and read them); else the
+        log clock."""
+        if not self._bus_timed:
+            return self._clock
+        self._bus_end = max(self._bus_end, self._clock) + self.side.timing.frame_s
+        return self._bus_end
 
     def _tick_clock(self) -> float:
         """Realtime only: reads the monotonic clock into the log time; returns it (monotonic)."""
@@ -227,30 +282,36 @@ class Emulator(DriveClient):
     def _transmit_all(self, frames: list[tuple[int, bytes]]) -> None:
         self.link.send_all(frames)
         for can_id, data in frames:
-            self.log.add(self._now(), can_id, data, True)
+            t = self._stamp()
+            self.log.add(t, can_id, data, True)
             if self.publisher is not None:
-                self.publisher.frame(self._now(), can_id, data, True)
+                self.publisher.frame(t, can_id, data, True)
         self.counters.frames_sent += len(frames)
 
     def _on_received(self, raw: Received) -> None:
         if not self.lockstep:
             self.rx_wall = self._tick_clock()
         self.counters.frames_received += 1
-        self.log.add(self._now(), raw.can_id, raw.data, False)
+        t = self._stamp()
+        self.log.add(t, raw.can_id, raw.data, False)
         if self.publisher is not None:
-            self.publisher.frame(self._now(), raw.can_id, raw.data, False)
+            self.publisher.frame(t, raw.can_id, raw.data, False)
 
     def _on_rejected(self, reason: str) -> None:
         self.counters.reject(reason)
 
     def handle(self, frame: proto.Frame) -> None:
-        """The Heartbeat (``DriveClient.handle``) and the adaptive weights' norms of Telemetry."""
+        """The Heartbeat (``DriveClient.handle``), the adaptive weights' norms and the signals of
+        ``TELEMETRY_SIGNALS`` from Telemetry."""
         super().handle(frame)
         if frame.cmd == proto.Cmd.TELEMETRY:
             page = int(frame.signals["page"])
             for j, page_no in ((2, 4), (4, 5), (5, 6)):
                 if page == page_no:
                     self.theta[j] = float(frame.signals[f"theta{j}_norm"])
+            if page in TELEMETRY_SIGNALS:
+                name = TELEMETRY_SIGNALS[page]
+                self.telemetry[name] = float(frame.signals[name])
 
     # ---- the drive's configuration ----
 
@@ -275,12 +336,15 @@ class Emulator(DriveClient):
         commanded = np.full(n, 0.0)
         status = np.full(n, 0, dtype=np.int32)
         theta = np.full((n, 3), 0.0)
+        sensed = np.full((n, 3), 0.0)
+        telemetry = np.full((n, len(TELEMETRY_SIGNALS)), 0.0)
         log_t = np.full(n, 0.0)  # the log clock at the end of each period's exchange (its tick in run.lcm)
         round_trip = np.full(n, math.nan)  # the round trip timed in that period, NaN where none was
         steps = 0
         consecutive_timeouts = 0
         u = 0.0
         self.interrupted = False
+        self._bus_timed = self.lockstep
         with (
             progress_bar(n, f"{'lockstep' if self.lockstep else 'realtime'} {self.scenario.name}", "step", progress) as bar,
             _schedule_friendly(not self.lockstep),
@@ -315,7 +379,9 @@ class Emulator(DriveClient):
                     commanded[k] = u
                     status[k] = 1 if (self.drive_state == proto.DriveState.FAULT or consecutive_timeouts > 0) else 0
                     theta[k] = (self.theta[2], self.theta[4], self.theta[5])
-                    log_t[k] = self._clock
+                    sensed[k] = self.sensed
+                    telemetry[k] = tuple(self.telemetry.values())
+                    log_t[k] = max(self._clock, self._bus_end) if self.lockstep else self._clock
                     round_trip[k] = self.step_round_trip_us
                     if self.publisher is not None:
                         t_k = k * self.Ts
@@ -351,6 +417,10 @@ class Emulator(DriveClient):
         s["drive.y_r"] = y_r[:steps]
         for i, j in enumerate((2, 4, 5)):
             s[f"drive.theta{j}_norm"] = theta[:steps, i]
+        for i, x in enumerate(("x1", "x3", "x5")):
+            s[f"drive.{x}"] = sensed[:steps, i]
+        for i, name in enumerate(self.telemetry):
+            s[f"drive.{name}"] = telemetry[:steps, i]
         s["emulator.log_t"] = log_t[:steps]
         self.tick_round_trip_us = round_trip[:steps]
         return s
@@ -369,6 +439,12 @@ class Emulator(DriveClient):
         for cmd in period_frames(k, self.lockstep):
             if cmd == proto.Cmd.SENSOR:
                 raw = self.faults.sensors(self._now(), self.side.sample(k))
+                sensors = self.side.sensors
+                self.sensed = (
+                    sensors.decode_link(raw.link_counts),
+                    sensors.decode_motor(raw.motor_counts),
+                    sensors.decode_current(raw.current_code),
+                )
                 signals: dict[str, Any] = {
                     "current_code": raw.current_code,
                     "link_counts": raw.link_counts,
