@@ -11,6 +11,7 @@ APT_PACKAGES=(
   user-mode-linux kmod iproute2 can-utils util-linux           # vcan0 in a UML guest (docs/vcan.md)
   clang clang-tidy clang-format cppcheck libclang-rt-14-dev    # fuzzers, sanitizers, static analysis, formatting (docs/safety.md)
   libglib2.0-0 default-jdk-headless                            # lcm's runtime; javac, jar, jdeps for lcm-spy's types (docs/lcm.md)
+  openocd stlink-tools                                         # the stm32g4 port's flashing commands (checked, not run: no board)
 )
 
 as_root() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
