@@ -65,6 +65,53 @@ class SensorSample(ctypes.Structure):
     ]
 
 
+class PlantModel(ctypes.Structure):
+    """fj_plant_t (firmware/ports/python/fj_plant.h): the emulated arm's coefficients, not the core's."""
+
+    _fields_ = [
+        (name, ctypes.c_double)
+        for name in ("grav", "fric1", "spring1", "inv_n", "spring2", "fric2", "torque", "res", "emf", "inv_l", "substep_s")
+    ]
+
+
+SIM_SCHEDULE_MAX = 16
+"""FJ_SIM_SCHEDULE_MAX: entries of ``SimPlant.shift`` and ``SimPlant.at``."""
+SIM_PENDING_MAX = 64
+"""FJ_SIM_PENDING_MAX: commands the batched power stage holds at once."""
+
+
+class SimPlant(ctypes.Structure):
+    """fj_sim_t (fj_plant.h): the plant side of one closed loop for :meth:`Loop.run_with_plant`, filled
+    and read back by ``runs.plant_side``."""
+
+    _fields_ = [
+        ("plant", PlantModel),
+        ("x", ctypes.c_double * 5),
+        ("cpr_link", ctypes.c_double),
+        ("cpr_motor", ctypes.c_double),
+        ("offset_link", ctypes.c_int64),
+        ("offset_motor", ctypes.c_int64),
+        ("lsb_a", ctypes.c_double),
+        ("current_offset_a", ctypes.c_double),
+        ("adc_mid", ctypes.c_int64),
+        ("adc_max", ctypes.c_int64),
+        ("u_N", ctypes.c_double),
+        ("applied_count", ctypes.c_uint64),
+        ("saturated_count", ctypes.c_uint64),
+        ("nonfinite_count", ctypes.c_uint64),
+        ("period_s", ctypes.c_double),
+        ("schedule_len", ctypes.c_uint32),
+        ("shift", ctypes.c_uint32 * SIM_SCHEDULE_MAX),
+        ("at", ctypes.c_double * SIM_SCHEDULE_MAX),
+        ("applied", ctypes.c_double),
+        ("pending_head", ctypes.c_uint32),
+        ("pending_count", ctypes.c_uint32),
+        ("pending_period", ctypes.c_uint64 * SIM_PENDING_MAX),
+        ("pending_at", ctypes.c_double * SIM_PENDING_MAX),
+        ("pending_volts", ctypes.c_double * SIM_PENDING_MAX),
+    ]
+
+
 class CanFrame(ctypes.Structure):
     """fj_can_frame_t."""
 
@@ -133,6 +180,12 @@ def lib() -> ctypes.CDLL:
         "fj_drive_config_default": (None, [c_p]),
         "fj_drive_config_check": (ctypes.c_int, [c_p, ctypes.POINTER(u32)]),
         "fj_drive_config_size": (ctypes.c_size_t, []),
+        "fj_plant_advance": (
+            None,
+            [ctypes.POINTER(PlantModel), ctypes.POINTER(ctypes.c_double), ctypes.c_double, ctypes.c_double],
+        ),
+        "fj_sim_size": (ctypes.c_size_t, []),
+        "fj_sim_run": (u32, [ctypes.POINTER(SimPlant), c_p, u32, u32, c_p, c_p, c_p, c_p, c_p, u32]),
     }
     if hasattr(so, "fj_drive_init"):  # built with the CAN protocol (needs cantools at build time)
         frame_p = ctypes.POINTER(CanFrame)
@@ -280,6 +333,57 @@ class Loop:
         s.link_counts, s.motor_counts, s.current_code = link_counts, motor_counts, current_code
         self.status = self._step(self._buf, ctypes.byref(s), ctypes.byref(self._u))
         return self._u.value
+
+    def run_with_plant(
+        self,
+        sim: SimPlant,
+        k0: int,
+        k_end: int,
+        noise: np.ndarray | None,
+        truth: np.ndarray,
+        applied: np.ndarray,
+        status: np.ndarray,
+        signals: np.ndarray,
+    ) -> int:
+        """Steps periods ``k0 .. k_end - 1`` against the plant side ``sim`` in one call
+        (``fj_sim_run``, fj_plant.h); returns the first period not run (``k_end``, or earlier: after a
+        period with a drive error, or before one the batch leaves to Python). Writes rows of
+        ``truth`` (float64, periods x 5), ``applied`` (float64), ``status`` (int32) and ``signals``
+        (float32, periods x ``signal_names()``); ``noise``: float64 current noise of periods ``k0 ..``,
+        or None. ``status`` afterwards is that of the last period run."""
+        if ctypes.sizeof(SimPlant) != lib().fj_sim_size():
+            raise CoreError(
+                f"{library_path()}: fj_sim_t is {lib().fj_sim_size()} bytes, core.SimPlant {ctypes.sizeof(SimPlant)}", 8
+            )
+        rows = min(len(truth), len(applied), len(status), len(signals))
+        if not 0 <= k0 <= k_end <= rows or (noise is not None and len(noise) < k_end - k0):
+            raise ValueError(f"run_with_plant: periods {k0}..{k_end} do not fit the arrays ({rows} rows)")
+        for name, array, dtype in (
+            ("truth", truth, np.float64),
+            ("applied", applied, np.float64),
+            ("status", status, np.int32),
+            ("signals", signals, np.float32),
+            ("noise", noise, np.float64),
+        ):
+            if array is not None and (array.dtype != dtype or not array.flags.c_contiguous):
+                raise ValueError(f"run_with_plant: {name} must be a C-contiguous {np.dtype(dtype).name} array")
+        if truth.shape[1:] != (5,) or signals.shape[1:] != (len(self._signals),):
+            raise ValueError("run_with_plant: truth must have 5 columns and signals one per signal")
+        done: int = lib().fj_sim_run(
+            ctypes.byref(sim),
+            self._buf,
+            k0,
+            k_end,
+            None if noise is None else noise.ctypes.data,
+            truth.ctypes.data,
+            applied.ctypes.data,
+            status.ctypes.data,
+            signals.ctypes.data,
+            len(self._signals),
+        )
+        if done > k0:
+            self.status = int(status[done - 1])
+        return done
 
     def observer_gain(self) -> np.ndarray:
         """The observer's steady-state Kalman gain (6 x 2: rows q1, w1, th, om, d1, d2; columns link,

@@ -27,14 +27,18 @@ SHORT = ["scenario.duration_s=1", "scenario.window_start_s=0", "scenario.window_
 
 
 def _interrupt_at(monkeypatch: pytest.MonkeyPatch, step: int) -> None:
-    advance = PlantSide.advance
+    advance, batch = PlantSide.advance, PlantSide.run
 
     def ctrl_c(self: PlantSide, k: int) -> None:
         if k == step:
             raise KeyboardInterrupt
         advance(self, k)
 
+    def batch_before_step(self: PlantSide, loop: core.Loop, k0: int, k_end: int, signals: np.ndarray, status: np.ndarray) -> int:
+        return batch(self, loop, k0, min(k_end, max(k0, step)), signals, status)  # period `step` goes through advance
+
     monkeypatch.setattr(PlantSide, "advance", ctrl_c)
+    monkeypatch.setattr(PlantSide, "run", batch_before_step)
 
 
 def test_an_interrupted_sim_says_so(monkeypatch: pytest.MonkeyPatch) -> None:

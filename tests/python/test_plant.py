@@ -16,6 +16,7 @@ from flexjoint.plant.arm import (
     PlantParams,
     derivatives,
     flat_input,
+    make_rhs,
     sine_derivatives,
 )
 
@@ -232,6 +233,49 @@ def test_performance_20k_steps_lab() -> None:
     print(f"\n20000 x Plant.advance(u, 1e-3), lab preset: {elapsed:.3f} s")
     assert all(math.isfinite(v) for v in plant.state)
     assert elapsed < 2.0, f"20000 advance() calls took {elapsed:.3f} s (budget 1 s, CI limit 2 s)"
+
+
+# --------------------------------------------------------------------------------------------
+# The compiled integrator (fj_plant_advance) against the Python RK4 it replaced
+# --------------------------------------------------------------------------------------------
+def _python_rk4(p: PlantParams, x, u: float, dt: float, substep_s: float):
+    """Plant.advance as it was written in Python before it was compiled: the reference. Documented
+    tolerance: none (the same IEEE double operations in the same order, no fused multiply-add)."""
+    f = make_rhs(p)
+    n = max(1, math.ceil(dt / substep_s - 1e-9))
+    h = dt / n
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    q1, w1, q2, w2, i = x
+    for _ in range(n):
+        a1, a2, a3, a4, a5 = f(q1, w1, q2, w2, i, u)
+        b1, b2, b3, b4, b5 = f(q1 + h2 * a1, w1 + h2 * a2, q2 + h2 * a3, w2 + h2 * a4, i + h2 * a5, u)
+        c1, c2, c3, c4, c5 = f(q1 + h2 * b1, w1 + h2 * b2, q2 + h2 * b3, w2 + h2 * b4, i + h2 * b5, u)
+        d1, d2, d3, d4, d5 = f(q1 + h * c1, w1 + h * c2, q2 + h * c3, w2 + h * c4, i + h * c5, u)
+        q1 += h6 * (a1 + 2.0 * (b1 + c1) + d1)
+        w1 += h6 * (a2 + 2.0 * (b2 + c2) + d2)
+        q2 += h6 * (a3 + 2.0 * (b3 + c3) + d3)
+        w2 += h6 * (a4 + 2.0 * (b4 + c4) + d4)
+        i += h6 * (a5 + 2.0 * (b5 + c5) + d5)
+    return (q1, w1, q2, w2, i)
+
+
+@pytest.mark.parametrize("preset", ["lab", "paper"])
+def test_compiled_integrator_equals_the_python_rk4_bit_for_bit(preset: str) -> None:
+    """2,000 intervals of the lengths the power stage integrates (the 405 us before a command acts,
+    the rest of the period, whole periods, a float difference, several sub-steps) under a voltage
+    that switches every interval: every state equal, to the last bit."""
+    p = PRESETS[preset]
+    rng = np.random.default_rng(17)
+    x0 = (0.3, -0.2, 0.3 * p.N, 0.1, 0.05)
+    plant = Plant(p, x0, substep_s=2.5e-4)
+    x = x0
+    lengths = (4.05e-4, 1e-3 - 4.05e-4, 1e-3, 1e-15, 3.3e-3)
+    for k in range(2_000):
+        u, dt = float(rng.uniform(-12.0, 12.0)), lengths[k % len(lengths)]
+        x = _python_rk4(p, x, u, dt, 2.5e-4)
+        assert plant.advance(u, dt) == x, f"interval {k}: u {u}, dt {dt}"
+    assert plant.t == pytest.approx(2_000 / len(lengths) * sum(lengths))
 
 
 # --------------------------------------------------------------------------------------------

@@ -8,8 +8,10 @@ import time
 import numpy as np
 import pytest
 
-from flexjoint import cli
+from flexjoint import cli, core
+from flexjoint.can.protocol import voltage_on_wire
 from flexjoint.runs import scenario, sim
+from flexjoint.runs.plant_side import PlantSide
 
 REQUIRED_FIELDS = (
     "scenario",
@@ -65,6 +67,93 @@ def test_lab_simulates_at_least_5x_faster_than_real_time() -> None:
     print(f"lab: {s.duration_s:g} s simulated in {wall:.2f} s wall = {factor:.1f}x real time")
     assert result.summary["completed"]
     assert factor >= 5.0
+
+
+SHORT = ["scenario.duration_s=2", "scenario.window_start_s=1", "scenario.window_end_s=2"]
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        [],
+        ["sensors.current_noise_a=0.02", "sensors.current_offset_a=0.013", "sensors.encoder_offset_link=-100000"],
+        ["actuator.delay_s=0.0023"],  # a command acts two periods later (three after a SensorAux)
+        ["bus.bitrate=125000"],  # 1.08 ms frames: the command acts in a later period
+        ["bus.transmission_model=false"],  # at t_k itself
+        ["control.rate_hz=2000", "sensors.encoder_cpr_link=1000", "plant.J1=0.002"],
+        ["reference.amplitude=3.0", "actuator.supply_v=6", "controller.u_N=6"],  # saturated
+    ],
+    ids=["lab", "noise-offsets", "dead-time", "slow-bus", "no-transmission", "2kHz", "saturated"],
+)
+def test_batched_loop_equals_the_per_period_path_bit_for_bit(overrides: list[str]) -> None:
+    """The compiled batches (PlantSide.run) against the per-period methods the emulator on a bus
+    uses: every series and summary figure equal, to the last bit."""
+    s = scenario.load("lab", SHORT + overrides)
+    assert PlantSide(s, 1).batched
+    fast, slow = sim.run(s, progress=False), sim.run(s, progress=False, batched=False)
+    assert fast.series.keys() == slow.series.keys()
+    for name, values in fast.series.items():
+        np.testing.assert_array_equal(values, slow.series[name], err_msg=name)
+    timing = ("wall_time_s", "realtime_factor", "speed_x")
+    assert {k: v for k, v in fast.summary.items() if k not in timing} == {
+        k: v for k, v in slow.summary.items() if k not in timing
+    }
+    assert fast.summary["completed"]
+
+
+def test_a_dead_time_beyond_the_batch_queue_steps_in_python() -> None:
+    """0.2 s of dead time is 200 commands pending at 1 kHz, more than the compiled queue holds
+    (core.SIM_PENDING_MAX): the run steps every period in Python, and still tracks as it must."""
+    s = scenario.load("lab", SHORT + ["actuator.delay_s=0.2"])
+    assert not PlantSide(s, 1).batched
+    assert PlantSide(scenario.load("lab", SHORT + ["actuator.delay_s=0.05"]), 1).batched
+    result = sim.run(s, progress=False)
+    assert result.summary["completed"] and len(result.series["t"]) == 2000
+
+
+def _sides(s: scenario.Scenario, loop_settings: dict[str, object]) -> tuple[PlantSide, core.Loop, PlantSide, core.Loop]:
+    def loop() -> core.Loop:
+        config = s.drive_config()
+        for name, value in loop_settings.items():
+            config.set(name, value)
+        return core.Loop(config)
+
+    return PlantSide(s, s.periods), loop(), PlantSide(s, s.periods), loop()
+
+
+def _arrays(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.zeros((n, len(core.signal_names())), dtype=np.float32), np.zeros(n, dtype=np.int32)
+
+
+def test_a_drive_error_ends_a_batch_after_its_period_as_it_ends_the_per_period_loop() -> None:
+    """A drive that reads 8-bit ADC codes from a 12-bit ADC: FJ_ERR_RANGE in period 0. The batch stops
+    after it, the voltage held recorded and the arm not integrated, exactly as sim's per-period loop."""
+    s = scenario.load("lab", SHORT)
+    fast, fast_loop, slow, slow_loop = _sides(s, {"sensors.adc_bits": 8})
+    signals, status = _arrays(s.periods)
+    assert fast.run(fast_loop, 0, 100, signals, status) == 1
+    assert status[0] != 0 and fast_loop.status == status[0]
+    raw = slow.sample(0)
+    u = slow_loop.step(raw.link_counts, raw.motor_counts, raw.current_code)
+    slow.command(0, voltage_on_wire(u))
+    slow.hold(0)
+    assert slow_loop.status == status[0]
+    assert np.array_equal(fast.truth[:1], slow.truth[:1]) and fast.applied[0] == slow.applied[0]
+    assert fast.plant.state == slow.plant.state == s.x0
+    assert fast.power.pending == slow.power.pending and fast.actuator.applied_count == 1
+
+
+def test_a_state_the_sensors_cannot_read_is_left_to_python_which_says_so() -> None:
+    """A diverged arm (a NaN current) is not sampled in compiled code: the batch returns before the
+    period, and the per-period sample raises the sensors' own error, as sim did before batches."""
+    s = scenario.load("lab", SHORT)
+    side, loop, _, _ = _sides(s, {})
+    signals, status = _arrays(s.periods)
+    assert side.run(loop, 0, 10, signals, status) == 10
+    side.plant.set_state((*side.plant.state[:4], float("nan")), side.plant.t)
+    assert side.run(loop, 10, 20, signals, status) == 10
+    with pytest.raises(ValueError, match=r"^sensors: current must be finite to be converted \(got nan\)$"):
+        side.sample(10)
 
 
 def test_plant_override_changes_the_arm_not_the_drive() -> None:

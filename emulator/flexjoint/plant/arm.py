@@ -16,6 +16,7 @@ paper's eq. (2) prints ``-u/L``, which reverses the control direction (see NOTES
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import math
 import numbers
@@ -25,11 +26,15 @@ from typing import Literal
 
 import numpy as np
 
+from flexjoint import core
+
 __all__ = [
     "State",
     "Rhs",
     "PlantParams",
     "PRESETS",
+    "Coefficients",
+    "coefficients",
     "make_rhs",
     "derivatives",
     "Plant",
@@ -142,26 +147,39 @@ PRESETS: dict[str, PlantParams] = {
 """Named parameter sets: ``"paper"`` (Section IV) and ``"lab"`` (NOTES.md)."""
 
 
-def make_rhs(p: PlantParams) -> Rhs:
-    """Compile eq. (1) for ``p`` into a fast scalar function ``f(q1, q1', q2, q2', i, u) -> x'``.
+Coefficients = tuple[float, float, float, float, float, float, float, float, float, float]
+"""Eq. (1) folded for one parameter set: ``(grav, fric1, spring1, inv_n, spring2, fric2, torque, res,
+emf, inv_l)`` as :func:`make_rhs` names them (the fields of the compiled ``fj_plant_t``)."""
 
-    The coefficients are folded once; the returned closure uses plain floats and ``math`` only,
-    since it is evaluated four times per RK4 sub-step (~10^5 times per simulated run)::
+
+def coefficients(p: PlantParams) -> Coefficients:
+    """The coefficients of eq. (1) for ``p``, folded once (:func:`make_rhs` and the compiled arm)."""
+    return (
+        p.m * p.g * p.d / p.J1,
+        p.F1 / p.J1,
+        p.K / p.J1,
+        1.0 / p.N,
+        p.K / (p.J2 * p.N),
+        p.F2 / p.J2,
+        p.Kt / p.J2,
+        p.R,
+        p.Kb,
+        1.0 / p.L,
+    )
+
+
+def make_rhs(p: PlantParams) -> Rhs:
+    """Compile eq. (1) for ``p`` into a scalar function ``f(q1, q1', q2, q2', i, u) -> x'``.
+
+    The coefficients are folded once (:func:`coefficients`); the returned closure uses plain floats
+    and ``math`` only. It is the reference of the compiled right-hand side that :class:`Plant`
+    integrates (``fj_plant.c`` evaluates the same expressions in the same order)::
 
         q1'' = (-m g d cos q1 - F1 q1' - K (q1 - q2/N)) / J1
         q2'' = ((K/N) (q1 - q2/N) - F2 q2' + Kt i) / J2
         i'   = (u - R i - Kb q2') / L
     """
-    grav = p.m * p.g * p.d / p.J1
-    fric1 = p.F1 / p.J1
-    spring1 = p.K / p.J1
-    inv_n = 1.0 / p.N
-    spring2 = p.K / (p.J2 * p.N)
-    fric2 = p.F2 / p.J2
-    torque = p.Kt / p.J2
-    res = p.R
-    emf = p.Kb
-    inv_l = 1.0 / p.L
+    grav, fric1, spring1, inv_n, spring2, fric2, torque, res, emf, inv_l = coefficients(p)
     cos = math.cos
 
     def rhs(q1: float, w1: float, q2: float, w2: float, i: float, u: float) -> State:
@@ -181,7 +199,7 @@ def derivatives(x: Sequence[float], u: float, p: PlantParams) -> State:
     """Time derivative of the state, eq. (1) with ``L i' = u - R i - Kb q2'``.
 
     ``x = (q1, q1', q2, q2', i)``, ``u`` the armature voltage. ``p`` is not validated here
-    (hot path); :class:`Plant` validates at construction and reuses :func:`make_rhs` directly.
+    (hot path); :class:`Plant` validates at construction.
     """
     q1, w1, q2, w2, i = x
     return make_rhs(p)(float(q1), float(w1), float(q2), float(w2), float(i), float(u))
@@ -191,7 +209,10 @@ class Plant:
     """Eq. (1) integrated with classic fixed-step RK4 under a zero-order-hold input.
 
     ``advance(u, dt)`` holds ``u`` constant over ``dt`` and takes
-    ``n = ceil(dt / substep_s - 1e-9)`` equal RK4 sub-steps of ``dt / n``.
+    ``n = ceil(dt / substep_s - 1e-9)`` equal RK4 sub-steps of ``dt / n``, in compiled code
+    (``fj_plant_advance`` in the package's library, ``firmware/ports/python/fj_plant.h``): the
+    operations of an RK4 over :func:`make_rhs` in Python, in the same order, so the same numbers bit
+    for bit (``tests/python/test_plant.py`` holds that Python RK4 as the reference).
     """
 
     def __init__(
@@ -202,7 +223,10 @@ class Plant:
     ) -> None:
         self._params = params.validate()
         self._substep = _require_real("plant.substep_s", substep_s, ">0")
-        self._rhs = make_rhs(params)
+        self.model = core.PlantModel(*coefficients(params), self._substep)
+        """The compiled arm's coefficients (``fj_plant_t``), for the batched loop of ``runs.sim``."""
+        self._buf = (ctypes.c_double * 5)()
+        self._advance = core.lib().fj_plant_advance
         self._x: State = self._check_state(x0)
         self._t = 0.0
 
@@ -233,6 +257,12 @@ class Plant:
         self._x = self._check_state(x0)
         self._t = _require_real("plant.t", t)
 
+    def set_state(self, x: State, t: float) -> None:
+        """Sets the state and the clock as they are, unchecked (a diverged arm's too): where a batch
+        of periods integrated elsewhere (``runs.plant_side``) left them."""
+        self._x = x
+        self._t = t
+
     def advance(self, u: float, dt: float) -> State:
         """Integrate over ``dt`` seconds with the voltage ``u`` held constant; return the new state.
 
@@ -243,22 +273,10 @@ class Plant:
             raise ValueError(f"plant.advance: u must be finite (got {u!r})")
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"plant.advance: dt must be finite and > 0 (got {dt!r})")
-        n = max(1, math.ceil(dt / self._substep - 1e-9))  # a dt far below a sub-step is one step
-        h = dt / n
-        h2 = 0.5 * h
-        h6 = h / 6.0
-        f = self._rhs
-        q1, w1, q2, w2, i = self._x
-        for _ in range(n):
-            a1, a2, a3, a4, a5 = f(q1, w1, q2, w2, i, u)
-            b1, b2, b3, b4, b5 = f(q1 + h2 * a1, w1 + h2 * a2, q2 + h2 * a3, w2 + h2 * a4, i + h2 * a5, u)
-            c1, c2, c3, c4, c5 = f(q1 + h2 * b1, w1 + h2 * b2, q2 + h2 * b3, w2 + h2 * b4, i + h2 * b5, u)
-            d1, d2, d3, d4, d5 = f(q1 + h * c1, w1 + h * c2, q2 + h * c3, w2 + h * c4, i + h * c5, u)
-            q1 += h6 * (a1 + 2.0 * (b1 + c1) + d1)
-            w1 += h6 * (a2 + 2.0 * (b2 + c2) + d2)
-            q2 += h6 * (a3 + 2.0 * (b3 + c3) + d3)
-            w2 += h6 * (a4 + 2.0 * (b4 + c4) + d4)
-            i += h6 * (a5 + 2.0 * (b5 + c5) + d5)
+        buf = self._buf
+        buf[:] = list(self._x)
+        self._advance(ctypes.byref(self.model), buf, u, dt)
+        q1, w1, q2, w2, i = buf
         self._x = (q1, w1, q2, w2, i)
         self._t += dt
         return self._x

@@ -10,6 +10,7 @@ The ``decode_*`` methods are the reference for how the drive converts raw values
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import numbers
@@ -149,6 +150,28 @@ class Sensors:
             motor_counts=self._count("q2", float(x[2]), p.encoder_cpr_motor, p.encoder_offset_motor),
             current_code=min(max(code, 0), self._code_max),
         )
+
+    def peek_noise(self, count: int) -> np.ndarray | None:
+        """The current noise [A] the next ``count`` calls of :meth:`sample` add, without drawing it
+        (:meth:`skip_noise` does); None without noise. The same numbers: numpy's generator gives a
+        batch of draws as it gives them one by one."""
+        p = self._params
+        return copy.deepcopy(self._rng).normal(0.0, p.current_noise_a, count) if p.current_noise_a > 0.0 else None
+
+    def skip_noise(self, count: int) -> None:
+        """Draws the noise of ``count`` samples taken elsewhere (``runs.plant_side``'s batches)."""
+        if self._params.current_noise_a > 0.0:
+            self._rng.normal(0.0, self._params.current_noise_a, count)
+
+    @property
+    def adc_mid(self) -> int:
+        """The ADC code of 0 A, 2**(bits-1)."""
+        return self._mid
+
+    @property
+    def adc_max(self) -> int:
+        """The largest ADC code, 2**bits - 1."""
+        return self._code_max
 
     def decode_link(self, counts: int) -> float:
         """Link angle [rad] at the centre of the count interval."""

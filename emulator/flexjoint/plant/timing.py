@@ -23,6 +23,7 @@ delays may exceed a period (commands then act in a later period, in order).
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Iterable
 
 from flexjoint.can.busload import frame_bits_worst
 from flexjoint.can.protocol import Cmd
@@ -68,10 +69,32 @@ class PowerStage:
         self.applied = 0.0
         self._pending: deque[tuple[int, float, float]] = deque()  # (period, offset in it, volts)
 
-    def command(self, k: int, offset_s: float, v: float) -> None:
+    def due(self, offset_s: float) -> tuple[int, float]:
+        """A command that reached the power stage ``offset_s`` after t_k acts in period k + the first
+        value, the second value after its start."""
         at = offset_s + self.timing.delay_s
         periods = int(at // self.timing.period_s)
-        self._pending.append((k + periods, at - periods * self.timing.period_s, self.actuator.apply(v)))
+        return periods, at - periods * self.timing.period_s
+
+    def lockstep_schedule(self) -> list[tuple[int, float]]:
+        """:meth:`due` of the lockstep command of period k, for k % AUX_DIVIDER = 0, 1, ...: the
+        exchange (:func:`period_frames`) repeats every AUX_DIVIDER periods."""
+        return [self.due(self.timing.command_offset_s(r)) for r in range(AUX_DIVIDER)]
+
+    def command(self, k: int, offset_s: float, v: float) -> None:
+        periods, at = self.due(offset_s)
+        self._pending.append((k + periods, at, self.actuator.apply(v)))
+
+    @property
+    def pending(self) -> tuple[tuple[int, float, float], ...]:
+        """The commands that do not act yet, oldest first: (period, offset in it, volts applied)."""
+        return tuple(self._pending)
+
+    def restore(self, applied: float, pending: Iterable[tuple[int, float, float]]) -> None:
+        """Sets the voltage held and the commands pending (as :attr:`pending` gives them), where a
+        batch of periods run elsewhere (``runs.plant_side``) left them."""
+        self.applied = applied
+        self._pending = deque(pending)
 
     def advance(self, plant: Plant, k: int) -> None:
         done = 0.0

@@ -7,12 +7,21 @@ Per control period k: ``sample(k)`` records the true state at t_k and reads the 
 ``command(k, v)`` hands a voltage request to the power stage (timed by the bus, ``plant.timing``);
 ``advance(k)`` integrates the arm to t_{k+1} under the held voltage; ``series(steps)`` gives the
 time axis and the truth of the periods run.
+
+``run(loop, k0, k_end, ...)`` does all of that and the drive's step for many periods in one call of
+compiled code (``fj_sim_run``, ``firmware/ports/python/fj_plant.h``): the lockstep loop of ``sim``
+without Python in each period. Its sensors, wire rounding and power stage are the compiled twins of
+the per-period methods (the arm is the same compiled integrator); ``tests/python/test_sim.py`` holds
+the two paths equal bit for bit, and the bit-exact test of sim against ``hil --lockstep`` (which steps
+one period at a time) checks it again. A batch hands its state back to the Python objects, so the
+per-period methods carry on wherever it stops.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from flexjoint import core
 from flexjoint.plant.arm import Plant
 from flexjoint.plant.sensors import Actuator, RawSample, Sensors
 from flexjoint.plant.timing import PowerStage
@@ -20,6 +29,8 @@ from flexjoint.runs.scenario import Scenario
 
 TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
 """The arm's state (eq. (1)), as ``truth.<name>`` in a run's series."""
+
+_INT64_SAFE = 1 << 62  # integers the batch holds as int64 (a count plus an offset stays below 2**63)
 
 
 class PlantSide:
@@ -37,6 +48,7 @@ class PlantSide:
         # inside the loop, and a page fault is a host round trip in a UML guest).
         self.truth = np.full((periods, len(TRUTH_NAMES)), 0.0)
         self.applied = np.full(periods, 0.0)
+        self._batch = self._compiled()
 
     def sample(self, k: int) -> RawSample:
         """Period k starts: the true state is recorded and the sensors read it."""
@@ -61,6 +73,72 @@ class PlantSide:
     def hold(self, k: int) -> None:
         """The run ends in period k without integrating it (a drive fault): records the voltage held."""
         self.applied[k] = self.power.applied
+
+    @property
+    def batched(self) -> bool:
+        """Whether :meth:`run` steps in compiled code (a dead time of more than about 60 periods does
+        not fit its queue, nor do encoder offsets beyond 2**62: those scenarios step in Python)."""
+        return self._batch is not None
+
+    def _compiled(self) -> core.SimPlant | None:
+        """The batch's plant side (``fj_sim_t``), or None when the scenario does not fit it."""
+        p = self.sensors.params
+        schedule = self.power.lockstep_schedule()
+        if (
+            max(shift for shift, _ in schedule) + 2 > core.SIM_PENDING_MAX
+            or len(schedule) > core.SIM_SCHEDULE_MAX
+            or any(
+                abs(v) >= _INT64_SAFE
+                for v in (p.encoder_cpr_link, p.encoder_cpr_motor, p.encoder_offset_link, p.encoder_offset_motor)
+            )
+        ):
+            return None
+        sim = core.SimPlant()
+        sim.plant = self.plant.model
+        sim.cpr_link, sim.cpr_motor = float(p.encoder_cpr_link), float(p.encoder_cpr_motor)
+        sim.offset_link, sim.offset_motor = p.encoder_offset_link, p.encoder_offset_motor
+        sim.lsb_a, sim.current_offset_a = self.sensors.lsb_a, p.current_offset_a
+        sim.adc_mid, sim.adc_max = self.sensors.adc_mid, self.sensors.adc_max
+        sim.u_N = self.actuator.u_N
+        sim.period_s = self.timing.period_s
+        sim.schedule_len = len(schedule)
+        for r, (shift, at) in enumerate(schedule):
+            sim.shift[r], sim.at[r] = shift, at
+        return sim
+
+    def run(self, loop: core.Loop, k0: int, k_end: int, signals: np.ndarray, status: np.ndarray) -> int:
+        """Periods ``k0 .. k_end - 1`` of ``sim``'s lockstep loop in one call: per period what
+        :meth:`sample`, the drive's ``loop.step`` (its signals to ``signals[k]``, its status to
+        ``status[k]``), :meth:`command` of the voltage on the wire and :meth:`advance` (or, after a
+        drive error, :meth:`hold`) do. Returns the first period not run: ``k_end``, the period after
+        a drive error, or a period the batch leaves to the per-period methods (a state that cannot be
+        sampled, a scenario that does not fit: :attr:`batched`), which carry on from there."""
+        sim = self._batch
+        if sim is None:
+            return k0
+        a = self.actuator
+        sim.x[:] = self.plant.state
+        sim.applied_count, sim.saturated_count, sim.nonfinite_count = a.applied_count, a.saturated_count, a.nonfinite_count
+        sim.applied = self.power.applied
+        pending = self.power.pending
+        sim.pending_head, sim.pending_count = 0, len(pending)
+        for j, (period, at, volts) in enumerate(pending):
+            sim.pending_period[j], sim.pending_at[j], sim.pending_volts[j] = period, at, volts
+        noise = self.sensors.peek_noise(k_end - k0)
+        done = loop.run_with_plant(sim, k0, k_end, noise, self.truth, self.applied, status, signals)
+        self.sensors.skip_noise(done - k0)
+        q1, w1, q2, w2, i = sim.x
+        self.plant.set_state((q1, w1, q2, w2, i), done * self.Ts)
+        a.applied_count, a.saturated_count, a.nonfinite_count = sim.applied_count, sim.saturated_count, sim.nonfinite_count
+        ring = core.SIM_PENDING_MAX
+        self.power.restore(
+            sim.applied,
+            (
+                (sim.pending_period[j % ring], sim.pending_at[j % ring], sim.pending_volts[j % ring])
+                for j in range(sim.pending_head, sim.pending_head + sim.pending_count)
+            ),
+        )
+        return done
 
     def series(self, steps: int) -> dict[str, np.ndarray]:
         """``t``, ``truth.*`` and ``truth.u_applied`` of the first ``steps`` periods."""

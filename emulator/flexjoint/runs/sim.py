@@ -34,10 +34,16 @@ class SimResult:
     summary: RunSummary
 
 
-def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
+CHUNK = 1000
+"""Periods per compiled batch (``PlantSide.run``): Ctrl-C and the progress bar act between batches."""
+
+
+def run(scenario: Scenario, progress: bool | None = None, batched: bool = True) -> SimResult:
     """Runs the scenario to its end (or to the first drive error, which stops the motor).
 
-    ``progress``: show a progress bar (None: only on a terminal).
+    ``progress``: show a progress bar (None: only on a terminal). ``batched``: step the loop in
+    compiled batches of ``CHUNK`` periods (``PlantSide.run``); False steps every period through the
+    Python methods, as the emulator on a bus does: the same series bit for bit, 10 to 20 times slower.
     """
     loop = core.Loop(scenario.drive_config())
     n = scenario.periods
@@ -48,22 +54,22 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
 
     wall0 = time.perf_counter()
     steps = 0
+    faulted = False
     interrupted = False
     with progress_bar(n, f"sim {scenario.name}", "step", progress) as bar:
         try:
-            for k in range(n):
-                raw = side.sample(k)
-                u = loop.step(raw.link_counts, raw.motor_counts, raw.current_code)
-                status[k] = loop.status
-                drive[k] = loop.signals()
-                side.command(k, voltage_on_wire(u))
-                steps = k + 1
-                if loop.status != 0:
-                    side.hold(k)
-                    break  # a drive fault: the output is 0 V and the run ends here
-                side.advance(k)
-                if k % 1000 == 999:
-                    bar.update(1000)
+            while steps < n and not faulted:
+                start, end = steps, min(n, steps + CHUNK)
+                if batched:
+                    steps = side.run(loop, steps, end, drive, status)
+                    faulted = steps > start and status[steps - 1] != 0
+                while steps < end and not faulted:  # the periods a batch leaves to Python
+                    k = steps
+                    faulted = not _period(side, loop, k, drive, status)
+                    steps = k + 1  # recorded, as an interrupted period is
+                    if not faulted:
+                        side.advance(k)
+                bar.update(steps - start)
         except KeyboardInterrupt:  # Ctrl-C: keep what ran; the outputs (and the LCM log) are written
             interrupted = True
     wall = time.perf_counter() - wall0
@@ -76,3 +82,17 @@ def run(scenario: Scenario, progress: bool | None = None) -> SimResult:
         scenario, series, wall_s=wall, saturated_fraction=side.actuator.saturated_fraction, interrupted=interrupted
     )
     return SimResult(scenario, series, summary)
+
+
+def _period(side: PlantSide, loop: core.Loop, k: int, drive: np.ndarray, status: np.ndarray) -> bool:
+    """Period k through the per-period methods up to its command (the caller integrates it); False
+    when a drive fault ends the run there (0 V)."""
+    raw = side.sample(k)
+    u = loop.step(raw.link_counts, raw.motor_counts, raw.current_code)
+    status[k] = loop.status
+    drive[k] = loop.signals()
+    side.command(k, voltage_on_wire(u))
+    if loop.status != 0:
+        side.hold(k)
+        return False
+    return True

@@ -12,6 +12,11 @@ if(TARGET fj_drive)
   set_target_properties(fj_drive fj_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
   target_sources(flexjoint_core PRIVATE $<TARGET_OBJECTS:fj_drive> $<TARGET_OBJECTS:fj_protocol>)
 endif()
+# The emulated arm and the batched loop of `flexjoint sim` (fj_plant.h): the emulator's, not the
+# firmware's. No fused multiply-add, so its arithmetic is the Python integrator's, operation for operation.
+target_sources(flexjoint_core PRIVATE fj_plant.c)
+target_include_directories(flexjoint_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/firmware/core)
+target_compile_options(flexjoint_core PRIVATE ${FJ_WARNINGS} -ffp-contract=off)
 if(SKBUILD)
   install(TARGETS flexjoint_core LIBRARY DESTINATION flexjoint/_native)
   install(FILES ${PROJECT_SOURCE_DIR}/protocol/lcm/flexjoint.lcm DESTINATION flexjoint/data)
