@@ -69,6 +69,17 @@ def test_lab_simulates_at_least_5x_faster_than_real_time() -> None:
     assert factor >= 5.0
 
 
+def test_speed_x_is_the_loops_simulated_seconds_per_wall_second(lab_run: sim.SimResult) -> None:
+    """speed_x: simulated seconds over the loop's wall seconds (outputs and figures are not in it),
+    the same figure as realtime_factor. Issue 17's bar is 100x on the 2-core machine; the test's limit
+    is half of it, for a loaded CI runner."""
+    s = lab_run.summary
+    assert s["speed_x"] == s["realtime_factor"] == s["simulated_s"] / s["wall_time_s"]
+    assert s["simulated_s"] == 20.0 and 0.0 < s["wall_time_s"] < 20.0
+    print(f"lab: speed_x {s['speed_x']:.0f} ({s['wall_time_s'] * 1e3:.0f} ms wall for 20 s)")
+    assert s["speed_x"] >= 50.0, f"speed_x {s['speed_x']:.1f} (bar 100x, CI limit 50x)"
+
+
 SHORT = ["scenario.duration_s=2", "scenario.window_start_s=1", "scenario.window_end_s=2"]
 
 

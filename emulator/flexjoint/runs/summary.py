@@ -59,6 +59,7 @@ class RunSummary(_RunFields, total=False):
 
     wall_time_s: float
     realtime_factor: float
+    speed_x: float
     interrupted: bool
     stop_reason: str | None
     # a run over a bus (runs.hil)
@@ -136,7 +137,9 @@ def summarize(
     """The summary of a run's series (docs/outputs.md). ``interrupted``: Ctrl-C or SIGTERM ended it;
     ``stop_reason``: what else ended it early (the drive died, ...); ``drive_fault``: the drive's fault
     in words where the series' status column cannot say it (runs over CAN: its Heartbeat's bits).
-    A run that did not complete is not scored, and its verdict says why instead."""
+    A run that did not complete is not scored, and its verdict says why instead. ``wall_s``: the
+    loop's wall time (outputs and figures excluded), NaN for a report from a log; ``speed_x`` (and
+    its older name ``realtime_factor``) is simulated seconds per wall second of it."""
     start, end = scenario.window_s
     t = s["t"]
     e = s["truth.q1"] - s["drive.y_r"].astype(np.float64)
@@ -182,7 +185,8 @@ def summarize(
     if completed and first_error is not None:
         verdict += f"; drive fault: {first_error}"
     sat_end = float(t[saturated][-1]) if np.any(saturated) else 0.0
-    return {
+    speed = simulated / wall_s if wall_s > 0 else math.inf
+    summary: RunSummary = {
         "scenario": scenario.name,
         "description": scenario.run.description,
         "duration_s": scenario.duration_s,
@@ -211,5 +215,8 @@ def summarize(
         "tracks": bool(tracks),
         "verdict": verdict,
         "wall_time_s": wall_s,
-        "realtime_factor": float(len(t) / scenario.rate_hz / wall_s) if wall_s > 0 else math.inf,
+        "realtime_factor": speed,
     }
+    if math.isfinite(wall_s):  # a run in time, not a report from a log (wall_s NaN)
+        summary["speed_x"] = speed
+    return summary
