@@ -43,7 +43,7 @@ def run(scenario: Scenario, progress: bool | None = None, batched: bool = True) 
 
     ``progress``: show a progress bar (None: only on a terminal). ``batched``: step the loop in
     compiled batches of ``CHUNK`` periods (``PlantSide.run``); False steps every period through the
-    Python methods, as the emulator on a bus does: the same series bit for bit, 10 to 20 times slower.
+    Python methods, as the emulator on a bus does: the same series bit for bit, some 30 times slower.
     """
     loop = core.Loop(scenario.drive_config())
     n = scenario.periods
