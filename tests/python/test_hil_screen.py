@@ -114,7 +114,8 @@ def test_on_a_terminal_the_run_draws_its_bar(tmp_path: Path) -> None:
         assert term.proc.wait(timeout=60) == 0, shown
     finally:
         term.close()
-    # tqdm's bar, redrawn in place on one line and cleared at the end: no progress lines
-    assert "\rlockstep lab:   0%|" in shown and "| 3.00k/3.00k [" in shown, shown
+    # tqdm's bar, redrawn in place on one line (at least twice: a short run may end between two redraws,
+    # and a bar that leaves nothing is cleared without a last one at 100 %): no progress lines
+    assert shown.count("lockstep lab:") >= 2 and "\rlockstep lab:" in shown and "/3.00k [" in shown, shown
     assert "steps, " not in shown, shown
     assert "\r  scenario         lab\r\n" in shown and "\r\n  verdict          tracks" in shown, shown

@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import logging
 import math
 import os
 import textwrap
@@ -213,10 +214,19 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
         # cluster (a second campaign) holds it, before it takes a free port: nothing to act on.
         warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
         cluster = LocalCluster(
-            n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,  # the workers' own log lines (their shutdown's CancelledErrors)
         )
     with cluster, Client(cluster) as client:
-        yield client
+        try:
+            yield client
+        except BaseException:  # Ctrl-C, SIGTERM: the cluster stops mid-task; its tasks' cancellations are expected
+            for name in ("distributed", "tornado", "asyncio"):
+                logging.getLogger(name).setLevel(logging.CRITICAL)
+            raise
 
 
 def run_plant(scenario: str, overrides: list[str]) -> PlantRecord:
