@@ -4,7 +4,7 @@
 # whole closed-loop scenario nor a vcan (pytest -m "not slow and not vcan"; they load the C core
 # that `pip install -e .` builds, rebuilt here so it is never stale) and the formatters, linters
 # and type checker. The full lane: the C tests on Cortex-M4F under QEMU, the slow and vcan tests,
-# the coverage gate, static analysis, sanitizers, fuzzers and the timing bench.
+# the coverage gate, static analysis, sanitizers and fuzzers.
 #   tools/test.sh              # both lanes
 #   tools/test.sh --quick      # the quick lane only
 # Other arguments go to pytest.
@@ -48,12 +48,6 @@ tools/lint.sh clang-tidy
 tools/sanitize.sh
 tools/fuzz.sh "${FJ_FUZZ_SECONDS:-20}"
 
-echo "== the timing bars of issues 4 and 5 over vcan, beside the platform's floor (reported, not a gate:"
-echo "   they measure this machine now; the functional tests above gate)"
-rc=0
-.venv/bin/flexjoint hil-bench --no-progress --out out/hil-bench || rc=$?
-case "$rc" in
-  0) ;;
-  3) echo "hil-bench: a bar is not met on this machine now (the table above says which, its floor why)" ;;
-  *) echo "hil-bench failed (exit $rc)"; exit "$rc" ;;
-esac
+# The timing bars of issues 4 and 5 (real-time lateness against the platform's floor) are measured
+# by `flexjoint hil-bench` on demand: they measure the machine of the moment, gate nothing, and a
+# 20 s run costs over a minute of CI; tests/python/test_hil.py runs the command for 3 s.
