@@ -77,7 +77,8 @@ def test_a_signalled_campaign_keeps_its_plants_and_stops_its_cluster(tmp_path: P
     summary, plants = data["summary"], data["plants"]
     reason = f"interrupted by {signum.name}"
     assert summary["completed"] is False and summary["stop_reason"] == reason
-    assert 3 <= summary["plants"] == len(plants) == len(rows) < PLANTS and summary["plants_asked"] == PLANTS
+    # every plant recorded before the signal is kept; the one whose record was being made may not be
+    assert done - 1 <= summary["plants"] == len(plants) == len(rows) < PLANTS and summary["plants_asked"] == PLANTS
     assert [p["index"] for p in plants] == sorted({p["index"] for p in plants})  # each done plant once, in order
     assert [int(r["index"]) for r in rows] == [p["index"] for p in plants]
     assert all(p["rms_error_rad"] is not None and not p["diverged"] for p in plants)
