@@ -113,21 +113,14 @@ class Decoder:
     def __init__(self, codec: proto.Codec | None = None, max_delta: int = DEFAULT_MAX_DELTA) -> None:
         self.codec = codec if codec is not None else proto.Codec()
         self.max_delta = max_delta
-        self._receivers: dict[int, proto.Receiver] = {}
+        self._receivers = proto.BusReceivers(max_delta, self.codec)
         self.statuses: Counter[str] = Counter()
         """Frames by status (``E2EStatus`` names, ``UNKNOWN``, ``NOT_CHECKED``)."""
         self.rejected: Counter[str] = Counter()
         """Frames of ours that were rejected, by ``ErrorCode`` name."""
 
-    def _receiver(self, can_id: int) -> proto.Receiver:
-        node, _ = proto.split_id(can_id)
-        key = node if 1 <= node <= proto.NODE_MAX and can_id <= proto.ID_MAX else proto.NODE_ANY
-        if key not in self._receivers:
-            self._receivers[key] = proto.Receiver(key, max_delta=self.max_delta, codec=self.codec)
-        return self._receivers[key]
-
     def decode(self, frame: LoggedFrame) -> DecodedFrame:
-        got = self._receiver(frame.can_id).receive(frame.can_id, frame.data, extended=frame.extended, remote=frame.remote)
+        got = self._receivers(frame.can_id).receive(frame.can_id, frame.data, extended=frame.extended, remote=frame.remote)
         if got.result in _NOT_OURS:
             out = DecodedFrame(frame, None, None, UNKNOWN, got.result.name, got.detail)
         else:

@@ -887,3 +887,24 @@ class Receiver:
             extended=bool(msg.is_extended_id),
             remote=bool(msg.is_remote_frame) or bool(msg.is_error_frame),
         )
+
+
+class BusReceivers:
+    """One ``Receiver`` (E2E state) per node of a bus, made at its first frame; the IDs of no valid
+    node share one that rejects them. What a listener of every node (the bridge, a log's decoder) keeps."""
+
+    def __init__(self, max_delta: int, codec: Codec) -> None:
+        self.max_delta = max_delta
+        self.codec = codec
+        self._by_node: dict[int, Receiver] = {}
+
+    def __call__(self, can_id: int) -> Receiver:
+        node, _ = split_id(can_id)
+        key = node if 1 <= node <= NODE_MAX and can_id <= ID_MAX else NODE_ANY
+        if key not in self._by_node:
+            self._by_node[key] = Receiver(key, max_delta=self.max_delta, codec=self.codec)
+        return self._by_node[key]
+
+    def clear(self) -> None:
+        """Forget every node's state (after frames were lost: the next ones start a new sequence)."""
+        self._by_node.clear()

@@ -104,7 +104,7 @@ class Bridge:
         self.codec = codec if codec is not None else proto.Codec()
         self.max_delta = max_delta
         self.counts = BridgeCounts()
-        self._receivers: dict[int, proto.Receiver] = {}
+        self._receivers = proto.BusReceivers(max_delta, self.codec)
         self._faults = lcm_types.DriveFaultWatch()
         self.T = lcm_types.types()
         self._from_drive = {int(cmd): "DRIVE" in (self.codec.message(cmd).senders or []) for cmd in proto.Cmd}
@@ -112,14 +112,6 @@ class Bridge:
     def _publish(self, channel: str, message: Any) -> None:
         self.lc.publish(channel, message.encode())
         self.counts.published[channel] = self.counts.published.get(channel, 0) + 1
-
-    def _receiver(self, can_id: int) -> proto.Receiver:
-        """One receive pipeline (E2E state) per node; IDs of no valid node share one that rejects them."""
-        node, _ = proto.split_id(can_id)
-        key = node if 1 <= node <= proto.NODE_MAX and can_id <= proto.ID_MAX else proto.NODE_ANY
-        if key not in self._receivers:
-            self._receivers[key] = proto.Receiver(key, max_delta=self.max_delta, codec=self.codec)
-        return self._receivers[key]
 
     def handle(self, msg: Any) -> proto.Received:
         """Publishes one ``can.Message`` raw, and decoded when it passes the checks; returns the outcome."""
@@ -140,7 +132,7 @@ class Bridge:
         tx = not self._from_drive.get(cmd, False)  # unknown commands: not the drive's
         self.counts.frames += 1
         self._publish(lcm_types.CH_CAN, lcm_types.can_frame_message(utime, f.can_id, f.data, tx))
-        receiver = self._receiver(f.can_id)
+        receiver = self._receivers(f.can_id)
         lost_before = receiver.e2e_lost
         got = receiver.receive(f.can_id, f.data, extended=f.extended, remote=f.remote)
         self.counts.e2e_lost += receiver.e2e_lost - lost_before
