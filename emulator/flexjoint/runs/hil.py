@@ -16,17 +16,13 @@ arrives with the real ``lcm-logger`` into ``live.lcm`` beside the complete ``run
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
 import signal
 import subprocess
-import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
-from types import FrameType
 
 import numpy as np
 
@@ -39,6 +35,7 @@ from flexjoint.resources import package_program, source_root
 from flexjoint.runs import outputs
 from flexjoint.runs.emulator import Emulator, EmulatorError
 from flexjoint.runs.scenario import Scenario
+from flexjoint.runs.signals import terminate_as_interrupt
 from flexjoint.runs.summary import RunSummary, summarize
 
 
@@ -105,40 +102,6 @@ def first_drive_error(frames: list[tuple[float, int, bytes, bool]], command_time
     if command_timeouts:
         return f"no VoltageCmd in time ({command_timeouts} command timeouts)"
     return "drive in FAULT without fault bits in its Heartbeats"
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM (or SIGHUP) of flexjoint during a run over CAN: unwinds as Ctrl-C does, so that what
-    ran is written and every child (fj-drive, lcm-logger) is stopped and the temp folders removed."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-@contextlib.contextmanager
-def _terminate_as_interrupt(caught: list[str]) -> Iterator[None]:
-    """While the run lasts (main thread only), SIGTERM and SIGHUP raise ``Terminated``; ``caught``
-    gets the name of every signal that ended it, SIGINT included."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def on_signal(signum: int, _frame: FrameType | None) -> None:
-        caught.append(signal.Signals(signum).name)
-        raise Terminated(signum)
-
-    def on_sigint(signum: int, frame: FrameType | None) -> None:
-        caught.append("SIGINT")
-        signal.default_int_handler(signum, frame)
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGHUP)}
-    old[signal.SIGINT] = signal.signal(signal.SIGINT, on_sigint)
-    try:
-        yield
-    finally:
-        for s, handler in old.items():
-            signal.signal(s, handler)
 
 
 def _stop_drive(drive: subprocess.Popen[bytes]) -> int | None:
@@ -220,7 +183,7 @@ def run(
 
     exe = drive_binary() if start_drive else None
     caught: list[str] = []
-    with _terminate_as_interrupt(caught):
+    with terminate_as_interrupt(caught):
         work = _start_folder(out_dir, scenario)
         try:
             stats_path = work / "drive_stats.json"

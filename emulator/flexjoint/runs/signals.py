@@ -1,8 +1,6 @@
 """SIGTERM and SIGHUP unwound as Ctrl-C is, for the commands that must leave their evidence and stop
-their children when they are stopped (a campaign's Dask cluster and its worker processes).
-
-``runs/hil.py`` has its own copy of this (``_terminate_as_interrupt``) from before; it could use this one.
-"""
+their children when they are stopped (a run over CAN: fj-drive, lcm-logger; a campaign's Dask
+cluster and its worker processes)."""
 
 from __future__ import annotations
 
@@ -27,17 +25,27 @@ def reason(err: KeyboardInterrupt) -> str:
 
 
 @contextlib.contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
+def terminate_as_interrupt(caught: list[str] | None = None) -> Iterator[None]:
     """While the block runs (in the main thread; elsewhere signals cannot be handled), SIGTERM and
-    SIGHUP raise ``Terminated``, a KeyboardInterrupt, so ``finally`` and ``with`` blocks run."""
+    SIGHUP raise ``Terminated``, a KeyboardInterrupt, so ``finally`` and ``with`` blocks run.
+    ``caught``, if given, gets the name of every signal that came meanwhile, SIGINT included."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def on_signal(signum: int, _frame: FrameType | None) -> None:
+        if caught is not None:
+            caught.append(signal.Signals(signum).name)
         raise Terminated(signum)
 
+    def on_sigint(signum: int, frame: FrameType | None) -> None:
+        if caught is not None:
+            caught.append("SIGINT")
+        signal.default_int_handler(signum, frame)
+
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGTERM, signal.SIGHUP)}
+    if caught is not None:
+        old[signal.SIGINT] = signal.signal(signal.SIGINT, on_sigint)
     try:
         yield
     finally:
