@@ -17,6 +17,9 @@ settings on a synthetic integer sensor sequence), once built for Cortex-M4F and 
   with its three FLSs, filters, adaptive laws and saturation) and of each ``fj_loop_step`` call
   (raw sensors to volts: the law plus encoder and ADC decoding, speed estimators, reference),
   and profiles the latter by function;
+* enabling the drive on Cortex-M4F (``bench.c``'s ``design=1``): the instructions of ``fj_config_check``
+  and of ``fj_loop_init``, each of which designs the observer (its discretisation and steady-state
+  Kalman gain), and the iterations the gain took;
 * host: nanoseconds per ``fj_loop_step`` (best of several runs, processor time) and callgrind's
   instruction counts of both functions;
 * authentication per frame on Cortex-M4F (``bench.c``'s ``mac=N``, docs/authentication.md): the
@@ -51,8 +54,10 @@ __all__ = ["BOUNDS", "BenchError", "source_root", "missing_tools", "measure", "v
 
 BOUNDS = {
     "controller_step_insns": 2500,  # issue 7: the law's step on Cortex-M4F, worst step of the run
+    "loop_step_insns": 1800,  # issue 17: the loop step (law + observer + reference), worst step of the run
     "linked_core_flash_bytes": 16 * 1024,  # the core's flash as a drive links it, with libm and libgcc
     "ram_per_drive_bytes": 2 * 1024,  # issue 7: sizeof(fj_loop_t) + the core's static RAM
+    "ram_with_stack_bytes": 2 * 1024,  # issue 17: the core's RAM as a drive links it + the step's stack
     "u_diff_v": 1e-3,  # ARM vs host with the C libraries' libm: |u_arm - u_host|
     "secoc_tick_insns": 4500 - 3000,  # issue 17: one verify + one protect per enabled tick
 }
@@ -63,6 +68,7 @@ frame (the Sensor frame in HIL) and securing one (VoltageCmd)."""
 
 ARM_PRESET, HOST_PRESET = "cortex-m4f", "release"
 DEFAULT_STEPS = 5000
+CLOCK_HZ = 170e6  # the STM32G474's clock (firmware/ports/stm32g4): instructions to milliseconds, at best
 MAC_FRAMES = 200  # frames per authentication candidate (every one costs the same: no data-dependent branch)
 REQUIRED_TOOLS = ("arm-none-eabi-gcc", "qemu-system-arm")
 OTHER_TOOLS = ("cmake", "ninja", "cc", "arm-none-eabi-size", "arm-none-eabi-nm", "arm-none-eabi-objdump")
@@ -407,6 +413,23 @@ def _count_tick_insns(r: _Runner, periods: int) -> dict[str, Any]:
     }
 
 
+def _count_design_insns(r: _Runner) -> dict[str, Any]:
+    """bench.c design=1 under the counting plugin: the core's work when the drive is enabled."""
+    elf = _arm_elf("fj_bench")
+    (r.root / LOG_DIR).mkdir(parents=True, exist_ok=True)
+    mark = _symbol(r, elf, "fj_bench_mark")
+    log = f"{LOG_DIR}/insn-design.log"
+    out = _parse_ints(r.run(_qemu(elf, ["design=1"], f"mark=0x{mark:x}", log)).stdout, "design_iterations", "observer design")
+    windows, _ = _windows(r.root / log)
+    if len(windows) != 3:
+        raise BenchError(f"{log}: {len(windows)} windows, expected 3")
+    return {
+        "config_check_insns": windows[1] - windows[0],
+        "loop_init_insns": windows[2] - windows[0],
+        "iterations": out["design_iterations"],
+    }
+
+
 # --------------------------------------------------------------------------------------------------
 # authentication per frame
 
@@ -591,6 +614,7 @@ def measure(
     figures["arm"] = _count_insns(r, steps)
     figures["mac"] = _count_mac_insns(r, MAC_FRAMES)
     figures["tick"] = _count_tick_insns(r, steps)
+    figures["design"] = _count_design_insns(r)
     figures["compare"] = _compare(r, steps)
     figures["host"] = _host_timing(r, steps)
     figures["bounds"] = dict(BOUNDS)
@@ -604,6 +628,8 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
     s, a, c, m = f["sizes"], f["arm"], f["compare"], f["mac"]
     assert isinstance(s, dict) and isinstance(a, dict) and isinstance(c, dict) and isinstance(m, dict)
     ctrl_max = a["controller_step_insns"]["max"]
+    loop_max = a["loop_step_insns"]["max"]
+    ram_stack = s["linked_core_ram_bytes"] + a["stack_bytes"]
     ram = c["sizeof_fj_loop_t"]["arm"] + s["core_static_ram_bytes"]
     cfg = c["config_hash"]
     out = [
@@ -611,6 +637,12 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
             "controller_step_insns",
             ctrl_max <= BOUNDS["controller_step_insns"],
             f"fj_controller_step, worst of {f['steps']} steps: {ctrl_max} <= {BOUNDS['controller_step_insns']} instructions",
+        ),
+        (
+            "loop_step_insns",
+            loop_max <= BOUNDS["loop_step_insns"],
+            f"fj_loop_step (law + observer + reference), worst of {f['steps']} steps: {loop_max} <= "
+            f"{BOUNDS['loop_step_insns']} instructions",
         ),
         (
             "linked_core_flash_bytes",
@@ -622,6 +654,12 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
             "ram_per_drive_bytes",
             ram <= BOUNDS["ram_per_drive_bytes"],
             f"sizeof(fj_loop_t) + static RAM of the core: {ram} <= {BOUNDS['ram_per_drive_bytes']} B",
+        ),
+        (
+            "ram_with_stack_bytes",
+            ram_stack <= BOUNDS["ram_with_stack_bytes"],
+            f"the core's RAM as a drive links it + the stack of a step: {s['linked_core_ram_bytes']} + "
+            f"{a['stack_bytes']} = {ram_stack} <= {BOUNDS['ram_with_stack_bytes']} B",
         ),
         (
             "no_double",
@@ -691,6 +729,7 @@ def report(f: dict[str, Any]) -> str:
     prof = ", ".join(f"{k} {v:.0f}" for k, v in list(a["profile_insns_per_step"].items())[:8])
     t = f["tick"]
     ti = t["tick_insns"]
+    d = f["design"]
     tprof = ", ".join(f"{k} {v:.0f}" for k, v in list(t["profile_insns_per_tick"].items())[:8])
     lines += [
         "",
@@ -715,6 +754,11 @@ def report(f: dict[str, Any]) -> str:
         f"  instructions per period     p50 {ti['p50']}, p99 {ti['p99']}, max {ti['max']}, mean {ti['mean']:.0f}; "
         f"{t['frames_out']} frames sent",
         f"  by function (self, per period): {tprof}",
+        "",
+        "enabling the drive on Cortex-M4F (the core's share: the check and the start of the loop, the observer's design in each)",
+        f"  fj_config_check             {d['config_check_insns']} instructions",
+        f"  fj_loop_init                {d['loop_init_insns']} instructions ({d['iterations']} iterations of the "
+        f"observer's gain; {d['loop_init_insns'] / CLOCK_HZ * 1e3:.2f} ms at {CLOCK_HZ / 1e6:.0f} MHz, one instruction a cycle)",
         "",
         f"host ({h['machine']})",
         f"  fj_loop_step                {h['ns_per_loop_step']:.0f} ns (best of {HOST_REPEAT} runs, processor time)",

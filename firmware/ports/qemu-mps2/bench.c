@@ -42,6 +42,11 @@
  *              window; the frames come from the same synthetic sensor sequence, encoded outside the
  *              windows; it prints tick_periods, tick_frames_out and tick_enabled (1 if the drive was
  *              still ENABLED after the last period)
+ *   design=1   instead of the steps, what enabling the drive costs in the core (its observer's
+ *              design above all): windows, in this order, of the empty bracket, fj_config_check()
+ *              (the drive's check of the whole set, which designs the observer into a scratch)
+ *              and fj_loop_init() (which designs the loop's own); it prints both statuses and
+ *              design_iterations, the iterations of the observer's gain (fj_observer_t.iterations)
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -393,6 +398,24 @@ static int run_tick(const fj_drive_config_t *cfg, unsigned long periods)
     return (enabled != 0) ? 0 : 1;
 }
 
+/* design=1: the core's work at ENABLE, one window each for the check and the loop's start. */
+static int run_design(const fj_config_t *cfg, fj_loop_t *loop)
+{
+    fj_bench_mark(); /* the empty window */
+    fj_bench_mark();
+    fj_bench_mark();
+    const fj_status_t checked = fj_config_check(cfg, NULL);
+    fj_bench_mark();
+    fj_bench_mark();
+    const fj_status_t started = fj_loop_init(loop, cfg);
+    fj_bench_mark();
+    printf("fj_bench design scenario=lab\n");
+    printf("design_check_status %d\n", (int)checked); /* fj_status_t: 0 is FJ_OK */
+    printf("design_init_status %d\n", (int)started);
+    printf("design_iterations %lu\n", (unsigned long)loop->obs.iterations);
+    return ((checked == FJ_OK) && (started == FJ_OK)) ? 0 : 1;
+}
+
 static unsigned long arg_value(int argc, char **argv, const char *key, unsigned long fallback)
 {
     const size_t len = strlen(key);
@@ -416,6 +439,7 @@ int main(int argc, char **argv)
     const unsigned long trace = arg_value(argc, argv, "trace", 0UL);
     const unsigned long mac = arg_value(argc, argv, "mac", 0UL);
     const unsigned long tick = arg_value(argc, argv, "tick", 0UL);
+    const unsigned long design = arg_value(argc, argv, "design", 0UL);
     double best_s = -1.0;
 
     if (mac != 0UL) {
@@ -426,6 +450,9 @@ int main(int argc, char **argv)
     }
     if (tick != 0UL) {
         return run_tick(&cfg, tick);
+    }
+    if (design != 0UL) {
+        return run_design(&cfg.core, &loop);
     }
     for (unsigned long r = 0UL; (timed != 0UL) && (r < repeat); r++) {
         const clock_t t0 = clock();
