@@ -61,3 +61,44 @@ void fj_mat_expm(size_t n, const float *m, float *out, float *work)
         memcpy(out, next, n * n * sizeof *out);
     }
 }
+
+bool fj_mat_solve(size_t n, size_t m, float *ab)
+{
+    const size_t w = n + m; /* row length of [a b] */
+    float acc = 0.0F;
+    for (size_t k = 0U; k < n; k++) { /* Gauss-Jordan: column k cleared in every other row */
+        size_t pivot = k;             /* the largest magnitude in column k at or below the diagonal */
+        for (size_t r = k + 1U; r < n; r++) {
+            pivot = (fabsf(ab[r * w + k]) > fabsf(ab[pivot * w + k])) ? r : pivot;
+        }
+        const float d = ab[pivot * w + k];
+        if (!(fabsf(d) > 0.0F) || !isfinite(d)) {
+            return false;
+        }
+        for (size_t c = k; c < w; c++) { /* row k <- the pivot's row / d */
+            const float t = ab[k * w + c];
+            ab[k * w + c] = ab[pivot * w + c];
+            ab[pivot * w + c] = t;
+            ab[k * w + c] /= d;
+        }
+        for (size_t r = 0U; r < n; r++) {
+            const float f = (r == k) ? 0.0F : ab[r * w + k];
+            for (size_t c = k; c < w; c++) {
+                ab[r * w + c] -= f * ab[k * w + c];
+            }
+        }
+    }
+    for (size_t i = 0U; i < n * w; i++) {
+        acc += 0.0F * ab[i];
+    }
+    return isfinite(acc);
+}
+
+void fj_mat_transpose(size_t n, const float *a, float *out)
+{
+    for (size_t r = 0U; r < n; r++) {
+        for (size_t c = 0U; c < n; c++) {
+            out[c * n + r] = a[r * n + c];
+        }
+    }
+}

@@ -1,6 +1,6 @@
 /**
  * fj_matrix: the few dense float matrix operations that init-time designs need (fj_observer's
- * discretisation and Kalman gain). Square n x n matrices, row-major, caller-owned; no heap.
+ * discretisation and the doubling algorithm of its Kalman gain). Square n x n matrices, row-major, caller-owned; no heap.
  *
  * They live in their own translation unit on purpose: with the dimension a run-time argument the
  * loops stay loops (at -O3 a compiler unrolls constant 8 x 8 products completely: fj_observer.o
@@ -24,6 +24,16 @@ void fj_mat_mul(size_t n, const float *a, const float *b, bool transpose_b, floa
  * work holds 2 n^2 floats. out must not alias m or work.
  */
 void fj_mat_expm(size_t n, const float *m, float *out, float *work);
+
+/**
+ * Solves a x = b for x, b with m columns, by Gauss-Jordan elimination with partial pivoting, on
+ * ab = [a b] (n rows of n + m floats, row-major): on return its last m columns hold x. False (ab
+ * then undefined) when a pivot is 0 or any value is not finite.
+ */
+bool fj_mat_solve(size_t n, size_t m, float *ab);
+
+/** out = a^T (out must not alias a). */
+void fj_mat_transpose(size_t n, const float *a, float *out);
 
 #ifdef __cplusplus
 }

@@ -7,9 +7,9 @@
 #include <stddef.h>
 #include <string.h>
 
-#define NA               (FJ_OBS_N + 2U) /* augmented with the two held inputs (i, g) */
-#define RICCATI_MAX_ITER 200000U
-#define RICCATI_TOL      1.0e-6F
+#define NA                (FJ_OBS_N + 2U) /* augmented with the two held inputs (i, g) */
+#define DOUBLING_MAX_ITER 64U             /* a horizon of 2^64 periods */
+#define DOUBLING_TOL      1.0e-6F
 
 enum { Q1 = 0, W1 = 1, TH = 2, OM = 3, D1 = 4, D2 = 5 };
 
@@ -33,80 +33,137 @@ static fj_status_t check(const fj_observer_model_t *m, const fj_observer_noise_t
     return FJ_OK;
 }
 
-/* The larger of a and b, NaN if either is (as the convergence test below needs). */
-static float larger(float a, float b) { return (isnan(a) || (a > b)) ? a : b; }
-
-/* K = P H' S^-1 for the measurements q1 and th; true when every row of K moved by at most RICCATI_TOL of
- * that row's size since the last iteration. */
-static bool gain_update(fj_observer_t *o, float P[FJ_OBS_N][FJ_OBS_N], const float S_inv[3], bool *finite)
+/* The largest power of two <= x for a positive normal x (its exponent bits alone), else x. */
+static float pow2_below(float x)
 {
-    bool converged = true;
-    for (size_t r = 0U; r < FJ_OBS_N; r++) {
-        const float k0 = P[r][Q1] * S_inv[0] + P[r][TH] * S_inv[1];
-        const float k1 = P[r][Q1] * S_inv[1] + P[r][TH] * S_inv[2];
-        const float change = larger(fabsf(k0 - o->Kk[r][0]), fabsf(k1 - o->Kk[r][1]));
-        const float size = larger(fabsf(k0), fabsf(k1));
-        converged = converged && (change <= RICCATI_TOL * size);
-        *finite = *finite && isfinite(size) && isfinite(change);
-        o->Kk[r][0] = k0;
-        o->Kk[r][1] = k1;
+    uint32_t bits;
+    memcpy(&bits, &x, sizeof bits);
+    const uint32_t exponent = bits & 0x7F800000UL;
+    if ((exponent == 0U) || (exponent == 0x7F800000UL) || ((bits & 0x80000000UL) != 0U)) {
+        return x; /* 0, subnormal, inf, NaN or negative: the checks before rule these out */
     }
-    return converged;
+    bits = exponent;
+    memcpy(&x, &bits, sizeof x);
+    return x;
 }
 
-/* P <- Phi (P - K H P) Phi' + Qd, kept symmetric. */
-static void covariance_update(const fj_observer_t *o, float P[FJ_OBS_N][FJ_OBS_N], const float qd[FJ_OBS_N])
+/* The steady-state a priori covariance P of the filter Riccati equation
+ *     P = Phi P Phi' - Phi P H' (H P H' + R)^-1 H P Phi' + Qd,
+ * by the structure-preserving doubling algorithm (Chu, Fan and Lin 2005) on its dual, the control
+ * form with A = Phi', G = H' R^-1 H and H_0 = Qd:
+ *     W = I + G_k H_k,  A_{k+1} = A_k W^-1 A_k,  G_{k+1} = G_k + A_k W^-1 G_k A_k',
+ *     H_{k+1} = H_k + A_k' H_k W^-1 A_k.
+ * H_k is the Riccati recursion's P after 2^k steps from P = Qd, so it converges quadratically where
+ * the recursion itself took thousands of steps. Converged once no entry of H moved by more than
+ * DOUBLING_TOL of its scale (itself, or sqrt(H_ii H_jj) where it is near 0). */
+static fj_status_t doubling(float P[FJ_OBS_N][FJ_OBS_N], float Phi[FJ_OBS_N][FJ_OBS_N], const fj_observer_noise_t *q,
+                            float T, uint32_t *iterations)
 {
-    float Pp[FJ_OBS_N][FJ_OBS_N];
+    float A[FJ_OBS_N][FJ_OBS_N];
+    float G[FJ_OBS_N][FJ_OBS_N] = {{0.0F}};
+    float W[FJ_OBS_N][FJ_OBS_N];
+    float aug[FJ_OBS_N][3U * FJ_OBS_N]; /* [I + G H, A, G], then [I, W^-1 A, W^-1 G] */
+    float WA[FJ_OBS_N][FJ_OBS_N];
     float tmp[FJ_OBS_N][FJ_OBS_N];
-    for (size_t r = 0U; r < FJ_OBS_N; r++) { /* a posteriori */
-        for (size_t c = r; c < FJ_OBS_N; c++) {
-            const float v = P[r][c] - (o->Kk[r][0] * P[Q1][c] + o->Kk[r][1] * P[TH][c]);
-            Pp[r][c] = v;
-            Pp[c][r] = v;
-        }
-    }
-    fj_mat_mul(FJ_OBS_N, &o->Phi[0][0], &Pp[0][0], false, &tmp[0][0]);
-    fj_mat_mul(FJ_OBS_N, &tmp[0][0], &o->Phi[0][0], true, &P[0][0]);
-    for (size_t r = 0U; r < FJ_OBS_N; r++) {
-        P[r][r] += qd[r];
-        for (size_t c = 0U; c < r; c++) {
-            const float v = 0.5F * (P[r][c] + P[c][r]);
-            P[r][c] = v;
-            P[c][r] = v;
-        }
-    }
-}
-
-/* Steady-state Kalman gain: P <- Phi (P - K H P) Phi' + Qd with K = P H' (H P H' + R)^-1. */
-static fj_status_t riccati(fj_observer_t *o, const fj_observer_noise_t *q, float T)
-{
+    float next[FJ_OBS_N][FJ_OBS_N];
     const float qd[FJ_OBS_N] = {0.0F, q->q_w1 * T, 0.0F, q->q_w2 * T, q->q_d1 * T, q->q_d2 * T};
-    float P[FJ_OBS_N][FJ_OBS_N] = {{0.0F}};
-    for (size_t i = 0U; i < FJ_OBS_N; i++) {
-        P[i][i] = qd[i] + ((i == Q1) ? q->r_link : ((i == TH) ? q->r_motor : 0.0F));
+    /* In float the equation must be balanced first (unscaled, W's condition number is 1e8 on lab and
+     * the gain's slow rows came out 20 % off): states in units of their encoder's noise per period
+     * (x = S x~), each S_i a power of two so that the scaling itself is exact. */
+    const float s1 = sqrtf(q->r_link);
+    const float s2 = sqrtf(q->r_motor);
+    const float inv_T = 1.0F / T;
+    const float S[FJ_OBS_N] = {pow2_below(s1),         pow2_below(s1 * inv_T),         pow2_below(s2),
+                               pow2_below(s2 * inv_T), pow2_below(s1 * inv_T * inv_T), pow2_below(s2 * inv_T * inv_T)};
+    memset(P, 0, sizeof(float) * FJ_OBS_N * FJ_OBS_N);
+    for (size_t r = 0U; r < FJ_OBS_N; r++) {
+        for (size_t c = 0U; c < FJ_OBS_N; c++) {
+            A[c][r] = Phi[r][c] * (S[c] / S[r]); /* A = Phi~' */
+        }
+        P[r][r] = qd[r] / (S[r] * S[r]);
     }
-    for (uint32_t it = 1U; it <= RICCATI_MAX_ITER; it++) {
-        const float s00 = P[Q1][Q1] + q->r_link;
-        const float s01 = P[Q1][TH];
-        const float s11 = P[TH][TH] + q->r_motor;
-        const float det = s00 * s11 - s01 * s01;
-        if (!(det > 0.0F) || !isfinite(det)) {
+    G[Q1][Q1] = (S[Q1] * S[Q1]) / q->r_link;
+    G[TH][TH] = (S[TH] * S[TH]) / q->r_motor;
+    for (uint32_t it = 1U; it <= DOUBLING_MAX_ITER; it++) {
+        fj_mat_mul(FJ_OBS_N, &G[0][0], &P[0][0], false, &W[0][0]);
+        for (size_t r = 0U; r < FJ_OBS_N; r++) {
+            for (size_t c = 0U; c < FJ_OBS_N; c++) {
+                aug[r][c] = W[r][c] + ((r == c) ? 1.0F : 0.0F);
+                aug[r][FJ_OBS_N + c] = A[r][c];
+                aug[r][2U * FJ_OBS_N + c] = G[r][c];
+            }
+        }
+        if (!fj_mat_solve(FJ_OBS_N, 2U * FJ_OBS_N, &aug[0][0])) {
             return FJ_ERR_UNSTABLE;
         }
-        const float S_inv[3] = {s11 / det, -s01 / det, s00 / det}; /* (H P H' + R)^-1: 00, 01, 11 */
-        bool finite = true;
-        const bool converged = gain_update(o, P, S_inv, &finite);
-        covariance_update(o, P, qd);
-        if (!finite) {
+        for (size_t r = 0U; r < FJ_OBS_N; r++) { /* W^-1 A and W^-1 G */
+            for (size_t c = 0U; c < FJ_OBS_N; c++) {
+                WA[r][c] = aug[r][FJ_OBS_N + c];
+                W[r][c] = aug[r][2U * FJ_OBS_N + c];
+            }
+        }
+        fj_mat_mul(FJ_OBS_N, &A[0][0], &W[0][0], false, &tmp[0][0]); /* G + A W^-1 G A' */
+        fj_mat_mul(FJ_OBS_N, &tmp[0][0], &A[0][0], true, &next[0][0]);
+        for (size_t r = 0U; r < FJ_OBS_N; r++) {
+            for (size_t c = 0U; c < FJ_OBS_N; c++) {
+                G[r][c] += 0.5F * (next[r][c] + next[c][r]);
+            }
+        }
+        fj_mat_mul(FJ_OBS_N, &P[0][0], &WA[0][0], false, &tmp[0][0]); /* H + A' H W^-1 A */
+        fj_mat_transpose(FJ_OBS_N, &A[0][0], &W[0][0]);
+        fj_mat_mul(FJ_OBS_N, &W[0][0], &tmp[0][0], false, &next[0][0]);
+        bool converged = true;
+        float acc = 0.0F;
+        for (size_t r = 0U; r < FJ_OBS_N; r++) {
+            for (size_t c = 0U; c < FJ_OBS_N; c++) {
+                const float step = 0.5F * (next[r][c] + next[c][r]);
+                tmp[r][c] = P[r][c] + step;
+                acc += 0.0F * step;
+                converged =
+                    converged && (fabsf(step) <= DOUBLING_TOL * sqrtf(tmp[r][c] * tmp[r][c] + P[r][r] * P[c][c]));
+            }
+        }
+        fj_mat_mul(FJ_OBS_N, &A[0][0], &WA[0][0], false, &next[0][0]); /* A W^-1 A */
+        memcpy(A, next, sizeof A);
+        memcpy(P, tmp, sizeof tmp);
+        if (!isfinite(acc)) {
             return FJ_ERR_UNSTABLE;
         }
-        if ((it > 10U) && converged) {
-            o->iterations = it;
+        if (converged) {
+            for (size_t r = 0U; r < FJ_OBS_N; r++) { /* P = S P~ S */
+                for (size_t c = 0U; c < FJ_OBS_N; c++) {
+                    P[r][c] *= S[r] * S[c];
+                }
+            }
+            *iterations = it;
             return FJ_OK;
         }
     }
     return FJ_ERR_UNSTABLE;
+}
+
+/* The steady-state gain K = P H' (H P H' + R)^-1 (a posteriori form) of the measurements q1 and th. */
+static fj_status_t gain(fj_observer_t *o, const fj_observer_noise_t *q, float Phi[FJ_OBS_N][FJ_OBS_N], float T)
+{
+    float P[FJ_OBS_N][FJ_OBS_N];
+    const fj_status_t st = doubling(P, Phi, q, T, &o->iterations);
+    if (st != FJ_OK) {
+        return st;
+    }
+    const float s00 = P[Q1][Q1] + q->r_link;
+    const float s01 = P[Q1][TH];
+    const float s11 = P[TH][TH] + q->r_motor;
+    const float det = s00 * s11 - s01 * s01;
+    if (!(det > 0.0F) || !isfinite(det)) {
+        return FJ_ERR_UNSTABLE;
+    }
+    float acc = 0.0F;
+    for (size_t r = 0U; r < FJ_OBS_N; r++) {
+        o->Kk[r][0] = (P[r][Q1] * s11 - P[r][TH] * s01) / det;
+        o->Kk[r][1] = (P[r][TH] * s00 - P[r][Q1] * s01) / det;
+        acc += 0.0F * (o->Kk[r][0] + o->Kk[r][1]);
+    }
+    return isfinite(acc) ? FJ_OK : FJ_ERR_UNSTABLE;
 }
 
 fj_status_t fj_observer_init(fj_observer_t *o, const fj_observer_model_t *m, const fj_observer_noise_t *q, float T)
@@ -144,24 +201,22 @@ fj_status_t fj_observer_init(fj_observer_t *o, const fj_observer_model_t *m, con
     float ED[NA][NA];
     float work[2U * NA * NA];
     fj_mat_expm(NA, &E[0][0], &ED[0][0], work);
-    for (size_t r = 0U; r < 4U; r++) {
-        for (size_t c = 0U; c < FJ_OBS_N; c++) {
-            o->PhiD[r][c] = ED[r][c];
-        }
-        o->GamD[r][0] = ED[r][FJ_OBS_N];
-        o->GamD[r][1] = ED[r][FJ_OBS_N + 1U];
-    }
     fj_mat_expm(NA, &M[0][0], &E[0][0], work);
+    float Phi[FJ_OBS_N][FJ_OBS_N]; /* rows d1, d2 are the identity's: random walks */
     for (size_t r = 0U; r < FJ_OBS_N; r++) {
         for (size_t c = 0U; c < FJ_OBS_N; c++) {
-            o->Phi[r][c] = E[r][c];
+            Phi[r][c] = E[r][c];
         }
-        o->Gam[r][0] = E[r][FJ_OBS_N];
-        o->Gam[r][1] = E[r][FJ_OBS_N + 1U];
+    }
+    for (size_t r = 0U; r < 4U; r++) { /* [Phi Gamma] over a period and over the delay, rows q1..om */
+        for (size_t c = 0U; c < NA; c++) {
+            o->M[r][c] = E[r][c];
+            o->MD[r][c] = ED[r][c];
+        }
     }
     o->ag = m->mgd / m->J1;
     o->N = m->N;
-    st = riccati(o, q, T);
+    st = gain(o, q, Phi, T);
     if (st != FJ_OK) {
         memset(o, 0, sizeof *o);
         return st;
@@ -170,47 +225,45 @@ fj_status_t fj_observer_init(fj_observer_t *o, const fj_observer_model_t *m, con
     return FJ_OK;
 }
 
+/* One row of [Phi Gamma] (or its delayed twin) times (x, i, g): the inputs first, as the sums always ran. */
+static float row_times(const float m[NA], const float v[NA])
+{
+    return ((((((m[6] * v[6] + m[7] * v[7]) + m[0] * v[0]) + m[1] * v[1]) + m[2] * v[2]) + m[3] * v[3]) + m[4] * v[4]) +
+           m[5] * v[5];
+}
+
 void fj_observer_step(fj_observer_t *o, float q1, float q2, float i, float x_hat[4])
 {
+    float *x = o->x; /* the estimate, then the inputs held over the next period (i, g) */
     const float th = q2 / o->N;
     if (!o->started) {
         memset(o->x, 0, sizeof o->x);
-        o->x[Q1] = q1;
-        o->x[TH] = th;
+        x[Q1] = q1;
+        x[TH] = th;
         o->started = true;
     } else {
-        float pred[FJ_OBS_N]; /* gravity at the last estimate and the current, both held */
-        for (size_t r = 0U; r < FJ_OBS_N; r++) {
-            float s = o->Gam[r][0] * o->i_prev + o->Gam[r][1] * o->g_prev;
-            for (size_t c = 0U; c < FJ_OBS_N; c++) {
-                s += o->Phi[r][c] * o->x[c];
-            }
-            pred[r] = s;
-        }
-        const float e_link = q1 - pred[Q1];
-        const float e_motor = th - pred[TH];
-        for (size_t r = 0U; r < FJ_OBS_N; r++) {
-            o->x[r] = pred[r] + o->Kk[r][0] * e_link + o->Kk[r][1] * e_motor;
-        }
+        const float p0 = row_times(o->M[Q1], x); /* gravity at the last estimate and the current, both held */
+        const float p1 = row_times(o->M[W1], x);
+        const float p2 = row_times(o->M[TH], x);
+        const float p3 = row_times(o->M[OM], x);
+        const float e_link = q1 - p0;
+        const float e_motor = th - p2;
+        x[Q1] = p0 + o->Kk[Q1][0] * e_link + o->Kk[Q1][1] * e_motor;
+        x[W1] = p1 + o->Kk[W1][0] * e_link + o->Kk[W1][1] * e_motor;
+        x[TH] = p2 + o->Kk[TH][0] * e_link + o->Kk[TH][1] * e_motor;
+        x[OM] = p3 + o->Kk[OM][0] * e_link + o->Kk[OM][1] * e_motor;
+        x[D1] = x[D1] + o->Kk[D1][0] * e_link + o->Kk[D1][1] * e_motor; /* d1, d2: random walks */
+        x[D2] = x[D2] + o->Kk[D2][0] * e_link + o->Kk[D2][1] * e_motor;
     }
-    o->i_prev = i;
     float sin_q1;
     float cos_q1;
-    fj_sincos(o->x[Q1], &sin_q1, &cos_q1);
-    const float g_now = -o->ag * cos_q1;
-    o->g_prev = g_now;
-    float ahead[4];
-    for (size_t r = 0U; r < 4U; r++) {
-        float s = o->GamD[r][0] * i + o->GamD[r][1] * g_now;
-        for (size_t c = 0U; c < FJ_OBS_N; c++) {
-            s += o->PhiD[r][c] * o->x[c];
-        }
-        ahead[r] = s;
-    }
-    x_hat[0] = ahead[Q1];
-    x_hat[1] = ahead[W1];
-    x_hat[2] = ahead[TH] * o->N;
-    x_hat[3] = ahead[OM] * o->N;
+    fj_sincos(x[Q1], &sin_q1, &cos_q1);
+    x[FJ_OBS_N] = i;
+    x[FJ_OBS_N + 1U] = -o->ag * cos_q1;
+    x_hat[0] = row_times(o->MD[Q1], x);
+    x_hat[1] = row_times(o->MD[W1], x);
+    x_hat[2] = row_times(o->MD[TH], x) * o->N;
+    x_hat[3] = row_times(o->MD[OM], x) * o->N;
 }
 
 void fj_observer_disturbance(const fj_observer_t *o, float d[2])

@@ -23,9 +23,10 @@
  * the estimate handed to the law is the model's prediction over that delay.
  *
  * Discretisation: exact for the held inputs, Phi = e^{A T}, Gamma = int_0^T e^{A s} ds B, by
- * scaling and squaring of the augmented matrix at init. Gains: the steady-state Kalman gain of
- * (Phi, H, Q T, R), by iterating the Riccati recursion at init until it converges (no heap, no
- * double). All in float; nothing here allocates, blocks or prints.
+ * scaling and squaring of the augmented matrix at init; rows d1, d2 of Phi are the identity's and
+ * of Gamma zero, so only the rows q1..om are kept. Gains: the steady-state Kalman gain of
+ * (Phi, H, Q T, R), by the doubling algorithm of the Riccati equation at init (about 15 steps, each
+ * doubling the horizon; no heap, no double). All in float; nothing here allocates, blocks or prints.
  */
 #ifndef FJ_OBSERVER_H
 #define FJ_OBSERVER_H
@@ -61,17 +62,13 @@ typedef struct {
 } fj_observer_noise_t;
 
 typedef struct {
-    float Phi[FJ_OBS_N][FJ_OBS_N]; /**< e^{A T} */
-    float Gam[FJ_OBS_N][2];        /**< input matrix of (i, g), held */
-    float Kk[FJ_OBS_N][FJ_OBS_M];  /**< steady-state Kalman gain (a posteriori form) */
-    float PhiD[4][FJ_OBS_N];       /**< e^{A delay}, rows q1, w1, th, om: the prediction over the command delay */
-    float GamD[4][2];
-    float ag;            /**< m g d / J1 */
-    float N;             /**< gear ratio */
-    float x[FJ_OBS_N];   /**< estimate at the last sample */
-    float i_prev;        /**< current held over the next period */
-    float g_prev;        /**< gravity acceleration at the last estimate, held likewise */
-    uint32_t iterations; /**< Riccati iterations the gain took */
+    float M[4][FJ_OBS_N + 2U];    /**< rows q1, w1, th, om of [Phi Gamma]: e^{A T} and the held (i, g) */
+    float MD[4][FJ_OBS_N + 2U];   /**< the same over delay_s: the prediction over the command delay */
+    float Kk[FJ_OBS_N][FJ_OBS_M]; /**< steady-state Kalman gain (a posteriori form) */
+    float ag;                     /**< m g d / J1 */
+    float N;                      /**< gear ratio */
+    float x[FJ_OBS_N + 2U];       /**< estimate at the last sample, then the inputs held over the next period: i, g */
+    uint32_t iterations;          /**< doubling steps the gain took: a horizon of 2^iterations periods */
     bool started;
     bool ready;
 } fj_observer_t;
@@ -79,7 +76,7 @@ typedef struct {
 /**
  * Discretises the model at sample time T and computes the Kalman gain. FJ_ERR_NOT_FINITE or
  * FJ_ERR_RANGE for a bad value (every model and noise value must be finite and > 0, except F1, F2,
- * mgd, q_w1, q_w2 which may be 0), FJ_ERR_UNSTABLE if the Riccati recursion does not converge.
+ * mgd, q_w1, q_w2 which may be 0), FJ_ERR_UNSTABLE if the doubling does not converge in 64 steps.
  */
 fj_status_t fj_observer_init(fj_observer_t *o, const fj_observer_model_t *m, const fj_observer_noise_t *q, float T);
 

@@ -67,16 +67,20 @@ static void test_discretisation(void)
     fj_observer_model_t m = lab_model();
     fj_observer_noise_t q = lab_noise();
     FJ_CHECK(fj_observer_init(&o, &m, &q, T_S) == FJ_OK);
-    FJ_CHECK(o.iterations > 10U);
-    for (unsigned r = 0U; r < FJ_OBS_N; r++) { /* d1, d2 are random walks: identity rows */
-        FJ_CHECK_NEAR(o.Phi[4][r], (r == 4U) ? 1.0F : 0.0F, 0.0F);
-        FJ_CHECK_NEAR(o.Phi[5][r], (r == 5U) ? 1.0F : 0.0F, 0.0F);
-    }
+    FJ_CHECK((o.iterations >= 5U) && (o.iterations <= 30U)); /* doubling: 2^iterations periods of the recursion */
     const float b = 0.03F / (70.0F * 2.0e-6F);
-    FJ_CHECK_NEAR(o.Gam[3][0], b * T_S, 0.01F * b * T_S); /* over one short period ~ b T */
-    FJ_CHECK_NEAR(o.Phi[0][1], T_S, 1.0e-6F);
-    FJ_CHECK_NEAR(o.PhiD[0][0], 1.0F, 0.0F); /* no prediction: the identity */
-    FJ_CHECK_NEAR(o.PhiD[0][1], 0.0F, 0.0F);
+    FJ_CHECK_NEAR(o.M[3][FJ_OBS_N], b * T_S, 0.01F * b * T_S); /* over one short period ~ b T */
+    FJ_CHECK_NEAR(o.M[1][FJ_OBS_N + 1U], T_S, 1.0e-6F);        /* gravity: w1' = ... + g */
+    FJ_CHECK_NEAR(o.M[0][1], T_S, 1.0e-6F);
+    FJ_CHECK_NEAR(o.MD[0][0], 1.0F, 0.0F); /* no prediction: the identity */
+    FJ_CHECK_NEAR(o.MD[0][1], 0.0F, 0.0F);
+    FJ_CHECK_NEAR(o.MD[3][FJ_OBS_N], 0.0F, 0.0F);
+}
+
+/* Phi of the 8 x 8 augmented system, rows d1, d2 included (the identity's: random walks). */
+static float phi_of(const fj_observer_t *o, unsigned r, unsigned c)
+{
+    return (r < 4U) ? o->M[r][c] : ((r == c) ? 1.0F : 0.0F);
 }
 
 /* The closed observer (I - K H) Phi is stable: an initial error decays. */
@@ -92,7 +96,7 @@ static void test_error_decays(void)
         for (unsigned r = 0U; r < FJ_OBS_N; r++) {
             float s = 0.0F;
             for (unsigned c = 0U; c < FJ_OBS_N; c++) {
-                s += o.Phi[r][c] * e[c];
+                s += phi_of(&o, r, c) * e[c];
             }
             pred[r] = s;
         }
@@ -155,7 +159,7 @@ static void test_first_sample_and_prediction(void)
     fj_observer_noise_t q = lab_noise();
     q.delay_s = 0.0004F;
     FJ_CHECK(fj_observer_init(&o, &m, &q, T_S) == FJ_OK);
-    FJ_CHECK(o.PhiD[0][1] > 0.0003F); /* q1 ahead = q1 + delay w1 + ... */
+    FJ_CHECK(o.MD[0][1] > 0.0003F); /* q1 ahead = q1 + delay w1 + ... */
     float x_hat[4];
     m.mgd = 0.0F;
     FJ_CHECK(fj_observer_init(&o, &m, &q, T_S) == FJ_OK);
