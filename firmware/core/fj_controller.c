@@ -40,10 +40,15 @@ void fj_controller_params_default(fj_controller_params_t *p)
 
 static bool positive(float x) { return isfinite(x) && (x > 0.0F); }
 
-typedef struct {
-    const char *name;
-    float value;
-} named_value_t;
+/* FJ_OK if x is finite and > 0, else the status for it with *bad = name. */
+static fj_status_t check_positive(float x, const char *name, const char **bad)
+{
+    if (positive(x)) {
+        return FJ_OK;
+    }
+    *bad = name;
+    return isfinite(x) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+}
 
 /* The robust variant's own parameters (checked whatever the variant, so a switch is always valid). */
 static fj_status_t check_robust(const fj_controller_params_t *p, const char **bad)
@@ -52,18 +57,30 @@ static fj_status_t check_robust(const fj_controller_params_t *p, const char **ba
         *bad = "variant";
         return FJ_ERR_RANGE;
     }
-    const named_value_t positives[] = {{"theta_max", p->theta_max}, {"lambda_rate", p->lambda_rate}};
-    for (size_t i = 0U; i < sizeof positives / sizeof positives[0]; i++) {
-        if (!positive(positives[i].value)) {
-            *bad = positives[i].name;
-            return isfinite(positives[i].value) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
-        }
-    }
-    if (!isfinite(p->ff5) || (p->ff5 < 0.0F) || (p->ff5 > 1.0F)) {
+    fj_status_t st = check_positive(p->theta_max, "theta_max", bad);
+    st = (st == FJ_OK) ? check_positive(p->lambda_rate, "lambda_rate", bad) : st;
+    if ((st == FJ_OK) && (!isfinite(p->ff5) || (p->ff5 < 0.0F) || (p->ff5 > 1.0F))) {
         *bad = "ff5";
         return isfinite(p->ff5) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
     }
-    return FJ_OK;
+    return st;
+}
+
+/* The members that must be finite and > 0, c1 to u_N: the first floats of fj_controller_params_t, in
+ * this order (the array below fails to compile if they move), by the names fj_controller_check()
+ * reports; bit i of POSITIVE_RATES: member i is also the rate k of a forward Euler update
+ * y' = -k y + ..., stable only for k Ts < 2 (c_i for r_i in 24-56, sigma_j for theta_j in 33-57). */
+static const char *const positive_names[] = {"c1",     "c2",     "c3",     "c4",    "c5",   "eta2",      "eta4", "eta5",
+                                             "sigma2", "sigma4", "sigma5", "omega", "zeta", "lpf_omega", "u_N"};
+#define FJ_POSITIVE_COUNT (sizeof positive_names / sizeof positive_names[0])
+#define POSITIVE_RATES    0x071FU /* c1..c5, sigma2..sigma5 */
+typedef char positive_block_is_contiguous
+    [(offsetof(fj_controller_params_t, u_N) == (FJ_POSITIVE_COUNT - 1U) * sizeof(float)) ? 1 : -1];
+
+/* Member i of the block above. */
+static float positive_member(const fj_controller_params_t *p, size_t i)
+{
+    return *(const float *)(const void *)((const unsigned char *)p + i * sizeof(float));
 }
 
 fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const fj_chain_gains_t *g,
@@ -75,31 +92,24 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
     if ((p == NULL) || (g == NULL)) {
         return FJ_ERR_NULL;
     }
-    const named_value_t positives[] = {
-        {"c1", p->c1},         {"c2", p->c2},
-        {"c3", p->c3},         {"c4", p->c4},
-        {"c5", p->c5},         {"eta2", p->eta2},
-        {"eta4", p->eta4},     {"eta5", p->eta5},
-        {"sigma2", p->sigma2}, {"sigma4", p->sigma4},
-        {"sigma5", p->sigma5}, {"omega", p->omega},
-        {"zeta", p->zeta},     {"lpf_omega", p->lpf_omega},
-        {"u_N", p->u_N},       {"Ts", Ts},
-        {"g2", g->g2},         {"g4", g->g4},
-        {"g5", g->g5},
-    };
-    /* The chain gains (the last three) matter only with scaling on. */
-    const size_t checked = (sizeof positives / sizeof positives[0]) - (p->scaling ? 0U : 3U);
-    for (size_t i = 0U; i < checked; i++) {
-        if (!positive(positives[i].value)) {
-            *bad = positives[i].name;
-            return isfinite(positives[i].value) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
-        }
+    fj_status_t st = FJ_OK;
+    for (size_t i = 0U; (st == FJ_OK) && (i < FJ_POSITIVE_COUNT); i++) {
+        st = check_positive(positive_member(p, i), positive_names[i], bad);
+    }
+    st = (st == FJ_OK) ? check_positive(Ts, "Ts", bad) : st;
+    if (p->scaling) { /* the chain gains matter only with scaling on */
+        st = (st == FJ_OK) ? check_positive(g->g2, "g2", bad) : st;
+        st = (st == FJ_OK) ? check_positive(g->g4, "g4", bad) : st;
+        st = (st == FJ_OK) ? check_positive(g->g5, "g5", bad) : st;
+    }
+    if (st != FJ_OK) {
+        return st;
     }
     if (p->zeta > 1.0F) {
         *bad = "zeta";
         return FJ_ERR_RANGE;
     }
-    fj_status_t st = check_robust(p, bad);
+    st = check_robust(p, bad);
     if (st != FJ_OK) {
         return st;
     }
@@ -107,24 +117,16 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
         *bad = "discretisation";
         return FJ_ERR_RANGE;
     }
-    /* Forward Euler of y' = -k y + ... is stable only for k Ts < 2: r_i (24-56), theta_j (33-57). */
-    const named_value_t rates[] = {
-        {"c1", p->c1},
-        {"c2", p->c2},
-        {"c3", p->c3},
-        {"c4", p->c4},
-        {"c5", p->c5},
-        {"sigma2", p->sigma2},
-        {"sigma4", p->sigma4},
-        {"sigma5", p->sigma5},
-        /* the paper's lambda has rate 1 (its limit is the Ts check below); the robust one its own */
-        {"lambda_rate", (p->variant == (uint32_t)FJ_VARIANT_ROBUST) ? p->lambda_rate : 0.0F},
-    };
-    for (size_t i = 0U; i < sizeof rates / sizeof rates[0]; i++) {
-        if (rates[i].value * Ts >= 2.0F) {
-            *bad = rates[i].name;
+    for (size_t i = 0U; i < FJ_POSITIVE_COUNT; i++) {
+        if ((((POSITIVE_RATES >> i) & 1U) != 0U) && (positive_member(p, i) * Ts >= 2.0F)) {
+            *bad = positive_names[i];
             return FJ_ERR_UNSTABLE;
         }
+    }
+    /* the paper's lambda has rate 1 (its limit is the Ts check below); the robust one its own */
+    if ((p->variant == (uint32_t)FJ_VARIANT_ROBUST) && (p->lambda_rate * Ts >= 2.0F)) {
+        *bad = "lambda_rate";
+        return FJ_ERR_UNSTABLE;
     }
     fj_filter2_coef_t scratch; /* the filters' own design checks (Euler: omega Ts < 2 zeta) */
     st = fj_filter2_design(&scratch, p->omega, p->zeta, Ts, (fj_disc_t)p->discretisation);
@@ -207,28 +209,40 @@ fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_mode
 
 static float sat(float v, float v_max) /* (5) */ { return (v > v_max) ? v_max : ((v < -v_max) ? -v_max : v); }
 
-/* Robust variant: theta_j' = eta_j v_j phi_j - sigma_j theta_j (33, 48, 57), then projected onto the
- * box |theta_j[l]| <= theta_max; frozen while the command saturates (the error then is not the law's). */
-static float theta_update(float theta, float rate, float Ts, bool robust, bool frozen, float theta_max)
+/* theta_j' = eta_j v_j phi_j - sigma_j theta_j (33, 48, 57), one Euler step, then clamped to |theta_j[l]| <= box:
+ * the robust variant's projection (box = theta_max; step = 0 while the command saturates: the error then is
+ * not the law's), or nothing for the paper's law (box = infinity, which passes every value and NaN as it is).
+ * ev = eta_j v_j. Returns 0 * the sum of the new values: NaN unless all are finite. */
+static float adapt(const float theta[FJ_FLS_RULES], const float phi[FJ_FLS_RULES], float ev, float sigma, float step,
+                   float box, float next[FJ_FLS_RULES])
 {
-    if (!robust) {
-        return theta + Ts * rate;
+    float acc = 0.0F;
+    for (size_t l = 0U; l < FJ_FLS_RULES; l++) {
+        const float t = theta[l] + step * (ev * phi[l] - sigma * theta[l]);
+        next[l] = (t > box) ? box : ((t < -box) ? -box : t);
+        acc += 0.0F * next[l];
     }
-    return frozen ? theta : sat(theta + Ts * rate, theta_max);
+    return acc;
+}
+
+/* theta . phi (the approximator's output) and theta . theta (its squared norm, for telemetry), in one pass. */
+static float dot_and_square(const float theta[FJ_FLS_RULES], const float phi[FJ_FLS_RULES], float *square)
+{
+    float dot = 0.0F;
+    float sq = 0.0F;
+    for (size_t l = 0U; l < FJ_FLS_RULES; l++) {
+        dot += theta[l] * phi[l];
+        sq += theta[l] * theta[l];
+    }
+    *square = sq;
+    return dot;
 }
 
 static float tau(float v, float v_max) /* (6) */ { return v_max * fj_tanh(v / v_max); }
 
-/* 0 * a is +-0 for every finite a and NaN for an infinite or NaN one, so the sum is finite exactly
- * when all are: one test per array, no branch per element. */
-static bool all_finite(const float *a, size_t n)
-{
-    float acc = 0.0F;
-    for (size_t i = 0U; i < n; i++) {
-        acc += 0.0F * a[i];
-    }
-    return isfinite(acc);
-}
+/* 0 * a is +-0 for every finite a and NaN for an infinite or NaN one, so a sum of such terms is finite
+ * exactly when all the a are: one test for many values, no branch per value. */
+static float zero_if_finite(float a, float b) { return 0.0F * a + 0.0F * b; }
 
 /* The robust variant's nominal terms (docs/controller.md): what steps 2, 4 and 5 cancel, and the
  * derivatives with which the first two bypass their command filters. */
@@ -333,7 +347,8 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     if (!c->ready) {
         return FJ_ERR_NOT_READY;
     }
-    if (!isfinite(y_r) || !isfinite(y_r_dot) || !all_finite(x, 5U)) {
+    if (!isfinite(zero_if_finite(y_r, y_r_dot) + zero_if_finite(x[0], x[1]) + zero_if_finite(x[2], x[3]) +
+                  0.0F * x[4])) {
         return FJ_ERR_NOT_FINITE;
     }
     const fj_controller_params_t *p = &c->p;
@@ -355,14 +370,15 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.z[4] = c->g.g2 * c->g.g4 * x[4];
     memcpy(s.r, c->r, sizeof s.r);
     s.lambda = c->lambda;
-    s.theta_norm[0] = fj_fuzzy_norm(c->theta2);
-    s.theta_norm[1] = fj_fuzzy_norm(c->theta4);
-    s.theta_norm[2] = fj_fuzzy_norm(c->theta5);
     fj_filter2_t lpf[3] = {c->lpf_x3, c->lpf_x5, c->lpf_u};
     approximators(c, x, &s, lpf, phi2, phi4, phi5, &t);
-    const float fls2 = fj_fuzzy_dot(c->theta2, phi2); /* 0 with FLS off: phi = theta = 0 */
-    const float fls4 = fj_fuzzy_dot(c->theta4, phi4);
-    const float fls5 = fj_fuzzy_dot(c->theta5, phi5);
+    float sq[3];
+    const float fls2 = dot_and_square(c->theta2, phi2, &sq[0]); /* 0 with FLS off: phi = theta = 0 */
+    const float fls4 = dot_and_square(c->theta4, phi4, &sq[1]);
+    const float fls5 = dot_and_square(c->theta5, phi5, &sq[2]);
+    s.theta_norm[0] = sqrtf(sq[0]);
+    s.theta_norm[1] = sqrtf(sq[1]);
+    s.theta_norm[2] = sqrtf(sq[2]);
 
     /* Step 1 */
     s.lam[0] = s.z[0] - y_r;                  /* (16) */
@@ -420,25 +436,24 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
                                                        : (-s.lambda + (tau(s.v, c->v_max) - s.v)));
     const float Ts = c->Ts;
     float r_next[5];
+    float acc = zero_if_finite(s.v, s.u); /* 0 * every new value: NaN unless all are finite */
     for (size_t i = 0U; i < 5U; i++) {
         r_next[i] = s.r[i] + Ts * r_dot[i];
+        acc += 0.0F * r_next[i];
     }
     float theta2[FJ_FLS_RULES];
     float theta4[FJ_FLS_RULES];
     float theta5[FJ_FLS_RULES];
-    const bool frozen = (s.v > c->v_max) || (s.v < -c->v_max); /* saturated: the robust variant does not adapt */
-    for (size_t l = 0U; l < FJ_FLS_RULES; l++) {               /* (33, 48, 57); phi = 0 and theta = 0 when FLS off */
-        theta2[l] = theta_update(c->theta2[l], p->eta2 * s.ve[1] * phi2[l] - p->sigma2 * c->theta2[l], Ts, robust,
-                                 frozen, p->theta_max);
-        theta4[l] = theta_update(c->theta4[l], p->eta4 * s.ve[3] * phi4[l] - p->sigma4 * c->theta4[l], Ts, robust,
-                                 frozen, p->theta_max);
-        theta5[l] = theta_update(c->theta5[l], p->eta5 * s.ve[4] * phi5[l] - p->sigma5 * c->theta5[l], Ts, robust,
-                                 frozen, p->theta_max);
-    }
+    const bool frozen = robust && ((s.v > c->v_max) || (s.v < -c->v_max)); /* saturated: no adaptation */
+    const float step = frozen ? 0.0F : Ts;
+    const float box = robust ? p->theta_max : INFINITY;
+    acc += adapt(c->theta2, phi2, p->eta2 * s.ve[1], p->sigma2, step, box, theta2); /* (33, 48, 57) */
+    acc += adapt(c->theta4, phi4, p->eta4 * s.ve[3], p->sigma4, step, box, theta4); /* phi = theta = 0: FLS off */
+    acc += adapt(c->theta5, phi5, p->eta5 * s.ve[4], p->sigma5, step, box, theta5);
     const float lambda_next = s.lambda + Ts * lambda_dot;
+    acc += 0.0F * lambda_next;
 
-    if (!isfinite(s.v) || !isfinite(s.u) || !all_finite(r_next, 5U) || !isfinite(lambda_next) ||
-        !all_finite(theta2, FJ_FLS_RULES) || !all_finite(theta4, FJ_FLS_RULES) || !all_finite(theta5, FJ_FLS_RULES)) {
+    if (!isfinite(acc)) {
         return FJ_ERR_NUMERIC;
     }
     /* Commit. */

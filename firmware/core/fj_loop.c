@@ -233,7 +233,8 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
         loop->last_status = st;
         return st;
     }
-    loop->cfg = *cfg;
+    loop->method = cfg->estimator.method;
+    loop->law = cfg->law;
     const float Ts = 1.0F / cfg->rate_hz;
     const fj_chain_gains_t g = chain_gains(&cfg->nominal);
     st = fj_controller_init(&loop->ctrl, &cfg->controller, Ts, &g);
@@ -256,6 +257,7 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
     }
     loop->rad_per_count_link = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_link;
     loop->rad_per_count_motor = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_motor;
+    loop->adc_codes = (uint32_t)(1UL << cfg->sensors.adc_bits);
     loop->adc_zero = (float)(1UL << (cfg->sensors.adc_bits - 1U));
     loop->amps_per_code = 2.0F * cfg->sensors.adc_range_a / (float)(1UL << cfg->sensors.adc_bits);
     loop->last_status = st;
@@ -292,14 +294,14 @@ fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *
     /* Encoders count edges: the angle is the centre of the current count interval. */
     loop->x[0] = ((float)raw->link_counts + 0.5F) * loop->rad_per_count_link;
     loop->x[2] = ((float)raw->motor_counts + 0.5F) * loop->rad_per_count_motor;
-    const bool current_ok = (uint32_t)raw->current_code < (1UL << loop->cfg.sensors.adc_bits);
+    const bool current_ok = (uint32_t)raw->current_code < loop->adc_codes;
     if (current_ok) {
         loop->x[4] = ((float)raw->current_code - loop->adc_zero) * loop->amps_per_code;
     }
-    if (loop->cfg.estimator.method == (uint32_t)FJ_EST_OBSERVER) {
-        float x_hat[4]; /* a bad ADC code: the last good current stands in for this period */
-        fj_observer_step(&loop->obs, loop->x[0], loop->x[2], loop->x[4], x_hat);
-        memcpy(loop->x, x_hat, sizeof x_hat);
+    if (loop->method == (uint32_t)FJ_EST_OBSERVER) {
+        /* the estimate replaces the measured angles (passed by value); a bad ADC code: the last good
+         * current stands in for this period */
+        fj_observer_step(&loop->obs, loop->x[0], loop->x[2], loop->x[4], loop->x);
         fj_observer_disturbance(&loop->obs, loop->d_hat);
     } else if (loop->k > 0U) {
         loop->x[1] = fj_velocity_step(&loop->vel_link,
@@ -312,7 +314,7 @@ fj_status_t fj_loop_step(fj_loop_t *loop, const fj_sensor_sample_t *raw, float *
     fj_reference_step(&loop->ref, loop->x[0], &loop->y_r, &loop->y_r_dot);
     fj_status_t st = FJ_ERR_RANGE;
     if (current_ok) {
-        st = (loop->cfg.law == (uint32_t)FJ_LAW_PID)
+        st = (loop->law == (uint32_t)FJ_LAW_PID)
                  ? fj_pid_step(&loop->pid, loop->y_r, loop->y_r_dot, loop->x, u)
                  : fj_controller_step(&loop->ctrl, loop->y_r, loop->y_r_dot, loop->x, u);
     }

@@ -34,8 +34,7 @@ typedef struct {
 } fj_sensor_sample_t;
 
 typedef struct {
-    fj_config_t cfg;
-    fj_controller_t ctrl;
+    fj_controller_t ctrl; /* each part keeps the parameters it needs: no copy of the whole fj_config_t */
     fj_pid_t pid;
     fj_reference_t ref;
     fj_velocity_t vel_link;
@@ -45,6 +44,9 @@ typedef struct {
     float rad_per_count_motor;
     float amps_per_code;
     float adc_zero;
+    uint32_t adc_codes; /**< 2^sensors.adc_bits: codes at or above it are not valid */
+    uint32_t method;    /**< estimator.method (fj_estimator_method_t) */
+    uint32_t law;       /**< fj_law_t */
     int32_t prev_link_counts;
     int32_t prev_motor_counts;
     uint32_t k;         /**< samples done */

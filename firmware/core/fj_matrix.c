@@ -4,10 +4,10 @@
 #include <stdint.h>
 #include <string.h>
 
-void fj_mat_mul(size_t n, const float *a, const float *b, bool transpose_b, float *out)
+void fj_mat_mul(size_t n, const float *a, const float *b, size_t ldb, bool transpose_b, float *out)
 {
-    const size_t row_step = transpose_b ? 1U : n; /* b[k][c], or b[c][k] for b^T */
-    const size_t col_step = transpose_b ? n : 1U;
+    const size_t row_step = transpose_b ? 1U : ldb; /* b[k][c], or b[c][k] for b^T */
+    const size_t col_step = transpose_b ? ldb : 1U;
     for (size_t r = 0U; r < n; r++) {
         for (size_t c = 0U; c < n; c++) {
             float s = 0.0F;
@@ -57,22 +57,21 @@ void fj_mat_expm(size_t n, const float *m, float *out, float *work)
         }
     }
     for (uint32_t s = 0U; s < squarings; s++) {
-        fj_mat_mul(n, out, out, false, next);
+        fj_mat_mul(n, out, out, n, false, next);
         memcpy(out, next, n * n * sizeof *out);
     }
 }
 
 bool fj_mat_solve(size_t n, size_t m, float *ab)
 {
-    const size_t w = n + m; /* row length of [a b] */
-    float acc = 0.0F;
+    const size_t w = n + m;           /* row length of [a b] */
     for (size_t k = 0U; k < n; k++) { /* Gauss-Jordan: column k cleared in every other row */
         size_t pivot = k;             /* the largest magnitude in column k at or below the diagonal */
         for (size_t r = k + 1U; r < n; r++) {
             pivot = (fabsf(ab[r * w + k]) > fabsf(ab[pivot * w + k])) ? r : pivot;
         }
         const float d = ab[pivot * w + k];
-        if (!(fabsf(d) > 0.0F) || !isfinite(d)) {
+        if (!(fabsf(d) > 0.0F)) { /* 0 or NaN */
             return false;
         }
         for (size_t c = k; c < w; c++) { /* row k <- the pivot's row / d */
@@ -88,17 +87,5 @@ bool fj_mat_solve(size_t n, size_t m, float *ab)
             }
         }
     }
-    for (size_t i = 0U; i < n * w; i++) {
-        acc += 0.0F * ab[i];
-    }
-    return isfinite(acc);
-}
-
-void fj_mat_transpose(size_t n, const float *a, float *out)
-{
-    for (size_t r = 0U; r < n; r++) {
-        for (size_t c = 0U; c < n; c++) {
-            out[c * n + r] = a[r * n + c];
-        }
-    }
+    return true;
 }

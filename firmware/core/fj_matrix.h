@@ -16,8 +16,9 @@
 extern "C" {
 #endif
 
-/** out = a b, or a b^T with transpose_b (out must not alias a or b). */
-void fj_mat_mul(size_t n, const float *a, const float *b, bool transpose_b, float *out);
+/** out = a b, or a b^T with transpose_b (out must not alias a or b); b's rows are ldb floats apart (n for
+ *  a square matrix of its own, more for a block of a wider one). */
+void fj_mat_mul(size_t n, const float *a, const float *b, size_t ldb, bool transpose_b, float *out);
 
 /**
  * out = e^m by scaling and squaring of a 12-term Taylor series (the norm is brought under 1/2).
@@ -28,12 +29,9 @@ void fj_mat_expm(size_t n, const float *m, float *out, float *work);
 /**
  * Solves a x = b for x, b with m columns, by Gauss-Jordan elimination with partial pivoting, on
  * ab = [a b] (n rows of n + m floats, row-major): on return its last m columns hold x. False (ab
- * then undefined) when a pivot is 0 or any value is not finite.
+ * then undefined) when a pivot is 0 or NaN; an infinite value gives NaN in x, for the caller to find.
  */
 bool fj_mat_solve(size_t n, size_t m, float *ab);
-
-/** out = a^T (out must not alias a). */
-void fj_mat_transpose(size_t n, const float *a, float *out);
 
 #ifdef __cplusplus
 }

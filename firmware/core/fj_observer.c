@@ -55,15 +55,30 @@ static float pow2_below(float x)
  *     H_{k+1} = H_k + A_k' H_k W^-1 A_k.
  * H_k is the Riccati recursion's P after 2^k steps from P = Qd, so it converges quadratically where
  * the recursion itself took thousands of steps. Converged once no entry of H moved by more than
- * DOUBLING_TOL of its scale (itself, or sqrt(H_ii H_jj) where it is near 0). */
+ * DOUBLING_TOL of its scale sqrt(H_ii H_jj). */
+/* X += (D + D')/2, adding 0 * every step to *acc; true when no entry moved by more than DOUBLING_TOL of its
+ * scale sqrt(X_ii X_jj) (the bound of |X_ij| for a covariance). */
+static bool add_symmetric(float X[FJ_OBS_N][FJ_OBS_N], float D[FJ_OBS_N][FJ_OBS_N], float *acc)
+{
+    bool converged = true;
+    for (size_t r = 0U; r < FJ_OBS_N; r++) {
+        for (size_t c = 0U; c < FJ_OBS_N; c++) {
+            const float step = 0.5F * (D[r][c] + D[c][r]);
+            X[r][c] += step;
+            *acc += 0.0F * step;
+            converged = converged && (step * step <= (DOUBLING_TOL * DOUBLING_TOL) * X[r][r] * X[c][c]);
+        }
+    }
+    return converged;
+}
+
 static fj_status_t doubling(float P[FJ_OBS_N][FJ_OBS_N], float Phi[FJ_OBS_N][FJ_OBS_N], const fj_observer_noise_t *q,
                             float T, uint32_t *iterations)
 {
     float A[FJ_OBS_N][FJ_OBS_N];
+    float At[FJ_OBS_N][FJ_OBS_N]; /* A' */
     float G[FJ_OBS_N][FJ_OBS_N] = {{0.0F}};
-    float W[FJ_OBS_N][FJ_OBS_N];
     float aug[FJ_OBS_N][3U * FJ_OBS_N]; /* [I + G H, A, G], then [I, W^-1 A, W^-1 G] */
-    float WA[FJ_OBS_N][FJ_OBS_N];
     float tmp[FJ_OBS_N][FJ_OBS_N];
     float next[FJ_OBS_N][FJ_OBS_N];
     const float qd[FJ_OBS_N] = {0.0F, q->q_w1 * T, 0.0F, q->q_w2 * T, q->q_d1 * T, q->q_d2 * T};
@@ -84,48 +99,30 @@ static fj_status_t doubling(float P[FJ_OBS_N][FJ_OBS_N], float Phi[FJ_OBS_N][FJ_
     }
     G[Q1][Q1] = (S[Q1] * S[Q1]) / q->r_link;
     G[TH][TH] = (S[TH] * S[TH]) / q->r_motor;
+    const float *WA = &aug[0][FJ_OBS_N]; /* W^-1 A and W^-1 G, rows 3 n apart */
+    const float *WG = &aug[0][2U * FJ_OBS_N];
     for (uint32_t it = 1U; it <= DOUBLING_MAX_ITER; it++) {
-        fj_mat_mul(FJ_OBS_N, &G[0][0], &P[0][0], false, &W[0][0]);
+        fj_mat_mul(FJ_OBS_N, &G[0][0], &P[0][0], FJ_OBS_N, false, &tmp[0][0]);
         for (size_t r = 0U; r < FJ_OBS_N; r++) {
             for (size_t c = 0U; c < FJ_OBS_N; c++) {
-                aug[r][c] = W[r][c] + ((r == c) ? 1.0F : 0.0F);
+                aug[r][c] = tmp[r][c] + ((r == c) ? 1.0F : 0.0F);
                 aug[r][FJ_OBS_N + c] = A[r][c];
                 aug[r][2U * FJ_OBS_N + c] = G[r][c];
+                At[c][r] = A[r][c];
             }
         }
         if (!fj_mat_solve(FJ_OBS_N, 2U * FJ_OBS_N, &aug[0][0])) {
             return FJ_ERR_UNSTABLE;
         }
-        for (size_t r = 0U; r < FJ_OBS_N; r++) { /* W^-1 A and W^-1 G */
-            for (size_t c = 0U; c < FJ_OBS_N; c++) {
-                WA[r][c] = aug[r][FJ_OBS_N + c];
-                W[r][c] = aug[r][2U * FJ_OBS_N + c];
-            }
-        }
-        fj_mat_mul(FJ_OBS_N, &A[0][0], &W[0][0], false, &tmp[0][0]); /* G + A W^-1 G A' */
-        fj_mat_mul(FJ_OBS_N, &tmp[0][0], &A[0][0], true, &next[0][0]);
-        for (size_t r = 0U; r < FJ_OBS_N; r++) {
-            for (size_t c = 0U; c < FJ_OBS_N; c++) {
-                G[r][c] += 0.5F * (next[r][c] + next[c][r]);
-            }
-        }
-        fj_mat_mul(FJ_OBS_N, &P[0][0], &WA[0][0], false, &tmp[0][0]); /* H + A' H W^-1 A */
-        fj_mat_transpose(FJ_OBS_N, &A[0][0], &W[0][0]);
-        fj_mat_mul(FJ_OBS_N, &W[0][0], &tmp[0][0], false, &next[0][0]);
-        bool converged = true;
         float acc = 0.0F;
-        for (size_t r = 0U; r < FJ_OBS_N; r++) {
-            for (size_t c = 0U; c < FJ_OBS_N; c++) {
-                const float step = 0.5F * (next[r][c] + next[c][r]);
-                tmp[r][c] = P[r][c] + step;
-                acc += 0.0F * step;
-                converged =
-                    converged && (fabsf(step) <= DOUBLING_TOL * sqrtf(tmp[r][c] * tmp[r][c] + P[r][r] * P[c][c]));
-            }
-        }
-        fj_mat_mul(FJ_OBS_N, &A[0][0], &WA[0][0], false, &next[0][0]); /* A W^-1 A */
+        fj_mat_mul(FJ_OBS_N, &A[0][0], WG, 3U * FJ_OBS_N, false, &tmp[0][0]); /* G + A W^-1 G A' */
+        fj_mat_mul(FJ_OBS_N, &tmp[0][0], &A[0][0], FJ_OBS_N, true, &next[0][0]);
+        (void)add_symmetric(G, next, &acc);
+        fj_mat_mul(FJ_OBS_N, &P[0][0], WA, 3U * FJ_OBS_N, false, &tmp[0][0]); /* H + A' H W^-1 A */
+        fj_mat_mul(FJ_OBS_N, &At[0][0], &tmp[0][0], FJ_OBS_N, false, &next[0][0]);
+        const bool converged = add_symmetric(P, next, &acc);
+        fj_mat_mul(FJ_OBS_N, &A[0][0], WA, 3U * FJ_OBS_N, false, &next[0][0]); /* A W^-1 A */
         memcpy(A, next, sizeof A);
-        memcpy(P, tmp, sizeof tmp);
         if (!isfinite(acc)) {
             return FJ_ERR_UNSTABLE;
         }
