@@ -212,30 +212,49 @@ static float sat(float v, float v_max) /* (5) */ { return (v > v_max) ? v_max : 
 /* theta_j' = eta_j v_j phi_j - sigma_j theta_j (33, 48, 57), one Euler step, then clamped to |theta_j[l]| <= box:
  * the robust variant's projection (box = theta_max; step = 0 while the command saturates: the error then is
  * not the law's), or nothing for the paper's law (box = infinity, which passes every value and NaN as it is).
- * ev = eta_j v_j. Returns 0 * the sum of the new values: NaN unless all are finite. */
-static float adapt(const float theta[FJ_FLS_RULES], const float phi[FJ_FLS_RULES], float ev, float sigma, float step,
-                   float box, float next[FJ_FLS_RULES])
+ * ev = eta_j v_j; only the first `rules` entries are in use, the others are copied. Returns 0 * the sum of
+ * the new values: NaN unless all are finite. */
+static float adapt(const float theta[FJ_FLS_RULES], const float phi[FJ_FLS_RULES], size_t rules, float ev, float sigma,
+                   float step, float box, float next[FJ_FLS_RULES])
 {
+    const float low = -box;
     float acc = 0.0F;
-    for (size_t l = 0U; l < FJ_FLS_RULES; l++) {
+    for (size_t l = 0U; l < rules; l++) {
         const float t = theta[l] + step * (ev * phi[l] - sigma * theta[l]);
-        next[l] = (t > box) ? box : ((t < -box) ? -box : t);
+        next[l] = (t > box) ? box : ((t < low) ? low : t);
         acc += 0.0F * next[l];
+    }
+    for (size_t l = rules; l < FJ_FLS_RULES; l++) {
+        next[l] = theta[l]; /* not in use: as it was (0) */
     }
     return acc;
 }
 
-/* theta . phi (the approximator's output) and theta . theta (its squared norm, for telemetry), in one pass. */
-static float dot_and_square(const float theta[FJ_FLS_RULES], const float phi[FJ_FLS_RULES], float *square)
+/* The approximators' outputs theta_j . phi_j and squared norms theta_j . theta_j (for telemetry), j = 2, 4, 5,
+ * in one pass over the first `rules` entries (the others are 0). */
+static void approximate(const fj_controller_t *c, const float phi2[FJ_FLS_RULES], const float phi4[FJ_FLS_RULES],
+                        const float phi5[FJ_FLS_RULES], size_t rules, float out[3], float square[3])
 {
-    float dot = 0.0F;
-    float sq = 0.0F;
-    for (size_t l = 0U; l < FJ_FLS_RULES; l++) {
-        dot += theta[l] * phi[l];
-        sq += theta[l] * theta[l];
+    float d2 = 0.0F;
+    float d4 = 0.0F;
+    float d5 = 0.0F;
+    float q2 = 0.0F;
+    float q4 = 0.0F;
+    float q5 = 0.0F;
+    for (size_t l = 0U; l < rules; l++) {
+        d2 += c->theta2[l] * phi2[l];
+        q2 += c->theta2[l] * c->theta2[l];
+        d4 += c->theta4[l] * phi4[l];
+        q4 += c->theta4[l] * c->theta4[l];
+        d5 += c->theta5[l] * phi5[l];
+        q5 += c->theta5[l] * c->theta5[l];
     }
-    *square = sq;
-    return dot;
+    out[0] = d2;
+    out[1] = d4;
+    out[2] = d5;
+    square[0] = q2;
+    square[1] = q4;
+    square[2] = q5;
 }
 
 static float tau(float v, float v_max) /* (6) */ { return v_max * fj_tanh(v / v_max); }
@@ -270,7 +289,7 @@ static void robust_terms(const fj_controller_t *c, const float x[5], const float
     t->ff4 = m->b4 * twist - m->f2 * z[3];
     t->ff4_dot = m->b4 * (x[1] - x[3] * m->inv_N) - m->f2 * (z[4] + t->ff4);
     t->ff5 = c->p.ff5 * (-m->rl * z[4] - m->eb * z[3]);
-    if (c->p.fls) {
+    if (c->p.fls) { /* four regressors: the fifth of the paper's five rules is not used (its theta stays 0) */
         phi2[0] = m->a1 * twist;
         phi2[1] = m->ag * cos_x1;
         phi2[2] = x[1];
@@ -283,9 +302,6 @@ static void robust_terms(const fj_controller_t *c, const float x[5], const float
         phi5[1] = m->eb * z[3];
         phi5[2] = c->w_prev;
         phi5[3] = c->G;
-        phi2[4] = 0.0F; /* four regressors: the fifth of the paper's five rules stays 0 */
-        phi4[4] = 0.0F;
-        phi5[4] = 0.0F;
     }
 }
 
@@ -302,7 +318,7 @@ static void paper_basis(const fj_controller_signals_t *s, float phi2[FJ_FLS_RULE
 }
 
 /* The approximators' inputs and regressors, and the robust variant's nominal terms, of this step (uf
- * is fed one sample late, docs/controller.md). The LPFs (on copies, lpf = x3, x5, u) feed only the
+ * is fed one sample late, docs/controller.md). The LPFs (stepped into lpf = x3, x5, u) feed only the
  * paper's basis: with the robust variant or the FLS off they are not stepped and read 0. */
 static void approximators(const fj_controller_t *c, const float x[5], fj_controller_signals_t *s, fj_filter2_t lpf[3],
                           float phi2[FJ_FLS_RULES], float phi4[FJ_FLS_RULES], float phi5[FJ_FLS_RULES], fj_terms_t *t)
@@ -322,16 +338,10 @@ static void approximators(const fj_controller_t *c, const float x[5], fj_control
     }
     if (!robust && c->p.fls) {
         float rate; /* the LPFs' derivative outputs are not used */
-        fj_filter2_step(&lpf[0], &c->lpf_coef, s->z[2], false, &s->x3f, &rate);
-        fj_filter2_step(&lpf[1], &c->lpf_coef, s->z[4], false, &s->x5f, &rate);
-        fj_filter2_step(&lpf[2], &c->lpf_coef, c->w_prev, false, &s->uf, &rate);
+        fj_filter2_step(&c->lpf_x3, &lpf[0], &c->lpf_coef, s->z[2], false, &s->x3f, &rate);
+        fj_filter2_step(&c->lpf_x5, &lpf[1], &c->lpf_coef, s->z[4], false, &s->x5f, &rate);
+        fj_filter2_step(&c->lpf_u, &lpf[2], &c->lpf_coef, c->w_prev, false, &s->uf, &rate);
         paper_basis(s, phi2, phi4, phi5);
-    } else if (!c->p.fls) {
-        for (size_t l = 0U; l < FJ_FLS_RULES; l++) { /* FLS off: phi = theta = 0 */
-            phi2[l] = 0.0F;
-            phi4[l] = 0.0F;
-            phi5[l] = 0.0F;
-        }
     }
 }
 
@@ -347,15 +357,11 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     if (!c->ready) {
         return FJ_ERR_NOT_READY;
     }
-    if (!isfinite(zero_if_finite(y_r, y_r_dot) + zero_if_finite(x[0], x[1]) + zero_if_finite(x[2], x[3]) +
-                  0.0F * x[4])) {
-        return FJ_ERR_NOT_FINITE;
-    }
     const fj_controller_params_t *p = &c->p;
     fj_controller_signals_t s;
-    /* Filters advance on copies so that a failed step leaves every state as it was. */
-    fj_filter2_t cf[4];
-    memcpy(cf, c->cf, sizeof cf);
+    /* Every state advances into a local next state (filters from c into cf and lpf, r_next, theta, lambda), committed
+     * only once every new value is finite: a failed step leaves the controller as it was. */
+    fj_filter2_t cf[4]; /* the filters' next states, from c->cf */
     float phi2[FJ_FLS_RULES];
     float phi4[FJ_FLS_RULES];
     float phi5[FJ_FLS_RULES];
@@ -370,12 +376,18 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.z[4] = c->g.g2 * c->g.g4 * x[4];
     memcpy(s.r, c->r, sizeof s.r);
     s.lambda = c->lambda;
-    fj_filter2_t lpf[3] = {c->lpf_x3, c->lpf_x5, c->lpf_u};
+    const bool lpfs = !robust && p->fls; /* the LPFs feed only the paper's basis */
+    fj_filter2_t lpf[3];                 /* their next states, from c->lpf_x3, lpf_x5, lpf_u */
     approximators(c, x, &s, lpf, phi2, phi4, phi5, &t);
+    /* the approximators' entries in use: the paper's five rules, the robust variant's four regressors,
+     * none with the FLS off (theta stays 0: its output and norm are 0) */
+    const size_t rules = !p->fls ? 0U : (robust ? (FJ_FLS_RULES - 1U) : FJ_FLS_RULES);
+    float fls[3];
     float sq[3];
-    const float fls2 = dot_and_square(c->theta2, phi2, &sq[0]); /* 0 with FLS off: phi = theta = 0 */
-    const float fls4 = dot_and_square(c->theta4, phi4, &sq[1]);
-    const float fls5 = dot_and_square(c->theta5, phi5, &sq[2]);
+    approximate(c, phi2, phi4, phi5, rules, fls, sq);
+    const float fls2 = fls[0];
+    const float fls4 = fls[1];
+    const float fls5 = fls[2];
     s.theta_norm[0] = sqrtf(sq[0]);
     s.theta_norm[1] = sqrtf(sq[1]);
     s.theta_norm[2] = sqrtf(sq[2]);
@@ -388,7 +400,7 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
      * noise-free), as the nominal terms of steps 2 and 4 bypass theirs. */
     const float bypass1 = robust ? y_r_dot : 0.0F;
     const float bypass1_dot = (robust && (c->steps > 0U)) ? (y_r_dot - c->y_r_dot_prev) / c->Ts : 0.0F;
-    fj_filter2_step(&cf[0], &c->cf_coef, s.alpha[0] - bypass1, true, &s.xc[0], &s.xc_dot[0]); /* (18-19) */
+    fj_filter2_step(&c->cf[0], &cf[0], &c->cf_coef, s.alpha[0] - bypass1, true, &s.xc[0], &s.xc_dot[0]); /* (18-19) */
     s.xc[0] += bypass1;
     s.xc_dot[0] += bypass1_dot;
     /* Step 2; robust: -ff2 (the nominal f2) added, and it bypasses command filter 2 with its exact
@@ -397,19 +409,19 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.lam[1] = s.z[1] - s.xc[0];
     s.ve[1] = s.lam[1] - s.r[1];
     s.alpha[1] = -p->c2 * s.lam[1] - t.ff2 - fls2 - 0.5F * s.ve[1] - s.ve[0] + s.xc_dot[0]; /* (31) */
-    fj_filter2_step(&cf[1], &c->cf_coef, s.alpha[1] + t.ff2, true, &s.xc[1], &s.xc_dot[1]);
+    fj_filter2_step(&c->cf[1], &cf[1], &c->cf_coef, s.alpha[1] + t.ff2, true, &s.xc[1], &s.xc_dot[1]);
     s.xc[1] -= t.ff2;
     s.xc_dot[1] -= t.ff2_dot;
     /* Step 3 */
     s.lam[2] = s.z[2] - s.xc[1];
     s.ve[2] = s.lam[2] - s.r[2];
     s.alpha[2] = -p->c3 * s.lam[2] - s.ve[1] + s.xc_dot[1]; /* (38) */
-    fj_filter2_step(&cf[2], &c->cf_coef, s.alpha[2], true, &s.xc[2], &s.xc_dot[2]);
+    fj_filter2_step(&c->cf[2], &cf[2], &c->cf_coef, s.alpha[2], true, &s.xc[2], &s.xc_dot[2]);
     /* Step 4; robust: -ff4 added and bypassing command filter 4 likewise */
     s.lam[3] = s.z[3] - s.xc[2];
     s.ve[3] = s.lam[3] - s.r[3];
     s.alpha[3] = -p->c4 * s.lam[3] - s.ve[2] - 0.5F * s.ve[3] - t.ff4 - fls4 + s.xc_dot[2]; /* (46) */
-    fj_filter2_step(&cf[3], &c->cf_coef, s.alpha[3] + t.ff4, true, &s.xc[3], &s.xc_dot[3]);
+    fj_filter2_step(&c->cf[3], &cf[3], &c->cf_coef, s.alpha[3] + t.ff4, true, &s.xc[3], &s.xc_dot[3]);
     s.xc[3] -= t.ff4;
     s.xc_dot[3] -= t.ff4_dot;
     /* Step 5 */
@@ -417,16 +429,9 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.ve[4] = s.lam[4] - s.r[4];
     s.v = -p->c5 * s.lam[4] - s.ve[3] - t.ff5 - fls5 - s.ve[4] - s.lambda + s.xc_dot[3]; /* (55) */
     s.w = sat(s.v, c->v_max);                                                            /* (5) */
-    s.u = sat(s.w / c->G, p->u_N); /* the division may round a hair above u_N: clamp again */
+    const float u_out = sat(s.w / c->G, p->u_N); /* the division may round a hair above u_N: clamp again */
 
     /* Derivatives of the states, all from this step's values. */
-    const float r_dot[5] = {
-        -p->c1 * s.r[0] + s.r[1] + (s.xc[0] - s.alpha[0]), /* (24) */
-        -p->c2 * s.r[1] + s.r[2] + (s.xc[1] - s.alpha[1]), /* (32) */
-        -p->c3 * s.r[2] + s.r[3] + (s.xc[2] - s.alpha[2]), /* (39) */
-        -p->c4 * s.r[3] + s.r[4] + (s.xc[3] - s.alpha[3]), /* (47) */
-        -p->c5 * s.r[4],                                   /* (56) */
-    };
     /* Step 5 (below eq. 50): lambda' = -lambda + (tau(v) - v). Robust variant: lambda' = -lambda_rate lambda +
      * (sat(v) - v), zero unless the command saturates; tau(v) - v is not, and with the paper's unit rate the
      * start-up saturation left lambda at -2e5 (2.3 A of current demand) 4 s later: RMS 0.27 rad against 0.0012
@@ -435,32 +440,38 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
                                              : (robust ? (-p->lambda_rate * s.lambda + (s.w - s.v))
                                                        : (-s.lambda + (tau(s.v, c->v_max) - s.v)));
     const float Ts = c->Ts;
-    float r_next[5];
-    float acc = zero_if_finite(s.v, s.u); /* 0 * every new value: NaN unless all are finite */
-    for (size_t i = 0U; i < 5U; i++) {
-        r_next[i] = s.r[i] + Ts * r_dot[i];
-        acc += 0.0F * r_next[i];
-    }
+    float r_next[5];                                                               /* r_i + Ts r_i' */
+    r_next[0] = s.r[0] + Ts * (-p->c1 * s.r[0] + s.r[1] + (s.xc[0] - s.alpha[0])); /* (24) */
+    r_next[1] = s.r[1] + Ts * (-p->c2 * s.r[1] + s.r[2] + (s.xc[1] - s.alpha[1])); /* (32) */
+    r_next[2] = s.r[2] + Ts * (-p->c3 * s.r[2] + s.r[3] + (s.xc[2] - s.alpha[2])); /* (39) */
+    r_next[3] = s.r[3] + Ts * (-p->c4 * s.r[3] + s.r[4] + (s.xc[3] - s.alpha[3])); /* (47) */
+    r_next[4] = s.r[4] + Ts * (-p->c5 * s.r[4]);                                   /* (56) */
+    float acc = zero_if_finite(s.v, u_out) + zero_if_finite(r_next[0], r_next[1]) +
+                zero_if_finite(r_next[2], r_next[3]) + 0.0F * r_next[4]; /* NaN unless every new value is finite */
     float theta2[FJ_FLS_RULES];
     float theta4[FJ_FLS_RULES];
     float theta5[FJ_FLS_RULES];
     const bool frozen = robust && ((s.v > c->v_max) || (s.v < -c->v_max)); /* saturated: no adaptation */
     const float step = frozen ? 0.0F : Ts;
     const float box = robust ? p->theta_max : INFINITY;
-    acc += adapt(c->theta2, phi2, p->eta2 * s.ve[1], p->sigma2, step, box, theta2); /* (33, 48, 57) */
-    acc += adapt(c->theta4, phi4, p->eta4 * s.ve[3], p->sigma4, step, box, theta4); /* phi = theta = 0: FLS off */
-    acc += adapt(c->theta5, phi5, p->eta5 * s.ve[4], p->sigma5, step, box, theta5);
+    acc += adapt(c->theta2, phi2, rules, p->eta2 * s.ve[1], p->sigma2, step, box, theta2); /* (33, 48, 57) */
+    acc += adapt(c->theta4, phi4, rules, p->eta4 * s.ve[3], p->sigma4, step, box, theta4);
+    acc += adapt(c->theta5, phi5, rules, p->eta5 * s.ve[4], p->sigma5, step, box, theta5);
     const float lambda_next = s.lambda + Ts * lambda_dot;
     acc += 0.0F * lambda_next;
 
-    if (!isfinite(acc)) {
-        return FJ_ERR_NUMERIC;
+    if (!isfinite(acc)) { /* every input reaches v: a non-finite one ends here too, and is told apart */
+        const float in =
+            zero_if_finite(y_r, y_r_dot) + zero_if_finite(x[0], x[1]) + zero_if_finite(x[2], x[3]) + 0.0F * x[4];
+        return isfinite(in) ? FJ_ERR_NUMERIC : FJ_ERR_NOT_FINITE;
     }
     /* Commit. */
     memcpy(c->cf, cf, sizeof cf);
-    c->lpf_x3 = lpf[0];
-    c->lpf_x5 = lpf[1];
-    c->lpf_u = lpf[2];
+    if (lpfs) {
+        c->lpf_x3 = lpf[0];
+        c->lpf_x5 = lpf[1];
+        c->lpf_u = lpf[2];
+    }
     memcpy(c->r, r_next, sizeof r_next);
     memcpy(c->theta2, theta2, sizeof theta2);
     memcpy(c->theta4, theta4, sizeof theta4);
@@ -470,7 +481,7 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     c->y_r_dot_prev = y_r_dot;
     c->steps++;
     c->sig = s;
-    *u = s.u;
+    *u = u_out;
     return FJ_OK;
 }
 

@@ -81,8 +81,7 @@ typedef struct {
     float x3f, x5f, uf;  /**< Butterworth-filtered FLS inputs (4) */
     float theta_norm[3]; /**< |theta_2|, |theta_4|, |theta_5| used in this step */
     float v;             /**< control law output (55), controller units */
-    float w;             /**< sat(v) (5), controller units */
-    float u;             /**< voltage: w / (g2 g4 g5) */
+    float w;             /**< sat(v) (5), controller units; the voltage is w / (g2 g4 g5) (fj_loop_t.u) */
 } fj_controller_signals_t;
 
 typedef struct {

@@ -104,20 +104,21 @@ void fj_filter2_reset(fj_filter2_t *filter)
     }
 }
 
-void fj_filter2_step(fj_filter2_t *filter, const fj_filter2_coef_t *coef, float a, bool start_at_input, float *value,
-                     float *rate)
+void fj_filter2_step(const fj_filter2_t *from, fj_filter2_t *to, const fj_filter2_coef_t *coef, float a,
+                     bool start_at_input, float *value, float *rate)
 {
-    if (!filter->started) {
-        filter->k1 = start_at_input ? a : 0.0F; /* kappa1(0) = alpha(0), kappa2(0) = 0 (Lemma 1) */
-        filter->k2 = 0.0F;
-        filter->started = true;
+    if (!from->started) {
+        to->k1 = start_at_input ? a : 0.0F; /* kappa1(0) = alpha(0), kappa2(0) = 0 (Lemma 1) */
+        to->k2 = 0.0F;
     } else {
-        const float k1 = filter->k1;
-        const float k2 = filter->k2;
-        filter->k1 = coef->phi[0][0] * k1 + coef->phi[0][1] * k2 + coef->gp[0] * filter->a_prev + coef->gn[0] * a;
-        filter->k2 = coef->phi[1][0] * k1 + coef->phi[1][1] * k2 + coef->gp[1] * filter->a_prev + coef->gn[1] * a;
+        const float k1 = from->k1;
+        const float k2 = from->k2;
+        const float a_prev = from->a_prev;
+        to->k1 = coef->phi[0][0] * k1 + coef->phi[0][1] * k2 + coef->gp[0] * a_prev + coef->gn[0] * a;
+        to->k2 = coef->phi[1][0] * k1 + coef->phi[1][1] * k2 + coef->gp[1] * a_prev + coef->gn[1] * a;
     }
-    filter->a_prev = a;
-    *value = filter->k1;
-    *rate = coef->omega * filter->k2;
+    to->started = true;
+    to->a_prev = a;
+    *value = to->k1;
+    *rate = coef->omega * to->k2;
 }

@@ -61,11 +61,12 @@ fj_status_t fj_filter2_design(fj_filter2_coef_t *coef, float omega, float zeta, 
 void fj_filter2_reset(fj_filter2_t *filter);
 
 /**
- * Advances to sample k with input a_k and returns the outputs at sample k.
+ * Advances to sample k with input a_k and returns the outputs at sample k: the state from *from, the
+ * new one into *to (the same filter, or a copy that a caller commits only when its whole step holds).
  * The first call initialises: k1 = a_0 if start_at_input (command filter), else k1 = 0 (LPF); k2 = 0.
  */
-void fj_filter2_step(fj_filter2_t *filter, const fj_filter2_coef_t *coef, float a, bool start_at_input, float *value,
-                     float *rate);
+void fj_filter2_step(const fj_filter2_t *from, fj_filter2_t *to, const fj_filter2_coef_t *coef, float a,
+                     bool start_at_input, float *value, float *rate);
 
 #ifdef __cplusplus
 }

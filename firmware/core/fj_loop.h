@@ -34,12 +34,7 @@ typedef struct {
 } fj_sensor_sample_t;
 
 typedef struct {
-    fj_controller_t ctrl; /* each part keeps the parameters it needs: no copy of the whole fj_config_t */
-    fj_pid_t pid;
-    fj_reference_t ref;
-    fj_velocity_t vel_link;
-    fj_velocity_t vel_motor;
-    fj_observer_t obs; /**< used when estimator.method = observer */
+    /* The loop's own fields first: within reach of one load's offset (1 KiB on Cortex-M4F). */
     float rad_per_count_link;
     float rad_per_count_motor;
     float amps_per_code;
@@ -57,6 +52,12 @@ typedef struct {
     float u;            /**< last voltage */
     fj_status_t last_status;
     bool ready;
+    fj_controller_t ctrl; /* each part keeps the parameters it needs: no copy of the whole fj_config_t */
+    fj_pid_t pid;
+    fj_reference_t ref;
+    fj_velocity_t vel_link;
+    fj_velocity_t vel_motor;
+    fj_observer_t obs; /**< used when estimator.method = observer */
 } fj_loop_t;
 
 /** Checks (fj_config_check) and starts a loop at k = 0. On error the loop outputs 0 V. */

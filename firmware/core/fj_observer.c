@@ -205,12 +205,13 @@ fj_status_t fj_observer_init(fj_observer_t *o, const fj_observer_model_t *m, con
             Phi[r][c] = E[r][c];
         }
     }
-    for (size_t r = 0U; r < 4U; r++) { /* [Phi Gamma] over a period and over the delay, rows q1..om */
-        for (size_t c = 0U; c < NA; c++) {
+    for (size_t r = 0U; r < 4U; r++) { /* Phi over a period and over the delay, rows q1..om */
+        for (size_t c = 0U; c < FJ_OBS_N; c++) {
             o->M[r][c] = E[r][c];
             o->MD[r][c] = ED[r][c];
         }
     }
+    o->b = m->Kt / (m->N * m->J2); /* Gamma's columns: g enters as d1 does, i as d2 / b */
     o->ag = m->mgd / m->J1;
     o->N = m->N;
     st = gain(o, q, Phi, T);
@@ -222,11 +223,22 @@ fj_status_t fj_observer_init(fj_observer_t *o, const fj_observer_model_t *m, con
     return FJ_OK;
 }
 
-/* One row of [Phi Gamma] (or its delayed twin) times (x, i, g): the inputs first, as the sums always ran. */
-static float row_times(const float m[NA], const float v[NA])
+/* out = the 4 rows of m (M or MD of fj_observer_t) times (x, i, g) held in v: g is added to the link
+ * disturbance d1 and b i to the motor's d2, which enter the model as they do, so Gamma is Phi's columns
+ * d1 and d2 (e^{A T} of the augmented model has them equal: held inputs and random walks alike). v's
+ * entries are read once, into registers. */
+static void rows_times(const float *m, const float v[FJ_OBS_N + 2U], float b, float out[4])
 {
-    return ((((((m[6] * v[6] + m[7] * v[7]) + m[0] * v[0]) + m[1] * v[1]) + m[2] * v[2]) + m[3] * v[3]) + m[4] * v[4]) +
-           m[5] * v[5];
+    const float x0 = v[Q1];
+    const float x1 = v[W1];
+    const float x2 = v[TH];
+    const float x3 = v[OM];
+    const float link = v[D1] + v[FJ_OBS_N + 1U];
+    const float motor = v[D2] + b * v[FJ_OBS_N];
+    for (size_t r = 0U; r < 4U; r++) {
+        const float *k = &m[r * FJ_OBS_N];
+        out[r] = ((((k[0] * x0 + k[1] * x1) + k[2] * x2) + k[3] * x3) + k[4] * link) + k[5] * motor;
+    }
 }
 
 void fj_observer_step(fj_observer_t *o, float q1, float q2, float i, float x_hat[4])
@@ -239,28 +251,24 @@ void fj_observer_step(fj_observer_t *o, float q1, float q2, float i, float x_hat
         x[TH] = th;
         o->started = true;
     } else {
-        const float p0 = row_times(o->M[Q1], x); /* gravity at the last estimate and the current, both held */
-        const float p1 = row_times(o->M[W1], x);
-        const float p2 = row_times(o->M[TH], x);
-        const float p3 = row_times(o->M[OM], x);
-        const float e_link = q1 - p0;
-        const float e_motor = th - p2;
-        x[Q1] = p0 + o->Kk[Q1][0] * e_link + o->Kk[Q1][1] * e_motor;
-        x[W1] = p1 + o->Kk[W1][0] * e_link + o->Kk[W1][1] * e_motor;
-        x[TH] = p2 + o->Kk[TH][0] * e_link + o->Kk[TH][1] * e_motor;
-        x[OM] = p3 + o->Kk[OM][0] * e_link + o->Kk[OM][1] * e_motor;
-        x[D1] = x[D1] + o->Kk[D1][0] * e_link + o->Kk[D1][1] * e_motor; /* d1, d2: random walks */
+        float p[4]; /* gravity at the last estimate and the current, both held; d1, d2 are random walks */
+        rows_times(&o->M[0][0], x, o->b, p);
+        const float e_link = q1 - p[Q1];
+        const float e_motor = th - p[TH];
+        x[D1] = x[D1] + o->Kk[D1][0] * e_link + o->Kk[D1][1] * e_motor;
         x[D2] = x[D2] + o->Kk[D2][0] * e_link + o->Kk[D2][1] * e_motor;
+        for (size_t r = 0U; r < 4U; r++) {
+            x[r] = p[r] + o->Kk[r][0] * e_link + o->Kk[r][1] * e_motor;
+        }
     }
     float sin_q1;
     float cos_q1;
     fj_sincos(x[Q1], &sin_q1, &cos_q1);
     x[FJ_OBS_N] = i;
     x[FJ_OBS_N + 1U] = -o->ag * cos_q1;
-    x_hat[0] = row_times(o->MD[Q1], x);
-    x_hat[1] = row_times(o->MD[W1], x);
-    x_hat[2] = row_times(o->MD[TH], x) * o->N;
-    x_hat[3] = row_times(o->MD[OM], x) * o->N;
+    rows_times(&o->MD[0][0], x, o->b, x_hat);
+    x_hat[2] *= o->N; /* th, om to the motor side again */
+    x_hat[3] *= o->N;
 }
 
 void fj_observer_disturbance(const fj_observer_t *o, float d[2])

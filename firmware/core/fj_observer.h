@@ -24,7 +24,8 @@
  *
  * Discretisation: exact for the held inputs, Phi = e^{A T}, Gamma = int_0^T e^{A s} ds B, by
  * scaling and squaring of the augmented matrix at init; rows d1, d2 of Phi are the identity's and
- * of Gamma zero, so only the rows q1..om are kept. Gains: the steady-state Kalman gain of
+ * of Gamma zero, so only the rows q1..om are kept, and Gamma is Phi's columns d1 and d2 (g enters the
+ * model as d1 does, b i as d2). Gains: the steady-state Kalman gain of
  * (Phi, H, Q T, R), by the doubling algorithm of the Riccati equation at init (about 15 steps, each
  * doubling the horizon; no heap, no double). All in float; nothing here allocates, blocks or prints.
  */
@@ -62,8 +63,9 @@ typedef struct {
 } fj_observer_noise_t;
 
 typedef struct {
-    float M[4][FJ_OBS_N + 2U];    /**< rows q1, w1, th, om of [Phi Gamma]: e^{A T} and the held (i, g) */
-    float MD[4][FJ_OBS_N + 2U];   /**< the same over delay_s: the prediction over the command delay */
+    float M[4][FJ_OBS_N];  /**< rows q1, w1, th, om of Phi = e^{A T}; Gamma is its columns d1 (g) and d2 (i / b) */
+    float MD[4][FJ_OBS_N]; /**< the same over delay_s: the prediction over the command delay */
+    float b;               /**< Kt / (N J2): the current's acceleration of the motor, link side */
     float Kk[FJ_OBS_N][FJ_OBS_M]; /**< steady-state Kalman gain (a posteriori form) */
     float ag;                     /**< m g d / J1 */
     float N;                      /**< gear ratio */

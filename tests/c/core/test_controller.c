@@ -330,7 +330,6 @@ static void test_first_step_by_hand(void)
     }
     FJ_CHECK_NEAR(s->v, -68.85, 1e-4);
     FJ_CHECK_NEAR(s->w, -68.85, 1e-4);
-    FJ_CHECK_NEAR(s->u, -68.85, 1e-4);
     FJ_CHECK_NEAR(u, -68.85, 1e-4);
     FJ_CHECK(c.steps == 1U);
     /* States after the step. */

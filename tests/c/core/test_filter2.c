@@ -160,7 +160,7 @@ static void test_steady_state_gain_is_one(void)
         float y = 0.0F;
         float r = 1.0F;
         for (int k = 0; k < 1000; k++) {
-            fj_filter2_step(&f, &c, 2.5F, false, &y, &r);
+            fj_filter2_step(&f, &f, &c, 2.5F, false, &y, &r);
         }
         FJ_CHECK_NEAR(y, 2.5, 1e-5);
         FJ_CHECK_NEAR(r, 0.0, 1e-3);
@@ -202,7 +202,7 @@ static void step_error(fj_disc_t disc, double w, double z, double T, int n, doub
     for (int k = 0; k < n; k++) {
         float y = 0.0F;
         float r = 0.0F;
-        fj_filter2_step(&f, &c, 1.0F, false, &y, &r);
+        fj_filter2_step(&f, &f, &c, 1.0F, false, &y, &r);
         double ye = 0.0;
         double re = 0.0;
         exact_step(w, z, (double)k * T, &ye, &re);
@@ -252,17 +252,17 @@ static void test_first_call_initialisation(void)
         float y = -1.0F;
         float r = -1.0F;
         /* Command filter: k1 = a_0, k2 = 0 (Lemma 1). */
-        fj_filter2_step(&cf, &c, 3.5F, true, &y, &r);
+        fj_filter2_step(&cf, &cf, &c, 3.5F, true, &y, &r);
         FJ_CHECK_NEAR(y, 3.5, 0.0);
         FJ_CHECK_NEAR(r, 0.0, 0.0);
         /* A constant input keeps it there: it started at its own fixed point. */
         for (int k = 0; k < 10; k++) {
-            fj_filter2_step(&cf, &c, 3.5F, true, &y, &r);
+            fj_filter2_step(&cf, &cf, &c, 3.5F, true, &y, &r);
         }
         FJ_CHECK_NEAR(y, 3.5, 1e-5);
         FJ_CHECK_NEAR(r, 0.0, 1e-3);
         /* LPF: starts at rest whatever the input. */
-        fj_filter2_step(&lpf, &c, 3.5F, false, &y, &r);
+        fj_filter2_step(&lpf, &lpf, &c, 3.5F, false, &y, &r);
         FJ_CHECK_NEAR(y, 0.0, 0.0);
         FJ_CHECK_NEAR(r, 0.0, 0.0);
     }
@@ -274,15 +274,15 @@ static void test_first_call_initialisation(void)
     fj_filter2_reset(&lpf);
     float y = 0.0F;
     float r = 0.0F;
-    fj_filter2_step(&lpf, &c, 3.5F, false, &y, &r);
-    fj_filter2_step(&lpf, &c, 0.0F, false, &y, &r); /* Euler uses a_{k-1} = 3.5, not a_k = 0 */
+    fj_filter2_step(&lpf, &lpf, &c, 3.5F, false, &y, &r);
+    fj_filter2_step(&lpf, &lpf, &c, 0.0F, false, &y, &r); /* Euler uses a_{k-1} = 3.5, not a_k = 0 */
     FJ_CHECK_NEAR(y, 0.0, 1e-6);
     FJ_CHECK_NEAR(r, 140.0, 1e-3);
     /* Tustin uses the average of a_{k-1} and a_k: with a_{k-1} = -a_k = 3.5 nothing moves. */
     FJ_CHECK(fj_filter2_design(&c, 200.0F, 0.9F, 0.001F, FJ_DISC_TUSTIN) == FJ_OK);
     fj_filter2_reset(&lpf);
-    fj_filter2_step(&lpf, &c, 3.5F, false, &y, &r);
-    fj_filter2_step(&lpf, &c, -3.5F, false, &y, &r);
+    fj_filter2_step(&lpf, &lpf, &c, 3.5F, false, &y, &r);
+    fj_filter2_step(&lpf, &lpf, &c, -3.5F, false, &y, &r);
     FJ_CHECK_NEAR(y, 0.0, 1e-6);
     FJ_CHECK_NEAR(r, 0.0, 1e-4);
 }
@@ -297,7 +297,7 @@ static void test_reset(void)
     float y = 0.0F;
     float r = 0.0F;
     for (int k = 0; k < 5; k++) {
-        fj_filter2_step(&f, &c, (float)k, true, &y, &r);
+        fj_filter2_step(&f, &f, &c, (float)k, true, &y, &r);
     }
     FJ_CHECK(f.started);
     fj_filter2_reset(&f);
@@ -306,7 +306,7 @@ static void test_reset(void)
     FJ_CHECK_NEAR(f.k2, 0.0, 0.0);
     FJ_CHECK_NEAR(f.a_prev, 0.0, 0.0);
     /* After a reset the next call is a first call again. */
-    fj_filter2_step(&f, &c, -7.0F, true, &y, &r);
+    fj_filter2_step(&f, &f, &c, -7.0F, true, &y, &r);
     FJ_CHECK_NEAR(y, -7.0, 0.0);
     FJ_CHECK_NEAR(r, 0.0, 0.0);
     fj_filter2_reset(NULL); /* tolerated (no-op): must not crash */

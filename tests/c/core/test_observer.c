@@ -69,12 +69,12 @@ static void test_discretisation(void)
     FJ_CHECK(fj_observer_init(&o, &m, &q, T_S) == FJ_OK);
     FJ_CHECK((o.iterations >= 5U) && (o.iterations <= 30U)); /* doubling: 2^iterations periods of the recursion */
     const float b = 0.03F / (70.0F * 2.0e-6F);
-    FJ_CHECK_NEAR(o.M[3][FJ_OBS_N], b * T_S, 0.01F * b * T_S); /* over one short period ~ b T */
-    FJ_CHECK_NEAR(o.M[1][FJ_OBS_N + 1U], T_S, 1.0e-6F);        /* gravity: w1' = ... + g */
+    FJ_CHECK_NEAR(o.b * o.M[3][5], b * T_S, 0.01F * b * T_S); /* over one short period ~ b T */
+    FJ_CHECK_NEAR(o.M[1][4], T_S, 1.0e-6F);                   /* d1 (and gravity): w1' = ... + g + d1 */
     FJ_CHECK_NEAR(o.M[0][1], T_S, 1.0e-6F);
     FJ_CHECK_NEAR(o.MD[0][0], 1.0F, 0.0F); /* no prediction: the identity */
     FJ_CHECK_NEAR(o.MD[0][1], 0.0F, 0.0F);
-    FJ_CHECK_NEAR(o.MD[3][FJ_OBS_N], 0.0F, 0.0F);
+    FJ_CHECK_NEAR(o.MD[3][5], 0.0F, 0.0F);
 }
 
 /* Phi of the 8 x 8 augmented system, rows d1, d2 included (the identity's: random walks). */
