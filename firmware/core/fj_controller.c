@@ -83,6 +83,23 @@ static float positive_member(const fj_controller_params_t *p, size_t i)
     return *(const float *)(const void *)((const unsigned char *)p + i * sizeof(float));
 }
 
+/* Every rate k of a forward Euler update at Ts: FJ_ERR_UNSTABLE unless k Ts < 2. */
+static fj_status_t check_rates(const fj_controller_params_t *p, float Ts, const char **bad)
+{
+    for (size_t i = 0U; i < FJ_POSITIVE_COUNT; i++) {
+        if ((((POSITIVE_RATES >> i) & 1U) != 0U) && (positive_member(p, i) * Ts >= 2.0F)) {
+            *bad = positive_names[i];
+            return FJ_ERR_UNSTABLE;
+        }
+    }
+    /* the paper's lambda has rate 1 (its limit is the Ts check of fj_controller_check); the robust one its own */
+    if ((p->variant == (uint32_t)FJ_VARIANT_ROBUST) && (p->lambda_rate * Ts >= 2.0F)) {
+        *bad = "lambda_rate";
+        return FJ_ERR_UNSTABLE;
+    }
+    return FJ_OK;
+}
+
 fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const fj_chain_gains_t *g,
                                 const char **field)
 {
@@ -117,16 +134,9 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
         *bad = "discretisation";
         return FJ_ERR_RANGE;
     }
-    for (size_t i = 0U; i < FJ_POSITIVE_COUNT; i++) {
-        if ((((POSITIVE_RATES >> i) & 1U) != 0U) && (positive_member(p, i) * Ts >= 2.0F)) {
-            *bad = positive_names[i];
-            return FJ_ERR_UNSTABLE;
-        }
-    }
-    /* the paper's lambda has rate 1 (its limit is the Ts check below); the robust one its own */
-    if ((p->variant == (uint32_t)FJ_VARIANT_ROBUST) && (p->lambda_rate * Ts >= 2.0F)) {
-        *bad = "lambda_rate";
-        return FJ_ERR_UNSTABLE;
+    st = check_rates(p, Ts, bad);
+    if (st != FJ_OK) {
+        return st;
     }
     fj_filter2_coef_t scratch; /* the filters' own design checks (Euler: omega Ts < 2 zeta) */
     st = fj_filter2_design(&scratch, p->omega, p->zeta, Ts, (fj_disc_t)p->discretisation);

@@ -10,6 +10,8 @@
 #define NA                (FJ_OBS_N + 2U) /* augmented with the two held inputs (i, g) */
 #define DOUBLING_MAX_ITER 64U             /* a horizon of 2^64 periods */
 #define DOUBLING_TOL      1.0e-6F
+#define AUG_W             ((size_t)FJ_OBS_N * 3U) /* [W A G] of the doubling: its row length */
+#define AUG_G             ((size_t)FJ_OBS_N * 2U) /* where its block G starts */
 
 enum { Q1 = 0, W1 = 1, TH = 2, OM = 3, D1 = 4, D2 = 5 };
 
@@ -18,16 +20,12 @@ static bool positive(float x) { return isfinite(x) && (x > 0.0F); }
 
 static fj_status_t check(const fj_observer_model_t *m, const fj_observer_noise_t *q, float T)
 {
-    const float must_be_positive[] = {m->K, m->J1, m->N, m->Kt, m->J2, q->q_d1, q->q_d2, q->r_link, q->r_motor, T};
-    const float may_be_zero[] = {m->F1, m->F2, m->mgd, q->q_w1, q->q_w2, q->delay_s};
-    for (size_t i = 0U; i < sizeof must_be_positive / sizeof must_be_positive[0]; i++) {
-        if (!positive(must_be_positive[i])) {
-            return isfinite(must_be_positive[i]) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
-        }
-    }
-    for (size_t i = 0U; i < sizeof may_be_zero / sizeof may_be_zero[0]; i++) {
-        if (!nonneg(may_be_zero[i])) {
-            return isfinite(may_be_zero[i]) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+    /* the first ten must be > 0, the others (friction, gravity, white accelerations, delay) may be 0 */
+    const float values[] = {m->K,       m->J1, m->N,  m->Kt, m->J2,  q->q_d1, q->q_d2, q->r_link,
+                            q->r_motor, T,     m->F1, m->F2, m->mgd, q->q_w1, q->q_w2, q->delay_s};
+    for (size_t i = 0U; i < sizeof values / sizeof values[0]; i++) {
+        if (!((i < 10U) ? positive(values[i]) : nonneg(values[i]))) {
+            return isfinite(values[i]) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
         }
     }
     return FJ_OK;
@@ -72,13 +70,23 @@ static bool add_symmetric(float X[FJ_OBS_N][FJ_OBS_N], float D[FJ_OBS_N][FJ_OBS_
     return converged;
 }
 
+/* P = S P~ S: the balanced states' covariance in the model's own. */
+static void unbalance(float P[FJ_OBS_N][FJ_OBS_N], const float S[FJ_OBS_N])
+{
+    for (size_t r = 0U; r < FJ_OBS_N; r++) {
+        for (size_t c = 0U; c < FJ_OBS_N; c++) {
+            P[r][c] *= S[r] * S[c];
+        }
+    }
+}
+
 static fj_status_t doubling(float P[FJ_OBS_N][FJ_OBS_N], float Phi[FJ_OBS_N][FJ_OBS_N], const fj_observer_noise_t *q,
                             float T, uint32_t *iterations)
 {
     float A[FJ_OBS_N][FJ_OBS_N];
     float At[FJ_OBS_N][FJ_OBS_N]; /* A' */
     float G[FJ_OBS_N][FJ_OBS_N] = {{0.0F}};
-    float aug[FJ_OBS_N][3U * FJ_OBS_N]; /* [I + G H, A, G], then [I, W^-1 A, W^-1 G] */
+    float aug[FJ_OBS_N][AUG_W]; /* [I + G H, A, G], then [I, W^-1 A, W^-1 G] */
     float tmp[FJ_OBS_N][FJ_OBS_N];
     float next[FJ_OBS_N][FJ_OBS_N];
     const float qd[FJ_OBS_N] = {0.0F, q->q_w1 * T, 0.0F, q->q_w2 * T, q->q_d1 * T, q->q_d2 * T};
@@ -100,38 +108,34 @@ static fj_status_t doubling(float P[FJ_OBS_N][FJ_OBS_N], float Phi[FJ_OBS_N][FJ_
     G[Q1][Q1] = (S[Q1] * S[Q1]) / q->r_link;
     G[TH][TH] = (S[TH] * S[TH]) / q->r_motor;
     const float *WA = &aug[0][FJ_OBS_N]; /* W^-1 A and W^-1 G, rows 3 n apart */
-    const float *WG = &aug[0][2U * FJ_OBS_N];
+    const float *WG = &aug[0][AUG_G];
     for (uint32_t it = 1U; it <= DOUBLING_MAX_ITER; it++) {
         fj_mat_mul(FJ_OBS_N, &G[0][0], &P[0][0], FJ_OBS_N, false, &tmp[0][0]);
         for (size_t r = 0U; r < FJ_OBS_N; r++) {
             for (size_t c = 0U; c < FJ_OBS_N; c++) {
                 aug[r][c] = tmp[r][c] + ((r == c) ? 1.0F : 0.0F);
                 aug[r][FJ_OBS_N + c] = A[r][c];
-                aug[r][2U * FJ_OBS_N + c] = G[r][c];
+                aug[r][AUG_G + c] = G[r][c];
                 At[c][r] = A[r][c];
             }
         }
-        if (!fj_mat_solve(FJ_OBS_N, 2U * FJ_OBS_N, &aug[0][0])) {
+        if (!fj_mat_solve(FJ_OBS_N, AUG_G, &aug[0][0])) {
             return FJ_ERR_UNSTABLE;
         }
         float acc = 0.0F;
-        fj_mat_mul(FJ_OBS_N, &A[0][0], WG, 3U * FJ_OBS_N, false, &tmp[0][0]); /* G + A W^-1 G A' */
+        fj_mat_mul(FJ_OBS_N, &A[0][0], WG, AUG_W, false, &tmp[0][0]); /* G + A W^-1 G A' */
         fj_mat_mul(FJ_OBS_N, &tmp[0][0], &A[0][0], FJ_OBS_N, true, &next[0][0]);
         (void)add_symmetric(G, next, &acc);
-        fj_mat_mul(FJ_OBS_N, &P[0][0], WA, 3U * FJ_OBS_N, false, &tmp[0][0]); /* H + A' H W^-1 A */
+        fj_mat_mul(FJ_OBS_N, &P[0][0], WA, AUG_W, false, &tmp[0][0]); /* H + A' H W^-1 A */
         fj_mat_mul(FJ_OBS_N, &At[0][0], &tmp[0][0], FJ_OBS_N, false, &next[0][0]);
         const bool converged = add_symmetric(P, next, &acc);
-        fj_mat_mul(FJ_OBS_N, &A[0][0], WA, 3U * FJ_OBS_N, false, &next[0][0]); /* A W^-1 A */
+        fj_mat_mul(FJ_OBS_N, &A[0][0], WA, AUG_W, false, &next[0][0]); /* A W^-1 A */
         memcpy(A, next, sizeof A);
         if (!isfinite(acc)) {
             return FJ_ERR_UNSTABLE;
         }
         if (converged) {
-            for (size_t r = 0U; r < FJ_OBS_N; r++) { /* P = S P~ S */
-                for (size_t c = 0U; c < FJ_OBS_N; c++) {
-                    P[r][c] *= S[r] * S[c];
-                }
-            }
+            unbalance(P, S);
             *iterations = it;
             return FJ_OK;
         }

@@ -36,6 +36,31 @@ def test_controller_step_within_2500_instructions(figures) -> None:
     assert figures["arm"]["loop_step_insns"]["min"] > ctrl["min"]
 
 
+def test_loop_step_within_1800_instructions(figures) -> None:
+    loop = figures["arm"]["loop_step_insns"]
+    assert loop["n"] == figures["steps"]
+    # the loop step holds the law, the observer and the reference: issue 17's bar is on all of it
+    assert loop["max"] <= bench.BOUNDS["loop_step_insns"], bench.report(figures)
+    assert loop["min"] > figures["arm"]["controller_step_insns"]["max"] // 2
+
+
+def test_ram_as_linked_with_the_stack_within_2_kib(figures) -> None:
+    sizes, arm = figures["sizes"], figures["arm"]
+    # one fj_loop_t and one fj_config_t as a drive links them, more than the loop alone
+    assert sizes["linked_core_ram_bytes"] > figures["compare"]["sizeof_fj_loop_t"]["arm"]
+    assert sizes["linked_core_ram_bytes"] + arm["stack_bytes"] <= bench.BOUNDS["ram_with_stack_bytes"], bench.report(figures)
+
+
+def test_enabling_the_drive_designs_the_observer_quickly(figures) -> None:
+    design = figures["design"]
+    # the doubling algorithm: a handful of steps, each doubling the Riccati recursion's horizon
+    assert 3 <= design["iterations"] <= 30
+    # both the check and the loop's start design the observer; the start does a little more
+    assert 0 < design["config_check_insns"] < design["loop_init_insns"]
+    # a few milliseconds at 170 MHz (the Riccati iteration it replaced took 12 million instructions)
+    assert design["loop_init_insns"] < 1_000_000
+
+
 def test_core_within_16_kib_of_flash(figures) -> None:
     sizes = figures["sizes"]
     assert sum(sizes["core_objects_flash_bytes"].values()) == sizes["core_flash_bytes"]
