@@ -149,9 +149,18 @@ static uint32_t controller_field_index(const char *field)
     return param_index(name);
 }
 
-/* fj_config_check(), designing the observer (when the configuration has one) into *obs: a scratch for
- * a check alone, the loop's own in fj_loop_init(), so that its Riccati iteration runs once there. */
-static fj_status_t check_config(const fj_config_t *cfg, uint32_t *bad_index, fj_observer_t *obs)
+/* The parts check_config() starts as it checks them: scratches for a check alone, the loop's own in
+ * fj_loop_init(), so that each is started once there (the observer's design above all). */
+typedef struct {
+    fj_pid_t *pid;
+    fj_velocity_t *vel_link;
+    fj_velocity_t *vel_motor;
+    fj_observer_t *obs; /* designed only when the configuration has the observer */
+} loop_parts_t;
+
+/* fj_config_check(), starting the PID, both speed estimators and (when the configuration has one) the
+ * observer into *into. */
+static fj_status_t check_config(const fj_config_t *cfg, uint32_t *bad_index, const loop_parts_t *into)
 {
     uint32_t unused = 0U;
     uint32_t *bad = (bad_index != NULL) ? bad_index : &unused;
@@ -186,19 +195,17 @@ static fj_status_t check_config(const fj_config_t *cfg, uint32_t *bad_index, fj_
             return st;
         }
     }
-    fj_pid_t pid_scratch;
-    st = fj_pid_init(&pid_scratch, &cfg->pid, cfg->nominal.N, cfg->controller.u_N, Ts);
+    st = fj_pid_init(into->pid, &cfg->pid, cfg->nominal.N, cfg->controller.u_N, Ts);
     if (st != FJ_OK) {
         *bad = param_index("pid.kp_link"); /* the table's ranges already caught a single bad gain */
         return st;
     }
-    fj_velocity_t scratch;
-    st = fj_velocity_init(&scratch, cfg->estimator.omega_link, Ts, velocity_method(cfg));
+    st = fj_velocity_init(into->vel_link, cfg->estimator.omega_link, Ts, velocity_method(cfg));
     if (st != FJ_OK) {
         *bad = param_index("estimator.omega_link");
         return st;
     }
-    st = fj_velocity_init(&scratch, cfg->estimator.omega_motor, Ts, velocity_method(cfg));
+    st = fj_velocity_init(into->vel_motor, cfg->estimator.omega_motor, Ts, velocity_method(cfg));
     if (st != FJ_OK) {
         *bad = param_index("estimator.omega_motor");
         return st;
@@ -207,7 +214,7 @@ static fj_status_t check_config(const fj_config_t *cfg, uint32_t *bad_index, fj_
         fj_observer_model_t om;
         fj_observer_noise_t on;
         observer_of(cfg, &om, &on);
-        st = fj_observer_init(obs, &om, &on, Ts);
+        st = fj_observer_init(into->obs, &om, &on, Ts);
         if (st != FJ_OK) { /* no observer can be designed for this model and these weights */
             *bad = param_index("estimator.method");
             return st;
@@ -218,7 +225,11 @@ static fj_status_t check_config(const fj_config_t *cfg, uint32_t *bad_index, fj_
 
 fj_status_t fj_config_check(const fj_config_t *cfg, uint32_t *bad_index)
 {
-    fj_observer_t scratch;
+    fj_pid_t pid;
+    fj_velocity_t vel_link;
+    fj_velocity_t vel_motor;
+    fj_observer_t obs;
+    const loop_parts_t scratch = {&pid, &vel_link, &vel_motor, &obs};
     return check_config(cfg, bad_index, &scratch);
 }
 
@@ -228,7 +239,8 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
         return FJ_ERR_NULL;
     }
     memset(loop, 0, sizeof *loop);
-    fj_status_t st = check_config(cfg, NULL, &loop->obs); /* designs loop->obs with the observer on */
+    const loop_parts_t parts = {&loop->pid, &loop->vel_link, &loop->vel_motor, &loop->obs};
+    fj_status_t st = check_config(cfg, NULL, &parts); /* starts these parts: the observer designed once */
     if (st != FJ_OK) {
         loop->last_status = st;
         return st;
@@ -244,16 +256,7 @@ fj_status_t fj_loop_init(fj_loop_t *loop, const fj_config_t *cfg)
         st = fj_controller_set_model(&loop->ctrl, &model);
     }
     if (st == FJ_OK) {
-        st = fj_pid_init(&loop->pid, &cfg->pid, cfg->nominal.N, cfg->controller.u_N, Ts);
-    }
-    if (st == FJ_OK) {
         st = fj_reference_init(&loop->ref, &cfg->reference, Ts);
-    }
-    if (st == FJ_OK) {
-        st = fj_velocity_init(&loop->vel_link, cfg->estimator.omega_link, Ts, velocity_method(cfg));
-    }
-    if (st == FJ_OK) {
-        st = fj_velocity_init(&loop->vel_motor, cfg->estimator.omega_motor, Ts, velocity_method(cfg));
     }
     loop->rad_per_count_link = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_link;
     loop->rad_per_count_motor = FJ_TWO_PI / (float)cfg->sensors.encoder_cpr_motor;
