@@ -5,14 +5,24 @@
  * Clock: HSI16 (or an HSE crystal, FJ_STM32G4_HSE_HZ) -> PLL (/M to 4 MHz, x85, /2) = 170 MHz
  * SYSCLK = HCLK = PCLK1 = PCLK2, range 1 boost mode, 4 flash wait states. Timers run at 170 MHz.
  *
- * Pins (NUCLEO-G474RE):
+ * Pins (NUCLEO-G474RE; the README's wiring table gives the external parts of each):
  *   PA5            LD2, on while ENABLED, blinking otherwise (slow: alive, fast: FAULT)
  *   PA11/PA12 AF9  FDCAN1 RX/TX (fj_g4_can.h)
  *   PA0/PA1 AF1    TIM2 CH1/CH2: motor-shaft encoder A/B (32-bit counter)       drive mode only
  *   PB4/PB5 AF2    TIM3 CH1/CH2: link encoder A/B (16-bit, extended to 32 bits)  drive mode only
- *   PC0            ADC1_IN6: current-sense amplifier output                     drive mode only
+ *   PC1 analog     current-sense amplifier output: ADC1_IN7 (injected JSQ1) and  drive mode only
+ *                  COMP3_INP (INPSEL = 1), the over-current trip's + threshold
+ *   PA7 analog     the same amplifier output (a wire from PC1): COMP2_INP        drive mode only
+ *                  (INPSEL = 0), the trip's - threshold (COMP3 has no second pin for it)
+ *   PC2 analog     bus voltage through the divider: ADC1_IN8 (injected JSQ2)    drive mode only
  *   PA8/PB13 AF6   TIM1 CH1/CH1N: half-bridge A high/low gate                  drive mode only
  *   PA9/PB14 AF6   TIM1 CH2/CH2N: half-bridge B high/low gate                  drive mode only
+ *                  (all four: output low from reset, before TIM1 takes them; 10 kohm pull-downs)
+ *
+ * Internal paths of drive mode (no pins): DAC3_CH1 -> COMP3_INM (INMSEL = 100) and DAC3_CH2 ->
+ * COMP2_INM (INMSEL = 100), the trip thresholds; COMP3 and COMP2 outputs -> TIM1 BRK (TIM1_AF1
+ * BKCMP3E, BKCMP2E); Cortex-M4 LOCKUP -> TIM1 BRK (SYSCFG_CFGR2.CLL); TIM1 TRGO (update, at the
+ * counter's underflow = the PWM period's centre) -> ADC1 injected trigger (JEXTSEL 0, rising).
  *
  * Interrupt priorities: SysTick 0 (it must preempt everything for fj_g4_micros), FDCAN1 line 0 and
  * TIM6 both FJ_G4_PRIO_CONTROL, so that the drive (fj_drive_t) is only ever touched by one
@@ -32,10 +42,17 @@
 #define FJ_STM32G4_HSE_HZ 0
 #endif
 
-/** Drive mode: the power stage's supply, V; duty = u / FJ_STM32G4_VBUS_V (no bus-voltage ADC). */
+/** Drive mode: the power stage's nominal supply, V: the drive's supply limit (fj_drive_limits_t); the
+ *  duty divides by the measured bus voltage (FJ_G4_VBUS_CHANNEL). */
 #ifndef FJ_STM32G4_VBUS_V
 #define FJ_STM32G4_VBUS_V 12.0F
 #endif
+
+/* ---- drive-mode analog channels (ADC1, 12 bits, VREF+ = VDDA = 3.3 V) ---- */
+#define FJ_G4_CURRENT_CHANNEL 7U /**< ADC1_IN7 = PC1: current-sense amplifier, 0 A at mid-scale */
+#define FJ_G4_VBUS_CHANNEL    8U /**< ADC1_IN8 = PC2: bus voltage x FJ_G4_VBUS_DIVIDER_GAIN */
+/** The bus divider: 100 kohm over 6.8 kohm, Vbus = Vpin x (100 + 6.8) / 6.8 (3.3 V at the pin = 51.8 V). */
+#define FJ_G4_VBUS_DIVIDER_GAIN (106.8F / 6.8F)
 
 /** 170 MHz from the PLL (see above). Call first, before any peripheral. */
 void fj_g4_clock_init(void);
