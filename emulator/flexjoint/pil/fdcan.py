@@ -107,10 +107,13 @@ class Fdcan(Peripheral):
     """Written only with CCCR.CCE and INIT set (RM0440: "protected write")."""
 
     def __init__(self, clock: Clock, frame_cycles: int, on_transmit: Callable[[WireFrame], None]) -> None:
-        super().__init__(FDCAN1_BASE, clock)
-        self.ram = [0] * (SRAMCAN_SIZE // 4)
         self.frame_cycles = frame_cycles
         self.on_transmit = on_transmit
+        super().__init__(FDCAN1_BASE, clock)
+
+    def reset(self) -> None:
+        super().reset()
+        self.ram = [0] * (SRAMCAN_SIZE // 4)
         self._fifo = [_RxFifo(), _RxFifo()]
         self._tx_order: deque[int] = deque()  # requested Tx buffers, oldest first (not yet sent)
         self._tx_put = 0

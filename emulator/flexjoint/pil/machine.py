@@ -29,9 +29,30 @@ taken at once (tail-chaining without its timing). WFI (found in the image's code
 take puts the core to sleep: Unicorn is sent onto a sled of NOPs for the rest of its slice, whose
 length there gives the instructions not executed.
 
-Not modelled: fault exceptions (a fault stops the run with the instruction), PSP and unprivileged
-thread mode, BASEPRI and FAULTMASK, SVC and PendSV, the sleep-on-exit bit, wait states and the ART
-cache (in the CPI).
+Faults (ARMv7-M "Fault behavior", "Lockup"): an access to an address of the memory map where
+nothing is (not the peripheral space, whose holes are unmodelled accesses) is a precise BusFault,
+an undefined instruction, a coprocessor instruction with the FPU off, an invalid state or an
+unaligned access a UsageFault, a BKPT (no debugger) a HardFault, an access the MPU refuses a
+MemManage fault (``mpu``), a frame that cannot be stacked (outside SRAM, or refused by the MPU) a
+stacking fault (STKERR, MSTKERR). A configurable fault whose handler is disabled (SHCSR) or not
+above the running priority (or with PRIMASK set) escalates to HardFault (HFSR.FORCED); CFSR,
+MMFAR and BFAR record it. A fault at HardFault's or NMI's priority, or one while stacking for
+HardFault, is a lockup: the core stops executing (PC 0xEFFFFFFE) until a reset, the peripherals
+run on, and ``on_lockup`` is told (the board: TIM1's system break when SYSCFG_CFGR2.CLL is set).
+A fault found by a memory hook is taken after its slice (Unicorn does not say how far the slice
+got: the slice counts as executed in full, time errs by at most ``SLICE_MAX`` cycles at a fault);
+its stacked return address is the faulting instruction's (a refused MPU access: the next one).
+The harness injects faults (``inject_fault``): taken at the next instruction boundary.
+
+Reset (``reset``): a system reset (the IWDG's, SYSRESETREQ's, the pin's: ``request_reset``)
+puts every model back to its reset values (each keeps what the manual says a system reset keeps:
+RCC_CSR's reset flags, DBGMCU), clears the exception state and lockup, and re-enters the image at
+its reset vector with the initial stack pointer (SRAM's contents kept, as on the chip);
+``on_reset`` is told the source (the board: the RCC reset flag). ``resets`` lists them.
+
+Not modelled: PSP and unprivileged thread mode, BASEPRI and FAULTMASK, SVC and PendSV, the
+sleep-on-exit bit, wait states and the ART cache (in the CPI), imprecise BusFaults, the MPU's
+execute-never and unprivileged permissions.
 """
 
 from __future__ import annotations
@@ -44,14 +65,18 @@ from typing import Protocol
 import capstone
 from unicorn import (
     UC_ARCH_ARM,
+    UC_ERR_INSN_INVALID,
     UC_HOOK_CODE,
     UC_HOOK_INTR,
     UC_HOOK_MEM_FETCH_UNMAPPED,
+    UC_HOOK_MEM_READ,
     UC_HOOK_MEM_READ_UNMAPPED,
+    UC_HOOK_MEM_WRITE,
     UC_HOOK_MEM_WRITE_PROT,
     UC_HOOK_MEM_WRITE_UNMAPPED,
     UC_MEM_FETCH_UNMAPPED,
     UC_MEM_READ_UNMAPPED,
+    UC_MEM_WRITE,
     UC_MEM_WRITE_UNMAPPED,
     UC_MODE_MCLASS,
     UC_MODE_THUMB,
@@ -66,7 +91,15 @@ from unicorn.unicorn_py3.unicorn import Uc, UcContext, UcError
 from flexjoint.pil.errors import PilError
 from flexjoint.pil.image import Image
 from flexjoint.pil.peripherals.base import Clock, Peripheral, Unmodelled
-from flexjoint.pil.peripherals.system import Scs
+from flexjoint.pil.peripherals.system import (
+    BFARVALID,
+    BUSFAULT,
+    HARDFAULT,
+    MEMMANAGE,
+    MMARVALID,
+    USAGEFAULT,
+    Scs,
+)
 
 FLASH_BASE, FLASH_SIZE = 0x0800_0000, 512 * 1024
 SRAM_BASE, SRAM_SIZE = 0x2000_0000, 128 * 1024
@@ -90,6 +123,20 @@ _FRAME_REGS = (
     r.UC_ARM_REG_PC,
     r.UC_ARM_REG_XPSR,
 )
+PERIPHERAL_SPACES = ((0x4000_0000, 0x6000_0000), (0xE000_0000, 0xE010_0000))
+"""The peripheral regions and the private peripheral bus: a hole there is an unmodelled access."""
+LOCKUP_PC = 0xEFFF_FFFE
+IACCVIOL, DACCVIOL, MSTKERR = 1 << 0, 1 << 1, 1 << 4  # CFSR: MemManage
+IBUSERR, PRECISERR, STKERR = 1 << 8, 1 << 9, 1 << 12  # CFSR: BusFault
+UNDEFINSTR, INVSTATE, NOCP, UNALIGNED, DIVBYZERO = 1 << 16, 1 << 17, 1 << 19, 1 << 24, 1 << 25  # UsageFault
+_CPU_FAULTS = {  # Unicorn's (QEMU's) exception number -> the ARMv7-M fault it is
+    1: (USAGEFAULT, UNDEFINSTR, "an undefined instruction"),
+    7: (HARDFAULT, 0, "a BKPT instruction with no debugger"),
+    17: (USAGEFAULT, NOCP, "a coprocessor instruction with the FPU off"),
+    18: (USAGEFAULT, INVSTATE, "an instruction in an invalid state"),
+    22: (USAGEFAULT, UNALIGNED, "an unaligned access"),
+    23: (USAGEFAULT, DIVBYZERO, "a division by zero"),
+}
 _EXC_NAMES = {2: "NMI", 3: "HardFault", 4: "MemManage", 5: "BusFault", 6: "UsageFault", 11: "SVCall", 14: "PendSV", 15: "SysTick"}
 
 
@@ -138,7 +185,15 @@ class Machine:
         self.sleeping = False
         self._sleep_pc = 0
         self._phantom = 0  # hooked pseudo-instructions (exception returns) the count included
-        self._fault: str | None = None
+        self._fault: str | None = None  # an unmodelled access: the run stops
+        self._pending_fault: tuple[int, int, str, int | None] | None = None  # (exception, CFSR bits, what, address)
+        self._reset_request: str | None = None
+        self.locked_up = False
+        self.faults: list[str] = []  # every fault taken (and lockup), with its time and instruction
+        self.resets: list[tuple[int, str]] = []  # (cycle, source) of each system reset
+        self.on_reset: list[Callable[[str], None]] = []
+        self.on_lockup: list[Callable[[], None]] = []
+        self._mpu_hooks: list[int] = []
         self._contexts: list[UcContext] = []  # the interrupted contexts of the active exceptions
         self._cs = capstone.Cs(capstone.CS_ARCH_ARM, capstone.CS_MODE_THUMB | capstone.CS_MODE_MCLASS)
         self.uc = uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS)
@@ -152,6 +207,9 @@ class Machine:
         uc.mem_write(SLED_BASE, NOP * (SLED_SIZE // 2))
         uc.mem_map(RETURN_PAGE, 0x1000, UC_PROT_READ | UC_PROT_EXEC)
         uc.mem_write(RETURN_PAGE, NOP * 0x800)
+        self.models: list[Peripheral] = [scs, *peripherals]
+        scs.on_reset_request = lambda: self.request_reset("SFT")
+        scs.on_mpu_change = self._mpu_changed
         all_regions = [Region(p.base, p.size, p.name, p.read, p.write) for p in (scs, *peripherals)] + list(regions)
         self._map_regions(all_regions)
         self.sources: list[EventSource] = [scs, *peripherals, *sources]
@@ -164,7 +222,7 @@ class Machine:
             self._on_bad_access,
         )
         uc.hook_add(UC_HOOK_INTR, self._on_cpu_exception)
-        self._reset()
+        self._reset_core()
 
     # ---- set-up ----
 
@@ -186,13 +244,40 @@ class Machine:
                     found.append(seg.address + off)
         return found
 
-    def _reset(self) -> None:
-        sp, reset = self.image.word(FLASH_BASE), self.image.word(FLASH_BASE + 4)
-        assert sp is not None and reset is not None  # check_board
-        self.uc.reg_write(r.UC_ARM_REG_MSP, sp)
-        self.uc.reg_write(r.UC_ARM_REG_SP, sp)
-        self.uc.reg_write(r.UC_ARM_REG_PC, reset | 1)
-        self.uc.reg_write(r.UC_ARM_REG_LR, 0xFFFF_FFFF)
+    def _reset_core(self) -> None:
+        """The core after reset: registers cleared, MSP and PC from the vector table (at 0x08000000:
+        the flash, as the boot pins of the NUCLEO-G474RE select it)."""
+        uc = self.uc
+        sp = struct.unpack("<I", bytes(uc.mem_read(FLASH_BASE, 4)))[0]
+        reset = struct.unpack("<I", bytes(uc.mem_read(FLASH_BASE + 4, 4)))[0]
+        for reg in range(r.UC_ARM_REG_R0, r.UC_ARM_REG_R12 + 1):
+            uc.reg_write(reg, 0)
+        for reg in (r.UC_ARM_REG_PRIMASK, r.UC_ARM_REG_BASEPRI, r.UC_ARM_REG_FAULTMASK, r.UC_ARM_REG_CONTROL):
+            uc.reg_write(reg, 0)
+        uc.reg_write(r.UC_ARM_REG_MSP, sp)
+        uc.reg_write(r.UC_ARM_REG_SP, sp)
+        uc.reg_write(r.UC_ARM_REG_LR, 0xFFFF_FFFF)
+        uc.reg_write(r.UC_ARM_REG_PC, reset | 1)
+
+    def request_reset(self, source: str) -> None:
+        """A system reset from ``source`` (an RCC_CSR flag name: IWDG, SFT, PIN), done at the end of
+        the current slice or event."""
+        self._reset_request = source
+        self.uc.emu_stop()
+
+    def reset(self, source: str) -> None:
+        """A system reset now (see the module's text)."""
+        self._reset_request = None
+        for model in self.models:
+            model.reset()
+        self._contexts.clear()
+        self._pending_fault = None
+        self.sleeping = self.locked_up = False
+        self._mpu_changed()
+        self._reset_core()
+        self.resets.append((self.clock.now, source))
+        for listener in self.on_reset:
+            listener(source)
 
     # ---- errors ----
 
@@ -219,14 +304,116 @@ class Machine:
             UC_MEM_WRITE_UNMAPPED: f"{size}-byte write of 0x{value:X}",
             UC_MEM_FETCH_UNMAPPED: "instruction fetch",
         }.get(access)
-        if what is not None:
+        if what is not None and not any(lo <= address < hi for lo, hi in PERIPHERAL_SPACES):
+            bits = IBUSERR if access == UC_MEM_FETCH_UNMAPPED else PRECISERR | BFARVALID
+            self._raise_fault(BUSFAULT, bits, f"a {what} at 0x{address:08X}, where the memory map has nothing", address)
+        elif what is not None:
             self._fail(f"unmodelled access: {what} at 0x{address:08X} (no model of this address)")
         else:  # UC_MEM_WRITE_PROT: flash (and the machine's own code pages) are read and execute only
             self._fail(f"unmodelled access: {size}-byte write of 0x{value:X} to read-only memory at 0x{address:08X}")
         return False
 
     def _on_cpu_exception(self, uc: Uc, intno: int, _data: object) -> None:
-        self._fail(f"the core raised CPU exception {intno} (a fault, SVC or BKPT: not modelled)")
+        fault = _CPU_FAULTS.get(intno)
+        if fault is None:
+            self._fail(f"the core raised CPU exception {intno} (an SVC or an exception not modelled)")
+            return
+        self._raise_fault(fault[0], fault[1], fault[2], None)
+
+    # ---- faults ----
+
+    def _raise_fault(self, exception: int, cfsr_bits: int, what: str, address: int | None) -> None:
+        """A fault found inside a slice: the slice stops, the fault is taken after it."""
+        if self._pending_fault is None:
+            self._pending_fault = (exception, cfsr_bits, what, address)
+        self.uc.emu_stop()
+
+    def inject_fault(self, exception: int = HARDFAULT, what: str = "injected by the harness") -> None:
+        """A fault as if the next instruction raised it (the harness's HardFault, MemManage, ...)."""
+        self._pending_fault = (
+            exception,
+            {MEMMANAGE: DACCVIOL, BUSFAULT: PRECISERR, USAGEFAULT: UNDEFINSTR}.get(exception, 0),
+            what,
+            None,
+        )
+
+    def _take_fault(self) -> None:
+        assert self._pending_fault is not None
+        exception, bits, what, address = self._pending_fault
+        self._pending_fault = None
+        where = self.where()
+        taken = self._enter_fault(exception, bits, address)
+        escalated = f" (taken as {taken})" if taken != exception_name(exception) else ""
+        self.faults.append(
+            f"{exception_name(exception)} at {self.clock.seconds:.6f} s{escalated}: {what}, by the instruction at {where}"
+        )
+
+    def _enter_fault(self, exception: int, bits: int, address: int | None) -> str:
+        """Enters the fault (or what it escalates to); returns what was entered (or "lockup")."""
+        scs = self.scs
+        forced = False
+        if exception != HARDFAULT and (
+            not scs.fault_enabled(exception)
+            or scs.priority(exception) >= scs.execution_priority()
+            or self.uc.reg_read(r.UC_ARM_REG_PRIMASK) & 1
+        ):
+            exception, forced = HARDFAULT, True
+        scs.note_fault(bits, address, forced)
+        if exception == HARDFAULT and scs.execution_priority() < 0:
+            self._lockup("a fault at HardFault's or NMI's priority")
+            return "lockup"
+        self.sleeping = False
+        saved = self._push_frame(exception)
+        if saved is None:  # the frame could not be stacked: a derived fault
+            if exception == HARDFAULT:
+                self._lockup("HardFault's exception frame could not be stacked")
+                return "lockup"
+            return self._enter_fault(exception, MSTKERR if exception == MEMMANAGE else STKERR, None)
+        scs.activate(exception)
+        self._contexts.append(saved)
+        self.exceptions_taken += 1
+        return exception_name(exception)
+
+    def _lockup(self, why: str) -> None:
+        self.locked_up = True
+        self.sleeping = False
+        self.faults.append(f"lockup at {self.clock.seconds:.6f} s: {why}")
+        self.uc.reg_write(r.UC_ARM_REG_PC, LOCKUP_PC)
+        for listener in self.on_lockup:
+            listener()
+
+    # ---- the MPU ----
+
+    def _mpu_changed(self) -> None:
+        """Hooks on the regions the MPU refuses (the machine checks them; everything else runs free)."""
+        for hook in self._mpu_hooks:
+            self.uc.hook_del(hook)
+        self._mpu_hooks = []
+        if not self.scs.regs[0xD94] & 1:  # MPU_CTRL.ENABLE
+            return
+        if not self.scs.regs[0xD94] & 4:
+            self._fail("unmodelled access: the MPU enabled without PRIVDEFENA (a map of regions for all memory)")
+            return
+        for region in self.scs.mpu_regions():
+            if region.denies(write=True):
+                self._mpu_hooks.append(
+                    self.uc.hook_add(
+                        UC_HOOK_MEM_READ | UC_HOOK_MEM_WRITE,
+                        self._on_mpu_access,
+                        begin=region.base,
+                        end=region.base + region.size - 1,
+                    )
+                )
+
+    def _on_mpu_access(self, uc: Uc, access: int, address: int, size: int, value: int, _data: object) -> None:
+        write = access == UC_MEM_WRITE
+        if self.scs.mpu_denies(address, write, self.scs.execution_priority()):
+            self._raise_fault(
+                MEMMANAGE,
+                DACCVIOL | MMARVALID,
+                f"a {size}-byte {'write' if write else 'read'} at 0x{address:08X} the MPU refuses",
+                address,
+            )
 
     def _mmio_read(self, uc: Uc, offset: int, size: int, regs: list[Region]) -> int:
         addr = self._page_address(regs, offset)
@@ -257,23 +444,24 @@ class Machine:
 
     # ---- exceptions ----
 
-    def _push_frame(self, exception: int) -> UcContext:
-        """Exception entry; returns the interrupted context (Unicorn's copy of the core's state)."""
+    def _push_frame(self, exception: int) -> UcContext | None:
+        """Exception entry (before the exception is active); returns the interrupted context
+        (Unicorn's copy of the core's state), or None when the frame cannot be stacked there."""
         uc = self.uc
         saved = uc.context_save()
         r0, r1, r2, r3, r12, lr, pc, xpsr, sp, control = uc.reg_read_batch(_FRAME_REGS + (r.UC_ARM_REG_SP, r.UC_ARM_REG_CONTROL))
         extended = bool(control & 0x4)
         size = 0x68 if extended else 0x20
         frame = (sp - size) & ~7
-        xpsr = (xpsr & ~0x3FF) | (self.scs.active[-2] if len(self.scs.active) > 1 else 0) | ((1 << 9) if (sp - size) & 4 else 0)
+        priority = self.scs.priority(exception)
+        if not SRAM_BASE <= frame <= SRAM_BASE + SRAM_SIZE - size or any(
+            self.scs.mpu_denies(a, True, priority) for a in range(frame, frame + size, 4)
+        ):
+            return None
+        xpsr = (xpsr & ~0x3FF) | (self.scs.active[-1] if self.scs.active else 0) | ((1 << 9) if (sp - size) & 4 else 0)
         words = [r0, r1, r2, r3, r12, lr, pc, xpsr]  # the extended frame's FP words: space only (see above)
-        try:
-            uc.mem_write(frame, struct.pack(f"<{len(words)}I", *words))
-        except UcError:
-            raise PilError(
-                f"stack overflow: the exception frame of {exception_name(exception)} at 0x{frame:08X} is outside SRAM"
-            ) from None
-        exc_return = (0xFFFF_FFE1 if extended else 0xFFFF_FFF1) | (0 if len(self.scs.active) > 1 else 0x8)
+        uc.mem_write(frame, struct.pack(f"<{len(words)}I", *words))
+        exc_return = (0xFFFF_FFE1 if extended else 0xFFFF_FFF1) | (0 if self.scs.active else 0x8)
         vtor = self.scs.regs[0xD08]
         vector = struct.unpack("<I", bytes(uc.mem_read((vtor if vtor else FLASH_BASE) + 4 * exception, 4)))[0]
         uc.reg_write_batch(
@@ -297,8 +485,15 @@ class Machine:
         if self.sleeping:
             self.sleeping = False
             self.uc.reg_write(r.UC_ARM_REG_PC, self._sleep_pc | 1)
+        saved = self._push_frame(exc)
+        if saved is None:  # stacking failed: the interrupt stays pending, the stacking fault is taken
+            self.faults.append(
+                f"stacking of {exception_name(exc)} at {self.clock.seconds:.6f} s failed (SP 0x{self.uc.reg_read(r.UC_ARM_REG_SP):08X})"
+            )
+            self._enter_fault(BUSFAULT, STKERR, None)
+            return True
         self.scs.activate(exc)
-        self._contexts.append(self._push_frame(exc))
+        self._contexts.append(saved)
         self.exceptions_taken += 1
         return True
 
@@ -367,7 +562,9 @@ class Machine:
         try:
             uc.emu_start(pc | 1, 0xFFFF_FFFF_FFFF, count=count)
         except UcError as err:
-            if self._fault is None:
+            if err.errno == UC_ERR_INSN_INVALID and self._pending_fault is None:
+                self._pending_fault = (USAGEFAULT, UNDEFINSTR, "an undefined instruction", None)
+            if self._fault is None and self._pending_fault is None:
                 self._fault = f"the image stopped: {err}, at the instruction {self.where()}"
         if self._fault is not None:
             raise PilError(self._fault)
@@ -379,17 +576,25 @@ class Machine:
             uc.reg_write(r.UC_ARM_REG_PC, self._sleep_pc | 1)
         self.instructions += executed
         self.clock.now += executed * CYCLES_PER_INSTRUCTION
+        if self._pending_fault is not None and self._reset_request is None:
+            self._take_fault()
         return executed
 
     def run_until(self, t_end: int, stop: Callable[[], bool] = lambda: False) -> None:
         """Runs the image until cycle ``t_end`` or until ``stop()`` holds (checked after each event)."""
         while True:
             nxt = self._events()
+            if self._reset_request is not None:
+                self.reset(self._reset_request)
+                continue
             if stop() or self.clock.now >= t_end:
                 return
-            self._take()
+            if self._pending_fault is not None and not self.locked_up:
+                self._take_fault()  # injected by the harness
+            if not self.locked_up:
+                self._take()
             horizon = t_end if nxt is None else min(nxt, t_end)
-            if self.sleeping:
+            if self.sleeping or self.locked_up:
                 self.clock.now = max(self.clock.now, horizon)
                 continue
             self._run_slice(max(1, min(SLICE_MAX, (horizon - self.clock.now) // CYCLES_PER_INSTRUCTION)))
@@ -397,7 +602,7 @@ class Machine:
     def run_to_idle(self, max_cycles: int) -> bool:
         """Runs until the core first sleeps (the end of the image's start-up); False if not within ``max_cycles``."""
         end = self.clock.now + max_cycles
-        self.run_until(end, stop=lambda: self.sleeping)
+        self.run_until(end, stop=lambda: self.sleeping or self.locked_up)
         return self.sleeping
 
 

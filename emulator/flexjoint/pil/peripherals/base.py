@@ -6,6 +6,7 @@ image there with the address and the instruction. Sub-word accesses read or merg
 register's word (GPIO, the NVIC's priority bytes). Models with a time behaviour (timers, SysTick,
 FDCAN transmissions) give the machine the cycle of their next event (``next_event``) and handle it
 (``run_events``); an interrupt request is a level (``irq_levels``) that the NVIC latches as pending.
+A system reset (``Machine.reset``) puts every model back to its reset values (``reset``).
 """
 
 from __future__ import annotations
@@ -42,7 +43,13 @@ class Peripheral:
     def __init__(self, base: int, clock: Clock) -> None:
         self.base = base
         self.clock = clock
-        self.regs: dict[int, int] = {off: reset for off, (_n, reset) in self.REGISTERS.items()}
+        self.regs: dict[int, int] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the state after a system reset: the registers' reset values (a model with state of
+        its own extends this; what a reset keeps, such as RCC_CSR's reset flags, it keeps)."""
+        self.regs = {off: reset for off, (_n, reset) in self.REGISTERS.items()}
 
     @property
     def size(self) -> int:

@@ -4,7 +4,11 @@ code configures, with the ready and status bits it waits for.
 
 An oscillator or the PLL is ready as soon as it is switched on (RCC_CR: HSIRDY follows HSION, HSERDY
 HSEON, PLLRDY PLLON), the system clock switch status follows the switch (CFGR.SWS = CFGR.SW), and
-FLASH_ACR.LATENCY reads back what was written. Time does not follow the clock tree: the machine
+FLASH_ACR.LATENCY reads back what was written. RCC_CSR ("Control/status register"): LSIRDY follows
+LSION; its reset flags survive a system reset (``reset``): power-on sets BORRSTF and PINRSTF (the
+register's reset value), every system reset sets its own flag (``note_reset``) and PINRSTF too (the
+reset circuit drives NRST low for any internal source, RM0440 "System reset"), RMVF clears them all;
+``reset_cause`` names them as the image should read them. Time does not follow the clock tree: the machine
 runs at 170 MHz from reset (``base.SYSCLK_HZ``); ``sysclk_hz`` computes what the image configured,
 so that a run can check it is the 170 MHz the image's timers assume.
 """
@@ -14,6 +18,19 @@ from __future__ import annotations
 from flexjoint.pil.peripherals.base import Clock, Peripheral
 
 HSI16_HZ = 16_000_000
+CSR = 0x94
+LSION, LSIRDY, RMVF = 1 << 0, 1 << 1, 1 << 23
+RESET_FLAGS = {
+    "OBL": 1 << 25,  # option byte loader
+    "PIN": 1 << 26,  # NRST (set too by every internal reset source)
+    "BOR": 1 << 27,  # brown-out, power-on
+    "SFT": 1 << 28,  # SCB_AIRCR.SYSRESETREQ
+    "IWDG": 1 << 29,
+    "WWDG": 1 << 30,
+    "LPWR": 1 << 31,
+}
+FLAGS_MASK = sum(RESET_FLAGS.values())
+POWER_ON_FLAGS = RESET_FLAGS["BOR"] | RESET_FLAGS["PIN"]
 
 
 class Rcc(Peripheral):
@@ -30,13 +47,30 @@ class Rcc(Peripheral):
         0x5C: ("APB1ENR2", 0x0000_0000),
         0x60: ("APB2ENR", 0x0000_0000),
         0x88: ("CCIPR", 0x0000_0000),
+        CSR: ("CSR", POWER_ON_FLAGS),
     }
 
     def __init__(self, base: int, clock: Clock, hse_hz: int = 0) -> None:
         super().__init__(base, clock)
         self.hse_hz = hse_hz
 
+    def reset(self) -> None:
+        flags = self.regs[CSR] & FLAGS_MASK if CSR in self.regs else POWER_ON_FLAGS
+        super().reset()
+        self.regs[CSR] = flags
+
+    def note_reset(self, source: str) -> None:
+        """A system reset from ``source`` (a key of RESET_FLAGS) happened: its flag and PINRSTF."""
+        self.regs[CSR] |= RESET_FLAGS[source] | RESET_FLAGS["PIN"]
+
+    def reset_cause(self) -> list[str]:
+        """The reset flags set now, the internal sources first (PIN last: every reset sets it)."""
+        return [name for name in ("IWDG", "WWDG", "SFT", "LPWR", "OBL", "BOR", "PIN") if self.regs[CSR] & RESET_FLAGS[name]]
+
     def on_write(self, offset: int, old: int, value: int) -> int:
+        if offset == CSR:  # the flags are read-only; RMVF (write 1) clears them and reads 0
+            flags = 0 if value & RMVF else old & FLAGS_MASK
+            return flags | (value & LSION) | (LSIRDY if value & LSION else 0)
         if offset == 0x00:  # CR: each ready flag follows its enable at once
             value &= ~((1 << 10) | (1 << 17) | (1 << 25))
             for on, rdy in ((8, 10), (16, 17), (24, 25)):

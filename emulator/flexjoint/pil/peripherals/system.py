@@ -1,8 +1,12 @@
 """The Cortex-M4's System Control Space at 0xE000E000 (ARMv7-M Architecture Reference Manual, ARM DDI
 0403: "System Control Block", "The system timer, SysTick", "Nested Vectored Interrupt Controller"):
 the SysTick timer, the NVIC's enable, pending and priority registers and the SCB registers the image
-uses (ICSR, VTOR, AIRCR, SCR, CCR, SHPR1-3, SHCSR, the fault status registers, CPACR) plus the FPU's
-FPCCR. The STM32G474 implements 4 priority bits (RM0440 NVIC chapter) and 102 interrupts.
+uses (ICSR, VTOR, AIRCR, SCR, CCR, SHPR1-3, SHCSR, the fault status and address registers CFSR,
+HFSR, MMFAR, BFAR, CPACR) plus the FPU's FPCCR, and the MPU's registers (TYPE: 8 regions, CTRL,
+RNR, RBAR, RASR and their aliases; ``mpu_regions``: the machine applies them). The STM32G474
+implements 4 priority bits (RM0440 NVIC chapter) and 102 interrupts. AIRCR.SYSRESETREQ (with the
+VECTKEY 0x05FA) asks for a system reset (``on_reset_request``: the machine's, with SFTRSTF);
+CFSR and HFSR bits are write-1-to-clear, set by the machine when it takes a fault (``note_fault``).
 
 Exception numbers are the architecture's: 15 SysTick, 16 + n external interrupt n. The machine
 (``machine.py``) asks ``highest_pending`` which exception to take, and tells ``activate`` /
@@ -13,6 +17,9 @@ handler returns makes it pending again, as ARMv7-M says of level-sensitive inter
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 from flexjoint.pil.peripherals.base import Clock, Peripheral
 
 SYSTICK = 15
@@ -22,10 +29,40 @@ PRIO_BITS = 4
 CSR, RVR, CVR, CALIB = 0x010, 0x014, 0x018, 0x01C
 ICSR, VTOR, AIRCR, SCR, CCR = 0xD04, 0xD08, 0xD0C, 0xD10, 0xD14
 SHPR1, SHPR2, SHPR3, SHCSR, CFSR, HFSR, CPACR, FPCCR = 0xD18, 0xD1C, 0xD20, 0xD24, 0xD28, 0xD2C, 0xD88, 0xF34
+MMFAR, BFAR, AFSR = 0xD34, 0xD38, 0xD3C
+MPU_TYPE, MPU_CTRL, MPU_RNR, MPU_RBAR, MPU_RASR = 0xD90, 0xD94, 0xD98, 0xD9C, 0xDA0
+MPU_ENABLE, HFNMIENA, PRIVDEFENA = 1 << 0, 1 << 1, 1 << 2
+MPU_REGIONS = 8
+SYSRESETREQ, VECTKEY = 1 << 2, 0x05FA
+NMI, HARDFAULT, MEMMANAGE, BUSFAULT, USAGEFAULT = 2, 3, 4, 5, 6
+FAULT_ENABLE_BITS = {MEMMANAGE: 1 << 16, BUSFAULT: 1 << 17, USAGEFAULT: 1 << 18}  # SHCSR
+FORCED = 1 << 30  # HFSR: a configurable fault escalated to HardFault
+MMARVALID, BFARVALID = 1 << 7, 1 << 15  # CFSR
 ISER, ICER, ISPR, ICPR, IABR, IPR = 0x100, 0x180, 0x200, 0x280, 0x300, 0x400
 CSR_ENABLE, CSR_TICKINT, CSR_CLKSOURCE, CSR_COUNTFLAG = 1 << 0, 1 << 1, 1 << 2, 1 << 16
 PENDSTSET, PENDSTCLR = 1 << 26, 1 << 25
 NVIC_WORDS = (IRQ_COUNT + 31) // 32
+
+
+@dataclass(frozen=True)
+class MpuRegion:
+    """One enabled MPU region (ARMv7-M "Protected Memory System Architecture, PMSAv7")."""
+
+    number: int
+    base: int
+    size: int
+    access: int  # RASR.AP
+    subregions_off: int  # RASR.SRD: bit i disables the i-th eighth
+
+    def holds(self, address: int) -> bool:
+        if not self.base <= address < self.base + self.size:
+            return False
+        eighth = (address - self.base) * 8 // self.size if self.size >= 256 else -1
+        return eighth < 0 or not self.subregions_off >> eighth & 1
+
+    def denies(self, write: bool) -> bool:
+        """Privileged access: AP 000 none, 101/110/111 read-only, the others read-write."""
+        return self.access == 0 or (write and self.access in (5, 6, 7))
 
 
 class Scs(Peripheral):
@@ -48,6 +85,14 @@ class Scs(Peripheral):
         SHCSR: ("SHCSR", 0),
         CFSR: ("CFSR", 0),
         HFSR: ("HFSR", 0),
+        MMFAR: ("MMFAR", 0),
+        BFAR: ("BFAR", 0),
+        AFSR: ("AFSR", 0),
+        MPU_TYPE: ("MPU_TYPE", MPU_REGIONS << 8),
+        MPU_CTRL: ("MPU_CTRL", 0),
+        MPU_RNR: ("MPU_RNR", 0),
+        **{MPU_RBAR + 8 * i: (f"MPU_RBAR{'_A' + str(i) if i else ''}", 0) for i in range(4)},
+        **{MPU_RASR + 8 * i: (f"MPU_RASR{'_A' + str(i) if i else ''}", 0) for i in range(4)},
         CPACR: ("CPACR", 0),
         FPCCR: ("FPCCR", 0xC000_0000),  # ASPEN, LSPEN
         **{ISER + 4 * i: (f"NVIC_ISER{i}", 0) for i in range(NVIC_WORDS)},
@@ -59,7 +104,14 @@ class Scs(Peripheral):
     }
 
     def __init__(self, base: int, clock: Clock) -> None:
+        self.on_reset_request: Callable[[], None] = lambda: None
+        self.on_mpu_change: Callable[[], None] = lambda: None
         super().__init__(base, clock)
+
+    def reset(self) -> None:
+        super().reset()
+        self.mpu_rbar = [0] * MPU_REGIONS
+        self.mpu_rasr = [0] * MPU_REGIONS
         self.enabled = [False] * IRQ_COUNT
         self.pending: set[int] = set()
         self.active: list[int] = []  # exceptions being handled, innermost last
@@ -103,7 +155,7 @@ class Scs(Peripheral):
             return self.regs[IPR + (irq & ~3)] >> (8 * (irq & 3)) & 0xF0
         if 4 <= exception <= 11:
             return self.regs[SHPR1 + (exception - 4) // 4 * 4] >> (8 * (exception & 3)) & 0xF0
-        return -1  # reset, NMI, HardFault: fixed above every configurable priority
+        return -2 if exception == NMI else -1  # NMI, HardFault: fixed above every configurable priority
 
     def latch(self, irq: int, level: bool) -> None:
         """A peripheral's request line: high and not being handled, the interrupt is pending."""
@@ -131,6 +183,42 @@ class Scs(Peripheral):
 
     def deactivate(self) -> int:
         return self.active.pop()
+
+    # ---- faults and the MPU ----
+
+    def fault_enabled(self, exception: int) -> bool:
+        """SHCSR's enable of MemManage, BusFault or UsageFault (else they escalate to HardFault)."""
+        return bool(self.regs[SHCSR] & FAULT_ENABLE_BITS.get(exception, 0))
+
+    def note_fault(self, cfsr_bits: int, address: int | None = None, forced: bool = False) -> None:
+        """A fault's status bits (CFSR), its address (MMFAR with MMARVALID, BFAR with BFARVALID), HFSR.FORCED."""
+        self.regs[CFSR] |= cfsr_bits
+        if address is not None and cfsr_bits & MMARVALID:
+            self.regs[MMFAR] = address
+        if address is not None and cfsr_bits & BFARVALID:
+            self.regs[BFAR] = address
+        if forced:
+            self.regs[HFSR] |= FORCED
+
+    def mpu_regions(self) -> list[MpuRegion]:
+        """The enabled regions, lowest number first (a higher number wins where they overlap)."""
+        out = []
+        for i in range(MPU_REGIONS):
+            rasr = self.mpu_rasr[i]
+            if rasr & 1:
+                size = 1 << ((rasr >> 1 & 0x1F) + 1)
+                out.append(MpuRegion(i, self.mpu_rbar[i] & ~(size - 1) & 0xFFFF_FFE0, size, rasr >> 24 & 0x7, rasr >> 8 & 0xFF))
+        return out
+
+    def mpu_denies(self, address: int, write: bool, priority: int) -> bool:
+        """Whether the MPU refuses a privileged access at ``address`` at execution ``priority``."""
+        ctrl = self.regs[MPU_CTRL]
+        if not ctrl & MPU_ENABLE or (priority < 0 and not ctrl & HFNMIENA):
+            return False
+        region = next((r for r in reversed(self.mpu_regions()) if r.holds(address)), None)
+        if region is None:
+            return not ctrl & PRIVDEFENA
+        return region.denies(write)
 
     # ---- registers ----
 
@@ -170,6 +258,8 @@ class Scs(Peripheral):
             return self._bits(offset, ICPR, self.pending)
         if IABR <= offset < IABR + 4 * NVIC_WORDS:
             return self._bits(offset, IABR, set(self.active))
+        if MPU_RBAR <= offset <= MPU_RASR + 24:
+            return self._mpu_read(offset)
         return value
 
     def on_write(self, offset: int, old: int, value: int) -> int:
@@ -190,7 +280,21 @@ class Scs(Peripheral):
                 self.pending.discard(SYSTICK)
             return 0
         if offset == AIRCR:
-            return 0xFA05_0000 | (value & 0x700)  # PRIGROUP only; no reset request modelled
+            if value >> 16 != VECTKEY:
+                return old  # a write without the key is ignored
+            if value & SYSRESETREQ:
+                self.on_reset_request()
+            return 0xFA05_0000 | (value & 0x700)  # PRIGROUP; SYSRESETREQ reads 0
+        if offset in (CFSR, HFSR):
+            return old & ~value  # write 1 to clear
+        if offset == MPU_RNR:
+            return value & (MPU_REGIONS - 1)
+        if MPU_RBAR <= offset <= MPU_RASR + 24:
+            return self._mpu_write(offset, value)
+        if offset == MPU_CTRL:
+            self.regs[MPU_CTRL] = value & 0x7
+            self.on_mpu_change()
+            return value & 0x7
         for base, kind in ((ISER, "set"), (ICER, "clear"), (ISPR, "pend"), (ICPR, "unpend")):
             if base <= offset < base + 4 * NVIC_WORDS:
                 for bit in range(32):
@@ -209,3 +313,17 @@ class Scs(Peripheral):
         if offset == VTOR:
             return value & 0xFFFF_FF80
         return value
+
+    def _mpu_write(self, offset: int, value: int) -> int:
+        if (offset - MPU_RBAR) % 8 == 0:  # RBAR or an alias: VALID selects the region to write
+            if value & 0x10:
+                self.regs[MPU_RNR] = value & (MPU_REGIONS - 1)
+            self.mpu_rbar[self.regs[MPU_RNR]] = value & 0xFFFF_FFE0
+        else:
+            self.mpu_rasr[self.regs[MPU_RNR]] = value
+        self.on_mpu_change()
+        return value
+
+    def _mpu_read(self, offset: int) -> int:
+        n = self.regs[MPU_RNR]
+        return (self.mpu_rbar[n] | n) if (offset - MPU_RBAR) % 8 == 0 else self.mpu_rasr[n]
