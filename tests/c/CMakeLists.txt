@@ -8,6 +8,7 @@ fj_add_lab_config()
 
 add_subdirectory(core) # firmware/core: test_status, test_filter2, ..., test_loop, test_signals
 add_subdirectory(protocol)
+add_subdirectory(ports) # firmware/ports/stm32g4: the protections' pure functions
 if(TARGET fj_drive)
   add_subdirectory(drive)
 endif()

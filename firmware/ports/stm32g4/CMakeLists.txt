@@ -24,7 +24,7 @@ set(FJ_G4_CONFIG_C ${CMAKE_CURRENT_BINARY_DIR}/fj_g4_config.c)
 fj_scenario_settings(OUT ${FJ_G4_CONFIG_C} SYMBOL fj_g4_settings SCENARIO "${FJ_STM32G4_SCENARIO}" SET ${FJ_STM32G4_SET})
 
 # Start-up, clock, CAN and board hooks: shared by both images.
-add_library(fj_stm32g4_hal OBJECT fj_g4_startup.c fj_g4_board.c fj_g4_can.c ${FJ_G4_CONFIG_C})
+add_library(fj_stm32g4_hal OBJECT fj_g4_startup.c fj_g4_board.c fj_g4_can.c fj_g4_safety.c ${FJ_G4_CONFIG_C})
 target_include_directories(fj_stm32g4_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fj_stm32g4_hal PUBLIC fj_protocol fj_drive_config)
 set(FJ_G4_VBUS ${FJ_STM32G4_VBUS_V})
