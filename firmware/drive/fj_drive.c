@@ -481,7 +481,39 @@ static void telemetry_values(const fj_drive_t *d, fj_proto_telemetry_t *t)
     case FJ_TELEM_DEADLINES:
         t->deadline_misses = d->timing.deadline_misses;
         break;
+    case FJ_TELEM_BOARD: /* what the port measured (fj_drive_set_board), within the page's ranges */
+        t->reset_flags = d->board.reset_flags;
+        t->bus_voltage = isfinite(d->board.bus_voltage) ? fminf(fmaxf(d->board.bus_voltage, 0.0F), 81.9F) : 0.0F;
+        t->current_offset = (d->board.current_offset > 4095U) ? (uint16_t)4095U : d->board.current_offset;
+        break;
     }
+}
+
+/* Pages 0..6 always; the timing pages once the port reports timing, BOARD once it reports its board. */
+static bool page_shown(const fj_drive_t *d, uint32_t page)
+{
+    if (page == (uint32_t)FJ_TELEM_BOARD) {
+        return d->board_valid;
+    }
+    return (page <= (uint32_t)FJ_TELEM_THETA5_NORM) || d->timing_valid;
+}
+
+static uint8_t next_page(const fj_drive_t *d, uint8_t page)
+{
+    uint32_t p = page;
+    do {
+        p = (p + 1U) % FJ_TELEM_PAGE_COUNT;
+    } while (!page_shown(d, p)); /* ends: page 0 is always shown */
+    return (uint8_t)p;
+}
+
+static void emit_telemetry(fj_drive_t *d, uint8_t page, fj_can_frame_t *out, size_t cap, size_t *n)
+{
+    fj_proto_msg_t msg;
+    memset(&msg, 0, sizeof msg);
+    msg.u.telemetry.page = page;
+    telemetry_values(d, &msg.u.telemetry);
+    (void)emit(d, FJ_CMD_TELEMETRY, &msg, out, cap, n); /* best effort: not control-critical */
 }
 
 static void emit_heartbeat(fj_drive_t *d, fj_can_frame_t *out, size_t cap, size_t *n)
@@ -542,13 +574,12 @@ size_t fj_drive_tick(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
     }
     const uint32_t divider = drive->cfg.drive.telemetry_divider;
     if ((drive->state == FJ_STATE_ENABLED) && (divider > 0U) && ((drive->ticks % divider) == 0U)) {
-        fj_proto_msg_t msg;
-        memset(&msg, 0, sizeof msg);
-        msg.u.telemetry.page = drive->telemetry_page;
-        telemetry_values(drive, &msg.u.telemetry);
-        (void)emit(drive, FJ_CMD_TELEMETRY, &msg, out, room, &n); /* best effort: not control-critical */
-        const uint32_t pages = drive->timing_valid ? FJ_TELEM_PAGE_COUNT : ((uint32_t)FJ_TELEM_THETA5_NORM + 1U);
-        drive->telemetry_page = (uint8_t)((drive->telemetry_page + 1U) % pages);
+        emit_telemetry(drive, drive->telemetry_page, out, room, &n);
+        drive->telemetry_page = next_page(drive, drive->telemetry_page);
+    }
+    if (drive->board_due && (n < room)) {
+        emit_telemetry(drive, (uint8_t)FJ_TELEM_BOARD, out, room, &n);
+        drive->board_due = false;
     }
     fj_proto_msg_t vc;
     memset(&vc, 0, sizeof vc);
@@ -604,6 +635,15 @@ float fj_drive_voltage_limit(const fj_drive_t *drive)
         limit = bus; /* a lower measured supply lowers it; a higher one never raises it */
     }
     return limit;
+}
+
+void fj_drive_set_board(fj_drive_t *drive, const fj_drive_board_t *board)
+{
+    if ((drive != NULL) && (board != NULL)) {
+        drive->board_due = drive->board_due || !drive->board_valid;
+        drive->board = *board;
+        drive->board_valid = true;
+    }
 }
 
 void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing)

@@ -82,6 +82,14 @@ typedef struct {
     uint32_t deadline_misses;       /**< since start */
 } fj_drive_timing_t;
 
+/** What a board measures about itself (fj_drive_set_board), reported on Telemetry page BOARD. */
+typedef struct {
+    uint8_t reset_flags;     /**< the port's flags of its last reset (STM32G4: RCC_CSR bits 31..25; bit 0: the
+                                  clock fell back to the internal oscillator) */
+    float bus_voltage;       /**< measured DC bus, V; sent within 0 .. 81.9 (not finite: 0) */
+    uint16_t current_offset; /**< current ADC code of 0 A as calibrated, 0 .. 4095 (sent within) */
+} fj_drive_board_t;
+
 /** Signals of the loop that Telemetry pages 0..6 carry, resolved once by name (fj_signals.h). */
 typedef enum {
     FJ_DRIVE_SIG_X1 = 0,
@@ -133,6 +141,9 @@ typedef struct {
     uint8_t telemetry_page;
     fj_drive_timing_t timing;  /**< from fj_drive_set_timing() */
     bool timing_valid;         /**< the port reports timing: pages 7..9 join the rotation */
+    fj_drive_board_t board;    /**< from fj_drive_set_board() */
+    bool board_valid;          /**< the port reports its board: page BOARD joins the rotation */
+    bool board_due;            /**< page BOARD once on the next tick, in any state (after boot) */
     uint32_t frames_rejected;  /**< all rejections, any reason */
     uint32_t requests_refused; /**< well-formed requests not allowed in the current state */
     fj_status_t last_loop_status;
@@ -200,6 +211,11 @@ float fj_drive_voltage_limit(const fj_drive_t *drive);
 
 /** The port reports its loop timing (Telemetry pages 7..9 from then on; Heartbeat counts misses). */
 void fj_drive_set_timing(fj_drive_t *drive, const fj_drive_timing_t *timing);
+
+/** The port reports its board (Telemetry page BOARD from then on, in the rotation while ENABLED). The
+ *  first call also sends that page once on the next tick whatever the state: the reset cause, bus
+ *  voltage and current offset after boot, before any ENABLE. */
+void fj_drive_set_board(fj_drive_t *drive, const fj_drive_board_t *board);
 
 /** Orderly stop (Ctrl-C, SIGTERM): DISABLED, 0 V, and a Heartbeat due on the next tick. A FAULT
  *  stays latched. */

@@ -135,6 +135,12 @@ typedef struct {
     /** page TIMING_B: largest |period - nominal| since the previous TIMING_B page [us] */
     uint16_t jitter_us;
     uint32_t deadline_misses; /**< page DEADLINES: total deadline misses, saturating at 2^32 - 1 */
+    /** page BOARD: the board's last reset (STM32G4: RCC_CSR bits 31..25, LPWR WWDG IWDG SFT BOR PIN
+     *  OBL); bit 0: the clock fell back to the internal oscillator */
+    uint8_t reset_flags;
+    float bus_voltage; /**< page BOARD: measured DC bus [V] (0 .. 81.9, resolution 0.02) */
+    /** page BOARD: current ADC code of 0 A, calibrated at start-up with the bridge off */
+    uint16_t current_offset;
 } fj_proto_telemetry_t;
 
 /** Any frame: node and command select the member of u. */

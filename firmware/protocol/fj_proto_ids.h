@@ -113,9 +113,10 @@ typedef enum {
     FJ_TELEM_THETA5_NORM = 6,
     FJ_TELEM_TIMING_A = 7,
     FJ_TELEM_TIMING_B = 8,
-    FJ_TELEM_DEADLINES = 9
+    FJ_TELEM_DEADLINES = 9,
+    FJ_TELEM_BOARD = 10
 } fj_proto_telem_page_t;
-#define FJ_TELEM_PAGE_COUNT 10U
+#define FJ_TELEM_PAGE_COUNT 11U
 
 /** Heartbeat.errors bits (latched by the drive; see protocol/README.md). */
 #define FJ_PROTO_FAULT_SENSOR_TIMEOUT 0x0001U /**< no valid new Sensor frame for N periods */

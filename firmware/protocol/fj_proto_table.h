@@ -68,7 +68,7 @@ static const fj_sig_desc_t fj_proto_sigs[] = {
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_param_response_t, value_int), 32U, 32U, FJ_MEMBER_I32, FJ_SIG_SIGNED, 1U},
     {{.i = 1}, {.i = 8}, 0.0F, offsetof(fj_proto_param_response_t, status), 32U, 8U, FJ_MEMBER_U8, FJ_SIG_RANGE | FJ_SIG_ZERO_ELSE, 2U},
     /* Telemetry */
-    {{.i = 0}, {.i = 9}, 0.0F, offsetof(fj_proto_telemetry_t, page), 12U, 4U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 10}, 0.0F, offsetof(fj_proto_telemetry_t, page), 12U, 4U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, step), 48U, 16U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, tracking_error), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT, 0U},
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, y_ref), 16U, 32U, FJ_MEMBER_F32, FJ_SIG_FLOAT, 1U},
@@ -82,6 +82,9 @@ static const fj_sig_desc_t fj_proto_sigs[] = {
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, latency_us), 16U, 16U, FJ_MEMBER_U16, 0U, 8U},
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, jitter_us), 32U, 16U, FJ_MEMBER_U16, 0U, 8U},
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, deadline_misses), 16U, 32U, FJ_MEMBER_U32, 0U, 9U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, reset_flags), 16U, 8U, FJ_MEMBER_U8, 0U, 10U},
+    {{.i = 0}, {.i = 4095}, 50.0F, offsetof(fj_proto_telemetry_t, bus_voltage), 24U, 12U, FJ_MEMBER_F32, FJ_SIG_SCALED | FJ_SIG_RANGE, 10U},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_telemetry_t, current_offset), 36U, 12U, FJ_MEMBER_U16, 0U, 10U},
 };
 
 static const fj_frame_desc_t fj_proto_frame_descs[FJ_PROTO_CMD_COUNT] = {
@@ -94,7 +97,7 @@ static const fj_frame_desc_t fj_proto_frame_descs[FJ_PROTO_CMD_COUNT] = {
     {18U, 7U, 18U}, /* Reference */
     {25U, 5U, 26U}, /* ParamRequest */
     {30U, 6U, 31U}, /* ParamResponse */
-    {36U, 14U, 36U}, /* Telemetry */
+    {36U, 17U, 36U}, /* Telemetry */
 };
 
 static const char fj_proto_cmd_names[FJ_PROTO_CMD_COUNT][FJ_PROTO_NAME_SIZE] = {

@@ -472,7 +472,7 @@ FRAMES: list[Frame] = [
                 4,
                 is_mux=True,
                 minimum=0,
-                maximum=9,
+                maximum=10,
                 choices={
                     0: "TRACKING_ERROR",
                     1: "Y_REF",
@@ -484,6 +484,7 @@ FRAMES: list[Frame] = [
                     7: "TIMING_A",
                     8: "TIMING_B",
                     9: "DEADLINES",
+                    10: "BOARD",
                 },
                 enum=Enum(
                     "fj_proto_telem_page_t",
@@ -530,6 +531,26 @@ FRAMES: list[Frame] = [
                 minimum=0,
                 maximum=4294967295,
                 comment="total deadline misses, saturating at 2^32 - 1",
+            ),
+            Sig(
+                "reset_flags",
+                16,
+                8,
+                mux_ids=[10],
+                minimum=0,
+                maximum=255,
+                comment="the board's last reset (STM32G4: RCC_CSR bits 31..25, LPWR WWDG IWDG SFT BOR PIN OBL); "
+                "bit 0: the clock fell back to the internal oscillator",
+            ),
+            Sig("bus_voltage", 24, 12, scale=0.02, mux_ids=[10], minimum=0, maximum=81.9, unit="V", comment="measured DC bus"),
+            Sig(
+                "current_offset",
+                36,
+                12,
+                mux_ids=[10],
+                minimum=0,
+                maximum=4095,
+                comment="current ADC code of 0 A, calibrated at start-up with the bridge off",
             ),
             Sig("step", 48, 16, minimum=0, maximum=65535, comment="control step the page's value belongs to"),
         ],

@@ -241,6 +241,7 @@ class TelemetryPage(IntEnum):
     TIMING_A = 7
     TIMING_B = 8
     DEADLINES = 9
+    BOARD = 10
 
 
 class FaultBit(IntFlag):

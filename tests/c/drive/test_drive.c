@@ -3,7 +3,7 @@
  * Branches of fj_drive.c not taken, and why they cannot be reached through the API:
  * - the implicit defaults of switches over fj_proto_request_t, fj_proto_ref_field_t,
  *   fj_proto_cmd_t and fj_proto_telem_page_t: the decoder rejects values outside the enumerations,
- *   and telemetry pages never leave 0..9;
+ *   and telemetry pages never leave 0..10;
  * - param_status() for NULL / UNSTABLE / NUMERIC / NOT_READY / NOT_FINITE: fj_drive_param_set returns
  *   none of them for a decoded frame (the decoder rejects non-finite floats);
  * - the reference commit's validation failure: the DBC ranges of Reference fields lie inside the
@@ -914,6 +914,62 @@ static void test_invariants_detect_corruption(void)
     FJ_CHECK(!fj_drive_invariants_hold(&bad));
 }
 
+/* The board's page: once after the first fj_drive_set_board in any state (the reset cause after
+ * boot), then in the rotation while ENABLED, its values held within the page's ranges. */
+static void test_board_page(void)
+{
+    fj_drive_config_t cfg = lab_config();
+    cfg.drive.telemetry_divider = 1U;
+    start(&cfg);
+    const fj_drive_board_t board = {0x24U, 23.98F, 2101U}; /* IWDG and PIN flags */
+    fj_drive_set_board(&drive, &board);
+    fj_drive_set_board(NULL, &board);
+    fj_drive_set_board(&drive, NULL);
+    tick(); /* DISABLED: no telemetry, but the board's page once */
+    fj_proto_msg_t m;
+    FJ_CHECK(find_sent(FJ_CMD_TELEMETRY, &m));
+    FJ_CHECK_EQ_INT(m.u.telemetry.page, FJ_TELEM_BOARD);
+    FJ_CHECK_EQ_INT(m.u.telemetry.reset_flags, 0x24);
+    FJ_CHECK_NEAR(m.u.telemetry.bus_voltage, 23.98F, 0.011F); /* 0.02 V resolution */
+    FJ_CHECK_EQ_INT(m.u.telemetry.current_offset, 2101);
+    tick();
+    FJ_CHECK(!find_sent(FJ_CMD_TELEMETRY, &m)); /* once */
+    fj_drive_set_board(&drive, &board);         /* an update is not a new announcement */
+    tick();
+    FJ_CHECK(!find_sent(FJ_CMD_TELEMETRY, &m));
+    enable();
+    const fj_drive_board_t wild = {0x0CU, 100.0F, 5000U};
+    fj_drive_set_board(&drive, &wild);
+    bool seen[FJ_TELEM_PAGE_COUNT] = {false};
+    for (int k = 0; k < 20; k++) {
+        sensor(0, 0, 2048U);
+        tick();
+        FJ_CHECK(find_sent(FJ_CMD_TELEMETRY, &m));
+        seen[m.u.telemetry.page] = true;
+        if (m.u.telemetry.page == (uint8_t)FJ_TELEM_BOARD) {
+            FJ_CHECK_NEAR(m.u.telemetry.bus_voltage, 81.9F, 0.011F); /* held within the range */
+            FJ_CHECK_EQ_INT(m.u.telemetry.current_offset, 4095);
+            FJ_CHECK_EQ_INT(m.u.telemetry.reset_flags, 0x0C);
+        }
+    }
+    for (size_t p = 0U; p < FJ_TELEM_PAGE_COUNT; p++) { /* no timing reported: pages 7..9 skipped */
+        const bool timing = (p >= (size_t)FJ_TELEM_TIMING_A) && (p <= (size_t)FJ_TELEM_DEADLINES);
+        FJ_CHECK_MSG(seen[p] == !timing, "page %u", (unsigned)p);
+    }
+    const fj_drive_board_t nan_bus = {0U, NAN, 0U};
+    fj_drive_set_board(&drive, &nan_bus);
+    bool board_seen = false;
+    for (int k = 0; k < 20; k++) {
+        sensor(0, 0, 2048U);
+        tick();
+        if (find_sent(FJ_CMD_TELEMETRY, &m) && (m.u.telemetry.page == (uint8_t)FJ_TELEM_BOARD)) {
+            board_seen = true;
+            FJ_CHECK(same_float(m.u.telemetry.bus_voltage, 0.0F)); /* not finite: 0 */
+        }
+    }
+    FJ_CHECK(board_seen);
+}
+
 static void test_timing_pages_and_shutdown(void)
 {
     fj_drive_config_t cfg = lab_config();
@@ -940,7 +996,7 @@ static void test_timing_pages_and_shutdown(void)
         }
     }
     for (size_t p = 0U; p < FJ_TELEM_PAGE_COUNT; p++) {
-        FJ_CHECK(seen[p]);
+        FJ_CHECK(seen[p] == (p != (size_t)FJ_TELEM_BOARD)); /* no board reported here */
     }
     FJ_CHECK(fabsf(fj_drive_voltage(&drive)) > 0.0F);
     fj_drive_shutdown(&drive);
@@ -1173,6 +1229,7 @@ int main(void)
     FJ_RUN(test_receive_says_what_it_accepted);
     FJ_RUN(test_telemetry_off);
     FJ_RUN(test_timing_pages_and_shutdown);
+    FJ_RUN(test_board_page);
     FJ_RUN(test_poll_answers_between_periods);
     FJ_RUN(test_watchdog_arms_at_the_first_sample);
     FJ_RUN(test_board_samples_drive_the_loop);
