@@ -22,8 +22,9 @@
  *   STATUS   raw u32                        RXF0S reads once as raw with fill level 0 (any get index):
  *                                           the driver takes nothing, whatever the FIFO holds
  *   SEND     id u32, dlc u8, data[8]        fj_g4_can_send
- *   TXFIFO   free u8 (bit 7: full), put u8  the Tx FIFO's state (free level % 4, put index % 3: the
- *                                           3-element FIFO never reports 3), then fj_g4_can_pump
+ *   TXFIFO   free u8 (bit 7: full), put u8  the Tx FIFO's state (free level % 4, put index % 4: 3, which
+ *                                           the 3-element FIFO never reports, must write nothing and
+ *                                           count in stats.tx_bad_index), then fj_g4_can_pump
  *   SERVICE  ir u32, psr u32                fj_g4_can_service with these flags */
 #include <stdbool.h>
 #include <stdint.h>
@@ -149,10 +150,17 @@ static uint32_t queued, checked;
 static void pump_checked(uint32_t free_slots, uint32_t put)
 {
     const uint32_t tx_before = fj_g4_can_stats()->tx;
+    const uint32_t bad_before = fj_g4_can_stats()->tx_bad_index;
     fdcan[(0x0CCUL) / 4U] = 0U; /* TXBAR */
     fdcan[(0x0C4UL) / 4U] = (free_slots == 0U) ? G4_FDCAN_TXFQS_TFQF : (put << 16) | free_slots;
     fj_g4_can_pump();
     const uint32_t moved = fj_g4_can_stats()->tx - tx_before;
+    if (put >= 3U) { /* an impossible put index: nothing moved, nothing requested, counted if a frame waited */
+        FJ_FUZZ_CHECK(moved == 0U);
+        FJ_FUZZ_CHECK(fdcan[(0x0CCUL) / 4U] == 0U);
+        FJ_FUZZ_CHECK(fj_g4_can_stats()->tx_bad_index - bad_before ==
+                      (((free_slots > 0U) && (queued > checked)) ? 1U : 0U));
+    }
     if (moved > 0U) { /* the last one moved went to the put index (TXFQS is not advanced here) */
         const uint32_t index = put;
         FJ_FUZZ_CHECK(fdcan[(0x0CCUL) / 4U] == G4_BIT(index));
@@ -232,7 +240,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         case OP_TXFIFO: {
             const uint8_t free_slots = fj_fuzz_u8(&in);
             const uint8_t put = fj_fuzz_u8(&in);
-            pump_checked(((free_slots & 0x80U) != 0U) ? 0U : (uint32_t)(free_slots % 4U), put % 3U); /* TFQPI < 3 */
+            pump_checked(((free_slots & 0x80U) != 0U) ? 0U : (uint32_t)(free_slots % 4U),
+                         put % 4U); /* TFQPI is 2 bits */
             break;
         }
         case OP_SERVICE: {

@@ -26,8 +26,15 @@
  *     its period, and fj_drive_voltage() goes to the PWM (TIM1), which is switched off unless the
  *     drive is ENABLED. CAN still carries the state machine, parameters and telemetry; Sensor
  *     frames from the bus are ignored. The samples reach the drive through fj_drive_set_sample().
+ *     The protections (README.md, a section each): gates low from reset, offset calibration with
+ *     the bridge off, the over-current trip (COMP -> TIM1 break), bus-voltage monitor, modulation
+ *     limit, deadline bucket, host timeout, IWDG fed by healthy periods only.
  *
- * Every handler that touches the drive runs at one priority (fj_g4_board.h); main() sleeps.
+ * The drive is touched by one handler at a time. In HIL mode FDCAN1 and TIM6 share one priority. In
+ * drive mode TIM6 is above FDCAN1, so that a long request (ENABLE's observer design) never holds
+ * the control period off: when TIM6 finds FDCAN1's handler inside the drive (port.busy), it defers
+ * the period to the end of that handler, keeps the IWDG fed while the bridge is off
+ * (fj_g4_feed_allowed) and switches the bridge off if the deferral lasts.
  */
 #include <stdbool.h>
 #include <stddef.h>
@@ -42,12 +49,19 @@
 #include "fj_g4_can.h"
 #include "fj_g4_config.h"
 #include "fj_g4_regs.h"
+#include "fj_g4_safety.h"
 
 #ifndef FJ_STM32G4_DRIVE_MODE
 #define FJ_STM32G4_DRIVE_MODE 0
 #endif
 
 #define FJ_G4_LOCKSTEP_END_MS 2000U
+
+#if FJ_STM32G4_DRIVE_MODE
+#define FJ_G4_PRIO_CAN FJ_G4_PRIO_CAN_LOW
+#else
+#define FJ_G4_PRIO_CAN FJ_G4_PRIO_CONTROL
+#endif
 
 typedef struct {
     uint32_t period_us; /* 1 / control.rate_hz */
@@ -57,11 +71,28 @@ typedef struct {
     uint32_t last_sync_ms;
     uint32_t lateness_max_us; /* timer-driven periods: interrupt entry after the period's end */
     uint32_t deadline_misses;
-    bool sample_pending; /* HIL: a Sensor frame was accepted since the last period */
+    bool sample_pending;   /* HIL: a Sensor frame was accepted since the last period */
+    uint32_t can_bad_seen; /* fj_g4_can_stats()->tx_bad_index already latched as CAN_TX */
+    uint32_t misses_seen;  /* deadline_misses at the last period */
+    fj_g4_deadline_t deadline;
+    fj_drive_board_t board;
+#if FJ_STM32G4_DRIVE_MODE /* the control period against FDCAN1's handler; the protections */
+    volatile bool busy;   /* FDCAN1's handler is inside the drive or the CAN driver */
+    volatile uint32_t busy_since_us;
+    volatile bool period_deferred; /* TIM6 found it busy: the handler runs the period when done */
+    volatile bool bridge_killed;   /* ... and switched the bridge off because it stayed busy */
+    bool iwdg_running;
+    fj_g4_vbus_monitor_t vbus;
+#endif
 } port_t;
 
 static fj_drive_t drive; /* about 3 KiB, in .bss */
-static port_t port;
+static port_t port = {
+    .deadline = {FJ_G4_DEADLINE_LIMIT, FJ_G4_DEADLINE_LEAK_PERIODS, 0U, 0U},
+#if FJ_STM32G4_DRIVE_MODE
+    .vbus = {FJ_STM32G4_VBUS_MIN_V, FJ_STM32G4_VBUS_MAX_V, FJ_G4_VBUS_SAMPLES, 0U},
+#endif
+};
 
 static uint16_t saturate_u16(uint32_t v) { return (v > 65535U) ? 65535U : (uint16_t)v; }
 
@@ -71,6 +102,22 @@ static void timer_program(void)
     port.period_us = fj_drive_period_us(&drive);
     const uint32_t longest = FJ_STM32G4_DRIVE_MODE ? port.period_us : port.period_us + port.period_us / 2U;
     fj_g4_timer_init(longest);
+#if FJ_STM32G4_DRIVE_MODE
+    if (port.iwdg_running) {
+        fj_g4_iwdg_set_timeout(fj_g4_iwdg_timeout_us(port.period_us)); /* control.rate_hz changed */
+    }
+#endif
+}
+
+/* A Tx FIFO put index the 3-element FIFO cannot report: the controller is not in a state we know;
+ * CAN_TX in any state (the frame stays queued, nothing is written past the message RAM). */
+static void check_can_hardware(void)
+{
+    const uint32_t bad = fj_g4_can_stats()->tx_bad_index;
+    if (bad != port.can_bad_seen) {
+        port.can_bad_seen = bad;
+        fj_drive_fault(&drive, FJ_PROTO_FAULT_CAN_TX);
+    }
 }
 
 static void send_frames(const fj_can_frame_t *frames, size_t n)
@@ -80,6 +127,7 @@ static void send_frames(const fj_can_frame_t *frames, size_t n)
             fj_drive_fault(&drive, FJ_PROTO_FAULT_CAN_TX); /* the bus cannot take our frames */
         }
     }
+    check_can_hardware();
 }
 
 static void send_due_frames(void)
@@ -106,27 +154,57 @@ static void show_state(void)
 }
 
 #if FJ_STM32G4_DRIVE_MODE
-static void feed_board_sample(void)
+/* Drive mode, before the drive's period: the hardware trip, the bus voltage, the samples. */
+static void board_inputs(void)
 {
+    const bool enabled = fj_drive_state(&drive) == FJ_STATE_ENABLED;
+    if (fj_g4_pwm_trip_poll()) {
+        fj_drive_fault(&drive, FJ_PROTO_FAULT_OVERCURRENT); /* the gates went off in hardware already */
+    }
+    uint16_t current_raw = 0U;
+    uint16_t vbus_raw = 0U;
+    (void)fj_g4_adc_read(&current_raw, &vbus_raw); /* none since the last period: both unreadable */
+    port.board.bus_voltage = fj_g4_vbus_volts(vbus_raw, FJ_G4_VBUS_DIVIDER_GAIN);
+    if (fj_g4_vbus_update(&port.vbus, port.board.bus_voltage, enabled)) {
+        fj_drive_fault(&drive, FJ_PROTO_FAULT_BUS_VOLTAGE);
+    }
+    fj_drive_set_board(&drive, &port.board);
     fj_sensor_sample_t s;
     fj_g4_encoders_read(&s.link_counts, &s.motor_counts);
-    s.current_code = fj_g4_adc_read();
+    s.current_code = fj_g4_current_code(current_raw, port.board.current_offset);
     fj_drive_set_sample(&drive, &s);
 }
 #endif
+
+/* The deadline bucket: misses beyond its limit while ENABLED latch DEADLINE (0 V). */
+static void check_deadlines(void)
+{
+    const uint32_t misses = port.deadline_misses - port.misses_seen;
+    port.misses_seen = port.deadline_misses;
+    const bool enabled = (fj_drive_state(&drive) == FJ_STATE_ENABLED) && !port.lockstep;
+    bool late = fj_g4_deadline_update(&port.deadline, misses, enabled);
+#if FJ_STM32G4_DRIVE_MODE
+    late = late || port.bridge_killed;
+    port.bridge_killed = false;
+#endif
+    if (late) {
+        fj_drive_fault(&drive, FJ_PROTO_FAULT_DEADLINE);
+    }
+}
 
 /* One control period. sensor_rx_us: when the Sensor frame it answers arrived (0: no such frame). */
 static void control_period(uint32_t sensor_rx_us)
 {
     const uint32_t t0 = fj_g4_micros();
+    check_deadlines();
 #if FJ_STM32G4_DRIVE_MODE
-    feed_board_sample();
+    board_inputs();
 #endif
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
     const size_t n = fj_drive_tick(&drive, out, FJ_DRIVE_MAX_TX);
     port.sample_pending = false;
 #if FJ_STM32G4_DRIVE_MODE
-    fj_g4_pwm_apply(fj_drive_voltage(&drive), FJ_STM32G4_VBUS_V, fj_drive_state(&drive) == FJ_STATE_ENABLED);
+    fj_g4_pwm_apply(fj_drive_voltage(&drive), port.board.bus_voltage, fj_drive_state(&drive) == FJ_STATE_ENABLED);
 #endif
     send_frames(out, n);
     const uint32_t t1 = fj_g4_micros();
@@ -155,13 +233,14 @@ static void note_lateness(uint32_t late_us)
     }
 }
 
-void fj_g4_isr_fdcan1_it0(void)
+static void can_service(void)
 {
     const uint32_t bus_off_before = fj_g4_can_stats()->bus_off;
     (void)fj_g4_can_service();
     if ((fj_g4_can_stats()->bus_off != bus_off_before) && (fj_drive_state(&drive) == FJ_STATE_ENABLED)) {
         fj_drive_fault(&drive, FJ_PROTO_FAULT_CAN_TX);
     }
+    check_can_hardware();
     bool sensor = false;
     bool sync = false;
     uint32_t sensor_rx_us = 0U;
@@ -194,20 +273,82 @@ void fj_g4_isr_fdcan1_it0(void)
     fj_g4_can_pump(); /* a finished transmission (TC) frees a Tx FIFO element */
 }
 
+#if FJ_STM32G4_DRIVE_MODE
+/* The end of FDCAN1's handler runs the periods TIM6 deferred meanwhile, then leaves the drive (with
+ * PRIMASK set for the check, so that no TIM6 falls between it and busy = false). */
+static void run_deferred_periods(void)
+{
+    for (;;) {
+        __asm__ volatile("cpsid i" ::: "memory");
+        if (!port.period_deferred) {
+            port.busy = false;
+            __asm__ volatile("cpsie i" ::: "memory");
+            return;
+        }
+        port.period_deferred = false;
+        __asm__ volatile("cpsie i" ::: "memory");
+        control_period(0U); /* late: TIM6 counted the lateness */
+        if (fj_g4_feed_allowed(false, false, fj_g4_pwm_off(), fj_g4_micros() - port.busy_since_us, FJ_G4_BUSY_MAX_US)) {
+            fj_g4_iwdg_feed();
+        }
+    }
+}
+#endif
+
+void fj_g4_isr_fdcan1_it0(void)
+{
+#if FJ_STM32G4_DRIVE_MODE
+    port.busy_since_us = fj_g4_micros();
+    port.busy = true;
+    can_service();
+    run_deferred_periods();
+#else
+    can_service();
+#endif
+}
+
+#if FJ_STM32G4_DRIVE_MODE
+/* TIM6 found FDCAN1's handler inside the drive: the period runs at that handler's end. A second
+ * period in a row without it is a miss; with the bridge on it also switches the bridge off at once
+ * (the drive latches DEADLINE in the deferred period). The IWDG stays fed only by the policy. */
+static void defer_period(void)
+{
+    if (port.period_deferred) {
+        port.deadline_misses++;
+        if (!fj_g4_pwm_off()) {
+            fj_g4_pwm_kill();
+            port.bridge_killed = true;
+        }
+    }
+    port.period_deferred = true;
+    if (fj_g4_feed_allowed(false, false, fj_g4_pwm_off(), fj_g4_micros() - port.busy_since_us, FJ_G4_BUSY_MAX_US)) {
+        fj_g4_iwdg_feed();
+    }
+}
+#endif
+
 void fj_g4_isr_tim6_dac(void)
 {
     const uint32_t late_us = fj_g4_timer_elapsed_us();
     if (!fj_g4_timer_ack()) {
-        return; /* the DAC's underrun shares this vector; no DAC is used */
+        return; /* DAC1/DAC3 underruns share this vector: none without DAC DMA (not used) */
     }
-    if (FJ_STM32G4_DRIVE_MODE) {
-        note_lateness(late_us);
-        control_period(0U);
-        if (fj_g4_timer_ack()) {
-            port.deadline_misses++; /* the period took longer than a period: that one is skipped */
-        }
+#if FJ_STM32G4_DRIVE_MODE
+    note_lateness(late_us);
+    if (port.busy) {
+        defer_period();
         return;
     }
+    control_period(0U);
+    const bool overran = fj_g4_timer_ack();
+    if (overran) {
+        port.deadline_misses++; /* the period took longer than a period: that one is skipped */
+    }
+    if (fj_g4_feed_allowed(true, !overran, fj_g4_pwm_off(), 0U, FJ_G4_BUSY_MAX_US)) {
+        fj_g4_iwdg_feed();
+    }
+    return;
+#endif
     if (port.lockstep) { /* time is the emulator's; a period of ours without a Sync counts */
         if (fj_drive_sync_missed(&drive)) {
             send_due_frames(); /* SYNC_TIMEOUT's Heartbeat (nothing when it was sent already) */
@@ -223,22 +364,60 @@ void fj_g4_isr_tim6_dac(void)
     fj_g4_timer_set_period(port.period_us);
 }
 
-/* The compiled-in settings (fj_g4_config.h) over the defaults; *bad_index: the failing setting's position. */
 /* The board's limits, from fj_g4_config.h and the power stage's supply. */
 static const fj_drive_limits_t board_limits = {FJ_STM32G4_VBUS_V, FJ_G4_MAX_SENSOR_TIMEOUT_PERIODS,
                                                FJ_G4_SYNC_TIMEOUT_PERIODS, FJ_G4_MAX_RATE_HZ};
 
+/* The compiled-in settings (fj_g4_config.h) over the defaults; *bad_index: the failing setting's position. */
 static fj_status_t load_config(fj_drive_config_t *cfg, uint32_t *bad_index)
 {
     fj_drive_config_default(cfg);
+#if FJ_STM32G4_DRIVE_MODE
+    cfg->drive.host_timeout_ms = FJ_STM32G4_HOST_TIMEOUT_MS; /* the board's default; the settings may change it */
+#endif
     return fj_drive_config_apply(cfg, fj_g4_settings, fj_g4_settings_count, bad_index);
 }
 
+#if FJ_STM32G4_DRIVE_MODE
+/* The current offset with the bridge off (MOE = 0 since fj_g4_pwm_init): FJ_G4_OFFSET_SAMPLES
+ * pairs at the PWM centre; then the over-current trip around it. A rejected offset latches CONFIG
+ * (the trip then sits around mid-scale). */
+static void calibrate_and_arm(float current_range_a)
+{
+    fj_g4_offset_acc_t acc;
+    fj_g4_offset_start(&acc);
+    uint16_t vbus_code = (uint16_t)FJ_G4_CODE_INVALID;
+    for (uint32_t i = 0U; i < FJ_G4_OFFSET_SAMPLES; i++) {
+        uint16_t current_code = 0U;
+        (void)fj_g4_adc_wait(&current_code, &vbus_code); /* a timeout gives unreadable codes */
+        fj_g4_offset_add(&acc, current_code);
+    }
+    uint16_t offset = 0U;
+    if (!fj_g4_offset_result(&acc, FJ_G4_OFFSET_MAX_DEVIATION, FJ_G4_OFFSET_MAX_SPREAD, &offset)) {
+        fj_drive_fault(&drive, FJ_PROTO_FAULT_CONFIG);
+    }
+    port.board.current_offset = offset;
+    port.board.bus_voltage = fj_g4_vbus_volts(vbus_code, FJ_G4_VBUS_DIVIDER_GAIN);
+    uint16_t high = 0U;
+    uint16_t low = 0U;
+    fj_g4_trip_codes(offset, FJ_STM32G4_TRIP_A, current_range_a, &high, &low);
+    fj_g4_overcurrent_init(high, low);
+}
+#endif
+
 int main(void)
 {
-    fj_g4_clock_init();
+#if FJ_STM32G4_DRIVE_MODE
+    fj_g4_gates_low(); /* before anything else: the pull-downs hold them until here */
+#endif
+    const bool clock_as_asked = fj_g4_clock_init();
     fj_g4_systick_init();
     fj_g4_led_init();
+    const uint32_t csr = fj_g4_reset_flags_take();
+    fj_g4_debug_freeze();
+    port.board.reset_flags = (uint8_t)(fj_g4_reset_flags(csr) | (clock_as_asked ? 0U : 1U));
+    port.board.bus_voltage = 0.0F;
+    port.board.current_offset = 0U;
 
     static fj_drive_config_t cfg; /* static: no 1 KiB on the stack */
     uint32_t bad_index = 0U;
@@ -262,10 +441,16 @@ int main(void)
     fj_g4_pwm_init(); /* outputs off until ENABLED */
     fj_g4_encoders_init();
     fj_g4_adc_init();
+    calibrate_and_arm(cfg.core.sensors.adc_range_a);
 #endif
+    fj_drive_set_board(&drive, &port.board); /* the BOARD page on the first tick: the reset cause */
     fj_g4_can_init(fj_drive_node(&drive));
     timer_program();
-    fj_g4_irq_enable(G4_IRQ_FDCAN1_IT0, FJ_G4_PRIO_CONTROL);
+#if FJ_STM32G4_DRIVE_MODE
+    fj_g4_iwdg_start(fj_g4_iwdg_timeout_us(port.period_us)); /* fed from here by healthy periods */
+    port.iwdg_running = true;
+#endif
+    fj_g4_irq_enable(G4_IRQ_FDCAN1_IT0, FJ_G4_PRIO_CAN);
     fj_g4_irq_enable(G4_IRQ_TIM6_DAC, FJ_G4_PRIO_CONTROL);
     for (;;) {
         __asm__ volatile("wfi");

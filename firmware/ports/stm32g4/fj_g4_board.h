@@ -24,9 +24,11 @@
  * BKCMP3E, BKCMP2E); Cortex-M4 LOCKUP -> TIM1 BRK (SYSCFG_CFGR2.CLL); TIM1 TRGO (update, at the
  * counter's underflow = the PWM period's centre) -> ADC1 injected trigger (JEXTSEL 0, rising).
  *
- * Interrupt priorities: SysTick 0 (it must preempt everything for fj_g4_micros), FDCAN1 line 0 and
- * TIM6 both FJ_G4_PRIO_CONTROL, so that the drive (fj_drive_t) is only ever touched by one
- * handler at a time and needs no locking. main() only sleeps.
+ * Interrupt priorities (0 = most urgent): SysTick 0 (fj_g4_micros), TIM1 break FJ_G4_PRIO_BREAK (it only
+ * records the trip: the hardware has switched the gates off already), TIM6 FJ_G4_PRIO_CONTROL, FDCAN1
+ * line 0 at FJ_G4_PRIO_CONTROL too in HIL mode and one level below in drive mode
+ * (fj_drive_stm32g4.c: a long request never holds the control period off; the drive is still touched
+ * by one handler at a time). main() only sleeps.
  */
 #ifndef FJ_G4_BOARD_H
 #define FJ_G4_BOARD_H
@@ -35,11 +37,23 @@
 #include <stdint.h>
 
 #define FJ_G4_SYSCLK_HZ    170000000UL
+#define FJ_G4_PRIO_BREAK   1U
 #define FJ_G4_PRIO_CONTROL 2U
+#define FJ_G4_PRIO_CAN_LOW 3U /* drive mode: FDCAN1 below the control period */
 
-/** HSI16 (0, default) or an HSE crystal of this many Hz (a multiple of 4 MHz: 8, 12, 16, 24 MHz). */
+/** The PLL's source: the HSE of this many Hz (a multiple of 4 MHz: 8, 12, 16, 24 MHz; the
+ *  NUCLEO-G474RE's crystal X3 is 24 MHz, the default), or 0: the internal HSI16. */
 #ifndef FJ_STM32G4_HSE_HZ
-#define FJ_STM32G4_HSE_HZ 0
+#define FJ_STM32G4_HSE_HZ 24000000
+#endif
+/** 1: the HSE is an external clock on OSC_IN (HSEBYP: an oscillator, the ST-LINK's MCO), not a crystal. */
+#ifndef FJ_STM32G4_HSE_BYPASS
+#define FJ_STM32G4_HSE_BYPASS 0
+#endif
+
+/** Drive mode: the largest |u| / Vbus (bootstrap gate drivers need each low side on in every period). */
+#ifndef FJ_STM32G4_MODULATION_MAX
+#define FJ_STM32G4_MODULATION_MAX 0.95F
 #endif
 
 /** Drive mode: the power stage's nominal supply, V: the drive's supply limit (fj_drive_limits_t); the
@@ -54,8 +68,20 @@
 /** The bus divider: 100 kohm over 6.8 kohm, Vbus = Vpin x (100 + 6.8) / 6.8 (3.3 V at the pin = 51.8 V). */
 #define FJ_G4_VBUS_DIVIDER_GAIN (106.8F / 6.8F)
 
-/** 170 MHz from the PLL (see above). Call first, before any peripheral. */
-void fj_g4_clock_init(void);
+/** 170 MHz from the PLL (see above). Call first, before any peripheral. False when the HSE was
+ *  asked for and did not start (no crystal, nothing on OSC_IN): the PLL then runs from HSI16. */
+bool fj_g4_clock_init(void);
+
+/** RCC_CSR as it was at boot (the reset flags, fj_g4_reset_cause()), then the flags cleared (RMVF). */
+uint32_t fj_g4_reset_flags_take(void);
+/** TIM6, IWDG and TIM1 stop while a debugger halts the core (DBGMCU). */
+void fj_g4_debug_freeze(void);
+
+/** Starts the independent watchdog (LSI 32 kHz) with this timeout (fj_g4_iwdg_config); from then on
+ *  only a reset stops it. Not inlined, in the symbol table: the PIL mutation test removes it. */
+void fj_g4_iwdg_start(uint32_t timeout_us);
+void fj_g4_iwdg_set_timeout(uint32_t timeout_us);
+void fj_g4_iwdg_feed(void);
 
 /** SysTick at 1 kHz (priority 0): fj_g4_millis() and, from its counter, fj_g4_micros(). */
 void fj_g4_systick_init(void);
@@ -94,23 +120,47 @@ void fj_g4_encoders_init(void);
 /** Multi-turn counts since start: link (TIM3, software-extended), motor (TIM2). */
 void fj_g4_encoders_read(int32_t *link_counts, int32_t *motor_counts);
 
-/** ADC1 single conversions of IN6 (PC0), 12 bits, 24.5 cycles sampling. */
-void fj_g4_adc_init(void);
-/** One blocking conversion (about 1 us); 0xFFFF after a timeout (beyond 12 bits: the drive
- *  treats it as unreadable data and faults). */
-uint16_t fj_g4_adc_read(void);
+/** PA8, PA9, PB13, PB14 (the four gate inputs) as outputs driven low: first thing after reset, before
+ *  TIM1 takes them, and in every fault handler. */
+void fj_g4_gates_low(void);
 
-/** TIM1, centre-aligned 20 kHz, complementary outputs with 500 ns dead time, outputs off. */
+/** ADC1: two injected conversions on each TIM1 TRGO (the PWM period's centre, 20 kHz): current
+ *  (FJ_G4_CURRENT_CHANNEL) and bus voltage (FJ_G4_VBUS_CHANNEL), 12 bits, 24.5 cycles sampling.
+ *  After fj_g4_pwm_init (TIM1 must be counting for the conversions to run). */
+void fj_g4_adc_init(void);
+/** The latest pair if one was converted since the last call (true); else both FJ_G4_CODE_INVALID. */
+bool fj_g4_adc_read(uint16_t *current_code, uint16_t *vbus_code);
+/** fj_g4_adc_read until a new pair comes, at most 200 us (4 PWM periods); false after that. */
+bool fj_g4_adc_wait(uint16_t *current_code, uint16_t *vbus_code);
+
+/** TIM1, centre-aligned 20 kHz, complementary outputs with 500 ns dead time, outputs off (MOE = 0),
+ *  TRGO at each update (the ADC's trigger), break enabled active high; SYSCFG_CFGR2.CLL: a core
+ *  lockup breaks TIM1. Then the gate pins go to TIM1. */
 void fj_g4_pwm_init(void);
-/** An H-bridge of two half-bridges: A = (1 + u/vbus)/2, B = (1 - u/vbus)/2; enable = false (or a
- *  non-finite u) switches every gate off (MOE = 0, OSSI: idle level low). */
+/** The hardware over-current trip: DAC3 CH1/CH2 thresholds (codes, fj_g4_trip_codes) into COMP3
+ *  (PC1 above high) and COMP2 (PA7 below low), both into TIM1's break, and the break interrupt.
+ *  After fj_g4_pwm_init. Not inlined, in the symbol table: the PIL mutation test removes it. */
+void fj_g4_overcurrent_init(uint16_t high_code, uint16_t low_code);
+/** True if TIM1's break tripped since the last call (the port latches OVER_CURRENT); re-arms the
+ *  break interrupt once the break input is quiet. */
+bool fj_g4_pwm_trip_poll(void);
+/** An H-bridge of two half-bridges, fj_g4_duty(): m = u / vbus within +/-
+ *  FJ_STM32G4_MODULATION_MAX, A = (1 + m)/2, B = (1 - m)/2; enable = false, a non-finite u, vbus <= 0
+ *  or a trip not yet polled switch every gate off (MOE = 0, OSSI: idle level low). */
 void fj_g4_pwm_apply(float volts, float vbus, bool enable);
-/** All gates off at once (fault handlers). */
+/** True while MOE is 0 (every gate off). */
+bool fj_g4_pwm_off(void);
+/** All gates off at once. */
 void fj_g4_pwm_kill(void);
+/** The fault handlers' action: MOE off and, once TIM1 is in use, the gate pins low as outputs. A
+ *  leaf that uses no stack (the stack may be what failed). */
+void fj_g4_fault_outputs_off(void);
 
 /* ---- interrupt handlers, placed by the vector table (fj_g4_startup.c) ---- */
 void fj_g4_isr_reset(void);
 void fj_g4_isr_default(void);
+void fj_g4_isr_fault(void); /* NMI, HardFault, MemManage, BusFault, UsageFault */
+void fj_g4_isr_tim1_brk(void);
 void fj_g4_isr_systick(void);
 void fj_g4_isr_fdcan1_it0(void); /* fj_drive_stm32g4.c */
 void fj_g4_isr_tim6_dac(void);   /* fj_drive_stm32g4.c */

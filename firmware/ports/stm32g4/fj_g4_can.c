@@ -108,6 +108,10 @@ void fj_g4_can_pump(void)
         }
         const fj_can_frame_t *f = &txq[txq_head];
         const uint32_t index = G4_FDCAN_TXFQS_TFQPI(status);
+        if (index >= G4_SRAMCAN_TX_ELEMENTS) { /* TFQPI is 2 bits; 3 would write past the message RAM */
+            stats.tx_bad_index++;
+            return;
+        }
         const uint32_t base = G4_SRAMCAN_TXB + index * G4_SRAMCAN_ELEMENT;
         const uint32_t dlc = (f->dlc < 8U) ? f->dlc : 8U;
         G4_SRAMCAN_WORD(base) = (f->id & FJ_PROTO_ID_MAX) << G4_FDCAN_E0_STDID_SHIFT;

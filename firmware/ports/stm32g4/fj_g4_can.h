@@ -27,11 +27,12 @@
 #define FJ_G4_CAN_TXQ 16U
 
 typedef struct {
-    uint32_t rx;         /**< frames taken from Rx FIFO 0 */
-    uint32_t rx_lost;    /**< Rx FIFO 0 overflows (RF0L) */
-    uint32_t tx;         /**< frames handed to the hardware */
-    uint32_t tx_dropped; /**< frames refused because the software queue was full */
-    uint32_t bus_off;    /**< bus-off events (each one restarts the controller) */
+    uint32_t rx;           /**< frames taken from Rx FIFO 0 */
+    uint32_t rx_lost;      /**< Rx FIFO 0 overflows (RF0L) */
+    uint32_t tx;           /**< frames handed to the hardware */
+    uint32_t tx_dropped;   /**< frames refused because the software queue was full */
+    uint32_t bus_off;      /**< bus-off events (each one restarts the controller) */
+    uint32_t tx_bad_index; /**< Tx FIFO put indices beyond its 3 elements (nothing written; the port latches CAN_TX) */
 } fj_g4_can_stats_t;
 
 /** Configures FDCAN1 and its pins and starts it on the bus (interrupt line 0: RF0N, RF0L, TC, BO;

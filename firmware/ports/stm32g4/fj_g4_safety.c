@@ -21,8 +21,8 @@ fj_g4_duty_t fj_g4_duty(float volts, float vbus_v, float modulation_max, uint32_
         m = -max;
     }
     const float half = (float)arr * 0.5F;
-    d.ccr_a = (uint32_t)(half * (1.0F + m) + 0.5F);
-    d.ccr_b = (uint32_t)(half * (1.0F - m) + 0.5F);
+    d.ccr_a = (uint32_t)lroundf(half * (1.0F + m));
+    d.ccr_b = (uint32_t)lroundf(half * (1.0F - m));
     d.modulation = m;
     return d;
 }
@@ -138,7 +138,7 @@ static uint16_t clamp_code(float code)
     if (code <= 0.0F) {
         return 0U;
     }
-    return (code >= (float)FJ_G4_ADC_FULL_SCALE) ? (uint16_t)FJ_G4_ADC_FULL_SCALE : (uint16_t)(code + 0.5F);
+    return (code >= (float)FJ_G4_ADC_FULL_SCALE) ? (uint16_t)FJ_G4_ADC_FULL_SCALE : (uint16_t)lroundf(code);
 }
 
 void fj_g4_trip_codes(uint16_t offset, float trip_a, float range_a, uint16_t *high, uint16_t *low)

@@ -2,9 +2,10 @@
  * STM32G474RE: 512 KiB flash at 0x08000000, 128 KiB SRAM at 0x20000000 (SRAM1 80 KiB, SRAM2
  * 16 KiB and CCM SRAM 32 KiB, contiguous at this alias; RM0440 "Memory and bus architecture").
  *
- * RAM from the bottom: the stack (it grows down towards 0x20000000, so an overflow faults on the
- * edge of SRAM instead of corrupting data), then .data and .tdata (copied from flash by the
- * reset handler, fj_g4_startup.c), then .tbss and .bss (zeroed). TLS is picolibc's errno.
+ * RAM from the bottom: .data and .tdata (copied from flash by the reset handler, fj_g4_startup.c),
+ * then .tbss and .bss (zeroed); at the top the stack (8 KiB, growing down) with a 256-byte guard
+ * below it, which the MPU makes inaccessible (fj_g4_startup.c): an overflow faults before it
+ * reaches .bss, and the fault handlers need no stack. TLS is picolibc's errno.
  */
 MEMORY
 {
@@ -15,6 +16,7 @@ MEMORY
 ENTRY(fj_g4_isr_reset)
 
 fj_ld_stack_size = 8K;
+fj_ld_stack_guard_size = 256; /* FJ_G4_STACK_GUARD_LOG2 in fj_g4_startup.c: an MPU region, aligned to its size */
 
 SECTIONS
 {
@@ -31,12 +33,6 @@ SECTIONS
   .ARM.exidx : {
     *(.ARM.exidx* .gnu.linkonce.armexidx.*)
   } > FLASH
-
-  .stack (NOLOAD) : {
-    . = ALIGN(8);
-    . = . + fj_ld_stack_size;
-    fj_ld_stack_top = .;
-  } > RAM
 
   .data : ALIGN(4) {
     fj_ld_data_start = .;
@@ -70,6 +66,14 @@ SECTIONS
     fj_ld_bss_end = .;
   } > RAM
 
+  /* The guard and the stack at the very top of SRAM. */
+  .stack ORIGIN(RAM) + LENGTH(RAM) - fj_ld_stack_size - fj_ld_stack_guard_size (NOLOAD) : {
+    fj_ld_stack_guard = .;
+    . = . + fj_ld_stack_guard_size;
+    . = . + fj_ld_stack_size;
+    fj_ld_stack_top = .;
+  } > RAM
+
   /* picolibc's _set_tls() and TLS accesses (ARM EABI: the thread pointer is 8 bytes before the
    * TLS block, or the block's alignment if larger). */
   __tls_align = MAX(ALIGNOF(.tdata), ALIGNOF(.tbss));
@@ -86,5 +90,7 @@ SECTIONS
 
 ASSERT(ADDR(.vectors) == ORIGIN(FLASH), "the vector table must start the flash image")
 ASSERT(SIZEOF(.vectors) == 4 * (16 + 102), "vector table: 16 core entries and 102 IRQs")
+ASSERT(fj_ld_stack_guard % fj_ld_stack_guard_size == 0, "the stack guard must be aligned to its size (MPU)")
+ASSERT(fj_ld_stack_top == ORIGIN(RAM) + LENGTH(RAM), "the stack must end at the top of SRAM")
 ASSERT(fj_ld_data_end - fj_ld_data_start == SIZEOF(.data) + SIZEOF(.tdata), ".data and .tdata must be contiguous")
 ASSERT(LOADADDR(.tdata) == LOADADDR(.data) + SIZEOF(.data), "the flash images of .data and .tdata must be contiguous")
