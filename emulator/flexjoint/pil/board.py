@@ -33,6 +33,7 @@ ADC12_BASE = 0x5000_0000
 IWDG_BASE, SYSCFG_BASE, COMP_BASE, DBGMCU_BASE = 0x4000_3000, 0x4001_0000, 0x4001_0200, 0xE004_2000
 DAC_BASES = {"DAC1": 0x5000_0800, "DAC3": 0x5000_1000}
 IRQ_TIM6_DAC = 54
+HSE_HZ, HSE_BYPASS_HZ = 24_000_000, 8_000_000  # UM2505: the 24 MHz crystal X3; the ST-LINK's 8 MHz MCO (bypass)
 CURRENT_PINS = ("PC1", "PA7", "PC0")
 """The current-sense amplifier's output: ADC1_IN7 and COMP3_INP, COMP2_INP, the former ADC1_IN6."""
 VBUS_PIN = "PC2"
@@ -106,7 +107,7 @@ def build(image: Image, frame_cycles: int, on_transmit: Callable[[WireFrame], No
     ``frame_cycles``); ``sources``: the other event sources of the run (the CAN wire)."""
     clock = Clock()
     scs = Scs(SCS_BASE, clock)
-    rcc = Rcc(RCC_BASE, clock)
+    rcc = Rcc(RCC_BASE, clock, hse_hz=HSE_HZ, hse_bypass_hz=HSE_BYPASS_HZ)
     gpio = {port: Gpio(port, base, clock) for port, base in GPIO_BASES.items()}
     tim6 = Timer("TIM6", TIM6_BASE, clock, BASIC, irq=IRQ_TIM6_DAC)
     tim1 = Timer("TIM1", TIM1_BASE, clock, ADVANCED, break_irq=IRQ_TIM1_BRK)
@@ -146,4 +147,5 @@ def build(image: Image, frame_cycles: int, on_transmit: Callable[[WireFrame], No
     machine.on_lockup.append(lambda: tim1.system_break() if syscfg.lockup_to_break() else None)
     board = Board(clock, scs, rcc, gpio, tim6, timers, adc, fdcan, machine, pins, dacs, comp, iwdg, syscfg, dbgmcu)
     board.set_bus_voltage(board.bus_v)
+    board.set_current_volts(VDDA_V / 2)  # the amplifier's reference: 0 A, with the bridge off from power-on
     return board

@@ -328,6 +328,11 @@ class Machine:
             self._pending_fault = (exception, cfsr_bits, what, address)
         self.uc.emu_stop()
 
+    def set_stack_pointer(self, sp: int) -> None:
+        """The harness's stack overflow: the main stack pointer moved (to its guard's edge)."""
+        self.uc.reg_write(r.UC_ARM_REG_MSP, sp)
+        self.uc.reg_write(r.UC_ARM_REG_SP, sp)
+
     def inject_fault(self, exception: int = HARDFAULT, what: str = "injected by the harness") -> None:
         """A fault as if the next instruction raised it (the harness's HardFault, MemManage, ...)."""
         self._pending_fault = (
@@ -364,11 +369,12 @@ class Machine:
             return "lockup"
         self.sleeping = False
         saved = self._push_frame(exception)
-        if saved is None:  # the frame could not be stacked: a derived fault
+        if isinstance(saved, int):  # the frame could not be stacked: the derived fault escalates
             if exception == HARDFAULT:
                 self._lockup("HardFault's exception frame could not be stacked")
                 return "lockup"
-            return self._enter_fault(exception, MSTKERR if exception == MEMMANAGE else STKERR, None)
+            scs.note_fault(MSTKERR if saved == MEMMANAGE else STKERR)
+            return self._enter_fault(HARDFAULT, 0, None)
         scs.activate(exception)
         self._contexts.append(saved)
         self.exceptions_taken += 1
@@ -444,9 +450,10 @@ class Machine:
 
     # ---- exceptions ----
 
-    def _push_frame(self, exception: int) -> UcContext | None:
+    def _push_frame(self, exception: int) -> UcContext | int:
         """Exception entry (before the exception is active); returns the interrupted context
-        (Unicorn's copy of the core's state), or None when the frame cannot be stacked there."""
+        (Unicorn's copy of the core's state), or the stacking fault when the frame cannot be stacked
+        there (BUSFAULT: outside SRAM, MEMMANAGE: refused by the MPU)."""
         uc = self.uc
         saved = uc.context_save()
         r0, r1, r2, r3, r12, lr, pc, xpsr, sp, control = uc.reg_read_batch(_FRAME_REGS + (r.UC_ARM_REG_SP, r.UC_ARM_REG_CONTROL))
@@ -454,10 +461,10 @@ class Machine:
         size = 0x68 if extended else 0x20
         frame = (sp - size) & ~7
         priority = self.scs.priority(exception)
-        if not SRAM_BASE <= frame <= SRAM_BASE + SRAM_SIZE - size or any(
-            self.scs.mpu_denies(a, True, priority) for a in range(frame, frame + size, 4)
-        ):
-            return None
+        if not SRAM_BASE <= frame <= SRAM_BASE + SRAM_SIZE - size:
+            return BUSFAULT
+        if any(self.scs.mpu_denies(a, True, priority) for a in range(frame, frame + size, 4)):
+            return MEMMANAGE
         xpsr = (xpsr & ~0x3FF) | (self.scs.active[-1] if self.scs.active else 0) | ((1 << 9) if (sp - size) & 4 else 0)
         words = [r0, r1, r2, r3, r12, lr, pc, xpsr]  # the extended frame's FP words: space only (see above)
         uc.mem_write(frame, struct.pack(f"<{len(words)}I", *words))
@@ -486,11 +493,13 @@ class Machine:
             self.sleeping = False
             self.uc.reg_write(r.UC_ARM_REG_PC, self._sleep_pc | 1)
         saved = self._push_frame(exc)
-        if saved is None:  # stacking failed: the interrupt stays pending, the stacking fault is taken
+        if isinstance(saved, int):  # stacking failed: the interrupt stays pending, the stacking fault is taken
+            sp = self.uc.reg_read(r.UC_ARM_REG_SP)
+            taken = self._enter_fault(saved, MSTKERR if saved == MEMMANAGE else STKERR, None)
             self.faults.append(
-                f"stacking of {exception_name(exc)} at {self.clock.seconds:.6f} s failed (SP 0x{self.uc.reg_read(r.UC_ARM_REG_SP):08X})"
+                f"{exception_name(saved)} at {self.clock.seconds:.6f} s (taken as {taken}): "
+                f"{exception_name(exc)}'s frame could not be stacked below SP 0x{sp:08X}"
             )
-            self._enter_fault(BUSFAULT, STKERR, None)
             return True
         self.scs.activate(exc)
         self._contexts.append(saved)
@@ -537,16 +546,25 @@ class Machine:
             self.scs.latch(irq, level)
 
     def _events(self) -> int | None:
-        """Handles the events due now, latches the interrupt requests; returns the next event's cycle."""
+        """Handles the events due now, latches the interrupt requests; returns the next event's cycle.
+        An event of one model may schedule one of another's (a comparator's output into TIM1's break
+        filter): after any event ran, the sources are asked again."""
         now = self.clock.now
+        ran = True
         nxt: int | None = None
-        for src in self.sources:
-            t = src.next_event()
-            if t is not None and t <= now:
-                src.run_events(now)
+        while ran:
+            ran, nxt = False, None
+            for src in self.sources:
                 t = src.next_event()
-            if t is not None and (nxt is None or t < nxt):
-                nxt = t
+                if t is not None and t <= now:
+                    src.run_events(now)
+                    ran = True
+                    t = src.next_event()
+                if t is not None and (nxt is None or t < nxt):
+                    nxt = t
+            if ran:
+                nxt = self.next_event()
+                ran = nxt is not None and nxt <= now
         self._latch(self._levels())
         return nxt
 

@@ -207,6 +207,8 @@ class Comp(Peripheral):
         times = []
         for n in range(1, 8):
             if self.regs[4 * (n - 1)] & COMP_EN:
+                if self.level(n) != self.outputs[n]:
+                    return self.clock.now  # an input has crossed: the output changes now
                 pin, minus = self._inputs(n)
                 t = self.pins.crossing(pin, minus)
                 if t is not None:

@@ -11,7 +11,7 @@ A system reset (``Machine.reset``) puts every model back to its reset values (``
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 SYSCLK_HZ = 170_000_000
@@ -44,6 +44,7 @@ class Peripheral:
         self.base = base
         self.clock = clock
         self.regs: dict[int, int] = {}
+        self.watchers: list[Callable[[], None]] = []  # told after every write of the image (the harness)
         self.reset()
 
     def reset(self) -> None:
@@ -77,6 +78,8 @@ class Peripheral:
             mask = ((1 << (8 * size)) - 1) << shift
             value = (old & ~mask) | ((value << shift) & mask)
         self.regs[word_off] = self.on_write(word_off, old, value & 0xFFFFFFFF) & 0xFFFFFFFF
+        for watcher in self.watchers:
+            watcher()
 
     def on_read(self, offset: int, value: int) -> int:
         """The value a read of the register at ``offset`` returns (default: what is stored)."""

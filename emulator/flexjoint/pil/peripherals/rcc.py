@@ -3,7 +3,7 @@ control (RCC)", "Power control (PWR)", "Embedded Flash memory (FLASH)"): the reg
 code configures, with the ready and status bits it waits for.
 
 An oscillator or the PLL is ready as soon as it is switched on (RCC_CR: HSIRDY follows HSION, HSERDY
-HSEON, PLLRDY PLLON), the system clock switch status follows the switch (CFGR.SWS = CFGR.SW), and
+HSEON, PLLRDY PLLON; HSE is the board's crystal, or its external clock with HSEBYP), the system clock switch status follows the switch (CFGR.SWS = CFGR.SW), and
 FLASH_ACR.LATENCY reads back what was written. RCC_CSR ("Control/status register"): LSIRDY follows
 LSION; its reset flags survive a system reset (``reset``): power-on sets BORRSTF and PINRSTF (the
 register's reset value), every system reset sets its own flag (``note_reset``) and PINRSTF too (the
@@ -50,9 +50,15 @@ class Rcc(Peripheral):
         CSR: ("CSR", POWER_ON_FLAGS),
     }
 
-    def __init__(self, base: int, clock: Clock, hse_hz: int = 0) -> None:
+    def __init__(self, base: int, clock: Clock, hse_hz: int = 0, hse_bypass_hz: int = 0) -> None:
         super().__init__(base, clock)
-        self.hse_hz = hse_hz
+        self.crystal_hz = hse_hz
+        self.bypass_hz = hse_bypass_hz
+
+    @property
+    def hse_hz(self) -> int:
+        """HSE: the external clock with CR.HSEBYP (bit 18), else the crystal."""
+        return self.bypass_hz if self.regs[0x00] & 1 << 18 else self.crystal_hz
 
     def reset(self) -> None:
         flags = self.regs[CSR] & FLAGS_MASK if CSR in self.regs else POWER_ON_FLAGS

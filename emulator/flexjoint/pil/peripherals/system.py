@@ -113,6 +113,7 @@ class Scs(Peripheral):
         self.mpu_rbar = [0] * MPU_REGIONS
         self.mpu_rasr = [0] * MPU_REGIONS
         self.enabled = [False] * IRQ_COUNT
+        self.withheld: set[int] = set()  # interrupts the harness keeps from being taken (a hung loop), until a reset
         self.pending: set[int] = set()
         self.active: list[int] = []  # exceptions being handled, innermost last
         self._systick_zero = 0  # cycle at which the SysTick counter was last 0 (a CVR write, enabling)
@@ -130,7 +131,12 @@ class Scs(Peripheral):
         if not self.regs[CSR] & CSR_ENABLE:
             return self.regs[CVR]
         e = (self.clock.now - self._systick_zero) // self._systick_tick()
-        return 0 if e == 0 or self._systick_period() == 1 else self._systick_period() - 1 - (e - 1) % self._systick_period()
+        period = self._systick_period()
+        if e == 0 or period == 1:
+            return 0
+        if e % period == 0 and self._systick_wraps >= e // period:
+            return period - 1  # the wrap at this very cycle was handled (its exception may have run): reloaded
+        return period - 1 - (e - 1) % period
 
     def next_event(self) -> int | None:
         if not self.regs[CSR] & CSR_ENABLE or self._systick_period() == 1:
@@ -167,7 +173,7 @@ class Scs(Peripheral):
         """The pending, enabled exception that would be taken next, or None (priority, then number)."""
         best: int | None = None
         for exc in self.pending:
-            if exc >= IRQ_BASE and not self.enabled[exc - IRQ_BASE]:
+            if exc >= IRQ_BASE and (not self.enabled[exc - IRQ_BASE] or exc - IRQ_BASE in self.withheld):
                 continue
             if best is None or (self.priority(exc), exc) < (self.priority(best), best):
                 best = exc

@@ -93,6 +93,7 @@ class Timer(Peripheral):
         self._encoder_offset = 0  # CNT - position, set by a CNT write in encoder mode
         self.break_sources: dict[str, bool] = {}  # "BKIN", "COMP3", ...: each input's level now
         self.breaks = 0  # break events (BRK, BRK2 or the system break) that cleared MOE
+        self.break_cycles: list[int] = []  # the cycle of each of them
         self._break_due: dict[int, int] = {}  # BRK (1) / BRK2 (2) -> cycle its filter lets it through
         self._system_break = False
 
@@ -208,12 +209,15 @@ class Timer(Peripheral):
     def _trip(self, which: int) -> None:
         if self.regs[BDTR] & MOE:
             self.breaks += 1
+            self.break_cycles.append(self.clock.now)
         self.regs[BDTR] &= ~MOE
         self.regs[SR] |= BIF if which in (1, 0) else B2IF
         if which == 0:
             self.regs[SR] |= SBIF
         if self.on_output is not None:
             self.on_output(self)
+        for watcher in self.watchers:
+            watcher()
 
     def _check_breaks(self) -> None:
         if BDTR not in self.regs:
