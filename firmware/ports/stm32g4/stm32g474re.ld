@@ -90,6 +90,7 @@ SECTIONS
 
 ASSERT(ADDR(.vectors) == ORIGIN(FLASH), "the vector table must start the flash image")
 ASSERT(SIZEOF(.vectors) == 4 * (16 + 102), "vector table: 16 core entries and 102 IRQs")
+ASSERT(fj_ld_bss_end <= fj_ld_stack_guard, "RAM: .data and .bss run into the stack guard")
 ASSERT(fj_ld_stack_guard % fj_ld_stack_guard_size == 0, "the stack guard must be aligned to its size (MPU)")
 ASSERT(fj_ld_stack_top == ORIGIN(RAM) + LENGTH(RAM), "the stack must end at the top of SRAM")
 ASSERT(fj_ld_data_end - fj_ld_data_start == SIZEOF(.data) + SIZEOF(.tdata), ".data and .tdata must be contiguous")
