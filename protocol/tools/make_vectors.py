@@ -264,6 +264,11 @@ def frame_vectors(codec: Codec) -> list[dict[str, Any]]:
     ok("telemetry_timing_a", S.TELEMETRY, {"e2e_counter": 7, "page": 7, "period_us": 1000, "compute_us": 37, "step": 1007})
     ok("telemetry_timing_b", S.TELEMETRY, {"e2e_counter": 8, "page": 8, "latency_us": 212, "jitter_us": 65535, "step": 1008})
     ok("telemetry_deadlines", S.TELEMETRY, {"e2e_counter": 9, "page": 9, "deadline_misses": 4294967295, "step": 65535})
+    ok(
+        "telemetry_board",
+        S.TELEMETRY,
+        {"e2e_counter": 10, "page": 10, "reset_flags": 0x24, "bus_voltage": 23.98, "current_offset": 2101, "step": 3},
+    )
     # Other nodes
     ok("node2_voltage", S.VOLTAGE_CMD, {"e2e_counter": 4, "active": 1, "voltage": 3.3, "step": 9, "sensor_counter": 4}, node=2)
     ok("node63_telemetry", S.TELEMETRY, {"e2e_counter": 12, "page": 9, "deadline_misses": 3, "step": 4}, node=63)
@@ -329,7 +334,7 @@ def frame_vectors(codec: Codec) -> list[dict[str, Any]]:
     reject("reject_param_response_status_9", r, pres, payload((1, 0x40), (4, 0x09)))
     reject("reject_param_response_nan", r, pres, with_f32(payload(), 4, math.nan))
     tel = can_id(1, S.TELEMETRY)
-    reject("reject_telemetry_page_10", r, tel, payload((1, 0xA0)))
+    reject("reject_telemetry_page_11", r, tel, payload((1, 0xB0)))
     reject("reject_telemetry_page_15", r, tel, payload((1, 0xF0)))
     x = "RESERVED"
     reject("reject_sync_reserved_bit12", x, can_id(1, S.SYNC), payload((1, 0x10)))
@@ -404,7 +409,8 @@ def frame_vectors(codec: Codec) -> list[dict[str, Any]]:
     enc_reject(
         "encode_param_status_9", r, S.PARAM_RESPONSE, {"e2e_counter": 0, "op": 0, "value_type": 2, "index": 1, "status": 9}
     )
-    enc_reject("encode_telemetry_page_10", r, S.TELEMETRY, {"e2e_counter": 0, "page": 10, "step": 0})
+    enc_reject("encode_telemetry_page_11", r, S.TELEMETRY, {"e2e_counter": 0, "page": 11, "step": 0})
+    enc_reject("encode_telemetry_board_bus_82v", r, S.TELEMETRY, {"e2e_counter": 0, "page": 10, "bus_voltage": 82.0, "step": 0})
     enc_reject("encode_node_0", "NODE", S.SYNC, {"e2e_counter": 0, "time_us": 0, "step": 0}, node=0)
     enc_reject("encode_node_64", "NODE", S.SYNC, {"e2e_counter": 0, "time_us": 0, "step": 0}, node=64)
     return vecs
