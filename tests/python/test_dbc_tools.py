@@ -41,8 +41,8 @@ def heartbeat(errors: int) -> tuple[int, bytes]:
     )
 
 
-# canmatrix's ARXML writer prints a factor with one decimal: these 0.001 V scales become 0
-CANMATRIX_LOSES_SCALE = frozenset({"VoltageCmd_voltage", "SensorAux_bus_voltage"})
+# canmatrix's ARXML writer prints a factor with one decimal: these 0.001 V and 0.02 V scales are lost
+CANMATRIX_LOSES_SCALE = frozenset({"VoltageCmd_voltage", "SensorAux_bus_voltage", "Telemetry_bus_voltage"})
 
 
 def layout(db: Any, mux: bool = True) -> dict[int, tuple[str, set[tuple[object, ...]]]]:
@@ -137,7 +137,8 @@ def test_arxml_export_by_canmatrix_reloads_in_cantools(tmp_path: Path) -> None:
     bits, type and offset. (Names repeated across messages, e2e_crc in every one, made this fail:
     one ARXML path each.) What canmatrix 1.3's writer loses is pinned here and listed in
     protocol/README.md: a multiplexed frame becomes one plain PDU (cantools loads it only without its
-    overlap check), and the 0.001 scales of VoltageCmd_voltage and SensorAux_bus_voltage become 0."""
+    overlap check), and the 0.001 scales of VoltageCmd_voltage and SensorAux_bus_voltage become 0 (the
+    0.02 of Telemetry_bus_voltage 1)."""
     arxml = tmp_path / "flexjoint.arxml"
     canmatrix.formats.dumpp({"": canmatrix.formats.loadp_flat(str(DBC))}, str(arxml), arVersion="4.1.0")
     _fill_base_type_encodings(arxml)

@@ -312,7 +312,7 @@ def test_vectors_cover_every_frame_every_error_and_both_directions() -> None:
     }
     assert {v["error"] for v in by_expect("reject")} == {"ID", "NODE", "CMD", "DLC", "RANGE", "RESERVED"}
     pages = {v["signals"]["page"] for v in by_expect("ok") if v["frame"] == "Telemetry"}
-    assert pages == set(range(10))
+    assert pages == set(range(11))  # every page, BOARD (10) included
     fields = {v["signals"]["field"] for v in by_expect("ok") if v["frame"] == "Reference"}
     assert fields == set(range(6))
 
