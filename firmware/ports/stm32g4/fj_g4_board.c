@@ -436,6 +436,8 @@ __attribute__((noinline)) void fj_g4_overcurrent_init(uint16_t high_code, uint16
      * 20 mV of hysteresis (60 mA at 0.33 V/A). */
     G4_COMP3_CSR = G4_COMP_CSR_INPSEL | G4_COMP_CSR_INMSEL_DAC3 | G4_COMP_CSR_HYST(2U) | G4_COMP_CSR_EN;
     G4_COMP2_CSR = G4_COMP_CSR_INMSEL_DAC3 | G4_COMP_CSR_POLARITY | G4_COMP_CSR_HYST(2U) | G4_COMP_CSR_EN;
+    G4_COMP3_CSR |= G4_COMP_CSR_LOCK; /* no runaway write can disable the trip until reset */
+    G4_COMP2_CSR |= G4_COMP_CSR_LOCK;
     fj_g4_delay_us(5U); /* the comparators' start-up time (DS12288: tSTART, at most 5 us) */
     /* Both outputs into TIM1's break (BKP active high, BKCMPxP = 0), and its interrupt. */
     G4_TIM_AF1(G4_TIM1) |= G4_TIM1_AF1_BKCMP2E | G4_TIM1_AF1_BKCMP3E;

@@ -159,6 +159,7 @@
 #define G4_COMP_CSR_POLARITY    G4_BIT(15)            /* output inverted */
 #define G4_COMP_CSR_HYST(n)     ((uint32_t)(n) << 16) /* [18:16]: 0 none, n x 10 mV */
 #define G4_COMP_CSR_VALUE       G4_BIT(30)
+#define G4_COMP_CSR_LOCK        G4_BIT(31) /* write-once: the CSR read-only until reset */
 
 /* ---- DAC3 (RM0440, "Digital-to-analog converter (DAC)"): internal channels, no pin ---- */
 #define G4_DAC3_CR               G4_REG(0x50001000UL)
