@@ -4,8 +4,10 @@ flash tool and the chip will read.
 The port cannot run here (no board, and QEMU has no STM32G4 model), so this checks its build: the
 preset stm32g4 configures and builds both images (warnings are errors); .elf, .bin and .hex exist
 and agree; the vector table starts with an initial stack pointer inside SRAM and a Thumb reset
-vector inside flash, and its SysTick, FDCAN1_IT0 and TIM6_DAC entries are the port's handlers; no
-double-precision helper is linked; the images fit the STM32G474RE (512 KiB flash, 128 KiB SRAM).
+vector inside flash, and its SysTick, FDCAN1_IT0, TIM1_BRK, TIM6_DAC and fault entries are the
+port's handlers; the fault path touches no stack and the stack ends at the top of SRAM over its
+guard; the two mutation targets are functions of their own; no double-precision helper is linked;
+the images fit the STM32G474RE (512 KiB flash, 128 KiB SRAM).
 Skipped only when arm-none-eabi-gcc is missing (CI installs it).
 """
 
@@ -25,7 +27,10 @@ IMAGES = ("fj-drive-stm32g4", "fj-drive-stm32g4-drive")  # HIL mode, drive mode
 FLASH_ORIGIN, FLASH_SIZE = 0x08000000, 512 * 1024
 SRAM_ORIGIN, SRAM_SIZE = 0x20000000, 128 * 1024
 VECTOR_WORDS = 16 + 102  # ARMv7-M system exceptions, then the STM32G474's 102 interrupts
-IRQ_FDCAN1_IT0, IRQ_TIM6_DAC = 21, 54
+IRQ_FDCAN1_IT0, IRQ_TIM1_BRK, IRQ_TIM6_DAC = 21, 24, 54
+FAULT_VECTORS = (2, 3, 4, 5, 6)  # NMI, HardFault, MemManage, BusFault, UsageFault
+# The two protections the PIL mutation test removes by patching their first instruction (bx lr).
+MUTATION_TARGETS = ("fj_g4_iwdg_start", "fj_g4_overcurrent_init")
 DRIVE_MODE_HOOKS = ("fj_g4_encoders_read", "fj_g4_adc_read", "fj_g4_pwm_apply")
 # Double precision in a linked image: the AEABI helpers (libgcc's generic names, __adddf3,
 # __truncdfsf2, __floatsidf, ..., as well) and the C library's double functions.
@@ -112,6 +117,8 @@ def test_vector_table(built, image: str) -> None:
     assert words[15] == sym["fj_g4_isr_systick"] | 1
     assert words[16 + IRQ_FDCAN1_IT0] == sym["fj_g4_isr_fdcan1_it0"] | 1
     assert words[16 + IRQ_TIM6_DAC] == sym["fj_g4_isr_tim6_dac"] | 1
+    assert words[16 + IRQ_TIM1_BRK] == sym["fj_g4_isr_tim1_brk"] | 1
+    assert all(words[n] == sym["fj_g4_isr_fault"] | 1 for n in FAULT_VECTORS)
     for n, vector in enumerate(words[2:], start=2):
         if n in (7, 8, 9, 10, 13):  # reserved
             assert vector == 0
@@ -153,3 +160,46 @@ def test_the_lab_parameters_are_compiled_in(built) -> None:
     lab = scenario.load("lab")
     for name in ("controller.c1", "controller.u_N", "nominal.Kt", "drive.sensor_timeout_periods"):
         assert f'{{"{name}", {float(lab[name])!r}F}},' in generated, name
+
+
+def disassembly(elf: Path, function: str) -> list[str]:
+    """The instructions of one function: 'mnemonic operands' per line."""
+    text = subprocess.run(
+        ["arm-none-eabi-objdump", "-d", f"--disassemble={function}", str(elf)], capture_output=True, text=True, check=True
+    ).stdout
+    return [" ".join(m.group(1).split()) for m in re.finditer(r"^\s+[0-9a-f]+:\s+(?:[0-9a-f]{4} ?){1,2}\s+(.*)$", text, re.M)]
+
+
+@pytest.mark.parametrize("image", IMAGES)
+def test_the_fault_path_needs_no_stack(built, image: str) -> None:
+    """The stack may be what failed: the fault handler and every function it reaches (by bl or a
+    tail branch) touch no stack, and the stack sits at the top of SRAM over its MPU guard."""
+    elf = OUT / f"{image}.elf"
+    todo, seen = ["fj_g4_isr_fault"], set()
+    while todo:
+        function = todo.pop()
+        seen.add(function)
+        code = disassembly(elf, function)
+        assert code, function
+        for insn in code:
+            assert not re.search(r"\b(push|pop|stmdb|ldmia)\b|\bsp\b", insn), (function, insn)
+            called = re.search(r"^(?:bl|b\.w|b)\s+[0-9a-f]+ <(\w+)>", insn)
+            if called and called.group(1) != function and called.group(1) not in seen:
+                todo.append(called.group(1))
+    assert seen >= {"fj_g4_isr_fault", "fj_g4_fault_outputs_off"}
+    sym = symbols(elf)
+    assert sym["fj_ld_stack_top"] == SRAM_ORIGIN + SRAM_SIZE
+    assert sym["fj_ld_stack_guard"] % 256 == 0 and sym["fj_ld_bss_end"] <= sym["fj_ld_stack_guard"]
+
+
+def test_the_mutation_targets_are_functions_of_their_own(built) -> None:
+    """fj_g4_iwdg_start and fj_g4_overcurrent_init: global functions in the drive image's symbol
+    table (not inlined), each called once, so that patching its first instruction removes exactly
+    that protection."""
+    elf = OUT / f"{IMAGES[1]}.elf"
+    table = subprocess.run(["arm-none-eabi-readelf", "-sW", str(elf)], capture_output=True, text=True, check=True).stdout
+    for name in MUTATION_TARGETS:
+        row = [line.split() for line in table.splitlines() if line.endswith(f" {name}")]
+        assert len(row) == 1 and row[0][3:5] == ["FUNC", "GLOBAL"], (name, row)
+        everything = subprocess.run(["arm-none-eabi-objdump", "-d", str(elf)], capture_output=True, text=True, check=True)
+        assert len(re.findall(rf"\tbl\s+[0-9a-f]+ <{name}>", everything.stdout)) == 1, name
