@@ -12,7 +12,8 @@
 
 #include <stdint.h>
 
-#define G4_REG(addr) (*(volatile uint32_t *)(addr))
+#define G4_REG(addr)  (*(volatile uint32_t *)(addr))
+#define G4_REG8(addr) (*(volatile uint8_t *)(addr)) /* a byte lane (NVIC_IPR) */
 #define G4_BIT(n)    (1UL << (n))
 
 /* ---- Cortex-M4 core (ARMv7-M ARM: System Control Block, SysTick timer, NVIC) ---- */
@@ -48,7 +49,7 @@
 
 #define G4_NVIC_ISER(n)       G4_REG(0xE000E100UL + 4UL * (n)) /* set-enable, 32 IRQs per word */
 #define G4_NVIC_ICPR(n)       G4_REG(0xE000E280UL + 4UL * (n)) /* clear-pending */
-#define G4_NVIC_IPR_BYTE(irq) (*(volatile uint8_t *)(0xE000E400UL + (irq)))
+#define G4_NVIC_IPR_BYTE(irq) G4_REG8(0xE000E400UL + (irq))
 #define G4_NVIC_PRIO_BITS     4U /* STM32G4: 16 levels, upper nibble */
 
 /* ---- Interrupt numbers (RM0440, NVIC chapter: "STM32G4 Series vector table") ---- */

@@ -8,3 +8,19 @@ if(FJ_LIBM)
   target_link_libraries(test_g4_safety PRIVATE ${FJ_LIBM})
 endif()
 add_test(NAME test_g4_safety COMMAND test_g4_safety)
+
+# The board code itself (fj_g4_board.c as it is) against a register model: the host shim of the
+# fuzz targets (tests/fuzz/g4_host) plus NVIC_IPR's byte lanes (g4_host_board.h), included first.
+if(NOT CMAKE_CROSSCOMPILING)
+  add_executable(test_g4_board test_g4_board.c ${FJ_G4_PORT_DIR}/fj_g4_board.c ${FJ_G4_PORT_DIR}/fj_g4_safety.c)
+  target_include_directories(test_g4_board PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/.. ${FJ_G4_PORT_DIR})
+  target_compile_options(test_g4_board PRIVATE ${FJ_WARNINGS} -include ${CMAKE_CURRENT_SOURCE_DIR}/g4_host_board.h)
+  if(FJ_LIBM)
+    target_link_libraries(test_g4_board PRIVATE ${FJ_LIBM})
+  endif()
+  # The register map's UL masks are 32 bits on the target, 64 here: the same values modulo 2^32, but
+  # -Wconversion would flag every ~mask of the board file on this host (never on the target).
+  set_source_files_properties(${FJ_G4_PORT_DIR}/fj_g4_board.c PROPERTIES
+    COMPILE_OPTIONS "-Wno-conversion;-Wno-sign-conversion")
+  add_test(NAME test_g4_board COMMAND test_g4_board)
+endif()
