@@ -730,14 +730,19 @@ def render() -> str:
     return "\n".join(lines)
 
 
+PIL_HEADING = "## On the board (processor in the loop)"  # that section and below: tests/python/test_pil_faults.py's
+
+
 def test_fault_matrix_doc_is_current(tmp_path: Path) -> None:
     text = render()
     out = tmp_path / "fault-matrix.md"
     out.write_text(text)
-    if os.environ.get("FJ_UPDATE_DOCS") == "1":
-        DOC.write_text(text)
     committed = DOC.read_text() if DOC.exists() else ""
-    assert committed == out.read_text(), (
+    above, heading, pil_section = committed.partition(PIL_HEADING)
+    if os.environ.get("FJ_UPDATE_DOCS") == "1":
+        DOC.write_text(f"{text.rstrip()}\n\n{heading}{pil_section}" if heading else text)
+        above = text
+    assert above.rstrip() == out.read_text().rstrip(), (
         f"docs/fault-matrix.md is not what the fault tests measure (new version: {out}); regenerate it with "
         f"`{REGENERATE}` and commit it"
     )

@@ -19,6 +19,7 @@ from flexjoint.pil.peripherals.base import SYSCLK_HZ, Clock, Unmodelled
 from flexjoint.pil.peripherals.iwdg import LSI_HZ, Iwdg
 from flexjoint.pil.peripherals.rcc import Rcc
 from flexjoint.pil.peripherals.syscfg import Dbgmcu, Syscfg
+from flexjoint.pil.peripherals.system import Scs
 from flexjoint.pil.peripherals.timers import ADVANCED, Timer
 from test_pil import write_elf
 
@@ -350,3 +351,37 @@ def test_an_mpu_guard_catches_the_overflow_and_hardfault_runs(tmp_path: Path) ->
     assert not board.machine.locked_up and scs.active == [3]
     assert scs.regs[0xD28] & (1 << 1 | 1 << 7) and scs.regs[0xD34] >> 8 == 0x2000_00  # DACCVIOL, MMARVALID, MMFAR
     assert struct.unpack("<I", bytes(board.machine.uc.mem_read(0x2000_0200, 4)))[0] == 0xAB
+
+
+def test_systick_read_at_its_wrap_after_the_handler_ran() -> None:
+    """A read of CVR in the cycle of a wrap whose exception was already taken sees the reload (as on
+    the chip, where the handler's entry takes cycles): fj_g4_micros() stays monotonic."""
+    clock = Clock()
+    scs = Scs(0xE000_E000, clock)
+    scs.write(0x014, 4, 170_000 - 1)
+    scs.write(0x018, 4, 0)
+    scs.write(0x010, 4, 0x7)
+    clock.now = 170_000 - 1
+    assert scs.read(0x018, 4) == 1
+    clock.now = 170_000
+    assert scs.read(0x018, 4) == 0  # the wrap not handled yet
+    scs.run_events(clock.now)
+    assert scs.read(0x018, 4) == 170_000 - 1
+
+
+def test_a_ramp_trips_the_break_through_the_machine_at_its_crossing(tmp_path: Path) -> None:
+    """On the board, with the core spinning: COMP3 (PC1 over DAC3_CH1) into TIM1's BRK with BKF 2 (4
+    cycles), as fj_g4_overcurrent_init sets them: MOE clears 4 cycles after the ramp's crossing
+    (the comparator's event schedules the filter's, in the same pass of the machine's events)."""
+    board = _board(tiny_image(tmp_path / "spin.elf", _words(0xE7FE)))
+    dac3, tim1 = board.dacs["DAC3"], board.tim1
+    dac3.write(0x00, 4, 1)
+    dac3.write(0x08, 4, 3891)
+    board.comp.write(0x08, 4, 1 | 0b100 << 4 | 1 << 8)
+    tim1.write(0x60, 4, 1 << 3)
+    tim1.write(0x44, 4, BDTR_BKE | BDTR_BKP | 2 << 16 | BDTR_MOE)
+    board.set_current_volts(1.65, per_second=660.0)  # 2000 A/s at 0.33 V/A
+    crossing = (3.3 * 3891 / 4096 - 1.65) / 660.0 * SYSCLK_HZ
+    board.machine.run_until(int(0.005 * SYSCLK_HZ))
+    assert tim1.break_cycles and 4 <= tim1.break_cycles[0] - crossing <= 6, (tim1.break_cycles, crossing)
+    assert not tim1.regs[0x44] & BDTR_MOE

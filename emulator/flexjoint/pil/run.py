@@ -52,6 +52,8 @@ class PilFigures(TypedDict):
     late_bursts: int
     frames_lost_in_fdcan: int
     emulated_mips: float
+    faults: list[str]
+    resets: list[str]
 
 
 class PilSummary(RunSummary, total=False):
@@ -146,6 +148,8 @@ def run(scenario: Scenario, out_dir: Path, image_path: Path, mode: str = "hil", 
         "late_bursts": bus.late_bursts,
         "frames_lost_in_fdcan": board.fdcan.lost,
         "emulated_mips": (machine.instructions - insns0) / wall / 1e6 if wall > 0 else 0.0,
+        "faults": list(machine.faults),
+        "resets": [f"{source} at {cycle / SYSCLK_HZ:.6f} s" for cycle, source in machine.resets],
     }
     summary = cast(PilSummary, base)
     summary.update(
