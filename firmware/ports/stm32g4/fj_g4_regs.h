@@ -14,7 +14,7 @@
 
 #define G4_REG(addr)  (*(volatile uint32_t *)(addr))
 #define G4_REG8(addr) (*(volatile uint8_t *)(addr)) /* a byte lane (NVIC_IPR) */
-#define G4_BIT(n)    (1UL << (n))
+#define G4_BIT(n)     (1UL << (n))
 
 /* ---- Cortex-M4 core (ARMv7-M ARM: System Control Block, SysTick timer, NVIC) ---- */
 #define G4_SCB_ICSR              G4_REG(0xE000ED04UL) /* interrupt control and state */
