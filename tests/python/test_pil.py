@@ -93,6 +93,27 @@ def test_the_image_boots_to_its_idle_loop(hil_image: Path) -> None:
     assert machine.sleeping and "(main+" in machine.where()  # after main's WFI
 
 
+def test_the_drive_image_arms_its_protections_at_boot() -> None:
+    """The drive-mode image from reset to its idle loop on the protections' models: the PLL on the
+    24 MHz HSE, the IWDG started with its 10 ms window, the debugger freeze of TIM1, TIM6 and the
+    IWDG, the lockup into TIM1's break (CLL), COMP3 / COMP2 over DAC3's thresholds locked into TIM1's
+    BRK (active high), ADC1's injected pair (IN7 current, IN8 bus) on TIM1_TRGO armed, the offset
+    calibrated at mid-scale with the bridge off, every gate input low; no fault, no reset."""
+    board = build(elf.load(pil.default_image("drive")), 22950, lambda f: None, [Wire()])
+    assert board.machine.run_to_idle(int(pil.BOOT_MAX_S * 170e6))
+    assert board.rcc.sysclk_hz() == 170e6 and board.rcc.regs[0x0C] & 0x3 == 0x3  # PLLSRC = HSE
+    assert board.iwdg.running and board.iwdg.timeout_s() == pytest.approx(0.010, rel=0.01)
+    assert set(board.dbgmcu.frozen()) >= {"TIM1", "TIM6", "IWDG"} and board.syscfg.lockup_to_break()
+    for n, dac_channel in ((3, 1), (2, 2)):
+        csr = board.comp.regs[4 * (n - 1)]
+        assert csr & 1 and csr >> 31 and csr >> 4 & 0x7 == 0b100  # EN, LOCK, INM = DAC3 channel
+        assert board.tim1.regs[0x60] >> n & 1 and board.dacs["DAC3"].channel_volts(dac_channel) > 0
+    assert board.tim1.regs[0x44] & (1 << 12 | 1 << 13) == 1 << 12 | 1 << 13  # BKE, BKP
+    assert board.adc.regs[0x4C] >> 9 & 0x1F == 7 and board.adc.regs[0x4C] >> 15 & 0x1F == 8 and board.adc.regs[0x08] & 1 << 3
+    assert board.adc.conversions > 64 and board.gates_off() and not board.tim1.regs[0x44] & 1 << 15
+    assert board.machine.faults == [] and board.machine.resets == [] and board.rcc.reset_cause() == []  # RMVF
+
+
 @pytest.mark.slow
 def test_pil_lab_tracks_as_sim_does(hil_image: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The acceptance of issue 13's first stage: the image closes the loop on ``lab`` with an RMS error
