@@ -287,6 +287,10 @@ def test_sysresetreq_resets_the_machine_into_its_reset_vector(tmp_path: Path) ->
     assert _boots(board) == 2 and [s for _t, s in board.machine.resets] == ["SFT"]
     assert board.rcc.reset_cause() == ["SFT", "BOR", "PIN"] and board.tim6.read(0x28, 4) == 0
     assert "0x08000052" in board.machine.where()  # the second boot spins
+    board.rcc.write(0x94, 4, 1 << 23)  # RMVF
+    board.machine.request_reset("PIN")  # the reset button
+    board.machine.run_until(20_000)
+    assert _boots(board) == 3 and board.rcc.reset_cause() == ["PIN"]
 
 
 def test_the_iwdg_resets_a_spinning_image(tmp_path: Path) -> None:

@@ -13,7 +13,7 @@ the next exception entry stacks into it), ``ramp_current`` (the current-sense am
 ramps at so many amperes per second from the plant's value: the comparators see the ramp between
 periods, not only its samples), ``step_bus`` (the supply steps: the H-bridge's output and the
 divider on PC2), ``silence_host`` (the keep-alive StateRequest the bench sends in every period
-stops), ``patch_return`` (the named function's first instruction becomes ``bx lr``: it returns at
+stops), ``press_reset`` (NRST: a pin reset), ``patch_return`` (the named function's first instruction becomes ``bx lr``: it returns at
 once, before the image boots).
 """
 
@@ -195,6 +195,10 @@ class Bench:
         self._ramp = (self.machine.clock.now, self.board.pins.volts(CURRENT_PINS[0]), amps_per_s * per_amp)
         for pin in CURRENT_PINS:
             self.board.pins.set(pin, self._ramp[1], self._ramp[2])
+
+    def press_reset(self) -> None:
+        """NRST pulled low (the NUCLEO's reset button): a system reset with PINRSTF only."""
+        self.machine.request_reset("PIN")
 
     def step_bus(self, volts: float) -> None:
         self.board.set_bus_voltage(volts)
