@@ -126,6 +126,10 @@ class PilBus(can.BusABC):
             machine.run_until(machine.clock.now + int(wait * SYSCLK_HZ), stop=lambda: bool(self._rx))
         return (self._rx.popleft() if self._rx else None), False
 
+    def flush(self) -> None:
+        """Puts what the emulator sent since its last wait on the wire now (a burst: see the module's text)."""
+        self._put_on_wire()
+
     def pending(self) -> int:
         """Frames the image sent that were not read yet."""
         return len(self._rx)

@@ -153,6 +153,7 @@ class Bench:
         if self.keepalive:
             self._seq = (self._seq + 1) % 256
             self.emulator.send(proto.Cmd.STATE_REQUEST, {"request": proto.Request.NONE, "seq": self._seq})
+            self.bus.flush()  # on the wire at the period's start, not at the emulator's next wait
 
     def run(self, periods: int) -> list[Period]:
         """Runs ``periods`` control periods; returns what each ended with."""
