@@ -212,8 +212,9 @@ class Machine:
         scs.on_mpu_change = self._mpu_changed
         all_regions = [Region(p.base, p.size, p.name, p.read, p.write) for p in (scs, *peripherals)] + list(regions)
         self._map_regions(all_regions)
-        self.sources: list[EventSource] = [scs, *peripherals, *sources]
-        self._irq_sources = [p for p in self.sources if p.irq_levels()]
+        everything: list[EventSource] = [scs, *peripherals, *sources]
+        self.sources = [s for s in everything if _timed(s)]  # the models with a time behaviour
+        self._irq_sources = [p for p in everything if p.irq_levels()]
         uc.hook_add(UC_HOOK_CODE, self._on_exc_return, begin=RETURN_PAGE, end=RETURN_PAGE + 0xFF)
         for addr in self._wfi_addresses():
             uc.hook_add(UC_HOOK_CODE, self._on_wfi, begin=addr, end=addr)
@@ -622,6 +623,11 @@ class Machine:
         end = self.clock.now + max_cycles
         self.run_until(end, stop=lambda: self.sleeping or self.locked_up)
         return self.sleeping
+
+
+def _timed(source: EventSource) -> bool:
+    """Whether ``source`` has events of its own (a model without overrides ``Peripheral.next_event``)."""
+    return not isinstance(source, Peripheral) or type(source).next_event is not Peripheral.next_event
 
 
 def check_board(image: Image) -> None:
