@@ -74,6 +74,7 @@ typedef struct {
     bool sample_pending;   /* HIL: a Sensor frame was accepted since the last period */
     uint32_t can_bad_seen; /* fj_g4_can_stats()->tx_bad_index already latched as CAN_TX */
     uint32_t misses_seen;  /* deadline_misses at the last period */
+    bool enabled_last;     /* the drive was ENABLED at the end of the last period */
     fj_g4_deadline_t deadline;
     fj_drive_board_t board;
 #if FJ_STM32G4_DRIVE_MODE /* the control period against FDCAN1's handler; the protections */
@@ -181,7 +182,9 @@ static void check_deadlines(void)
 {
     const uint32_t misses = port.deadline_misses - port.misses_seen;
     port.misses_seen = port.deadline_misses;
-    const bool enabled = (fj_drive_state(&drive) == FJ_STATE_ENABLED) && !port.lockstep;
+    /* Misses count when the drive was ENABLED through them: not those of the request that enabled
+     * it (ENABLE's observer design holds the periods off with the bridge still off). */
+    const bool enabled = port.enabled_last && (fj_drive_state(&drive) == FJ_STATE_ENABLED) && !port.lockstep;
     bool late = fj_g4_deadline_update(&port.deadline, misses, enabled);
 #if FJ_STM32G4_DRIVE_MODE
     late = late || port.bridge_killed;
@@ -219,6 +222,7 @@ static void control_period(uint32_t sensor_rx_us)
     }
     port.last_tick_us = t0;
     port.ticked = true;
+    port.enabled_last = fj_drive_state(&drive) == FJ_STATE_ENABLED;
     show_state();
     if ((fj_drive_state(&drive) != FJ_STATE_ENABLED) && (fj_drive_period_us(&drive) != port.period_us)) {
         timer_program(); /* control.rate_hz was written over CAN (refused while ENABLED) */
