@@ -19,7 +19,6 @@ from flexjoint.pil.board import build
 from flexjoint.pil.bus import Wire
 from flexjoint.pil.errors import PilError
 from flexjoint.pil.peripherals.system import IRQ_BASE, SYSTICK
-from test_pil_faults import FIRMWARE_DEADLINE_AT_ENABLE
 
 
 def write_elf(path: Path, address: int, code: bytes, machine: int = 40) -> Path:
@@ -136,7 +135,6 @@ def test_pil_lab_tracks_as_sim_does(hil_image: Path, tmp_path: Path, capsys: pyt
 
 
 @pytest.mark.slow
-@FIRMWARE_DEADLINE_AT_ENABLE
 def test_pil_lab_drive_mode_tracks(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The drive-mode image (its encoders, current ADC and PWM wired to the plant, its own TIM6 clocking
     the loop) tracks ``lab`` within 5 % of ``flexjoint sim lab``'s RMS error."""

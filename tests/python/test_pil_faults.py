@@ -41,14 +41,6 @@ MODULATION_MAX = 0.95  # FJ_STM32G4_MODULATION_MAX, the image's default
 OVER_CURRENT = proto.FAULT_BITS["OVERCURRENT"]
 HOST_TIMEOUT = proto.FAULT_BITS["HOST_TIMEOUT"]
 HOST_TIMEOUT_MS = 20.0
-FIRMWARE_DEADLINE_AT_ENABLE = pytest.mark.xfail(
-    strict=True,
-    reason="firmware: ENABLE latches DEADLINE in drive mode (the observer's gains, computed in FDCAN1's handler "
-    "at ENABLE, defer about 160 TIM6 periods, beyond the deadline bucket's 5): the bridge never switches",
-)
-"""On the image as committed every test that needs an enabled, switching bridge fails at that
-precondition (the protections themselves act: the section of docs/fault-matrix.md shows what they
-did); strict, so that each one flips to a failure the day the firmware enables cleanly."""
 
 
 @functools.cache
@@ -288,7 +280,6 @@ def assert_break(r: OverCurrent) -> None:
     assert r.latched and r.gates_off_after, hex(r.errors)
 
 
-@FIRMWARE_DEADLINE_AT_ENABLE
 def test_a_hung_loop_ends_in_an_iwdg_reset_with_the_gates_off() -> None:
     r = hang_session()
     assert r.switching_before and r.iwdg_running and r.window_s == pytest.approx(0.010, rel=0.01)
@@ -311,14 +302,12 @@ def test_mutation_without_the_iwdg_the_hang_is_not_reset() -> None:
     assert r.reset_after_s is None and r.causes == [["PIN", "BOR"]]
 
 
-@FIRMWARE_DEADLINE_AT_ENABLE
 def test_a_hardfault_turns_the_gates_off() -> None:
     r = hardfault_session()
     assert r.switching_before and r.faults and r.faults[0].startswith("HardFault")
     assert r.off_after_s is not None and r.off_after_s <= 50e-6 and not r.locked_up  # within a PWM period
 
 
-@FIRMWARE_DEADLINE_AT_ENABLE
 def test_a_stack_overflow_turns_the_gates_off() -> None:
     """The stack at its guard: the next exception's frame goes into the MPU's no-access region
     (MemManage, a stacking error), escalated to HardFault, whose frame is stacked with the MPU off:
@@ -328,7 +317,6 @@ def test_a_stack_overflow_turns_the_gates_off() -> None:
     assert r.off_after_s is not None and r.off_after_s <= 1e-3 and not r.locked_up  # at the next interrupt's entry
 
 
-@FIRMWARE_DEADLINE_AT_ENABLE
 def test_an_over_current_ramp_trips_the_break_within_a_pwm_period() -> None:
     r = overcurrent_session()
     assert r.switching_before and r.threshold_a == pytest.approx(4.5, abs=0.01)
@@ -343,7 +331,6 @@ def test_mutation_without_the_comparators_there_is_no_break() -> None:
     assert r.trip_after_cycles is None
 
 
-@FIRMWARE_DEADLINE_AT_ENABLE
 def test_host_silence_faults_at_0v_within_the_host_timeout() -> None:
     r = host_session()
     assert r.switching_before and r.fault_after_s is not None
@@ -351,7 +338,6 @@ def test_host_silence_faults_at_0v_within_the_host_timeout() -> None:
     assert r.errors & HOST_TIMEOUT and r.at_0v
 
 
-@FIRMWARE_DEADLINE_AT_ENABLE
 def test_a_bus_voltage_step_keeps_the_applied_voltage() -> None:
     """duty x Vbus = u from the first period after a 12 V -> 18 V step, within the ADC's and the
     compare registers' resolution (13 mV of bus, 1/4250 of duty)."""
@@ -360,7 +346,6 @@ def test_a_bus_voltage_step_keeps_the_applied_voltage() -> None:
     assert r.worst_error_v < 0.02 and r.worst_error_12v < 0.02, (r.worst_error_v, r.worst_error_12v)
 
 
-@FIRMWARE_DEADLINE_AT_ENABLE
 def test_the_duty_never_exceeds_the_modulation_limit() -> None:
     r = duty_session()
     assert r.saturated and r.u_max == pytest.approx(12.0)
@@ -388,7 +373,7 @@ def rows() -> list[tuple[str, str, str, str, str]]:
         return (
             ""
             if switching_before
-            else "**the bridge was not switching before the injection** (the drive latched DEADLINE at ENABLE); "
+            else "**the bridge was not switching before the injection** (the drive not ENABLED, or MOE clear); "
         )
 
     return [
