@@ -90,6 +90,7 @@ class Bench:
         self.bus = PilBus(self.wire, frame_cycles)
         self.seen = Seen()
         self._codec = proto.Codec()
+        self._t0 = 0  # the cycle of the run's first period (0: reset, until the loop starts)
         self.board = board = build(image, frame_cycles, self._tap, [self.wire])
         self.wire.deliver = board.fdcan.deliver
         self.bus.machine = self.machine = board.machine
@@ -105,6 +106,7 @@ class Bench:
         self.emulator.enable()
         self.loop = DriveLoop(self.emulator, board, self.bus, scenario.periods)
         self.loop.before_period = self._before_period
+        self._t0 = self.loop.t0
         self.periods: list[Period] = []
         self.keepalive = True
         self.gates_off_at: int | None = None  # the cycle since which every gate input is low, None while one is not
@@ -132,8 +134,7 @@ class Bench:
 
     def time_s(self) -> float:
         """Image time since the first period (before it: since reset)."""
-        t0 = self.loop.t0 if hasattr(self, "loop") else 0
-        return (self.machine.clock.now - t0) / SYSCLK_HZ
+        return (self.machine.clock.now - self._t0) / SYSCLK_HZ
 
     def _watch_gates(self) -> None:
         off = self.board.gates_off()

@@ -69,6 +69,7 @@ DAC_CR, SWTRGR, DHR12R1, DHR12L1, DHR8R1, DHR12R2, DHR12L2, DHR8R2 = 0x00, 0x04,
 DHR12RD, DHR12LD, DHR8RD, DOR1, DOR2, DAC_SR = 0x20, 0x24, 0x28, 0x2C, 0x30, 0x34
 EN1, TEN1 = 1 << 0, 1 << 1
 DAC1RDY = 1 << 11
+DMAUDR = 1 << 13 | 1 << 29  # DMAUDR1, DMAUDR2
 
 
 class Dac(Peripheral):
@@ -122,8 +123,10 @@ class Dac(Peripheral):
                 if value >> (ch - 1) & 1:
                     self._load(ch)
             return 0
-        if offset in (DOR1, DOR2, DAC_SR):
-            return old  # read-only (the SR flags here are not write-1-to-clear ones this board uses)
+        if offset == DAC_SR:
+            return old & ~(value & DMAUDR)  # DMAUDRx write 1 to clear; the rest read-only
+        if offset in (DOR1, DOR2):
+            return old  # read-only
         data = {
             DHR12R1: {1: value & 0xFFF}, DHR12L1: {1: value >> 4 & 0xFFF}, DHR8R1: {1: (value & 0xFF) << 4},
             DHR12R2: {2: value & 0xFFF}, DHR12L2: {2: value >> 4 & 0xFFF}, DHR8R2: {2: (value & 0xFF) << 4},
