@@ -6,11 +6,12 @@ image there with the address and the instruction. Sub-word accesses read or merg
 register's word (GPIO, the NVIC's priority bytes). Models with a time behaviour (timers, SysTick,
 FDCAN transmissions) give the machine the cycle of their next event (``next_event``) and handle it
 (``run_events``); an interrupt request is a level (``irq_levels``) that the NVIC latches as pending.
+A system reset (``Machine.reset``) puts every model back to its reset values (``reset``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 SYSCLK_HZ = 170_000_000
@@ -42,7 +43,14 @@ class Peripheral:
     def __init__(self, base: int, clock: Clock) -> None:
         self.base = base
         self.clock = clock
-        self.regs: dict[int, int] = {off: reset for off, (_n, reset) in self.REGISTERS.items()}
+        self.regs: dict[int, int] = {}
+        self.watchers: list[Callable[[], None]] = []  # told after every write of the image (the harness)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the state after a system reset: the registers' reset values (a model with state of
+        its own extends this; what a reset keeps, such as RCC_CSR's reset flags, it keeps)."""
+        self.regs = {off: reset for off, (_n, reset) in self.REGISTERS.items()}
 
     @property
     def size(self) -> int:
@@ -70,6 +78,8 @@ class Peripheral:
             mask = ((1 << (8 * size)) - 1) << shift
             value = (old & ~mask) | ((value << shift) & mask)
         self.regs[word_off] = self.on_write(word_off, old, value & 0xFFFFFFFF) & 0xFFFFFFFF
+        for watcher in self.watchers:
+            watcher()
 
     def on_read(self, offset: int, value: int) -> int:
         """The value a read of the register at ``offset`` returns (default: what is stored)."""
