@@ -63,14 +63,18 @@ class PilSummary(RunSummary, total=False):
 
 
 def default_image(mode: str, build_it: bool = True) -> Path:
-    """The mode's image in the checkout's ``stm32g4`` build (built here, as ``flexjoint bench`` builds
-    its QEMU image, when it is missing)."""
+    """The mode's image in the checkout's ``stm32g4`` build, brought up to date here (configured when
+    the build folder has no cache, then an incremental build of the one target: an image older than
+    its sources is never run)."""
     root = source_root()
     if root is None:
         raise PilError("no source tree to build the stm32g4 image in: give the image with --image FILE")
     path = root / IMAGE_DIR / f"{IMAGES[mode]}.elf"
-    if not path.exists() and build_it:
-        for cmd in (["cmake", "--preset", "stm32g4"], ["cmake", "--build", "--preset", "stm32g4", "--target", IMAGES[mode]]):
+    if build_it:
+        steps = [["cmake", "--build", "--preset", "stm32g4", "--target", IMAGES[mode]]]
+        if not (root / "build" / "stm32g4" / "CMakeCache.txt").exists():
+            steps.insert(0, ["cmake", "--preset", "stm32g4"])
+        for cmd in steps:
             done = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
             if done.returncode != 0:
                 tail = (done.stdout + done.stderr).strip().splitlines()[-1:] or ["no output"]
