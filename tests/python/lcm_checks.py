@@ -5,6 +5,8 @@ line."""
 from __future__ import annotations
 
 import json
+import os
+import resource
 import signal
 import subprocess
 import sys
@@ -13,6 +15,7 @@ import time
 from pathlib import Path
 
 import lcm
+import numpy as np
 
 from flexjoint.can import protocol as proto
 from flexjoint.lcm import live as lcm_live
@@ -113,27 +116,50 @@ def _udp_counters() -> dict[str, int]:
     return {n: int(v) for n, v in zip(names, values, strict=True)}
 
 
-def replay(speed: float) -> dict[str, object]:
-    """A 5 s run.lcm (``flexjoint sim lab``, 5,001 events) replayed at ``speed`` by the real
-    lcm-logplayer on udpm into the real lcm-logger: how long the replay took, whether the copy holds
-    every message in order, and what the guest's UDP counters saw."""
+def _guest_cpu() -> tuple[int, int]:
+    """(all, idle) jiffies of the guest's CPU since it booted (/proc/stat)."""
+    fields = [int(v) for v in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+    return sum(fields), fields[3] + fields[4]
+
+
+def _cpu_s(pid: int) -> float:
+    """User and system CPU seconds of process ``pid`` so far (/proc/PID/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def replay(speed: float, bundle_ticks: int) -> dict[str, object]:
+    """A 5 s run.lcm (``flexjoint sim lab``: the scenario and 500 bundles of 5,000 periods; rewritten
+    with ``bundle_ticks`` periods an event if that is not run.lcm's 10) replayed at ``speed`` by the
+    real lcm-logplayer on udpm into the real lcm-logger (as ``flexjoint hil --lcm`` runs it): how long
+    the replay took, whether the copy holds every message in order, what the guest's UDP counters
+    saw, how busy the guest's one CPU was and the CPU seconds lcm-logger and lcm-logplayer took."""
     from flexjoint import cli
 
     with tempfile.TemporaryDirectory(dir="/dev/shm") as tmp:
         window = ["--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=5"]
         sim = ["sim", "lab", "--no-progress", "--out", f"{tmp}/run", "--set", "scenario.duration_s=5", *window]
         assert cli.main(sim) == 0
-        original = [(e.timestamp, e.channel, e.data) for e in lcm.EventLog(f"{tmp}/run/run.lcm", "r")]
-        live = lcm_live.LiveLog(URL, Path(tmp) / "copy.lcm", flush_ms=1000)  # fewer flushes: fewer stalls of the logger
+        log = f"{tmp}/run/run.lcm"
+        if bundle_ticks != lcm_types.DEFAULT_BUNDLE_TICKS:
+            with np.load(f"{tmp}/run/timeseries.npz") as npz:
+                series = {k: npz[k] for k in npz.files}
+            toml = Path(f"{tmp}/run/scenario.toml").read_text()
+            log = f"{tmp}/rewritten.lcm"
+            lcm_log.write_log(Path(log), "lab", toml, series, bundle_ticks=bundle_ticks)
+        original = [(e.timestamp, e.channel, e.data) for e in lcm.EventLog(log, "r")]
+        live = lcm_live.LiveLog(URL, Path(tmp) / "copy.lcm")
         live.start()
         live.wait_recording(lcm.LCM(URL))
+        assert live.process is not None
         player = lcm_live.logger_binary().parent / "lcm-logplayer"
-        udp_before = _udp_counters()
+        udp_before, cpu_before, logger_before = _udp_counters(), _guest_cpu(), _cpu_s(live.process.pid)
+        children_before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.monotonic()
-        done = subprocess.run(
-            [str(player), f"--speed={speed:g}", "--lcm-url", URL, f"{tmp}/run/run.lcm"], capture_output=True, text=True
-        )
+        done = subprocess.run([str(player), f"--speed={speed:g}", "--lcm-url", URL, log], capture_output=True, text=True)
         replay_s = time.monotonic() - t0
+        cpu, children = _guest_cpu(), resource.getrusage(resource.RUSAGE_CHILDREN)
+        logger_cpu_s = _cpu_s(live.process.pid) - logger_before
         live.stop()
         udp = {k: v - udp_before[k] for k, v in _udp_counters().items()}
         copy = [(e.timestamp, e.channel, e.data) for e in lcm.EventLog(str(live.path), "r") if e.channel != lcm_types.CH_PROBE]
@@ -141,6 +167,7 @@ def replay(speed: float) -> dict[str, object]:
         "player_exit": done.returncode,
         "player_output": (done.stdout + done.stderr)[-300:],
         "logger_problem": live.problem,
+        "bundle_ticks": bundle_ticks,
         "log_span_s": (original[-1][0] - original[0][0]) * 1e-6,
         "replay_s": round(replay_s, 3),
         "copy_span_s": (copy[-1][0] - copy[0][0]) * 1e-6 if copy else 0.0,
@@ -148,6 +175,9 @@ def replay(speed: float) -> dict[str, object]:
         "copied": len(copy),
         "same_messages_in_order": [(c, d) for _, c, d in original] == [(c, d) for _, c, d in copy],
         "udp": udp,
+        "guest_cpu_busy": round(1.0 - (cpu[1] - cpu_before[1]) / max(cpu[0] - cpu_before[0], 1), 3),
+        "logger_cpu_s": round(logger_cpu_s, 2),
+        "player_cpu_s": round(children.ru_utime + children.ru_stime - children_before.ru_utime - children_before.ru_stime, 2),
         "utimes_non_decreasing": all(a[0] <= b[0] for a, b in zip(original, original[1:], strict=False)),
     }
 
@@ -230,8 +260,9 @@ if __name__ == "__main__":
             json.dumps(bridge(int(sys.argv[2]) if len(sys.argv) > 2 else 100, float(sys.argv[3]) if len(sys.argv) > 3 else 0.01))
         )
     elif sys.argv[1] == "replay":
-        # a quarter speed by default: at 1x the guest's lcm-logger does not always keep every one of 1,000 messages/s
-        print(json.dumps(replay(float(sys.argv[2]) if len(sys.argv) > 2 else 0.25)))
+        # `replay [SPEED [PERIODS_PER_EVENT]]`: full speed and run.lcm as written by default
+        speed, bundle = float(sys.argv[2]) if len(sys.argv) > 2 else 1.0, int(sys.argv[3]) if len(sys.argv) > 3 else 0
+        print(json.dumps(replay(speed, bundle or lcm_types.DEFAULT_BUNDLE_TICKS)))
     elif sys.argv[1] == "bridge_overflow":
         print(json.dumps(bridge_overflow(int(sys.argv[2]) if len(sys.argv) > 2 else 3000)))
     elif sys.argv[1] == "bridge_beside_hil":

@@ -60,7 +60,16 @@ def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
     for key in ("rms_error_rad", "max_error_rad", "saturated_fraction", "max_abs_voltage_v", "bounded", "theta_norms"):
         assert again[key] == summary[key], key
     assert again["missing_ticks"] == 0
-    assert again["log_messages"]["FJ_CAN"] == len(log_a.splitlines())
+    import lcm
+
+    from flexjoint.lcm import types as lcm_types
+
+    bundles = [
+        lcm_types.types().tick_bundle_t.decode(e.data)
+        for e in lcm.EventLog(str(runs[0] / "run.lcm"), "r")
+        if e.channel == lcm_types.CH_TICK_BUNDLE
+    ]
+    assert sum(b.n_frames for b in bundles) == len(log_a.splitlines())  # every frame, 10 periods an event
     assert again["log_messages"]["FJ_HEARTBEAT"] >= 20  # 10 Hz over 2 s
 
 

@@ -45,14 +45,14 @@ def test_sim_log_has_every_tick_and_report_reproduces_the_summary(tmp_path: Path
     out = tmp_path / "run"
     assert cli.main(["sim", "lab", "--no-progress", "--out", str(out), *SHORT]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    utimes = [e.timestamp for e in lcm.EventLog(str(out / "run.lcm"), "r")]
+    events = list(lcm.EventLog(str(out / "run.lcm"), "r"))
+    utimes = [e.timestamp for e in events]
     assert utimes == sorted(utimes)  # in time order: lcm-logplayer replays it at the run's pace
-    steps = [
-        lcm_types.types().tick_t.decode(e.data).step
-        for e in lcm.EventLog(str(out / "run.lcm"), "r")
-        if e.channel == lcm_types.CH_TICK
-    ]
-    assert steps == list(range(3000))  # every control period, in order, no gaps
+    assert [e.channel for e in events] == [lcm_types.CH_SCENARIO] + [lcm_types.CH_TICK_BUNDLE] * 300  # 10 periods an event
+    bundles = [lcm_types.types().tick_bundle_t.decode(e.data) for e in events[1:]]
+    assert [m.step for b in bundles for m in b.ticks] == list(range(3000))  # every control period, in order, no gaps
+    assert all(b.utime == b.ticks[-1].utime == e.timestamp for b, e in zip(bundles, events[1:], strict=True))
+    assert summary["lcm_log"] == {"FJ_SCENARIO": 1, "FJ_TICK_BUNDLE": 300, "FJ_FAULT": 0}
     again = json.loads(json.dumps(report.from_log(out / "run.lcm", tmp_path / "report")))
     for key in AGREE:
         assert again[key] == summary[key], key
@@ -140,16 +140,16 @@ def test_live_ticks_arrive_over_udpm_multicast_on_loopback() -> None:
 
 @pytest.mark.vcan
 def test_lcm_logplayer_replays_a_run_log_at_its_pace_and_lcm_logger_records_every_message() -> None:
-    """A 5 s run.lcm (events in time order) through the real lcm-logplayer and lcm-logger over udpm
-    in the guest, at a quarter of its speed (at full speed the guest's lcm-logger does not always keep
-    every one of 1,000 messages/s: docs/lcm.md): it takes the log's span over the speed, and the copy
-    holds every message, in order."""
+    """A 5 s run.lcm (events in time order, 10 periods an event) through the real lcm-logplayer at full
+    speed and the real lcm-logger over udpm in the guest: it takes about the log's span, and the copy
+    holds every message, channel and payload, in order (docs/lcm.md: why run.lcm is bundled)."""
     r = _in_guest("replay")
     assert r["player_exit"] == 0 and not r["logger_problem"]
     assert r["utimes_non_decreasing"] and r["log_span_s"] == pytest.approx(5.0, abs=0.002)
+    assert r["events"] == 501  # the scenario and 500 bundles of 5,000 periods
     assert r["copied"] == r["events"] and r["same_messages_in_order"]
-    assert r["log_span_s"] / 0.25 <= r["replay_s"] <= r["log_span_s"] / 0.25 * 1.1  # its pace, not faster, little later
-    assert r["copy_span_s"] == pytest.approx(r["log_span_s"] / 0.25, rel=0.05)
+    assert 4.5 <= r["replay_s"] <= 6.5  # about 5 s: lcm-logplayer at speed 1
+    assert r["copy_span_s"] == pytest.approx(r["log_span_s"], rel=0.05)
 
 
 @pytest.mark.vcan
@@ -220,7 +220,9 @@ def test_hil_lcm_live_log_has_every_tick_and_report_reproduces_the_run(tmp_path:
     assert [e.channel for e in events if e.channel == lcm_types.CH_SCENARIO] == [lcm_types.CH_SCENARIO]
     run_log = list(lcm.EventLog(str(out / "run.lcm"), "r"))  # the run's own log, frames stamped by the timing model
     assert [e.timestamp for e in run_log] == sorted(e.timestamp for e in run_log)  # non-decreasing: logplayer's pace
-    assert sum(e.channel == lcm_types.CH_CAN for e in run_log) == sum(b.n_frames for b in bundles)
+    run_bundles = [T.tick_bundle_t.decode(e.data) for e in run_log if e.channel == lcm_types.CH_TICK_BUNDLE]
+    assert sum(b.n_frames for b in run_bundles) == sum(b.n_frames for b in bundles)
+    assert [m.step for b in run_bundles for m in b.ticks] == list(range(3000))
     # flexjoint report on live.lcm alone gives the run's numbers
     again = subprocess.run(
         [sys.executable, "-m", "flexjoint", "report", str(out / "live.lcm"), "--out", str(tmp_path / "report")],

@@ -11,6 +11,7 @@ import struct
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from flexjoint import cli
@@ -25,9 +26,14 @@ HEADER = struct.Struct(">Iqqii")  # sync, event number, utime, channel length, d
 
 @pytest.fixture(scope="module")
 def intact(tmp_path_factory: pytest.TempPathFactory) -> bytes:
+    """A sim run's log with one event per tick (as lcm-logger records ``hil --lcm-bundle 1``; run.lcm
+    bundles 10 periods an event), so that each case below damages one tick."""
     out = tmp_path_factory.mktemp("run") / "run"
     assert cli.main(["sim", "lab", "--no-progress", "--out", str(out), *SHORT]) == 0
-    return (out / "run.lcm").read_bytes()
+    with np.load(out / "timeseries.npz") as npz:
+        series = {k: npz[k] for k in npz.files}
+    lcm_log.write_log(out / "ticks.lcm", "lab", (out / "scenario.toml").read_text(), series, bundle_ticks=1)
+    return (out / "ticks.lcm").read_bytes()
 
 
 def _events(raw: bytes, tmp_path: Path) -> list[lcm_log.LoggedEvent]:

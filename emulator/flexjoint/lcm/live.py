@@ -22,15 +22,12 @@ from pathlib import Path
 from typing import Any
 
 from flexjoint.can import protocol
-from flexjoint.lcm.log import census, gaps
+from flexjoint.lcm.log import Bundler, census, gaps
 from flexjoint.lcm.types import (
-    CH_CAN,
     CH_FAULT,
     CH_HEARTBEAT,
     CH_PROBE,
     CH_SCENARIO,
-    CH_TICK,
-    CH_TICK_BUNDLE,
     DEFAULT_BUNDLE_TICKS,
     DEFAULT_URL,
     NAN,
@@ -49,7 +46,8 @@ class Publisher:
 
     With ``bundle_ticks`` N > 1 (default 10) the ticks and CAN frames of N control periods go out as
     one ``tick_bundle_t`` on FJ_TICK_BUNDLE (and what is left at :meth:`close`); with N = 1 each tick
-    is a ``tick_t`` on FJ_TICK and each frame a ``can_frame_t`` on FJ_CAN. The drive's Heartbeats go
+    is a ``tick_t`` on FJ_TICK and each frame a ``can_frame_t`` on FJ_CAN (``log.Bundler``, as in
+    run.lcm). The drive's Heartbeats go
     out at once, decoded, on FJ_HEARTBEAT, with a ``fault_t`` on FJ_FAULT when its latched fault bits
     change; ``tick_t.drive_errors`` carries the latest bits. ``sent`` counts the messages published,
     ``sent_by_channel`` per channel, ``ticks_sent`` the ticks in them. ``lc``: an ``lcm.LCM`` to
@@ -57,8 +55,7 @@ class Publisher:
     """
 
     def __init__(self, url: str = DEFAULT_URL, bundle_ticks: int = DEFAULT_BUNDLE_TICKS, lc: Any = None) -> None:
-        if bundle_ticks < 1:
-            raise ValueError(f"ticks per bundle must be at least 1 (got {bundle_ticks})")
+        self._bundler = Bundler(bundle_ticks, self._publish)
         self.url = url
         self.lc = lc if lc is not None else open_lcm(url)
         self.T = types()
@@ -66,8 +63,6 @@ class Publisher:
         self.sent_by_channel: dict[str, int] = {}
         self.ticks_sent = 0
         self.drive_errors = 0
-        self._ticks: list[Any] = []
-        self._frames: list[Any] = []
         self._last_utime = 0
         self._faults = DriveFaultWatch()
 
@@ -106,21 +101,11 @@ class Publisher:
         m.drive_state, m.drive_errors, m.status, m.latency_us = state, self.drive_errors, status, NAN
         self._last_utime = m.utime
         self.ticks_sent += 1
-        if self.bundle_ticks == 1:
-            self._publish(CH_TICK, m)
-            return
-        self._ticks.append(m)
-        if len(self._ticks) >= self.bundle_ticks:
-            self._flush()
+        self._bundler.tick(m)
 
     def frame(self, t: float, can_id: int, data: bytes, tx: bool) -> None:
         f = can_frame_message(utime_of(t), can_id, data, tx)
-        if self.bundle_ticks == 1:
-            self._publish(CH_CAN, f)
-        else:
-            self._frames.append(f)
-            if len(self._frames) >= 256:  # many frames and no tick (start-up): keep messages small
-                self._flush()
+        self._bundler.frame(f)
         if tx or (can_id & protocol.CMD_MASK) != protocol.Cmd.HEARTBEAT:  # the common case, before anything is decoded
             return
         for _, node, signals in heartbeats([(t, can_id, data, tx)]):
@@ -131,18 +116,9 @@ class Publisher:
             if change is not None:
                 self._publish(CH_FAULT, change)
 
-    def _flush(self) -> None:
-        if not self._ticks and not self._frames:
-            return
-        b = self.T.tick_bundle_t()
-        b.utime = max([self._last_utime] + [f.utime for f in self._frames[-1:]])
-        b.n_ticks, b.ticks, b.n_frames, b.frames = len(self._ticks), self._ticks, len(self._frames), self._frames
-        self._ticks, self._frames = [], []
-        self._publish(CH_TICK_BUNDLE, b)
-
     def close(self) -> None:
         """Sends the ticks and frames still waiting for their bundle."""
-        self._flush()
+        self._bundler.flush()
 
 
 def logger_binary() -> Path:

@@ -1,13 +1,16 @@
 """A run's event log (``run.lcm``), in the lcm-logger format (``lcm.EventLog``): lcm-logplayer, lcm-spy
 and ``flexjoint report`` read it. It is written from what the run recorded, so it holds every control
-period; ``tick_t.step`` has no gaps in a complete log.
+period; ``tick_t.step`` has no gaps in a complete log. A run writes its ticks and CAN frames in
+bundles of ``DEFAULT_BUNDLE_TICKS`` periods (``Bundler``, as the live stream carries them): 1,000
+events a second are more than lcm-logger records in full beside lcm-logplayer in the UML guest
+(docs/lcm.md).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import struct
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,6 +26,7 @@ from flexjoint.lcm.types import (
     CH_SIGNALS_PREFIX,
     CH_TICK,
     CH_TICK_BUNDLE,
+    DEFAULT_BUNDLE_TICKS,
     NAN,
     DriveFaultWatch,
     c_stderr,
@@ -115,6 +119,56 @@ def tick_messages(
         yield m
 
 
+MAX_BUNDLE_FRAMES = 256
+"""A bundle holds at most this many frames: many frames and no tick (a drive being configured) go
+out in bundles of their own, so no message grows large."""
+
+
+class Bundler:
+    """Ticks and CAN frames as the live stream and run.lcm carry them: with ``bundle_ticks`` N > 1,
+    one ``tick_bundle_t`` on FJ_TICK_BUNDLE per N ticks with the frames since the previous bundle
+    (or per ``MAX_BUNDLE_FRAMES`` frames, and what is left at :meth:`flush`), stamped with the time of
+    the last tick or frame in it; with N = 1 each tick a ``tick_t`` on FJ_TICK and each frame a
+    ``can_frame_t`` on FJ_CAN. Give it ticks and frames in time order; ``emit(channel, message)``
+    sends or writes each message."""
+
+    def __init__(self, bundle_ticks: int, emit: Callable[[str, Any], None]) -> None:
+        if bundle_ticks < 1:
+            raise ValueError(f"ticks per bundle must be at least 1 (got {bundle_ticks})")
+        self.bundle_ticks = bundle_ticks
+        self._emit = emit
+        self._ticks: list[Any] = []
+        self._frames: list[Any] = []
+        self._last_utime = 0
+
+    def tick(self, m: Any) -> None:
+        self._last_utime = max(self._last_utime, m.utime)
+        if self.bundle_ticks == 1:
+            self._emit(CH_TICK, m)
+            return
+        self._ticks.append(m)
+        if len(self._ticks) >= self.bundle_ticks:
+            self.flush()
+
+    def frame(self, f: Any) -> None:
+        if self.bundle_ticks == 1:
+            self._emit(CH_CAN, f)
+            return
+        self._frames.append(f)
+        if len(self._frames) >= MAX_BUNDLE_FRAMES:
+            self.flush()
+
+    def flush(self) -> None:
+        """Sends the ticks and frames still waiting for their bundle, if any."""
+        if not self._ticks and not self._frames:
+            return
+        b = types().tick_bundle_t()
+        b.utime = max([self._last_utime] + [f.utime for f in self._frames[-1:]])
+        b.n_ticks, b.ticks, b.n_frames, b.frames = len(self._ticks), self._ticks, len(self._frames), self._frames
+        self._ticks, self._frames = [], []
+        self._emit(CH_TICK_BUNDLE, b)
+
+
 SCENARIO_RANK, EVENT_RANK, TICK_RANK = 0, 1, 2
 """The order of events at the same log time: the scenario, then a period's frames (each Heartbeat
 and fault right after the frame it came from; injected faults), then the period's tick."""
@@ -128,46 +182,61 @@ def write_log(
     frames: list[tuple[float, int, bytes, bool]] | None = None,
     faults: list[dict[str, Any]] | None = None,
     round_trip_us: np.ndarray | None = None,
+    bundle_ticks: int = 1,
 ) -> dict[str, int]:
     """Writes a run's event log (lcm-logger format) in time order: event utimes never decrease across
-    channels, equal times in the order of ``SCENARIO_RANK`` < ``EVENT_RANK`` < ``TICK_RANK`` and
-    otherwise as recorded; returns the message count per channel. ``round_trip_us``: per period, the
-    round trip the emulator timed (``Emulator.tick_round_trip_us``), for ``tick_t.latency_us``."""
+    channels; ticks and frames bundled ``bundle_ticks`` periods an event (``Bundler``; runs write
+    ``DEFAULT_BUNDLE_TICKS``; 1: an event each, as lcm-logger records ``hil --lcm-bundle 1``), the drive's Heartbeats and faults events of their own, equal times in the order of
+    ``SCENARIO_RANK`` < ``EVENT_RANK`` < ``TICK_RANK`` and otherwise as recorded (so a Heartbeat
+    comes before the bundle that holds its frame); returns the message count per channel.
+    ``round_trip_us``: per period, the round trip the emulator timed
+    (``Emulator.tick_round_trip_us``), for ``tick_t.latency_us``."""
     import lcm
 
     T = types()
-    counts = {CH_SCENARIO: 0, CH_TICK: 0, CH_CAN: 0, CH_FAULT: 0}
-    pending: list[tuple[int, int, int, str, bytes]] = []  # (utime, rank, order recorded, channel, data)
+    pending: list[tuple[int, int, int, str, Any]] = []  # (utime, rank, order recorded, channel, message)
 
-    def add(utime: int, rank: int, channel: str, data: bytes) -> None:
-        pending.append((utime, rank, len(pending), channel, data))
-        counts[channel] = counts.get(channel, 0) + 1
+    def add(utime: int, rank: int, channel: str, message: Any) -> None:
+        pending.append((utime, rank, len(pending), channel, message))
 
     s = T.scenario_t()
     s.utime, s.name, s.toml = 0, scenario_name, scenario_toml
-    add(0, SCENARIO_RANK, CH_SCENARIO, s.encode())
+    add(0, SCENARIO_RANK, CH_SCENARIO, s)
     for m in tick_messages(series, round_trip_us, frames):
-        add(m.utime, TICK_RANK, CH_TICK, m.encode())
+        add(m.utime, TICK_RANK, CH_TICK, m)
     watch = DriveFaultWatch()
     for t, can_id, data, tx in frames or []:
         f = can_frame_message(utime_of(t), can_id, data, tx)
-        add(f.utime, EVENT_RANK, CH_CAN, f.encode())
+        add(f.utime, EVENT_RANK, CH_CAN, f)
         for _t, node, sig in heartbeats([(t, can_id, data, tx)]):
             h = heartbeat_message(utime_of(t), sig)
-            add(h.utime, EVENT_RANK, CH_HEARTBEAT, h.encode())
+            add(h.utime, EVENT_RANK, CH_HEARTBEAT, h)
             change = watch.update(h.utime, node, h.errors)
             if change is not None:
-                add(change.utime, EVENT_RANK, CH_FAULT, change.encode())
+                add(change.utime, EVENT_RANK, CH_FAULT, change)
     for event in faults or []:
         f = T.fault_t()
         f.utime, f.t, f.fault = utime_of(float(event["t"])), float(event["t"]), str(event["fault"])
         f.detail = ", ".join(f"{k}={v}" for k, v in event.items() if k not in ("t", "fault"))
-        add(f.utime, EVENT_RANK, CH_FAULT, f.encode())
+        add(f.utime, EVENT_RANK, CH_FAULT, f)
     pending.sort(key=lambda e: (e[0], e[1], e[2]))
+    counts = {CH_SCENARIO: 0, CH_TICK_BUNDLE if bundle_ticks > 1 else CH_TICK: 0, CH_FAULT: 0}
     log = lcm.EventLog(str(path), "w", overwrite=True)
+
+    def write(channel: str, message: Any) -> None:
+        log.write_event(message.utime, channel, message.encode())
+        counts[channel] = counts.get(channel, 0) + 1
+
+    bundler = Bundler(bundle_ticks, write)
     try:
-        for utime, _rank, _order, channel, data in pending:
-            log.write_event(utime, channel, data)
+        for _utime, _rank, _order, channel, message in pending:
+            if channel == CH_TICK:
+                bundler.tick(message)
+            elif channel == CH_CAN:
+                bundler.frame(message)
+            else:
+                write(channel, message)
+        bundler.flush()
     finally:
         log.close()
     return counts

@@ -175,6 +175,7 @@ def write_run(
     """Writes a run's folder atomically (see the module docstring); ``frames``, ``faults`` and
     ``round_trip_us`` (per period, NaN where not timed) of runs over CAN go into run.lcm."""
     from flexjoint.lcm import log as lcm_log
+    from flexjoint.lcm import types as lcm_types
 
     with atomic_dir(out_dir) as tmp:
         arrays: dict[str, Any] = dict(series)  # numpy's stubs type **kwds of savez as its own keywords
@@ -182,7 +183,14 @@ def write_run(
         (tmp / "scenario.toml").write_text(scenario_toml(scenario))
         record: dict[str, object] = {**summary}
         record["lcm_log"] = lcm_log.write_log(
-            tmp / "run.lcm", scenario.name, scenario_toml(scenario), series, frames, faults, round_trip_us
+            tmp / "run.lcm",
+            scenario.name,
+            scenario_toml(scenario),
+            series,
+            frames,
+            faults,
+            round_trip_us,
+            bundle_ticks=lcm_types.DEFAULT_BUNDLE_TICKS,
         )
         record["figures"] = plot_run(tmp, series, summary, u_limit=scenario.number("controller.u_N"))
         if extra is not None:
