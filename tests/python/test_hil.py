@@ -149,7 +149,15 @@ def test_hil_bench_measures_every_bar_and_the_floor(tmp_path: Path) -> None:
     table = (tmp_path / "bench.md").read_text()
     assert table.count("| real-time lab:") == 4 and "| lockstep lab: speed" in table
     floor = result["floor"]
-    assert floor["syscall_us"] > 0 and floor["c_loop_lateness_us"]["count"] > 2000  # 3 s at 1 kHz
+    # 3 s at 1 kHz: every period woken in, or counted as missed (a loaded host skips many)
+    assert floor["syscall_us"] > 0 and floor["c_loop_lateness_us"]["count"] + floor["c_loop_deadline_misses"] > 2000
+    # issue 17: the lateness bar is on the ratio to the floor of the same call, both p99s beside it
+    late, floor_p99 = result["realtime"]["emulator_lateness_us"]["p99"], floor["c_loop_lateness_us"]["p99"]
+    assert (result["emulator_lateness_p99_us"], result["floor_lateness_p99_us"]) == (late, floor_p99)
+    assert result["emulator_lateness_ratio"] == pytest.approx(late / max(floor_p99, 1.0))
+    row = next(line for line in table.splitlines() if "emulator lateness" in line)
+    assert row.startswith("| real-time lab: emulator lateness p99 / the floor's p99 | <= 1.25 x |")
+    assert f"{result['emulator_lateness_ratio']:.4g} x ({late:.0f} us against {floor_p99:.0f} us)" in row
     # One latency sample per tick a Sensor frame woke: 3000 on an idle host. A loaded host can
     # deliver two frames in one period (one tick, one sample), so the count is bounded, not exact.
     assert result["lockstep_speed"] > 0.2 and 2700 <= result["realtime"]["latency_us"]["count"] <= 3000

@@ -14,8 +14,8 @@ from flexjoint.runs import outputs
 def add_parser(sub: Subparsers) -> None:
     p = sub.add_parser(
         "hil-bench",
-        help="the timing bars over vcan (lockstep speed, real-time RMS, latency, lateness) next to the platform's floor",
-        description="The timing bars of issues 4 and 5, measured over vcan, with the platform's floor "
+        help="the timing bars over vcan (lockstep speed, real-time RMS, latency; lateness as a ratio to the platform's floor)",
+        description="The timing bars of issues 4, 5 and 17, measured over vcan, with the platform's floor "
         "(emulator/flexjoint/host/hilbench.py says how).",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="Exit code: 0 every bar met, 3 some bar not met, 2 bad arguments or no bus.",

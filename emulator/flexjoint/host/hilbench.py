@@ -10,7 +10,11 @@ this order:
 2. **lockstep** ``lab`` over vcan: speed against real time (bar: at least 2x);
 3. **real time** ``lab`` over vcan: RMS error over the window (bar: at most 0.03 rad), the largest
    applied voltage (at most 12 V), the drive's sensor-to-command latency (p99 under 500 us), the
-   emulator's lateness (p99 under 200 us) and the deadline misses.
+   emulator's lateness and the deadline misses. The lateness bar is on its ratio to the floor
+   (issue 17: p99 at most 1.25 times the C loop's p99): no program wakes earlier than the platform
+   lets it, so an absolute bar (issue 4's 200 us) measures the host, not the code. Both p99s stay
+   in the table's row and in ``bench.json`` (``emulator_lateness_p99_us``,
+   ``floor_lateness_p99_us``).
 
 It writes ``bench.json`` and ``bench.md`` (a table: figure, bar, measured, met) to ``--out`` and
 exits 0 when every bar is met, 3 when one is not (the table says which; on a loaded host the
@@ -37,8 +41,10 @@ BARS = (  # (key, what, bar, unit, sense): met when measured <= bar ("max") or >
     ("realtime_rms_rad", "real-time lab: RMS error over the window", 0.03, "rad", "max"),
     ("realtime_max_u_v", "real-time lab: largest applied voltage", 12.0, "V", "max"),
     ("drive_latency_p99_us", "real-time lab: drive sensor-to-command latency p99", 500.0, "us", "max"),
-    ("emulator_lateness_p99_us", "real-time lab: emulator lateness p99", 200.0, "us", "max"),
+    ("emulator_lateness_ratio", "real-time lab: emulator lateness p99 / the floor's p99", 1.25, "x", "max"),
 )
+FLOOR_RESOLUTION_US = 1.0
+"""The floor's p99 counts as at least this (its stats are whole microseconds): the ratio stays finite."""
 
 
 def floor(duration_s: float, sc: Scenario, iface: str = "vcan0") -> dict[str, object]:
@@ -103,13 +109,19 @@ def measure(duration_s: float, out: Path, progress: bool) -> dict[str, object]:
     real = hil.run(sc, out / "realtime", lockstep=False, progress=progress)
     late = real["emulator_lateness_us"]
     latency = real["latency_us"]
+    fl = result["floor"]
+    assert isinstance(fl, dict)
+    late_p99 = float(late["p99"]) if isinstance(late, dict) else math.nan
+    floor_p99 = float(fl["c_loop_lateness_us"]["p99"])
     result.update(
         {
             "lockstep_speed": lock["realtime_factor"],
             "realtime_rms_rad": real["rms_error_rad"],
             "realtime_max_u_v": real["max_abs_voltage_v"],
             "drive_latency_p99_us": latency.get("p99", math.nan) if isinstance(latency, dict) else math.nan,
-            "emulator_lateness_p99_us": late["p99"] if isinstance(late, dict) else math.nan,
+            "emulator_lateness_p99_us": late_p99,
+            "floor_lateness_p99_us": floor_p99,
+            "emulator_lateness_ratio": late_p99 / max(floor_p99, FLOOR_RESOLUTION_US),
             "realtime": {
                 k: real[k]
                 for k in (
@@ -142,9 +154,12 @@ def table(result: dict[str, object]) -> str:
     fl = result["floor"]
     assert isinstance(fl, dict)
     lines = ["| figure | bar | measured | met |", "|---|---|---|---|"]
-    for what, bar, unit, value, met in verdicts(result):
-        sign = ">=" if unit == "x" else "<="
-        lines.append(f"| {what} | {sign} {bar:g} {unit} | {value:.4g} {unit} | {'yes' if met else 'no'} |")
+    for (key, *_, sense), (what, bar, unit, value, met) in zip(BARS, verdicts(result), strict=True):
+        sign = ">=" if sense == "min" else "<="
+        shown = f"{value:.4g} {unit}"
+        if key == "emulator_lateness_ratio":  # the ratio beside the two figures it comes from
+            shown += f" ({result['emulator_lateness_p99_us']:.0f} us against {result['floor_lateness_p99_us']:.0f} us)"
+        lines.append(f"| {what} | {sign} {bar:g} {unit} | {shown} | {'yes' if met else 'no'} |")
     c = fl["c_loop_lateness_us"]
     lines += [
         "",
