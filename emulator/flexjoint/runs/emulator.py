@@ -59,7 +59,7 @@ TELEMETRY_SIGNALS = {2: "v", 3: "lambda"}
 """Telemetry pages whose signal goes into the series (``drive.v``, ``drive.lambda``), held from the
 page that brought it (the theta norms' pages too: ``drive.theta*_norm``)."""
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
-SPIN_S = 2.5e-4  # realtime: the last part of a wait is spent reading the clock, not asleep
+SPIN_S = 2.5e-4  # realtime: the last part of a wait is one absolute sleep to the deadline, frames left queued
 T = TypeVar("T")
 
 
@@ -499,9 +499,11 @@ class Emulator(DriveClient):
     def _wait_until(self, deadline: float) -> float:
         """Waits for the deadline (handling frames meanwhile); returns how late it woke, s.
 
-        A timed wait wakes up late by the host's timer latency (about 100 us in a UML guest), so
-        it sleeps until ``spin_s`` before the deadline and reads the clock from there on; frames
-        arriving meanwhile wait in the socket."""
+        Until ``spin_s`` before the deadline it handles frames as they come; the rest is one sleep
+        to the deadline itself on the monotonic clock (``_sleep_until``, as the floor's C loop
+        waits), frames arriving meanwhile waiting in the socket. (Reading the clock in a loop
+        instead, each read a system call in a UML guest, took the CPU the drive needed and made
+        p99 worse on a loaded host: docs/emulator.md.)"""
         while True:
             now = self._tick_clock()
             left = deadline - now
@@ -509,6 +511,8 @@ class Emulator(DriveClient):
                 break
             if left > self.spin_s:
                 self.receive(left - self.spin_s)
+            else:
+                _sleep_until(deadline)
         late = now - deadline
         self.counters.lateness_us.append(late * 1e6)
         if late > self.Ts:
@@ -585,6 +589,26 @@ def _schedule_friendly(realtime: bool) -> Iterator[None]:
             _timer_slack(slack)
         if gc_was_enabled:
             gc.enable()
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+_CLOCK_MONOTONIC, _TIMER_ABSTIME, _EINTR = 1, 1, 4
+_LIBC = ctypes.CDLL(None, use_errno=True) if sys.platform.startswith("linux") else None
+
+
+def _sleep_until(deadline: float) -> None:
+    """Sleeps until ``deadline`` on ``time.monotonic``'s clock: on Linux one ``clock_nanosleep`` with
+    an absolute CLOCK_MONOTONIC deadline (no clock read before it, no drift by a relative timeout);
+    elsewhere ``time.sleep`` of what is left."""
+    if _LIBC is None:
+        time.sleep(max(deadline - time.monotonic(), 0.0))
+        return
+    ts = _Timespec(int(deadline), int((deadline - int(deadline)) * 1e9))
+    while _LIBC.clock_nanosleep(_CLOCK_MONOTONIC, _TIMER_ABSTIME, ctypes.byref(ts), None) == _EINTR:
+        pass
 
 
 def _timer_slack(ns: int) -> int | None:
