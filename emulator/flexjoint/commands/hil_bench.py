@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     except outputs.OutputError as err:
         print(f"flexjoint hil-bench: error: {err}", file=sys.stderr)
         return EXIT_USAGE
-    elsewhere = vcan_run.bus_or_guest("vcan0", args.argv, timeout_s=180.0 + 4.0 * args.duration, no_bus_status=EXIT_USAGE)
+    elsewhere = vcan_run.bus_or_guest("vcan0", args.argv, timeout_s=300.0 + 8.0 * args.duration, no_bus_status=EXIT_USAGE)
     if elsewhere is not None:
         return elsewhere
     out = outputs.claim_dir(Path(args.out))  # written in place (bench.json, bench.md, a run folder per mode)
