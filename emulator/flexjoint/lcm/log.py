@@ -26,7 +26,6 @@ from flexjoint.lcm.types import (
     CH_SIGNALS_PREFIX,
     CH_TICK,
     CH_TICK_BUNDLE,
-    DEFAULT_BUNDLE_TICKS,
     NAN,
     DriveFaultWatch,
     c_stderr,
