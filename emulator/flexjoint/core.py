@@ -186,6 +186,7 @@ def lib() -> ctypes.CDLL:
         ),
         "fj_sim_size": (ctypes.c_size_t, []),
         "fj_sim_run": (u32, [ctypes.POINTER(SimPlant), c_p, u32, u32, c_p, c_p, c_p, c_p, c_p, u32]),
+        "fj_sim_run_many": (None, [c_p, c_p, u32, u32, u32, c_p, c_p, c_p, c_p, c_p, u32, c_p]),
     }
     if hasattr(so, "fj_drive_init"):  # built with the CAN protocol (needs cantools at build time)
         frame_p = ctypes.POINTER(CanFrame)
@@ -532,3 +533,71 @@ def drive_reference(config: Config, first: tuple[int, int, int], periods: int) -
     y0 = float(loop.signals()[signal_names().index("y_r")])  # y_r(0) = y0: the blend starts there
     settings = {f"reference.{name}": config.get(f"reference.{name}") for name in REFERENCE_FIELDS}
     return reference(settings, config.get("control.rate_hz"), periods, y0)
+
+
+# --- Many closed loops at once (fj_sim_run_many, fj_plant.h): a campaign's chunk of plants ----------------
+
+
+class SimBatch:
+    """Closed loops of one drive configuration stepped together by ``fj_sim_run_many``: ``sims[m]``
+    (each filled as for :meth:`Loop.run_with_plant`) against the m-th copy of ``loop`` as it is now.
+    fj_loop_t is plain data (its configuration held by value, no pointer), so a copy of an
+    initialised loop is that loop: one ``fj_loop_init`` serves every plant of a chunk."""
+
+    def __init__(self, loop: Loop, sims: list[SimPlant]) -> None:
+        if ctypes.sizeof(SimPlant) != lib().fj_sim_size():
+            raise CoreError(
+                f"{library_path()}: fj_sim_t is {lib().fj_sim_size()} bytes, core.SimPlant {ctypes.sizeof(SimPlant)}", 8
+            )
+        self.sims = sims
+        self._loops = [ctypes.create_string_buffer(loop._buf.raw, len(loop._buf)) for _ in sims]
+        self._signal_count = len(loop._signals)
+
+    def run(
+        self,
+        active: list[int],
+        k0: int,
+        k_end: int,
+        noise: np.ndarray | None,
+        truth: np.ndarray,
+        applied: np.ndarray,
+        status: np.ndarray,
+        signals: np.ndarray,
+    ) -> np.ndarray:
+        """Steps periods ``k0 .. k_end - 1`` of the loops ``active`` (indices into ``sims``) in one call;
+        block j of the outputs is loop ``active[j]``'s, row r its period k0 + r: ``truth`` (float64,
+        loops x periods x 5), ``applied`` (float64, loops x periods), ``status`` (int32, loops x
+        periods), ``signals`` (float32, loops x periods x ``signal_names()``); ``noise``: the float64
+        current noise of periods ``k0 ..`` shared by all, or None. Returns, per active loop, the first
+        period not run (as :meth:`Loop.run_with_plant` returns it)."""
+        rows, count = k_end - k0, len(active)
+        if not 0 <= k0 <= k_end or (noise is not None and len(noise) < rows) or not all(0 <= m < len(self.sims) for m in active):
+            raise ValueError(f"SimBatch.run: periods {k0}..{k_end} or loops {active} do not fit")
+        for name, array, dtype, shape in (
+            ("truth", truth, np.float64, (count, rows, 5)),
+            ("applied", applied, np.float64, (count, rows)),
+            ("status", status, np.int32, (count, rows)),
+            ("signals", signals, np.float32, (count, rows, self._signal_count)),
+        ):
+            if array.dtype != dtype or not array.flags.c_contiguous or array.shape != shape:
+                raise ValueError(f"SimBatch.run: {name} must be a C-contiguous {np.dtype(dtype).name} array of shape {shape}")
+        if noise is not None and (noise.dtype != np.float64 or not noise.flags.c_contiguous):
+            raise ValueError("SimBatch.run: noise must be a C-contiguous float64 array")
+        sims = (ctypes.c_void_p * count)(*(ctypes.addressof(self.sims[m]) for m in active))
+        loops = (ctypes.c_void_p * count)(*(ctypes.addressof(self._loops[m]) for m in active))
+        done = np.zeros(count, dtype=np.uint32)
+        lib().fj_sim_run_many(
+            sims,
+            loops,
+            count,
+            k0,
+            k_end,
+            None if noise is None else noise.ctypes.data,
+            truth.ctypes.data,
+            applied.ctypes.data,
+            status.ctypes.data,
+            signals.ctypes.data,
+            self._signal_count,
+            done.ctypes.data,
+        )
+        return done.astype(np.int64)

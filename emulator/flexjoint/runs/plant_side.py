@@ -106,16 +106,13 @@ class PlantSide:
             sim.shift[r], sim.at[r] = shift, at
         return sim
 
-    def run(self, loop: core.Loop, k0: int, k_end: int, signals: np.ndarray, status: np.ndarray) -> int:
-        """Periods ``k0 .. k_end - 1`` of ``sim``'s lockstep loop in one call: per period what
-        :meth:`sample`, the drive's ``loop.step`` (its signals to ``signals[k]``, its status to
-        ``status[k]``), :meth:`command` of the voltage on the wire and :meth:`advance` (or, after a
-        drive error, :meth:`hold`) do. Returns the first period not run: ``k_end``, the period after
-        a drive error, or a period the batch leaves to the per-period methods (a state that cannot be
-        sampled, a scenario that does not fit: :attr:`batched`), which carry on from there."""
+    def batch_state(self) -> core.SimPlant | None:
+        """The batch's plant side (``fj_sim_t``) loaded with the state now, as :meth:`run` hands it to
+        compiled code (``sim.run_many`` hands many at once), or None when the scenario does not fit
+        it (:attr:`batched`)."""
         sim = self._batch
         if sim is None:
-            return k0
+            return None
         a = self.actuator
         sim.x[:] = self.plant.state
         sim.applied_count, sim.saturated_count, sim.nonfinite_count = a.applied_count, a.saturated_count, a.nonfinite_count
@@ -124,6 +121,19 @@ class PlantSide:
         sim.pending_head, sim.pending_count = 0, len(pending)
         for j, (period, at, volts) in enumerate(pending):
             sim.pending_period[j], sim.pending_at[j], sim.pending_volts[j] = period, at, volts
+        return sim
+
+    def run(self, loop: core.Loop, k0: int, k_end: int, signals: np.ndarray, status: np.ndarray) -> int:
+        """Periods ``k0 .. k_end - 1`` of ``sim``'s lockstep loop in one call: per period what
+        :meth:`sample`, the drive's ``loop.step`` (its signals to ``signals[k]``, its status to
+        ``status[k]``), :meth:`command` of the voltage on the wire and :meth:`advance` (or, after a
+        drive error, :meth:`hold`) do. Returns the first period not run: ``k_end``, the period after
+        a drive error, or a period the batch leaves to the per-period methods (a state that cannot be
+        sampled, a scenario that does not fit: :attr:`batched`), which carry on from there."""
+        sim = self.batch_state()
+        if sim is None:
+            return k0
+        a = self.actuator
         noise = self.sensors.peek_noise(k_end - k0)
         done = loop.run_with_plant(sim, k0, k_end, noise, self.truth, self.applied, status, signals)
         self.sensors.skip_noise(done - k0)

@@ -156,31 +156,53 @@ static void advance(fj_sim_t *sim, uint32_t k)
     }
 }
 
-uint32_t fj_sim_run(fj_sim_t *sim, fj_loop_t *loop, uint32_t k0, uint32_t k_end, const double *noise, double *truth,
+/* Periods k0 .. k_end - 1 of one closed loop, each period's outputs at its offset k - k0 of the row
+ * pointers (fj_sim_run passes its arrays at row k0, fj_sim_run_many each plant's rows). */
+static uint32_t run(fj_sim_t *sim, fj_loop_t *loop, uint32_t k0, uint32_t k_end, const double *noise, double *truth,
                     double *applied, int32_t *status, float *signals, uint32_t signal_count)
 {
     if (sim->schedule_len == 0U || sim->schedule_len > FJ_SIM_SCHEDULE_MAX) {
         return k0;
     }
     for (uint32_t k = k0; k < k_end; ++k) {
+        const size_t row = (size_t)(k - k0);
         fj_sensor_sample_t raw = {0, 0, 0};
-        if (sim->pending_count >= FJ_SIM_PENDING_MAX || !sample(sim, noise != NULL ? &noise[k - k0] : NULL, &raw)) {
+        if (sim->pending_count >= FJ_SIM_PENDING_MAX || !sample(sim, noise != NULL ? &noise[row] : NULL, &raw)) {
             return k;
         }
-        for (int j = 0; j < 5; ++j) {
-            truth[(size_t)5 * k + (size_t)j] = sim->x[j];
+        for (size_t j = 0; j < 5U; ++j) {
+            truth[(size_t)5 * row + j] = sim->x[j];
         }
         float u = 0.0F;
         const fj_status_t st = fj_loop_step(loop, &raw, &u);
-        status[k] = (int32_t)st;
-        (void)fj_signals_read(loop, &signals[(size_t)signal_count * k], signal_count);
+        status[row] = (int32_t)st;
+        (void)fj_signals_read(loop, &signals[(size_t)signal_count * row], signal_count);
         command(sim, k, on_wire(u));
         if (st != FJ_OK) {
-            applied[k] = sim->applied; /* PlantSide.hold: the run ends in this period */
+            applied[row] = sim->applied; /* PlantSide.hold: the run ends in this period */
             return k + 1U;
         }
         advance(sim, k);
-        applied[k] = sim->applied;
+        applied[row] = sim->applied;
     }
     return k_end;
+}
+
+uint32_t fj_sim_run(fj_sim_t *sim, fj_loop_t *loop, uint32_t k0, uint32_t k_end, const double *noise, double *truth,
+                    double *applied, int32_t *status, float *signals, uint32_t signal_count)
+{
+    return run(sim, loop, k0, k_end, noise, &truth[(size_t)5 * k0], &applied[k0], &status[k0],
+               &signals[(size_t)signal_count * k0], signal_count);
+}
+
+void fj_sim_run_many(fj_sim_t *const *sims, fj_loop_t *const *loops, uint32_t count, uint32_t k0, uint32_t k_end,
+                     const double *noise, double *truth, double *applied, int32_t *status, float *signals,
+                     uint32_t signal_count, uint32_t *done)
+{
+    const size_t rows = k_end > k0 ? (size_t)(k_end - k0) : 0U;
+    for (uint32_t m = 0; m < count; ++m) {
+        const size_t first = (size_t)m * rows;
+        done[m] = run(sims[m], loops[m], k0, k_end, noise, &truth[(size_t)5 * first], &applied[first], &status[first],
+                      &signals[(size_t)signal_count * first], signal_count);
+    }
 }

@@ -13,7 +13,8 @@
  * the sensors (plant/sensors.py), the drive's fj_loop_step, the VoltageCmd's 1 mV
  * (can/protocol.py voltage_on_wire), the power stage's saturation, bus timing and dead time
  * (plant/timing.py PowerStage) and the arm, exactly as runs/plant_side.py does one period at a
- * time; tests/python/test_sim.py checks the two paths equal bit for bit. Python owns every buffer.
+ * time; tests/python/test_sim.py checks the two paths equal bit for bit. fj_sim_run_many steps many
+ * such loops per call (runs/sim.py run_many: a campaign's chunk of plants). Python owns every buffer.
  */
 #ifndef FJ_PLANT_H
 #define FJ_PLANT_H
@@ -102,6 +103,19 @@ size_t fj_sim_size(void);
  */
 uint32_t fj_sim_run(fj_sim_t *sim, fj_loop_t *loop, uint32_t k0, uint32_t k_end, const double *noise, double *truth,
                     double *applied, int32_t *status, float *signals, uint32_t signal_count);
+
+/**
+ * The same batch of periods k0 .. k_end - 1 for `count` closed loops that share a sensor noise
+ * (the plants of one campaign: their scenarios differ only in the arm, so their sensors, seed
+ * included, are the same): sims[m] with loops[m] runs exactly as fj_sim_run runs it, and done[m]
+ * gets what fj_sim_run would return. The outputs are one block of (k_end - k0) rows per loop, row
+ * r of loop m at index m (k_end - k0) + r: truth (5 doubles a row), applied, status, signals
+ * (signal_count floats a row); noise[r] (or NULL) is the current noise of period k0 + r for all.
+ * Every loop is stepped (the caller passes only those still running); nothing is allocated.
+ */
+void fj_sim_run_many(fj_sim_t *const *sims, fj_loop_t *const *loops, uint32_t count, uint32_t k0, uint32_t k_end,
+                     const double *noise, double *truth, double *applied, int32_t *status, float *signals,
+                     uint32_t signal_count, uint32_t *done);
 
 #ifdef __cplusplus
 }
