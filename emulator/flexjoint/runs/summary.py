@@ -107,22 +107,106 @@ def high_frequency_rms(x: np.ndarray, rate_hz: float, cutoff_hz: float = 50.0) -
     A sine of amplitude A at a frequency above the cutoff (an integer number of periods long) gives
     A / sqrt(2). NaN for an empty segment.
     """
-    n = len(x)
+    return float(_high_frequency_rms_rows(x[np.newaxis], rate_hz, cutoff_hz)[0])
+
+
+def _high_frequency_rms_rows(x: np.ndarray, rate_hz: float, cutoff_hz: float = 50.0) -> np.ndarray:
+    """:func:`high_frequency_rms` of each row of ``x``."""
+    n = x.shape[1]
     if n == 0:
-        return math.nan
-    spectrum = np.fft.rfft(x - np.mean(x))
+        return np.full(len(x), math.nan)
+    spectrum = np.fft.rfft(x - np.mean(x, axis=1, keepdims=True), axis=1)
     freq = np.fft.rfftfreq(n, d=1.0 / rate_hz)
-    weight = np.full(len(spectrum), 2.0)
+    weight = np.full(spectrum.shape[1], 2.0)
     weight[0] = 1.0
     if n % 2 == 0:
         weight[-1] = 1.0
     keep = freq > cutoff_hz
-    return float(np.sqrt(np.sum(weight[keep] * np.abs(spectrum[keep]) ** 2)) / n)
+    power = np.ascontiguousarray(weight[keep] * np.abs(spectrum[:, keep]) ** 2)  # C order: each row summed alone
+    result: np.ndarray = np.sqrt(np.sum(power, axis=1)) / n
+    return result
 
 
 def step_rms(x: np.ndarray) -> float:
     """RMS of ``x(k) - x(k-1)`` (NaN with fewer than two samples)."""
-    return float(np.sqrt(np.mean(np.diff(x) ** 2))) if len(x) > 1 else math.nan
+    return float(_step_rms_rows(x[np.newaxis])[0])
+
+
+def _step_rms_rows(x: np.ndarray) -> np.ndarray:
+    """:func:`step_rms` of each row of ``x``."""
+    if x.shape[1] < 2:
+        return np.full(len(x), math.nan)
+    result: np.ndarray = np.sqrt(np.mean(np.diff(x, axis=1) ** 2, axis=1))
+    return result
+
+
+class TrackingMetrics(TypedDict):
+    """What a campaign keeps of a run's summary (``campaign.RUN_METRICS`` and ``bounded``)."""
+
+    rms_error_rad: float
+    max_error_rad: float
+    saturated_fraction: float
+    saturated_fraction_in_window: float
+    voltage_step_rms_v: float
+    voltage_hf_rms_v: float
+    bounded: bool
+
+
+def _in_window(scenario: Scenario, t: np.ndarray) -> np.ndarray:
+    start, end = scenario.window_s
+    mask: np.ndarray = (t >= start - 1e-9) & (t <= end + 1e-9)
+    return mask
+
+
+def _saturated(scenario: Scenario, drive_u: np.ndarray) -> np.ndarray:
+    """The periods whose command is at the drive's limit u_N."""
+    mask: np.ndarray = np.abs(drive_u) >= scenario.number("controller.u_N") * (1.0 - 1e-6)
+    return mask
+
+
+def tracking_metrics(
+    scenario: Scenario,
+    t: np.ndarray,
+    q1: np.ndarray,
+    y_r: np.ndarray,
+    drive_u: np.ndarray,
+    u_applied: np.ndarray,
+    drive_errors: np.ndarray,
+    finite: np.ndarray,
+) -> list[TrackingMetrics]:
+    """These fields of :func:`summarize` for runs of ``scenario`` over the same periods (time ``t``),
+    one run a row of ``truth.q1``, ``drive.y_r``, ``drive.u`` and ``truth.u_applied``, with each
+    run's count of periods with a drive error and whether all its series are finite. Vectorised
+    over the runs, and row m gives what run m alone gives, bit for bit: numpy reduces each row of
+    a C-contiguous array as it reduces that row by itself (``tests/python/test_sim_many.py``)."""
+    runs = len(q1)
+    in_window = _in_window(scenario, t)
+    completed = len(t) == int(round(scenario.duration_s * scenario.rate_hz))
+    scored = completed and bool(np.any(in_window))
+    saturated = _saturated(scenario, drive_u)
+    nan = np.full(runs, math.nan)
+    # a mask along axis 1 gives a Fortran-ordered array: made C-contiguous, so each row is reduced alone
+    e = np.ascontiguousarray(q1[:, in_window] - y_r[:, in_window].astype(np.float64))
+    u_window = np.ascontiguousarray(u_applied[:, in_window])
+    rms = np.sqrt(np.mean(e**2, axis=1)) if scored else nan
+    max_err = np.max(np.abs(e), axis=1) if scored else nan
+    voltage_step = _step_rms_rows(u_window) if scored else nan
+    voltage_hf = _high_frequency_rms_rows(u_window, scenario.rate_hz) if scored else nan
+    fraction = np.mean(saturated, axis=1) if len(t) else np.zeros(runs)
+    fraction_in_window = np.mean(np.ascontiguousarray(saturated[:, in_window]), axis=1) if np.any(in_window) else np.zeros(runs)
+    bounded = completed & finite & (drive_errors == 0)
+    return [
+        TrackingMetrics(
+            rms_error_rad=float(rms[m]),
+            max_error_rad=float(max_err[m]),
+            saturated_fraction=float(fraction[m]),
+            saturated_fraction_in_window=float(fraction_in_window[m]),
+            voltage_step_rms_v=float(voltage_step[m]),
+            voltage_hf_rms_v=float(voltage_hf[m]),
+            bounded=bool(bounded[m]),
+        )
+        for m in range(runs)
+    ]
 
 
 def summarize(
@@ -142,21 +226,24 @@ def summarize(
     its older name ``realtime_factor``) is simulated seconds per wall second of it."""
     start, end = scenario.window_s
     t = s["t"]
-    e = s["truth.q1"] - s["drive.y_r"].astype(np.float64)
-    in_window = (t >= start - 1e-9) & (t <= end + 1e-9)
+    in_window = _in_window(scenario, t)
     completed = len(t) == int(round(scenario.duration_s * scenario.rate_hz))
     finite = all(np.all(np.isfinite(v)) for v in s.values())
     drive_errors = int(np.count_nonzero(s["drive.status"]))
-    u_N = scenario.number("controller.u_N")
     u = s["truth.u_applied"]
-    saturated = np.abs(s["drive.u"]) >= u_N * (1.0 - 1e-6)
+    saturated = _saturated(scenario, s["drive.u"])
     need = required_voltage(scenario)
-    scored = completed and bool(np.any(in_window))
-    rms = float(np.sqrt(np.mean(e[in_window] ** 2))) if scored else math.nan
-    max_err = float(np.max(np.abs(e[in_window]))) if scored else math.nan
-    u_window = u[in_window]
-    voltage_step = step_rms(u_window) if scored else math.nan
-    voltage_hf = high_frequency_rms(u_window, scenario.rate_hz) if scored else math.nan
+    (metrics,) = tracking_metrics(
+        scenario,
+        t,
+        s["truth.q1"][np.newaxis],
+        s["drive.y_r"][np.newaxis],
+        s["drive.u"][np.newaxis],
+        u[np.newaxis],
+        np.array([drive_errors]),
+        np.array([finite]),
+    )
+    rms = metrics["rms_error_rad"]
     theta = {f"theta{j}": float(s[f"drive.theta{j}_norm"][-1]) for j in (2, 4, 5)}
     supply = scenario.actuator.supply_v
     feasible = need["peak_voltage_v"] <= supply
@@ -197,16 +284,16 @@ def summarize(
         "control_rate_hz": scenario.rate_hz,
         "window_s": [start, end],
         "rms_error_rad": rms,
-        "max_error_rad": max_err,
-        "saturated_fraction": float(np.mean(saturated)) if len(t) else 0.0,
-        "saturated_fraction_in_window": float(np.mean(saturated[in_window])) if np.any(in_window) else 0.0,
+        "max_error_rad": metrics["max_error_rad"],
+        "saturated_fraction": metrics["saturated_fraction"],
+        "saturated_fraction_in_window": metrics["saturated_fraction_in_window"],
         "actuator_saturated_fraction": saturated_fraction,
         "last_saturated_s": sat_end,
         "max_abs_voltage_v": float(np.max(np.abs(u))) if len(u) else 0.0,
         "max_abs_voltage_in_window_v": float(np.max(np.abs(u[in_window]))) if np.any(in_window) else 0.0,
-        "voltage_step_rms_v": voltage_step,
-        "voltage_hf_rms_v": voltage_hf,
-        "bounded": bool(completed and finite and drive_errors == 0),
+        "voltage_step_rms_v": metrics["voltage_step_rms_v"],
+        "voltage_hf_rms_v": metrics["voltage_hf_rms_v"],
+        "bounded": metrics["bounded"],
         "drive_errors": drive_errors,
         "first_drive_error": first_error,
         "max_abs_state": {name: float(np.max(np.abs(s[f"truth.{name}"]))) for name in TRUTH_NAMES},
