@@ -13,6 +13,7 @@ bit for bit.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +23,7 @@ from flexjoint.can.protocol import voltage_on_wire
 from flexjoint.runs.plant_side import PlantSide
 from flexjoint.runs.progress import progress_bar
 from flexjoint.runs.scenario import Scenario
-from flexjoint.runs.summary import RunSummary, summarize
+from flexjoint.runs.summary import RunSummary, TrackingMetrics, summarize, tracking_metrics
 
 
 @dataclass
@@ -96,3 +97,122 @@ def _period(side: PlantSide, loop: core.Loop, k: int, drive: np.ndarray, status:
         side.hold(k)
         return False
     return True
+
+
+@dataclass
+class ManyResult:
+    """What :func:`run_many` gives: each plant's scores, in order, and the seconds spent in compiled
+    batches, or in :func:`run`'s loop for a plant that ran alone (``loop_s``), and in the whole call (``wall_s``)."""
+
+    metrics: list[TrackingMetrics]
+    loop_s: float
+    wall_s: float
+
+
+def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
+    """The campaign's scores (``summary.TrackingMetrics``) of scenarios that differ only in their arm
+    (``plant.*``: a campaign's chunk of plants), their closed loops stepped together: per batch of
+    ``CHUNK`` periods one call of compiled code (``core.SimBatch``, ``fj_sim_run_many``) steps every
+    plant still running, from one ``fj_loop_init`` (the drive's configuration is the same) and one
+    draw of the sensor noise for all (the same sensors and seed, so the same noise), and the scores
+    come from ``summary.tracking_metrics`` over all of them at once. Each equals, bit for bit, the
+    fields of ``run(scenario).summary`` (``tests/python/test_sim_many.py``): a plant that the batch
+    leaves to Python (a state the sensors cannot read) or a scenario it does not fit runs alone
+    through :func:`run`."""
+    wall0 = time.perf_counter()
+    first = scenarios[0]
+    if any(_without_arm(s) != _without_arm(first) for s in scenarios[1:]):
+        raise ValueError("run_many: the scenarios differ in more than their arm (plant.*)")
+    n, count = first.periods, len(scenarios)
+    sides = [PlantSide(s, 0) for s in scenarios]
+    sims = [side.batch_state() for side in sides]
+    batch_sims = [sim for sim in sims if sim is not None]
+    if len(batch_sims) < count:  # a scenario the compiled loop does not fit (PlantSide.batched)
+        runs = [_alone(s) for s in scenarios]
+        return ManyResult([m for m, _ in runs], sum(s for _, s in runs), time.perf_counter() - wall0)
+    batch = core.SimBatch(core.Loop(first.drive_config()), batch_sims)
+    noise = sides[0].sensors.peek_noise(n)
+    names = core.signal_names()
+    y_col, u_col = names.index("y_r"), names.index("u")
+    q1, applied = np.zeros((count, n)), np.zeros((count, n))
+    y_r, drive_u = np.zeros((count, n), dtype=np.float32), np.zeros((count, n), dtype=np.float32)
+    errors, finite = np.zeros(count, dtype=np.int64), np.ones(count, dtype=bool)
+    steps = np.full(count, n)
+    alone: list[int] = []  # plants the batch left to Python
+    block = (count, min(CHUNK, n))
+    truth_buf, applied_buf = np.zeros((*block, 5)), np.zeros(block)
+    status_buf, signals_buf = np.zeros(block, dtype=np.int32), np.zeros((*block, len(names)), dtype=np.float32)
+    active = list(range(count))
+    loop_s = 0.0
+    for k0 in range(0, n, CHUNK):
+        if not active:
+            break
+        k_end = min(n, k0 + CHUNK)
+        shape = (len(active), k_end - k0)
+        truth, app = _head(truth_buf, (*shape, 5)), _head(applied_buf, shape)
+        status, signals = _head(status_buf, shape), _head(signals_buf, (*shape, len(names)))
+        tick = time.perf_counter()
+        done = batch.run(active, k0, k_end, None if noise is None else noise[k0:k_end], truth, app, status, signals)
+        loop_s += time.perf_counter() - tick
+        running = []
+        for j, m in enumerate(active):
+            r = int(done[j]) - k0  # periods of this batch the plant ran
+            q1[m, k0 : k0 + r] = truth[j, :r, 0]
+            applied[m, k0 : k0 + r] = app[j, :r]
+            y_r[m, k0 : k0 + r] = signals[j, :r, y_col]
+            drive_u[m, k0 : k0 + r] = signals[j, :r, u_col]
+            errors[m] += np.count_nonzero(status[j, :r])
+            finite[m] &= bool(
+                np.isfinite(truth[j, :r]).all() and np.isfinite(app[j, :r]).all() and np.isfinite(signals[j, :r]).all()
+            )
+            if r > 0 and status[j, r - 1] != 0:  # the drive faulted: the run ends there
+                steps[m] = k0 + r
+            elif r < k_end - k0:
+                alone.append(m)
+            else:
+                running.append(m)
+        active = running
+    metrics: dict[int, TrackingMetrics] = {}
+    for m in alone:
+        metrics[m], seconds = _alone(scenarios[m])
+        loop_s += seconds
+    t = np.arange(n) * (1.0 / first.rate_hz)  # PlantSide.series
+    for length in sorted({int(steps[m]) for m in range(count) if m not in metrics}):
+        rows = [m for m in range(count) if m not in metrics and steps[m] == length]
+        scores = tracking_metrics(
+            first,
+            t[:length],
+            np.ascontiguousarray(q1[rows, :length]),
+            np.ascontiguousarray(y_r[rows, :length]),
+            np.ascontiguousarray(drive_u[rows, :length]),
+            np.ascontiguousarray(applied[rows, :length]),
+            errors[rows],
+            finite[rows],
+        )
+        metrics.update(zip(rows, scores, strict=True))
+    return ManyResult([metrics[m] for m in range(count)], loop_s, time.perf_counter() - wall0)
+
+
+def _without_arm(scenario: Scenario) -> tuple[object, ...]:
+    """What the plants of one ``run_many`` share: everything but the arm's ``plant.*`` values."""
+    values = {k: v for k, v in scenario.values.items() if not k.startswith("plant.") or k in ("plant.x0", "plant.substep_s")}
+    return (values, scenario.run, scenario.x0, scenario.substep_s, scenario.sensors, scenario.actuator, scenario.bus)
+
+
+def _head(buffer: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """The first elements of ``buffer`` as a C-contiguous array of ``shape`` (a view)."""
+    return buffer.reshape(-1)[: int(np.prod(shape))].reshape(shape)
+
+
+def _alone(scenario: Scenario) -> tuple[TrackingMetrics, float]:
+    """One plant's scores through :func:`run` (the reference ``run_many`` equals) and its loop's seconds."""
+    s = run(scenario, progress=False).summary
+    return TrackingMetrics(
+        rms_error_rad=s["rms_error_rad"],
+        max_error_rad=s["max_error_rad"],
+        saturated_fraction=s["saturated_fraction"],
+        saturated_fraction_in_window=s["saturated_fraction_in_window"],
+        voltage_step_rms_v=s["voltage_step_rms_v"],
+        voltage_hf_rms_v=s["voltage_hf_rms_v"],
+        bounded=s["bounded"],
+    ), s["wall_time_s"]
