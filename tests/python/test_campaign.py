@@ -27,7 +27,7 @@ def _run(tmp_path: Path, name: str, *args: str) -> dict:
 
 
 def _without_run_facts(data: dict) -> dict:
-    return {**data, "summary": {k: v for k, v in data["summary"].items() if k not in ("workers", "wall_time_s")}}
+    return {**data, "summary": {k: v for k, v in data["summary"].items() if k not in ("workers", "wall_time_s", "plant_cost_ms")}}
 
 
 @pytest.fixture(scope="module")
@@ -54,6 +54,34 @@ def test_draws_are_seeded_uniform_in_the_box_and_corners_are_corners() -> None:
     )
 
 
+def test_an_arm_is_the_scenario_load_gives_for_its_items() -> None:
+    spec = campaign.CampaignSpec("lab", SHORT_ITEMS, plants=3, spread=0.3, seed=2, vary=("F1", "N"), corners=2, with_nominal=True)
+    base = scenario.load("lab", spec.base_overrides())
+    for draw in spec.draws(base):
+        assert campaign.arm_scenario(base, draw.values) == scenario.load("lab", [*spec.base_overrides(), *draw.overrides()])
+    with pytest.raises(scenario.ScenarioError, match="plant.R"):
+        campaign.arm_scenario(base, {"plant.R": -1.0})
+
+
+def test_a_chunk_gives_each_arm_the_record_it_gets_alone() -> None:
+    """The same draws through both paths: one task per arm (``run_plant``, ``sim.run``) and one task for
+    them all (``run_plants``, ``sim.run_many``) give equal records, bit for bit."""
+    spec = campaign.CampaignSpec("lab", (*SHORT_ITEMS, "sensors.current_noise_a=0.01"), plants=4, corners=2, with_nominal=True)
+    base, draws = campaign.prepare(spec)
+    chunk = campaign.run_plants(spec.scenario, spec.base_overrides(), [d.values for d in draws])
+    alone = [campaign.run_plant(spec.scenario, [*spec.base_overrides(), *d.overrides()]) for d in draws]
+    assert chunk.metrics == alone
+    assert [campaign._record(d, m) for d, m in zip(draws, chunk.metrics, strict=True)] == [
+        campaign._record(d, m) for d, m in zip(draws, alone, strict=True)
+    ]
+    assert 0.0 < chunk.loop_s < chunk.task_s
+
+
+def test_default_chunks_keep_every_worker_busy() -> None:
+    assert campaign.default_chunk(200, 2) == 25 and campaign.default_chunk(47, 2) == 6
+    assert campaign.default_chunk(2000, 2) == campaign.CHUNK_MAX and campaign.default_chunk(3, 8) == 1
+
+
 def test_quantiles_count_nan_as_inf() -> None:
     assert campaign.quantile([1.0, 2.0, 3.0], 0.5) == 2.0
     assert campaign.quantile([1.0, 2.0, 3.0, 4.0], 0.95) == pytest.approx(np.percentile([1, 2, 3, 4], 95))
@@ -74,6 +102,7 @@ def test_quantiles_count_nan_as_inf() -> None:
         (["--set", "controller.c1=-1"], "controller.c1"),
         (["--set", "plant.R=0", "--spread", "0.1"], "plant.R"),
         (["--workers", "0"], "--workers"),
+        (["--chunk", "0"], "--chunk"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, args: list[str], message: str) -> None:
@@ -97,10 +126,16 @@ def test_an_unreachable_scheduler_is_exit_2(tmp_path, capsys, monkeypatch) -> No
 
 
 @pytest.mark.slow
-def test_the_result_does_not_depend_on_the_worker_count(tmp_path, one_worker) -> None:
+def test_the_result_does_not_depend_on_the_worker_count_or_the_chunk_size(tmp_path, one_worker) -> None:
     two = _run(tmp_path, "two", "--workers", "2")
     assert two["summary"]["workers"] == 2 and one_worker["summary"]["workers"] == 1
     assert _without_run_facts(two) == _without_run_facts(one_worker)
+    for chunk in ("1", "4"):  # 6 tasks of one arm; 2 tasks of 4 and 2 arms
+        assert _without_run_facts(_run(tmp_path, f"chunk{chunk}", "--workers", "2", "--chunk", chunk)) == _without_run_facts(
+            one_worker
+        )
+    cost = one_worker["summary"]["plant_cost_ms"]
+    assert cost["loop"] > 0.0 and cost["outside"] > 0.0
     plants = one_worker["plants"]
     assert [p["index"] for p in plants] == list(range(6)) and [p["corner"] for p in plants] == [False] * 4 + [True] * 2
     assert all(p["bounded"] and not p["diverged"] for p in plants)

@@ -22,7 +22,10 @@ from flexjoint import cli
 from flexjoint.runs import campaign, scenario, signals
 
 SHORT = ["--set", "scenario.duration_s=1", "--set", "scenario.window_start_s=0.2", "--set", "scenario.window_end_s=1"]
-PLANTS = 40
+PLANTS = 400
+CHUNK = 2
+"""Arms of 20 s in tasks of two: still running when the test signals it after the third arm (the arms of a
+chunk are stepped together and recorded together, as the task returns)."""
 
 REPORTING = """
 import sys
@@ -51,7 +54,7 @@ def test_a_signalled_campaign_keeps_its_plants_and_stops_its_cluster(tmp_path: P
     tmp.mkdir()
     proc = subprocess.Popen(
         [sys.executable, "-c", REPORTING, "campaign", "lab", "--plants", str(PLANTS), "--workers", "2", "--no-progress"]
-        + [*SHORT, "--out", str(out)],
+        + ["--chunk", str(CHUNK), "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -100,7 +103,9 @@ class _Client:
 
 
 def _interrupted_after(monkeypatch: pytest.MonkeyPatch, n: int, err: KeyboardInterrupt) -> None:
-    def gather(client: Any, spec: campaign.CampaignSpec, draws: Any, progress: Any, records: dict[int, Any]) -> None:
+    def gather(
+        client: Any, spec: campaign.CampaignSpec, draws: Any, progress: Any, records: dict[int, Any], chunk: int, cost: Any
+    ) -> None:
         for d in list(draws)[:n]:
             records[d.index] = campaign._record(d, {**dict.fromkeys(campaign.RUN_METRICS, 0.01), "bounded": True})
         raise err

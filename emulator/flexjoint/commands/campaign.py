@@ -32,6 +32,14 @@ def add_parser(sub: Subparsers) -> None:
     p.add_argument("--law", default=None, help="backstepping or pid (default: the scenario's control.law)")
     add_cluster_args(p)
     p.add_argument(
+        "--chunk",
+        type=int,
+        default=None,
+        metavar="N",
+        help="arms per Dask task, their closed loops stepped together (default: about 4 tasks per worker, "
+        "at most 32 arms each); the results do not depend on it",
+    )
+    p.add_argument(
         "--out", metavar="DIR", help="output folder (default: out/campaign-SCENARIO); replaced as a whole, if flexjoint wrote it"
     )
     p.set_defaults(run=run)
@@ -43,7 +51,9 @@ def run(args: argparse.Namespace) -> int:
     spec = spec_from_args(args, with_nominal=args.with_nominal)
     out = out_dir(args, f"campaign-{Path(args.scenario).stem}")
     try:
-        result = campaign.run_campaign(spec, workers=args.workers, scheduler=args.scheduler, progress=progress_of(args))
+        result = campaign.run_campaign(
+            spec, workers=args.workers, scheduler=args.scheduler, progress=progress_of(args), chunk=args.chunk
+        )
     except campaign.CampaignInterrupted as stopped:  # the cluster is stopped: keep the plants done
         campaign.write(out, stopped.result)
         campaign.print_summary(stopped.result.summary)

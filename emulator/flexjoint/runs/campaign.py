@@ -4,10 +4,12 @@ A campaign draws ``plants`` arms around the scenario's true arm: each varied ``p
 (J1 K Kt Kb R L J2 m, plus any ``--vary`` name) uniform within +-``spread`` of the scenario's, from
 ``numpy.random.default_rng(seed)``; optionally ``corners`` distinct corners of that box (every
 varied value at -spread or +spread) and the nominal arm itself. The drive's model (``nominal.*``)
-stays the scenario's, so every draw is a model mismatch. Each arm's closed loop is one task on a
+stays the scenario's, so every draw is a model mismatch. The arms run in chunks, one task each on a
 Dask cluster (an embedded ``LocalCluster`` by default, or an existing scheduler): the task gets
-plain data (the scenario's name or path and its ``--set`` items) and returns a few numbers, and the
-results are ordered by plant index, so they never depend on how many workers ran them.
+plain data (the scenario's name or path, its ``--set`` items and the chunk's drawn values), steps
+the chunk's closed loops together (``sim.run_many``) and returns a few numbers per arm, and the
+results are ordered by plant index, so they depend neither on how many workers ran them nor on the
+chunk size.
 
 ``run_campaign`` is the library API (``flexjoint tune`` and ``flexjoint compare`` reuse it, with one
 client for all their campaigns: ``open_client``); ``write`` leaves ``campaign.json``,
@@ -47,6 +49,10 @@ DIVERGED_RMS_RAD = 0.5
 """A run counts as diverged when it is not bounded, its RMS error is NaN or above this."""
 CONNECT_TIMEOUT_S = 5.0
 """How long ``--scheduler`` may take to answer."""
+CHUNK_MAX = 32
+"""The most arms one task steps together (``default_chunk``)."""
+CHUNKS_PER_WORKER = 4
+"""Tasks per worker ``default_chunk`` aims at: the workers stay evenly busy to the end."""
 RUN_METRICS = (
     "rms_error_rad",
     "max_error_rad",
@@ -173,15 +179,31 @@ def flat_overrides(overlays: Iterable[Path | str], overrides: Iterable[str]) -> 
     return [*items, *overrides]
 
 
+def arm_scenario(base: scenario_mod.Scenario, values: dict[str, float]) -> scenario_mod.Scenario:
+    """``base`` with an arm's drawn ``plant.*`` values, checked: the scenario that ``scenario.load``
+    gives for the base's items plus the draw's (``Draw.overrides``; ``tests/python/test_campaign.py``
+    holds the two equal), without reading and parsing it again."""
+    try:
+        plant = base.plant.replace(**{name.removeprefix("plant."): value for name, value in values.items()}).validate()
+    except (TypeError, ValueError) as err:
+        raise scenario_mod.ScenarioError(str(err)) from None
+    return dataclasses.replace(base, values={**base.values, **values}, plant=plant)
+
+
 def prepare(spec: CampaignSpec) -> tuple[scenario_mod.Scenario, list[Draw]]:
-    """Checks the spec, loads the scenario and every plant's scenario (so a bad one stops the campaign
+    """Checks the spec, loads the scenario and checks every plant's (so a bad one stops the campaign
     before a cluster starts) and returns the base scenario and the arms."""
     spec.check()
     base = scenario_mod.load(spec.scenario, spec.base_overrides())
     draws = spec.draws(base)
     for draw in draws:
-        scenario_mod.load(spec.scenario, [*spec.base_overrides(), *draw.overrides()])
+        arm_scenario(base, draw.values)
     return base, draws
+
+
+def default_chunk(plants: int, workers: int) -> int:
+    """Arms per task: ``CHUNKS_PER_WORKER`` tasks a worker, at most ``CHUNK_MAX`` arms a task."""
+    return max(1, min(CHUNK_MAX, math.ceil(plants / (CHUNKS_PER_WORKER * max(1, workers)))))
 
 
 @contextlib.contextmanager
@@ -230,11 +252,34 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
 
 
 def run_plant(scenario: str, overrides: list[str]) -> PlantRecord:
-    """One arm's closed loop, on a worker: rebuilds the scenario from plain data and returns its metrics."""
+    """One arm's closed loop alone (``sim.run``): rebuilds the scenario from plain data and returns its
+    metrics. What :func:`run_plants` gives for that arm, bit for bit."""
     from flexjoint.runs import sim
 
     summary: PlantRecord = {**sim.run(scenario_mod.load(scenario, overrides), progress=False).summary}
     return {**{key: summary[key] for key in RUN_METRICS}, "bounded": summary["bounded"]}
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """A task's result: each arm's metrics, in order, and the worker's seconds in compiled batches
+    (``loop_s``) and in the whole task (``task_s``)."""
+
+    metrics: list[PlantRecord]
+    loop_s: float
+    task_s: float
+
+
+def run_plants(scenario: str, overrides: list[str], arms: list[dict[str, float]]) -> ChunkResult:
+    """A chunk of arms, on a worker: loads the scenario with ``overrides`` once, gives each arm its
+    drawn ``plant.*`` values (:func:`arm_scenario`) and steps their closed loops together
+    (``sim.run_many``). Each arm's metrics equal :func:`run_plant`'s, bit for bit."""
+    from flexjoint.runs import sim
+
+    start = time.perf_counter()
+    base = scenario_mod.load(scenario, overrides)
+    many = sim.run_many([arm_scenario(base, values) for values in arms])
+    return ChunkResult([dict(metrics) for metrics in many.metrics], many.loop_s, time.perf_counter() - start)
 
 
 def _record(draw: Draw, metrics: PlantRecord) -> PlantRecord:
@@ -251,19 +296,34 @@ def _record(draw: Draw, metrics: PlantRecord) -> PlantRecord:
 
 
 def _gather(
-    client: Client, spec: CampaignSpec, draws: Sequence[Draw], progress: bool | None, records: dict[int, PlantRecord]
+    client: Client,
+    spec: CampaignSpec,
+    draws: Sequence[Draw],
+    progress: bool | None,
+    records: dict[int, PlantRecord],
+    chunk: int,
+    cost: list[float],
 ) -> None:
-    """Runs every draw on ``client``, each record into ``records`` (by plant index) as it finishes; on
-    Ctrl-C or SIGTERM it re-raises, after cancelling the plants not finished on a shared cluster."""
+    """Runs the draws on ``client`` in tasks of ``chunk`` arms, each arm's record into ``records`` (by
+    plant index) as its task returns, and adds the tasks' seconds in and out of compiled batches to
+    ``cost``; on Ctrl-C or SIGTERM it re-raises (what was recorded stays), after cancelling the tasks
+    not finished on a shared cluster."""
     from distributed import as_completed
 
-    futures = {client.submit(run_plant, spec.scenario, [*spec.base_overrides(), *d.overrides()], pure=False): d for d in draws}
+    chunks = [list(draws[i : i + chunk]) for i in range(0, len(draws), chunk)]
+    futures = {
+        client.submit(run_plants, spec.scenario, spec.base_overrides(), [d.values for d in part], pure=False): part
+        for part in chunks
+    }
     try:
         with progress_bar(len(draws), f"campaign {Path(spec.scenario).stem}", "plant", progress) as bar:
             for future in as_completed(futures):
-                draw = futures[future]
-                records[draw.index] = _record(draw, future.result())
-                bar.update(1)
+                part, result = futures[future], future.result()
+                for draw, metrics in zip(part, result.metrics, strict=True):
+                    records[draw.index] = _record(draw, metrics)
+                cost[0] += result.loop_s
+                cost[1] += result.task_s - result.loop_s
+                bar.update(len(part))
     except KeyboardInterrupt:
         if client.cluster is None:  # a shared cluster: drop our tasks (an embedded one is closed with them)
             with contextlib.suppress(Exception):
@@ -305,13 +365,15 @@ def summarize(
     wall_s: float,
     stop_reason: str | None = None,
     asked: int | None = None,
+    cost: Sequence[float] = (math.nan, math.nan),
 ) -> CampaignSummary:
     """The campaign's summary. RMS and max error, voltage steps and high-frequency voltage: median,
     p95 and max over the plants, where a diverged run's NaN counts as +inf (so p95 and max are +inf,
     null in JSON, as soon as enough plants diverge). ``saturated_fraction_in_window`` is the median
     plant's (by RMS error; the lower middle one for an even count). ``stop_reason``: why the campaign
     ended before all its ``asked`` plants ran (then ``completed`` is false; with no plant done the
-    statistics are NaN, null in JSON)."""
+    statistics are NaN, null in JSON). ``cost``: the workers' seconds in compiled batches and
+    outside them, over all plants (``plant_cost_ms``: per plant)."""
     order = _by_rms(plants)
     mid = plants[order[(len(order) - 1) // 2]] if plants else None
     none = dict.fromkeys(("median", "p95", "max"), math.nan)
@@ -335,6 +397,10 @@ def summarize(
         "overrides": list(spec.overrides),
         "workers": workers,
         "wall_time_s": wall_s,
+        "plant_cost_ms": {
+            part: 1000.0 * seconds / len(plants) if plants else math.nan
+            for part, seconds in zip(("loop", "outside"), cost, strict=True)
+        },
     }
     return summary
 
@@ -345,12 +411,17 @@ def run_campaign(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool | None = None,
+    chunk: int | None = None,
 ) -> CampaignResult:
     """Runs the campaign on ``client`` (or on a client of ``open_client(workers, scheduler)`` for this
-    campaign alone). Every plant is validated first; ``progress``: a bar over the finished plants."""
+    campaign alone). Every plant is validated first; ``progress``: a bar over the finished plants;
+    ``chunk``: arms per task (None: ``default_chunk`` for the cluster's workers)."""
+    if chunk is not None and chunk < 1:
+        raise CampaignError(f"--chunk {chunk}: must be at least 1")
     base, draws = prepare(spec)
     wall0 = time.perf_counter()
     records: dict[int, PlantRecord] = {}
+    cost = [0.0, 0.0]
     n_workers = 0
     try:
         with (
@@ -358,14 +429,14 @@ def run_campaign(
             contextlib.nullcontext(client) if client is not None else open_client(workers, scheduler) as c,
         ):
             n_workers = len(c.scheduler_info()["workers"])
-            _gather(c, spec, draws, progress, records)
+            _gather(c, spec, draws, progress, records, chunk or default_chunk(len(draws), n_workers), cost)
             n_workers = len(c.scheduler_info()["workers"])
     except KeyboardInterrupt as err:  # the embedded cluster is stopped, a shared one has no task of ours left
         done = [records[d.index] for d in draws if d.index in records]
-        summary = summarize(spec, base, done, n_workers, time.perf_counter() - wall0, signals.reason(err), len(draws))
+        summary = summarize(spec, base, done, n_workers, time.perf_counter() - wall0, signals.reason(err), len(draws), cost)
         raise CampaignInterrupted(CampaignResult(spec, base, draws, done, summary)) from None
     plants = [records[d.index] for d in draws]
-    summary = summarize(spec, base, plants, n_workers, time.perf_counter() - wall0)
+    summary = summarize(spec, base, plants, n_workers, time.perf_counter() - wall0, cost=cost)
     return CampaignResult(spec, base, draws, plants, summary)
 
 
@@ -470,6 +541,8 @@ def print_summary(summary: CampaignSummary) -> None:
         f"of {' '.join(str(n).removeprefix('plant.') for n in summary['vary'])} (seed {summary['seed']})",
     )
     wall = ("wall time", f"{float(summary['wall_time_s']):.1f} s on {summary['workers']} workers")
+    per_plant = summary.get("plant_cost_ms", {})
+    cost = ("per plant", f"{per_plant['loop']:.1f} ms in the loop, {per_plant['outside']:.1f} ms outside it, on a worker")
     rows = (
         [*stopped, head, wall]
         if done == 0
@@ -486,6 +559,7 @@ def print_summary(summary: CampaignSummary) -> None:
             ),
             ("diverged", f"{summary['diverged']} of {done} (worst plant #{summary['worst_plant']})"),
             wall,
+            cost,
         ]
     )
     width = max(len(k) for k, _ in rows)
