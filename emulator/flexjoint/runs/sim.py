@@ -154,6 +154,18 @@ def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
         tick = time.perf_counter()
         done = batch.run(active, k0, k_end, None if noise is None else noise[k0:k_end], truth, app, status, signals)
         loop_s += time.perf_counter() - tick
+        batch_rows = np.array(active)
+        if np.all(done == k_end):  # every plant ran the whole batch: its rows in one go
+            q1[batch_rows, k0:k_end], applied[batch_rows, k0:k_end] = truth[:, :, 0], app
+            y_r[batch_rows, k0:k_end], drive_u[batch_rows, k0:k_end] = signals[:, :, y_col], signals[:, :, u_col]
+            errors[batch_rows] += np.count_nonzero(status, axis=1)
+            finite[batch_rows] &= (
+                np.isfinite(truth).all(axis=(1, 2)) & np.isfinite(app).all(axis=1) & np.isfinite(signals).all(axis=(1, 2))
+            )
+            faulted = status[:, -1] != 0  # in the batch's last period: the run ends there
+            steps[batch_rows[faulted]] = k_end
+            active = [int(m) for m in batch_rows[~faulted]]
+            continue
         running = []
         for j, m in enumerate(active):
             r = int(done[j]) - k0  # periods of this batch the plant ran
