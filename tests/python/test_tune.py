@@ -99,6 +99,7 @@ def test_best_toml_loads_with_set_file_and_sets_the_gains(study) -> None:
     best = out / "best.toml"
     text = best.read_text()
     assert "seed 1000" in text and "spread 0.3" in text and "cost" in text
+    assert text.startswith("# completed: true (1 of 1 trials of this call completed)")  # the second call's
     gains = tomllib.loads(text)["pid"]
     tuned = scenario.load("lab", overlays=[best])
     assert all(tuned[f"pid.{k}"] == v for k, v in gains.items())

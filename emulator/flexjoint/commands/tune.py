@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from flexjoint.commands.common import (
+    EXIT_FAILED,
     EXIT_OK,
     Subparsers,
     add_cluster_args,
@@ -66,19 +67,31 @@ def run(args: argparse.Namespace) -> int:
         storage=args.storage or tune.default_storage(out),
         study_name=args.study_name or f"{stem}-{law}",
     )
-    study = tune.run(spec, out, workers=args.workers, scheduler=args.scheduler, progress=progress_of(args))
-    best = study.best_trial
-    rows = [
-        ("study", f"{spec.study_name}: {len(study.trials)} trials in {tune.shown_url(spec.storage)}"),
-        (
-            "best",
-            f"trial {best.number}, cost {best.value:.5g} (p95 RMS {best.user_attrs.get('rms_error_rad_p95', math.nan):.5g} "
-            f"rad, {best.user_attrs.get('diverged', '?')} diverged)",
-        ),
-        *((name, f"{value:.5g}") for name, value in best.params.items()),
-    ]
+    result = tune.run(spec, out, workers=args.workers, scheduler=args.scheduler, progress=progress_of(args))
+    study = result.study
+    done = [t for t in study.trials if t.value is not None]
+    rows = [("study", f"{spec.study_name}: {len(study.trials)} trials in {tune.shown_url(spec.storage)}")]
+    if not result.completed:
+        rows.append(
+            ("completed", f"no: {result.stop_reason} after {result.trials_done} of {result.trials_asked} trials of this call")
+        )
+    if done:
+        best = study.best_trial
+        rows += [
+            (
+                "best",
+                f"trial {best.number}, cost {best.value:.5g} (p95 RMS {best.user_attrs.get('rms_error_rad_p95', math.nan):.5g} "
+                f"rad, {best.user_attrs.get('diverged', '?')} diverged)",
+            ),
+            *((name, f"{value:.5g}") for name, value in best.params.items()),
+        ]
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"  {key:<{width}}  {value}")
-    print(f"  wrote {out}/best.toml (use with --set-file), trials.csv, history.png")
-    return EXIT_OK
+    if not done:
+        print(f"  wrote {out}/trials.csv (no trial completed: no best.toml)")
+    elif result.completed:
+        print(f"  wrote {out}/best.toml (use with --set-file), trials.csv, history.png")
+    else:
+        print(f"  wrote {out}/best.toml (the best so far, marked completed: false; use with --set-file), trials.csv, history.png")
+    return EXIT_OK if result.completed else EXIT_FAILED

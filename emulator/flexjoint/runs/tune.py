@@ -16,20 +16,30 @@ a rerun with the same storage and study name adds trials. The first trial of a n
 scenario's own gains (``study.enqueue_trial``), so the tuner never returns gains worse than those
 that ship, on its plant set. Writes ``best.toml`` (an overlay for ``--set-file``), ``trials.csv``
 and ``history.png``.
+
+Ctrl-C, SIGTERM or SIGHUP end a study cleanly (``_Gate``): a signal interrupts only a trial's
+campaign, which then fails (the trial in flight is recorded as FAIL); one that lands while Optuna
+writes to its storage or samples waits until that is done, and the study stops after the trial in
+hand. The storage keeps every completed trial, and ``best.toml`` is the best so far, marked
+``# completed: false``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
+import logging
 import math
+import signal
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType
 from typing import TYPE_CHECKING
 
-from flexjoint.runs import campaign
+from flexjoint.runs import campaign, signals
 from flexjoint.runs import scenario as scenario_mod
 from flexjoint.runs.progress import progress_bar
 
@@ -145,6 +155,95 @@ class TuneSpec:
         }
 
 
+@dataclass
+class TuneResult:
+    """A call of :func:`run`: the study, the trials it asked for and those it completed, and why it
+    stopped early (``stop_reason``, None when every trial asked for ran)."""
+
+    study: optuna.Study
+    trials_asked: int
+    trials_done: int
+    stop_reason: str | None
+
+    @property
+    def completed(self) -> bool:
+        return self.stop_reason is None
+
+
+class _Gate:
+    """SIGINT, SIGTERM and SIGHUP during a study. Inside :meth:`armed` (a trial's campaign, which its
+    cluster may drop at any point) a signal raises at once, as Ctrl-C does; anywhere else (Optuna
+    writing a trial to its storage, sampling, the callbacks, writing the outputs) it only records
+    why the study stops (``reason``) and the next :meth:`armed` or :meth:`check` raises. So a
+    signal never lands inside Optuna's own bookkeeping (where it raised UnboundLocalError)."""
+
+    def __init__(self) -> None:
+        self.reason: str | None = None
+        self._armed = False
+
+    def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
+        if self.reason is None:
+            self.reason = f"interrupted by {signal.Signals(signum).name}"
+        if self._armed:
+            self._armed = False
+            raise KeyboardInterrupt() if signum == signal.SIGINT else signals.Terminated(signum)
+
+    @contextlib.contextmanager
+    def installed(self) -> Iterator[None]:
+        """The gate's handlers while the block runs (the ones before, after it)."""
+        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+        try:
+            yield
+        finally:
+            for s, handler in old.items():
+                signal.signal(s, handler)
+
+    def check(self) -> None:
+        """Raises KeyboardInterrupt if a signal came meanwhile."""
+        if self.reason is not None:
+            raise KeyboardInterrupt(self.reason)
+
+    @contextlib.contextmanager
+    def armed(self) -> Iterator[None]:
+        """A block that a signal interrupts (after one that came before it: at once)."""
+        self.check()
+        self._armed = True
+        try:
+            yield
+        except KeyboardInterrupt as err:  # the campaign's own handler may have raised it
+            if self.reason is None:
+                reason = err.result.summary["stop_reason"] if isinstance(err, campaign.CampaignInterrupted) else None
+                self.reason = reason or signals.reason(err)
+            raise
+        finally:
+            self._armed = False
+
+
+class _QuietWhenStopping(logging.Filter):
+    """Drops Optuna's log lines once a signal has come (its report of the trial in flight, failed
+    by the interrupt, with a traceback): the command says in one line why the study stopped."""
+
+    def __init__(self, gate: _Gate) -> None:
+        super().__init__()
+        self.gate = gate
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return self.gate.reason is None
+
+
+@contextlib.contextmanager
+def _quiet_when_stopping(gate: _Gate) -> Iterator[None]:
+    handlers = logging.getLogger("optuna").handlers
+    quiet = _QuietWhenStopping(gate)
+    for handler in handlers:
+        handler.addFilter(quiet)
+    try:
+        yield
+    finally:
+        for handler in handlers:
+            handler.removeFilter(quiet)
+
+
 def cost(summary: campaign.CampaignSummary, w_step: float, supply_v: float) -> float:
     """The cost of one campaign (module docstring); finite even when plants diverge."""
     rms = min(summary["rms_error_rad"]["p95"], campaign.DIVERGED_RMS_RAD)
@@ -202,12 +301,13 @@ def _study(spec: TuneSpec, base: scenario_mod.Scenario) -> optuna.Study:
     return study
 
 
-def _objective(spec: TuneSpec, supply_v: float, client: Client) -> Callable[[optuna.Trial], float]:
+def _objective(spec: TuneSpec, supply_v: float, client: Client, gate: _Gate) -> Callable[[optuna.Trial], float]:
     def objective(trial: optuna.Trial) -> float:
         gains = {g.name: trial.suggest_float(g.name, g.low, g.high, log=g.log) for g in SEARCH_SPACE[spec.law]}
         plants = dataclasses.replace(spec.plants, overrides=(*spec.plants.overrides, *(f"{k}={v!r}" for k, v in gains.items())))
         try:
-            result = campaign.run_campaign(plants, client=client, progress=False)
+            with gate.armed():
+                result = campaign.run_campaign(plants, client=client, progress=False)
         except scenario_mod.ScenarioError as err:
             trial.set_user_attr("invalid", str(err))
             return INVALID_COST
@@ -224,30 +324,49 @@ def _objective(spec: TuneSpec, supply_v: float, client: Client) -> Callable[[opt
 
 def run(
     spec: TuneSpec, out_dir: Path, workers: int | None = None, scheduler: str | None = None, progress: bool | None = None
-) -> optuna.Study:
+) -> TuneResult:
     """Runs ``spec.trials`` more trials of the study and writes ``out_dir``; everything is checked
-    (the law, the plant set, the storage) before the cluster starts."""
+    (the law, the plant set, the storage) before the cluster starts. Ctrl-C, SIGTERM or SIGHUP stop
+    it cleanly (``_Gate``): the outputs are written with the trials done, and the result says why
+    it stopped."""
 
     spec.check()
     base, _ = campaign.prepare(spec.plants)
+    import optuna
+
     from flexjoint.runs import outputs
 
     if spec.storage == default_storage(out_dir):  # a rerun adds trials to the study in it: in place, marked
         outputs.claim_dir(out_dir)
     study = _study(spec, base)
+    complete = optuna.trial.TrialState.COMPLETE
+    before = sum(t.state == complete for t in study.trials)
     supply_v = base.actuator.supply_v
-    with (
-        campaign.open_client(workers, scheduler) as client,
-        progress_bar(spec.trials, f"tune {spec.study_name}", "trial", progress) as bar,
-    ):
+    gate = _Gate()
+    with gate.installed():
+        try:
+            with (
+                campaign.open_client(workers, scheduler) as client,
+                gate.installed(),  # over open_client's, which raise anywhere
+                progress_bar(spec.trials, f"tune {spec.study_name}", "trial", progress) as bar,
+                _quiet_when_stopping(gate),
+            ):
 
-        def tick(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
-            bar.update(1)
-            bar.set_postfix(best=f"{study.best_value:.4g}")
+                def tick(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+                    bar.update(1)
+                    bar.set_postfix(best=f"{study.best_value:.4g}")
+                    if gate.reason is not None:  # it came while Optuna recorded this trial: stop here
+                        study.stop()
 
-        study.optimize(_objective(spec, supply_v, client), n_trials=spec.trials, callbacks=[tick])
-    write(out_dir, spec, study)
-    return study
+                gate.check()  # a signal while the cluster started
+                study.optimize(_objective(spec, supply_v, client, gate), n_trials=spec.trials, callbacks=[tick])
+                gate.check()  # one while the last trial was recorded
+        except KeyboardInterrupt as err:
+            gate.reason = gate.reason or signals.reason(err)
+        done = sum(t.state == complete for t in study.trials) - before
+        result = TuneResult(study, spec.trials, done, gate.reason)
+        write(out_dir, spec, result)
+    return result
 
 
 def default_storage(out_dir: Path) -> str:
@@ -260,14 +379,21 @@ def shown_url(url: str) -> str:
     return sqlalchemy.engine.make_url(url).render_as_string(hide_password=True)
 
 
-def best_toml(spec: TuneSpec, study: optuna.Study) -> str:
-    """The best trial's gains as a ``--set-file`` overlay, with a header saying where they come from."""
+def best_toml(spec: TuneSpec, result: TuneResult) -> str:
+    """The best trial's gains as a ``--set-file`` overlay, with a header saying where they come from
+    and whether the call that wrote it ran all its trials (``# completed: true``) or was stopped
+    (``# completed: false``: the best so far)."""
     from flexjoint.runs.outputs import toml_tables
 
+    study = result.study
     best = study.best_trial
     a = best.user_attrs
     p = spec.plants
+    calls = f"{result.trials_done} of {result.trials_asked} trials of this call completed"
     head = [
+        f"# completed: true ({calls})"
+        if result.completed
+        else f"# completed: false ({result.stop_reason}; {calls}): the best so far",
         f"# flexjoint tune: trial {best.number}, the best of {len(study.trials)} of study {spec.study_name!r} "
         f"({shown_url(spec.storage)}), law {spec.law}",
         f"# cost {best.value:.6g} = p95 RMS {a.get('rms_error_rad_p95', math.nan):.5g} rad + {spec.w_step:g}/V x p95 "
@@ -281,16 +407,20 @@ def best_toml(spec: TuneSpec, study: optuna.Study) -> str:
     return "\n".join(head) + "\n\n" + toml_tables(dict(best.params))
 
 
-def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
-    """``best.toml``, ``trials.csv`` and ``history.png`` into ``out_dir`` (beside a default study.db)."""
+def write(out_dir: Path, spec: TuneSpec, result: TuneResult) -> None:
+    """``best.toml`` (when a trial of the study completed), ``trials.csv`` and ``history.png`` into
+    ``out_dir`` (beside a default study.db)."""
     from flexjoint.runs import outputs
     from flexjoint.runs.outputs import pyplot, save_figure
 
     plt = pyplot()
 
     outputs.claim_dir(out_dir)
-    (out_dir / "best.toml").write_text(best_toml(spec, study))
+    study = result.study
     trials = study.trials
+    done = [t for t in trials if t.value is not None]
+    if done:
+        (out_dir / "best.toml").write_text(best_toml(spec, result))
     attr_keys = sorted({k for t in trials for k in t.user_attrs})
     with open(out_dir / "trials.csv", "w", newline="") as f:
         writer = csv.writer(f)
@@ -305,7 +435,8 @@ def write(out_dir: Path, spec: TuneSpec, study: optuna.Study) -> None:
                     *(t.user_attrs.get(k) for k in attr_keys),
                 ]
             )
-    done = [t for t in trials if t.value is not None]
+    if not done:
+        return
     values = [float(t.value) for t in done if t.value is not None]
     best = [min(values[: i + 1]) for i in range(len(values))]
     fig, ax = plt.subplots(figsize=(7, 3.5))
