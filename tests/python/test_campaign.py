@@ -27,7 +27,7 @@ def _run(tmp_path: Path, name: str, *args: str) -> dict:
 
 
 def _without_run_facts(data: dict) -> dict:
-    return {**data, "summary": {k: v for k, v in data["summary"].items() if k not in ("workers", "wall_time_s", "plant_cost_ms")}}
+    return {**data, "summary": {k: v for k, v in data["summary"].items() if k not in ("workers", "wall_time_s", "plant_cpu_ms")}}
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +74,7 @@ def test_a_chunk_gives_each_arm_the_record_it_gets_alone() -> None:
     assert [campaign._record(d, m) for d, m in zip(draws, chunk.metrics, strict=True)] == [
         campaign._record(d, m) for d, m in zip(draws, alone, strict=True)
     ]
-    assert 0.0 < chunk.loop_s < chunk.task_s
+    assert 0.0 < chunk.loop_cpu_s <= chunk.cpu_s
 
 
 def test_default_chunks_keep_every_worker_busy() -> None:
@@ -134,7 +134,7 @@ def test_the_result_does_not_depend_on_the_worker_count_or_the_chunk_size(tmp_pa
         assert _without_run_facts(_run(tmp_path, f"chunk{chunk}", "--workers", "2", "--chunk", chunk)) == _without_run_facts(
             one_worker
         )
-    cost = one_worker["summary"]["plant_cost_ms"]
+    cost = one_worker["summary"]["plant_cpu_ms"]
     assert cost["loop"] > 0.0 and cost["outside"] > 0.0
     plants = one_worker["plants"]
     assert [p["index"] for p in plants] == list(range(6)) and [p["corner"] for p in plants] == [False] * 4 + [True] * 2

@@ -32,7 +32,7 @@ def test_arms_stepped_together_score_as_each_alone(items: tuple[str, ...]) -> No
     assert [dict(m) for m in many.metrics] == [_alone(s) for s in arms]
     assert len({m["rms_error_rad"] for m in many.metrics}) == len(arms)  # each arm its own run, not copies of one
     assert all(m["bounded"] for m in many.metrics)
-    assert 0.0 < many.loop_s < many.wall_s
+    assert 0.0 < many.loop_cpu_s <= many.cpu_s
 
 
 def test_the_noise_is_the_one_each_arm_draws_alone() -> None:

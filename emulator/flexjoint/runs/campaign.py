@@ -262,12 +262,12 @@ def run_plant(scenario: str, overrides: list[str]) -> PlantRecord:
 
 @dataclass(frozen=True)
 class ChunkResult:
-    """A task's result: each arm's metrics, in order, and the worker's seconds in compiled batches
-    (``loop_s``) and in the whole task (``task_s``)."""
+    """A task's result: each arm's metrics, in order, and the worker's CPU seconds in compiled batches
+    (``loop_cpu_s``) and in the whole task (``cpu_s``)."""
 
     metrics: list[PlantRecord]
-    loop_s: float
-    task_s: float
+    loop_cpu_s: float
+    cpu_s: float
 
 
 def run_plants(scenario: str, overrides: list[str], arms: list[dict[str, float]]) -> ChunkResult:
@@ -276,10 +276,10 @@ def run_plants(scenario: str, overrides: list[str], arms: list[dict[str, float]]
     (``sim.run_many``). Each arm's metrics equal :func:`run_plant`'s, bit for bit."""
     from flexjoint.runs import sim
 
-    start = time.perf_counter()
+    start = time.process_time()
     base = scenario_mod.load(scenario, overrides)
     many = sim.run_many([arm_scenario(base, values) for values in arms])
-    return ChunkResult([dict(metrics) for metrics in many.metrics], many.loop_s, time.perf_counter() - start)
+    return ChunkResult([dict(metrics) for metrics in many.metrics], many.loop_cpu_s, time.process_time() - start)
 
 
 def _record(draw: Draw, metrics: PlantRecord) -> PlantRecord:
@@ -305,8 +305,8 @@ def _gather(
     cost: list[float],
 ) -> None:
     """Runs the draws on ``client`` in tasks of ``chunk`` arms, each arm's record into ``records`` (by
-    plant index) as its task returns, and adds the tasks' seconds in and out of compiled batches to
-    ``cost``; on Ctrl-C or SIGTERM it re-raises (what was recorded stays), after cancelling the tasks
+    plant index) as its task returns, and adds the tasks' CPU seconds in and out of compiled batches
+    to ``cost``; on Ctrl-C or SIGTERM it re-raises (what was recorded stays), after cancelling the tasks
     not finished on a shared cluster."""
     from distributed import as_completed
 
@@ -321,8 +321,8 @@ def _gather(
                 part, result = futures[future], future.result()
                 for draw, metrics in zip(part, result.metrics, strict=True):
                     records[draw.index] = _record(draw, metrics)
-                cost[0] += result.loop_s
-                cost[1] += result.task_s - result.loop_s
+                cost[0] += result.loop_cpu_s
+                cost[1] += result.cpu_s - result.loop_cpu_s
                 bar.update(len(part))
     except KeyboardInterrupt:
         if client.cluster is None:  # a shared cluster: drop our tasks (an embedded one is closed with them)
@@ -372,8 +372,8 @@ def summarize(
     null in JSON, as soon as enough plants diverge). ``saturated_fraction_in_window`` is the median
     plant's (by RMS error; the lower middle one for an even count). ``stop_reason``: why the campaign
     ended before all its ``asked`` plants ran (then ``completed`` is false; with no plant done the
-    statistics are NaN, null in JSON). ``cost``: the workers' seconds in compiled batches and
-    outside them, over all plants (``plant_cost_ms``: per plant)."""
+    statistics are NaN, null in JSON). ``cost``: the workers' CPU seconds in compiled batches
+    and outside them, over all plants (``plant_cpu_ms``: per plant)."""
     order = _by_rms(plants)
     mid = plants[order[(len(order) - 1) // 2]] if plants else None
     none = dict.fromkeys(("median", "p95", "max"), math.nan)
@@ -397,7 +397,7 @@ def summarize(
         "overrides": list(spec.overrides),
         "workers": workers,
         "wall_time_s": wall_s,
-        "plant_cost_ms": {
+        "plant_cpu_ms": {
             part: 1000.0 * seconds / len(plants) if plants else math.nan
             for part, seconds in zip(("loop", "outside"), cost, strict=True)
         },
@@ -541,8 +541,8 @@ def print_summary(summary: CampaignSummary) -> None:
         f"of {' '.join(str(n).removeprefix('plant.') for n in summary['vary'])} (seed {summary['seed']})",
     )
     wall = ("wall time", f"{float(summary['wall_time_s']):.1f} s on {summary['workers']} workers")
-    per_plant = summary.get("plant_cost_ms", {})
-    cost = ("per plant", f"{per_plant['loop']:.1f} ms in the loop, {per_plant['outside']:.1f} ms outside it, on a worker")
+    cpu = summary["plant_cpu_ms"]
+    cost = ("CPU per plant", f"{cpu['loop']:.1f} ms in the loop, {cpu['outside']:.1f} ms outside it (on the workers)")
     rows = (
         [*stopped, head, wall]
         if done == 0

@@ -101,12 +101,13 @@ def _period(side: PlantSide, loop: core.Loop, k: int, drive: np.ndarray, status:
 
 @dataclass
 class ManyResult:
-    """What :func:`run_many` gives: each plant's scores, in order, and the seconds spent in compiled
-    batches, or in :func:`run`'s loop for a plant that ran alone (``loop_s``), and in the whole call (``wall_s``)."""
+    """What :func:`run_many` gives: each plant's scores, in order, and the CPU seconds of the process
+    in compiled batches (and in :func:`run` for a plant that ran alone: ``loop_cpu_s``) and in the
+    whole call (``cpu_s``): what a plant costs, whatever else the machine runs."""
 
     metrics: list[TrackingMetrics]
-    loop_s: float
-    wall_s: float
+    loop_cpu_s: float
+    cpu_s: float
 
 
 def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
@@ -119,7 +120,7 @@ def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
     fields of ``run(scenario).summary`` (``tests/python/test_sim_many.py``): a plant that the batch
     leaves to Python (a state the sensors cannot read) or a scenario it does not fit runs alone
     through :func:`run`."""
-    wall0 = time.perf_counter()
+    cpu0 = time.process_time()
     first = scenarios[0]
     if any(_without_arm(s) != _without_arm(first) for s in scenarios[1:]):
         raise ValueError("run_many: the scenarios differ in more than their arm (plant.*)")
@@ -129,7 +130,7 @@ def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
     batch_sims = [sim for sim in sims if sim is not None]
     if len(batch_sims) < count:  # a scenario the compiled loop does not fit (PlantSide.batched)
         runs = [_alone(s) for s in scenarios]
-        return ManyResult([m for m, _ in runs], sum(s for _, s in runs), time.perf_counter() - wall0)
+        return ManyResult([m for m, _ in runs], sum(s for _, s in runs), time.process_time() - cpu0)
     batch = core.SimBatch(core.Loop(first.drive_config()), batch_sims)
     noise = sides[0].sensors.peek_noise(n)
     names = core.signal_names()
@@ -143,7 +144,7 @@ def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
     truth_buf, applied_buf = np.zeros((*block, 5)), np.zeros(block)
     status_buf, signals_buf = np.zeros(block, dtype=np.int32), np.zeros((*block, len(names)), dtype=np.float32)
     active = list(range(count))
-    loop_s = 0.0
+    loop_cpu_s = 0.0
     for k0 in range(0, n, CHUNK):
         if not active:
             break
@@ -151,9 +152,9 @@ def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
         shape = (len(active), k_end - k0)
         truth, app = _head(truth_buf, (*shape, 5)), _head(applied_buf, shape)
         status, signals = _head(status_buf, shape), _head(signals_buf, (*shape, len(names)))
-        tick = time.perf_counter()
+        tick = time.process_time()
         done = batch.run(active, k0, k_end, None if noise is None else noise[k0:k_end], truth, app, status, signals)
-        loop_s += time.perf_counter() - tick
+        loop_cpu_s += time.process_time() - tick
         batch_rows = np.array(active)
         if np.all(done == k_end):  # every plant ran the whole batch: its rows in one go
             q1[batch_rows, k0:k_end], applied[batch_rows, k0:k_end] = truth[:, :, 0], app
@@ -187,7 +188,7 @@ def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
     metrics: dict[int, TrackingMetrics] = {}
     for m in alone:
         metrics[m], seconds = _alone(scenarios[m])
-        loop_s += seconds
+        loop_cpu_s += seconds
     t = np.arange(n) * (1.0 / first.rate_hz)  # PlantSide.series
     for length in sorted({int(steps[m]) for m in range(count) if m not in metrics}):
         rows = [m for m in range(count) if m not in metrics and steps[m] == length]
@@ -202,7 +203,7 @@ def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
             finite[rows],
         )
         metrics.update(zip(rows, scores, strict=True))
-    return ManyResult([metrics[m] for m in range(count)], loop_s, time.perf_counter() - wall0)
+    return ManyResult([metrics[m] for m in range(count)], loop_cpu_s, time.process_time() - cpu0)
 
 
 def _without_arm(scenario: Scenario) -> tuple[object, ...]:
@@ -217,7 +218,8 @@ def _head(buffer: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def _alone(scenario: Scenario) -> tuple[TrackingMetrics, float]:
-    """One plant's scores through :func:`run` (the reference ``run_many`` equals) and its loop's seconds."""
+    """One plant's scores through :func:`run` (the reference ``run_many`` equals) and its CPU seconds."""
+    cpu0 = time.process_time()
     s = run(scenario, progress=False).summary
     return TrackingMetrics(
         rms_error_rad=s["rms_error_rad"],
@@ -227,4 +229,4 @@ def _alone(scenario: Scenario) -> tuple[TrackingMetrics, float]:
         voltage_step_rms_v=s["voltage_step_rms_v"],
         voltage_hf_rms_v=s["voltage_hf_rms_v"],
         bounded=s["bounded"],
-    ), s["wall_time_s"]
+    ), time.process_time() - cpu0
