@@ -121,6 +121,8 @@ def run_many(scenarios: Sequence[Scenario]) -> ManyResult:
     leaves to Python (a state the sensors cannot read) or a scenario it does not fit runs alone
     through :func:`run`."""
     cpu0 = time.process_time()
+    if not scenarios:
+        return ManyResult([], 0.0, 0.0)
     first = scenarios[0]
     if any(_without_arm(s) != _without_arm(first) for s in scenarios[1:]):
         raise ValueError("run_many: the scenarios differ in more than their arm (plant.*)")
