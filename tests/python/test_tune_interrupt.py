@@ -98,3 +98,21 @@ def test_a_signalled_study_keeps_its_trials_and_writes_the_best_so_far(
     best = (out / "best.toml").read_text()
     assert best.startswith(f"# completed: false ({reason}; {completed} of {TRIALS} trials of this call completed)")
     assert len((out / "trials.csv").read_text().splitlines()) == 1 + len(trials)
+
+
+def test_the_gate_defers_a_signal_outside_a_trials_campaign_and_raises_inside() -> None:
+    from flexjoint.runs import signals, tune
+
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    gate = tune._Gate()
+    with gate.installed():
+        os.kill(os.getpid(), signal.SIGTERM)  # Optuna's bookkeeping, say: recorded, not raised
+        assert gate.reason == "interrupted by SIGTERM"
+        with pytest.raises(KeyboardInterrupt), gate.armed():  # the next campaign does not start
+            raise AssertionError("not reached")
+    gate = tune._Gate()
+    with gate.installed(), pytest.raises(signals.Terminated), gate.armed():
+        os.kill(os.getpid(), signal.SIGHUP)  # inside a campaign: at once
+        raise AssertionError("not reached")
+    assert gate.reason == "interrupted by SIGHUP"
+    assert {s: signal.getsignal(s) for s in before} == before  # the handlers before, back
