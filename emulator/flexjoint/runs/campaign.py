@@ -218,6 +218,7 @@ def open_client(workers: int | None = None, scheduler: str | None = None) -> Ite
 
 @contextlib.contextmanager
 def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
+    import dask.config
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -231,7 +232,9 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
         return
     if workers is not None and workers < 1:
         raise CampaignError(f"--workers {workers}: must be at least 1")
-    with warnings.catch_warnings():
+    # The workers without Dask's statistical profiler, which samples their task thread every 10 ms
+    # (for a dashboard they do not have): CPU an arm would pay for nothing.
+    with warnings.catch_warnings(), dask.config.set({"distributed.worker.profile.enabled": False}):
         # Without a dashboard the scheduler still serves /health on port 8787 and warns when another
         # cluster (a second campaign) holds it, before it takes a free port: nothing to act on.
         warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
