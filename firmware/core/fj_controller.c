@@ -40,10 +40,15 @@ void fj_controller_params_default(fj_controller_params_t *p)
 
 static bool positive(float x) { return isfinite(x) && (x > 0.0F); }
 
-typedef struct {
-    const char *name;
-    float value;
-} named_value_t;
+/* FJ_OK if x is finite and > 0, else the status for it with *bad = name. */
+static fj_status_t check_positive(float x, const char *name, const char **bad)
+{
+    if (positive(x)) {
+        return FJ_OK;
+    }
+    *bad = name;
+    return isfinite(x) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+}
 
 /* The robust variant's own parameters (checked whatever the variant, so a switch is always valid). */
 static fj_status_t check_robust(const fj_controller_params_t *p, const char **bad)
@@ -52,16 +57,45 @@ static fj_status_t check_robust(const fj_controller_params_t *p, const char **ba
         *bad = "variant";
         return FJ_ERR_RANGE;
     }
-    const named_value_t positives[] = {{"theta_max", p->theta_max}, {"lambda_rate", p->lambda_rate}};
-    for (size_t i = 0U; i < sizeof positives / sizeof positives[0]; i++) {
-        if (!positive(positives[i].value)) {
-            *bad = positives[i].name;
-            return isfinite(positives[i].value) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
-        }
-    }
-    if (!isfinite(p->ff5) || (p->ff5 < 0.0F) || (p->ff5 > 1.0F)) {
+    fj_status_t st = check_positive(p->theta_max, "theta_max", bad);
+    st = (st == FJ_OK) ? check_positive(p->lambda_rate, "lambda_rate", bad) : st;
+    if ((st == FJ_OK) && (!isfinite(p->ff5) || (p->ff5 < 0.0F) || (p->ff5 > 1.0F))) {
         *bad = "ff5";
         return isfinite(p->ff5) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
+    }
+    return st;
+}
+
+/* The members that must be finite and > 0, c1 to u_N: the first floats of fj_controller_params_t, in
+ * this order (the array below fails to compile if they move), by the names fj_controller_check()
+ * reports; bit i of POSITIVE_RATES: member i is also the rate k of a forward Euler update
+ * y' = -k y + ..., stable only for k Ts < 2 (c_i for r_i in 24-56, sigma_j for theta_j in 33-57). */
+static const char *const positive_names[] = {"c1",     "c2",     "c3",     "c4",    "c5",   "eta2",      "eta4", "eta5",
+                                             "sigma2", "sigma4", "sigma5", "omega", "zeta", "lpf_omega", "u_N"};
+#define FJ_POSITIVE_COUNT (sizeof positive_names / sizeof positive_names[0])
+#define POSITIVE_RATES    0x071FU /* c1..c5, sigma2..sigma5 */
+typedef char positive_block_is_contiguous
+    [(offsetof(fj_controller_params_t, u_N) == (FJ_POSITIVE_COUNT - 1U) * sizeof(float)) ? 1 : -1];
+
+/* Member i of the block above. */
+static float positive_member(const fj_controller_params_t *p, size_t i)
+{
+    return *(const float *)(const void *)((const unsigned char *)p + i * sizeof(float));
+}
+
+/* Every rate k of a forward Euler update at Ts: FJ_ERR_UNSTABLE unless k Ts < 2. */
+static fj_status_t check_rates(const fj_controller_params_t *p, float Ts, const char **bad)
+{
+    for (size_t i = 0U; i < FJ_POSITIVE_COUNT; i++) {
+        if ((((POSITIVE_RATES >> i) & 1U) != 0U) && (positive_member(p, i) * Ts >= 2.0F)) {
+            *bad = positive_names[i];
+            return FJ_ERR_UNSTABLE;
+        }
+    }
+    /* the paper's lambda has rate 1 (its limit is the Ts check of fj_controller_check); the robust one its own */
+    if ((p->variant == (uint32_t)FJ_VARIANT_ROBUST) && (p->lambda_rate * Ts >= 2.0F)) {
+        *bad = "lambda_rate";
+        return FJ_ERR_UNSTABLE;
     }
     return FJ_OK;
 }
@@ -75,31 +109,24 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
     if ((p == NULL) || (g == NULL)) {
         return FJ_ERR_NULL;
     }
-    const named_value_t positives[] = {
-        {"c1", p->c1},         {"c2", p->c2},
-        {"c3", p->c3},         {"c4", p->c4},
-        {"c5", p->c5},         {"eta2", p->eta2},
-        {"eta4", p->eta4},     {"eta5", p->eta5},
-        {"sigma2", p->sigma2}, {"sigma4", p->sigma4},
-        {"sigma5", p->sigma5}, {"omega", p->omega},
-        {"zeta", p->zeta},     {"lpf_omega", p->lpf_omega},
-        {"u_N", p->u_N},       {"Ts", Ts},
-        {"g2", g->g2},         {"g4", g->g4},
-        {"g5", g->g5},
-    };
-    /* The chain gains (the last three) matter only with scaling on. */
-    const size_t checked = (sizeof positives / sizeof positives[0]) - (p->scaling ? 0U : 3U);
-    for (size_t i = 0U; i < checked; i++) {
-        if (!positive(positives[i].value)) {
-            *bad = positives[i].name;
-            return isfinite(positives[i].value) ? FJ_ERR_RANGE : FJ_ERR_NOT_FINITE;
-        }
+    fj_status_t st = FJ_OK;
+    for (size_t i = 0U; (st == FJ_OK) && (i < FJ_POSITIVE_COUNT); i++) {
+        st = check_positive(positive_member(p, i), positive_names[i], bad);
+    }
+    st = (st == FJ_OK) ? check_positive(Ts, "Ts", bad) : st;
+    if (p->scaling) { /* the chain gains matter only with scaling on */
+        st = (st == FJ_OK) ? check_positive(g->g2, "g2", bad) : st;
+        st = (st == FJ_OK) ? check_positive(g->g4, "g4", bad) : st;
+        st = (st == FJ_OK) ? check_positive(g->g5, "g5", bad) : st;
+    }
+    if (st != FJ_OK) {
+        return st;
     }
     if (p->zeta > 1.0F) {
         *bad = "zeta";
         return FJ_ERR_RANGE;
     }
-    fj_status_t st = check_robust(p, bad);
+    st = check_robust(p, bad);
     if (st != FJ_OK) {
         return st;
     }
@@ -107,24 +134,9 @@ fj_status_t fj_controller_check(const fj_controller_params_t *p, float Ts, const
         *bad = "discretisation";
         return FJ_ERR_RANGE;
     }
-    /* Forward Euler of y' = -k y + ... is stable only for k Ts < 2: r_i (24-56), theta_j (33-57). */
-    const named_value_t rates[] = {
-        {"c1", p->c1},
-        {"c2", p->c2},
-        {"c3", p->c3},
-        {"c4", p->c4},
-        {"c5", p->c5},
-        {"sigma2", p->sigma2},
-        {"sigma4", p->sigma4},
-        {"sigma5", p->sigma5},
-        /* the paper's lambda has rate 1 (its limit is the Ts check below); the robust one its own */
-        {"lambda_rate", (p->variant == (uint32_t)FJ_VARIANT_ROBUST) ? p->lambda_rate : 0.0F},
-    };
-    for (size_t i = 0U; i < sizeof rates / sizeof rates[0]; i++) {
-        if (rates[i].value * Ts >= 2.0F) {
-            *bad = rates[i].name;
-            return FJ_ERR_UNSTABLE;
-        }
+    st = check_rates(p, Ts, bad);
+    if (st != FJ_OK) {
+        return st;
     }
     fj_filter2_coef_t scratch; /* the filters' own design checks (Euler: omega Ts < 2 zeta) */
     st = fj_filter2_design(&scratch, p->omega, p->zeta, Ts, (fj_disc_t)p->discretisation);
@@ -207,28 +219,59 @@ fj_status_t fj_controller_set_model(fj_controller_t *c, const fj_controller_mode
 
 static float sat(float v, float v_max) /* (5) */ { return (v > v_max) ? v_max : ((v < -v_max) ? -v_max : v); }
 
-/* Robust variant: theta_j' = eta_j v_j phi_j - sigma_j theta_j (33, 48, 57), then projected onto the
- * box |theta_j[l]| <= theta_max; frozen while the command saturates (the error then is not the law's). */
-static float theta_update(float theta, float rate, float Ts, bool robust, bool frozen, float theta_max)
+/* theta_j' = eta_j v_j phi_j - sigma_j theta_j (33, 48, 57), one Euler step, then clamped to |theta_j[l]| <= box:
+ * the robust variant's projection (box = theta_max; step = 0 while the command saturates: the error then is
+ * not the law's), or nothing for the paper's law (box = infinity, which passes every value and NaN as it is).
+ * ev = eta_j v_j; only the first `rules` entries are in use, the others are copied. Returns 0 * the sum of
+ * the new values: NaN unless all are finite. */
+static float adapt(const float theta[FJ_FLS_RULES], const float phi[FJ_FLS_RULES], size_t rules, float ev, float sigma,
+                   float step, float box, float next[FJ_FLS_RULES])
 {
-    if (!robust) {
-        return theta + Ts * rate;
+    const float low = -box;
+    float acc = 0.0F;
+    for (size_t l = 0U; l < rules; l++) {
+        const float t = theta[l] + step * (ev * phi[l] - sigma * theta[l]);
+        next[l] = (t > box) ? box : ((t < low) ? low : t);
+        acc += 0.0F * next[l];
     }
-    return frozen ? theta : sat(theta + Ts * rate, theta_max);
+    for (size_t l = rules; l < FJ_FLS_RULES; l++) {
+        next[l] = theta[l]; /* not in use: as it was (0) */
+    }
+    return acc;
+}
+
+/* The approximators' outputs theta_j . phi_j and squared norms theta_j . theta_j (for telemetry), j = 2, 4, 5,
+ * in one pass over the first `rules` entries (the others are 0). */
+static void approximate(const fj_controller_t *c, const float phi2[FJ_FLS_RULES], const float phi4[FJ_FLS_RULES],
+                        const float phi5[FJ_FLS_RULES], size_t rules, float out[3], float square[3])
+{
+    float d2 = 0.0F;
+    float d4 = 0.0F;
+    float d5 = 0.0F;
+    float q2 = 0.0F;
+    float q4 = 0.0F;
+    float q5 = 0.0F;
+    for (size_t l = 0U; l < rules; l++) {
+        d2 += c->theta2[l] * phi2[l];
+        q2 += c->theta2[l] * c->theta2[l];
+        d4 += c->theta4[l] * phi4[l];
+        q4 += c->theta4[l] * c->theta4[l];
+        d5 += c->theta5[l] * phi5[l];
+        q5 += c->theta5[l] * c->theta5[l];
+    }
+    out[0] = d2;
+    out[1] = d4;
+    out[2] = d5;
+    square[0] = q2;
+    square[1] = q4;
+    square[2] = q5;
 }
 
 static float tau(float v, float v_max) /* (6) */ { return v_max * fj_tanh(v / v_max); }
 
-/* 0 * a is +-0 for every finite a and NaN for an infinite or NaN one, so the sum is finite exactly
- * when all are: one test per array, no branch per element. */
-static bool all_finite(const float *a, size_t n)
-{
-    float acc = 0.0F;
-    for (size_t i = 0U; i < n; i++) {
-        acc += 0.0F * a[i];
-    }
-    return isfinite(acc);
-}
+/* 0 * a is +-0 for every finite a and NaN for an infinite or NaN one, so a sum of such terms is finite
+ * exactly when all the a are: one test for many values, no branch per value. */
+static float zero_if_finite(float a, float b) { return 0.0F * a + 0.0F * b; }
 
 /* The robust variant's nominal terms (docs/controller.md): what steps 2, 4 and 5 cancel, and the
  * derivatives with which the first two bypass their command filters. */
@@ -256,7 +299,7 @@ static void robust_terms(const fj_controller_t *c, const float x[5], const float
     t->ff4 = m->b4 * twist - m->f2 * z[3];
     t->ff4_dot = m->b4 * (x[1] - x[3] * m->inv_N) - m->f2 * (z[4] + t->ff4);
     t->ff5 = c->p.ff5 * (-m->rl * z[4] - m->eb * z[3]);
-    if (c->p.fls) {
+    if (c->p.fls) { /* four regressors: the fifth of the paper's five rules is not used (its theta stays 0) */
         phi2[0] = m->a1 * twist;
         phi2[1] = m->ag * cos_x1;
         phi2[2] = x[1];
@@ -269,9 +312,6 @@ static void robust_terms(const fj_controller_t *c, const float x[5], const float
         phi5[1] = m->eb * z[3];
         phi5[2] = c->w_prev;
         phi5[3] = c->G;
-        phi2[4] = 0.0F; /* four regressors: the fifth of the paper's five rules stays 0 */
-        phi4[4] = 0.0F;
-        phi5[4] = 0.0F;
     }
 }
 
@@ -288,7 +328,7 @@ static void paper_basis(const fj_controller_signals_t *s, float phi2[FJ_FLS_RULE
 }
 
 /* The approximators' inputs and regressors, and the robust variant's nominal terms, of this step (uf
- * is fed one sample late, docs/controller.md). The LPFs (on copies, lpf = x3, x5, u) feed only the
+ * is fed one sample late, docs/controller.md). The LPFs (stepped into lpf = x3, x5, u) feed only the
  * paper's basis: with the robust variant or the FLS off they are not stepped and read 0. */
 static void approximators(const fj_controller_t *c, const float x[5], fj_controller_signals_t *s, fj_filter2_t lpf[3],
                           float phi2[FJ_FLS_RULES], float phi4[FJ_FLS_RULES], float phi5[FJ_FLS_RULES], fj_terms_t *t)
@@ -308,16 +348,10 @@ static void approximators(const fj_controller_t *c, const float x[5], fj_control
     }
     if (!robust && c->p.fls) {
         float rate; /* the LPFs' derivative outputs are not used */
-        fj_filter2_step(&lpf[0], &c->lpf_coef, s->z[2], false, &s->x3f, &rate);
-        fj_filter2_step(&lpf[1], &c->lpf_coef, s->z[4], false, &s->x5f, &rate);
-        fj_filter2_step(&lpf[2], &c->lpf_coef, c->w_prev, false, &s->uf, &rate);
+        fj_filter2_step(&c->lpf_x3, &lpf[0], &c->lpf_coef, s->z[2], false, &s->x3f, &rate);
+        fj_filter2_step(&c->lpf_x5, &lpf[1], &c->lpf_coef, s->z[4], false, &s->x5f, &rate);
+        fj_filter2_step(&c->lpf_u, &lpf[2], &c->lpf_coef, c->w_prev, false, &s->uf, &rate);
         paper_basis(s, phi2, phi4, phi5);
-    } else if (!c->p.fls) {
-        for (size_t l = 0U; l < FJ_FLS_RULES; l++) { /* FLS off: phi = theta = 0 */
-            phi2[l] = 0.0F;
-            phi4[l] = 0.0F;
-            phi5[l] = 0.0F;
-        }
     }
 }
 
@@ -333,14 +367,11 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     if (!c->ready) {
         return FJ_ERR_NOT_READY;
     }
-    if (!isfinite(y_r) || !isfinite(y_r_dot) || !all_finite(x, 5U)) {
-        return FJ_ERR_NOT_FINITE;
-    }
     const fj_controller_params_t *p = &c->p;
     fj_controller_signals_t s;
-    /* Filters advance on copies so that a failed step leaves every state as it was. */
-    fj_filter2_t cf[4];
-    memcpy(cf, c->cf, sizeof cf);
+    /* Every state advances into a local next state (filters from c into cf and lpf, r_next, theta, lambda), committed
+     * only once every new value is finite: a failed step leaves the controller as it was. */
+    fj_filter2_t cf[4]; /* the filters' next states, from c->cf */
     float phi2[FJ_FLS_RULES];
     float phi4[FJ_FLS_RULES];
     float phi5[FJ_FLS_RULES];
@@ -355,14 +386,21 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.z[4] = c->g.g2 * c->g.g4 * x[4];
     memcpy(s.r, c->r, sizeof s.r);
     s.lambda = c->lambda;
-    s.theta_norm[0] = fj_fuzzy_norm(c->theta2);
-    s.theta_norm[1] = fj_fuzzy_norm(c->theta4);
-    s.theta_norm[2] = fj_fuzzy_norm(c->theta5);
-    fj_filter2_t lpf[3] = {c->lpf_x3, c->lpf_x5, c->lpf_u};
+    const bool lpfs = !robust && p->fls; /* the LPFs feed only the paper's basis */
+    fj_filter2_t lpf[3];                 /* their next states, from c->lpf_x3, lpf_x5, lpf_u */
     approximators(c, x, &s, lpf, phi2, phi4, phi5, &t);
-    const float fls2 = fj_fuzzy_dot(c->theta2, phi2); /* 0 with FLS off: phi = theta = 0 */
-    const float fls4 = fj_fuzzy_dot(c->theta4, phi4);
-    const float fls5 = fj_fuzzy_dot(c->theta5, phi5);
+    /* the approximators' entries in use: the paper's five rules, the robust variant's four regressors,
+     * none with the FLS off (theta stays 0: its output and norm are 0) */
+    const size_t rules = !p->fls ? 0U : (robust ? (FJ_FLS_RULES - 1U) : FJ_FLS_RULES);
+    float fls[3];
+    float sq[3];
+    approximate(c, phi2, phi4, phi5, rules, fls, sq);
+    const float fls2 = fls[0];
+    const float fls4 = fls[1];
+    const float fls5 = fls[2];
+    s.theta_norm[0] = sqrtf(sq[0]);
+    s.theta_norm[1] = sqrtf(sq[1]);
+    s.theta_norm[2] = sqrtf(sq[2]);
 
     /* Step 1 */
     s.lam[0] = s.z[0] - y_r;                  /* (16) */
@@ -372,7 +410,7 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
      * noise-free), as the nominal terms of steps 2 and 4 bypass theirs. */
     const float bypass1 = robust ? y_r_dot : 0.0F;
     const float bypass1_dot = (robust && (c->steps > 0U)) ? (y_r_dot - c->y_r_dot_prev) / c->Ts : 0.0F;
-    fj_filter2_step(&cf[0], &c->cf_coef, s.alpha[0] - bypass1, true, &s.xc[0], &s.xc_dot[0]); /* (18-19) */
+    fj_filter2_step(&c->cf[0], &cf[0], &c->cf_coef, s.alpha[0] - bypass1, true, &s.xc[0], &s.xc_dot[0]); /* (18-19) */
     s.xc[0] += bypass1;
     s.xc_dot[0] += bypass1_dot;
     /* Step 2; robust: -ff2 (the nominal f2) added, and it bypasses command filter 2 with its exact
@@ -381,19 +419,19 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.lam[1] = s.z[1] - s.xc[0];
     s.ve[1] = s.lam[1] - s.r[1];
     s.alpha[1] = -p->c2 * s.lam[1] - t.ff2 - fls2 - 0.5F * s.ve[1] - s.ve[0] + s.xc_dot[0]; /* (31) */
-    fj_filter2_step(&cf[1], &c->cf_coef, s.alpha[1] + t.ff2, true, &s.xc[1], &s.xc_dot[1]);
+    fj_filter2_step(&c->cf[1], &cf[1], &c->cf_coef, s.alpha[1] + t.ff2, true, &s.xc[1], &s.xc_dot[1]);
     s.xc[1] -= t.ff2;
     s.xc_dot[1] -= t.ff2_dot;
     /* Step 3 */
     s.lam[2] = s.z[2] - s.xc[1];
     s.ve[2] = s.lam[2] - s.r[2];
     s.alpha[2] = -p->c3 * s.lam[2] - s.ve[1] + s.xc_dot[1]; /* (38) */
-    fj_filter2_step(&cf[2], &c->cf_coef, s.alpha[2], true, &s.xc[2], &s.xc_dot[2]);
+    fj_filter2_step(&c->cf[2], &cf[2], &c->cf_coef, s.alpha[2], true, &s.xc[2], &s.xc_dot[2]);
     /* Step 4; robust: -ff4 added and bypassing command filter 4 likewise */
     s.lam[3] = s.z[3] - s.xc[2];
     s.ve[3] = s.lam[3] - s.r[3];
     s.alpha[3] = -p->c4 * s.lam[3] - s.ve[2] - 0.5F * s.ve[3] - t.ff4 - fls4 + s.xc_dot[2]; /* (46) */
-    fj_filter2_step(&cf[3], &c->cf_coef, s.alpha[3] + t.ff4, true, &s.xc[3], &s.xc_dot[3]);
+    fj_filter2_step(&c->cf[3], &cf[3], &c->cf_coef, s.alpha[3] + t.ff4, true, &s.xc[3], &s.xc_dot[3]);
     s.xc[3] -= t.ff4;
     s.xc_dot[3] -= t.ff4_dot;
     /* Step 5 */
@@ -401,16 +439,9 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     s.ve[4] = s.lam[4] - s.r[4];
     s.v = -p->c5 * s.lam[4] - s.ve[3] - t.ff5 - fls5 - s.ve[4] - s.lambda + s.xc_dot[3]; /* (55) */
     s.w = sat(s.v, c->v_max);                                                            /* (5) */
-    s.u = sat(s.w / c->G, p->u_N); /* the division may round a hair above u_N: clamp again */
+    const float u_out = sat(s.w / c->G, p->u_N); /* the division may round a hair above u_N: clamp again */
 
     /* Derivatives of the states, all from this step's values. */
-    const float r_dot[5] = {
-        -p->c1 * s.r[0] + s.r[1] + (s.xc[0] - s.alpha[0]), /* (24) */
-        -p->c2 * s.r[1] + s.r[2] + (s.xc[1] - s.alpha[1]), /* (32) */
-        -p->c3 * s.r[2] + s.r[3] + (s.xc[2] - s.alpha[2]), /* (39) */
-        -p->c4 * s.r[3] + s.r[4] + (s.xc[3] - s.alpha[3]), /* (47) */
-        -p->c5 * s.r[4],                                   /* (56) */
-    };
     /* Step 5 (below eq. 50): lambda' = -lambda + (tau(v) - v). Robust variant: lambda' = -lambda_rate lambda +
      * (sat(v) - v), zero unless the command saturates; tau(v) - v is not, and with the paper's unit rate the
      * start-up saturation left lambda at -2e5 (2.3 A of current demand) 4 s later: RMS 0.27 rad against 0.0012
@@ -419,33 +450,38 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
                                              : (robust ? (-p->lambda_rate * s.lambda + (s.w - s.v))
                                                        : (-s.lambda + (tau(s.v, c->v_max) - s.v)));
     const float Ts = c->Ts;
-    float r_next[5];
-    for (size_t i = 0U; i < 5U; i++) {
-        r_next[i] = s.r[i] + Ts * r_dot[i];
-    }
+    float r_next[5];                                                               /* r_i + Ts r_i' */
+    r_next[0] = s.r[0] + Ts * (-p->c1 * s.r[0] + s.r[1] + (s.xc[0] - s.alpha[0])); /* (24) */
+    r_next[1] = s.r[1] + Ts * (-p->c2 * s.r[1] + s.r[2] + (s.xc[1] - s.alpha[1])); /* (32) */
+    r_next[2] = s.r[2] + Ts * (-p->c3 * s.r[2] + s.r[3] + (s.xc[2] - s.alpha[2])); /* (39) */
+    r_next[3] = s.r[3] + Ts * (-p->c4 * s.r[3] + s.r[4] + (s.xc[3] - s.alpha[3])); /* (47) */
+    r_next[4] = s.r[4] + Ts * (-p->c5 * s.r[4]);                                   /* (56) */
+    float acc = zero_if_finite(s.v, u_out) + zero_if_finite(r_next[0], r_next[1]) +
+                zero_if_finite(r_next[2], r_next[3]) + 0.0F * r_next[4]; /* NaN unless every new value is finite */
     float theta2[FJ_FLS_RULES];
     float theta4[FJ_FLS_RULES];
     float theta5[FJ_FLS_RULES];
-    const bool frozen = (s.v > c->v_max) || (s.v < -c->v_max); /* saturated: the robust variant does not adapt */
-    for (size_t l = 0U; l < FJ_FLS_RULES; l++) {               /* (33, 48, 57); phi = 0 and theta = 0 when FLS off */
-        theta2[l] = theta_update(c->theta2[l], p->eta2 * s.ve[1] * phi2[l] - p->sigma2 * c->theta2[l], Ts, robust,
-                                 frozen, p->theta_max);
-        theta4[l] = theta_update(c->theta4[l], p->eta4 * s.ve[3] * phi4[l] - p->sigma4 * c->theta4[l], Ts, robust,
-                                 frozen, p->theta_max);
-        theta5[l] = theta_update(c->theta5[l], p->eta5 * s.ve[4] * phi5[l] - p->sigma5 * c->theta5[l], Ts, robust,
-                                 frozen, p->theta_max);
-    }
+    const bool frozen = robust && ((s.v > c->v_max) || (s.v < -c->v_max)); /* saturated: no adaptation */
+    const float step = frozen ? 0.0F : Ts;
+    const float box = robust ? p->theta_max : INFINITY;
+    acc += adapt(c->theta2, phi2, rules, p->eta2 * s.ve[1], p->sigma2, step, box, theta2); /* (33, 48, 57) */
+    acc += adapt(c->theta4, phi4, rules, p->eta4 * s.ve[3], p->sigma4, step, box, theta4);
+    acc += adapt(c->theta5, phi5, rules, p->eta5 * s.ve[4], p->sigma5, step, box, theta5);
     const float lambda_next = s.lambda + Ts * lambda_dot;
+    acc += 0.0F * lambda_next;
 
-    if (!isfinite(s.v) || !isfinite(s.u) || !all_finite(r_next, 5U) || !isfinite(lambda_next) ||
-        !all_finite(theta2, FJ_FLS_RULES) || !all_finite(theta4, FJ_FLS_RULES) || !all_finite(theta5, FJ_FLS_RULES)) {
-        return FJ_ERR_NUMERIC;
+    if (!isfinite(acc)) { /* every input reaches v: a non-finite one ends here too, and is told apart */
+        const float in =
+            zero_if_finite(y_r, y_r_dot) + zero_if_finite(x[0], x[1]) + zero_if_finite(x[2], x[3]) + 0.0F * x[4];
+        return isfinite(in) ? FJ_ERR_NUMERIC : FJ_ERR_NOT_FINITE;
     }
     /* Commit. */
     memcpy(c->cf, cf, sizeof cf);
-    c->lpf_x3 = lpf[0];
-    c->lpf_x5 = lpf[1];
-    c->lpf_u = lpf[2];
+    if (lpfs) {
+        c->lpf_x3 = lpf[0];
+        c->lpf_x5 = lpf[1];
+        c->lpf_u = lpf[2];
+    }
     memcpy(c->r, r_next, sizeof r_next);
     memcpy(c->theta2, theta2, sizeof theta2);
     memcpy(c->theta4, theta4, sizeof theta4);
@@ -455,7 +491,7 @@ fj_status_t fj_controller_step(fj_controller_t *c, float y_r, float y_r_dot, con
     c->y_r_dot_prev = y_r_dot;
     c->steps++;
     c->sig = s;
-    *u = s.u;
+    *u = u_out;
     return FJ_OK;
 }
 
