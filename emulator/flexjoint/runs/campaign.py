@@ -249,8 +249,10 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Client]:
         try:
             yield client
         except BaseException:  # Ctrl-C, SIGTERM: the cluster stops mid-task; its tasks' cancellations are expected
+            # (the scheduler logs even as CRITICAL, with a traceback, a task's result it cannot send
+            # to the client that has just closed: expected too)
             for name in ("distributed", "tornado", "asyncio"):
-                logging.getLogger(name).setLevel(logging.CRITICAL)
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
             raise
 
 
