@@ -11,7 +11,7 @@ import pytest
 from flexjoint import cli, core
 from flexjoint.can.protocol import voltage_on_wire
 from flexjoint.runs import scenario, sim
-from flexjoint.runs.plant_side import PlantSide
+from flexjoint.runs.plant_side import PlantDiverged, PlantSide
 
 REQUIRED_FIELDS = (
     "scenario",
@@ -156,15 +156,28 @@ def test_a_drive_error_ends_a_batch_after_its_period_as_it_ends_the_per_period_l
 
 def test_a_state_the_sensors_cannot_read_is_left_to_python_which_says_so() -> None:
     """A diverged arm (a NaN current) is not sampled in compiled code: the batch returns before the
-    period, and the per-period sample raises the sensors' own error, as sim did before batches."""
+    period, and the per-period sample says the plant diverged (sim ends the run there)."""
     s = scenario.load("lab", SHORT)
     side, loop, _, _ = _sides(s, {})
     signals, status = _arrays(s.periods)
     assert side.run(loop, 0, 10, signals, status) == 10
     side.plant.set_state((*side.plant.state[:4], float("nan")), side.plant.t)
     assert side.run(loop, 10, 20, signals, status) == 10
-    with pytest.raises(ValueError, match=r"^sensors: current must be finite to be converted \(got nan\)$"):
+    with pytest.raises(PlantDiverged, match=r"^the plant diverged in period 10 \(its state is not finite"):
         side.sample(10)
+
+
+def test_a_diverging_plant_ends_the_run_as_not_completed_with_its_reason_not_a_traceback(tmp_path, capsys) -> None:
+    """plant.L = 1e-5 H: an electrical time constant far below the integration step, the integration
+    blows up within milliseconds. The run stops there, keeps what ran, says why, exits 1."""
+    out = tmp_path / "run"
+    code = cli.main(["sim", "lab", "--out", str(out), "--no-progress", "--set", "plant.L=1e-5"])
+    assert code == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is False and summary["stop_reason"].startswith("the plant diverged in period ")
+    assert "Traceback" not in capsys.readouterr().err
+    series = np.load(out / "timeseries.npz")
+    assert 0 < len(series["t"]) < 1000 and np.all(np.isfinite(series["truth.q1"]))
 
 
 def test_plant_override_changes_the_arm_not_the_drive() -> None:

@@ -46,14 +46,14 @@ def test_a_scenario_the_batch_does_not_fit_runs_each_arm_alone() -> None:
     assert [dict(m) for m in sim.run_many(arms).metrics] == [_alone(s) for s in arms]
 
 
-def test_an_arm_the_sensors_cannot_read_fails_as_it_fails_alone() -> None:
+def test_an_arm_the_sensors_cannot_read_diverges_as_it_diverges_alone() -> None:
     arms = _arms(plants=1)
     arms[1] = campaign.arm_scenario(arms[1], {"plant.L": 1e-5})  # its current goes NaN: the batch leaves it to Python
-    with pytest.raises(ValueError, match="current must be finite") as alone:
-        sim.run(arms[1], progress=False)
-    with pytest.raises(ValueError, match="current must be finite") as many:
-        sim.run_many(arms)
-    assert str(many.value) == str(alone.value)
+    alone = sim.run(arms[1], progress=False).summary
+    assert alone["completed"] is False and "diverged" in str(alone["stop_reason"])
+    many = sim.run_many(arms).metrics
+    assert not many[1]["bounded"] and repr(dict(many[1])) == repr(_alone(arms[1]))  # NaN scores: compared as text
+    assert many[0]["bounded"]
 
 
 def test_scenarios_that_differ_beyond_their_arm_are_refused() -> None:

@@ -33,6 +33,12 @@ TRUTH_NAMES = ("q1", "q1_dot", "q2", "q2_dot", "i")
 _INT64_SAFE = 1 << 62  # integers the batch holds as int64 (a count plus an offset stays below 2**63)
 
 
+class PlantDiverged(ValueError):
+    """The arm's integrated state is no longer finite: the integration is unstable for these
+    parameters (e.g. an electrical time constant far below the integration step). The run ends there
+    and counts as diverged; it is not a crash."""
+
+
 class PlantSide:
     """Arm, sensors, actuator and power stage of ``scenario``, recording ``periods`` periods."""
 
@@ -54,6 +60,10 @@ class PlantSide:
         """Period k starts: the true state is recorded and the sensors read it."""
         x = self.plant.state
         self.truth[k] = x
+        if not np.all(np.isfinite(x)):
+            raise PlantDiverged(
+                f"the plant diverged in period {k} (its state is not finite: its integration is unstable with these parameters)"
+            )
         return self.sensors.sample(x)
 
     def command(self, k: int, v: float, offset_s: float | None = None) -> None:

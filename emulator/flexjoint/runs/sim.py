@@ -20,7 +20,7 @@ import numpy as np
 
 from flexjoint import core
 from flexjoint.can.protocol import voltage_on_wire
-from flexjoint.runs.plant_side import PlantSide
+from flexjoint.runs.plant_side import PlantDiverged, PlantSide
 from flexjoint.runs.progress import progress_bar
 from flexjoint.runs.scenario import Scenario
 from flexjoint.runs.summary import RunSummary, TrackingMetrics, summarize, tracking_metrics
@@ -57,6 +57,7 @@ def run(scenario: Scenario, progress: bool | None = None, batched: bool = True) 
     steps = 0
     faulted = False
     interrupted = False
+    stop_reason: str | None = None
     with progress_bar(n, f"sim {scenario.name}", "step", progress) as bar:
         try:
             while steps < n and not faulted:
@@ -73,6 +74,8 @@ def run(scenario: Scenario, progress: bool | None = None, batched: bool = True) 
                 bar.update(steps - start)
         except KeyboardInterrupt:  # Ctrl-C: keep what ran; the outputs (and the LCM log) are written
             interrupted = True
+        except PlantDiverged as e:  # period `steps` could not be sampled: what ran before is kept
+            stop_reason = str(e)
     wall = time.perf_counter() - wall0
 
     series = side.series(steps)
@@ -80,7 +83,12 @@ def run(scenario: Scenario, progress: bool | None = None, batched: bool = True) 
         series[f"drive.{name}"] = drive[:steps, j]
     series["drive.status"] = status[:steps]
     summary = summarize(
-        scenario, series, wall_s=wall, saturated_fraction=side.actuator.saturated_fraction, interrupted=interrupted
+        scenario,
+        series,
+        wall_s=wall,
+        saturated_fraction=side.actuator.saturated_fraction,
+        interrupted=interrupted,
+        stop_reason=stop_reason,
     )
     return SimResult(scenario, series, summary)
 
