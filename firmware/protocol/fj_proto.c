@@ -438,3 +438,5 @@ const char *fj_proto_result_name(fj_proto_result_t result)
 {
     return ((uint32_t)result < FJ_PROTO_RESULT_COUNT) ? fj_proto_result_names[(size_t)result] : "?";
 }
+
+bool fj_proto_secured(uint32_t cmd) { return (cmd < 32U) && (((FJ_PROTO_SECURED_CMDS >> cmd) & 1U) != 0U); }

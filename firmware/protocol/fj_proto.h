@@ -10,7 +10,8 @@
  * that this codec and emulator/flexjoint/can/protocol.py must both produce and accept.
  *
  * Addressing: 11-bit CAN ID = node << 5 | cmd, node 1 .. 63 (0 is never valid), cmd 0 .. 9.
- * Every frame has DLC 8, little-endian signals, byte 0 = E2E CRC, byte 1 bits 0..3 = E2E alive
+ * Every frame's payload has 8 bytes (a secured frame adds the 4-byte trailer of fj_secoc.h after it: a
+ * CAN FD frame of 12 bytes, which the drive verifies and strips), little-endian signals, byte 0 = E2E CRC, byte 1 bits 0..3 = E2E alive
  * counter (data ID = CAN ID). Bits outside the frame's signals are reserved and must be 0.
  *
  * Decoding checks, in this order, each failure with its own code (nothing is written to *out):
@@ -43,11 +44,16 @@
 
 #define FJ_PROTO_CAN_ID(node, cmd) ((((uint32_t)(node)) << FJ_PROTO_NODE_SHIFT) | ((uint32_t)(cmd)))
 
-/** A classic CAN frame as the HAL hands it over. */
+/** The most data bytes a frame of this protocol carries: a secured frame, CAN FD DLC 9. */
+#define FJ_CAN_DATA_MAX FJ_PROTO_FD_LENGTH
+
+/** A CAN frame as the HAL hands it over: classic (up to 8 bytes) or, for a secured frame, CAN FD
+ *  with the 8-byte payload and the 4-byte SecOC trailer (fj_secoc.h). The codec of this module
+ *  reads the payload alone (dlc 8); the drive checks the trailer before it. */
 typedef struct {
     uint32_t id; /**< 11-bit identifier; anything above 0x7FF is rejected (FJ_PROTO_ERR_ID) */
-    uint8_t dlc;
-    uint8_t data[8];
+    uint8_t dlc; /**< data bytes: 0 .. 8 (classic), FJ_PROTO_FD_LENGTH (CAN FD, secured) */
+    uint8_t data[FJ_CAN_DATA_MAX];
 } fj_can_frame_t;
 
 /** Sender: node id and one alive counter per command. */
@@ -93,6 +99,9 @@ void fj_proto_rx_init(fj_proto_rx_t *rx, uint8_t node, uint8_t max_delta);
  */
 fj_proto_result_t fj_proto_receive(fj_proto_rx_t *rx, const fj_can_frame_t *frame, fj_proto_msg_t *out,
                                    fj_e2e_status_t *status);
+
+/** Whether frames of cmd carry the SecOC trailer when the drive has a key (FJ_PROTO_SECURED_CMDS). */
+bool fj_proto_secured(uint32_t cmd);
 
 /** Short names: "VoltageCmd" (DBC message name), "ERR_DLC"; "?" if unknown. Never NULL. */
 const char *fj_proto_cmd_name(fj_proto_cmd_t cmd);

@@ -59,9 +59,11 @@ typedef struct {
 typedef struct {
     uint8_t e2e_counter;
     uint8_t state; /**< (fj_proto_state_t) */
+    /** 1: the drive has no key and was started with --insecure (classic frames, no MAC) */
+    bool insecure;
     /** latched error bits: 0x0001 SENSOR_TIMEOUT, 0x0002 SENSOR_E2E, 0x0004 SYNC_TIMEOUT, 0x0008
      *  NUMERIC, 0x0010 OVERCURRENT, 0x0020 BUS_VOLTAGE, 0x0040 CONFIG, 0x0080 CAN_TX, 0x0100
-     *  DEADLINE, 0x0200 HOST_TIMEOUT */
+     *  DEADLINE, 0x0200 HOST_TIMEOUT, 0x0400 AUTH */
     uint16_t errors;
     uint8_t seq_echo; /**< seq of the last accepted StateRequest */
     uint8_t frames_rejected; /**< frames rejected by the decoder, saturating at 255 */

@@ -17,6 +17,15 @@
 #define FJ_PROTO_ID_MAX 0x7FFU /**< 11-bit identifiers only */
 #define FJ_PROTO_DLC 8U /**< every frame has 8 data bytes */
 #define FJ_PROTO_COUNT_BITS 20U /**< encoder counts travel modulo 2^COUNT_BITS */
+#define FJ_PROTO_TRAILER_BYTES 4U /**< SecOC trailer after a secured payload (fj_secoc.h) */
+#define FJ_PROTO_FD_LENGTH 12U /**< a secured frame: payload and trailer, CAN FD DLC 9 */
+#define FJ_PROTO_SECURED_CMDS 0x1FFU /**< bit cmd set: the frame carries the trailer when the drive has a key */
+#define FJ_PROTO_AUTH_FAULT_COUNT 8U /**< BAD_MAC frames within AUTH_FAULT_WINDOW_MS that latch FAULT_AUTH */
+#define FJ_PROTO_AUTH_FAULT_WINDOW_MS 1000U /**< the window of AUTH_FAULT_COUNT, ms */
+#define FJ_PROTO_CMD_HOST_RESYNC_REQUEST 0x0AU /**< HostResyncRequest: HOST -> DRIVE (resync) */
+#define FJ_PROTO_CMD_DRIVE_RESYNC 0x0BU /**< DriveResync: DRIVE -> HOST (resync) */
+#define FJ_PROTO_CMD_DRIVE_RESYNC_REQUEST 0x0CU /**< DriveResyncRequest: DRIVE -> HOST, PLANT (resync) */
+#define FJ_PROTO_CMD_HOST_RESYNC 0x0DU /**< HostResync: HOST -> DRIVE (resync) */
 /** Bits of the E2E header: CRC (bits 0..7) and alive counter (8..11), fj_e2e.h. */
 #define FJ_PROTO_HEADER_MASK 0xFFFU
 
@@ -128,6 +137,7 @@ typedef enum {
 #define FJ_PROTO_FAULT_CAN_TX 0x0080U /**< transmit failure */
 #define FJ_PROTO_FAULT_DEADLINE 0x0100U /**< too many control deadline misses */
 #define FJ_PROTO_FAULT_HOST_TIMEOUT 0x0200U /**< no StateRequest, Reference or ParamRequest for drive.host_timeout_ms while Enabled */
+#define FJ_PROTO_FAULT_AUTH 0x0400U /**< repeated frames with a bad MAC (AUTH_FAULT_COUNT within AUTH_FAULT_WINDOW_MS) */
 
 /* clang-format on */
 #endif /* FJ_PROTO_IDS_H */

@@ -38,7 +38,8 @@ static const fj_sig_desc_t fj_proto_sigs[] = {
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_voltage_cmd_t, step), 32U, 16U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_voltage_cmd_t, sensor_counter), 48U, 4U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
     /* Heartbeat */
-    {{.i = 0}, {.i = 3}, 0.0F, offsetof(fj_proto_heartbeat_t, state), 12U, 4U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 3}, 0.0F, offsetof(fj_proto_heartbeat_t, state), 12U, 3U, FJ_MEMBER_U8, FJ_SIG_RANGE, FJ_MUX_ALWAYS},
+    {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_heartbeat_t, insecure), 15U, 1U, FJ_MEMBER_BOOL, 0U, FJ_MUX_ALWAYS},
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_heartbeat_t, errors), 16U, 16U, FJ_MEMBER_U16, 0U, FJ_MUX_ALWAYS},
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_heartbeat_t, seq_echo), 32U, 8U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
     {{.i = 0}, {.i = 0}, 0.0F, offsetof(fj_proto_heartbeat_t, frames_rejected), 40U, 8U, FJ_MEMBER_U8, 0U, FJ_MUX_ALWAYS},
@@ -89,12 +90,12 @@ static const fj_frame_desc_t fj_proto_frame_descs[FJ_PROTO_CMD_COUNT] = {
     {2U, 2U, FJ_NO_MUX}, /* StateRequest */
     {4U, 3U, FJ_NO_MUX}, /* Sensor */
     {7U, 4U, FJ_NO_MUX}, /* VoltageCmd */
-    {11U, 6U, FJ_NO_MUX}, /* Heartbeat */
-    {17U, 1U, FJ_NO_MUX}, /* SensorAux */
-    {18U, 7U, 18U}, /* Reference */
-    {25U, 5U, 26U}, /* ParamRequest */
-    {30U, 6U, 31U}, /* ParamResponse */
-    {36U, 14U, 36U}, /* Telemetry */
+    {11U, 7U, FJ_NO_MUX}, /* Heartbeat */
+    {18U, 1U, FJ_NO_MUX}, /* SensorAux */
+    {19U, 7U, 19U}, /* Reference */
+    {26U, 5U, 27U}, /* ParamRequest */
+    {31U, 6U, 32U}, /* ParamResponse */
+    {37U, 14U, 37U}, /* Telemetry */
 };
 
 static const char fj_proto_cmd_names[FJ_PROTO_CMD_COUNT][FJ_PROTO_NAME_SIZE] = {

@@ -233,6 +233,24 @@ CONSTANTS = [  # name, value, C literal, doc
     ("ID_MAX", 0x7FF, "0x7FFU", "11-bit identifiers only"),
     ("DLC", T.DLC, f"{T.DLC}U", "every frame has 8 data bytes"),
     ("COUNT_BITS", count_bits(), f"{count_bits()}U", "encoder counts travel modulo 2^COUNT_BITS"),
+    ("TRAILER_BYTES", T.TRAILER_BYTES, f"{T.TRAILER_BYTES}U", "SecOC trailer after a secured payload (fj_secoc.h)"),
+    ("FD_LENGTH", T.FD_LENGTH, f"{T.FD_LENGTH}U", "a secured frame: payload and trailer, CAN FD DLC 9"),
+    (
+        "SECURED_CMDS",
+        sum(1 << f.cmd for f in T.FRAMES if f.secured),
+        f"0x{sum(1 << f.cmd for f in T.FRAMES if f.secured):X}U",
+        "bit cmd set: the frame carries the trailer when the drive has a key",
+    ),
+    (
+        "AUTH_FAULT_COUNT",
+        T.AUTH_FAULT_COUNT,
+        f"{T.AUTH_FAULT_COUNT}U",
+        "BAD_MAC frames within AUTH_FAULT_WINDOW_MS that latch FAULT_AUTH",
+    ),
+    ("AUTH_FAULT_WINDOW_MS", T.AUTH_FAULT_WINDOW_MS, f"{T.AUTH_FAULT_WINDOW_MS}U", "the window of AUTH_FAULT_COUNT, ms"),
+] + [
+    (f"CMD_{snake(r.name).upper()}", r.cmd, f"0x{r.cmd:02X}U", f"{r.name}: {r.sender} -> {', '.join(r.receivers)} (resync)")
+    for r in T.RESYNC_FRAMES
 ]
 
 
@@ -419,7 +437,7 @@ def py_enum(name: str, base: str, doc: str, items: list[tuple[str, str]]) -> lis
 def gen_py() -> str:
     out = [PY_BEGIN, ""]
     for name, value, _, doc in CONSTANTS:
-        lit = f"0x{value:X}" if name in ("CMD_MASK", "ID_MAX") else str(value)
+        lit = f"0x{value:X}" if name in ("CMD_MASK", "ID_MAX", "SECURED_CMDS") else str(value)
         out += [f"{name} = {lit}", f'"""{doc[0].upper() + doc[1:]}."""']
     out += py_enum(
         "Cmd",

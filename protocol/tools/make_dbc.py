@@ -40,6 +40,11 @@ NODE_MAX = 63
 NODE_ANY = 0  # API value of decoders: any node (never on the wire)
 NODE_SHIFT = 5
 DLC = 8
+# Authenticated frames (docs/authentication.md, firmware/protocol/fj_secoc.h): a secured frame is its
+# 8-byte payload and a 4-byte trailer (4 bits of freshness, 28 of MAC, big-endian), one CAN FD frame
+# of 12 bytes (DLC 9). A drive without a key (fj-drive --insecure) sends and takes the classic 8 bytes.
+TRAILER_BYTES = 4
+FD_LENGTH = DLC + TRAILER_BYTES
 
 DRIVE, PLANT, HOST = "DRIVE", "PLANT", "HOST"
 
@@ -84,6 +89,7 @@ class Sig:
     # each run of unnamed bits, so that CAN tools decode every flag by name; C and Python keep the
     # one integer (the Python codec merges the bits back: _BIT_FIELDS of can/protocol.py)
     bits: list[tuple[str, int, str]] | None = None
+    big_endian: bool = False  # DBC only: the SecOC trailer (Motorola order, start = most significant bit)
 
 
 @dataclass
@@ -95,6 +101,8 @@ class Frame:
     cycle_ms: int | None
     comment: str
     signals: list[Sig] = field(default_factory=list)
+    # carries the SecOC trailer when the drive has a key (a CAN FD frame of FD_LENGTH bytes)
+    secured: bool = True
 
 
 def e2e_header() -> list[Sig]:
@@ -124,7 +132,14 @@ FAULT_BITS: list[tuple[str, int, str]] = [
     ("CAN_TX", 0x0080, "transmit failure"),
     ("DEADLINE", 0x0100, "too many control deadline misses"),
     ("HOST_TIMEOUT", 0x0200, "no StateRequest, Reference or ParamRequest for drive.host_timeout_ms while Enabled"),
+    ("AUTH", 0x0400, "repeated frames with a bad MAC (AUTH_FAULT_COUNT within AUTH_FAULT_WINDOW_MS)"),
 ]
+
+# The drive latches AUTH after this many BAD_MAC frames within this window (docs/authentication.md:
+# one forged frame, or a few corrupted ones, never fault; an online forgery attempt is bounded to
+# AUTH_FAULT_COUNT guesses, 8 x 2^-28, per operator's reset).
+AUTH_FAULT_COUNT = 8
+AUTH_FAULT_WINDOW_MS = 1000
 
 # Why a receiver rejects a frame (checked in this order, NULL aside; see protocol/README.md).
 RESULTS: list[tuple[str, int, str]] = [
@@ -296,7 +311,7 @@ FRAMES: list[Frame] = [
             Sig(
                 "state",
                 12,
-                4,
+                3,
                 minimum=0,
                 maximum=3,
                 choices={0: "DISABLED", 1: "READY", 2: "ENABLED", 3: "FAULT"},
@@ -306,6 +321,16 @@ FRAMES: list[Frame] = [
                     "DriveState",
                     "Heartbeat.state: the drive's state (firmware/drive/fj_drive.h)",
                 ),
+            ),
+            Sig(
+                "insecure",
+                15,
+                1,
+                minimum=0,
+                maximum=1,
+                choices={0: "AUTHENTICATED", 1: "INSECURE"},
+                comment="1: the drive has no key and was started with --insecure (classic frames, no MAC)",
+                ctype="bool",
             ),
             Sig(
                 "errors",
@@ -533,8 +558,86 @@ FRAMES: list[Frame] = [
             ),
             Sig("step", 48, 16, minimum=0, maximum=65535, comment="control step the page's value belongs to"),
         ],
+        secured=False,
     ),
 ]
+
+
+@dataclass(frozen=True)
+class ResyncFrame:
+    """A frame of the authenticated resync (fj_secoc.h): 8 bytes of two 32-bit words and the
+    trailer, no E2E header (the MAC covers it). Not in FRAMES: fj_secoc builds and checks them, not
+    the generic codec; the DBC lists them so that every CAN tool decodes them."""
+
+    cmd: int
+    name: str
+    sender: str
+    receivers: list[str]
+    words: tuple[str, str]
+    comment: str
+
+
+# The receiver of a direction challenges its sender (ResyncRequest: nonce, highest accepted
+# freshness), the sender answers (Resync: its new freshness, the nonce). Lowest priority: a few per
+# session.
+RESYNC_FRAMES: list[ResyncFrame] = [
+    ResyncFrame(
+        0x0A,
+        "HostResyncRequest",
+        HOST,
+        [DRIVE],
+        ("nonce", "highest"),
+        "The host challenges the drive's sender (the drive-to-host freshness); MAC over freshness 0.",
+    ),
+    ResyncFrame(
+        0x0B,
+        "DriveResync",
+        DRIVE,
+        [HOST],
+        ("freshness", "nonce"),
+        "The drive's answer to HostResyncRequest: its freshness counter, moved above the host's highest.",
+    ),
+    ResyncFrame(
+        0x0C,
+        "DriveResyncRequest",
+        DRIVE,
+        [HOST, PLANT],
+        ("nonce", "highest"),
+        "The drive challenges the host's sender (the host-to-drive freshness); MAC over freshness 0.",
+    ),
+    ResyncFrame(
+        0x0D,
+        "HostResync",
+        HOST,
+        [DRIVE],
+        ("freshness", "nonce"),
+        "The host's answer to DriveResyncRequest: its freshness counter, moved above the drive's highest.",
+    ),
+]
+
+
+def trailer_signals() -> list[Sig]:
+    """The SecOC trailer after the 8-byte payload, in the DBC only (big-endian: start = MSB)."""
+    return [
+        Sig(
+            "secoc_fv",
+            71,
+            4,
+            big_endian=True,
+            minimum=0,
+            maximum=15,
+            comment="low 4 bits of the sender's 32-bit freshness counter",
+        ),
+        Sig(
+            "secoc_mac",
+            67,
+            28,
+            big_endian=True,
+            minimum=0,
+            maximum=(1 << 28) - 1,
+            comment="the 28 most significant bits of SipHash-2-4(key, CAN ID (2 B LE) || payload || freshness (4 B LE))",
+        ),
+    ]
 
 
 def dbc_name(message: str, s: Sig) -> str:
@@ -608,7 +711,7 @@ def _signal(s: Sig, receivers: list[str], mux_name: str | None) -> Any:
         name=s.name,  # already the DBC's name (dbc_name)
         start=s.start,
         length=s.length,
-        byte_order="little_endian",
+        byte_order="big_endian" if s.big_endian else "little_endian",
         is_signed=s.signed,
         conversion=conv,
         minimum=s.minimum,
@@ -637,9 +740,10 @@ def build(node: int = NODE_DEFAULT, nodes: list[int] | None = None) -> Database:
         for f in FRAMES:
             name = f.name if nodes is None else f"Node{n}_{f.name}"
             mux = next((dbc_name(name, s) for s in f.signals if s.is_mux), None)
+            trailer = trailer_signals() if f.secured else []
             sigs = [
                 _signal(replace(shown, name=dbc_name(name, shown)), f.receivers, mux)
-                for s in e2e_header() + f.signals
+                for s in e2e_header() + f.signals + trailer
                 for shown in dbc_signals(s)
             ]
             comment = f"cmd 0x{f.cmd:02X}, node {n}. {f.comment}"
@@ -649,15 +753,37 @@ def build(node: int = NODE_DEFAULT, nodes: list[int] | None = None) -> Database:
                         f" {s.name} ({s.length} bits from bit {s.start}; {s.comment.split(':')[0] if s.comment else 'flags'})"
                         f" is shown as one signal per bit, {dbc_name(name, s)}_*."
                     )
+            if f.secured:
+                comment += (
+                    f" With a key: a CAN FD frame of {FD_LENGTH} bytes, the payload and the SecOC trailer"
+                    " (secoc_fv, secoc_mac); without (--insecure): the classic 8 bytes alone."
+                )
             messages.append(
                 Message(
                     frame_id=(n << NODE_SHIFT) | f.cmd,
                     name=name,
-                    length=DLC,
+                    length=FD_LENGTH if f.secured else DLC,
                     signals=sigs,
                     senders=[f.sender],
                     cycle_time=f.cycle_ms,
                     comment=comment,
+                    is_fd=f.secured,
+                    strict=True,
+                )
+            )
+        for r in RESYNC_FRAMES:
+            name = r.name if nodes is None else f"Node{n}_{r.name}"
+            words = [Sig(w, 32 * i, 32, minimum=0, maximum=4294967295) for i, w in enumerate(r.words)]
+            messages.append(
+                Message(
+                    frame_id=(n << NODE_SHIFT) | r.cmd,
+                    name=name,
+                    length=FD_LENGTH,
+                    signals=[_signal(replace(s, name=dbc_name(name, s)), r.receivers, None) for s in words + trailer_signals()],
+                    senders=[r.sender],
+                    cycle_time=None,
+                    comment=f"cmd 0x{r.cmd:02X}, node {n}. {r.comment} Authenticated resync (fj_secoc.h), CAN FD, no E2E header.",
+                    is_fd=True,
                     strict=True,
                 )
             )
@@ -666,7 +792,23 @@ def build(node: int = NODE_DEFAULT, nodes: list[int] | None = None) -> Database:
         Node(PLANT, "plant emulator: power stage, sensors, simulation time"),
         Node(HOST, "supervisor: state requests, parameters, telemetry"),
     ]
-    return Database(messages=messages, nodes=nodes, version="flexjoint-1")
+    return Database(messages=messages, nodes=nodes, version="flexjoint-1", dbc_specifics=_can_fd_bus())
+
+
+def _can_fd_bus() -> Any:
+    """The DBC attribute that makes cantools write (and read back) each message's CAN FD format
+    (VFrameFormat StandardCAN_FD for the secured frames)."""
+    from collections import OrderedDict as Ordered
+
+    from cantools.database.can.formats.dbc import DbcSpecifics
+    from cantools.database.can.formats.dbc.dbc_attribute import DbcAttribute
+    from cantools.database.can.formats.dbc.dbc_attribute_definition import DbcAttributeDefinition
+
+    bus_type = DbcAttributeDefinition(name="BusType", default_value="CAN", kind=None, type_name="STRING")
+    return DbcSpecifics(
+        attributes=Ordered(BusType=DbcAttribute(value="CAN FD", definition=bus_type)),
+        attribute_definitions=Ordered(BusType=bus_type),
+    )
 
 
 def dump(node: int = NODE_DEFAULT, nodes: list[int] | None = None) -> str:
@@ -707,7 +849,9 @@ def signature(db: Database) -> list[tuple[object, ...]]:
                     tuple(s.receivers),
                 )
             )
-        out.append((m.frame_id, m.name, m.length, m.is_extended_frame, tuple(m.senders), m.cycle_time, m.comment, tuple(sigs)))
+        out.append(
+            (m.frame_id, m.name, m.length, m.is_extended_frame, m.is_fd, tuple(m.senders), m.cycle_time, m.comment, tuple(sigs))
+        )
     return out
 
 

@@ -178,6 +178,7 @@ def frame_vectors(codec: Codec) -> list[dict[str, Any]]:
             {
                 "e2e_counter": st,
                 "state": st,
+                "insecure": st % 2,
                 "errors": 0 if st < 3 else 0x0009,
                 "seq_echo": 40 + st,
                 "frames_rejected": st,
@@ -191,6 +192,7 @@ def frame_vectors(codec: Codec) -> list[dict[str, Any]]:
         {
             "e2e_counter": 15,
             "state": 3,
+            "insecure": 1,
             "errors": 65535,
             "seq_echo": 255,
             "frames_rejected": 255,
@@ -355,6 +357,7 @@ def frame_vectors(codec: Codec) -> list[dict[str, Any]]:
     vecs[-1]["signals"] = {
         "e2e_counter": 3,
         "state": 1,
+        "insecure": 0,
         "errors": 0,
         "seq_echo": 0,
         "frames_rejected": 0,
@@ -390,7 +393,16 @@ def frame_vectors(codec: Codec) -> list[dict[str, Any]]:
         "encode_state_4",
         r,
         S.HEARTBEAT,
-        {"e2e_counter": 0, "state": 4, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0},
+        {
+            "e2e_counter": 0,
+            "state": 4,
+            "insecure": 0,
+            "errors": 0,
+            "seq_echo": 0,
+            "frames_rejected": 0,
+            "e2e_errors": 0,
+            "deadline_misses": 0,
+        },
     )
     enc_reject("encode_request_5", r, S.STATE_REQUEST, {"e2e_counter": 0, "request": 5, "seq": 0})
     enc_reject("encode_bus_voltage_negative", r, S.SENSOR_AUX, {"e2e_counter": 0, "bus_voltage": -0.5})

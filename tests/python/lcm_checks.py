@@ -66,7 +66,15 @@ def bridge(n: int, pace_s: float) -> dict[str, object]:
         assert proc.stderr is not None and proc.stderr.readline().startswith("flexjoint bridge: vcan0")
         tx = proto.Sender(1)
         voltages = [round(-6.0 + 0.013 * (k % 900), 3) for k in range(n)]  # within the DBC range of +-24 V
-        heartbeat = {"state": 2, "errors": 0, "seq_echo": 1, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+        heartbeat = {
+            "state": 2,
+            "insecure": 0,
+            "errors": 0,
+            "seq_echo": 1,
+            "frames_rejected": 0,
+            "e2e_errors": 0,
+            "deadline_misses": 0,
+        }
         sensor = {"current_code": 2048, "link_counts": 5, "motor_counts": -5}
         with can.Bus(interface="socketcan", channel="vcan0") as bus:
             t0 = time.monotonic()
@@ -76,7 +84,9 @@ def bridge(n: int, pace_s: float) -> dict[str, object]:
                     time.sleep(pace_s)
             send_s = time.monotonic() - t0
             bus.send(tx.message(proto.Cmd.HEARTBEAT, heartbeat))
-            bus.send(tx.message(proto.Cmd.HEARTBEAT, heartbeat | {"state": 3, "errors": proto.FAULT_BITS["DEADLINE"]}))
+            bus.send(
+                tx.message(proto.Cmd.HEARTBEAT, heartbeat | {"state": 3, "insecure": 0, "errors": proto.FAULT_BITS["DEADLINE"]})
+            )
             bad = bytearray(tx.encode(proto.Cmd.SENSOR, sensor)[1])
             bad[0] ^= 0x5A
             bus.send(can.Message(arbitration_id=proto.can_id(1, proto.Cmd.SENSOR), data=bytes(bad), is_extended_id=False))

@@ -27,7 +27,7 @@ from flexjoint.runs import hil
 from guest import check_in_guest
 
 ROOT = Path(__file__).resolve().parents[2]
-HEARTBEAT = {"state": 2, "errors": 0, "seq_echo": 5, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+HEARTBEAT = {"state": 2, "insecure": 0, "errors": 0, "seq_echo": 5, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
 VOLTAGE = {"active": 1, "voltage": -3.217, "step": 7, "sensor_counter": 3}
 SENSOR = {"current_code": 2100, "link_counts": -1234, "motor_counts": 524287}
 
@@ -43,7 +43,7 @@ def sample_frames() -> list[can.Message]:
         tx.message(proto.Cmd.SENSOR, SENSOR),
         tx.message(proto.Cmd.VOLTAGE_CMD, VOLTAGE),
         tx.message(proto.Cmd.HEARTBEAT, HEARTBEAT),
-        tx.message(proto.Cmd.HEARTBEAT, HEARTBEAT | {"state": 3, "errors": proto.FAULT_BITS["SENSOR_TIMEOUT"]}),
+        tx.message(proto.Cmd.HEARTBEAT, HEARTBEAT | {"state": 3, "insecure": 0, "errors": proto.FAULT_BITS["SENSOR_TIMEOUT"]}),
     ]
     bad_crc = bytearray(tx.encode(proto.Cmd.SENSOR, SENSOR)[1])
     bad_crc[0] ^= 0xFF
@@ -194,7 +194,7 @@ def test_hil_names_the_drive_fault_bits_as_its_first_drive_error() -> None:
     heartbeat_id = proto.can_id(1, proto.Cmd.HEARTBEAT)
     beats = [
         (0.1, *tx.encode(proto.Cmd.HEARTBEAT, HEARTBEAT)),
-        (0.2, *tx.encode(proto.Cmd.HEARTBEAT, HEARTBEAT | {"state": 3, "errors": 0x0003})),
+        (0.2, *tx.encode(proto.Cmd.HEARTBEAT, HEARTBEAT | {"state": 3, "insecure": 0, "errors": 0x0003})),
     ]
     frames = [(t, can_id, data, False) for t, can_id, data in beats]
     frames.insert(1, (0.15, heartbeat_id, b"\x00" * 8, True))  # sent by the emulator side: ignored

@@ -18,6 +18,7 @@ import cantools
 import pytest
 
 from flexjoint.can import protocol as P
+from flexjoint.can import secoc
 
 ROOT = Path(__file__).resolve().parents[2]
 DBC = ROOT / "protocol" / "flexjoint.dbc"
@@ -34,11 +35,13 @@ def make_dbc() -> ModuleType:
 
 
 def heartbeat(errors: int) -> tuple[int, bytes]:
+    """A secured Heartbeat as the bus carries it with a key: its payload and the SecOC trailer (CAN FD, 12 bytes)."""
     tx = P.Sender(1)
-    return tx.encode(
+    can_id, data = tx.encode(
         P.Cmd.HEARTBEAT,
-        {"state": 3, "errors": errors, "seq_echo": 7, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0},
+        {"state": 3, "insecure": 0, "errors": errors, "seq_echo": 7, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0},
     )
+    return can_id, data + secoc.Sender(bytes(16)).protect(can_id, data)
 
 
 # canmatrix's ARXML writer prints a factor with one decimal: these 0.001 V scales become 0
@@ -66,7 +69,7 @@ def test_cantools_decode_names_each_fault_bit() -> None:
     """A candump line of a Heartbeat with two faults latched, through the `cantools decode` command:
     each fault is a signal of its own, set or not."""
     can_id, data = heartbeat(int(P.FaultBit.SENSOR_TIMEOUT | P.FaultBit.DEADLINE))
-    line = f"  vcan0  {can_id:03X}   [8]  " + " ".join(f"{b:02X}" for b in data) + "\n"
+    line = f"  vcan0  {can_id:03X}  [12]  " + " ".join(f"{b:02X}" for b in data) + "\n"
     done = subprocess.run(
         [sys.executable, "-m", "cantools", "decode", "--single-line", str(DBC)],
         input=line,
@@ -105,7 +108,8 @@ def test_bit_signals_cover_errors_exactly() -> None:
     assert bits == list(range(16, 32))
     errors = P.Codec(DBC).message(P.Cmd.HEARTBEAT).get_signal_by_name("errors")
     assert (errors.start, errors.length, errors.minimum, errors.maximum) == (16, 16, 0, 0xFFFF)
-    frame = P.Codec(DBC).decode(*heartbeat(0x8001))  # a bit without a name still travels
+    can_id, data = heartbeat(0x8001)
+    frame = P.Codec(DBC).decode(can_id, data[: P.DLC])  # a bit without a name still travels (the payload)
     assert frame.signals["errors"] == 0x8001
 
 
@@ -137,9 +141,13 @@ def test_arxml_export_by_canmatrix_reloads_in_cantools(tmp_path: Path) -> None:
     bits, type and offset. (Names repeated across messages, e2e_crc in every one, made this fail:
     one ARXML path each.) What canmatrix 1.3's writer loses is pinned here and listed in
     protocol/README.md: a multiplexed frame becomes one plain PDU (cantools loads it only without its
-    overlap check), and the 0.001 scales of VoltageCmd_voltage and SensorAux_bus_voltage become 0."""
+    overlap check), the 0.001 scales of VoltageCmd_voltage and SensorAux_bus_voltage become 0, and
+    the CAN FD flag of the secured frames is dropped before the export (their 12 bytes stay)."""
     arxml = tmp_path / "flexjoint.arxml"
-    canmatrix.formats.dumpp({"": canmatrix.formats.loadp_flat(str(DBC))}, str(arxml), arVersion="4.1.0")
+    matrix = canmatrix.formats.loadp_flat(str(DBC))
+    for frame in matrix.frames:  # canmatrix 1.3 writes a CAN FD frame's Rx behaviour twice, which cantools refuses
+        frame.is_fd = False
+    canmatrix.formats.dumpp({"": matrix}, str(arxml), arVersion="4.1.0")
     _fill_base_type_encodings(arxml)
     back = cantools.database.load_file(str(arxml), strict=False)
     dbc = cantools.database.load_file(str(DBC), strict=True)
@@ -155,7 +163,7 @@ def test_node_option_writes_that_nodes_ids(tmp_path: Path) -> None:
     out = tmp_path / "node3.dbc"
     subprocess.run([sys.executable, str(MAKE_DBC), "--node", "3", "-o", str(out)], check=True)
     db3 = cantools.database.load_file(str(out), strict=True)
-    assert sorted(m.frame_id for m in db3.messages) == [P.can_id(3, c) for c in P.Cmd]
+    assert sorted(m.frame_id for m in db3.messages) == sorted(P.can_id(3, c) for c in [*P.Cmd, *P.RESYNC_CMDS])
     assert {m.name for m in db3.messages} == {m.name for m in cantools.database.load_file(str(DBC)).messages}
     assert make_dbc().is_current(out, 3) and not make_dbc().is_current(out, 1)
 
@@ -166,7 +174,7 @@ def test_nodes_option_writes_one_dbc_for_a_bus_of_drives(tmp_path: Path) -> None
     out = tmp_path / "bus.dbc"
     subprocess.run([sys.executable, str(MAKE_DBC), "--nodes", "1-3", "-o", str(out)], check=True)
     bus = cantools.database.load_file(str(out), strict=True)
-    assert sorted(m.frame_id for m in bus.messages) == sorted(P.can_id(n, c) for n in (1, 2, 3) for c in P.Cmd)
+    assert sorted(m.frame_id for m in bus.messages) == sorted(P.can_id(n, c) for n in (1, 2, 3) for c in [*P.Cmd, *P.RESYNC_CMDS])
     assert bus.get_message_by_frame_id(P.can_id(2, P.Cmd.HEARTBEAT)).name == "Node2_Heartbeat"
     names = [s.name for m in bus.messages for s in m.signals]
     assert len(names) == len(set(names))
@@ -174,6 +182,7 @@ def test_nodes_option_writes_one_dbc_for_a_bus_of_drives(tmp_path: Path) -> None
         P.Cmd.HEARTBEAT,
         {
             "state": 3,
+            "insecure": 0,
             "errors": int(P.FaultBit.CONFIG),
             "seq_echo": 0,
             "frames_rejected": 0,
@@ -181,7 +190,7 @@ def test_nodes_option_writes_one_dbc_for_a_bus_of_drives(tmp_path: Path) -> None
             "deadline_misses": 0,
         },
     )
-    decoded = bus.decode_message(can_id, data)
+    decoded = bus.decode_message(can_id, data + bytes(P.TRAILER_BYTES))  # as a secured frame carries it
     assert [k for k, v in decoded.items() if "_errors_" in k and v] == ["Node2_Heartbeat_errors_CONFIG"]
     assert make_dbc().is_current(out, nodes=[1, 2, 3])
 

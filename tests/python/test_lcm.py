@@ -171,13 +171,13 @@ def test_publisher_bundles_ticks_and_frames_and_the_monitor_unpacks_them() -> No
     mon = lcm_monitor.Monitor(lc=lc)
     pub = lcm_live.Publisher(lc=lc)
     drive = proto.Sender(1)
-    beat = {"state": 2, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+    beat = {"state": 2, "insecure": 0, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
     for k in range(25):
         pub.frame(
             k * 1e-3, *drive.encode(proto.Cmd.VOLTAGE_CMD, {"active": 1, "voltage": 0.5, "step": k, "sensor_counter": 0}), False
         )
         if k == 12:  # the drive latches a fault
-            pub.frame(k * 1e-3, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"state": 3, "errors": 0x0100}), False)
+            pub.frame(k * 1e-3, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"state": 3, "insecure": 0, "errors": 0x0100}), False)
         pub.tick(k, k * 1e-3, 0.1, (0.0,) * 5, 0.5, 0.5, (0.0, 0.0, 0.0), 2, 0)
     pub.close()
     while lc.handle_timeout(20) > 0:
@@ -254,7 +254,7 @@ def test_run_log_holds_heartbeats_and_each_change_of_the_drive_fault_bits(tmp_pa
     import numpy as np
 
     drive = proto.Sender(1)
-    beat = {"state": 2, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+    beat = {"state": 2, "insecure": 0, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
     frames = [
         (0.1 * i, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"errors": errors}), False)
         for i, errors in enumerate((0, 0x0001, 0x0001, 0x0005, 0))
@@ -284,7 +284,7 @@ def test_run_log_ticks_carry_the_state_of_the_last_heartbeat_at_or_before_them(t
     import numpy as np
 
     drive = proto.Sender(1)
-    beat = {"state": 1, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+    beat = {"state": 1, "insecure": 0, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
     frames = [(0.1, *drive.encode(proto.Cmd.HEARTBEAT, beat), False)]
     frames += [(0.3, *drive.encode(proto.Cmd.HEARTBEAT, beat | {"state": 2}), False)]
     n = 5

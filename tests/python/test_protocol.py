@@ -21,7 +21,11 @@ import cantools
 import pytest
 
 from flexjoint.can import protocol as P
+from flexjoint.can import secoc
 from flexjoint.can.protocol import (
+    FD_LENGTH,
+    RESYNC_CMDS,
+    TRAILER_SIGNALS,
     Cmd,
     Codec,
     DecodeError,
@@ -36,6 +40,7 @@ from flexjoint.can.protocol import (
     crc8_sae_j1850,
     e2e_crc,
     e2e_protect,
+    secured,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -91,14 +96,34 @@ def codec() -> Codec:
 
 def test_dbc_loads_strictly_and_matches_the_command_table() -> None:
     db = cantools.database.load_file(str(DBC), strict=True)
-    assert sorted(m.frame_id for m in db.messages) == [can_id(1, c) for c in Cmd]
+    assert sorted(m.frame_id for m in db.messages) == sorted([can_id(1, c) for c in Cmd] + [can_id(1, c) for c in RESYNC_CMDS])
     for m in db.messages:
-        assert m.length == 8 and not m.is_extended_frame
+        cmd = m.frame_id & 0x1F
+        secured_frame = cmd in RESYNC_CMDS or secured(cmd)
+        assert m.length == (FD_LENGTH if secured_frame else 8) and m.is_fd == secured_frame and not m.is_extended_frame
         # every signal is named Message_signal: one namespace for the whole database (ARXML)
         assert all(s.name.startswith(f"{m.name}_") for s in m.signals)
+        payload = [s for s in m.signals if s.name.removeprefix(f"{m.name}_") not in TRAILER_SIGNALS]
+        assert all(s.byte_order == "little_endian" and s.start + s.length <= 64 for s in payload)
+        if secured_frame:  # the trailer: FV in bits 7..4 of byte 8, the MAC in the 28 bits after it (big-endian)
+            fv, tag = m.get_signal_by_name(f"{m.name}_secoc_fv"), m.get_signal_by_name(f"{m.name}_secoc_mac")
+            assert (fv.start, fv.length, tag.start, tag.length) == (71, 4, 67, 28)
+            assert fv.byte_order == tag.byte_order == "big_endian"
+        if cmd in RESYNC_CMDS:
+            continue  # two words and the trailer: the MAC covers them, no E2E header
         crc, ctr = m.get_signal_by_name(f"{m.name}_e2e_crc"), m.get_signal_by_name(f"{m.name}_e2e_counter")
         assert (crc.start, crc.length, ctr.start, ctr.length) == (0, 8, 8, 4)
-        assert all(s.byte_order == "little_endian" for s in m.signals)
+
+
+def test_the_dbc_decodes_a_secured_frame_trailer() -> None:
+    """cantools on the DBC reads the trailer flexjoint.can.secoc writes: FV and MAC as the signals."""
+    db = cantools.database.load_file(str(DBC), strict=True)
+    key = bytes(range(16))
+    payload = Codec(DBC).encode(Cmd.SYNC, {"e2e_counter": 3, "time_us": 1000, "step": 1})
+    trailer = secoc.Sender(key, last=40).protect(can_id(1, Cmd.SYNC), payload)
+    got = db.decode_message(can_id(1, Cmd.SYNC), payload + trailer)
+    assert got["Sync_secoc_fv"] == 41 % 16 and got["Sync_step"] == 1
+    assert got["Sync_secoc_mac"] == secoc.mac(key, can_id(1, Cmd.SYNC), payload, 41)
 
 
 def test_dbc_is_what_the_generator_writes() -> None:
@@ -111,7 +136,7 @@ def test_dbc_is_what_the_generator_writes() -> None:
     assert mod.main(["--check"]) == 0
     # other nodes: same frames, shifted IDs
     db3 = cantools.database.load_string(mod.dump(3), database_format="dbc")
-    assert sorted(m.frame_id for m in db3.messages) == [can_id(3, c) for c in Cmd]
+    assert sorted(m.frame_id for m in db3.messages) == sorted(can_id(3, c) for c in [*Cmd, *RESYNC_CMDS])
 
 
 def test_generated_code_is_what_the_table_gives() -> None:
@@ -452,7 +477,8 @@ def test_sender_and_receiver_pipeline(codec: Codec) -> None:
     before = tx._tx[Cmd.HEARTBEAT].counter
     with pytest.raises(EncodeError):
         tx.encode(
-            Cmd.HEARTBEAT, {"state": 9, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0}
+            Cmd.HEARTBEAT,
+            {"state": 9, "insecure": 0, "errors": 0, "seq_echo": 0, "frames_rejected": 0, "e2e_errors": 0, "deadline_misses": 0},
         )
     assert tx._tx[Cmd.HEARTBEAT].counter == before
 

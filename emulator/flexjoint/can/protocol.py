@@ -51,6 +51,18 @@ __all__ = [
     "ID_MAX",
     "DLC",
     "COUNT_BITS",
+    "TRAILER_BYTES",
+    "FD_LENGTH",
+    "SECURED_CMDS",
+    "AUTH_FAULT_COUNT",
+    "AUTH_FAULT_WINDOW_MS",
+    "CMD_HOST_RESYNC_REQUEST",
+    "CMD_DRIVE_RESYNC",
+    "CMD_DRIVE_RESYNC_REQUEST",
+    "CMD_HOST_RESYNC",
+    "TRAILER_SIGNALS",
+    "RESYNC_CMDS",
+    "secured",
     "FAULT_BITS",
     "STATE_NAMES",
     "fault_names",
@@ -107,6 +119,24 @@ DLC = 8
 """Every frame has 8 data bytes."""
 COUNT_BITS = 20
 """Encoder counts travel modulo 2^COUNT_BITS."""
+TRAILER_BYTES = 4
+"""SecOC trailer after a secured payload (fj_secoc.h)."""
+FD_LENGTH = 12
+"""A secured frame: payload and trailer, CAN FD DLC 9."""
+SECURED_CMDS = 0x1FF
+"""Bit cmd set: the frame carries the trailer when the drive has a key."""
+AUTH_FAULT_COUNT = 8
+"""BAD_MAC frames within AUTH_FAULT_WINDOW_MS that latch FAULT_AUTH."""
+AUTH_FAULT_WINDOW_MS = 1000
+"""The window of AUTH_FAULT_COUNT, ms."""
+CMD_HOST_RESYNC_REQUEST = 10
+"""HostResyncRequest: HOST -> DRIVE (resync)."""
+CMD_DRIVE_RESYNC = 11
+"""DriveResync: DRIVE -> HOST (resync)."""
+CMD_DRIVE_RESYNC_REQUEST = 12
+"""DriveResyncRequest: DRIVE -> HOST, PLANT (resync)."""
+CMD_HOST_RESYNC = 13
+"""HostResync: HOST -> DRIVE (resync)."""
 
 
 class Cmd(IntEnum):
@@ -256,6 +286,7 @@ class FaultBit(IntFlag):
     CAN_TX = 0x0080
     DEADLINE = 0x0100
     HOST_TIMEOUT = 0x0200
+    AUTH = 0x0400
 
 
 # Integer signals that travel modulo 2**length (any int accepted when encoding).
@@ -273,6 +304,17 @@ STATE_NAMES: dict[int, str] = {s.value: s.name for s in DriveState}
 
 FAULT_BITS: dict[str, int] = {name: int(bit) for name, bit in FaultBit.__members__.items()}
 """Heartbeat.errors bits by name, as ``FJ_PROTO_FAULT_*`` in ``fj_proto_ids.h``."""
+
+
+TRAILER_SIGNALS = ("secoc_fv", "secoc_mac")
+"""The DBC's signals of the SecOC trailer (bytes 8..11 of a secured frame, make_dbc.trailer_signals)."""
+RESYNC_CMDS = frozenset({CMD_HOST_RESYNC_REQUEST, CMD_DRIVE_RESYNC, CMD_DRIVE_RESYNC_REQUEST, CMD_HOST_RESYNC})
+"""The commands of the authenticated resync (fj_secoc.h): two words and the trailer, no E2E header."""
+
+
+def secured(cmd: int) -> bool:
+    """Whether frames of ``cmd`` carry the SecOC trailer when the drive has a key (``SECURED_CMDS``)."""
+    return 0 <= cmd < 32 and bool((SECURED_CMDS >> cmd) & 1)
 
 
 def fault_names(bits: int, sep: str = "|") -> str:
@@ -598,6 +640,8 @@ def _code_message(msg: Any) -> Any:
 
     signals = []
     for s in msg.signals:
+        if s.name in (f"{msg.name}_{t}" for t in TRAILER_SIGNALS):
+            continue  # the SecOC trailer after the payload: flexjoint.can.secoc's, not the codec's
         if not any(start <= s.start < start + length for start, length in fields.values()):
             plain = copy.copy(s)
             plain.name, plain.multiplexer_signal = code_name(s.name), code_name(s.multiplexer_signal)
@@ -619,7 +663,7 @@ def _code_message(msg: Any) -> Any:
     return cantools.database.can.Message(
         frame_id=msg.frame_id,
         name=msg.name,
-        length=msg.length,
+        length=DLC,
         signals=signals,
         senders=msg.senders,
         cycle_time=msg.cycle_time,
@@ -658,8 +702,11 @@ class Codec:
         self._info: dict[int, _MsgInfo] = {}
         for m in self.db.messages:
             node, cmd = split_id(m.frame_id)
-            if m.is_extended_frame or m.length != DLC or node != NODE_DEFAULT:
-                raise ValueError(f"{self.dbc_path}: {m.name} is not an 8-byte node-1 frame")
+            if cmd in RESYNC_CMDS:
+                continue  # the resync's frames: flexjoint.can.secoc builds and checks them
+            length = FD_LENGTH if secured(cmd) else DLC
+            if m.is_extended_frame or m.length != length or node != NODE_DEFAULT:
+                raise ValueError(f"{self.dbc_path}: {m.name} is not a {length}-byte node-1 frame")
             self._info[cmd] = _MsgInfo(_code_message(m))
         missing = [c.name for c in Cmd if c.value not in self._info]
         if missing:
