@@ -115,7 +115,8 @@ class SimPlant(ctypes.Structure):
 class CanFrame(ctypes.Structure):
     """fj_can_frame_t."""
 
-    _fields_ = [("id", ctypes.c_uint32), ("dlc", ctypes.c_uint8), ("data", ctypes.c_uint8 * 8)]
+    DATA_MAX = 12  # FJ_CAN_DATA_MAX: a secured CAN FD frame (payload and SecOC trailer)
+    _fields_ = [("id", ctypes.c_uint32), ("dlc", ctypes.c_uint8), ("data", ctypes.c_uint8 * DATA_MAX)]
 
 
 @dataclass(frozen=True)
@@ -201,6 +202,11 @@ def lib() -> ctypes.CDLL:
                 "fj_drive_poll": (ctypes.c_size_t, [c_p, frame_p, ctypes.c_size_t]),
                 "fj_drive_voltage": (f32, [c_p]),
                 "fj_drive_invariants_hold": (ctypes.c_bool, [c_p]),
+                "fj_drive_set_key": (None, [c_p, ctypes.c_char_p]),
+                "fj_drive_allow_insecure": (None, [c_p]),
+                "fj_drive_needs_resync": (ctypes.c_bool, [c_p]),
+                "fj_drive_challenge": (None, [c_p, u32]),
+                "fj_drive_auth_count": (u32, [c_p, ctypes.c_int]),
             }
         )
     for name, (restype, argtypes) in decl.items():
@@ -424,8 +430,12 @@ class Drive:
 
     MAX_TX = 4
 
-    def __init__(self, config: Config, limits: DriveLimits | None = None) -> None:
-        """``limits``: the board's (``DriveLimits.default()``, a 12 V board, when None)."""
+    def __init__(
+        self, config: Config, limits: DriveLimits | None = None, key: bytes | None = None, insecure: bool = False
+    ) -> None:
+        """``limits``: the board's (``DriveLimits.default()``, a 12 V board, when None). ``key``: the
+        16-byte key (``fj_drive_set_key``: secured CAN FD frames, both directions NOT_SYNCED until the
+        resync); without one the drive refuses ENABLE unless ``insecure`` (``fj_drive_allow_insecure``)."""
         so = lib()
         if not hasattr(so, "fj_drive_init"):
             raise CoreError(f"{library_path()} was built without the CAN protocol (cantools missing at build time)", 8)
@@ -440,13 +450,33 @@ class Drive:
             raise CoreError(f"{info.name} = {config.get(info.name):g}: {status_str(st)}", st)
         self._out = (CanFrame * self.MAX_TX)()
         self._frame = CanFrame()
+        if key is not None:
+            if len(key) != 16:
+                raise CoreError(f"a drive key has 16 bytes, not {len(key)}", 8)
+            so.fj_drive_set_key(self._buf, bytes(key))
+        elif insecure:
+            so.fj_drive_allow_insecure(self._buf)
 
     def receive(self, can_id: int, data: bytes) -> bool:
         """Hands one frame to the drive; True when it was accepted."""
         f = self._frame
+        n = min(len(data), CanFrame.DATA_MAX)
         f.id, f.dlc = can_id, len(data)
-        f.data[:] = list(data[:8]) + [0] * (8 - min(len(data), 8))
+        f.data[:] = list(data[:n]) + [0] * (CanFrame.DATA_MAX - n)
         return bool(lib().fj_drive_receive(self._buf, ctypes.byref(f)))
+
+    @property
+    def needs_resync(self) -> bool:
+        """With a key: the host-to-drive direction has no freshness (``fj_drive_needs_resync``)."""
+        return bool(lib().fj_drive_needs_resync(self._buf))
+
+    def challenge(self, nonce: int) -> None:
+        """Queues a DriveResyncRequest with ``nonce`` for the next :meth:`poll` (``fj_drive_challenge``)."""
+        lib().fj_drive_challenge(self._buf, nonce & 0xFFFFFFFF)
+
+    def auth_count(self, status: int) -> int:
+        """Secured frames received with the ``fj_secoc_status_t`` verdict ``status``."""
+        return int(lib().fj_drive_auth_count(self._buf, int(status)))
 
     def _frames(self, n: int) -> list[tuple[int, bytes]]:
         return [(self._out[i].id, bytes(self._out[i].data[: self._out[i].dlc])) for i in range(n)]

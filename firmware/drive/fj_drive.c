@@ -12,6 +12,10 @@
 /* The largest voltage a VoltageCmd frame carries (protocol/flexjoint.dbc, VoltageCmd.voltage). */
 #define FJ_DRIVE_VOLTAGE_MAX 24.0F
 
+/* Authentication: a host frame may come up to this many freshness values ahead (fj_secoc.h): up to
+ * 7 lost in a row are absorbed, a replay of the last 8 is STALE. */
+#define FJ_DRIVE_SECOC_WINDOW 8U
+
 /* The smallest bus voltage SensorAux carries (0.001 V): a reading within one step of the configured
  * limit is that limit (12 V arrives as 12.000001 V or 11.999999 V), so it never moves a voltage. */
 #define FJ_DRIVE_BUS_VOLTAGE_LSB 0.001F
@@ -177,7 +181,9 @@ static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *
         }
         break;
     case FJ_REQ_ENABLE:
-        if (s == FJ_STATE_READY) {
+        if (!d->secure && !d->insecure_allowed) {
+            refused = true; /* no key: never enabled unless the port allows it (--insecure) */
+        } else if (s == FJ_STATE_READY) {
             /* READY accepts parameter writes: check the whole set again, u_N's frame limit included. */
             if ((drive_check(&d->cfg, &d->limits, NULL) == FJ_OK) && (fj_loop_init(&d->loop, &d->cfg.core) == FJ_OK)) {
                 d->periods_without_sensor = 0U;
@@ -198,6 +204,7 @@ static void handle_state_request(fj_drive_t *d, const fj_proto_state_request_t *
     case FJ_REQ_FAULT_RESET:
         if (s == FJ_STATE_FAULT) {
             d->errors = 0U;
+            d->bad_mac_seen = 0U; /* the BAD_MAC window starts again */
             enter(d, FJ_STATE_DISABLED);
         }
         break;
@@ -326,10 +333,111 @@ static void handle_reference(fj_drive_t *d, const fj_proto_reference_t *ref)
     stage_current_reference(d);
 }
 
+/* What the authentication made of a frame (with a key). */
+typedef enum {
+    AUTH_PASS,    /* to the codec: verified (its payload alone), or not ours to verify (the codec rejects it) */
+    AUTH_REFUSED, /* refused and counted by its verdict */
+    AUTH_RESYNC   /* a resync frame, taken (its answer queued) */
+} auth_t;
+
+/* The periods of FJ_PROTO_AUTH_FAULT_WINDOW_MS at the configured rate, at least 1. */
+static uint32_t auth_window_periods(const fj_drive_t *d)
+{
+    const float periods = ceilf(d->cfg.core.rate_hz * ((float)FJ_PROTO_AUTH_FAULT_WINDOW_MS / 1000.0F));
+    return (periods < 1.0F) ? 1U : ((periods < 4294967040.0F) ? (uint32_t)periods : 4294967040U);
+}
+
+/* A frame with a bad MAC: FJ_PROTO_AUTH_FAULT_COUNT of them within the window latch AUTH. */
+static void bad_mac(fj_drive_t *d)
+{
+    d->bad_mac_tick[d->bad_mac_seen % FJ_PROTO_AUTH_FAULT_COUNT] = d->ticks;
+    d->bad_mac_seen++;
+    if (d->bad_mac_seen >= FJ_PROTO_AUTH_FAULT_COUNT) {
+        const uint32_t oldest = d->bad_mac_tick[d->bad_mac_seen % FJ_PROTO_AUTH_FAULT_COUNT]; /* 8th latest */
+        if ((d->ticks - oldest) < auth_window_periods(d)) {
+            fault(d, FJ_PROTO_FAULT_AUTH);
+        }
+    }
+}
+
+static auth_t verdict(fj_drive_t *d, fj_secoc_status_t st)
+{
+    d->auth_count[((uint32_t)st <= (uint32_t)FJ_SECOC_EXHAUSTED) ? (uint32_t)st : (uint32_t)FJ_SECOC_BAD_LENGTH]++;
+    if (st == FJ_SECOC_BAD_MAC) {
+        bad_mac(d);
+    }
+    return (st == FJ_SECOC_OK) ? AUTH_PASS : AUTH_REFUSED;
+}
+
+/* HostResyncRequest (the host challenges our sender: answered with DriveResync) or HostResync (the
+ * host's answer to our challenge). */
+static auth_t resync(fj_drive_t *d, const fj_can_frame_t *f, uint32_t cmd)
+{
+    if (f->dlc != FJ_PROTO_FD_LENGTH) {
+        (void)verdict(d, FJ_SECOC_BAD_LENGTH);
+        return AUTH_REFUSED;
+    }
+    fj_secoc_status_t st;
+    if (cmd == FJ_PROTO_CMD_HOST_RESYNC_REQUEST) {
+        fj_can_frame_t *out = &d->resync_out[1];
+        const uint32_t id = FJ_PROTO_CAN_ID(d->tx.node, FJ_PROTO_CMD_DRIVE_RESYNC);
+        st = fj_secoc_tx_answer(&d->sec_tx, (uint16_t)f->id, f->data, FJ_PROTO_DLC, &f->data[FJ_PROTO_DLC],
+                                (uint16_t)id, out->data, &out->data[FJ_PROTO_DLC]);
+        if (st == FJ_SECOC_OK) {
+            out->id = id;
+            out->dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
+            d->resync_due[1] = true;
+        }
+    } else {
+        st = fj_secoc_rx_resync(&d->sec_rx, (uint16_t)f->id, f->data, FJ_PROTO_DLC, &f->data[FJ_PROTO_DLC]);
+    }
+    return (verdict(d, st) == AUTH_PASS) ? AUTH_RESYNC : AUTH_REFUSED;
+}
+
+/* With a key: the resync frames, and every host frame verified (its payload into *payload). */
+static auth_t authenticate(fj_drive_t *d, const fj_can_frame_t *frame, fj_can_frame_t *payload)
+{
+    *payload = *frame;
+    const uint32_t id = frame->id;
+    if ((id > FJ_PROTO_ID_MAX) || ((id >> FJ_PROTO_NODE_SHIFT) != d->tx.node)) {
+        return AUTH_PASS; /* not ours: the codec says why (ID, NODE) */
+    }
+    const uint32_t cmd = id & FJ_PROTO_CMD_MASK;
+    if ((cmd == FJ_PROTO_CMD_HOST_RESYNC_REQUEST) || (cmd == FJ_PROTO_CMD_HOST_RESYNC)) {
+        return resync(d, frame, cmd);
+    }
+    const bool host_frame = (cmd == (uint32_t)FJ_CMD_SYNC) || (cmd == (uint32_t)FJ_CMD_STATE_REQUEST) ||
+                            (cmd == (uint32_t)FJ_CMD_SENSOR) || (cmd == (uint32_t)FJ_CMD_SENSOR_AUX) ||
+                            (cmd == (uint32_t)FJ_CMD_REFERENCE) || (cmd == (uint32_t)FJ_CMD_PARAM_REQUEST);
+    if (!host_frame || !fj_proto_secured(cmd)) {
+        return AUTH_PASS; /* our own commands (another device claims our node), unknown ones: the codec's */
+    }
+    if (frame->dlc != FJ_PROTO_FD_LENGTH) {
+        return verdict(d, FJ_SECOC_BAD_LENGTH); /* a classic frame where a secured one must come */
+    }
+    const auth_t a =
+        verdict(d, fj_secoc_verify(&d->sec_rx, (uint16_t)id, frame->data, FJ_PROTO_DLC, &frame->data[FJ_PROTO_DLC]));
+    payload->dlc = (uint8_t)FJ_PROTO_DLC;
+    memset(&payload->data[FJ_PROTO_DLC], 0, FJ_PROTO_TRAILER_BYTES);
+    return a;
+}
+
 fj_drive_rx_t fj_drive_receive(fj_drive_t *drive, const fj_can_frame_t *frame)
 {
     if ((drive == NULL) || (frame == NULL)) {
         return 0U;
+    }
+    fj_can_frame_t payload;
+    if (drive->secure) {
+        const auth_t a = authenticate(drive, frame, &payload);
+        if (a == AUTH_REFUSED) {
+            drive->frames_rejected++;
+            return 0U;
+        }
+        if (a == AUTH_RESYNC) {
+            return FJ_DRIVE_RX_ACCEPTED | ((frame->id & FJ_PROTO_CMD_MASK) << FJ_DRIVE_RX_CMD_SHIFT);
+        }
+        frame = &payload;
     }
     fj_proto_msg_t msg;
     const fj_proto_result_t result = fj_proto_receive(&drive->rx, frame, &msg, NULL);
@@ -433,8 +541,16 @@ static bool emit(fj_drive_t *d, fj_proto_cmd_t cmd, fj_proto_msg_t *msg, fj_can_
     }
     msg->node = d->tx.node;
     msg->cmd = cmd;
-    if (fj_proto_tx_encode(&d->tx, msg, &out[*n]) != FJ_PROTO_OK) {
+    fj_can_frame_t *f = &out[*n];
+    if (fj_proto_tx_encode(&d->tx, msg, f) != FJ_PROTO_OK) {
         return false;
+    }
+    if (d->secure && fj_proto_secured((uint32_t)cmd)) {
+        if (fj_secoc_protect(&d->sec_tx, (uint16_t)f->id, f->data, FJ_PROTO_DLC, &f->data[FJ_PROTO_DLC]) !=
+            FJ_SECOC_OK) {
+            return false; /* EXHAUSTED: nothing more goes under this key */
+        }
+        f->dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
     }
     (*n)++;
     return true;
@@ -489,6 +605,7 @@ static void emit_heartbeat(fj_drive_t *d, fj_can_frame_t *out, size_t cap, size_
     fj_proto_msg_t msg;
     memset(&msg, 0, sizeof msg);
     msg.u.heartbeat.state = (uint8_t)d->state;
+    msg.u.heartbeat.insecure = !d->secure;
     msg.u.heartbeat.errors = d->errors;
     msg.u.heartbeat.seq_echo = d->seq_echo;
     msg.u.heartbeat.frames_rejected = saturate_u8(d->frames_rejected);
@@ -515,6 +632,12 @@ size_t fj_drive_poll(fj_drive_t *drive, fj_can_frame_t *out, size_t cap)
         return 0U;
     }
     size_t n = 0U;
+    for (size_t i = 0U; i < 2U; i++) { /* the resync's frames first: nothing else verifies without them */
+        if (drive->resync_due[i] && (n < cap)) {
+            out[n++] = drive->resync_out[i];
+            drive->resync_due[i] = false;
+        }
+    }
     if (drive->heartbeat_due) {
         emit_heartbeat(drive, out, cap, &n);
     }
@@ -661,6 +784,47 @@ uint32_t fj_drive_period_us(const fj_drive_t *drive)
 {
     const bool configured = (drive != NULL) && (drive->cfg.core.rate_hz > 0.0F); /* not after a failed init */
     return configured ? (uint32_t)(1.0e6F / drive->cfg.core.rate_hz + 0.5F) : 0U;
+}
+
+void fj_drive_set_key(fj_drive_t *drive, const uint8_t key[FJ_SIPHASH_KEY_BYTES])
+{
+    if ((drive != NULL) && (key != NULL)) {
+        fj_secoc_rx_init(&drive->sec_rx, key, (uint8_t)FJ_DRIVE_SECOC_WINDOW);
+        fj_secoc_tx_init(&drive->sec_tx, key, 0U);
+        drive->secure = true;
+        drive->insecure_allowed = false;
+        drive->heartbeat_due = true; /* Heartbeat.insecure changed */
+    }
+}
+
+void fj_drive_allow_insecure(fj_drive_t *drive)
+{
+    if ((drive != NULL) && !drive->secure) {
+        drive->insecure_allowed = true;
+    }
+}
+
+bool fj_drive_needs_resync(const fj_drive_t *drive)
+{
+    return (drive != NULL) && drive->secure && (!drive->sec_rx.synced || (drive->sec_rx.status == FJ_SECOC_STALE));
+}
+
+void fj_drive_challenge(fj_drive_t *drive, uint32_t nonce)
+{
+    if ((drive == NULL) || !drive->secure) {
+        return;
+    }
+    fj_can_frame_t *out = &drive->resync_out[0];
+    out->id = FJ_PROTO_CAN_ID(drive->tx.node, FJ_PROTO_CMD_DRIVE_RESYNC_REQUEST);
+    out->dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
+    fj_secoc_rx_challenge(&drive->sec_rx, nonce, (uint16_t)out->id, out->data, &out->data[FJ_PROTO_DLC]);
+    drive->resync_due[0] = true;
+}
+
+uint32_t fj_drive_auth_count(const fj_drive_t *drive, fj_secoc_status_t status)
+{
+    const bool valid = (drive != NULL) && ((uint32_t)status <= (uint32_t)FJ_SECOC_EXHAUSTED);
+    return valid ? drive->auth_count[status] : 0U;
 }
 
 uint32_t fj_drive_frames_rejected(const fj_drive_t *drive) { return (drive != NULL) ? drive->frames_rejected : 0U; }

@@ -38,6 +38,19 @@
  *   ENABLED, limits.sync_timeout_periods of them in a row latch FJ_PROTO_FAULT_SYNC_TIMEOUT. It
  *   arms at the first Sync after ENABLE (until then no period runs: 0 V).
  *
+ * - Authentication (docs/authentication.md, fj_secoc.h): with a key (fj_drive_set_key), every frame
+ *   the drive acts on (StateRequest, ParamRequest, Reference, Sync, Sensor, SensorAux) must be a
+ *   secured CAN FD frame whose MAC and freshness verify, and the drive secures what it sends but
+ *   Telemetry (only logged). A refused frame changes nothing and is counted by its verdict
+ *   (fj_drive_auth_counts); FJ_PROTO_AUTH_FAULT_COUNT BAD_MAC frames within
+ *   FJ_PROTO_AUTH_FAULT_WINDOW_MS latch FJ_PROTO_FAULT_AUTH (0 V until FAULT_RESET): one foreign or
+ *   corrupted frame never faults, an online forgery gets at most that many guesses per reset. The
+ *   freshness of each direction is set up by the authenticated resync: the drive challenges the
+ *   host (fj_drive_challenge, with a nonce of the port's RNG) while fj_drive_needs_resync(), and
+ *   answers the host's HostResyncRequest. Without a key the frames are the classic 8 bytes with E2E
+ *   only, and the drive refuses ENABLE unless the port allows it (fj_drive_allow_insecure, fj-drive
+ *   --insecure, for development on a private bus); Heartbeat.insecure says which.
+ *
  * The API is reactive (libcanard style): the port hands received frames to fj_drive_receive(),
  * calls fj_drive_tick() once per control period (from its timer, or for each Sync frame in
  * lockstep) and transmits the frames it returns, then applies fj_drive_voltage(). No I/O, no
@@ -55,13 +68,15 @@
 #include "fj_drive_config.h"
 #include "fj_loop.h"
 #include "fj_proto.h"
+#include "fj_secoc.h"
 #include "fj_unwrap.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
-/** Frames one tick may emit at most: Heartbeat, ParamResponse, Telemetry, VoltageCmd. */
+/** Frames one tick may emit at most: Heartbeat, ParamResponse, Telemetry, VoltageCmd (one poll:
+ *  DriveResyncRequest, DriveResync, Heartbeat, ParamResponse). */
 #define FJ_DRIVE_MAX_TX 4U
 
 /** The board's limits: fixed when the drive starts (fj_drive_init), never written over CAN. */
@@ -112,9 +127,18 @@ typedef struct {
     fj_proto_rx_t rx;
     fj_proto_tx_t tx;
     fj_proto_state_t state;
-    uint16_t errors;    /**< latched FJ_PROTO_FAULT_* bits, cleared by FAULT_RESET */
-    uint8_t seq_echo;   /**< seq of the last accepted StateRequest */
-    bool heartbeat_due; /**< a state change asks for an immediate Heartbeat */
+    bool secure;                  /**< a key is set: host frames must verify, ours are secured */
+    bool insecure_allowed;        /**< no key, and the port allows ENABLE anyway (--insecure) */
+    fj_secoc_rx_t sec_rx;         /**< host -> drive freshness and key */
+    fj_secoc_tx_t sec_tx;         /**< drive -> host freshness and key */
+    fj_can_frame_t resync_out[2]; /**< a DriveResyncRequest [0] and a DriveResync [1] to send */
+    bool resync_due[2];
+    uint32_t auth_count[FJ_SECOC_EXHAUSTED + 1U];     /**< secured frames by fj_secoc verdict */
+    uint32_t bad_mac_tick[FJ_PROTO_AUTH_FAULT_COUNT]; /**< ticks of the last BAD_MAC frames, a ring */
+    uint32_t bad_mac_seen;                            /**< BAD_MAC frames since init (the ring's writes) */
+    uint16_t errors;                                  /**< latched FJ_PROTO_FAULT_* bits, cleared by FAULT_RESET */
+    uint8_t seq_echo;                                 /**< seq of the last accepted StateRequest */
+    bool heartbeat_due;                               /**< a state change asks for an immediate Heartbeat */
     fj_unwrap_t unwrap_link;
     fj_unwrap_t unwrap_motor;
     fj_sensor_sample_t sensor; /**< latest valid sensor data, multi-turn counts */
@@ -224,6 +248,28 @@ float fj_drive_rate_hz(const fj_drive_t *drive);
 
 /** The control period rounded to whole microseconds (1e6 / rate_hz); 0 for NULL. */
 uint32_t fj_drive_period_us(const fj_drive_t *drive);
+
+/** Authentication on: every frame the drive acts on must verify under key (16 bytes, copied; the
+ *  caller wipes its copy), and the drive secures its own. Call once after fj_drive_init, before any
+ *  frame; both directions start NOT_SYNCED (the resync sets them up). NULL arguments are ignored. */
+void fj_drive_set_key(fj_drive_t *drive, const uint8_t key[FJ_SIPHASH_KEY_BYTES]);
+
+/** No key, and ENABLE allowed all the same (fj-drive --insecure; the STM32 port on classic CAN this
+ *  round): Heartbeat.insecure reports it. Ignored once a key is set. */
+void fj_drive_allow_insecure(fj_drive_t *drive);
+
+/** With a key, whether the host-to-drive direction has no freshness yet (after init, or once its
+ *  frames come STALE after too many lost): the port then calls fj_drive_challenge, every 100 ms or
+ *  so, until it is false. False without a key. */
+bool fj_drive_needs_resync(const fj_drive_t *drive);
+
+/** Arms the challenge nonce (from the port's RNG; never repeated under a key) and queues a
+ *  DriveResyncRequest for the next fj_drive_poll. Ignored without a key. */
+void fj_drive_challenge(fj_drive_t *drive, uint32_t nonce);
+
+/** Secured frames received with the verdict status (fj_secoc_status_t: BAD_MAC, STALE, NOT_SYNCED,
+ *  BAD_LENGTH, BAD_CHALLENGE; OK counts the accepted ones), since init; 0 for NULL or a bad status. */
+uint32_t fj_drive_auth_count(const fj_drive_t *drive, fj_secoc_status_t status);
 
 /** Frames rejected (any reason) and well-formed requests refused in their state, since init. */
 uint32_t fj_drive_frames_rejected(const fj_drive_t *drive);

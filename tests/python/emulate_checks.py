@@ -17,7 +17,7 @@ def emulate_by_hand() -> dict[str, object]:
     short run: the emulator configures and enables the drive over CAN, and the run tracks."""
     exe = hil.drive_binary(build=False)
     with tempfile.TemporaryDirectory() as tmp:
-        drive = subprocess.Popen([str(exe), "--can", "vcan0", "--lockstep"], stderr=subprocess.DEVNULL)
+        drive = subprocess.Popen([str(exe), "--can", "vcan0", "--lockstep", "--insecure"], stderr=subprocess.DEVNULL)
         try:
             done = subprocess.run(
                 [

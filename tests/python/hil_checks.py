@@ -28,7 +28,7 @@ def killed_emulator() -> dict[str, object]:
     emulator stopped reading: within the bar."""
     sc = scenario.load("lab", ["scenario.duration_s=1", "scenario.window_start_s=0", "scenario.window_end_s=1"])
     exe = hil.drive_binary(build=False)
-    drive = subprocess.Popen([str(exe), "--realtime"], stderr=subprocess.DEVNULL)
+    drive = subprocess.Popen([str(exe), "--realtime", "--insecure"], stderr=subprocess.DEVNULL)
     bus = can.Bus(interface="socketcan", channel="vcan0")
     try:
         time.sleep(0.2)

@@ -114,3 +114,21 @@ def test_the_whole_drive_tick_is_measured(figures) -> None:
     # one VoltageCmd a period, a Telemetry page every 4th (lab), a Heartbeat at 10 Hz
     assert tick["frames_out"] == tick["periods"] + tick["periods"] // 4 + tick["periods"] // 100
     assert "crc8_update" not in tick["profile_insns_per_tick"]  # the table-driven CRC is inlined
+
+
+def test_the_drive_tick_with_authentication_is_within_its_bar(figures) -> None:
+    """bench.c tick_auth=N: the same periods with a key. Each window verifies one Sensor frame and
+    secures the VoltageCmd (and the Heartbeat when due): it costs more than the E2E-only tick by about
+    the per-frame figures of fj_secoc_verify and fj_secoc_protect, and what it adds to the p99 is within
+    the share issue 17 gives authentication (4,500 - 3,000 instructions)."""
+    plain, auth = figures["tick"], figures["tick_auth"]
+    t, a = plain["tick_insns"], auth["tick_insns"]
+    assert a["n"] == auth["periods"] == figures["steps"] and auth["frames_out"] == plain["frames_out"]
+    per_frame = figures["mac"]["per_frame_insns"]
+    extra = per_frame["secoc_verify"]["max"] + per_frame["secoc_protect"]["max"]
+    assert a["min"] >= t["min"] + extra // 2, bench.report(figures)  # the MACs are really computed in the window
+    assert bench.tick_auth_overhead(figures) == a["p99"] - t["p99"] <= bench.BOUNDS["secoc_tick_insns"], bench.report(figures)
+    assert any("siphash" in name for name in auth["profile_insns_per_tick"])
+    assert not any("siphash" in name for name in plain["profile_insns_per_tick"])
+    assert {v["name"]: v["ok"] for v in figures["verdicts"]}["tick_auth_overhead_insns"] is True
+    assert f"with authentication         p50 {a['p50']}, p99 {a['p99']}" in bench.report(figures)

@@ -9,6 +9,7 @@ from ``recv``. Lockstep only: there is no clock on this bus.
 
 from __future__ import annotations
 
+import os
 from collections import deque
 from typing import Any
 
@@ -20,18 +21,34 @@ from flexjoint.can.protocol import CMD_MASK, Cmd
 
 
 class SimBus(can.BusABC):
-    def __init__(self, config: core.Config, channel: str = "sim", limits: core.DriveLimits | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        config: core.Config,
+        channel: str = "sim",
+        limits: core.DriveLimits | None = None,
+        key: bytes | None = None,
+        **kwargs: Any,
+    ) -> None:
         """``limits``: the board's (``core.DriveLimits.default(scenario.actuator.supply_v)`` for a
-        scenario's power stage; None: a 12 V board)."""
+        scenario's power stage; None: a 12 V board). ``key``: the drive's (secured CAN FD frames; the
+        drive challenges the host at once, as fj-drive does at start); None: an insecure drive
+        (``fj-drive --insecure``: classic frames)."""
         super().__init__(channel=channel, **kwargs)
         self.channel_info = f"in-process fj_drive on {channel}"
-        self.drive = core.Drive(config, limits)
+        self.drive = core.Drive(config, limits, key=key, insecure=key is None)
         self._pending: deque[can.Message] = deque()
-        self._deliver(self.drive.poll())  # the boot Heartbeat
+        if key is not None:
+            self.drive.challenge(int.from_bytes(os.urandom(4), "little"))  # the port's RNG
+        self._deliver(self.drive.poll())  # the boot Heartbeat (and the challenge)
 
     def _deliver(self, frames: list[tuple[int, bytes]]) -> None:
         for can_id, data in frames:
-            self._pending.append(can.Message(arbitration_id=can_id, data=data, is_extended_id=False, channel=self.channel_info))
+            fd = len(data) > 8
+            self._pending.append(
+                can.Message(
+                    arbitration_id=can_id, data=data, is_extended_id=False, is_fd=fd, bitrate_switch=fd, channel=self.channel_info
+                )
+            )
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         can_id = msg.arbitration_id

@@ -47,7 +47,7 @@ from typing import Any
 
 from flexjoint import resources
 
-__all__ = ["BOUNDS", "BenchError", "source_root", "missing_tools", "measure", "verdicts", "report"]
+__all__ = ["BOUNDS", "BenchError", "source_root", "missing_tools", "measure", "verdicts", "report", "tick_auth_overhead"]
 
 BOUNDS = {
     "controller_step_insns": 2500,  # issue 7: the law's step on Cortex-M4F, worst step of the run
@@ -55,11 +55,14 @@ BOUNDS = {
     "ram_per_drive_bytes": 2 * 1024,  # issue 7: sizeof(fj_loop_t) + the core's static RAM
     "u_diff_v": 1e-3,  # ARM vs host with the C libraries' libm: |u_arm - u_host|
     "secoc_tick_insns": 4500 - 3000,  # issue 17: one verify + one protect per enabled tick
+    "tick_auth_p99_insns": 4500,  # issue 17: the whole enabled drive tick with authentication, p99
 }
 """The acceptance bounds. ``u_diff_v``: 1 mV is a sixth of one step of a 12-bit PWM over +/-12 V.
 ``secoc_tick_insns``: the difference of issue 17's two bars on the enabled drive tick's p99, 4,500
 instructions with authentication and 3,000 with E2E only: what a tick may spend on verifying one
-frame (the Sensor frame in HIL) and securing one (VoltageCmd)."""
+frame (the Sensor frame in HIL) and securing one (VoltageCmd). ``tick_auth_p99_insns``: the bar itself, on
+the whole drive tick with a key (bench.c ``tick_auth=N``): reported beside the E2E-only tick's p99; the
+verdict is on what authentication adds to it (``tick_auth_overhead``), within ``secoc_tick_insns``."""
 
 ARM_PRESET, HOST_PRESET = "cortex-m4f", "release"
 DEFAULT_STEPS = 5000
@@ -384,21 +387,28 @@ def _percentile(values: Sequence[int], q: int) -> int:
     return ordered[max(0, min(len(ordered) - 1, rank - 1))]
 
 
-def _count_tick_insns(r: _Runner, periods: int) -> dict[str, Any]:
-    """bench.c tick=N under the counting plugin: one window per enabled period of the whole drive."""
+def _count_tick_insns(r: _Runner, periods: int, auth: bool = False) -> dict[str, Any]:
+    """bench.c tick=N (E2E only, a drive without a key) or tick_auth=N (with a key: the Sensor frame
+    verified, VoltageCmd and Heartbeat secured) under the counting plugin: one window per enabled
+    period of the whole drive."""
     elf = _arm_elf("fj_bench")
     (r.root / LOG_DIR).mkdir(parents=True, exist_ok=True)
     mark = _symbol(r, elf, "fj_bench_mark")
-    log = f"{LOG_DIR}/insn-tick.log"
+    mode = "tick_auth" if auth else "tick"
+    log = f"{LOG_DIR}/insn-{mode.replace('_', '-')}.log"
     out = _parse_ints(
-        r.run(_qemu(elf, [f"tick={periods}"], f"mark=0x{mark:x},profile=1", log)).stdout, "tick_enabled", "drive tick"
+        r.run(_qemu(elf, [f"{mode}={periods}"], f"mark=0x{mark:x},profile=1", log)).stdout, "tick_enabled", "drive tick"
     )
     windows, profile = _windows(r.root / log)
-    if len(windows) != periods + 1 or out.get("tick_enabled") != 1:
-        raise BenchError(f"{log}: {len(windows)} windows (expected {periods + 1}), enabled {out.get('tick_enabled')}")
+    if len(windows) != periods + 1 or out.get("tick_enabled") != 1 or out.get("tick_bad_mac", 0) != 0:
+        raise BenchError(
+            f"{log}: {len(windows)} windows (expected {periods + 1}), enabled {out.get('tick_enabled')}, "
+            f"bad MACs {out.get('tick_bad_mac')}"
+        )
     ticks = [w - windows[0] for w in windows[1:]]
-    for name in ("run_tick", "fj_bench_mark", "input_next", "fj_proto_tx_encode", "xorshift32", "main"):
-        profile.pop(name, None)  # outside the windows: the frames' encoding and the bracketing
+    outside = ("run_tick", "fj_bench_mark", "input_next", "fj_proto_tx_encode", "xorshift32", "main", "tick_secure")
+    for name in outside:
+        profile.pop(name, None)  # outside the windows: the frames' encoding and securing, the bracketing
     return {
         "periods": periods,
         "frames_out": out["tick_frames_out"],
@@ -591,6 +601,7 @@ def measure(
     figures["arm"] = _count_insns(r, steps)
     figures["mac"] = _count_mac_insns(r, MAC_FRAMES)
     figures["tick"] = _count_tick_insns(r, steps)
+    figures["tick_auth"] = _count_tick_insns(r, steps, auth=True)
     figures["compare"] = _compare(r, steps)
     figures["host"] = _host_timing(r, steps)
     figures["bounds"] = dict(BOUNDS)
@@ -662,6 +673,12 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
             f"{m['tick_insns']} <= {BOUNDS['secoc_tick_insns']} instructions",
         ),
         (
+            "tick_auth_overhead_insns",
+            tick_auth_overhead(f) <= BOUNDS["secoc_tick_insns"],
+            f"authentication on the whole enabled drive tick: p99 {f['tick_auth']['tick_insns']['p99']} with a key - "
+            f"{f['tick']['tick_insns']['p99']} E2E only = {tick_auth_overhead(f)} <= {BOUNDS['secoc_tick_insns']} instructions",
+        ),
+        (
             "secoc_same_on_host",
             bool(m["same_on_host"]) and m["verified"] == {"arm": m["frames"], "host": m["frames"]},
             f"SipHash-2-4 and AES-CMAC give the same MACs on Cortex-M4F and the host; {m['verified']['arm']} of "
@@ -669,6 +686,11 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
         ),
     ]
     return out
+
+
+def tick_auth_overhead(f: dict[str, Any]) -> int:
+    """What authentication adds to the whole enabled drive tick's p99 (``tick_auth`` - ``tick``)."""
+    return int(f["tick_auth"]["tick_insns"]["p99"]) - int(f["tick"]["tick_insns"]["p99"])
 
 
 def report(f: dict[str, Any]) -> str:
@@ -692,6 +714,9 @@ def report(f: dict[str, Any]) -> str:
     t = f["tick"]
     ti = t["tick_insns"]
     tprof = ", ".join(f"{k} {v:.0f}" for k, v in list(t["profile_insns_per_tick"].items())[:8])
+    ta = f["tick_auth"]
+    tai = ta["tick_insns"]
+    taprof = ", ".join(f"{k} {v:.0f}" for k, v in list(ta["profile_insns_per_tick"].items())[:8])
     lines += [
         "",
         "flash and RAM (arm-none-eabi-size)",
@@ -710,11 +735,17 @@ def report(f: dict[str, Any]) -> str:
         f"  fj_loop_step (+ decoding, speed estimators, reference)                     {st(a['loop_step_insns'])}",
         f"  fj_loop_step by function (self, per step): {prof}",
         "",
-        f"the whole enabled drive tick on Cortex-M4F ({t['periods']} periods: fj_drive_receive of a Sensor frame, "
-        "fj_drive_tick; E2E both ways, no authentication yet)",
-        f"  instructions per period     p50 {ti['p50']}, p99 {ti['p99']}, max {ti['max']}, mean {ti['mean']:.0f}; "
+        f"the whole enabled drive tick on Cortex-M4F ({t['periods']} periods: fj_drive_receive of a Sensor frame, fj_drive_tick)",
+        f"  E2E only (no key)           p50 {ti['p50']}, p99 {ti['p99']}, max {ti['max']}, mean {ti['mean']:.0f}; "
         f"{t['frames_out']} frames sent",
-        f"  by function (self, per period): {tprof}",
+        f"    by function (self, per period): {tprof}",
+        f"  with authentication         p50 {tai['p50']}, p99 {tai['p99']}, max {tai['max']}, mean {tai['mean']:.0f}; "
+        f"{ta['frames_out']} frames sent (Sensor verified; VoltageCmd, Heartbeat secured)",
+        f"    by function (self, per period): {taprof}",
+        f"  issue 17's bars             p99 <= 3000 E2E only: {'met' if ti['p99'] <= 3000 else 'NOT met'}; "
+        f"p99 <= {BOUNDS['tick_auth_p99_insns']} with authentication: "
+        f"{'met' if tai['p99'] <= BOUNDS['tick_auth_p99_insns'] else 'NOT met'} (authentication adds {tick_auth_overhead(f)}, "
+        f"within its {BOUNDS['secoc_tick_insns']}: the rest is the E2E-only tick's)",
         "",
         f"host ({h['machine']})",
         f"  fj_loop_step                {h['ns_per_loop_step']:.0f} ns (best of {HOST_REPEAT} runs, processor time)",

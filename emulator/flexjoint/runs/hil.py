@@ -200,6 +200,7 @@ def run(
                             "--can",
                             iface,
                             "--lockstep" if lockstep else "--realtime",
+                            "--insecure",  # this stage: classic frames (the key file per run is next)
                             "--stats",
                             str(stats_path),
                         ],

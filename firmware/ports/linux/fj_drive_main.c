@@ -260,6 +260,9 @@ static void usage(FILE *f, const fj_drive_limits_t *l)
             "                     the largest drive.sensor_timeout_periods a write may set (default %u)\n"
             "  --max-rate HZ      the largest control.rate_hz a write may set (default %g)\n"
             "  --duration S       stop after S seconds, at most 86400 (default 0: run until SIGINT/SIGTERM)\n"
+            "  --insecure         development only, on a private bus: no key, classic CAN frames with\n"
+            "                     E2E alone, and ENABLE allowed all the same (Heartbeat.insecure = 1);\n"
+            "                     without it a drive with no key refuses ENABLE\n"
             "  --stats FILE       write loop statistics (JSON) at exit; '-' for stdout\n"
             "  --list-params      print every parameter (index, name, range, meaning) and exit\n"
             "  --help             this text\n\n"
@@ -309,6 +312,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "fj-drive: %s = %g: %s\n", fj_drive_param_info(bad)->name, (double)v, fj_status_str(st));
         return 2;
     }
+    if (o.insecure) {
+        fj_drive_allow_insecure(&drive);
+    }
     const int s = open_can(o.iface, fj_drive_node(&drive));
     if (s < 0) {
         return 3;
@@ -325,10 +331,11 @@ int main(int argc, char **argv)
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
         fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n", strerror(errno));
     }
-    fprintf(stderr, "fj-drive: node %u on %s, %g Hz, supply %g V, %s\n", (unsigned)fj_drive_node(&drive), o.iface,
+    fprintf(stderr, "fj-drive: node %u on %s, %g Hz, supply %g V, %s%s\n", (unsigned)fj_drive_node(&drive), o.iface,
             (double)fj_drive_rate_hz(&drive), (double)o.limits.supply_v,
             (o.clock == FJ_LINUX_LOCKSTEP) ? "lockstep"
-                                           : ((o.clock == FJ_LINUX_FREE_RUNNING) ? "free-running" : "realtime"));
+                                           : ((o.clock == FJ_LINUX_FREE_RUNNING) ? "free-running" : "realtime"),
+            o.insecure ? ", INSECURE (no key: every node on the bus can command it)" : "");
     socket_io_t sio = {s};
     const fj_linux_io_t io = {&sio, socket_recv, socket_send, socket_now_ns};
     static fj_linux_port_t port; /* its histograms: about 320 KiB */

@@ -110,6 +110,8 @@ fj_linux_args_t fj_linux_parse_args(int argc, char *const *argv, fj_linux_option
             o->clock = FJ_LINUX_REALTIME_SYNC;
         } else if (strcmp(a, "--free-running") == 0) {
             o->clock = FJ_LINUX_FREE_RUNNING;
+        } else if (strcmp(a, "--insecure") == 0) {
+            o->insecure = true;
         } else if (strcmp(a, "--lockstep") == 0) {
             o->clock = FJ_LINUX_LOCKSTEP;
         } else if (strcmp(a, "--can") == 0 && has_value) {

@@ -41,6 +41,7 @@ typedef struct {
     double duration_s;        /* 0: until SIGINT/SIGTERM; else in (0, FJ_LINUX_MAX_DURATION_S] */
     const char *stats_path;   /* JSON statistics at exit, or NULL */
     fj_drive_limits_t limits; /* the board's: --supply-v, --max-sensor-timeout, --sync-timeout-periods, --max-rate */
+    bool insecure;            /* --insecure: no key, ENABLE allowed all the same (development only) */
 } fj_linux_options_t;
 
 typedef enum {

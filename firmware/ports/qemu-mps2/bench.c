@@ -41,7 +41,12 @@
  *              Telemetry frames when due, the VoltageCmd, all E2E-protected), after the empty
  *              window; the frames come from the same synthetic sensor sequence, encoded outside the
  *              windows; it prints tick_periods, tick_frames_out and tick_enabled (1 if the drive was
- *              still ENABLED after the last period)
+ *              still ENABLED after the last period). A drive without a key (fj_drive_allow_insecure):
+ *              E2E only, classic frames
+ *   tick_auth=N the same with a key (docs/authentication.md): after the resync (outside the windows)
+ *              each window's Sensor frame is a secured CAN FD frame that fj_drive_receive verifies
+ *              (fj_secoc_verify) and the VoltageCmd and Heartbeat are secured (fj_secoc_protect); it
+ *              also prints tick_auth 1 and tick_bad_mac (0: every frame verified)
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -331,10 +336,46 @@ static int run_mac(unsigned long frames)
     return (ok == frames) ? 0 : 1;
 }
 
-/* tick=N: the whole enabled drive, one Sensor frame in and one period out per window. */
-static int run_tick(const fj_drive_config_t *cfg, unsigned long periods)
+/* tick_auth: the host's side of the resync (the drive challenges, the host answers), outside the
+ * windows; the host's freshness then secures every frame it sends. */
+static bool tick_resync(fj_drive_t *drive, fj_secoc_tx_t *host_tx, uint8_t node)
+{
+    fj_can_frame_t out[FJ_DRIVE_MAX_TX];
+    fj_drive_challenge(drive, 0x5EC0C001UL);
+    const size_t n = fj_drive_poll(drive, out, FJ_DRIVE_MAX_TX);
+    for (size_t i = 0U; i < n; i++) {
+        if ((out[i].id & FJ_PROTO_CMD_MASK) == FJ_PROTO_CMD_DRIVE_RESYNC_REQUEST) {
+            fj_can_frame_t answer;
+            answer.id = FJ_PROTO_CAN_ID(node, FJ_PROTO_CMD_HOST_RESYNC);
+            answer.dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
+            if (fj_secoc_tx_answer(host_tx, (uint16_t)out[i].id, out[i].data, FJ_PROTO_DLC, &out[i].data[FJ_PROTO_DLC],
+                                   (uint16_t)answer.id, answer.data, &answer.data[FJ_PROTO_DLC]) != FJ_SECOC_OK) {
+                return false;
+            }
+            (void)fj_drive_receive(drive, &answer);
+        }
+    }
+    return !fj_drive_needs_resync(drive);
+}
+
+/* With a key, the host's frame secured (its trailer, CAN FD length), outside the windows. */
+static bool tick_secure(fj_secoc_tx_t *host_tx, bool auth, fj_can_frame_t *frame)
+{
+    if (!auth) {
+        return true;
+    }
+    frame->dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
+    return fj_secoc_protect(host_tx, (uint16_t)frame->id, frame->data, FJ_PROTO_DLC, &frame->data[FJ_PROTO_DLC]) ==
+           FJ_SECOC_OK;
+}
+
+/* tick=N: the whole enabled drive, one Sensor frame in and one period out per window; auth: with a
+ * key (the Sensor frame verified, the VoltageCmd and Heartbeat secured), else E2E only (insecure). */
+static int run_tick(const fj_drive_config_t *cfg, unsigned long periods, bool auth)
 {
     static fj_drive_t drive;
+    static const uint8_t key[FJ_SIPHASH_KEY_BYTES] = {0x0F, 0x1E, 0x2D, 0x3C, 0x4B, 0x5A, 0x69, 0x78,
+                                                      0x87, 0x96, 0xA5, 0xB4, 0xC3, 0xD2, 0xE1, 0xF0};
     fj_drive_limits_t limits;
     fj_drive_limits_default(&limits);
     uint32_t bad = 0U;
@@ -343,6 +384,17 @@ static int run_tick(const fj_drive_config_t *cfg, unsigned long periods)
         return 1;
     }
     const uint8_t node = (uint8_t)cfg->drive.node;
+    fj_secoc_tx_t host_tx;
+    fj_secoc_tx_init(&host_tx, key, 0U);
+    if (auth) {
+        fj_drive_set_key(&drive, key);
+        if (!tick_resync(&drive, &host_tx, node)) {
+            printf("error tick_auth: the resync failed\n");
+            return 1;
+        }
+    } else {
+        fj_drive_allow_insecure(&drive);
+    }
     fj_proto_tx_t host;
     fj_proto_tx_t plant;
     fj_proto_tx_init(&host, node);
@@ -357,7 +409,7 @@ static int run_tick(const fj_drive_config_t *cfg, unsigned long periods)
         msg.cmd = FJ_CMD_STATE_REQUEST;
         msg.u.state_request.request = (uint8_t)requests[i];
         msg.u.state_request.seq = (uint8_t)(i + 1U);
-        if (fj_proto_tx_encode(&host, &msg, &frame) != FJ_PROTO_OK) {
+        if ((fj_proto_tx_encode(&host, &msg, &frame) != FJ_PROTO_OK) || !tick_secure(&host_tx, auth, &frame)) {
             return 1;
         }
         (void)fj_drive_receive(&drive, &frame);
@@ -376,7 +428,7 @@ static int run_tick(const fj_drive_config_t *cfg, unsigned long periods)
         msg.u.sensor.link_counts = raw.link_counts;
         msg.u.sensor.motor_counts = raw.motor_counts;
         msg.u.sensor.current_code = raw.current_code;
-        if (fj_proto_tx_encode(&plant, &msg, &frame) != FJ_PROTO_OK) {
+        if ((fj_proto_tx_encode(&plant, &msg, &frame) != FJ_PROTO_OK) || !tick_secure(&host_tx, auth, &frame)) {
             return 1;
         }
         fj_bench_mark();
@@ -386,8 +438,10 @@ static int run_tick(const fj_drive_config_t *cfg, unsigned long periods)
         frames_out += (unsigned long)n;
     }
     const int enabled = (fj_drive_state(&drive) == FJ_STATE_ENABLED) ? 1 : 0;
-    printf("fj_bench tick periods=%lu\n", periods);
+    printf("fj_bench tick periods=%lu auth=%d\n", periods, auth ? 1 : 0);
     printf("tick_periods %lu\n", periods);
+    printf("tick_auth %d\n", auth ? 1 : 0);
+    printf("tick_bad_mac %lu\n", (unsigned long)fj_drive_auth_count(&drive, FJ_SECOC_BAD_MAC));
     printf("tick_frames_out %lu\n", frames_out);
     printf("tick_enabled %d\n", enabled);
     return (enabled != 0) ? 0 : 1;
@@ -416,6 +470,7 @@ int main(int argc, char **argv)
     const unsigned long trace = arg_value(argc, argv, "trace", 0UL);
     const unsigned long mac = arg_value(argc, argv, "mac", 0UL);
     const unsigned long tick = arg_value(argc, argv, "tick", 0UL);
+    const unsigned long tick_auth = arg_value(argc, argv, "tick_auth", 0UL);
     double best_s = -1.0;
 
     if (mac != 0UL) {
@@ -425,7 +480,10 @@ int main(int argc, char **argv)
         return 1;
     }
     if (tick != 0UL) {
-        return run_tick(&cfg, tick);
+        return run_tick(&cfg, tick, false);
+    }
+    if (tick_auth != 0UL) {
+        return run_tick(&cfg, tick_auth, true);
     }
     for (unsigned long r = 0UL; (timed != 0UL) && (r < repeat); r++) {
         const clock_t t0 = clock();

@@ -257,6 +257,7 @@ int main(void)
         }
         fj_drive_fault(&drive, FJ_PROTO_FAULT_CONFIG);
     }
+    fj_drive_allow_insecure(&drive); /* classic CAN, no key this round (docs/authentication.md) */
 
 #if FJ_STM32G4_DRIVE_MODE
     fj_g4_pwm_init(); /* outputs off until ENABLED */

@@ -47,6 +47,7 @@ static fj_drive_config_t lab_config(void)
 static void start(const fj_drive_config_t *cfg)
 {
     FJ_CHECK(fj_drive_init(&drive, cfg, &limits, NULL) == FJ_OK);
+    fj_drive_allow_insecure(&drive); /* these tests are of the classic frames; test_drive_secoc.c has the key */
     fj_proto_tx_init(&host, NODE);
     fj_proto_tx_init(&plant, NODE);
     fj_proto_rx_init(&monitor, NODE, 15U);
