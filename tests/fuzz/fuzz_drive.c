@@ -11,15 +11,21 @@
  * - a tick returns at most cap frames, every one of them decodes, and (cap >= 1) the last one is the
  *   VoltageCmd, active exactly when ENABLED, carrying the drive's voltage to the millivolt;
  * - a frame for another node, or with a bad identifier, changes nothing but the rejection counters
- *   (command authority: state, errors, voltage, configuration and sensor data stay as they were).
+ *   (command authority: state, errors, voltage, configuration and sensor data stay as they were);
+ * - with a key (byte 0 bit 3), the secure receive path: the fuzzer's host secures its frames and keeps
+ *   both directions synced (it answers the drive's challenges), every frame the drive sends but
+ *   Telemetry is a 12-byte secured frame that verifies; a frame that does not verify (RAW, FORGED
+ *   under another key, REPLAY of the last secured one) changes nothing but the counters, or latches
+ *   exactly FJ_PROTO_FAULT_AUTH (AUTH_FAULT_COUNT bad MACs within the window).
  *
  * Input (every field is read as far as the input goes; missing bytes are 0):
  *   byte 0      base configuration: bit 0 = lab gains with nominal-gain scaling (else the paper's
- *               defaults), bit 1 = PID law, bit 2 = telemetry off
+ *               defaults), bit 1 = PID law, bit 2 = telemetry off, bit 3 = with a key (resynced at
+ *               start), else insecure (fj_drive_allow_insecure)
  *   byte 1      n = number of parameter writes before fj_drive_init (n % 8), then n x (index u8,
  *               value f32); if fj_drive_init refuses the result, the base configuration is used
  *   then ops, each an opcode byte (% OP_COUNT) and its operands:
- *     RAW        id u32, dlc u8, data[8]              any frame, as received
+ *     RAW        id u32, dlc u8, data[12]             any frame, as received
  *     PROTECTED  cmd u8, dlc u8, data[1..7]           our node, E2E CRC and counter made valid
  *     STATE      request u8 (% 8), seq u8             a StateRequest, encoded (invalid requests
  *                                                     are sent as PROTECTED frames)
@@ -35,7 +41,10 @@
  *     RUN        periods u8 (% 64), dlink i8, dmotor i8, code u16
  *                                                     lockstep periods (Sensor, Sync, tick) with
  *                                                     counts moving by dlink, dmotor per period
- *     SYNC_MISSED n u8 (% 16)                         n periods of the port's timer without a Sync */
+ *     SYNC_MISSED n u8 (% 16)                         n periods of the port's timer without a Sync
+ *     FORGED     cmd u8, data[8]                      with a key: a frame secured under another key
+ *     REPLAY                                          with a key: the last secured frame again
+ *     CHALLENGE  nonce u32                            with a key: the drive challenges the host (answered) */
 #include <stdbool.h>
 #include <stdint.h>
 #include <string.h>
@@ -45,6 +54,7 @@
 #include "fj_e2e.h"
 #include "fj_fuzz.h"
 #include "fj_params.h"
+#include "fj_secoc.h"
 
 enum {
     OP_RAW,
@@ -61,6 +71,9 @@ enum {
     OP_SHUTDOWN,
     OP_RUN,
     OP_SYNC_MISSED,
+    OP_FORGED,
+    OP_REPLAY,
+    OP_CHALLENGE,
     OP_COUNT
 };
 
@@ -71,6 +84,63 @@ static fj_drive_t drive;
 static fj_drive_limits_t limits; /* fj_drive_limits_default: a 12 V board */
 static fj_proto_tx_t host;       /* our side of the bus: host and plant, with valid E2E counters */
 static fj_proto_rx_t monitor;
+/* With a key: the host's freshness towards the drive, the drive's as the host checks it, another key's. */
+static const uint8_t KEY[FJ_SIPHASH_KEY_BYTES] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16};
+static const uint8_t OTHER_KEY[FJ_SIPHASH_KEY_BYTES] = {16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1};
+static bool keyed;
+static fj_secoc_tx_t host_tx;
+static fj_secoc_tx_t foreign_tx;
+static fj_secoc_rx_t host_rx;
+static fj_can_frame_t last_secured; /* REPLAY sends it again */
+static bool have_secured;
+
+static void receive(const fj_can_frame_t *f);
+
+/* With a key: what the drive sent, as the host reads it: its challenges answered, the rest verified. */
+static void host_reads(fj_can_frame_t *out, size_t n)
+{
+    for (size_t i = 0U; i < n; i++) {
+        fj_can_frame_t *f = &out[i];
+        const uint32_t cmd = f->id & FJ_PROTO_CMD_MASK;
+        if (cmd == FJ_PROTO_CMD_DRIVE_RESYNC_REQUEST) {
+            FJ_FUZZ_CHECK(f->dlc == FJ_PROTO_FD_LENGTH);
+            fj_can_frame_t answer;
+            memset(&answer, 0, sizeof answer);
+            answer.id = FJ_PROTO_CAN_ID(drive.rx.node, FJ_PROTO_CMD_HOST_RESYNC);
+            answer.dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
+            FJ_FUZZ_CHECK(fj_secoc_tx_answer(&host_tx, (uint16_t)f->id, f->data, FJ_PROTO_DLC, &f->data[FJ_PROTO_DLC],
+                                             (uint16_t)answer.id, answer.data,
+                                             &answer.data[FJ_PROTO_DLC]) == FJ_SECOC_OK);
+            receive(&answer);
+            FJ_FUZZ_CHECK(!fj_drive_needs_resync(&drive));
+            f->dlc = 0U; /* handled: not a codec frame */
+        } else if (cmd == FJ_PROTO_CMD_DRIVE_RESYNC) {
+            FJ_FUZZ_CHECK(fj_secoc_rx_resync(&host_rx, (uint16_t)f->id, f->data, FJ_PROTO_DLC,
+                                             &f->data[FJ_PROTO_DLC]) == FJ_SECOC_OK);
+            f->dlc = 0U;
+        } else if (cmd != (uint32_t)FJ_CMD_TELEMETRY) {
+            FJ_FUZZ_CHECK(f->dlc == FJ_PROTO_FD_LENGTH);
+            const bool synced = host_rx.synced; /* before our resync (the boot Heartbeat): NOT_SYNCED */
+            const fj_secoc_status_t st =
+                fj_secoc_verify(&host_rx, (uint16_t)f->id, f->data, FJ_PROTO_DLC, &f->data[FJ_PROTO_DLC]);
+            FJ_FUZZ_CHECK(st == (synced ? FJ_SECOC_OK : FJ_SECOC_NOT_SYNCED));
+            f->dlc = (uint8_t)FJ_PROTO_DLC; /* its payload, for the codec */
+        }
+    }
+}
+
+/* With a key, one of our frames secured (its trailer, 12 bytes); remembered for REPLAY. */
+static void secure(fj_can_frame_t *f, fj_secoc_tx_t *tx)
+{
+    if (keyed &&
+        (fj_secoc_protect(tx, (uint16_t)f->id, f->data, FJ_PROTO_DLC, &f->data[FJ_PROTO_DLC]) == FJ_SECOC_OK)) {
+        f->dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
+        if (tx == &host_tx) {
+            last_secured = *f;
+            have_secured = true;
+        }
+    }
+}
 
 static void base_config(fj_drive_config_t *cfg, uint8_t flags)
 {
@@ -106,11 +176,21 @@ static void check_voltage(void)
 }
 
 /* Every frame the drive sends decodes; a tick's burst ends with the VoltageCmd. */
-static void check_sent(const fj_can_frame_t *out, size_t n, size_t cap, bool is_tick)
+static void check_sent(fj_can_frame_t *out, size_t n, size_t cap, bool is_tick)
 {
     FJ_FUZZ_CHECK(n <= cap);
+    if (keyed) {
+        host_reads(out, n);
+    } else {
+        for (size_t i = 0U; i < n; i++) {
+            FJ_FUZZ_CHECK(out[i].dlc == FJ_PROTO_DLC); /* insecure: classic frames only */
+        }
+    }
     for (size_t i = 0U; i < n; i++) {
         fj_proto_msg_t m;
+        if (out[i].dlc == 0U) {
+            continue; /* a resync frame, handled by host_reads */
+        }
         FJ_FUZZ_CHECK(fj_proto_decode(&out[i], drive.tx.node, &m) == FJ_PROTO_OK);
         const bool last = (i + 1U == n);
         if (m.cmd == FJ_CMD_VOLTAGE_CMD) {
@@ -162,15 +242,33 @@ static bool ours(const fj_can_frame_t *f)
     return (f->id <= FJ_PROTO_ID_MAX) && ((f->id >> FJ_PROTO_NODE_SHIFT) == drive.rx.node);
 }
 
+/* With a key, a frame that did not verify: nothing changed but the counters, or AUTH latched. */
+static void check_refused(const fj_drive_t *before)
+{
+    FJ_FUZZ_CHECK(memcmp(&drive.cfg, &before->cfg, sizeof drive.cfg) == 0);
+    FJ_FUZZ_CHECK(memcmp(&drive.sensor, &before->sensor, sizeof drive.sensor) == 0);
+    FJ_FUZZ_CHECK(drive.sensor_new == before->sensor_new);
+    FJ_FUZZ_CHECK(drive.sync_step == before->sync_step);
+    FJ_FUZZ_CHECK(drive.seq_echo == before->seq_echo);
+    if (fj_drive_state(&drive) != before->state) {
+        FJ_FUZZ_CHECK(fj_drive_state(&drive) == FJ_STATE_FAULT);
+        FJ_FUZZ_CHECK((uint16_t)(fj_drive_errors(&drive) & ~before->errors) == FJ_PROTO_FAULT_AUTH);
+    }
+}
+
 static void receive(const fj_can_frame_t *f)
 {
     const bool foreign = !ours(f);
     static fj_drive_t before;
-    if (foreign) {
+    const bool track = foreign || keyed;
+    if (track) {
         before = drive;
     }
-    fj_drive_receive(&drive, f);
+    const fj_drive_rx_t rx = fj_drive_receive(&drive, f);
     check_voltage();
+    if (keyed && (rx == 0U)) {
+        check_refused(&before);
+    }
     if (foreign) {
         FJ_FUZZ_CHECK(fj_drive_state(&drive) == before.state);
         FJ_FUZZ_CHECK(fj_drive_errors(&drive) == before.errors);
@@ -189,6 +287,7 @@ static void send_msg(fj_proto_msg_t *m)
     fj_can_frame_t f;
     m->node = drive.rx.node;
     if (fj_proto_tx_encode(&host, m, &f) == FJ_PROTO_OK) {
+        secure(&f, &host_tx);
         receive(&f);
     }
 }
@@ -203,6 +302,9 @@ static void protected_frame(uint8_t cmd, uint8_t dlc, const uint8_t payload[7])
     const size_t c = (size_t)(cmd & FJ_PROTO_CMD_MASK);
     const uint8_t counter = (c < FJ_PROTO_CMD_COUNT) ? fj_e2e_tx_next(&host.tx[c]) : (uint8_t)(payload[0] & 0x0FU);
     fj_e2e_protect((uint16_t)f.id, counter, f.data, FJ_PROTO_DLC);
+    if (dlc == FJ_PROTO_DLC) {
+        secure(&f, &host_tx);
+    }
     receive(&f);
 }
 
@@ -247,6 +349,26 @@ static void init_drive(fj_fuzz_in_t *in)
     }
     fj_proto_tx_init(&host, (uint8_t)cfg.drive.node);
     fj_proto_rx_init(&monitor, (uint8_t)cfg.drive.node, 15U);
+    keyed = (flags & 8U) != 0U;
+    have_secured = false;
+    fj_secoc_tx_init(&host_tx, KEY, 0U);
+    fj_secoc_tx_init(&foreign_tx, OTHER_KEY, 0U);
+    fj_secoc_rx_init(&host_rx, KEY, 8U);
+    if (keyed) { /* both directions set up, as a host does before its first request */
+        fj_drive_set_key(&drive, KEY);
+        fj_drive_challenge(&drive, 0xC0FFEEU);
+        poll(OUT_SLOTS);
+        fj_can_frame_t ask;
+        memset(&ask, 0, sizeof ask);
+        ask.id = FJ_PROTO_CAN_ID(drive.rx.node, FJ_PROTO_CMD_HOST_RESYNC_REQUEST);
+        ask.dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
+        fj_secoc_rx_challenge(&host_rx, 0xBEEFU, (uint16_t)ask.id, ask.data, &ask.data[FJ_PROTO_DLC]);
+        receive(&ask);
+        poll(OUT_SLOTS);
+        FJ_FUZZ_CHECK(host_rx.synced && !fj_drive_needs_resync(&drive));
+    } else {
+        fj_drive_allow_insecure(&drive);
+    }
     check_voltage();
     FJ_FUZZ_CHECK(fj_drive_state(&drive) == FJ_STATE_DISABLED);
 }
@@ -393,6 +515,28 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
             break;
         }
+        case OP_FORGED: {
+            fj_can_frame_t f;
+            memset(&f, 0, sizeof f);
+            f.id = FJ_PROTO_CAN_ID(drive.rx.node, fj_fuzz_u8(&in) & FJ_PROTO_CMD_MASK);
+            f.dlc = (uint8_t)FJ_PROTO_DLC;
+            for (size_t i = 0U; i < FJ_PROTO_DLC; i++) {
+                f.data[i] = fj_fuzz_u8(&in);
+            }
+            foreign_tx.last = host_tx.last; /* at the freshness the drive expects next */
+            secure(&f, &foreign_tx);
+            receive(&f);
+            break;
+        }
+        case OP_REPLAY:
+            if (have_secured) {
+                receive(&last_secured);
+            }
+            break;
+        case OP_CHALLENGE:
+            fj_drive_challenge(&drive, fj_fuzz_u32(&in));
+            poll(OUT_SLOTS); /* the host answers it */
+            break;
         default:
             break;
         }

@@ -212,6 +212,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             break;
         case OP_SEND: {
             fj_can_frame_t f;
+            memset(&f, 0, sizeof f);
             f.id = fj_fuzz_u32(&in);
             f.dlc = fj_fuzz_u8(&in);
             for (size_t i = 0U; i < 8U; i++) {

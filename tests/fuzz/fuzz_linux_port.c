@@ -7,7 +7,7 @@
  * - fj_drive_invariants_hold(); fj_drive_voltage() finite and exactly 0 unless ENABLED;
  * - drain hands the drive exactly the whole-sized reads (frames_rx), reads until a short batch, and
  *   reports a Sync or a new Sensor only when the drive accepted one;
- * - every frame the port sends has a DLC <= 8; frames_tx + tx_errors is every frame handed to send;
+ * - every frame the port sends is classic with a DLC <= 8, or CAN FD (CANFD_FDF) of 12 bytes; frames_tx + tx_errors is every frame handed to send;
  *   a tick sends at most FJ_DRIVE_MAX_TX frames;
  * - the histograms count what was added (compute == ticks, latency <= ticks, period == ticks - 1);
  *   every percentile is a bin (< FJ_LINUX_HIST_BINS); ticks count one per fj_linux_tick;
@@ -17,8 +17,8 @@
  *
  * Input: byte 0 configuration (bit 0: lab gains), then ops, each an opcode byte (% OP_COUNT):
  *   FRAMES    n u8 (% 40), then n x (kind u8, id u32, dlc u8, data[8]): kind bit 0 = our node with a
- *             valid E2E CRC and counter (cmd = id % 32), bits 1-2 = the read's size (0: whole,
- *             1: short by one, 2: a CAN FD frame's 72 bytes, 3: 0); then fj_linux_drain
+ *             valid E2E CRC and counter (cmd = id % 32), bits 1-2 = the read's size (0: a classic
+ *             frame, 1: short by one, 2: a CAN FD frame's 72 bytes, 3: 0); then fj_linux_drain
  *   TICK      flags u8 (bit 0: stamped by a Sensor frame, bit 1: report timing), step u32 ns
  *             (the clock's advance per read)
  *   CLOCK     step u32 ns, or (step 0) a jump of u32 << 20 ns
@@ -41,7 +41,7 @@ enum { OP_FRAMES, OP_TICK, OP_CLOCK, OP_SYNC, OP_LATE, OP_DEADLINE, OP_SEND_FAIL
 #define MAX_QUEUE 64U
 
 typedef struct {
-    struct can_frame frames[MAX_QUEUE];
+    struct canfd_frame frames[MAX_QUEUE];
     unsigned int len[MAX_QUEUE];
     unsigned int queued, next, reads;
     uint64_t now, step;
@@ -54,7 +54,7 @@ static fj_drive_t drive;
 static fj_linux_port_t port;
 static fj_proto_tx_t host;
 
-static int fake_recv(void *ctx, struct can_frame *f, unsigned int *len, unsigned int max)
+static int fake_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max)
 {
     fake_t *k = ctx;
     FJ_FUZZ_CHECK(max == FJ_LINUX_RX_BATCH);
@@ -70,12 +70,13 @@ static int fake_recv(void *ctx, struct can_frame *f, unsigned int *len, unsigned
     return (n == 0U) ? -1 : (int)n; /* an empty queue: recvmmsg's -1 (EAGAIN) */
 }
 
-static int fake_send(void *ctx, const struct can_frame *f, unsigned int n)
+static int fake_send(void *ctx, const struct canfd_frame *f, unsigned int n)
 {
     fake_t *k = ctx;
     FJ_FUZZ_CHECK(n >= 1U && n <= FJ_DRIVE_MAX_TX);
     for (unsigned int i = 0U; i < n; i++) {
-        FJ_FUZZ_CHECK(f[i].can_dlc <= 8U);
+        FJ_FUZZ_CHECK((f[i].len <= 8U && f[i].flags == 0U) ||
+                      (f[i].len == FJ_PROTO_FD_LENGTH && (f[i].flags & CANFD_FDF) != 0U));
     }
     k->sent_max = (n > k->sent_max) ? n : k->sent_max;
     if (k->send_limit < 0) {
@@ -85,6 +86,12 @@ static int fake_send(void *ctx, const struct can_frame *f, unsigned int n)
         return -1;
     }
     return (k->send_limit < (int)n) ? k->send_limit : (int)n;
+}
+
+static uint32_t fake_nonce(void *ctx)
+{
+    fake_t *k = ctx;
+    return (uint32_t)(k->now ^ (k->now >> 32U));
 }
 
 static uint64_t fake_now(void *ctx)
@@ -124,22 +131,22 @@ static void check_percentiles(void) /* at the end: a percentile walks 20000 bins
 static void queue_frame(fj_fuzz_in_t *in)
 {
     const uint8_t kind = fj_fuzz_u8(in);
-    struct can_frame f;
+    struct canfd_frame f;
     memset(&f, 0, sizeof f);
     f.can_id = fj_fuzz_u32(in);
-    f.can_dlc = fj_fuzz_u8(in);
+    f.len = fj_fuzz_u8(in);
     for (size_t i = 0U; i < 8U; i++) {
         f.data[i] = fj_fuzz_u8(in);
     }
     if ((kind & 1U) != 0U) { /* ours, E2E-valid: reaches the decoders and the drive's state machine */
         const uint32_t cmd = f.can_id & FJ_PROTO_CMD_MASK;
         f.can_id = FJ_PROTO_CAN_ID(fj_drive_node(&drive), cmd);
-        f.can_dlc = FJ_PROTO_DLC;
+        f.len = FJ_PROTO_DLC;
         const uint8_t counter = (cmd < FJ_PROTO_CMD_COUNT) ? fj_e2e_tx_next(&host.tx[cmd]) : 0U;
         fj_e2e_protect((uint16_t)f.can_id, counter, f.data, FJ_PROTO_DLC);
     }
-    static const unsigned int sizes[4] = {(unsigned int)sizeof(struct can_frame),
-                                          (unsigned int)sizeof(struct can_frame) - 1U, 72U, 0U};
+    static const unsigned int sizes[4] = {(unsigned int)CAN_MTU, (unsigned int)CAN_MTU - 1U, (unsigned int)CANFD_MTU,
+                                          0U};
     if (fake.queued < MAX_QUEUE) {
         fake.frames[fake.queued] = f;
         fake.len[fake.queued] = sizes[(kind >> 1U) & 3U];
@@ -151,7 +158,7 @@ static void drain(void)
 {
     unsigned int whole = 0U;
     for (unsigned int i = fake.next; i < fake.queued; i++) {
-        whole += (fake.len[i] == (unsigned int)sizeof(struct can_frame)) ? 1U : 0U;
+        whole += ((fake.len[i] == (unsigned int)CAN_MTU) || (fake.len[i] == (unsigned int)CANFD_MTU)) ? 1U : 0U;
     }
     const unsigned int pending = fake.queued - fake.next;
     const uint64_t rx_before = port.stats.frames_rx;
@@ -193,7 +200,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     drive = initialised[fj_fuzz_u8(&in) & 1U];
     fj_proto_tx_init(&host, fj_drive_node(&drive));
-    const fj_linux_io_t io = {&fake, fake_recv, fake_send, fake_now};
+    const fj_linux_io_t io = {&fake, fake_recv, fake_send, fake_now, fake_nonce};
     fj_linux_port_init(&port, &drive, &io);
     while (fj_fuzz_more(&in)) {
         const uint8_t op = (uint8_t)(fj_fuzz_u8(&in) % OP_COUNT);

@@ -4,7 +4,7 @@
  *
  * Input: byte 0 = the node argument (any value: FJ_PROTO_NODE_ANY, 1 .. 63, and invalid ones),
  * byte 1 = the receiver's max_delta, then frames of 13 bytes each: id (u32, little-endian, SocketCAN
- * flag bits included), dlc (u8, any value), data[8].
+ * flag bits included), dlc (u8, any value), data[12] (fj_can_frame_t).
  *
  * Invariants checked for every frame:
  * - decode's result is one of its documented codes; classify agrees with it on ID/NODE/CMD/DLC;

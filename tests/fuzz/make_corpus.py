@@ -24,7 +24,8 @@ CORPUS = Path(__file__).resolve().parent / "corpus"
 
 # fuzz_drive.c opcodes
 (OP_RAW, OP_PROTECTED, OP_STATE, OP_SENSOR, OP_PARAM, OP_REFERENCE, OP_TICK, OP_POLL, OP_SYNC,
- OP_FAULT, OP_TIMING, OP_SHUTDOWN, OP_RUN, OP_SYNC_MISSED) = range(14)
+ OP_FAULT, OP_TIMING, OP_SHUTDOWN, OP_RUN, OP_SYNC_MISSED, OP_FORGED, OP_REPLAY, OP_CHALLENGE) = range(17)
+KEYED = 8  # fuzz_drive.c byte 0 bit 3: the drive has a key
 DISABLE, READY, ENABLE, FAULT_RESET = 1, 2, 3, 4
 CAN_EFF_FLAG, CAN_RTR_FLAG = 0x80000000, 0x40000000
 
@@ -45,8 +46,10 @@ def i32(x: int) -> bytes:
     return struct.pack("<i", x)
 
 
-def frame_record(can_id: int, dlc: int, data: bytes) -> bytes:
-    return u32(can_id) + bytes([dlc & 0xFF]) + (data + bytes(8))[:8]
+def frame_record(can_id: int, dlc: int, data: bytes, size: int = 12) -> bytes:
+    """id u32, dlc u8, data[size]: fj_can_frame_t's 12 bytes (up to a secured CAN FD frame's), or the
+    classic 8 that fuzz_g4_can's SEND reads."""
+    return u32(can_id) + bytes([dlc & 0xFF]) + (data + bytes(size))[:size]
 
 
 # ----------------------------------------------------------------------------- proto decode
@@ -135,6 +138,18 @@ class DriveSeed:
         self.b += bytes([OP_SHUTDOWN])
         return self
 
+    def forged(self, cmd: int, data: bytes) -> DriveSeed:
+        self.b += bytes([OP_FORGED, cmd]) + (data + bytes(8))[:8]
+        return self
+
+    def replay(self) -> DriveSeed:
+        self.b += bytes([OP_REPLAY])
+        return self
+
+    def challenge(self, nonce: int) -> DriveSeed:
+        self.b += bytes([OP_CHALLENGE]) + u32(nonce)
+        return self
+
     def enable(self) -> DriveSeed:
         return self.state(READY, 1).poll().state(ENABLE, 2).poll()
 
@@ -167,6 +182,13 @@ def drive_corpus(idx: dict[str, int]) -> dict[str, bytes]:
         .protected(17, 8, bytes(7)).protected(proto.Cmd.VOLTAGE_CMD, 8, bytes(7)).run(3).data(),
         "port_events": DriveSeed().timing(1000, 120, 60, 5, 3).enable().run(20).fault(0x0004).tick()
         .state(FAULT_RESET, 3).shutdown().tick().data(),
+        "keyed_enable_run": DriveSeed(flags=1 | KEYED).enable().run(40).state(DISABLE, 3).tick().data(),
+        "keyed_foreign_frames": DriveSeed(flags=1 | KEYED).enable().run(3).replay()
+        .forged(proto.Cmd.STATE_REQUEST, bytes(8)).forged(proto.Cmd.SENSOR, bytes(range(8)))
+        .raw(proto.can_id(1, proto.Cmd.STATE_REQUEST), 8, other).raw(proto.can_id(1, proto.Cmd.SENSOR), 12, bytes(12))
+        .challenge(0x1234).run(3).forged(proto.Cmd.SYNC, bytes(8)).forged(proto.Cmd.PARAM_REQUEST, bytes(8))
+        .forged(proto.Cmd.REFERENCE, bytes(8)).forged(proto.Cmd.SENSOR_AUX, bytes(8)).forged(proto.Cmd.SYNC, bytes(8))
+        .forged(proto.Cmd.STATE_REQUEST, bytes(8)).tick().state(FAULT_RESET, 4).poll().data(),
         "extreme_sensors": DriveSeed().enable().sensor(0x7FFFFFFF, -0x80000000, 4095).tick()
         .sensor(0, 0, 0).tick().sensor(524287, -524288, 2048).tick().run(10, 127, -128, 0).data(),
     }
@@ -218,7 +240,7 @@ def linux_port_corpus() -> dict[str, bytes]:
 
     def ours(cmd: proto.Cmd, signals: dict[str, int], read: int = WHOLE) -> bytes:
         data = codec.encode(cmd, {**signals, "e2e_counter": 0}, node=1)
-        return bytes([1 | read << 1]) + frame_record(int(cmd), 8, data)
+        return bytes([1 | read << 1]) + frame_record(int(cmd), 8, data, size=8)
 
     def frames(*records: bytes) -> bytes:
         return bytes([LP_FRAMES, len(records)]) + b"".join(records)
@@ -244,8 +266,8 @@ def linux_port_corpus() -> dict[str, bytes]:
     odd_reads = frames(
         ours(proto.Cmd.SYNC, {"time_us": 0, "step": 0}, SHORT_READ),
         ours(proto.Cmd.SYNC, {"time_us": 0, "step": 0}, FD_READ),
-        bytes([0]) + frame_record(0x7FF, 15, bytes(range(8))),  # a DLC above 8, not ours
-        bytes([0]) + frame_record(CAN_EFF_FLAG | 0x21, 8, bytes(8)),
+        bytes([0]) + frame_record(0x7FF, 15, bytes(range(8)), size=8),  # a DLC above 8, not ours
+        bytes([0]) + frame_record(CAN_EFF_FLAG | 0x21, 8, bytes(8), size=8),
     )
     send_fail = enable + bytes([LP_SEND_FAIL, 2]) + period(1) + bytes([LP_SEND_FAIL, 255]) + period(2)
     timing = enable + tick(3, 0xFFFFFFFF) + bytes([LP_CLOCK, 0, 0, 0, 0]) + u32(0xFFFFFFFF) + tick(3, 7)
@@ -302,7 +324,7 @@ def g4_can_corpus() -> dict[str, bytes]:
     sync = codec.encode(proto.Cmd.SYNC, {"time_us": 1000, "step": 1, "e2e_counter": 1})
     ours = element(proto.can_id(1, proto.Cmd.SENSOR), 8, sensor) + element(proto.can_id(1, proto.Cmd.SYNC), 8, sync)
     receive = bytes([G4_RECEIVE, 4])
-    send = bytes([G4_SEND]) + frame_record(proto.can_id(1, proto.Cmd.VOLTAGE_CMD), 8, bytes(range(8)))
+    send = bytes([G4_SEND]) + frame_record(proto.can_id(1, proto.Cmd.VOLTAGE_CMD), 8, bytes(range(8)), size=8)
     return {
         "sensor_and_sync": bytes([0]) + ours + receive,
         "rejected_kinds": bytes([0])

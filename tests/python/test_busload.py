@@ -81,18 +81,40 @@ def test_options_change_the_frame_set() -> None:
 
 
 def test_cli_prints_the_table_and_the_total(capsys: pytest.CaptureFixture[str]) -> None:
-    assert cli.main(["busload", "--rate-hz", "1000", "--bitrate", "1000000", "--nodes", "1", "--telemetry", "--limit", "50"]) == 0
+    """--insecure: the classic frames of a drive without a key, counted bit by bit here."""
+    classic = ["busload", "--insecure"]
+    assert cli.main([*classic, "--rate-hz", "1000", "--bitrate", "1000000", "--nodes", "1", "--telemetry", "--limit", "50"]) == 0
     out = capsys.readouterr().out
     assert "45.90%" in out and "limit 50 %: ok" in out
     for name in ("Sync", "Sensor", "VoltageCmd", "Heartbeat", "Telemetry", "total"):
         assert name in out
-    assert cli.main(["busload", "--limit", "40"]) == 1
+    assert cli.main([*classic, "--limit", "40"]) == 1
     capsys.readouterr()
-    assert cli.main(["busload", "--no-telemetry", "--json"]) == 0
+    assert cli.main([*classic, "--no-telemetry", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["load_percent"] == pytest.approx(42.525)
     assert all(f["name"] != "Telemetry" for f in rep["frames"])
     assert cli.main(["busload", "--nodes", "0"]) == 2
+
+
+def test_cli_default_is_the_authenticated_fd_frame_set_within_40_percent(capsys: pytest.CaptureFixture[str]) -> None:
+    """Without --insecure: the frames with a key (the secured ones CAN FD with BRS at 5 Mbit/s data,
+    Telemetry classic), issue 17's bar of 40 % of 1 Mbit/s at 1 kHz with telemetry."""
+    from flexjoint.can import fdload
+
+    assert cli.main(["busload", "--rate-hz", "1000", "--telemetry", "--limit", "40", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    frames = {f["name"]: f for f in rep["frames"]}
+    assert frames["Sensor"]["length"] == 12 and frames["Sensor"]["secured"] and frames["Telemetry"]["length"] == 8
+    secured_s = fdload.fd_frame_time_worst(12)  # each secured frame once per period or slower
+    telemetry_s = B.frame_bits_worst(8) / 1e6
+    by_hand = secured_s * (3 * 1000 + 10 * 4 + 10 + 100) + telemetry_s * 250  # Sync, Sensor, VoltageCmd; events; HB; aux
+    assert rep["load"] == pytest.approx(by_hand) and rep["load_percent"] <= 40.0 and not rep["over_limit"]
+    assert rep["data_bitrate"] == fdload.DATA_BITRATE
+    assert cli.main(["busload", "--data-bitrate", "1000000", "--limit", "40"]) == 1  # without BRS: over
+    assert "EXCEEDED" in capsys.readouterr().out
+    assert cli.main(["busload", "--stuffing", "none"]) == 2  # the FD model is worst-case only
+    assert "--stuffing none" in capsys.readouterr().err
 
 
 def test_cli_help_explains_every_flag(capsys: pytest.CaptureFixture[str]) -> None:
@@ -115,6 +137,8 @@ def test_cli_help_explains_every_flag(capsys: pytest.CaptureFixture[str]) -> Non
         "--limit",
         "--json",
         "--dbc",
+        "--insecure",
+        "--data-bitrate",
     ):
         assert flag in out
     sub = next(a for a in cli.build_parser()._actions if a.choices and "busload" in a.choices)

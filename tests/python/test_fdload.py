@@ -47,7 +47,10 @@ def test_secured_frame_set_within_40_percent_at_1_khz() -> None:
     for f in rep.frames:
         assert f.length >= f.payload + (secoc.TRAILER_BYTES if f.secured else 0)
     assert by_name["VoltageCmd"].secured and by_name["Sensor"].secured and not by_name["Telemetry"].secured
-    assert len(fdload.SECURED) == len(Cmd) - 1
+    assert sum(r.secured for r in rep.frames) == len(Cmd) - 1  # all but Telemetry (protocol.secured)
+    telemetry = next(r for r in rep.frames if r.name == "Telemetry")
+    assert not telemetry.secured and telemetry.length == 8  # a classic frame, as fj-drive sends it
+    assert telemetry.time_us == busload.frame_bits_worst(8)
     # the same frames without bit-rate switching would not fit: BRS is what makes room for the MAC
     assert fdload.secured_load(1000.0, data=1_000_000).load > 0.40
     assert "total" in fdload.table(rep)

@@ -35,6 +35,26 @@ def flexjoint(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[s
     )
 
 
+def _steady(can_id: int, payload: bytes) -> bytes:
+    """A payload without what the set-up left in it: a Heartbeat's frames_rejected (byte 5) counts the
+    answers to a challenge the drive had replaced before they came (the resync at start, as timed)."""
+    if can_id & 0x1F != 4:
+        return payload
+    return payload[:5] + b"\0" + payload[6:]
+
+
+def run_frames(log: Path) -> list[tuple[float, int, bytes, bool]]:
+    """A run's frames from its first Sync on: log time, ID, payload (the 8 bytes before the SecOC
+    trailer, which a fresh key per run makes different), direction."""
+    import can
+
+    frames = [
+        (m.timestamp, m.arbitration_id, _steady(m.arbitration_id, bytes(m.data[:8])), m.is_rx) for m in can.LogReader(str(log))
+    ]
+    first_sync = next(i for i, f in enumerate(frames) if f[1] & 0x1F == 0)
+    return frames[first_sync:]
+
+
 def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
     runs = []
     for name in ("a", "b"):
@@ -43,14 +63,24 @@ def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
         runs.append(tmp_path / name)
     log_a, log_b = ((r / "candump.log").read_bytes() for r in runs)
     assert len(log_a.splitlines()) > 4000
-    assert log_a == log_b  # byte-identical frame logs, whatever the machine's speed
+    # The same frames from the first Sync on, whatever the machine's speed: each run has its own key and
+    # nonces (so its MACs and resync frames differ), its payloads and times are the same.
+    assert run_frames(runs[0] / "candump.log") == run_frames(runs[1] / "candump.log")
+    import can
+
+    sensors = [m for m in can.LogReader(str(runs[0] / "candump.log")) if m.arbitration_id == 0x022]
+    assert sensors and all(m.is_fd and len(m.data) == 12 for m in sensors)  # secured: CAN FD, payload and trailer
     series = np.load(runs[0] / "timeseries.npz")
     reference = sim.run(scenario.load("lab", [s for s in SHORT if s != "--set"]), progress=False).series
     for key in ("truth.q1", "truth.q2", "truth.i", "truth.u_applied", "drive.y_r"):
         assert np.array_equal(series[key], reference[key]), key  # the same trajectory and reference, bit for bit
     summary = json.loads((runs[0] / "summary.json").read_text())
     assert summary["bounded"] and summary["command_timeouts"] == 0
-    assert summary["frames"]["rejected"] == 0 and summary["frames"]["drive_rejected"] == 0
+    assert summary["frames"]["drive_rejected"] == 0  # every frame of ours verified at the drive
+    auth = summary["drive_stats"]["auth"]
+    assert auth["ok"] > 4000 and auth["bad_mac"] == auth["stale"] == auth["bad_challenge"] == 0
+    # the host: nothing refused but, at most, the drive's boot Heartbeat before the resync
+    assert set(summary["frames"]["rejected_by_reason"]) <= {"NOT_SYNCED"} and summary["frames"]["rejected"] <= 1
     assert 0.0 < summary["bus_load"]["fraction"] < 0.5
     print(f"lockstep over vcan: {summary['realtime_factor']:.2f}x real time")
     # The run's LCM log alone gives the same summary (issue 6), with every frame and Heartbeat in it.

@@ -97,16 +97,29 @@ class _Socket:
 
 
 @SETTINGS
-@given(st.lists(st.binary(min_size=0, max_size=link.CAN_FRAME.size + 8), min_size=1, max_size=10))
+@given(
+    st.lists(
+        st.one_of(
+            st.binary(min_size=0, max_size=link.CANFD_FRAME.size + 8),
+            st.binary(min_size=link.CAN_FRAME.size, max_size=link.CAN_FRAME.size),
+            st.binary(min_size=link.CANFD_FRAME.size, max_size=link.CANFD_FRAME.size),
+        ),
+        min_size=1,
+        max_size=10,
+    )
+)
 def test_the_raw_socket_link_reads_any_datagram_as_a_frame_or_nothing(datagrams: list[bytes]) -> None:
+    """A classic frame's 16 bytes (at most 8 of data) or a CAN FD frame's 72 (at most 64), else nothing."""
     sock = _Socket(datagrams)
     raw = link.RawSocketLink(sock)  # type: ignore[arg-type]  # a duck: what the link calls on a socket
     for datagram in datagrams:
         got = raw._read()
-        if len(datagram) < link.CAN_FRAME.size:
+        datagram = datagram[: link.CANFD_FRAME.size]  # what one recv of a CAN FD frame's size reads
+        if len(datagram) not in (link.CAN_FRAME.size, link.CANFD_FRAME.size):
             assert got is None
             continue
-        assert got is not None and len(got.data) <= 8
+        assert got is not None and len(got.data) <= (8 if len(datagram) == link.CAN_FRAME.size else 64)
+        assert len(got.data) == min(datagram[4], 8 if len(datagram) == link.CAN_FRAME.size else 64)
         assert 0 <= got.can_id <= (0x1FFFFFFF if got.extended else 0x7FF)
         flags = int.from_bytes(datagram[:4], "little" if socket.htons(1) != 1 else "big")
         assert got.remote == bool(flags & (link.CAN_RTR_FLAG | link.CAN_ERR_FLAG))

@@ -2,10 +2,10 @@
 Heartbeat, exactly as the protocol says (protocol/README.md).
 
 ``DriveClient`` is what the emulator (``runs/emulator.py``, a subclass that adds the plant) and
-``flexjoint drive`` share: one frame built in :meth:`DriveClient.encode` (the alive counter and CRC;
-the place where a message authentication code will be added), sent through a ``link.Link``, each
-received frame checked by the protocol's receive pipeline (``protocol.Receiver``) and the drive's
-Heartbeat kept. The hooks ``_frames_of``, ``_on_received``, ``_on_rejected`` and ``handle`` let the
+``flexjoint drive`` share: one frame built in :meth:`DriveClient.encode` (the alive counter and CRC,
+and with a key the SecOC trailer of ``can/auth.py``), sent through a ``link.Link``, each received
+frame verified (with a key), checked by the protocol's receive pipeline (``protocol.Receiver``) and
+the drive's Heartbeat kept; :meth:`DriveClient.establish` sets up both directions' freshness. The hooks ``_frames_of``, ``_on_received``, ``_on_rejected`` and ``handle`` let the
 emulator inject faults, log and count without a second copy of any exchange.
 
 Every exchange is bounded in time and raises :class:`DriveError` with a message naming the drive,
@@ -16,6 +16,7 @@ other than the one asked for.
 from __future__ import annotations
 
 import itertools
+import math
 import random
 import struct
 import time
@@ -24,12 +25,16 @@ from dataclasses import dataclass
 from typing import Any
 
 from flexjoint import core
+from flexjoint.can import auth
 from flexjoint.can import protocol as proto
 from flexjoint.can.link import Link, Received
 
 RETRY_S = 0.1
 """A ParamRequest without an answer this long is sent again, on a drive that runs its own periods
 (``DriveClient.lockstep`` False): a write or a read is idempotent."""
+RESYNC_S = 0.1
+"""A HostResyncRequest is sent again after this long without its answer (and at most this often when
+the drive's frames come NOT_SYNCED or STALE), as the drive repeats its own challenge."""
 REQUEST_BACKOFF_S = (0.1, 0.2, 0.4, 0.8)
 """A StateRequest without its Heartbeat this long is sent again (a new seq), the waits growing to the
 last one and bounded by the request's timeout (``DriveClient.request``): one stray frame that shifts
@@ -63,11 +68,13 @@ class Heartbeat:
     frames_rejected: int
     e2e_errors: int
     deadline_misses: int
+    insecure: int = 0  # 1: a drive without a key (fj-drive --insecure)
 
     @classmethod
     def of(cls, frame: proto.Frame) -> Heartbeat:
         s = frame.signals
-        return cls(*(int(s[k]) for k in ("state", "errors", "seq_echo", "frames_rejected", "e2e_errors", "deadline_misses")))
+        names = ("state", "errors", "seq_echo", "frames_rejected", "e2e_errors", "deadline_misses", "insecure")
+        return cls(*(int(s[k]) for k in names))
 
     @property
     def state_name(self) -> str:
@@ -109,11 +116,15 @@ class DriveClient:
         lockstep: bool,
         max_delta: int = DEFAULT_MAX_DELTA,
         codec: proto.Codec | None = None,
+        key: bytes | None = None,
     ) -> None:
         self.link = link
         self.node = node
         self.iface = iface
         self.lockstep = lockstep
+        self.session = auth.Session(node, key) if key is not None else None
+        """With a key: the freshness of both directions (``can/auth.py``); None: classic frames."""
+        self._challenged = -math.inf  # monotonic time of our last HostResyncRequest
         self.sender = proto.Sender(node, codec)
         self.receiver = proto.Receiver(node, max_delta=max_delta, codec=self.sender.codec)
         self.drive_state = -1  # the last Heartbeat's, -1 before any
@@ -129,11 +140,14 @@ class DriveClient:
 
     def encode(self, cmd: proto.Cmd, signals: Mapping[str, Any], counter: int | None = None) -> tuple[int, bytes]:
         """The one place a frame for the drive is built: ``(can_id, data)`` with its alive counter
-        (the next of this ID, ``protocol.Sender``, or ``counter``) and CRC."""
+        (the next of this ID, ``protocol.Sender``, or ``counter``) and CRC, and with a key the SecOC
+        trailer (the next freshness value: a secured CAN FD frame of 12 bytes)."""
         if counter is None:
-            return self.sender.encode(cmd, signals)
-        data = self.sender.codec.encode(cmd, {**signals, "e2e_counter": counter}, node=self.node)
-        return proto.can_id(self.node, cmd), data
+            can_id, data = self.sender.encode(cmd, signals)
+        else:
+            can_id = proto.can_id(self.node, cmd)
+            data = self.sender.codec.encode(cmd, {**signals, "e2e_counter": counter}, node=self.node)
+        return can_id, (self.session.protect(can_id, data) if self.session is not None else data)
 
     def _frames_of(self, cmd: proto.Cmd, signals: Mapping[str, Any]) -> list[tuple[int, bytes]]:
         """What goes on the bus for one frame of ours (the emulator's fault injection may change it)."""
@@ -176,7 +190,19 @@ class DriveClient:
         if raw is None:
             return None
         self._on_received(raw)
-        got = self.receiver.receive(raw.can_id, raw.data, extended=raw.extended, remote=raw.remote)
+        data = raw.data
+        if self.session is not None and not (raw.extended or raw.remote):
+            accepted = self.session.accept(raw.can_id, raw.data)
+            if accepted.replies:
+                self._transmit_all(accepted.replies)  # HostResync: the drive's receiver syncs on it
+            if accepted.verdict:
+                self._on_rejected(accepted.verdict)
+                if accepted.verdict in ("NOT_SYNCED", "STALE"):
+                    self.resync(min_interval=RESYNC_S)
+            if accepted.payload is None:
+                return None
+            data = accepted.payload
+        got = self.receiver.receive(raw.can_id, data, extended=raw.extended, remote=raw.remote)
         if got.frame is None:
             self._on_rejected(got.status.name if got.result == proto.ErrorCode.E2E else got.result.name)
             return None
@@ -189,6 +215,49 @@ class DriveClient:
             if not self._has_pending():
                 return
             self.receive(0.0)
+
+    # ---- authentication ----
+
+    def resync(self, min_interval: float = 0.0) -> bool:
+        """With a key, sends a HostResyncRequest (its answer, DriveResync, syncs our receiver), at most
+        once per ``min_interval`` s; True if one was sent."""
+        now = time.monotonic()
+        if self.session is None or now - self._challenged < min_interval:
+            return False
+        self._challenged = now
+        self._transmit_all([self.session.challenge()])
+        return True
+
+    def establish(self, timeout: float = 2.0, alive: Callable[[], bool] | None = None) -> None:
+        """With a key, sets up both directions' freshness before any other exchange: our challenge
+        answered by the drive (DriveResync) and the drive's challenge (DriveResyncRequest, sent at its
+        start and every 100 ms while it has none) answered by us. The challenge is repeated every
+        ``RESYNC_S``. Raises DriveError naming what is missing after ``timeout`` (or once ``alive``
+        says the drive's process ended). Without a key it does nothing."""
+        session = self.session
+        if session is None:
+            return
+        for _ in range(FLUSH_MAX_FRAMES):  # from before this session (challenges the drive has replaced since)
+            if not self._has_pending() or self.link.recv(0.0) is None:
+                break
+        end = time.monotonic() + timeout
+        while not (session.synced and session.answered):
+            if time.monotonic() >= end or (alive is not None and not alive()):
+                missing = [
+                    *([] if session.synced else ["no DriveResync answered our HostResyncRequest"]),
+                    *([] if session.answered else ["no DriveResyncRequest came to answer"]),
+                ]
+                raise DriveError(
+                    f"drive node {self.node} did not set up authentication within {timeout:g} s: {'; '.join(missing)} "
+                    f"(refused: {session.counts or 'none'}; does it have the same key? is fj-drive running on {self.iface}?)"
+                )
+            if not session.synced:
+                self.resync(min_interval=RESYNC_S)
+            self.receive(0.02)
+        # Our answer may have met a challenge the drive had already replaced (it repeats its own every
+        # 100 ms): a ping, repeated with back-off until its Heartbeat verifies, shows that the drive
+        # takes our frames (and answering its next challenge, should one come, is in receive()).
+        self.ping(max(end - time.monotonic(), 1.0))
 
     # ---- the state machine, through the protocol ----
 
@@ -398,8 +467,9 @@ class SessionClient(DriveClient):
         lockstep: bool,
         max_delta: int = DEFAULT_MAX_DELTA,
         codec: proto.Codec | None = None,
+        key: bytes | None = None,
     ) -> None:
-        super().__init__(link, node, iface, lockstep, max_delta, codec)
+        super().__init__(link, node, iface, lockstep, max_delta, codec, key)
         self._aligned: set[proto.Cmd] = set()
         self._seq = random.randrange(256)
 

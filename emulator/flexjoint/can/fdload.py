@@ -1,5 +1,6 @@
-"""Worst-case bus load of the flexjoint frame set as authenticated CAN FD frames with bit-rate
-switching (the layouts proposed in ``docs/authentication.md``; the frames are not changed yet).
+"""Worst-case bus load of the flexjoint frame set as the drive and the host send it with a key:
+the secured frames (``protocol.secured``) as CAN FD frames of 12 bytes with bit-rate switching, the
+others (Telemetry) as classic 8-byte frames (docs/authentication.md). ``flexjoint busload`` prints it.
 
     python -c "from flexjoint.can import fdload; print(fdload.table(fdload.secured_load()))"
 
@@ -23,20 +24,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from collections.abc import Sequence
+
 from flexjoint.can import secoc
-from flexjoint.can.busload import frame_set
-from flexjoint.can.protocol import Cmd, split_id
+from flexjoint.can.busload import FrameRate, frame_bits_worst, frame_set
+from flexjoint.can.protocol import secured, split_id
 
 __all__ = [
     "FD_LENGTHS",
     "NOMINAL_BITRATE",
     "DATA_BITRATE",
-    "SECURED",
     "fd_length",
     "fd_bits_worst",
     "fd_frame_time_worst",
+    "frame_time_worst",
     "FdFrame",
     "FdLoad",
+    "fd_load",
     "secured_load",
     "table",
 ]
@@ -47,21 +51,6 @@ DATA_BITRATE = 5_000_000  # moteus: 1 Mbit/s arbitration, 5 Mbit/s data
 _ARBITRATION_BITS = 17  # SOF, 11-bit ID, RRS, IDE, FDF, res, BRS
 _ARBITRATION_STUFF = (_ARBITRATION_BITS - 1) // 4
 _TAIL_BITS = 13  # CRC delimiter, ACK slot, ACK delimiter, EOF, intermission
-
-SECURED = frozenset(
-    {
-        Cmd.SYNC,  # host -> drive: starts the drive's period in lockstep
-        Cmd.STATE_REQUEST,
-        Cmd.SENSOR,  # HIL: the measurements the law acts on
-        Cmd.SENSOR_AUX,  # HIL: the supply voltage, the drive's voltage limit
-        Cmd.REFERENCE,
-        Cmd.PARAM_REQUEST,
-        Cmd.VOLTAGE_CMD,  # drive -> host: what the emulated power stage applies
-        Cmd.HEARTBEAT,  # drive -> host: state, faults and the insecure flag the host acts on
-        Cmd.PARAM_RESPONSE,
-    }
-)
-"""The frames that carry the MAC trailer: every frame a receiver acts on (Telemetry is only logged)."""
 
 
 def fd_length(n: int) -> int:
@@ -98,7 +87,8 @@ class FdFrame:
     """Bytes of the classic frame's payload (the E2E header and signals)."""
     secured: bool
     length: int
-    """FD data length: the payload, plus the 4-byte trailer when secured, padded up."""
+    """Data length on the wire: a secured frame's payload and 4-byte trailer as CAN FD (padded up to
+    an FD length), else the classic payload."""
     rate_hz: float
     time_us: float
     load: float
@@ -112,24 +102,41 @@ class FdLoad:
     load: float
 
 
+def frame_time_worst(n: int, nominal: int = NOMINAL_BITRATE, data: int = DATA_BITRATE) -> float:
+    """Seconds on the bus of a frame of ``n`` data bytes as fj-drive and the host send it: a classic
+    frame up to 8 bytes, else CAN FD with BRS (padded up to an FD length); worst-case stuffing."""
+    if n <= 8:
+        if nominal <= 0:
+            raise ValueError("bit rates must be > 0")
+        return frame_bits_worst(n) / nominal
+    return fd_frame_time_worst(fd_length(n), nominal, data)
+
+
+def fd_load(frames: Sequence[FrameRate], nominal: int = NOMINAL_BITRATE, data: int = DATA_BITRATE) -> FdLoad:
+    """The load of ``frames`` (:func:`frame_set`'s, classic payloads) with a key: each secured one with
+    the trailer as a CAN FD frame with BRS, the others classic (``frame_time_worst``)."""
+    rows = []
+    for f in frames:
+        is_secured = secured(split_id(f.can_id)[1])
+        length = f.dlc + (secoc.TRAILER_BYTES if is_secured else 0)
+        length = fd_length(length) if length > 8 else length
+        t = frame_time_worst(length, nominal, data)
+        rows.append(FdFrame(f.name, f.can_id, f.dlc, is_secured, length, rate_hz=f.rate_hz, time_us=1e6 * t, load=t * f.rate_hz))
+    return FdLoad(nominal, data, rows, sum(r.load for r in rows))
+
+
 def secured_load(
     rate_hz: float = 1000.0, nominal: int = NOMINAL_BITRATE, data: int = DATA_BITRATE, telemetry: bool = True
 ) -> FdLoad:
-    """Every frame of :func:`frame_set` as an FD frame with BRS, the SECURED ones with the trailer."""
-    rows = []
-    for f in frame_set(rate_hz, telemetry=telemetry):
-        secured = Cmd(split_id(f.can_id)[1]) in SECURED
-        length = fd_length(f.dlc + (secoc.TRAILER_BYTES if secured else 0))
-        t = fd_frame_time_worst(length, nominal, data)
-        rows.append(FdFrame(f.name, f.can_id, f.dlc, secured, length, rate_hz=f.rate_hz, time_us=1e6 * t, load=t * f.rate_hz))
-    return FdLoad(nominal, data, rows, sum(r.load for r in rows))
+    """:func:`fd_load` of :func:`frame_set` at ``rate_hz`` (its default rates, one node)."""
+    return fd_load(frame_set(rate_hz, telemetry=telemetry), nominal, data)
 
 
 def table(rep: FdLoad) -> str:
     lines = [
-        f"CAN FD with BRS: {rep.nominal_bitrate / 1e6:g} Mbit/s arbitration, {rep.data_bitrate / 1e6:g} Mbit/s data, "
-        "worst-case stuffing",
-        f"{'frame':<14} {'ID':>6} {'bytes':>5} {'MAC':>3} {'FD':>3} {'us':>6} {'rate/Hz':>9} {'load':>8}",
+        f"authenticated frames: CAN FD with BRS, {rep.nominal_bitrate / 1e6:g} Mbit/s arbitration, "
+        f"{rep.data_bitrate / 1e6:g} Mbit/s data; the others classic; worst-case stuffing",
+        f"{'frame':<14} {'ID':>6} {'bytes':>5} {'MAC':>3} {'len':>3} {'us':>6} {'rate/Hz':>9} {'load':>8}",
     ]
     for r in rep.frames:
         lines.append(

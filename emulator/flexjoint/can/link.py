@@ -22,7 +22,18 @@ from collections.abc import Sequence
 from typing import Any, NamedTuple, Protocol
 
 CAN_FRAME = struct.Struct("=IB3x8s")  # struct can_frame: can_id, can_dlc, pad, res0, res1, data[8]
+CANFD_FRAME = struct.Struct("=IBB2x64s")  # struct canfd_frame: can_id, len, flags, res0, res1, data[64]
 CAN_EFF_FLAG, CAN_RTR_FLAG, CAN_ERR_FLAG = 0x80000000, 0x40000000, 0x20000000
+CANFD_BRS, CANFD_FDF = 0x01, 0x04  # bit-rate switching; a CAN FD frame (linux/can.h)
+CLASSIC_MAX = 8  # data bytes of a classic frame: longer ones (the secured frames, 12) go as CAN FD with BRS
+
+
+def pack_frame(can_id: int, data: bytes) -> bytes:
+    """One frame as the kernel takes it: ``struct can_frame`` (up to 8 bytes), else ``struct
+    canfd_frame`` with bit-rate switching (a socket with CAN_RAW_FD_FRAMES, python-can ``fd=True``)."""
+    if len(data) <= CLASSIC_MAX:
+        return CAN_FRAME.pack(can_id, len(data), data)
+    return CANFD_FRAME.pack(can_id, len(data), CANFD_BRS | CANFD_FDF, data)
 
 
 class Received(NamedTuple):
@@ -30,6 +41,25 @@ class Received(NamedTuple):
     data: bytes
     extended: bool
     remote: bool  # a remote or error frame (never one of ours)
+
+
+def unpack_frame(raw: bytes) -> Received | None:
+    """A datagram of a raw CAN socket: ``struct can_frame`` (16 bytes: its DLC, at most 8 bytes of
+    data) or, on a socket with CAN_RAW_FD_FRAMES, ``struct canfd_frame`` (72 bytes: its length); any
+    other size is no frame (None)."""
+    if len(raw) == CANFD_FRAME.size:
+        can_id, length, _flags, data = CANFD_FRAME.unpack(raw)
+    elif len(raw) == CAN_FRAME.size:
+        can_id, length, data = CAN_FRAME.unpack(raw)
+    else:
+        return None
+    extended = bool(can_id & CAN_EFF_FLAG)
+    return Received(
+        can_id & (0x1FFFFFFF if extended else 0x7FF),
+        data[: min(length, len(data))],
+        extended,
+        bool(can_id & (CAN_RTR_FLAG | CAN_ERR_FLAG)),
+    )
 
 
 class Link(Protocol):
@@ -64,7 +94,8 @@ class BusLink:
         self._message = can.Message
 
     def send(self, can_id: int, data: bytes) -> None:
-        self.bus.send(self._message(arbitration_id=can_id, data=data, is_extended_id=False))
+        fd = len(data) > CLASSIC_MAX
+        self.bus.send(self._message(arbitration_id=can_id, data=data, is_extended_id=False, is_fd=fd, bitrate_switch=fd))
 
     def send_all(self, frames: Sequence[tuple[int, bytes]]) -> None:
         for can_id, data in frames:
@@ -106,12 +137,12 @@ class RawSocketLink:
             return None
 
     def send(self, can_id: int, data: bytes) -> None:
-        self.sock.send(CAN_FRAME.pack(can_id, len(data), data))
+        self.sock.send(pack_frame(can_id, data))
 
     def send_all(self, frames: Sequence[tuple[int, bytes]]) -> None:
         if len(frames) > 1 and _SENDMMSG.call is not None and len(frames) <= _SENDMMSG.capacity:
             for i, (can_id, data) in enumerate(frames):
-                CAN_FRAME.pack_into(_SENDMMSG.buffer, i * CAN_FRAME.size, can_id, len(data), data)
+                _SENDMMSG.put(i, pack_frame(can_id, data))
             sent = _SENDMMSG.call(self.sock.fileno(), _SENDMMSG.headers, len(frames), 0)
             if sent == len(frames):
                 return
@@ -125,17 +156,7 @@ class RawSocketLink:
         return self._read()
 
     def _read(self) -> Received | None:
-        raw = self.sock.recv(CAN_FRAME.size)
-        if len(raw) < CAN_FRAME.size:
-            return None  # a CAN FD frame on a classic bus: python-can would drop it too
-        can_id, dlc, data = CAN_FRAME.unpack(raw)
-        extended = bool(can_id & CAN_EFF_FLAG)
-        return Received(
-            can_id & (0x1FFFFFFF if extended else 0x7FF),
-            data[: min(dlc, 8)],
-            extended,
-            bool(can_id & (CAN_RTR_FLAG | CAN_ERR_FLAG)),
-        )
+        return unpack_frame(self.sock.recv(CANFD_FRAME.size))
 
     def pending(self) -> bool:
         return bool(select.select(self._wait, [], [], 0.0)[0])
@@ -162,22 +183,29 @@ class _MMsgHdr(ctypes.Structure):  # struct mmsghdr
 
 
 class _Sendmmsg:
-    """libc ``sendmmsg`` (Linux) over a fixed buffer of ``capacity`` CAN frames (Python has none)."""
+    """libc ``sendmmsg`` (Linux) over a fixed buffer of ``capacity`` CAN frames (Python has none),
+    each slot as large as a CAN FD frame; a slot's iov length is its frame's (:meth:`put`)."""
 
     capacity = 8
 
     def __init__(self) -> None:
-        self.buffer = ctypes.create_string_buffer(CAN_FRAME.size * self.capacity)
+        self.buffer = ctypes.create_string_buffer(CANFD_FRAME.size * self.capacity)
         self.iov = (_Iovec * self.capacity)()
         self.headers = (_MMsgHdr * self.capacity)()
         base = ctypes.addressof(self.buffer)
         for i in range(self.capacity):
-            self.iov[i].base, self.iov[i].len = base + i * CAN_FRAME.size, CAN_FRAME.size
+            self.iov[i].base, self.iov[i].len = base + i * CANFD_FRAME.size, CAN_FRAME.size
             self.headers[i].hdr.iov, self.headers[i].hdr.iovlen = ctypes.pointer(self.iov[i]), 1
+
         try:
             self.call: Any = ctypes.CDLL(None, use_errno=True).sendmmsg
         except (OSError, AttributeError):
             self.call = None
+
+    def put(self, i: int, frame: bytes) -> None:
+        """Frame i of the next call: ``pack_frame``'s bytes (16 classic, 72 CAN FD)."""
+        ctypes.memmove(ctypes.addressof(self.buffer) + i * CANFD_FRAME.size, frame, len(frame))
+        self.iov[i].len = len(frame)
 
 
 _SENDMMSG = _Sendmmsg()

@@ -120,7 +120,12 @@ class Decoder:
         """Frames of ours that were rejected, by ``ErrorCode`` name."""
 
     def decode(self, frame: LoggedFrame) -> DecodedFrame:
-        got = self._receivers(frame.can_id).receive(frame.can_id, frame.data, extended=frame.extended, remote=frame.remote)
+        resync = _resync_frame(self.codec, frame)
+        if resync is not None:
+            self.statuses[resync.status] += 1
+            return resync
+        payload = proto.listened(frame.can_id, frame.data) if not frame.extended else frame.data
+        got = self._receivers(frame.can_id).receive(frame.can_id, payload, extended=frame.extended, remote=frame.remote)
         if got.result in _NOT_OURS:
             out = DecodedFrame(frame, None, None, UNKNOWN, got.result.name, got.detail)
         else:
@@ -128,7 +133,7 @@ class Decoder:
             status = NOT_CHECKED if got.result == proto.ErrorCode.DLC else got.status.name
             detail = got.detail.partition(": ")[2] or got.detail
             signals = got.frame.signals if got.frame is not None else self._fields(frame)
-            out = DecodedFrame(frame, self.codec.name(cmd), node, status, got.result.name, detail, dict(signals))
+            out = DecodedFrame(frame, self.codec.name(cmd), node, status, got.result.name, detail, {**signals, **_trailer(frame)})
             if got.result != proto.ErrorCode.OK:
                 self.rejected[got.result.name] += 1
         self.statuses[out.status] += 1
@@ -137,7 +142,7 @@ class Decoder:
     def _fields(self, frame: LoggedFrame) -> dict[str, float | int]:
         """The signals of a rejected frame where its fields decode (without the E2E check)."""
         try:
-            return self.codec.decode(frame.can_id, frame.data, proto.NODE_ANY).signals
+            return self.codec.decode(frame.can_id, proto.listened(frame.can_id, frame.data), proto.NODE_ANY).signals
         except proto.DecodeError:
             return {}
 
@@ -153,6 +158,31 @@ class Decoder:
         statuses = ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items())) or "none"
         rejected = ", ".join(f"{k} {v}" for k, v in sorted(self.rejected.items())) or "none"
         return f"frames {s['frames']}: {statuses}; rejected: {rejected}; corrupt lines {corrupt}"
+
+
+def _trailer(frame: LoggedFrame) -> dict[str, float | int]:
+    """A secured frame's SecOC trailer as signals (``secoc_fv``, ``secoc_mac``: shown, not verified:
+    a log's reader has no key); nothing for another frame."""
+    if frame.extended or len(frame.data) != proto.FD_LENGTH:
+        return {}
+    word = int.from_bytes(frame.data[proto.DLC :], "big")
+    return {"secoc_fv": word >> 28, "secoc_mac": word & 0x0FFFFFFF}
+
+
+def _resync_frame(codec: proto.Codec, frame: LoggedFrame) -> DecodedFrame | None:
+    """A frame of the authenticated resync (HostResyncRequest, DriveResync, ...): its two words and
+    trailer by the DBC's names, ``NOT_CHECKED`` (no E2E header; the MAC needs the key); None for
+    another frame."""
+    node, cmd = proto.split_id(frame.can_id)
+    if frame.extended or frame.remote or not 1 <= node <= proto.NODE_MAX or cmd not in proto.RESYNC_CMDS:
+        return None
+    name = codec.db.get_message_by_frame_id(proto.can_id(proto.NODE_DEFAULT, cmd)).name
+    if len(frame.data) != proto.FD_LENGTH:
+        return DecodedFrame(frame, name, node, NOT_CHECKED, proto.ErrorCode.DLC.name, f"{len(frame.data)} bytes, not 12")
+    msg = codec.db.get_message_by_name(name)
+    words = [s.name.removeprefix(f"{name}_") for s in sorted(msg.signals, key=lambda s: s.start) if s.length == 32]
+    values = {w: int.from_bytes(frame.data[4 * i : 4 * i + 4], "little") for i, w in enumerate(words)}
+    return DecodedFrame(frame, name, node, NOT_CHECKED, proto.ErrorCode.OK.name, "", {**values, **_trailer(frame)})
 
 
 def _frame_of(msg: Any, line: int) -> LoggedFrame:

@@ -63,6 +63,7 @@ __all__ = [
     "TRAILER_SIGNALS",
     "RESYNC_CMDS",
     "secured",
+    "listened",
     "FAULT_BITS",
     "STATE_NAMES",
     "fault_names",
@@ -315,6 +316,15 @@ RESYNC_CMDS = frozenset({CMD_HOST_RESYNC_REQUEST, CMD_DRIVE_RESYNC, CMD_DRIVE_RE
 def secured(cmd: int) -> bool:
     """Whether frames of ``cmd`` carry the SecOC trailer when the drive has a key (``SECURED_CMDS``)."""
     return 0 <= cmd < 32 and bool((SECURED_CMDS >> cmd) & 1)
+
+
+def listened(can_id_: int, data: bytes | bytearray) -> bytes:
+    """What a listener without the key (a log's decoder, the bridge, a monitor) decodes of a frame: a
+    secured frame's payload, its 8 bytes before the SecOC trailer (which it cannot verify); any other
+    frame as it is. The drive and the host verify the trailer first (fj_drive.c, ``can/auth.py``)."""
+    if len(data) == FD_LENGTH and can_id_ <= ID_MAX and secured(can_id_ & CMD_MASK):
+        return bytes(data[:DLC])
+    return bytes(data)
 
 
 def fault_names(bits: int, sep: str = "|") -> str:

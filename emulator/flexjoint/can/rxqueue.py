@@ -5,6 +5,7 @@ A listener that falls behind loses frames in its socket's receive queue, silentl
 
 * ``SO_RXQ_OVFL``: every frame carries, as ancillary data, how many frames the kernel has dropped
   on this socket so far, so a gap in what was read is known to be the kernel's, and counted;
+* ``CAN_RAW_FD_FRAMES``: the secured CAN FD frames as well as the classic ones;
 * ``SO_TIMESTAMP``: the time each frame arrived (not when it was read, which is late in a batch);
 * a large receive buffer (``SO_RCVBUFFORCE`` as root, else ``SO_RCVBUF`` up to ``rmem_max``): a
   stall of the reader of a second or more at the rate of a lockstep run;
@@ -19,7 +20,7 @@ import socket
 import struct
 from typing import NamedTuple
 
-from flexjoint.can.link import CAN_EFF_FLAG, CAN_ERR_FLAG, CAN_FRAME, CAN_RTR_FLAG
+from flexjoint.can.link import CANFD_FRAME, unpack_frame
 
 SO_TIMESTAMP, SO_RXQ_OVFL, SO_RCVBUFFORCE = 29, 40, 33  # <asm-generic/socket.h>
 TIMEVAL = struct.Struct("@ll")
@@ -59,6 +60,7 @@ class RxQueue:
             except PermissionError:
                 self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
             self.rcvbuf = self.sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+            self.sock.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FD_FRAMES, 1)  # the secured frames too
             self.sock.bind((channel,))
         except OSError:
             self.sock.close()
@@ -73,11 +75,12 @@ class RxQueue:
         frames: list[RxFrame] = []
         while len(frames) < BATCH:
             try:
-                raw, anc, _flags, _addr = self.sock.recvmsg(CAN_FRAME.size, self._anc, socket.MSG_DONTWAIT)
+                raw, anc, _flags, _addr = self.sock.recvmsg(CANFD_FRAME.size, self._anc, socket.MSG_DONTWAIT)
             except BlockingIOError:
                 break
-            if len(raw) < CAN_FRAME.size:
-                continue  # a CAN FD frame on a classic bus: python-can would drop it too
+            frame = unpack_frame(raw)
+            if frame is None:
+                continue
             stamp = 0.0
             for level, kind, value in anc:
                 if level == socket.SOL_SOCKET and kind == SO_TIMESTAMP and len(value) >= TIMEVAL.size:
@@ -85,18 +88,7 @@ class RxQueue:
                     stamp = sec + usec * 1e-6
                 elif level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(value) >= DROPS.size:
                     self.dropped = DROPS.unpack_from(value)[0]
-            can_id, dlc, data = CAN_FRAME.unpack(raw)
-            extended = bool(can_id & CAN_EFF_FLAG)
-            frames.append(
-                RxFrame(
-                    stamp,
-                    can_id & (0x1FFFFFFF if extended else 0x7FF),
-                    data[: min(dlc, 8)],
-                    extended,
-                    bool(can_id & (CAN_RTR_FLAG | CAN_ERR_FLAG)),
-                    self.dropped,
-                )
-            )
+            frames.append(RxFrame(stamp, frame.can_id, frame.data, frame.extended, frame.remote, self.dropped))
         return frames
 
     def kernel_drops(self) -> int:

@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from flexjoint.can import busload, protocol
+from flexjoint.can import busload, fdload, protocol
 from flexjoint.commands.common import Subparsers
 
 
@@ -15,9 +15,26 @@ def add_parser(sub: Subparsers) -> None:
         "busload",
         help="worst-case CAN bus load of the frame set",
         description="Worst-case CAN bus load of the flexjoint frames (protocol/flexjoint.dbc) "
-        "at a given control rate: a table of every frame and the total.",
-        epilog="Frame bits, 11-bit ID, n data bytes, with the 3-bit intermission: worst case "
-        "47 + 8n + floor((34 + 8n - 1)/4) (135 for n = 8); without stuffing 47 + 8n.",
+        "at a given control rate: a table of every frame and the total. By default the frames as a "
+        "drive with a key sends them (docs/authentication.md): each secured frame (its payload and "
+        "the 4-byte SecOC trailer) a 12-byte CAN FD frame with bit-rate switching, Telemetry classic; "
+        "--insecure: the classic 8-byte frames of a drive without a key.",
+        epilog="Classic frame bits, 11-bit ID, n data bytes, with the 3-bit intermission: worst case "
+        "47 + 8n + floor((34 + 8n - 1)/4) (135 for n = 8); without stuffing 47 + 8n. CAN FD: "
+        "flexjoint.can.fdload (ISO 11898-1:2015, worst-case stuffing), the data phase at --data-bitrate.",
+    )
+    ap.add_argument(
+        "--insecure",
+        action="store_true",
+        help="the classic 8-byte frames of a drive without a key (fj-drive --insecure), no CAN FD",
+    )
+    ap.add_argument(
+        "--data-bitrate",
+        type=int,
+        default=fdload.DATA_BITRATE,
+        metavar="BIT/S",
+        help=f"CAN FD data-phase bit rate with BRS (default {fdload.DATA_BITRATE}: an assumption, as moteus "
+        "uses; the bus's transceivers and controllers set it)",
     )
     ap.add_argument(
         "--rate-hz",
@@ -86,10 +103,17 @@ def run(args: argparse.Namespace) -> int:
             nodes=args.nodes,
             codec=protocol.Codec(args.dbc),
         )
+        if not args.insecure and args.stuffing != "worst":
+            raise ValueError("--stuffing none is for the classic frames (--insecure): the CAN FD model is worst-case")
+        if not args.insecure and args.data_bitrate <= 0:
+            raise ValueError(f"--data-bitrate must be > 0 (got {args.data_bitrate})")
         rep = busload.bus_load(frames, args.bitrate, args.stuffing)
+        fd = None if args.insecure else fdload.fd_load(frames, args.bitrate, args.data_bitrate)
     except (ValueError, OSError) as e:
         print(f"flexjoint busload: error: {e}", file=sys.stderr)
         return 2
+    if fd is not None:
+        return _print_fd(args, fd)
     over = args.limit is not None and 100.0 * rep.load > args.limit
     if args.json:
         print(json.dumps({**rep.as_dict(), "limit_percent": args.limit, "over_limit": over}, indent=1))
@@ -101,6 +125,30 @@ def run(args: argparse.Namespace) -> int:
             f"sync {'on' if args.sync else 'off'}"
         )
         print(busload.table(rep, header))
+        if args.limit is not None:
+            print(f"limit {args.limit:g} %: {'EXCEEDED' if over else 'ok'}")
+    return 1 if over else 0
+
+
+def _print_fd(args: argparse.Namespace, rep: fdload.FdLoad) -> int:
+    """The authenticated frame set's table (or JSON); 0, or 1 over ``--limit``."""
+    over = args.limit is not None and 100.0 * rep.load > args.limit
+    if args.json:
+        body = {
+            "nominal_bitrate": rep.nominal_bitrate,
+            "data_bitrate": rep.data_bitrate,
+            "frames": [vars(f) for f in rep.frames],
+            "load": rep.load,
+            "load_percent": 100.0 * rep.load,
+        }
+        print(json.dumps({**body, "limit_percent": args.limit, "over_limit": over}, indent=1))
+    else:
+        print(
+            f"flexjoint bus load: {args.nodes} node(s), control {args.rate_hz:g} Hz, telemetry "
+            f"{'1/' + str(args.telemetry_divider) if args.telemetry else 'off'}, sync {'on' if args.sync else 'off'}, "
+            "with authentication"
+        )
+        print(fdload.table(rep))
         if args.limit is not None:
             print(f"limit {args.limit:g} %: {'EXCEEDED' if over else 'ok'}")
     return 1 if over else 0

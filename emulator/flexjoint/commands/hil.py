@@ -49,6 +49,17 @@ def add_parser(sub: Subparsers) -> None:
             help="paced by the monotonic clock at the control rate; misses and latency counted",
         )
         p.add_argument(
+            "--key",
+            metavar="FILE",
+            help="the drive's 16-byte key (a file of exactly 16 bytes, mode 0600 or stricter): authenticated "
+            "CAN FD frames both ways (docs/authentication.md). "
+            + (
+                "Default: a fresh random key for this run, handed to fj-drive in a temporary file"
+                if start_drive
+                else "Default: none, for a drive started without a key (fj-drive --insecure), classic frames"
+            ),
+        )
+        p.add_argument(
             "--out",
             metavar="DIR",
             help=f"output folder (default: out/{name}-SCENARIO); replaced as a whole, if flexjoint wrote it",
@@ -82,6 +93,10 @@ def run(args: argparse.Namespace) -> int:
     out = out_dir(args, f"{args.command}-{scenario.name}")  # so is the output folder
     if args.lcm:
         check_url(args.lcm)  # and the --lcm URL
+    if args.key is not None:
+        from flexjoint.runs.hil import key_of
+
+        key_of(args.key)  # and the key file, before any guest boots
     if args.start_drive:
         from flexjoint.runs.hil import drive_binary
 
@@ -93,6 +108,8 @@ def run(args: argparse.Namespace) -> int:
         return elsewhere
     from flexjoint.runs import hil  # here: a rerun in the guest says so without waiting for it
 
+    drive_key = hil.key_of(args.key) if args.key is not None else None
+
     summary = hil.run(
         scenario,
         out,
@@ -102,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
         start_drive=args.start_drive,
         lcm_url=args.lcm,
         lcm_bundle=args.lcm_bundle,
+        key=drive_key,
     )
     if summary["first_drive_error"]:  # the headline of a faulted run, before the table
         print(f"{args.command} {scenario.name}: {summary['first_drive_error']}")

@@ -134,7 +134,7 @@ class Bridge:
         self._publish(lcm_types.CH_CAN, lcm_types.can_frame_message(utime, f.can_id, f.data, tx))
         receiver = self._receivers(f.can_id)
         lost_before = receiver.e2e_lost
-        got = receiver.receive(f.can_id, f.data, extended=f.extended, remote=f.remote)
+        got = receiver.receive(f.can_id, proto.listened(f.can_id, f.data), extended=f.extended, remote=f.remote)
         self.counts.e2e_lost += receiver.e2e_lost - lost_before
         if got.frame is None:
             reason = got.status.name if got.result == proto.ErrorCode.E2E else got.result.name

@@ -216,6 +216,10 @@ def heartbeats(frames: Iterable[tuple[float, int, bytes, bool]]) -> Iterator[tup
         if tx or (can_id & protocol.CMD_MASK) != protocol.Cmd.HEARTBEAT:
             continue
         try:
-            yield t, can_id >> protocol.NODE_SHIFT, _codec().decode(can_id, data, protocol.NODE_ANY).signals
+            yield (
+                t,
+                can_id >> protocol.NODE_SHIFT,
+                _codec().decode(can_id, protocol.listened(can_id, data), protocol.NODE_ANY).signals,
+            )
         except protocol.DecodeError:
             continue  # the emulator counts bad frames; a log or monitor only misses one Heartbeat

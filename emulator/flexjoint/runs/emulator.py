@@ -179,7 +179,10 @@ def _message(t: float, can_id: int, data: bytes, tx: bool) -> Any:
     """A frame of the log as a ``can.Message`` (``is_rx``: not sent by the emulator)."""
     import can
 
-    return can.Message(timestamp=t, arbitration_id=can_id, data=data, is_extended_id=can_id > 0x7FF, is_rx=not tx)
+    fd = len(data) > 8  # a secured frame: CAN FD with bit-rate switching
+    return can.Message(
+        timestamp=t, arbitration_id=can_id, data=data, is_extended_id=can_id > 0x7FF, is_rx=not tx, is_fd=fd, bitrate_switch=fd
+    )
 
 
 @dataclass
@@ -222,8 +225,11 @@ class Emulator(DriveClient):
         max_consecutive_timeouts: int = 5,
         faults: FaultInjector | None = None,
         publisher: Any = None,
+        key: bytes | None = None,
     ) -> None:
-        super().__init__(link_for(bus), scenario.integer("drive.node"), iface, lockstep, max_delta=3)
+        """``key``: the drive's (authenticated CAN FD frames both ways, ``DriveClient.establish`` sets
+        them up); None: classic frames, a drive without a key (``fj-drive --insecure``)."""
+        super().__init__(link_for(bus), scenario.integer("drive.node"), iface, lockstep, max_delta=3, key=key)
         self.scenario = scenario
         self.log = FrameLog(iface)
         self.counters = Counters()

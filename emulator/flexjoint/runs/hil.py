@@ -21,12 +21,15 @@ import math
 import os
 import signal
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from flexjoint.can import auth, fdload, secoc
 from flexjoint.can.busload import frame_bits_exact
+from flexjoint.can.client import DriveError
 from flexjoint.can.protocol import fault_names
 from flexjoint.lcm import live as lcmlive
 from flexjoint.lcm import types as lcm_types
@@ -71,11 +74,16 @@ def drive_binary(build: bool = True) -> Path:
 
 
 def bus_load(frames: list[tuple[float, int, bytes, bool]], duration_s: float, bitrate: int) -> dict[str, float]:
-    """Bits on the wire (with the stuff bits of each frame) of the run's ``frames`` (those after the
-    drive was configured and enabled) over its duration, as a share of ``bitrate`` (the scenario's
-    ``bus.bitrate``)."""
-    bits = sum(frame_bits_exact(can_id, data) for _, can_id, data, _ in frames)
-    return {"bits": bits, "bitrate": bitrate, "fraction": bits / duration_s / bitrate if duration_s > 0 else 0.0}
+    """Bus time of the run's ``frames`` (those after the drive was configured and enabled) over its
+    duration, as a share: a classic frame's bits on the wire with its stuff bits at ``bitrate`` (the
+    scenario's ``bus.bitrate``); a secured CAN FD frame's worst case with BRS (``fdload``, the data
+    phase at its default rate). ``bits``: that time in bits at ``bitrate``."""
+    seconds = sum(
+        frame_bits_exact(can_id, data) / bitrate if len(data) <= 8 else fdload.frame_time_worst(len(data), bitrate)
+        for _, can_id, data, _ in frames
+    )
+    bits = round(seconds * bitrate)
+    return {"bits": bits, "bitrate": bitrate, "fraction": seconds / duration_s if duration_s > 0 else 0.0}
 
 
 def syscall_cost_us(calls: int = 400) -> float:
@@ -102,6 +110,26 @@ def first_drive_error(frames: list[tuple[float, int, bytes, bool]], command_time
     if command_timeouts:
         return f"no VoltageCmd in time ({command_timeouts} command timeouts)"
     return "drive in FAULT without fault bits in its Heartbeats"
+
+
+def key_of(path: str | os.PathLike[str]) -> bytes:
+    """The key of a ``--key FILE`` (``auth.read_key``: 16 bytes, mode 0600 or stricter); EmulatorError
+    in one line otherwise."""
+    try:
+        return auth.read_key(path)
+    except auth.KeyFileError as err:
+        raise EmulatorError(str(err)) from None
+
+
+def fresh_key_file(folder: Path) -> tuple[Path, bytes]:
+    """A random key (``os.urandom``) for one run, written 0600 into ``folder`` (the run's temporary
+    folder, never the run folder: the key is in no output) for fj-drive's ``--key``."""
+    key = os.urandom(secoc.KEY_BYTES)
+    path = folder / "drive.key"
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "wb") as f:
+        f.write(key)
+    return path, key
 
 
 def _stop_drive(drive: subprocess.Popen[bytes]) -> int | None:
@@ -174,16 +202,19 @@ def run(
     start_drive: bool = True,
     lcm_url: str | None = None,
     lcm_bundle: int = lcm_types.DEFAULT_BUNDLE_TICKS,
+    key: bytes | None = None,
 ) -> RunSummary:
     """One closed-loop run over CAN; with ``start_drive`` False the drive is already on the bus
     (``flexjoint emulate``: a flashed board, or an fj-drive started by hand). With ``lcm_url`` the
     run is published live and recorded by lcm-logger (``live.lcm``), ``lcm_bundle`` control periods
-    a message (``lcmlive.Publisher``)."""
+    a message (``lcmlive.Publisher``). ``key``: the drive's (16 bytes: authenticated frames); with
+    ``start_drive`` and no key, a fresh one for this run (``fresh_key_file``); without a key and
+    without ``start_drive``, the drive on the bus must run without one (``fj-drive --insecure``)."""
     import can
 
     exe = drive_binary() if start_drive else None
     caught: list[str] = []
-    with terminate_as_interrupt(caught):
+    with terminate_as_interrupt(caught), tempfile.TemporaryDirectory(prefix="flexjoint-hil-") as temp:
         work = _start_folder(out_dir, scenario)
         try:
             stats_path = work / "drive_stats.json"
@@ -191,6 +222,12 @@ def run(
             drive: subprocess.Popen[bytes] | None = None
             drive_died: int | None = None
             if exe is not None:
+                if key is None:
+                    key_path, key = fresh_key_file(Path(temp))
+                else:
+                    key_path = Path(temp) / "drive.key"
+                    key_path.write_bytes(key)
+                    key_path.chmod(0o600)
                 with drive_log.open("w") as log_file:
                     drive = subprocess.Popen(
                         [
@@ -200,7 +237,8 @@ def run(
                             "--can",
                             iface,
                             "--lockstep" if lockstep else "--realtime",
-                            "--insecure",  # this stage: classic frames (the key file per run is next)
+                            "--key",
+                            str(key_path),
                             "--stats",
                             str(stats_path),
                         ],
@@ -208,7 +246,7 @@ def run(
                         stderr=subprocess.STDOUT,
                         preexec_fn=die_with_parent(signal.SIGTERM),  # flexjoint SIGKILLed: 0 V, its statistics, exit
                     )
-            bus = can.Bus(interface="socketcan", channel=iface)
+            bus = can.Bus(interface="socketcan", channel=iface, fd=True)  # the secured frames are CAN FD
             live: lcmlive.LiveLog | None = None
             publisher: lcmlive.Publisher | None = None
             wall = 0.0
@@ -218,13 +256,19 @@ def run(
             try:
                 if lcm_url:
                     live, publisher = _start_live_log(lcm_url, work, scenario, lcm_bundle)
-                emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher)
+                emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher, key=key)
                 emulator.log.stream_to(work / "candump.log")
                 if drive is not None:
                     started = drive
-                    emulator.await_heartbeat(2.0, alive=lambda: started.poll() is None)  # its announcement
+                    try:  # the resync of both directions: the drive challenges at its start
+                        emulator.establish(5.0, alive=lambda: started.poll() is None)
+                    except DriveError:
+                        if drive.poll() is None:
+                            raise
                     if drive.poll() is not None:
                         raise EmulatorError(f"fj-drive exited at start ({drive.returncode}):\n{drive_log.read_text()}")
+                else:
+                    emulator.establish(5.0)  # a drive with a key on the bus (without one: nothing to set up)
                 emulator.configure()  # DISABLED: the scenario's parameters over CAN
                 emulator.enable()
                 setup_frames = len(emulator.log)  # the configuration and enable exchange, not in the bus load

@@ -26,6 +26,7 @@
  */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <fcntl.h>
 #include <inttypes.h>
 #include <linux/can.h>
 #include <linux/can/raw.h>
@@ -40,7 +41,9 @@
 #include <string.h>
 #include <sys/ioctl.h>
 #include <sys/prctl.h>
+#include <sys/random.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -64,6 +67,42 @@ static uint64_t now_ns(void)
     return (uint64_t)ts.tv_sec * 1000000000ULL + (uint64_t)ts.tv_nsec;
 }
 
+/* The key file (--key): a regular file of exactly 16 bytes, neither group- nor world-accessible
+ * (not followed through a symbolic link); 0, or -1 with one line on err ("fj-drive: --key FILE: ..."). */
+static int read_key(const char *path, uint8_t key[FJ_SIPHASH_KEY_BYTES], FILE *err)
+{
+    const int fd = open(path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+    if (fd < 0) {
+        (void)fprintf(err, "fj-drive: --key %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    struct stat st;
+    const char *bad = NULL;
+    uint8_t buf[FJ_SIPHASH_KEY_BYTES + 1U];
+    ssize_t got = -1;
+    if (fstat(fd, &st) != 0) {
+        bad = strerror(errno);
+    } else if (!S_ISREG(st.st_mode)) {
+        bad = "not a regular file";
+    } else if ((st.st_mode & 077U) != 0U) {
+        bad = "readable or writable by others than its owner (chmod 600 it)";
+    } else {
+        got = read(fd, buf, sizeof buf);
+        if (got != (ssize_t)FJ_SIPHASH_KEY_BYTES) {
+            bad = "a key file holds exactly 16 bytes";
+        }
+    }
+    (void)close(fd);
+    if (bad != NULL) {
+        (void)fprintf(err, "fj-drive: --key %s: %s\n", path, bad);
+        memset(buf, 0, sizeof buf);
+        return -1;
+    }
+    memcpy(key, buf, FJ_SIPHASH_KEY_BYTES);
+    memset(buf, 0, sizeof buf);
+    return 0;
+}
+
 /* ---- CAN ---- */
 
 static int open_can(const char *iface, uint8_t node)
@@ -79,6 +118,13 @@ static int open_can(const char *iface, uint8_t node)
     snprintf(ifr.ifr_name, sizeof ifr.ifr_name, "%s", iface);
     if (ioctl(s, SIOCGIFINDEX, &ifr) < 0) {
         fprintf(stderr, "fj-drive: no CAN interface %s: %s\n", iface, strerror(errno));
+        close(s);
+        return -1;
+    }
+    /* CAN FD frames too (the secured frames: 12 bytes); classic ones still come as CAN_MTU reads. */
+    const int fd_frames = 1;
+    if (setsockopt(s, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &fd_frames, sizeof fd_frames) != 0) {
+        fprintf(stderr, "fj-drive: CAN_RAW_FD_FRAMES: %s (a kernel without CAN FD?)\n", strerror(errno));
         close(s);
         return -1;
     }
@@ -99,13 +145,14 @@ static int open_can(const char *iface, uint8_t node)
     return s;
 }
 
-/* Points msg[i] at the single buffer f[i], for sendmmsg/recvmmsg. */
-static void mmsg_init(struct can_frame *f, struct iovec *iov, struct mmsghdr *msg, size_t n)
+/* Points msg[i] at the single buffer f[i], for sendmmsg/recvmmsg: CANFD_MTU bytes (a read of a
+ * classic frame returns CAN_MTU), or for sending a classic frame (no CANFD_FDF) CAN_MTU. */
+static void mmsg_init(struct canfd_frame *f, struct iovec *iov, struct mmsghdr *msg, size_t n, bool sending)
 {
     memset(msg, 0, n * sizeof msg[0]);
     for (size_t i = 0U; i < n; i++) {
         iov[i].iov_base = &f[i];
-        iov[i].iov_len = sizeof f[i];
+        iov[i].iov_len = (sending && ((f[i].flags & CANFD_FDF) == 0U)) ? CAN_MTU : CANFD_MTU;
         msg[i].msg_hdr.msg_iov = &iov[i];
         msg[i].msg_hdr.msg_iovlen = 1;
     }
@@ -118,13 +165,13 @@ typedef struct {
 } socket_io_t;
 
 /* Every pending frame, up to max, in one recvmmsg (non-blocking). */
-static int socket_recv(void *ctx, struct can_frame *f, unsigned int *len, unsigned int max)
+static int socket_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max)
 {
     const socket_io_t *io = ctx;
     struct iovec iov[FJ_LINUX_RX_BATCH];
     struct mmsghdr msg[FJ_LINUX_RX_BATCH];
     const unsigned int n = (max < FJ_LINUX_RX_BATCH) ? max : FJ_LINUX_RX_BATCH;
-    mmsg_init(f, iov, msg, n);
+    mmsg_init(f, iov, msg, n, false);
     const int got = recvmmsg(io->s, msg, n, MSG_DONTWAIT, NULL);
     for (int i = 0; i < got; i++) {
         len[i] = msg[i].msg_len;
@@ -134,15 +181,15 @@ static int socket_recv(void *ctx, struct can_frame *f, unsigned int *len, unsign
 
 /* All frames of one call in one system call (sendmmsg): inside a UML guest each system call
  * costs about 20 us, a sizeable share of a 1 ms period. */
-static int socket_send(void *ctx, const struct can_frame *f, unsigned int n)
+static int socket_send(void *ctx, const struct canfd_frame *f, unsigned int n)
 {
     const socket_io_t *io = ctx;
-    struct can_frame copy[FJ_DRIVE_MAX_TX];
+    struct canfd_frame copy[FJ_DRIVE_MAX_TX];
     struct iovec iov[FJ_DRIVE_MAX_TX];
     struct mmsghdr msg[FJ_DRIVE_MAX_TX];
     const unsigned int count = (n < FJ_DRIVE_MAX_TX) ? n : FJ_DRIVE_MAX_TX;
     memcpy(copy, f, count * sizeof f[0]);
-    mmsg_init(copy, iov, msg, count);
+    mmsg_init(copy, iov, msg, count, true);
     return sendmmsg(io->s, msg, count, 0);
 }
 
@@ -150,6 +197,17 @@ static uint64_t socket_now_ns(void *ctx)
 {
     (void)ctx;
     return now_ns();
+}
+
+/* A challenge's nonce from the kernel's RNG (getrandom); never repeated in practice (2^-32 a pair). */
+static uint32_t socket_nonce(void *ctx)
+{
+    (void)ctx;
+    uint32_t nonce = 0U;
+    if (getrandom(&nonce, sizeof nonce, 0U) != (ssize_t)sizeof nonce) {
+        nonce = (uint32_t)now_ns(); /* never on Linux >= 3.17 with a seeded pool */
+    }
+    return nonce;
 }
 
 static struct timespec ts_of(uint64_t ns)
@@ -174,6 +232,7 @@ static void run(int s, fj_linux_port_t *p, const fj_linux_options_t *o)
     p->missed_run = 0U;                 /* lockstep: expiries since the last Sync */
     struct pollfd pfd = {s, POLLIN, 0};
     while (!stop_requested && (now < end)) {
+        (void)fj_linux_resync(p, now);               /* with a key, until the host's freshness is set up */
         if (fj_drive_state(d) != FJ_STATE_ENABLED) { /* a ParamRequest may have set control.rate_hz */
             period_ns = fj_linux_period_ns(d);
         }
@@ -260,6 +319,8 @@ static void usage(FILE *f, const fj_drive_limits_t *l)
             "                     the largest drive.sensor_timeout_periods a write may set (default %u)\n"
             "  --max-rate HZ      the largest control.rate_hz a write may set (default %g)\n"
             "  --duration S       stop after S seconds, at most 86400 (default 0: run until SIGINT/SIGTERM)\n"
+            "  --key FILE         the 16-byte key shared with the host (a file of exactly 16 bytes, mode\n"
+            "                     0600 or stricter): authenticated CAN FD frames (docs/authentication.md)\n"
             "  --insecure         development only, on a private bus: no key, classic CAN frames with\n"
             "                     E2E alone, and ENABLE allowed all the same (Heartbeat.insecure = 1);\n"
             "                     without it a drive with no key refuses ENABLE\n"
@@ -267,7 +328,7 @@ static void usage(FILE *f, const fj_drive_limits_t *l)
             "  --list-params      print every parameter (index, name, range, meaning) and exit\n"
             "  --help             this text\n\n"
             "SIGINT/SIGTERM: 0 V, a final VoltageCmd and Heartbeat, statistics, exit 0.\n"
-            "Exit codes: 0 ok, 2 bad arguments, 3 CAN interface unavailable.\n",
+            "Exit codes: 0 ok, 2 bad arguments (or key file), 3 CAN interface unavailable.\n",
             (unsigned)l->sync_timeout_periods, (double)l->supply_v, (unsigned)l->max_sensor_timeout_periods,
             (double)l->max_rate_hz);
 }
@@ -312,7 +373,14 @@ int main(int argc, char **argv)
         fprintf(stderr, "fj-drive: %s = %g: %s\n", fj_drive_param_info(bad)->name, (double)v, fj_status_str(st));
         return 2;
     }
-    if (o.insecure) {
+    if (o.key_path != NULL) {
+        uint8_t key[FJ_SIPHASH_KEY_BYTES];
+        if (read_key(o.key_path, key, stderr) != 0) {
+            return 2;
+        }
+        fj_drive_set_key(&drive, key);
+        memset(key, 0, sizeof key);
+    } else if (o.insecure) {
         fj_drive_allow_insecure(&drive);
     }
     const int s = open_can(o.iface, fj_drive_node(&drive));
@@ -335,9 +403,11 @@ int main(int argc, char **argv)
             (double)fj_drive_rate_hz(&drive), (double)o.limits.supply_v,
             (o.clock == FJ_LINUX_LOCKSTEP) ? "lockstep"
                                            : ((o.clock == FJ_LINUX_FREE_RUNNING) ? "free-running" : "realtime"),
-            o.insecure ? ", INSECURE (no key: every node on the bus can command it)" : "");
+            (o.key_path != NULL) ? ", authenticated (key file)"
+                                 : (o.insecure ? ", INSECURE (no key: every node on the bus can command it)"
+                                               : ", no key: ENABLE refused (--key FILE, or --insecure)"));
     socket_io_t sio = {s};
-    const fj_linux_io_t io = {&sio, socket_recv, socket_send, socket_now_ns};
+    const fj_linux_io_t io = {&sio, socket_recv, socket_send, socket_now_ns, socket_nonce};
     static fj_linux_port_t port; /* its histograms: about 320 KiB */
     fj_linux_port_init(&port, &drive, &io);
     run(s, &port, &o);

@@ -112,6 +112,8 @@ fj_linux_args_t fj_linux_parse_args(int argc, char *const *argv, fj_linux_option
             o->clock = FJ_LINUX_FREE_RUNNING;
         } else if (strcmp(a, "--insecure") == 0) {
             o->insecure = true;
+        } else if (strcmp(a, "--key") == 0 && has_value) {
+            o->key_path = argv[++i];
         } else if (strcmp(a, "--lockstep") == 0) {
             o->clock = FJ_LINUX_LOCKSTEP;
         } else if (strcmp(a, "--can") == 0 && has_value) {
@@ -137,6 +139,11 @@ fj_linux_args_t fj_linux_parse_args(int argc, char *const *argv, fj_linux_option
         if (bad != 0) {
             return FJ_LINUX_ARGS_BAD;
         }
+    }
+    if (o->insecure && (o->key_path != NULL)) {
+        (void)fprintf(err,
+                      "fj-drive: --insecure and --key exclude each other (a drive with a key is never insecure)\n");
+        return FJ_LINUX_ARGS_BAD;
     }
     return FJ_LINUX_ARGS_RUN;
 }
@@ -191,6 +198,12 @@ void fj_linux_write_stats(FILE *f, const fj_linux_stats_t *s, const fj_drive_t *
         (unsigned)fj_drive_errors(d));
     (void)fprintf(f, "  \"sync_missed\": %" PRIu64 ", \"sync_missed_max\": %" PRIu64 ",\n", s->sync_missed,
                   s->sync_missed_max);
+    (void)fprintf(f,
+                  "  \"auth\": {\"ok\": %" PRIu32 ", \"bad_mac\": %" PRIu32 ", \"stale\": %" PRIu32
+                  ", \"not_synced\": %" PRIu32 ", \"bad_length\": %" PRIu32 ", \"bad_challenge\": %" PRIu32 "},\n",
+                  fj_drive_auth_count(d, FJ_SECOC_OK), fj_drive_auth_count(d, FJ_SECOC_BAD_MAC),
+                  fj_drive_auth_count(d, FJ_SECOC_STALE), fj_drive_auth_count(d, FJ_SECOC_NOT_SYNCED),
+                  fj_drive_auth_count(d, FJ_SECOC_BAD_LENGTH), fj_drive_auth_count(d, FJ_SECOC_BAD_CHALLENGE));
     (void)fprintf(f, "  \"units\": \"us\",\n");
     print_hist(f, "latency_us", &s->latency, false);
     print_hist(f, "compute_us", &s->compute, false);
@@ -210,16 +223,18 @@ void fj_linux_port_init(fj_linux_port_t *p, fj_drive_t *d, const fj_linux_io_t *
 
 void fj_linux_send(fj_linux_port_t *p, const fj_can_frame_t *frames, size_t n)
 {
-    struct can_frame f[FJ_DRIVE_MAX_TX];
+    struct canfd_frame f[FJ_DRIVE_MAX_TX];
     const size_t count = (n < FJ_DRIVE_MAX_TX) ? n : FJ_DRIVE_MAX_TX;
     if (count == 0U) {
         return;
     }
     memset(f, 0, sizeof f);
     for (size_t i = 0U; i < count; i++) {
+        const uint8_t len = (frames[i].dlc <= FJ_CAN_DATA_MAX) ? frames[i].dlc : (uint8_t)FJ_CAN_DATA_MAX;
         f[i].can_id = frames[i].id;
-        f[i].can_dlc = frames[i].dlc;
-        memcpy(f[i].data, frames[i].data, 8U);
+        f[i].len = len;
+        f[i].flags = (len > 8U) ? (uint8_t)(CANFD_FDF | CANFD_BRS) : 0U; /* a secured frame: CAN FD with BRS */
+        memcpy(f[i].data, frames[i].data, len);
     }
     const int sent = p->io.send(p->io.ctx, f, (unsigned int)count);
     const size_t ok = (sent > 0) ? (size_t)sent : 0U;
@@ -231,19 +246,25 @@ fj_linux_rx_t fj_linux_drain(fj_linux_port_t *p)
 {
     fj_linux_rx_t r = {false, false};
     for (;;) {
-        struct can_frame f[FJ_LINUX_RX_BATCH];
+        struct canfd_frame f[FJ_LINUX_RX_BATCH];
         unsigned int len[FJ_LINUX_RX_BATCH];
         const int got = p->io.recv(p->io.ctx, f, len, FJ_LINUX_RX_BATCH);
         for (int i = 0; i < got; i++) {
-            if (len[i] != (unsigned int)sizeof f[i]) {
+            const bool fd = len[i] == (unsigned int)CANFD_MTU;
+            if (!fd && (len[i] != (unsigned int)CAN_MTU)) {
                 continue;
             }
             p->stats.frames_rx++;
             fj_can_frame_t frame;
             frame.id = f[i].can_id;
-            frame.dlc = f[i].can_dlc;
             memset(frame.data, 0, sizeof frame.data);
-            memcpy(frame.data, f[i].data, (f[i].can_dlc <= 8U) ? f[i].can_dlc : 8U);
+            if (fd) { /* a length the protocol never uses is kept beyond FJ_CAN_DATA_MAX: refused */
+                frame.dlc = (f[i].len <= FJ_CAN_DATA_MAX) ? f[i].len : (uint8_t)(FJ_CAN_DATA_MAX + 1U);
+                memcpy(frame.data, f[i].data, (f[i].len <= FJ_CAN_DATA_MAX) ? f[i].len : FJ_CAN_DATA_MAX);
+            } else {
+                frame.dlc = (f[i].len <= 8U) ? f[i].len : 9U; /* can_dlc 9..15: 8 bytes, a length never valid */
+                memcpy(frame.data, f[i].data, (f[i].len <= 8U) ? f[i].len : 8U);
+            }
             const fj_drive_rx_t rx = fj_drive_receive(p->drive, &frame);
             const bool sample = (rx & FJ_DRIVE_RX_SAMPLE) != 0U;
             r.sensor = r.sensor || (sample && !p->sample_pending);
@@ -288,6 +309,19 @@ uint64_t fj_linux_tick(fj_linux_port_t *p, uint64_t t0, uint64_t sensor_rx_ns, b
         fj_drive_set_timing(p->drive, &timing);
     }
     return t1;
+}
+
+bool fj_linux_resync(fj_linux_port_t *p, uint64_t now)
+{
+    const bool due = (p->challenged_ns == 0U) || ((now - p->challenged_ns) >= FJ_LINUX_RESYNC_NS);
+    if (!fj_drive_needs_resync(p->drive) || !due) {
+        return false;
+    }
+    p->challenged_ns = (now != 0U) ? now : 1U;
+    fj_drive_challenge(p->drive, p->io.nonce(p->io.ctx));
+    fj_can_frame_t out[FJ_DRIVE_MAX_TX];
+    fj_linux_send(p, out, fj_drive_poll(p->drive, out, FJ_DRIVE_MAX_TX));
+    return true;
 }
 
 uint64_t fj_linux_period_ns(const fj_drive_t *d) { return (uint64_t)(1.0e9 / (double)fj_drive_rate_hz(d) + 0.5); }

@@ -3,8 +3,11 @@
  * that a fuzzer can drive it (tests/fuzz/fuzz_linux_port.c, fuzz_linux_args.c).
  *
  * - the command line: fj_linux_parse_args fills the options and the drive's configuration;
- * - the receive path: fj_linux_drain hands every pending frame (struct can_frame, as the kernel
- *   gives them) to fj_drive_receive and sends what fj_drive_poll made due;
+ * - the receive path: fj_linux_drain hands every pending frame (struct canfd_frame, as a socket
+ *   with CAN_RAW_FD_FRAMES gives them: a classic frame of CAN_MTU bytes or a CAN FD one of
+ *   CANFD_MTU) to fj_drive_receive and sends what fj_drive_poll made due;
+ * - authentication: with a key the drive challenges the host (fj_linux_resync) until both agree on
+ *   the host's freshness, with a nonce of the port's RNG (getrandom);
  * - a control period: fj_linux_tick runs fj_drive_tick, sends its frames and keeps the loop's
  *   statistics (histograms of 1 us bins, no allocation), and the timing the drive reports;
  * - the clock's bookkeeping: the lockstep Sync timer (fj_linux_sync_timer) and the real-time
@@ -42,6 +45,7 @@ typedef struct {
     const char *stats_path;   /* JSON statistics at exit, or NULL */
     fj_drive_limits_t limits; /* the board's: --supply-v, --max-sensor-timeout, --sync-timeout-periods, --max-rate */
     bool insecure;            /* --insecure: no key, ENABLE allowed all the same (development only) */
+    const char *key_path;     /* --key FILE: the 16-byte key (authenticated CAN FD frames), or NULL */
 } fj_linux_options_t;
 
 typedef enum {
@@ -92,13 +96,19 @@ typedef struct {
 
 typedef struct {
     void *ctx;
-    /* Up to max pending frames into f[0..], len[i] the bytes read for each (a whole frame is
-     * sizeof(struct can_frame)), without waiting; returns how many (< 0: none, or an error). */
-    int (*recv)(void *ctx, struct can_frame *f, unsigned int *len, unsigned int max);
-    /* Sends f[0..n-1] in order; returns how many went out (< 0: none). */
-    int (*send)(void *ctx, const struct can_frame *f, unsigned int n);
+    /* Up to max pending frames into f[0..], len[i] the bytes read for each (a whole frame is CAN_MTU,
+     * classic, or CANFD_MTU, CAN FD), without waiting; returns how many (< 0: none, or an error). */
+    int (*recv)(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max);
+    /* Sends f[0..n-1] in order (a frame with CANFD_FDF in flags as CAN FD, CANFD_MTU bytes; the
+     * others as classic, CAN_MTU); returns how many went out (< 0: none). */
+    int (*send)(void *ctx, const struct canfd_frame *f, unsigned int n);
     uint64_t (*now_ns)(void *ctx); /* CLOCK_MONOTONIC, ns */
+    uint32_t (*nonce)(void *ctx);  /* a resync challenge's nonce: the port's RNG */
 } fj_linux_io_t;
+
+/* With a key: the drive challenges the host again this long after its last challenge while it has
+ * no freshness of the host's (fj_linux_resync). */
+#define FJ_LINUX_RESYNC_NS 100000000ULL
 
 typedef struct {
     fj_linux_io_t io;
@@ -108,6 +118,7 @@ typedef struct {
     uint64_t sync_deadline; /* lockstep: the next expiry of the drive's own period timer */
     uint64_t missed_run;    /* lockstep: expiries since the last Sync */
     uint64_t last_tick_ns;  /* the wake-up of the last tick, 0 before the first */
+    uint64_t challenged_ns; /* when the drive last challenged the host (0: never) */
 } fj_linux_port_t;
 
 typedef struct {
@@ -121,14 +132,20 @@ void fj_linux_port_init(fj_linux_port_t *p, fj_drive_t *d, const fj_linux_io_t *
 /* Sends frames[0..n-1] (at most FJ_DRIVE_MAX_TX; those beyond count as errors). */
 void fj_linux_send(fj_linux_port_t *p, const fj_can_frame_t *frames, size_t n);
 
-/* Hands every pending frame to the drive (batches of FJ_LINUX_RX_BATCH; a read of the wrong size is
- * skipped, a DLC above 8 keeps 8 data bytes), then sends what fj_drive_poll made due. */
+/* Hands every pending frame to the drive (batches of FJ_LINUX_RX_BATCH; a read of neither CAN_MTU
+ * nor CANFD_MTU is skipped, a classic DLC above 8 keeps 8 data bytes, a CAN FD length above
+ * FJ_CAN_DATA_MAX is handed on as FJ_CAN_DATA_MAX + 1 bytes' worth: refused), then sends what
+ * fj_drive_poll made due. */
 fj_linux_rx_t fj_linux_drain(fj_linux_port_t *p);
 
 /* One control period, woken at t0 (sensor_rx_ns: the stamp of the Sensor frame that woke it, 0 if
  * none): fj_drive_tick, its frames sent, the statistics; report_timing: the wall-clock statistics
  * go to the drive for its Telemetry (not in lockstep). Returns the clock after sending. */
 uint64_t fj_linux_tick(fj_linux_port_t *p, uint64_t t0, uint64_t sensor_rx_ns, bool report_timing);
+
+/* With a key, at now: while the drive needs the host's freshness (fj_drive_needs_resync), a
+ * DriveResyncRequest every FJ_LINUX_RESYNC_NS (the first at once), sent; returns whether one went. */
+bool fj_linux_resync(fj_linux_port_t *p, uint64_t now);
 
 /* The period of the drive's control rate, ns. */
 uint64_t fj_linux_period_ns(const fj_drive_t *d);

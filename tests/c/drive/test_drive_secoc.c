@@ -16,11 +16,11 @@ static const uint8_t KEY[FJ_SIPHASH_KEY_BYTES] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 
 static const uint8_t OTHER_KEY[FJ_SIPHASH_KEY_BYTES] = {15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0};
 
 static fj_drive_t drive;
-static fj_proto_tx_t host;      /* E2E counters of the host's frames */
-static fj_proto_tx_t intruder;  /* and of a node without the key (its own alive counters) */
-static fj_secoc_tx_t host_tx;   /* the host's freshness towards the drive */
-static fj_secoc_rx_t host_rx;   /* the drive's freshness, as the host checks it */
-static fj_proto_rx_t monitor;   /* decodes the drive's payloads */
+static fj_proto_tx_t host;     /* E2E counters of the host's frames */
+static fj_proto_tx_t intruder; /* and of a node without the key (its own alive counters) */
+static fj_secoc_tx_t host_tx;  /* the host's freshness towards the drive */
+static fj_secoc_rx_t host_rx;  /* the drive's freshness, as the host checks it */
+static fj_proto_rx_t monitor;  /* decodes the drive's payloads */
 static fj_can_frame_t out[FJ_DRIVE_MAX_TX];
 static fj_proto_msg_t last_heartbeat;
 static uint32_t heartbeats;
