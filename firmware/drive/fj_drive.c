@@ -387,6 +387,7 @@ static auth_t resync(fj_drive_t *d, const fj_can_frame_t *f, uint32_t cmd)
             out->id = id;
             out->dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
             d->resync_due[1] = true;
+            d->challenge_wanted = true; /* a host (re)starting a session: its freshness too, before its data */
         }
     } else {
         st = fj_secoc_rx_resync(&d->sec_rx, (uint16_t)f->id, f->data, FJ_PROTO_DLC, &f->data[FJ_PROTO_DLC]);
@@ -806,7 +807,8 @@ void fj_drive_allow_insecure(fj_drive_t *drive)
 
 bool fj_drive_needs_resync(const fj_drive_t *drive)
 {
-    return (drive != NULL) && drive->secure && (!drive->sec_rx.synced || (drive->sec_rx.status == FJ_SECOC_STALE));
+    return (drive != NULL) && drive->secure &&
+           (!drive->sec_rx.synced || (drive->sec_rx.status == FJ_SECOC_STALE) || drive->challenge_wanted);
 }
 
 void fj_drive_challenge(fj_drive_t *drive, uint32_t nonce)
@@ -819,6 +821,7 @@ void fj_drive_challenge(fj_drive_t *drive, uint32_t nonce)
     out->dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
     fj_secoc_rx_challenge(&drive->sec_rx, nonce, (uint16_t)out->id, out->data, &out->data[FJ_PROTO_DLC]);
     drive->resync_due[0] = true;
+    drive->challenge_wanted = false;
 }
 
 uint32_t fj_drive_auth_count(const fj_drive_t *drive, fj_secoc_status_t status)

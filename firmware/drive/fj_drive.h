@@ -133,6 +133,7 @@ typedef struct {
     fj_secoc_tx_t sec_tx;         /**< drive -> host freshness and key */
     fj_can_frame_t resync_out[2]; /**< a DriveResyncRequest [0] and a DriveResync [1] to send */
     bool resync_due[2];
+    bool challenge_wanted;                            /**< a host's HostResyncRequest was answered: challenge it back */
     uint32_t auth_count[FJ_SECOC_EXHAUSTED + 1U];     /**< secured frames by fj_secoc verdict */
     uint32_t bad_mac_tick[FJ_PROTO_AUTH_FAULT_COUNT]; /**< ticks of the last BAD_MAC frames, a ring */
     uint32_t bad_mac_seen;                            /**< BAD_MAC frames since init (the ring's writes) */
@@ -258,9 +259,11 @@ void fj_drive_set_key(fj_drive_t *drive, const uint8_t key[FJ_SIPHASH_KEY_BYTES]
  *  round): Heartbeat.insecure reports it. Ignored once a key is set. */
 void fj_drive_allow_insecure(fj_drive_t *drive);
 
-/** With a key, whether the host-to-drive direction has no freshness yet (after init, or once its
- *  frames come STALE after too many lost): the port then calls fj_drive_challenge, every 100 ms or
- *  so, until it is false. False without a key. */
+/** With a key, whether the drive wants to challenge the host: the host-to-drive direction has no
+ *  freshness yet (after init, or once its frames come STALE after too many lost), or a host has just
+ *  started a session (an authentic HostResyncRequest: its sender may have restarted its counter, so
+ *  it sends no data frame before our challenge). The port then calls fj_drive_challenge at once, and
+ *  again every 100 ms or so while it stays true. False without a key. */
 bool fj_drive_needs_resync(const fj_drive_t *drive);
 
 /** Arms the challenge nonce (from the port's RNG; never repeated under a key) and queues a

@@ -365,7 +365,10 @@ static void init_drive(fj_fuzz_in_t *in)
         fj_secoc_rx_challenge(&host_rx, 0xBEEFU, (uint16_t)ask.id, ask.data, &ask.data[FJ_PROTO_DLC]);
         receive(&ask);
         poll(OUT_SLOTS);
-        FJ_FUZZ_CHECK(host_rx.synced && !fj_drive_needs_resync(&drive));
+        FJ_FUZZ_CHECK(host_rx.synced && fj_drive_needs_resync(&drive)); /* it challenges a new session back */
+        fj_drive_challenge(&drive, 0xC0FFEFU);
+        poll(OUT_SLOTS);
+        FJ_FUZZ_CHECK(!fj_drive_needs_resync(&drive));
     } else {
         fj_drive_allow_insecure(&drive);
     }

@@ -38,7 +38,7 @@ def _process(*argv: str) -> dict[str, object]:
 def tool_session() -> dict[str, object]:
     """fj-drive as flashed (``--realtime``, its default: a VoltageCmd every period even when
     DISABLED), then one ``flexjoint drive`` process per step, as a user would type them."""
-    drive = subprocess.Popen([str(hil.drive_binary(build=False))], stderr=subprocess.DEVNULL)
+    drive = subprocess.Popen([str(hil.drive_binary(build=False)), "--insecure"], stderr=subprocess.DEVNULL)
     out: dict[str, object] = {}
     try:
         time.sleep(0.2)

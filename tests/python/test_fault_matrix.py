@@ -37,6 +37,7 @@ import pytest
 
 from flexjoint import core
 from flexjoint.can import protocol as proto
+from flexjoint.can import secoc
 from flexjoint.can.simbus import SimBus
 from flexjoint.runs import emulator as em
 from flexjoint.runs import scenario
@@ -68,13 +69,18 @@ class MatrixBus(SimBus):
     """SimBus that counts periods, tampers with frames, injects host frames and records the drive."""
 
     def __init__(
-        self, config: core.Config, tamper: Tamper | None = None, actions: dict[int, Callable[[MatrixBus], None]] | None = None
+        self,
+        config: core.Config,
+        tamper: Tamper | None = None,
+        actions: dict[int, Callable[[MatrixBus], None]] | None = None,
+        key: bytes | None = None,
     ) -> None:
         self.codec = proto.Codec()
         self.drive_state, self.errors, self.frames_rejected, self.seq_echo = -1, 0, 0, -1
         self.responses: list[dict[str, Any]] = []
         self.records: list[Period] = []
-        super().__init__(config)
+        super().__init__(config, key=key)
+        self.secured = key is not None
         self.period = 0
         self.tamper = tamper
         self.actions = actions or {}
@@ -86,7 +92,7 @@ class MatrixBus(SimBus):
         def recorded_tick() -> list[tuple[int, bytes]]:
             frames = tick()
             self._observe(frames)
-            vc = self.codec.decode(*frames[-1]).signals  # VoltageCmd closes every period's burst
+            vc = self.codec.decode(frames[-1][0], proto.listened(*frames[-1])).signals  # VoltageCmd closes the burst
             self.records.append(
                 Period(
                     self.period,
@@ -112,7 +118,9 @@ class MatrixBus(SimBus):
     def _observe(self, frames: list[tuple[int, bytes]]) -> None:
         """Everything the drive sends: its state from Heartbeats, its ParamResponses."""
         for can_id, data in frames:
-            frame = self.codec.decode(can_id, data)
+            if (can_id & proto.CMD_MASK) in proto.RESYNC_CMDS:
+                continue  # the drive's challenge (the emulator answers it)
+            frame = self.codec.decode(can_id, proto.listened(can_id, data))
             if frame.cmd == proto.Cmd.HEARTBEAT:
                 s = frame.signals
                 self.drive_state, self.errors = int(s["state"]), int(s["errors"])
@@ -125,9 +133,10 @@ class MatrixBus(SimBus):
         super().send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
 
     def host(self, cmd: proto.Cmd, signals: dict[str, Any]) -> tuple[int, bytes]:
-        """A valid frame of the emulator's own sender (its E2E counters stay in sequence)."""
+        """A valid frame of the emulator's own sender (its E2E counters and, with a key, its freshness
+        stay in sequence)."""
         assert self.emulator is not None
-        return self.emulator.sender.encode(cmd, signals)
+        return self.emulator.encode(cmd, signals)
 
     def ping(self) -> None:
         """StateRequest NONE: the drive answers with a Heartbeat (frames_rejected, state)."""
@@ -140,10 +149,12 @@ class MatrixBus(SimBus):
             m = can.Message(arbitration_id=fid, data=fdata, is_extended_id=msg.is_extended_id)
             if msg.is_extended_id or (fid & proto.CMD_MASK) != proto.Cmd.SYNC:
                 super().send(m)
-            elif self.sync_rx.receive(fid, fdata).frame is not None:  # a Sync the drive accepts: a period
-                if self.period in self.actions:
+            elif self.sync_rx.receive(fid, proto.listened(fid, fdata)).frame is not None:  # a Sync the drive takes: a period
+                if self.period in self.actions and not self.secured:
                     self.actions[self.period](self)
                 super().send(m)
+                if self.period in self.actions and self.secured:  # after the period: the host's frames of
+                    self.actions[self.period](self)  # this one were secured before, in their order
                 self.period += 1
             else:  # like fj-drive --lockstep: no period for a Sync the drive rejects (SimBus would run one)
                 self.drive.receive(fid, fdata)
@@ -199,12 +210,16 @@ def run(
     tamper: Tamper | None = None,
     actions: dict[int, Callable[[MatrixBus], None]] | None = None,
     before_enable: Callable[[MatrixBus], None] | None = None,
+    key: bytes | None = None,
 ) -> Run:
+    """The lab scenario's second on MatrixBus; with ``key`` drive and emulator authenticate every frame
+    (docs/authentication.md), the resync of both directions done before the drive is enabled."""
     sc = scenario.load("lab", SETTINGS + list(overrides))
-    bus = MatrixBus(sc.drive_config(), tamper=tamper, actions=actions)
+    bus = MatrixBus(sc.drive_config(), tamper=tamper, actions=actions, key=key)
     try:
-        e = em.Emulator(sc, bus, iface="sim", lockstep=True, command_timeout_s=0.05)
+        e = em.Emulator(sc, bus, iface="sim", lockstep=True, command_timeout_s=0.05, key=key)
         bus.emulator = e
+        e.establish()
         if before_enable is not None:
             before_enable(bus)
         e.enable()
@@ -658,6 +673,253 @@ def m_sync_loss() -> Row:
     )
 
 
+# ------------------------------------------------------- a node without the key (issue 14, item 6)
+
+KEY = bytes(range(16))  # the genuine host's and the drive's (a run's is random: docs/authentication.md)
+FOREIGN_KEY = bytes(range(16, 32))  # a node that does not hold it
+COMMANDS: dict[str, tuple[proto.Cmd, dict[str, Any]]] = {
+    "StateRequest DISABLE": (proto.Cmd.STATE_REQUEST, {"request": proto.Request.DISABLE, "seq": 99}),
+    "ParamRequest WRITE controller.c1 = 1": (
+        proto.Cmd.PARAM_REQUEST,
+        {"op": proto.ParamOp.WRITE, "value_type": proto.ValueType.FLOAT32, "index": 0, "value_float": 1.0},
+    ),
+    "Reference COMMIT CONSTANT": (proto.Cmd.REFERENCE, {"field": proto.RefField.COMMIT, "kind": proto.RefKind.CONSTANT}),
+    "Sync": (proto.Cmd.SYNC, {"time_us": 0, "step": 0}),
+    "SensorAux 1 V": (proto.Cmd.SENSOR_AUX, {"bus_voltage": 1.0}),
+    "Sensor": (proto.Cmd.SENSOR, {"current_code": 4095, "link_counts": 100000, "motor_counts": -100000}),
+}
+"""Each command a foreign node tries, with values that would change what the drive does."""
+
+
+class Foreign:
+    """A node without the key on the bus: its own alive counters (valid E2E) and, for FD frames, a
+    trailer under another key at the freshness the drive expects next (the genuine host's next)."""
+
+    def __init__(self) -> None:
+        self.e2e = proto.Sender(1)
+
+    def classic(self, cmd: proto.Cmd, signals: dict[str, Any]) -> tuple[int, bytes]:
+        return self.e2e.encode(cmd, signals)
+
+    def forged(self, bus: MatrixBus, cmd: proto.Cmd, signals: dict[str, Any]) -> tuple[int, bytes]:
+        assert bus.emulator is not None and bus.emulator.session is not None
+        can_id, data = self.e2e.encode(cmd, signals)
+        last = bus.emulator.session.tx.last
+        return can_id, data + secoc.Sender(FOREIGN_KEY, last=last).protect(can_id, data)
+
+
+def _auth(r: Run, status: secoc.Status) -> int:
+    return r.bus.drive.auth_count(status)
+
+
+def _foreign_row(r: Run, fault: str, injection: str, reaction: str, **checks: bool) -> Row:
+    return _row(r, fault, injection, "keep going", reaction, "0 (on receipt)", **checks)
+
+
+def m_foreign_commands() -> Row:
+    """Each command as a classic frame (E2E valid, no trailer) and as a secured frame under another key."""
+    foreign = Foreign()
+
+    def attack(bus: MatrixBus) -> None:
+        for cmd, signals in COMMANDS.values():
+            bus.inject(*foreign.classic(cmd, signals))
+            bus.inject(*foreign.forged(bus, cmd, signals))
+        bus.ping()
+
+    r = run(actions={ONSET: attack}, key=KEY)
+    n = len(COMMANDS)
+    return _foreign_row(
+        r,
+        "node without the key: each command",
+        f"{', '.join(COMMANDS)}: each once as a classic frame and once with a trailer under another key (t = 0.5 s)",
+        f"keeps going; all {2 * n} refused and counted ({n} BAD_LENGTH, {n} BAD_MAC), no fault (fewer than "
+        f"{proto.AUTH_FAULT_COUNT} bad MACs in a second); trajectory identical to the clean run",
+        enabled=r.ended_enabled(),
+        refused=_auth(r, secoc.Status.BAD_LENGTH) == n and _auth(r, secoc.Status.BAD_MAC) == n,
+        counted=r.bus.frames_rejected == 2 * n,
+        identical=same_trajectory(r),
+    )
+
+
+def m_forged_sensor() -> Row:
+    """Issue 14's attack: forged Sensor frames just ahead of the genuine ones (the command went from -12
+    to +12 V), one per period for 7 periods (within the second: fewer than the fault's count)."""
+    foreign = Foreign()
+    signals = COMMANDS["Sensor"][1]
+    actions = {ONSET + i: (lambda bus: bus.inject(*foreign.forged(bus, proto.Cmd.SENSOR, signals))) for i in range(7)}
+    r = run(actions=actions, key=KEY)
+    return _foreign_row(
+        r,
+        "forged Sensor frames",
+        "7 Sensor frames (link 100000 counts, current code 4095) under another key, each just before a period's genuine one",
+        "keeps going; each refused as BAD_MAC before it reaches the unwrapper; trajectory identical to the clean run",
+        enabled=r.ended_enabled(),
+        refused=_auth(r, secoc.Status.BAD_MAC) == 7,
+        identical=same_trajectory(r),
+        no_hold=r.held_periods() == 0,
+    )
+
+
+def m_forged_voltage_cmd() -> Row:
+    """Forged VoltageCmd frames to the emulator (+12 V, the step it waits for), ahead of the drive's."""
+    foreign = Foreign()
+
+    def inject(k: int) -> Callable[[MatrixBus], None]:
+        def forge(bus: MatrixBus) -> None:
+            signals = {"active": 1, "voltage": 12.0, "step": k % (1 << 16), "sensor_counter": 0}
+            can_id, data = foreign.e2e.encode(proto.Cmd.VOLTAGE_CMD, signals)
+            bus._deliver([(can_id, data + secoc.Sender(FOREIGN_KEY, last=10**6).protect(can_id, data))])
+
+        return forge
+
+    r = run(actions={ONSET + i: inject(ONSET + i) for i in range(50)}, key=KEY)
+    rejected = r.emulator.counters.rejected
+    return _foreign_row(
+        r,
+        "forged VoltageCmd frames",
+        "50 VoltageCmd frames (+12 V, active, the awaited step) under another key, ahead of the drive's, to the emulator",
+        "keeps going; the emulator refuses each (BAD_MAC or STALE) and applies the drive's; trajectory identical",
+        enabled=r.ended_enabled(),
+        refused=rejected.get("BAD_MAC", 0) + rejected.get("STALE", 0) == 50,
+        identical=same_trajectory(r),
+    )
+
+
+def m_replay_one() -> Row:
+    """A recorded genuine frame sent again: the StateRequest DISABLE the host sent a moment before is
+    replayed 3 times; the host's StateRequest ENABLE in between is not (so DISABLE would stop the run)."""
+    captured: list[tuple[int, bytes]] = []
+
+    def record_and_replay(bus: MatrixBus) -> None:
+        ready = bus.host(proto.Cmd.STATE_REQUEST, {"request": proto.Request.NONE, "seq": 150})
+        bus.inject(*ready)
+        captured.append(ready)
+        for _ in range(3):
+            bus.inject(*captured[0])
+
+    r = run(actions={ONSET: record_and_replay}, key=KEY)
+    return _foreign_row(
+        r,
+        "replay of one frame",
+        "a genuine StateRequest recorded and sent again 3 times at once",
+        "keeps going; the copies refused as STALE (freshness not ahead), no fault; trajectory identical",
+        enabled=r.ended_enabled(),
+        refused=_auth(r, secoc.Status.STALE) == 3 and _auth(r, secoc.Status.BAD_MAC) == 0,
+        identical=same_trajectory(r),
+    )
+
+
+def m_replay_many() -> Row:
+    """Every host frame of 20 periods recorded, then all replayed at once: the oldest come back BAD_MAC
+    (their freshness rebuilt 16 ahead), the latest STALE; 8 bad MACs latch AUTH."""
+    recorded: list[tuple[int, bytes]] = []
+
+    def tamper(k: int, can_id: int, data: bytes) -> list[tuple[int, bytes]]:
+        if ONSET - 20 <= k < ONSET:
+            recorded.append((can_id, data))
+        return [(can_id, data)]
+
+    def replay(bus: MatrixBus) -> None:
+        for frame in recorded:
+            bus.inject(*frame)
+
+    r = run(tamper=tamper, actions={ONSET: replay}, key=KEY)
+    row = _fault_row(
+        r,
+        "replay of many frames",
+        "the host's frames of the 20 periods before t = 0.5 s (Sync, Sensor, SensorAux) replayed at once",
+        proto.FAULT_BITS["AUTH"],
+    )
+    row.reaction = (
+        f"every one refused (STALE {_auth(r, secoc.Status.STALE)}, BAD_MAC {_auth(r, secoc.Status.BAD_MAC)}); "
+        f"{row.reaction} at the {proto.AUTH_FAULT_COUNT}th bad MAC (an attack episode: 0 V until FAULT_RESET)"
+    )
+    row.checks["none_accepted"] = _auth(r, secoc.Status.BAD_MAC) >= proto.AUTH_FAULT_COUNT
+    return row
+
+
+def m_counter_shift() -> Row:
+    """Issue 14: one extra frame with the next alive counter used to shift the drive's E2E counter, so
+    the host's next frame was refused. Without the key it is refused before the E2E check."""
+    foreign = Foreign()
+
+    def attack(bus: MatrixBus) -> None:
+        assert bus.emulator is not None
+        counter = (bus.emulator.sender.last_counter(proto.Cmd.STATE_REQUEST) + 1) % 16
+        signals = {"request": proto.Request.NONE, "seq": 77, "e2e_counter": counter}
+        data = bus.codec.encode(proto.Cmd.STATE_REQUEST, signals)
+        can_id = proto.can_id(1, proto.Cmd.STATE_REQUEST)
+        bus.inject(can_id, data + secoc.Sender(FOREIGN_KEY, last=bus.emulator.session.tx.last).protect(can_id, data))  # type: ignore[union-attr]
+        bus.inject(*bus.host(proto.Cmd.STATE_REQUEST, {"request": proto.Request.NONE, "seq": 78}))
+
+    r = run(actions={ONSET: attack}, key=KEY)
+    return _foreign_row(
+        r,
+        "counter shift",
+        "a StateRequest with the host's next alive counter, under another key, then the host's own",
+        "keeps going; the forgery refused (BAD_MAC) without touching the E2E state: the host's StateRequest "
+        "after it is taken (echoed seq 78)",
+        enabled=r.ended_enabled(),
+        refused=_auth(r, secoc.Status.BAD_MAC) == 1,
+        host_taken=r.bus.seq_echo == 78,
+        identical=same_trajectory(r),
+    )
+
+
+def m_foreign_limit_write() -> Row:
+    """A node without the key writes u_N = 24 V and a 1000-period sensor timeout while DISABLED."""
+    foreign = Foreign()
+    table = core.params()
+
+    def attack(bus: MatrixBus) -> None:
+        for name, value_type, value in (
+            ("controller.u_N", 0, {"value_float": 24.0}),
+            ("drive.sensor_timeout_periods", 1, {"value_int": 1000}),
+        ):
+            request = {"op": proto.ParamOp.WRITE, "value_type": value_type, "index": table[name].index, **value}
+            bus.inject(*foreign.forged(bus, proto.Cmd.PARAM_REQUEST, request))
+
+    r = run(before_enable=attack, key=KEY)
+    return _foreign_row(
+        r,
+        "limit write without the key",
+        "while Disabled: ParamRequest WRITE controller.u_N = 24 V and drive.sensor_timeout_periods = 1000 under another key",
+        "keeps going; both refused (BAD_MAC) before the parameter service: no ParamResponse, settings unchanged",
+        enabled=r.ended_enabled(),
+        refused=_auth(r, secoc.Status.BAD_MAC) == 2 and not r.bus.responses,
+        identical=same_trajectory(r),
+    )
+
+
+def m_babble_secured() -> Row:
+    """A node at full rate: 4 frames per period of the drive's IDs, CAN FD with random trailers."""
+    rng = np.random.default_rng(14)
+
+    def babble(k: int, can_id: int, data: bytes) -> list[tuple[int, bytes]]:
+        out = [(can_id, data)]
+        if k >= ONSET and (can_id & proto.CMD_MASK) == proto.Cmd.SENSOR:
+            for cmd in (proto.Cmd.STATE_REQUEST, proto.Cmd.SENSOR, proto.Cmd.PARAM_REQUEST, proto.Cmd.REFERENCE):
+                out.append((proto.can_id(1, cmd), bytes(rng.integers(0, 256, proto.FD_LENGTH, dtype=np.uint8))))
+        return out
+
+    r = run(tamper=babble, key=KEY)
+    row = _fault_row(
+        r,
+        "babbling node with trailers",
+        "4 random 12-byte frames of the drive's IDs per period from t = 0.5 s",
+        proto.FAULT_BITS["AUTH"],
+    )
+    row.reaction = (
+        f"none acted on; those reaching the MAC check refused (BAD_MAC), {row.reaction} at the "
+        f"{proto.AUTH_FAULT_COUNT}th within a second (denial of service: stopped safely, not prevented)"
+    )
+    first = r.first_fault(ONSET)
+    del row.checks["within_timeout"]  # the AUTH count, not the sensor watchdog, sets the time
+    row.checks["within_a_second"] = first is not None and first.k - ONSET < 1000
+    row.checks["bad_macs"] = _auth(r, secoc.Status.BAD_MAC) >= proto.AUTH_FAULT_COUNT
+    return row
+
+
 MEASURE: dict[str, Callable[[], Row]] = {
     "sensor_loss": m_sensor_loss,
     "bus_silence": m_bus_silence,
@@ -676,6 +938,14 @@ MEASURE: dict[str, Callable[[], Row]] = {
     "other_node": m_other_node,
     "limit_write": m_limit_write,
     "sync_loss": m_sync_loss,
+    "foreign_commands": m_foreign_commands,
+    "forged_sensor": m_forged_sensor,
+    "forged_voltage_cmd": m_forged_voltage_cmd,
+    "replay_one": m_replay_one,
+    "replay_many": m_replay_many,
+    "counter_shift": m_counter_shift,
+    "foreign_limit_write": m_foreign_limit_write,
+    "babble_secured": m_babble_secured,
 }
 
 
@@ -691,6 +961,22 @@ def test_fault_reaction(name: str) -> None:
     assert not failed, f"{row.fault}: {failed} ({row.reaction})"
     assert row.bound, f"{row.fault}: the voltage left +/-u_N or an invariant broke (max |u| {row.max_u})"
     assert row.max_u <= clean().u_N
+
+
+@pytest.mark.vcan
+def test_a_node_without_the_key_cannot_command_fj_drive_over_vcan() -> None:
+    """The foreign-node row against the real fj-drive (its own process, CAN FD on vcan0 in the guest):
+    each command, classic and with a forged trailer, refused and counted; the genuine host keeps control."""
+    from guest import check_in_guest
+
+    r = check_in_guest("auth_checks.py", "foreign_node")
+    n = r["commands"]
+    assert r["enabled"] == proto.DriveState.ENABLED
+    assert r["after"] == {"state": proto.DriveState.ENABLED, "errors": 0, "insecure": 0}
+    assert r["auth"]["bad_mac"] == n and r["auth"]["ok"] > 0
+    assert r["auth"]["bad_length"] >= n  # and the classic frames of `flexjoint drive` without --key, below
+    assert r["tool_with_key"]["status"] == 0 and "ENABLED" in r["tool_with_key"]["out"]
+    assert r["tool_without_key"]["status"] == 2 and "no Heartbeat" in r["tool_without_key"]["err"]
 
 
 def test_the_clean_run_keeps_going() -> None:

@@ -17,6 +17,7 @@ Pure Python, no I/O: :class:`flexjoint.can.client.DriveClient` sends what the se
 from __future__ import annotations
 
 import os
+import stat
 from dataclasses import dataclass, field
 
 from flexjoint.can import protocol as proto
@@ -41,22 +42,21 @@ def read_key(path: str | os.PathLike[str]) -> bytes:
         fd = os.open(name, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
     except OSError as err:
         raise KeyFileError(f"key file {name}: {err.strerror}") from None
-    with os.fdopen(fd, "rb") as f:
-        st = os.fstat(f.fileno())
-        if not _is_regular(st.st_mode):
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
             raise KeyFileError(f"key file {name}: not a regular file")
         if st.st_mode & 0o077:
-            raise KeyFileError(f"key file {name}: mode {st.st_mode & 0o777:04o}, readable by others (chmod 600 {name})")
-        key = f.read(secoc.KEY_BYTES + 1)
+            raise KeyFileError(
+                f"key file {name}: mode {st.st_mode & 0o777:04o}, readable or writable by others than its owner (chmod 600 {name})"
+            )
+        key = os.read(fd, secoc.KEY_BYTES + 1)
+    finally:
+        os.close(fd)
     if len(key) != secoc.KEY_BYTES:
-        raise KeyFileError(f"key file {name}: {len(key)} bytes, a key has exactly {secoc.KEY_BYTES}")
+        size = f"{len(key)} bytes" if len(key) < secoc.KEY_BYTES else f"more than {secoc.KEY_BYTES} bytes"
+        raise KeyFileError(f"key file {name}: {size}; a key file holds exactly {secoc.KEY_BYTES}")
     return key
-
-
-def _is_regular(mode: int) -> bool:
-    import stat
-
-    return stat.S_ISREG(mode)
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,9 @@ RETRY_S = 0.1
 RESYNC_S = 0.1
 """A HostResyncRequest is sent again after this long without its answer (and at most this often when
 the drive's frames come NOT_SYNCED or STALE), as the drive repeats its own challenge."""
+RESYNC_LOST_S = 0.01
+"""At most this often a HostResyncRequest when the drive's frames come NOT_SYNCED or STALE (after a
+burst of frames lost in a stalled host: the drive's counter is then more than the window ahead)."""
 REQUEST_BACKOFF_S = (0.1, 0.2, 0.4, 0.8)
 """A StateRequest without its Heartbeat this long is sent again (a new seq), the waits growing to the
 last one and bounded by the request's timeout (``DriveClient.request``): one stray frame that shifts
@@ -198,7 +201,7 @@ class DriveClient:
             if accepted.verdict:
                 self._on_rejected(accepted.verdict)
                 if accepted.verdict in ("NOT_SYNCED", "STALE"):
-                    self.resync(min_interval=RESYNC_S)
+                    self.resync(min_interval=RESYNC_LOST_S)
             if accepted.payload is None:
                 return None
             data = accepted.payload
@@ -230,9 +233,10 @@ class DriveClient:
 
     def establish(self, timeout: float = 2.0, alive: Callable[[], bool] | None = None) -> None:
         """With a key, sets up both directions' freshness before any other exchange: our challenge
-        answered by the drive (DriveResync) and the drive's challenge (DriveResyncRequest, sent at its
-        start and every 100 ms while it has none) answered by us. The challenge is repeated every
-        ``RESYNC_S``. Raises DriveError naming what is missing after ``timeout`` (or once ``alive``
+        (HostResyncRequest) answered by the drive (DriveResync), and the drive's challenge back
+        (DriveResyncRequest: sent for every HostResyncRequest it takes, at its start and every 100 ms
+        while it has none) answered by us, before any data frame of ours, whose counter may have
+        started again (a new session). Our challenge is repeated every ``RESYNC_S``. Raises DriveError naming what is missing after ``timeout`` (or once ``alive``
         says the drive's process ended). Without a key it does nothing."""
         session = self.session
         if session is None:
@@ -241,23 +245,29 @@ class DriveClient:
             if not self._has_pending() or self.link.recv(0.0) is None:
                 break
         end = time.monotonic() + timeout
-        while not (session.synced and session.answered):
+        answered = session.answered
+        while not (session.synced and session.answered > answered):
             if time.monotonic() >= end or (alive is not None and not alive()):
                 missing = [
                     *([] if session.synced else ["no DriveResync answered our HostResyncRequest"]),
-                    *([] if session.answered else ["no DriveResyncRequest came to answer"]),
+                    *([] if session.answered > answered else ["no DriveResyncRequest came to answer"]),
                 ]
                 raise DriveError(
                     f"drive node {self.node} did not set up authentication within {timeout:g} s: {'; '.join(missing)} "
                     f"(refused: {session.counts or 'none'}; does it have the same key? is fj-drive running on {self.iface}?)"
                 )
-            if not session.synced:
-                self.resync(min_interval=RESYNC_S)
+            self.resync(min_interval=RESYNC_S)  # each one also makes the drive challenge us back
             self.receive(0.02)
-        # Our answer may have met a challenge the drive had already replaced (it repeats its own every
+        # Our answer may have met a challenge the drive had replaced since (it repeats its own every
         # 100 ms): a ping, repeated with back-off until its Heartbeat verifies, shows that the drive
-        # takes our frames (and answering its next challenge, should one come, is in receive()).
-        self.ping(max(end - time.monotonic(), 1.0))
+        # takes our frames (should it refuse one, it challenges us again and receive() answers).
+        try:
+            self.ping(max(end - time.monotonic(), 1.0))
+        except DriveError:
+            raise DriveError(
+                f"drive node {self.node} did not take our frames after the resync within {timeout:g} s "
+                f"(challenges answered: {session.answered}; does it have the same key?)"
+            ) from None
 
     # ---- the state machine, through the protocol ----
 

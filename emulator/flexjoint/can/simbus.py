@@ -17,11 +17,7 @@ import can
 
 from flexjoint import core
 from flexjoint.can.link import CAN_EFF_FLAG, CAN_RTR_FLAG
-from flexjoint.can.protocol import CMD_MASK, Cmd
-
-RECHALLENGE_FRAMES = 16
-"""With a key, the drive challenges the host again after this many frames while it needs a resync
-(this bus has no clock: fj-drive repeats its challenge every 100 ms)."""
+from flexjoint.can.protocol import CMD_HOST_RESYNC, CMD_HOST_RESYNC_REQUEST, CMD_MASK, Cmd
 
 
 class SimBus(can.BusABC):
@@ -40,16 +36,18 @@ class SimBus(can.BusABC):
         super().__init__(channel=channel, **kwargs)
         self.channel_info = f"in-process fj_drive on {channel}"
         self.drive = core.Drive(config, limits, key=key, insecure=key is None)
+        self._challenge_open = False  # a DriveResyncRequest the host has not answered yet
         self._pending: deque[can.Message] = deque()
-        self._since_challenge = 0  # frames received since the drive's last challenge
         if key is not None:
             self._challenge()
         self._deliver(self.drive.poll())  # the boot Heartbeat (and the challenge)
 
     def _challenge(self) -> None:
-        """A DriveResyncRequest with a nonce of the port's RNG (``os.urandom``), as fj-drive sends one."""
+        """A DriveResyncRequest with a nonce of the port's RNG (``os.urandom``), as fj-drive sends one.
+        Another follows when the drive still needs one after the host's answer, after a frame of the host
+        once none is open, or when the host starts a session (its HostResyncRequest)."""
         self.drive.challenge(int.from_bytes(os.urandom(4), "little"))
-        self._since_challenge = 0
+        self._challenge_open = True
 
     def _deliver(self, frames: list[tuple[int, bytes]]) -> None:
         for can_id, data in frames:
@@ -67,9 +65,11 @@ class SimBus(can.BusABC):
         if msg.is_remote_frame:
             can_id |= CAN_RTR_FLAG
         accepted = self.drive.receive(can_id, bytes(msg.data))
-        self._since_challenge += 1
-        if self.drive.needs_resync and self._since_challenge >= RECHALLENGE_FRAMES:
-            self._challenge()  # the host's frames come NOT_SYNCED or STALE: as fj-drive every 100 ms
+        cmd = can_id & CMD_MASK
+        if cmd == CMD_HOST_RESYNC:
+            self._challenge_open = False  # answered (taken or not)
+        if self.drive.needs_resync and (not self._challenge_open or cmd == CMD_HOST_RESYNC_REQUEST):
+            self._challenge()  # this bus has no clock: fj-drive repeats its challenge every 100 ms instead
         self._deliver(self.drive.poll())
         if accepted and (msg.arbitration_id & CMD_MASK) == Cmd.SYNC:  # as fj-drive --lockstep does
             self._deliver(self.drive.tick())

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from flexjoint import core
+from flexjoint.can import auth
 from flexjoint.can import client as cl
 from flexjoint.can import protocol as proto
 from flexjoint.can.link import link_for
@@ -67,6 +68,13 @@ def add_parser(sub: Subparsers) -> None:
     )
     p.add_argument("--node", type=int, default=proto.NODE_DEFAULT, help=f"the drive's node id (default {proto.NODE_DEFAULT})")
     p.add_argument("--timeout", type=float, default=1.0, metavar="S", help="wait at most S seconds for each answer (default 1)")
+    p.add_argument(
+        "--key",
+        metavar="FILE",
+        help="the drive's 16-byte key (a file of exactly 16 bytes, mode 0600 or stricter): authenticated CAN FD "
+        "frames, both directions resynchronised first (docs/authentication.md); without it, a drive that has "
+        "no key (fj-drive --insecure), classic frames",
+    )
     what = p.add_subparsers(dest="action", required=True, metavar="ACTION")
 
     s = what.add_parser("state", help="ask for a state: ready, enable (READY then ENABLED), disable, reset (a fault)")
@@ -133,19 +141,31 @@ def add_parser(sub: Subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     try:
         _check_args(args)
-        bus = _open_bus(args)
+        key = _key(args)
+        bus = _open_bus(args, key)
     except ToolError as err:
         return _fail(str(err))
     try:
         iface = args.can if args.interface == "socketcan" else f"{args.can} ({args.interface})"
-        client = cl.SessionClient(link_for(bus), args.node, iface, lockstep=args.interface == SIM)
+        client = cl.SessionClient(link_for(bus), args.node, iface, lockstep=args.interface == SIM, key=key)
+        client.establish(args.timeout * 2)  # with a key: both directions' freshness first
         status: int = args.act(client, args)
         return status
-    except (ToolError, proto.ProtocolError) as err:
+    except (ToolError, proto.ProtocolError, cl.DriveError) as err:
         return _fail(str(err))
     finally:
         if args.interface != SIM:
             bus.shutdown()
+
+
+def _key(args: argparse.Namespace) -> bytes | None:
+    """``--key FILE``'s 16 bytes (``auth.read_key``), None without it; ToolError in one line."""
+    if args.key is None:
+        return None
+    try:
+        return auth.read_key(args.key)
+    except auth.KeyFileError as err:
+        raise ToolError(str(err)) from None
 
 
 def _fail(message: str) -> int:
@@ -165,31 +185,31 @@ def _check_args(args: argparse.Namespace) -> None:
         raise ToolError(f"--count must be >= 0 (got {args.count})")
 
 
-def _open_bus(args: argparse.Namespace) -> Any:
-    """The bus of ``--interface``/``--can``, or why it does not open."""
+def _open_bus(args: argparse.Namespace, key: bytes | None) -> Any:
+    """The bus of ``--interface``/``--can``, or why it does not open (``key``: CAN FD, the drive's keyed)."""
     if args.interface == SIM:
-        return sim_bus(args.can)
+        return sim_bus(args.can, key)
     import can
 
     # Only what the tool reads (a drive running its periods sends a VoltageCmd in each: the kernel
-    # drops those, or every exchange would wait behind them in a slow guest).
-    answers = [
-        {"can_id": proto.can_id(args.node, c), "can_mask": proto.ID_MAX} for c in (proto.Cmd.HEARTBEAT, proto.Cmd.PARAM_RESPONSE)
-    ]
+    # drops those, or every exchange would wait behind them in a slow guest), and the resync's frames.
+    read = (proto.Cmd.HEARTBEAT, proto.Cmd.PARAM_RESPONSE, proto.CMD_DRIVE_RESYNC_REQUEST, proto.CMD_DRIVE_RESYNC)
+    answers = [{"can_id": proto.can_id(args.node, c), "can_mask": proto.ID_MAX} for c in read]
     try:
-        return can.Bus(interface=args.interface, channel=args.can, can_filters=answers)
+        return can.Bus(interface=args.interface, channel=args.can, can_filters=answers, fd=key is not None)
     except (can.CanError, OSError, ValueError, ImportError) as err:
         raise ToolError(f"cannot open CAN {args.can} ({args.interface}): {err}") from None
 
 
-def sim_bus(channel: str) -> Any:
-    """The in-process drive of ``channel`` (``SIM_BUSES``), new (the firmware's defaults) on first use."""
+def sim_bus(channel: str, key: bytes | None = None) -> Any:
+    """The in-process drive of ``channel`` (``SIM_BUSES``), new (the firmware's defaults; with ``key``,
+    that key, else insecure) on first use."""
     from flexjoint.can.simbus import SimBus
 
     if channel not in SIM_BUSES:
         if not SIM_BUSES:
             atexit.register(_shutdown_sim_buses)
-        SIM_BUSES[channel] = SimBus(core.Config(), channel=channel)
+        SIM_BUSES[channel] = SimBus(core.Config(), channel=channel, key=key)
     return SIM_BUSES[channel]
 
 

@@ -266,6 +266,9 @@ fj_linux_rx_t fj_linux_drain(fj_linux_port_t *p)
                 memcpy(frame.data, f[i].data, (f[i].len <= 8U) ? f[i].len : 8U);
             }
             const fj_drive_rx_t rx = fj_drive_receive(p->drive, &frame);
+            if (FJ_DRIVE_RX_CMD(rx) == FJ_PROTO_CMD_HOST_RESYNC_REQUEST) {
+                p->challenged_ns = 0U; /* a host starting a session: challenge it back at once */
+            }
             const bool sample = (rx & FJ_DRIVE_RX_SAMPLE) != 0U;
             r.sensor = r.sensor || (sample && !p->sample_pending);
             r.sync = r.sync || ((rx & FJ_DRIVE_RX_SYNC) != 0U);

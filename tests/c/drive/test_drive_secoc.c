@@ -123,6 +123,9 @@ static void resync_both(void)
     FJ_CHECK(fj_drive_receive(&drive, &ask) != 0U);
     FJ_CHECK(poll_host() >= 1U); /* DriveResync */
     FJ_CHECK(host_rx.synced);
+    FJ_CHECK(fj_drive_needs_resync(&drive)); /* a host (re)starting a session is challenged back */
+    fj_drive_challenge(&drive, 0x5678U);
+    FJ_CHECK(poll_host() >= 1U && !fj_drive_needs_resync(&drive));
 }
 
 static void test_without_a_key_enable_is_refused_unless_allowed(void)
