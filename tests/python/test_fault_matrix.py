@@ -841,7 +841,6 @@ def m_replay_many() -> Row:
 def m_counter_shift() -> Row:
     """Issue 14: one extra frame with the next alive counter used to shift the drive's E2E counter, so
     the host's next frame was refused. Without the key it is refused before the E2E check."""
-    foreign = Foreign()
 
     def attack(bus: MatrixBus) -> None:
         assert bus.emulator is not None

@@ -22,9 +22,8 @@ An FD frame carries 0..8, 12, 16, 20, 24, 32, 48 or 64 bytes: a payload is padde
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 from flexjoint.can import secoc
 from flexjoint.can.busload import FrameRate, frame_bits_worst, frame_set
