@@ -49,6 +49,42 @@ def test_fj_drive_refuses_a_bad_key_file_in_one_line(tmp_path: Path, data: bytes
     assert both.returncode == 2 and "exclude each other" in both.stderr
 
 
+def _fj_drive_with_key_pipe(data: bytes, *args: str) -> subprocess.CompletedProcess[str]:
+    """fj-drive --key-fd N with ``data`` in a pipe (as ``flexjoint hil`` hands its key over)."""
+    fd = hil.key_pipe(data)
+    try:
+        return subprocess.run(
+            [str(hil.drive_binary()), "--key-fd", str(fd), *args], capture_output=True, text=True, timeout=30, pass_fds=(fd,)
+        )
+    finally:
+        os.close(fd)
+
+
+def test_fj_drive_takes_its_key_through_a_pipe_and_refuses_a_bad_one_in_one_line(tmp_path: Path) -> None:
+    """``--key-fd``: the key without a file (``flexjoint hil`` leaves none behind, not even when
+    killed). A good key gets fj-drive past its key to the CAN interface (a missing one here: exit 3)."""
+    good = _fj_drive_with_key_pipe(KEY, "--can", "fj-no-such-if")
+    assert good.returncode == 3 and "key" not in good.stderr
+    for data in (KEY[:15], KEY + b"\n", b""):
+        bad = _fj_drive_with_key_pipe(data)
+        assert (
+            bad.returncode == 2
+            and bad.stderr.splitlines() == [bad.stderr.strip()]
+            and bad.stderr.startswith("fj-drive: --key-fd ")
+            and "exactly 16 bytes" in bad.stderr
+        )
+    path = key_file(tmp_path, KEY)
+    for args, why in (
+        (["--key-fd", "2"], "must be an open descriptor in [3, 65535]"),
+        (["--key-fd", "x"], "must be an open descriptor"),
+        (["--key-fd", "999"], "Bad file descriptor"),
+        (["--key-fd", "3", "--key", str(path)], "--key and --key-fd exclude each other"),
+        (["--key-fd", "3", "--insecure"], "exclude each other"),
+    ):
+        done = subprocess.run([str(hil.drive_binary()), *args], capture_output=True, text=True, timeout=30)
+        assert done.returncode == 2 and why in done.stderr and len(done.stderr.splitlines()) == 1, (args, done.stderr)
+
+
 def test_read_key_takes_only_an_owner_only_file_of_16_bytes(tmp_path: Path) -> None:
     assert auth.read_key(key_file(tmp_path, KEY)) == KEY
     for data, mode, why in (

@@ -21,7 +21,6 @@ import math
 import os
 import signal
 import subprocess
-import tempfile
 import time
 from pathlib import Path
 
@@ -132,6 +131,18 @@ def fresh_key_file(folder: Path) -> tuple[Path, bytes]:
     return path, key
 
 
+def key_pipe(key: bytes) -> int:
+    """The read end of a pipe that holds ``key`` and nothing else (16 bytes: well within a pipe's
+    buffer), for fj-drive's ``--key-fd``: the key reaches the drive without a file, so nothing of it
+    is ever on disk, not even when flexjoint is killed. The caller closes it once fj-drive started."""
+    r, w = os.pipe()
+    try:
+        os.write(w, key)
+    finally:
+        os.close(w)
+    return r
+
+
 def _stop_drive(drive: subprocess.Popen[bytes]) -> int | None:
     """SIGTERM to fj-drive (0 V, a last Heartbeat, its statistics), SIGKILL after 5 s; returns the
     exit status it had already (it died during the run) or None."""
@@ -208,13 +219,14 @@ def run(
     (``flexjoint emulate``: a flashed board, or an fj-drive started by hand). With ``lcm_url`` the
     run is published live and recorded by lcm-logger (``live.lcm``), ``lcm_bundle`` control periods
     a message (``lcmlive.Publisher``). ``key``: the drive's (16 bytes: authenticated frames); with
-    ``start_drive`` and no key, a fresh one for this run (``fresh_key_file``); without a key and
+    ``start_drive`` and no key, a fresh one for this run; either handed to fj-drive through a pipe
+    (``key_pipe``, ``--key-fd``: never a file); without a key and
     without ``start_drive``, the drive on the bus must run without one (``fj-drive --insecure``)."""
     import can
 
     exe = drive_binary() if start_drive else None
     caught: list[str] = []
-    with terminate_as_interrupt(caught), tempfile.TemporaryDirectory(prefix="flexjoint-hil-") as temp:
+    with terminate_as_interrupt(caught):
         work = _start_folder(out_dir, scenario)
         try:
             stats_path = work / "drive_stats.json"
@@ -222,30 +234,30 @@ def run(
             drive: subprocess.Popen[bytes] | None = None
             drive_died: int | None = None
             if exe is not None:
-                if key is None:
-                    key_path, key = fresh_key_file(Path(temp))
-                else:
-                    key_path = Path(temp) / "drive.key"
-                    key_path.write_bytes(key)
-                    key_path.chmod(0o600)
-                with drive_log.open("w") as log_file:
-                    drive = subprocess.Popen(
-                        [
-                            str(exe),
-                            "--node",
-                            str(scenario.integer("drive.node")),
-                            "--can",
-                            iface,
-                            "--lockstep" if lockstep else "--realtime",
-                            "--key",
-                            str(key_path),
-                            "--stats",
-                            str(stats_path),
-                        ],
-                        stdout=log_file,
-                        stderr=subprocess.STDOUT,
-                        preexec_fn=die_with_parent(signal.SIGTERM),  # flexjoint SIGKILLed: 0 V, its statistics, exit
-                    )
+                key = os.urandom(secoc.KEY_BYTES) if key is None else key  # without --key: a fresh one for this run
+                key_fd = key_pipe(key)  # handed over through a pipe: no key file, not even after a SIGKILL
+                try:
+                    with drive_log.open("w") as log_file:
+                        drive = subprocess.Popen(
+                            [
+                                str(exe),
+                                "--node",
+                                str(scenario.integer("drive.node")),
+                                "--can",
+                                iface,
+                                "--lockstep" if lockstep else "--realtime",
+                                "--key-fd",
+                                str(key_fd),
+                                "--stats",
+                                str(stats_path),
+                            ],
+                            stdout=log_file,
+                            stderr=subprocess.STDOUT,
+                            pass_fds=(key_fd,),
+                            preexec_fn=die_with_parent(signal.SIGTERM),  # flexjoint SIGKILLed: 0 V, its statistics, exit
+                        )
+                finally:
+                    os.close(key_fd)
             bus = can.Bus(interface="socketcan", channel=iface, fd=True)  # the secured frames are CAN FD
             live: lcmlive.LiveLog | None = None
             publisher: lcmlive.Publisher | None = None

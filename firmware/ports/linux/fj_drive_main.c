@@ -67,40 +67,75 @@ static uint64_t now_ns(void)
     return (uint64_t)ts.tv_sec * 1000000000ULL + (uint64_t)ts.tv_nsec;
 }
 
-/* The key file (--key): a regular file of exactly 16 bytes, neither group- nor world-accessible
- * (not followed through a symbolic link); 0, or -1 with one line on err ("fj-drive: --key FILE: ..."). */
-static int read_key(const char *path, uint8_t key[FJ_SIPHASH_KEY_BYTES], FILE *err)
+/* Reads fd to its end into buf (at most cap bytes); the count, or -1 (errno). */
+static ssize_t read_to_end(int fd, uint8_t *buf, size_t cap)
 {
-    const int fd = open(path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
-    if (fd < 0) {
-        (void)fprintf(err, "fj-drive: --key %s: %s\n", path, strerror(errno));
-        return -1;
+    size_t got = 0U;
+    while (got < cap) {
+        const ssize_t n = read(fd, buf + got, cap - got);
+        if (n < 0 && errno == EINTR) {
+            continue;
+        }
+        if (n < 0) {
+            return -1;
+        }
+        if (n == 0) {
+            break;
+        }
+        got += (size_t)n;
     }
+    return (ssize_t)got;
+}
+
+/* The key from fd (open, read to its end, closed here): a regular file that neither group nor
+ * others can access, or a pipe (--key-fd: a parent hands the key over without a file, so nothing
+ * of it stays on disk), of exactly 16 bytes; 0, or -1 with one line on err ("fj-drive: OPT: ..."). */
+static int read_key_fd(int fd, const char *what, uint8_t key[FJ_SIPHASH_KEY_BYTES], FILE *err)
+{
     struct stat st;
     const char *bad = NULL;
     uint8_t buf[FJ_SIPHASH_KEY_BYTES + 1U];
-    ssize_t got = -1;
     if (fstat(fd, &st) != 0) {
         bad = strerror(errno);
-    } else if (!S_ISREG(st.st_mode)) {
-        bad = "not a regular file";
-    } else if ((st.st_mode & 077U) != 0U) {
+    } else if (!S_ISREG(st.st_mode) && !S_ISFIFO(st.st_mode)) {
+        bad = "neither a regular file nor a pipe";
+    } else if (S_ISREG(st.st_mode) && ((st.st_mode & 077U) != 0U)) {
         bad = "readable or writable by others than its owner (chmod 600 it)";
     } else {
-        got = read(fd, buf, sizeof buf);
-        if (got != (ssize_t)FJ_SIPHASH_KEY_BYTES) {
-            bad = "a key file holds exactly 16 bytes";
+        const ssize_t got = read_to_end(fd, buf, sizeof buf);
+        if (got < 0) {
+            bad = strerror(errno);
+        } else if (got != (ssize_t)FJ_SIPHASH_KEY_BYTES) {
+            bad = "a key holds exactly 16 bytes";
         }
     }
     (void)close(fd);
     if (bad != NULL) {
-        (void)fprintf(err, "fj-drive: --key %s: %s\n", path, bad);
+        (void)fprintf(err, "fj-drive: %s: %s\n", what, bad);
         memset(buf, 0, sizeof buf);
         return -1;
     }
     memcpy(key, buf, FJ_SIPHASH_KEY_BYTES);
     memset(buf, 0, sizeof buf);
     return 0;
+}
+
+/* The key of --key FILE (not followed through a symbolic link) or --key-fd N; 0, or -1 with one
+ * line on err. */
+static int read_key(const fj_linux_options_t *o, uint8_t key[FJ_SIPHASH_KEY_BYTES], FILE *err)
+{
+    char what[96];
+    if (o->key_path == NULL) {
+        (void)snprintf(what, sizeof what, "--key-fd %d", o->key_fd);
+        return read_key_fd(o->key_fd, what, key, err);
+    }
+    (void)snprintf(what, sizeof what, "--key %s", o->key_path);
+    const int fd = open(o->key_path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+    if (fd < 0) {
+        (void)fprintf(err, "fj-drive: %s: %s\n", what, strerror(errno));
+        return -1;
+    }
+    return read_key_fd(fd, what, key, err);
 }
 
 /* ---- CAN ---- */
@@ -321,6 +356,8 @@ static void usage(FILE *f, const fj_drive_limits_t *l)
             "  --duration S       stop after S seconds, at most 86400 (default 0: run until SIGINT/SIGTERM)\n"
             "  --key FILE         the 16-byte key shared with the host (a file of exactly 16 bytes, mode\n"
             "                     0600 or stricter): authenticated CAN FD frames (docs/authentication.md)\n"
+            "  --key-fd N         the same key read from the open descriptor N (a pipe or such a file,\n"
+            "                     read to its end and closed): a parent hands it over without a file\n"
             "  --insecure         development only, on a private bus: no key, classic CAN frames with\n"
             "                     E2E alone, and ENABLE allowed all the same (Heartbeat.insecure = 1);\n"
             "                     without it a drive with no key refuses ENABLE\n"
@@ -373,9 +410,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "fj-drive: %s = %g: %s\n", fj_drive_param_info(bad)->name, (double)v, fj_status_str(st));
         return 2;
     }
-    if (o.key_path != NULL) {
+    if ((o.key_path != NULL) || (o.key_fd >= 0)) {
         uint8_t key[FJ_SIPHASH_KEY_BYTES];
-        if (read_key(o.key_path, key, stderr) != 0) {
+        if (read_key(&o, key, stderr) != 0) {
             return 2;
         }
         fj_drive_set_key(&drive, key);
@@ -403,7 +440,7 @@ int main(int argc, char **argv)
             (double)fj_drive_rate_hz(&drive), (double)o.limits.supply_v,
             (o.clock == FJ_LINUX_LOCKSTEP) ? "lockstep"
                                            : ((o.clock == FJ_LINUX_FREE_RUNNING) ? "free-running" : "realtime"),
-            (o.key_path != NULL) ? ", authenticated (key file)"
+            ((o.key_path != NULL) || (o.key_fd >= 0)) ? ", authenticated (key file)"
                                  : (o.insecure ? ", INSECURE (no key: every node on the bus can command it)"
                                                : ", no key: ENABLE refused (--key FILE, or --insecure)"));
     socket_io_t sio = {s};

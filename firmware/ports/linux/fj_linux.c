@@ -21,6 +21,7 @@ void fj_linux_options_default(fj_linux_options_t *o, fj_drive_config_t *cfg)
     o->clock = FJ_LINUX_REALTIME_SYNC;
     o->duration_s = 0.0;
     o->stats_path = NULL;
+    o->key_fd = -1;
     fj_drive_limits_default(&o->limits);
     o->limits.sync_timeout_periods = FJ_LINUX_SYNC_TIMEOUT_PERIODS_DEFAULT;
     fj_drive_config_default(cfg);
@@ -54,6 +55,19 @@ static int parse_count(const char *opt, const char *text, uint32_t *out, FILE *e
         return -1;
     }
     *out = (uint32_t)n;
+    return 0;
+}
+
+/* --key-fd N: an inherited descriptor, 3 or above (0 to 2 are the standard streams). */
+static int parse_key_fd(const char *text, int *out, FILE *err)
+{
+    char *end = NULL;
+    const long n = strtol(text, &end, 10);
+    if ((end == text) || (*end != '\0') || (n < 3L) || (n > 65535L)) {
+        (void)fprintf(err, "fj-drive: --key-fd %s: must be an open descriptor in [3, 65535]\n", text);
+        return -1;
+    }
+    *out = (int)n;
     return 0;
 }
 
@@ -114,6 +128,8 @@ fj_linux_args_t fj_linux_parse_args(int argc, char *const *argv, fj_linux_option
             o->insecure = true;
         } else if (strcmp(a, "--key") == 0 && has_value) {
             o->key_path = argv[++i];
+        } else if (strcmp(a, "--key-fd") == 0 && has_value) {
+            bad = parse_key_fd(argv[++i], &o->key_fd, err);
         } else if (strcmp(a, "--lockstep") == 0) {
             o->clock = FJ_LINUX_LOCKSTEP;
         } else if (strcmp(a, "--can") == 0 && has_value) {
@@ -140,9 +156,14 @@ fj_linux_args_t fj_linux_parse_args(int argc, char *const *argv, fj_linux_option
             return FJ_LINUX_ARGS_BAD;
         }
     }
-    if (o->insecure && (o->key_path != NULL)) {
+    const bool keyed = (o->key_path != NULL) || (o->key_fd >= 0);
+    if (o->insecure && keyed) {
         (void)fprintf(err,
                       "fj-drive: --insecure and --key exclude each other (a drive with a key is never insecure)\n");
+        return FJ_LINUX_ARGS_BAD;
+    }
+    if ((o->key_path != NULL) && (o->key_fd >= 0)) {
+        (void)fprintf(err, "fj-drive: --key and --key-fd exclude each other (one key)\n");
         return FJ_LINUX_ARGS_BAD;
     }
     return FJ_LINUX_ARGS_RUN;

@@ -46,6 +46,7 @@ typedef struct {
     fj_drive_limits_t limits; /* the board's: --supply-v, --max-sensor-timeout, --sync-timeout-periods, --max-rate */
     bool insecure;            /* --insecure: no key, ENABLE allowed all the same (development only) */
     const char *key_path;     /* --key FILE: the 16-byte key (authenticated CAN FD frames), or NULL */
+    int key_fd;               /* --key-fd N: the key from an inherited descriptor (a pipe), or -1 */
 } fj_linux_options_t;
 
 typedef enum {
