@@ -440,9 +440,10 @@ int main(int argc, char **argv)
             (double)fj_drive_rate_hz(&drive), (double)o.limits.supply_v,
             (o.clock == FJ_LINUX_LOCKSTEP) ? "lockstep"
                                            : ((o.clock == FJ_LINUX_FREE_RUNNING) ? "free-running" : "realtime"),
-            ((o.key_path != NULL) || (o.key_fd >= 0)) ? ", authenticated (key file)"
-                                 : (o.insecure ? ", INSECURE (no key: every node on the bus can command it)"
-                                               : ", no key: ENABLE refused (--key FILE, or --insecure)"));
+            ((o.key_path != NULL) || (o.key_fd >= 0))
+                ? ", authenticated (key file)"
+                : (o.insecure ? ", INSECURE (no key: every node on the bus can command it)"
+                              : ", no key: ENABLE refused (--key FILE, or --insecure)"));
     socket_io_t sio = {s};
     const fj_linux_io_t io = {&sio, socket_recv, socket_send, socket_now_ns, socket_nonce};
     static fj_linux_port_t port; /* its histograms: about 320 KiB */
