@@ -94,9 +94,14 @@ class Session:
         return data + self.tx.protect(can_id, data)
 
     def challenge(self) -> tuple[int, bytes]:
-        """A HostResyncRequest with a fresh nonce (``os.urandom``), arming it."""
+        """A HostResyncRequest, arming a fresh nonce (``os.urandom``), or again with the armed one
+        while its answer is outstanding: on a loaded host the drive's answer to one copy can come
+        after the next copy is sent, and must still match (a fresh nonce per copy refused every late
+        answer as BAD_CHALLENGE, and a real-time session never got set up). The nonce is used up
+        by the answer that syncs us; a recorded answer matches no later session's nonce."""
         request_id = proto.can_id(self.node, proto.CMD_HOST_RESYNC_REQUEST)
-        payload, trailer = self.rx.challenge(int.from_bytes(os.urandom(4), "little"), request_id)
+        nonce = self.rx.nonce if self.rx.armed else int.from_bytes(os.urandom(4), "little")
+        payload, trailer = self.rx.challenge(nonce, request_id)
         return request_id, payload + trailer
 
     def _refused(self, status: secoc.Status) -> Accepted:
