@@ -237,7 +237,7 @@ def test_the_bridge_publishes_every_frame_and_decodes_only_accepted_ones(
             assert proto.e2e_crc(arb, data[:8]) == data[0]
     counts = bridge.counts
     assert counts.frames == len(sequence) and counts.decoded == accepted
-    assert counts.decoded + sum(counts.rejected.values()) == len(sequence)
+    assert counts.decoded + sum(counts.rejected.values()) + counts.resync == len(sequence)  # resync: raw only
     channels = [ch for ch, _ in lc.published]
     assert channels.count("FJ_CAN") == len(sequence)  # every frame raw
     assert sum(ch.startswith("FJ_SIGNALS_") for ch in channels) == accepted  # decoded only when accepted

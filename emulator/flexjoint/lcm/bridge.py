@@ -64,6 +64,7 @@ class BridgeCounts:
     rejected: dict[str, int] = field(default_factory=dict)
     e2e_lost: int = 0  # frames missing according to the alive counters (from OK_SOME_LOST)
     kernel_dropped: int = 0  # frames the kernel dropped from the bridge's full receive queue (SocketCAN)
+    resync: int = 0  # frames of the authenticated resync (no E2E header; their MAC needs the key): raw only
     published: dict[str, int] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, object]:
@@ -74,6 +75,7 @@ class BridgeCounts:
             "rejected_by_reason": dict(sorted(self.rejected.items())),
             "e2e_lost": self.e2e_lost,
             "kernel_dropped": self.kernel_dropped,
+            "resync": self.resync,
             "published": sum(self.published.values()),
             "published_by_channel": dict(sorted(self.published.items())),
         }
@@ -90,6 +92,7 @@ class BridgeCounts:
             f"  rejected    {sum(self.rejected.values())}" + (f"  ({reasons})" if reasons else ""),
             f"  e2e lost    {self.e2e_lost}  (frames missing by the alive counters)",
             f"  dropped     {self.kernel_dropped}  (by the kernel: the bridge's receive queue was full)",
+            f"  resync      {self.resync}  (the authenticated resync's frames: published raw, their MAC needs the key)",
             f"  published   {sum(self.published.values())}  ("
             + (", ".join(f"{k} {v}" for k, v in sorted(channels.items())) or "none")
             + ")",
@@ -132,6 +135,9 @@ class Bridge:
         tx = not self._from_drive.get(cmd, False)  # unknown commands: not the drive's
         self.counts.frames += 1
         self._publish(lcm_types.CH_CAN, lcm_types.can_frame_message(utime, f.can_id, f.data, tx))
+        if not f.extended and cmd in proto.RESYNC_CMDS and f.can_id <= proto.ID_MAX:
+            self.counts.resync += 1  # published raw above: a listener without the key cannot check it
+            return proto.Received(proto.ErrorCode.OK, proto.E2EStatus.NO_NEW_DATA, None, "resync frame")
         receiver = self._receivers(f.can_id)
         lost_before = receiver.e2e_lost
         got = receiver.receive(f.can_id, proto.listened(f.can_id, f.data), extended=f.extended, remote=f.remote)
