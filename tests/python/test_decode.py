@@ -170,3 +170,68 @@ def test_the_decoder_keeps_e2e_state_per_node_and_message() -> None:
             can_id, data = senders[node].encode(cmd, signals)
             statuses.append(decoder.decode(logdecode.LoggedFrame(k, 0.0, can_id, data)).status)
     assert statuses == ["INITIAL"] * 3 + ["OK"] * 9
+
+
+KEY = bytes(range(16))
+
+
+@pytest.fixture(scope="module")
+def secured_exchange() -> list[str]:
+    """candump -L lines of a lockstep run of 50 periods with a key: the resync of both directions,
+    then configuration, enable and the secured Sensor/Sync/VoltageCmd (CAN FD, 12 bytes)."""
+    sc = scenario.load("lab", ["scenario.duration_s=0.05", "scenario.window_start_s=0", "scenario.window_end_s=0.05"])
+    bus = SimBus(core.Config(), key=KEY)
+    try:
+        e = em.Emulator(sc, bus, iface="vcan0", lockstep=True, command_timeout_s=0.05, key=KEY)
+        e.establish(5.0)
+        e.configure()
+        e.enable()
+        e.run(progress=False)
+    finally:
+        bus.shutdown()
+    return e.log.lines
+
+
+def test_with_the_key_every_secured_frame_verifies_and_a_forgery_or_replay_is_named(
+    secured_exchange: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    key = tmp_path / "drive.key"
+    key.write_bytes(KEY)
+    key.chmod(0o600)
+    log = tmp_path / "run.log"
+    log.write_text("\n".join(secured_exchange) + "\n")
+    status, lines, _ = decode(capsys, str(log), "--key", str(key), "--json")
+    assert status == 0
+    frames = [json.loads(line) for line in lines[:-1]]
+    auth = json.loads(lines[-1])["summary"]["auth"]
+    secured = [f for f in frames if len(f["data"]) == 2 * proto.FD_LENGTH]
+    assert len(secured) > 100 and {f["auth"] for f in secured} == {"OK"}  # every MAC and freshness right
+    assert auth == {"OK": len(secured), **({"NOT_CHECKED": len(frames) - len(secured)} if len(frames) > len(secured) else {})}
+    # without the key: the same frames, their authentication not checked
+    status, lines, _ = decode(capsys, str(log), "--json")
+    assert status == 0 and {json.loads(line)["auth"] for line in lines[:-1]} == {"NOT_CHECKED"}
+    assert "auth" not in json.loads(lines[-1])["summary"]
+    # a flipped MAC bit, and a Sensor frame replayed right after itself
+    sensors = [i for i, line in enumerate(secured_exchange) if SENSOR_ID in line]
+    tampered = list(secured_exchange)
+    body, direction = tampered[sensors[10]].rsplit(" ", 1)  # "(t) vcan0 ID##FDATA", "T" or "R"
+    tampered[sensors[10]] = f"{body[:-2]}{int(body[-2:], 16) ^ 0x01:02X} {direction}"  # the MAC's last bit
+    tampered.insert(sensors[20] + 1, secured_exchange[sensors[20]])
+    log.write_text("\n".join(tampered) + "\n")
+    status, lines, _ = decode(capsys, str(log), "--key", str(key), "--json")
+    frames = [json.loads(line) for line in lines[:-1]]
+    assert frames[sensors[10]]["auth"] == "BAD_MAC"
+    assert frames[sensors[20]]["auth"] == "OK" and frames[sensors[20] + 1]["auth"] == "STALE"
+    assert json.loads(lines[-1])["summary"]["auth"].get("BAD_MAC") == 1
+    text = decode(capsys, str(log), "--key", str(key))[1]
+    assert " auth BAD_MAC " in text[sensors[10]] and text[-1].count("auth: ") == 1
+
+
+def test_a_bad_key_file_is_one_line_and_exit_2(exchange: list[str], tmp_path: Path, capsys) -> None:
+    log = tmp_path / "run.log"
+    log.write_text("\n".join(exchange) + "\n")
+    key = tmp_path / "open.key"
+    key.write_bytes(KEY)
+    key.chmod(0o644)
+    status, lines, err = decode(capsys, str(log), "--key", str(key))
+    assert status == 2 and lines == [] and len(err.strip().splitlines()) == 1 and "readable or writable" in err

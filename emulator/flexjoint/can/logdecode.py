@@ -9,6 +9,12 @@ with its E2E status (CRC, alive-counter sequence per message: ``INITIAL``, ``OK`
 check (marked rejected), as ``cantools decode`` would show them. A frame of no flexjoint message
 (an extended or remote frame, node 0, an unknown command) is ``UNKNOWN``, not an error.
 
+With the key (``--key FILE``), :class:`Authenticator` also checks every secured frame's MAC and
+freshness as the drive and the host do (docs/authentication.md): per node and direction a
+``secoc.Receiver`` that arms each ResyncRequest's nonce seen in the log and syncs on its answer, so
+each frame comes out with its authentication status (``OK``, ``BAD_MAC``, ``STALE``,
+``NOT_SYNCED``, ``BAD_CHALLENGE``); without the key it is ``NOT_CHECKED``.
+
 A line that is not a frame raises :class:`LogLineError` (where, and why) from the candump reader,
 which then goes on with the next line; the other formats' readers cannot resume, so reading them
 stops there (:class:`LogStopped`).
@@ -19,11 +25,13 @@ from __future__ import annotations
 import io
 from collections import Counter
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import IO, Any, TextIO, cast
 
 from flexjoint.can import protocol as proto
+from flexjoint.can import secoc
+from flexjoint.can.auth import WINDOW
 from flexjoint.can.client import DEFAULT_MAX_DELTA
 
 UNKNOWN = "UNKNOWN"
@@ -73,6 +81,8 @@ class DecodedFrame:
     result: str
     detail: str = ""
     signals: dict[str, float | int] = field(default_factory=dict)
+    auth: str = NOT_CHECKED
+    """The authentication status (``secoc.Status`` names) with the key, else ``NOT_CHECKED``."""
 
     def as_dict(self) -> dict[str, object]:
         f = self.frame
@@ -86,6 +96,7 @@ class DecodedFrame:
             "message": self.message,
             "node": self.node,
             "e2e": self.status,
+            "auth": self.auth,
             "result": self.result,
             "detail": self.detail,
             "signals": self.signals,
@@ -96,6 +107,8 @@ class DecodedFrame:
         ident = f"{f.can_id:08X}" if f.extended else f"{f.can_id:03X}"
         where = f"{self.message} {self.node}" if self.message else "-"
         head = f"{f.line:6d}  ({f.timestamp:017.6f})  {ident}  {where:<16} {self.status:<14}"
+        if self.auth != NOT_CHECKED:
+            head = f"{head} auth {self.auth:<13}"
         if self.message is None:
             return f"{head} {f.data.hex().upper()}" + (" (remote/error)" if f.remote else "")
         verdict = {"OK": "", "E2E": "rejected"}.get(self.result, f"rejected {self.result}: {self.detail}")
@@ -107,12 +120,55 @@ def _value(v: float | int) -> str:
     return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
+class Authenticator:
+    """The MACs and freshness of a log's secured frames under ``key``, checked in log order as the
+    receivers on the bus check them: per node, one ``secoc.Receiver`` for the host's frames (the
+    drive's receiver) and one for the drive's (the host's); each ResyncRequest arms its nonce, as
+    its sender's receiver did, and the Resync that answers it syncs. A frame a receiver on the bus
+    lost, this one still sees: its verdicts are those of a receiver that lost nothing."""
+
+    def __init__(self, key: bytes) -> None:
+        self.key = bytes(key)
+        self._rx: dict[tuple[int, bool], secoc.Receiver] = {}
+
+    def _receiver(self, node: int, from_drive: bool) -> secoc.Receiver:
+        got = self._rx.get((node, from_drive))
+        if got is None:
+            got = self._rx[(node, from_drive)] = secoc.Receiver(self.key, WINDOW)
+        return got
+
+    def check(self, frame: LoggedFrame, from_drive: bool) -> str:
+        """The frame's authentication status: a secured frame's verdict, a Resync's, a ResyncRequest's
+        MAC (``OK`` arms its nonce), and ``NOT_CHECKED`` for a frame that carries no trailer."""
+        node, cmd = proto.split_id(frame.can_id)
+        if frame.extended or frame.remote or len(frame.data) != proto.FD_LENGTH:
+            return NOT_CHECKED
+        payload, trailer = frame.data[: proto.DLC], frame.data[proto.DLC :]
+        if cmd in (proto.CMD_HOST_RESYNC_REQUEST, proto.CMD_DRIVE_RESYNC_REQUEST):
+            if int.from_bytes(trailer, "big") != secoc.mac(self.key, frame.can_id, payload, 0):  # FV 0, MAC over F = 0
+                return secoc.Status.BAD_MAC.name
+            # its sender's receiver armed this nonce: the other side's answer is checked against it
+            nonce = int.from_bytes(payload[:4], "little")
+            self._receiver(node, cmd == proto.CMD_HOST_RESYNC_REQUEST).challenge(nonce, frame.can_id)
+            return secoc.Status.OK.name
+        if cmd in (proto.CMD_DRIVE_RESYNC, proto.CMD_HOST_RESYNC):
+            return self._receiver(node, cmd == proto.CMD_DRIVE_RESYNC).resync(frame.can_id, payload, trailer).name
+        if not proto.secured(cmd):
+            return NOT_CHECKED
+        return self._receiver(node, from_drive).verify(frame.can_id, payload, trailer).name
+
+
 class Decoder:
     """Checks frames in log order: one ``protocol.Receiver`` per node (E2E state per ID), as the bridge."""
 
-    def __init__(self, codec: proto.Codec | None = None, max_delta: int = DEFAULT_MAX_DELTA) -> None:
+    def __init__(self, codec: proto.Codec | None = None, max_delta: int = DEFAULT_MAX_DELTA, key: bytes | None = None) -> None:
         self.codec = codec if codec is not None else proto.Codec()
         self.max_delta = max_delta
+        self.auth = Authenticator(key) if key is not None else None
+        """With the key: every secured frame's MAC and freshness checked (``DecodedFrame.auth``)."""
+        self.auth_statuses: Counter[str] = Counter()
+        """With the key: frames by authentication status."""
+        self._from_drive = {int(cmd): "DRIVE" in (self.codec.message(cmd).senders or []) for cmd in proto.Cmd}
         self._receivers = proto.BusReceivers(max_delta, self.codec)
         self.statuses: Counter[str] = Counter()
         """Frames by status (``E2EStatus`` names, ``UNKNOWN``, ``NOT_CHECKED``)."""
@@ -120,6 +176,14 @@ class Decoder:
         """Frames of ours that were rejected, by ``ErrorCode`` name."""
 
     def decode(self, frame: LoggedFrame) -> DecodedFrame:
+        out = self._decode(frame)
+        if self.auth is not None and out.message is not None:
+            cmd = frame.can_id & proto.CMD_MASK
+            out = replace(out, auth=self.auth.check(frame, self._from_drive.get(cmd, False)))
+            self.auth_statuses[out.auth] += 1
+        return out
+
+    def _decode(self, frame: LoggedFrame) -> DecodedFrame:
         resync = _resync_frame(self.codec, frame)
         if resync is not None:
             self.statuses[resync.status] += 1
@@ -151,13 +215,17 @@ class Decoder:
             "frames": sum(self.statuses.values()),
             "e2e": dict(sorted(self.statuses.items())),
             "rejected": dict(sorted(self.rejected.items())),
+            **({"auth": dict(sorted(self.auth_statuses.items()))} if self.auth is not None else {}),
         }
 
     def summary_line(self, corrupt: int) -> str:
         s = self.summary()
         statuses = ", ".join(f"{k} {v}" for k, v in sorted(self.statuses.items())) or "none"
         rejected = ", ".join(f"{k} {v}" for k, v in sorted(self.rejected.items())) or "none"
-        return f"frames {s['frames']}: {statuses}; rejected: {rejected}; corrupt lines {corrupt}"
+        auth = ""
+        if self.auth is not None:
+            auth = "; auth: " + (", ".join(f"{k} {v}" for k, v in sorted(self.auth_statuses.items())) or "none")
+        return f"frames {s['frames']}: {statuses}; rejected: {rejected}{auth}; corrupt lines {corrupt}"
 
 
 def _trailer(frame: LoggedFrame) -> dict[str, float | int]:
@@ -209,10 +277,7 @@ def candump_frames(lines: Iterable[str], where: str) -> Iterator[LoggedFrame | L
         except (ValueError, IndexError, StopIteration) as err:
             yield LogLineError(where, number, f"not a candump -L frame ({line.strip()[:60]!r}: {err or 'empty'})")
             continue
-        if msg.is_fd:
-            yield LogLineError(where, number, "a CAN FD frame (flexjoint frames are classic CAN)")
-            continue
-        yield _frame_of(msg, number)
+        yield _frame_of(msg, number)  # CAN FD too: the secured frames are (docs/authentication.md)
 
 
 class _CountedLines:

@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from flexjoint.can import logdecode
+from flexjoint.can import auth, logdecode
 from flexjoint.can import protocol as proto
 from flexjoint.commands.common import EXIT_OK, EXIT_USAGE, Subparsers
 from flexjoint.lcm.bridge import DEFAULT_MAX_DELTA
@@ -24,6 +24,7 @@ def add_parser(sub: Subparsers) -> None:
         "receive pipeline, the one of the drive and the bridge: its E2E status (INITIAL, OK,\n"
         "OK_SOME_LOST, REPEATED, WRONG_SEQUENCE, WRONG_CRC; alive counters per message and node),\n"
         "whether it is rejected and why, and its DBC signals. A frame of no flexjoint message is UNKNOWN.\n"
+        "With --key, also each secured frame's authentication (MAC and freshness, as the receivers check them).\n"
         "One line per frame: the log's line, time, ID, message, E2E status, signals; the last line\n"
         "counts frames by status and rejections by reason.",
         epilog="A line that is not a frame is named on stderr (LOG line N: ...); a candump log is read on,\n"
@@ -41,6 +42,12 @@ def add_parser(sub: Subparsers) -> None:
         help=f"largest alive-counter jump accepted as OK_SOME_LOST (1..15, default {DEFAULT_MAX_DELTA}, as the bridge)",
     )
     p.add_argument("--rejected", action="store_true", help="print only the frames that are rejected (the counts cover all)")
+    p.add_argument(
+        "--key",
+        metavar="FILE",
+        help="the drive's key (16 bytes, mode 0600, as fj-drive --key): also check each secured frame's MAC and "
+        "freshness (auth OK, BAD_MAC, STALE, NOT_SYNCED, BAD_CHALLENGE); without it they are NOT_CHECKED",
+    )
     p.set_defaults(run=run)
 
 
@@ -56,7 +63,13 @@ def run(args: argparse.Namespace) -> int:
         codec = proto.Codec(Path(args.dbc) if args.dbc else None)
     except (OSError, ValueError) as err:  # missing file, not our DBC, cantools parse errors
         return _fail(f"DBC: {err}")
-    decoder = logdecode.Decoder(codec, args.max_delta)
+    key = None
+    if args.key is not None:
+        try:
+            key = auth.read_key(args.key)
+        except auth.KeyFileError as err:
+            return _fail(str(err))
+    decoder = logdecode.Decoder(codec, args.max_delta, key)
     corrupt = 0
     try:
         for item in logdecode.log_frames(args.log, sys.stdin):
