@@ -37,7 +37,7 @@ cmake --build --preset cortex-m4f
 ctest --preset cortex-m4f
 
 echo "== full lane: the slow and vcan Python tests (pytest)"
-.venv/bin/python -m pytest -m "slow or vcan" "$@"
+.venv/bin/python -m pytest -m "slow or vcan" --durations=15 "$@"  # the slowest named: the CI budget is 20 minutes
 
 echo "== full lane: branch coverage of firmware/core and firmware/drive (gate)"
 tools/coverage.sh

@@ -248,6 +248,43 @@ static void test_resync_frames_are_checked(void)
     FJ_CHECK(fj_drive_receive(&drive, &ask) == 0U && fj_drive_poll(&drive, out, FJ_DRIVE_MAX_TX) == 0U);
 }
 
+/* The API's guards (NULL, a drive without a key, a status out of range) and the frames a keyed drive
+ * leaves to the codec: another node's, an extended ID, the drive's own commands from another device,
+ * a command that is not secured. Each is refused by the codec and never counted as an auth verdict. */
+static void test_guards_and_frames_left_to_the_codec(void)
+{
+    fj_drive_set_key(NULL, KEY);
+    fj_drive_allow_insecure(NULL);
+    fj_drive_challenge(NULL, 1U);
+    FJ_CHECK(!fj_drive_needs_resync(NULL));
+    FJ_CHECK(fj_drive_auth_count(NULL, FJ_SECOC_OK) == 0U);
+    start(false);
+    fj_drive_set_key(&drive, NULL); /* no key given: the drive stays without one */
+    FJ_CHECK(!fj_drive_needs_resync(&drive));
+    start(true);
+    fj_drive_allow_insecure(&drive); /* a drive with a key is never insecure: ignored */
+    FJ_CHECK(fj_drive_needs_resync(&drive));
+    FJ_CHECK(fj_drive_auth_count(&drive, (fj_secoc_status_t)99) == 0U);
+    const uint32_t before = fj_drive_frames_rejected(&drive);
+    const uint32_t cmds[] = {FJ_CMD_HEARTBEAT, FJ_CMD_VOLTAGE_CMD, FJ_CMD_TELEMETRY};
+    for (size_t i = 0U; i < sizeof cmds / sizeof cmds[0]; i++) {
+        fj_can_frame_t f;
+        memset(&f, 0, sizeof f);
+        f.id = FJ_PROTO_CAN_ID(NODE, cmds[i]);
+        f.dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
+        FJ_CHECK(fj_drive_receive(&drive, &f) == 0U);
+    }
+    fj_can_frame_t other;
+    memset(&other, 0, sizeof other);
+    other.id = FJ_PROTO_CAN_ID(NODE + 1U, FJ_CMD_STATE_REQUEST);
+    other.dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
+    FJ_CHECK(fj_drive_receive(&drive, &other) == 0U);
+    other.id = 0x1FFFFFFFU; /* beyond any standard ID */
+    FJ_CHECK(fj_drive_receive(&drive, &other) == 0U);
+    FJ_CHECK(fj_drive_frames_rejected(&drive) == before + 5U);
+    FJ_CHECK(fj_drive_auth_count(&drive, FJ_SECOC_BAD_MAC) == 0U);
+}
+
 int main(void)
 {
     FJ_RUN(test_without_a_key_enable_is_refused_unless_allowed);
@@ -255,5 +292,6 @@ int main(void)
     FJ_RUN(test_foreign_frames_are_refused_and_counted);
     FJ_RUN(test_bad_macs_spread_over_time_never_fault);
     FJ_RUN(test_resync_frames_are_checked);
+    FJ_RUN(test_guards_and_frames_left_to_the_codec);
     return FJ_TEST_END();
 }
