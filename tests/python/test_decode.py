@@ -19,21 +19,28 @@ from flexjoint.runs import emulator as em
 from flexjoint.runs import scenario
 
 SENSOR_ID = f"{proto.can_id(1, proto.Cmd.SENSOR):03X}#"
+KEY = bytes(range(16))  # the keyed exchange's
 
 
-@pytest.fixture(scope="module")
-def exchange() -> list[str]:
-    """candump -L lines of a lockstep run of 50 periods: configuration, enable, Sensor/Sync/VoltageCmd."""
+def lockstep_log(key: bytes | None = None) -> list[str]:
+    """candump -L lines of a lockstep run of 50 periods over SimBus: (with a key, the resync of both
+    directions, then) configuration, enable, Sensor/Sync/VoltageCmd (with a key: CAN FD, 12 bytes)."""
     sc = scenario.load("lab", ["scenario.duration_s=0.05", "scenario.window_start_s=0", "scenario.window_end_s=0.05"])
-    bus = SimBus(core.Config())
+    bus = SimBus(core.Config(), key=key)
     try:
-        e = em.Emulator(sc, bus, iface="vcan0", lockstep=True, command_timeout_s=0.05)
+        e = em.Emulator(sc, bus, iface="vcan0", lockstep=True, command_timeout_s=0.05, key=key)
+        e.establish(5.0)  # nothing to set up without a key
         e.configure()
         e.enable()
         e.run(progress=False)
     finally:
         bus.shutdown()
     return e.log.lines
+
+
+@pytest.fixture(scope="module")
+def exchange() -> list[str]:
+    return lockstep_log()
 
 
 def damaged(lines: list[str]) -> tuple[list[str], int, int]:
@@ -172,24 +179,9 @@ def test_the_decoder_keeps_e2e_state_per_node_and_message() -> None:
     assert statuses == ["INITIAL"] * 3 + ["OK"] * 9
 
 
-KEY = bytes(range(16))
-
-
 @pytest.fixture(scope="module")
 def secured_exchange() -> list[str]:
-    """candump -L lines of a lockstep run of 50 periods with a key: the resync of both directions,
-    then configuration, enable and the secured Sensor/Sync/VoltageCmd (CAN FD, 12 bytes)."""
-    sc = scenario.load("lab", ["scenario.duration_s=0.05", "scenario.window_start_s=0", "scenario.window_end_s=0.05"])
-    bus = SimBus(core.Config(), key=KEY)
-    try:
-        e = em.Emulator(sc, bus, iface="vcan0", lockstep=True, command_timeout_s=0.05, key=KEY)
-        e.establish(5.0)
-        e.configure()
-        e.enable()
-        e.run(progress=False)
-    finally:
-        bus.shutdown()
-    return e.log.lines
+    return lockstep_log(KEY)
 
 
 def test_with_the_key_every_secured_frame_verifies_and_a_forgery_or_replay_is_named(
