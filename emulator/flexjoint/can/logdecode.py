@@ -168,7 +168,7 @@ class Decoder:
         """With the key: every secured frame's MAC and freshness checked (``DecodedFrame.auth``)."""
         self.auth_statuses: Counter[str] = Counter()
         """With the key: frames by authentication status."""
-        self._from_drive = {int(cmd): "DRIVE" in (self.codec.message(cmd).senders or []) for cmd in proto.Cmd}
+        self._from_drive = self.codec.from_drive()
         self._receivers = proto.BusReceivers(max_delta, self.codec)
         self.statuses: Counter[str] = Counter()
         """Frames by status (``E2EStatus`` names, ``UNKNOWN``, ``NOT_CHECKED``)."""

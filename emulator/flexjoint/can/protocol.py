@@ -727,6 +727,10 @@ class Codec:
         """The cantools message of a command."""
         return self._info[int(cmd)].msg
 
+    def from_drive(self) -> dict[int, bool]:
+        """Per command, whether the drive sends it (its DBC senders name DRIVE)."""
+        return {int(cmd): "DRIVE" in (self.message(cmd).senders or []) for cmd in Cmd}
+
     def name(self, cmd: int) -> str:
         return self._info[int(cmd)].name
 

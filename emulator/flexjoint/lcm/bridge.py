@@ -110,7 +110,7 @@ class Bridge:
         self._receivers = proto.BusReceivers(max_delta, self.codec)
         self._faults = lcm_types.DriveFaultWatch()
         self.T = lcm_types.types()
-        self._from_drive = {int(cmd): "DRIVE" in (self.codec.message(cmd).senders or []) for cmd in proto.Cmd}
+        self._from_drive = self.codec.from_drive()
 
     def _publish(self, channel: str, message: Any) -> None:
         self.lc.publish(channel, message.encode())
