@@ -128,7 +128,9 @@ def test_authentication_per_frame_fits_the_tick_budget(figures) -> None:
         assert stats["min"] == stats["max"], name  # the same count for every message: no data-dependent branch
     # the whole per-frame work costs more than the primitive alone, and the comparison costs far more
     assert 0 < per_frame["siphash24"]["max"] < per_frame["secoc_verify"]["max"] < per_frame["aes_cmac"]["max"]
-    assert mac["tick_insns"] == per_frame["secoc_verify"]["max"] + per_frame["secoc_protect"]["max"]
+    # a real-time period that carries a SensorAux verifies it too: two verifies and the VoltageCmd's protect
+    assert mac["verified_per_tick"] == 2
+    assert mac["tick_insns"] == 2 * per_frame["secoc_verify"]["max"] + per_frame["secoc_protect"]["max"]
     assert mac["tick_insns"] <= bench.BOUNDS["secoc_tick_insns"], bench.report(figures)
     assert mac["verified"] == {"arm": mac["frames"], "host": mac["frames"]}
     assert mac["same_on_host"] is True
@@ -142,6 +144,9 @@ def test_the_whole_drive_tick_is_measured(figures) -> None:
     t = tick["tick_insns"]
     assert t["n"] == tick["periods"] == figures["steps"]
     assert t["min"] <= t["p50"] <= t["p99"] <= t["max"]
+    # a window carries what the emulator sends in a real-time period: a Sensor frame, a SensorAux every 10th
+    assert tick["frames_in"] == tick["periods"] + -(-tick["periods"] // 10)
+    assert not tick["lockstep"]
     # a tick holds the loop's step, and more: the Sensor frame's decoding, the VoltageCmd's encoding, E2E
     assert t["min"] > figures["arm"]["loop_step_insns"]["min"]
     # one VoltageCmd a period, a Telemetry page every 4th (lab), a Heartbeat at 10 Hz
@@ -169,3 +174,17 @@ def test_the_drive_tick_with_authentication_is_within_its_bar(figures) -> None:
     verdicts = {v["name"]: v["ok"] for v in figures["verdicts"]}
     assert verdicts["tick_auth_overhead_insns"] is True and verdicts["tick_auth_p99_insns"] is True
     assert f"with authentication         p50 {a['p50']}, p99 {a['p99']}" in bench.report(figures)
+
+
+def test_the_lockstep_tick_also_carries_the_sync(figures) -> None:
+    """lockstep=1: each window ends with the Sync the emulator sends last in a lockstep period. The drive
+    decodes it (and with a key verifies it), so the period costs more than in real time; no bar applies
+    (the emulator waits for the VoltageCmd)."""
+    for plain, lock in ((figures["tick"], figures["tick_lockstep"]), (figures["tick_auth"], figures["tick_auth_lockstep"])):
+        assert lock["lockstep"] and lock["frames_in"] == plain["frames_in"] + plain["periods"]
+        assert lock["frames_out"] == plain["frames_out"]  # the Sync changes what the drive sends in no period
+        assert lock["tick_insns"]["min"] > plain["tick_insns"]["min"]
+    # with a key the Sync's verification is the larger part of what it adds
+    extra_plain = figures["tick_lockstep"]["tick_insns"]["p50"] - figures["tick"]["tick_insns"]["p50"]
+    extra_auth = figures["tick_auth_lockstep"]["tick_insns"]["p50"] - figures["tick_auth"]["tick_insns"]["p50"]
+    assert extra_auth > extra_plain + figures["mac"]["per_frame_insns"]["siphash24"]["max"] // 2

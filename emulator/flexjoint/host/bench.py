@@ -60,14 +60,15 @@ BOUNDS = {
     "ram_with_stack_bytes": 2 * 1024,  # issue 17: the core's RAM as a drive links it + the step's stack
     "u_diff_v": 1e-3,  # ARM vs host with the C libraries' libm: |u_arm - u_host|
     "tick_p99_insns": 3000,  # issue 17: the whole enabled drive tick with E2E only, p99
-    "secoc_tick_insns": 4500 - 3000,  # issue 17: one verify + one protect per enabled tick
+    "secoc_tick_insns": 4500 - 3000,  # issue 17: a period's verifies (Sensor, SensorAux) + one protect
     "tick_auth_p99_insns": 4500,  # issue 17: the whole enabled drive tick with authentication, p99
 }
 """The acceptance bounds. ``u_diff_v``: 1 mV is a sixth of one step of a 12-bit PWM over +/-12 V.
 ``tick_p99_insns``: the whole enabled drive tick with E2E only (bench.c ``tick=N``), p99.
 ``secoc_tick_insns``: the difference of issue 17's two bars on the enabled drive tick's p99, 4,500
-instructions with authentication and 3,000 with E2E only: what a tick may spend on verifying one
-frame (the Sensor frame in HIL) and securing one (VoltageCmd). ``tick_auth_p99_insns``: the bar itself, on
+instructions with authentication and 3,000 with E2E only: what a real-time period may spend on
+verifying the frames the emulator sends in it (the Sensor frame, and every 10th period the
+SensorAux: two in the periods that set the p99) and securing one (VoltageCmd). ``tick_auth_p99_insns``: the bar itself, on
 the whole drive tick with a key (bench.c ``tick_auth=N``), p99; a further verdict is on what
 authentication adds to the E2E-only tick's p99 (``tick_auth_overhead``), within ``secoc_tick_insns``."""
 
@@ -405,30 +406,48 @@ def _percentile(values: Sequence[int], q: int) -> int:
     return ordered[max(0, min(len(ordered) - 1, rank - 1))]
 
 
-def _count_tick_insns(r: _Runner, periods: int, auth: bool = False) -> dict[str, Any]:
-    """bench.c tick=N (E2E only, a drive without a key) or tick_auth=N (with a key: the Sensor frame
+def _lab_bus_mv() -> int:
+    """The bus voltage the emulator's SensorAux frames carry in the lab scenario
+    (``actuator.supply_v``), in mV: the wire's resolution."""
+    from flexjoint.runs import scenario
+
+    return round(scenario.load("lab").actuator.supply_v * 1000)
+
+
+def _count_tick_insns(r: _Runner, periods: int, auth: bool = False, lockstep: bool = False) -> dict[str, Any]:
+    """bench.c tick=N (E2E only, a drive without a key) or tick_auth=N (with a key: every frame in
     verified, VoltageCmd and Heartbeat secured) under the counting plugin: one window per enabled
-    period of the whole drive."""
+    period of the whole drive, with the frames the emulator sends in that period
+    (``timing.period_frames``: Sensor, SensorAux every ``AUX_DIVIDER``-th, Sync in lockstep)."""
+    from flexjoint.plant.timing import AUX_DIVIDER, period_frames
+
     elf = _arm_elf("fj_bench")
     (r.root / LOG_DIR).mkdir(parents=True, exist_ok=True)
     mark = _symbol(r, elf, "fj_bench_mark")
     mode = "tick_auth" if auth else "tick"
-    log = f"{LOG_DIR}/insn-{mode.replace('_', '-')}.log"
-    out = _parse_ints(
-        r.run(_qemu(elf, [f"{mode}={periods}"], f"mark=0x{mark:x},profile=1", log)).stdout, "tick_enabled", "drive tick"
-    )
+    args = [f"{mode}={periods}", f"bus_mv={_lab_bus_mv()}", *(["lockstep=1"] if lockstep else [])]
+    log = f"{LOG_DIR}/insn-{mode.replace('_', '-')}{'-lockstep' if lockstep else ''}.log"
+    out = _parse_ints(r.run(_qemu(elf, args, f"mark=0x{mark:x},profile=1", log)).stdout, "tick_enabled", "drive tick")
     windows, profile = _windows(r.root / log)
-    if len(windows) != periods + 1 or out.get("tick_enabled") != 1 or out.get("tick_bad_mac", 0) != 0:
+    frames_in = sum(len(period_frames(k, lockstep)) for k in range(periods))
+    if (
+        len(windows) != periods + 1
+        or out.get("tick_enabled") != 1
+        or out.get("tick_bad_mac", 0) != 0
+        or out.get("tick_frames_in") != frames_in
+    ):
         raise BenchError(
             f"{log}: {len(windows)} windows (expected {periods + 1}), enabled {out.get('tick_enabled')}, "
-            f"bad MACs {out.get('tick_bad_mac')}"
+            f"bad MACs {out.get('tick_bad_mac')}, frames in {out.get('tick_frames_in')} (expected {frames_in})"
         )
     ticks = [w - windows[0] for w in windows[1:]]
-    outside = ("run_tick", "fj_bench_mark", "input_next", "fj_proto_tx_encode", "xorshift32", "main", "tick_secure")
-    for name in outside:
-        profile.pop(name, None)  # outside the windows: the frames' encoding and securing, the bracketing
+    for name in [n for n in profile if n == "fj_bench_mark" or n.startswith("run_tick")]:
+        profile.pop(name)  # the bracketing and the port's loop over the period's frames
     return {
         "periods": periods,
+        "lockstep": lockstep,
+        "aux_divider": AUX_DIVIDER,
+        "frames_in": frames_in,
         "frames_out": out["tick_frames_out"],
         "tick_insns": {**_stats(ticks), "p50": _percentile(ticks, 50), "p99": _percentile(ticks, 99)},
         "profile_insns_per_tick": {k: v / periods for k, v in sorted(profile.items(), key=lambda kv: -kv[1])[:12]},
@@ -474,17 +493,27 @@ def _count_mac_insns(r: _Runner, frames: int) -> dict[str, Any]:
         name: _stats([w - empty for w in windows[3 + i * frames : 3 + (i + 1) * frames]]) for i, name in enumerate(_MAC_PASSES)
     }
     host = _parse_mac(r.run([_host_exe("fj_bench"), *args]).stdout)
+    verified = _frames_per_tick()
     return {
         "frames": frames,
         "message_bytes": 14,
         "setup_insns": {"siphash24": windows[1] - empty, "aes_cmac": windows[2] - empty},
         "per_frame_insns": per_frame,
-        "tick_insns": per_frame["secoc_verify"]["max"] + per_frame["secoc_protect"]["max"],
+        "verified_per_tick": verified,
+        "tick_insns": verified * per_frame["secoc_verify"]["max"] + per_frame["secoc_protect"]["max"],
         "flash_bytes": _mac_flash(r),
         "state_bytes": {"fj_secoc_rx_t": arm["sizeof_fj_secoc_rx_t"], "bench_cmac_t": arm["sizeof_bench_cmac_t"]},
         "verified": {"arm": arm["secoc_verified"], "host": host["secoc_verified"]},
         "same_on_host": all(arm[k] == host[k] for k in ("siphash_hash", "cmac_hash")),
     }
+
+
+def _frames_per_tick() -> int:
+    """The most frames the drive verifies in one real-time period: those the emulator sends in it
+    (``timing.period_frames``: Sensor, and SensorAux every ``AUX_DIVIDER``-th period)."""
+    from flexjoint.plant.timing import AUX_DIVIDER, period_frames
+
+    return max(len(period_frames(k, lockstep=False)) for k in range(AUX_DIVIDER))
 
 
 def _parse_ints(text: str, required: str, what: str) -> dict[str, Any]:
@@ -638,6 +667,8 @@ def measure(
     figures["tick"] = _count_tick_insns(r, steps)
     figures["design"] = _count_design_insns(r)
     figures["tick_auth"] = _count_tick_insns(r, steps, auth=True)
+    figures["tick_lockstep"] = _count_tick_insns(r, steps, lockstep=True)
+    figures["tick_auth_lockstep"] = _count_tick_insns(r, steps, auth=True, lockstep=True)
     figures["compare"] = _compare(r, steps)
     figures["host"] = _host_timing(r, steps)
     figures["bounds"] = dict(BOUNDS)
@@ -719,8 +750,9 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
         (
             "secoc_tick_insns",
             m["tick_insns"] <= BOUNDS["secoc_tick_insns"],
-            f"authentication per enabled tick (fj_secoc_verify + fj_secoc_protect, worst of {m['frames']} frames): "
-            f"{m['tick_insns']} <= {BOUNDS['secoc_tick_insns']} instructions",
+            f"authentication per enabled tick ({m['verified_per_tick']} x fj_secoc_verify (Sensor, SensorAux) + "
+            f"fj_secoc_protect (VoltageCmd), worst of {m['frames']} frames): {m['tick_insns']} <= "
+            f"{BOUNDS['secoc_tick_insns']} instructions",
         ),
         (
             "tick_p99_insns",
@@ -780,6 +812,7 @@ def report(f: dict[str, Any]) -> str:
     ta = f["tick_auth"]
     tai = ta["tick_insns"]
     taprof = ", ".join(f"{k} {v:.0f}" for k, v in list(ta["profile_insns_per_tick"].items())[:8])
+    tl, tal = f["tick_lockstep"]["tick_insns"], f["tick_auth_lockstep"]["tick_insns"]
     lines += [
         "",
         "flash and RAM (arm-none-eabi-size)",
@@ -800,13 +833,16 @@ def report(f: dict[str, Any]) -> str:
         f"  fj_loop_step (+ decoding, speed estimators, reference)                     {st(a['loop_step_insns'])}",
         f"  fj_loop_step by function (self, per step): {prof}",
         "",
-        f"the whole enabled drive tick on Cortex-M4F ({t['periods']} periods: fj_drive_receive of a Sensor frame, fj_drive_tick)",
+        f"the whole enabled drive tick on Cortex-M4F ({t['periods']} periods in real time; a window: fj_drive_receive of the "
+        f"period's frames, a Sensor and every {t['aux_divider']}th period a SensorAux ({t['frames_in']} frames in), then fj_drive_tick)",
         f"  E2E only (no key)           p50 {ti['p50']}, p99 {ti['p99']}, max {ti['max']}, mean {ti['mean']:.0f}; "
         f"{t['frames_out']} frames sent",
         f"    by function (self, per period): {tprof}",
         f"  with authentication         p50 {tai['p50']}, p99 {tai['p99']}, max {tai['max']}, mean {tai['mean']:.0f}; "
-        f"{ta['frames_out']} frames sent (Sensor verified; VoltageCmd, Heartbeat secured)",
+        f"{ta['frames_out']} frames sent (Sensor and SensorAux verified; VoltageCmd, Heartbeat secured)",
         f"    by function (self, per period): {taprof}",
+        f"  lockstep (a Sync last too; no deadline, no bar)  E2E only p50 {tl['p50']}, p99 {tl['p99']}, max {tl['max']}; "
+        f"with authentication p50 {tal['p50']}, p99 {tal['p99']}, max {tal['max']}",
         f"  issue 17's bars             p99 <= {BOUNDS['tick_p99_insns']} E2E only: "
         f"{'met' if ti['p99'] <= BOUNDS['tick_p99_insns'] else 'NOT met'}; "
         f"p99 <= {BOUNDS['tick_auth_p99_insns']} with authentication: "

@@ -36,17 +36,24 @@
  *              mac_frames, the FNV-1a hashes of the SipHash values and of the CMAC tags (equal on
  *              both machines) and how many frames verified OK (N)
  *   tick=N     instead of the steps, N enabled periods of the whole drive (fj_drive.h) as a port
- *              runs them: each window is fj_drive_receive() of one Sensor frame (E2E-checked,
- *              unwrapped) and fj_drive_tick() (the loop step, the watchdogs, the Heartbeat and
- *              Telemetry frames when due, the VoltageCmd, all E2E-protected), after the empty
- *              window; the frames come from the same synthetic sensor sequence, encoded outside the
- *              windows; it prints tick_periods, tick_frames_out and tick_enabled (1 if the drive was
- *              still ENABLED after the last period). A drive without a key (fj_drive_allow_insecure):
- *              E2E only, classic frames
+ *              runs them in real time: each window carries the frames the emulator sends at the
+ *              start of a period (period_frames of emulator/flexjoint/plant/timing.py), in its
+ *              order: a Sensor frame, and in every BENCH_AUX_DIVIDER-th period (the first window
+ *              included) a SensorAux with the bus voltage, each through fj_drive_receive()
+ *              (E2E-checked, unwrapped), then fj_drive_tick() (the loop step, the watchdogs, the
+ *              Heartbeat and Telemetry frames when due, the VoltageCmd, all E2E-protected), after the
+ *              empty window; the Sensor frames come from the same synthetic sensor sequence, every
+ *              frame encoded outside the windows; it prints tick_periods, tick_frames_in,
+ *              tick_frames_out and tick_enabled (1 if the drive was still ENABLED after the last
+ *              period). A drive without a key (fj_drive_allow_insecure): E2E only, classic frames
  *   tick_auth=N the same with a key (docs/authentication.md): after the resync (outside the windows)
- *              each window's Sensor frame is a secured CAN FD frame that fj_drive_receive verifies
+ *              every frame of a window is a secured CAN FD frame that fj_drive_receive verifies
  *              (fj_secoc_verify) and the VoltageCmd and Heartbeat are secured (fj_secoc_protect); it
  *              also prints tick_auth 1 and tick_bad_mac (0: every frame verified)
+ *   bus_mv=M   the bus voltage the SensorAux frames carry, mV: the scenario's actuator.supply_v as
+ *              the emulator sends it (`flexjoint bench` passes lab's); tick and tick_auth need it
+ *   lockstep=1 with tick or tick_auth: each window also carries the Sync the emulator sends last in
+ *              a lockstep period (the step k, its time), on which a lockstep port ticks
  *   design=1   instead of the steps, what enabling the drive costs in the core (its observer's
  *              design above all): windows, in this order, of the empty bracket, fj_config_check()
  *              (the drive's check of the whole set, which designs the observer into a scratch)
@@ -70,6 +77,7 @@
 
 #define BENCH_DEFAULT_STEPS 5000UL
 #define BENCH_MAX_SIGNALS   64U
+#define BENCH_BUS_MV_MAX    60000UL /* the SensorAux bus_voltage range, 0 .. 60 V */
 #define FNV_OFFSET          2166136261UL
 #define FNV_PRIME           16777619UL
 
@@ -363,20 +371,72 @@ static bool tick_resync(fj_drive_t *drive, fj_secoc_tx_t *host_tx, uint8_t node)
     return !fj_drive_needs_resync(drive);
 }
 
-/* With a key, the host's frame secured (its trailer, CAN FD length), outside the windows. */
-static bool tick_secure(fj_secoc_tx_t *host_tx, bool auth, fj_can_frame_t *frame)
+/* The host's side of the drive tick (the emulator's): one sender (an E2E counter per command) and,
+ * with a key, its freshness. */
+typedef struct {
+    fj_proto_tx_t tx;
+    fj_secoc_tx_t sec;
+    bool auth;
+} bench_host_t;
+
+/* One frame of the host's: msg (its node and cmd set here) encoded with E2E and, with a key,
+ * secured (its trailer, CAN FD length). */
+static bool host_frame(bench_host_t *host, fj_proto_cmd_t cmd, fj_proto_msg_t *msg, fj_can_frame_t *frame)
 {
-    if (!auth) {
+    msg->node = host->tx.node;
+    msg->cmd = cmd;
+    if (fj_proto_tx_encode(&host->tx, msg, frame) != FJ_PROTO_OK) {
+        return false;
+    }
+    if (!host->auth) {
         return true;
     }
     frame->dlc = (uint8_t)FJ_PROTO_FD_LENGTH;
-    return fj_secoc_protect(host_tx, (uint16_t)frame->id, frame->data, FJ_PROTO_DLC, &frame->data[FJ_PROTO_DLC]) ==
+    return fj_secoc_protect(&host->sec, (uint16_t)frame->id, frame->data, FJ_PROTO_DLC, &frame->data[FJ_PROTO_DLC]) ==
            FJ_SECOC_OK;
 }
 
-/* tick=N: the whole enabled drive, one Sensor frame in and one period out per window; auth: with a
- * key (the Sensor frame verified, the VoltageCmd and Heartbeat secured), else E2E only (insecure). */
-static int run_tick(const fj_drive_config_t *cfg, unsigned long periods, bool auth)
+/* SensorAux every 10th period (AUX_DIVIDER of emulator/flexjoint/plant/timing.py), from period 0. */
+#define BENCH_AUX_DIVIDER   10UL
+#define BENCH_PERIOD_FRAMES 3U /**< Sensor, SensorAux, Sync */
+
+/* What one period's frames carry besides the sample. */
+typedef struct {
+    float bus_voltage;  /**< SensorAux: the scenario's actuator.supply_v, V */
+    uint32_t period_us; /**< Sync: time_us = k period_us */
+    bool lockstep;      /**< Sync last, as in a lockstep period */
+} bench_period_t;
+
+/* The frames the emulator sends at the start of period k (timing.py's period_frames), in its order,
+ * into frames[]: Sensor (raw), SensorAux in every BENCH_AUX_DIVIDER-th period, Sync in lockstep.
+ * Returns how many, 0 if one could not be encoded or secured. */
+static size_t period_frames(bench_host_t *host, const bench_period_t *p, unsigned long k, const fj_sensor_sample_t *raw,
+                            fj_can_frame_t frames[BENCH_PERIOD_FRAMES])
+{
+    fj_proto_msg_t msg;
+    size_t n = 0U;
+    memset(&msg, 0, sizeof msg);
+    msg.u.sensor.link_counts = raw->link_counts;
+    msg.u.sensor.motor_counts = raw->motor_counts;
+    msg.u.sensor.current_code = raw->current_code;
+    bool ok = host_frame(host, FJ_CMD_SENSOR, &msg, &frames[n++]);
+    if ((k % BENCH_AUX_DIVIDER) == 0UL) {
+        memset(&msg, 0, sizeof msg);
+        msg.u.sensor_aux.bus_voltage = p->bus_voltage;
+        ok = ok && host_frame(host, FJ_CMD_SENSOR_AUX, &msg, &frames[n++]);
+    }
+    if (p->lockstep) {
+        memset(&msg, 0, sizeof msg);
+        msg.u.sync.time_us = (uint32_t)k * p->period_us; /* wraps at 2^32 us, as on the wire */
+        msg.u.sync.step = (uint16_t)k;
+        ok = ok && host_frame(host, FJ_CMD_SYNC, &msg, &frames[n++]);
+    }
+    return ok ? n : 0U;
+}
+
+/* tick=N: the whole enabled drive, one period's frames in and one period out per window; auth: with
+ * a key (every frame in verified, the VoltageCmd and Heartbeat secured), else E2E only (insecure). */
+static int run_tick(const fj_drive_config_t *cfg, unsigned long periods, bool auth, const bench_period_t *period)
 {
     static fj_drive_t drive;
     static const uint8_t key[FJ_SIPHASH_KEY_BYTES] = {0x0F, 0x1E, 0x2D, 0x3C, 0x4B, 0x5A, 0x69, 0x78,
@@ -388,65 +448,63 @@ static int run_tick(const fj_drive_config_t *cfg, unsigned long periods, bool au
         printf("error fj_drive_init: wire index %lu\n", (unsigned long)bad);
         return 1;
     }
-    const uint8_t node = (uint8_t)cfg->drive.node;
-    fj_secoc_tx_t host_tx;
-    fj_secoc_tx_init(&host_tx, key, 0U);
+    static bench_host_t host;
+    fj_proto_tx_init(&host.tx, (uint8_t)cfg->drive.node);
+    fj_secoc_tx_init(&host.sec, key, 0U);
+    host.auth = auth;
     if (auth) {
         fj_drive_set_key(&drive, key);
-        if (!tick_resync(&drive, &host_tx, node)) {
+        if (!tick_resync(&drive, &host.sec, host.tx.node)) {
             printf("error tick_auth: the resync failed\n");
             return 1;
         }
     } else {
         fj_drive_allow_insecure(&drive);
     }
-    fj_proto_tx_t host;
-    fj_proto_tx_t plant;
-    fj_proto_tx_init(&host, node);
-    fj_proto_tx_init(&plant, node);
-    fj_can_frame_t frame;
+    bench_period_t p = *period;
+    p.period_us = fj_drive_period_us(&drive);
+    fj_can_frame_t in[BENCH_PERIOD_FRAMES];
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
     fj_proto_msg_t msg;
     const fj_proto_request_t requests[] = {FJ_REQ_READY, FJ_REQ_ENABLE};
     for (unsigned i = 0U; i < 2U; i++) {
         memset(&msg, 0, sizeof msg);
-        msg.node = node;
-        msg.cmd = FJ_CMD_STATE_REQUEST;
         msg.u.state_request.request = (uint8_t)requests[i];
         msg.u.state_request.seq = (uint8_t)(i + 1U);
-        if ((fj_proto_tx_encode(&host, &msg, &frame) != FJ_PROTO_OK) || !tick_secure(&host_tx, auth, &frame)) {
+        if (!host_frame(&host, FJ_CMD_STATE_REQUEST, &msg, &in[0])) {
             return 1;
         }
-        (void)fj_drive_receive(&drive, &frame);
+        (void)fj_drive_receive(&drive, &in[0]);
         (void)fj_drive_tick(&drive, out, FJ_DRIVE_MAX_TX);
     }
-    bench_input_t in;
-    input_init(&in);
+    bench_input_t input;
+    input_init(&input);
+    unsigned long frames_in = 0UL;
     unsigned long frames_out = 0UL;
     fj_bench_mark(); /* the empty window */
     fj_bench_mark();
     for (unsigned long k = 0UL; k < periods; k++) {
-        const fj_sensor_sample_t raw = input_next(&in);
-        memset(&msg, 0, sizeof msg);
-        msg.node = node;
-        msg.cmd = FJ_CMD_SENSOR;
-        msg.u.sensor.link_counts = raw.link_counts;
-        msg.u.sensor.motor_counts = raw.motor_counts;
-        msg.u.sensor.current_code = raw.current_code;
-        if ((fj_proto_tx_encode(&plant, &msg, &frame) != FJ_PROTO_OK) || !tick_secure(&host_tx, auth, &frame)) {
+        const fj_sensor_sample_t raw = input_next(&input);
+        const size_t n_in = period_frames(&host, &p, k, &raw, in);
+        if (n_in == 0U) {
             return 1;
         }
         fj_bench_mark();
-        (void)fj_drive_receive(&drive, &frame);
+        for (size_t i = 0U; i < n_in; i++) {
+            (void)fj_drive_receive(&drive, &in[i]);
+        }
         const size_t n = fj_drive_tick(&drive, out, FJ_DRIVE_MAX_TX);
         fj_bench_mark();
+        frames_in += (unsigned long)n_in;
         frames_out += (unsigned long)n;
     }
     const int enabled = (fj_drive_state(&drive) == FJ_STATE_ENABLED) ? 1 : 0;
-    printf("fj_bench tick periods=%lu auth=%d\n", periods, auth ? 1 : 0);
+    printf("fj_bench tick periods=%lu auth=%d lockstep=%d\n", periods, auth ? 1 : 0, p.lockstep ? 1 : 0);
     printf("tick_periods %lu\n", periods);
     printf("tick_auth %d\n", auth ? 1 : 0);
+    printf("tick_lockstep %d\n", p.lockstep ? 1 : 0);
     printf("tick_bad_mac %lu\n", (unsigned long)fj_drive_auth_count(&drive, FJ_SECOC_BAD_MAC));
+    printf("tick_frames_in %lu\n", frames_in);
     printf("tick_frames_out %lu\n", frames_out);
     printf("tick_enabled %d\n", enabled);
     return (enabled != 0) ? 0 : 1;
@@ -503,11 +561,14 @@ int main(int argc, char **argv)
     if (configure(&cfg) != 0) {
         return 1;
     }
-    if (tick != 0UL) {
-        return run_tick(&cfg, tick, false);
-    }
-    if (tick_auth != 0UL) {
-        return run_tick(&cfg, tick_auth, true);
+    if ((tick != 0UL) || (tick_auth != 0UL)) {
+        const unsigned long bus_mv = arg_value(argc, argv, "bus_mv", 0UL);
+        if ((bus_mv == 0UL) || (bus_mv > BENCH_BUS_MV_MAX)) {
+            printf("error tick: bus_mv=M, the bus voltage in mV (1 .. %lu), is required\n", BENCH_BUS_MV_MAX);
+            return 2;
+        }
+        const bench_period_t period = {(float)bus_mv / 1000.0F, 0U, arg_value(argc, argv, "lockstep", 0UL) != 0UL};
+        return run_tick(&cfg, (tick != 0UL) ? tick : tick_auth, tick == 0UL, &period);
     }
     if (design != 0UL) {
         return run_design(&cfg.core, &loop);
