@@ -6,6 +6,9 @@
 #define FJ_SECOC_ID_BYTES    2U
 #define FJ_SECOC_FRESH_BYTES 4U
 #define FJ_SECOC_AUTH_MAX    (FJ_SECOC_ID_BYTES + FJ_SECOC_MAX_PAYLOAD + FJ_SECOC_FRESH_BYTES)
+/* A frame's payload (fj_proto.h: every frame's, and the resync's) and its message, 14 bytes. */
+#define FJ_SECOC_FRAME_PAYLOAD 8U
+#define FJ_SECOC_FRAME_MESSAGE (FJ_SECOC_ID_BYTES + FJ_SECOC_FRAME_PAYLOAD + FJ_SECOC_FRESH_BYTES)
 
 static void store_le32(uint8_t *p, uint32_t v)
 {
@@ -19,21 +22,41 @@ static uint32_t load_le32(const uint8_t *p)
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8U) | ((uint32_t)p[2] << 16U) | ((uint32_t)p[3] << 24U);
 }
 
+/* The MAC of (can_id, payload, freshness), its arguments checked by the caller. The payload of
+ * every frame of the protocol (and of both resync frames) has FJ_SECOC_FRAME_PAYLOAD bytes: their
+ * 14-byte message goes to SipHash as its two words, built from the fields (no buffer, no copy);
+ * other lengths through a buffer of the message's bytes. */
+static uint32_t mac_of(const fj_siphash_key_t *key, uint16_t can_id, const uint8_t *payload, size_t len,
+                       uint32_t freshness)
+{
+    uint64_t h;
+    if (len == FJ_SECOC_FRAME_PAYLOAD) {
+        const uint32_t lo = load_le32(&payload[0]);
+        const uint32_t hi = load_le32(&payload[4]);
+        const uint64_t m0 = (uint64_t)can_id | ((uint64_t)lo << 16U) | ((uint64_t)(hi & 0xFFFFU) << 48U);
+        const uint64_t m1 =
+            (uint64_t)(hi >> 16U) | ((uint64_t)freshness << 16U) | ((uint64_t)FJ_SECOC_FRAME_MESSAGE << 56U);
+        h = fj_siphash24_words(key, m0, m1);
+    } else {
+        uint8_t msg[FJ_SECOC_AUTH_MAX];
+        msg[0] = (uint8_t)(can_id & 0xFFU);
+        msg[1] = (uint8_t)(can_id >> 8U);
+        if (len > 0U) {
+            memcpy(&msg[FJ_SECOC_ID_BYTES], payload, len);
+        }
+        store_le32(&msg[FJ_SECOC_ID_BYTES + len], freshness);
+        h = fj_siphash24(key, msg, FJ_SECOC_ID_BYTES + len + FJ_SECOC_FRESH_BYTES);
+    }
+    return (uint32_t)(h >> (64U - FJ_SECOC_MAC_BITS));
+}
+
 uint32_t fj_secoc_mac(const fj_siphash_key_t *key, uint16_t can_id, const uint8_t *payload, size_t len,
                       uint32_t freshness)
 {
     if ((key == NULL) || (len > FJ_SECOC_MAX_PAYLOAD) || ((payload == NULL) && (len > 0U))) {
         return 0U;
     }
-    uint8_t msg[FJ_SECOC_AUTH_MAX];
-    msg[0] = (uint8_t)(can_id & 0xFFU);
-    msg[1] = (uint8_t)(can_id >> 8U);
-    if (len > 0U) {
-        memcpy(&msg[FJ_SECOC_ID_BYTES], payload, len);
-    }
-    store_le32(&msg[FJ_SECOC_ID_BYTES + len], freshness);
-    const uint64_t h = fj_siphash24(key, msg, FJ_SECOC_ID_BYTES + len + FJ_SECOC_FRESH_BYTES);
-    return (uint32_t)(h >> (64U - FJ_SECOC_MAC_BITS));
+    return mac_of(key, can_id, payload, len, freshness);
 }
 
 static void write_trailer(uint8_t trailer[FJ_SECOC_TRAILER_BYTES], uint32_t freshness, uint32_t mac)
@@ -55,8 +78,7 @@ static uint32_t trailer_word(const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
 static bool mac_matches(const fj_siphash_key_t *key, uint16_t can_id, const uint8_t *payload, size_t len,
                         uint32_t freshness, const uint8_t trailer[FJ_SECOC_TRAILER_BYTES])
 {
-    const uint32_t diff =
-        (fj_secoc_mac(key, can_id, payload, len, freshness) ^ trailer_word(trailer)) & FJ_SECOC_MAC_MASK;
+    const uint32_t diff = (mac_of(key, can_id, payload, len, freshness) ^ trailer_word(trailer)) & FJ_SECOC_MAC_MASK;
     return diff == 0U;
 }
 
@@ -86,7 +108,7 @@ fj_secoc_status_t fj_secoc_protect(fj_secoc_tx_t *tx, uint16_t can_id, const uin
         return FJ_SECOC_EXHAUSTED;
     }
     tx->last++;
-    write_trailer(trailer, tx->last, fj_secoc_mac(&tx->key, can_id, payload, len, tx->last));
+    write_trailer(trailer, tx->last, mac_of(&tx->key, can_id, payload, len, tx->last));
     return FJ_SECOC_OK;
 }
 
@@ -112,7 +134,7 @@ fj_secoc_status_t fj_secoc_tx_answer(fj_secoc_tx_t *tx, uint16_t request_id, con
     tx->last = from + 1U;
     store_le32(&resync[0], tx->last);
     store_le32(&resync[4], nonce);
-    write_trailer(resync_trailer, tx->last, fj_secoc_mac(&tx->key, resync_id, resync, FJ_SECOC_RESYNC_BYTES, tx->last));
+    write_trailer(resync_trailer, tx->last, mac_of(&tx->key, resync_id, resync, FJ_SECOC_RESYNC_BYTES, tx->last));
     return FJ_SECOC_OK;
 }
 
@@ -188,7 +210,7 @@ void fj_secoc_rx_challenge(fj_secoc_rx_t *rx, uint32_t nonce, uint16_t request_i
     rx->armed = true;
     store_le32(&request[0], nonce);
     store_le32(&request[4], rx->synced ? rx->highest : 0U);
-    write_trailer(request_trailer, 0U, fj_secoc_mac(&rx->key, request_id, request, FJ_SECOC_RESYNC_BYTES, 0U));
+    write_trailer(request_trailer, 0U, mac_of(&rx->key, request_id, request, FJ_SECOC_RESYNC_BYTES, 0U));
 }
 
 static fj_secoc_status_t resync_check(fj_secoc_rx_t *rx, uint16_t resync_id, const uint8_t *resync, size_t len,

@@ -12,8 +12,9 @@
  * fj_siphash_key_t (no copy anywhere else); fj_siphash_key_wipe clears it.
  *
  * Checked against the paper's appendix vector and the 64 reference vectors (key 00 01 .. 0f,
- * messages 00, 00 01, .., 00 .. 3e) in protocol/vectors/siphash.json, by tests/c/protocol and by
- * the Python twin (flexjoint.can.secoc.siphash24).
+ * messages 00, 00 01, .., 00 .. 3e) in protocol/vectors/siphash.json, by tests/c/protocol (the
+ * vectors of 8 to 15 bytes through fj_siphash24_words too) and by the Python twin
+ * (flexjoint.can.secoc.siphash24).
  *
  * Pure C99, no allocation, no I/O.
  */
@@ -43,5 +44,14 @@ void fj_siphash_key_wipe(fj_siphash_key_t *key);
  * len > 0, returns 0.
  */
 uint64_t fj_siphash24(const fj_siphash_key_t *key, const uint8_t *msg, size_t len);
+
+/**
+ * SipHash-2-4 of a message of 8 to 15 bytes given as its two 64-bit words, as the paper splits it:
+ * m0 = bytes 0 .. 7, m1 = the final word, bytes 8 .. len - 1 in its low bytes (little-endian) and
+ * len in its most significant byte. Equal to fj_siphash24 of those bytes; for a caller that builds
+ * a message of a fixed shape from its fields (fj_secoc_mac's 14 bytes) with no buffer and no byte
+ * loop. A NULL key returns 0.
+ */
+uint64_t fj_siphash24_words(const fj_siphash_key_t *key, uint64_t m0, uint64_t m1);
 
 #endif /* FJ_SIPHASH_H */

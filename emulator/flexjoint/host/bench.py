@@ -474,7 +474,7 @@ def _count_design_insns(r: _Runner) -> dict[str, Any]:
 # --------------------------------------------------------------------------------------------------
 # authentication per frame
 
-_MAC_PASSES = ("siphash24", "secoc_protect", "secoc_verify", "aes_cmac")
+_MAC_PASSES = ("siphash24", "secoc_protect", "secoc_verify", "aes_cmac", "siphash24_words")
 
 
 def _count_mac_insns(r: _Runner, frames: int) -> dict[str, Any]:
@@ -504,6 +504,7 @@ def _count_mac_insns(r: _Runner, frames: int) -> dict[str, Any]:
         "flash_bytes": _mac_flash(r),
         "state_bytes": {"fj_secoc_rx_t": arm["sizeof_fj_secoc_rx_t"], "bench_cmac_t": arm["sizeof_bench_cmac_t"]},
         "verified": {"arm": arm["secoc_verified"], "host": host["secoc_verified"]},
+        "words_differ": {"arm": arm["siphash_words_differ"], "host": host["siphash_words_differ"]},
         "same_on_host": all(arm[k] == host[k] for k in ("siphash_hash", "cmac_hash")),
     }
 
@@ -774,9 +775,12 @@ def verdicts(f: dict[str, Any]) -> list[tuple[str, bool, str]]:
         ),
         (
             "secoc_same_on_host",
-            bool(m["same_on_host"]) and m["verified"] == {"arm": m["frames"], "host": m["frames"]},
+            bool(m["same_on_host"])
+            and m["verified"] == {"arm": m["frames"], "host": m["frames"]}
+            and m["words_differ"] == {"arm": 0, "host": 0},
             f"SipHash-2-4 and AES-CMAC give the same MACs on Cortex-M4F and the host; {m['verified']['arm']} of "
-            f"{m['frames']} secured frames verified OK",
+            f"{m['frames']} secured frames verified OK; fj_siphash24_words = fj_siphash24 on "
+            f"{m['frames'] - m['words_differ']['arm']} of {m['frames']} messages",
         ),
     ]
     return out
@@ -889,6 +893,7 @@ def report(f: dict[str, Any]) -> str:
         f"{m['frames']} frames each; docs/authentication.md)",
         f"  SipHash-2-4 (fj_siphash24)              {mac_row('siphash24')}; key set-up {m['setup_insns']['siphash24']}; "
         f"flash {fl['fj_siphash']} B (fj_siphash.c)",
+        f"  the same as two words (fj_siphash24_words, as fj_secoc_mac calls it)  {mac_row('siphash24_words')}",
         f"  fj_secoc_protect (MAC, trailer, count)  {mac_row('secoc_protect')}",
         f"  fj_secoc_verify (freshness, MAC)        {mac_row('secoc_verify')}; state {m['state_bytes']['fj_secoc_rx_t']} B; "
         f"flash {fl['fj_secoc']} B (fj_secoc.c)",

@@ -32,9 +32,11 @@
  *              bench_cmac_init (AES key expansion and CMAC subkeys); then N each of SipHash-2-4
  *              over 14 bytes (CAN ID 2 + payload 8 + freshness 4), fj_secoc_protect and
  *              fj_secoc_verify of an 8-byte payload (the whole per-frame work, trailer included),
- *              and AES-CMAC over the same 14 bytes (bench_aes_cmac.c, the comparison); it prints
+ *              AES-CMAC over the same 14 bytes (bench_aes_cmac.c, the comparison) and
+ *              fj_siphash24_words over them as two words (what fj_secoc_mac calls); it prints
  *              mac_frames, the FNV-1a hashes of the SipHash values and of the CMAC tags (equal on
- *              both machines) and how many frames verified OK (N)
+ *              both machines), how many frames verified OK (N) and siphash_words_differ, the
+ *              messages whose two-word SipHash differs from fj_siphash24's (0)
  *   tick=N     instead of the steps, N enabled periods of the whole drive (fj_drive.h) as a port
  *              runs them in real time: each window carries the frames the emulator sends at the
  *              start of a period (period_frames of emulator/flexjoint/plant/timing.py), in its
@@ -288,6 +290,7 @@ static int run_mac(unsigned long frames)
     uint32_t sip_hash = (uint32_t)FNV_OFFSET;
     uint32_t cmac_hash = (uint32_t)FNV_OFFSET;
     unsigned long ok = 0UL;
+    unsigned long words_differ = 0UL;
 
     fj_secoc_tx_init(&tx, key, 0U);
     fj_bench_mark(); /* the empty window */
@@ -299,7 +302,7 @@ static int run_mac(unsigned long frames)
     bench_cmac_init(&cmac, key);
     fj_bench_mark();
     rx.synced = true; /* as after a resync */
-    for (int pass = 0; pass < 4; pass++) {
+    for (int pass = 0; pass < 5; pass++) {
         rx.highest = tx.last;
         for (unsigned long k = 0UL; k < frames; k++) {
             for (unsigned i = 0U; i < sizeof msg; i++) {
@@ -310,6 +313,13 @@ static int run_mac(unsigned long frames)
             }
             uint64_t h = 0U;
             fj_secoc_status_t st = FJ_SECOC_OK;
+            /* pass 4: the same 14 bytes as SipHash's two words, as fj_secoc_mac builds them */
+            uint64_t m0 = 0U;
+            uint64_t m1 = (uint64_t)sizeof msg << 56U;
+            for (unsigned i = 0U; i < 8U; i++) {
+                m0 |= (uint64_t)msg[i] << (8U * i);
+                m1 |= (i < sizeof msg - 8U) ? ((uint64_t)msg[8U + i] << (8U * i)) : 0U;
+            }
             fj_bench_mark();
             switch (pass) {
             case 0:
@@ -321,8 +331,11 @@ static int run_mac(unsigned long frames)
             case 2:
                 st = fj_secoc_verify(&rx, 0x022U, &msg[2], 8U, trailer);
                 break;
-            default:
+            case 3:
                 bench_cmac(&cmac, msg, sizeof msg, tag);
+                break;
+            default:
+                h = fj_siphash24_words(&rx.key, m0, m1);
                 break;
             }
             fj_bench_mark();
@@ -330,6 +343,8 @@ static int run_mac(unsigned long frames)
                 sip_hash = fnv_word(fnv_word(sip_hash, (uint32_t)h), (uint32_t)(h >> 32U));
             } else if (pass == 2) {
                 ok += (st == FJ_SECOC_OK) ? 1UL : 0UL;
+            } else if (pass == 4) {
+                words_differ += (h != fj_siphash24(&rx.key, msg, sizeof msg)) ? 1UL : 0UL;
             } else if (pass == 3) {
                 for (unsigned i = 0U; i < sizeof tag; i += 4U) {
                     const uint32_t w = (uint32_t)tag[i] | ((uint32_t)tag[i + 1U] << 8U) |
@@ -344,9 +359,10 @@ static int run_mac(unsigned long frames)
     printf("siphash_hash 0x%08lx\n", (unsigned long)sip_hash);
     printf("cmac_hash 0x%08lx\n", (unsigned long)cmac_hash);
     printf("secoc_verified %lu\n", ok);
+    printf("siphash_words_differ %lu\n", words_differ);
     printf("sizeof_fj_secoc_rx_t %lu\n", (unsigned long)sizeof(fj_secoc_rx_t));
     printf("sizeof_bench_cmac_t %lu\n", (unsigned long)sizeof(bench_cmac_t));
-    return (ok == frames) ? 0 : 1;
+    return ((ok == frames) && (words_differ == 0UL)) ? 0 : 1;
 }
 
 /* tick_auth: the host's side of the resync (the drive challenges, the host answers), outside the

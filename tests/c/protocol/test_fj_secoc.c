@@ -29,6 +29,35 @@ static void test_siphash_reference_vectors(void)
     FJ_CHECK(fj_siphash24(&key, msg, 15U) == 0xa129ca6149be45e5ULL);
 }
 
+/* fj_siphash24_words: the reference vectors of 8 .. 15 bytes, as the paper splits them in two words. */
+static void test_siphash_words_vectors(void)
+{
+    fj_siphash_key_t key;
+    fj_siphash_key_init(&key, fjv_siphash_key);
+    unsigned checked = 0U;
+    for (size_t i = 0U; i < N_OF(fjv_siphash); ++i) {
+        const size_t len = fjv_siphash[i].len;
+        if ((len < 8U) || (len > 15U)) {
+            continue;
+        }
+        uint64_t m0 = 0U;
+        uint64_t m1 = (uint64_t)len << 56U;
+        for (size_t b = 0U; b < len; ++b) { /* message byte b is b (the vectors' messages 00 01 ..) */
+            if (b < 8U) {
+                m0 |= (uint64_t)b << (8U * b);
+            } else {
+                m1 |= (uint64_t)b << (8U * (b - 8U));
+            }
+        }
+        FJ_CHECK_MSG(fj_siphash24_words(&key, m0, m1) == fjv_siphash[i].hash, "vector %u", (unsigned)i);
+        checked++;
+    }
+    FJ_CHECK_EQ_INT(checked, 8);
+    /* the paper's Appendix A: 15 bytes 00 .. 0e */
+    FJ_CHECK(fj_siphash24_words(&key, 0x0706050403020100ULL, 0x0F0E0D0C0B0A0908ULL) == 0xa129ca6149be45e5ULL);
+    FJ_CHECK(fj_siphash24_words(NULL, 0U, 0U) == 0U);
+}
+
 static void test_siphash_edges(void)
 {
     fj_siphash_key_t key;
@@ -51,6 +80,12 @@ static void test_mac_vectors(void)
         FJ_CHECK_MSG(fj_secoc_mac(&key, v->can_id, v->payload, v->len, v->freshness) == v->mac, "mac %u", (unsigned)i);
     }
     FJ_CHECK(fj_secoc_mac(&key, 1U, NULL, 1U, 0U) == 0U);
+    for (size_t i = 0U; i < N_OF(fjv_macs); ++i) { /* an empty payload needs no pointer */
+        const fjv_mac_t *v = &fjv_macs[i];
+        if (v->len == 0U) {
+            FJ_CHECK(fj_secoc_mac(&key, v->can_id, NULL, 0U, v->freshness) == v->mac);
+        }
+    }
     FJ_CHECK(fj_secoc_mac(&key, 1U, fjv_macs[4].payload, FJ_SECOC_MAX_PAYLOAD + 1U, 0U) == 0U);
     FJ_CHECK(fj_secoc_mac(NULL, 1U, NULL, 0U, 0U) == 0U);
 }
@@ -250,6 +285,7 @@ static void test_status_names(void)
 int main(void)
 {
     FJ_RUN(test_siphash_reference_vectors);
+    FJ_RUN(test_siphash_words_vectors);
     FJ_RUN(test_siphash_edges);
     FJ_RUN(test_mac_vectors);
     FJ_RUN(test_sequences);
