@@ -126,8 +126,12 @@ def test_authentication_per_frame_fits_the_tick_budget(figures) -> None:
     for name, stats in per_frame.items():
         assert stats["n"] == mac["frames"]
         assert stats["min"] == stats["max"], name  # the same count for every message: no data-dependent branch
-    # the whole per-frame work costs more than the primitive alone, and the comparison costs far more
-    assert 0 < per_frame["siphash24"]["max"] < per_frame["secoc_verify"]["max"] < per_frame["aes_cmac"]["max"]
+    # the whole per-frame work costs more than the primitive it calls, and the comparison costs far more
+    assert 0 < per_frame["siphash24_words"]["max"] < per_frame["secoc_verify"]["max"] < per_frame["aes_cmac"]["max"]
+    # the two words built from the frame's fields cost less than the byte-wise SipHash of the same 14
+    # bytes, and give the same value for every message
+    assert per_frame["siphash24_words"]["max"] < per_frame["siphash24"]["max"]
+    assert mac["words_differ"] == {"arm": 0, "host": 0}
     # a real-time period that carries a SensorAux verifies it too: two verifies and the VoltageCmd's protect
     assert mac["verified_per_tick"] == 2
     assert mac["tick_insns"] == 2 * per_frame["secoc_verify"]["max"] + per_frame["secoc_protect"]["max"]
@@ -157,8 +161,9 @@ def test_the_whole_drive_tick_is_measured(figures) -> None:
 
 
 def test_the_drive_tick_with_authentication_is_within_its_bar(figures) -> None:
-    """bench.c tick_auth=N: the same periods with a key. Each window verifies one Sensor frame and
-    secures the VoltageCmd (and the Heartbeat when due): it costs more than the E2E-only tick by about
+    """bench.c tick_auth=N: the same periods with a key. Each window verifies the Sensor frame (and
+    every 10th the SensorAux) and secures the VoltageCmd (and the Heartbeat when due): it costs more
+    than the E2E-only tick by about
     the per-frame figures of fj_secoc_verify and fj_secoc_protect, and what it adds to the p99 is within
     the share issue 17 gives authentication (4,500 - 3,000 instructions)."""
     plain, auth = figures["tick"], figures["tick_auth"]
