@@ -69,7 +69,7 @@ static bool count(double q, double cpr, int64_t offset, int32_t *out)
 }
 
 /* Sensors.sample; false when the batch leaves the period to Python. */
-static bool sample(const fj_sim_t *sim, const double *noise, fj_sensor_sample_t *raw)
+bool fj_sim_sample(const fj_sim_t *sim, const double *noise, fj_sensor_sample_t *raw)
 {
     double i = sim->x[4];
     if (!isfinite(i)) {
@@ -126,7 +126,7 @@ static double apply(fj_sim_t *sim, double v)
 }
 
 /* PowerStage.command with the lockstep offset of period k (its split precomputed in shift/at). */
-static void command(fj_sim_t *sim, uint32_t k, double v)
+void fj_sim_command(fj_sim_t *sim, uint32_t k, double v)
 {
     const uint32_t slot = (sim->pending_head + sim->pending_count) % FJ_SIM_PENDING_MAX;
     const uint32_t r = k % sim->schedule_len;
@@ -137,7 +137,7 @@ static void command(fj_sim_t *sim, uint32_t k, double v)
 }
 
 /* PowerStage.advance. */
-static void advance(fj_sim_t *sim, uint32_t k)
+void fj_sim_advance(fj_sim_t *sim, uint32_t k)
 {
     double done = 0.0;
     while (sim->pending_count > 0U && sim->pending_period[sim->pending_head] <= k) {
@@ -167,7 +167,7 @@ static uint32_t run(fj_sim_t *sim, fj_loop_t *loop, uint32_t k0, uint32_t k_end,
     for (uint32_t k = k0; k < k_end; ++k) {
         const size_t row = (size_t)(k - k0);
         fj_sensor_sample_t raw = {0, 0, 0};
-        if (sim->pending_count >= FJ_SIM_PENDING_MAX || !sample(sim, noise != NULL ? &noise[row] : NULL, &raw)) {
+        if (sim->pending_count >= FJ_SIM_PENDING_MAX || !fj_sim_sample(sim, noise != NULL ? &noise[row] : NULL, &raw)) {
             return k;
         }
         for (size_t j = 0; j < 5U; ++j) {
@@ -177,12 +177,12 @@ static uint32_t run(fj_sim_t *sim, fj_loop_t *loop, uint32_t k0, uint32_t k_end,
         const fj_status_t st = fj_loop_step(loop, &raw, &u);
         status[row] = (int32_t)st;
         (void)fj_signals_read(loop, &signals[(size_t)signal_count * row], signal_count);
-        command(sim, k, on_wire(u));
+        fj_sim_command(sim, k, on_wire(u));
         if (st != FJ_OK) {
             applied[row] = sim->applied; /* PlantSide.hold: the run ends in this period */
             return k + 1U;
         }
-        advance(sim, k);
+        fj_sim_advance(sim, k);
         applied[row] = sim->applied;
     }
     return k_end;

@@ -19,6 +19,7 @@
 #ifndef FJ_PLANT_H
 #define FJ_PLANT_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -87,6 +88,18 @@ typedef struct {
 
 /** sizeof(fj_sim_t), for the host that allocates it (core.py checks its own layout against it). */
 size_t fj_sim_size(void);
+
+/*
+ * One period's plant side, as fj_sim_run steps it and fj_lockstep_run (fj_lockstep.h) too:
+ * fj_sim_sample reads the sensors (Sensors.sample, *noise added to the current when noise is not
+ * NULL; false, and *raw unusable, for a state the batch does not model exactly: Python samples it),
+ * fj_sim_command hands the power stage period k's command (PowerStage.command at the lockstep
+ * offset; the caller checks pending_count < FJ_SIM_PENDING_MAX first) and fj_sim_advance
+ * integrates period k (PowerStage.advance).
+ */
+bool fj_sim_sample(const fj_sim_t *sim, const double *noise, fj_sensor_sample_t *raw);
+void fj_sim_command(fj_sim_t *sim, uint32_t k, double v);
+void fj_sim_advance(fj_sim_t *sim, uint32_t k);
 
 /**
  * Runs periods k0 .. k_end - 1 and returns the first period not run. Per period k: the true state
