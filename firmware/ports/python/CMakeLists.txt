@@ -11,6 +11,11 @@ target_sources(flexjoint_core PRIVATE $<TARGET_OBJECTS:fj_drive_config>)
 if(TARGET fj_drive)
   set_target_properties(fj_drive fj_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
   target_sources(flexjoint_core PRIVATE $<TARGET_OBJECTS:fj_drive> $<TARGET_OBJECTS:fj_protocol>)
+  if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+    # The emulator's lockstep periods over a SocketCAN socket (fj_lockstep.h), on the protocol's codec.
+    target_sources(flexjoint_core PRIVATE fj_lockstep.c)
+    target_include_directories(flexjoint_core PRIVATE ${PROJECT_SOURCE_DIR}/firmware/protocol)
+  endif()
 endif()
 # The emulated arm and the batched loop of `flexjoint sim` (fj_plant.h): the emulator's, not the
 # firmware's. No fused multiply-add, so its arithmetic is the Python integrator's, operation for operation.
