@@ -180,10 +180,14 @@ class DriveClient:
     def handle(self, frame: proto.Frame) -> None:
         """A frame that passed the checks: the Heartbeat's state, errors and echo are kept."""
         if frame.cmd == proto.Cmd.HEARTBEAT:
-            self.heartbeat = Heartbeat.of(frame)
-            self.drive_state = self.heartbeat.state
-            self.drive_errors = self.heartbeat.errors
-            self.seq_echo = self.heartbeat.seq_echo
+            self.keep_heartbeat(Heartbeat.of(frame))
+
+    def keep_heartbeat(self, heartbeat: Heartbeat) -> None:
+        """The drive's latest Heartbeat: its state, errors and echo."""
+        self.heartbeat = heartbeat
+        self.drive_state = heartbeat.state
+        self.drive_errors = heartbeat.errors
+        self.seq_echo = heartbeat.seq_echo
 
     def receive(self, timeout: float, precise: bool = True) -> proto.Frame | None:
         """One frame from the drive (decoded, E2E-checked), or None on timeout or a bad frame.

@@ -18,6 +18,7 @@ import ctypes
 import select
 import socket
 import struct
+from collections import deque
 from collections.abc import Sequence
 from typing import Any, NamedTuple, Protocol
 
@@ -125,12 +126,25 @@ class RawSocketLink:
         self.sock = sock
         self._wait = [sock]
         self._bound = -1.0  # SO_RCVTIMEO now set on the socket, s
+        self._unread: deque[Received] = deque()  # frames read elsewhere, to be read first (unread)
+
+    def bound(self, seconds: float) -> None:
+        """Sets the socket's SO_RCVTIMEO (the bound of :meth:`wait`, and of a compiled reader's
+        blocking reads on the same socket: ``runs.lockstep``), unless it is set already."""
+        seconds = max(seconds, 1e-3)  # 0 would mean "forever"
+        if seconds != self._bound:
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, struct.pack("ll", int(seconds), int(seconds % 1.0 * 1e6)))
+            self._bound = seconds
+
+    def unread(self, frames: Sequence[Received]) -> None:
+        """Frames read from the socket elsewhere and not handled (``runs.lockstep``): the next
+        reads return them first, in order."""
+        self._unread.extend(frames)
 
     def wait(self, bound: float) -> Received | None:
-        bound = max(bound, 1e-3)  # 0 would mean "forever"
-        if bound != self._bound:
-            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, struct.pack("ll", int(bound), int(bound % 1.0 * 1e6)))
-            self._bound = bound
+        if self._unread:
+            return self._unread.popleft()
+        self.bound(bound)
         try:
             return self._read()
         except (BlockingIOError, TimeoutError):
@@ -151,6 +165,8 @@ class RawSocketLink:
             self.send(can_id, data)
 
     def recv(self, timeout: float) -> Received | None:
+        if self._unread:
+            return self._unread.popleft()
         if not select.select(self._wait, [], [], max(timeout, 0.0))[0]:
             return None
         return self._read()
@@ -159,7 +175,7 @@ class RawSocketLink:
         return unpack_frame(self.sock.recv(CANFD_FRAME.size))
 
     def pending(self) -> bool:
-        return bool(select.select(self._wait, [], [], 0.0)[0])
+        return bool(self._unread) or bool(select.select(self._wait, [], [], 0.0)[0])
 
 
 class _Iovec(ctypes.Structure):
@@ -212,7 +228,11 @@ _SENDMMSG = _Sendmmsg()
 
 
 def link_for(bus: Any) -> Link:
-    """The cheapest link for ``bus``: its raw socket when it is a SocketCAN bus."""
+    """The cheapest link for ``bus``: its raw socket when it is a SocketCAN bus; a socket itself (one
+    of datagrams in the raw CAN socket's layout, as tests/python/test_lockstep_compiled.py pairs one
+    with an in-process drive) as it is."""
+    if isinstance(bus, socket.socket):
+        return RawSocketLink(bus)
     sock = getattr(bus, "socket", None)
     if type(bus).__name__ == "SocketcanBus" and isinstance(sock, socket.socket):
         return RawSocketLink(sock)

@@ -884,6 +884,14 @@ class Sender:
         """The alive counter of the last frame sent for ``cmd`` (receivers echo it)."""
         return (self._tx[Cmd(cmd)].counter - 1) % 16
 
+    def counter(self, cmd: int) -> int:
+        """The alive counter the next frame of ``cmd`` gets."""
+        return self._tx[Cmd(cmd)].counter
+
+    def set_counter(self, cmd: int, counter: int) -> None:
+        """Sets the next alive counter of ``cmd``, where frames built elsewhere (``runs.lockstep``) left it."""
+        self._tx[Cmd(cmd)].counter = counter & 0x0F
+
     def message(self, cmd: int, signals: Mapping[str, Any], timestamp: float = 0.0) -> Any:
         """A ``can.Message`` (python-can) of :meth:`encode`."""
         import can  # python-can only where a bus is used

@@ -150,6 +150,10 @@ class Sender:
         self._key = bytes(key)
         self.last = last & U32_MAX
 
+    @property
+    def key(self) -> bytes:
+        return self._key
+
     def protect(self, can_id: int, payload: bytes) -> bytes:
         """The 4-byte trailer of the next secured frame; :class:`SecocError` if it cannot be sent."""
         if len(payload) > MAX_PAYLOAD:
@@ -188,6 +192,10 @@ class Receiver:
         self.synced = False
         self.armed = False
         self.status = Status.NOT_SYNCED
+
+    @property
+    def key(self) -> bytes:
+        return self._key
 
     def _verify(self, can_id: int, payload: bytes, trailer: bytes) -> Status:
         if len(trailer) != TRAILER_BYTES or len(payload) > MAX_PAYLOAD:
