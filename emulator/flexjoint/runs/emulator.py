@@ -36,7 +36,7 @@ import itertools
 import math
 import sys
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,6 +51,7 @@ from flexjoint.can.link import Received, link_for
 from flexjoint.osutil import prctl
 from flexjoint.plant.faults import FaultInjector
 from flexjoint.plant.timing import period_frames
+from flexjoint.runs import lockstep
 from flexjoint.runs.plant_side import PlantDiverged, PlantSide
 from flexjoint.runs.progress import progress_bar
 from flexjoint.runs.scenario import Scenario
@@ -59,6 +60,7 @@ TELEMETRY_SIGNALS = {2: "v", 3: "lambda"}
 """Telemetry pages whose signal goes into the series (``drive.v``, ``drive.lambda``), held from the
 page that brought it (the theta norms' pages too: ``drive.theta*_norm``)."""
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
+BATCH_PERIODS = 1000  # lockstep in compiled code (runs.lockstep): periods a call at most, the progress bar's step
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is one absolute sleep to the deadline, frames left queued
 T = TypeVar("T")
 
@@ -85,6 +87,7 @@ class EmulatorReport(TypedDict):
     drive_state: str
     drive_errors: int
     faults_injected: list[dict[str, object]]
+    compiled_periods: int
 
 
 EmulatorError = DriveError
@@ -127,27 +130,31 @@ class FrameLog:
     def __init__(self, iface: str) -> None:
         self.iface = iface
         self._frames: Chunked[tuple[float, int, bytes, bool]] = Chunked()
-        self._stream: Any = None  # a CanutilsLogWriter appending each frame as it comes (stream_to)
+        self._stream: CandumpStream | None = None  # appends each frame as it comes (stream_to)
 
     def add(self, t: float, can_id: int, data: bytes, tx: bool) -> None:
         self._frames.append((t, can_id, data, tx))
         if self._stream is not None:
-            self._stream.on_message_received(_message(t, can_id, data, tx))
+            self._stream.write(((t, can_id, data, tx),))
+
+    def add_all(self, frames: list[tuple[float, int, bytes, bool]]) -> None:
+        """:meth:`add` of each frame, in order (the frames of a compiled batch, ``runs.lockstep``)."""
+        for frame in frames:
+            self._frames.append(frame)
+        if self._stream is not None:
+            self._stream.write(frames)
 
     def stream_to(self, path: Path) -> None:
         """From now on each frame also goes to ``path`` as it comes (the frames so far first), through
         the file's buffer (a write every few hundred frames): the evidence of a run that is killed
         before it can write its folder (``runs.hil``). :meth:`close_stream` ends it."""
-        import can
-
         self.close_stream()
-        self._stream = can.CanutilsLogWriter(path, channel=self.iface)
-        for t, can_id, data, tx in self._frames:
-            self._stream.on_message_received(_message(t, can_id, data, tx))
+        self._stream = CandumpStream(path, self.iface)
+        self._stream.write(list(self._frames))
 
     def close_stream(self) -> None:
         if self._stream is not None:
-            self._stream.stop()
+            self._stream.close()
             self._stream = None
 
     def __len__(self) -> int:
@@ -173,6 +180,35 @@ class FrameLog:
 
     def write(self, path: Path) -> None:
         path.write_text(self.text())
+
+
+class CandumpStream:
+    """A log file in the candump format, appended to as frames come: the lines python-can's
+    ``CanutilsLogWriter`` writes for the emulator's frames (``FrameLog.text``; tests/python/test_emulator.py
+    holds the two equal), without a ``can.Message`` per frame, which cost the compiled lockstep
+    periods more than the periods themselves (``runs.lockstep``)."""
+
+    def __init__(self, path: Path, iface: str) -> None:
+        self.file = path.open("w")
+        self.channel = f"can{iface}" if iface.isdigit() else iface
+        self.first: float | None = None  # CanutilsLogWriter: no line earlier than the first frame's time
+
+    def write(self, frames: Sequence[tuple[float, int, bytes, bool]]) -> None:
+        if not frames:
+            return
+        if self.first is None:
+            self.first = frames[0][0] or 0.0
+        first, channel = self.first, self.channel
+        self.file.write(
+            "".join(
+                f"({t if t >= first else first:f}) {channel} {can_id:{'08X' if can_id > 0x7FF else '03X'}}#"
+                f"{'#1' if len(data) > 8 else ''}{data.hex().upper()} {'T' if tx else 'R'}\n"
+                for t, can_id, data, tx in frames
+            )
+        )
+
+    def close(self) -> None:
+        self.file.close()
 
 
 def _message(t: float, can_id: int, data: bytes, tx: bool) -> Any:
@@ -226,9 +262,12 @@ class Emulator(DriveClient):
         faults: FaultInjector | None = None,
         publisher: Any = None,
         key: bytes | None = None,
+        compiled: bool = True,
     ) -> None:
         """``key``: the drive's (authenticated CAN FD frames both ways, ``DriveClient.establish`` sets
-        them up); None: classic frames, a drive without a key (``fj-drive --insecure``)."""
+        them up); None: classic frames, a drive without a key (``fj-drive --insecure``).
+        ``compiled``: lockstep periods in compiled code where they can be (``runs.lockstep``);
+        False: every period in Python (the reference the compiled periods are tested against)."""
         super().__init__(link_for(bus), scenario.integer("drive.node"), iface, lockstep, max_delta=3, key=key)
         self.scenario = scenario
         self.log = FrameLog(iface)
@@ -258,6 +297,8 @@ class Emulator(DriveClient):
         self.rx_wall = 0.0  # realtime: monotonic time the last frame was read
         self.interrupted = False
         self.stop_reason: str | None = None  # why the run ended before its last period, if not Ctrl-C
+        self.compiled = compiled
+        self.compiled_periods = 0  # after run(): the periods run in compiled code (runs.lockstep)
 
     # ---- frames ----
 
@@ -356,8 +397,25 @@ class Emulator(DriveClient):
             _schedule_friendly(not self.lockstep),
         ):
             t_start = time.monotonic() + self.Ts  # t_0: the first sample, one period from now
+            records = {"commanded": commanded, "status": status, "theta": theta, "sensed": sensed}
+            records.update(telemetry=telemetry, log_t=log_t, round_trip_us=round_trip)
+            batch = lockstep.Batch(self, records, ROUND_TRIP_EVERY) if self.compiled and lockstep.usable(self) else None
+            self.compiled_periods = 0
+            k = 0
             try:
-                for k in range(n):
+                while k < n:
+                    phase = lockstep.Reason.PYTHON  # how the Python period k starts: from its first frame
+                    if batch is not None:  # periods in compiled code, until one is left to Python
+                        first = k
+                        k, phase = batch.run(k, min(n, k + BATCH_PERIODS))
+                        if k > first:
+                            consecutive_timeouts = 0
+                            u = float(commanded[k - 1])
+                            bar.update(k // 1000 * 1000 - steps // 1000 * 1000)
+                            steps = k
+                            self.compiled_periods += k - first
+                        if k >= n or phase is lockstep.Reason.DONE:
+                            continue
                     t_k = t_start + k * self.Ts  # wall time of sample k (realtime)
                     self.step_round_trip_us = math.nan
                     if self.lockstep:
@@ -367,9 +425,11 @@ class Emulator(DriveClient):
                         if late > self.Ts:  # overrun: re-anchor the schedule instead of bursting
                             t_start += late
                             t_k += late
-                    self._send_sensors(k)
+                    if phase is lockstep.Reason.PYTHON:
+                        self._send_sensors(k)
+                    # else the batch sent period k's frames: the wait for its command goes on here
                     if self.lockstep:
-                        got = self._await_command(k)
+                        got = None if phase is lockstep.Reason.TIMEOUT else self._await_command(k)
                         if got is None:
                             consecutive_timeouts += 1
                             self.counters.command_timeouts += 1
@@ -408,8 +468,11 @@ class Emulator(DriveClient):
                         break
                     if k % 1000 == 999:
                         bar.update(1000)
+                    k += 1
             except KeyboardInterrupt:  # Ctrl-C (or SIGTERM, runs.hil): keep what ran; outputs and the LCM log are written
                 self.interrupted = True
+                if batch is not None:
+                    steps = max(steps, batch.completed)
             except PlantDiverged as err:  # period `steps` could not be sampled: what ran before is kept, as in sim
                 self.stop_reason = str(err)
             if disable_at_end:
@@ -577,6 +640,7 @@ class Emulator(DriveClient):
             "drive_state": proto.STATE_NAMES.get(self.drive_state, str(self.drive_state)),
             "drive_errors": self.drive_errors,
             "faults_injected": self.faults.log,
+            "compiled_periods": self.compiled_periods,
         }
 
 

@@ -214,6 +214,7 @@ def run(
     lcm_url: str | None = None,
     lcm_bundle: int = lcm_types.DEFAULT_BUNDLE_TICKS,
     key: bytes | None = None,
+    compiled: bool = True,
 ) -> RunSummary:
     """One closed-loop run over CAN; with ``start_drive`` False the drive is already on the bus
     (``flexjoint emulate``: a flashed board, or an fj-drive started by hand). With ``lcm_url`` the
@@ -221,7 +222,8 @@ def run(
     a message (``lcmlive.Publisher``). ``key``: the drive's (16 bytes: authenticated frames); with
     ``start_drive`` and no key, a fresh one for this run; either handed to fj-drive through a pipe
     (``key_pipe``, ``--key-fd``: never a file); without a key and
-    without ``start_drive``, the drive on the bus must run without one (``fj-drive --insecure``)."""
+    without ``start_drive``, the drive on the bus must run without one (``fj-drive --insecure``).
+    ``compiled``: ``Emulator``'s (False: every period in Python)."""
     import can
 
     exe = drive_binary() if start_drive else None
@@ -268,7 +270,9 @@ def run(
             try:
                 if lcm_url:
                     live, publisher = _start_live_log(lcm_url, work, scenario, lcm_bundle)
-                emulator = Emulator(scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher, key=key)
+                emulator = Emulator(
+                    scenario, bus, iface=iface, lockstep=lockstep, publisher=publisher, key=key, compiled=compiled
+                )
                 emulator.log.stream_to(work / "candump.log")
                 if drive is not None:
                     started = drive
@@ -352,6 +356,7 @@ def run(
             "drive_final_state": report["drive_state"],
             "drive_errors_bits": report["drive_errors"],
             "faults_injected": len(report["faults_injected"]),
+            "compiled_periods": report["compiled_periods"],
             "lcm_published": publisher.sent if publisher is not None else 0,
             "syscall_us": {"before": round(cost_before, 1), "after": round(cost_after, 1)},
             "lcm_live": live_counts,

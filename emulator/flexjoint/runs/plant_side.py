@@ -143,12 +143,19 @@ class PlantSide:
         sim = self.batch_state()
         if sim is None:
             return k0
-        a = self.actuator
         noise = self.sensors.peek_noise(k_end - k0)
         done = loop.run_with_plant(sim, k0, k_end, noise, self.truth, self.applied, status, signals)
-        self.sensors.skip_noise(done - k0)
+        self.restore_batch(sim, done - k0, done)
+        return done
+
+    def restore_batch(self, sim: core.SimPlant, sampled: int, k: int) -> None:
+        """Takes back the state a batch of compiled periods left in ``sim`` (:meth:`batch_state`):
+        the arm at t_k, the actuator's counts, the power stage's queue; the sensors' noise of the
+        ``sampled`` readings the batch took is drawn here."""
+        a = self.actuator
+        self.sensors.skip_noise(sampled)
         q1, w1, q2, w2, i = sim.x
-        self.plant.set_state((q1, w1, q2, w2, i), done * self.Ts)
+        self.plant.set_state((q1, w1, q2, w2, i), k * self.Ts)
         a.applied_count, a.saturated_count, a.nonfinite_count = sim.applied_count, sim.saturated_count, sim.nonfinite_count
         ring = core.SIM_PENDING_MAX
         self.power.restore(
@@ -158,7 +165,6 @@ class PlantSide:
                 for j in range(sim.pending_head, sim.pending_head + sim.pending_count)
             ),
         )
-        return done
 
     def series(self, steps: int) -> dict[str, np.ndarray]:
         """``t``, ``truth.*`` and ``truth.u_applied`` of the first ``steps`` periods."""

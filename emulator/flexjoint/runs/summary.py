@@ -76,6 +76,7 @@ class RunSummary(_RunFields, total=False):
     drive_final_state: str
     drive_errors_bits: int
     faults_injected: int
+    compiled_periods: int  # lockstep periods run in compiled code (runs.lockstep)
     lcm_published: int
     syscall_us: dict[str, float]
     lcm_live: dict[str, Any] | None
