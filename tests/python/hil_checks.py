@@ -214,8 +214,37 @@ def stopped_hil() -> dict[str, object]:
     return out
 
 
+def compiled_lockstep() -> dict[str, object]:
+    """The same lockstep run with fj-drive, twice with one key: the emulator's periods in compiled code
+    (runs.lockstep), then every period in Python. Whether the series and the frames from the first
+    Sensor frame on (before it, the resync's nonces are random) are the same, bit for bit."""
+    import numpy as np
+
+    sc = scenario.load("lab", ["scenario.duration_s=2", "scenario.window_start_s=0", "scenario.window_end_s=2"])
+    key = bytes(range(16))
+    out: dict[str, object] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = {}
+        for compiled in (True, False):
+            folder = Path(tmp) / str(compiled)
+            summary = hil.run(sc, folder, lockstep=True, progress=False, key=key, compiled=compiled)
+            lines = (folder / "candump.log").read_text().splitlines()
+            first = next(i for i, line in enumerate(lines) if " 022#" in line)  # node 1's first Sensor frame
+            runs[compiled] = (np.load(folder / "timeseries.npz"), lines[first:], summary)
+            out[f"speed_{compiled}"] = summary["realtime_factor"]
+            out[f"compiled_periods_{compiled}"] = summary["compiled_periods"]
+        (a, lines_a, sa), (b, lines_b, sb) = runs[True], runs[False]
+        out["series_differ"] = [k for k in a.files if not np.array_equal(a[k], b[k], equal_nan=True)]
+        out["frames"] = len(lines_a)
+        out["frames_same"] = lines_a == lines_b
+        out["counts_same"] = all(sa[k] == sb[k] for k in ("command_timeouts", "stale_commands", "bounded", "rms_error_rad"))
+        out["periods"] = sc.periods
+    return out
+
+
 if __name__ == "__main__":
     checks = {
+        "compiled_lockstep": compiled_lockstep,
         "killed_emulator": killed_emulator,
         "configured_over_can": configured_over_can,
         "raw_link": raw_link,

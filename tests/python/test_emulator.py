@@ -237,17 +237,6 @@ def test_a_diverging_plant_ends_a_run_over_can_as_sim_ends_it() -> None:
     assert summary["completed"] is False and summary["verdict"].startswith("not scored: the plant diverged in period ")
 
 
-def test_hil_bench_takes_lockstep_s_ceiling_of_a_whole_run_only() -> None:
-    """hil-bench's ceiling (the emulator and the C drive over SimBus): its speed from the periods that
-    ran; a run that ends early (here the diverging arm) is refused, not reported as a flattering speed."""
-    from flexjoint.host import hilbench
-
-    ceiling = hilbench.lockstep_ceiling(scenario.load("lab", SHORT))
-    assert ceiling["speed_x"] > 0 and ceiling["period_us"] == pytest.approx(1000.0 / ceiling["speed_x"])
-    with pytest.raises(em.EmulatorError, match=r"did not complete \(the plant diverged in period "):
-        hilbench.lockstep_ceiling(scenario.load("lab", SHORT + ["plant.L=1e-5"]))
-
-
 def test_a_drive_fault_is_named_from_the_log_alone(tmp_path) -> None:
     """report.from_log on a run over CAN names the drive's latched fault bits (its Heartbeats), as
     flexjoint hil does, not an fj_status text (the emulator's status column is 1 = FAULT)."""

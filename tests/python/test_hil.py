@@ -76,6 +76,7 @@ def test_hil_lockstep_reproduces_sim_and_its_own_frames(tmp_path: Path) -> None:
         assert np.array_equal(series[key], reference[key]), key  # the same trajectory and reference, bit for bit
     summary = json.loads((runs[0] / "summary.json").read_text())
     assert summary["bounded"] and summary["command_timeouts"] == 0
+    assert summary["compiled_periods"] == 2000  # every period in compiled code (runs.lockstep)
     assert summary["frames"]["drive_rejected"] == 0  # every frame of ours verified at the drive
     auth = summary["drive_stats"]["auth"]
     assert auth["ok"] > 4000 and auth["bad_mac"] == auth["stale"] == auth["bad_challenge"] == 0
@@ -136,6 +137,16 @@ def hil_check(name: str) -> dict[str, object]:
     return check_in_guest("hil_checks.py", name)
 
 
+def test_compiled_lockstep_periods_are_the_python_periods_over_vcan() -> None:
+    """runs.lockstep against fj-drive on vcan0: the same series and frames as every period in Python
+    (tests/python/test_lockstep_compiled.py does the same against the drive in process, misbehaving too)."""
+    r = hil_check("compiled_lockstep")
+    assert r["compiled_periods_True"] == r["periods"] == 2000 and r["compiled_periods_False"] == 0
+    assert r["series_differ"] == [] and r["frames_same"] and r["counts_same"]
+    assert r["frames"] > 2000 * 3  # Sensor, Sync, VoltageCmd a period at least
+    print(f"lockstep over vcan: {r['speed_True']:.2f}x compiled, {r['speed_False']:.2f}x in Python")
+
+
 def test_the_raw_socket_link_on_vcan() -> None:
     r = hil_check("raw_link")
     assert r["raw"] and r["bus_link_for_virtual"]
@@ -194,10 +205,12 @@ def test_hil_bench_measures_every_bar_and_the_floor(tmp_path: Path) -> None:
     # One latency sample per tick a Sensor frame woke: 3000 on an idle host. A loaded host can
     # deliver two frames in one period (one tick, one sample), so the count is bounded, not exact.
     assert result["lockstep_speed"] > 0.2 and 2700 <= result["realtime"]["latency_us"]["count"] <= 3000
-    # issue 17: lockstep's ceiling in the same guest (no bus, no system call) is above the run over vcan
-    ceiling = result["lockstep_ceiling"]
-    assert ceiling["speed_x"] > result["lockstep_speed"] and ceiling["period_us"] == pytest.approx(1000.0 / ceiling["speed_x"])
-    assert f"over SimBus (no bus) run lab at {ceiling['speed_x']:.3g}x" in table
+    # issue 17: every lockstep period in compiled code, faster than the same run with every period in Python
+    lock, python = result["lockstep"], result["lockstep_python"]
+    assert lock["compiled_periods"] == 3000 and python["compiled_periods"] == 0
+    assert lock["realtime_factor"] == result["lockstep_speed"] > python["realtime_factor"] > 0
+    assert f"{lock['realtime_factor']:.3g}x with the emulator's periods in compiled code (3000 of 3000 periods" in table
+    assert f"{python['realtime_factor']:.3g}x with every period in Python" in table
     assert (done.returncode == 0) == all(
         line.endswith("| yes |")
         for line in table.splitlines()

@@ -7,10 +7,10 @@ this order:
    ``clock_nanosleep`` deadlines at the control rate (written over CAN as ``flexjoint hil`` configures
    the drive): its wake-up lateness is what no program can beat here and now; and the cost of one
    system call (``hil.syscall_cost_us``);
-2. **lockstep** ``lab`` over vcan: speed against real time (issue 17's bar: at least 5x), beside its
-   ceiling in the same guest: the same emulator and the C drive in this one process over SimBus (no
-   bus, no system call, the same authenticated frames), the speed no lockstep run over a bus can
-   pass with this emulator; the bus's share of a period is the difference of the two;
+2. **lockstep** ``lab`` over vcan: speed against real time (issue 17's bar: at least 5x), with the
+   emulator's periods in compiled code (``runs.lockstep``, as ``flexjoint hil`` runs them), and beside
+   it the same run with every period in Python (``compiled=False``), the emulator before it: what the
+   compiled periods gain, in the same guest, minutes apart;
 3. **real time** ``lab`` over vcan: RMS error over the window (bar: at most 0.03 rad), the largest
    applied voltage (at most 12 V), the drive's sensor-to-command latency (p99 under 500 us), the
    emulator's lateness and the deadline misses. The lateness bar is on its ratio to the floor
@@ -99,32 +99,6 @@ def floor(duration_s: float, sc: Scenario, iface: str = "vcan0") -> dict[str, ob
     }
 
 
-def lockstep_ceiling(sc: Scenario) -> dict[str, float]:
-    """``sc`` in lockstep over SimBus (the emulator and the C drive in this process, a fresh key as
-    ``flexjoint hil`` uses): the loop's speed against real time and its wall time per period."""
-    import os
-
-    from flexjoint import core
-    from flexjoint.can import secoc
-    from flexjoint.can.simbus import SimBus
-
-    key = os.urandom(secoc.KEY_BYTES)
-    bus = SimBus(sc.drive_config(), limits=core.DriveLimits.default(sc.number("actuator.supply_v")), key=key)
-    try:
-        e = Emulator(sc, bus, iface="sim", lockstep=True, key=key)
-        e.establish(5.0)
-        e.configure()
-        e.enable()
-        start = time.monotonic()
-        periods = len(e.run(progress=False)["drive.u"])
-        wall = time.monotonic() - start
-    finally:
-        bus.shutdown()
-    if e.stop_reason or e.interrupted or periods == 0:  # a ceiling of part of a run would flatter it
-        raise EmulatorError(f"lockstep over SimBus did not complete ({e.stop_reason or 'interrupted'})")
-    return {"speed_x": periods / sc.rate_hz / wall, "period_us": 1e6 * wall / periods}
-
-
 def measure(duration_s: float, out: Path, progress: bool) -> dict[str, object]:
     overrides = [
         f"scenario.duration_s={duration_s:g}",
@@ -133,9 +107,10 @@ def measure(duration_s: float, out: Path, progress: bool) -> dict[str, object]:
     ]
     sc = scenario.load("lab", overrides)
     hil.drive_binary(build=True)
-    result: dict[str, object] = {"duration_s": duration_s, "floor": floor(min(duration_s, 10.0), sc)}
+    result: dict[str, object] = {"duration_s": duration_s, "rate_hz": sc.rate_hz, "floor": floor(min(duration_s, 10.0), sc)}
     lock = hil.run(sc, out / "lockstep", lockstep=True, progress=progress)
-    result["lockstep_ceiling"] = lockstep_ceiling(sc)
+    python = hil.run(sc, out / "lockstep-python", lockstep=True, progress=progress, compiled=False)
+    result["lockstep_python"] = {k: python[k] for k in ("realtime_factor", "wall_time_s", "compiled_periods", "syscall_us")}
     real = hil.run(sc, out / "realtime", lockstep=False, progress=progress)
     late = real["emulator_lateness_us"]
     latency = real["latency_us"]
@@ -165,7 +140,7 @@ def measure(duration_s: float, out: Path, progress: bool) -> dict[str, object]:
                     "drive_final_state",
                 )
             },
-            "lockstep": {k: lock[k] for k in ("realtime_factor", "wall_time_s", "latency_us", "syscall_us")},
+            "lockstep": {k: lock[k] for k in ("realtime_factor", "wall_time_s", "latency_us", "syscall_us", "compiled_periods")},
         }
     )
     return result
@@ -197,15 +172,16 @@ def table(result: dict[str, object]) -> str:
         f"late by p50 {c['p50']} / p99 {c['p99']} / max {c['max']} us; one system call costs "
         f"{fl['syscall_us']} us (natively about 0.1 us).",
     ]
-    ceiling = result.get("lockstep_ceiling")
-    if isinstance(ceiling, dict):
-        speed = float(result["lockstep_speed"])  # type: ignore[arg-type]
-        vcan_us = ceiling["period_us"] * ceiling["speed_x"] / speed if speed > 0 else math.nan  # Ts / speed
+    lock, python = result.get("lockstep"), result.get("lockstep_python")
+    if isinstance(lock, dict) and isinstance(python, dict):
+        rate = float(result["rate_hz"])  # type: ignore[arg-type]
+        periods = round(float(result["duration_s"]) * rate)  # type: ignore[arg-type]
         lines += [
             "",
-            f"Lockstep's ceiling, same guest, just after: the emulator and the C drive in one process over "
-            f"SimBus (no bus) run lab at {ceiling['speed_x']:.3g}x ({ceiling['period_us']:.0f} us a period); "
-            f"over vcan a period takes {vcan_us:.0f} us, so the bus and the two processes' switches take "
-            f"{vcan_us - ceiling['period_us']:.0f} us of it.",
+            f"Lockstep over vcan, same guest: {lock['realtime_factor']:.3g}x with the emulator's periods in compiled "
+            f"code ({lock['compiled_periods']} of {periods} periods, runs.lockstep; "
+            f"{1e6 / (rate * float(lock['realtime_factor'])):.0f} us a period), "
+            f"{python['realtime_factor']:.3g}x with every period in Python, just after "
+            f"({1e6 / (rate * float(python['realtime_factor'])):.0f} us a period).",
         ]
     return "\n".join(lines) + "\n"
