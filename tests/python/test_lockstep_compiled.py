@@ -85,14 +85,31 @@ class Bridge(threading.Thread):
             self._flush(sync)
 
 
-def run_pair(compiled: bool, bad: Misbehaviour, key: bytes | None = KEY, overrides: tuple[str, ...] = ()) -> em.Emulator:
+class Recorder:
+    """A live publisher's calls (``lcm.live.Publisher.frame`` and ``tick``), in order."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[object, ...]] = []
+
+    def frame(self, *args: object) -> None:
+        self.calls.append(("frame", *args))
+
+    def tick(self, *args: object) -> None:
+        self.calls.append(("tick", *args))
+
+
+def run_pair(
+    compiled: bool, bad: Misbehaviour, key: bytes | None = KEY, overrides: tuple[str, ...] = (), publisher: Recorder | None = None
+) -> em.Emulator:
     sc = scenario.load("lab", SHORT + list(overrides))
     ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     bus = SimBus(sc.drive_config(), limits=core.DriveLimits.default(sc.number("actuator.supply_v")), key=key)
     bridge = Bridge(theirs, bus, bad)
     bridge.start()
     try:
-        e = em.Emulator(sc, ours, iface="pair", lockstep=True, key=key, compiled=compiled, command_timeout_s=0.05)
+        e = em.Emulator(
+            sc, ours, iface="pair", lockstep=True, key=key, compiled=compiled, command_timeout_s=0.05, publisher=publisher
+        )
         e.establish(5.0)
         e.configure()
         e.enable()
@@ -153,6 +170,22 @@ def test_frames_the_batch_does_not_handle_go_to_the_python_period() -> None:
     assert r["frames"]["rejected_by_reason"] == {"NODE": 1500 // 97 + 1, "WRONG_CRC": 1}
     n = compiled.scenario.periods
     assert 0 < n - compiled.compiled_periods <= 1500 // 97 + 3  # each one's period finished in Python
+
+
+def test_a_live_publisher_gets_what_the_python_periods_give_it() -> None:
+    """hil --lcm: each batch's frames and ticks, after it, in the order the Python periods publish them."""
+    bad = Misbehaviour(foreign_every=211, withhold_at=400)
+    live = {compiled: Recorder() for compiled in (True, False)}
+    compiled, python = (run_pair(c, bad, publisher=live[c]) for c in (True, False))
+    assert_same(compiled, python)
+    assert compiled.compiled_periods > 0.9 * compiled.scenario.periods
+    assert sum(c[0] == "tick" for c in live[True].calls) == compiled.scenario.periods
+
+    def from_first_sensor(calls: list[tuple[object, ...]]) -> list[tuple[object, ...]]:
+        first = next(i for i, c in enumerate(calls) if c[0] == "frame" and int(c[2]) & proto.CMD_MASK == proto.Cmd.SENSOR)  # type: ignore[call-overload]
+        return calls[first:]
+
+    assert from_first_sensor(live[True].calls) == from_first_sensor(live[False].calls)
 
 
 def test_without_a_key_classic_frames() -> None:

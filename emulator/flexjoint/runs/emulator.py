@@ -61,6 +61,7 @@ TELEMETRY_SIGNALS = {2: "v", 3: "lambda"}
 page that brought it (the theta norms' pages too: ``drive.theta*_norm``)."""
 ROUND_TRIP_EVERY = 16  # lockstep: the round trip is sampled, not timed every step
 BATCH_PERIODS = 1000  # lockstep in compiled code (runs.lockstep): periods a call at most, the progress bar's step
+BATCH_PERIODS_LIVE = 100  # the same with a live publisher, which gets a batch's ticks after it
 SPIN_S = 2.5e-4  # realtime: the last part of a wait is one absolute sleep to the deadline, frames left queued
 T = TypeVar("T")
 
@@ -407,7 +408,7 @@ class Emulator(DriveClient):
                     phase = lockstep.Reason.PYTHON  # how the Python period k starts: from its first frame
                     if batch is not None:  # periods in compiled code, until one is left to Python
                         first = k
-                        k, phase = batch.run(k, min(n, k + BATCH_PERIODS))
+                        k, phase = batch.run(k, min(n, k + (BATCH_PERIODS_LIVE if self.publisher else BATCH_PERIODS)))
                         if k > first:
                             consecutive_timeouts = 0
                             u = float(commanded[k - 1])

@@ -10,8 +10,8 @@ carries on from exactly there whenever the batch hands a period back: a frame it
 (a refusal, a resync, another node's frame), a timeout, a state the batch does not model.
 
 Used only where the Python period would do nothing the batch leaves out: lockstep over a raw
-SocketCAN socket, no fault injection, no live LCM publisher, a plant side that fits
-``fj_sim_t`` (``PlantSide.batched``). ``tests/python/test_lockstep_compiled.py`` runs the same
+SocketCAN socket, no fault injection, a plant side that fits ``fj_sim_t`` (``PlantSide.batched``).
+A live LCM publisher gets each batch's frames and ticks after it, in the Python periods' order. ``tests/python/test_lockstep_compiled.py`` runs the same
 scenario both ways over vcan and compares the records and the frame logs bit for bit.
 """
 
@@ -154,7 +154,7 @@ class _Out(ctypes.Structure):
     """``fj_lockstep_out_t``."""
 
     _fields_ = [
-        *((name, ctypes.c_void_p) for name in ("commanded", "status", "theta", "sensed", "telemetry", "log_t")),
+        *((name, ctypes.c_void_p) for name in ("commanded", "status", "drive_state", "theta", "sensed", "telemetry", "log_t")),
         *((name, ctypes.c_void_p) for name in ("round_trip_us", "truth", "applied", "noise")),
         ("log_cap", ctypes.c_uint32),
         ("log_count", ctypes.c_uint32),
@@ -193,7 +193,6 @@ def usable(emulator: Emulator) -> bool:
         emulator.lockstep
         and isinstance(emulator.link, RawSocketLink)
         and not emulator.faults.active
-        and emulator.publisher is None
         and emulator.side.batched
         and _run() is not None
     )
@@ -232,6 +231,8 @@ class Batch:
         self.frame_tx = np.full(LOG_CAP, 0, dtype=np.uint8)
         self.frame_data = np.full((LOG_CAP, DATA_MAX), 0, dtype=np.uint8)
         out = self.out = _Out()
+        self.drive_state = np.full(len(records["status"]), -1, dtype=np.int32)  # a period's, for the live publisher
+        out.drive_state = _ptr(self.drive_state)
         for name in ("commanded", "status", "theta", "sensed", "telemetry", "log_t", "round_trip_us"):
             setattr(out, name, _ptr(records[name]))
         out.truth, out.applied = _ptr(e.side.truth), _ptr(e.side.applied)
@@ -239,6 +240,7 @@ class Batch:
         for name in ("frame_t", "frame_id", "frame_len", "frame_tx", "frame_data"):
             setattr(out, name, _ptr(getattr(self, name)))
         self.completed = 0  # the periods completed so far (after an interrupted call too)
+        self.logged: list[tuple[float, int, bytes, bool]] = []  # the frames the last call logged
 
     def run(self, k0: int, k_end: int) -> tuple[int, Reason]:
         """Periods ``k0 ..`` up to ``k_end``; returns the first period it did not complete and why
@@ -265,11 +267,40 @@ class Batch:
             if not math.isnan(v):
                 e.counters.round_trip_us.append(v)
         self.completed = next_k
+        if e.publisher is not None:
+            self._publish(k0, next_k)
         if interrupted:
             raise KeyboardInterrupt
         if reason is Reason.ERROR:
             raise OSError(ls.error_number, f"lockstep on {e.iface}: {os.strerror(ls.error_number)}")
         return next_k, reason
+
+    def _publish(self, k0: int, k_end: int) -> None:
+        """What the Python periods tell the live publisher (``lcm.live.Publisher``), in their order:
+        each period's frames (those logged up to its log time), then its tick; then the frames of a
+        period the batch started and Python finishes."""
+        e, r = self.e, self.records
+        assert e.publisher is not None
+        frames = self.logged
+        ends = np.searchsorted(np.array([f[0] for f in frames]), r["log_t"][k0:k_end], side="right").tolist()
+        done = 0
+        for k, end in zip(range(k0, k_end), ends, strict=True):
+            for frame in frames[done:end]:
+                e.publisher.frame(*frame)
+            done = end
+            e.publisher.tick(
+                k,
+                k * e.Ts,
+                float(e.y_r[k]),
+                tuple(e.side.truth[k]),
+                float(r["commanded"][k]),
+                float(e.side.applied[k]),
+                tuple(r["theta"][k]),
+                int(self.drive_state[k]),
+                int(r["status"][k]),
+            )
+        for frame in frames[done:]:
+            e.publisher.frame(*frame)
 
     # ---- the state, to C and back ----
 
@@ -351,6 +382,7 @@ class Batch:
         n = int(out.log_count)
         data = self.frame_data[:n].tobytes()
         t, ids, lengths, tx = (getattr(self, name)[:n].tolist() for name in ("frame_t", "frame_id", "frame_len", "frame_tx"))
-        e.log.add_all([(t[r], ids[r], data[r * DATA_MAX : r * DATA_MAX + lengths[r]], tx[r] == 1) for r in range(n)])
+        self.logged = [(t[r], ids[r], data[r * DATA_MAX : r * DATA_MAX + lengths[r]], tx[r] == 1) for r in range(n)]
+        e.log.add_all(self.logged)
         frames = [unpack_frame(bytes(ls.queue[i].raw)[: ls.queue[i].len]) for i in range(int(ls.queued))]
         self.link.unread([f for f in frames if f is not None])

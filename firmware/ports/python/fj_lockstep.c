@@ -373,6 +373,7 @@ static fj_lockstep_reason_t period(fj_lockstep_t *ls, fj_sim_t *sim, fj_lockstep
     out->applied[k] = sim->applied;
     out->commanded[k] = u;
     out->status[k] = (ls->drive_state == (int32_t)FJ_STATE_FAULT) ? 1 : 0;
+    out->drive_state[k] = ls->drive_state;
     memcpy(&out->theta[(size_t)3 * k], ls->theta, sizeof ls->theta);
     memcpy(&out->sensed[(size_t)3 * k], ls->sensed, sizeof ls->sensed);
     memcpy(&out->telemetry[(size_t)2 * k], ls->telemetry, sizeof ls->telemetry);

@@ -100,6 +100,7 @@ typedef struct {
 typedef struct {
     double *commanded;     /**< u */
     int32_t *status;       /**< 1: the drive is in FAULT */
+    int32_t *drive_state;  /**< the drive's state as its last Heartbeat said (-1 before any) */
     double *theta;         /**< 3 a row */
     double *sensed;        /**< 3 a row */
     double *telemetry;     /**< 2 a row */
