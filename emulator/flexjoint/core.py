@@ -119,6 +119,75 @@ class CanFrame(ctypes.Structure):
     _fields_ = [("id", ctypes.c_uint32), ("dlc", ctypes.c_uint8), ("data", ctypes.c_uint8 * DATA_MAX)]
 
 
+PROTO_CMD_COUNT = 10  # FJ_PROTO_CMD_COUNT
+PROTO_RESULT_COUNT = 9  # FJ_PROTO_RESULT_COUNT
+
+
+class E2eTx(ctypes.Structure):
+    """fj_e2e_tx_t."""
+
+    _fields_ = [("counter", ctypes.c_uint8)]
+
+
+class E2eRx(ctypes.Structure):
+    """fj_e2e_rx_t."""
+
+    _fields_ = [
+        ("max_delta_init", ctypes.c_uint8),
+        ("max_delta", ctypes.c_uint8),
+        ("last_counter", ctypes.c_uint8),
+        ("lost", ctypes.c_uint8),
+        ("waiting_first", ctypes.c_bool),
+        ("status", ctypes.c_int),
+    ]
+
+
+class ProtoTx(ctypes.Structure):
+    """fj_proto_tx_t."""
+
+    _fields_ = [("node", ctypes.c_uint8), ("tx", E2eTx * PROTO_CMD_COUNT)]
+
+
+class ProtoRx(ctypes.Structure):
+    """fj_proto_rx_t."""
+
+    _fields_ = [
+        ("node", ctypes.c_uint8),
+        ("e2e", E2eRx * PROTO_CMD_COUNT),
+        ("count", ctypes.c_uint32 * PROTO_RESULT_COUNT),
+        ("e2e_wrong_crc", ctypes.c_uint32),
+        ("e2e_repeated", ctypes.c_uint32),
+        ("e2e_wrong_sequence", ctypes.c_uint32),
+        ("e2e_lost", ctypes.c_uint32),
+    ]
+
+
+class SipKey(ctypes.Structure):
+    """fj_siphash_key_t."""
+
+    _fields_ = [("k0", ctypes.c_uint64), ("k1", ctypes.c_uint64)]
+
+
+class SecocTx(ctypes.Structure):
+    """fj_secoc_tx_t."""
+
+    _fields_ = [("key", SipKey), ("last", ctypes.c_uint32)]
+
+
+class SecocRx(ctypes.Structure):
+    """fj_secoc_rx_t."""
+
+    _fields_ = [
+        ("key", SipKey),
+        ("highest", ctypes.c_uint32),
+        ("nonce", ctypes.c_uint32),
+        ("window", ctypes.c_uint8),
+        ("synced", ctypes.c_bool),
+        ("armed", ctypes.c_bool),
+        ("status", ctypes.c_int),
+    ]
+
+
 @dataclass(frozen=True)
 class ParamInfo:
     """One entry of the core's parameter table."""

@@ -232,3 +232,14 @@ def test_unread_frames_come_first(extended: bool) -> None:
     finally:
         ours.close()
         theirs.close()
+
+
+def test_the_mirrored_counts_are_the_c_headers() -> None:
+    """core.ProtoTx and ProtoRx mirror fj_proto_tx_t and fj_proto_rx_t: arrays of these lengths."""
+    import re
+    from pathlib import Path
+
+    ids = (Path(__file__).resolve().parents[2] / "firmware" / "protocol" / "fj_proto_ids.h").read_text()
+    counts = {m[1]: int(m[2]) for m in re.finditer(r"#define FJ_PROTO_(CMD_COUNT|RESULT_COUNT) (\d+)U", ids)}
+    assert counts == {"CMD_COUNT": core.PROTO_CMD_COUNT, "RESULT_COUNT": core.PROTO_RESULT_COUNT}
+    assert len(proto.Cmd) == core.PROTO_CMD_COUNT and len(proto.ErrorCode) == core.PROTO_RESULT_COUNT

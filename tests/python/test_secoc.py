@@ -180,24 +180,7 @@ def test_constants_and_statuses_match_the_c_header() -> None:
 # ---------------------------------------------------------------------- C against Python, at random
 
 
-class _Key(ctypes.Structure):
-    _fields_ = [("k0", ctypes.c_uint64), ("k1", ctypes.c_uint64)]
-
-
-class _Tx(ctypes.Structure):  # fj_secoc_tx_t
-    _fields_ = [("key", _Key), ("last", ctypes.c_uint32)]
-
-
-class _Rx(ctypes.Structure):  # fj_secoc_rx_t
-    _fields_ = [
-        ("key", _Key),
-        ("highest", ctypes.c_uint32),
-        ("nonce", ctypes.c_uint32),
-        ("window", ctypes.c_uint8),
-        ("synced", ctypes.c_bool),
-        ("armed", ctypes.c_bool),
-        ("status", ctypes.c_int),
-    ]
+_Key, _Tx, _Rx = core.SipKey, core.SecocTx, core.SecocRx  # fj_siphash_key_t, fj_secoc_tx_t, fj_secoc_rx_t
 
 
 def _c() -> ctypes.CDLL:

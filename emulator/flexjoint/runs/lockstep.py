@@ -36,8 +36,6 @@ from flexjoint.plant.timing import AUX_DIVIDER
 if TYPE_CHECKING:
     from flexjoint.runs.emulator import Emulator
 
-CMD_COUNT = 10  # FJ_PROTO_CMD_COUNT
-RESULT_COUNT = 9  # FJ_PROTO_RESULT_COUNT
 QUEUE = 16  # FJ_LOCKSTEP_QUEUE
 RAW_BYTES = 72  # FJ_LOCKSTEP_RAW_BYTES
 DATA_MAX = core.CanFrame.DATA_MAX
@@ -53,57 +51,6 @@ class Reason(IntEnum):
     AWAITING = 2
     TIMEOUT = 3
     ERROR = 4
-
-
-class _E2eTx(ctypes.Structure):
-    _fields_ = [("counter", ctypes.c_uint8)]
-
-
-class _E2eRx(ctypes.Structure):
-    _fields_ = [
-        ("max_delta_init", ctypes.c_uint8),
-        ("max_delta", ctypes.c_uint8),
-        ("last_counter", ctypes.c_uint8),
-        ("lost", ctypes.c_uint8),
-        ("waiting_first", ctypes.c_bool),
-        ("status", ctypes.c_int),
-    ]
-
-
-class _ProtoTx(ctypes.Structure):
-    _fields_ = [("node", ctypes.c_uint8), ("tx", _E2eTx * CMD_COUNT)]
-
-
-class _ProtoRx(ctypes.Structure):
-    _fields_ = [
-        ("node", ctypes.c_uint8),
-        ("e2e", _E2eRx * CMD_COUNT),
-        ("count", ctypes.c_uint32 * RESULT_COUNT),
-        ("e2e_wrong_crc", ctypes.c_uint32),
-        ("e2e_repeated", ctypes.c_uint32),
-        ("e2e_wrong_sequence", ctypes.c_uint32),
-        ("e2e_lost", ctypes.c_uint32),
-    ]
-
-
-class _SipKey(ctypes.Structure):
-    _fields_ = [("k0", ctypes.c_uint64), ("k1", ctypes.c_uint64)]
-
-
-class _SecocTx(ctypes.Structure):
-    _fields_ = [("key", _SipKey), ("last", ctypes.c_uint32)]
-
-
-class _SecocRx(ctypes.Structure):
-    _fields_ = [
-        ("key", _SipKey),
-        ("highest", ctypes.c_uint32),
-        ("nonce", ctypes.c_uint32),
-        ("window", ctypes.c_uint8),
-        ("synced", ctypes.c_bool),
-        ("armed", ctypes.c_bool),
-        ("status", ctypes.c_int),
-    ]
 
 
 class _Raw(ctypes.Structure):
@@ -124,10 +71,10 @@ class _Lockstep(ctypes.Structure):
         ("command_timeout_s", ctypes.c_double),
         ("aux_divider", ctypes.c_uint32),
         ("round_trip_every", ctypes.c_uint32),
-        ("tx", _ProtoTx),
-        ("rx", _ProtoRx),
-        ("sec_tx", _SecocTx),
-        ("sec_rx", _SecocRx),
+        ("tx", core.ProtoTx),
+        ("rx", core.ProtoRx),
+        ("sec_tx", core.SecocTx),
+        ("sec_rx", core.SecocRx),
         ("drive_state", ctypes.c_int32),
         ("errors", ctypes.c_uint16),
         ("seq_echo", ctypes.c_uint8),
