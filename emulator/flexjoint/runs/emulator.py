@@ -34,6 +34,7 @@ import gc
 import io
 import itertools
 import math
+import os
 import sys
 import time
 from collections.abc import Iterator, Mapping, Sequence
@@ -648,20 +649,44 @@ class Emulator(DriveClient):
 @contextmanager
 def _schedule_friendly(realtime: bool) -> Iterator[None]:
     """During a run: no garbage-collector pauses; in realtime also a 1 ns timer slack (Linux), so
-    that a wake-up is not deferred by the default 50 us. (Not SCHED_FIFO: a real-time task that
+    that a wake-up is not deferred by the default 50 us (not SCHED_FIFO: a real-time task that
     spins starves the kernel threads that deliver vcan frames; measured in UML, it made the
-    schedule worse by orders of magnitude.)"""
+    schedule worse by orders of magnitude); in lockstep SCHED_BATCH (``_batch_policy``)."""
     gc_was_enabled = gc.isenabled()
     gc.collect()
     gc.disable()
     slack = _timer_slack(1) if realtime else None
+    policy = None if realtime else _batch_policy()
     try:
         yield
     finally:
+        if policy is not None:
+            os.sched_setscheduler(0, policy, os.sched_param(0))
         if slack is not None:
             _timer_slack(slack)
         if gc_was_enabled:
             gc.enable()
+
+
+def _batch_policy() -> int | None:
+    """Lockstep: this thread becomes SCHED_BATCH (Linux); returns the policy it had, or None.
+
+    A SCHED_BATCH task that is woken does not preempt the one that woke it. fj-drive in lockstep runs
+    SCHED_BATCH too, so neither side is woken by the first frame of a period's sendmmsg and runs
+    while the rest are still being sent: each side gets a period's frames in one recvmmsg. In the UML
+    guest that took a ping-pong of three frames each way from 2.0 wake-ups of the receiver a period
+    to 1.0 (docs/emulator.md, "Lockstep in compiled code"). Real time keeps SCHED_OTHER: there a
+    woken drive must run at once."""
+    if not hasattr(os, "SCHED_BATCH"):
+        return None
+    try:
+        old = os.sched_getscheduler(0)
+        if old != os.SCHED_OTHER:
+            return None  # a policy the user chose (e.g. with chrt) is left alone
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    except OSError:
+        return None
+    return old
 
 
 class _Timespec(ctypes.Structure):
