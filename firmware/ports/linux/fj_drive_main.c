@@ -196,20 +196,25 @@ static void mmsg_init(struct canfd_frame *f, struct iovec *iov, struct mmsghdr *
     }
 }
 
-/* ---- the port's I/O (fj_linux_io_t) on the socket: one system call per batch ---- */
+/* ---- the port's I/O (fj_linux_io_t) on the socket, and the loop's other system calls ----
+ *
+ * Each system call of the loop goes through these functions, which count it (syscalls: the
+ * statistics' "syscalls", so that the cost of a period is measured, not claimed). */
 
 typedef struct {
     int s;
+    uint64_t syscalls; /* the loop's system calls so far */
 } socket_io_t;
 
 /* Every pending frame, up to max, in one recvmmsg (non-blocking). */
 static int socket_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max)
 {
-    const socket_io_t *io = ctx;
+    socket_io_t *io = ctx;
     struct iovec iov[FJ_LINUX_RX_BATCH];
     struct mmsghdr msg[FJ_LINUX_RX_BATCH];
     const unsigned int n = (max < FJ_LINUX_RX_BATCH) ? max : FJ_LINUX_RX_BATCH;
     mmsg_init(f, iov, msg, n, false);
+    io->syscalls++;
     const int got = recvmmsg(io->s, msg, n, MSG_DONTWAIT, NULL);
     for (int i = 0; i < got; i++) {
         len[i] = msg[i].msg_len;
@@ -221,27 +226,30 @@ static int socket_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsi
  * costs about 20 us, a sizeable share of a 1 ms period. */
 static int socket_send(void *ctx, const struct canfd_frame *f, unsigned int n)
 {
-    const socket_io_t *io = ctx;
+    socket_io_t *io = ctx;
     struct canfd_frame copy[FJ_DRIVE_MAX_TX];
     struct iovec iov[FJ_DRIVE_MAX_TX];
     struct mmsghdr msg[FJ_DRIVE_MAX_TX];
     const unsigned int count = (n < FJ_DRIVE_MAX_TX) ? n : FJ_DRIVE_MAX_TX;
     memcpy(copy, f, count * sizeof f[0]);
     mmsg_init(copy, iov, msg, count, true);
+    io->syscalls++;
     return sendmmsg(io->s, msg, count, 0);
 }
 
 static uint64_t socket_now_ns(void *ctx)
 {
-    (void)ctx;
+    socket_io_t *io = ctx;
+    io->syscalls++; /* no vDSO in a UML guest: a system call there */
     return now_ns();
 }
 
 /* A challenge's nonce from the kernel's RNG (getrandom); never repeated in practice (2^-32 a pair). */
 static uint32_t socket_nonce(void *ctx)
 {
-    (void)ctx;
+    socket_io_t *io = ctx;
     uint32_t nonce = 0U;
+    io->syscalls++;
     if (getrandom(&nonce, sizeof nonce, 0U) != (ssize_t)sizeof nonce) {
         nonce = (uint32_t)now_ns(); /* never on Linux >= 3.17 with a seeded pool */
     }
@@ -256,19 +264,35 @@ static struct timespec ts_of(uint64_t ns)
     return t;
 }
 
+/* Waits up to timeout_ns for a frame (ppoll; a signal ends it early): whether one is there. */
+static bool socket_wait(socket_io_t *io, uint64_t timeout_ns)
+{
+    struct pollfd pfd = {io->s, POLLIN, 0};
+    const struct timespec left = ts_of(timeout_ns);
+    io->syscalls++;
+    return ppoll(&pfd, 1, &left, NULL) > 0;
+}
+
+/* Sleeps until at (absolute, CLOCK_MONOTONIC; a signal ends it early). */
+static void socket_sleep_until(socket_io_t *io, uint64_t at)
+{
+    const struct timespec t = ts_of(at);
+    io->syscalls++;
+    (void)clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, NULL);
+}
+
 /* The control loop. The clock is read once per wake-up and once after each tick (the stamps of
  * everything in between), and waits are single ppoll/clock_nanosleep calls with absolute or
  * nanosecond timeouts. */
-static void run(int s, fj_linux_port_t *p, const fj_linux_options_t *o)
+static void run(socket_io_t *io, fj_linux_port_t *p, const fj_linux_options_t *o)
 {
     fj_drive_t *d = p->drive;
     uint64_t period_ns = fj_linux_period_ns(d);
-    uint64_t now = now_ns();
+    uint64_t now = socket_now_ns(io);
     const uint64_t end = (o->duration_s > 0.0) ? now + (uint64_t)(o->duration_s * 1e9) : UINT64_MAX;
     uint64_t deadline = now + period_ns;
     p->sync_deadline = now + FJ_LINUX_SYNC_SILENCE_NS; /* lockstep: the silence backstop's next expiry */
     p->missed_run = 0U;                                /* lockstep: missed Syncs since the last Sync */
-    struct pollfd pfd = {s, POLLIN, 0};
     while (!stop_requested && (now < end)) {
         (void)fj_linux_resync(p, now);               /* with a key, until the host's freshness is set up */
         if (fj_drive_state(d) != FJ_STATE_ENABLED) { /* a ParamRequest may have set control.rate_hz */
@@ -281,10 +305,9 @@ static void run(int s, fj_linux_port_t *p, const fj_linux_options_t *o)
             if (!enabled) {
                 p->sync_deadline = now + 100000000ULL;
             }
-            const struct timespec left = ts_of((p->sync_deadline > now) ? (p->sync_deadline - now) : 0U);
-            const int ready = ppoll(&pfd, 1, &left, NULL);
-            now = now_ns();
-            if (ready > 0) {
+            const bool ready = socket_wait(io, (p->sync_deadline > now) ? (p->sync_deadline - now) : 0U);
+            now = socket_now_ns(io);
+            if (ready) {
                 const fj_linux_rx_t r = fj_linux_drain(p); /* counts the host's periods without a Sync */
                 if (r.sync) {                              /* the emulator's step: sensors for it came just before */
                     now = fj_linux_tick(p, now, (r.sensor || p->sample_pending) ? now : 0U, false);
@@ -301,14 +324,12 @@ static void run(int s, fj_linux_port_t *p, const fj_linux_options_t *o)
         bool sensor_tick = false;
         while (!stop_requested && (now < deadline)) {
             if (o->clock == FJ_LINUX_FREE_RUNNING) {
-                const struct timespec at = ts_of(deadline);
-                clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, NULL);
-                now = now_ns();
+                socket_sleep_until(io, deadline);
+                now = socket_now_ns(io);
             } else {
-                const struct timespec left = ts_of(deadline - now);
-                const int ready = ppoll(&pfd, 1, &left, NULL);
-                now = now_ns();
-                if ((ready > 0) && fj_linux_drain(p).sensor) {
+                const bool ready = socket_wait(io, deadline - now);
+                now = socket_now_ns(io);
+                if (ready && fj_linux_drain(p).sensor) {
                     sensor_tick = true;
                     break;
                 }
@@ -450,11 +471,12 @@ int main(int argc, char **argv)
                 ? ", authenticated (key file)"
                 : (o.insecure ? ", INSECURE (no key: every node on the bus can command it)"
                               : ", no key: ENABLE refused (--key FILE, or --insecure)"));
-    socket_io_t sio = {s};
+    socket_io_t sio = {s, 0U};
     const fj_linux_io_t io = {&sio, socket_recv, socket_send, socket_now_ns, socket_nonce};
     static fj_linux_port_t port; /* its histograms: about 320 KiB */
     fj_linux_port_init(&port, &drive, &io, o.clock == FJ_LINUX_LOCKSTEP);
-    run(s, &port, &o);
+    run(&sio, &port, &o);
+    port.stats.syscalls = sio.syscalls;
     /* Orderly stop: 0 V, a last VoltageCmd and Heartbeat. */
     fj_drive_shutdown(&drive);
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];

@@ -219,6 +219,8 @@ void fj_linux_write_stats(FILE *f, const fj_linux_stats_t *s, const fj_drive_t *
     (void)fprintf(f,
                   "  \"sync_missed\": %" PRIu64 ", \"sync_missed_max\": %" PRIu64 ", \"sync_silences\": %" PRIu64 ",\n",
                   s->sync_missed, s->sync_missed_max, s->sync_silences);
+    (void)fprintf(f, "  \"syscalls\": {\"total\": %" PRIu64 ", \"per_tick\": %.3f},\n", s->syscalls,
+                  (s->ticks > 0U) ? (double)s->syscalls / (double)s->ticks : 0.0);
     (void)fprintf(f,
                   "  \"auth\": {\"ok\": %" PRIu32 ", \"bad_mac\": %" PRIu32 ", \"stale\": %" PRIu32
                   ", \"not_synced\": %" PRIu32 ", \"bad_length\": %" PRIu32 ", \"bad_challenge\": %" PRIu32 "},\n",

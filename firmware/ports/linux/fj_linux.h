@@ -98,6 +98,8 @@ typedef struct {
     uint64_t sync_missed;     /* lockstep, ENABLED and armed: missed Syncs (host periods, silences) */
     uint64_t sync_missed_max; /* the longest run of them */
     uint64_t sync_silences;   /* of sync_missed: FJ_LINUX_SYNC_SILENCE_NS without a Sensor or Sync frame */
+    uint64_t syscalls;        /* the loop's system calls, as its I/O counts them (fj-drive: every one from its
+                                 start to its end, the waits before ENABLE too); "per_tick" in the JSON: / ticks */
 } fj_linux_stats_t;
 
 /* ---- the port ---- */

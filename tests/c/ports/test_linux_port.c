@@ -190,6 +190,22 @@ static bool sent_fault_heartbeat(uint16_t errors)
     return false;
 }
 
+/* Whether fj_linux_write_stats of the port says want (a piece of its JSON). */
+static void check_stats_say(const char *want)
+{
+    FILE *f = tmpfile();
+    FJ_CHECK(f != NULL);
+    if (f != NULL) {
+        fj_linux_write_stats(f, &port.stats, &drive);
+        char text[4096];
+        rewind(f);
+        const size_t n = fread(text, 1U, sizeof text - 1U, f);
+        text[n] = '\0';
+        (void)fclose(f);
+        FJ_CHECK_MSG(strstr(text, want) != NULL, "%s not in %s", want, text);
+    }
+}
+
 static void test_the_default_limit_is_the_boards(void)
 {
     fj_linux_options_t o;
@@ -390,20 +406,21 @@ static void test_periods_and_silences_add_up(void)
     FJ_CHECK(fj_drive_errors(&drive) == FJ_PROTO_FAULT_SYNC_TIMEOUT);
     FJ_CHECK_EQ_INT(port.stats.sync_missed, limit);
     FJ_CHECK_EQ_INT(port.stats.sync_silences, limit - 2U);
-    FILE *f = tmpfile();
-    FJ_CHECK(f != NULL);
-    if (f != NULL) {
-        fj_linux_write_stats(f, &port.stats, &drive);
-        char text[4096];
-        rewind(f);
-        const size_t n = fread(text, 1U, sizeof text - 1U, f);
-        text[n] = '\0';
-        (void)fclose(f);
-        char want[96];
-        (void)snprintf(want, sizeof want, "\"sync_missed\": %u, \"sync_missed_max\": %u, \"sync_silences\": %u",
-                       (unsigned)limit, (unsigned)limit, (unsigned)(limit - 2U));
-        FJ_CHECK_MSG(strstr(text, want) != NULL, "%s not in %s", want, text);
-    }
+    char want[96];
+    (void)snprintf(want, sizeof want, "\"sync_missed\": %u, \"sync_missed_max\": %u, \"sync_silences\": %u",
+                   (unsigned)limit, (unsigned)limit, (unsigned)(limit - 2U));
+    check_stats_say(want);
+}
+
+/* The loop's system calls in the statistics: the total its I/O counted, and per tick. */
+static void test_the_stats_count_the_system_calls(void)
+{
+    start(true);
+    enable_and_run(); /* three ticks */
+    port.stats.syscalls = 10U;
+    check_stats_say("\"syscalls\": {\"total\": 10, \"per_tick\": 3.333}");
+    start(true); /* no tick: no quotient */
+    check_stats_say("\"syscalls\": {\"total\": 0, \"per_tick\": 0.000}");
 }
 
 /* With a key: a host whose answers take 250 ms, longer than the first two waits (fj_drive_resync_wait_ms:
@@ -470,6 +487,7 @@ int main(void)
     FJ_RUN(test_the_silence_backstop);
     FJ_RUN(test_nothing_counts_before_the_first_sync);
     FJ_RUN(test_periods_and_silences_add_up);
+    FJ_RUN(test_the_stats_count_the_system_calls);
     FJ_RUN(test_a_slow_host_gets_through_the_resync);
     return FJ_TEST_END();
 }
