@@ -2,7 +2,8 @@
  * fuzzed timing, through a fake fj_linux_io_t: the receive path (fj_linux_drain: struct can_frame as
  * the kernel gives them, in batches, reads of any size), control periods (fj_linux_tick with its
  * statistics and the timing the drive reports), the lockstep Sync watchdog (the host's periods
- * without a Sync, counted in drain, and the silence backstop) and the real-time deadlines.
+ * without a Sync, counted in drain, and the silence backstop), the lockstep loop's wake-ups
+ * (fj_linux_lockstep: waits that time out or are interrupted) and the real-time deadlines.
  *
  * Invariants, after every op:
  * - fj_drive_invariants_hold(); fj_drive_voltage() finite and exactly 0 unless ENABLED;
@@ -12,8 +13,13 @@
  *   when it saw an accepted Sensor frame (period), at most one a frame;
  * - every frame the port sends is classic with a DLC <= 8, or CAN FD (CANFD_FDF) of 12 bytes; frames_tx + tx_errors is every frame handed to send;
  *   a tick sends at most FJ_DRIVE_MAX_TX frames;
- * - the histograms count what was added (compute == ticks, latency <= ticks, period == ticks - 1);
+ * - the histograms count what was added (compute == the timed ticks: all of them, in lockstep one
+ *   in FJ_LINUX_LOCKSTEP_SAMPLE; latency <= compute; period == ticks - 1);
  *   every percentile is a bin (< FJ_LINUX_HIST_BINS); ticks count one per fj_linux_tick;
+ * - a lockstep wake-up reads every queued frame, reads the clock once (three times with a timed
+ *   tick), waits with one blocking read or one io.wait, never both, blocking only with at least
+ *   FJ_LINUX_RECV_WAIT_LEFT_NS left before the backstop's expiry; after it the backstop lies ahead
+ *   of the clock if the drive was ENABLED;
  * - the silence backstop expires exactly when enabled and now >= its deadline, re-arms it to now +
  *   FJ_LINUX_SYNC_SILENCE_NS and counts a silence only while ENABLED and armed (a Sync since ENABLE,
  *   as the drive's watchdog); silences <= missed Syncs; the
@@ -30,7 +36,9 @@
  *   SYNC      flags u8 (bit 0: enabled)
  *   LATE      mode u8 (% 3), back u32 (the deadline, ns before or after now)
  *   DEADLINE  mode u8 (% 3), flags u8 (bit 0: sensor tick), deadline u32 (ns after now, or before)
- *   SEND_FAIL fails u8 (the next sends report at most fails % 8 frames sent, 255: an error) */
+ *   SEND_FAIL fails u8 (the next sends report at most fails % 8 frames sent, 255: an error)
+ *   STEP      flags u8 (bit 0: a wait with nothing to read is interrupted, EINTR), then as FRAMES
+ *             (the frames queued); then fj_linux_lockstep */
 #include <stdbool.h>
 #include <stdint.h>
 #include <string.h>
@@ -41,14 +49,15 @@
 #include "fj_lab_config.h"
 #include "fj_linux.h"
 
-enum { OP_FRAMES, OP_TICK, OP_CLOCK, OP_SYNC, OP_LATE, OP_DEADLINE, OP_SEND_FAIL, OP_COUNT };
+enum { OP_FRAMES, OP_TICK, OP_CLOCK, OP_SYNC, OP_LATE, OP_DEADLINE, OP_SEND_FAIL, OP_STEP, OP_COUNT };
 
 #define MAX_QUEUE 64U
 
 typedef struct {
     struct canfd_frame frames[MAX_QUEUE];
     unsigned int len[MAX_QUEUE];
-    unsigned int queued, next, reads;
+    unsigned int queued, next, reads, waiting_reads, waits, clocks;
+    bool interrupt; /* a wait with nothing to read: a signal ends it at once (EINTR), else it times out */
     uint64_t now, step;
     uint64_t sent_max;
     int send_limit; /* -1: every frame goes out */
@@ -59,11 +68,19 @@ static fj_drive_t drive;
 static fj_linux_port_t port;
 static fj_proto_tx_t host;
 
-static int fake_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max)
+/* A wait with nothing to read: interrupted at once, or timed out after timeout_ns. */
+static void fake_nothing_came(fake_t *k, uint64_t timeout_ns) { k->now += k->interrupt ? 0U : timeout_ns; }
+
+static int fake_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max, bool wait)
 {
     fake_t *k = ctx;
     FJ_FUZZ_CHECK(max == FJ_LINUX_RX_BATCH);
+    FJ_FUZZ_CHECK(!wait || k->reads == 0U); /* only a drain's first read waits */
     k->reads++;
+    k->waiting_reads += wait ? 1U : 0U;
+    if (wait && (k->next == k->queued)) {
+        fake_nothing_came(k, FJ_LINUX_RECV_WAIT_NS);
+    }
     unsigned int n = 0U;
     while ((n < max) && (k->next < k->queued)) {
         f[n] = k->frames[k->next];
@@ -73,6 +90,17 @@ static int fake_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsign
     }
     k->now += k->step;
     return (n == 0U) ? -1 : (int)n; /* an empty queue: recvmmsg's -1 (EAGAIN) */
+}
+
+static bool fake_wait(void *ctx, uint64_t timeout_ns)
+{
+    fake_t *k = ctx;
+    k->waits++;
+    if (k->next == k->queued) {
+        fake_nothing_came(k, timeout_ns);
+        return false;
+    }
+    return true;
 }
 
 static int fake_send(void *ctx, const struct canfd_frame *f, unsigned int n)
@@ -102,6 +130,7 @@ static uint32_t fake_nonce(void *ctx)
 static uint64_t fake_now(void *ctx)
 {
     fake_t *k = ctx;
+    k->clocks++;
     k->now += k->step;
     return k->now;
 }
@@ -117,8 +146,10 @@ static void check_drive(void)
 static void check_stats(void)
 {
     const fj_linux_stats_t *s = &port.stats;
-    FJ_FUZZ_CHECK(s->compute.count == s->ticks);
-    FJ_FUZZ_CHECK(s->latency.count <= s->ticks);
+    const uint64_t timed =
+        port.lockstep ? (s->ticks + FJ_LINUX_LOCKSTEP_SAMPLE - 1U) / FJ_LINUX_LOCKSTEP_SAMPLE : s->ticks;
+    FJ_FUZZ_CHECK(s->compute.count == timed);
+    FJ_FUZZ_CHECK(s->latency.count <= timed);
     FJ_FUZZ_CHECK(s->period.count == ((s->ticks > 0U) ? s->ticks - 1U : 0U));
     FJ_FUZZ_CHECK(s->sync_missed_max <= s->sync_missed);
     FJ_FUZZ_CHECK(s->sync_silences <= s->sync_missed);
@@ -160,6 +191,14 @@ static void queue_frame(fj_fuzz_in_t *in)
     }
 }
 
+static void queue_frames(fj_fuzz_in_t *in)
+{
+    const uint8_t n = (uint8_t)(fj_fuzz_u8(in) % 40U);
+    for (uint8_t i = 0U; i < n; i++) {
+        queue_frame(in);
+    }
+}
+
 static void drain(void)
 {
     unsigned int whole = 0U;
@@ -171,7 +210,7 @@ static void drain(void)
     const uint64_t missed_before = port.stats.sync_missed;
     const uint32_t rejected_before = fj_drive_frames_rejected(&drive);
     fake.reads = 0U;
-    const fj_linux_rx_t r = fj_linux_drain(&port);
+    const fj_linux_rx_t r = fj_linux_drain(&port, false);
     FJ_FUZZ_CHECK(port.stats.frames_rx - rx_before == whole);
     FJ_FUZZ_CHECK(fake.next == fake.queued);                       /* read until the queue was empty */
     FJ_FUZZ_CHECK(fake.reads == pending / FJ_LINUX_RX_BATCH + 1U); /* full batches, then a short one */
@@ -181,6 +220,28 @@ static void drain(void)
     if (whole == 0U) {
         FJ_FUZZ_CHECK(!r.sensor && !r.sync && fj_drive_frames_rejected(&drive) == rejected_before);
     }
+    fake.queued = 0U;
+    fake.next = 0U;
+}
+
+/* A wake-up of the lockstep loop (fj_linux_lockstep) on the queued frames. */
+static void step(void)
+{
+    const bool enabled = fj_drive_state(&drive) == FJ_STATE_ENABLED;
+    const uint64_t deadline = enabled ? port.sync_deadline : fake.now + FJ_LINUX_IDLE_WAIT_NS;
+    const uint64_t left = (deadline > fake.now) ? deadline - fake.now : 0U;
+    const uint64_t ticks = port.stats.ticks, timed = port.stats.compute.count, wakeups = port.stats.wakeups;
+    fake.reads = fake.waiting_reads = fake.waits = fake.clocks = 0U;
+    const uint64_t t = fj_linux_lockstep(&port, fake.now);
+    FJ_FUZZ_CHECK(port.stats.wakeups == wakeups + 1U);
+    FJ_FUZZ_CHECK(t == fake.now);                           /* the clock's last reading */
+    FJ_FUZZ_CHECK(fake.next == fake.queued);                /* every queued frame read */
+    FJ_FUZZ_CHECK((fake.waiting_reads + fake.waits) == 1U); /* one wait, of one kind */
+    FJ_FUZZ_CHECK((fake.waiting_reads == 1U) == (left >= FJ_LINUX_RECV_WAIT_LEFT_NS));
+    FJ_FUZZ_CHECK(port.stats.ticks - ticks <= 1U);
+    FJ_FUZZ_CHECK(fake.clocks == 1U + 2U * (unsigned int)(port.stats.compute.count - timed));
+    FJ_FUZZ_CHECK(!enabled || (port.sync_deadline > t) || (t > UINT64_MAX / 2U)); /* unless about to wrap */
+    fake.interrupt = false;
     fake.queued = 0U;
     fake.next = 0U;
 }
@@ -210,7 +271,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     const uint8_t config = fj_fuzz_u8(&in);
     drive = initialised[config & 1U];
     fj_proto_tx_init(&host, fj_drive_node(&drive));
-    const fj_linux_io_t io = {&fake, fake_recv, fake_send, fake_now, fake_nonce};
+    const fj_linux_io_t io = {&fake, fake_recv, fake_wait, fake_send, fake_now, fake_nonce};
     fj_linux_port_init(&port, &drive, &io, (config & 2U) != 0U);
     while (fj_fuzz_more(&in)) {
         const uint8_t op = (uint8_t)(fj_fuzz_u8(&in) % OP_COUNT);
@@ -218,13 +279,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         const uint64_t period_ns = fj_linux_period_ns(&drive);
         switch (op) {
         case OP_FRAMES: {
-            const uint8_t n = (uint8_t)(fj_fuzz_u8(&in) % 40U);
-            for (uint8_t i = 0U; i < n; i++) {
-                queue_frame(&in);
-            }
+            queue_frames(&in);
             drain();
             break;
         }
+        case OP_STEP:
+            fake.interrupt = (fj_fuzz_u8(&in) & 1U) != 0U;
+            queue_frames(&in);
+            step();
+            break;
         case OP_TICK: {
             const uint8_t flags = fj_fuzz_u8(&in);
             fake.step = fj_fuzz_u32(&in);

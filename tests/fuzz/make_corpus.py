@@ -226,7 +226,8 @@ def params_corpus(idx: dict[str, int]) -> dict[str, bytes]:
 # ------------------------------------------------------------------------------ linux port
 
 # fuzz_linux_port.c opcodes
-(LP_FRAMES, LP_TICK, LP_CLOCK, LP_SYNC, LP_LATE, LP_DEADLINE, LP_SEND_FAIL) = range(7)
+(LP_FRAMES, LP_TICK, LP_CLOCK, LP_SYNC, LP_LATE, LP_DEADLINE, LP_SEND_FAIL, LP_STEP) = range(8)
+INTERRUPTED = 1  # fuzz_linux_port.c STEP's flags: a wait with nothing to read ends at once (EINTR)
 WHOLE, SHORT_READ, FD_READ = 0, 1, 2  # the read's size, bits 1-2 of a frame's kind
 LAB, LOCKSTEP = 1, 2  # fuzz_linux_port.c byte 0: the lab gains, a lockstep port
 
@@ -259,7 +260,25 @@ def linux_port_corpus() -> dict[str, bytes]:
         sync = ours(proto.Cmd.SYNC, {"time_us": 1000 * k, "step": k})
         return frames(sensor(k), sync) + tick(1) + bytes([LP_CLOCK]) + u32(1_000_000)
 
+    def step(*records: bytes, flags: int = 0) -> bytes:  # a wake-up of the lockstep loop on these frames
+        return bytes([LP_STEP, flags, len(records)]) + b"".join(records)
+
+    def loop_period(k: int) -> bytes:  # a lockstep period through the loop's wake-up
+        sync = ours(proto.Cmd.SYNC, {"time_us": 1000 * k, "step": k})
+        return step(sensor(k), sync) + bytes([LP_CLOCK]) + u32(500_000)
+
     enable = frames(state(READY, 1)) + tick(0) + frames(state(ENABLE, 2)) + tick(0)
+    # the loop: 20 periods (a timed tick among them), an interrupted wait, a silence to the backstop's
+    # expiry and past it (waiting reads that time out, then the last stretch), a Sensor frame alone
+    loop = (
+        step()
+        + enable
+        + b"".join(loop_period(k) for k in range(1, 21))
+        + step(flags=INTERRUPTED)
+        + b"".join(step() for _ in range(12))
+        + step(sensor(21))
+        + loop_period(22)
+    )
     lockstep = enable + b"".join(period(k) for k in range(1, 9))
     realtime = enable + b"".join(
         period(k) + bytes([LP_LATE, 0]) + u32(300_000) + bytes([LP_DEADLINE, 0, 1]) + u32(1_500_000) for k in range(1, 5)
@@ -285,6 +304,7 @@ def linux_port_corpus() -> dict[str, bytes]:
         "odd_reads": bytes([0]) + odd_reads,
         "send_failures": bytes([LAB]) + send_fail,
         "huge_times": bytes([0]) + timing,
+        "lockstep_loop": bytes([LAB | LOCKSTEP]) + loop,
     }
 
 

@@ -47,6 +47,7 @@
 #include <sys/random.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/time.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -166,6 +167,14 @@ static int open_can(const char *iface, uint8_t node)
         close(s);
         return -1;
     }
+    /* Lockstep's blocking reads wait at most FJ_LINUX_RECV_WAIT_NS (socket_recv with wait): one
+     * setting, not one a period. */
+    const struct timeval rcvtimeo = {0, (suseconds_t)(FJ_LINUX_RECV_WAIT_NS / 1000U)};
+    if (setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &rcvtimeo, sizeof rcvtimeo) != 0) {
+        fprintf(stderr, "fj-drive: SO_RCVTIMEO: %s\n", strerror(errno));
+        close(s);
+        return -1;
+    }
     /* Kernel filter: standard data frames of this node only (ID = node << 5 | cmd). */
     struct can_filter filter;
     filter.can_id = (canid_t)node << FJ_PROTO_NODE_SHIFT;
@@ -206,8 +215,9 @@ typedef struct {
     uint64_t syscalls; /* the loop's system calls so far */
 } socket_io_t;
 
-/* Every pending frame, up to max, in one recvmmsg (non-blocking). */
-static int socket_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max)
+/* Every pending frame, up to max, in one recvmmsg: non-blocking, or with wait blocking for the first
+ * (MSG_WAITFORONE) up to the socket's receive timeout (FJ_LINUX_RECV_WAIT_NS, set in open_can). */
+static int socket_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max, bool wait)
 {
     socket_io_t *io = ctx;
     struct iovec iov[FJ_LINUX_RX_BATCH];
@@ -215,7 +225,7 @@ static int socket_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsi
     const unsigned int n = (max < FJ_LINUX_RX_BATCH) ? max : FJ_LINUX_RX_BATCH;
     mmsg_init(f, iov, msg, n, false);
     io->syscalls++;
-    const int got = recvmmsg(io->s, msg, n, MSG_DONTWAIT, NULL);
+    const int got = recvmmsg(io->s, msg, n, wait ? MSG_WAITFORONE : MSG_DONTWAIT, NULL);
     for (int i = 0; i < got; i++) {
         len[i] = msg[i].msg_len;
     }
@@ -265,8 +275,9 @@ static struct timespec ts_of(uint64_t ns)
 }
 
 /* Waits up to timeout_ns for a frame (ppoll; a signal ends it early): whether one is there. */
-static bool socket_wait(socket_io_t *io, uint64_t timeout_ns)
+static bool socket_wait(void *ctx, uint64_t timeout_ns)
 {
+    socket_io_t *io = ctx;
     struct pollfd pfd = {io->s, POLLIN, 0};
     const struct timespec left = ts_of(timeout_ns);
     io->syscalls++;
@@ -281,9 +292,10 @@ static void socket_sleep_until(socket_io_t *io, uint64_t at)
     (void)clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, NULL);
 }
 
-/* The control loop. The clock is read once per wake-up and once after each tick (the stamps of
- * everything in between), and waits are single ppoll/clock_nanosleep calls with absolute or
- * nanosecond timeouts. */
+/* The control loop. In lockstep each wake-up is fj_linux_lockstep (one blocking recvmmsg, one clock
+ * read, the period's sendmmsg: three system calls a period). In real time the clock is read once
+ * per wake-up and twice around each tick (the stamps of everything in between), and waits are
+ * single ppoll/clock_nanosleep calls with absolute or nanosecond timeouts. */
 static void run(socket_io_t *io, fj_linux_port_t *p, const fj_linux_options_t *o)
 {
     fj_drive_t *d = p->drive;
@@ -299,25 +311,7 @@ static void run(socket_io_t *io, fj_linux_port_t *p, const fj_linux_options_t *o
             period_ns = fj_linux_period_ns(d);
         }
         if (o->clock == FJ_LINUX_LOCKSTEP) {
-            /* Frames until the silence backstop's next expiry (only while ENABLED: else a tenth of
-             * a second, just to see stop_requested). */
-            const bool enabled = fj_drive_state(d) == FJ_STATE_ENABLED;
-            if (!enabled) {
-                p->sync_deadline = now + 100000000ULL;
-            }
-            const bool ready = socket_wait(io, (p->sync_deadline > now) ? (p->sync_deadline - now) : 0U);
-            now = socket_now_ns(io);
-            if (ready) {
-                const fj_linux_rx_t r = fj_linux_drain(p); /* counts the host's periods without a Sync */
-                if (r.sync) {                              /* the emulator's step: sensors for it came just before */
-                    now = fj_linux_tick(p, now, (r.sensor || p->sample_pending) ? now : 0U, false);
-                }
-                if (r.period) { /* the host's periods go on: no silence */
-                    p->sync_deadline = now + FJ_LINUX_SYNC_SILENCE_NS;
-                    continue;
-                }
-            }
-            (void)fj_linux_sync_timer(p, enabled, now); /* FJ_LINUX_SYNC_SILENCE_NS of silence */
+            now = fj_linux_lockstep(p, now);
             continue;
         }
         /* Wait until the deadline, waking early for frames in the sensor-synchronous mode. */
@@ -329,7 +323,7 @@ static void run(socket_io_t *io, fj_linux_port_t *p, const fj_linux_options_t *o
             } else {
                 const bool ready = socket_wait(io, deadline - now);
                 now = socket_now_ns(io);
-                if (ready && fj_linux_drain(p).sensor) {
+                if (ready && fj_linux_drain(p, false).sensor) {
                     sensor_tick = true;
                     break;
                 }
@@ -340,7 +334,7 @@ static void run(socket_io_t *io, fj_linux_port_t *p, const fj_linux_options_t *o
         }
         bool sensor_rx = sensor_tick;
         if (o->clock == FJ_LINUX_FREE_RUNNING) {
-            sensor_rx = fj_linux_drain(p).sensor;
+            sensor_rx = fj_linux_drain(p, false).sensor;
         }
         if (!sensor_tick) {
             fj_linux_late(p, o->clock, now, deadline, period_ns);
@@ -472,7 +466,7 @@ int main(int argc, char **argv)
                 : (o.insecure ? ", INSECURE (no key: every node on the bus can command it)"
                               : ", no key: ENABLE refused (--key FILE, or --insecure)"));
     socket_io_t sio = {s, 0U};
-    const fj_linux_io_t io = {&sio, socket_recv, socket_send, socket_now_ns, socket_nonce};
+    const fj_linux_io_t io = {&sio, socket_recv, socket_wait, socket_send, socket_now_ns, socket_nonce};
     static fj_linux_port_t port; /* its histograms: about 320 KiB */
     fj_linux_port_init(&port, &drive, &io, o.clock == FJ_LINUX_LOCKSTEP);
     run(&sio, &port, &o);

@@ -219,8 +219,8 @@ void fj_linux_write_stats(FILE *f, const fj_linux_stats_t *s, const fj_drive_t *
     (void)fprintf(f,
                   "  \"sync_missed\": %" PRIu64 ", \"sync_missed_max\": %" PRIu64 ", \"sync_silences\": %" PRIu64 ",\n",
                   s->sync_missed, s->sync_missed_max, s->sync_silences);
-    (void)fprintf(f, "  \"syscalls\": {\"total\": %" PRIu64 ", \"per_tick\": %.3f},\n", s->syscalls,
-                  (s->ticks > 0U) ? (double)s->syscalls / (double)s->ticks : 0.0);
+    (void)fprintf(f, "  \"syscalls\": {\"total\": %" PRIu64 ", \"per_tick\": %.3f}, \"wakeups\": %" PRIu64 ",\n",
+                  s->syscalls, (s->ticks > 0U) ? (double)s->syscalls / (double)s->ticks : 0.0, s->wakeups);
     (void)fprintf(f,
                   "  \"auth\": {\"ok\": %" PRIu32 ", \"bad_mac\": %" PRIu32 ", \"stale\": %" PRIu32
                   ", \"not_synced\": %" PRIu32 ", \"bad_length\": %" PRIu32 ", \"bad_challenge\": %" PRIu32 "},\n",
@@ -298,13 +298,13 @@ static void lockstep_rx(fj_linux_port_t *p, fj_drive_rx_t rx)
     }
 }
 
-fj_linux_rx_t fj_linux_drain(fj_linux_port_t *p)
+fj_linux_rx_t fj_linux_drain(fj_linux_port_t *p, bool wait)
 {
     fj_linux_rx_t r = {false, false, false};
-    for (;;) {
+    for (bool first = true;; first = false) {
         struct canfd_frame f[FJ_LINUX_RX_BATCH];
         unsigned int len[FJ_LINUX_RX_BATCH];
-        const int got = p->io.recv(p->io.ctx, f, len, FJ_LINUX_RX_BATCH);
+        const int got = p->io.recv(p->io.ctx, f, len, FJ_LINUX_RX_BATCH, wait && first);
         for (int i = 0; i < got; i++) {
             const bool fd = len[i] == (unsigned int)CANFD_MTU;
             if (!fd && (len[i] != (unsigned int)CAN_MTU)) {
@@ -348,15 +348,18 @@ static uint16_t us16(uint64_t us) { return (uint16_t)((us > 65535U) ? 65535U : u
 uint64_t fj_linux_tick(fj_linux_port_t *p, uint64_t t0, uint64_t sensor_rx_ns, bool report_timing)
 {
     fj_linux_stats_t *s = &p->stats;
-    const uint64_t tc = p->io.now_ns(p->io.ctx);
+    const bool timed = !p->lockstep || ((s->ticks % FJ_LINUX_LOCKSTEP_SAMPLE) == 0U);
+    const uint64_t tc = timed ? p->io.now_ns(p->io.ctx) : t0;
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
     const size_t n = fj_drive_tick(p->drive, out, FJ_DRIVE_MAX_TX);
     p->sample_pending = false;
     fj_linux_send(p, out, n);
-    const uint64_t t1 = p->io.now_ns(p->io.ctx);
-    fj_linux_hist_add(&s->compute, t1 - tc);
-    if (sensor_rx_ns != 0U) {
-        fj_linux_hist_add(&s->latency, t1 - sensor_rx_ns);
+    const uint64_t t1 = timed ? p->io.now_ns(p->io.ctx) : t0;
+    if (timed) {
+        fj_linux_hist_add(&s->compute, t1 - tc);
+        if (sensor_rx_ns != 0U) {
+            fj_linux_hist_add(&s->latency, t1 - sensor_rx_ns);
+        }
     }
     if (p->last_tick_ns != 0U) {
         fj_linux_hist_add(&s->period, t0 - p->last_tick_ns);
@@ -407,6 +410,32 @@ bool fj_linux_sync_timer(fj_linux_port_t *p, bool enabled, uint64_t now)
         fj_linux_send(p, out, fj_drive_poll(p->drive, out, FJ_DRIVE_MAX_TX));
     }
     return true;
+}
+
+uint64_t fj_linux_lockstep(fj_linux_port_t *p, uint64_t now)
+{
+    const bool enabled = fj_drive_state(p->drive) == FJ_STATE_ENABLED;
+    if (!enabled) {
+        p->sync_deadline = now + FJ_LINUX_IDLE_WAIT_NS;
+    }
+    p->stats.wakeups++;
+    const uint64_t left = (p->sync_deadline > now) ? (p->sync_deadline - now) : 0U;
+    fj_linux_rx_t r = {false, false, false};
+    if (left >= FJ_LINUX_RECV_WAIT_LEFT_NS) {
+        r = fj_linux_drain(p, true);          /* the wait is the read: one system call */
+    } else if (p->io.wait(p->io.ctx, left)) { /* the backstop's last stretch, to its expiry exactly */
+        r = fj_linux_drain(p, false);
+    }
+    uint64_t t = p->io.now_ns(p->io.ctx);
+    if (r.sync) { /* the emulator's step: sensors for it came just before */
+        t = fj_linux_tick(p, t, (r.sensor || p->sample_pending) ? t : 0U, false);
+    }
+    if (r.period) { /* the host's periods go on: no silence */
+        p->sync_deadline = t + FJ_LINUX_SYNC_SILENCE_NS;
+    } else {
+        (void)fj_linux_sync_timer(p, enabled, t); /* FJ_LINUX_SYNC_SILENCE_NS of silence */
+    }
+    return t;
 }
 
 void fj_linux_late(fj_linux_port_t *p, fj_linux_clock_t clock, uint64_t now, uint64_t deadline, uint64_t period_ns)

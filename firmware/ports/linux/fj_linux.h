@@ -12,10 +12,13 @@
  *   statistics (histograms of 1 us bins, no allocation), and the timing the drive reports;
  * - the lockstep Sync watchdog: in drain, the host's periods without a Sync (a Sensor frame after
  *   another with no Sync between them), and its silence backstop (fj_linux_sync_timer);
+ * - a wake-up of the lockstep loop (fj_linux_lockstep): the wait, the frames, the period, the
+ *   backstop, in as few system calls as that takes (three a period);
  * - the clock's bookkeeping: the real-time deadlines (fj_linux_late, fj_linux_next_deadline).
  *
- * The I/O (reading and sending frames, the monotonic clock) comes in through fj_linux_io_t:
- * fj_drive_main.c fills it with recvmmsg, sendmmsg and clock_gettime; a fuzzer with its input.
+ * The I/O (waiting for, reading and sending frames, the monotonic clock) comes in through
+ * fj_linux_io_t: fj_drive_main.c fills it with recvmmsg, ppoll, sendmmsg and clock_gettime, one
+ * system call each (each counted: fj_linux_stats_t.syscalls); a fuzzer with its input.
  */
 #ifndef FJ_LINUX_H
 #define FJ_LINUX_H
@@ -42,6 +45,23 @@ typedef enum { FJ_LINUX_REALTIME_SYNC, FJ_LINUX_FREE_RUNNING, FJ_LINUX_LOCKSTEP 
  * loaded UML guest (protocol/README.md: at most 31.6 ms): a healthy run counts at most one silence
  * before its next Sync, so any limit >= 2 holds there; the floor is a limit of 2 (40 ms). */
 #define FJ_LINUX_SYNC_SILENCE_NS 20000000ULL
+
+/* Lockstep: the bound of a read that waits for the host's next frame (io.recv with wait; fj-drive: the
+ * socket's SO_RCVTIMEO, set once). The kernel rounds it up to its tick (jiffies: 10 ms at HZ 100, the
+ * UML guest's), so it may end anywhere in (0, max(this, a jiffy)]: such a read is made only with at
+ * least FJ_LINUX_RECV_WAIT_LEFT_NS left before the silence backstop's expiry, and the last stretch
+ * to it is one io.wait with a nanosecond timeout (ppoll), so the backstop expires when it is due. The
+ * host's next frame comes long before either in a healthy run (its periods take well under 1 ms). */
+#define FJ_LINUX_RECV_WAIT_NS      4000000ULL
+#define FJ_LINUX_RECV_WAIT_LEFT_NS 10000000ULL
+
+/* Lockstep while not ENABLED: the wait for frames is 100 ms at most (to see a stop request). */
+#define FJ_LINUX_IDLE_WAIT_NS 100000000ULL
+
+/* Lockstep: the ticks whose computation and latency are timed (two clock reads, system calls in a
+ * UML guest): one in this many, the first among them, as the emulator samples its round trip every
+ * 16th period. The period histogram counts every tick (its stamp is the wake-up's own clock read). */
+#define FJ_LINUX_LOCKSTEP_SAMPLE 16U
 
 /* The longest --duration, s (a day: its nanoseconds fit a uint64_t many times over). */
 #define FJ_LINUX_MAX_DURATION_S 86400.0
@@ -89,9 +109,9 @@ void fj_linux_hist_add(fj_linux_hist_t *h, uint64_t ns);
 uint32_t fj_linux_hist_percentile(const fj_linux_hist_t *h, double p);
 
 typedef struct {
-    fj_linux_hist_t latency;  /* sensor frame received -> VoltageCmd sent */
-    fj_linux_hist_t compute;  /* tick computation */
-    fj_linux_hist_t period;   /* between ticks */
+    fj_linux_hist_t latency;  /* sensor frame received -> VoltageCmd sent (lockstep: sampled ticks) */
+    fj_linux_hist_t compute;  /* tick computation (lockstep: one tick in FJ_LINUX_LOCKSTEP_SAMPLE) */
+    fj_linux_hist_t period;   /* between ticks (every tick) */
     fj_linux_hist_t lateness; /* wake-up after the deadline (free-running / fallback) */
     uint64_t ticks, deadline_misses, sensor_ticks, fallback_ticks;
     uint64_t frames_rx, frames_tx, tx_errors;
@@ -100,6 +120,7 @@ typedef struct {
     uint64_t sync_silences;   /* of sync_missed: FJ_LINUX_SYNC_SILENCE_NS without a Sensor or Sync frame */
     uint64_t syscalls;        /* the loop's system calls, as its I/O counts them (fj-drive: every one from its
                                  start to its end, the waits before ENABLE too); "per_tick" in the JSON: / ticks */
+    uint64_t wakeups;         /* lockstep: the loop's wake-ups (fj_linux_lockstep calls) */
 } fj_linux_stats_t;
 
 /* ---- the port ---- */
@@ -109,8 +130,13 @@ typedef struct {
 typedef struct {
     void *ctx;
     /* Up to max pending frames into f[0..], len[i] the bytes read for each (a whole frame is CAN_MTU,
-     * classic, or CANFD_MTU, CAN FD), without waiting; returns how many (< 0: none, or an error). */
-    int (*recv)(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max);
+     * classic, or CANFD_MTU, CAN FD); with wait, first waits up to FJ_LINUX_RECV_WAIT_NS (a signal
+     * may end that early) for one, then takes those pending with it, else returns at once; returns
+     * how many (< 0: none: nothing pending, the wait timed out or was interrupted, or an error). */
+    int (*recv)(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max, bool wait);
+    /* Waits up to timeout_ns (0: not at all) for a frame to read, without reading it (a signal may end
+     * the wait early); returns whether one is there. */
+    bool (*wait)(void *ctx, uint64_t timeout_ns);
     /* Sends f[0..n-1] in order (a frame with CANFD_FDF in flags as CAN FD, CANFD_MTU bytes; the
      * others as classic, CAN_MTU); returns how many went out (< 0: none). */
     int (*send)(void *ctx, const struct canfd_frame *f, unsigned int n);
@@ -148,7 +174,8 @@ void fj_linux_port_init(fj_linux_port_t *p, fj_drive_t *d, const fj_linux_io_t *
 /* Sends frames[0..n-1] (at most FJ_DRIVE_MAX_TX; those beyond count as errors). */
 void fj_linux_send(fj_linux_port_t *p, const fj_can_frame_t *frames, size_t n);
 
-/* Hands every pending frame to the drive (batches of FJ_LINUX_RX_BATCH; a read of neither CAN_MTU
+/* Hands every pending frame to the drive (wait: the first read waits for one, io.recv; batches of
+ * FJ_LINUX_RX_BATCH, read until a batch is short; a read of neither CAN_MTU
  * nor CANFD_MTU is skipped, a classic DLC above 8 keeps 8 data bytes, a CAN FD length above
  * FJ_CAN_DATA_MAX is handed on as FJ_CAN_DATA_MAX + 1 bytes' worth: refused), then sends what
  * fj_drive_poll made due. In lockstep, frame by frame in their order: an accepted Sensor frame
@@ -156,11 +183,13 @@ void fj_linux_send(fj_linux_port_t *p, const fj_can_frame_t *frames, size_t n);
  * fj_drive_sync_missed() (when that latches SYNC_TIMEOUT the Heartbeat goes at the end); an accepted
  * Sync restarts the count. Rejected frames (bad E2E or MAC, a repeated or replayed counter, another
  * node's) count nothing. */
-fj_linux_rx_t fj_linux_drain(fj_linux_port_t *p);
+fj_linux_rx_t fj_linux_drain(fj_linux_port_t *p, bool wait);
 
 /* One control period, woken at t0 (sensor_rx_ns: the stamp of the Sensor frame that woke it, 0 if
  * none): fj_drive_tick, its frames sent, the statistics; report_timing: the wall-clock statistics
- * go to the drive for its Telemetry (not in lockstep). Returns the clock after sending. */
+ * go to the drive for its Telemetry (not in lockstep). The clock is read before the tick and after
+ * sending, for the compute and latency histograms: in lockstep only in the sampled ticks (one in
+ * FJ_LINUX_LOCKSTEP_SAMPLE). Returns the clock after sending (t0 in a tick not timed). */
 uint64_t fj_linux_tick(fj_linux_port_t *p, uint64_t t0, uint64_t sensor_rx_ns, bool report_timing);
 
 /* With a key, at now: while the drive needs the host's freshness (fj_drive_needs_resync), a
@@ -177,6 +206,21 @@ uint64_t fj_linux_period_ns(const fj_drive_t *d);
  * FJ_LINUX_SYNC_SILENCE_NS from now (a stall counts once), counts a missed Sync (a silence) and,
  * when that latches SYNC_TIMEOUT, sends the Heartbeat; returns whether it expired. */
 bool fj_linux_sync_timer(fj_linux_port_t *p, bool enabled, uint64_t now);
+
+/* Lockstep: one wake-up of the loop at now (the clock's last reading); returns the clock's reading
+ * after it. While not ENABLED the backstop's deadline is FJ_LINUX_IDLE_WAIT_NS from now (nothing is
+ * counted; the wait just ends). The wait: with at least FJ_LINUX_RECV_WAIT_LEFT_NS left before the
+ * backstop's expiry, fj_linux_drain waiting (one blocking io.recv, which is also the read), else one
+ * io.wait to the expiry itself and, if a frame came, fj_linux_drain. Then one clock read (the
+ * wake-up's stamp); a Sync accepted: the period (fj_linux_tick, not reporting timing), stamped
+ * by a Sensor frame if one is pending; a Sensor or Sync frame accepted: the backstop re-armed
+ * FJ_LINUX_SYNC_SILENCE_NS from the wake-up (or the tick's end, when timed); else
+ * fj_linux_sync_timer with whether the drive was ENABLED before the wait. A period of the host's
+ * whose frames come together is three system calls: the read, the clock, the VoltageCmd's send
+ * (two more clock reads in a timed tick; another read after a full batch). In the UML guest the
+ * drive wakes on a period's Sensor frame before its Sync is queued: two wake-ups, five calls there
+ * (docs/vcan.md, "fj-drive's system calls"). */
+uint64_t fj_linux_lockstep(fj_linux_port_t *p, uint64_t now);
 
 /* A tick that was not woken by a Sensor frame: its lateness after deadline (and the deadlines
  * missed by it), and a fallback tick in the sensor-synchronous mode. */

@@ -9,7 +9,11 @@
  *   while ENABLED and armed (a Sync since ENABLE, as the drive's watchdog), re-armed from when it
  *   was seen;
  * - both kinds add up to the board's one limit (limits.sync_timeout_periods, fj-drive's default 5),
- *   which latches SYNC_TIMEOUT at 0 V and sends its Heartbeat at once. */
+ *   which latches SYNC_TIMEOUT at 0 V and sends its Heartbeat at once;
+ * - a wake-up of the lockstep loop (fj_linux_lockstep): a period in three calls of the I/O (a waiting
+ *   read, the clock, the send), the tick timed one period in FJ_LINUX_LOCKSTEP_SAMPLE, a read that
+ *   times out or is interrupted (EINTR) counting nothing, and the backstop expiring exactly when due.
+ *   The fake counts every I/O call as fj-drive's socket I/O counts its system calls. */
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -30,6 +34,9 @@ typedef struct {
     uint64_t now;
     fj_can_frame_t sent[MAX_SENT];
     unsigned int n_sent;
+    bool interrupt; /* the next wait with nothing pending: a signal, at once (EINTR) */
+    unsigned int recvs, waiting_recvs, waits, sends, clocks; /* the I/O's calls (system calls in fj-drive) */
+    uint64_t waited_ns;                                      /* the last io.wait's timeout */
 } fake_t;
 
 static fake_t fake;
@@ -37,9 +44,24 @@ static fj_drive_t drive;
 static fj_linux_port_t port;
 static fj_proto_tx_t host;
 
-static int fake_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max)
+/* A wait with nothing to read: interrupted at once, or timed out after timeout_ns (the clock moves). */
+static void fake_nothing_came(fake_t *k, uint64_t timeout_ns)
+{
+    if (k->interrupt) {
+        k->interrupt = false;
+        return;
+    }
+    k->now += timeout_ns;
+}
+
+static int fake_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max, bool wait)
 {
     fake_t *k = ctx;
+    k->recvs++;
+    k->waiting_recvs += wait ? 1U : 0U;
+    if (wait && (k->next == k->queued)) {
+        fake_nothing_came(k, FJ_LINUX_RECV_WAIT_NS);
+    }
     unsigned int n = 0U;
     while ((n < max) && (k->next < k->queued)) {
         f[n] = k->queue[k->next++];
@@ -49,9 +71,22 @@ static int fake_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsign
     return (n == 0U) ? -1 : (int)n;
 }
 
+static bool fake_wait(void *ctx, uint64_t timeout_ns)
+{
+    fake_t *k = ctx;
+    k->waits++;
+    k->waited_ns = timeout_ns;
+    if (k->next == k->queued) {
+        fake_nothing_came(k, timeout_ns);
+        return false;
+    }
+    return true;
+}
+
 static int fake_send(void *ctx, const struct canfd_frame *f, unsigned int n)
 {
     fake_t *k = ctx;
+    k->sends++;
     for (unsigned int i = 0U; (i < n) && (k->n_sent < MAX_SENT); i++) {
         fj_can_frame_t *out = &k->sent[k->n_sent++];
         out->id = f[i].can_id;
@@ -61,7 +96,20 @@ static int fake_send(void *ctx, const struct canfd_frame *f, unsigned int n)
     return (int)n;
 }
 
-static uint64_t fake_now(void *ctx) { return ((fake_t *)ctx)->now; }
+static uint64_t fake_now(void *ctx)
+{
+    fake_t *k = ctx;
+    k->clocks++;
+    return k->now;
+}
+
+/* The I/O's calls so far, and the counts forgotten. */
+static unsigned int io_calls(void)
+{
+    const unsigned int n = fake.recvs + fake.waits + fake.sends + fake.clocks;
+    fake.recvs = fake.waiting_recvs = fake.waits = fake.sends = fake.clocks = 0U;
+    return n;
+}
 
 static uint32_t nonces; /* the fake RNG: 1, 2, 3, ... (never repeating, as a nonce must not) */
 
@@ -84,7 +132,7 @@ static void start(bool lockstep)
     FJ_CHECK(fj_drive_init(&drive, &cfg, &limits, NULL) == FJ_OK);
     fj_drive_allow_insecure(&drive);
     fj_proto_tx_init(&host, NODE);
-    const fj_linux_io_t io = {&fake, fake_recv, fake_send, fake_now, fake_nonce};
+    const fj_linux_io_t io = {&fake, fake_recv, fake_wait, fake_send, fake_now, fake_nonce};
     fj_linux_port_init(&port, &drive, &io, lockstep);
     port.sync_deadline = fake.now + FJ_LINUX_SYNC_SILENCE_NS; /* as fj-drive's loop arms it */
 }
@@ -146,7 +194,7 @@ static void queue_request(fj_proto_request_t req, uint8_t seq)
 
 static fj_linux_rx_t drain(void)
 {
-    const fj_linux_rx_t r = fj_linux_drain(&port);
+    const fj_linux_rx_t r = fj_linux_drain(&port, false);
     fake.queued = 0U;
     fake.next = 0U;
     FJ_CHECK(fj_drive_invariants_hold(&drive));
@@ -412,15 +460,17 @@ static void test_periods_and_silences_add_up(void)
     check_stats_say(want);
 }
 
-/* The loop's system calls in the statistics: the total its I/O counted, and per tick. */
+/* The loop's system calls in the statistics: the total its I/O counted, and per tick; the lockstep
+ * loop's wake-ups. */
 static void test_the_stats_count_the_system_calls(void)
 {
     start(true);
     enable_and_run(); /* three ticks */
     port.stats.syscalls = 10U;
-    check_stats_say("\"syscalls\": {\"total\": 10, \"per_tick\": 3.333}");
+    port.stats.wakeups = 4U;
+    check_stats_say("\"syscalls\": {\"total\": 10, \"per_tick\": 3.333}, \"wakeups\": 4");
     start(true); /* no tick: no quotient */
-    check_stats_say("\"syscalls\": {\"total\": 0, \"per_tick\": 0.000}");
+    check_stats_say("\"syscalls\": {\"total\": 0, \"per_tick\": 0.000}, \"wakeups\": 0");
 }
 
 /* With a key: a host whose answers take 250 ms, longer than the first two waits (fj_drive_resync_wait_ms:
@@ -445,7 +495,7 @@ static void test_a_slow_host_gets_through_the_resync(void)
         if ((delivered < answers) && (fake.now >= due[delivered])) {
             queue_raw(&answer[delivered++]);
         }
-        (void)fj_linux_drain(&port);
+        (void)fj_linux_drain(&port, false);
         if (!fj_drive_needs_resync(&drive)) {
             synced_at = fake.now - t0;
             break;
@@ -476,6 +526,125 @@ static void test_a_slow_host_gets_through_the_resync(void)
     FJ_CHECK(!fj_linux_resync(&port, fake.now) && (port.challenges == 0U)); /* answered: the shortest again */
 }
 
+/* The loop's wake-up at the fake's clock, the queue forgotten after it. */
+static uint64_t lockstep(void)
+{
+    const uint64_t t = fj_linux_lockstep(&port, fake.now);
+    fake.queued = 0U;
+    fake.next = 0U;
+    FJ_CHECK(fj_drive_invariants_hold(&drive));
+    return t;
+}
+
+/* A period of the host's whose frames come together (Sensor, Sync) is three calls of the I/O: the
+ * waiting read, the clock, the VoltageCmd's send; the tick's computation and latency are timed (two
+ * more clock reads) in one period in FJ_LINUX_LOCKSTEP_SAMPLE; the period histogram has every one. */
+static void test_a_lockstep_period_is_three_calls(void)
+{
+    start(true);
+    enable_and_run(); /* three ticks: the first of them timed */
+    const uint64_t ticks = port.stats.ticks, timed = port.stats.compute.count;
+    FJ_CHECK_EQ_INT(timed, 1);
+    (void)io_calls();
+    unsigned int calls = 0U;
+    const unsigned int periods = 2U * FJ_LINUX_LOCKSTEP_SAMPLE;
+    for (unsigned int k = 0U; k < periods; k++) {
+        fake.now += 500000U; /* the host's period */
+        (void)queue_sensor(4 + (int32_t)k);
+        queue_sync((uint16_t)(4U + k));
+        const uint64_t woke = fake.now;
+        const uint64_t t = lockstep();
+        FJ_CHECK(t == woke); /* an untimed tick reads no clock: the wake-up's stamp */
+        FJ_CHECK(fake.waiting_recvs == 1U && fake.recvs == 1U && fake.waits == 0U);
+        FJ_CHECK(port.sync_deadline == t + FJ_LINUX_SYNC_SILENCE_NS);
+        calls += io_calls();
+    }
+    FJ_CHECK_EQ_INT(port.stats.ticks, ticks + periods);
+    FJ_CHECK_EQ_INT(port.stats.compute.count, timed + 2U); /* ticks 16 and 32 */
+    FJ_CHECK_EQ_INT(port.stats.latency.count, timed + 2U);
+    FJ_CHECK_EQ_INT(port.stats.period.count, ticks + periods - 1U);
+    FJ_CHECK_EQ_INT(calls, 3U * periods + 2U * 2U);
+    FJ_CHECK_EQ_INT(port.stats.wakeups, periods);
+    FJ_CHECK(fj_drive_state(&drive) == FJ_STATE_ENABLED);
+    FJ_CHECK_EQ_INT(port.stats.sync_missed, 0);
+}
+
+/* A Sensor frame that wakes the loop alone is a period going on (the backstop re-armed), no tick; its
+ * Sync, in the next wake-up, ticks with the Sensor frame's sample. */
+static void test_a_sensor_frame_alone_waits_for_its_sync(void)
+{
+    start(true);
+    enable_and_run();
+    const uint64_t ticks = port.stats.ticks;
+    fake.now += 5000000U;
+    (void)queue_sensor(4);
+    const uint64_t t = lockstep();
+    FJ_CHECK_EQ_INT(port.stats.ticks, ticks);
+    FJ_CHECK(port.sample_pending && port.sync_deadline == t + FJ_LINUX_SYNC_SILENCE_NS);
+    queue_sync(4U);
+    (void)lockstep();
+    FJ_CHECK_EQ_INT(port.stats.ticks, ticks + 1U);
+    FJ_CHECK(!port.sample_pending);
+}
+
+/* Silence: the waiting reads time out (FJ_LINUX_RECV_WAIT_NS, counting nothing) while at least
+ * FJ_LINUX_RECV_WAIT_LEFT_NS are left, then one io.wait to the expiry itself: the missed Sync at
+ * FJ_LINUX_SYNC_SILENCE_NS after the last period exactly, re-armed from there. */
+static void test_the_backstop_expires_when_due(void)
+{
+    start(true);
+    enable_and_run();
+    (void)queue_sensor(4); /* the last period, through the loop: the backstop armed from it */
+    queue_sync(4U);
+    const uint64_t armed = lockstep() + FJ_LINUX_SYNC_SILENCE_NS;
+    FJ_CHECK(port.sync_deadline == armed);
+    (void)io_calls();
+    uint64_t t = 0U;
+    do {
+        FJ_CHECK_EQ_INT(port.stats.sync_silences, 0);
+        t = lockstep();
+    } while (fake.waits == 0U);
+    const unsigned int reads = fake.waiting_recvs;
+    const unsigned int want_reads =
+        (unsigned int)((FJ_LINUX_SYNC_SILENCE_NS - FJ_LINUX_RECV_WAIT_LEFT_NS) / FJ_LINUX_RECV_WAIT_NS) + 1U;
+    FJ_CHECK_EQ_INT(reads, want_reads);
+    FJ_CHECK(t == armed && fake.now == armed); /* the last stretch ended at the deadline */
+    FJ_CHECK_EQ_INT(port.stats.sync_silences, 1);
+    FJ_CHECK_EQ_INT(port.stats.sync_missed, 1);
+    FJ_CHECK(port.sync_deadline == armed + FJ_LINUX_SYNC_SILENCE_NS);
+    (void)queue_sensor(5); /* a frame in the last stretch: the wait sees it, the read takes it */
+    fake.now = port.sync_deadline - FJ_LINUX_RECV_WAIT_LEFT_NS + 1U;
+    (void)io_calls();
+    t = lockstep();
+    FJ_CHECK(fake.waits == 1U && fake.waited_ns == FJ_LINUX_RECV_WAIT_LEFT_NS - 1U && fake.recvs == 1U);
+    FJ_CHECK(port.sync_deadline == t + FJ_LINUX_SYNC_SILENCE_NS);
+    FJ_CHECK_EQ_INT(port.stats.sync_silences, 1);
+}
+
+/* A signal ends a waiting read at once (EINTR): nothing read, nothing counted, the clock read once;
+ * the next wake-up waits again. Not ENABLED, the wait is FJ_LINUX_IDLE_WAIT_NS from now and ends
+ * counting nothing. */
+static void test_an_interrupted_wait_counts_nothing(void)
+{
+    start(true);
+    enable_and_run();
+    const uint64_t deadline = port.sync_deadline, before = fake.now, rx = port.stats.frames_rx;
+    (void)io_calls();
+    fake.interrupt = true;
+    const uint64_t t = lockstep();
+    FJ_CHECK(t == before && fake.waiting_recvs == 1U && fake.clocks == 1U);
+    FJ_CHECK_EQ_INT(io_calls(), 2);
+    FJ_CHECK(port.sync_deadline == deadline);
+    FJ_CHECK_EQ_INT(port.stats.sync_missed, 0);
+    FJ_CHECK_EQ_INT(port.stats.frames_rx, rx);
+    start(true); /* DISABLED */
+    const uint64_t t0 = fake.now;
+    (void)lockstep();
+    FJ_CHECK(port.sync_deadline == t0 + FJ_LINUX_IDLE_WAIT_NS);
+    FJ_CHECK(fake.now == t0 + FJ_LINUX_RECV_WAIT_NS); /* a waiting read that timed out */
+    FJ_CHECK_EQ_INT(port.stats.sync_missed, 0);
+}
+
 int main(void)
 {
     FJ_RUN(test_the_default_limit_is_the_boards);
@@ -489,5 +658,9 @@ int main(void)
     FJ_RUN(test_periods_and_silences_add_up);
     FJ_RUN(test_the_stats_count_the_system_calls);
     FJ_RUN(test_a_slow_host_gets_through_the_resync);
+    FJ_RUN(test_a_lockstep_period_is_three_calls);
+    FJ_RUN(test_a_sensor_frame_alone_waits_for_its_sync);
+    FJ_RUN(test_the_backstop_expires_when_due);
+    FJ_RUN(test_an_interrupted_wait_counts_nothing);
     return FJ_TEST_END();
 }
