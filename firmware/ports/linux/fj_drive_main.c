@@ -23,6 +23,9 @@
  *                        host died) the drive's clock is the backstop: each FJ_LINUX_SYNC_SILENCE_NS
  *                        without a Sensor or Sync frame counts one more (fj_linux_sync_timer),
  *                        re-armed from when it was seen, so a stall of the drive counts one.
+ *                        A wake-up is fj_linux_lockstep: three system calls a period, the drive
+ *                        SCHED_BATCH so that a period's frames come to it together.
+ * The real-time modes run SCHED_FIFO.
  *
  * The board's limits (fj_drive_limits_t: the supply, the largest sensor timeout and rate, the Sync
  * timeout) come from the command line, never from the bus.
@@ -451,11 +454,23 @@ int main(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
     (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+    /* Real time: SCHED_FIFO, so that a woken drive runs at once. Lockstep: SCHED_BATCH, whose woken
+     * task does not preempt the one that woke it, so that the drive is not run by the first frame of
+     * the emulator's sendmmsg while the period's Sync is still to be queued: one wake-up a period
+     * instead of two (the emulator runs SCHED_BATCH in lockstep too; docs/vcan.md). */
     struct sched_param sp;
     memset(&sp, 0, sizeof sp);
-    sp.sched_priority = 50;
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-        fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n", strerror(errno));
+    if (o.clock == FJ_LINUX_LOCKSTEP) {
+        if (sched_setscheduler(0, SCHED_BATCH, &sp) != 0) {
+            fprintf(stderr, "fj-drive: note: SCHED_BATCH not permitted (%s); running at normal priority\n",
+                    strerror(errno));
+        }
+    } else {
+        sp.sched_priority = 50;
+        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+            fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n",
+                    strerror(errno));
+        }
     }
     fprintf(stderr, "fj-drive: node %u on %s, %g Hz, supply %g V, %s%s\n", (unsigned)fj_drive_node(&drive), o.iface,
             (double)fj_drive_rate_hz(&drive), (double)o.limits.supply_v,

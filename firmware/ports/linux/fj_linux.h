@@ -217,8 +217,9 @@ bool fj_linux_sync_timer(fj_linux_port_t *p, bool enabled, uint64_t now);
  * FJ_LINUX_SYNC_SILENCE_NS from the wake-up (or the tick's end, when timed); else
  * fj_linux_sync_timer with whether the drive was ENABLED before the wait. A period of the host's
  * whose frames come together is three system calls: the read, the clock, the VoltageCmd's send
- * (two more clock reads in a timed tick; another read after a full batch). In the UML guest the
- * drive wakes on a period's Sensor frame before its Sync is queued: two wake-ups, five calls there
+ * (two more clock reads in a timed tick; another read after a full batch). They come together
+ * when the drive does not preempt the host's sendmmsg (fj-drive runs SCHED_BATCH in lockstep);
+ * a drive that did would wake on a period's Sensor frame alone, then on its Sync: five calls
  * (docs/vcan.md, "fj-drive's system calls"). */
 uint64_t fj_linux_lockstep(fj_linux_port_t *p, uint64_t now);
 
