@@ -23,6 +23,9 @@
  *                        host died) the drive's clock is the backstop: each FJ_LINUX_SYNC_SILENCE_NS
  *                        without a Sensor or Sync frame counts one more (fj_linux_sync_timer),
  *                        re-armed from when it was seen, so a stall of the drive counts one.
+ *                        A wake-up is fj_linux_lockstep: three system calls a period, the drive
+ *                        SCHED_BATCH so that a period's frames come to it together.
+ * The real-time modes run SCHED_FIFO.
  *
  * The board's limits (fj_drive_limits_t: the supply, the largest sensor timeout and rate, the Sync
  * timeout) come from the command line, never from the bus.
@@ -47,6 +50,7 @@
 #include <sys/random.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/time.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -166,6 +170,14 @@ static int open_can(const char *iface, uint8_t node)
         close(s);
         return -1;
     }
+    /* Lockstep's blocking reads wait at most FJ_LINUX_RECV_WAIT_NS (socket_recv with wait): one
+     * setting, not one a period. */
+    const struct timeval rcvtimeo = {0, (suseconds_t)(FJ_LINUX_RECV_WAIT_NS / 1000U)};
+    if (setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &rcvtimeo, sizeof rcvtimeo) != 0) {
+        fprintf(stderr, "fj-drive: SO_RCVTIMEO: %s\n", strerror(errno));
+        close(s);
+        return -1;
+    }
     /* Kernel filter: standard data frames of this node only (ID = node << 5 | cmd). */
     struct can_filter filter;
     filter.can_id = (canid_t)node << FJ_PROTO_NODE_SHIFT;
@@ -196,21 +208,27 @@ static void mmsg_init(struct canfd_frame *f, struct iovec *iov, struct mmsghdr *
     }
 }
 
-/* ---- the port's I/O (fj_linux_io_t) on the socket: one system call per batch ---- */
+/* ---- the port's I/O (fj_linux_io_t) on the socket, and the loop's other system calls ----
+ *
+ * Each system call of the loop goes through these functions, which count it (syscalls: the
+ * statistics' "syscalls", so that the cost of a period is measured, not claimed). */
 
 typedef struct {
     int s;
+    uint64_t syscalls; /* the loop's system calls so far */
 } socket_io_t;
 
-/* Every pending frame, up to max, in one recvmmsg (non-blocking). */
-static int socket_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max)
+/* Every pending frame, up to max, in one recvmmsg: non-blocking, or with wait blocking for the first
+ * (MSG_WAITFORONE) up to the socket's receive timeout (FJ_LINUX_RECV_WAIT_NS, set in open_can). */
+static int socket_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsigned int max, bool wait)
 {
-    const socket_io_t *io = ctx;
+    socket_io_t *io = ctx;
     struct iovec iov[FJ_LINUX_RX_BATCH];
     struct mmsghdr msg[FJ_LINUX_RX_BATCH];
     const unsigned int n = (max < FJ_LINUX_RX_BATCH) ? max : FJ_LINUX_RX_BATCH;
     mmsg_init(f, iov, msg, n, false);
-    const int got = recvmmsg(io->s, msg, n, MSG_DONTWAIT, NULL);
+    io->syscalls++;
+    const int got = recvmmsg(io->s, msg, n, wait ? MSG_WAITFORONE : MSG_DONTWAIT, NULL);
     for (int i = 0; i < got; i++) {
         len[i] = msg[i].msg_len;
     }
@@ -221,27 +239,30 @@ static int socket_recv(void *ctx, struct canfd_frame *f, unsigned int *len, unsi
  * costs about 20 us, a sizeable share of a 1 ms period. */
 static int socket_send(void *ctx, const struct canfd_frame *f, unsigned int n)
 {
-    const socket_io_t *io = ctx;
+    socket_io_t *io = ctx;
     struct canfd_frame copy[FJ_DRIVE_MAX_TX];
     struct iovec iov[FJ_DRIVE_MAX_TX];
     struct mmsghdr msg[FJ_DRIVE_MAX_TX];
     const unsigned int count = (n < FJ_DRIVE_MAX_TX) ? n : FJ_DRIVE_MAX_TX;
     memcpy(copy, f, count * sizeof f[0]);
     mmsg_init(copy, iov, msg, count, true);
+    io->syscalls++;
     return sendmmsg(io->s, msg, count, 0);
 }
 
 static uint64_t socket_now_ns(void *ctx)
 {
-    (void)ctx;
+    socket_io_t *io = ctx;
+    io->syscalls++; /* no vDSO in a UML guest: a system call there */
     return now_ns();
 }
 
 /* A challenge's nonce from the kernel's RNG (getrandom); never repeated in practice (2^-32 a pair). */
 static uint32_t socket_nonce(void *ctx)
 {
-    (void)ctx;
+    socket_io_t *io = ctx;
     uint32_t nonce = 0U;
+    io->syscalls++;
     if (getrandom(&nonce, sizeof nonce, 0U) != (ssize_t)sizeof nonce) {
         nonce = (uint32_t)now_ns(); /* never on Linux >= 3.17 with a seeded pool */
     }
@@ -256,59 +277,56 @@ static struct timespec ts_of(uint64_t ns)
     return t;
 }
 
-/* The control loop. The clock is read once per wake-up and once after each tick (the stamps of
- * everything in between), and waits are single ppoll/clock_nanosleep calls with absolute or
- * nanosecond timeouts. */
-static void run(int s, fj_linux_port_t *p, const fj_linux_options_t *o)
+/* Waits up to timeout_ns for a frame (ppoll; a signal ends it early): whether one is there. */
+static bool socket_wait(void *ctx, uint64_t timeout_ns)
+{
+    socket_io_t *io = ctx;
+    struct pollfd pfd = {io->s, POLLIN, 0};
+    const struct timespec left = ts_of(timeout_ns);
+    io->syscalls++;
+    return ppoll(&pfd, 1, &left, NULL) > 0;
+}
+
+/* Sleeps until at (absolute, CLOCK_MONOTONIC; a signal ends it early). */
+static void socket_sleep_until(socket_io_t *io, uint64_t at)
+{
+    const struct timespec t = ts_of(at);
+    io->syscalls++;
+    (void)clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, NULL);
+}
+
+/* The control loop. In lockstep each wake-up is fj_linux_lockstep (one blocking recvmmsg, one clock
+ * read, the period's sendmmsg: three system calls a period). In real time the clock is read once
+ * per wake-up and twice around each tick (the stamps of everything in between), and waits are
+ * single ppoll/clock_nanosleep calls with absolute or nanosecond timeouts. */
+static void run(socket_io_t *io, fj_linux_port_t *p, const fj_linux_options_t *o)
 {
     fj_drive_t *d = p->drive;
     uint64_t period_ns = fj_linux_period_ns(d);
-    uint64_t now = now_ns();
+    uint64_t now = socket_now_ns(io);
     const uint64_t end = (o->duration_s > 0.0) ? now + (uint64_t)(o->duration_s * 1e9) : UINT64_MAX;
     uint64_t deadline = now + period_ns;
     p->sync_deadline = now + FJ_LINUX_SYNC_SILENCE_NS; /* lockstep: the silence backstop's next expiry */
     p->missed_run = 0U;                                /* lockstep: missed Syncs since the last Sync */
-    struct pollfd pfd = {s, POLLIN, 0};
     while (!stop_requested && (now < end)) {
         (void)fj_linux_resync(p, now);               /* with a key, until the host's freshness is set up */
         if (fj_drive_state(d) != FJ_STATE_ENABLED) { /* a ParamRequest may have set control.rate_hz */
             period_ns = fj_linux_period_ns(d);
         }
         if (o->clock == FJ_LINUX_LOCKSTEP) {
-            /* Frames until the silence backstop's next expiry (only while ENABLED: else a tenth of
-             * a second, just to see stop_requested). */
-            const bool enabled = fj_drive_state(d) == FJ_STATE_ENABLED;
-            if (!enabled) {
-                p->sync_deadline = now + 100000000ULL;
-            }
-            const struct timespec left = ts_of((p->sync_deadline > now) ? (p->sync_deadline - now) : 0U);
-            const int ready = ppoll(&pfd, 1, &left, NULL);
-            now = now_ns();
-            if (ready > 0) {
-                const fj_linux_rx_t r = fj_linux_drain(p); /* counts the host's periods without a Sync */
-                if (r.sync) {                              /* the emulator's step: sensors for it came just before */
-                    now = fj_linux_tick(p, now, (r.sensor || p->sample_pending) ? now : 0U, false);
-                }
-                if (r.period) { /* the host's periods go on: no silence */
-                    p->sync_deadline = now + FJ_LINUX_SYNC_SILENCE_NS;
-                    continue;
-                }
-            }
-            (void)fj_linux_sync_timer(p, enabled, now); /* FJ_LINUX_SYNC_SILENCE_NS of silence */
+            now = fj_linux_lockstep(p, now);
             continue;
         }
         /* Wait until the deadline, waking early for frames in the sensor-synchronous mode. */
         bool sensor_tick = false;
         while (!stop_requested && (now < deadline)) {
             if (o->clock == FJ_LINUX_FREE_RUNNING) {
-                const struct timespec at = ts_of(deadline);
-                clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, NULL);
-                now = now_ns();
+                socket_sleep_until(io, deadline);
+                now = socket_now_ns(io);
             } else {
-                const struct timespec left = ts_of(deadline - now);
-                const int ready = ppoll(&pfd, 1, &left, NULL);
-                now = now_ns();
-                if ((ready > 0) && fj_linux_drain(p).sensor) {
+                const bool ready = socket_wait(io, deadline - now);
+                now = socket_now_ns(io);
+                if (ready && fj_linux_drain(p, false).sensor) {
                     sensor_tick = true;
                     break;
                 }
@@ -319,7 +337,7 @@ static void run(int s, fj_linux_port_t *p, const fj_linux_options_t *o)
         }
         bool sensor_rx = sensor_tick;
         if (o->clock == FJ_LINUX_FREE_RUNNING) {
-            sensor_rx = fj_linux_drain(p).sensor;
+            sensor_rx = fj_linux_drain(p, false).sensor;
         }
         if (!sensor_tick) {
             fj_linux_late(p, o->clock, now, deadline, period_ns);
@@ -436,11 +454,23 @@ int main(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
     (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+    /* Real time: SCHED_FIFO, so that a woken drive runs at once. Lockstep: SCHED_BATCH, whose woken
+     * task does not preempt the one that woke it, so that the drive is not run by the first frame of
+     * the emulator's sendmmsg while the period's Sync is still to be queued: one wake-up a period
+     * instead of two (the emulator runs SCHED_BATCH in lockstep too; docs/vcan.md). */
     struct sched_param sp;
     memset(&sp, 0, sizeof sp);
-    sp.sched_priority = 50;
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-        fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n", strerror(errno));
+    if (o.clock == FJ_LINUX_LOCKSTEP) {
+        if (sched_setscheduler(0, SCHED_BATCH, &sp) != 0) {
+            fprintf(stderr, "fj-drive: note: SCHED_BATCH not permitted (%s); running at normal priority\n",
+                    strerror(errno));
+        }
+    } else {
+        sp.sched_priority = 50;
+        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+            fprintf(stderr, "fj-drive: note: SCHED_FIFO not permitted (%s); running at normal priority\n",
+                    strerror(errno));
+        }
     }
     fprintf(stderr, "fj-drive: node %u on %s, %g Hz, supply %g V, %s%s\n", (unsigned)fj_drive_node(&drive), o.iface,
             (double)fj_drive_rate_hz(&drive), (double)o.limits.supply_v,
@@ -450,11 +480,12 @@ int main(int argc, char **argv)
                 ? ", authenticated (key file)"
                 : (o.insecure ? ", INSECURE (no key: every node on the bus can command it)"
                               : ", no key: ENABLE refused (--key FILE, or --insecure)"));
-    socket_io_t sio = {s};
-    const fj_linux_io_t io = {&sio, socket_recv, socket_send, socket_now_ns, socket_nonce};
+    socket_io_t sio = {s, 0U};
+    const fj_linux_io_t io = {&sio, socket_recv, socket_wait, socket_send, socket_now_ns, socket_nonce};
     static fj_linux_port_t port; /* its histograms: about 320 KiB */
     fj_linux_port_init(&port, &drive, &io, o.clock == FJ_LINUX_LOCKSTEP);
-    run(s, &port, &o);
+    run(&sio, &port, &o);
+    port.stats.syscalls = sio.syscalls;
     /* Orderly stop: 0 V, a last VoltageCmd and Heartbeat. */
     fj_drive_shutdown(&drive);
     fj_can_frame_t out[FJ_DRIVE_MAX_TX];
