@@ -14,6 +14,7 @@ from __future__ import annotations
 import socket
 import threading
 from dataclasses import dataclass
+from pathlib import Path
 
 import can
 import numpy as np
@@ -99,7 +100,13 @@ class Recorder:
 
 
 def run_pair(
-    compiled: bool, bad: Misbehaviour, key: bytes | None = KEY, overrides: tuple[str, ...] = (), publisher: Recorder | None = None
+    compiled: bool,
+    bad: Misbehaviour,
+    key: bytes | None = KEY,
+    overrides: tuple[str, ...] = (),
+    publisher: Recorder | None = None,
+    stream: Path | None = None,
+    iface: str = "pair",
 ) -> em.Emulator:
     sc = scenario.load("lab", SHORT + list(overrides))
     ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
@@ -108,12 +115,15 @@ def run_pair(
     bridge.start()
     try:
         e = em.Emulator(
-            sc, ours, iface="pair", lockstep=True, key=key, compiled=compiled, command_timeout_s=0.05, publisher=publisher
+            sc, ours, iface=iface, lockstep=True, key=key, compiled=compiled, command_timeout_s=0.05, publisher=publisher
         )
+        if stream is not None:
+            e.log.stream_to(stream)
         e.establish(5.0)
         e.configure()
         e.enable()
         e.series = e.run(progress=False, disable_at_end=True)  # type: ignore[attr-defined]
+        e.log.close_stream()
         return e
     finally:
         bridge.stop.set()
@@ -161,10 +171,13 @@ def test_the_compiled_periods_are_the_python_periods() -> None:
     assert compiled.report()["frames"]["rejected"] == 0
 
 
-def test_frames_the_batch_does_not_handle_go_to_the_python_period() -> None:
+def test_frames_the_batch_does_not_handle_go_to_the_python_period(tmp_path: Path) -> None:
     bad = Misbehaviour(foreign_every=97, corrupt_at=300, withhold_at=700)
-    compiled, python = run_pair(True, bad), run_pair(False, bad)
+    compiled, python = run_pair(True, bad, stream=tmp_path / "c.log"), run_pair(False, bad, stream=tmp_path / "p.log")
     assert_same(compiled, python)
+    # the log streamed as it came, its batches' lines formatted in C: python-can's lines of the whole log
+    assert (tmp_path / "c.log").read_text() == compiled.log.text()
+    assert (tmp_path / "p.log").read_text() == python.log.text()
     r = compiled.report()
     assert r["command_timeouts"] == 1  # the withheld VoltageCmd
     assert r["frames"]["rejected_by_reason"] == {"NODE": 1500 // 97 + 1, "WRONG_CRC": 1}
@@ -186,6 +199,14 @@ def test_a_live_publisher_gets_what_the_python_periods_give_it() -> None:
         return calls[first:]
 
     assert from_first_sensor(live[True].calls) == from_first_sensor(live[False].calls)
+
+
+@pytest.mark.parametrize("iface", ["7", "an-interface-name-of-30-chars!"])
+def test_the_streamed_log_names_the_channel_as_python_can_does(tmp_path: Path, iface: str) -> None:
+    """A number n is channel can<n>; a name too long for fj_lockstep_t.channel has its lines formatted in Python."""
+    e = run_pair(True, Misbehaviour(), stream=tmp_path / "c.log", iface=iface)
+    assert e.compiled_periods == e.scenario.periods
+    assert (tmp_path / "c.log").read_text() == e.log.text()
 
 
 def test_without_a_key_classic_frames() -> None:
@@ -237,7 +258,6 @@ def test_unread_frames_come_first(extended: bool) -> None:
 def test_the_mirrored_counts_are_the_c_headers() -> None:
     """core.ProtoTx and ProtoRx mirror fj_proto_tx_t and fj_proto_rx_t: arrays of these lengths."""
     import re
-    from pathlib import Path
 
     ids = (Path(__file__).resolve().parents[2] / "firmware" / "protocol" / "fj_proto_ids.h").read_text()
     counts = {m[1]: int(m[2]) for m in re.finditer(r"#define FJ_PROTO_(CMD_COUNT|RESULT_COUNT) (\d+)U", ids)}

@@ -37,7 +37,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Collection, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -107,14 +107,19 @@ class Chunked(Generic[T]):
     CHUNK = 2048
 
     def __init__(self) -> None:
-        self._chunks: list[list[T]] = [[]]
+        self._chunks: list[Collection[T]] = [[]]
 
     def append(self, item: T) -> None:
         chunk = self._chunks[-1]
-        if len(chunk) >= self.CHUNK:
+        if not isinstance(chunk, list) or len(chunk) >= self.CHUNK:
             chunk = []
             self._chunks.append(chunk)
         chunk.append(item)
+
+    def append_chunk(self, items: Collection[T]) -> None:
+        """Appends ``items`` as one chunk of their own, as they are (a compiled batch's frames, read
+        only when the log is: ``runs.lockstep``)."""
+        self._chunks.append(items)
 
     def __len__(self) -> int:
         return sum(len(c) for c in self._chunks)
@@ -139,12 +144,27 @@ class FrameLog:
         if self._stream is not None:
             self._stream.write(((t, can_id, data, tx),))
 
-    def add_all(self, frames: list[tuple[float, int, bytes, bool]]) -> None:
-        """:meth:`add` of each frame, in order (the frames of a compiled batch, ``runs.lockstep``)."""
-        for frame in frames:
-            self._frames.append(frame)
+    def add_batch(self, frames: Collection[tuple[float, int, bytes, bool]], text: str | None) -> None:
+        """:meth:`add` of each of ``frames``, in order, whose lines in the stream's format are ``text``
+        (a compiled batch's, ``runs.lockstep``: formatted there, from :attr:`stream_first` on;
+        tests/python/test_lockstep_compiled.py holds them to :class:`CandumpStream`'s), or formatted
+        here when None."""
+        self._frames.append_chunk(frames)
         if self._stream is not None:
-            self._stream.write(frames)
+            if text is None:
+                self._stream.write(list(frames))
+            else:
+                self._stream.write_text(text, frames)
+
+    @property
+    def channel(self) -> str:
+        """The channel the log's lines name (``CandumpStream.channel_of``)."""
+        return CandumpStream.channel_of(self.iface)
+
+    @property
+    def stream_first(self) -> float | None:
+        """While streaming, the earliest time a line may show (``CandumpStream.first_or_none``); else None."""
+        return None if self._stream is None else self._stream.first_or_none
 
     def stream_to(self, path: Path) -> None:
         """From now on each frame also goes to ``path`` as it comes (the frames so far first), through
@@ -192,7 +212,7 @@ class CandumpStream:
 
     def __init__(self, path: Path, iface: str) -> None:
         self.file = path.open("w")
-        self.channel = f"can{iface}" if iface.isdigit() else iface
+        self.channel = self.channel_of(iface)
         self.first: float | None = None  # CanutilsLogWriter: no line earlier than the first frame's time
 
     def write(self, frames: Sequence[tuple[float, int, bytes, bool]]) -> None:
@@ -208,6 +228,25 @@ class CandumpStream:
                 for t, can_id, data, tx in frames
             )
         )
+
+    @staticmethod
+    def channel_of(iface: str) -> str:
+        """The channel a line names (``CanutilsLogWriter``: a number n is ``can<n>``)."""
+        return f"can{iface}" if iface.isdigit() else iface
+
+    def write_text(self, text: str, frames: Collection[tuple[float, int, bytes, bool]]) -> None:
+        """The lines of ``frames`` formatted elsewhere (``runs.lockstep``, with :attr:`first_or_none`
+        as the earliest time a line may show)."""
+        if self.first is None:
+            for t, *_ in frames:
+                self.first = t or 0.0
+                break
+        self.file.write(text)
+
+    @property
+    def first_or_none(self) -> float:
+        """The earliest time a line may show: the first frame's, or -inf before any."""
+        return -math.inf if self.first is None else self.first
 
     def close(self) -> None:
         self.file.close()

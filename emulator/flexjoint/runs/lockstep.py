@@ -21,6 +21,7 @@ import ctypes
 import functools
 import math
 import os
+from collections.abc import Collection, Iterator
 from enum import IntEnum
 from typing import TYPE_CHECKING, Any
 
@@ -40,6 +41,8 @@ QUEUE = 16  # FJ_LOCKSTEP_QUEUE
 RAW_BYTES = 72  # FJ_LOCKSTEP_RAW_BYTES
 DATA_MAX = core.CanFrame.DATA_MAX
 LOG_CAP = 4096
+LINE_MAX = 96  # FJ_LOCKSTEP_LINE_MAX
+CHANNEL_BYTES = 24  # FJ_LOCKSTEP_CHANNEL
 """Frames a batch logs at most before it returns for the host to take them (a few hundred periods)."""
 
 
@@ -51,6 +54,27 @@ class Reason(IntEnum):
     AWAITING = 2
     TIMEOUT = 3
     ERROR = 4
+
+
+class LoggedFrames(Collection[tuple[float, int, bytes, bool]]):
+    """A batch's frames as the log keeps them: copies of its arrays, made into ``(t, can_id, data,
+    tx)`` only when the log is read (after the run: a tuple a frame cost the guest about 1.6 us a
+    frame inside the run)."""
+
+    def __init__(self, t: np.ndarray, ids: np.ndarray, lengths: np.ndarray, tx: np.ndarray, data: np.ndarray) -> None:
+        self._t, self._ids, self._lengths, self._tx, self._data = t.copy(), ids.copy(), lengths.copy(), tx.copy(), data.copy()
+
+    def __len__(self) -> int:
+        return len(self._t)
+
+    def __iter__(self) -> Iterator[tuple[float, int, bytes, bool]]:
+        data = self._data.tobytes()
+        rows = zip(self._t.tolist(), self._ids.tolist(), self._lengths.tolist(), self._tx.tolist(), strict=True)
+        for r, (t, can_id, length, tx) in enumerate(rows):
+            yield t, can_id, data[r * DATA_MAX : r * DATA_MAX + length], tx == 1
+
+    def __contains__(self, frame: object) -> bool:
+        return any(f == frame for f in self)
 
 
 class _Raw(ctypes.Structure):
@@ -71,6 +95,7 @@ class _Lockstep(ctypes.Structure):
         ("command_timeout_s", ctypes.c_double),
         ("aux_divider", ctypes.c_uint32),
         ("round_trip_every", ctypes.c_uint32),
+        ("channel", ctypes.c_char * CHANNEL_BYTES),
         ("tx", core.ProtoTx),
         ("rx", core.ProtoRx),
         ("sec_tx", core.SecocTx),
@@ -106,6 +131,10 @@ class _Out(ctypes.Structure):
         ("log_cap", ctypes.c_uint32),
         ("log_count", ctypes.c_uint32),
         *((name, ctypes.c_void_p) for name in ("frame_t", "frame_id", "frame_len", "frame_tx", "frame_data")),
+        ("text", ctypes.c_void_p),
+        ("text_cap", ctypes.c_uint32),
+        ("text_len", ctypes.c_uint32),
+        ("text_first", ctypes.c_double),
         ("next_k", ctypes.c_uint32),
         ("reason", ctypes.c_uint32),
     ]
@@ -172,6 +201,9 @@ class Batch:
         ls.command_timeout_s = e.command_timeout_s
         ls.aux_divider = AUX_DIVIDER
         ls.round_trip_every = round_trip_every
+        channel = e.log.channel.encode()
+        self.text = ctypes.create_string_buffer(LOG_CAP * LINE_MAX) if len(channel) < CHANNEL_BYTES else None
+        ls.channel = channel if self.text is not None else b""  # a longer name: the lines are formatted in Python
         self.frame_t = np.full(LOG_CAP, 0.0)
         self.frame_id = np.full(LOG_CAP, 0, dtype=np.uint32)
         self.frame_len = np.full(LOG_CAP, 0, dtype=np.uint8)
@@ -187,7 +219,7 @@ class Batch:
         for name in ("frame_t", "frame_id", "frame_len", "frame_tx", "frame_data"):
             setattr(out, name, _ptr(getattr(self, name)))
         self.completed = 0  # the periods completed so far (after an interrupted call too)
-        self.logged: list[tuple[float, int, bytes, bool]] = []  # the frames the last call logged
+        self.logged = LoggedFrames(*(np.zeros(0) for _ in range(5)))  # the frames the last call logged
 
     def run(self, k0: int, k_end: int) -> tuple[int, Reason]:
         """Periods ``k0 ..`` up to ``k_end``; returns the first period it did not complete and why
@@ -199,6 +231,9 @@ class Batch:
         noise = e.side.sensors.peek_noise(k_end - k0)
         out.noise = None if noise is None else _ptr(noise)
         out.log_count = 0
+        first = e.log.stream_first
+        out.text = None if first is None or self.text is None else ctypes.addressof(self.text)
+        out.text_cap, out.text_len, out.text_first = LOG_CAP * LINE_MAX, 0, -math.inf if first is None else first
         link.bound(e.command_timeout_s)  # SO_RCVTIMEO: the batch's blocking reads end there
         self._load()
         interrupted = False
@@ -228,7 +263,7 @@ class Batch:
         period the batch started and Python finishes."""
         e, r = self.e, self.records
         assert e.publisher is not None
-        frames = self.logged
+        frames = list(self.logged)
         ends = np.searchsorted(np.array([f[0] for f in frames]), r["log_t"][k0:k_end], side="right").tolist()
         done = 0
         for k, end in zip(range(k0, k_end), ends, strict=True):
@@ -327,9 +362,10 @@ class Batch:
             c.reject("VOLTAGE_OUT_OF_RANGE")
         e.silent = False
         n = int(out.log_count)
-        data = self.frame_data[:n].tobytes()
-        t, ids, lengths, tx = (getattr(self, name)[:n].tolist() for name in ("frame_t", "frame_id", "frame_len", "frame_tx"))
-        self.logged = [(t[r], ids[r], data[r * DATA_MAX : r * DATA_MAX + lengths[r]], tx[r] == 1) for r in range(n)]
-        e.log.add_all(self.logged)
+        self.logged = LoggedFrames(
+            self.frame_t[:n], self.frame_id[:n], self.frame_len[:n], self.frame_tx[:n], self.frame_data[:n]
+        )
+        text = None if out.text is None or self.text is None else self.text.raw[: out.text_len].decode("ascii")
+        e.log.add_batch(self.logged, text)
         frames = [unpack_frame(bytes(ls.queue[i].raw)[: ls.queue[i].len]) for i in range(int(ls.queued))]
         self.link.unread([f for f in frames if f is not None])

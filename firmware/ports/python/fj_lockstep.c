@@ -8,6 +8,7 @@
 #include <errno.h>
 #include <linux/can.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 #include <sys/socket.h>
 #include <time.h>
@@ -34,8 +35,37 @@ static double stamp(fj_lockstep_t *ls, double clock)
     return ls->bus_end;
 }
 
-static void log_frame(fj_lockstep_out_t *out, double t, uint32_t id, const uint8_t *data, uint32_t len, bool tx)
+/* CandumpStream.write of one frame of ours (an 11-bit ID): "(%f) CHANNEL %03X#[#1]HEX T|R\n". */
+static void log_line(const fj_lockstep_t *ls, fj_lockstep_out_t *out, double t, uint32_t id, const uint8_t *data,
+                     uint32_t len, bool tx)
 {
+    static const char hex[] = "0123456789ABCDEF";
+    char *line = &out->text[out->text_len];
+    const size_t room = (size_t)out->text_cap - out->text_len;
+    const int head = snprintf(line, room, "(%f) %s %03X#%s", (t < out->text_first) ? out->text_first : t, ls->channel,
+                              (unsigned)id, (len > 8U) ? "#1" : "");
+    if ((head < 0) || ((size_t)head + ((size_t)2U * len) + 4U > room)) {
+        out->text = NULL; /* no room (the host gives FJ_LOCKSTEP_LINE_MAX bytes a log entry): it formats them */
+        out->text_len = 0U;
+        return;
+    }
+    size_t n = (size_t)head;
+    for (uint32_t i = 0U; i < len; i++) {
+        line[n++] = hex[data[i] >> 4U];
+        line[n++] = hex[data[i] & 0x0FU];
+    }
+    line[n++] = ' ';
+    line[n++] = tx ? 'T' : 'R';
+    line[n++] = '\n';
+    out->text_len += (uint32_t)n;
+}
+
+static void log_frame(const fj_lockstep_t *ls, fj_lockstep_out_t *out, double t, uint32_t id, const uint8_t *data,
+                      uint32_t len, bool tx)
+{
+    if (out->text != NULL) {
+        log_line(ls, out, t, id, data, len, tx);
+    }
     const uint32_t i = out->log_count;
     out->frame_t[i] = t;
     out->frame_id[i] = id;
@@ -243,7 +273,7 @@ static frame_t handle(fj_lockstep_t *ls, fj_lockstep_out_t *out, double clock, u
     }
     /* the frame passes: counted, logged, its state committed (Emulator._on_received, then the checks) */
     ls->frames_received += 1U;
-    log_frame(out, stamp(ls, clock), id, f.data, len, false);
+    log_frame(ls, out, stamp(ls, clock), id, f.data, len, false);
     ls->sec_rx = sec;
     ls->rx = rx;
     pop(ls);
@@ -356,7 +386,7 @@ static fj_lockstep_reason_t period(fj_lockstep_t *ls, fj_sim_t *sim, fj_lockstep
         return FJ_LOCKSTEP_ERROR;
     }
     for (uint32_t i = 0U; i < n; i++) {
-        log_frame(out, stamp(ls, clock), frames[i].id, frames[i].data, frames[i].dlc, true);
+        log_frame(ls, out, stamp(ls, clock), frames[i].id, frames[i].data, frames[i].dlc, true);
     }
     ls->frames_sent += n;
     const bool timed = (k % ls->round_trip_every) == 0U;

@@ -43,6 +43,8 @@ extern "C" {
 #define FJ_LOCKSTEP_QUEUE      16U /**< frames read ahead at most (one recvmmsg) */
 #define FJ_LOCKSTEP_RAW_BYTES  72U /**< CANFD_MTU: one datagram of a raw CAN socket */
 #define FJ_LOCKSTEP_PERIOD_LOG 24U /**< log entries one period may add at most before it returns */
+#define FJ_LOCKSTEP_LINE_MAX   96U /**< bytes of one candump line at most (fj_lockstep_out_t.text) */
+#define FJ_LOCKSTEP_CHANNEL    24U /**< bytes of fj_lockstep_t.channel, its NUL included */
 
 /** Why fj_lockstep_run returned (fj_lockstep_out_t.reason). */
 typedef enum {
@@ -62,16 +64,17 @@ typedef struct {
 /** The emulator's side of one lockstep run: set up by the host, carried from call to call. */
 typedef struct {
     /* configuration */
-    int32_t fd;                /**< the raw CAN socket (blocking, SO_RCVTIMEO = the command timeout) */
-    uint8_t node;              /**< the drive's node */
-    bool keyed;                /**< secured frames (a key in sec_tx and sec_rx) */
-    double period_s;           /**< Ts */
-    double frame_s;            /**< the bus timing model's frame time, s (plant/timing.py) */
-    float bus_voltage;         /**< SensorAux.bus_voltage, V */
-    double u_limit;            /**< |VoltageCmd.voltage| accepted at most, V (controller.u_N + 1e-9) */
-    double command_timeout_s;  /**< a wait after frames that are not the answer, at most */
-    uint32_t aux_divider;      /**< SensorAux every this many periods (plant/timing.py AUX_DIVIDER) */
-    uint32_t round_trip_every; /**< the round trip is timed every this many periods */
+    int32_t fd;                        /**< the raw CAN socket (blocking, SO_RCVTIMEO = the command timeout) */
+    uint8_t node;                      /**< the drive's node */
+    bool keyed;                        /**< secured frames (a key in sec_tx and sec_rx) */
+    double period_s;                   /**< Ts */
+    double frame_s;                    /**< the bus timing model's frame time, s (plant/timing.py) */
+    float bus_voltage;                 /**< SensorAux.bus_voltage, V */
+    double u_limit;                    /**< |VoltageCmd.voltage| accepted at most, V (controller.u_N + 1e-9) */
+    double command_timeout_s;          /**< a wait after frames that are not the answer, at most */
+    uint32_t aux_divider;              /**< SensorAux every this many periods (plant/timing.py AUX_DIVIDER) */
+    uint32_t round_trip_every;         /**< the round trip is timed every this many periods */
+    char channel[FJ_LOCKSTEP_CHANNEL]; /**< the candump lines' interface name */
     /* the protocol's state, the Python twins' (can/protocol.py Sender, Receiver; can/secoc.py) */
     fj_proto_tx_t tx;
     fj_proto_rx_t rx;
@@ -115,6 +118,14 @@ typedef struct {
     uint8_t *frame_len;
     uint8_t *frame_tx;   /**< 1: sent by the emulator */
     uint8_t *frame_data; /**< FJ_CAN_DATA_MAX a row */
+    /** With text not NULL, each frame logged is also a line of text[0 .. text_len - 1] (text_cap bytes,
+     *  at least FJ_LOCKSTEP_LINE_MAX a log entry), in the candump format the host's log stream writes
+     *  (runs/emulator.py CandumpStream: "(T) CHANNEL ID#DATA T", CAN FD "ID##1DATA", a time below
+     *  text_first written as text_first); text NULL afterwards if a line found no room (the host
+     *  then formats the lines itself). */
+    char *text;
+    uint32_t text_cap, text_len;
+    double text_first;
     uint32_t next_k;
     uint32_t reason; /**< fj_lockstep_reason_t */
 } fj_lockstep_out_t;
