@@ -150,6 +150,7 @@ def assert_same(a: em.Emulator, b: em.Emulator) -> None:
     for r in (ra, rb):
         r.pop("round_trip_us")  # wall time
         r.pop("compiled_periods")  # how, not what
+        r.pop("compiled_syscalls_per_period")
     assert ra == rb
     assert (a.drive_state, a.heartbeat, a.receiver.count, a.receiver.e2e_lost) == (
         b.drive_state,

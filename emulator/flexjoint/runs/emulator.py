@@ -90,6 +90,7 @@ class EmulatorReport(TypedDict):
     drive_errors: int
     faults_injected: list[dict[str, object]]
     compiled_periods: int
+    compiled_syscalls_per_period: float
 
 
 EmulatorError = DriveError
@@ -273,6 +274,7 @@ class Counters:
     late_commands: int = 0  # realtime: VoltageCmd after the next deadline
     stale_commands: int = 0  # answers to an older step (lockstep) or sensor frame
     deadline_misses: int = 0  # realtime: a period started more than one period late
+    compiled_syscalls: int = 0  # the system calls of the periods run in compiled code (runs.lockstep)
     lateness_us: Chunked[float] = field(default_factory=Chunked)
     round_trip_us: Chunked[float] = field(default_factory=Chunked)
 
@@ -682,6 +684,7 @@ class Emulator(DriveClient):
             "drive_errors": self.drive_errors,
             "faults_injected": self.faults.log,
             "compiled_periods": self.compiled_periods,
+            "compiled_syscalls_per_period": c.compiled_syscalls / self.compiled_periods if self.compiled_periods else math.nan,
         }
 
 

@@ -357,6 +357,7 @@ def run(
             "drive_errors_bits": report["drive_errors"],
             "faults_injected": len(report["faults_injected"]),
             "compiled_periods": report["compiled_periods"],
+            "compiled_syscalls_per_period": report["compiled_syscalls_per_period"],
             "lcm_published": publisher.sent if publisher is not None else 0,
             "syscall_us": {"before": round(cost_before, 1), "after": round(cost_after, 1)},
             "lcm_live": live_counts,

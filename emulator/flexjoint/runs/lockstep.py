@@ -116,6 +116,7 @@ class _Lockstep(ctypes.Structure):
         ("frames_received", ctypes.c_uint64),
         ("stale_commands", ctypes.c_uint64),
         ("voltage_rejects", ctypes.c_uint64),
+        ("syscalls", ctypes.c_uint64),
         ("error_number", ctypes.c_int32),
         ("queued", ctypes.c_uint32),
         ("queue", _Raw * QUEUE),
@@ -318,7 +319,7 @@ class Batch:
         ls.telemetry[:] = tuple(e.telemetry.values())
         ls.sensed[:] = e.sensed
         ls.bus_end = e._bus_end
-        ls.frames_sent = ls.frames_received = ls.stale_commands = ls.voltage_rejects = 0
+        ls.frames_sent = ls.frames_received = ls.stale_commands = ls.voltage_rejects = ls.syscalls = 0
         ls.queued = 0
 
     def _store(self) -> None:
@@ -358,6 +359,7 @@ class Batch:
         c.frames_sent += int(ls.frames_sent)
         c.frames_received += int(ls.frames_received)
         c.stale_commands += int(ls.stale_commands)
+        c.compiled_syscalls += int(ls.syscalls)
         for _ in range(int(ls.voltage_rejects)):
             c.reject("VOLTAGE_OUT_OF_RANGE")
         e.silent = False

@@ -77,6 +77,7 @@ class RunSummary(_RunFields, total=False):
     drive_errors_bits: int
     faults_injected: int
     compiled_periods: int  # lockstep periods run in compiled code (runs.lockstep)
+    compiled_syscalls_per_period: float  # the emulator's system calls in those periods, a period
     lcm_published: int
     syscall_us: dict[str, float]
     lcm_live: dict[str, Any] | None

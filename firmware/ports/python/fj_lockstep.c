@@ -21,9 +21,10 @@
 size_t fj_lockstep_size(void) { return sizeof(fj_lockstep_t); }
 size_t fj_lockstep_out_size(void) { return sizeof(fj_lockstep_out_t); }
 
-static double now_s(void)
+static double now_s(fj_lockstep_t *ls)
 {
     struct timespec ts;
+    ls->syscalls += 1U;
     (void)clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
@@ -168,6 +169,7 @@ static bool send_all(fj_lockstep_t *ls, const fj_can_frame_t *f, uint32_t n)
     }
     uint32_t sent = 0U;
     while (sent < n) {
+        ls->syscalls += 1U;
         const int got = sendmmsg(ls->fd, &msg[sent], n - sent, 0);
         if (got < 0) {
             if (errno == EINTR) {
@@ -199,6 +201,7 @@ static read_t fill(fj_lockstep_t *ls, bool block)
         msg[i].msg_hdr.msg_iov = &iov[i];
         msg[i].msg_hdr.msg_iovlen = 1;
     }
+    ls->syscalls += 1U;
     const int got = recvmmsg(ls->fd, msg, FJ_LOCKSTEP_QUEUE, block ? MSG_WAITFORONE : MSG_DONTWAIT, NULL);
     if (got <= 0) {
         if ((got == 0) || (errno == EAGAIN) || (errno == EWOULDBLOCK)) {
@@ -357,7 +360,7 @@ static fj_lockstep_reason_t await_command(fj_lockstep_t *ls, fj_lockstep_out_t *
         }
         others += 1U;
         if (others >= FJ_CLOCK_AFTER) {
-            const double now = now_s();
+            const double now = now_s(ls);
             end = fmin(end, now + ls->command_timeout_s);
             if ((now >= end) && (fill(ls, false) == READ_NONE)) {
                 return FJ_LOCKSTEP_TIMEOUT;
@@ -390,13 +393,13 @@ static fj_lockstep_reason_t period(fj_lockstep_t *ls, fj_sim_t *sim, fj_lockstep
     }
     ls->frames_sent += n;
     const bool timed = (k % ls->round_trip_every) == 0U;
-    const double sent = timed ? now_s() : 0.0;
+    const double sent = timed ? now_s(ls) : 0.0;
     double u = 0.0;
     const fj_lockstep_reason_t got = await_command(ls, out, clock, k, &u);
     if (got != FJ_LOCKSTEP_DONE) {
         return got;
     }
-    out->round_trip_us[k] = timed ? (now_s() - sent) * 1e6 : (double)NAN;
+    out->round_trip_us[k] = timed ? (now_s(ls) - sent) * 1e6 : (double)NAN;
     /* the command reaches the power stage; the arm moves through the period */
     fj_sim_command(sim, k, u);
     fj_sim_advance(sim, k);

@@ -92,6 +92,7 @@ typedef struct {
     /* the log's bus timing and the counts (Emulator.counters) */
     double bus_end;
     uint64_t frames_sent, frames_received, stale_commands, voltage_rejects;
+    uint64_t syscalls; /**< sendmmsg, recvmmsg and clock_gettime calls made */
     int32_t error_number;
     /* frames read, not yet handled: queue[0 .. queued - 1] */
     uint32_t queued;
