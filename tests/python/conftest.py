@@ -15,6 +15,13 @@ from flexjoint.runs import (
 )
 
 
+def require_tools(missing: list[str], install: str) -> None:
+    """Fails the calling test when a tool it measures with is missing: tools/setup.sh installs every
+    one, so a missing tool is a broken set-up, never a skipped (and silently passed) test."""
+    if missing:
+        pytest.fail(f"needs {' and '.join(missing)}: run tools/setup.sh ({install})", pytrace=False)
+
+
 @pytest.fixture(scope="session")
 def lab_run() -> sim.SimResult:
     return sim.run(scenario.load("lab"), progress=False)

@@ -1,8 +1,8 @@
 """The firmware's budget on Cortex-M4F (issue 7), measured by `flexjoint bench` (flexjoint.host.bench).
 
 One module-scoped run builds the presets cortex-m4f and release, runs the benchmark under QEMU and
-on the host, and every test checks one acceptance bound on its figures. The tests are skipped only
-when the cross compiler or QEMU is missing; CI installs both.
+on the host, and every test checks one acceptance bound on its figures. Without the cross compiler
+or QEMU they fail (tools/setup.sh installs both).
 """
 
 from __future__ import annotations
@@ -11,19 +11,14 @@ import json
 
 import pytest
 
+from conftest import require_tools
 from flexjoint import cli
 from flexjoint.host import bench
-
-_missing = bench.missing_tools()
-pytestmark = pytest.mark.skipif(
-    bool(_missing),
-    reason=f"flexjoint bench needs {' and '.join(_missing)} "
-    "(Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm)",
-)
 
 
 @pytest.fixture(scope="module")
 def figures() -> dict[str, object]:
+    require_tools(bench.missing_tools(), "Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm")
     return bench.measure(steps=bench.DEFAULT_STEPS)
 
 

@@ -484,7 +484,8 @@ def test_sender_and_receiver_pipeline(codec: Codec) -> None:
 
 
 def test_over_a_python_can_virtual_bus(codec: Codec) -> None:
-    can = pytest.importorskip("can")
+    import can
+
     with can.Bus(interface="virtual", channel="fj-proto-test") as a, can.Bus(interface="virtual", channel="fj-proto-test") as b:
         tx, rx = Sender(1, codec), Receiver(1, codec=codec)
         a.send(tx.message(Cmd.VOLTAGE_CMD, {"active": 1, "voltage": -3.25, "step": 1, "sensor_counter": 0}))

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import require_tools
+
 ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "build" / "stm32g4" / "firmware" / "ports" / "stm32g4"
 IMAGES = ("fj-drive-stm32g4", "fj-drive-stm32g4-drive")  # HIL mode, drive mode
@@ -40,10 +42,11 @@ DOUBLE_HELPER = re.compile(
 )
 DOUBLE_LIBM = {"sin", "cos", "tan", "exp", "expm1", "log", "pow", "sqrt", "tanh", "floor", "ceil", "fabs", "atan2"}
 
-pytestmark = pytest.mark.skipif(
-    shutil.which("arm-none-eabi-gcc") is None,
-    reason="the STM32G4 build needs arm-none-eabi-gcc (Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi)",
-)
+
+@pytest.fixture(autouse=True, scope="module")
+def _toolchain() -> None:
+    missing = [] if shutil.which("arm-none-eabi-gcc") else ["arm-none-eabi-gcc"]
+    require_tools(missing, "Debian: apt-get install gcc-arm-none-eabi picolibc-arm-none-eabi")
 
 
 @pytest.fixture(scope="module")

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import require_tools
 from terminal import Terminal
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -32,13 +33,12 @@ def _native_can() -> bool:
 
 
 HAVE_BUS = _native_can() or shutil.which("linux") is not None
-pytestmark = [
-    pytest.mark.vcan,
-    pytest.mark.skipif(
-        not HAVE_BUS and not os.environ.get("CI"),
-        reason="neither native vcan nor User-Mode Linux (apt-get install user-mode-linux)",
-    ),
-]
+pytestmark = pytest.mark.vcan
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _bus() -> None:
+    require_tools([] if HAVE_BUS else ["native vcan or User-Mode Linux"], "Debian: apt-get install user-mode-linux")
 
 
 def run(
@@ -202,8 +202,8 @@ def test_a_shell_on_a_terminal_is_interactive(tmp_path: Path) -> None:
 
 def test_lcm_udpm_multicast_on_loopback() -> None:
     py = _python_with("lcm")
-    if py is None:
-        pytest.skip("no python with the lcm package (pip install lcm)")
+    require_tools([] if py is not None else ["a python with the lcm package"], "pip install lcm")
+    assert py is not None
     code = (
         "import lcm\n"
         "url = 'udpm://239.255.76.67:7667?ttl=0'\n"
