@@ -106,9 +106,9 @@ def test_a_faulted_run_streams_progress_and_names_its_fault_first(tmp_path: Path
 
 
 def test_on_a_terminal_the_run_draws_its_bar(tmp_path: Path) -> None:
-    short = ["--set", "scenario.duration_s=3", "--set", "scenario.window_start_s=1", "--set", "scenario.window_end_s=3"]
+    # all 20 s of lab: at 10x real time (lockstep in compiled code) still four of tqdm's half-second redraws
     env = {k: v for k, v in os.environ.items() if k != "FLEXJOINT_PROGRESS"}
-    term = Terminal([sys.executable, "-m", "flexjoint", "hil", "lab", "--out", str(tmp_path / "run"), *short], env)
+    term = Terminal([sys.executable, "-m", "flexjoint", "hil", "lab", "--out", str(tmp_path / "run")], env)
     try:
         shown = term.wait_for("wrote ", timeout=300)
         assert term.proc.wait(timeout=60) == 0, shown
@@ -116,6 +116,6 @@ def test_on_a_terminal_the_run_draws_its_bar(tmp_path: Path) -> None:
         term.close()
     # tqdm's bar, redrawn in place on one line (at least twice: a short run may end between two redraws,
     # and a bar that leaves nothing is cleared without a last one at 100 %): no progress lines
-    assert shown.count("lockstep lab:") >= 2 and "\rlockstep lab:" in shown and "/3.00k [" in shown, shown
+    assert shown.count("lockstep lab:") >= 2 and "\rlockstep lab:" in shown and "/20.0k [" in shown, shown
     assert "steps, " not in shown, shown
     assert "\r  scenario         lab\r\n" in shown and "\r\n  verdict          tracks" in shown, shown

@@ -231,6 +231,12 @@ def test_the_batch_is_not_used_where_python_must_run_each_period() -> None:
         finally:
             bus.shutdown()
         assert lockstep.usable(em.Emulator(scenario.load("lab", SHORT), ours, iface="pair", lockstep=True))
+
+        class DropsFrames(em.Emulator):  # as tests/python/sync_checks.py drops the Syncs
+            def _transmit_all(self, frames: list[tuple[int, bytes]]) -> None:
+                super()._transmit_all(frames[:1])
+
+        assert not lockstep.usable(DropsFrames(scenario.load("lab", SHORT), ours, iface="pair", lockstep=True))
     finally:
         ours.close()
         theirs.close()

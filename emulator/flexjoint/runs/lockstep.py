@@ -10,7 +10,8 @@ carries on from exactly there whenever the batch hands a period back: a frame it
 (a refusal, a resync, another node's frame), a timeout, a state the batch does not model.
 
 Used only where the Python period would do nothing the batch leaves out: lockstep over a raw
-SocketCAN socket, no fault injection, a plant side that fits ``fj_sim_t`` (``PlantSide.batched``).
+SocketCAN socket, no fault injection, no subclass hooks (``Emulator.hooks_are_ours``), a plant side
+that fits ``fj_sim_t`` (``PlantSide.batched``).
 A live LCM publisher gets each batch's frames and ticks after it, in the Python periods' order. ``tests/python/test_lockstep_compiled.py`` runs the same
 scenario both ways over vcan and compares the records and the frame logs bit for bit.
 """
@@ -170,6 +171,7 @@ def usable(emulator: Emulator) -> bool:
         emulator.lockstep
         and isinstance(emulator.link, RawSocketLink)
         and not emulator.faults.active
+        and emulator.hooks_are_ours()
         and emulator.side.batched
         and _run() is not None
     )
