@@ -349,9 +349,12 @@ class Emulator(DriveClient):
     """The methods a compiled lockstep period (``runs.lockstep``) does the work of without calling them."""
 
     def hooks_are_ours(self) -> bool:
-        """Whether every method in :attr:`BATCH_BYPASSES` is Emulator's own: a subclass that overrides
-        one (to drop or alter frames, as tests/python/sync_checks.py does) has every period in Python."""
-        return all(getattr(type(self), name) is getattr(Emulator, name) for name in self.BATCH_BYPASSES)
+        """Whether every method in :attr:`BATCH_BYPASSES` is Emulator's own: a subclass (or an instance)
+        that replaces one (to drop or alter frames, as tests/python/sync_checks.py does) has every
+        period in Python."""
+        return all(
+            name not in vars(self) and getattr(type(self), name) is getattr(Emulator, name) for name in self.BATCH_BYPASSES
+        )
 
     def _now(self) -> float:
         return self._clock
