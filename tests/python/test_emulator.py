@@ -357,3 +357,22 @@ def test_the_series_of_a_run_over_can_holds_what_the_drive_received_and_reported
         reported = held[np.flatnonzero(np.diff(held, prepend=0.0))]  # each new page's value
         assert len(reported) > 20, name
         assert np.all(np.isin(reported.astype(np.float32), reference[f"drive.{name}"])), name  # values the core computed
+
+
+def test_a_streamed_log_is_written_as_a_copy_of_its_stream_only_when_that_holds_every_frame(tmp_path) -> None:
+    """FrameLog.write copies the file the log was streamed to (the same lines as text()); a frame
+    added after the stream was closed is not in that file, so then it formats the log itself."""
+    log = em.FrameLog("vcan0")
+    log.add(0.0, 0x02A, bytes(12), True)
+    log.stream_to(tmp_path / "stream.log")
+    log.add(0.001, 0x023, bytes(8), False)
+    log.write(tmp_path / "open.log")  # the stream still open: flushed, then copied
+    log.close_stream()
+    log.write(tmp_path / "closed.log")
+    assert (tmp_path / "open.log").read_text() == (tmp_path / "closed.log").read_text() == log.text()
+    (tmp_path / "stream.log").write_text("not the log\n")  # a copy, not a rendering: the file itself is what goes
+    log.write(tmp_path / "copied.log")
+    assert (tmp_path / "copied.log").read_text() == "not the log\n"
+    log.add(0.002, 0x022, bytes(12), True)  # after the stream: the log is formatted again
+    log.write(tmp_path / "after.log")
+    assert (tmp_path / "after.log").read_text() == log.text() and len(log.lines) == 3

@@ -35,6 +35,7 @@ import io
 import itertools
 import math
 import os
+import shutil
 import sys
 import time
 from collections.abc import Collection, Iterator, Mapping, Sequence
@@ -139,6 +140,7 @@ class FrameLog:
         self.iface = iface
         self._frames: Chunked[tuple[float, int, bytes, bool]] = Chunked()
         self._stream: CandumpStream | None = None  # appends each frame as it comes (stream_to)
+        self._streamed: tuple[Path, int] | None = None  # a closed stream's file and the frames in it
 
     def add(self, t: float, can_id: int, data: bytes, tx: bool) -> None:
         self._frames.append((t, can_id, data, tx))
@@ -178,6 +180,7 @@ class FrameLog:
     def close_stream(self) -> None:
         if self._stream is not None:
             self._stream.close()
+            self._streamed = (self._stream.path, len(self._frames))
             self._stream = None
 
     def __len__(self) -> int:
@@ -202,6 +205,16 @@ class FrameLog:
         return out.getvalue()
 
     def write(self, path: Path) -> None:
+        """The whole log to ``path``: a copy of the file it was streamed to when that holds every frame
+        (its lines are :meth:`text`'s: ``CandumpStream``), else :meth:`text` (not formatting the frames
+        of the whole run again, a ``can.Message`` a frame, at the end of every run over CAN)."""
+        streamed = self._streamed
+        if self._stream is not None:
+            self._stream.file.flush()
+            streamed = (self._stream.path, len(self._frames))
+        if streamed is not None and streamed[1] == len(self._frames) and streamed[0].resolve() != path.resolve():
+            shutil.copyfile(streamed[0], path)
+            return
         path.write_text(self.text())
 
 
@@ -212,6 +225,7 @@ class CandumpStream:
     periods more than the periods themselves (``runs.lockstep``)."""
 
     def __init__(self, path: Path, iface: str) -> None:
+        self.path = path
         self.file = path.open("w")
         self.channel = self.channel_of(iface)
         self.first: float | None = None  # CanutilsLogWriter: no line earlier than the first frame's time
