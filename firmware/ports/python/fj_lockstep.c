@@ -13,10 +13,9 @@
 #include <sys/socket.h>
 #include <time.h>
 
-#define FJ_TWO_PI        6.283185307179586 /* 2.0 * math.pi */
-#define FJ_INT32_SAFE    2147483000.0      /* |counts| below this stay int32 (Python's ints beyond) */
-#define FJ_PERIOD_FRAMES 3U                /* Sensor, SensorAux, Sync */
-#define FJ_CLOCK_AFTER   4U                /* non-answers in a period before the clock bounds the wait (see below) */
+#define FJ_INT32_SAFE    2147483000.0 /* |counts| below this stay int32 (Python's ints beyond) */
+#define FJ_PERIOD_FRAMES 3U           /* Sensor, SensorAux, Sync */
+#define FJ_CLOCK_AFTER   4U           /* non-answers in a period before the clock bounds the wait (see below) */
 
 size_t fj_lockstep_size(void) { return sizeof(fj_lockstep_t); }
 size_t fj_lockstep_out_size(void) { return sizeof(fj_lockstep_out_t); }
@@ -111,6 +110,14 @@ static bool encode(fj_proto_tx_t *tx, fj_secoc_tx_t *sec, bool keyed, const fj_p
     return true;
 }
 
+/* An empty message of ours for the drive: its node and command, every other member 0. */
+static void message(const fj_lockstep_t *ls, fj_proto_cmd_t cmd, fj_proto_msg_t *msg)
+{
+    memset(msg, 0, sizeof *msg);
+    msg->node = ls->node;
+    msg->cmd = cmd;
+}
+
 /* Emulator._send_sensors of period k without faults: the frames of timing.period_frames(k, True).
  * The state advances only when every frame could be built. */
 static uint32_t period_frames(fj_lockstep_t *ls, uint32_t k, const fj_sensor_sample_t *raw, fj_can_frame_t *f)
@@ -119,23 +126,17 @@ static uint32_t period_frames(fj_lockstep_t *ls, uint32_t k, const fj_sensor_sam
     fj_secoc_tx_t sec = ls->sec_tx;
     fj_proto_msg_t msg;
     uint32_t n = 0U;
-    memset(&msg, 0, sizeof msg);
-    msg.node = ls->node;
-    msg.cmd = FJ_CMD_SENSOR;
+    message(ls, FJ_CMD_SENSOR, &msg);
     msg.u.sensor.current_code = raw->current_code;
     msg.u.sensor.link_counts = raw->link_counts;
     msg.u.sensor.motor_counts = raw->motor_counts;
     bool ok = encode(&tx, &sec, ls->keyed, &msg, &f[n++]);
     if (k % ls->aux_divider == 0U) {
-        memset(&msg, 0, sizeof msg);
-        msg.node = ls->node;
-        msg.cmd = FJ_CMD_SENSOR_AUX;
+        message(ls, FJ_CMD_SENSOR_AUX, &msg);
         msg.u.sensor_aux.bus_voltage = ls->bus_voltage;
         ok = ok && encode(&tx, &sec, ls->keyed, &msg, &f[n++]);
     }
-    memset(&msg, 0, sizeof msg);
-    msg.node = ls->node;
-    msg.cmd = FJ_CMD_SYNC;
+    message(ls, FJ_CMD_SYNC, &msg);
     const double t_us = rint((double)k * ls->period_s * 1e6); /* int(round(k * Ts * 1e6)): ties to even */
     msg.u.sync.time_us = (uint32_t)((uint64_t)t_us & 0xFFFFFFFFU);
     msg.u.sync.step = (uint16_t)(k & 0xFFFFU);
@@ -245,9 +246,9 @@ static frame_t handle(fj_lockstep_t *ls, fj_lockstep_out_t *out, double clock, u
         return FRAME_OTHER;
     }
     const uint32_t id = f.can_id;
-    const uint32_t cmd = id & 0x1FU;
-    if (((id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != 0U) || (id > 0x7FFU) ||
-        ((id >> 5U) != (uint32_t)ls->node) ||
+    const uint32_t cmd = id & FJ_PROTO_CMD_MASK;
+    if (((id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != 0U) || (id > FJ_PROTO_ID_MAX) ||
+        ((id >> FJ_PROTO_NODE_SHIFT) != (uint32_t)ls->node) ||
         ((cmd != FJ_CMD_VOLTAGE_CMD) && (cmd != FJ_CMD_HEARTBEAT) && (cmd != FJ_CMD_TELEMETRY)) ||
         (len > FJ_CAN_DATA_MAX)) {
         return FRAME_OTHER;

@@ -9,7 +9,6 @@
 
 #include "fj_signals.h"
 
-#define FJ_TWO_PI        6.283185307179586     /* 2.0 * math.pi */
 #define FJ_VOLTAGE_LSB_V 0.001                 /* can/protocol.py VOLTAGE_LSB_V */
 #define FJ_COUNT_LIMIT   4611686018427387904.0 /* 2^62: counts beyond are left to Python's integers */
 

@@ -51,8 +51,9 @@ typedef struct {
  */
 void fj_plant_advance(const fj_plant_t *plant, double x[5], double u, double dt);
 
-#define FJ_SIM_SCHEDULE_MAX 16U /**< entries of fj_sim_t.shift/at (the timing's period in k) */
-#define FJ_SIM_PENDING_MAX  64U /**< commands the power stage holds at once (dead time in periods + 2) */
+#define FJ_TWO_PI           6.283185307179586 /**< 2.0 * math.pi, as the sensor model's Python counts and decodes with it */
+#define FJ_SIM_SCHEDULE_MAX 16U               /**< entries of fj_sim_t.shift/at (the timing's period in k) */
+#define FJ_SIM_PENDING_MAX  64U               /**< commands the power stage holds at once (dead time in periods + 2) */
 
 /**
  * One closed loop's plant side for fj_sim_run: the arm, the sensors, the actuator, the power stage's
