@@ -359,7 +359,10 @@ class Emulator(DriveClient):
 
     # ---- frames ----
 
-    BATCH_BYPASSES = ("encode", "receive", "handle", "_frames_of", "_transmit_all", "_on_received", "_send_sensors")
+    BATCH_BYPASSES = (
+        *("encode", "receive", "handle", "_frames_of", "_transmit_all", "_on_received", "_stamp"),
+        *("_send_sensors", "_await_command", "_voltage_of"),
+    )
     """The methods a compiled lockstep period (``runs.lockstep``) does the work of without calling them."""
 
     def hooks_are_ours(self) -> bool:
