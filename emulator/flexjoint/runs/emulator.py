@@ -743,10 +743,9 @@ def _batch_policy() -> int | None:
 
     A SCHED_BATCH task that is woken does not preempt the one that woke it. fj-drive in lockstep runs
     SCHED_BATCH too, so neither side is woken by the first frame of a period's sendmmsg and runs
-    while the rest are still being sent: each side gets a period's frames in one recvmmsg. In the UML
-    guest that took a ping-pong of three frames each way from 2.0 wake-ups of the receiver a period
-    to 1.0 (docs/emulator.md, "Lockstep in compiled code"). Real time keeps SCHED_OTHER: there a
-    woken drive must run at once."""
+    while the rest are still being sent: each side gets a period's frames in one recvmmsg
+    (docs/emulator.md, "Lockstep in compiled code"). Real time keeps SCHED_OTHER: there a woken
+    drive must run at once."""
     if not hasattr(os, "SCHED_BATCH"):
         return None
     try:

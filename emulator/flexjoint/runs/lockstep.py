@@ -59,8 +59,7 @@ class Reason(IntEnum):
 
 class LoggedFrames(Collection[tuple[float, int, bytes, bool]]):
     """A batch's frames as the log keeps them: copies of its arrays, made into ``(t, can_id, data,
-    tx)`` only when the log is read (after the run: a tuple a frame cost the guest about 1.6 us a
-    frame inside the run)."""
+    tx)`` only when the log is read (after the run, not inside it)."""
 
     def __init__(self, t: np.ndarray, ids: np.ndarray, lengths: np.ndarray, tx: np.ndarray, data: np.ndarray) -> None:
         self._t, self._ids, self._lengths, self._tx, self._data = t.copy(), ids.copy(), lengths.copy(), tx.copy(), data.copy()
